@@ -1,0 +1,102 @@
+"""The public forward model: every branch of a monolayer, by model name."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .elastic import solve_elastic
+from .rigid import solve_rigid
+from .spheres import sphere_block
+from .system import Monolayer
+
+__all__ = ["MODELS", "Dispersion", "solve", "branches", "AMPLITUDES"]
+
+#: model name -> (substrate, sphere-sphere lattice treatment)
+_LADDER = {
+    "vertical": ("elastic", "vertical"),
+    "elastic-longwave": ("elastic", "longwave"),
+    "elastic-full": ("elastic", "effective"),
+    "rigid-effective": ("rigid", "effective"),
+    "rigid-discrete": ("rigid", "discrete"),
+}
+MODELS = tuple(_LADDER)
+#: Columns of `Dispersion.modes`. Vertical amplitudes are i times the reported value.
+AMPLITUDES = ("u0", "w0", "Q", "Z", "Rtheta")
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    """Branches of one model at a set of wavenumbers.
+
+    Attributes
+    ----------
+    k : ndarray, shape (n_k,)
+        Wavenumbers (rad/m).
+    omega : ndarray, shape (n_k, n_max)
+        Angular frequencies (rad/s) of every real branch, ascending per row, NaN-padded.
+    modes : ndarray, shape (n_k, n_max, 5)
+        Amplitudes (u0, w0, Q, Z, R theta), unit sum of squares, NaN-padded. For the wave
+        exp(i (omega t - k x)) the physical vertical amplitudes are i w0 and i Z.
+    model : str
+    """
+
+    k: np.ndarray
+    omega: np.ndarray
+    modes: np.ndarray
+    model: str
+
+    @property
+    def f_Hz(self) -> np.ndarray:
+        """Frequencies (Hz), shape (n_k, n_max)."""
+        return self.omega / (2.0 * math.pi)
+
+
+def _check_k(k) -> np.ndarray:
+    k = np.atleast_1d(np.asarray(k, dtype=float))
+    if k.ndim != 1:
+        raise ValueError(f"`k` must be one-dimensional, got shape {k.shape}")
+    bad = ~(np.isfinite(k) & (k > 0))
+    if bad.any():
+        raise ValueError(f"`k` must be positive and finite (rad/m), got {k[bad][0]!r}")
+    return k
+
+
+def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool = True) -> Dispersion:
+    """Every real branch of `model` at wavenumbers `k`.
+
+    Parameters
+    ----------
+    monolayer : Monolayer
+    k : array_like, shape (n_k,)
+        Wavenumbers (rad/m), positive.
+    model : str
+        One of `MODELS`. Elastic models return all branches with 0 < omega < c_T k;
+        rigid-base models all branches with omega > 0.
+    verify : bool
+        Elastic models: re-count the modes between the roots (Wittrick-Williams) and raise
+        `DispersionError` on any disagreement.
+    """
+    if model not in _LADDER:
+        raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
+    k = _check_k(k)
+    substrate, lattice = _LADDER[model]
+    block = sphere_block(monolayer, k, lattice)
+    if substrate == "rigid":
+        omega, amp = solve_rigid(block)
+        amp = np.concatenate([np.zeros(amp.shape[:2] + (2,)), amp], axis=2)
+        amp[np.isnan(omega)] = np.nan
+    else:
+        omega, amp = solve_elastic(monolayer, k, block, verify=verify)
+        if block.dofs == ("Z",):
+            full = np.zeros(amp.shape[:2] + (5,))
+            full[..., [0, 1, 3]] = amp
+            full[np.isnan(omega)] = np.nan
+            amp = full
+    return Dispersion(k=k, omega=omega, modes=amp, model=model)
+
+
+def branches(monolayer: Monolayer, k, model: str = "elastic-full") -> np.ndarray:
+    """Frequencies (Hz) of every real branch, shape (len(k), n_max), ascending, NaN-padded."""
+    return solve(monolayer, k, model).f_Hz

@@ -1,0 +1,437 @@
+"""Every real dispersion branch of a monolayer on an elastic half-space (Eqs. DRdet,
+DRdet_reduced and the vertical-only model), with a proof of completeness at each k.
+
+Formulation
+-----------
+In the degrees of freedom x = (x_s, x_p), x_s = (u0, w0') of the surface and x_p of the
+spheres (see `models.spheres` for the real coordinates), the system at (k, omega) is the
+real symmetric dynamic stiffness
+
+    D(omega) = [[A S(omega) + E^T Kc E,  -E^T Kc        ],
+                [-Kc E,                   K_p - omega^2 M]],
+
+A S the half-space's exact surface stiffness (`models.halfspace`), Kc the sphere side of
+the contact springs, E the follow map, K_p = K_L(k) + Kc. det D = 0 is Eq. DRdet (or
+DRdet_reduced), up to non-zero factors: the tests compare roots with the printed 5x5
+determinants.
+
+Eliminating the spheres through their rigid-base modes K_p v_j = lambda_j M v_j leaves the
+2x2 Schur complement
+
+    C(omega) = A S + E^T H E - sum_j h_j h_j^T / (lambda_j - omega^2),
+    H = K_L - omega^2 M,   h_j = v_j^T H E,
+
+whose poles are the spheres' resonances on a rigid base, with residue h_j(lambda_j) =
+-v_j^T Kc E (zero: that sphere mode does not touch the substrate and is itself a root).
+
+Completeness (Wittrick-Williams)
+--------------------------------
+D is a dynamic stiffness: dD/d omega^2 is negative definite, so the number of its negative
+eigenvalues, N(omega) = #{lambda_j < omega^2} + neg C(omega) (Haynsworth's inertia
+additivity), counts the modes below omega (the clamped half-space has none below c_T k).
+Zero-frequency and unstable modes are counted at omega -> 0+: the rolling mode of isolated
+spheres, and the effective medium's unphysical mode whose omega^2 turns negative at short
+wavelengths. Both eigenvalues mu_- <= mu_+ of C fall strictly between consecutive poles, from
++inf just after a pole (mu_+) to -inf just before the next (mu_-): in each interval each of
+them has at most one zero, which exists iff its sign changes across the interval. Signs at
+the ends (some of them the known infinities) thus find every root with no scanning, and a
+bracketing solver converges on each. Every call then re-counts N(omega) from
+eigenvalues of the assembled D between consecutive roots and raises DispersionError if the
+count and the roots disagree anywhere.
+
+The solver's variable is x = omega^2 / (c_T k)^2 in [0, 1]: relative precision is kept at
+low frequency, and the branch point of the half-space at omega = c_T k sits at x = 1.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import elementwise
+
+from .errors import DispersionError
+from .halfspace import surface_stiffness
+from .spheres import SphereBlock
+from .system import Monolayer
+
+__all__ = ["solve_elastic", "dynamic_stiffness", "mode_count"]
+
+logger = logging.getLogger(__name__)
+
+_EPS = np.finfo(float).eps
+#: Rigid-base eigenvalues below this fraction of the largest are zero modes (rolling).
+_ZERO_MODE = 1e-13
+#: Residues |h_j| below this fraction of |Kc E| |v_j| mean a mode that does not couple.
+_DECOUPLED = 1e-12
+#: Lowest x = (omega / c_T k)^2 examined when a resonance sits at omega = 0.
+_X_FLOOR = 1e-24
+
+
+@dataclass(frozen=True)
+class _Secular:
+    """Per-wavenumber data of the Schur complement C, for vectorised evaluation."""
+
+    k: np.ndarray          # (n_k,)
+    scale2: np.ndarray     # (n_k,) (c_T k)^2
+    muA: np.ndarray        # (n_k,) mu k A
+    kappa: float
+    etkle: np.ndarray      # (n_k, 2, 2) E^T K_L E
+    etme: np.ndarray       # (2, 2) E^T M E
+    lam: np.ndarray        # (n_k, n_p) rigid-base omega^2
+    vecs: np.ndarray       # (n_k, n_p, n_p) M-orthonormal modes, columns
+    a: np.ndarray          # (n_k, n_p, 2) v_j^T K_L E
+    b: np.ndarray          # (n_k, n_p, 2) v_j^T M E
+    residue: np.ndarray    # (n_k, n_p, 2) -v_j^T Kc E = h_j(lambda_j)
+    coupled: np.ndarray    # (n_k, n_p) bool
+
+    @property
+    def x_modes(self) -> np.ndarray:
+        return self.lam / self.scale2[:, None]
+
+    def parts(self, x, idx):
+        """The smooth part B and the pole terms s_j h_j h_j^T of C at (x, k[idx])."""
+        w2 = x * self.scale2[idx]
+        su, suw, sw = surface_stiffness(x, self.kappa)
+        muA = self.muA[idx]
+        etkle = self.etkle[idx]
+        pB = muA * su + etkle[:, 0, 0] - w2 * self.etme[0, 0]
+        qB = muA * suw + etkle[:, 0, 1] - w2 * self.etme[0, 1]
+        rB = muA * sw + etkle[:, 1, 1] - w2 * self.etme[1, 1]
+        d = self.lam[idx] - w2[:, None]                      # lambda_j - omega^2
+        b = self.b[idx]
+        h = self.a[idx] - w2[:, None, None] * b              # h_j(omega)
+        coupled = self.coupled[idx]
+        # A decoupled mode (h_j = (lambda_j - w^2) b_j) contributes -(lambda_j - w^2) b b^T.
+        free = np.where(coupled, 0.0, -d)
+        pB = pB + np.sum(free * b[..., 0] ** 2, axis=1)
+        qB = qB + np.sum(free * b[..., 0] * b[..., 1], axis=1)
+        rB = rB + np.sum(free * b[..., 1] ** 2, axis=1)
+        with np.errstate(divide="ignore"):
+            s = np.where(coupled, -1.0 / np.where(coupled, d, 1.0), 0.0)
+        return pB, qB, rB, s, h
+
+    def eigenvalues(self, x, idx):
+        """Eigenvalues (mu_-, mu_+) of C, and its entries (p, q, r), at (x, k[idx]).
+
+        The determinant is expanded in the rank-one pole terms so that it stays accurate
+        next to a pole, where one entry direction of C is huge.
+        """
+        pB, qB, rB, s, h = self.parts(x, idx)
+        h0, h1 = h[..., 0], h[..., 1]
+        det = pB * rB - qB**2 + np.sum(s * (rB[:, None] * h0**2 - 2 * qB[:, None] * h0 * h1
+                                            + pB[:, None] * h1**2), axis=1)
+        n_p = s.shape[1]
+        for i in range(n_p):
+            for j in range(i + 1, n_p):
+                det = det + s[:, i] * s[:, j] * (h0[:, i] * h1[:, j] - h1[:, i] * h0[:, j]) ** 2
+        p = pB + np.sum(s * h0**2, axis=1)
+        q = qB + np.sum(s * h0 * h1, axis=1)
+        r = rB + np.sum(s * h1**2, axis=1)
+        half_trace = 0.5 * (p + r)
+        spread = np.hypot(0.5 * (p - r), q)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            upper = half_trace + spread
+            lower = half_trace - spread
+            mu_minus = np.where(half_trace >= 0, det / upper, lower)
+            mu_plus = np.where(half_trace >= 0, upper, det / lower)
+        return mu_minus, mu_plus, (p, q, r)
+
+
+def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secular:
+    sub = monolayer.substrate
+    m = block.mass
+    inv_sqrt_m = 1.0 / np.sqrt(m)
+    K_p = block.stiffness
+    lam, W = np.linalg.eigh(inv_sqrt_m[:, None] * K_p * inv_sqrt_m[None, :])
+    vecs = inv_sqrt_m[None, :, None] * W
+    lam_scale = np.max(np.abs(lam), axis=1, keepdims=True)
+    lam = np.where(np.abs(lam) <= _ZERO_MODE * lam_scale, 0.0, lam)
+    E = block.follow
+    a = np.einsum("kij,kil,lc->kjc", vecs, block.lattice, E)
+    b = np.einsum("kij,i,ic->kjc", vecs, m, E)
+    KcE = block.springs @ E
+    residue = -np.einsum("kij,ic->kjc", vecs, KcE)
+    bound = _DECOUPLED * np.linalg.norm(KcE) * np.linalg.norm(vecs, axis=1)
+    coupled = np.linalg.norm(residue, axis=2) > bound
+    return _Secular(
+        k=k,
+        scale2=(sub.c_T * k) ** 2,
+        muA=sub.shear_modulus * k * monolayer.area_per_sphere,
+        kappa=(sub.c_T / sub.c_L) ** 2,
+        etkle=np.einsum("ic,kil,ld->kcd", E, block.lattice, E),
+        etme=E.T @ (m[:, None] * E),
+        lam=lam, vecs=vecs, a=a, b=b, residue=residue, coupled=coupled,
+    )
+
+
+def dynamic_stiffness(monolayer: Monolayer, k, omega, block: SphereBlock) -> np.ndarray:
+    """The assembled real symmetric dynamic stiffness D (N/m) at paired (k, omega).
+
+    Parameters
+    ----------
+    k, omega : ndarray, shape (n,)
+        Wavenumbers (rad/m) and angular frequencies (rad/s), 0 <= omega <= c_T k.
+    block : SphereBlock
+        The sphere model evaluated at the same `k`.
+
+    Returns
+    -------
+    ndarray, shape (n, 2 + n_p, 2 + n_p)
+        Rows and columns in the order (u0, w0', *block.dofs).
+    """
+    sub = monolayer.substrate
+    k = np.asarray(k, float)
+    x = (np.asarray(omega, float) / (sub.c_T * k)) ** 2
+    su, suw, sw = surface_stiffness(x, (sub.c_T / sub.c_L) ** 2)
+    muA = sub.shear_modulus * k * monolayer.area_per_sphere
+    E, Kc = block.follow, block.springs
+    n_p = Kc.shape[0]
+    D = np.zeros((k.size, 2 + n_p, 2 + n_p))
+    D[:, :2, :2] = np.stack([np.stack([su, suw], -1), np.stack([suw, sw], -1)], -2) * muA[:, None, None]
+    D[:, :2, :2] += E.T @ Kc @ E
+    D[:, :2, 2:] = -(E.T @ Kc)
+    D[:, 2:, :2] = -(Kc @ E)
+    D[:, 2:, 2:] = block.stiffness - (omega**2)[:, None, None] * np.diag(block.mass)
+    return D
+
+
+def mode_count(D: np.ndarray) -> np.ndarray:
+    """Number of negative eigenvalues of each dynamic stiffness (Wittrick-Williams count).
+
+    The matrices are first scaled symmetrically by their diagonals (a congruence, which
+    keeps the inertia) so that badly scaled systems, such as very sparse spheres, are counted
+    to working precision.
+    """
+    scale = 1.0 / np.sqrt(np.maximum(np.abs(np.diagonal(D, axis1=-2, axis2=-1)), 1e-300))
+    Ds = scale[..., :, None] * D * scale[..., None, :]
+    return np.sum(np.linalg.eigvalsh(Ds) < 0, axis=-1)
+
+
+def _branch_value(sec: _Secular, x, idx, sign, x_left, x_right, w_left, w_right):
+    """mu_sigma(C) times the positive factors that cancel the poles at the interval ends."""
+    mu_minus, mu_plus, _ = sec.eigenvalues(x, idx)
+    mu = np.where(sign < 0, mu_minus, mu_plus)
+    return mu * np.where(w_right, x_right - x, 1.0) * np.where(w_left, x - x_left, 1.0)
+
+
+def _candidates(sec: _Secular):
+    """Intervals between consecutive coupled poles below c_T k, as flat arrays."""
+    n_k, n_p = sec.lam.shape
+    xj = sec.x_modes
+    in_range = sec.coupled & (xj >= 0.0) & (xj < 1.0)
+    poles = np.sort(np.where(in_range, xj, np.inf), axis=1)
+    left = np.concatenate([np.zeros((n_k, 1)), poles], axis=1)
+    right = np.concatenate([poles, np.ones((n_k, 1))], axis=1)
+    left_pole = np.concatenate([np.zeros((n_k, 1), bool), np.isfinite(poles)], axis=1)
+    right_pole = np.isfinite(right)
+    right_pole[:, -1] = False
+    right = np.where(np.isfinite(right), right, 1.0)
+    valid = np.isfinite(left) & (right > left)
+    kk, _ = np.nonzero(valid)
+    return (kk, left[valid], right[valid], left_pole[valid], right_pole[valid], poles)
+
+
+def _roots_of_intervals(sec: _Secular, kk, left, right, left_pole, right_pole):
+    """Every zero of mu_- and mu_+ in each interval.
+
+    Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
+    that pole than 4 ulps (NaN otherwise).
+    """
+    x_a = np.where(left_pole, np.maximum(left * (1 + 4 * _EPS), _X_FLOOR), left)
+    x_b = np.where(right_pole, right * (1 - 4 * _EPS), right)
+    mm_a, mp_a, _ = sec.eigenvalues(x_a, kk)
+    mm_b, mp_b, _ = sec.eigenvalues(x_b, kk)
+    out_k, out_x, out_pole = [], [], []
+    jobs = []
+    for sign, val_a, val_b, inf_a, inf_b in (
+        (-1, mm_a, mm_b, np.zeros_like(left_pole), right_pole),   # mu_- -> -inf at a right pole
+        (+1, mp_a, mp_b, left_pole, np.zeros_like(right_pole)),   # mu_+ -> +inf at a left pole
+    ):
+        start_pos = np.where(inf_a, True, val_a > 0)
+        end_neg = np.where(inf_b, True, val_b < 0)
+        has = start_pos & end_neg
+        # A root closer to a pole than the 4-ulp margin: the inner end has already changed sign.
+        sliver_b = has & inf_b & (val_b >= 0)
+        sliver_a = has & inf_a & (val_a <= 0)
+        solve = has & ~sliver_b & ~sliver_a
+        for mask, xs, pole in ((sliver_b, x_b, right), (sliver_a, x_a, left)):
+            out_k.append(kk[mask]); out_x.append(xs[mask]); out_pole.append(pole[mask])
+        jobs.append((kk[solve], np.full(solve.sum(), sign), left[solve], right[solve],
+                     inf_a[solve], inf_b[solve], x_a[solve], x_b[solve]))
+    ks, signs, lefts, rights, w_a, w_b, lo, hi = (np.concatenate(parts) for parts in zip(*jobs))
+    if ks.size:
+        res = elementwise.find_root(
+            lambda x, *a: _branch_value(sec, x, *a),
+            (lo, hi), args=(ks, signs, lefts, rights, w_a, w_b),
+            tolerances=dict(xatol=1e-300, xrtol=4 * _EPS, fatol=0.0, frtol=0.0),
+        )
+        if not np.all(res.success):
+            bad = np.flatnonzero(~res.success)[0]
+            raise DispersionError(
+                f"root refinement failed at k = {sec.k[ks[bad]]:.6g} rad/m "
+                f"(status {res.status[bad]}) in omega/(c_T k) in "
+                f"[{np.sqrt(lo[bad]):.6g}, {np.sqrt(hi[bad]):.6g}]"
+            )
+        out_k.append(ks); out_x.append(res.x); out_pole.append(np.full(ks.size, np.nan))
+    return np.concatenate(out_k), np.concatenate(out_x), np.concatenate(out_pole)
+
+
+def _surface_mode(sec: _Secular, x, idx, pole):
+    """Surface displacement (u0, w0') of the mode at each root, and the sphere response.
+
+    Returns x_s, shape (n, 2), and the modal coefficients coef, shape (n, n_p), of
+    y = -(K_p - w^2 M)^-1 H E x_s = sum_j v_j coef_j.
+
+    Away from poles x_s is the null vector of C. At a root that sits on pole p (an
+    avoided crossing narrower than the 4-ulp margin), C = C_p - h_p h_p^T / delta with delta
+    below resolution; its null vector is x_s = C_p^-1 h_p with coef_p = -1, which needs no
+    delta at all.
+    """
+    pB, qB, rB, s, h = sec.parts(x, idx)
+    on_pole = np.isfinite(pole)
+    j_pole = np.argmin(np.abs(sec.x_modes[idx] - np.where(on_pole, pole, -1.0)[:, None]), axis=1)
+    drop = on_pole[:, None] & (np.arange(s.shape[1])[None, :] == j_pole[:, None])
+    s_rest = np.where(drop, 0.0, s)
+    h0, h1 = h[..., 0], h[..., 1]
+    p = pB + np.sum(s_rest * h0**2, axis=1)
+    q = qB + np.sum(s_rest * h0 * h1, axis=1)
+    r = rB + np.sum(s_rest * h1**2, axis=1)
+    # Null vector of C = [[p, q], [q, r]] (no pole dropped): for the eigenvalue mu ~ 0.
+    mu = np.where(np.abs(p + r) > 0, (p * r - q * q) / (p + r), 0.0)
+    v1 = np.stack([q, mu - p], axis=-1)
+    v2 = np.stack([mu - r, q], axis=-1)
+    use1 = np.linalg.norm(v1, axis=-1) >= np.linalg.norm(v2, axis=-1)
+    xs = np.where(use1[:, None], v1, v2)
+    # On a pole: x_s = C_p^-1 h_p.
+    hp = h[np.arange(x.size), j_pole]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs_pole = np.stack([r * hp[:, 0] - q * hp[:, 1], p * hp[:, 1] - q * hp[:, 0]],
+                           axis=-1) / (p * r - q * q)[:, None]
+    xs = np.where(on_pole[:, None], xs_pole, xs)
+    norm = np.linalg.norm(xs, axis=-1, keepdims=True)
+    xs = xs / norm
+    coupled = sec.coupled[idx]
+    coef = np.where(coupled, s * np.einsum("njc,nc->nj", h, xs),
+                    -np.einsum("njc,nc->nj", sec.b[idx], xs))
+    coef = np.where(drop, -1.0 / norm, coef)
+    return xs, coef
+
+
+def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
+                  *, verify: bool = True):
+    """All real branches 0 < omega < c_T k of a monolayer on an elastic half-space.
+
+    Parameters
+    ----------
+    monolayer : Monolayer
+    k : ndarray, shape (n_k,)
+        Wavenumbers (rad/m), positive and finite.
+    block : SphereBlock
+        The sphere model (`models.spheres.sphere_block`) at the same `k`.
+    verify : bool
+        Re-count the modes (Wittrick-Williams) from the assembled D between the roots.
+
+    Returns
+    -------
+    omega : ndarray, shape (n_k, n_max)
+        Angular frequencies (rad/s), ascending, NaN-padded.
+    modes : ndarray, shape (n_k, n_max, 2 + n_p)
+        Amplitudes (u0, w0', *block.dofs), unit sum of squares, NaN-padded.
+
+    Raises
+    ------
+    DispersionError
+        Where the roots found and the mode count disagree, or a refinement fails.
+    """
+    sec = _secular(monolayer, k, block)
+    kk, left, right, left_pole, right_pole, _ = _candidates(sec)
+    rk, rx, rpole = _roots_of_intervals(sec, kk, left, right, left_pole, right_pole)
+
+    n_k, n_p = sec.lam.shape
+    xj = sec.x_modes
+    dk, dj = np.nonzero(~sec.coupled & (xj > 0) & (xj < 1))   # decoupled sphere modes
+
+    # Amplitudes of the coupled roots.
+    xs, coef = _surface_mode(sec, rx, rk, rpole)
+    sphere = np.einsum("pc,nc->np", block.follow, xs) + np.einsum("npj,nj->np", sec.vecs[rk], coef)
+    amp = np.concatenate([xs, sphere], axis=1)
+    # Decoupled roots: the surface stays at rest.
+    amp_d = np.concatenate([np.zeros((dk.size, 2)), sec.vecs[dk, :, dj]], axis=1)
+    all_k = np.concatenate([rk, dk])
+    all_x = np.concatenate([rx, xj[dk, dj]])
+    amp = np.concatenate([amp, amp_d], axis=0)
+    amp /= np.linalg.norm(amp, axis=1, keepdims=True)
+    big = np.argmax(np.abs(amp), axis=1)
+    amp *= np.sign(amp[np.arange(amp.shape[0]), big])[:, None]
+
+    order = np.lexsort((all_x, all_k))
+    all_k, all_x, amp = all_k[order], all_x[order], amp[order]
+    counts = np.bincount(all_k, minlength=n_k)
+    n_max = int(counts.max()) if counts.size else 0
+    slot = np.arange(all_k.size) - np.concatenate([[0], np.cumsum(counts)])[all_k]
+    x_out = np.full((n_k, n_max), np.nan)
+    x_out[all_k, slot] = all_x
+    modes = np.full((n_k, n_max, 2 + n_p), np.nan)
+    modes[all_k, slot] = amp
+    omega = np.sqrt(x_out * sec.scale2[:, None])
+
+    if verify:
+        _verify_counts(sec, x_out, counts)
+    return omega, modes
+
+
+def _verify_counts(sec: _Secular, x_roots, counts):
+    """Check the roots against an eigenvalue count of the whole dynamic stiffness.
+
+    The count uses D in the coordinates (x_s, eta) with x_p = E x_s + V eta, a congruence
+    of D (same inertia) in which the contact springs cancel exactly and the sphere block is
+    diag(lambda_j - omega^2):
+
+        [[A S + E^T H E, h^T], [h, diag(lambda_j - omega^2)]].
+
+    Its negative eigenvalues are counted by a symmetric eigensolver, independently of the
+    closed-form 2x2 eigenvalues and pole bookkeeping that found the roots; the exact
+    diagonal keeps zero-frequency modes resolved however light the spheres are.
+    """
+    n_k, n_max = x_roots.shape
+    # Modes at omega -> 0+ by the pole structure: zero / unstable rigid-base modes plus the
+    # negative eigenvalues of C just above zero frequency.
+    floor = np.full(n_k, _X_FLOOR)
+    mm0, mp0, _ = sec.eigenvalues(floor, np.arange(n_k))
+    n0 = np.sum(sec.lam <= 0, axis=1) + (mm0 < 0) + (mp0 < 0)
+    # Test points: half the first root, midway between consecutive roots, and c_T k itself.
+    col = np.arange(n_max + 1)[None, :]
+    filled = np.where(np.isnan(x_roots), 1.0, x_roots)
+    lower = np.concatenate([np.zeros((n_k, 1)), filled], axis=1)
+    upper = np.concatenate([filled, np.ones((n_k, 1))], axis=1)
+    tests = np.where(col == counts[:, None], 1.0, 0.5 * (lower + upper))
+    use = col <= counts[:, None]
+    kk = np.broadcast_to(np.arange(n_k)[:, None], tests.shape)[use]
+    xt = tests[use]
+    found = mode_count(_modal_dynamic_stiffness(sec, xt, kk))
+    expected = (n0[:, None] + col)[use]
+    bad = found != expected
+    if np.any(bad):
+        i = np.flatnonzero(bad)[0]
+        raise DispersionError(
+            f"mode count check failed at k = {sec.k[kk[i]]:.9g} rad/m: the Wittrick-Williams "
+            f"count at omega/(c_T k) = {np.sqrt(xt[i]):.9g} is {found[i]} modes but the "
+            f"roots found imply {expected[i]}; a branch would be missing or spurious"
+        )
+
+
+def _modal_dynamic_stiffness(sec: _Secular, x, idx):
+    """D in the coordinates (u0, w0', eta_1..eta_np), shape (n, 2 + n_p, 2 + n_p)."""
+    w2 = x * sec.scale2[idx]
+    su, suw, sw = surface_stiffness(x, sec.kappa)
+    n_p = sec.lam.shape[1]
+    D = np.zeros((x.size, 2 + n_p, 2 + n_p))
+    D[:, :2, :2] = (np.stack([np.stack([su, suw], -1), np.stack([suw, sw], -1)], -2)
+                    * sec.muA[idx, None, None] + sec.etkle[idx]
+                    - w2[:, None, None] * sec.etme)
+    h = sec.a[idx] - w2[:, None, None] * sec.b[idx]
+    D[:, 2:, :2] = h
+    D[:, :2, 2:] = np.swapaxes(h, 1, 2)
+    D[:, 2 + np.arange(n_p), 2 + np.arange(n_p)] = sec.lam[idx] - w2[:, None]
+    return D

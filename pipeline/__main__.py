@@ -1,0 +1,9 @@
+"""``python -m pipeline``: the ``monofit`` command line."""
+import sys
+
+from .cli import main
+
+__all__: list[str] = []
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,11 @@
+"""Errors raised by the pipeline at its edge with the outside world."""
+
+__all__ = ["InputError"]
+
+
+class InputError(ValueError):
+    """Input a user wrote (a scene file, a peaks file, a command-line value) cannot be used.
+
+    The message names the file (or option), the dotted key and the offending value, so that
+    the command line can print it as is: one line, no traceback.
+    """

@@ -1,0 +1,159 @@
+"""The monofit command line: output formats and exit statuses."""
+import csv
+import io
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import models
+import pipeline.cli
+from pipeline import load_scene
+from pipeline.cli import main
+
+SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
+INTERACTING = str(SCENES / "silica-interacting.toml")
+RESONANCE_KEYS = {
+    "f_N_Hz", "f_S_Hz", "f_RH_Hz", "f_HR_Hz", "f_RH_iso_Hz", "K_N_N_per_m", "K_S_N_per_m",
+    "G_N_N_per_m", "G_S_N_per_m", "c_R_m_per_s", "c_T_m_per_s", "c_L_m_per_s",
+}
+HEADER = ["k_rad_per_m", "branch", "f_Hz", "u0", "w0", "Q", "Z", "Rtheta"]
+
+
+def bad_scene(tmp_path):
+    text = Path(INTERACTING).read_text(encoding="utf-8")
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace("poisson_ratio = 0.17", "poisson_ratio = 0.7", 1),
+                    encoding="utf-8")
+    return str(path)
+
+
+def test_resonances_prints_interface_keys(capsys):
+    assert main(["resonances", INTERACTING]) == 0
+    out = capsys.readouterr().out
+    result = json.loads(out)
+    assert set(result) == RESONANCE_KEYS
+    assert result == models.resonances(load_scene(INTERACTING).monolayer)
+    assert out.startswith("{\n  \"")  # indent 2
+
+
+@pytest.mark.parametrize("command", [["resonances"], ["branches", "--k", "1e6"]])
+def test_bad_scene_exits_2_with_one_line(tmp_path, capsys, command):
+    path = bad_scene(tmp_path)
+    assert main([command[0], path, *command[1:]]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.count("\n") == 1
+    assert "bad.toml" in captured.err
+    assert "sphere.poisson_ratio = 0.7" in captured.err
+    assert "Traceback" not in captured.err
+
+
+def test_missing_scene_file_exits_2(tmp_path, capsys):
+    assert main(["resonances", str(tmp_path / "absent.toml")]) == 2
+    captured = capsys.readouterr()
+    assert "absent.toml" in captured.err
+    assert "Traceback" not in captured.err
+
+
+def test_toml_syntax_error_exits_2(tmp_path, capsys):
+    path = tmp_path / "broken.toml"
+    path.write_text("name = \n", encoding="utf-8")
+    assert main(["resonances", str(path)]) == 2
+    assert "broken.toml: not valid TOML" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [
+    [],
+    ["nonsense"],
+    ["resonances"],
+    ["branches", INTERACTING, "--k", "1e6,abc"],
+    ["branches", INTERACTING, "--k", "1e6,-2e6"],
+    ["branches", INTERACTING, "--k", "nan"],
+    ["branches", INTERACTING, "--k", "1e6", "--model", "no-such-model"],
+    ["branches", INTERACTING, "--k-min", "1e5", "--k-max", "3e6", "--n", "ten"],
+])
+def test_malformed_arguments_exit_2(capsys, argv):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    ([], "give the wavenumbers"),
+    (["--k", "1e6", "--n", "5"], "--k cannot be combined with --n"),
+    (["--k-min", "1e5", "--k-max", "3e6"], "missing --n"),
+    (["--k-min", "0", "--k-max", "3e6", "--n", "5"], "--k-min must be positive"),
+    (["--k-min", "3e6", "--k-max", "1e5", "--n", "5"], "--k-max must be finite and larger"),
+    (["--k-min", "1e5", "--k-max", "inf", "--n", "5"], "--k-max must be finite and larger"),
+    (["--k-min", "1e5", "--k-max", "3e6", "--n", "1"], "--n must be at least 2"),
+    (["--k", "1e6", "--model", "stitched"], "'stitched' is not available yet"),
+])
+def test_bad_wavenumber_options_exit_2(capsys, options, message):
+    assert main(["branches", INTERACTING, *options]) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err
+    assert captured.out == ""
+
+
+def parse_branches(text):
+    rows = list(csv.reader(io.StringIO(text)))
+    assert rows[0] == HEADER
+    parsed = [(float(r[0]), int(r[1]), *map(float, r[2:])) for r in rows[1:]]
+    assert all(len(r) == len(HEADER) for r in rows)
+    return parsed
+
+
+def test_branches_csv_to_stdout(capsys):
+    assert main(["branches", INTERACTING, "--k-min", "1e5", "--k-max", "3e6", "--n", "5",
+                 "--model", "elastic-full"]) == 0
+    rows = parse_branches(capsys.readouterr().out)
+    assert rows
+    c_T = load_scene(INTERACTING).monolayer.substrate.c_T
+    ks = sorted({row[0] for row in rows})
+    assert len(ks) <= 5 and ks[0] >= 1e5 and ks[-1] <= 3e6
+    for k in ks:
+        at_k = [row for row in rows if row[0] == k]
+        assert [row[1] for row in at_k] == list(range(len(at_k)))
+        frequencies = [row[2] for row in at_k]
+        assert frequencies == sorted(frequencies)
+        assert all(math.isfinite(f) and f > 0 for f in frequencies)
+        assert max(frequencies) < c_T * k / (2 * math.pi)  # elastic: below the shear cone
+
+
+def test_dispersion_error_exits_1(monkeypatch, capsys):
+    def failing_solve(monolayer, k, model):
+        raise models.DispersionError("no bracket at k = 1e6 rad/m")
+
+    monkeypatch.setattr(pipeline.cli, "solve", failing_solve)
+    assert main(["branches", INTERACTING, "--k", "1e6"]) == 1
+    captured = capsys.readouterr()
+    assert "no bracket at k = 1e6 rad/m" in captured.err
+    assert "Traceback" not in captured.err
+    assert captured.out == ""
+
+
+def test_branches_csv_to_file_matches_solve(tmp_path, capsys):
+    out = tmp_path / "branches.csv"
+    assert main(["branches", INTERACTING, "--k", "1e6,2e6", "--out", str(out)]) == 0
+    assert capsys.readouterr().out == ""
+    rows = parse_branches(out.read_text(encoding="utf-8"))
+    dispersion = models.solve(load_scene(INTERACTING).monolayer, [1e6, 2e6],
+                              model="elastic-full")
+    expected = [
+        (float(k), j, float(f), *map(float, modes))
+        for k, fs, ms in zip(dispersion.k, dispersion.f_Hz, dispersion.modes)
+        for j, (f, modes) in enumerate(zip(fs, ms)) if not math.isnan(f)
+    ]
+    assert rows == expected  # %.17g round-trips every float exactly
+
+
+def test_python_dash_m_pipeline_is_the_cli():
+    result = subprocess.run([sys.executable, "-m", "pipeline", "resonances", INTERACTING],
+                            capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
+    assert set(json.loads(result.stdout)) == RESONANCE_KEYS

@@ -1,0 +1,392 @@
+"""Scene files: loading, strict validation, stiffness overrides, measurement wavenumbers."""
+import copy
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from models import Material, Monolayer
+from pipeline import InputError, Scene, load_scene
+from pipeline.scene import MODEL_NAMES
+
+SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
+
+BASE = {
+    "name": "test-scene",
+    "sphere": {
+        "diameter_m": 1.08e-6,
+        "density_kg_m3": 2200.0,
+        "youngs_modulus_Pa": 73e9,
+        "poisson_ratio": 0.17,
+    },
+    "substrate": {"density_kg_m3": 2200.0, "youngs_modulus_Pa": 73e9, "poisson_ratio": 0.17},
+    "monolayer": {"packing": "square", "interacting": True},
+    "contact": {"work_of_adhesion_J_m2": 0.063},
+    "model": {"name": "auto"},
+    "measurement": {"wavelengths_m": [4e-6, 5e-6, 6e-6], "sigma_Hz": 0.5e6, "seed": 1},
+}
+SILICA = Material(2200.0, 73e9, 0.17)
+
+
+def toml_value(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (int, float)):
+        return repr(value)  # inf, -inf and nan are TOML literals too
+    if isinstance(value, list):
+        return "[" + ", ".join(toml_value(item) for item in value) + "]"
+    raise TypeError(value)
+
+
+def toml_text(scene):
+    """A TOML document for a nested dict of at most one level of tables."""
+    lines = [f"{key} = {toml_value(value)}" for key, value in scene.items()
+             if not isinstance(value, dict)]
+    for table, content in scene.items():
+        if isinstance(content, dict):
+            lines.append(f"[{table}]")
+            lines += [f"{key} = {toml_value(value)}" for key, value in content.items()]
+    return "\n".join(lines) + "\n"
+
+
+def write_scene(tmp_path, scene, filename="scene.toml"):
+    path = tmp_path / filename
+    path.write_text(toml_text(scene), encoding="utf-8")
+    return path
+
+
+def edited(*edits):
+    """BASE with edits applied: ("a.b", value) sets a key, ("a.b", DELETE) removes it."""
+    scene = copy.deepcopy(BASE)
+    for dotted, value in edits:
+        *tables, key = dotted.split(".")
+        target = scene
+        for table in tables:
+            target = target.setdefault(table, {})
+        if value is DELETE:
+            del target[key]
+        else:
+            target[key] = value
+    return scene
+
+
+DELETE = object()
+MISSING = object()  # the expected message says "missing" instead of quoting a value
+
+
+def test_valid_scene_loads(tmp_path):
+    scene = load_scene(write_scene(tmp_path, BASE))
+    assert isinstance(scene, Scene)
+    assert scene.name == "test-scene"
+    assert scene.path == tmp_path / "scene.toml"
+    assert scene.model == "auto"
+    expected = Monolayer.from_adhesion(SILICA, SILICA, 1.08e-6, 0.063, interacting=True)
+    assert scene.monolayer == expected
+    assert scene.contact == {"work_of_adhesion_J_m2": 0.063,
+                             "sphere_work_of_adhesion_J_m2": 0.063}
+    assert scene.measurement.sigma_Hz == 0.5e6
+    assert scene.measurement.seed == 1
+
+
+def test_optional_tables_and_integer_numbers(tmp_path):
+    scene_dict = edited(("model", DELETE), ("measurement", DELETE),
+                        ("sphere.density_kg_m3", 2200), ("substrate.poisson_ratio", 0))
+    scene = load_scene(write_scene(tmp_path, scene_dict))
+    assert scene.model == "auto"
+    assert scene.measurement is None
+    assert scene.monolayer.sphere.density == 2200.0
+    assert isinstance(scene.monolayer.sphere.density, float)
+    assert scene.monolayer.substrate.poisson_ratio == 0.0
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_every_model_name_is_accepted(tmp_path, name):
+    assert load_scene(write_scene(tmp_path, edited(("model.name", name)))).model == name
+
+
+@pytest.mark.parametrize("filename", ["silica-isolated.toml", "silica-interacting.toml"])
+def test_benchmark_scenes_load(filename):
+    scene = load_scene(SCENES / filename)
+    assert scene.name == filename.removesuffix(".toml")
+    assert scene.monolayer.is_isolated == (filename == "silica-isolated.toml")
+    assert 10 <= len(scene.measurement.k_rad_per_m) <= 14
+    assert_allclose(scene.monolayer.K_N, 992.7, atol=0.1)
+
+
+BAD = [
+    # physics
+    ("sphere.diameter_m", 0.0),
+    ("sphere.diameter_m", -1.08e-6),
+    ("sphere.diameter_m", math.nan),
+    ("sphere.diameter_m", math.inf),
+    ("sphere.density_kg_m3", 0.0),
+    ("sphere.density_kg_m3", -2200.0),
+    ("sphere.youngs_modulus_Pa", 0.0),
+    ("sphere.youngs_modulus_Pa", -73e9),
+    ("sphere.poisson_ratio", 0.5),
+    ("sphere.poisson_ratio", -1.0),
+    ("sphere.poisson_ratio", 0.7),
+    ("sphere.poisson_ratio", math.nan),
+    ("substrate.density_kg_m3", 0.0),
+    ("substrate.youngs_modulus_Pa", -math.inf),
+    ("substrate.poisson_ratio", 0.5),
+    ("substrate.poisson_ratio", -1.5),
+    ("monolayer.area_per_sphere_m2", 0.0),
+    ("monolayer.area_per_sphere_m2", -1e-12),
+    ("contact.work_of_adhesion_J_m2", -0.063),
+    ("contact.work_of_adhesion_J_m2", 0.0),
+    ("contact.work_of_adhesion_J_m2", math.inf),
+    ("contact.sphere_work_of_adhesion_J_m2", -0.01),
+    ("contact.K_N_N_per_m", -1.0),
+    ("contact.K_N_N_per_m", 0.0),
+    ("contact.K_S_N_per_m", -1.0),
+    ("contact.G_N_N_per_m", -1.0),
+    ("contact.G_S_N_per_m", -1.0),
+    ("contact.G_S_N_per_m", math.nan),
+    ("measurement.sigma_Hz", 0.0),
+    ("measurement.sigma_Hz", -0.5e6),
+    ("measurement.seed", -1),
+    # wrong type
+    ("name", 5),
+    ("name", ""),
+    ("sphere.diameter_m", "1.08e-6"),
+    ("sphere.density_kg_m3", True),
+    ("substrate.youngs_modulus_Pa", [73e9]),
+    ("monolayer.interacting", 1),
+    ("monolayer.interacting", "yes"),
+    ("monolayer.packing", 4),
+    ("model.name", 1),
+    ("measurement.seed", 1.5),
+    ("measurement.seed", True),
+    ("measurement.wavelengths_m", 4e-6),
+    ("measurement.wavelengths_m", "4e-6"),
+    ("sphere", 1.0),
+    ("measurement", "none"),
+    # unknown names
+    ("monolayer.packing", "triangle"),
+    ("model.name", "elastic"),
+    ("model.name", "Auto"),
+    ("colour", "red"),
+    ("sphere.poison_ratio", 0.17),
+    ("sphere.colour", "red"),
+    ("substrate.diameter_m", 1e-3),
+    ("monolayer.lattice", "square"),
+    ("contact.K_X_N_per_m", 1.0),
+    ("model.choice", "auto"),
+    ("measurement.wavelength_m", [4e-6]),
+    # measurement arrays
+    ("measurement.wavelengths_m", []),
+    ("measurement.wavelengths_m[1]", -5e-6),
+    ("measurement.wavelengths_m[0]", 0.0),
+    ("measurement.wavelengths_m[2]", math.inf),
+    ("measurement.wavelengths_m[1]", "5e-6"),
+]
+
+
+def _bad_scene(key, value):
+    """BASE with `key` set to `value`; `name[i]` sets element i of an array."""
+    if key.endswith("]"):
+        dotted, index = key[:-1].split("[")
+        scene = copy.deepcopy(BASE)
+        table, name = dotted.split(".")
+        scene[table][name][int(index)] = value
+        return scene
+    return edited((key, value))
+
+
+@pytest.mark.parametrize(("key", "value"), BAD, ids=[f"{k}={v!r}" for k, v in BAD])
+def test_bad_value_names_file_key_and_value(tmp_path, key, value):
+    path = write_scene(tmp_path, _bad_scene(key, value), filename="bad-scene.toml")
+    with pytest.raises(InputError) as info:
+        load_scene(path)
+    message = str(info.value)
+    assert "bad-scene.toml" in message
+    assert key in message
+    assert repr(value) in message
+    assert "\n" not in message
+
+
+def test_unknown_table_names_file_table_and_content(tmp_path):
+    path = write_scene(tmp_path, edited(("extra.a", 1)), filename="bad-scene.toml")
+    with pytest.raises(InputError, match=r"bad-scene\.toml: extra = \{'a': 1\}: unknown key"):
+        load_scene(path)
+
+
+MISSING_CASES = [
+    ("name",),
+    ("sphere",),
+    ("sphere.diameter_m",),
+    ("sphere.density_kg_m3",),
+    ("sphere.youngs_modulus_Pa",),
+    ("sphere.poisson_ratio",),
+    ("substrate",),
+    ("substrate.density_kg_m3",),
+    ("substrate.poisson_ratio",),
+    ("monolayer",),
+    ("monolayer.packing",),
+    ("monolayer.interacting",),
+    ("contact",),
+    ("measurement.sigma_Hz",),
+]
+
+
+@pytest.mark.parametrize(("key",), MISSING_CASES, ids=[k for (k,) in MISSING_CASES])
+def test_missing_key_names_file_and_key(tmp_path, key):
+    path = write_scene(tmp_path, edited((key, DELETE)), filename="short-scene.toml")
+    with pytest.raises(InputError, match="missing") as info:
+        load_scene(path)
+    assert "short-scene.toml" in str(info.value)
+    assert key in str(info.value)
+
+
+def test_empty_contact_table_needs_adhesion_or_stiffness(tmp_path):
+    path = write_scene(tmp_path, edited(("contact.work_of_adhesion_J_m2", DELETE)))
+    with pytest.raises(InputError, match=r"contact\.K_N_N_per_m: missing"):
+        load_scene(path)
+
+
+@pytest.mark.parametrize("absent", ["K_N_N_per_m", "K_S_N_per_m", "G_N_N_per_m", "G_S_N_per_m"])
+def test_without_adhesion_every_needed_stiffness_is_required(tmp_path, absent):
+    springs = {"K_N_N_per_m": 993.0, "K_S_N_per_m": 901.0,
+               "G_N_N_per_m": 625.0, "G_S_N_per_m": 567.0}
+    del springs[absent]
+    scene = edited(("contact", springs))
+    with pytest.raises(InputError, match=rf"contact\.{absent}: missing") as info:
+        load_scene(write_scene(tmp_path, scene))
+    assert "scene.toml" in str(info.value)
+
+
+def test_without_adhesion_isolated_needs_only_substrate_springs(tmp_path):
+    scene = edited(("monolayer.interacting", False),
+                   ("contact", {"K_N_N_per_m": 993.0, "K_S_N_per_m": 901.0}))
+    monolayer = load_scene(write_scene(tmp_path, scene)).monolayer
+    assert (monolayer.K_N, monolayer.K_S, monolayer.G_N, monolayer.G_S) == (993.0, 901.0, 0, 0)
+
+
+def test_stiffnesses_given_directly(tmp_path):
+    springs = {"K_N_N_per_m": 993.0, "K_S_N_per_m": 901.0,
+               "G_N_N_per_m": 625.0, "G_S_N_per_m": 567.0}
+    scene = load_scene(write_scene(tmp_path, edited(("contact", springs))))
+    monolayer = scene.monolayer
+    assert (monolayer.K_N, monolayer.K_S, monolayer.G_N, monolayer.G_S) == (
+        993.0, 901.0, 625.0, 567.0)
+    assert scene.contact == {"work_of_adhesion_J_m2": None,
+                             "sphere_work_of_adhesion_J_m2": None, **springs}
+
+
+@pytest.mark.parametrize(("key", "attribute"), [
+    ("K_N_N_per_m", "K_N"), ("K_S_N_per_m", "K_S"), ("G_N_N_per_m", "G_N"),
+    ("G_S_N_per_m", "G_S"),
+])
+def test_override_replaces_only_its_spring(tmp_path, key, attribute):
+    scene = load_scene(write_scene(tmp_path, edited((f"contact.{key}", 123.0))))
+    derived = Monolayer.from_adhesion(SILICA, SILICA, 1.08e-6, 0.063, interacting=True)
+    assert scene.monolayer == derived.with_stiffness(**{attribute: 123.0})
+    assert scene.contact[key] == 123.0
+
+
+def test_sphere_work_of_adhesion_sets_sphere_springs(tmp_path):
+    scene = load_scene(write_scene(tmp_path, edited(
+        ("contact.sphere_work_of_adhesion_J_m2", 0.02))))
+    expected = Monolayer.from_adhesion(SILICA, SILICA, 1.08e-6, 0.063, 0.02)
+    assert scene.monolayer == expected
+    assert scene.contact["sphere_work_of_adhesion_J_m2"] == 0.02
+
+
+def test_sphere_work_of_adhesion_alone_is_an_error(tmp_path):
+    scene = edited(("contact", {"sphere_work_of_adhesion_J_m2": 0.063,
+                                "K_N_N_per_m": 993.0, "K_S_N_per_m": 901.0}))
+    with pytest.raises(InputError, match=r"contact\.sphere_work_of_adhesion_J_m2 = 0\.063"):
+        load_scene(write_scene(tmp_path, scene))
+
+
+def test_isolated_spheres_have_no_sphere_springs(tmp_path):
+    scene = load_scene(write_scene(tmp_path, edited(("monolayer.interacting", False))))
+    assert scene.monolayer.G_N == 0.0 and scene.monolayer.G_S == 0.0
+    assert scene.monolayer.K_N == Monolayer.from_adhesion(SILICA, SILICA, 1.08e-6, 0.063).K_N
+    assert scene.contact["sphere_work_of_adhesion_J_m2"] is None
+
+
+@pytest.mark.parametrize("key", ["G_N_N_per_m", "G_S_N_per_m", "sphere_work_of_adhesion_J_m2"])
+def test_sphere_contact_with_isolated_spheres_is_contradictory(tmp_path, key):
+    scene = edited(("monolayer.interacting", False), (f"contact.{key}", 0.5))
+    with pytest.raises(InputError, match=rf"contact\.{key} = 0\.5: contradicts") as info:
+        load_scene(write_scene(tmp_path, scene))
+    assert "scene.toml" in str(info.value)
+
+
+def test_hexagonal_area(tmp_path):
+    scene = load_scene(write_scene(tmp_path, edited(("monolayer.packing", "hexagonal"))))
+    assert_allclose(scene.monolayer.area_per_sphere, math.sqrt(3) / 2 * 1.08e-6**2, rtol=1e-15)
+    assert scene.monolayer.packing == "hexagonal"
+
+
+def test_square_area(tmp_path):
+    scene = load_scene(write_scene(tmp_path, BASE))
+    assert_allclose(scene.monolayer.area_per_sphere, 1.08e-6**2, rtol=1e-15)
+
+
+@pytest.mark.parametrize("interacting", [False, True])
+def test_area_per_sphere_overrides_packing(tmp_path, interacting):
+    scene = load_scene(write_scene(tmp_path, edited(
+        ("monolayer.area_per_sphere_m2", 4.7e-12), ("monolayer.interacting", interacting))))
+    assert scene.monolayer.area_per_sphere == 4.7e-12
+
+
+def test_wavelengths_give_k(tmp_path):
+    wavelengths = [2e-6, 3.3e-6, 7e-6, 20e-6]
+    scene = load_scene(write_scene(tmp_path, edited(("measurement.wavelengths_m", wavelengths))))
+    assert_allclose(scene.measurement.k_rad_per_m, 2 * np.pi / np.array(wavelengths), rtol=1e-15)
+    assert not scene.measurement.k_rad_per_m.flags.writeable
+
+
+def test_k_given_directly(tmp_path):
+    scene = load_scene(write_scene(tmp_path, edited(
+        ("measurement.wavelengths_m", DELETE), ("measurement.k_rad_per_m", [1e6, 2e6]),
+        ("measurement.seed", DELETE))))
+    assert_allclose(scene.measurement.k_rad_per_m, [1e6, 2e6], rtol=0)
+    assert scene.measurement.seed is None
+
+
+def test_wavelengths_and_k_together_is_an_error(tmp_path):
+    path = write_scene(tmp_path, edited(("measurement.k_rad_per_m", [1e6])))
+    with pytest.raises(InputError) as info:
+        load_scene(path)
+    message = str(info.value)
+    assert "scene.toml" in message
+    assert "measurement.wavelengths_m = [4e-06, 5e-06, 6e-06]" in message
+    assert "measurement.k_rad_per_m = [1000000.0]" in message
+
+
+def test_measurement_needs_wavelengths_or_k(tmp_path):
+    path = write_scene(tmp_path, edited(("measurement.wavelengths_m", DELETE)))
+    with pytest.raises(InputError, match=r"measurement\.wavelengths_m: missing"):
+        load_scene(path)
+
+
+def test_toml_syntax_error_names_file(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text('name = "x"\n[sphere\ndiameter_m = 1e-6\n', encoding="utf-8")
+    with pytest.raises(InputError, match="broken.toml: not valid TOML"):
+        load_scene(path)
+
+
+def test_duplicate_key_is_a_syntax_error(tmp_path):
+    path = tmp_path / "twice.toml"
+    path.write_text(toml_text(BASE) + 'name = "again"\n', encoding="utf-8")
+    with pytest.raises(InputError, match="twice.toml"):
+        load_scene(path)
+
+
+def test_missing_file_is_an_os_error(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        load_scene(tmp_path / "absent.toml")
+
+
+def test_input_error_is_a_value_error():
+    assert issubclass(InputError, ValueError)
