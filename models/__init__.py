@@ -3,7 +3,7 @@
 Physics only: numbers in, numbers out (SI units; frequencies in Hz at the public edge).
 """
 from .contact import ContactStiffness, contact_stiffness
-from .dispersion import AMPLITUDES, MODELS, Dispersion, branches, solve
+from .dispersion import AMPLITUDES, MODELS, Dispersion, branches, solve, solve_batch
 from .errors import DispersionError
 from .materials import Material
 from .resonances import resonances
@@ -15,6 +15,7 @@ __all__ = [
     "MODELS",
     "branches",
     "solve",
+    "solve_batch",
     "ContactStiffness",
     "DispersionError",
     "Material",

@@ -76,6 +76,10 @@ def dmt_mindlin_stiffness(
     work_of_adhesion : float
         Work of adhesion w (J/m^2); zero gives a contact with no stiffness.
     """
+    if not (work_of_adhesion >= 0 and math.isfinite(work_of_adhesion)):
+        raise ValueError(
+            f"`work_of_adhesion` must be non-negative and finite (J/m^2), got {work_of_adhesion!r}"
+        )
     force = 2.0 * math.pi * work_of_adhesion * radius  # F_DMT
     contact_radius = (3.0 * radius * force / (4.0 * e_star)) ** (1.0 / 3.0)
     return 2.0 * e_star * contact_radius, 8.0 * g_star * contact_radius

@@ -11,7 +11,7 @@ from .rigid import solve_rigid
 from .spheres import sphere_block
 from .system import Monolayer
 
-__all__ = ["MODELS", "Dispersion", "solve", "branches", "AMPLITUDES"]
+__all__ = ["MODELS", "Dispersion", "solve", "solve_batch", "branches", "AMPLITUDES"]
 
 #: model name -> (substrate, sphere-sphere lattice treatment)
 _LADDER = {
@@ -63,7 +63,8 @@ def _check_k(k) -> np.ndarray:
     return k
 
 
-def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool = True) -> Dispersion:
+def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool = True,
+          springs: dict | None = None) -> Dispersion:
     """Every real branch of `model` at wavenumbers `k`.
 
     Parameters
@@ -77,12 +78,16 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     verify : bool
         Elastic models: re-count the modes between the roots (Wittrick-Williams) and raise
         `DispersionError` on any disagreement.
+    springs : dict, optional
+        Per-wavenumber contact springs ("K_N", "K_S", "G_N", "G_S", arrays shaped like `k`,
+        N/m) replacing the monolayer's: many parameter sets solved in one vectorised call
+        (see `solve_batch`).
     """
     if model not in _LADDER:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
     k = _check_k(k)
     substrate, lattice = _LADDER[model]
-    block = sphere_block(monolayer, k, lattice)
+    block = sphere_block(monolayer, k, lattice, springs)
     if substrate == "rigid":
         omega, amp = solve_rigid(block)
         amp = np.concatenate([np.zeros(amp.shape[:2] + (2,)), amp], axis=2)
@@ -95,6 +100,37 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
             full[np.isnan(omega)] = np.nan
             amp = full
     return Dispersion(k=k, omega=omega, modes=amp, model=model)
+
+
+def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: bool = True):
+    """Branches for many parameter sets at the same wavenumbers, in one vectorised solve.
+
+    Parameters
+    ----------
+    monolayer : Monolayer
+        Materials, geometry and the springs not given in `springs`.
+    k : array_like, shape (n_k,)
+        Wavenumbers (rad/m).
+    model : str
+    springs : dict
+        Any of "K_N", "K_S", "G_N", "G_S": arrays of shape (n_sets,) (N/m).
+
+    Returns
+    -------
+    omega : ndarray, shape (n_sets, n_k, n_max)
+        Angular frequencies (rad/s), ascending, NaN-padded.
+    """
+    k = _check_k(k)
+    arrays = {name: np.atleast_1d(np.asarray(v, float)) for name, v in springs.items()}
+    n_sets = max((v.size for v in arrays.values()), default=1)
+    for name, v in arrays.items():
+        if v.ndim != 1 or v.size not in (1, n_sets):
+            raise ValueError(f"`springs[{name!r}]` must have shape ({n_sets},), got {v.shape}")
+        if not np.all(np.isfinite(v) & (v >= 0)):
+            raise ValueError(f"`springs[{name!r}]` must be non-negative and finite, got {v}")
+    rows = {name: np.repeat(np.broadcast_to(v, (n_sets,)), k.size) for name, v in arrays.items()}
+    d = solve(monolayer, np.tile(k, n_sets), model, verify=verify, springs=rows)
+    return d.omega.reshape(n_sets, k.size, -1)
 
 
 def branches(monolayer: Monolayer, k, model: str = "elastic-full") -> np.ndarray:

@@ -151,8 +151,9 @@ def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secula
     a = np.einsum("kij,kil,lc->kjc", vecs, block.lattice, E)
     b = np.einsum("kij,i,ic->kjc", vecs, m, E)
     KcE = block.springs @ E
-    residue = -np.einsum("kij,ic->kjc", vecs, KcE)
-    bound = _DECOUPLED * np.linalg.norm(KcE) * np.linalg.norm(vecs, axis=1)
+    residue = -np.einsum("kij,kic->kjc", vecs, KcE)
+    bound = (_DECOUPLED * np.linalg.norm(KcE, axis=(1, 2))[:, None]
+             * np.linalg.norm(vecs, axis=1))
     coupled = np.linalg.norm(residue, axis=2) > bound
     return _Secular(
         k=k,
@@ -186,7 +187,7 @@ def dynamic_stiffness(monolayer: Monolayer, k, omega, block: SphereBlock) -> np.
     su, suw, sw = surface_stiffness(x, (sub.c_T / sub.c_L) ** 2)
     muA = sub.shear_modulus * k * monolayer.area_per_sphere
     E, Kc = block.follow, block.springs
-    n_p = Kc.shape[0]
+    n_p = Kc.shape[-1]
     D = np.zeros((k.size, 2 + n_p, 2 + n_p))
     D[:, :2, :2] = np.stack([np.stack([su, suw], -1), np.stack([suw, sw], -1)], -2) * muA[:, None, None]
     D[:, :2, :2] += E.T @ Kc @ E

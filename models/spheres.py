@@ -62,7 +62,7 @@ class SphereBlock:
     ----------
     lattice : ndarray, shape (n_k, n_p, n_p)
         Sphere-sphere stiffness K_L(k) (N/m).
-    springs : ndarray, shape (n_p, n_p)
+    springs : ndarray, shape (n_k, n_p, n_p)
         Sphere side of the sphere-substrate springs, Kc_pp (N/m).
     mass : ndarray, shape (n_p,)
         Diagonal mass matrix (kg).
@@ -85,17 +85,17 @@ class SphereBlock:
         return self.lattice + self.springs
 
 
-def _lattice_terms(monolayer: Monolayer, k: np.ndarray, lattice: str) -> np.ndarray:
+def _lattice_terms(monolayer: Monolayer, k: np.ndarray, lattice: str, G_N, G_S) -> np.ndarray:
     n_k = k.size
     K = np.zeros((n_k, 3, 3))
-    if monolayer.is_isolated:
+    if not (np.any(G_N) or np.any(G_S)):
         return K
     phi = np.asarray(PACKINGS[monolayer.packing])
     c, s = np.cos(phi), np.sin(phi)
     c[np.abs(c) < 1e-15] = 0.0  # exact zeros for bonds perpendicular to x
-    G_N, G_S = monolayer.G_N, monolayer.G_S
+    G_N, G_S = G_N[:, None], G_S[:, None]
     if lattice == "longwave":
-        K[:, 2, 2] = 2.0 * G_S * np.sum(c**2)
+        K[:, 2, 2] = 2.0 * G_S[:, 0] * np.sum(c**2)
         return K
     kd = k[:, None] * monolayer.diameter * c[None, :]
     if lattice == "discrete":
@@ -107,41 +107,51 @@ def _lattice_terms(monolayer: Monolayer, k: np.ndarray, lattice: str) -> np.ndar
         kb = 4.0 - kd**2
         ks = kd
     K[:, 0, 0] = 0.5 * (ka * (G_N * c**2 + G_S * s**2)).sum(axis=1)
-    K[:, 1, 1] = 0.5 * G_S * ka.sum(axis=1)
-    K[:, 2, 2] = 0.5 * G_S * (kb * c**2).sum(axis=1)
-    K[:, 1, 2] = K[:, 2, 1] = -G_S * (ks * c).sum(axis=1)
+    K[:, 1, 1] = 0.5 * (G_S * ka).sum(axis=1)
+    K[:, 2, 2] = 0.5 * (G_S * kb * c**2).sum(axis=1)
+    K[:, 1, 2] = K[:, 2, 1] = -(G_S * ks * c).sum(axis=1)
     return K
 
 
-def sphere_block(monolayer: Monolayer, k: np.ndarray, lattice: str) -> SphereBlock:
+def sphere_block(monolayer: Monolayer, k: np.ndarray, lattice: str,
+                 springs: dict | None = None) -> SphereBlock:
     """Sphere stiffness, springs, masses and follow map of one model.
 
     Parameters
     ----------
     monolayer : Monolayer
-    k : ndarray, shape (n_k,)
+    k : ndarray, shape (n,)
         Wavenumbers (rad/m).
     lattice : {"discrete", "effective", "longwave", "vertical"}
         "vertical" keeps only Z with the normal spring K_N and no sphere-sphere springs.
+    springs : dict, optional
+        Per-row contact springs: any of "K_N", "K_S", "G_N", "G_S" (N/m) as arrays of shape
+        (n,), replacing the monolayer's own values row by row (parameter batches).
     """
     k = np.asarray(k, dtype=float)
+    n = k.size
+    values = {name: getattr(monolayer, name) for name in ("K_N", "K_S", "G_N", "G_S")}
+    values.update(springs or {})
+    K_N, K_S, G_N, G_S = (np.broadcast_to(np.asarray(values[name], float), (n,))
+                          for name in ("K_N", "K_S", "G_N", "G_S"))
     m = monolayer.mass
     if lattice == "vertical":
         return SphereBlock(
-            lattice=np.zeros((k.size, 1, 1)),
-            springs=np.array([[monolayer.K_N]]),
+            lattice=np.zeros((n, 1, 1)),
+            springs=K_N[:, None, None].copy(),
             mass=np.array([m]),
             follow=np.array([[0.0, 1.0]]),
             dofs=("Z",),
         )
     if lattice not in LATTICES:
         raise ValueError(f"`lattice` must be one of {LATTICES}, got {lattice!r}")
-    K_S, K_N = monolayer.K_S, monolayer.K_N
-    springs = np.array([[K_S, 0.0, K_S], [0.0, K_N, 0.0], [K_S, 0.0, K_S]])
+    Kc = np.zeros((n, 3, 3))
+    Kc[:, 0, 0] = Kc[:, 0, 2] = Kc[:, 2, 0] = Kc[:, 2, 2] = K_S
+    Kc[:, 1, 1] = K_N
     J = monolayer.moment_of_inertia / monolayer.radius**2
     return SphereBlock(
-        lattice=_lattice_terms(monolayer, k, lattice),
-        springs=springs,
+        lattice=_lattice_terms(monolayer, k, lattice, G_N, G_S),
+        springs=Kc,
         mass=np.array([m, m, J]),
         follow=np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]),
         dofs=("Q", "Z", "Rtheta"),

@@ -97,15 +97,20 @@ class Monolayer:
                    springs.G_N, springs.G_S, packing)
 
     def with_stiffness(self, **stiffness: float) -> "Monolayer":
-        """A copy with some of K_N, K_S, G_N, G_S replaced."""
+        """A copy with some of the springs K_N, K_S, G_N, G_S (N/m) replaced."""
+        unknown = set(stiffness) - {"K_N", "K_S", "G_N", "G_S"}
+        if unknown:
+            raise ValueError(f"`with_stiffness` takes K_N, K_S, G_N, G_S only, got {sorted(unknown)}")
         return replace(self, **stiffness)
 
     @property
     def stiffness(self) -> ContactStiffness:
+        """The four contact springs (N/m)."""
         return ContactStiffness(self.K_N, self.K_S, self.G_N, self.G_S)
 
     @property
     def radius(self) -> float:
+        """Sphere radius R = D / 2 (m)."""
         return 0.5 * self.diameter
 
     @property

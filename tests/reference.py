@@ -85,6 +85,7 @@ __all__ = [
     "det_rigid",
     "secular_rigid",
     "phase_check_rigid",
+    "surface_displacement_matrix",
     "surface_compliance",
     "hermitian_form_elastic",
     "det_noise",
@@ -417,6 +418,32 @@ def _rigid_literal(p: Parameters, k: float, w2: float, discrete: bool) -> np.nda
     )
 
 
+def _rigid_stack(p: Parameters, k: float, w2: np.ndarray, discrete: bool) -> np.ndarray:
+    """``_rigid_literal`` for an array of omega^2 (shape (n,)), stacked: shape (n, 3, 3)."""
+    w2 = np.asarray(w2, dtype=float)
+    R = p.R
+    wS2 = p.omega_S2
+    I_m = p.I / p.m
+    if discrete:
+        one_minus_cos = 2.0 * math.sin(0.5 * k * p.D) ** 2
+        lat_N = p.c_N2 / (2 * R**2) * one_minus_cos
+        lat_S = p.c_S2 / (2 * R**2) * one_minus_cos
+        lat_T = p.c_theta2 / (2 * R**2) * one_minus_cos
+        coupling = p.c_S2 / (2 * R) * (1j * math.sin(k * p.D))
+    else:
+        lat_N, lat_S, lat_T = p.c_N2 * k**2, p.c_S2 * k**2, p.c_theta2 * k**2
+        coupling = 1j * k * p.c_S2
+    M = np.zeros((w2.shape[0], 3, 3), dtype=complex)
+    M[:, 0, 0] = lat_N + (wS2 - w2)
+    M[:, 0, 2] = R * wS2
+    M[:, 1, 1] = lat_S + (p.omega_N2 - w2)
+    M[:, 1, 2] = -coupling
+    M[:, 2, 0] = R * wS2
+    M[:, 2, 1] = coupling
+    M[:, 2, 2] = I_m * (lat_T + (p.omega_theta2 - w2))
+    return M
+
+
 def matrix_rigid(mono: Monolayer, k: float, omega: float, discrete: bool = True) -> np.ndarray:
     """Matrix of Eq. DRdet_disc (``discrete=True``) or Eq. DRdet_cont_RB.
 
@@ -457,6 +484,21 @@ def phase_check_rigid(mono: Monolayer, k: float, omega: float, discrete: bool = 
 # --------------------------------------------------------------------------------------------
 # A Hermitian form of the elastic problem (consistency check of the printed matrix)
 # --------------------------------------------------------------------------------------------
+def surface_displacement_matrix(mono: Monolayer, k: float, omega: float) -> np.ndarray:
+    """C with (u0, w0) = C (phi_hat, psi_hat): rows [-i k, -k beta], [k alpha, -i k].
+
+    From u = d(phi)/dx - d(psi)/dz and w = d(phi)/dz + d(psi)/dx at z = 0 (module doc).
+
+    Returns
+    -------
+    ndarray, shape (2, 2), complex (1/m)
+    """
+    p = parameters(mono)
+    k = _check_k(k)
+    alpha, beta = _alpha_beta_from_omega(p, k, omega)
+    return np.array([[-1j * k, -k * beta], [k * alpha, -1j * k]])
+
+
 def surface_compliance(mono: Monolayer, k: float, omega: float) -> np.ndarray:
     """Surface compliance G of the half-space: (u0, w0) = G (sigma_zx, sigma_zz).
 
@@ -472,7 +514,7 @@ def surface_compliance(mono: Monolayer, k: float, omega: float) -> np.ndarray:
     k = _check_k(k)
     alpha, beta = _alpha_beta_from_omega(p, k, omega)
     mu_k2 = p.rho * p.c_T**2 * k**2
-    displacement = np.array([[-1j * k, -k * beta], [k * alpha, -1j * k]])   # (u0, w0)
+    displacement = surface_displacement_matrix(mono, k, omega)             # (u0, w0)
     traction = mu_k2 * np.array([[-2j * alpha, -(1 + beta**2)],            # sigma_zx
                                  [1 + beta**2, -2j * beta]])               # sigma_zz
     return displacement @ np.linalg.inv(traction)
@@ -712,7 +754,7 @@ def reference_roots_rigid(mono: Monolayer, k: float, discrete: bool = True, n_sc
         np.linspace(0.0, x_max, n_scan + 1)[1:],
         np.logspace(math.log10(1e-16 * x_max), math.log10(1e-3 * x_max), n_log),
     ]))
-    stack = np.array([real_matrix(x) for x in grid])
+    stack = _rotate(_rigid_stack(p, k, grid, discrete), RIGID_ROW_PHASE, RIGID_COL_PHASE).real
     values = np.linalg.det(stack)
     noise = det_noise(stack)
     _check_reliable(np.abs(values) <= noise, grid >= 1e-6 * x_max,
@@ -837,10 +879,8 @@ def null_vector_elastic(mono: Monolayer, k: float, omega: float, full: bool = Tr
 
 def surface_amplitudes(mono: Monolayer, k: float, omega: float, null_vector: np.ndarray) -> tuple:
     """(u0, w0) from (phi_hat, psi_hat): u0 = -i k phi - k beta psi, w0 = k alpha phi - i k psi."""
-    p = parameters(mono)
-    alpha, beta = _alpha_beta_from_omega(p, _check_k(k), omega)
-    phi, psi = null_vector[0], null_vector[1]
-    return -1j * k * phi - k * beta * psi, k * alpha * phi - 1j * k * psi
+    u0, w0 = surface_displacement_matrix(mono, k, omega) @ np.asarray(null_vector)[:2]
+    return complex(u0), complex(w0)
 
 
 def mode_shape_elastic(mono: Monolayer, k: float, omega: float, full: bool = True,

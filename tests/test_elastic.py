@@ -228,3 +228,20 @@ def test_count_mismatch_raises(interacting, monkeypatch):
     monkeypatch.setattr(elastic, "_roots_of_intervals", lossy)
     with pytest.raises(DispersionError, match="mode count"):
         solve(interacting, [k_crossing(interacting)])
+
+
+@pytest.mark.parametrize("model", ["elastic-full", "elastic-longwave", "vertical",
+                                   "rigid-discrete", "rigid-effective"])
+def test_batch_equals_one_by_one(interacting, model, rng):
+    from models import solve_batch
+
+    k = np.linspace(0.1, 1.4, 6) * k_crossing(interacting)
+    factors = rng.uniform(0.5, 2.0, (4, 4))
+    springs = {name: factors[:, i] * getattr(interacting, name)
+               for i, name in enumerate(["K_N", "K_S", "G_N", "G_S"])}
+    batch = solve_batch(interacting, k, model, springs)
+    for j in range(4):
+        one = solve(interacting.with_stiffness(**{n: v[j] for n, v in springs.items()}), k, model)
+        n = one.omega.shape[1]
+        assert_allclose(batch[j, :, :n], one.omega, rtol=1e-13, equal_nan=True)
+        assert np.all(np.isnan(batch[j, :, n:]))
