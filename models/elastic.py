@@ -48,7 +48,6 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import elementwise
 
 from .errors import DispersionError
 from .halfspace import surface_stiffness
@@ -89,52 +88,76 @@ class _Secular:
     def x_modes(self) -> np.ndarray:
         return self.lam / self.scale2[:, None]
 
-    def parts(self, x, idx):
-        """The smooth part B and the pole terms s_j h_j h_j^T of C at (x, k[idx])."""
-        w2 = x * self.scale2[idx]
-        su, suw, sw = surface_stiffness(x, self.kappa)
-        muA = self.muA[idx]
-        etkle = self.etkle[idx]
-        pB = muA * su + etkle[:, 0, 0] - w2 * self.etme[0, 0]
-        qB = muA * suw + etkle[:, 0, 1] - w2 * self.etme[0, 1]
-        rB = muA * sw + etkle[:, 1, 1] - w2 * self.etme[1, 1]
-        d = self.lam[idx] - w2[:, None]                      # lambda_j - omega^2
-        b = self.b[idx]
-        h = self.a[idx] - w2[:, None, None] * b              # h_j(omega)
-        coupled = self.coupled[idx]
-        # A decoupled mode (h_j = (lambda_j - w^2) b_j) contributes -(lambda_j - w^2) b b^T.
-        free = np.where(coupled, 0.0, -d)
-        pB = pB + np.sum(free * b[..., 0] ** 2, axis=1)
-        qB = qB + np.sum(free * b[..., 0] * b[..., 1], axis=1)
-        rB = rB + np.sum(free * b[..., 1] ** 2, axis=1)
-        with np.errstate(divide="ignore"):
-            s = np.where(coupled, -1.0 / np.where(coupled, d, 1.0), 0.0)
-        return pB, qB, rB, s, h
 
-    def eigenvalues(self, x, idx):
-        """Eigenvalues (mu_-, mu_+) of C, and its entries (p, q, r), at (x, k[idx]).
+class _Rows:
+    """The secular data of a list of rows (wavenumber indices, repeats allowed), laid out
+    mode by mode in contiguous arrays for fast elementwise evaluation of C(x)."""
 
-        The determinant is expanded in the rank-one pole terms so that it stays accurate
-        next to a pole, where one entry direction of C is huge.
+    def __init__(self, sec: _Secular, idx: np.ndarray):
+        self.idx = idx
+        self.kappa = sec.kappa
+        self.m00, self.m01, self.m11 = sec.etme[0, 0], sec.etme[0, 1], sec.etme[1, 1]
+        self.scale2 = sec.scale2[idx]
+        self.muA = sec.muA[idx]
+        etkle = sec.etkle[idx]
+        self.e00, self.e01, self.e11 = etkle[:, 0, 0], etkle[:, 0, 1], etkle[:, 1, 1]
+        self.lam = np.ascontiguousarray(sec.lam[idx].T)                  # (n_p, N)
+        self.a0, self.a1 = (np.ascontiguousarray(sec.a[idx, :, c].T) for c in (0, 1))
+        self.b0, self.b1 = (np.ascontiguousarray(sec.b[idx, :, c].T) for c in (0, 1))
+        self.coupled = np.ascontiguousarray(sec.coupled[idx].T)
+        self.any_free = not self.coupled.all()
+
+    def parts(self, x):
+        """The smooth part B = (pB, qB, rB) of C and its pole terms s_j h_j h_j^T at x.
+
+        Returns pB, qB, rB of shape (N,), s and the two components of h, each (n_p, N).
         """
-        pB, qB, rB, s, h = self.parts(x, idx)
-        h0, h1 = h[..., 0], h[..., 1]
-        det = pB * rB - qB**2 + np.sum(s * (rB[:, None] * h0**2 - 2 * qB[:, None] * h0 * h1
-                                            + pB[:, None] * h1**2), axis=1)
-        n_p = s.shape[1]
+        w2 = x * self.scale2
+        su, suw, sw = surface_stiffness(x, self.kappa)
+        pB = self.muA * su + self.e00 - w2 * self.m00
+        qB = self.muA * suw + self.e01 - w2 * self.m01
+        rB = self.muA * sw + self.e11 - w2 * self.m11
+        d = self.lam - w2                                 # lambda_j - omega^2
+        h0 = self.a0 - w2 * self.b0                       # h_j(omega)
+        h1 = self.a1 - w2 * self.b1
+        if self.any_free:
+            # A decoupled mode (h_j = (lambda_j - w^2) b_j) contributes -(lambda_j - w^2) b b^T.
+            free = np.where(self.coupled, 0.0, -d)
+            pB = pB + (free * self.b0**2).sum(axis=0)
+            qB = qB + (free * self.b0 * self.b1).sum(axis=0)
+            rB = rB + (free * self.b1**2).sum(axis=0)
+            with np.errstate(divide="ignore"):
+                s = np.where(self.coupled, -1.0 / np.where(self.coupled, d, 1.0), 0.0)
+        else:
+            with np.errstate(divide="ignore"):
+                s = -1.0 / d
+        return pB, qB, rB, s, h0, h1
+
+    def eigenvalues(self, x):
+        """Eigenvalues (mu_-, mu_+) of C at x, and its entries (p, q, r).
+
+        The determinant is expanded in the rank-one pole terms,
+        det(B + sum s_j h_j h_j^T) = det B + sum s_j h_j^T adj(B) h_j
+                                     + sum_{i<j} s_i s_j (h_i x h_j)^2,
+        so that it stays accurate next to a pole, where one direction of C is huge.
+        """
+        pB, qB, rB, s, h0, h1 = self.parts(x)
+        det = pB * rB - qB**2 + (s * (rB * h0**2 - 2 * qB * h0 * h1 + pB * h1**2)).sum(axis=0)
+        n_p = s.shape[0]
         for i in range(n_p):
             for j in range(i + 1, n_p):
-                det = det + s[:, i] * s[:, j] * (h0[:, i] * h1[:, j] - h1[:, i] * h0[:, j]) ** 2
-        p = pB + np.sum(s * h0**2, axis=1)
-        q = qB + np.sum(s * h0 * h1, axis=1)
-        r = rB + np.sum(s * h1**2, axis=1)
+                det = det + s[i] * s[j] * (h0[i] * h1[j] - h1[i] * h0[j]) ** 2
+        p = pB + (s * h0**2).sum(axis=0)
+        q = qB + (s * h0 * h1).sum(axis=0)
+        r = rB + (s * h1**2).sum(axis=0)
         half_trace = 0.5 * (p + r)
         spread = np.hypot(0.5 * (p - r), q)
         with np.errstate(divide="ignore", invalid="ignore"):
             upper = half_trace + spread
             lower = half_trace - spread
-            mu_minus = np.where(half_trace >= 0, det / upper, lower)
-            mu_plus = np.where(half_trace >= 0, upper, det / lower)
+            positive = half_trace >= 0
+            mu_minus = np.where(positive, det / upper, lower)
+            mu_plus = np.where(positive, upper, det / lower)
         return mu_minus, mu_plus, (p, q, r)
 
 
@@ -209,11 +232,48 @@ def mode_count(D: np.ndarray) -> np.ndarray:
     return np.sum(np.linalg.eigvalsh(Ds) < 0, axis=-1)
 
 
-def _branch_value(sec: _Secular, x, idx, sign, x_left, x_right, w_left, w_right):
-    """mu_sigma(C) times the positive factors that cancel the poles at the interval ends."""
-    mu_minus, mu_plus, _ = sec.eigenvalues(x, idx)
-    mu = np.where(sign < 0, mu_minus, mu_plus)
-    return mu * np.where(w_right, x_right - x, 1.0) * np.where(w_left, x - x_left, 1.0)
+def _chandrupatla(f, a, b, fa, fb, rtol=4 * _EPS, maxiter=100):
+    """Vectorised Chandrupatla bracketing root finder (inverse quadratic interpolation
+    with bisection safeguards), every element advanced in lock-step.
+
+    scipy.optimize.elementwise.find_root implements the same method; its per-iteration
+    bookkeeping costs more than our whole secular function, so the forward model uses this
+    tight loop instead. Returns the roots and a mask of the elements that converged.
+    """
+    x1, f1, x2, f2 = b.copy(), fb.copy(), a.copy(), fa.copy()
+    x3, f3 = x2.copy(), f2.copy()
+    t = np.full(a.shape, 0.5)
+    root = np.where(np.abs(f1) < np.abs(f2), x1, x2)
+    done = (fa == 0) | (fb == 0)
+    root = np.where(fa == 0, a, np.where(fb == 0, b, root))
+    for _ in range(maxiter):
+        active = ~done
+        if not active.any():
+            break
+        xt = x1 + t * (x2 - x1)
+        ft = np.where(active, f(xt), 1.0)
+        same = np.sign(ft) == np.sign(f1)
+        x3, f3 = np.where(same, x1, x2), np.where(same, f1, f2)
+        x2, f2 = np.where(same, x2, x1), np.where(same, f2, f1)
+        x1, f1 = xt, ft
+        best1 = np.abs(f1) < np.abs(f2)
+        xm = np.where(best1, x1, x2)
+        fm = np.where(best1, f1, f2)
+        width = np.abs(x2 - x1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tlim = 2 * rtol * np.abs(xm) / width
+        finished = active & ((tlim > 0.5) | (fm == 0) | (width == 0))
+        root = np.where(finished, xm, root)
+        done = done | finished
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xi = (x1 - x2) / (x3 - x2)
+            phi = (f1 - f2) / (f3 - f2)
+            iqi = (phi**2 < xi) & ((1 - phi) ** 2 < 1 - xi)
+            t_iqi = (f1 / (f2 - f1) * f3 / (f2 - f3)
+                     + (x3 - x1) / (x2 - x1) * f1 / (f3 - f1) * f2 / (f3 - f2))
+        t = np.where(iqi, t_iqi, 0.5)
+        t = np.clip(np.nan_to_num(t, nan=0.5), np.minimum(tlim, 0.5), 1 - np.minimum(tlim, 0.5))
+    return root, done
 
 
 def _candidates(sec: _Secular):
@@ -230,7 +290,7 @@ def _candidates(sec: _Secular):
     right = np.where(np.isfinite(right), right, 1.0)
     valid = np.isfinite(left) & (right > left)
     kk, _ = np.nonzero(valid)
-    return (kk, left[valid], right[valid], left_pole[valid], right_pole[valid], poles)
+    return kk, left[valid], right[valid], left_pole[valid], right_pole[valid]
 
 
 def _roots_of_intervals(sec: _Secular, kk, left, right, left_pole, right_pole):
@@ -239,42 +299,49 @@ def _roots_of_intervals(sec: _Secular, kk, left, right, left_pole, right_pole):
     Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
     that pole than 4 ulps (NaN otherwise).
     """
+    rows = _Rows(sec, kk)
     x_a = np.where(left_pole, np.maximum(left * (1 + 4 * _EPS), _X_FLOOR), left)
     x_b = np.where(right_pole, right * (1 - 4 * _EPS), right)
-    mm_a, mp_a, _ = sec.eigenvalues(x_a, kk)
-    mm_b, mp_b, _ = sec.eigenvalues(x_b, kk)
+    mm_a, mp_a, _ = rows.eigenvalues(x_a)
+    mm_b, mp_b, _ = rows.eigenvalues(x_b)
     out_k, out_x, out_pole = [], [], []
     jobs = []
+    no_pole = np.zeros_like(left_pole)
     for sign, val_a, val_b, inf_a, inf_b in (
-        (-1, mm_a, mm_b, np.zeros_like(left_pole), right_pole),   # mu_- -> -inf at a right pole
-        (+1, mp_a, mp_b, left_pole, np.zeros_like(right_pole)),   # mu_+ -> +inf at a left pole
+        (-1, mm_a, mm_b, no_pole, right_pole),   # mu_- -> -inf at a right pole
+        (+1, mp_a, mp_b, left_pole, no_pole),    # mu_+ -> +inf at a left pole
     ):
-        start_pos = np.where(inf_a, True, val_a > 0)
-        end_neg = np.where(inf_b, True, val_b < 0)
-        has = start_pos & end_neg
+        has = np.where(inf_a, True, val_a > 0) & np.where(inf_b, True, val_b < 0)
         # A root closer to a pole than the 4-ulp margin: the inner end has already changed sign.
         sliver_b = has & inf_b & (val_b >= 0)
         sliver_a = has & inf_a & (val_a <= 0)
-        solve = has & ~sliver_b & ~sliver_a
         for mask, xs, pole in ((sliver_b, x_b, right), (sliver_a, x_a, left)):
             out_k.append(kk[mask]); out_x.append(xs[mask]); out_pole.append(pole[mask])
-        jobs.append((kk[solve], np.full(solve.sum(), sign), left[solve], right[solve],
-                     inf_a[solve], inf_b[solve], x_a[solve], x_b[solve]))
-    ks, signs, lefts, rights, w_a, w_b, lo, hi = (np.concatenate(parts) for parts in zip(*jobs))
-    if ks.size:
-        res = elementwise.find_root(
-            lambda x, *a: _branch_value(sec, x, *a),
-            (lo, hi), args=(ks, signs, lefts, rights, w_a, w_b),
-            tolerances=dict(xatol=1e-300, xrtol=4 * _EPS, fatol=0.0, frtol=0.0),
-        )
-        if not np.all(res.success):
-            bad = np.flatnonzero(~res.success)[0]
+        sel = np.flatnonzero(has & ~sliver_b & ~sliver_a)
+        jobs.append((sel, np.full(sel.size, sign), val_a[sel], val_b[sel]))
+    sel, signs, fa, fb = (np.concatenate(parts) for parts in zip(*jobs))
+    if sel.size:
+        solve_rows = _Rows(sec, kk[sel])
+        minus = signs < 0
+        # mu_sigma times the positive factors that cancel the poles at the interval ends.
+        at_right = right_pole[sel] & minus
+        at_left = left_pole[sel] & ~minus
+        x_l, x_r = left[sel], right[sel]
+
+        def value(x):
+            mu_m, mu_p, _ = solve_rows.eigenvalues(x)
+            mu = np.where(minus, mu_m, mu_p)
+            return mu * np.where(at_right, x_r - x, 1.0) * np.where(at_left, x - x_l, 1.0)
+
+        lo, hi = x_a[sel], x_b[sel]
+        roots, ok = _chandrupatla(value, lo, hi, value(lo), value(hi))
+        if not ok.all():
+            bad = np.flatnonzero(~ok)[0]
             raise DispersionError(
-                f"root refinement failed at k = {sec.k[ks[bad]]:.6g} rad/m "
-                f"(status {res.status[bad]}) in omega/(c_T k) in "
-                f"[{np.sqrt(lo[bad]):.6g}, {np.sqrt(hi[bad]):.6g}]"
+                f"root refinement did not converge at k = {sec.k[kk[sel][bad]]:.6g} rad/m "
+                f"for omega/(c_T k) in [{np.sqrt(lo[bad]):.6g}, {np.sqrt(hi[bad]):.6g}]"
             )
-        out_k.append(ks); out_x.append(res.x); out_pole.append(np.full(ks.size, np.nan))
+        out_k.append(kk[sel]); out_x.append(roots); out_pole.append(np.full(sel.size, np.nan))
     return np.concatenate(out_k), np.concatenate(out_x), np.concatenate(out_pole)
 
 
@@ -289,12 +356,13 @@ def _surface_mode(sec: _Secular, x, idx, pole):
     below resolution; its null vector is x_s = C_p^-1 h_p with coef_p = -1, which needs no
     delta at all.
     """
-    pB, qB, rB, s, h = sec.parts(x, idx)
+    pB, qB, rB, s, h0, h1 = _Rows(sec, idx).parts(x)
+    s, h0, h1 = s.T, h0.T, h1.T                                  # (n, n_p)
+    h = np.stack([h0, h1], axis=-1)
     on_pole = np.isfinite(pole)
     j_pole = np.argmin(np.abs(sec.x_modes[idx] - np.where(on_pole, pole, -1.0)[:, None]), axis=1)
     drop = on_pole[:, None] & (np.arange(s.shape[1])[None, :] == j_pole[:, None])
     s_rest = np.where(drop, 0.0, s)
-    h0, h1 = h[..., 0], h[..., 1]
     p = pB + np.sum(s_rest * h0**2, axis=1)
     q = qB + np.sum(s_rest * h0 * h1, axis=1)
     r = rB + np.sum(s_rest * h1**2, axis=1)
@@ -346,7 +414,7 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
         Where the roots found and the mode count disagree, or a refinement fails.
     """
     sec = _secular(monolayer, k, block)
-    kk, left, right, left_pole, right_pole, _ = _candidates(sec)
+    kk, left, right, left_pole, right_pole = _candidates(sec)
     rk, rx, rpole = _roots_of_intervals(sec, kk, left, right, left_pole, right_pole)
 
     n_k, n_p = sec.lam.shape
@@ -398,8 +466,7 @@ def _verify_counts(sec: _Secular, x_roots, counts):
     n_k, n_max = x_roots.shape
     # Modes at omega -> 0+ by the pole structure: zero / unstable rigid-base modes plus the
     # negative eigenvalues of C just above zero frequency.
-    floor = np.full(n_k, _X_FLOOR)
-    mm0, mp0, _ = sec.eigenvalues(floor, np.arange(n_k))
+    mm0, mp0, _ = _Rows(sec, np.arange(n_k)).eigenvalues(np.full(n_k, _X_FLOOR))
     n0 = np.sum(sec.lam <= 0, axis=1) + (mm0 < 0) + (mp0 < 0)
     # Test points: half the first root, midway between consecutive roots, and c_T k itself.
     col = np.arange(n_max + 1)[None, :]

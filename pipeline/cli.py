@@ -11,8 +11,11 @@ import json
 import math
 import os
 import sys
+import uuid
+import warnings
 from collections.abc import Sequence
 from importlib import metadata
+from pathlib import Path
 from typing import TextIO
 
 import numpy as np
@@ -20,7 +23,12 @@ import numpy as np
 from models import MODELS, Dispersion, DispersionError, resonances, solve
 
 from .errors import InputError
-from .scene import MODEL_NAMES, load_scene
+from .peaks import Peaks, read_peaks, write_peaks
+from .scene import MODEL_NAMES, Scene, load_scene
+from .synth import (
+    FIGURES_DIR, PEAKS_DIR, SCENES_DIR, scene_files, synthesis_model, synthesize,
+    true_branches,
+)
 
 __all__ = ["main"]
 
@@ -50,7 +58,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = _parser().parse_args(argv)
     try:
-        args.run(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning  # one line, no source line
+            args.run(args)
         sys.stdout.flush()  # a closed pipe shows up here, not at interpreter exit
     except BrokenPipeError:
         # The reader (`monofit branches ... | head`) stopped reading: not an error. Point
@@ -97,7 +107,50 @@ def _parser() -> argparse.ArgumentParser:
                           help="model to solve (default: the scene's [model] name)")
     branches.add_argument("--out", metavar="F.csv", help="output file (default: stdout)")
     branches.set_defaults(run=_run_branches)
+
+    synth = commands.add_parser(
+        "synth",
+        help="synthetic peaks of a scene's [measurement] (CSV, true parameters as comments)",
+    )
+    synth.add_argument("scene", metavar="SCENE.toml")
+    synth.add_argument("--out", required=True, metavar="PEAKS.csv", help="output peaks file")
+    synth.add_argument("--seed", type=_seed, metavar="N",
+                       help="seed of the noise (default: the scene's measurement.seed)")
+    synth.set_defaults(run=_run_synth)
+
+    plot = commands.add_parser(
+        "plot-peaks",
+        help="figure of peaks over a scene's true branches",
+        description="Without PEAKS.csv the figure shows the peaks `monofit synth` would "
+        "generate from the scene.",
+    )
+    plot.add_argument("scene", metavar="SCENE.toml")
+    plot.add_argument("peaks", nargs="?", metavar="PEAKS.csv",
+                      help="peaks file (default: the scene's synthetic peaks)")
+    plot.add_argument("--out", required=True, metavar="FIG.png",
+                      help="output figure (format from the suffix)")
+    plot.set_defaults(run=_run_plot_peaks)
+
+    synth_all = commands.add_parser(
+        "synth-all",
+        help="regenerate the synthetic peaks (and figures) of every benchmark scene",
+        description="For every SCENES/*.toml write PEAKS_DIR/<name>.csv and "
+        "FIGURES_DIR/<name>.png. Paths are relative to the working directory: run it from "
+        "the repository root.",
+    )
+    synth_all.add_argument("--scenes", default=str(SCENES_DIR), metavar="DIR",
+                           help=f"scene directory (default: {SCENES_DIR})")
+    synth_all.add_argument("--peaks-dir", default=str(PEAKS_DIR), metavar="DIR",
+                           help=f"peaks output directory (default: {PEAKS_DIR})")
+    synth_all.add_argument("--figures-dir", default=str(FIGURES_DIR), metavar="DIR",
+                           help=f"figure output directory (default: {FIGURES_DIR})")
+    synth_all.add_argument("--no-figures", action="store_true", help="write no figures")
+    synth_all.set_defaults(run=_run_synth_all)
     return parser
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"{_PROG}: warning: {message}", file=sys.stderr)
 
 
 def _version() -> str:
@@ -198,3 +251,95 @@ def _write_branches(stream: TextIO, dispersion: Dispersion) -> None:
         for branch, (f, amplitudes) in enumerate(zip(frequencies[roots], modes[roots])):
             numbers = ",".join("%.17g" % value for value in (f, *amplitudes))
             stream.write("%.17g,%d,%s\n" % (k, branch, numbers))
+
+
+# --------------------------------------------------------------------------- synthetic peaks
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
+
+
+def _run_synth(args: argparse.Namespace) -> None:
+    scene = load_scene(args.scene)
+    write_peaks(args.out, synthesize(scene, seed=args.seed))
+
+
+def _run_plot_peaks(args: argparse.Namespace) -> None:
+    scene = load_scene(args.scene)
+    peaks = synthesize(scene) if args.peaks is None else read_peaks(args.peaks)
+    _save_figure(_peaks_figure(scene, peaks), Path(args.out))
+
+
+def _run_synth_all(args: argparse.Namespace) -> None:
+    scenes = [load_scene(path) for path in scene_files(args.scenes)]
+    names: dict[str, Path] = {}
+    for scene in scenes:
+        if scene.name in names:
+            raise InputError(
+                f"{scene.path}: name = {scene.name!r} is also the name of {names[scene.name]} "
+                "(each dataset is named after its scene)"
+            )
+        names[scene.name] = scene.path
+    peaks_dir = Path(args.peaks_dir)
+    peaks_dir.mkdir(parents=True, exist_ok=True)
+    figures_dir = Path(args.figures_dir)
+    if not args.no_figures:
+        figures_dir.mkdir(parents=True, exist_ok=True)
+    for scene in scenes:
+        peaks = synthesize(scene)
+        peaks_path = peaks_dir / f"{scene.name}.csv"
+        write_peaks(peaks_path, peaks)
+        written = [str(peaks_path)]
+        if not args.no_figures:
+            figure_path = figures_dir / f"{scene.name}.png"
+            _save_figure(_peaks_figure(scene, peaks), figure_path)
+            written.append(str(figure_path))
+        print(f"{scene.name}: {len(peaks)} peaks -> {', '.join(written)}")
+
+
+def _peaks_figure(scene: Scene, peaks: Peaks):
+    """Peaks over the true branches of `scene` (the synthesis model), resonances marked."""
+    from .plots import plot_peaks
+
+    measurement = scene.measurement
+    k_top = float(peaks.k_rad_per_m.max())
+    if measurement is not None:
+        k_top = max(k_top, float(measurement.k_rad_per_m.max()))
+    dispersion = true_branches(scene, 1.1 * k_top)
+    return plot_peaks(
+        dispersion,
+        peaks,
+        resonances=resonances(scene.monolayer),
+        visibility="vertical" if measurement is None else measurement.visibility,
+        threshold=0.1 if measurement is None else measurement.detection_threshold,
+        title=f"{scene.name}: {len(peaks)} peaks over the {synthesis_model(scene)} branches",
+    )
+
+
+def _save_figure(figure, path: Path) -> None:
+    """Write `figure` atomically; PNG without the (version-dependent) Software tag."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    file_format = path.suffix.lstrip(".").lower() or "png"
+    supported = figure.canvas.get_supported_filetypes()
+    if file_format not in supported:
+        raise InputError(
+            f"{path}: figure format {file_format!r} is not supported "
+            f"(use one of: {', '.join(sorted(supported))})"
+        )
+    metadata = {"Software": None} if file_format == "png" else None
+    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    try:
+        figure.savefig(temporary, format=file_format, dpi=120, metadata=metadata)
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise

@@ -14,7 +14,11 @@ Required: ``name``; ``[sphere]`` ``diameter_m``, ``density_kg_m3``, ``youngs_mod
 ``packing`` and ``interacting``; ``[contact]`` either ``work_of_adhesion_J_m2`` or the
 stiffnesses directly (``K_N_N_per_m`` and ``K_S_N_per_m``, plus ``G_N_N_per_m`` and
 ``G_S_N_per_m`` when ``interacting = true``). ``[model]`` and ``[measurement]`` are
-optional.
+optional. ``[measurement]`` needs ``wavelengths_m`` or ``k_rad_per_m`` and ``sigma_Hz``;
+its other keys (``seed``, ``detection_threshold``, ``visibility``, ``outlier_fraction``,
+``outlier_scale_Hz``, ``drop_fraction``, ``write_branch_labels``, ``model``) tell the
+synthetic-peaks generator (:mod:`pipeline.synth`) how to imitate a measurement; see
+:class:`Measurement`.
 """
 from __future__ import annotations
 
@@ -32,6 +36,7 @@ from models import Material, Monolayer, packing_area
 from models.system import PACKINGS
 
 from .errors import InputError
+from .visibility import VISIBILITY_RULES
 
 __all__ = ["MODEL_NAMES", "Measurement", "Scene", "load_scene"]
 
@@ -56,6 +61,10 @@ _STIFFNESS_KEYS = {
     "G_S_N_per_m": "G_S",
 }
 _ADHESION_KEYS = ("work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2")
+_MEASUREMENT_KEYS = (
+    "wavelengths_m", "k_rad_per_m", "sigma_Hz", "seed", "detection_threshold", "visibility",
+    "outlier_fraction", "outlier_scale_Hz", "drop_fraction", "write_branch_labels", "model",
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,11 +80,40 @@ class Measurement:
         1-sigma uncertainty of every peak frequency (Hz).
     seed : int or None
         Seed of the noise generator; None when the file gives none.
+    wavelengths_m : ndarray, shape (n,), or None
+        The grating periods (m) when the file gives ``wavelengths_m``, None when it gives
+        ``k_rad_per_m``. Read-only.
+    detection_threshold : float
+        A branch is detected at a wavenumber when its visibility weight is at least this,
+        in [0, 1] (default 0.1).
+    visibility : str
+        Visibility rule, one of :data:`pipeline.visibility.VISIBILITY_RULES` (default
+        ``"vertical"``: weight sqrt(w0^2 + Z^2) of the normalised amplitudes).
+    outlier_fraction : float
+        Fraction of the kept peaks replaced by outliers, in [0, 1] (default 0).
+    outlier_scale_Hz : float or None
+        Standard deviation (Hz) of an outlier about its branch; None (not given) means
+        10 ``sigma_Hz``.
+    drop_fraction : float
+        Fraction of the detected peaks dropped at random, in [0, 1) (default 0).
+    write_branch_labels : bool
+        Write the ``branch`` column (default False: branches unknown, as in real data).
+    model : str or None
+        Model the synthetic peaks are computed with, one of :data:`MODEL_NAMES`; None (not
+        given) means the scene's ``[model] name``.
     """
 
     k_rad_per_m: np.ndarray
     sigma_Hz: float
     seed: int | None = None
+    wavelengths_m: np.ndarray | None = None
+    detection_threshold: float = 0.1
+    visibility: str = "vertical"
+    outlier_fraction: float = 0.0
+    outlier_scale_Hz: float | None = None
+    drop_fraction: float = 0.0
+    write_branch_labels: bool = False
+    model: str | None = None
 
 
 @dataclass(frozen=True)
@@ -140,6 +178,8 @@ def load_scene(path: str | Path) -> Scene:
             raise InputError(f"{source}: not valid TOML: {exc}") from exc
         except UnicodeDecodeError as exc:
             raise InputError(f"{source}: not valid TOML: not UTF-8 text ({exc})") from exc
+        except ValueError as exc:  # tomllib lets some through, e.g. a 5000-digit integer
+            raise InputError(f"{source}: not valid TOML: {exc}") from exc
 
     top = _Table(source, "", data)
     top.require_known(
@@ -285,7 +325,7 @@ def _monolayer(
 
 
 def _measurement(table: _Table) -> Measurement:
-    table.require_known(("wavelengths_m", "k_rad_per_m", "sigma_Hz", "seed"))
+    table.require_known(_MEASUREMENT_KEYS)
     given = [key for key in ("wavelengths_m", "k_rad_per_m") if key in table.data]
     if len(given) == 2:
         raise InputError(
@@ -299,12 +339,45 @@ def _measurement(table: _Table) -> Measurement:
             f"(or {table.dotted('k_rad_per_m')})"
         )
     values = table.positive_array(given[0])
-    k = 2.0 * np.pi / values if given[0] == "wavelengths_m" else values
+    wavelengths = None
+    if given[0] == "wavelengths_m":
+        wavelengths = values
+        k = 2.0 * np.pi / values
+        wavelengths.setflags(write=False)
+    else:
+        k = values
     k.setflags(write=False)
+
+    outlier_fraction = table.real(
+        "outlier_fraction", _fraction, "must lie in [0, 1]", required=False
+    )
+    outlier_scale = table.real("outlier_scale_Hz", _positive, "must be positive", required=False)
+    if outlier_scale is not None and not outlier_fraction:
+        raise table.error(
+            "outlier_scale_Hz",
+            outlier_scale,
+            f"has no effect unless {table.dotted('outlier_fraction')} > 0",
+        )
+    threshold = table.real(
+        "detection_threshold", _fraction,
+        "must lie in [0, 1] (visibility weights of normalised amplitudes do)", required=False,
+    )
+    drop_fraction = table.real(
+        "drop_fraction", lambda value: 0.0 <= value < 1.0,
+        "must lie in [0, 1) (1 would drop every peak)", required=False,
+    )
     return Measurement(
         k_rad_per_m=k,
         sigma_Hz=table.real("sigma_Hz", _positive, "must be positive"),
         seed=table.integer("seed", _non_negative, "must be non-negative", required=False),
+        wavelengths_m=wavelengths,
+        detection_threshold=0.1 if threshold is None else threshold,
+        visibility=table.choice("visibility", VISIBILITY_RULES, required=False) or "vertical",
+        outlier_fraction=outlier_fraction or 0.0,
+        outlier_scale_Hz=outlier_scale,
+        drop_fraction=drop_fraction or 0.0,
+        write_branch_labels=bool(table.boolean("write_branch_labels", required=False)),
+        model=table.choice("model", MODEL_NAMES, required=False),
     )
 
 
@@ -317,6 +390,10 @@ def _positive(value: float) -> bool:
 
 def _non_negative(value: float) -> bool:
     return value >= 0
+
+
+def _fraction(value: float) -> bool:
+    return 0.0 <= value <= 1.0
 
 
 def _is_real(value: Any) -> bool:
@@ -410,7 +487,11 @@ class _Table:
     ) -> float:
         if not _is_real(value):
             raise self.error(key, value, "must be a number")
-        if not math.isfinite(value):
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # a TOML integer beyond the float range
+            finite = False
+        if not finite:
             raise self.error(key, value, "must be finite")
         if not check(value):
             raise self.error(key, value, reason)

@@ -29,8 +29,11 @@ imaginary parts. det(D_r) det(D_c) = i * i * (-i) * (-i) = 1, so det M = det(D_r
 real: its phase is 0 or pi (i^0). The same holds for Eq. DRdet_reduced, and for the rigid
 3x3 matrices (Eqs. DRdet_disc, DRdet_cont_RB), which are Hermitian as printed, with
 D_r = diag(1, i, 1), D_c = diag(1, -i, 1) making them real symmetric. The ``secular_*``
-functions return det(D_r M D_c) computed in real arithmetic; ``phase_check_elastic`` and
-``phase_check_rigid`` verify that the discarded imaginary part of every entry is exactly 0.
+functions return det(D_r M D_c) computed in real arithmetic (``real_det``: LU after an exact
+power-of-two balancing of rows and columns, whose entries span some 40 decades);
+``phase_check_elastic`` and ``phase_check_rigid`` verify that the discarded imaginary part of
+every entry is exactly 0. Numerically, angle(det M) came out 0 or pi at every point tried,
+with |Im det M| below the rounding level.
 
 Consistency of the printed matrices
 -----------------------------------
@@ -44,7 +47,10 @@ replaced through rows 2 and 1 (``row4 = bc_zz + mu * row2``, ``row5 = bc_zx + mu
 mu = m / (rho A c_T^2 k^2)); this leaves the determinant unchanged.
 ``hermitian_form_elastic`` builds the same system in the unknowns (Q, Z, theta, u0, w0),
 where it is Hermitian exactly when the surface compliance of the half-space
-(``surface_compliance``) is, as it must be for a lossless substrate below c_T k.
+(``surface_compliance``) is, as it must be for a lossless substrate below c_T k; and
+det M = k^2 (1 - alpha beta) mu^2 det H, a positive factor for 0 < omega <= c_T k. The
+factor 1 - alpha beta is why det M vanishes like omega^2 at omega -> 0 for every monolayer
+(the potentials phi and psi become degenerate), which limits the scan at small omega.
 
 Surface displacements
 ---------------------
@@ -71,7 +77,7 @@ __all__ = [
     "RIGID_ROW_PHASE",
     "RIGID_COL_PHASE",
     "Parameters",
-    "UnreliableScanError",
+    "RootScan",
     "parameters",
     "matrix_elastic",
     "matrix_elastic_beta",
@@ -88,6 +94,7 @@ __all__ = [
     "surface_displacement_matrix",
     "surface_compliance",
     "hermitian_form_elastic",
+    "real_det",
     "det_noise",
     "roots_from_scan",
     "reference_roots_elastic",
@@ -98,6 +105,7 @@ __all__ = [
     "surface_amplitudes",
     "mode_shape_elastic",
     "null_vector_rigid",
+    "mode_shape_rigid",
     "time_baselines",
 ]
 
@@ -180,7 +188,8 @@ def _alpha_beta_from_omega(p: Parameters, k: float, omega: float) -> tuple[float
     ratio2 = (omega / (p.c_T * k)) ** 2
     if not (omega >= 0 and ratio2 <= 1.0 + 16 * EPS):
         raise ValueError(
-            f"`omega` must lie in [0, c_T k] = [0, {p.c_T * k!r}] (real alpha, beta), got {omega!r}"
+            f"`omega` must lie in [0, c_T k] = [0, {p.c_T * k!r}] (real alpha, beta), "
+            f"got {omega!r}"
         )
     beta = math.sqrt(max(1.0 - ratio2, 0.0))
     alpha = math.sqrt(1.0 - (omega / (p.c_L * k)) ** 2)
@@ -272,7 +281,8 @@ def matrix_elastic_beta(mono: Monolayer, k: float, beta: float, full: bool = Tru
     return _elastic_literal(p, k, w2, float(_alpha_from_beta(p, beta)), beta, full)
 
 
-def matrix_elastic_stack(p: Parameters, k: float, w2, alpha, beta, full: bool = True) -> np.ndarray:
+def matrix_elastic_stack(p: Parameters, k: float, w2, alpha, beta,
+                         full: bool = True) -> np.ndarray:
     """The matrices of Eq. DRdet for arrays of (omega^2, alpha, beta) at one k, stacked.
 
     The same entries as ``_elastic_literal``, filled by broadcasting.
@@ -297,7 +307,8 @@ def matrix_elastic_stack(p: Parameters, k: float, w2, alpha, beta, full: bool = 
     wS2, wN2 = p.omega_S2, p.omega_N2
     mu = p.m / (p.rho * p.A * p.c_T**2 * k**2)
     if full:
-        cN2k2, cS2k2, cT2k2, ikcS2 = p.c_N2 * k**2, p.c_S2 * k**2, p.c_theta2 * k**2, 1j * k * p.c_S2
+        cN2k2, cS2k2, cT2k2 = p.c_N2 * k**2, p.c_S2 * k**2, p.c_theta2 * k**2
+        ikcS2 = 1j * k * p.c_S2
     else:
         cN2k2 = cS2k2 = cT2k2 = 0.0
         ikcS2 = 0.0j
@@ -340,19 +351,42 @@ def _rotate(M: np.ndarray, row: np.ndarray, col: np.ndarray) -> np.ndarray:
     return row[:, None] * M * col[None, :]
 
 
+def _balance(R: np.ndarray, sweeps: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """Scale rows and columns of real R (stacked or single) by powers of two to near-unit norms.
+
+    Returns (B, e) with det R = det B * 2**e exactly: a power-of-two scaling changes no digit,
+    and it makes the pivoting of the LU factorisation, and the SVD of ``det_noise``, insensitive
+    to the units of the rows and columns (entries of Eq. DRdet span some 40 decades).
+    """
+    r = np.zeros(R.shape[:-1], dtype=int)
+    c = np.zeros(R.shape[:-2] + R.shape[-1:], dtype=int)
+    for _ in range(sweeps):
+        B = np.ldexp(R, r[..., :, None] + c[..., None, :])
+        r -= np.frexp(np.linalg.norm(B, axis=-1))[1]
+        B = np.ldexp(R, r[..., :, None] + c[..., None, :])
+        c -= np.frexp(np.linalg.norm(B, axis=-2))[1]
+    return np.ldexp(R, r[..., :, None] + c[..., None, :]), -(r.sum(axis=-1) + c.sum(axis=-1))
+
+
+def real_det(R: np.ndarray):
+    """det of real R (stacked or single) by LU after an exact power-of-two balancing."""
+    B, e = _balance(R)
+    return np.ldexp(np.linalg.det(B), e)
+
+
 def secular_elastic(mono: Monolayer, k: float, omega: float, full: bool = True) -> float:
     """Real secular function of Eq. DRdet: det(D_r M D_c), which equals det M (module doc).
 
     Its sign changes in (0, c_T k) are the roots of the dispersion relation.
     """
     M = _rotate(matrix_elastic(mono, k, omega, full), ELASTIC_ROW_PHASE, ELASTIC_COL_PHASE)
-    return float(np.linalg.det(M.real))
+    return float(real_det(M.real))
 
 
 def secular_elastic_beta(mono: Monolayer, k: float, beta: float, full: bool = True) -> float:
     """``secular_elastic`` at omega = c_T k sqrt(1 - beta^2); analytic in beta on [0, 1]."""
     M = _rotate(matrix_elastic_beta(mono, k, beta, full), ELASTIC_ROW_PHASE, ELASTIC_COL_PHASE)
-    return float(np.linalg.det(M.real))
+    return float(real_det(M.real))
 
 
 def phase_check_elastic(mono: Monolayer, k: float, omega: float, full: bool = True) -> dict:
@@ -363,8 +397,9 @@ def phase_check_elastic(mono: Monolayer, k: float, omega: float, full: bool = Tr
     dict
         ``max_abs_imag_entry``: largest |Im| of an entry of D_r M D_c (exactly 0.0 expected);
         ``phase_product``: det(D_r) det(D_c) (exactly 1); ``det``: complex det M;
-        ``secular``: the real function; ``relative_imag``: |Im det M| / Hadamard bound;
-        ``relative_difference``: |det M - secular| / Hadamard bound (rounding only).
+        ``secular``: the real function; ``noise``: its rounding level (``det_noise``);
+        ``imag_over_noise``: |Im det M| / noise and ``difference_over_noise``:
+        |det M - secular| / noise (below 1 when only rounding separates them).
     """
     M = matrix_elastic(mono, k, omega, full)
     return _phase_report(M, ELASTIC_ROW_PHASE, ELASTIC_COL_PHASE)
@@ -373,15 +408,16 @@ def phase_check_elastic(mono: Monolayer, k: float, omega: float, full: bool = Tr
 def _phase_report(M: np.ndarray, row: np.ndarray, col: np.ndarray) -> dict:
     rotated = _rotate(M, row, col)
     det = complex(np.linalg.det(M))
-    secular = float(np.linalg.det(rotated.real))
-    hadamard = float(np.prod(np.linalg.norm(M, axis=1)))
+    secular = float(real_det(rotated.real))
+    noise = float(det_noise(rotated.real))
     return {
         "max_abs_imag_entry": float(np.max(np.abs(rotated.imag))),
         "phase_product": complex(np.prod(row) * np.prod(col)),
         "det": det,
         "secular": secular,
-        "relative_imag": abs(det.imag) / hadamard,
-        "relative_difference": abs(det - secular) / hadamard,
+        "noise": noise,
+        "imag_over_noise": abs(det.imag) / noise,
+        "difference_over_noise": abs(det - secular) / noise,
     }
 
 
@@ -473,7 +509,7 @@ def det_rigid(mono: Monolayer, k: float, omega: float, discrete: bool = True) ->
 def secular_rigid(mono: Monolayer, k: float, omega: float, discrete: bool = True) -> float:
     """Real secular function of the rigid-base determinant: det(D_r M D_c) = det M."""
     M = _rotate(matrix_rigid(mono, k, omega, discrete), RIGID_ROW_PHASE, RIGID_COL_PHASE)
-    return float(np.linalg.det(M.real))
+    return float(real_det(M.real))
 
 
 def phase_check_rigid(mono: Monolayer, k: float, omega: float, discrete: bool = True) -> dict:
@@ -520,7 +556,8 @@ def surface_compliance(mono: Monolayer, k: float, omega: float) -> np.ndarray:
     return displacement @ np.linalg.inv(traction)
 
 
-def hermitian_form_elastic(mono: Monolayer, k: float, omega: float, full: bool = True) -> np.ndarray:
+def hermitian_form_elastic(mono: Monolayer, k: float, omega: float,
+                           full: bool = True) -> np.ndarray:
     """The elastic-substrate problem in the unknowns (Q, Z, theta, u0, w0), per unit mass.
 
     [[M_rb, -E^T K / m], [-K E / m, (A G^-1 + K) / m]], with M_rb the effective-medium
@@ -550,13 +587,14 @@ def hermitian_form_elastic(mono: Monolayer, k: float, omega: float, full: bool =
 # Roots
 # --------------------------------------------------------------------------------------------
 def det_noise(R: np.ndarray) -> np.ndarray:
-    """Rounding-error scale of ``np.linalg.det`` for real matrices, stacked or single.
+    """Rounding-error scale of ``real_det`` for real matrices, stacked or single.
 
-    n eps sum_ij |R_ij| |adj(R)_ji|: the first-order change of det R under a relative
-    perturbation eps of every entry, with the adjugate taken from the SVD so that it is exact
-    also where det R = 0. It is invariant under row and column scaling, and over-estimates the
-    actual error of the 5x5 determinants by a factor 3-300 (compared with 60-digit
-    arithmetic); a value of the secular function smaller than it has no reliable sign.
+    4 n eps sum_ij |R_ij| |adj(R)_ji|: four times the first-order change of det R under a
+    relative perturbation eps of every entry, with the adjugate taken from the SVD (of the
+    balanced matrix, see ``_balance``) so that it is exact also where det R = 0. Compared with
+    80-digit arithmetic for Eq. DRdet (silica, and weightless isolated spheres, k from 1e5 to
+    2.9e6 rad/m, 160 points), the actual error of ``real_det`` stayed below 1/10 of it; a
+    value of the secular function smaller than it has no reliable sign.
 
     Parameters
     ----------
@@ -566,13 +604,15 @@ def det_noise(R: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (...)
     """
-    n = R.shape[-1]
-    U, s, Vh = np.linalg.svd(R)
+    B, e = _balance(R)
+    n = B.shape[-1]
+    U, s, Vh = np.linalg.svd(B)
     others = np.where(np.eye(n, dtype=bool), 1.0, s[..., None, :])
     P = np.prod(others, axis=-1)                    # prod_{j != l} s_j
     sign = np.linalg.det(U) * np.linalg.det(Vh)
     adj = sign[..., None, None] * np.einsum("...ji,...i,...ki->...jk", Vh, P, U)
-    return n * EPS * np.sum(np.abs(R) * np.abs(np.swapaxes(adj, -1, -2)), axis=(-2, -1))
+    first_order = np.sum(np.abs(B) * np.abs(np.swapaxes(adj, -1, -2)), axis=(-2, -1))
+    return np.ldexp(4 * n * EPS * first_order, e)
 
 
 def roots_from_scan(f, grid: np.ndarray, values: np.ndarray, noise: np.ndarray | None = None,
@@ -628,19 +668,49 @@ def roots_from_scan(f, grid: np.ndarray, values: np.ndarray, noise: np.ndarray |
     return sorted(roots), rejected
 
 
-class UnreliableScanError(RuntimeError):
-    """The secular function is below its rounding level on much of a scan."""
+@dataclass(frozen=True)
+class RootScan:
+    """Roots of one scan, with what the scan could not see.
+
+    roots : ndarray, shape (n,)
+        Angular frequencies (rad/s), increasing.
+    rejected : tuple of (float, float)
+        (omega, |f(omega)| / |f| at the bracket ends) of sign changes rejected as poles.
+    unreliable : tuple of (float, float)
+        (omega_low, omega_high) stretches where the secular function is below its rounding
+        level (``det_noise``) at every scan point: an odd number of roots there is found to
+        within the stretch, an even number is not seen.
+    """
+
+    roots: np.ndarray
+    rejected: tuple
+    unreliable: tuple
 
 
-def _check_reliable(unreliable: np.ndarray, where: np.ndarray, what: str,
-                    max_fraction: float = 0.01) -> None:
-    """Raise if more than `max_fraction` of the scan points in `where` have no reliable sign."""
-    fraction = float(np.mean(unreliable[where]))
-    if fraction > max_fraction:
-        raise UnreliableScanError(
-            f"{what}: {fraction:.1%} of the scan points are below the rounding level of the "
-            "determinant; its roots cannot be trusted there"
-        )
+def _unreliable_stretches(omega: np.ndarray, unreliable: np.ndarray) -> tuple:
+    """Maximal runs of unreliable scan points, as (omega at the reliable point before, after)."""
+    stretches = []
+    i, n = 0, omega.size
+    while i < n:
+        if not unreliable[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and unreliable[j + 1]:
+            j += 1
+        stretches.append((float(omega[max(i - 1, 0)]), float(omega[min(j + 1, n - 1)])))
+        i = j + 1
+    return tuple(stretches)
+
+
+def _finish(what: str, omega_grid: np.ndarray, unreliable: np.ndarray, roots: np.ndarray,
+            rejected: list, span: float) -> RootScan:
+    stretches = _unreliable_stretches(omega_grid, unreliable)
+    wide = [s for s in stretches if s[1] - s[0] > 1e-3 * span]
+    if wide:
+        logger.warning("%s: the determinant is below its rounding level for omega in %s rad/s; "
+                       "roots there may be missed", what, wide)
+    return RootScan(roots, tuple(rejected), stretches)
 
 
 def _elastic_scan_angles(n_scan: int, n_log: int, t_min: float) -> np.ndarray:
@@ -657,7 +727,7 @@ def _elastic_scan_angles(n_scan: int, n_log: int, t_min: float) -> np.ndarray:
 
 def reference_roots_elastic(mono: Monolayer, k: float, full: bool = True, n_scan: int = 20000,
                             n_log: int = 2000, t_min: float = 1e-4,
-                            return_rejected: bool = False):
+                            return_scan: bool = False):
     """All roots omega in (0, c_T k) of Eq. DRdet (or DRdet_reduced) at one k.
 
     A dense scan of ``secular_elastic`` uniform in beta (plus log-spaced points for small
@@ -673,8 +743,8 @@ def reference_roots_elastic(mono: Monolayer, k: float, full: bool = True, n_scan
     times its size at omega ~ c_T k (relative error ~1e-8 at omega = 1e-4 c_T k, checked
     against 60-digit arithmetic; the sign is noise below ~1e-7 c_T k). For isolated spheres
     much lighter than the substrate (omega_S >> c_T k) the rolling block of the Q and theta
-    columns cancels as well, by (omega / omega_S)^2; where the whole scan is below the
-    rounding level nothing is returned.
+    columns cancels as well, by (omega / omega_S)^2. Such stretches are logged (a warning if
+    wider than 1e-3 c_T k) and listed in the ``RootScan``.
 
     Parameters
     ----------
@@ -686,8 +756,7 @@ def reference_roots_elastic(mono: Monolayer, k: float, full: bool = True, n_scan
     Returns
     -------
     ndarray, shape (n_roots,)
-        Increasing angular frequencies (rad/s). With `return_rejected`, also the list of
-        rejected (omega, ratio) pairs.
+        Increasing angular frequencies (rad/s); a ``RootScan`` if `return_scan`.
     """
     p = parameters(mono)
     k = _check_k(k)
@@ -700,7 +769,7 @@ def reference_roots_elastic(mono: Monolayer, k: float, full: bool = True, n_scan
         return _rotate(M, ELASTIC_ROW_PHASE, ELASTIC_COL_PHASE).real
 
     def f(theta: float) -> float:
-        return float(np.linalg.det(real_matrix(theta)))
+        return float(real_det(real_matrix(theta)))
 
     def noise_f(theta: float) -> float:
         return float(det_noise(real_matrix(theta)))
@@ -709,29 +778,32 @@ def reference_roots_elastic(mono: Monolayer, k: float, full: bool = True, n_scan
     t, beta = np.sin(theta), np.cos(theta)
     stack = matrix_elastic_stack(p, k, (ctk * t) ** 2, np.sqrt(1.0 - kappa * t * t), beta, full)
     stack = _rotate(stack, ELASTIC_ROW_PHASE, ELASTIC_COL_PHASE).real
-    values = np.linalg.det(stack)
+    values = real_det(stack)
     noise = det_noise(stack)
-    _check_reliable(np.abs(values) <= noise, t >= 1e-3, f"Eq. DRdet at k = {k!r} rad/m")
     roots, rejected = roots_from_scan(f, theta, values, noise, noise_f)
     omega = ctk * np.sin(np.asarray(roots, dtype=float))
-    rejected = [(ctk * math.sin(x), r) for x, r in rejected]
-    return (omega, rejected) if return_rejected else omega
+    scan = _finish(f"Eq. {'DRdet' if full else 'DRdet_reduced'} at k = {k!r} rad/m",
+                   ctk * t, np.abs(values) <= noise, omega,
+                   [(ctk * math.sin(x), r) for x, r in rejected], ctk)
+    return scan if return_scan else omega
 
 
 def reference_roots_rigid(mono: Monolayer, k: float, discrete: bool = True, n_scan: int = 20000,
-                          n_log: int = 2000, return_rejected: bool = False):
+                          n_log: int = 2000, return_scan: bool = False):
     """All roots omega > 0 of Eq. DRdet_disc (or DRdet_cont_RB) at one k, by root finding.
 
-    The determinant is a cubic in x = omega^2 whose roots are all in [0, trace(M^-1 K)]
-    (M = diag(1, 1, I/m), K the matrix at omega = 0, positive semi-definite). The real secular
-    function is scanned in x, uniform on (0, 1.001 trace] plus log-spaced from 1e-16 trace,
-    and each sign change refined by brentq (rtol = 4 eps); no eigen-solver is used.
+    The determinant is a cubic in x = omega^2 whose real roots are bounded by the Gershgorin
+    radius g of D^-1/2 K D^-1/2 (D = diag(1, 1, I/m), K the matrix at omega = 0). The real
+    secular function is scanned in x, uniform on (0, 1.001 g] plus log-spaced from 1e-16 g,
+    and each sign change refined by brentq (rtol = 4 eps); no eigen-solver is used. Roots
+    x < 0 (the effective medium is unstable at large k, where c_theta^2 k^2 < 0 wins) are not
+    returned.
 
     Returns
     -------
     ndarray, shape (n_roots,)
         Increasing angular frequencies (rad/s); a root at omega = 0 (the rolling mode of
-        isolated spheres) is not returned.
+        isolated spheres) is not returned. A ``RootScan`` if `return_scan`.
     """
     p = parameters(mono)
     k = float(k)
@@ -742,27 +814,31 @@ def reference_roots_rigid(mono: Monolayer, k: float, discrete: bool = True, n_sc
         return _rotate(_rigid_literal(p, k, x, discrete), RIGID_ROW_PHASE, RIGID_COL_PHASE).real
 
     def f(x: float) -> float:
-        return float(np.linalg.det(real_matrix(x)))
+        return float(real_det(real_matrix(x)))
 
     def noise_f(x: float) -> float:
         return float(det_noise(real_matrix(x)))
 
-    static = _rigid_literal(p, k, 0.0, discrete).real
-    trace = static[0, 0] + static[1, 1] + static[2, 2] * p.m / p.I
-    x_max = 1.001 * trace
+    # Gershgorin bound on the eigenvalues of D^-1/2 K D^-1/2 (K the static matrix, made real
+    # symmetric by the phase change; D = diag(1, 1, I/m)): every root x = omega^2 is below it.
+    # (The trace is no bound: at large k the effective medium's K has a negative eigenvalue.)
+    static = _rotate(_rigid_literal(p, k, 0.0, discrete), RIGID_ROW_PHASE, RIGID_COL_PHASE).real
+    inv_sqrt_d = np.array([1.0, 1.0, math.sqrt(p.m / p.I)])
+    scaled = inv_sqrt_d[:, None] * static * inv_sqrt_d[None, :]
+    x_max = 1.001 * float(np.max(np.sum(np.abs(scaled), axis=1)))
     grid = np.unique(np.concatenate([
         np.linspace(0.0, x_max, n_scan + 1)[1:],
         np.logspace(math.log10(1e-16 * x_max), math.log10(1e-3 * x_max), n_log),
     ]))
     stack = _rotate(_rigid_stack(p, k, grid, discrete), RIGID_ROW_PHASE, RIGID_COL_PHASE).real
-    values = np.linalg.det(stack)
+    values = real_det(stack)
     noise = det_noise(stack)
-    _check_reliable(np.abs(values) <= noise, grid >= 1e-6 * x_max,
-                    f"the rigid-base determinant at k = {k!r} rad/m")
     roots, rejected = roots_from_scan(f, grid, values, noise, noise_f)
     omega = np.sqrt(np.asarray(roots, dtype=float))
-    rejected = [(math.sqrt(x), r) for x, r in rejected]
-    return (omega, rejected) if return_rejected else omega
+    scan = _finish(f"Eq. {'DRdet_disc' if discrete else 'DRdet_cont_RB'} at k = {k!r} rad/m",
+                   np.sqrt(grid), np.abs(values) <= noise, omega,
+                   [(math.sqrt(x), r) for x, r in rejected], math.sqrt(x_max))
+    return scan if return_scan else omega
 
 
 # --------------------------------------------------------------------------------------------
@@ -913,7 +989,21 @@ def mode_shape_elastic(mono: Monolayer, k: float, omega: float, full: bool = Tru
     return real_form.real.copy() if reported else shape
 
 
-def null_vector_rigid(mono: Monolayer, k: float, omega: float, discrete: bool = True) -> np.ndarray:
-    """Null vector (Q, Z, theta) of the rigid-base matrix at a root, unit 2-norm."""
+def null_vector_rigid(mono: Monolayer, k: float, omega: float,
+                      discrete: bool = True) -> np.ndarray:
+    """Null vector (Q, Z, theta) of the rigid-base matrix at a root, unit 2-norm (theta in rad)."""
     x, _ = _equilibrated_null_vector(matrix_rigid(mono, k, omega, discrete))
     return x
+
+
+def mode_shape_rigid(mono: Monolayer, k: float, omega: float, discrete: bool = True) -> np.ndarray:
+    """Mode shape (Q, Z, R theta) at a root of the rigid-base determinant, unit sum of |.|^2.
+
+    Phase as in ``mode_shape_elastic``: Q and R theta real, Z imaginary, the largest positive.
+    """
+    Q, Z, theta = null_vector_rigid(mono, k, omega, discrete)
+    shape = np.array([Q, Z, mono.radius * theta])
+    shape /= np.linalg.norm(shape)
+    j = int(np.argmax(np.abs(shape)))
+    shape *= abs(shape[j]) / shape[j] * (1j if j == 1 else 1.0)
+    return shape

@@ -12,6 +12,7 @@ from numpy.testing import assert_allclose
 from models import DispersionError, Material, Monolayer, resonances, solve
 from models.elastic import dynamic_stiffness, mode_count
 from models.rayleigh import rayleigh_speed
+from models.resonances import horizontal_rotational_resonances
 from models.spheres import sphere_block
 
 from cases import DIAMETER, SILICA, k_crossing, silica
@@ -24,9 +25,9 @@ def assembled(mono, k, omega, model):
     return dynamic_stiffness(mono, k, omega, block)
 
 
-def check_roots_are_roots(mono, d, rtol=1e-9):
+def check_roots_are_roots(mono, d, rtol=1e-9, mask=None):
     """Each root makes D singular and its mode is the null vector (residual check)."""
-    kk, jj = np.nonzero(np.isfinite(d.omega))
+    kk, jj = np.nonzero(np.isfinite(d.omega) & (True if mask is None else mask))
     D = assembled(mono, d.k[kk], d.omega[kk, jj], d.model)
     amp = d.modes[kk, jj]
     if d.model == "vertical":
@@ -149,13 +150,26 @@ def test_branch_born_on_the_shear_line(isolated, rng):
 
 @pytest.mark.parametrize("model", ["elastic-full", "elastic-longwave"])
 def test_K_S_to_zero_decouples_horizontal_motion(interacting, model):
+    k = np.linspace(0.2, 1.5, 7) * k_crossing(interacting, "f_N_Hz")
     for K_S in [0.0, 1e-8 * interacting.K_N]:
         mono = interacting.with_stiffness(K_S=K_S)
-        k = np.linspace(0.2, 1.5, 7) * k_crossing(interacting, "f_N_Hz")
         d = solve(mono, k, model)
-        # Nearly decoupled roots sit within ulps of a pole; the pure-Q mode's own diagonal
-        # of D is ~0 there, which the diagonal scaling of the residual amplifies.
-        check_roots_are_roots(mono, d, rtol=1e-4)
+        pure_q = np.abs(d.modes[..., 2]) > 1 - 1e-9
+        if model == "elastic-full":
+            # The horizontal mode leaves the substrate alone: it is the rigid-base one.
+            assert np.all(pure_q.sum(axis=1) == 1)
+            rigid = solve(mono, k, "rigid-effective")
+            q_mode = np.abs(rigid.modes[..., 2]) > 1 - 1e-9
+            assert_allclose(d.omega[pure_q], rigid.omega[q_mode], rtol=1e-12)
+            if K_S == 0:       # G_N alone holds Q: omega_Q^2 = G_N (kD)^2 / m
+                assert_allclose(d.omega[pure_q], np.sqrt(mono.G_N / mono.mass) * k * DIAMETER,
+                                rtol=1e-12)
+        elif K_S == 0:         # no G_N term either: Q is a zero mode, not a branch
+            assert not pure_q.any()
+        else:                  # the horizontal-rotational resonance, barely coupled
+            hr, _ = horizontal_rotational_resonances(K_S, 4 * mono.G_S, mono.mass, 0.4 * mono.mass)
+            assert_allclose(d.omega[pure_q], hr, rtol=1e-6)
+        check_roots_are_roots(mono, d, mask=~pure_q)
 
 
 @pytest.mark.parametrize("gamma", [1e-6, 1e-2, 1.0, 100.0])
