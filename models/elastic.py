@@ -49,6 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._kernels import refine_roots
 from .errors import DispersionError
 from .halfspace import surface_stiffness
 from .spheres import SphereBlock
@@ -171,10 +172,12 @@ def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secula
     lam_scale = np.max(np.abs(lam), axis=1, keepdims=True)
     lam = np.where(np.abs(lam) <= _ZERO_MODE * lam_scale, 0.0, lam)
     E = block.follow
-    a = np.einsum("kij,kil,lc->kjc", vecs, block.lattice, E)
-    b = np.einsum("kij,i,ic->kjc", vecs, m, E)
+    vecs_t = np.swapaxes(vecs, 1, 2)
+    KLE = block.lattice @ E
+    a = vecs_t @ KLE
+    b = vecs_t @ (m[:, None] * E)
     KcE = block.springs @ E
-    residue = -np.einsum("kij,kic->kjc", vecs, KcE)
+    residue = -(vecs_t @ KcE)
     bound = (_DECOUPLED * np.linalg.norm(KcE, axis=(1, 2))[:, None]
              * np.linalg.norm(vecs, axis=1))
     coupled = np.linalg.norm(residue, axis=2) > bound
@@ -183,7 +186,7 @@ def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secula
         scale2=(sub.c_T * k) ** 2,
         muA=sub.shear_modulus * k * monolayer.area_per_sphere,
         kappa=(sub.c_T / sub.c_L) ** 2,
-        etkle=np.einsum("ic,kil,ld->kcd", E, block.lattice, E),
+        etkle=E.T @ KLE,
         etme=E.T @ (m[:, None] * E),
         lam=lam, vecs=vecs, a=a, b=b, residue=residue, coupled=coupled,
     )
@@ -232,50 +235,6 @@ def mode_count(D: np.ndarray) -> np.ndarray:
     return np.sum(np.linalg.eigvalsh(Ds) < 0, axis=-1)
 
 
-def _chandrupatla(f, a, b, fa, fb, rtol=4 * _EPS, maxiter=100):
-    """Vectorised Chandrupatla bracketing root finder (inverse quadratic interpolation
-    with bisection safeguards), every element advanced in lock-step.
-
-    scipy.optimize.elementwise.find_root implements the same method; its per-iteration
-    bookkeeping costs more than our whole secular function, so the forward model uses this
-    tight loop instead. Returns the roots and a mask of the elements that converged.
-    """
-    x1, f1, x2, f2 = b.copy(), fb.copy(), a.copy(), fa.copy()
-    x3, f3 = x2.copy(), f2.copy()
-    t = np.full(a.shape, 0.5)
-    root = np.where(np.abs(f1) < np.abs(f2), x1, x2)
-    done = (fa == 0) | (fb == 0)
-    root = np.where(fa == 0, a, np.where(fb == 0, b, root))
-    for _ in range(maxiter):
-        active = ~done
-        if not active.any():
-            break
-        xt = x1 + t * (x2 - x1)
-        ft = np.where(active, f(xt), 1.0)
-        same = np.sign(ft) == np.sign(f1)
-        x3, f3 = np.where(same, x1, x2), np.where(same, f1, f2)
-        x2, f2 = np.where(same, x2, x1), np.where(same, f2, f1)
-        x1, f1 = xt, ft
-        best1 = np.abs(f1) < np.abs(f2)
-        xm = np.where(best1, x1, x2)
-        fm = np.where(best1, f1, f2)
-        width = np.abs(x2 - x1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tlim = 2 * rtol * np.abs(xm) / width
-        finished = active & ((tlim > 0.5) | (fm == 0) | (width == 0))
-        root = np.where(finished, xm, root)
-        done = done | finished
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xi = (x1 - x2) / (x3 - x2)
-            phi = (f1 - f2) / (f3 - f2)
-            iqi = (phi**2 < xi) & ((1 - phi) ** 2 < 1 - xi)
-            t_iqi = (f1 / (f2 - f1) * f3 / (f2 - f3)
-                     + (x3 - x1) / (x2 - x1) * f1 / (f3 - f1) * f2 / (f3 - f2))
-        t = np.where(iqi, t_iqi, 0.5)
-        t = np.clip(np.nan_to_num(t, nan=0.5), np.minimum(tlim, 0.5), 1 - np.minimum(tlim, 0.5))
-    return root, done
-
-
 def _candidates(sec: _Secular):
     """Intervals between consecutive coupled poles below c_T k, as flat arrays."""
     n_k, n_p = sec.lam.shape
@@ -321,20 +280,15 @@ def _roots_of_intervals(sec: _Secular, kk, left, right, left_pole, right_pole):
         jobs.append((sel, np.full(sel.size, sign), val_a[sel], val_b[sel]))
     sel, signs, fa, fb = (np.concatenate(parts) for parts in zip(*jobs))
     if sel.size:
-        solve_rows = _Rows(sec, kk[sel])
         minus = signs < 0
-        # mu_sigma times the positive factors that cancel the poles at the interval ends.
-        at_right = right_pole[sel] & minus
-        at_left = left_pole[sel] & ~minus
-        x_l, x_r = left[sel], right[sel]
-
-        def value(x):
-            mu_m, mu_p, _ = solve_rows.eigenvalues(x)
-            mu = np.where(minus, mu_m, mu_p)
-            return mu * np.where(at_right, x_r - x, 1.0) * np.where(at_left, x - x_l, 1.0)
-
+        at_right = right_pole[sel] & minus      # mu_- times (x_r - x): no pole at the right
+        at_left = left_pole[sel] & ~minus       # mu_+ times (x - x_l): no pole at the left
         lo, hi = x_a[sel], x_b[sel]
-        roots, ok = _chandrupatla(value, lo, hi, value(lo), value(hi))
+        r = _Rows(sec, np.arange(sec.k.size))
+        roots, ok = refine_roots(
+            kk[sel], lo, hi, signs.astype(np.int64), at_right, at_left, left[sel], right[sel],
+            r.scale2, r.muA, r.kappa, r.e00, r.e01, r.e11, r.m00, r.m01, r.m11,
+            r.lam, r.a0, r.a1, r.b0, r.b1, r.coupled, 4 * _EPS, 100)
         if not ok.all():
             bad = np.flatnonzero(~ok)[0]
             raise DispersionError(
@@ -451,40 +405,49 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
 
 
 def _verify_counts(sec: _Secular, x_roots, counts):
-    """Check the roots against an eigenvalue count of the whole dynamic stiffness.
+    """Check the roots against the Wittrick-Williams count N(omega).
 
-    The count uses D in the coordinates (x_s, eta) with x_p = E x_s + V eta, a congruence
+    N is evaluated below the first root and at c_T k from the eigenvalues of the whole
+    dynamic stiffness, in the coordinates (x_s, eta) with x_p = E x_s + V eta, a congruence
     of D (same inertia) in which the contact springs cancel exactly and the sphere block is
     diag(lambda_j - omega^2):
 
-        [[A S + E^T H E, h^T], [h, diag(lambda_j - omega^2)]].
+        [[A S + E^T H E, h^T], [h, diag(lambda_j - omega^2)]],
 
-    Its negative eigenvalues are counted by a symmetric eigensolver, independently of the
-    closed-form 2x2 eigenvalues and pole bookkeeping that found the roots; the exact
-    diagonal keeps zero-frequency modes resolved however light the spheres are.
+    counted by a symmetric eigensolver, independently of the closed-form 2x2 eigenvalues
+    and pole bookkeeping that found the roots (the exact diagonal keeps zero-frequency modes
+    resolved however light the spheres are). So the number of roots at each k is proven.
+    Between consecutive roots N = #{lambda_j < omega^2} + neg C (Haynsworth) must step by
+    one: each root is a genuine, simple crossing, none double-counted.
     """
     n_k, n_max = x_roots.shape
     # Modes at omega -> 0+ by the pole structure: zero / unstable rigid-base modes plus the
     # negative eigenvalues of C just above zero frequency.
     mm0, mp0, _ = _Rows(sec, np.arange(n_k)).eigenvalues(np.full(n_k, _X_FLOOR))
     n0 = np.sum(sec.lam <= 0, axis=1) + (mm0 < 0) + (mp0 < 0)
-    # Test points: half the first root, midway between consecutive roots, and c_T k itself.
-    col = np.arange(n_max + 1)[None, :]
-    filled = np.where(np.isnan(x_roots), 1.0, x_roots)
-    lower = np.concatenate([np.zeros((n_k, 1)), filled], axis=1)
-    upper = np.concatenate([filled, np.ones((n_k, 1))], axis=1)
-    tests = np.where(col == counts[:, None], 1.0, 0.5 * (lower + upper))
-    use = col <= counts[:, None]
-    kk = np.broadcast_to(np.arange(n_k)[:, None], tests.shape)[use]
-    xt = tests[use]
-    found = mode_count(_modal_dynamic_stiffness(sec, xt, kk))
-    expected = (n0[:, None] + col)[use]
+    first = np.where(counts > 0, 0.5 * np.nan_to_num(x_roots[:, 0], nan=1.0), 0.5)
+    both = np.concatenate([first, np.ones(n_k)])
+    kk = np.concatenate([np.arange(n_k), np.arange(n_k)])
+    found = mode_count(_modal_dynamic_stiffness(sec, both, kk))
+    expected = np.concatenate([n0, n0 + counts])
     bad = found != expected
+    if not np.any(bad) and n_max > 1:
+        # Midpoints between consecutive roots: N = n0 + i.
+        col = np.arange(1, n_max)[None, :]
+        inner = col < counts[:, None]
+        mid = 0.5 * (x_roots[:, :-1] + x_roots[:, 1:])[inner]
+        mk = np.broadcast_to(np.arange(n_k)[:, None], inner.shape)[inner]
+        mm, mp, _ = _Rows(sec, mk).eigenvalues(mid)
+        n_mid = np.sum(sec.lam[mk] < (mid * sec.scale2[mk])[:, None], axis=1) + (mm < 0) + (mp < 0)
+        both, kk = np.concatenate([both, mid]), np.concatenate([kk, mk])
+        found = np.concatenate([found, n_mid])
+        expected = np.concatenate([expected, (n0[:, None] + col)[inner]])
+        bad = found != expected
     if np.any(bad):
         i = np.flatnonzero(bad)[0]
         raise DispersionError(
             f"mode count check failed at k = {sec.k[kk[i]]:.9g} rad/m: the Wittrick-Williams "
-            f"count at omega/(c_T k) = {np.sqrt(xt[i]):.9g} is {found[i]} modes but the "
+            f"count at omega/(c_T k) = {np.sqrt(both[i]):.9g} is {found[i]} modes but the "
             f"roots found imply {expected[i]}; a branch would be missing or spurious"
         )
 
