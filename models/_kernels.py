@@ -1,12 +1,16 @@
-"""Compiled inner loop of the elastic solver: bracketed root refinement of the secular
-eigenvalues, one candidate at a time (numba).
+"""Compiled inner loops of the elastic solver (numba): the two eigenvalues of the 2x2
+Schur complement at any (row, x), and bracketed root refinement, one candidate at a time.
 
-Same mathematics as `models.elastic._Rows.eigenvalues` (which stays the vectorised NumPy
-reference used for bracketing, mode shapes and the count check; the tests compare the two):
-the 2x2 Schur complement C(x) = B(x) + sum_j s_j h_j h_j^T, its determinant expanded in the
-rank-one pole terms, the eigenvalue mu_sigma by the stable closed form, and Chandrupatla's
-method (inverse quadratic interpolation with bisection safeguards) on
-mu_sigma(x) (x_r - x) or mu_sigma(x) (x - x_l), which has no pole at the interval's ends.
+Same mathematics as `models.elastic._Rows.eigenvalues`, the vectorised NumPy reference
+(tests compare the two): C(x) = B(x) + sum_j s_j h_j h_j^T, its determinant expanded in the
+rank-one pole terms so that it stays accurate beside a pole, and mu_-, mu_+ by the stable
+closed form. Roots are refined by Chandrupatla's method (inverse quadratic interpolation
+with bisection safeguards) on mu_sigma(x) (x_r - x) or mu_sigma(x) (x - x_l), which has no
+pole at the ends of its interval.
+
+`data` is the tuple (scale2, muA, kappa, e00, e01, e11, m00, m01, m11, lam, a0, a1, b0, b1,
+coupled) of `models.elastic._Rows.kernel_data`: per-row arrays of shape (N,) and per-mode
+arrays of shape (n_p, N).
 """
 from __future__ import annotations
 
@@ -15,23 +19,20 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["refine_roots"]
+__all__ = ["secular_eigenvalues", "refine_roots"]
 
 
 @njit(cache=True)
-def _value(x, i, sign, at_right, at_left, x_l, x_r, scale2, muA, kappa, e00, e01, e11,
-           m00, m01, m11, lam, a0, a1, b0, b1, coupled, s, h0, h1):
+def _mu_pair(x, i, data, s, h0, h1):
+    scale2, muA, kappa, e00, e01, e11, m00, m01, m11, lam, a0, a1, b0, b1, coupled = data
     w2 = x * scale2[i]
     beta = math.sqrt(1.0 - x)
     alpha = math.sqrt(1.0 - kappa * x)
     common = (1.0 + alpha * beta) / (1.0 + kappa - kappa * x)
     ab = alpha + beta
-    suu = alpha * common
-    suw = (kappa + x * (1.0 - kappa) ** 2 / (ab * ab)) * common
-    sww = beta * common
-    pB = muA[i] * suu + e00[i] - w2 * m00
-    qB = muA[i] * suw + e01[i] - w2 * m01
-    rB = muA[i] * sww + e11[i] - w2 * m11
+    pB = muA[i] * alpha * common + e00[i] - w2 * m00
+    qB = muA[i] * (kappa + x * (1.0 - kappa) ** 2 / (ab * ab)) * common + e01[i] - w2 * m01
+    rB = muA[i] * beta * common + e11[i] - w2 * m11
     n_p = lam.shape[0]
     for j in range(n_p):
         d = lam[j, i] - w2
@@ -39,7 +40,7 @@ def _value(x, i, sign, at_right, at_left, x_l, x_r, scale2, muA, kappa, e00, e01
         h1[j] = a1[j, i] - w2 * b1[j, i]
         if coupled[j, i]:
             s[j] = -1.0 / d
-        else:
+        else:                       # a decoupled mode: -(lambda_j - w^2) b_j b_j^T
             s[j] = 0.0
             pB -= d * b0[j, i] * b0[j, i]
             qB -= d * b0[j, i] * b1[j, i]
@@ -58,10 +59,27 @@ def _value(x, i, sign, at_right, at_left, x_l, x_r, scale2, muA, kappa, e00, e01
     spread = math.hypot(0.5 * (p - r), q)
     if half_trace >= 0.0:
         upper = half_trace + spread
-        mu = det / upper if sign < 0 else upper
-    else:
-        lower = half_trace - spread
-        mu = lower if sign < 0 else det / lower
+        return det / upper, upper
+    lower = half_trace - spread
+    return lower, det / lower
+
+
+@njit(cache=True)
+def secular_eigenvalues(rows, x, data):
+    """(mu_-, mu_+) of C at each (rows[c], x[c])."""
+    n_p = data[9].shape[0]
+    s, h0, h1 = np.empty(n_p), np.empty(n_p), np.empty(n_p)
+    mu_minus = np.empty(x.size)
+    mu_plus = np.empty(x.size)
+    for c in range(x.size):
+        mu_minus[c], mu_plus[c] = _mu_pair(x[c], rows[c], data, s, h0, h1)
+    return mu_minus, mu_plus
+
+
+@njit(cache=True)
+def _value(x, i, sign, at_right, at_left, x_l, x_r, data, s, h0, h1):
+    mu_minus, mu_plus = _mu_pair(x, i, data, s, h0, h1)
+    mu = mu_minus if sign < 0 else mu_plus
     if at_right:
         mu *= x_r - x
     if at_left:
@@ -70,36 +88,30 @@ def _value(x, i, sign, at_right, at_left, x_l, x_r, scale2, muA, kappa, e00, e01
 
 
 @njit(cache=True)
-def refine_roots(rows, lo, hi, sign, at_right, at_left, x_l, x_r, scale2, muA, kappa,
-                 e00, e01, e11, m00, m01, m11, lam, a0, a1, b0, b1, coupled, rtol, maxiter):
-    """Roots of mu_sigma in each bracket [lo, hi]; returns (roots, converged)."""
-    n = lo.size
-    n_p = lam.shape[0]
-    s = np.empty(n_p)
-    h0 = np.empty(n_p)
-    h1 = np.empty(n_p)
-    root = np.empty(n)
-    ok = np.zeros(n, dtype=np.bool_)
-    for c in range(n):
-        i = rows[c]
-        sg, ar, al, xl, xr = sign[c], at_right[c], at_left[c], x_l[c], x_r[c]
+def refine_roots(rows, lo, hi, sign, at_right, at_left, x_l, x_r, data, rtol, maxiter):
+    """Root of mu_sigma in each bracket [lo, hi] (opposite signs at the ends).
+
+    Returns (roots, converged).
+    """
+    n_p = data[9].shape[0]
+    s, h0, h1 = np.empty(n_p), np.empty(n_p), np.empty(n_p)
+    root = np.empty(lo.size)
+    ok = np.zeros(lo.size, dtype=np.bool_)
+    for c in range(lo.size):
+        i, sg, ar, al, xl, xr = rows[c], sign[c], at_right[c], at_left[c], x_l[c], x_r[c]
         a, b = lo[c], hi[c]
-        fa = _value(a, i, sg, ar, al, xl, xr, scale2, muA, kappa, e00, e01, e11,
-                    m00, m01, m11, lam, a0, a1, b0, b1, coupled, s, h0, h1)
-        fb = _value(b, i, sg, ar, al, xl, xr, scale2, muA, kappa, e00, e01, e11,
-                    m00, m01, m11, lam, a0, a1, b0, b1, coupled, s, h0, h1)
+        fa = _value(a, i, sg, ar, al, xl, xr, data, s, h0, h1)
+        fb = _value(b, i, sg, ar, al, xl, xr, data, s, h0, h1)
         if fa == 0.0 or fb == 0.0:
             root[c] = a if fa == 0.0 else b
             ok[c] = True
             continue
         x1, f1, x2, f2 = b, fb, a, fa
         x3, f3 = x2, f2
-        t = f1 / (f1 - f2)                       # open with a regula-falsi step
-        t = min(max(t, 0.05), 0.95)
+        t = min(max(f1 / (f1 - f2), 0.05), 0.95)    # open with a regula-falsi step
         for _ in range(maxiter):
             xt = x1 + t * (x2 - x1)
-            ft = _value(xt, i, sg, ar, al, xl, xr, scale2, muA, kappa, e00, e01, e11,
-                        m00, m01, m11, lam, a0, a1, b0, b1, coupled, s, h0, h1)
+            ft = _value(xt, i, sg, ar, al, xl, xr, data, s, h0, h1)
             if (ft > 0) == (f1 > 0):
                 x3, f3 = x1, f1
             else:
@@ -111,12 +123,8 @@ def refine_roots(rows, lo, hi, sign, at_right, at_left, x_l, x_r, scale2, muA, k
             else:
                 xm, fm = x2, f2
             width = abs(x2 - x1)
-            if fm == 0.0 or width == 0.0:
-                root[c] = xm
-                ok[c] = True
-                break
-            tlim = 2.0 * rtol * abs(xm) / width
-            if tlim > 0.5:
+            tlim = 2.0 * rtol * abs(xm) / width if width > 0 else 1.0
+            if fm == 0.0 or tlim > 0.5:
                 root[c] = xm
                 ok[c] = True
                 break

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import refine_roots
+from ._kernels import refine_roots, secular_eigenvalues
 from .errors import DispersionError
 from .halfspace import surface_stiffness
 from .spheres import SphereBlock
@@ -107,6 +107,13 @@ class _Rows:
         self.b0, self.b1 = (np.ascontiguousarray(sec.b[idx, :, c].T) for c in (0, 1))
         self.coupled = np.ascontiguousarray(sec.coupled[idx].T)
         self.any_free = not self.coupled.all()
+
+    @property
+    def kernel_data(self) -> tuple:
+        """The arrays `models._kernels` works on (see its docstring)."""
+        return (self.scale2, self.muA, self.kappa, self.e00, self.e01, self.e11,
+                self.m00, self.m01, self.m11, self.lam, self.a0, self.a1, self.b0, self.b1,
+                self.coupled)
 
     def parts(self, x):
         """The smooth part B = (pB, qB, rB) of C and its pole terms s_j h_j h_j^T at x.
@@ -258,11 +265,11 @@ def _roots_of_intervals(sec: _Secular, kk, left, right, left_pole, right_pole):
     Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
     that pole than 4 ulps (NaN otherwise).
     """
-    rows = _Rows(sec, kk)
+    data = _Rows(sec, np.arange(sec.k.size)).kernel_data
     x_a = np.where(left_pole, np.maximum(left * (1 + 4 * _EPS), _X_FLOOR), left)
     x_b = np.where(right_pole, right * (1 - 4 * _EPS), right)
-    mm_a, mp_a, _ = rows.eigenvalues(x_a)
-    mm_b, mp_b, _ = rows.eigenvalues(x_b)
+    mm_a, mp_a = secular_eigenvalues(kk, x_a, data)
+    mm_b, mp_b = secular_eigenvalues(kk, x_b, data)
     out_k, out_x, out_pole = [], [], []
     jobs = []
     no_pole = np.zeros_like(left_pole)
@@ -283,17 +290,14 @@ def _roots_of_intervals(sec: _Secular, kk, left, right, left_pole, right_pole):
         minus = signs < 0
         at_right = right_pole[sel] & minus      # mu_- times (x_r - x): no pole at the right
         at_left = left_pole[sel] & ~minus       # mu_+ times (x - x_l): no pole at the left
-        lo, hi = x_a[sel], x_b[sel]
-        r = _Rows(sec, np.arange(sec.k.size))
-        roots, ok = refine_roots(
-            kk[sel], lo, hi, signs.astype(np.int64), at_right, at_left, left[sel], right[sel],
-            r.scale2, r.muA, r.kappa, r.e00, r.e01, r.e11, r.m00, r.m01, r.m11,
-            r.lam, r.a0, r.a1, r.b0, r.b1, r.coupled, 4 * _EPS, 100)
+        roots, ok = refine_roots(kk[sel], x_a[sel], x_b[sel], signs.astype(np.int64),
+                                 at_right, at_left, left[sel], right[sel], data, 4 * _EPS, 100)
         if not ok.all():
             bad = np.flatnonzero(~ok)[0]
             raise DispersionError(
                 f"root refinement did not converge at k = {sec.k[kk[sel][bad]]:.6g} rad/m "
-                f"for omega/(c_T k) in [{np.sqrt(lo[bad]):.6g}, {np.sqrt(hi[bad]):.6g}]"
+                f"for omega/(c_T k) in [{np.sqrt(x_a[sel][bad]):.6g}, "
+                f"{np.sqrt(x_b[sel][bad]):.6g}]"
             )
         out_k.append(kk[sel]); out_x.append(roots); out_pole.append(np.full(sel.size, np.nan))
     return np.concatenate(out_k), np.concatenate(out_x), np.concatenate(out_pole)
@@ -423,7 +427,8 @@ def _verify_counts(sec: _Secular, x_roots, counts):
     n_k, n_max = x_roots.shape
     # Modes at omega -> 0+ by the pole structure: zero / unstable rigid-base modes plus the
     # negative eigenvalues of C just above zero frequency.
-    mm0, mp0, _ = _Rows(sec, np.arange(n_k)).eigenvalues(np.full(n_k, _X_FLOOR))
+    data = _Rows(sec, np.arange(n_k)).kernel_data
+    mm0, mp0 = secular_eigenvalues(np.arange(n_k), np.full(n_k, _X_FLOOR), data)
     n0 = np.sum(sec.lam <= 0, axis=1) + (mm0 < 0) + (mp0 < 0)
     first = np.where(counts > 0, 0.5 * np.nan_to_num(x_roots[:, 0], nan=1.0), 0.5)
     both = np.concatenate([first, np.ones(n_k)])
@@ -437,7 +442,7 @@ def _verify_counts(sec: _Secular, x_roots, counts):
         inner = col < counts[:, None]
         mid = 0.5 * (x_roots[:, :-1] + x_roots[:, 1:])[inner]
         mk = np.broadcast_to(np.arange(n_k)[:, None], inner.shape)[inner]
-        mm, mp, _ = _Rows(sec, mk).eigenvalues(mid)
+        mm, mp = secular_eigenvalues(mk, mid, data)
         n_mid = np.sum(sec.lam[mk] < (mid * sec.scale2[mk])[:, None], axis=1) + (mm < 0) + (mp < 0)
         both, kk = np.concatenate([both, mid]), np.concatenate([kk, mk])
         found = np.concatenate([found, n_mid])

@@ -262,21 +262,16 @@ def test_batch_equals_one_by_one(interacting, model, rng):
 
 
 def test_compiled_kernel_matches_numpy_secular(interacting, rng):
-    """The numba inner loop evaluates the same mu_sigma as the vectorised NumPy code."""
-    from models._kernels import _value
+    """The numba inner loop evaluates the same mu_-, mu_+ as the vectorised NumPy code."""
+    from models._kernels import secular_eigenvalues
     from models.elastic import _Rows, _secular
 
-    k = np.linspace(0.05, 1.5, 8) * k_crossing(interacting)
-    sec = _secular(interacting, k, sphere_block(interacting, k, "effective"))
-    rows = _Rows(sec, np.arange(k.size))
-    x = rng.uniform(0, 1, k.size)
-    mu_m, mu_p, _ = rows.eigenvalues(x)
-    n_p = rows.lam.shape[0]
-    work = [np.empty(n_p) for _ in range(3)]
-    for i in range(k.size):
-        for sign, expected in ((-1, mu_m[i]), (1, mu_p[i])):
-            got = _value(x[i], i, sign, False, False, 0.0, 1.0, rows.scale2, rows.muA,
-                         rows.kappa, rows.e00, rows.e01, rows.e11, rows.m00, rows.m01,
-                         rows.m11, rows.lam, rows.a0, rows.a1, rows.b0, rows.b1,
-                         rows.coupled, *work)
-            assert_allclose(got, expected, rtol=1e-12)
+    for model in ("elastic-full", "vertical"):
+        k = np.linspace(0.05, 1.5, 8) * k_crossing(interacting)
+        sec = _secular(interacting, k, sphere_block(interacting, k, LATTICE[model]))
+        rows = _Rows(sec, np.arange(k.size))
+        x = rng.uniform(0, 1, k.size)
+        mu_m, mu_p, _ = rows.eigenvalues(x)
+        got_m, got_p = secular_eigenvalues(np.arange(k.size), x, rows.kernel_data)
+        assert_allclose(got_m, mu_m, rtol=1e-12)
+        assert_allclose(got_p, mu_p, rtol=1e-12)
