@@ -275,3 +275,25 @@ def test_compiled_kernel_matches_numpy_secular(interacting, rng):
         got_m, got_p = secular_eigenvalues(np.arange(k.size), x, rows.kernel_data)
         assert_allclose(got_m, mu_m, rtol=1e-12)
         assert_allclose(got_p, mu_p, rtol=1e-12)
+
+
+def test_secular_sign_change_at_a_pole_is_not_a_root(isolated):
+    """det C flips sign across a rigid-base resonance (a pole), D does not: no root there."""
+    from models.elastic import _Rows, _secular
+
+    k = np.array([1.5 * k_crossing(isolated, "f_N_Hz")])
+    block = sphere_block(isolated, k, "effective")
+    sec = _secular(isolated, k, block)
+    omega_n = math.sqrt(isolated.K_N / isolated.mass)
+    x_n = (omega_n / (SILICA.c_T * k[0])) ** 2
+    assert x_n < 1 and sec.coupled[0].any()
+    rows = _Rows(sec, np.zeros(2, int))
+    x = x_n * np.array([1 - 1e-9, 1 + 1e-9])
+    mu_m, mu_p, _ = rows.eigenvalues(x)
+    assert np.sign(mu_m[0] * mu_p[0]) != np.sign(mu_m[1] * mu_p[1])      # det C flips
+    omega = np.sqrt(x) * SILICA.c_T * k[0]
+    counts = mode_count(dynamic_stiffness(isolated, np.repeat(k, 2), omega,
+                                          sphere_block(isolated, np.repeat(k, 2), "effective")))
+    assert counts[0] == counts[1]                                        # D does not
+    d = solve(isolated, k)
+    assert np.nanmin(np.abs(d.omega[0] / omega_n - 1)) > 1e-6
