@@ -1,6 +1,6 @@
 """Errors raised by the pipeline at its edge with the outside world."""
 
-__all__ = ["InputError"]
+__all__ = ["FitError", "InputError"]
 
 
 class InputError(ValueError):
@@ -9,3 +9,9 @@ class InputError(ValueError):
     The message names the file (or option), the dotted key and the offending value, so that
     the command line can print it as is: one line, no traceback.
     """
+
+
+class FitError(RuntimeError):
+    """The fitting method itself failed: least squares that did not converge, or a
+    likelihood that no parameter set within the bounds makes finite. The command line exits
+    with status 1 and prints the message."""

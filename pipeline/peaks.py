@@ -252,8 +252,10 @@ def read_peaks(path: str | Path) -> Peaks:
     Warns
     -----
     UserWarning
-        Every wavenumber is below 100 rad/m and every frequency below 10 kHz: both look
-        like a unit mistake (rad/um and MHz) that the phase-velocity check cannot see.
+        A peak's phase velocity lies within the limits but outside the 10 to 20000 m/s of
+        physical samples; or every wavenumber is below 100 rad/m and every frequency below
+        10 kHz: both look like a unit mistake (rad/um and MHz) that the phase-velocity
+        check cannot see.
     """
     path = Path(path)
     data = path.read_bytes()
@@ -296,6 +298,7 @@ def _parse(text: str, source: str, path: Path | None = None) -> Peaks:
     length_column = "wavelength_m" if "wavelength_m" in header else "k_rad_per_m"
     columns: dict[str, list] = {name: [] for name in header}
     seen: dict[tuple[float, float], tuple[int, int]] = {}
+    odd_speed = None
     for row, (number, cells) in enumerate(rows, start=1):
         if len(cells) != len(header):
             raise InputError(
@@ -308,7 +311,12 @@ def _parse(text: str, source: str, path: Path | None = None) -> Peaks:
             values[name] = parse(cell.strip(), name, source, row, number)
         length = values[length_column]
         k = 2.0 * math.pi / length if length_column == "wavelength_m" else length
-        _check_speed(source, row, number, length_column, cells, header, k, values["f_Hz"])
+        speed = _check_speed(source, row, number, length_column, cells, header, k,
+                             values["f_Hz"])
+        if odd_speed is None and not (
+            _PLAUSIBLE_SPEED_M_PER_S[0] <= speed <= _PLAUSIBLE_SPEED_M_PER_S[1]
+        ):
+            odd_speed = (row, number, speed)
         key = (k, values["f_Hz"])
         if key in seen:
             first_row, first_line = seen[key]
@@ -328,6 +336,15 @@ def _parse(text: str, source: str, path: Path | None = None) -> Peaks:
     else:
         wavelength, k = None, lengths
     f = np.array(columns["f_Hz"], dtype=float)
+    if odd_speed is not None:
+        row, number, speed = odd_speed
+        warnings.warn(
+            f"{source}: row {row} (line {number}): implied phase velocity {speed:.3g} m/s "
+            f"is outside the {_PLAUSIBLE_SPEED_M_PER_S[0]:g} to "
+            f"{_PLAUSIBLE_SPEED_M_PER_S[1]:g} m/s of physical samples: check the units",
+            UserWarning,
+            stacklevel=3,
+        )
     if k.max() < 100.0 and f.max() < 1e4:
         warnings.warn(
             f"{source}: every wavenumber is below 100 rad/m and every f_Hz below 1e4: "
@@ -476,11 +493,12 @@ def _check_speed(
     k: float,
     f: float,
 ) -> None:
-    """Phase velocity 2 pi f / k within SPEED_LIMITS_M_PER_S, or a unit-mistake error."""
+    """The phase velocity 2 pi f / k (m/s) if within SPEED_LIMITS_M_PER_S, else a
+    unit-mistake error."""
     speed = 2.0 * math.pi * f / k
     low, high = SPEED_LIMITS_M_PER_S
     if low <= speed <= high:
-        return
+        return speed
     # Too fast: the length number is too large (wavelength) or too small (k).
     # Too slow: the frequency number is too small.
     column = length_column if speed > high else "f_Hz"

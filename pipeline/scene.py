@@ -18,7 +18,9 @@ optional. ``[measurement]`` needs ``wavelengths_m`` or ``k_rad_per_m`` and ``sig
 its other keys (``seed``, ``detection_threshold``, ``visibility``, ``outlier_fraction``,
 ``outlier_scale_Hz``, ``drop_fraction``, ``write_branch_labels``, ``model``) tell the
 synthetic-peaks generator (:mod:`pipeline.synth`) how to imitate a measurement; see
-:class:`Measurement`.
+:class:`Measurement`. ``[fit]`` is optional too: how ``monofit fit`` fits the scene
+(parameterisation, jitter, sampler settings, and one ``[fit.NAME]`` table per parameter to
+fix it or give its bounds and prior); see :class:`pipeline.params.FitConfig`.
 """
 from __future__ import annotations
 
@@ -36,6 +38,17 @@ from models import Material, Monolayer, packing_area
 from models.system import PACKINGS
 
 from .errors import InputError
+from .params import (
+    ADHESION_PARAMETERS,
+    NUISANCE_PARAMETERS,
+    PARAMETER_TABLE,
+    PARAMETERISATIONS,
+    PRIOR_KINDS,
+    STIFFNESS_PARAMETERS,
+    FitConfig,
+    ParameterConfig,
+    PriorConfig,
+)
 from .visibility import VISIBILITY_RULES
 
 __all__ = ["MODEL_NAMES", "Measurement", "Scene", "load_scene"]
@@ -65,6 +78,8 @@ _MEASUREMENT_KEYS = (
     "wavelengths_m", "k_rad_per_m", "sigma_Hz", "seed", "detection_threshold", "visibility",
     "outlier_fraction", "outlier_scale_Hz", "drop_fraction", "write_branch_labels", "model",
 )
+_FIT_KEYS = ("parameterisation", "jitter", "n_walkers", "max_steps", "seed", "n_starts")
+_FIT_PARAMETER_KEYS = ("fixed", "value", "min", "max", "prior")
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,6 +152,8 @@ class Scene:
         ``sphere_work_of_adhesion_J_m2`` (J/m^2, None when not given; the sphere-sphere
         value defaults to the sphere-substrate one for interacting spheres) and each
         stiffness override the file gives (``K_N_N_per_m`` ..., N/m). Read-only.
+    fit : pipeline.params.FitConfig or None
+        The ``[fit]`` table; None when the file has none (every default applies).
     """
 
     name: str
@@ -147,6 +164,7 @@ class Scene:
     contact: Mapping[str, float | None] = field(
         default_factory=lambda: MappingProxyType({})
     )
+    fit: FitConfig | None = None
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -183,7 +201,7 @@ def load_scene(path: str | Path) -> Scene:
 
     top = _Table(source, "", data)
     top.require_known(
-        ("name", "sphere", "substrate", "monolayer", "contact", "model", "measurement")
+        ("name", "sphere", "substrate", "monolayer", "contact", "model", "measurement", "fit")
     )
     name = top.string("name")
 
@@ -220,6 +238,9 @@ def load_scene(path: str | Path) -> Scene:
     measurement_table = top.table("measurement", required=False)
     measurement = None if measurement_table is None else _measurement(measurement_table)
 
+    fit_table = top.table("fit", required=False)
+    fit = None if fit_table is None else _fit(fit_table, interacting)
+
     return Scene(
         name=name,
         path=path,
@@ -227,6 +248,7 @@ def load_scene(path: str | Path) -> Scene:
         model=model,
         measurement=measurement,
         contact=MappingProxyType(contact),
+        fit=fit,
     )
 
 
@@ -379,6 +401,105 @@ def _measurement(table: _Table) -> Measurement:
         write_branch_labels=bool(table.boolean("write_branch_labels", required=False)),
         model=table.choice("model", MODEL_NAMES, required=False),
     )
+
+
+def _fit(table: _Table, interacting: bool) -> FitConfig:
+    """The validated ``[fit]`` table (see :class:`pipeline.params.FitConfig`)."""
+    parameterisation = (
+        table.choice("parameterisation", PARAMETERISATIONS, required=False) or "stiffness"
+    )
+    if parameterisation == "stiffness":
+        contact = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
+    else:
+        contact = ADHESION_PARAMETERS if interacting else ADHESION_PARAMETERS[:1]
+    names = (*contact, *NUISANCE_PARAMETERS)
+    for key, value in table.data.items():
+        if key in _FIT_KEYS or key in names:
+            continue
+        if key in PARAMETER_TABLE:
+            reason = (
+                f"not a parameter of fit.parameterisation = {parameterisation!r}"
+                + ("" if interacting else " for isolated spheres (monolayer.interacting = false)")
+                + f" (parameters: {', '.join(names)})"
+            )
+        else:
+            reason = (f"unknown key (allowed here: {', '.join(_FIT_KEYS)}, or a table "
+                      f"[fit.NAME] for NAME one of {', '.join(names)})")
+        raise table.error(key, value, reason)
+
+    jitter = table.data.get("jitter", "auto")
+    if not (isinstance(jitter, bool) or jitter == "auto"):
+        raise table.error("jitter", jitter, 'must be true, false or "auto"')
+    n_walkers = table.integer("n_walkers", lambda n: n >= 4 and n % 2 == 0,
+                              "must be an even integer >= 4", required=False)
+    max_steps = table.integer("max_steps", lambda n: n >= 1, "must be positive", required=False)
+    n_starts = table.integer("n_starts", lambda n: n >= 1, "must be positive", required=False)
+    seed = table.integer("seed", _non_negative, "must be non-negative", required=False)
+    parameters = {}
+    for name in names:
+        sub = table.table(name, required=False)
+        if sub is not None:
+            parameters[name] = _fit_parameter(sub, name)
+    defaults = FitConfig()
+    return FitConfig(
+        parameterisation=parameterisation,
+        jitter=None if jitter == "auto" else jitter,
+        n_walkers=defaults.n_walkers if n_walkers is None else n_walkers,
+        max_steps=defaults.max_steps if max_steps is None else max_steps,
+        seed=seed,
+        n_starts=defaults.n_starts if n_starts is None else n_starts,
+        parameters=MappingProxyType(parameters),
+    )
+
+
+def _fit_parameter(table: _Table, name: str) -> ParameterConfig:
+    """One ``[fit.NAME]`` table; numbers are in the parameter's unit."""
+    table.require_known(_FIT_PARAMETER_KEYS)
+    positive = PARAMETER_TABLE[name].positive
+    check, reason = ((_positive, "must be positive") if positive else
+                     (lambda v: 0.0 <= v < 1.0, "must lie in [0, 1)"))
+    fixed = table.boolean("fixed", required=False)
+    value = table.real("value", check, reason, required=False)
+    low = table.real("min", check if positive else _non_negative, reason, required=False)
+    high = table.real("max", check, reason, required=False)
+    prior = _prior_config(table) if "prior" in table.data else None
+    if fixed:
+        for key in ("min", "max", "prior"):
+            if key in table.data:
+                raise table.error(key, table.data[key], "has no effect when fixed = true")
+    if low is not None and high is not None and not low < high:
+        raise table.error("max", high, f"must be above {table.dotted('min')} = {low!r}")
+    if value is not None and not fixed:
+        if (low is not None and value < low) or (high is not None and value > high):
+            raise table.error("value", value, f"start value outside [min, max] = [{low!r}, {high!r}]")
+    return ParameterConfig(name=name, fixed=fixed, value=value, min=low, max=high, prior=prior)
+
+
+def _prior_config(table: _Table) -> PriorConfig:
+    """``prior = "uniform" | "log-uniform"`` or ``{distribution = "normal", mean, sd}`` or
+    ``{distribution = "log-normal", median, sd_ln}``."""
+    value = table.data["prior"]
+    if isinstance(value, str):
+        if value not in ("uniform", "log-uniform"):
+            raise table.error(
+                "prior", value,
+                'must be "uniform", "log-uniform", or an inline table '
+                '{distribution = "normal", mean = ..., sd = ...} or '
+                '{distribution = "log-normal", median = ..., sd_ln = ...}',
+            )
+        if value == "log-uniform" and not PARAMETER_TABLE[table.prefix.split(".")[-1]].positive:
+            if "min" not in table.data:
+                raise table.error("prior", value, "needs a positive min (log-uniform from 0 is improper)")
+        return PriorConfig(value)
+    sub = table.table("prior")
+    kind = sub.choice("distribution", tuple(k for k in PRIOR_KINDS if "normal" in k))
+    if kind == "normal":
+        sub.require_known(("distribution", "mean", "sd"))
+        return PriorConfig(kind, sub.real("mean", math.isfinite, "must be finite"),
+                           sub.real("sd", _positive, "must be positive"))
+    sub.require_known(("distribution", "median", "sd_ln"))
+    return PriorConfig(kind, sub.real("median", _positive, "must be positive"),
+                       sub.real("sd_ln", _positive, "must be positive"))
 
 
 # --------------------------------------------------------------------------- validation

@@ -28,15 +28,13 @@ seed and the true stiffnesses ``K_N_N_per_m``, ``K_S_N_per_m``, ``G_N_N_per_m``,
 (J/m^2) when the scene gives them, so a fit can report truth beside its estimate.
 
 The only randomness is a :class:`numpy.random.Generator` (``default_rng(seed)``); the same
-scene and seed give the same peaks, bit for bit. ``python -m pipeline.synth`` (the same as
-``monofit synth-all``) regenerates every benchmark dataset.
+scene and seed give the same peaks, bit for bit. ``monofit synth-all`` (or
+``python -m pipeline synth-all``) regenerates every benchmark dataset.
 """
 from __future__ import annotations
 
 import logging
 import math
-import sys
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -319,14 +317,3 @@ def scene_files(directory: str | Path = SCENES_DIR) -> list[Path]:
     if not files:
         raise InputError(f"{directory}: no scene files (*.toml)")
     return files
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m pipeline.synth``: the same as ``monofit synth-all``."""
-    from .cli import main as cli_main
-
-    return cli_main(["synth-all", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    sys.exit(main())

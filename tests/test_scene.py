@@ -6,9 +6,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from models import Material, Monolayer
+from models import Material, Monolayer, resonances
+from models.contact import effective_modulus, effective_shear_modulus
 from pipeline import InputError, Scene, load_scene
 from pipeline.scene import MODEL_NAMES
 
@@ -390,3 +393,220 @@ def test_missing_file_is_an_os_error(tmp_path):
 
 def test_input_error_is_a_value_error():
     assert issubclass(InputError, ValueError)
+
+
+# --------------------------------------------------------------------------- [measurement] keys
+# of the synthetic-peaks generator (issue 3)
+
+
+def test_measurement_defaults(tmp_path):
+    measurement = load_scene(write_scene(tmp_path, BASE)).measurement
+    assert measurement.detection_threshold == 0.1
+    assert measurement.visibility == "vertical"
+    assert measurement.outlier_fraction == 0.0
+    assert measurement.outlier_scale_Hz is None
+    assert measurement.drop_fraction == 0.0
+    assert measurement.write_branch_labels is False
+    assert measurement.model is None
+    assert_allclose(measurement.wavelengths_m, [4e-6, 5e-6, 6e-6], rtol=0)
+    assert not measurement.wavelengths_m.flags.writeable
+
+
+def test_measurement_generator_keys(tmp_path):
+    scene = load_scene(write_scene(tmp_path, edited(
+        ("measurement.detection_threshold", 0.25), ("measurement.visibility", "substrate"),
+        ("measurement.outlier_fraction", 0.1), ("measurement.outlier_scale_Hz", 3e7),
+        ("measurement.drop_fraction", 0.2), ("measurement.write_branch_labels", True),
+        ("measurement.model", "vertical"), ("measurement.wavelengths_m", DELETE),
+        ("measurement.k_rad_per_m", [1e6]))))
+    measurement = scene.measurement
+    assert (measurement.detection_threshold, measurement.visibility) == (0.25, "substrate")
+    assert (measurement.outlier_fraction, measurement.outlier_scale_Hz) == (0.1, 3e7)
+    assert (measurement.drop_fraction, measurement.write_branch_labels) == (0.2, True)
+    assert measurement.model == "vertical"
+    assert measurement.wavelengths_m is None
+
+
+@pytest.mark.parametrize("edge", [
+    ("measurement.detection_threshold", 0), ("measurement.detection_threshold", 1),
+    ("measurement.outlier_fraction", 1.0), ("measurement.drop_fraction", 0.0),
+    ("measurement.visibility", "all"), ("measurement.model", "auto"),
+])
+def test_measurement_edge_values_are_accepted(tmp_path, edge):
+    load_scene(write_scene(tmp_path, edited(edge)))
+
+
+BAD_MEASUREMENT = [
+    ("measurement.detection_threshold", -0.1),
+    ("measurement.detection_threshold", 1.5),
+    ("measurement.detection_threshold", math.nan),
+    ("measurement.detection_threshold", "0.1"),
+    ("measurement.visibility", "horizontal"),
+    ("measurement.visibility", 1),
+    ("measurement.outlier_fraction", -0.1),
+    ("measurement.outlier_fraction", 1.1),
+    ("measurement.outlier_fraction", True),
+    ("measurement.drop_fraction", 1.0),
+    ("measurement.drop_fraction", -0.5),
+    ("measurement.drop_fraction", math.inf),
+    ("measurement.write_branch_labels", "yes"),
+    ("measurement.write_branch_labels", 1),
+    ("measurement.model", "elastic"),
+    ("measurement.model", 3),
+    ("measurement.noise_Hz", 1e6),
+]
+
+
+@pytest.mark.parametrize(("key", "value"), BAD_MEASUREMENT,
+                         ids=[f"{k}={v!r}" for k, v in BAD_MEASUREMENT])
+def test_bad_measurement_value_names_file_key_and_value(tmp_path, key, value):
+    path = write_scene(tmp_path, edited((key, value)), filename="bad-scene.toml")
+    with pytest.raises(InputError) as info:
+        load_scene(path)
+    message = str(info.value)
+    assert "bad-scene.toml" in message and key in message and repr(value) in message
+    assert "\n" not in message
+
+
+@pytest.mark.parametrize("scale", [0.0, -1e6, math.nan])
+def test_bad_outlier_scale(tmp_path, scale):
+    path = write_scene(tmp_path, edited(("measurement.outlier_fraction", 0.1),
+                                        ("measurement.outlier_scale_Hz", scale)))
+    with pytest.raises(InputError, match=rf"measurement\.outlier_scale_Hz = {scale!r}"):
+        load_scene(path)
+
+
+def test_outlier_scale_without_outliers_is_an_error(tmp_path):
+    path = write_scene(tmp_path, edited(("measurement.outlier_scale_Hz", 1e7)))
+    with pytest.raises(InputError, match=r"measurement\.outlier_scale_Hz = 10000000\.0: has no "
+                                         r"effect unless measurement\.outlier_fraction > 0"):
+        load_scene(path)
+
+
+def test_integer_beyond_float_range_is_an_input_error(tmp_path):
+    path = tmp_path / "big.toml"
+    path.write_text(toml_text(BASE).replace("diameter_m = 1.08e-06", "diameter_m = 1" + "0" * 400),
+                    encoding="utf-8")
+    with pytest.raises(InputError, match=r"sphere\.diameter_m = 10+: must be finite"):
+        load_scene(path)
+    path.write_text(toml_text(BASE).replace("diameter_m = 1.08e-06", "diameter_m = 1" + "0" * 5000),
+                    encoding="utf-8")
+    with pytest.raises(InputError, match="big.toml: not valid TOML"):
+        load_scene(path)
+
+
+# --------------------------------------------------------------------------- benchmark scenes
+
+BENCHMARKS = sorted(SCENES.glob("*.toml"))
+EXPECTED_BENCHMARKS = {
+    "silica-isolated", "silica-interacting", "silica-hexagonal", "silica-vertical",
+    "polystyrene-on-aluminium", "weak-coupling", "sparse-noisy", "steel-beads-mm",
+}
+
+
+def test_every_benchmark_scene_is_there():
+    assert {path.stem for path in BENCHMARKS} == EXPECTED_BENCHMARKS
+
+
+@pytest.mark.parametrize("path", BENCHMARKS, ids=[p.stem for p in BENCHMARKS])
+def test_benchmark_scene_loads_and_describes_itself(path):
+    scene = load_scene(path)
+    assert scene.name == path.stem
+    first = path.read_text(encoding="utf-8").splitlines()[0]
+    assert first.startswith("# description: ") and len(first) > 40
+    assert 8 <= len(scene.measurement.k_rad_per_m) <= 20  # grating periods
+    assert scene.measurement.seed is not None
+
+
+def test_vertical_scene_samples_only_the_vertical_crossing():
+    scene = load_scene(SCENES / "silica-vertical.toml")
+    r = resonances(scene.monolayer)
+    k_n = 2 * math.pi * r["f_N_Hz"] / r["c_R_m_per_s"]
+    k_rh = 2 * math.pi * r["f_RH_Hz"] / r["c_R_m_per_s"]
+    k = scene.measurement.k_rad_per_m
+    assert k.max() < 0.5 * (k_n + k_rh)
+    assert k.min() < k_n < k.max()  # both sides of the omega_N crossing
+
+
+def test_weak_coupling_scene_is_sparse():
+    scene = load_scene(SCENES / "weak-coupling.toml")
+    assert_allclose(scene.monolayer.area_per_sphere, 1000 * scene.monolayer.diameter**2,
+                    rtol=1e-12)
+    assert scene.monolayer.is_isolated
+
+
+def test_polymer_on_metal_scene_has_unlike_materials():
+    scene = load_scene(SCENES / "polystyrene-on-aluminium.toml")
+    assert scene.monolayer.sphere != scene.monolayer.substrate
+    assert scene.contact["sphere_work_of_adhesion_J_m2"] != scene.contact["work_of_adhesion_J_m2"]
+    assert not scene.monolayer.is_isolated
+
+
+def test_steel_beads_stiffness_is_hertz_under_gravity():
+    """K_N = 2 E* a, K_S = 8 G* a with a = (3 R m g / (4 E*))^(1/3), the Hertz contact under
+    the bead's weight, from the scene's own materials."""
+    scene = load_scene(SCENES / "steel-beads-mm.toml")
+    mono = scene.monolayer
+    e_star = effective_modulus(mono.sphere, mono.substrate)
+    g_star = effective_shear_modulus(mono.sphere, mono.substrate)
+    a = (3 * mono.radius * mono.mass * 9.80665 / (4 * e_star)) ** (1 / 3)
+    assert_allclose(mono.K_N, 2 * e_star * a, rtol=1e-14)
+    assert_allclose(mono.K_S, 8 * g_star * a, rtol=1e-14)
+    assert scene.contact["work_of_adhesion_J_m2"] is None
+    assert 5e3 < resonances(mono)["f_N_Hz"] < 1e5  # kHz
+
+
+# --------------------------------------------------------------------------- fuzzing
+
+_FUZZ = settings(max_examples=200, deadline=None,
+                 suppress_health_check=[HealthCheck.function_scoped_fixture])
+_PATHS = [f"{table}.{key}" for table, content in BASE.items() if isinstance(content, dict)
+          for key in content] + ["name", "sphere", "measurement", "extra.key",
+                                 "contact.K_N_N_per_m", "contact.G_S_N_per_m",
+                                 "monolayer.area_per_sphere_m2", "measurement.k_rad_per_m",
+                                 "measurement.outlier_scale_Hz", "measurement.drop_fraction"]
+_VALUES = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-(10**30), 10**30),
+    st.booleans(),
+    st.text(max_size=8),
+    st.sampled_from(["square", "hexagonal", "auto", "vertical", "all", 0.0, 0.5, 1.0, -1.0]),
+    st.lists(st.floats(-1e-3, 1e-3) | st.integers(-3, 3), max_size=3),
+)
+
+
+@_FUZZ
+@given(edits=st.lists(st.tuples(st.sampled_from(_PATHS), _VALUES | st.just(DELETE)),
+                      max_size=4))
+def test_fuzz_scene_edits_load_or_raise_input_error(tmp_path, edits):
+    scene = copy.deepcopy(BASE)
+    for dotted, value in edits:
+        parts = dotted.split(".")
+        target = scene
+        for table in parts[:-1]:
+            if not isinstance(target.get(table, {}), dict):
+                break
+            target = target.setdefault(table, {})
+        else:
+            if value is DELETE:
+                target.pop(parts[-1], None)
+            else:
+                target[parts[-1]] = value
+    path = tmp_path / "fuzz.toml"
+    path.write_text(toml_text(scene), encoding="utf-8")
+    try:
+        load_scene(path)
+    except InputError:
+        pass
+
+
+@_FUZZ
+@given(text=st.text(max_size=300) | st.builds(
+    lambda head, tail: head + tail, st.just(toml_text(BASE)), st.text(max_size=40)))
+def test_fuzz_scene_text_loads_or_raises_input_error(tmp_path, text):
+    path = tmp_path / "fuzz.toml"
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    try:
+        load_scene(path)
+    except InputError:
+        pass

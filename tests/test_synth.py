@@ -1,0 +1,323 @@
+"""The synthetic-peaks generator: visibility, noise, outliers, drops, determinism, datasets."""
+import math
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+from models import solve
+from pipeline import InputError, load_scene, read_peaks, synthesize
+from pipeline.cli import main
+from pipeline.peaks import UNKNOWN_BRANCH, format_peaks
+from pipeline.synth import (
+    synthesis_model, synthesize_detail, true_branches, true_parameters,
+)
+from pipeline.visibility import VISIBILITY_RULES, visibility_weight
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ROOT / "data_synthetic" / "scenes"
+PEAKS = ROOT / "data_synthetic" / "peaks"
+FIGURES = ROOT / "reports" / "peaks"
+SCENE_FILES = sorted(SCENES.glob("*.toml"))
+INTERACTING = SCENES / "silica-interacting.toml"
+
+
+def measured(scene, **changes):
+    """`scene` with some [measurement] fields replaced."""
+    return replace(scene, measurement=replace(scene.measurement, **changes))
+
+
+@pytest.fixture(scope="module")
+def interacting():
+    return load_scene(INTERACTING)
+
+
+# --------------------------------------------------------------------------- visibility
+
+
+def test_visibility_weight_rules():
+    modes = np.array([[[0.1, 0.2, 0.3, 0.4, math.sqrt(1 - 0.3)], [np.nan] * 5]])
+    assert_allclose(visibility_weight(modes, "vertical")[0, 0], math.hypot(0.2, 0.4), rtol=1e-15)
+    assert_allclose(visibility_weight(modes, "substrate")[0, 0], 0.2, rtol=1e-15)
+    assert visibility_weight(modes, "all")[0, 0] == 1.0
+    for rule in VISIBILITY_RULES:
+        assert np.isnan(visibility_weight(modes, rule)[0, 1])
+    with pytest.raises(ValueError, match="`rule`"):
+        visibility_weight(modes, "horizontal")
+
+
+def test_pure_horizontal_lattice_mode_gives_no_peaks(interacting):
+    """With K_S = 0 the spheres' horizontal lattice mode leaves substrate and spheres
+    vertically still (w0 = Z = 0 exactly): a vertical probe never sees it."""
+    scene = replace(interacting, monolayer=interacting.monolayer.with_stiffness(K_S=0.0))
+    scene = measured(scene, sigma_Hz=1e3, write_branch_labels=True)
+    k = scene.measurement.k_rad_per_m
+    dispersion = solve(scene.monolayer, k, "elastic-full")
+    pure_q = np.abs(np.nan_to_num(dispersion.modes[..., 2])) == 1.0
+    assert pure_q.sum(axis=1).tolist() == [1] * len(k)  # one such root at every k
+    assert np.all(dispersion.modes[pure_q][:, [0, 1, 3, 4]] == 0.0)
+    # Its frequency is the longitudinal lattice wave's: linear in k.
+    f_q = dispersion.f_Hz[pure_q]
+    assert_allclose(f_q / k, f_q[0] / k[0], rtol=1e-9)
+
+    synthesis = synthesize_detail(scene)
+    rows = np.searchsorted(-k, -synthesis.peaks.k_rad_per_m)  # k descends in the scene
+    assert_array_equal(k[rows], synthesis.peaks.k_rad_per_m)
+    assert not pure_q[rows, synthesis.branch].any()
+    for row, f in zip(rows, synthesis.peaks.f_Hz):
+        assert abs(f - f_q[row]) > 50 * scene.measurement.sigma_Hz
+    # The test has teeth: with threshold 0 every root is "seen", the pure-Q mode too.
+    everything = synthesize_detail(measured(scene, detection_threshold=0.0))
+    rows = np.searchsorted(-k, -everything.peaks.k_rad_per_m)
+    assert pure_q[rows, everything.branch].sum() == len(k)
+
+
+def test_detection_threshold_selects_branches(interacting):
+    scene = measured(interacting, detection_threshold=0.5, write_branch_labels=True)
+    k = scene.measurement.k_rad_per_m
+    dispersion = solve(scene.monolayer, k, "elastic-full")
+    weight = visibility_weight(dispersion.modes)
+    expected = {(i, j) for i, j in zip(*np.nonzero(np.nan_to_num(weight) >= 0.5))}
+    synthesis = synthesize_detail(scene)
+    rows = np.searchsorted(-k, -synthesis.peaks.k_rad_per_m)
+    assert set(zip(rows.tolist(), synthesis.branch.tolist())) == expected
+    assert_array_equal(synthesis.peaks.branch, synthesis.branch)
+
+
+def test_no_visible_branch_is_an_input_error(interacting):
+    with pytest.raises(InputError, match="no branch has 'vertical' visibility weight >= "
+                                         "measurement.detection_threshold = 1.0"):
+        synthesize(measured(interacting, detection_threshold=1.0))
+
+
+def test_visibility_all_sees_every_root(interacting):
+    scene = measured(interacting, visibility="all", detection_threshold=1.0)
+    dispersion = solve(scene.monolayer, scene.measurement.k_rad_per_m, "elastic-full")
+    assert len(synthesize(scene)) == np.count_nonzero(~np.isnan(dispersion.omega))
+
+
+# --------------------------------------------------------------------------- noise
+
+
+def test_noise_statistics(interacting):
+    """Residuals against independently solved branches: N(0, sigma), std within 10 %."""
+    sigma = 0.5e6
+    k = np.linspace(2e5, 2.5e6, 120)
+    scene = measured(interacting, k_rad_per_m=k, wavelengths_m=None, sigma_Hz=sigma,
+                     write_branch_labels=True, seed=2015)
+    peaks = synthesize(scene)
+    assert len(peaks) > 300
+    dispersion = solve(scene.monolayer, k, "elastic-full")
+    rows = np.searchsorted(k, peaks.k_rad_per_m)
+    residual = peaks.f_Hz - dispersion.f_Hz[rows, peaks.branch]
+    assert abs(residual.std() / sigma - 1.0) < 0.10
+    assert abs(residual.mean()) < 3 * sigma / math.sqrt(len(residual))
+    assert np.all(np.abs(residual) < 6 * sigma)
+    assert_array_equal(peaks.sigma_Hz, np.full(len(peaks), sigma))
+    # Frequencies on the stated resolution: 100 Hz for sigma = 0.5 MHz.
+    assert_array_equal(peaks.f_Hz % 100.0, 0.0)
+
+
+def test_outliers_and_drops_are_counted_as_configured(interacting):
+    sigma = 1e3
+    scene = measured(interacting, sigma_Hz=sigma, drop_fraction=0.25, outlier_fraction=0.2,
+                     outlier_scale_Hz=5e7, write_branch_labels=True, seed=11)
+    k = scene.measurement.k_rad_per_m
+    dispersion = solve(scene.monolayer, k, "elastic-full")
+    n = int(np.count_nonzero(np.nan_to_num(visibility_weight(dispersion.modes)) >= 0.1))
+    n_dropped = math.floor(0.25 * n + 0.5)
+    n_kept = n - n_dropped
+    n_outliers = math.floor(0.2 * n_kept + 0.5)
+    assert n_outliers >= 5
+
+    synthesis = synthesize_detail(scene)
+    peaks = synthesis.peaks
+    assert (synthesis.n_detected, synthesis.n_dropped) == (n, n_dropped)
+    assert len(peaks) == n_kept
+    assert synthesis.outlier.sum() == n_outliers
+    assert_array_equal(peaks.branch == UNKNOWN_BRANCH, synthesis.outlier)
+    rows = np.searchsorted(-k, -peaks.k_rad_per_m)
+    residual = peaks.f_Hz - dispersion.f_Hz[rows, synthesis.branch]
+    assert np.all(np.abs(residual[~synthesis.outlier]) < 6 * sigma)
+    assert np.all(np.abs(residual[synthesis.outlier]) > 100 * sigma)
+    assert "dropped: %d of %d; outliers: %d of %d" % (n_dropped, n, n_outliers, n_kept) in (
+        " ".join(peaks.notes))
+
+
+def test_default_outlier_scale_is_ten_sigma(interacting):
+    scene = measured(interacting, outlier_fraction=1.0, seed=3)
+    synthesis = synthesize_detail(scene)
+    assert synthesis.outlier.all()
+    spread = (synthesis.peaks.f_Hz - synthesis.f_true_Hz).std()
+    assert 5 * scene.measurement.sigma_Hz < spread < 15 * scene.measurement.sigma_Hz
+
+
+def test_drop_keeps_at_least_one_peak(interacting):
+    scene = measured(interacting, drop_fraction=0.999)
+    assert len(synthesize(scene)) == 1
+
+
+# --------------------------------------------------------------------------- determinism
+
+
+def test_same_seed_same_peaks(interacting):
+    assert format_peaks(synthesize(interacting)) == format_peaks(synthesize(interacting))
+    assert synthesize(interacting, seed=5) == synthesize(measured(interacting, seed=5))
+
+
+def test_different_seed_different_peaks(interacting):
+    a, b = synthesize(interacting, seed=1), synthesize(interacting, seed=2)
+    assert_array_equal(a.k_rad_per_m, b.k_rad_per_m)
+    assert not np.array_equal(a.f_Hz, b.f_Hz)
+    assert (a.seed, b.seed) == (1, 2)
+
+
+def test_generator_argument(interacting):
+    by_seed = synthesize(interacting)  # the scene's seed is 1
+    by_rng = synthesize(interacting, np.random.default_rng(1))
+    assert_array_equal(by_rng.f_Hz, by_seed.f_Hz)
+    assert by_rng.seed is None
+    with pytest.raises(ValueError, match="not both"):
+        synthesize(interacting, np.random.default_rng(1), seed=1)
+
+
+def test_generator_state_is_not_global(interacting):
+    np.random.seed(0)
+    before = np.random.random()
+    np.random.seed(0)
+    synthesize(interacting)
+    assert np.random.random() == before
+
+
+# --------------------------------------------------------------------------- contents
+
+
+def test_peaks_carry_scene_truth_and_wavelengths(interacting):
+    peaks = synthesize(interacting)
+    mono = interacting.monolayer
+    assert peaks.truth == {
+        "K_N_N_per_m": mono.K_N, "K_S_N_per_m": mono.K_S, "G_N_N_per_m": mono.G_N,
+        "G_S_N_per_m": mono.G_S, "work_of_adhesion_J_m2": 0.063,
+        "sphere_work_of_adhesion_J_m2": 0.063,
+    }
+    assert (peaks.scene, peaks.model, peaks.seed) == ("silica-interacting", "elastic-full", 1)
+    assert set(peaks.wavelength_m) == set(interacting.measurement.wavelengths_m)
+    assert_array_equal(peaks.k_rad_per_m, 2 * np.pi / peaks.wavelength_m)
+    assert not peaks.has_branch_labels  # not asked for
+    assert "\nwavelength_m,f_Hz,sigma_Hz\n" in format_peaks(peaks)  # no branch column
+    # Rows by period (scene order), then by frequency.
+    order = [list(interacting.measurement.wavelengths_m).index(w) for w in peaks.wavelength_m]
+    assert order == sorted(order)
+    for w in set(peaks.wavelength_m):
+        f = peaks.f_Hz[peaks.wavelength_m == w]
+        assert np.all(np.diff(f) > 0)
+
+
+def test_truth_without_adhesion():
+    scene = load_scene(SCENES / "steel-beads-mm.toml")
+    assert true_parameters(scene) == {"K_N_N_per_m": 72038.2755870167,
+                                      "K_S_N_per_m": 62169.83768797002,
+                                      "G_N_N_per_m": 0.0, "G_S_N_per_m": 0.0}
+
+
+def test_synthesis_model(interacting):
+    assert synthesis_model(interacting) == "elastic-full"
+    assert synthesis_model(measured(interacting, model="vertical")) == "vertical"
+    assert synthesize(measured(interacting, model="vertical")).model == "vertical"
+    assert synthesis_model(replace(interacting, model="rigid-effective")) == "rigid-effective"
+    with pytest.raises(InputError, match="'stitched' is not available yet"):
+        synthesize(measured(interacting, model="stitched"))
+
+
+def test_scene_without_measurement_is_an_input_error(interacting):
+    with pytest.raises(InputError, match="no \\[measurement\\] table"):
+        synthesize(replace(interacting, measurement=None))
+
+
+def test_true_branches_grid(interacting):
+    dispersion = true_branches(interacting, 2e6, n=50)
+    assert_allclose(dispersion.k, np.arange(1, 51) * 4e4, rtol=1e-15)
+    assert dispersion.model == "elastic-full"
+
+
+# --------------------------------------------------------------------------- datasets
+
+
+@pytest.mark.parametrize("scene_file", SCENE_FILES, ids=[p.stem for p in SCENE_FILES])
+def test_committed_dataset_is_reproduced_byte_for_byte(scene_file):
+    scene = load_scene(scene_file)
+    committed = PEAKS / f"{scene.name}.csv"
+    assert committed.exists(), "run `monofit synth-all` from the repository root"
+    assert format_peaks(synthesize(scene)).encode("utf-8") == committed.read_bytes(), (
+        f"{committed} is stale: run `monofit synth-all` from the repository root")
+    assert read_peaks(committed) == synthesize(scene)
+
+
+def test_every_dataset_and_figure_has_its_scene():
+    names = sorted(load_scene(path).name for path in SCENE_FILES)
+    assert names == [path.stem for path in SCENE_FILES]
+    assert sorted(path.stem for path in PEAKS.glob("*.csv")) == names
+    assert sorted(path.stem for path in FIGURES.glob("*.png")) == names
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def test_synth_command_writes_the_peaks(tmp_path, interacting, capsys):
+    out = tmp_path / "peaks.csv"
+    assert main(["synth", str(INTERACTING), "--out", str(out)]) == 0
+    assert out.read_text(encoding="utf-8") == format_peaks(synthesize(interacting))
+    assert main(["synth", str(INTERACTING), "--out", str(out), "--seed", "9"]) == 0
+    assert read_peaks(out) == synthesize(interacting, seed=9)
+    assert capsys.readouterr().err == ""
+
+
+def test_synth_command_bad_input_exits_2(tmp_path, capsys):
+    text = INTERACTING.read_text(encoding="utf-8").replace(
+        "seed = 1", "seed = 1\ndrop_fraction = 1.0")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text, encoding="utf-8")
+    assert main(["synth", str(bad), "--out", str(tmp_path / "p.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.toml: measurement.drop_fraction = 1.0: must lie in [0, 1)" in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "p.csv").exists()
+
+
+def test_synth_command_rejects_negative_seed(tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["synth", str(INTERACTING), "--out", str(tmp_path / "p.csv"), "--seed", "-1"])
+    assert info.value.code == 2
+
+
+def test_synth_all(tmp_path, capsys):
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    for name in ("silica-isolated", "steel-beads-mm"):
+        shutil.copy(SCENES / f"{name}.toml", scenes)
+    peaks_dir, figures_dir = tmp_path / "peaks", tmp_path / "figures"
+    assert main(["synth-all", "--scenes", str(scenes), "--peaks-dir", str(peaks_dir),
+                 "--figures-dir", str(figures_dir)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("silica-isolated: ")
+    for name in ("silica-isolated", "steel-beads-mm"):
+        assert (peaks_dir / f"{name}.csv").read_bytes() == (PEAKS / f"{name}.csv").read_bytes()
+        assert (figures_dir / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_synth_all_refuses_two_scenes_of_one_name(tmp_path, capsys):
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    shutil.copy(INTERACTING, scenes / "a.toml")
+    shutil.copy(INTERACTING, scenes / "b.toml")
+    assert main(["synth-all", "--scenes", str(scenes), "--peaks-dir", str(tmp_path / "p"),
+                 "--no-figures"]) == 2
+    assert "b.toml: name = 'silica-interacting' is also the name of" in capsys.readouterr().err
+
+
+def test_synth_all_without_scenes_exits_2(tmp_path, capsys):
+    assert main(["synth-all", "--scenes", str(tmp_path / "none"), "--no-figures"]) == 2
+    assert "no such directory" in capsys.readouterr().err
