@@ -2,18 +2,20 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .elastic import solve_elastic
 from .rigid import solve_rigid
 from .spheres import sphere_block
+from .stitched import stitch
 from .system import Monolayer
 
 __all__ = ["MODELS", "Dispersion", "solve", "solve_batch", "branches", "AMPLITUDES"]
 
-#: model name -> (substrate, sphere-sphere lattice treatment)
+#: model name -> (substrate, sphere-sphere lattice treatment); "stitched" joins two of them
+#: (`models.stitched`).
 _LADDER = {
     "vertical": ("elastic", "vertical"),
     "elastic-longwave": ("elastic", "longwave"),
@@ -21,7 +23,7 @@ _LADDER = {
     "rigid-effective": ("rigid", "effective"),
     "rigid-discrete": ("rigid", "discrete"),
 }
-MODELS = tuple(_LADDER)
+MODELS = tuple(_LADDER) + ("stitched",)
 #: Columns of `Dispersion.modes`. Vertical amplitudes are i times the reported value.
 AMPLITUDES = ("u0", "w0", "Q", "Z", "Rtheta")
 
@@ -40,12 +42,17 @@ class Dispersion:
         Amplitudes (u0, w0, Q, Z, R theta), unit sum of squares, NaN-padded. For the wave
         exp(i (omega t - k x)) the physical vertical amplitudes are i w0 and i Z.
     model : str
+    info : dict
+        What the model reports beside the branches (``stitched``: the crossover
+        wavenumber ``crossover_k_rad_per_m`` and the largest relative mismatch of the two
+        descriptions there, ``crossover_mismatch``).
     """
 
     k: np.ndarray
     omega: np.ndarray
     modes: np.ndarray
     model: str
+    info: dict = field(default_factory=dict)
 
     @property
     def f_Hz(self) -> np.ndarray:
@@ -83,9 +90,15 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
         N/m) replacing the monolayer's: many parameter sets solved in one vectorised call
         (see `solve_batch`).
     """
-    if model not in _LADDER:
+    if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
     k = _check_k(k)
+    if model == "stitched":
+        if springs is not None:
+            raise ValueError("`springs` rows are not supported by the stitched model; "
+                             "use solve_batch")
+        omega, amp, info = stitch(monolayer, k, solve)
+        return Dispersion(k=k, omega=omega, modes=amp, model=model, info=info)
     substrate, lattice = _LADDER[model]
     block = sphere_block(monolayer, k, lattice, springs)
     if substrate == "rigid":
@@ -128,6 +141,15 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
             raise ValueError(f"`springs[{name!r}]` must have shape ({n_sets},), got {v.shape}")
         if not np.all(np.isfinite(v) & (v >= 0)):
             raise ValueError(f"`springs[{name!r}]` must be non-negative and finite, got {v}")
+    if model == "stitched":          # one crossover per parameter set
+        sets = [solve(monolayer.with_stiffness(**{n: float(np.broadcast_to(v, (n_sets,))[j])
+                                                  for n, v in arrays.items()}), k, model).omega
+                for j in range(n_sets)]
+        n_max = max(o.shape[1] for o in sets)
+        out = np.full((n_sets, k.size, n_max), np.nan)
+        for j, o in enumerate(sets):
+            out[j, :, : o.shape[1]] = o
+        return out
     rows = {name: np.repeat(np.broadcast_to(v, (n_sets,)), k.size) for name, v in arrays.items()}
     d = solve(monolayer, np.tile(k, n_sets), model, verify=verify, springs=rows)
     return d.omega.reshape(n_sets, k.size, -1)

@@ -2,7 +2,8 @@
 
 Exit status: 0 on success; 2 on bad input (a scene or option that cannot be used, a missing
 file), with a one-line message on stderr and no traceback; 1 when the method itself fails
-(:class:`models.DispersionError`), with its message.
+(:class:`models.DispersionError`, :class:`pipeline.errors.FitError`, a posterior that did not
+converge), with its message.
 """
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ import numpy as np
 
 from models import MODELS, Dispersion, DispersionError, resonances, solve
 
-from .errors import InputError
+from .errors import FitError, InputError
 from .peaks import Peaks, read_peaks, write_peaks
 from .scene import MODEL_NAMES, Scene, load_scene
 from .synth import (
@@ -72,6 +73,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except DispersionError as exc:
         print(f"{_PROG}: the dispersion solver failed: {exc}", file=sys.stderr)
+        return EXIT_METHOD_FAILURE
+    except FitError as exc:
+        print(f"{_PROG}: the fit failed: {exc}", file=sys.stderr)
         return EXIT_METHOD_FAILURE
     return EXIT_OK
 
@@ -146,6 +150,23 @@ def _parser() -> argparse.ArgumentParser:
                            help=f"figure output directory (default: {FIGURES_DIR})")
     synth_all.add_argument("--no-figures", action="store_true", help="write no figures")
     synth_all.set_defaults(run=_run_synth_all)
+
+    fit = commands.add_parser(
+        "fit",
+        help="least squares then posterior: DIR/result.json, DIR/chain.h5, DIR/corner.png",
+        description="Fit the contact parameters of SCENE.toml to the peaks (the scene's "
+        "[fit] table sets the parameterisation, priors and sampler). A DIR/chain.h5 of the "
+        "same fit is resumed. Exit status 1 when the fit fails or the posterior does not "
+        "converge within --max-steps (the result is written all the same).",
+    )
+    fit.add_argument("peaks", metavar="PEAKS.csv")
+    fit.add_argument("--scene", required=True, metavar="SCENE.toml")
+    fit.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    fit.add_argument("--seed", type=_seed, metavar="N",
+                     help="seed of the fit (default: the scene's fit.seed, else drawn)")
+    fit.add_argument("--max-steps", type=_positive_int, metavar="N",
+                     help="cap on the posterior chain (default: fit.max_steps, 20000)")
+    fit.set_defaults(run=_run_fit)
     return parser
 
 
@@ -236,6 +257,11 @@ def _run_branches(args: argparse.Namespace) -> None:
     scene = load_scene(args.scene)
     model = _model_name(args.model or scene.model)
     dispersion = solve(scene.monolayer, k, model=model)
+    if "crossover_k_rad_per_m" in dispersion.info:
+        print(f"{_PROG}: stitched: elastic-full below k = "
+              f"{dispersion.info['crossover_k_rad_per_m']:.6g} rad/m, rigid-discrete from there "
+              f"(largest branch mismatch at the crossover "
+              f"{dispersion.info['crossover_mismatch']:.3g})", file=sys.stderr)
     if args.out is None:
         _write_branches(sys.stdout, dispersion)
     else:
@@ -343,3 +369,31 @@ def _save_figure(figure, path: Path) -> None:
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise
+
+
+# --------------------------------------------------------------------------- fit
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _run_fit(args: argparse.Namespace) -> None:
+    from .workflow import RESULT_FILE, run_fit
+
+    outcome = run_fit(args.peaks, args.scene, args.out, seed=args.seed,
+                      max_steps=args.max_steps)
+    path = Path(args.out) / RESULT_FILE
+    posterior = outcome.posterior
+    print(f"{path}: {posterior.message}")
+    if not posterior.converged:
+        raise FitError(
+            f"the posterior did not converge: {posterior.message}; {path} is written with "
+            "converged: false (rerun with a larger --max-steps to continue the chain)"
+        )

@@ -91,7 +91,6 @@ def test_malformed_arguments_exit_2(capsys, argv):
     (["--k-min", "3e6", "--k-max", "1e5", "--n", "5"], "--k-max must be finite and larger"),
     (["--k-min", "1e5", "--k-max", "inf", "--n", "5"], "--k-max must be finite and larger"),
     (["--k-min", "1e5", "--k-max", "3e6", "--n", "1"], "--n must be at least 2"),
-    (["--k", "1e6", "--model", "stitched"], "'stitched' is not available yet"),
 ])
 def test_bad_wavenumber_options_exit_2(capsys, options, message):
     assert main(["branches", INTERACTING, *options]) == 2
@@ -157,3 +156,11 @@ def test_python_dash_m_pipeline_is_the_cli():
                             capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
     assert set(json.loads(result.stdout)) == RESONANCE_KEYS
+
+
+def test_branches_stitched_reports_its_crossover(capsys):
+    assert main(["branches", INTERACTING, "--k", "2e5,2e6", "--model", "stitched"]) == 0
+    captured = capsys.readouterr()
+    assert "stitched: elastic-full below k =" in captured.err
+    rows = captured.out.strip().splitlines()
+    assert rows[0] == "k_rad_per_m,branch,f_Hz,u0,w0,Q,Z,Rtheta" and len(rows) > 3

@@ -228,8 +228,8 @@ def test_synthesis_model(interacting):
     assert synthesis_model(measured(interacting, model="vertical")) == "vertical"
     assert synthesize(measured(interacting, model="vertical")).model == "vertical"
     assert synthesis_model(replace(interacting, model="rigid-effective")) == "rigid-effective"
-    with pytest.raises(InputError, match="'stitched' is not available yet"):
-        synthesize(measured(interacting, model="stitched"))
+    stitched = synthesize(measured(interacting, model="stitched"))
+    assert stitched.model == "stitched" and stitched.f_Hz.size > 0
 
 
 def test_scene_without_measurement_is_an_input_error(interacting):
