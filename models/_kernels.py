@@ -52,9 +52,9 @@ def _mu_pair(x, i, data, s, h0, h1):
         p += s[j] * h0[j] * h0[j]
         q += s[j] * h0[j] * h1[j]
         r += s[j] * h1[j] * h1[j]
-        for l in range(j + 1, n_p):
-            cross = h0[j] * h1[l] - h1[j] * h0[l]
-            det += s[j] * s[l] * cross * cross
+        for m in range(j + 1, n_p):
+            cross = h0[j] * h1[m] - h1[j] * h0[m]
+            det += s[j] * s[m] * cross * cross
     half_trace = 0.5 * (p + r)
     spread = math.hypot(0.5 * (p - r), q)
     if half_trace >= 0.0:

@@ -44,7 +44,6 @@ low frequency, and the branch point of the half-space at omega = c_T k sits at x
 """
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,8 +55,6 @@ from .spheres import SphereBlock
 from .system import Monolayer
 
 __all__ = ["solve_elastic", "dynamic_stiffness", "mode_count"]
-
-logger = logging.getLogger(__name__)
 
 _EPS = np.finfo(float).eps
 #: Rigid-base eigenvalues below this fraction of the largest are zero modes (rolling).
@@ -199,6 +196,13 @@ def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secula
     )
 
 
+def _surface_block(x, kappa, muA):
+    """A S in (u0, w0'), shape (n, 2, 2), from S / (mu k) and mu k A."""
+    su, suw, sw = surface_stiffness(x, kappa)
+    S = np.stack([np.stack([su, suw], -1), np.stack([suw, sw], -1)], -2)
+    return S * muA[:, None, None]
+
+
 def dynamic_stiffness(monolayer: Monolayer, k, omega, block: SphereBlock) -> np.ndarray:
     """The assembled real symmetric dynamic stiffness D (N/m) at paired (k, omega).
 
@@ -217,13 +221,11 @@ def dynamic_stiffness(monolayer: Monolayer, k, omega, block: SphereBlock) -> np.
     sub = monolayer.substrate
     k = np.asarray(k, float)
     x = (np.asarray(omega, float) / (sub.c_T * k)) ** 2
-    su, suw, sw = surface_stiffness(x, (sub.c_T / sub.c_L) ** 2)
     muA = sub.shear_modulus * k * monolayer.area_per_sphere
     E, Kc = block.follow, block.springs
     n_p = Kc.shape[-1]
     D = np.zeros((k.size, 2 + n_p, 2 + n_p))
-    D[:, :2, :2] = np.stack([np.stack([su, suw], -1), np.stack([suw, sw], -1)], -2) * muA[:, None, None]
-    D[:, :2, :2] += E.T @ Kc @ E
+    D[:, :2, :2] = _surface_block(x, (sub.c_T / sub.c_L) ** 2, muA) + E.T @ Kc @ E
     D[:, :2, 2:] = -(E.T @ Kc)
     D[:, 2:, :2] = -(Kc @ E)
     D[:, 2:, 2:] = block.stiffness - (omega**2)[:, None, None] * np.diag(block.mass)
@@ -259,19 +261,18 @@ def _candidates(sec: _Secular):
     return kk, left[valid], right[valid], left_pole[valid], right_pole[valid]
 
 
-def _roots_of_intervals(sec: _Secular, kk, left, right, left_pole, right_pole):
+def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_pole):
     """Every zero of mu_- and mu_+ in each interval.
 
     Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
     that pole than 4 ulps (NaN otherwise).
     """
-    data = _Rows(sec, np.arange(sec.k.size)).kernel_data
     x_a = np.where(left_pole, np.maximum(left * (1 + 4 * _EPS), _X_FLOOR), left)
     x_b = np.where(right_pole, right * (1 - 4 * _EPS), right)
     mm_a, mp_a = secular_eigenvalues(kk, x_a, data)
     mm_b, mp_b = secular_eigenvalues(kk, x_b, data)
-    out_k, out_x, out_pole = [], [], []
-    jobs = []
+    found_k, found_x, found_pole = [], [], []
+    refine, refine_sign = [], []
     no_pole = np.zeros_like(left_pole)
     for sign, val_a, val_b, inf_a, inf_b in (
         (-1, mm_a, mm_b, no_pole, right_pole),   # mu_- -> -inf at a right pole
@@ -282,25 +283,29 @@ def _roots_of_intervals(sec: _Secular, kk, left, right, left_pole, right_pole):
         sliver_b = has & inf_b & (val_b >= 0)
         sliver_a = has & inf_a & (val_a <= 0)
         for mask, xs, pole in ((sliver_b, x_b, right), (sliver_a, x_a, left)):
-            out_k.append(kk[mask]); out_x.append(xs[mask]); out_pole.append(pole[mask])
+            found_k.append(kk[mask])
+            found_x.append(xs[mask])
+            found_pole.append(pole[mask])
         sel = np.flatnonzero(has & ~sliver_b & ~sliver_a)
-        jobs.append((sel, np.full(sel.size, sign), val_a[sel], val_b[sel]))
-    sel, signs, fa, fb = (np.concatenate(parts) for parts in zip(*jobs))
-    if sel.size:
-        minus = signs < 0
-        at_right = right_pole[sel] & minus      # mu_- times (x_r - x): no pole at the right
-        at_left = left_pole[sel] & ~minus       # mu_+ times (x - x_l): no pole at the left
-        roots, ok = refine_roots(kk[sel], x_a[sel], x_b[sel], signs.astype(np.int64),
-                                 at_right, at_left, left[sel], right[sel], data, 4 * _EPS, 100)
-        if not ok.all():
-            bad = np.flatnonzero(~ok)[0]
-            raise DispersionError(
-                f"root refinement did not converge at k = {sec.k[kk[sel][bad]]:.6g} rad/m "
-                f"for omega/(c_T k) in [{np.sqrt(x_a[sel][bad]):.6g}, "
-                f"{np.sqrt(x_b[sel][bad]):.6g}]"
-            )
-        out_k.append(kk[sel]); out_x.append(roots); out_pole.append(np.full(sel.size, np.nan))
-    return np.concatenate(out_k), np.concatenate(out_x), np.concatenate(out_pole)
+        refine.append(sel)
+        refine_sign.append(np.full(sel.size, sign, dtype=np.int64))
+    sel, signs = np.concatenate(refine), np.concatenate(refine_sign)
+    minus = signs < 0
+    at_right = right_pole[sel] & minus      # mu_- times (x_r - x): no pole at the right
+    at_left = left_pole[sel] & ~minus       # mu_+ times (x - x_l): no pole at the left
+    roots, ok = refine_roots(kk[sel], x_a[sel], x_b[sel], signs, at_right, at_left,
+                             left[sel], right[sel], data, 4 * _EPS, 100)
+    if not ok.all():
+        bad = np.flatnonzero(~ok)[0]
+        raise DispersionError(
+            f"root refinement did not converge at k = {sec.k[kk[sel][bad]]:.6g} rad/m "
+            f"for omega/(c_T k) in [{np.sqrt(x_a[sel][bad]):.6g}, "
+            f"{np.sqrt(x_b[sel][bad]):.6g}]"
+        )
+    found_k.append(kk[sel])
+    found_x.append(roots)
+    found_pole.append(np.full(sel.size, np.nan))
+    return np.concatenate(found_k), np.concatenate(found_x), np.concatenate(found_pole)
 
 
 def _surface_mode(sec: _Secular, x, idx, pole):
@@ -372,8 +377,9 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
         Where the roots found and the mode count disagree, or a refinement fails.
     """
     sec = _secular(monolayer, k, block)
+    data = _Rows(sec, np.arange(k.size)).kernel_data
     kk, left, right, left_pole, right_pole = _candidates(sec)
-    rk, rx, rpole = _roots_of_intervals(sec, kk, left, right, left_pole, right_pole)
+    rk, rx, rpole = _roots_of_intervals(sec, data, kk, left, right, left_pole, right_pole)
 
     n_k, n_p = sec.lam.shape
     xj = sec.x_modes
@@ -404,11 +410,11 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     omega = np.sqrt(x_out * sec.scale2[:, None])
 
     if verify:
-        _verify_counts(sec, x_out, counts)
+        _verify_counts(sec, data, x_out, counts)
     return omega, modes
 
 
-def _verify_counts(sec: _Secular, x_roots, counts):
+def _verify_counts(sec: _Secular, data, x_roots, counts):
     """Check the roots against the Wittrick-Williams count N(omega).
 
     N is evaluated below the first root and at c_T k from the eigenvalues of the whole
@@ -427,7 +433,6 @@ def _verify_counts(sec: _Secular, x_roots, counts):
     n_k, n_max = x_roots.shape
     # Modes at omega -> 0+ by the pole structure: zero / unstable rigid-base modes plus the
     # negative eigenvalues of C just above zero frequency.
-    data = _Rows(sec, np.arange(n_k)).kernel_data
     mm0, mp0 = secular_eigenvalues(np.arange(n_k), np.full(n_k, _X_FLOOR), data)
     n0 = np.sum(sec.lam <= 0, axis=1) + (mm0 < 0) + (mp0 < 0)
     first = np.where(counts > 0, 0.5 * np.nan_to_num(x_roots[:, 0], nan=1.0), 0.5)
@@ -443,7 +448,8 @@ def _verify_counts(sec: _Secular, x_roots, counts):
         mid = 0.5 * (x_roots[:, :-1] + x_roots[:, 1:])[inner]
         mk = np.broadcast_to(np.arange(n_k)[:, None], inner.shape)[inner]
         mm, mp = secular_eigenvalues(mk, mid, data)
-        n_mid = np.sum(sec.lam[mk] < (mid * sec.scale2[mk])[:, None], axis=1) + (mm < 0) + (mp < 0)
+        below = sec.lam[mk] < (mid * sec.scale2[mk])[:, None]
+        n_mid = np.sum(below, axis=1) + (mm < 0) + (mp < 0)
         both, kk = np.concatenate([both, mid]), np.concatenate([kk, mk])
         found = np.concatenate([found, n_mid])
         expected = np.concatenate([expected, (n0[:, None] + col)[inner]])
@@ -460,11 +466,9 @@ def _verify_counts(sec: _Secular, x_roots, counts):
 def _modal_dynamic_stiffness(sec: _Secular, x, idx):
     """D in the coordinates (u0, w0', eta_1..eta_np), shape (n, 2 + n_p, 2 + n_p)."""
     w2 = x * sec.scale2[idx]
-    su, suw, sw = surface_stiffness(x, sec.kappa)
     n_p = sec.lam.shape[1]
     D = np.zeros((x.size, 2 + n_p, 2 + n_p))
-    D[:, :2, :2] = (np.stack([np.stack([su, suw], -1), np.stack([suw, sw], -1)], -2)
-                    * sec.muA[idx, None, None] + sec.etkle[idx]
+    D[:, :2, :2] = (_surface_block(x, sec.kappa, sec.muA[idx]) + sec.etkle[idx]
                     - w2[:, None, None] * sec.etme)
     h = sec.a[idx] - w2[:, None, None] * sec.b[idx]
     D[:, 2:, :2] = h

@@ -100,7 +100,9 @@ class Monolayer:
         """A copy with some of the springs K_N, K_S, G_N, G_S (N/m) replaced."""
         unknown = set(stiffness) - {"K_N", "K_S", "G_N", "G_S"}
         if unknown:
-            raise ValueError(f"`with_stiffness` takes K_N, K_S, G_N, G_S only, got {sorted(unknown)}")
+            raise ValueError(
+                f"`with_stiffness` takes K_N, K_S, G_N, G_S only, got {sorted(unknown)}"
+            )
         return replace(self, **stiffness)
 
     @property
