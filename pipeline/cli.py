@@ -24,6 +24,7 @@ import numpy as np
 from models import MODELS, Dispersion, DispersionError, resonances, solve
 
 from .errors import FitError, InputError
+from .model_choice import most_complete_model
 from .peaks import Peaks, read_peaks, write_peaks
 from .scene import MODEL_NAMES, Scene, load_scene
 from .synth import (
@@ -39,8 +40,6 @@ EXIT_BAD_INPUT = 2
 
 _PROG = "monofit"
 _BRANCHES_HEADER = "k_rad_per_m,branch,f_Hz,u0,w0,Q,Z,Rtheta"
-#: Model that ``auto`` stands for until the model choice is implemented.
-_AUTO_PLACEHOLDER = "elastic-full"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -233,21 +232,20 @@ def _wavenumbers(args: argparse.Namespace) -> np.ndarray:
     return np.linspace(args.k_min, args.k_max, args.n)
 
 
-def _model_name(requested: str) -> str:
+def _model_name(requested: str, scene) -> str:
     """The model to solve for a requested name (option or scene), `auto` resolved.
 
-    Raises InputError for a name of MODEL_NAMES that `models.solve` cannot run (yet).
+    Without peaks to compare against, `auto` is the most complete model that applies
+    (`pipeline.model_choice.most_complete_model`); `monofit fit` chooses from the peaks.
     """
     if requested == "auto":
-        print(
-            f"{_PROG}: model 'auto' -> {_AUTO_PLACEHOLDER!r} (automatic model choice is "
-            "not implemented yet)",
-            file=sys.stderr,
-        )
-        return _AUTO_PLACEHOLDER
+        model = most_complete_model(scene.monolayer)
+        print(f"{_PROG}: model 'auto' -> {model!r} (the most complete model for this scene; "
+              "a fit picks the cheapest one its peaks allow)", file=sys.stderr)
+        return model
     if requested not in MODELS:
         raise InputError(
-            f"model {requested!r} is not available yet (available: {', '.join(MODELS)})"
+            f"model {requested!r} is not available (available: {', '.join(MODELS)})"
         )
     return requested
 
@@ -255,7 +253,7 @@ def _model_name(requested: str) -> str:
 def _run_branches(args: argparse.Namespace) -> None:
     k = _wavenumbers(args)
     scene = load_scene(args.scene)
-    model = _model_name(args.model or scene.model)
+    model = _model_name(args.model or scene.model, scene)
     dispersion = solve(scene.monolayer, k, model=model)
     if "crossover_k_rad_per_m" in dispersion.info:
         print(f"{_PROG}: stitched: elastic-full below k = "

@@ -4,7 +4,9 @@
 does, from the scene's true parameters and its ``[measurement]`` table:
 
 1. solve the forward model (``measurement.model``, else the scene's ``[model] name``;
-   ``"auto"`` means ``"elastic-full"`` for now) at the wavenumbers of the grating periods;
+   ``"auto"`` means the most complete model that applies,
+   `pipeline.model_choice.most_complete_model`: ``stitched`` for interacting spheres,
+   ``elastic-full`` for isolated ones) at the wavenumbers of the grating periods;
 2. keep, at each wavenumber, the branches a probe of vertical motion sees: those whose
    visibility weight (:mod:`pipeline.visibility`; default rule ``"vertical"``, weight
    sqrt(w0^2 + Z^2) of the normalised amplitudes) is at least
@@ -43,12 +45,12 @@ import numpy as np
 from models import MODELS, Dispersion, solve
 
 from .errors import InputError
+from .model_choice import most_complete_model
 from .peaks import UNKNOWN_BRANCH, Peaks
 from .scene import Scene
 from .visibility import visibility_weight
 
 __all__ = [
-    "AUTO_SYNTHESIS_MODEL",
     "FIGURES_DIR",
     "PEAKS_DIR",
     "SCENES_DIR",
@@ -63,8 +65,6 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-#: Model that ``auto`` stands for in synthesis, until the model choice is implemented.
-AUTO_SYNTHESIS_MODEL = "elastic-full"
 #: Default outlier spread, in units of ``sigma_Hz``.
 DEFAULT_OUTLIER_SCALE_SIGMAS = 10.0
 
@@ -109,8 +109,10 @@ def synthesis_model(scene: Scene) -> str:
     measurement = scene.measurement
     requested = (measurement.model if measurement is not None else None) or scene.model
     if requested == "auto":
-        logger.info("model 'auto' -> %r for synthesis", AUTO_SYNTHESIS_MODEL)
-        return AUTO_SYNTHESIS_MODEL
+        # The truth is the most complete model (what an automatic fit compares against).
+        model = most_complete_model(scene.monolayer)
+        logger.info("model 'auto' -> %r for synthesis", model)
+        return model
     if requested not in MODELS:
         raise InputError(
             f"{scene.path}: model {requested!r} is not available yet for synthesis "

@@ -141,8 +141,8 @@ def test_branches_csv_to_file_matches_solve(tmp_path, capsys):
     assert main(["branches", INTERACTING, "--k", "1e6,2e6", "--out", str(out)]) == 0
     assert capsys.readouterr().out == ""
     rows = parse_branches(out.read_text(encoding="utf-8"))
-    dispersion = models.solve(load_scene(INTERACTING).monolayer, [1e6, 2e6],
-                              model="elastic-full")
+    # The scene's model is "auto": without peaks, the most complete model (stitched).
+    dispersion = models.solve(load_scene(INTERACTING).monolayer, [1e6, 2e6], model="stitched")
     expected = [
         (float(k), j, float(f), *map(float, modes))
         for k, fs, ms in zip(dispersion.k, dispersion.f_Hz, dispersion.modes)

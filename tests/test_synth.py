@@ -53,9 +53,9 @@ def test_pure_horizontal_lattice_mode_gives_no_peaks(interacting):
     """With K_S = 0 the spheres' horizontal lattice mode leaves substrate and spheres
     vertically still (w0 = Z = 0 exactly): a vertical probe never sees it."""
     scene = replace(interacting, monolayer=interacting.monolayer.with_stiffness(K_S=0.0))
-    scene = measured(scene, sigma_Hz=1e3, write_branch_labels=True)
+    scene = measured(scene, sigma_Hz=1e3, write_branch_labels=True, model="elastic-full")
     k = scene.measurement.k_rad_per_m
-    dispersion = solve(scene.monolayer, k, "elastic-full")
+    dispersion = solve(scene.monolayer, k, synthesis_model(scene))
     pure_q = np.abs(np.nan_to_num(dispersion.modes[..., 2])) == 1.0
     assert pure_q.sum(axis=1).tolist() == [1] * len(k)  # one such root at every k
     assert np.all(dispersion.modes[pure_q][:, [0, 1, 3, 4]] == 0.0)
@@ -78,7 +78,7 @@ def test_pure_horizontal_lattice_mode_gives_no_peaks(interacting):
 def test_detection_threshold_selects_branches(interacting):
     scene = measured(interacting, detection_threshold=0.5, write_branch_labels=True)
     k = scene.measurement.k_rad_per_m
-    dispersion = solve(scene.monolayer, k, "elastic-full")
+    dispersion = solve(scene.monolayer, k, synthesis_model(scene))
     weight = visibility_weight(dispersion.modes)
     expected = {(i, j) for i, j in zip(*np.nonzero(np.nan_to_num(weight) >= 0.5))}
     synthesis = synthesize_detail(scene)
@@ -95,7 +95,7 @@ def test_no_visible_branch_is_an_input_error(interacting):
 
 def test_visibility_all_sees_every_root(interacting):
     scene = measured(interacting, visibility="all", detection_threshold=1.0)
-    dispersion = solve(scene.monolayer, scene.measurement.k_rad_per_m, "elastic-full")
+    dispersion = solve(scene.monolayer, scene.measurement.k_rad_per_m, synthesis_model(scene))
     assert len(synthesize(scene)) == np.count_nonzero(~np.isnan(dispersion.omega))
 
 
@@ -110,7 +110,7 @@ def test_noise_statistics(interacting):
                      write_branch_labels=True, seed=2015)
     peaks = synthesize(scene)
     assert len(peaks) > 300
-    dispersion = solve(scene.monolayer, k, "elastic-full")
+    dispersion = solve(scene.monolayer, k, synthesis_model(scene))
     rows = np.searchsorted(k, peaks.k_rad_per_m)
     residual = peaks.f_Hz - dispersion.f_Hz[rows, peaks.branch]
     assert abs(residual.std() / sigma - 1.0) < 0.10
@@ -126,7 +126,7 @@ def test_outliers_and_drops_are_counted_as_configured(interacting):
     scene = measured(interacting, sigma_Hz=sigma, drop_fraction=0.25, outlier_fraction=0.2,
                      outlier_scale_Hz=5e7, write_branch_labels=True, seed=11)
     k = scene.measurement.k_rad_per_m
-    dispersion = solve(scene.monolayer, k, "elastic-full")
+    dispersion = solve(scene.monolayer, k, synthesis_model(scene))
     n = int(np.count_nonzero(np.nan_to_num(visibility_weight(dispersion.modes)) >= 0.1))
     n_dropped = math.floor(0.25 * n + 0.5)
     n_kept = n - n_dropped
@@ -203,7 +203,7 @@ def test_peaks_carry_scene_truth_and_wavelengths(interacting):
         "G_S_N_per_m": mono.G_S, "work_of_adhesion_J_m2": 0.063,
         "sphere_work_of_adhesion_J_m2": 0.063,
     }
-    assert (peaks.scene, peaks.model, peaks.seed) == ("silica-interacting", "elastic-full", 1)
+    assert (peaks.scene, peaks.model, peaks.seed) == ("silica-interacting", "stitched", 1)
     assert set(peaks.wavelength_m) == set(interacting.measurement.wavelengths_m)
     assert_array_equal(peaks.k_rad_per_m, 2 * np.pi / peaks.wavelength_m)
     assert not peaks.has_branch_labels  # not asked for
@@ -224,7 +224,9 @@ def test_truth_without_adhesion():
 
 
 def test_synthesis_model(interacting):
-    assert synthesis_model(interacting) == "elastic-full"
+    assert synthesis_model(interacting) == "stitched"        # auto: the most complete model
+    isolated = load_scene(SCENES / "silica-isolated.toml")
+    assert synthesis_model(isolated) == "elastic-full"
     assert synthesis_model(measured(interacting, model="vertical")) == "vertical"
     assert synthesize(measured(interacting, model="vertical")).model == "vertical"
     assert synthesis_model(replace(interacting, model="rigid-effective")) == "rigid-effective"
@@ -240,7 +242,7 @@ def test_scene_without_measurement_is_an_input_error(interacting):
 def test_true_branches_grid(interacting):
     dispersion = true_branches(interacting, 2e6, n=50)
     assert_allclose(dispersion.k, np.arange(1, 51) * 4e4, rtol=1e-15)
-    assert dispersion.model == "elastic-full"
+    assert dispersion.model == "stitched"
 
 
 # --------------------------------------------------------------------------- datasets
