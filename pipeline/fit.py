@@ -5,18 +5,22 @@ The likelihood (:mod:`pipeline.likelihood`) of sharp peaks is a landscape of nar
 valleys, one for each way of assigning peaks to branches, on a flat floor of "every peak
 is an outlier". A local optimiser started away from the right valley cannot find it. So:
 
-1. **Candidates.** The starting guess (the scene's ``[contact]`` values) and
-   ``n_candidates`` Latin-hypercube points spanning the prior's central 99.8 % in the
-   sampling space (log stiffness), evaluated in batches at the widest smoothing stage.
-2. **Annealed Nelder-Mead from the best starts.** From each of the ``n_starts`` best
-   distinct candidates, ``lmfit.Minimizer(..., method="nelder")`` minimises
-   -ln L - ln pi (pi: the normal and log-normal priors; uniform priors act as bounds
-   only) through a schedule of smoothing stages: every noise width s_i is widened to
-   sqrt(s_i^2 + (c f_i)^2) with c = 10 %, 3 %, 1 %, 0.3 % and finally 0 (the likelihood
-   itself), each stage started from the previous optimum. The wide stages merge the
-   valleys of neighbouring branch assignments, so a wrong assignment cannot trap the
-   search; the last stage is exact. The best end point over all starts wins, and the
-   starts that reach it (within 1 in ln L) are counted.
+1. **Annealed population search (batched).** The starting guess (the scene's
+   ``[contact]`` values) and ``n_candidates`` Latin-hypercube points spanning the prior's
+   central 99.8 % in the sampling space (log stiffness) are scored at the widest smoothing
+   stage: every noise width s_i is widened to sqrt(s_i^2 + (c f_i)^2), c = 10 %, which
+   merges the valleys of neighbouring branch assignments. The best 32 local maxima among
+   the candidates (one per valley, the guess always kept) then climb through the stages
+   c = 10 %, 3 %, 1 % by a (1+1) evolution strategy, the whole population in one batched
+   likelihood call per round (a batch costs little more than one solve). Nuisance
+   parameters (jitter, outlier fraction) are held meanwhile: under a width floor they sit
+   in a flat valley.
+2. **Nelder-Mead from the best starts.** From the guess's descendant and the best other
+   distinct members (``n_starts`` in all), ``lmfit.Minimizer(..., method="nelder")``
+   minimises -ln L - ln pi (pi: the normal and log-normal priors; uniform priors act as
+   bounds only) at c = 0.3 %, then, after a grid search of each free nuisance parameter,
+   at c = 0 (the likelihood itself) with every parameter free. The best end point wins,
+   and the starts that reach it (within 1 in ln L) are counted.
 3. **Refinement.** At that optimum each peak is assigned to its most probable branch, or
    to none when its outlier probability exceeds 0.5. With that assignment held fixed,
    ``lmfit.Minimizer(..., method="leastsq")`` fits the weighted residuals
@@ -55,7 +59,7 @@ logger = logging.getLogger(__name__)
 SMOOTHING_SCHEDULE = (0.1, 0.03, 0.01, 0.003, 0.0)
 #: A peak whose outlier probability exceeds this is assigned to no branch.
 OUTLIER_THRESHOLD = 0.5
-_BIG = 1e300  # the objective outside the bounds (or where ln L = -inf)
+_BIG = 1e150  # the objective outside the bounds (or where ln L = -inf)
 _MISSING_BRANCH_RESIDUAL = 1e3  # refinement: the assigned branch vanished at this point
 
 
@@ -130,11 +134,12 @@ def least_squares(
     rng : numpy.random.Generator
         Draws the Latin-hypercube candidates.
     n_starts : int
-        Nelder-Mead searches, from the best distinct candidates.
+        Nelder-Mead searches, from the guess and the best distinct population members.
     n_candidates : int
         Latin-hypercube candidates besides the starting guess (0: the guess only).
     schedule : tuple of float
-        Relative width floors of the annealed search, ending with 0.
+        Relative width floors, widest first, ending with 0: all but the last two are the
+        population stages, the last two the Nelder-Mead stages.
     start_u : ndarray, shape (ndim,), optional
         Starting guess in the sampling space; default the problem's.
 
@@ -151,8 +156,9 @@ def least_squares(
         raise ValueError(f"`n_starts` must be positive, got {n_starts!r}")
     if n_candidates < 0:
         raise ValueError(f"`n_candidates` must be non-negative, got {n_candidates!r}")
-    if not schedule or schedule[-1] != 0.0:
-        raise ValueError(f"`schedule` must end with 0 (the exact likelihood), got {schedule!r}")
+    if len(schedule) < 2 or schedule[-1] != 0.0:
+        raise ValueError(
+            f"`schedule` must have at least 2 stages and end with 0, got {schedule!r}")
     problem = likelihood.problem
     clock = time.perf_counter()
     calls_before = likelihood.n_calls
@@ -160,10 +166,11 @@ def least_squares(
     if not problem.in_bounds(guess)[0]:
         raise ValueError(f"`start_u` = {guess} lies outside the bounds")
 
-    starts = _best_candidates(likelihood, guess, rng, n_starts, n_candidates, schedule[0])
+    starts = _population_search(likelihood, guess, rng, n_starts, n_candidates,
+                                schedule[:-2])
     runs = []
     for start in starts:
-        end, nfev = _annealed_nelder(likelihood, start, schedule)
+        end, nfev = _annealed_nelder(likelihood, start, schedule[-2:])
         runs.append({"start": start, "end": end, "nfev": nfev})
     ends = np.array([run["end"] for run in runs])
     log_like = likelihood(ends) + _informative_log_prior(problem, ends)
@@ -235,30 +242,92 @@ def least_squares(
 # --------------------------------------------------------------------------- stage 1
 
 
-def _best_candidates(likelihood, guess, rng, n_starts, n_candidates, width_floor):
-    """The guess and Latin-hypercube points; the `n_starts` best distinct ones."""
+def _population_search(likelihood, guess, rng, n_starts, n_candidates, schedule):
+    """Batched annealed search: the `n_starts` best distinct points after the smoothing
+    stages `schedule` (widest first), the guess always among them.
+
+    The guess and the Latin-hypercube candidates are scored at the widest stage; the best
+    ``_POPULATION`` local maxima among them (each better than its nearest neighbours, one
+    per valley) climb each stage by a (1+1) evolution strategy with the 1/5th success
+    rule, all members in one batched call per round. The nuisance parameters are held.
+    """
     problem = likelihood.problem
+    vary = np.array([p.name not in NUISANCE_PARAMETERS for p in problem.free])
     points = [guess[None, :]]
     if n_candidates:
         low = np.array([p.prior_quantiles_u(0.001) for p in problem.free], dtype=float)
         high = np.array([p.prior_quantiles_u(0.999) for p in problem.free], dtype=float)
-        sampler = qmc.LatinHypercube(d=problem.ndim, seed=rng)
-        points.append(low + sampler.random(n_candidates) * (high - low))
+        sampler = qmc.LatinHypercube(d=int(vary.sum()), seed=rng)
+        cloud = np.tile(guess, (n_candidates, 1))
+        cloud[:, vary] = low[vary] + sampler.random(n_candidates) * (high - low)[vary]
+        points.append(cloud)
     candidates = np.concatenate(points)
-    score = np.concatenate([
-        likelihood(batch, width_floor) + _informative_log_prior(problem, batch)
-        for batch in np.array_split(candidates, max(1, len(candidates) // 64))
-    ])
-    order = np.argsort(-np.where(np.isfinite(score), score, -np.inf), kind="stable")
+    if not schedule:
+        return [guess]
+    score = _score(likelihood, candidates, schedule[0])
     span = problem.u_upper - problem.u_lower
-    chosen: list[np.ndarray] = []
-    for index in order:
-        point = candidates[index]
-        if all(np.max(np.abs(point - other) / span) > 0.05 for other in chosen):
-            chosen.append(point)
+    population = candidates[_local_maxima(candidates[:, vary] / span[vary], score,
+                                          _POPULATION)]
+    if not any(np.array_equal(row, guess) for row in population):
+        population = np.vstack([guess, population[: _POPULATION - 1]])
+    is_guess = np.all(population == guess, axis=1)
+    for width_floor in schedule:
+        population, score = _climb(likelihood, population, vary, width_floor, rng)
+    chosen = [population[int(np.argmax(np.where(is_guess, score, -np.inf)))]]
+    for index in np.argsort(-score, kind="stable"):
         if len(chosen) == n_starts:
             break
+        point = population[index]
+        if all(np.max(np.abs(point - other)[vary] / span[vary]) > 1e-3 for other in chosen):
+            chosen.append(point)
     return chosen
+
+
+#: Members of the population search.
+_POPULATION = 32
+#: Rounds of the (1+1) evolution strategy per smoothing stage.
+_ROUNDS = 25
+
+
+def _score(likelihood, points, width_floor):
+    problem = likelihood.problem
+    values = np.concatenate([
+        likelihood(batch, width_floor) + _informative_log_prior(problem, batch)
+        for batch in np.array_split(points, max(1, len(points) // 64))
+    ])
+    return np.where(np.isfinite(values), values, -np.inf)
+
+
+def _local_maxima(scaled, score, n):
+    """Indices of up to `n` points better than their 2 d + 2 nearest neighbours, best first
+    (topped up with the best others when there are fewer)."""
+    k = min(len(score) - 1, 2 * scaled.shape[1] + 2)
+    order = np.argsort(-score, kind="stable")
+    if k < 1:
+        return order[:n]
+    distance = np.sqrt(((scaled[:, None, :] - scaled[None, :, :]) ** 2).sum(-1))
+    neighbours = np.argsort(distance, axis=1)[:, 1: k + 1]
+    is_max = np.all(score[:, None] >= score[neighbours], axis=1)
+    maxima = [i for i in order if is_max[i]]
+    rest = [i for i in order if not is_max[i]]
+    return np.array((maxima + rest)[:n])
+
+
+def _climb(likelihood, population, vary, width_floor, rng):
+    """One smoothing stage of the (1+1) evolution strategy for every member at once."""
+    problem = likelihood.problem
+    score = _score(likelihood, population, width_floor)
+    step = np.full(len(population), max(2.0 * width_floor, 1e-3))
+    for _ in range(_ROUNDS):
+        trial = population.copy()
+        trial[:, vary] += step[:, None] * rng.standard_normal((len(population), int(vary.sum())))
+        trial = np.clip(trial, problem.u_lower, problem.u_upper)
+        value = likelihood(trial, width_floor) + _informative_log_prior(problem, trial)
+        better = np.isfinite(value) & (value > score)
+        population[better] = trial[better]
+        score[better] = value[better]
+        step = np.where(better, 1.5 * step, step * 1.5 ** -0.25)
+    return population, score
 
 
 # --------------------------------------------------------------------------- stage 2
@@ -290,8 +359,15 @@ def _informative_log_prior(problem: FitProblem, u: np.ndarray) -> np.ndarray:
 
 
 def _annealed_nelder(likelihood, start, schedule):
-    """Nelder-Mead through the smoothing schedule; the end point and evaluations."""
+    """Nelder-Mead through the smoothing schedule; the end point and evaluations.
+
+    While a width floor is on, the noise is set by it and the nuisance parameters (jitter,
+    outlier fraction) would drift along a flat valley: they are held. Before the exact
+    stage each free nuisance parameter is set to the best of a 64-point grid over its
+    bounds (one batched call), then everything is free.
+    """
     problem = likelihood.problem
+    nuisance = np.array([p.name in NUISANCE_PARAMETERS for p in problem.free])
 
     def objective(params, width_floor):
         u = _u_of(problem, params)
@@ -303,25 +379,46 @@ def _annealed_nelder(likelihood, start, schedule):
     u = np.array(start, dtype=float)
     nfev = 0
     for width_floor in schedule:
+        if width_floor == 0.0 and nuisance.any():
+            u, used = _profile_nuisance(likelihood, u, nuisance)
+            nfev += used
+        vary = ~nuisance if width_floor > 0.0 else np.ones(problem.ndim, dtype=bool)
+        if not vary.any():
+            continue
         step = max(4.0 * width_floor, 0.01)
-        simplex = np.vstack([u, u + step * np.eye(problem.ndim)])
-        # keep the simplex inside the bounds: step down where up would leave them
-        for j in range(problem.ndim):
-            if simplex[j + 1, j] > problem.u_upper[j]:
-                simplex[j + 1, j] = u[j] - step
-        simplex = np.clip(simplex, problem.u_lower, problem.u_upper)
+        free = np.nonzero(vary)[0]
+        simplex = np.tile(u[free], (len(free) + 1, 1))
+        for row, j in enumerate(free, start=1):
+            # step up, or down where up would leave the bounds
+            up = u[j] + step
+            simplex[row, row - 1] = up if up <= problem.u_upper[j] else u[j] - step
+        simplex = np.clip(simplex, problem.u_lower[free], problem.u_upper[free])
         tolerance = 1e-5 if width_floor == 0.0 else max(0.1 * width_floor, 1e-4)
-        minimizer = lmfit.Minimizer(objective, _parameters(problem, u),
+        minimizer = lmfit.Minimizer(objective, _parameters(problem, u, vary),
                                     fcn_args=(width_floor,), nan_policy="propagate",
                                     calc_covar=False)
         result = minimizer.minimize(
             method="nelder",
             options={"initial_simplex": simplex, "xatol": tolerance, "fatol": 1e-4,
-                     "maxfev": 400 * problem.ndim},
+                     "maxfev": 400 * len(free)},
         )
         u = _u_of(problem, result.params)
         nfev += result.nfev
     return u, nfev
+
+
+def _profile_nuisance(likelihood, u, nuisance, n_grid=64):
+    """Set each free nuisance parameter to the best point of a grid over its bounds."""
+    problem = likelihood.problem
+    u = u.copy()
+    for j in np.nonzero(nuisance)[0]:
+        low, high = problem.u_lower[j], problem.u_upper[j]
+        points = np.tile(u, (n_grid, 1))
+        points[:, j] = np.linspace(low, high, n_grid + 2)[1:-1]
+        value = likelihood(points) + _informative_log_prior(problem, points)
+        if np.isfinite(value).any():
+            u[j] = points[int(np.argmax(value)), j]
+    return u, int(nuisance.sum())
 
 
 # --------------------------------------------------------------------------- stage 3
@@ -382,8 +479,45 @@ def _refine(likelihood, u_best):
         for a, name_a in enumerate(result.var_names):
             for b, name_b in enumerate(result.var_names):
                 covar_u[position[name_a], position[name_b]] = result.covar[a, b]
+    if covar_u is None:
+        covar_u = _subset_covariance(residual, result.params, problem, vary)
     report = lmfit.fit_report(result, show_correl=True, min_correl=0.1)
     return u, report, covar_u, bool(result.success), str(result.message)
+
+
+def _subset_covariance(residual, params, problem, vary, step=1e-4):
+    """(J^T J)^-1 over the parameters the residuals depend on; NaN rows for the others.
+
+    lmfit gives no covariance when the Jacobian has a zero column (a parameter the data
+    cannot see, e.g. K_S under the vertical model). The Jacobian is then taken by central
+    differences in the sampling space, the columns whose norm is below 1e-6 of the largest
+    dropped, and the rest inverted; if that too is singular every entry is NaN.
+    """
+    names = [p.u_name for p in problem.free]
+    base = params.copy()
+    columns = []
+    for j, name in enumerate(names):
+        if not vary[j]:
+            columns.append(None)
+            continue
+        up, down = base.copy(), base.copy()
+        up[name].set(value=base[name].value + step)
+        down[name].set(value=base[name].value - step)
+        columns.append((residual(up) - residual(down)) / (2.0 * step))
+    covar = np.full((problem.ndim, problem.ndim), np.nan)
+    norms = np.array([0.0 if c is None else float(np.linalg.norm(c)) for c in columns])
+    if not norms.any():
+        return covar
+    keep = np.nonzero(norms > 1e-6 * norms.max())[0]
+    jacobian = np.column_stack([columns[j] for j in keep])
+    try:
+        inverse = np.linalg.inv(jacobian.T @ jacobian)
+    except np.linalg.LinAlgError:
+        return covar
+    if not np.all(np.isfinite(inverse)) or np.any(np.diag(inverse) <= 0):
+        return covar
+    covar[np.ix_(keep, keep)] = inverse
+    return covar
 
 
 def _nuisance_stderr(likelihood, u, stderr_u):

@@ -17,15 +17,17 @@ A ``pool`` (any object with ``map``) may be passed instead; then each walker is 
 mapped over the pool.
 
 Start. Walkers start in a small ball about the least-squares optimum: normal with standard
-deviation ``ball_scale`` times the least-squares standard error of each parameter (1 % of
-the prior's central width where there is none, e.g. an unconstrained parameter), redrawn
-until inside the bounds and of finite log density.
+deviation ``ball_scale`` times the least-squares standard error of each parameter, redrawn
+until inside the bounds and of finite log density. A parameter without a standard error (the
+data do not determine it, e.g. K_S under the ``vertical`` model) is drawn from its prior,
+which is then its posterior too.
 
 Convergence. The chain runs in chunks of ``check_every`` steps. After each chunk the
 integrated autocorrelation time tau of every parameter is estimated from the whole chain
 (emcee's ``integrated_time``); the run stops when, for every parameter, the chain is at
-least ``tau_factor`` (50) tau long and tau changed by less than ``tau_rtol`` (1 %) since the
-previous check. At ``max_steps`` it stops anyway and reports ``converged = False``.
+least ``tau_factor`` (50) tau long and tau changed by less than ``tau_rtol`` (2 %) since the
+previous check (the estimate itself scatters by 1-3 % between checks 100 steps apart, so a
+1 % rule mostly waits for a lucky check). At ``max_steps`` it stops anyway and reports ``converged = False``.
 Then the first 2 max(tau) steps are discarded as burn-in and the rest thinned by
 min(tau) / 2 for the samples; arviz gives the bulk effective sample size and the
 rank-normalised split R-hat, treating each walker as a chain (approximate for an ensemble,
@@ -88,7 +90,7 @@ class SamplerSettings:
     max_steps: int = 20000
     check_every: int = 100
     tau_factor: float = 50.0
-    tau_rtol: float = 0.01
+    tau_rtol: float = 0.02
     ball_scale: float = 0.5
     progress: bool | None = None
 
@@ -327,31 +329,38 @@ def _previous_tau(chain: np.ndarray, step: int, check_every: int):
 
 
 def _initial_ball(log_posterior, u_start, stderr_u, settings, rng) -> np.ndarray:
+    """Walkers about `u_start`: a ball of ``ball_scale`` standard errors (at most 0.1 of the
+    prior's central 98 %), redrawn until inside the bounds and finite; a parameter with no
+    standard error (the data do not determine it) is drawn from its prior instead."""
     problem = log_posterior.problem
     low, high = problem.u_lower, problem.u_upper
     central = np.array([float(np.subtract(*p.prior_quantiles_u([0.99, 0.01])))
                         for p in problem.free])
-    scale = np.where(np.isfinite(stderr_u) & (stderr_u > 0),
-                     settings.ball_scale * np.asarray(stderr_u, dtype=float), 0.01 * central)
-    scale = np.minimum(scale, 0.1 * central)
+    stderr_u = np.asarray(stderr_u, dtype=float)
+    known = np.isfinite(stderr_u) & (stderr_u > 0)
+    scale = np.minimum(np.where(known, settings.ball_scale * stderr_u, 0.0), 0.1 * central)
     u_start = np.clip(u_start, low + 1e-9 * (high - low), high - 1e-9 * (high - low))
-    points = np.empty((settings.n_walkers, problem.ndim))
-    for walker in range(settings.n_walkers):
-        for _ in range(1000):
-            point = u_start + scale * rng.standard_normal(problem.ndim)
-            if problem.in_bounds(point)[0]:
-                break
-        else:  # pragma: no cover - a ball of 0.1 prior widths about an interior point
-            point = u_start
-        points[walker] = point
-    log_prob = log_posterior(points)
+
+    def draw(n):
+        points = u_start + scale * rng.standard_normal((n, problem.ndim))
+        for j, parameter in enumerate(problem.free):
+            if not known[j]:
+                points[:, j] = parameter.prior_quantiles_u(rng.uniform(0.001, 0.999, n))
+        return points
+
+    points = draw(settings.n_walkers)
+    log_prob = np.full(settings.n_walkers, -np.inf)
     for _ in range(100):
-        bad = ~np.isfinite(log_prob)
+        bad = ~(problem.in_bounds(points) & np.isfinite(log_prob))
         if not bad.any():
             break
-        points[bad] = u_start + 0.1 * scale * rng.standard_normal((int(bad.sum()), problem.ndim))
-        points[bad] = np.clip(points[bad], low, high)
-        log_prob[bad] = log_posterior(points[bad])
+        points[bad] = draw(int(bad.sum()))
+        inside = problem.in_bounds(points)
+        redo = bad & inside
+        if redo.any():
+            log_prob[redo] = log_posterior(points[redo])
+    else:
+        raise RuntimeError("could not place the walkers where the posterior is finite")
     return points
 
 
