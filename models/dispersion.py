@@ -71,7 +71,7 @@ def _check_k(k) -> np.ndarray:
 
 
 def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool = True,
-          springs: dict | None = None) -> Dispersion:
+          springs: dict | None = None, rtol: float | None = None) -> Dispersion:
     """Every real branch of `model` at wavenumbers `k`.
 
     Parameters
@@ -88,16 +88,17 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     springs : dict, optional
         Per-wavenumber contact springs ("K_N", "K_S", "G_N", "G_S", arrays shaped like `k`,
         N/m) replacing the monolayer's: many parameter sets solved in one vectorised call
-        (see `solve_batch`).
+        (see `solve_batch`). The stitched model keeps the crossover of `monolayer` itself.
+    rtol : float, optional
+        Elastic models: relative tolerance of the root refinement on (omega / c_T k)^2
+        (default 4 ulps, full precision; looser values trade accuracy for speed).
     """
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
     k = _check_k(k)
     if model == "stitched":
-        if springs is not None:
-            raise ValueError("`springs` rows are not supported by the stitched model; "
-                             "use solve_batch")
-        omega, amp, info = stitch(monolayer, k, solve)
+        options = {"verify": verify} if rtol is None else {"verify": verify, "rtol": rtol}
+        omega, amp, info = stitch(monolayer, k, springs, **options)
         return Dispersion(k=k, omega=omega, modes=amp, model=model, info=info)
     substrate, lattice = _LADDER[model]
     block = sphere_block(monolayer, k, lattice, springs)
@@ -106,7 +107,8 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
         amp = np.concatenate([np.zeros(amp.shape[:2] + (2,)), amp], axis=2)
         amp[np.isnan(omega)] = np.nan
     else:
-        omega, amp = solve_elastic(monolayer, k, block, verify=verify)
+        options = {} if rtol is None else {"rtol": float(rtol)}
+        omega, amp = solve_elastic(monolayer, k, block, verify=verify, **options)
         if block.dofs == ("Z",):
             full = np.zeros(amp.shape[:2] + (5,))
             full[..., [0, 1, 3]] = amp
@@ -141,15 +143,6 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
             raise ValueError(f"`springs[{name!r}]` must have shape ({n_sets},), got {v.shape}")
         if not np.all(np.isfinite(v) & (v >= 0)):
             raise ValueError(f"`springs[{name!r}]` must be non-negative and finite, got {v}")
-    if model == "stitched":          # one crossover per parameter set
-        sets = [solve(monolayer.with_stiffness(**{n: float(np.broadcast_to(v, (n_sets,))[j])
-                                                  for n, v in arrays.items()}), k, model).omega
-                for j in range(n_sets)]
-        n_max = max(o.shape[1] for o in sets)
-        out = np.full((n_sets, k.size, n_max), np.nan)
-        for j, o in enumerate(sets):
-            out[j, :, : o.shape[1]] = o
-        return out
     rows = {name: np.repeat(np.broadcast_to(v, (n_sets,)), k.size) for name, v in arrays.items()}
     d = solve(monolayer, np.tile(k, n_sets), model, verify=verify, springs=rows)
     return d.omega.reshape(n_sets, k.size, -1)

@@ -261,7 +261,7 @@ def _candidates(sec: _Secular):
     return kk, left[valid], right[valid], left_pole[valid], right_pole[valid]
 
 
-def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_pole):
+def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_pole, rtol):
     """Every zero of mu_- and mu_+ in each interval.
 
     Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
@@ -294,7 +294,7 @@ def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_p
     at_right = right_pole[sel] & minus      # mu_- times (x_r - x): no pole at the right
     at_left = left_pole[sel] & ~minus       # mu_+ times (x - x_l): no pole at the left
     roots, ok = refine_roots(kk[sel], x_a[sel], x_b[sel], signs, at_right, at_left,
-                             left[sel], right[sel], data, 4 * _EPS, 100)
+                             left[sel], right[sel], data, rtol, 100)
     if not ok.all():
         bad = np.flatnonzero(~ok)[0]
         raise DispersionError(
@@ -351,7 +351,7 @@ def _surface_mode(sec: _Secular, x, idx, pole):
 
 
 def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
-                  *, verify: bool = True):
+                  *, verify: bool = True, rtol: float = 4 * _EPS):
     """All real branches 0 < omega < c_T k of a monolayer on an elastic half-space.
 
     Parameters
@@ -363,6 +363,8 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
         The sphere model (`models.spheres.sphere_block`) at the same `k`.
     verify : bool
         Re-count the modes (Wittrick-Williams) from the assembled D between the roots.
+    rtol : float
+        Relative tolerance on x = (omega / c_T k)^2 of the root refinement (default: 4 ulps).
 
     Returns
     -------
@@ -379,7 +381,7 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     sec = _secular(monolayer, k, block)
     data = _Rows(sec, np.arange(k.size)).kernel_data
     kk, left, right, left_pole, right_pole = _candidates(sec)
-    rk, rx, rpole = _roots_of_intervals(sec, data, kk, left, right, left_pole, right_pole)
+    rk, rx, rpole = _roots_of_intervals(sec, data, kk, left, right, left_pole, right_pole, rtol)
 
     n_k, n_p = sec.lam.shape
     xj = sec.x_modes

@@ -18,6 +18,7 @@ plus the elastic branches dominated by substrate motion.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -35,14 +36,14 @@ def _substrate_share(modes):
     return np.sum(modes[..., :2] ** 2, axis=-1)
 
 
-def crossover(monolayer: Monolayer, solve) -> tuple[float, float]:
+@lru_cache(maxsize=1024)
+def crossover(monolayer: Monolayer) -> tuple[float, float]:
     """Crossover wavenumber k_c (rad/m) and the largest relative branch mismatch there.
 
-    Parameters
-    ----------
-    solve : callable
-        ``solve(monolayer, k, model)`` (`models.solve`, passed in to avoid an import cycle).
+    Depends on the monolayer only, so it is computed once per monolayer and cached.
     """
+    from .dispersion import solve  # a cycle at import time otherwise
+
     r = resonances(monolayer)
     f_top = max(r["f_N_Hz"], r["f_RH_Hz"], r["f_HR_Hz"])
     k_lo = 2 * math.pi * f_top / r["c_R_m_per_s"]
@@ -71,11 +72,29 @@ def crossover(monolayer: Monolayer, solve) -> tuple[float, float]:
     return float(k[best]), float(mismatch[best])
 
 
-def stitch(monolayer: Monolayer, k: np.ndarray, solve):
-    """Branches of the stitched model: (omega, modes, info)."""
-    k_c, mismatch = crossover(monolayer, solve)
-    elastic = solve(monolayer, k, "elastic-full")
-    rigid = solve(monolayer, k, "rigid-discrete")
+def stitch(monolayer: Monolayer, k: np.ndarray, springs: dict | None = None,
+           crossover_k: float | None = None, **options):
+    """Branches of the stitched model: (omega, modes, info).
+
+    Parameters
+    ----------
+    springs : dict, optional
+        Per-row springs (as for `models.solve`).
+    crossover_k : float, optional
+        Crossover wavenumber (rad/m). Default: that of `monolayer` (`crossover`). With
+        `springs` the crossover stays that of `monolayer` for every row: held fixed across
+        parameter sets, it keeps a likelihood continuous in the parameters.
+    options
+        ``verify``, ``rtol`` of the elastic solve.
+    """
+    from .dispersion import solve
+
+    if crossover_k is None:
+        k_c, mismatch = crossover(monolayer)
+    else:
+        k_c, mismatch = float(crossover_k), float("nan")
+    elastic = solve(monolayer, k, "elastic-full", springs=springs, **options)
+    rigid = solve(monolayer, k, "rigid-discrete", springs=springs)
     short = k >= k_c
     keep_elastic = np.isfinite(elastic.omega) & (~short[:, None]
                                                  | (_substrate_share(elastic.modes) >= 0.5))

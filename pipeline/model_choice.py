@@ -93,7 +93,7 @@ def most_complete_model(monolayer: Monolayer) -> str:
     if monolayer.is_isolated:
         return "elastic-full"
     try:
-        crossover(monolayer, solve)
+        crossover(monolayer)
     except DispersionError:
         return "elastic-full"
     return "stitched"

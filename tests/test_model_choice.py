@@ -72,7 +72,7 @@ def test_long_wave_model_not_good_enough_gives_elastic_full():
     """Interacting spheres measured only below the crossover, around the omega_RH crossing,
     where the long-wave model shifts the crossing (paper, Fig. DR_RE_Compare)."""
     mono = silica(True)
-    k_c, _ = crossover(mono, solve)
+    k_c, _ = crossover(mono)
     k = np.linspace(0.6, 0.95, 8) * min(k_c, k_crossing(mono))
     truth = solve(mono, k, "elastic-full")
     kk, jj = np.nonzero(np.isfinite(truth.omega))

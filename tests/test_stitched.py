@@ -54,3 +54,16 @@ def test_branches_on_either_side_of_the_crossover(interacting):
 def test_isolated_spheres_need_no_stitch(isolated):
     d = solve(isolated, [1e6], "stitched")
     assert d.info["crossover_mismatch"] < 1e-2
+
+
+def test_batch_keeps_the_crossover_of_the_base_monolayer(interacting):
+    from models import solve_batch
+    from models.stitched import crossover, stitch
+
+    k = np.geomspace(0.3, 3.0, 12) * k_crossing(interacting)
+    springs = {"K_N": np.array([0.8, 1.0, 1.25]) * interacting.K_N}
+    batch = solve_batch(interacting, k, "stitched", springs)
+    k_c, _ = crossover(interacting)
+    for j, K_N in enumerate(springs["K_N"]):
+        one, _, _ = stitch(interacting.with_stiffness(K_N=K_N), k, crossover_k=k_c)
+        assert_allclose(batch[j, :, : one.shape[1]], one, rtol=1e-13, equal_nan=True)
