@@ -165,6 +165,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="seed of the fit (default: the scene's fit.seed, else drawn)")
     fit.add_argument("--max-steps", type=_positive_int, metavar="N",
                      help="cap on the posterior chain (default: fit.max_steps, 20000)")
+    fit.add_argument("--model", choices=MODEL_NAMES,
+                     help="model to fit with (default: the scene's [model] name)")
     fit.set_defaults(run=_run_fit)
     return parser
 
@@ -386,7 +388,7 @@ def _run_fit(args: argparse.Namespace) -> None:
     from .workflow import RESULT_FILE, run_fit
 
     outcome = run_fit(args.peaks, args.scene, args.out, seed=args.seed,
-                      max_steps=args.max_steps)
+                      max_steps=args.max_steps, model=args.model)
     path = Path(args.out) / RESULT_FILE
     posterior = outcome.posterior
     print(f"{path}: {posterior.message}")

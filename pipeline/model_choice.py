@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from models import DispersionError, Monolayer, solve, solve_batch
+from models import DispersionError, Monolayer, solve_batch
 from models.stitched import crossover
 
 __all__ = ["LADDER", "ModelChoice", "choose_model", "most_complete_model", "peak_discrepancy",
