@@ -12,7 +12,6 @@ import json
 import math
 import os
 import sys
-import uuid
 import warnings
 from collections.abc import Sequence
 from importlib import metadata
@@ -24,6 +23,7 @@ import numpy as np
 from models import MODELS, Dispersion, DispersionError, resonances, solve
 
 from .errors import FitError, InputError
+from .files import save_figure
 from .model_choice import most_complete_model
 from .peaks import Peaks, read_peaks, write_peaks
 from .scene import MODEL_NAMES, Scene, load_scene
@@ -350,25 +350,11 @@ def _peaks_figure(scene: Scene, peaks: Peaks):
 
 
 def _save_figure(figure, path: Path) -> None:
-    """Write `figure` atomically; PNG without the (version-dependent) Software tag."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    file_format = path.suffix.lstrip(".").lower() or "png"
-    supported = figure.canvas.get_supported_filetypes()
-    if file_format not in supported:
-        raise InputError(
-            f"{path}: figure format {file_format!r} is not supported "
-            f"(use one of: {', '.join(sorted(supported))})"
-        )
-    metadata = {"Software": None} if file_format == "png" else None
-    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    """Write `figure` atomically (an unsupported format is bad input)."""
     try:
-        figure.savefig(temporary, format=file_format, dpi=120, metadata=metadata)
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
+        save_figure(figure, path)
+    except ValueError as error:
+        raise InputError(str(error)) from None
 
 
 # --------------------------------------------------------------------------- fit

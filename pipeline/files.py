@@ -23,9 +23,12 @@ def atomic_path(path):
 
 
 def write_text(path, text: str) -> None:
-    """Write `text` (UTF-8) to `path` atomically."""
+    """Write `text` (UTF-8, newlines as given) to `path` atomically, synced to disk."""
     with atomic_path(path) as temporary:
-        temporary.write_text(text, encoding="utf-8")
+        with open(temporary, "x", encoding="utf-8", newline="") as stream:
+            stream.write(text)
+            stream.flush()
+            os.fsync(stream.fileno())
 
 
 def write_json(path, document) -> None:

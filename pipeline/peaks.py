@@ -28,9 +28,7 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import re
-import uuid
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -40,6 +38,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .errors import InputError
+from .files import write_text
 
 __all__ = [
     "PEAK_COLUMNS",
@@ -589,15 +588,4 @@ def write_peaks(path: str | Path, peaks: Peaks) -> None:
     OSError
         The file cannot be written.
     """
-    path = Path(path)
-    text = format_peaks(peaks)
-    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    try:
-        with open(temporary, "x", encoding="utf-8", newline="") as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
+    write_text(path, format_peaks(peaks))
