@@ -139,3 +139,37 @@ def plot_forward(table: pd.DataFrame, fig: Figure | None = None,
     fig.suptitle(f"Forward model: speed against error (errors below {floor:g} sigma drawn "
                  "at that floor; dashed: the 0.1 sigma tolerance)")
     return fig
+
+
+def _markdown(table: pd.DataFrame) -> str:
+    lines = ["| scene | model | setting | forward call (ms) | largest error (sigma) | auto |",
+             "| --- | --- | --- | ---: | ---: | :---: |"]
+    for _, r in table.iterrows():
+        lines.append(f"| {r['scene']} | {r['model']} | {r['setting']} | "
+                     f"{1e3 * r['forward_call_s']:.3f} | {r['max_error_sigma']:.3g} | "
+                     f"{'**yes**' if r['auto'] else ''} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_forward_bench(scene_paths, peaks_dir, out_dir, repeats: int = 5) -> pd.DataFrame:
+    """Write out_dir/forward.csv, forward.md and forward.png; return the table."""
+    from .files import save_figure, write_text
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    table = forward_table(scene_paths, peaks_dir, repeats=repeats)
+    write_text(out_dir / "forward.csv", table.to_csv(index=False))
+    violations = pareto_violations(table)
+    verdict = ("The automatic choice sits on the lower-left edge in every scene: no other "
+               "setting is both faster and more accurate."
+               if violations.empty else
+               "Settings both faster and more accurate than the automatic choice:\n\n"
+               + _markdown(violations))
+    write_text(out_dir / "forward.md",
+               "# Forward model: speed against error\n\n"
+               "Time of one forward call at each scene's measured wavenumbers, and the largest "
+               "branch error at its peaks against the most complete model at full precision, "
+               "in units of the peaks' sigma.\n\n" + verdict + "\n\n![](forward.png)\n\n"
+               + _markdown(table))
+    save_figure(plot_forward(table), out_dir / "forward.png")
+    return table

@@ -34,7 +34,9 @@ rank-normalised split R-hat, treating each walker as a chain (approximate for an
 whose walkers are not independent).
 
 Storage and resumption. The chain lives in emcee's HDF5 backend (``chain.h5``, group
-``mcmc``), written after every step together with the sampler's random state. The file
+``mcmc``), with the sampler's random state of every step; it is written after every chunk
+and on an interruption (:class:`BufferedHDFBackend`: one file write per step would cost more
+than a cheap forward model). The file
 also records a fingerprint of everything that defines the chain (peaks, problem, walkers,
 seed, moves); a rerun with the same fingerprint resumes from the last stored step, and,
 because the random state and the check schedule are restored too, continues exactly as an
@@ -56,7 +58,7 @@ import numpy as np
 
 from .likelihood import LogPosterior
 
-__all__ = ["PosteriorResult", "SamplerSettings", "sample_posterior"]
+__all__ = ["BufferedHDFBackend", "PosteriorResult", "SamplerSettings", "sample_posterior"]
 
 logger = logging.getLogger(__name__)
 
@@ -158,6 +160,57 @@ class PosteriorResult:
     message: str
 
 
+class BufferedHDFBackend(emcee.backends.HDFBackend):
+    """emcee's HDF5 backend, written once per `flush` instead of once per step.
+
+    Opening the file for every step costs milliseconds, more than a cheap forward model;
+    the steps are kept in memory and written together (same file layout, same per-step
+    random state: a file written this way reads and resumes like any emcee HDF5 chain).
+    :func:`sample_posterior` flushes after every chunk and when interrupted, so a stop
+    loses at most the chunk in progress, and a ``KeyboardInterrupt`` nothing.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._buffer: list = []
+
+    def save_step(self, state, accepted) -> None:
+        if state.blobs is not None:  # pragma: no cover - the fit has no blobs
+            self.flush()
+            super().save_step(state, accepted)
+            return
+        if not self._buffer:  # the full check opens the file: once per chunk
+            self._check(state, accepted)
+            self._file_iteration = int(super().iteration)
+        self._buffer.append((np.array(state.coords), np.array(state.log_prob),
+                             np.array(accepted), state.random_state))
+
+    def flush(self) -> None:
+        """Write the buffered steps."""
+        if not self._buffer:
+            return
+        with self.open("a") as f:
+            g = f[self.name]
+            start = int(g.attrs["iteration"])
+            stop = start + len(self._buffer)
+            if g["chain"].shape[0] < stop:
+                g["chain"].resize(stop, axis=0)
+                g["log_prob"].resize(stop, axis=0)
+            g["chain"][start:stop] = np.stack([step[0] for step in self._buffer])
+            g["log_prob"][start:stop] = np.stack([step[1] for step in self._buffer])
+            g["accepted"][:] += np.sum([step[2] for step in self._buffer], axis=0)
+            for i, v in enumerate(self._buffer[-1][3]):
+                g.attrs["random_state_{0}".format(i)] = v
+            g.attrs["iteration"] = stop
+        self._buffer = []
+
+    @property
+    def iteration(self) -> int:
+        if self._buffer:
+            return self._file_iteration + len(self._buffer)
+        return int(super().iteration)
+
+
 def _moves():
     return [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
 
@@ -203,7 +256,7 @@ def sample_posterior(
     if n_walkers < 2 * ndim:
         raise ValueError(f"`n_walkers` = {n_walkers} must be at least 2 ndim = {2 * ndim}")
     path = Path(path)
-    backend = emcee.backends.HDFBackend(str(path), name=_GROUP)
+    backend = BufferedHDFBackend(str(path), name=_GROUP)
     resumed_from = _resumable(backend, path, fingerprint, n_walkers, ndim)
     if not resumed_from:
         backend.reset(n_walkers, ndim)
@@ -252,10 +305,12 @@ def sample_posterior(
             for state in sampler.sample(state, iterations=target - step, store=True):
                 if bar is not None:
                     bar.update(1)
+            backend.flush()
             step = backend.iteration
             if step % settings.check_every == 0:
                 converged = check(step)
     finally:
+        backend.flush()
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - clock

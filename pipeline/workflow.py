@@ -1,0 +1,374 @@
+"""``monofit fit``: peaks and a scene in; least squares, posterior and result out.
+
+Data flow: scene file -> :class:`~pipeline.params.FitProblem` -> likelihood ->
+least squares (:mod:`pipeline.fit`) -> posterior (:mod:`pipeline.posterior`) -> result
+(:mod:`pipeline.result`). :func:`run_fit` writes, in the output directory,
+``result.json`` (atomically), ``chain.h5`` (emcee's HDF5 backend, resumable) and
+``corner.png`` (atomically).
+
+Seeds. The seed is ``--seed``, else the scene's ``fit.seed``, else drawn from the
+operating system's entropy and reported; it spawns one stream for the least-squares starts
+and one for the sampler, so the same seed gives the same result (timings aside).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from models import MODELS
+
+from .errors import InputError
+from .fit import LeastSquaresResult, least_squares
+from .likelihood import LogPosterior, PeakLikelihood
+from .params import PARAMETER_TABLE, FitConfig, FitProblem, build_problem
+from .peaks import Peaks, read_peaks
+from .posterior import PosteriorResult, SamplerSettings, sample_posterior
+from .posterior_plots import plot_corner
+from .result import CONSTRAINED_RATIO, interval_summary, versions, write_figure, write_json
+from .scene import Scene, load_scene
+
+__all__ = ["FitOutcome", "fit_model", "run_fit"]
+
+logger = logging.getLogger(__name__)
+
+RESULT_FILE = "result.json"
+CHAIN_FILE = "chain.h5"
+CORNER_FILE = "corner.png"
+#: Posterior draws the per-peak outlier probabilities are averaged over.
+_PEAK_DRAWS = 256
+
+
+@dataclass(frozen=True, eq=False)
+class FitOutcome:
+    """What :func:`run_fit` computed and wrote.
+
+    Attributes
+    ----------
+    result : dict
+        The content of ``result.json``.
+    problem : FitProblem
+    least_squares : LeastSquaresResult
+    posterior : PosteriorResult
+    out_dir : Path
+    """
+
+    result: dict
+    problem: FitProblem
+    least_squares: LeastSquaresResult
+    posterior: PosteriorResult
+    out_dir: Path
+
+
+def fit_model(scene: Scene, requested: str | None = None) -> tuple[str, str]:
+    """The model a scene is fitted with, and why (``model_choice``).
+
+    Parameters
+    ----------
+    scene : Scene
+    requested : str, optional
+        A model name overriding the scene's ``[model] name`` (``monofit fit --model``).
+
+    ``auto`` stands for the most complete model that applies
+    (:func:`pipeline.model_choice.most_complete_model`: ``stitched`` for interacting spheres
+    whose avoided crossings lie in the Brillouin zone, else ``elastic-full``), the model
+    synthetic peaks of an ``auto`` scene are made with.
+
+    Raises
+    ------
+    InputError
+        The model is one :func:`models.solve` cannot run (yet).
+    """
+    from .model_choice import most_complete_model
+
+    name = requested or scene.model
+    where = "--model" if requested else "scene [model] name"
+    if name == "auto":
+        model = most_complete_model(scene.monolayer)
+        return model, (
+            f"{where} = 'auto': the most complete model that applies, {model!r} "
+            + ("(elastic-full below the crossover, rigid-discrete beyond)"
+               if model == "stitched" else
+               "(effective medium with spatial-derivative terms, paper Eq. DRdet)")
+        )
+    if name not in MODELS:
+        raise InputError(
+            f"{scene.path if not requested else '--model'}: model {name!r} is not available "
+            f"for fitting (available: {', '.join(MODELS)})"
+        )
+    return name, f"{where} = {name!r}"
+
+
+def run_fit(
+    peaks: str | Path | Peaks,
+    scene: str | Path | Scene,
+    out_dir: str | Path,
+    *,
+    seed: int | None = None,
+    max_steps: int | None = None,
+    progress: bool | None = None,
+    settings: SamplerSettings | None = None,
+    n_candidates: int = 256,
+    model: str | None = None,
+    pool=None,
+) -> FitOutcome:
+    """Fit `peaks` with the model of `scene`; write the result files into `out_dir`.
+
+    Parameters
+    ----------
+    peaks : path or Peaks
+    scene : path or Scene
+    out_dir : path
+        Created if needed. A ``chain.h5`` of the same fit there is resumed.
+    seed : int, optional
+        Overrides the scene's ``fit.seed`` (module docstring).
+    max_steps : int, optional
+        Overrides the scene's ``fit.max_steps``.
+    progress : bool, optional
+        Progress bar; default when stderr is a terminal.
+    settings : SamplerSettings, optional
+        Sampler settings; ``n_walkers`` and ``max_steps`` default to the scene's.
+    n_candidates : int
+        Latin-hypercube candidates of the least-squares search.
+    model : str, optional
+        Fit with this model instead of the scene's (see :func:`fit_model`).
+    pool : object with ``map``, optional
+        Evaluate walkers over it instead of vectorised (:mod:`pipeline.posterior`).
+
+    Returns
+    -------
+    FitOutcome
+
+    Raises
+    ------
+    InputError
+        Bad scene, peaks or options.
+    pipeline.errors.FitError
+        Least squares failed.
+    models.DispersionError
+        The forward model fails at the starting parameters.
+    """
+    clock = time.perf_counter()
+    scene = scene if isinstance(scene, Scene) else load_scene(scene)
+    peaks = peaks if isinstance(peaks, Peaks) else read_peaks(peaks)
+    config = scene.fit or FitConfig()
+    if seed is None:
+        seed = config.seed
+    if seed is None:
+        seed = int(np.random.SeedSequence().generate_state(1)[0])
+        logger.info("no seed given: drew seed %d", seed)
+    if max_steps is not None and max_steps < 1:
+        raise InputError(f"--max-steps must be positive, got {max_steps!r}")
+    settings = settings or SamplerSettings(n_walkers=config.n_walkers,
+                                           max_steps=config.max_steps, progress=progress)
+    if max_steps is not None:
+        settings = replace(settings, max_steps=max_steps)
+    model, model_choice = fit_model(scene, model)
+    problem = build_problem(scene, peaks, model)
+    if settings.n_walkers < 2 * problem.ndim:
+        raise InputError(
+            f"{scene.path}: fit.n_walkers = {settings.n_walkers} must be at least twice the "
+            f"{problem.ndim} free parameters"
+        )
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    lsq_seed, posterior_seed = np.random.SeedSequence(seed).spawn(2)
+    likelihood = PeakLikelihood(problem, peaks)
+    lsq = least_squares(likelihood, np.random.default_rng(lsq_seed),
+                        n_starts=config.n_starts, n_candidates=n_candidates)
+    forward_call, batch_call = _call_times(likelihood, lsq.u, settings.n_walkers // 2)
+
+    log_posterior = LogPosterior(likelihood)
+    failures_before = likelihood.n_failures
+    fingerprint = _fingerprint(problem, peaks, settings, seed, lsq)
+    posterior = sample_posterior(
+        log_posterior, lsq.u, lsq.stderr_u, out_dir / CHAIN_FILE, settings,
+        int(posterior_seed.generate_state(1)[0]), fingerprint=fingerprint, pool=pool,
+    )
+    n_failures = likelihood.n_failures - failures_before
+    if n_failures:
+        logger.warning("the forward model failed at %d parameter sets during sampling "
+                       "(ln L = -inf there): %s", n_failures, likelihood.first_failure)
+
+    result = _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posterior,
+                     settings, seed, n_failures)
+    result["timing_s"] = {
+        "lsq": lsq.wall_s,
+        "posterior": posterior.wall_s,
+        "forward_call": forward_call,
+        "likelihood_batch_call": batch_call,
+        "total": time.perf_counter() - clock,
+    }
+    write_json(out_dir / RESULT_FILE, result)
+    samples = _physical_samples(problem, posterior.samples_u)
+    figure = plot_corner(
+        np.column_stack([samples[name] for name in problem.names]),
+        problem.names,
+        truths=dict(peaks.truth),
+        lsq=dict(lsq.values),
+        title=f"{scene.name}: {model}, {problem.parameterisation} parameterisation",
+    )
+    write_figure(out_dir / CORNER_FILE, figure)
+    return FitOutcome(result=result, problem=problem, least_squares=lsq,
+                      posterior=posterior, out_dir=out_dir)
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _call_times(likelihood: PeakLikelihood, u: np.ndarray, batch: int) -> tuple[float, float]:
+    """Median wall time (s) of one single-set and one `batch`-set likelihood call."""
+    single, many = [], []
+    points = np.tile(u, (batch, 1))
+    for _ in range(7):
+        start = time.perf_counter()
+        likelihood(u[None, :])
+        single.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        likelihood(points)
+        many.append(time.perf_counter() - start)
+    return float(np.median(single)), float(np.median(many))
+
+
+def _fingerprint(problem: FitProblem, peaks: Peaks, settings: SamplerSettings, seed: int,
+                 lsq: LeastSquaresResult) -> str:
+    """Hash of everything that defines the chain (a chain file of another fit is not resumed)."""
+    digest = hashlib.sha256()
+    for array in (peaks.k_rad_per_m, peaks.f_Hz, peaks.branch,
+                  peaks.sigma_Hz if peaks.sigma_Hz is not None else np.zeros(0)):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    description = {
+        "parameterisation": problem.parameterisation,
+        "model": problem.model,
+        "monolayer": repr(problem.monolayer),
+        "free": [(p.name, p.prior.describe(), p.log) for p in problem.free],
+        "fixed": dict(problem.fixed),
+        "n_walkers": settings.n_walkers,
+        "ball_scale": settings.ball_scale,
+        "moves": "DE 0.8 + DESnooker 0.2",
+        "seed": seed,
+        "start": [float(x).hex() for x in lsq.u],
+    }
+    digest.update(json.dumps(description, sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+def _physical_samples(problem: FitProblem, samples_u: np.ndarray) -> dict[str, np.ndarray]:
+    values = problem.values(samples_u)
+    values.update(problem.derived(values))
+    return values
+
+
+def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posterior, settings,
+            seed, n_failures) -> dict:
+    samples = _physical_samples(problem, posterior.samples_u)
+    truth = dict(peaks.truth)
+    parameters = {}
+    for i, parameter in enumerate(problem.free):
+        name = parameter.name
+        entry = _entry(name, lsq, samples[name], truth)
+        low_u, high_u = parameter.prior_quantiles_u([0.16, 0.84])
+        post_low, post_high = np.quantile(posterior.samples_u[:, i], [0.16, 0.84])
+        prior_width = float(high_u - low_u)
+        ratio = float(post_high - post_low) / prior_width if prior_width > 0 else math.nan
+        entry["prior"] = parameter.prior.describe()
+        entry["prior_width_ratio"] = ratio
+        entry["constrained"] = bool(ratio < CONSTRAINED_RATIO)
+        parameters[name] = entry
+    for name in problem.derived_names:
+        entry = _entry(name, lsq, samples[name], truth)
+        entry["derived"] = True
+        source = "work_of_adhesion_J_m2" if name.startswith("K") else "sphere_work_of_adhesion_J_m2"
+        entry["constrained"] = parameters[source]["constrained"] if source in parameters else True
+        parameters[name] = entry
+
+    outlier = _posterior_outlier_probability(likelihood, posterior.samples_u)
+    flagged = [
+        {"row": int(i + 1), "k_rad_per_m": float(peaks.k_rad_per_m[i]),
+         "f_Hz": float(peaks.f_Hz[i]), "outlier_probability": float(outlier[i])}
+        for i in np.nonzero(outlier > 0.5)[0]
+    ]
+    names = problem.names
+    correlation = {
+        a: {b: float(lsq.correlation[i, j]) for j, b in enumerate(names)}
+        for i, a in enumerate(names)
+    }
+    return {
+        "scene": scene.name,
+        "model": model,
+        "model_choice": model_choice,
+        "parameters": parameters,
+        "diagnostics": {
+            "n_walkers": settings.n_walkers,
+            "n_steps": posterior.n_steps,
+            "autocorr_time": dict(zip(names, map(float, posterior.tau))),
+            "acceptance_fraction": posterior.acceptance_fraction,
+            "converged": posterior.converged,
+            "ess": dict(zip(names, map(float, posterior.ess))),
+            "r_hat": dict(zip(names, map(float, posterior.r_hat))),
+            "n_burn": posterior.n_burn,
+            "thin": posterior.thin,
+            "n_samples": int(posterior.samples_u.shape[0]),
+            "tau_factor": settings.tau_factor,
+            "tau_rtol": settings.tau_rtol,
+            "check_every": settings.check_every,
+            "max_steps": settings.max_steps,
+            "resumed_from_step": posterior.resumed_from,
+            "moves": "emcee DEMove (0.8) + DESnookerMove (0.2), vectorised",
+            "n_likelihood_calls": posterior.n_calls,
+            "n_solver_failures": int(n_failures),
+            "message": posterior.message,
+        },
+        "timing_s": {},
+        "versions": versions(),
+        "seed": int(seed),
+        "parameterisation": problem.parameterisation,
+        "fixed": dict(problem.fixed),
+        "peaks": {
+            "file": None if peaks.source is None else str(peaks.source),
+            "n_peaks": len(peaks),
+            "n_labelled": int(np.count_nonzero(peaks.branch >= 0)),
+            "window_Hz": list(likelihood.window_Hz),
+            "n_branch_slots": likelihood.n_branches,
+            "outlier_probability": [float(q) for q in outlier],
+            "flagged": flagged,
+        },
+        "least_squares": {
+            "log_likelihood": lsq.log_likelihood,
+            "success": lsq.success,
+            "message": lsq.message,
+            "n_starts": len(lsq.starts),
+            "n_agreeing": lsq.n_agreeing,
+            "n_calls": lsq.n_calls,
+            "correlation": correlation,
+            "fit_report": lsq.fit_report,
+        },
+    }
+
+
+def _entry(name, lsq, samples, truth) -> dict:
+    entry = {"lsq": lsq.values[name], "lsq_stderr": lsq.stderr.get(name)}
+    entry.update(interval_summary(samples))
+    ordered = {key: entry[key] for key in
+               ("lsq", "lsq_stderr", "median", "q02.5", "q16", "q84", "q97.5")}
+    if name in truth:
+        ordered["truth"] = truth[name]
+    ordered["unit"] = PARAMETER_TABLE[name].unit
+    return ordered
+
+
+def _posterior_outlier_probability(likelihood, samples_u) -> np.ndarray:
+    """Posterior mean of each peak's outlier probability, over up to 256 draws."""
+    n = samples_u.shape[0]
+    index = np.unique(np.linspace(0, n - 1, min(n, _PEAK_DRAWS)).astype(int))
+    total = np.zeros(likelihood.n_peaks)
+    for batch in np.array_split(samples_u[index], max(1, len(index) // 64)):
+        total += likelihood.terms(batch).outlier_probability.sum(axis=0)
+    return total / len(index)

@@ -1,0 +1,95 @@
+"""Small, fast fitting problems for the tests: scene files written on the fly and peaks made
+directly with models.solve (independent of pipeline.synth)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+import models
+from pipeline import load_scene
+from pipeline.peaks import Peaks
+
+SILICA = """
+[sphere]
+diameter_m = 1.08e-6
+density_kg_m3 = 2200.0
+youngs_modulus_Pa = 73e9
+poisson_ratio = 0.17
+
+[substrate]
+density_kg_m3 = 2200.0
+youngs_modulus_Pa = 73e9
+poisson_ratio = 0.17
+"""
+
+
+def scene_file(tmp_path: Path, *, interacting=False, model="vertical", contact=None,
+               fit="", name="test-scene") -> Path:
+    """Write a silica scene; `contact` is the [contact] body, `fit` extra TOML (a [fit] table)."""
+    if contact is None:
+        contact = "work_of_adhesion_J_m2 = 0.063"
+    text = (f'name = "{name}"\n{SILICA}\n[monolayer]\npacking = "square"\n'
+            f"interacting = {'true' if interacting else 'false'}\n\n[contact]\n{contact}\n\n"
+            f'[model]\nname = "{model}"\n\n{fit}\n')
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def make_peaks(monolayer, k, model, sigma, rng, *, branches=None, labels=False,
+               with_sigma=True, truth=None, outliers=()):
+    """Peaks on the model's branches at `k`, Gaussian noise `sigma` (Hz).
+
+    branches : sequence of int, optional
+        Branch indices kept at every k (default: all real ones).
+    outliers : sequence of (index, f_Hz)
+        Replace the frequency of peak `index` (after assembly) by `f_Hz`.
+    """
+    f = models.solve(monolayer, k, model).f_Hz
+    rows, slots = [], []
+    for i in range(len(k)):
+        for b in range(f.shape[1]):
+            if np.isnan(f[i, b]) or (branches is not None and b not in branches):
+                continue
+            rows.append(i)
+            slots.append(b)
+    rows, slots = np.array(rows), np.array(slots)
+    frequency = f[rows, slots] + sigma * rng.standard_normal(len(rows))
+    branch = slots.copy()
+    for index, value in outliers:
+        frequency[index] = value
+        branch[index] = -1
+    if truth is None:
+        truth = {"K_N_N_per_m": monolayer.K_N, "K_S_N_per_m": monolayer.K_S}
+        if not monolayer.is_isolated:
+            truth.update(G_N_N_per_m=monolayer.G_N, G_S_N_per_m=monolayer.G_S)
+    return Peaks(
+        k_rad_per_m=np.asarray(k)[rows],
+        f_Hz=frequency,
+        sigma_Hz=np.full(len(rows), sigma) if with_sigma else None,
+        branch=branch if labels else None,
+        truth=truth,
+    )
+
+
+def vertical_case(tmp_path, rng, *, fit="", sigma=0.5e6, n_k=8, **peaks_kw):
+    """Isolated silica under the `vertical` model: K_N seen, K_S invisible."""
+    path = scene_file(tmp_path, fit=fit)
+    scene = load_scene(path)
+    k = np.linspace(2.5e5, 1.5e6, n_k)
+    peaks = make_peaks(scene.monolayer, k, "vertical", sigma, rng, **peaks_kw)
+    return scene, peaks
+
+
+def longwave_case(tmp_path, rng, *, fit="", sigma=0.5e6, n_k=8, guess_factor=1.0, **peaks_kw):
+    """Isolated silica under `elastic-longwave`: K_N and K_S both seen.
+
+    The scene's [contact] stiffnesses are `guess_factor` times the truth (a guess)."""
+    truth = load_scene(scene_file(tmp_path, model="elastic-longwave", name="truth")).monolayer
+    contact = (f"K_N_N_per_m = {truth.K_N * guess_factor!r}\n"
+               f"K_S_N_per_m = {truth.K_S / guess_factor!r}")
+    scene = load_scene(scene_file(tmp_path, model="elastic-longwave", contact=contact, fit=fit))
+    k = np.linspace(2.5e5, 1.5e6, n_k)
+    peaks = make_peaks(truth, k, "elastic-longwave", sigma, rng, **peaks_kw)
+    return scene, peaks

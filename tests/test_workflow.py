@@ -1,0 +1,160 @@
+"""`monofit fit`: result.json in the contract's layout, reproducibility, resumption, the
+adhesion parameterisation, exit statuses."""
+import json
+
+import numpy as np
+import pytest
+
+from fitcases import vertical_case
+from pipeline.cli import main
+from pipeline.peaks import write_peaks
+from pipeline.result import (
+    CONTRACT_KEYS,
+    DIAGNOSTICS_KEYS,
+    EXTRA_KEYS,
+    PARAMETER_KEYS,
+    TIMING_KEYS,
+    VERSION_KEYS,
+)
+from pipeline.workflow import run_fit
+
+FAST = '[fit]\nn_walkers = 8\nn_starts = 2\nseed = 11\n'
+PARAMETER_EXTRAS = {"unit", "prior", "prior_width_ratio", "constrained"}
+
+
+@pytest.fixture(scope="module")
+def fitted(tmp_path_factory):
+    """One CLI fit of the vertical case with an outlier, shared by the tests below."""
+    tmp_path = tmp_path_factory.mktemp("fit")
+    rng = np.random.default_rng(2)
+    scene, peaks = vertical_case(tmp_path, rng, fit=FAST, outliers=[(5, 3.0e8)])
+    peaks_path = tmp_path / "peaks.csv"
+    write_peaks(peaks_path, peaks)
+    out = tmp_path / "out"
+    status = main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out)])
+    result = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    return status, result, out, scene, peaks_path
+
+
+def test_fit_exits_0_and_writes_the_files(fitted):
+    status, result, out, _, _ = fitted
+    assert status == 0
+    assert sorted(p.name for p in out.iterdir()) == ["chain.h5", "corner.png", "result.json"]
+    assert (out / "corner.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_result_layout_is_the_contract(fitted):
+    _, result, _, scene, _ = fitted
+    assert set(result) == set(CONTRACT_KEYS) | set(EXTRA_KEYS)
+    assert result["scene"] == scene.name
+    assert result["model"] == "vertical"
+    assert isinstance(result["model_choice"], str) and result["model_choice"]
+    assert set(result["parameters"]) == {"K_N_N_per_m", "K_S_N_per_m"}
+    for entry in result["parameters"].values():
+        assert set(entry) == set(PARAMETER_KEYS) | {"truth"} | PARAMETER_EXTRAS
+        for key in ("lsq", "median", "q02.5", "q16", "q84", "q97.5", "truth"):
+            assert isinstance(entry[key], float)
+        assert entry["q02.5"] < entry["q16"] < entry["median"] < entry["q84"] < entry["q97.5"]
+    diagnostics = result["diagnostics"]
+    assert set(DIAGNOSTICS_KEYS) <= set(diagnostics)
+    assert set(diagnostics["autocorr_time"]) == set(result["parameters"])
+    assert isinstance(diagnostics["n_walkers"], int) and diagnostics["n_walkers"] == 8
+    assert isinstance(diagnostics["n_steps"], int)
+    assert isinstance(diagnostics["converged"], bool) and diagnostics["converged"]
+    assert 0 < diagnostics["acceptance_fraction"] < 1
+    assert set(TIMING_KEYS) <= set(result["timing_s"])
+    assert all(result["timing_s"][key] > 0 for key in TIMING_KEYS)
+    assert set(VERSION_KEYS) <= set(result["versions"])
+    assert result["seed"] == 11
+    assert "[[Variables]]" in result["least_squares"]["fit_report"]
+
+
+def test_truth_and_constraint_reported(fitted):
+    _, result, _, _, _ = fitted
+    k_n, k_s = result["parameters"]["K_N_N_per_m"], result["parameters"]["K_S_N_per_m"]
+    assert k_n["constrained"] and k_n["q02.5"] < k_n["truth"] < k_n["q97.5"]
+    assert abs(k_n["lsq"] - k_n["truth"]) < 3 * k_n["lsq_stderr"]
+    assert not k_s["constrained"] and k_s["prior_width_ratio"] > 0.8
+    assert k_s["lsq_stderr"] is None
+
+
+def test_outlier_flagged(fitted):
+    _, result, _, _, _ = fitted
+    flagged = result["peaks"]["flagged"]
+    assert [peak["row"] for peak in flagged] == [6]
+    assert flagged[0]["f_Hz"] == 3.0e8 and flagged[0]["outlier_probability"] > 0.99
+    assert len(result["peaks"]["outlier_probability"]) == result["peaks"]["n_peaks"]
+
+
+def test_rerun_resumes_and_reproduces(fitted, tmp_path):
+    _, result, out, scene, peaks_path = fitted
+    again = main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out)])
+    second = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    assert again == 0
+    assert second["diagnostics"]["resumed_from_step"] == result["diagnostics"]["n_steps"]
+    fresh = tmp_path / "fresh"
+    assert main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(fresh)]) == 0
+    third = json.loads((fresh / "result.json").read_text(encoding="utf-8"))
+    for other in (second, third):
+        assert other["parameters"] == result["parameters"]
+        assert other["diagnostics"]["autocorr_time"] == result["diagnostics"]["autocorr_time"]
+
+
+def test_seed_option_changes_the_chain(fitted, tmp_path):
+    _, result, _, scene, peaks_path = fitted
+    out = tmp_path / "seeded"
+    assert main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out),
+                 "--seed", "12"]) == 0
+    other = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    assert other["seed"] == 12
+    assert other["parameters"]["K_N_N_per_m"]["median"] != \
+        result["parameters"]["K_N_N_per_m"]["median"]
+
+
+def test_unconverged_posterior_exits_1_and_still_writes(fitted, tmp_path, capsys):
+    _, _, _, scene, peaks_path = fitted
+    out = tmp_path / "short"
+    status = main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out),
+                   "--max-steps", "60"])
+    assert status == 1
+    err = capsys.readouterr().err
+    assert "did not converge" in err and "Traceback" not in err
+    result = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    assert result["diagnostics"]["converged"] is False
+    assert result["diagnostics"]["n_steps"] == 60
+
+
+def test_bad_inputs_exit_2(fitted, tmp_path, capsys):
+    _, _, _, scene, peaks_path = fitted
+    bad_scene = tmp_path / "bad.toml"
+    bad_scene.write_text(scene.path.read_text().replace("n_walkers = 8", "n_walkers = 3"))
+    assert main(["fit", str(peaks_path), "--scene", str(bad_scene), "--out",
+                 str(tmp_path / "a")]) == 2
+    assert "fit.n_walkers = 3" in capsys.readouterr().err
+    assert main(["fit", str(tmp_path / "absent.csv"), "--scene", str(scene.path), "--out",
+                 str(tmp_path / "b")]) == 2
+    assert "absent.csv" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:
+        main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(tmp_path),
+              "--max-steps", "0"])
+    assert info.value.code == 2
+
+
+def test_adhesion_parameterisation_reports_derived_stiffnesses(tmp_path):
+    rng = np.random.default_rng(4)
+    scene, peaks = vertical_case(
+        tmp_path, rng, fit=FAST + 'parameterisation = "adhesion"\n',
+        truth={"work_of_adhesion_J_m2": 0.063, "K_N_N_per_m": 992.7479589312313})
+    outcome = run_fit(peaks, scene, tmp_path / "out", progress=False)
+    parameters = outcome.result["parameters"]
+    assert set(parameters) == {"work_of_adhesion_J_m2", "K_N_N_per_m", "K_S_N_per_m"}
+    work = parameters["work_of_adhesion_J_m2"]
+    assert work["q02.5"] < 0.063 < work["q97.5"] and work["truth"] == 0.063
+    k_n = parameters["K_N_N_per_m"]
+    assert k_n["derived"] is True and set(PARAMETER_KEYS) <= set(k_n)
+    assert k_n["q02.5"] < k_n["truth"] < k_n["q97.5"]
+    # K ~ w^(1/3): the derived quantiles are the work's, mapped
+    scale = k_n["median"] / work["median"] ** (1 / 3)
+    assert np.isclose(k_n["q16"], scale * work["q16"] ** (1 / 3), rtol=1e-9)
+    assert np.isclose(k_n["lsq_stderr"], k_n["lsq"] * work["lsq_stderr"] / work["lsq"] / 3,
+                      rtol=1e-9)
