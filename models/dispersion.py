@@ -117,7 +117,8 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     return Dispersion(k=k, omega=omega, modes=amp, model=model)
 
 
-def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: bool = True):
+def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: bool = True,
+                return_modes: bool = False):
     """Branches for many parameter sets at the same wavenumbers, in one vectorised solve.
 
     Parameters
@@ -130,10 +131,15 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
     springs : dict
         Any of "K_N", "K_S", "G_N", "G_S": arrays of shape (n_sets,) (N/m).
 
+    return_modes : bool
+        Also return the mode amplitudes.
+
     Returns
     -------
     omega : ndarray, shape (n_sets, n_k, n_max)
         Angular frequencies (rad/s), ascending, NaN-padded.
+    modes : ndarray, shape (n_sets, n_k, n_max, 5)
+        Only with `return_modes`: amplitudes (u0, w0, Q, Z, R theta) as in `Dispersion`.
     """
     k = _check_k(k)
     arrays = {name: np.atleast_1d(np.asarray(v, float)) for name, v in springs.items()}
@@ -145,7 +151,10 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
             raise ValueError(f"`springs[{name!r}]` must be non-negative and finite, got {v}")
     rows = {name: np.repeat(np.broadcast_to(v, (n_sets,)), k.size) for name, v in arrays.items()}
     d = solve(monolayer, np.tile(k, n_sets), model, verify=verify, springs=rows)
-    return d.omega.reshape(n_sets, k.size, -1)
+    omega = d.omega.reshape(n_sets, k.size, -1)
+    if return_modes:
+        return omega, d.modes.reshape(n_sets, k.size, -1, 5)
+    return omega
 
 
 def branches(monolayer: Monolayer, k, model: str = "elastic-full") -> np.ndarray:

@@ -11,16 +11,26 @@ NaN and takes no part), the density of f_i is the mixture
   range of the peaks widened by 10 % of itself on either side (clipped at 0 Hz);
 * a peak with a branch label b_i (``branch`` column >= 0) lies on that branch:
   p_branch = N(f_i; f_{b_i}, s_i), zero if the model has no branch b_i at k_i;
-* a peak without a label may lie on any branch: the branch is marginalised over,
+* a peak without a label comes from one of the branches the probe can see at its
+  wavenumber, which is marginalised over:
 
-      p_branch = (1 / B) sum_b N(f_i; f_b, s_i),
+      p_branch = sum_b w_b N(f_i; f_b, s_i) / sum_b w_b,
 
-  with equal, *fixed* weights 1/B. B is one constant of the likelihood: the most branches
-  the model has at any measured wavenumber at the starting parameters. The weights do not
-  depend on theta, so branches that no peak sits on (an invisible rotational branch, a
-  branch leaving through the sound line) neither bias the fit nor make it jump; only the
-  branches near a peak matter. Near an avoided crossing the two nearby branches share the
-  peak smoothly (the sum is smooth in theta).
+  w_b in [0, 1] the branch's detectability, a smooth function of its visibility weight v_b
+  (`pipeline.visibility`, the rule and detection threshold t of the scene's
+  ``[measurement]``, default "vertical" and 0.1),
+
+      w_b = (1 + t^2) v_b^2 / (v_b^2 + t^2),
+
+  1 for a branch whose motion is all vertical, 1/2 at the threshold, 0 for a branch with
+  no vertical motion. The weights are normalised over the branches at the wavenumber, so
+  that a peak is one draw from the visible branches: a branch the probe cannot see takes no
+  part, and a parameter set that puts two visible branches where one peak is seen gains
+  nothing by it (each gets half the weight) while it loses at the other branches. Without
+  this, an invisible horizontal-rotational branch could be moved onto a visible branch's
+  peaks to double their density (seen on the weak-coupling scene, K_S 3x off). Near an
+  avoided crossing the two nearby branches share the peak smoothly (the sum is smooth in
+  theta). With ``visibility=None`` every branch has w_b = 1.
 
 The width s_i is the peak's ``sigma_Hz`` with the jitter added in quadrature,
 s_i^2 = sigma_i^2 + jitter^2, or the jitter alone when the peaks have no ``sigma_Hz``.
@@ -44,6 +54,7 @@ import numpy as np
 from models import DispersionError, solve_batch
 
 from .params import FitProblem
+from .visibility import visibility_weight
 
 __all__ = ["LogPosterior", "PeakLikelihood", "PeakTerms", "WINDOW_MARGIN"]
 
@@ -96,11 +107,12 @@ class PeakLikelihood:
     peaks : pipeline.peaks.Peaks
     verify : bool
         Passed to :func:`models.solve_batch` (the Wittrick-Williams root count).
+    visibility : tuple (rule, threshold) or None
+        Visibility rule and detection threshold behind the branch weights w_b (module
+        docstring); None weighs every branch alike.
 
     Attributes
     ----------
-    n_branches : int
-        B, the number of equally weighted branch slots of an unlabelled peak.
     window_Hz : tuple of float
         (f_lo, f_hi) of the outlier term (Hz).
     n_calls, n_sets : int
@@ -111,10 +123,12 @@ class PeakLikelihood:
         Wall time spent in calls (s).
     """
 
-    def __init__(self, problem: FitProblem, peaks, *, verify: bool = True) -> None:
+    def __init__(self, problem: FitProblem, peaks, *, verify: bool = True,
+                 visibility: tuple[str, float] | None = ("vertical", 0.1)) -> None:
         self.problem = problem
         self.peaks = peaks
         self.verify = verify
+        self.visibility = visibility
         self.k_unique, self.k_index = np.unique(peaks.k_rad_per_m, return_inverse=True)
         self.f = np.asarray(peaks.f_Hz, dtype=float)
         self.sigma = None if peaks.sigma_Hz is None else np.asarray(peaks.sigma_Hz, float)
@@ -130,13 +144,12 @@ class PeakLikelihood:
         self.n_failures = 0
         self.first_failure: str | None = None
         self.time_s = 0.0
-        omega = self._solve(problem.start_u[None, :])[0]
+        omega = self._solve(problem.start_u[None, :])[0][0]
         if not np.isfinite(omega).any():
             raise DispersionError(
                 "the forward model failed (or has no branch at any measured wavenumber) "
                 f"at the starting parameters: {self.first_failure or 'no real branch'}"
             )
-        self.n_branches = int(max(1, np.count_nonzero(~np.isnan(omega), axis=-1).max()))
         self.reset_counters()
 
     @property
@@ -150,34 +163,48 @@ class PeakLikelihood:
 
     # ------------------------------------------------------------------ forward model
 
-    def _solve(self, u: np.ndarray) -> np.ndarray:
-        """omega (rad/s), shape (n_sets, n_k_unique, n_max); NaN rows where the solve failed."""
+    def _solve(self, u: np.ndarray):
+        """omega (rad/s), shape (n_sets, n_k_unique, n_max), NaN rows where the solve failed,
+        and the detectability w_b of each branch (same shape; None without visibility)."""
         values = self.problem.values(u)
         springs = self.problem.springs(values)
         monolayer, model, k = self.problem.monolayer, self.problem.model, self.k_unique
+        want = self.visibility is not None
+
+        def one_batch(sp):
+            out = solve_batch(monolayer, k, model, sp, verify=self.verify, return_modes=want)
+            return out if want else (out, None)
+
         try:
-            return solve_batch(monolayer, k, model, springs, verify=self.verify)
+            omega, modes = one_batch(springs)
         except DispersionError:
-            pass
-        # Find which sets fail: solve them one by one.
-        rows = []
-        for i in range(u.shape[0]):
-            one = {name: value[i:i + 1] for name, value in springs.items()}
-            try:
-                rows.append(solve_batch(monolayer, k, model, one, verify=self.verify)[0])
-            except DispersionError as exc:
-                self.n_failures += 1
-                if self.first_failure is None:
-                    self.first_failure = str(exc)
-                logger.debug("forward solve failed at %s: %s",
-                             {n: float(v[i]) for n, v in values.items()}, exc)
-                rows.append(None)
-        n_max = max((row.shape[-1] for row in rows if row is not None), default=1)
-        out = np.full((u.shape[0], len(k), n_max), np.nan)
-        for i, row in enumerate(rows):
-            if row is not None:
-                out[i, :, : row.shape[-1]] = row
-        return out
+            # Find which sets fail: solve them one by one.
+            rows = []
+            for i in range(u.shape[0]):
+                try:
+                    rows.append(one_batch({name: v[i:i + 1] for name, v in springs.items()}))
+                except DispersionError as exc:
+                    self.n_failures += 1
+                    if self.first_failure is None:
+                        self.first_failure = str(exc)
+                    logger.debug("forward solve failed at %s: %s",
+                                 {n: float(v[i]) for n, v in values.items()}, exc)
+                    rows.append(None)
+            n_max = max((row[0].shape[-1] for row in rows if row is not None), default=1)
+            omega = np.full((u.shape[0], len(k), n_max), np.nan)
+            modes = np.full((u.shape[0], len(k), n_max, 5), np.nan) if want else None
+            for i, row in enumerate(rows):
+                if row is not None:
+                    n = row[0].shape[-1]
+                    omega[i, :, :n] = row[0][0]
+                    if want:
+                        modes[i, :, :n] = row[1][0]
+        if not want:
+            return omega, None
+        rule, threshold = self.visibility
+        v = visibility_weight(modes.reshape(-1, *modes.shape[2:]), rule).reshape(omega.shape)
+        detect = (1 + threshold**2) * v**2 / (v**2 + threshold**2)
+        return omega, np.nan_to_num(detect, nan=0.0)
 
     # ------------------------------------------------------------------ the likelihood
 
@@ -191,7 +218,7 @@ class PeakLikelihood:
         start = time.perf_counter()
         u = np.atleast_2d(np.asarray(u, dtype=float))
         n_sets = u.shape[0]
-        omega = self._solve(u)
+        omega, detect = self._solve(u)
         ok = np.isfinite(omega).any(axis=(1, 2))
         values = self.problem.values(u)
         f_model = omega[:, self.k_index, :] / (2.0 * math.pi)  # (S, n, n_max)
@@ -210,8 +237,10 @@ class PeakLikelihood:
             z = (self.f[None, :, None] - f_model) / width[:, :, None]
             log_normal = -0.5 * z * z - np.log(width)[:, :, None] - _LN_SQRT_2PI
             log_normal = np.where(np.isnan(f_model), -np.inf, log_normal)
-            # unlabelled: equal fixed weights 1/B over the branch slots
-            ln_branch = log_normal - math.log(self.n_branches)
+            # unlabelled: weights w_b / sum_b w_b over the branches at the peak's k
+            w = detect[:, self.k_index, :] if detect is not None else \
+                np.where(np.isnan(f_model), 0.0, 1.0)
+            ln_branch = log_normal + np.log(w) - np.log(w.sum(axis=-1, keepdims=True))
             if self.labelled.any():
                 slot = np.arange(f_model.shape[-1])[None, None, :]
                 own = slot == self.label[None, :, None]

@@ -13,7 +13,7 @@ Contract keys (``interface.md``, "result.json") and, added to them (never replac
 * ``timing_s``: ``likelihood_batch_call`` (one vectorised call of half the walkers),
   ``total``.
 * ``parameterisation``; ``fixed`` (held parameters and their values).
-* ``peaks``: ``file``, ``n_peaks``, ``n_labelled``, ``window_Hz``, ``n_branch_slots``,
+* ``peaks``: ``file``, ``n_peaks``, ``n_labelled``, ``window_Hz``, ``visibility`` (rule, detection threshold of the branch weights),
   ``outlier_probability`` (posterior mean, one per peak in file order) and ``flagged``:
   the peaks that no branch explains (outlier probability > 0.5), each with ``row``
   (1-based data row), ``k_rad_per_m``, ``f_Hz``, ``outlier_probability``.

@@ -66,43 +66,78 @@ class FitOutcome:
     out_dir: Path
 
 
-def fit_model(scene: Scene, requested: str | None = None) -> tuple[str, str]:
+def _choice_sigma(scene: Scene, peaks: Peaks) -> np.ndarray:
+    """The sigma the model choice compares discrepancies with: the peaks' own, else the
+    scene's measurement sigma, else 1 % of the median peak frequency."""
+    if peaks.sigma_Hz is not None:
+        return np.asarray(peaks.sigma_Hz, float)
+    if scene.measurement is not None:
+        return np.full(len(peaks.f_Hz), scene.measurement.sigma_Hz)
+    return np.full(len(peaks.f_Hz), 0.01 * float(np.median(peaks.f_Hz)))
+
+
+def fit_model(scene: Scene, peaks: Peaks | None = None, requested: str | None = None,
+              parameters: dict | None = None) -> tuple[str, str]:
     """The model a scene is fitted with, and why (``model_choice``).
 
     Parameters
     ----------
     scene : Scene
+    peaks : Peaks, optional
+        The peaks to fit. With them ``auto`` is the cheapest model of the ladder whose
+        branches stay within 0.1 sigma of the most complete model's at every peak
+        (:func:`pipeline.model_choice.choose_model`); without them, the most complete
+        model that applies.
     requested : str, optional
         A model name overriding the scene's ``[model] name`` (``monofit fit --model``).
-
-    ``auto`` stands for the most complete model that applies
-    (:func:`pipeline.model_choice.most_complete_model`: ``stitched`` for interacting spheres
-    whose avoided crossings lie in the Brillouin zone, else ``elastic-full``), the model
-    synthetic peaks of an ``auto`` scene are made with.
+    parameters : dict, optional
+        Parameter sets the data allow (springs, arrays), for the choice; default: a cloud
+        around the scene's starting values.
 
     Raises
     ------
     InputError
-        The model is one :func:`models.solve` cannot run (yet).
+        The model is one :func:`models.solve` cannot run.
     """
-    from .model_choice import most_complete_model
+    from .model_choice import choose_model, most_complete_model
 
     name = requested or scene.model
     where = "--model" if requested else "scene [model] name"
     if name == "auto":
-        model = most_complete_model(scene.monolayer)
-        return model, (
-            f"{where} = 'auto': the most complete model that applies, {model!r} "
-            + ("(elastic-full below the crossover, rigid-discrete beyond)"
-               if model == "stitched" else
-               "(effective medium with spatial-derivative terms, paper Eq. DRdet)")
-        )
+        if peaks is None:
+            model = most_complete_model(scene.monolayer)
+            return model, f"{where} = 'auto' without peaks: the most complete model, {model!r}"
+        choice = choose_model(scene.monolayer, peaks.k_rad_per_m, peaks.f_Hz,
+                              _choice_sigma(scene, peaks), parameters=parameters)
+        return choice.model, f"{where} = 'auto': {choice.summary()}"
     if name not in MODELS:
         raise InputError(
             f"{scene.path if not requested else '--model'}: model {name!r} is not available "
             f"for fitting (available: {', '.join(MODELS)})"
         )
     return name, f"{where} = {name!r}"
+
+
+def _springs_cloud(problem, lsq, n: int = 8) -> dict:
+    """Springs at the least-squares optimum and n Latin-hypercube points within +-2 stderr
+    (x/÷ 1.3 where a parameter has no standard error) in the sampling space."""
+    rng = np.random.default_rng(0)
+    stderr = np.where(np.isfinite(lsq.stderr_u), 2 * lsq.stderr_u, np.log(1.3))
+    u = np.empty((n + 1, lsq.u.size))
+    u[0] = lsq.u
+    for j in range(lsq.u.size):
+        grid = (rng.permutation(n) + rng.uniform(size=n)) / n
+        u[1:, j] = lsq.u[j] + stderr[j] * (2 * grid - 1)
+    u = np.clip(u, problem.u_lower, problem.u_upper)
+    return problem.springs(problem.values(u))
+
+
+def _visibility(scene: Scene) -> tuple[str, float]:
+    """The probe's visibility rule and detection threshold (the scene's [measurement],
+    default "vertical" and 0.1), for the likelihood's branch weights."""
+    if scene.measurement is None:
+        return "vertical", 0.1
+    return scene.measurement.visibility, scene.measurement.detection_threshold
 
 
 def run_fit(
@@ -169,7 +204,8 @@ def run_fit(
                                            max_steps=config.max_steps, progress=progress)
     if max_steps is not None:
         settings = replace(settings, max_steps=max_steps)
-    model, model_choice = fit_model(scene, model)
+    auto = (model or scene.model) == "auto"
+    model, model_choice = fit_model(scene, peaks, model)
     problem = build_problem(scene, peaks, model)
     if settings.n_walkers < 2 * problem.ndim:
         raise InputError(
@@ -180,9 +216,21 @@ def run_fit(
     out_dir.mkdir(parents=True, exist_ok=True)
 
     lsq_seed, posterior_seed = np.random.SeedSequence(seed).spawn(2)
-    likelihood = PeakLikelihood(problem, peaks)
+    likelihood = PeakLikelihood(problem, peaks, visibility=_visibility(scene))
     lsq = least_squares(likelihood, np.random.default_rng(lsq_seed),
                         n_starts=config.n_starts, n_candidates=n_candidates)
+    if auto:
+        # Re-check the choice over the region the least squares allows; if a more complete
+        # model is needed there, fit again with it.
+        checked, why = fit_model(scene, peaks, None, _springs_cloud(problem, lsq))
+        if checked != model:
+            logger.info("model choice at the optimum: %s instead of %s", checked, model)
+            model, model_choice = checked, why + f" (re-chosen at the least-squares optimum; " \
+                f"the starting guess had given {model!r})"
+            problem = build_problem(scene, peaks, model)
+            likelihood = PeakLikelihood(problem, peaks, visibility=_visibility(scene))
+            lsq = least_squares(likelihood, np.random.default_rng(lsq_seed),
+                                n_starts=config.n_starts, n_candidates=n_candidates)
     forward_call, batch_call = _call_times(likelihood, lsq.u, settings.n_walkers // 2)
 
     log_posterior = LogPosterior(likelihood)
@@ -336,7 +384,7 @@ def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posteri
             "n_peaks": len(peaks),
             "n_labelled": int(np.count_nonzero(peaks.branch >= 0)),
             "window_Hz": list(likelihood.window_Hz),
-            "n_branch_slots": likelihood.n_branches,
+            "visibility": list(_visibility(scene)),
             "outlier_probability": [float(q) for q in outlier],
             "flagged": flagged,
         },

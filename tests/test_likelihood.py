@@ -13,8 +13,10 @@ from pipeline.params import build_problem
 from pipeline.peaks import Peaks
 
 
-def brute_force(problem, peaks, u, *, n_slots, window):
-    """ln L of one parameter set by explicit loops over peaks and branches."""
+def brute_force(problem, peaks, u, *, window, threshold=0.1):
+    """ln L of one parameter set by explicit loops over peaks and branches (an unlabelled
+    peak weighs each branch by its detectability w = (1 + t^2) v^2 / (v^2 + t^2),
+    v = sqrt(w0^2 + Z^2), normalised over the branches at its k)."""
     values = {name: float(v[0]) for name, v in problem.values(np.atleast_2d(u)).items()}
     springs = {name: values[key] for key, name in (
         ("K_N_N_per_m", "K_N"), ("K_S_N_per_m", "K_S"),
@@ -24,18 +26,23 @@ def brute_force(problem, peaks, u, *, n_slots, window):
     jitter = values.get("jitter_Hz", 0.0)
     total = 0.0
     for i in range(len(peaks)):
-        f_model = models.solve(monolayer, [peaks.k_rad_per_m[i]], problem.model).f_Hz[0]
+        solved = models.solve(monolayer, [peaks.k_rad_per_m[i]], problem.model)
+        f_model, modes = solved.f_Hz[0], solved.modes[0]
         sigma = 0.0 if peaks.sigma_Hz is None else peaks.sigma_Hz[i]
         width = math.sqrt(sigma**2 + jitter**2)
         density = 0.0
         label = peaks.branch[i]
+        weights = [(1 + threshold**2) * (m[1] ** 2 + m[3] ** 2)
+                   / (m[1] ** 2 + m[3] ** 2 + threshold**2)
+                   for f_b, m in zip(f_model, modes) if not math.isnan(f_b)]
+        total_weight = sum(weights)
         for b, f_b in enumerate(f_model):
             if math.isnan(f_b):
                 continue
             normal = math.exp(-0.5 * ((peaks.f_Hz[i] - f_b) / width) ** 2) / (
                 math.sqrt(2 * math.pi) * width)
             if label < 0:
-                density += normal / n_slots
+                density += normal * weights[b] / total_weight
             elif b == label:
                 density += normal
         total += math.log((1 - eps) * density + eps / (window[1] - window[0]))
@@ -54,8 +61,7 @@ def test_mixture_equals_brute_force(tmp_path, rng, labels):
     u = problem.start_u[None, :] + np.array([[0.0, 0.0], [0.01, -0.02], [-0.03, 0.015]])
     got = like(u)
     for row, value in zip(u, got):
-        expected = brute_force(problem, peaks, row, n_slots=like.n_branches,
-                               window=like.window_Hz)
+        expected = brute_force(problem, peaks, row, window=like.window_Hz)
         assert_allclose(value, expected, rtol=1e-10)
 
 
@@ -80,9 +86,10 @@ def test_far_peak_is_flagged_and_others_not(tmp_path, rng):
     like = PeakLikelihood(problem, peaks)
     q = like.terms(problem.start_u[None, :]).outlier_probability[0]
     assert q[3] > 0.999
-    assert np.all(np.delete(q, 3) < 1e-3)
-    brute = brute_force(problem, peaks, problem.start_u, n_slots=like.n_branches,
-                        window=like.window_Hz)
+    # The others sit on branches (partly visible ones weigh a little less): far from the
+    # 0.5 at which a peak is flagged.
+    assert np.all(np.delete(q, 3) < 1e-2)
+    brute = brute_force(problem, peaks, problem.start_u, window=like.window_Hz)
     assert_allclose(like(problem.start_u[None, :])[0], brute, rtol=1e-10)
 
 
@@ -98,8 +105,7 @@ def test_jitter_replaces_missing_sigma(tmp_path, rng):
         terms = like.terms(u[None, :])
         assert_allclose(terms.width_Hz, jitter, rtol=1e-14)
         assert_allclose(terms.log_likelihood[0],
-                        brute_force(problem, peaks, u, n_slots=like.n_branches,
-                                    window=like.window_Hz), rtol=1e-10)
+                        brute_force(problem, peaks, u, window=like.window_Hz), rtol=1e-10)
 
 
 def test_jitter_adds_in_quadrature(tmp_path, rng):
@@ -111,8 +117,7 @@ def test_jitter_adds_in_quadrature(tmp_path, rng):
     width = like.terms(u[None, :]).width_Hz[0]
     assert_allclose(width, math.hypot(0.5e6, 1.2e6), rtol=1e-14)
     assert_allclose(like(u[None, :])[0],
-                    brute_force(problem, peaks, u, n_slots=like.n_branches,
-                                window=like.window_Hz), rtol=1e-10)
+                    brute_force(problem, peaks, u, window=like.window_Hz), rtol=1e-10)
 
 
 def test_continuous_across_parameters(tmp_path, rng):
@@ -137,10 +142,10 @@ def test_failed_solve_is_minus_inf_for_that_set_only(tmp_path, rng, monkeypatch)
     like = PeakLikelihood(problem, peaks)
     real = likelihood_module.solve_batch
 
-    def flaky(monolayer, k, model, springs, verify=True):
+    def flaky(monolayer, k, model, springs, **options):
         if np.any(springs["K_N"] > 2000.0):
             raise models.DispersionError("test: refused")
-        return real(monolayer, k, model, springs, verify=verify)
+        return real(monolayer, k, model, springs, **options)
 
     monkeypatch.setattr(likelihood_module, "solve_batch", flaky)
     u = np.tile(problem.start_u, (3, 1))
