@@ -12,7 +12,7 @@ from .system import Monolayer
 __all__ = [
     "rotational_lattice_stiffness",
     "horizontal_rotational_resonances",
-    "omega_rh_hr_paper",
+    "omega_hr_rh_paper",
     "resonances",
 ]
 
@@ -48,13 +48,17 @@ def horizontal_rotational_resonances(
     return math.sqrt(x_low), math.sqrt(x_high)
 
 
-def omega_rh_hr_paper(K_S: float, gamma: float, mass: float) -> tuple[float, float]:
-    """(omega_RH, omega_HR) as printed in Eq. Res_longwave, for I = (2/5) m R^2."""
+def omega_hr_rh_paper(K_S: float, gamma: float, mass: float) -> tuple[float, float]:
+    """(omega_HR, omega_RH) as printed in Eq. Res_longwave, for I = (2/5) m R^2.
+
+    Same order as `horizontal_rotational_resonances` (ascending). The printed difference
+    20 gamma + 7 - sqrt(...) loses digits as gamma grows; use the general form for numbers.
+    """
     root = math.sqrt(400.0 * gamma**2 + 120.0 * gamma + 49.0)
     scale = K_S / (4.0 * mass)
     return (
-        math.sqrt(scale * (20.0 * gamma + 7.0 + root)),
         math.sqrt(max(scale * (20.0 * gamma + 7.0 - root), 0.0)),
+        math.sqrt(scale * (20.0 * gamma + 7.0 + root)),
     )
 
 

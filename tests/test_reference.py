@@ -12,7 +12,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from models.materials import Material
 from models.rayleigh import rayleigh_speed
-from models.resonances import omega_rh_hr_paper, resonances
+from models.resonances import omega_hr_rh_paper, resonances
 from models.system import Monolayer
 import reference as ref
 
@@ -198,7 +198,7 @@ def test_rigid_discrete_long_wave_limit_is_eq_res_longwave(silica, silica_isolat
     for discrete in (True, False):
         assert_allclose(ref.reference_roots_rigid(silica, k, discrete), np.sort(expected),
                         rtol=1e-8)
-    omega_rh, omega_hr = omega_rh_hr_paper(silica.K_S, silica.G_S / silica.K_S, silica.mass)
+    omega_hr, omega_rh = omega_hr_rh_paper(silica.K_S, silica.G_S / silica.K_S, silica.mass)
     assert_allclose(ref.reference_roots_rigid(silica, k)[[0, 2]], [omega_hr, omega_rh], rtol=1e-8)
     # isolated spheres: omega_HR = 0 (rolling, not returned), omega_RH = sqrt(7/2) omega_S
     omega_s = math.sqrt(silica.K_S / silica.mass)

@@ -10,7 +10,7 @@ from models import Material, Monolayer, resonances
 from models.rayleigh import rayleigh_speed
 from models.resonances import (
     horizontal_rotational_resonances,
-    omega_rh_hr_paper,
+    omega_hr_rh_paper,
     rotational_lattice_stiffness,
 )
 
@@ -40,7 +40,7 @@ def test_resonances_of_silica_monolayer():
     two_pi = 2.0 * math.pi
     assert_allclose(r["f_N_Hz"], math.sqrt(monolayer.K_N / MASS) / two_pi, rtol=1e-12)
     assert_allclose(r["f_S_Hz"], math.sqrt(monolayer.K_S / MASS) / two_pi, rtol=1e-12)
-    omega_rh, omega_hr = omega_rh_hr_paper(monolayer.K_S, monolayer.G_S / monolayer.K_S, MASS)
+    omega_hr, omega_rh = omega_hr_rh_paper(monolayer.K_S, monolayer.G_S / monolayer.K_S, MASS)
     assert_allclose([r["f_RH_Hz"], r["f_HR_Hz"]], [omega_rh / two_pi, omega_hr / two_pi],
                     rtol=1e-12)
     assert r["c_T_m_per_s"] == SILICA.c_T and r["c_L_m_per_s"] == SILICA.c_L
@@ -51,7 +51,7 @@ def test_general_inertia_form_agrees_with_paper_for_solid_spheres(gamma):
     K_S = 900.0
     omega_hr, omega_rh = horizontal_rotational_resonances(K_S, 4.0 * gamma * K_S, MASS,
                                                           0.4 * MASS)
-    paper_rh, paper_hr = omega_rh_hr_paper(K_S, gamma, MASS)
+    paper_hr, paper_rh = omega_hr_rh_paper(K_S, gamma, MASS)
     assert_allclose([omega_rh, omega_hr], [paper_rh, paper_hr], rtol=1e-12)
 
 
@@ -61,7 +61,7 @@ def test_isolated_spheres_gamma_zero():
     omega_hr, omega_rh = horizontal_rotational_resonances(K_S, 0.0, MASS, 0.4 * MASS)
     assert omega_hr == 0.0
     assert_allclose(omega_rh, math.sqrt(3.5) * omega_s, rtol=1e-14)
-    paper_rh, paper_hr = omega_rh_hr_paper(K_S, 0.0, MASS)
+    paper_hr, paper_rh = omega_hr_rh_paper(K_S, 0.0, MASS)
     assert paper_hr == 0.0
     assert_allclose(paper_rh, math.sqrt(3.5) * omega_s, rtol=1e-14)
     r = resonances(silica_monolayer(interacting=False))
