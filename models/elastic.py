@@ -35,9 +35,11 @@ wavelengths. Both eigenvalues mu_- <= mu_+ of C fall strictly between consecutiv
 +inf just after a pole (mu_+) to -inf just before the next (mu_-): in each interval each of
 them has at most one zero, which exists iff its sign changes across the interval. Signs at
 the ends (some of them the known infinities) thus find every root with no scanning, and a
-bracketing solver converges on each. Every call then re-counts N(omega) from
-eigenvalues of the assembled D between consecutive roots and raises DispersionError if the
-count and the roots disagree anywhere.
+bracketing solver converges on each (compiled, `models._kernels`). Every call then checks
+the roots against N(omega): from a symmetric eigensolver on (a congruence of) the whole D
+below the first root and at c_T k, which proves the number of roots at each k, and from the
+Haynsworth form between consecutive roots, which must step by one at each; any
+disagreement raises DispersionError saying where.
 
 The solver's variable is x = omega^2 / (c_T k)^2 in [0, 1]: relative precision is kept at
 low frequency, and the branch point of the half-space at omega = c_T k sits at x = 1.
