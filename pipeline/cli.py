@@ -25,6 +25,7 @@ from models import MODELS, Dispersion, DispersionError, resonances, solve
 from .errors import FitError, InputError
 from .files import save_figure
 from .model_choice import most_complete_model
+from .params import PARAMETERISATION_CHOICES
 from .peaks import Peaks, read_peaks, write_peaks
 from .scene import MODEL_NAMES, Scene, load_scene
 from .synth import (
@@ -167,8 +168,91 @@ def _parser() -> argparse.ArgumentParser:
                      help="cap on the posterior chain (default: fit.max_steps, 20000)")
     fit.add_argument("--model", choices=MODEL_NAMES,
                      help="model to fit with (default: the scene's [model] name)")
+    fit.add_argument("--parameterisation", choices=PARAMETERISATION_CHOICES,
+                     help="parameterisation to fit (default: the scene's "
+                     "fit.parameterisation, 'auto': compared by least squares)")
     fit.set_defaults(run=_run_fit)
+    _add_bench_command(commands)
+    _add_report_commands(commands)
     return parser
+
+
+def _add_report_commands(commands) -> None:
+    """``monofit report``, ``monofit demo`` and ``monofit calibrate`` (pipeline.report,
+    pipeline.calibration)."""
+    report = commands.add_parser(
+        "report",
+        help="fit (or reuse the fit of) each scene's committed peaks and write its report "
+        "under reports/, and the index",
+        description="For each SCENE.toml (default: every benchmark scene, "
+        f"{SCENES_DIR}/*.toml) fit its committed peaks ({PEAKS_DIR}/<name>.csv) into "
+        "OUT/<name>/fit/ (reused when made from the same scene, peaks, seed and cap; else "
+        "refitted, the chain resuming) and write OUT/<name>/index.html and README.md, then "
+        "OUT/index.html and README.md. Several fits run through dask.distributed (a local "
+        "cluster, or --scheduler). Exit status 1 when a fit fails.",
+    )
+    report.add_argument("scenes", nargs="*", metavar="SCENE.toml",
+                        help="scene files (default: every benchmark scene)")
+    _report_options(report)
+    report.set_defaults(run=_run_report)
+
+    demo = commands.add_parser(
+        "demo",
+        help="fit the interacting silica scene and write its report (a few minutes at most)",
+        description="Fits data_synthetic/peaks/silica-interacting.csv with its scene (least "
+        "squares, then the posterior, with progress) and writes OUT/silica-interacting/"
+        "index.html and README.md, and OUT/index.html. A chain already in OUT resumes.",
+    )
+    demo.add_argument("--out", default=None, metavar="DIR",
+                      help="reports directory (default: reports)")
+    demo.add_argument("--seed", type=_seed, metavar="N", help="seed of the fit (default 1)")
+    demo.set_defaults(run=_run_demo)
+
+    calibrate = commands.add_parser(
+        "calibrate",
+        help="calibration study: draw from the prior, simulate, fit N times (dask), report "
+        "coverage, P-P plot and rank histogram",
+        description="Simulation-based calibration of SCENE.toml: fit i draws its true "
+        "parameters from the fit prior, simulates the scene's measurement and fits it. Fits "
+        "run through dask.distributed (a local cluster of --workers processes, or "
+        "--scheduler) and land in OUT/results.csv as they finish: rerunning resumes (or "
+        "extends to a larger --n) without redoing finished fits. Writes OUT/index.html, "
+        "README.md, summary.json and the figures.",
+    )
+    calibrate.add_argument("scene", metavar="SCENE.toml")
+    calibrate.add_argument("--n", required=True, type=_positive_int, metavar="N",
+                           help="number of fits")
+    calibrate.add_argument("--out", metavar="DIR",
+                           help="study directory (default: reports/calibration/<scene name>)")
+    calibrate.add_argument("--seed", type=_seed, default=1, metavar="N",
+                           help="study seed (default 1); fit i uses SeedSequence([seed, i])")
+    calibrate.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                           help="dask scheduler of a running cluster (default: a local one)")
+    calibrate.add_argument("--workers", type=_positive_int, default=2, metavar="N",
+                           help="worker processes of the local cluster (default 2, 1 thread "
+                           "each)")
+    calibrate.add_argument("--walkers", type=_positive_int, default=16, metavar="N",
+                           help="walkers of each posterior (default 16)")
+    calibrate.add_argument("--max-steps", type=_positive_int, default=4000, metavar="N",
+                           help="cap on each chain (default 4000)")
+    calibrate.set_defaults(run=_run_calibrate)
+
+
+def _report_options(parser) -> None:
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="reports directory (default: reports)")
+    parser.add_argument("--seed", type=_seed, metavar="N",
+                        help="seed of every fit (default: the scene's fit.seed, else 1)")
+    parser.add_argument("--max-steps", type=_positive_int, metavar="N",
+                        help="cap on each posterior chain (default: the scene's fit.max_steps)")
+    parser.add_argument("--refit", action="store_true",
+                        help="refit even where the stored fit is up to date (its chain still "
+                        "resumes when it is the same chain)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                        help="dask scheduler of a running cluster (default: a local one when "
+                        "several fits are needed)")
+    parser.add_argument("--workers", type=_positive_int, default=2, metavar="N",
+                        help="worker processes of the local cluster (default 2)")
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -374,12 +458,216 @@ def _run_fit(args: argparse.Namespace) -> None:
     from .workflow import RESULT_FILE, run_fit
 
     outcome = run_fit(args.peaks, args.scene, args.out, seed=args.seed,
-                      max_steps=args.max_steps, model=args.model)
+                      max_steps=args.max_steps, model=args.model,
+                      parameterisation=args.parameterisation)
     path = Path(args.out) / RESULT_FILE
     posterior = outcome.posterior
+    comparison = outcome.result["parameterisation_comparison"]
+    print(f"{_PROG}: parameterisation {comparison['chosen']!r} ({comparison['decided_by']}), "
+          f"model {outcome.result['model']!r}", file=sys.stderr)
     print(f"{path}: {posterior.message}")
     if not posterior.converged:
         raise FitError(
             f"the posterior did not converge: {posterior.message}; {path} is written with "
             "converged: false (rerun with a larger --max-steps to continue the chain)"
         )
+
+
+# --------------------------------------------------------------------------- reports
+
+
+def _echo(message: str) -> None:
+    print(f"{_PROG}: {message}", file=sys.stderr, flush=True)
+
+
+def _report_failures(failures) -> None:
+    if not failures:
+        return
+    bad_input = [f for f in failures if f[1] == "input"]
+    lines = "; ".join(f"{job.name}: {message}" for job, _, message in failures)
+    if bad_input and len(bad_input) == len(failures):
+        raise InputError(lines)
+    raise FitError(f"{len(failures)} fit(s) failed: {lines}")
+
+
+def _run_report(args: argparse.Namespace) -> None:
+    from .report import REPORTS_DIR, generate_reports
+
+    failures = generate_reports(
+        args.scenes or None, reports_dir=args.out or REPORTS_DIR, seed=args.seed,
+        max_steps=args.max_steps, refit=args.refit, scheduler=args.scheduler,
+        n_workers=args.workers, echo=_echo)
+    _report_failures(failures)
+
+
+def _demo_scene() -> Path:
+    """The interacting silica scene: from the working directory, else beside the package."""
+    relative = SCENES_DIR / "silica-interacting.toml"
+    for root in (Path.cwd(), Path(__file__).resolve().parents[1]):
+        if (root / relative).is_file():
+            return root / relative
+    raise InputError(f"{relative}: not found in the working directory nor beside the "
+                     "monofit package (run from the repository root)")
+
+
+def _run_demo(args: argparse.Namespace) -> None:
+    import time
+
+    from .report import PAGE_HTML, REPORTS_DIR, generate_reports
+
+    clock = time.perf_counter()
+    scene = _demo_scene()
+    out = Path(args.out) if args.out else REPORTS_DIR
+    _echo(f"demo: the interacting silica monolayer ({scene}): its committed peaks fitted "
+          "by least squares (the model and the parameterisation chosen from the peaks), "
+          "then the posterior (emcee), then the report; about half a minute")
+    peaks_dir = scene.parents[2] / PEAKS_DIR  # the committed peaks beside the scene
+    failures = generate_reports([scene], reports_dir=out, seed=args.seed, refit=True,
+                                echo=_echo, peaks_dir=peaks_dir)
+    _report_failures(failures)
+    _echo(f"demo: done in {time.perf_counter() - clock:.0f} s: open "
+          f"{out / 'silica-interacting' / PAGE_HTML} (or README.md beside it)")
+
+
+def _run_calibrate(args: argparse.Namespace) -> None:
+    from .calibration import CalibrationSettings, run_calibration
+    from .report import (
+        CALIBRATION_DIR,
+        PAGE_HTML,
+        REPORTS_DIR,
+        write_calibration_report,
+        write_index,
+    )
+
+    scene = load_scene(args.scene)
+    out = Path(args.out) if args.out else REPORTS_DIR / CALIBRATION_DIR / scene.name
+    settings = CalibrationSettings(n_walkers=args.walkers, max_steps=args.max_steps)
+
+    def progress(done: int, total: int, row: dict) -> None:
+        state = row["status"] if row["status"] != "ok" else (
+            "ok" if row.get("converged") else "ok, not converged")
+        _echo(f"calibrate: [{done}/{total}] fit {row['index']} ({state}) in "
+              f"{float(row.get('wall_s') or 0):.1f} s on {row.get('worker', '?')}")
+
+    _echo(f"calibrate: {args.n} fits of {scene.name} into {out} "
+          f"({args.scheduler or f'a local cluster of {args.workers} workers'})")
+    try:
+        summary, batch, study = run_calibration(
+            args.scene, args.n, out, study_seed=args.seed, settings=settings,
+            scheduler=args.scheduler, n_workers=args.workers, progress=progress)
+    except KeyboardInterrupt:
+        _echo(f"calibrate: interrupted; the finished fits are in {out / 'results.csv'}: "
+              "rerun the same command to resume")
+        raise SystemExit(130) from None
+    write_calibration_report(summary, study, out, batch)
+    if out.parent.name == CALIBRATION_DIR and (out.parent.parent / PAGE_HTML).is_file():
+        write_index(out.parent.parent)
+    _echo(f"calibrate: {batch.n_done} fits done, {batch.n_skipped} already there, "
+          f"{batch.n_lost} lost; {summary.verdict()}")
+    _echo(f"calibrate: report {out / PAGE_HTML}")
+
+
+# --------------------------------------------------------------------------- bench
+
+
+def _add_bench_command(commands) -> None:
+    bench = commands.add_parser(
+        "bench",
+        help="speed against error: forward model and end-to-end fits; prints the tables and "
+        "writes them under reports/bench/",
+        description="Forward model: for each scene, each model of the ladder and each solver "
+        "setting, the time of one forward call against the largest branch error at its peaks "
+        "(OUT/forward.csv, .md, .png). End to end: the whole fit under a few settings (model, "
+        "sampler, count check, parameterisation), wall time against parameter error "
+        "|median - truth| / sd (OUT/end_to_end.csv, .md, .png). The automatic choice is "
+        "marked, and whether it sits on the lower-left (Pareto) edge is reported. The full "
+        "run takes tens of minutes; --quick a few. Paths are relative to the working "
+        "directory: run it from the repository root.",
+    )
+    bench.add_argument("--scenes", type=_name_list, metavar="NAME,...",
+                       help="benchmark scenes by name (default: every scene of --scene-dir; "
+                       "with --quick the end-to-end part runs "
+                       "silica-isolated,silica-interacting)")
+    bench.add_argument("--quick", action="store_true",
+                       help="end to end: fewer settings and scenes, chains capped at 3000 "
+                       "steps (a few minutes)")
+    bench.add_argument("--forward-only", action="store_true",
+                       help="only the forward-model part (seconds)")
+    bench.add_argument("--out", default=str(BENCH_DIR), metavar="DIR",
+                       help=f"output directory (default: {BENCH_DIR})")
+    bench.add_argument("--scene-dir", default=str(SCENES_DIR), metavar="DIR",
+                       help=f"scene directory (default: {SCENES_DIR})")
+    bench.add_argument("--peaks-dir", default=str(PEAKS_DIR), metavar="DIR",
+                       help=f"peaks directory, <name>.csv with true values (default: {PEAKS_DIR})")
+    bench.add_argument("--seed", type=_seed, default=1, metavar="N",
+                       help="seed of every end-to-end fit (default 1)")
+    bench.set_defaults(run=_run_bench)
+
+
+#: Where ``monofit bench`` writes.
+BENCH_DIR = Path("reports") / "bench"
+
+
+def _name_list(text: str) -> list[str]:
+    names = [item.strip() for item in text.split(",") if item.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected comma-separated scene names, got {text!r}")
+    return names
+
+
+def _bench_scenes(args: argparse.Namespace, names) -> list[Path]:
+    """Scene files of the named benchmark scenes (every one of --scene-dir without names)."""
+    available = {path.stem: path for path in scene_files(args.scene_dir)}
+    if names is None:
+        return list(available.values())
+    unknown = [name for name in names if name not in available]
+    if unknown:
+        raise InputError(f"--scenes: no scene {', '.join(map(repr, unknown))} in "
+                         f"{args.scene_dir} (available: {', '.join(available)})")
+    for name in names:
+        if not (Path(args.peaks_dir) / f"{name}.csv").is_file():
+            raise InputError(f"--scenes: {name}: no peaks file {Path(args.peaks_dir) / name}.csv "
+                             "(monofit synth-all writes them)")
+    return [available[name] for name in names]
+
+
+def _run_bench(args: argparse.Namespace) -> None:
+    from .bench import _markdown as forward_markdown
+    from .bench import pareto_violations, run_forward_bench
+
+    out = Path(args.out)
+    forward_scenes = _bench_scenes(args, args.scenes)
+    _echo(f"bench: forward model, {len(forward_scenes)} scene(s) -> {out}/forward.*")
+    table = run_forward_bench(forward_scenes, args.peaks_dir, out,
+                              repeats=3 if args.quick else 5)
+    print("Forward model: time of one call against the largest branch error at the peaks")
+    print(forward_markdown(table))
+    violations = pareto_violations(table)
+    print("The automatic model choice is on the lower-left edge in every scene."
+          if violations.empty else
+          f"Settings both faster and more accurate than the automatic choice:\n"
+          f"{forward_markdown(violations)}")
+    if args.forward_only:
+        return
+
+    from .bench_end_to_end import (
+        QUICK_SCENES,
+        QUICK_SETTINGS,
+        SETTINGS,
+        end_to_end_markdown,
+        run_end_to_end_bench,
+        verdict_markdown,
+    )
+
+    names = args.scenes if args.scenes is not None or not args.quick else list(QUICK_SCENES)
+    scenes = _bench_scenes(args, names)
+    settings = QUICK_SETTINGS if args.quick else SETTINGS
+    _echo(f"bench: end to end, {len(scenes)} scene(s) x {len(settings)} settings "
+          f"({'quick' if args.quick else 'full'}) -> {out}/end_to_end.*")
+    table, verdicts = run_end_to_end_bench(scenes, args.peaks_dir, out, settings,
+                                           seed=args.seed,
+                                           mode="quick" if args.quick else "full")
+    print()
+    print("End to end: fit wall time against parameter error")
+    print(end_to_end_markdown(table))
+    print(verdict_markdown(verdicts))

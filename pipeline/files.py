@@ -7,7 +7,7 @@ import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_text", "write_json", "save_figure"]
+__all__ = ["append_text", "atomic_path", "save_figure", "write_bytes", "write_json", "write_text"]
 
 
 @contextmanager
@@ -29,6 +29,28 @@ def write_text(path, text: str) -> None:
             stream.write(text)
             stream.flush()
             os.fsync(stream.fileno())
+
+
+def write_bytes(path, data: bytes) -> None:
+    """Write `data` to `path` atomically, synced to disk."""
+    with atomic_path(path) as temporary:
+        with open(temporary, "xb") as stream:
+            stream.write(data)
+            stream.flush()
+            os.fsync(stream.fileno())
+
+
+def append_text(path, text: str) -> None:
+    """Append `text` (UTF-8) to `path`, flushed and synced before returning.
+
+    For tables that grow a row at a time (:class:`pipeline.batch.ResultTable`): a row is on
+    disk once this returns. An interruption during the call can leave a partial last line,
+    which the reader of such a table must drop.
+    """
+    with open(path, "a", encoding="utf-8", newline="") as stream:
+        stream.write(text)
+        stream.flush()
+        os.fsync(stream.fileno())
 
 
 def write_json(path, document) -> None:

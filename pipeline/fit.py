@@ -29,7 +29,11 @@ is an outlier". A local optimiser started away from the right valley cannot find
    Nelder-Mead optimum. The widths s_i are the noise model itself (``scale_covar=False``).
    Its covariance gives the standard errors and correlations (in the sampling space;
    physical standard errors by the delta method, x * stderr(ln x)); a free nuisance
-   parameter's standard error comes from the curvature of ln L along it.
+   parameter's standard error comes from the curvature of ln L along it. Where the held
+   assignment misdescribes the likelihood (a peak between two branches at a narrow
+   avoided crossing, as in the weak-coupling scene) the refinement can end at a lower
+   ln L; if it drops by more than 0.01, the Nelder-Mead optimum is kept and the
+   covariance is taken from the residuals' Jacobian there (``message`` says so).
 
 A parameter the data cannot see leaves the covariance singular: its standard error is
 None, and the posterior (:mod:`pipeline.posterior`) reports it unconstrained.
@@ -61,6 +65,8 @@ SMOOTHING_SCHEDULE = (0.1, 0.03, 0.01, 0.003, 0.0)
 OUTLIER_THRESHOLD = 0.5
 _BIG = 1e150  # the objective outside the bounds (or where ln L = -inf)
 _MISSING_BRANCH_RESIDUAL = 1e3  # refinement: the assigned branch vanished at this point
+#: The refinement's end point replaces the Nelder-Mead optimum unless ln L drops more.
+_REFINE_LOSS = 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -213,7 +219,7 @@ def least_squares(
         )
     for name, value in problem.derived({k: np.array([v]) for k, v in values.items()}).items():
         values[name] = float(value[0])
-        source = "work_of_adhesion_J_m2" if name[0] == "K" else "sphere_work_of_adhesion_J_m2"
+        source = problem.derived_source(name)
         index = problem.names.index(source) if source in problem.names else None
         s = stderr_u[index] if index is not None else 0.0
         stderr[name] = None if not np.isfinite(s) else float(values[name] * s / 3.0)
@@ -447,7 +453,11 @@ def _refine(likelihood, u_best):
 
     def residual(params):
         u = _u_of(problem, params)
-        model = likelihood.terms(u[None, :]).f_model_Hz[0][rows, slots]
+        branches = likelihood.terms(u[None, :]).f_model_Hz[0]
+        if branches.shape[-1] <= slots.max():  # fewer branches here than at the start
+            branches = np.pad(branches, ((0, 0), (0, slots.max() + 1 - branches.shape[-1])),
+                              constant_values=np.nan)
+        model = branches[rows, slots]
         r = (f - model) / width
         r = np.where(np.isfinite(r), r, _MISSING_BRANCH_RESIDUAL)
         extra = []
@@ -482,7 +492,22 @@ def _refine(likelihood, u_best):
     if covar_u is None:
         covar_u = _subset_covariance(residual, result.params, problem, vary)
     report = lmfit.fit_report(result, show_correl=True, min_correl=0.1)
-    return u, report, covar_u, bool(result.success), str(result.message)
+    message = str(result.message)
+    both = np.vstack([u_best, u])
+    exact = likelihood(both) + _informative_log_prior(problem, both)
+    if not exact[1] >= exact[0] - _REFINE_LOSS:
+        # The held assignment misdescribes the likelihood there (a peak between two
+        # branches at a narrow avoided crossing): keep the optimum, errors from the
+        # residuals' Jacobian at it.
+        logger.info("least squares: the refinement lowered ln L from %.6g to %.6g; the "
+                    "optimum kept", exact[0], exact[1])
+        u = np.array(u_best, dtype=float)
+        covar_u = _subset_covariance(residual, _parameters(problem, u, vary, bounds=True),
+                                     problem, vary)
+        message += (f"; the refinement with the branch assignment held lowered ln L by "
+                    f"{exact[0] - exact[1]:.3g}: the Nelder-Mead optimum is kept, standard "
+                    "errors from the residuals' Jacobian there")
+    return u, report, covar_u, bool(result.success), message
 
 
 def _subset_covariance(residual, params, problem, vary, step=1e-4):

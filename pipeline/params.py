@@ -14,7 +14,16 @@ Parameterisations (``[fit] parameterisation``):
     the works of adhesion ``work_of_adhesion_J_m2`` (sphere-substrate) and, for interacting
     spheres, ``sphere_work_of_adhesion_J_m2`` (J/m^2), mapped to the springs through DMT and
     Mindlin (:func:`models.contact_stiffness`): K_N, K_S ~ w^(1/3), G_N, G_S ~ w_ss^(1/3).
-    The four springs are reported as derived quantities.
+    The four springs are reported as derived quantities. This is the same family as the
+    free springs with the ratios K_S/K_N and G_S/G_N tied at their Mindlin values
+    (4 G*/E* for either contact, whatever the load).
+``"single-adhesion"``
+    one work of adhesion ``work_of_adhesion_J_m2`` for both contacts (w_ss = w): all four
+    springs follow from one number. For isolated spheres the same as ``"adhesion"``.
+``"auto"`` (default)
+    ``monofit fit`` compares the parameterisations by an information criterion from the
+    least squares and fits the chosen one (:mod:`pipeline.param_choice`). Without that
+    comparison (:func:`build_problem` called directly), the free springs, ``"stiffness"``.
 
 Two nuisance parameters belong to the likelihood (:mod:`pipeline.likelihood`):
 ``jitter_Hz``, an unknown extra scatter added in quadrature to the peaks' ``sigma_Hz`` (present
@@ -59,6 +68,7 @@ __all__ = [
     "FitProblem",
     "NUISANCE_PARAMETERS",
     "PARAMETERISATIONS",
+    "PARAMETERISATION_CHOICES",
     "PARAMETER_TABLE",
     "PRIOR_KINDS",
     "ParameterConfig",
@@ -130,7 +140,9 @@ PARAMETER_TABLE: Mapping[str, ParameterInfo] = MappingProxyType({
 STIFFNESS_PARAMETERS = ("K_N_N_per_m", "K_S_N_per_m", "G_N_N_per_m", "G_S_N_per_m")
 ADHESION_PARAMETERS = ("work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2")
 NUISANCE_PARAMETERS = ("jitter_Hz", "outlier_fraction")
-PARAMETERISATIONS = ("stiffness", "adhesion")
+PARAMETERISATIONS = ("stiffness", "adhesion", "single-adhesion")
+#: What ``[fit] parameterisation`` may say: a parameterisation, or ``auto`` (compare them).
+PARAMETERISATION_CHOICES = ("auto", *PARAMETERISATIONS)
 PRIOR_KINDS = ("uniform", "log-uniform", "normal", "log-normal")
 #: Default ``outlier_fraction``, held fixed: a peak further than about 5 sigma from every
 #: branch is then more likely an outlier than a member of a branch.
@@ -207,7 +219,8 @@ class FitConfig:
     Attributes
     ----------
     parameterisation : str
-        ``"stiffness"`` or ``"adhesion"`` (default ``"stiffness"``).
+        ``"auto"`` (default: compared, :mod:`pipeline.param_choice`), ``"stiffness"``,
+        ``"adhesion"`` or ``"single-adhesion"``.
     jitter : bool or None
         Fit an extra scatter ``jitter_Hz``; None (``"auto"``, default): when the peaks have
         no ``sigma_Hz``.
@@ -224,7 +237,7 @@ class FitConfig:
         The ``[fit.NAME]`` tables.
     """
 
-    parameterisation: str = "stiffness"
+    parameterisation: str = "auto"
     jitter: bool | None = None
     n_walkers: int = 32
     max_steps: int = 20000
@@ -378,7 +391,7 @@ class FitProblem:
     Attributes
     ----------
     parameterisation : str
-        ``"stiffness"`` or ``"adhesion"``.
+        ``"stiffness"``, ``"adhesion"`` or ``"single-adhesion"``.
     free : tuple of FitParameter
         In sampling order.
     fixed : Mapping of str to float
@@ -411,17 +424,29 @@ class FitProblem:
         return len(self.free)
 
     @property
+    def is_adhesion(self) -> bool:
+        """The springs follow from works of adhesion (``adhesion``, ``single-adhesion``)."""
+        return self.parameterisation in ("adhesion", "single-adhesion")
+
+    @property
     def contact_names(self) -> tuple[str, ...]:
         """Names of the parameterisation's contact parameters (free or fixed)."""
-        names = STIFFNESS_PARAMETERS if self.parameterisation == "stiffness" else ADHESION_PARAMETERS
+        names = ADHESION_PARAMETERS if self.is_adhesion else STIFFNESS_PARAMETERS
         return tuple(n for n in names if n in self.names or n in self.fixed)
 
     @property
     def derived_names(self) -> tuple[str, ...]:
-        """Stiffnesses derived from the works of adhesion (adhesion parameterisation)."""
-        if self.parameterisation != "adhesion":
+        """Stiffnesses derived from the works of adhesion (adhesion parameterisations)."""
+        if not self.is_adhesion:
             return ()
         return STIFFNESS_PARAMETERS if self.interacting else STIFFNESS_PARAMETERS[:2]
+
+    def derived_source(self, name: str) -> str:
+        """The work of adhesion a derived stiffness `name` follows from: ``w`` for K_N and
+        K_S; ``w_ss`` for G_N and G_S, or ``w`` when the parameterisation ties them."""
+        if name.startswith("K") or self.parameterisation == "single-adhesion":
+            return "work_of_adhesion_J_m2"
+        return "sphere_work_of_adhesion_J_m2"
 
     @property
     def start_u(self) -> np.ndarray:
@@ -457,20 +482,20 @@ class FitProblem:
 
     def springs(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Contact springs (N/m) for :func:`models.solve_batch`, keyed ``K_N`` ... ``G_S``."""
-        if self.parameterisation == "stiffness":
+        if not self.is_adhesion:
             return {_SPRING[name]: np.asarray(values[name], float)
                     for name in STIFFNESS_PARAMETERS if name in values}
         return {_SPRING[name]: value for name, value in self.derived(values).items()}
 
     def derived(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Adhesion parameterisation: the four (two) stiffnesses (N/m) at `values`."""
-        if self.parameterisation != "adhesion":
+        """Adhesion parameterisations: the four (two) stiffnesses (N/m) at `values`."""
+        if not self.is_adhesion:
             return {}
         cube_w = np.cbrt(np.asarray(values["work_of_adhesion_J_m2"], float))
         out = {"K_N_N_per_m": self.unit_springs["K_N"] * cube_w,
                "K_S_N_per_m": self.unit_springs["K_S"] * cube_w}
         if self.interacting:
-            cube_ss = np.cbrt(np.asarray(values["sphere_work_of_adhesion_J_m2"], float))
+            cube_ss = np.cbrt(np.asarray(values[self.derived_source("G_N_N_per_m")], float))
             out["G_N_N_per_m"] = self.unit_springs["G_N"] * cube_ss
             out["G_S_N_per_m"] = self.unit_springs["G_S"] * cube_ss
         return out
@@ -499,6 +524,9 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     ----------
     scene : Scene
         Its ``fit`` (a :class:`FitConfig`, or None for the defaults) and ``[contact]``.
+        ``parameterisation = "auto"`` is the free springs here (the comparison,
+        :mod:`pipeline.param_choice`, builds each candidate with its own); the
+        ``[fit.NAME]`` tables of the other parameterisations are then left to it.
     peaks : Peaks
         For the jitter's default range and whether it is needed.
     model : str
@@ -515,19 +543,27 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     source = str(scene.path)
     monolayer = scene.monolayer
     interacting = not _isolated(scene)
+    parameterisation = config.parameterisation
+    table_names = config.parameters
+    if parameterisation == "auto":
+        parameterisation = "stiffness"
+        table_names = {name: spec for name, spec in config.parameters.items()
+                       if name not in ADHESION_PARAMETERS}
     guesses: dict[str, float] = {}
     unit_springs: dict[str, float] = {}
-    if config.parameterisation == "stiffness":
+    if parameterisation == "stiffness":
         names = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
         for name in names:
             guesses[name] = float(getattr(monolayer, _SPRING[name]))
         range_factor = STIFFNESS_RANGE_FACTOR
     else:
-        names = ADHESION_PARAMETERS if interacting else ADHESION_PARAMETERS[:1]
+        names = (ADHESION_PARAMETERS if interacting and parameterisation == "adhesion"
+                 else ADHESION_PARAMETERS[:1])
         unit = contact_stiffness(monolayer.sphere, monolayer.substrate, monolayer.diameter,
                                  1.0, 1.0, interacting=interacting)
         unit_springs = {"K_N": unit.K_N, "K_S": unit.K_S, "G_N": unit.G_N, "G_S": unit.G_S}
         guesses = _adhesion_guesses(scene, unit_springs, interacting, source)
+        guesses = {name: guesses[name] for name in names}
         range_factor = ADHESION_RANGE_FACTOR
 
     f_scale = float(np.median(peaks.f_Hz))
@@ -551,11 +587,11 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
         defaults["jitter_Hz"] = (start, low * f_scale, high * f_scale, False)
     defaults["outlier_fraction"] = (DEFAULT_OUTLIER_FRACTION, 0.0, 0.5, True)
 
-    for name in config.parameters:
+    for name in table_names:
         if name not in defaults:
             why = ("jitter is off (fit.jitter, or the peaks have sigma_Hz)"
                    if name == "jitter_Hz" else
-                   f"not a parameter of the {config.parameterisation!r} parameterisation"
+                   f"not a parameter of the {parameterisation!r} parameterisation"
                    + ("" if interacting else " of isolated spheres"))
             raise InputError(f"{source}: [fit.{name}]: {why}")
 
@@ -585,7 +621,7 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     if not any(p.name in defaults and p.name not in NUISANCE_PARAMETERS for p in free):
         raise InputError(f"{source}: [fit]: every contact parameter is fixed: nothing to fit")
     return FitProblem(
-        parameterisation=config.parameterisation,
+        parameterisation=parameterisation,
         free=tuple(free),
         fixed=MappingProxyType(fixed),
         monolayer=monolayer,

@@ -11,12 +11,14 @@ Contract keys (``interface.md``, "result.json") and, added to them (never replac
   ``tau_factor``, ``tau_rtol``, ``check_every``, ``max_steps``, ``resumed_from_step``,
   ``message``, ``n_solver_failures``, ``n_likelihood_calls``, ``moves``.
 * ``timing_s``: ``likelihood_batch_call`` (one vectorised call of half the walkers),
-  ``total``.
+  ``parameterisation_comparison`` (every candidate's least squares), ``total``.
 * ``parameterisation``; ``fixed`` (held parameters and their values).
 * ``peaks``: ``file``, ``n_peaks``, ``n_labelled``, ``window_Hz``, ``visibility`` (rule, detection threshold of the branch weights),
   ``outlier_probability`` (posterior mean, one per peak in file order) and ``flagged``:
   the peaks that no branch explains (outlier probability > 0.5), each with ``row``
   (1-based data row), ``k_rad_per_m``, ``f_Hz``, ``outlier_probability``.
+* ``parameterisation_comparison``: the candidates' table (AIC, BIC, Laplace evidence) and
+  the choice (:meth:`pipeline.param_choice.ParameterisationComparison.to_dict`).
 * ``least_squares``: ``log_likelihood``, ``success``, ``message``, ``n_starts``,
   ``n_agreeing``, ``n_calls``, ``correlation`` (name -> name -> coefficient) and
   ``fit_report`` (lmfit's report).
@@ -51,7 +53,8 @@ __all__ = [
 CONTRACT_KEYS = ("scene", "model", "model_choice", "parameters", "diagnostics", "timing_s",
                  "versions", "seed")
 #: Top-level keys added to the contract.
-EXTRA_KEYS = ("parameterisation", "fixed", "peaks", "least_squares")
+EXTRA_KEYS = ("parameterisation", "fixed", "peaks", "least_squares",
+              "parameterisation_comparison")
 #: Keys of every parameter (``truth`` too where the peaks carry it).
 PARAMETER_KEYS = ("lsq", "lsq_stderr", "median", "q02.5", "q16", "q84", "q97.5")
 DIAGNOSTICS_KEYS = ("n_walkers", "n_steps", "autocorr_time", "acceptance_fraction",

@@ -42,7 +42,7 @@ from .params import (
     ADHESION_PARAMETERS,
     NUISANCE_PARAMETERS,
     PARAMETER_TABLE,
-    PARAMETERISATIONS,
+    PARAMETERISATION_CHOICES,
     PRIOR_KINDS,
     STIFFNESS_PARAMETERS,
     FitConfig,
@@ -406,12 +406,14 @@ def _measurement(table: _Table) -> Measurement:
 def _fit(table: _Table, interacting: bool) -> FitConfig:
     """The validated ``[fit]`` table (see :class:`pipeline.params.FitConfig`)."""
     parameterisation = (
-        table.choice("parameterisation", PARAMETERISATIONS, required=False) or "stiffness"
+        table.choice("parameterisation", PARAMETERISATION_CHOICES, required=False) or "auto"
     )
-    if parameterisation == "stiffness":
-        contact = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
-    else:
-        contact = ADHESION_PARAMETERS if interacting else ADHESION_PARAMETERS[:1]
+    stiffness = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
+    adhesion = (ADHESION_PARAMETERS if interacting and parameterisation != "single-adhesion"
+                else ADHESION_PARAMETERS[:1])
+    # "auto" compares the parameterisations: the tables of either may be given
+    contact = {"stiffness": stiffness, "auto": (*stiffness, *adhesion)}.get(parameterisation,
+                                                                            adhesion)
     names = (*contact, *NUISANCE_PARAMETERS)
     for key, value in table.data.items():
         if key in _FIT_KEYS or key in names:

@@ -1,10 +1,11 @@
 """``monofit fit``: peaks and a scene in; least squares, posterior and result out.
 
 Data flow: scene file -> :class:`~pipeline.params.FitProblem` -> likelihood ->
-least squares (:mod:`pipeline.fit`) -> posterior (:mod:`pipeline.posterior`) -> result
-(:mod:`pipeline.result`). :func:`run_fit` writes, in the output directory,
-``result.json`` (atomically), ``chain.h5`` (emcee's HDF5 backend, resumable) and
-``corner.png`` (atomically).
+least squares (:mod:`pipeline.fit`; for ``parameterisation = "auto"`` one per candidate,
+compared by :mod:`pipeline.param_choice`) -> posterior of the chosen one
+(:mod:`pipeline.posterior`) -> result (:mod:`pipeline.result`). :func:`run_fit` writes,
+in the output directory, ``result.json`` (atomically), ``chain.h5`` (emcee's HDF5
+backend, resumable) and ``corner.png`` (atomically).
 
 Seeds. The seed is ``--seed``, else the scene's ``fit.seed``, else drawn from the
 operating system's entropy and reported; it spawns one stream for the least-squares starts
@@ -34,7 +35,7 @@ from .posterior_plots import plot_corner
 from .result import CONSTRAINED_RATIO, interval_summary, versions, write_figure, write_json
 from .scene import Scene, load_scene
 
-__all__ = ["FitOutcome", "fit_model", "run_fit"]
+__all__ = ["FitOutcome", "LeastSquaresFit", "fit_least_squares", "fit_model", "run_fit"]
 
 logger = logging.getLogger(__name__)
 
@@ -132,6 +133,100 @@ def _springs_cloud(problem, lsq, n: int = 8) -> dict:
     return problem.springs(problem.values(u))
 
 
+@dataclass(frozen=True, eq=False)
+class LeastSquaresFit:
+    """The least-squares fit of a scene: the model, why, the problem and the optimum.
+
+    Attributes
+    ----------
+    model : str
+    model_choice : str
+        The text of ``result.json``'s ``model_choice``.
+    problem : FitProblem
+    likelihood : PeakLikelihood
+    lsq : LeastSquaresResult
+    """
+
+    model: str
+    model_choice: str
+    problem: FitProblem
+    likelihood: PeakLikelihood
+    lsq: LeastSquaresResult
+
+
+def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
+                      seed=0, n_starts: int | None = None, n_candidates: int = 256,
+                      verify: bool = True, start=None) -> LeastSquaresFit:
+    """Choose the model and fit `scene`'s parameterisation to `peaks` by least squares.
+
+    With ``auto`` the model is chosen from the peaks at the starting values, then
+    re-checked over the region the least squares allows; if a more complete model is
+    needed there, the fit is made again with it.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its ``[fit]`` table gives the parameterisation (``auto``: the free springs, see
+        :func:`pipeline.params.build_problem`).
+    peaks : Peaks
+    model : str, optional
+        Overrides the scene's ``[model] name``.
+    seed : int or numpy.random.SeedSequence
+        Seed of the Latin-hypercube candidates (each least-squares run starts from it).
+    n_starts : int, optional
+        Nelder-Mead starts; default ``fit.n_starts``.
+    n_candidates : int
+        Latin-hypercube candidates.
+    verify : bool
+        The forward model's Wittrick-Williams root count (:func:`models.solve_batch`).
+    start : Mapping of str to float, optional
+        A second start (values in their units for the parameters they name, the scene's
+        for the others, clipped to the bounds), e.g. the optimum of a nested simpler fit:
+        a local search from it (Nelder-Mead on the exact likelihood) replaces the global
+        one's optimum when it ends higher.
+
+    Raises
+    ------
+    InputError, pipeline.errors.FitError, models.DispersionError
+    """
+    config = scene.fit or FitConfig()
+    n_starts = config.n_starts if n_starts is None else n_starts
+    auto = (model or scene.model) == "auto"
+    model, model_choice = fit_model(scene, peaks, model)
+
+    def run(name):
+        problem = build_problem(scene, peaks, name)
+        likelihood = PeakLikelihood(problem, peaks, verify=verify, visibility=_visibility(scene))
+        lsq = least_squares(likelihood, np.random.default_rng(seed), n_starts=n_starts,
+                            n_candidates=n_candidates)
+        if start:
+            start_u = problem.start_u
+            for i, parameter in enumerate(problem.free):
+                if parameter.name in start:
+                    start_u[i] = np.clip(parameter.to_u(start[parameter.name]),
+                                         *parameter.u_bounds)
+            local = least_squares(likelihood, np.random.default_rng(seed), n_starts=1,
+                                  n_candidates=0, schedule=(0.0, 0.0), start_u=start_u)
+            if local.log_likelihood > lsq.log_likelihood:
+                logger.info("least squares: the local search from the given start ends "
+                            "higher (ln L %.6g against %.6g)", local.log_likelihood,
+                            lsq.log_likelihood)
+                lsq = local
+        return problem, likelihood, lsq
+
+    problem, likelihood, lsq = run(model)
+    if auto:
+        # Re-check the choice over the region the least squares allows; if a more complete
+        # model is needed there, fit again with it.
+        checked, why = fit_model(scene, peaks, None, _springs_cloud(problem, lsq))
+        if checked != model:
+            logger.info("model choice at the optimum: %s instead of %s", checked, model)
+            model, model_choice = checked, why + f" (re-chosen at the least-squares optimum; " \
+                f"the starting guess had given {model!r})"
+            problem, likelihood, lsq = run(model)
+    return LeastSquaresFit(model, model_choice, problem, likelihood, lsq)
+
+
 def _visibility(scene: Scene) -> tuple[str, float]:
     """The probe's visibility rule and detection threshold (the scene's [measurement],
     default "vertical" and 0.1), for the likelihood's branch weights."""
@@ -152,6 +247,8 @@ def run_fit(
     n_candidates: int = 256,
     model: str | None = None,
     pool=None,
+    parameterisation: str | None = None,
+    verify: bool = True,
 ) -> FitOutcome:
     """Fit `peaks` with the model of `scene`; write the result files into `out_dir`.
 
@@ -175,6 +272,13 @@ def run_fit(
         Fit with this model instead of the scene's (see :func:`fit_model`).
     pool : object with ``map``, optional
         Evaluate walkers over it instead of vectorised (:mod:`pipeline.posterior`).
+    parameterisation : str, optional
+        Overrides the scene's ``fit.parameterisation``: ``auto`` compares the candidates
+        by least squares (:func:`pipeline.param_choice.compare_parameterisations`) and
+        samples the chosen one; a name fits that one.
+    verify : bool
+        Check every forward solve's roots against the Wittrick-Williams count (default;
+        ``False`` is faster and what ``monofit bench`` compares with).
 
     Returns
     -------
@@ -204,9 +308,15 @@ def run_fit(
                                            max_steps=config.max_steps, progress=progress)
     if max_steps is not None:
         settings = replace(settings, max_steps=max_steps)
-    auto = (model or scene.model) == "auto"
-    model, model_choice = fit_model(scene, peaks, model)
-    problem = build_problem(scene, peaks, model)
+    from .param_choice import compare_parameterisations
+
+    lsq_seed, posterior_seed = np.random.SeedSequence(seed).spawn(2)
+    comparison = compare_parameterisations(
+        scene, peaks, parameterisation=parameterisation, model=model, seed=lsq_seed,
+        n_candidates=n_candidates, verify=verify)
+    scene, fitted = comparison.chosen_scene, comparison.chosen_fit
+    model, model_choice = fitted.model, fitted.model_choice
+    problem, likelihood, lsq = fitted.problem, fitted.likelihood, fitted.lsq
     if settings.n_walkers < 2 * problem.ndim:
         raise InputError(
             f"{scene.path}: fit.n_walkers = {settings.n_walkers} must be at least twice the "
@@ -214,23 +324,6 @@ def run_fit(
         )
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-
-    lsq_seed, posterior_seed = np.random.SeedSequence(seed).spawn(2)
-    likelihood = PeakLikelihood(problem, peaks, visibility=_visibility(scene))
-    lsq = least_squares(likelihood, np.random.default_rng(lsq_seed),
-                        n_starts=config.n_starts, n_candidates=n_candidates)
-    if auto:
-        # Re-check the choice over the region the least squares allows; if a more complete
-        # model is needed there, fit again with it.
-        checked, why = fit_model(scene, peaks, None, _springs_cloud(problem, lsq))
-        if checked != model:
-            logger.info("model choice at the optimum: %s instead of %s", checked, model)
-            model, model_choice = checked, why + f" (re-chosen at the least-squares optimum; " \
-                f"the starting guess had given {model!r})"
-            problem = build_problem(scene, peaks, model)
-            likelihood = PeakLikelihood(problem, peaks, visibility=_visibility(scene))
-            lsq = least_squares(likelihood, np.random.default_rng(lsq_seed),
-                                n_starts=config.n_starts, n_candidates=n_candidates)
     forward_call, batch_call = _call_times(likelihood, lsq.u, settings.n_walkers // 2)
 
     log_posterior = LogPosterior(likelihood)
@@ -247,8 +340,10 @@ def run_fit(
 
     result = _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posterior,
                      settings, seed, n_failures)
+    result["parameterisation_comparison"] = comparison.to_dict()
     result["timing_s"] = {
         "lsq": lsq.wall_s,
+        "parameterisation_comparison": comparison.wall_s,
         "posterior": posterior.wall_s,
         "forward_call": forward_call,
         "likelihood_batch_call": batch_call,
@@ -333,7 +428,7 @@ def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posteri
     for name in problem.derived_names:
         entry = _entry(name, lsq, samples[name], truth)
         entry["derived"] = True
-        source = "work_of_adhesion_J_m2" if name.startswith("K") else "sphere_work_of_adhesion_J_m2"
+        source = problem.derived_source(name)
         entry["constrained"] = parameters[source]["constrained"] if source in parameters else True
         parameters[name] = entry
 

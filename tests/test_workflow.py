@@ -18,7 +18,7 @@ from pipeline.result import (
 )
 from pipeline.workflow import run_fit
 
-FAST = '[fit]\nn_walkers = 8\nn_starts = 2\nseed = 11\n'
+FAST = '[fit]\nn_walkers = 8\nn_starts = 2\nseed = 11\nparameterisation = "stiffness"\n'
 PARAMETER_EXTRAS = {"unit", "prior", "prior_width_ratio", "constrained"}
 
 
@@ -143,7 +143,7 @@ def test_bad_inputs_exit_2(fitted, tmp_path, capsys):
 def test_adhesion_parameterisation_reports_derived_stiffnesses(tmp_path):
     rng = np.random.default_rng(4)
     scene, peaks = vertical_case(
-        tmp_path, rng, fit=FAST + 'parameterisation = "adhesion"\n',
+        tmp_path, rng, fit=FAST.replace('"stiffness"', '"adhesion"'),
         truth={"work_of_adhesion_J_m2": 0.063, "K_N_N_per_m": 992.7479589312313})
     outcome = run_fit(peaks, scene, tmp_path / "out", progress=False)
     parameters = outcome.result["parameters"]
