@@ -27,8 +27,8 @@ G = 0 is the isolated candidate. With k free parameters and n peaks,
 
     AIC = 2 k - 2 ln L,        BIC = k ln n - 2 ln L.
 
-Where it matters, the evidence Z = integral L(u) pi(u) du over the sampling space u (log
-springs, log works of adhesion) is approximated by Laplace's method at the least-squares
+The evidence Z = integral L(u) pi(u) du over the sampling space u (log springs, log works
+of adhesion) is approximated for every candidate by Laplace's method at the least-squares
 optimum, exactly for the quadratic expansion of f = ln L + ln pi:
 
     ln Z = f(u0) + g^T A^-1 g / 2 + (k / 2) ln 2 pi - ln det A / 2,
@@ -36,14 +36,21 @@ optimum, exactly for the quadratic expansion of f = ln L + ln pi:
 g and -A the gradient and Hessian of f at u0 by central differences (one batched forward
 solve of 1 + 2 k^2 parameter sets), steps a tenth of the least-squares standard errors. It
 is reported as unreliable where A is not positive definite (a direction the data do not
-constrain) or the Gaussian is not well inside the prior (its standard deviation above 10 %
-of the prior's width, or the mode within 3 of them of a bound).
+constrain), where the Gaussian is not well inside the prior (its standard deviation above
+10 % of the prior's width, or the mode within 3 of them of a bound), or where it is not
+Gaussian (ln p at the 1-sd points of its principal axes more than 0.25 off the quadratic:
+narrow avoided crossings make the likelihood lumpy). Where it matters, that is for the
+candidates the BIC cannot tell apart, the evidence of those with at most
+:data:`GRID_MAX_PARAMETERS` (2) free parameters is integrated directly on a grid
+(:func:`grid_log_evidence`: +-8 sd, the whole prior range along an unconstrained
+parameter), and that value is used.
 
 The choice: the smallest BIC. Where other candidates lie within :data:`BIC_MARGIN` (2,
 "not worth more than a bare mention") of it, the BIC cannot decide between them, and the
-Laplace evidence does when reliable for all of them: the largest ln Z, unless others lie
-within :data:`EVIDENCE_MARGIN` (1) of it. What remains tied goes to the fewest free
-parameters, then to the scene's own ``interacting``, then to the smaller BIC.
+evidence does when it is known for all of them (grid, else reliable Laplace): the largest
+ln Z, unless others lie within :data:`EVIDENCE_MARGIN` (1) of it. What remains tied goes to
+the fewest free parameters, then to the scene's own ``interacting``, then to the smaller
+BIC.
 
 ``[fit] parameterisation`` names one parameterisation to skip the comparison (the scene's
 ``interacting`` then stands); ``"auto"`` (the default) compares. The ``[fit.NAME]``
@@ -78,6 +85,7 @@ from .workflow import LeastSquaresFit, fit_least_squares
 __all__ = [
     "BIC_MARGIN",
     "EVIDENCE_MARGIN",
+    "GRID_MAX_PARAMETERS",
     "Candidate",
     "CandidateFit",
     "LaplaceEvidence",
@@ -87,6 +95,7 @@ __all__ = [
     "compare_parameterisations",
     "comparison_markdown",
     "comparison_table",
+    "grid_log_evidence",
     "information_criteria",
     "laplace_log_evidence",
 ]
@@ -101,6 +110,11 @@ EVIDENCE_MARGIN = 1.0
 _STEP_FRACTION = 0.1
 #: Laplace is reliable when the Gaussian's sd is below this fraction of the prior's width.
 _WIDTH_FRACTION = 0.1
+#: ... and when ln p at its 1-sd points is within this of the quadratic model's.
+_GAUSSIAN_MISS = 0.25
+#: The evidence of a candidate with at most this many free parameters is integrated on a
+#: grid where it matters (:func:`grid_log_evidence`), Laplace's beyond.
+GRID_MAX_PARAMETERS = 2
 
 
 @dataclass(frozen=True)
@@ -135,11 +149,14 @@ class LaplaceEvidence:
     reliable : bool
     note : str
         Why it is not reliable, or ``""``.
+    sd_u : ndarray, shape (k,), or None
+        Standard deviations of the Gaussian in the sampling space (None without one).
     """
 
     log_evidence: float | None
     reliable: bool
     note: str = ""
+    sd_u: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,6 +172,8 @@ class CandidateFit:
         None when the candidate could not be fitted (see `error`).
     n_peaks : int
     evidence : LaplaceEvidence or None
+    grid_evidence : float or None
+        ln Z integrated on a grid (:func:`grid_log_evidence`), where it was needed.
     error : str or None
         Why the candidate has no fit.
     wall_s : float
@@ -166,6 +185,7 @@ class CandidateFit:
     fit: LeastSquaresFit | None
     n_peaks: int
     evidence: LaplaceEvidence | None = None
+    grid_evidence: float | None = None
     error: str | None = None
     wall_s: float = 0.0
 
@@ -189,6 +209,22 @@ class CandidateFit:
     def bic(self) -> float:
         return information_criteria(self.log_likelihood, self.n_free, self.n_peaks)[1]
 
+    @property
+    def log_evidence(self) -> float | None:
+        """The evidence the choice uses: the grid's, else Laplace's where reliable."""
+        if self.grid_evidence is not None:
+            return self.grid_evidence
+        if self.evidence is not None and self.evidence.reliable:
+            return self.evidence.log_evidence
+        return None
+
+    @property
+    def evidence_method(self) -> str | None:
+        """``"grid"``, ``"laplace"`` or None: where :attr:`log_evidence` comes from."""
+        if self.grid_evidence is not None:
+            return "grid"
+        return "laplace" if self.log_evidence is not None else None
+
     def row(self) -> dict:
         """The candidate's row of the table (JSON-ready)."""
         row = {"candidate": self.candidate.name,
@@ -197,7 +233,8 @@ class CandidateFit:
         if not self.ok:
             row.update(model=None, n_free=None, free=[], n_peaks=self.n_peaks,
                        log_likelihood=None, aic=None, bic=None, log_evidence_laplace=None,
-                       evidence_reliable=False, evidence_note="", springs_N_per_m={},
+                       evidence_reliable=False, evidence_note="", log_evidence_grid=None,
+                       log_evidence=None, evidence_method=None, springs_N_per_m={},
                        wall_s=self.wall_s, error=self.error)
             return row
         values = self.fit.lsq.values
@@ -207,6 +244,8 @@ class CandidateFit:
             n_peaks=self.n_peaks, log_likelihood=self.log_likelihood, aic=self.aic,
             bic=self.bic, log_evidence_laplace=self.evidence.log_evidence,
             evidence_reliable=self.evidence.reliable, evidence_note=self.evidence.note,
+            log_evidence_grid=self.grid_evidence, log_evidence=self.log_evidence,
+            evidence_method=self.evidence_method,
             springs_N_per_m=springs, wall_s=self.wall_s, error=None)
         return row
 
@@ -249,20 +288,20 @@ class ParameterisationComparison:
         return self.fits[self.chosen].scene
 
     def rows(self) -> list[dict]:
-        """One row per candidate, with ``delta_aic``, ``delta_bic`` (to the smallest) and
-        ``delta_log_evidence`` (to the largest reliable one) and ``chosen``."""
+        """One row per candidate, with ``delta_aic``, ``delta_bic`` (to the smallest),
+        ``delta_log_evidence`` (``log_evidence``, the one the choice uses, to the largest)
+        and ``chosen``."""
         rows = [fit.row() for fit in self.fits]
         finite = [r for r in rows if r["bic"] is not None]
         best_aic = min((r["aic"] for r in finite), default=None)
         best_bic = min((r["bic"] for r in finite), default=None)
-        evidences = [r["log_evidence_laplace"] for r in finite
-                     if r["log_evidence_laplace"] is not None and r["evidence_reliable"]]
-        best_z = max(evidences, default=None)
+        best_z = max((r["log_evidence"] for r in finite if r["log_evidence"] is not None),
+                     default=None)
         for i, r in enumerate(rows):
             ok = r["bic"] is not None
             r["delta_aic"] = r["aic"] - best_aic if ok else None
             r["delta_bic"] = r["bic"] - best_bic if ok else None
-            z = r["log_evidence_laplace"]
+            z = r["log_evidence"]
             r["delta_log_evidence"] = z - best_z if (z is not None and best_z is not None) \
                 else None
             r["chosen"] = i == self.chosen
@@ -278,8 +317,10 @@ class ParameterisationComparison:
             "decided_by": self.decided_by,
             "reason": self.reason,
             "criterion": (f"smallest BIC = k ln n - 2 ln L; within {BIC_MARGIN:g} of it, the "
-                          f"largest Laplace ln Z; within {EVIDENCE_MARGIN:g} of that, the "
-                          "fewest free parameters k (AIC = 2 k - 2 ln L reported)"),
+                          "largest evidence ln Z (on a grid for k <= "
+                          f"{GRID_MAX_PARAMETERS}, else Laplace's); within "
+                          f"{EVIDENCE_MARGIN:g} of that, the fewest free parameters k "
+                          "(AIC = 2 k - 2 ln L reported)"),
             "rows": self.rows(),
             "wall_s": self.wall_s,
         }
@@ -363,7 +404,50 @@ def laplace_log_evidence(likelihood, u0, stderr_u=None) -> LaplaceEvidence:
             if m - 3 * s < lo or m + 3 * s > hi]
     if near:
         notes.append(f"mode within 3 sd of a prior bound in {', '.join(near)}")
-    return LaplaceEvidence(log_z, not notes, "; ".join(notes))
+    else:
+        # Is it Gaussian? ln p at the 1-sd points of each principal axis, against the
+        # quadratic model's f(mode) - 1/2.
+        values, vectors = np.linalg.eigh(covariance)
+        axes = (np.sqrt(np.clip(values, 0.0, None)) * vectors).T
+        probes = np.concatenate([mode + axes, mode - axes])
+        if problem.in_bounds(probes).all():
+            f_probe = likelihood(probes) + problem.log_prior(probes)
+            miss = float(np.max(np.abs(f_probe - (f0 + 0.5 * gradient @ shift - 0.5))))
+            if not miss <= _GAUSSIAN_MISS:
+                notes.append(f"not Gaussian: ln p at 1 sd off the quadratic by {miss:.2g}")
+    return LaplaceEvidence(log_z, not notes, "; ".join(notes), sd)
+
+
+def grid_log_evidence(likelihood, center_u, sd_u, half_width: float = 8.0) -> float | None:
+    """ln Z by the trapezoid rule on a grid (one or two free parameters).
+
+    The box is `center_u` +- `half_width` `sd_u` in the sampling space, clipped to the
+    prior bounds (outside them the prior is zero), the whole prior range along a
+    parameter whose sd is unknown (NaN: a direction the data do not constrain);
+    201 points a side for one parameter, 61 for two. None for more than two parameters.
+    """
+    problem = likelihood.problem
+    k = problem.ndim
+    if k > 2:
+        return None
+    n = 201 if k == 1 else 61
+    center_u = np.asarray(center_u, dtype=float)
+    sd_u = np.asarray(sd_u, dtype=float)
+    known = np.isfinite(sd_u) & (sd_u > 0)
+    half = half_width * np.where(known, sd_u, 0.0)
+    low = np.where(known, np.maximum(center_u - half, problem.u_lower), problem.u_lower)
+    high = np.where(known, np.minimum(center_u + half, problem.u_upper), problem.u_upper)
+    axes = [np.linspace(lo, hi, n) for lo, hi in zip(low, high)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, k)
+    f = np.concatenate([likelihood(chunk) + problem.log_prior(chunk)
+                        for chunk in np.array_split(grid, max(1, len(grid) // 512))])
+    if not np.isfinite(f).any():
+        return None
+    top = float(np.max(f))
+    values = np.exp(f - top).reshape((n,) * k)
+    for axis in axes:
+        values = np.trapezoid(values, axis, axis=0)
+    return top + math.log(float(values)) if values > 0 else None
 
 
 # --------------------------------------------------------------------------- candidates
@@ -500,6 +584,7 @@ def compare_parameterisations(
             tuple(fits), 0, f"forced: {where} = {requested!r}",
             "no comparison asked for (parameterisation = \"auto\" compares)",
             time.perf_counter() - clock)
+    fits = _grid_where_it_matters(fits)
     chosen, decided_by, reason = _choose(fits, declared=not scene.monolayer.is_isolated)
     if fits[chosen].candidate.interacting != (not scene.monolayer.is_isolated):
         logger.warning("%s: the peaks are better explained by %s spheres than by the scene's "
@@ -530,12 +615,42 @@ def _nested_start(candidate: Candidate, fits) -> dict | None:
     return values
 
 
+def _near(fits) -> list[int]:
+    """Indices of the fitted candidates within BIC_MARGIN of the smallest BIC."""
+    ok = [i for i, f in enumerate(fits) if f.ok]
+    best = min((fits[i].bic for i in ok), default=math.inf)
+    return [i for i in ok if fits[i].bic - best < BIC_MARGIN]
+
+
+def _grid_where_it_matters(fits) -> list:
+    """Integrate the evidence on a grid for the candidates the BIC cannot tell apart (when
+    there are several) that have at most GRID_MAX_PARAMETERS free parameters."""
+    near = _near(fits)
+    if len(near) < 2:
+        return fits
+    fits = list(fits)
+    for i in near:
+        fit = fits[i]
+        if fit.n_free > GRID_MAX_PARAMETERS:
+            continue
+        start = time.perf_counter()
+        sd = fit.fit.lsq.stderr_u
+        if fit.evidence.sd_u is not None:   # the wider of the two where both are known
+            sd = np.fmax(sd, fit.evidence.sd_u)
+        grid = grid_log_evidence(fit.fit.likelihood, fit.fit.lsq.u, sd)
+        fits[i] = replace(fit, grid_evidence=grid,
+                          wall_s=fit.wall_s + time.perf_counter() - start)
+        logger.info("candidate %s: ln Z on a grid %s (Laplace %s)", fit.candidate.name, grid,
+                    fit.evidence.log_evidence)
+    return fits
+
+
 def _choose(fits, declared: bool) -> tuple[int, str, str]:
     ok = [i for i, f in enumerate(fits) if f.ok]
     if len(ok) == 1:
         return ok[0], "only candidate", "every other candidate failed to fit"
     best = min(ok, key=lambda i: fits[i].bic)
-    near = [i for i in ok if fits[i].bic - fits[best].bic < BIC_MARGIN]
+    near = _near(fits)
     if len(near) == 1:
         runner = min((i for i in ok if i != best), key=lambda i: fits[i].bic)
         return best, "BIC", (f"the smallest BIC, {fits[runner].bic - fits[best].bic:.3g} "
@@ -547,18 +662,19 @@ def _choose(fits, declared: bool) -> tuple[int, str, str]:
                                            fits[i].bic))
 
     names = ", ".join(fits[i].candidate.name for i in near)
-    if all(fits[i].evidence.reliable for i in near):
-        top = max(near, key=lambda i: fits[i].evidence.log_evidence)
-        z = fits[top].evidence.log_evidence
-        close = [i for i in near if z - fits[i].evidence.log_evidence < EVIDENCE_MARGIN]
+    if all(fits[i].log_evidence is not None for i in near):
+        top = max(near, key=lambda i: fits[i].log_evidence)
+        z = fits[top].log_evidence
+        close = [i for i in near if z - fits[i].log_evidence < EVIDENCE_MARGIN]
+        methods = " and ".join(sorted({fits[i].evidence_method for i in near}))
         if len(close) == 1:
-            second = max(fits[i].evidence.log_evidence for i in near if i != top)
-            return top, "evidence (Laplace)", (
-                f"BIC within {BIC_MARGIN:g} for {names}; the largest Laplace evidence, "
+            second = max(fits[i].log_evidence for i in near if i != top)
+            return top, f"evidence ({methods})", (
+                f"BIC within {BIC_MARGIN:g} for {names}; the largest evidence, "
                 f"ln Z {z - second:.3g} above the next")
         chosen = simplest(close)
         return chosen, "fewest parameters", (
-            f"BIC within {BIC_MARGIN:g} and Laplace ln Z within {EVIDENCE_MARGIN:g} for "
+            f"BIC within {BIC_MARGIN:g} and ln Z within {EVIDENCE_MARGIN:g} for "
             f"{', '.join(fits[i].candidate.name for i in close)}: the data cannot tell them "
             "apart, the fewest free parameters kept")
     chosen = simplest(near)
@@ -571,8 +687,9 @@ def _choose(fits, declared: bool) -> tuple[int, str, str]:
 
 
 _COLUMNS = ("candidate", "model", "n_free", "log_likelihood", "aic", "bic", "delta_aic",
-            "delta_bic", "log_evidence_laplace", "delta_log_evidence", "evidence_reliable",
-            "chosen", "wall_s", "error")
+            "delta_bic", "log_evidence_laplace", "evidence_reliable", "log_evidence_grid",
+            "log_evidence", "evidence_method", "delta_log_evidence", "chosen", "wall_s",
+            "error")
 
 
 def _rows(source) -> list[dict]:
@@ -598,8 +715,10 @@ def comparison_table(source) -> pd.DataFrame:
     -------
     pandas.DataFrame
         Columns ``candidate``, ``model``, ``n_free``, ``log_likelihood``, ``aic``, ``bic``,
-        ``delta_aic``, ``delta_bic``, ``log_evidence_laplace``, ``delta_log_evidence``,
-        ``evidence_reliable``, ``chosen``, ``wall_s``, ``error``, and the least-squares
+        ``delta_aic``, ``delta_bic``, ``log_evidence_laplace``, ``evidence_reliable``,
+        ``log_evidence_grid``, ``log_evidence`` (the one the choice uses),
+        ``evidence_method``, ``delta_log_evidence``, ``chosen``, ``wall_s``, ``error``,
+        and the least-squares
         springs ``K_N_N_per_m`` ... ``G_S_N_per_m`` (N/m; derived ones included).
     """
     records = []
@@ -618,12 +737,13 @@ def comparison_markdown(source) -> str:
         return "" if value is None or (isinstance(value, float) and not math.isfinite(value)) \
             else format(value, digits)
 
-    lines = ["| candidate | model | k | ln L | AIC | BIC | dBIC | ln Z (Laplace) | dln Z |",
-             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    lines = [("| candidate | model | k | ln L | AIC | BIC | dBIC | ln Z (Laplace) | ln Z (grid) "
+              "| dln Z |"),
+             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for row in _rows(source):
         if row.get("error"):
             lines.append(f"| {row['candidate']} | not fitted: {row['error']} "
-                         "| | | | | | | |")
+                         "| | | | | | | | |")
             continue
         z = number(row["log_evidence_laplace"])
         if z and not row["evidence_reliable"]:
@@ -632,5 +752,6 @@ def comparison_markdown(source) -> str:
         lines.append(f"| {name} | {row['model']} | {row['n_free']} | "
                      f"{number(row['log_likelihood'])} | {number(row['aic'])} | "
                      f"{number(row['bic'])} | {number(row['delta_bic'])} | {z} | "
+                     f"{number(row.get('log_evidence_grid'))} | "
                      f"{number(row['delta_log_evidence'])} |")
     return "\n".join(lines) + "\n"

@@ -20,6 +20,7 @@ from pipeline.param_choice import (
     compare_parameterisations,
     comparison_markdown,
     comparison_table,
+    grid_log_evidence,
     laplace_log_evidence,
 )
 from pipeline.params import build_problem
@@ -176,14 +177,26 @@ def test_laplace_evidence_against_quadrature(tmp_path, rng, parameterisation):
     direct = _quadrature(fitted.likelihood, lsq.u - 7 * sd, lsq.u + 7 * sd,
                          201 if len(sd) == 1 else 61)
     assert abs(evidence.log_evidence - direct) < 0.005
+    assert abs(grid_log_evidence(fitted.likelihood, lsq.u, sd) - direct) < 0.005
 
 
 def test_laplace_unreliable_for_an_unseen_parameter(tmp_path, rng):
-    """K_S under the vertical model: the data do not constrain it, and Laplace says so."""
+    """K_S under the vertical model: the data do not constrain it, and Laplace says so;
+    the grid integrates it over its whole prior, which is normalised, so the evidence is
+    that of K_S held fixed."""
     scene, peaks = vertical_case(tmp_path, rng, fit='[fit]\nparameterisation = "stiffness"\n')
     fitted = fit_least_squares(scene, peaks, seed=1, n_starts=1, n_candidates=32)
-    evidence = laplace_log_evidence(fitted.likelihood, fitted.lsq.u, fitted.lsq.stderr_u)
+    lsq = fitted.lsq
+    evidence = laplace_log_evidence(fitted.likelihood, lsq.u, lsq.stderr_u)
     assert not evidence.reliable and evidence.note
+    assert not np.isfinite(lsq.stderr_u[1])
+    free = grid_log_evidence(fitted.likelihood, lsq.u, lsq.stderr_u)
+    held = load_scene(scene_file(tmp_path, name="held", fit=(
+        '[fit]\nparameterisation = "stiffness"\n[fit.K_S_N_per_m]\nfixed = true\n'
+        f"value = {lsq.values['K_S_N_per_m']!r}\n")))
+    one = fit_least_squares(held, peaks, seed=1, n_starts=1, n_candidates=32)
+    assert one.problem.names == ("K_N_N_per_m",)
+    assert abs(free - grid_log_evidence(one.likelihood, one.lsq.u, one.lsq.stderr_u)) < 0.01
 
 
 def test_forced_parameterisation_is_one_row(tmp_path, rng):
