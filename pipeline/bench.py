@@ -9,7 +9,6 @@ lower-left edge: no other setting both faster and more accurate.
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,7 +18,8 @@ from matplotlib.figure import Figure
 
 from models import DispersionError, solve
 
-from .model_choice import LADDER, choose_model, most_complete_model, peak_discrepancy
+from .model_choice import (LADDER, best_time, choose_model, most_complete_model,
+                           peak_discrepancy)
 from .peaks import read_peaks
 from .scene import load_scene
 
@@ -41,16 +41,6 @@ SETTINGS = (
     Setting("rtol 1e-10", 1e-10, False),
     Setting("rtol 1e-6", 1e-6, False),
 )
-
-
-def _best_time(fn, repeats):
-    fn()
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def forward_table(scene_paths, peaks_dir, repeats: int = 5) -> pd.DataFrame:
@@ -80,7 +70,7 @@ def forward_table(scene_paths, peaks_dir, repeats: int = 5) -> pd.DataFrame:
                 except DispersionError:
                     continue
                 error = peak_discrepancy(f_ref, f, k_index, peaks.f_Hz, sigma)
-                seconds = _best_time(lambda: solve(mono, k, model, **options), repeats)
+                seconds = best_time(lambda: solve(mono, k, model, **options), repeats)
                 rows.append({
                     "scene": scene.name, "model": model, "setting": setting.name,
                     "forward_call_s": seconds, "max_error_sigma": error,

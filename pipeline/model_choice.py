@@ -24,7 +24,7 @@ import numpy as np
 from models import DispersionError, Monolayer, solve_batch
 from models.stitched import crossover
 
-__all__ = ["LADDER", "ModelChoice", "choose_model", "most_complete_model", "peak_discrepancy",
+__all__ = ["LADDER", "ModelChoice", "best_time", "choose_model", "most_complete_model", "peak_discrepancy",
            "parameter_cloud"]
 
 #: Models the choice considers, cheapest first.
@@ -138,7 +138,8 @@ def peak_discrepancy(f_reference, f_model, k_index, f_peak, sigma):
     return float(np.max(gap / sigma[None, :]))
 
 
-def _time_call(fn, repeats=3):
+def best_time(fn, repeats: int = 3) -> float:
+    """Shortest wall time (s) of `repeats` calls of `fn`, after one warm-up call."""
     fn()
     best = np.inf
     for _ in range(repeats):
@@ -194,13 +195,13 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         reference, ladder = "elastic-full", LADDER[:3]
         f_ref = frequencies(reference)
     single = {n: v[:1] for n, v in parameters.items()}
-    timing = {reference: _time_call(lambda: solve_batch(monolayer, k_unique, reference, single))}
+    timing = {reference: best_time(lambda: solve_batch(monolayer, k_unique, reference, single))}
     discrepancy = {reference: 0.0}
     for model in ladder:
         if model == reference:
             break
         discrepancy[model] = peak_discrepancy(f_ref, frequencies(model), k_index, f_peak, sigma)
-        timing[model] = _time_call(lambda: solve_batch(monolayer, k_unique, model, single))
+        timing[model] = best_time(lambda: solve_batch(monolayer, k_unique, model, single))
         if discrepancy[model] <= tolerance:
             return ModelChoice(model, reference,
                                f"the cheapest model within {tolerance:g} sigma of {reference} "
