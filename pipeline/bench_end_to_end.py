@@ -248,7 +248,7 @@ def _run(scene_paths, peaks_dir, settings, seed, progress):
     rows, names, comparisons = [], {}, {}
     bar = tqdm(total=len(scene_paths) * len(settings), disable=not progress, unit="fit")
     try:
-        for path in scene_paths:
+        for index, path in enumerate(scene_paths):
             scene = load_scene(path)
             peaks = read_peaks(Path(peaks_dir) / f"{scene.name}.csv")
             truth = {name: float(peaks.truth[name]) for name in STIFFNESS_PARAMETERS
@@ -256,6 +256,10 @@ def _run(scene_paths, peaks_dir, settings, seed, progress):
             if not truth:
                 raise ValueError(f"{peaks.source}: no true springs (# truth:) to compare with")
             names[scene.name] = tuple(truth)
+            if index == 0:  # one untimed tiny fit: the lazy imports, the first figure
+                bar.set_description(f"{scene.name}: warming up")
+                _fit(peaks, scene, E2ESetting("warm-up", n_walkers=16, max_steps=10,
+                                              n_candidates=8), None, seed)
             _warm_up(scene, peaks)
             auto_model = None
             for setting in settings:

@@ -463,10 +463,10 @@ def candidates(scene) -> tuple[Candidate, ...]:
     """The candidates of a scene, cheapest first (module docstring)."""
     declared = not scene.monolayer.is_isolated
     interactions = (False, True) if _touching(scene.monolayer) else (declared,)
-    order = [(1, Candidate("adhesion", False)), (1, Candidate("single-adhesion", True)),
-             (2, Candidate("stiffness", False)), (2, Candidate("adhesion", True)),
-             (4, Candidate("stiffness", True))]
-    return tuple(c for _, c in order if c.interacting in interactions)
+    order = (Candidate("adhesion", False), Candidate("single-adhesion", True),
+             Candidate("stiffness", False), Candidate("adhesion", True),
+             Candidate("stiffness", True))
+    return tuple(c for c in order if c.interacting in interactions)
 
 
 def _contact_names(parameterisation: str, interacting: bool) -> tuple[str, ...]:
