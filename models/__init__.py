@@ -1,26 +1,39 @@
 """monofit forward models: dispersion of a sphere monolayer on a rigid or elastic substrate.
 
 Physics only: numbers in, numbers out (SI units; frequencies in Hz at the public edge).
+Names are imported on first use (the compiled kernels load only when a model runs).
 """
-from .contact import ContactStiffness, contact_stiffness
-from .dispersion import AMPLITUDES, MODELS, Dispersion, branches, solve, solve_batch
-from .errors import DispersionError
-from .materials import Material
-from .resonances import resonances
-from .system import Monolayer, packing_area
+from __future__ import annotations
 
-__all__ = [
-    "AMPLITUDES",
-    "Dispersion",
-    "MODELS",
-    "branches",
-    "solve",
-    "solve_batch",
-    "ContactStiffness",
-    "DispersionError",
-    "Material",
-    "Monolayer",
-    "contact_stiffness",
-    "packing_area",
-    "resonances",
-]
+import importlib
+
+#: Public name -> module of this package that defines it.
+_EXPORTS = {
+    "AMPLITUDES": "dispersion",
+    "Dispersion": "dispersion",
+    "branches": "dispersion",
+    "solve": "dispersion",
+    "solve_batch": "dispersion",
+    "MODELS": "names",
+    "ContactStiffness": "contact",
+    "contact_stiffness": "contact",
+    "DispersionError": "errors",
+    "Material": "materials",
+    "resonances": "resonances",
+    "Monolayer": "system",
+    "packing_area": "system",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

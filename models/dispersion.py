@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .elastic import solve_elastic
+from .names import LADDER, MODELS
 from .rigid import solve_rigid
 from .spheres import sphere_block
 from .stitched import stitch
@@ -14,16 +15,6 @@ from .system import Monolayer
 
 __all__ = ["MODELS", "Dispersion", "solve", "solve_batch", "branches", "AMPLITUDES"]
 
-#: model name -> (substrate, sphere-sphere lattice treatment); "stitched" joins two of them
-#: (`models.stitched`).
-_LADDER = {
-    "vertical": ("elastic", "vertical"),
-    "elastic-longwave": ("elastic", "longwave"),
-    "elastic-full": ("elastic", "effective"),
-    "rigid-effective": ("rigid", "effective"),
-    "rigid-discrete": ("rigid", "discrete"),
-}
-MODELS = tuple(_LADDER) + ("stitched",)
 #: Columns of `Dispersion.modes`. Vertical amplitudes are i times the reported value.
 AMPLITUDES = ("u0", "w0", "Q", "Z", "Rtheta")
 
@@ -100,7 +91,7 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
         options = {"verify": verify} if rtol is None else {"verify": verify, "rtol": rtol}
         omega, amp, info = stitch(monolayer, k, springs, **options)
         return Dispersion(k=k, omega=omega, modes=amp, model=model, info=info)
-    substrate, lattice = _LADDER[model]
+    substrate, lattice = LADDER[model]
     block = sphere_block(monolayer, k, lattice, springs)
     if substrate == "rigid":
         omega, amp = solve_rigid(block)

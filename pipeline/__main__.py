@@ -1,4 +1,4 @@
-"""``python -m pipeline``: the ``monofit`` command line."""
+"""``python -m monofit``: the ``monofit`` command line."""
 import sys
 
 from .cli import main

@@ -2,7 +2,7 @@
 
 Exit status: 0 on success; 2 on bad input (a scene or option that cannot be used, a missing
 file), with a one-line message on stderr and no traceback; 1 when the method itself fails
-(:class:`models.DispersionError`, :class:`pipeline.errors.FitError`, a posterior that did not
+(:class:`monofit.models.DispersionError`, :class:`monofit.errors.FitError`, a posterior that did not
 converge), with its message.
 """
 from __future__ import annotations
@@ -16,22 +16,21 @@ import warnings
 from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
-import numpy as np
-
-from models import MODELS, Dispersion, DispersionError, resonances, solve
-
+# Only light modules at import time, so that `monofit --help` answers at once; each command
+# imports the numerical stack it needs.
 from .errors import FitError, InputError
-from .files import save_figure
-from .model_choice import most_complete_model
-from .params import PARAMETERISATION_CHOICES
-from .peaks import Peaks, read_peaks, write_peaks
-from .scene import MODEL_NAMES, Scene, load_scene
-from .synth import (
-    FIGURES_DIR, PEAKS_DIR, SCENES_DIR, scene_files, synthesis_model, synthesize,
-    true_branches,
-)
+from .formats.benchmarks import FIGURES_DIR, PEAKS_DIR, SCENES_DIR
+from .formats.parameters import MODEL_NAMES, PARAMETERISATION_CHOICES
+from .models.errors import DispersionError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+
+    from .formats.peaks import Peaks
+    from .formats.scene import Scene
+    from .models import Dispersion
 
 __all__ = ["main"]
 
@@ -177,9 +176,14 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The benchmark scene `monofit demo` fits, and where it writes by default.
+DEMO_SCENE = "silica-interacting"
+DEMO_OUT = "monofit-demo"
+
+
 def _add_report_commands(commands) -> None:
-    """``monofit report``, ``monofit demo`` and ``monofit calibrate`` (pipeline.report,
-    pipeline.calibration)."""
+    """``monofit report``, ``monofit demo`` and ``monofit calibrate`` (monofit.reporting.report,
+    monofit.studies.calibration)."""
     report = commands.add_parser(
         "report",
         help="fit (or reuse the fit of) each scene's committed peaks and write its report "
@@ -199,12 +203,13 @@ def _add_report_commands(commands) -> None:
     demo = commands.add_parser(
         "demo",
         help="fit the interacting silica scene and write its report (a few minutes at most)",
-        description="Fits data_synthetic/peaks/silica-interacting.csv with its scene (least "
-        "squares, then the posterior, with progress) and writes OUT/silica-interacting/"
-        "index.html and README.md, and OUT/index.html. A chain already in OUT resumes.",
+        description="Fits the shipped benchmark peaks of silica-interacting with its scene "
+        "(least squares, then the posterior, with progress) and writes OUT/silica-interacting/"
+        "index.html and README.md, and OUT/index.html; nothing outside OUT. Works from any "
+        "directory after a plain install.",
     )
-    demo.add_argument("--out", default=None, metavar="DIR",
-                      help="reports directory (default: reports)")
+    demo.add_argument("--out", default=DEMO_OUT, metavar="DIR",
+                      help=f"output directory (default: {DEMO_OUT}, in the working directory)")
     demo.add_argument("--seed", type=_seed, metavar="N", help="seed of the fit (default 1)")
     demo.set_defaults(run=_run_demo)
 
@@ -270,6 +275,9 @@ def _version() -> str:
 
 
 def _run_resonances(args: argparse.Namespace) -> None:
+    from .formats.scene import load_scene
+    from .models import resonances
+
     scene = load_scene(args.scene)
     print(json.dumps(resonances(scene.monolayer), indent=2))
 
@@ -279,6 +287,8 @@ def _run_resonances(args: argparse.Namespace) -> None:
 
 def _k_list(text: str) -> np.ndarray:
     """Parse ``--k``: comma-separated finite positive wavenumbers (rad/m)."""
+    import numpy as np
+
     try:
         values = [float(item) for item in text.split(",")]
     except ValueError:
@@ -295,6 +305,8 @@ def _k_list(text: str) -> np.ndarray:
 
 def _wavenumbers(args: argparse.Namespace) -> np.ndarray:
     """The wavenumbers (rad/m) asked for by ``--k`` or ``--k-min/--k-max/--n``."""
+    import numpy as np
+
     grid = {"--k-min": args.k_min, "--k-max": args.k_max, "--n": args.n}
     if args.k is not None:
         extra = [option for option, value in grid.items() if value is not None]
@@ -322,8 +334,11 @@ def _model_name(requested: str, scene) -> str:
     """The model to solve for a requested name (option or scene), `auto` resolved.
 
     Without peaks to compare against, `auto` is the most complete model that applies
-    (`pipeline.model_choice.most_complete_model`); `monofit fit` chooses from the peaks.
+    (`monofit.inference.model_choice.most_complete_model`); `monofit fit` chooses from the peaks.
     """
+    from .inference.model_choice import most_complete_model
+    from .models import MODELS
+
     if requested == "auto":
         model = most_complete_model(scene.monolayer)
         print(f"{_PROG}: model 'auto' -> {model!r} (the most complete model for this scene; "
@@ -337,6 +352,9 @@ def _model_name(requested: str, scene) -> str:
 
 
 def _run_branches(args: argparse.Namespace) -> None:
+    from .formats.scene import load_scene
+    from .models import solve
+
     k = _wavenumbers(args)
     scene = load_scene(args.scene)
     model = _model_name(args.model or scene.model, scene)
@@ -355,6 +373,8 @@ def _run_branches(args: argparse.Namespace) -> None:
 
 def _write_branches(stream: TextIO, dispersion: Dispersion) -> None:
     """CSV of every root: k, branch index (0 = lowest at that k), f and the amplitudes."""
+    import numpy as np
+
     stream.write(_BRANCHES_HEADER + "\n")
     for k, frequencies, modes in zip(dispersion.k, dispersion.f_Hz, dispersion.modes):
         roots = ~np.isnan(frequencies)
@@ -377,17 +397,30 @@ def _seed(text: str) -> int:
 
 
 def _run_synth(args: argparse.Namespace) -> None:
+    from .formats.peaks import write_peaks
+    from .formats.scene import load_scene
+    from .studies.synth import synthesize
+
     scene = load_scene(args.scene)
     write_peaks(args.out, synthesize(scene, seed=args.seed))
 
 
 def _run_plot_peaks(args: argparse.Namespace) -> None:
+    from .formats.peaks import read_peaks
+    from .formats.scene import load_scene
+    from .studies.synth import synthesize
+
     scene = load_scene(args.scene)
     peaks = synthesize(scene) if args.peaks is None else read_peaks(args.peaks)
     _save_figure(_peaks_figure(scene, peaks), Path(args.out))
 
 
 def _run_synth_all(args: argparse.Namespace) -> None:
+    from .formats.benchmarks import scene_files
+    from .formats.peaks import write_peaks
+    from .formats.scene import load_scene
+    from .studies.synth import synthesize
+
     scenes = [load_scene(path) for path in scene_files(args.scenes)]
     names: dict[str, Path] = {}
     for scene in scenes:
@@ -416,7 +449,9 @@ def _run_synth_all(args: argparse.Namespace) -> None:
 
 def _peaks_figure(scene: Scene, peaks: Peaks):
     """Peaks over the true branches of `scene` (the synthesis model), resonances marked."""
-    from .plots import plot_peaks
+    from .models import resonances
+    from .reporting.plots import plot_peaks
+    from .studies.synth import synthesis_model, true_branches
 
     measurement = scene.measurement
     k_top = float(peaks.k_rad_per_m.max())
@@ -435,6 +470,8 @@ def _peaks_figure(scene: Scene, peaks: Peaks):
 
 def _save_figure(figure, path: Path) -> None:
     """Write `figure` atomically (an unsupported format is bad input)."""
+    from .formats.files import save_figure
+
     try:
         save_figure(figure, path)
     except ValueError as error:
@@ -455,16 +492,20 @@ def _positive_int(text: str) -> int:
 
 
 def _run_fit(args: argparse.Namespace) -> None:
-    from .workflow import RESULT_FILE, run_fit
+    from .api import fit
+    from .inference.workflow import CHAIN_FILE, RESULT_FILE
 
-    outcome = run_fit(args.peaks, args.scene, args.out, seed=args.seed,
-                      max_steps=args.max_steps, model=args.model,
-                      parameterisation=args.parameterisation)
-    path = Path(args.out) / RESULT_FILE
-    posterior = outcome.posterior
-    comparison = outcome.result["parameterisation_comparison"]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result = fit(args.peaks, args.scene, chain_file=out / CHAIN_FILE, seed=args.seed,
+                 max_steps=args.max_steps, model=args.model,
+                 parameterisation=args.parameterisation)
+    result.save(out)
+    path = out / RESULT_FILE
+    posterior = result.outcome.posterior
+    comparison = result.outcome.result["parameterisation_comparison"]
     print(f"{_PROG}: parameterisation {comparison['chosen']!r} ({comparison['decided_by']}), "
-          f"model {outcome.result['model']!r}", file=sys.stderr)
+          f"model {result.outcome.result['model']!r}", file=sys.stderr)
     print(f"{path}: {posterior.message}")
     if not posterior.converged:
         raise FitError(
@@ -491,7 +532,7 @@ def _report_failures(failures) -> None:
 
 
 def _run_report(args: argparse.Namespace) -> None:
-    from .report import REPORTS_DIR, generate_reports
+    from .reporting.report import REPORTS_DIR, generate_reports
 
     failures = generate_reports(
         args.scenes or None, reports_dir=args.out or REPORTS_DIR, seed=args.seed,
@@ -500,44 +541,36 @@ def _run_report(args: argparse.Namespace) -> None:
     _report_failures(failures)
 
 
-def _demo_scene() -> Path:
-    """The interacting silica scene: from the working directory, else beside the package."""
-    relative = SCENES_DIR / "silica-interacting.toml"
-    for root in (Path.cwd(), Path(__file__).resolve().parents[1]):
-        if (root / relative).is_file():
-            return root / relative
-    raise InputError(f"{relative}: not found in the working directory nor beside the "
-                     "monofit package (run from the repository root)")
-
-
 def _run_demo(args: argparse.Namespace) -> None:
     import time
 
-    from .report import PAGE_HTML, REPORTS_DIR, generate_reports
+    from .formats.benchmarks import benchmark_files
+    from .reporting.report import PAGE_HTML, generate_reports
 
     clock = time.perf_counter()
-    scene = _demo_scene()
-    out = Path(args.out) if args.out else REPORTS_DIR
-    _echo(f"demo: the interacting silica monolayer ({scene}): its committed peaks fitted "
-          "by least squares (the model and the parameterisation chosen from the peaks), "
-          "then the posterior (emcee), then the report; about half a minute")
-    peaks_dir = scene.parents[2] / PEAKS_DIR  # the committed peaks beside the scene
+    scene, peaks = benchmark_files(DEMO_SCENE)
+    out = Path(args.out)
+    _echo(f"demo: the interacting silica monolayer (benchmark scene {DEMO_SCENE!r}): its "
+          "committed peaks fitted by least squares (the model and the parameterisation "
+          "chosen from the peaks), then the posterior (emcee), then the report, into "
+          f"{out}/")
     failures = generate_reports([scene], reports_dir=out, seed=args.seed, refit=True,
-                                echo=_echo, peaks_dir=peaks_dir)
+                                echo=_echo, peaks_dir=peaks.parent)
     _report_failures(failures)
     _echo(f"demo: done in {time.perf_counter() - clock:.0f} s: open "
           f"{out / 'silica-interacting' / PAGE_HTML} (or README.md beside it)")
 
 
 def _run_calibrate(args: argparse.Namespace) -> None:
-    from .calibration import CalibrationSettings, run_calibration
-    from .report import (
+    from .formats.scene import load_scene
+    from .reporting.report import (
         CALIBRATION_DIR,
         PAGE_HTML,
         REPORTS_DIR,
         write_calibration_report,
         write_index,
     )
+    from .studies.calibration import CalibrationSettings, run_calibration
 
     scene = load_scene(args.scene)
     out = Path(args.out) if args.out else REPORTS_DIR / CALIBRATION_DIR / scene.name
@@ -617,6 +650,8 @@ def _name_list(text: str) -> list[str]:
 
 def _bench_scenes(args: argparse.Namespace, names) -> list[Path]:
     """Scene files of the named benchmark scenes (every one of --scene-dir without names)."""
+    from .formats.benchmarks import scene_files
+
     available = {path.stem: path for path in scene_files(args.scene_dir)}
     if names is None:
         return list(available.values())
@@ -632,8 +667,8 @@ def _bench_scenes(args: argparse.Namespace, names) -> list[Path]:
 
 
 def _run_bench(args: argparse.Namespace) -> None:
-    from .bench import _markdown as forward_markdown
-    from .bench import pareto_violations, run_forward_bench
+    from .studies.bench import markdown_table as forward_markdown
+    from .studies.bench import pareto_violations, run_forward_bench
 
     out = Path(args.out)
     forward_scenes = _bench_scenes(args, args.scenes)
@@ -650,7 +685,7 @@ def _run_bench(args: argparse.Namespace) -> None:
     if args.forward_only:
         return
 
-    from .bench_end_to_end import (
+    from .studies.bench_end_to_end import (
         QUICK_SCENES,
         QUICK_SETTINGS,
         SETTINGS,

@@ -1,7 +1,7 @@
 """Physical cases shared by the tests: the paper's silica example (Sec. IV)."""
 import math
 
-from models import Material, Monolayer, resonances
+from monofit.models import Material, Monolayer, resonances
 
 SILICA = Material(density=2200.0, youngs_modulus=73e9, poisson_ratio=0.17)
 DIAMETER = 1.08e-6

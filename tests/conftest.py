@@ -1,7 +1,6 @@
 """Shared fixtures."""
 import numpy as np
 import pytest
-
 from cases import silica
 
 

@@ -1,14 +1,14 @@
 """Small, fast fitting problems for the tests: scene files written on the fly and peaks made
-directly with models.solve (independent of pipeline.synth)."""
+directly with monofit.models.solve (independent of monofit.studies.synth)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-import models
-from pipeline import load_scene
-from pipeline.peaks import Peaks
+import monofit.models
+from monofit import load_scene
+from monofit.formats.peaks import Peaks
 
 SILICA = """
 [sphere]
@@ -46,7 +46,7 @@ def make_peaks(monolayer, k, model, sigma, rng, *, branches=None, labels=False,
     outliers : sequence of (index, f_Hz)
         Replace the frequency of peak `index` (after assembly) by `f_Hz`.
     """
-    f = models.solve(monolayer, k, model).f_Hz
+    f = monofit.models.solve(monolayer, k, model).f_Hz
     rows, slots = [], []
     for i in range(len(k)):
         for b in range(f.shape[1]):

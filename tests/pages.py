@@ -9,7 +9,7 @@ import re
 from html.parser import HTMLParser
 from pathlib import Path
 
-from pipeline.document import format_value, split_key
+from monofit.reporting.document import format_value, split_key
 
 _NUMBER = re.compile(r"^[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?$")
 _LINK = re.compile(r"\[([^\]]*)\]\([^)]*\)")

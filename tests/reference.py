@@ -69,7 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from models.system import Monolayer
+from monofit.models.system import Monolayer
 
 __all__ = [
     "ELASTIC_ROW_PHASE",

@@ -1,10 +1,10 @@
-"""pipeline.batch: the result table (append, resume, a row cut by an interruption, another
+"""monofit.studies.batch: the result table (append, resume, a row cut by an interruption, another
 study's table) and batches run here (no cluster; the cluster is in test_calibration)."""
 import pytest
 
-from pipeline.batch import ResultTable, Task, format_cell, run_batch
-from pipeline.cli import main
-from pipeline.errors import InputError
+from monofit.cli import main
+from monofit.errors import InputError
+from monofit.studies.batch import ResultTable, Task, format_cell, run_batch
 
 COLUMNS = ("index", "seed", "status", "value")
 

@@ -7,8 +7,12 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from pipeline.bench_end_to_end import E2ESetting, pareto_front, run_end_to_end_bench
-from pipeline.cli import main
+from monofit.cli import main
+from monofit.studies.bench_end_to_end import (
+    E2ESetting,
+    pareto_front,
+    run_end_to_end_bench,
+)
 
 DATA = Path(__file__).resolve().parent.parent / "data_synthetic"
 SCENE = "weak-coupling"          # sparse spheres: two candidates, the cheapest comparison

@@ -8,8 +8,10 @@ import pytest
 from numpy.testing import assert_allclose
 from pages import check_page
 
-from pipeline import load_scene
-from pipeline.calibration import (
+from monofit import load_scene
+from monofit.errors import InputError
+from monofit.reporting.report import write_calibration_report
+from monofit.studies.calibration import (
     CalibrationSettings,
     Coverage,
     _problem,
@@ -22,8 +24,6 @@ from pipeline.calibration import (
     study_columns,
     summarise,
 )
-from pipeline.errors import InputError
-from pipeline.report import write_calibration_report
 
 SCENE = """name = "tiny-study"
 
@@ -155,7 +155,7 @@ def test_rank_bins_cover_every_rank_once():
 def test_study_on_a_local_cluster_resumes_after_an_interruption(scene_path, tmp_path):
     """Two worker processes; the first run is stopped once 2 fits are in the table (the
     others cancelled); the second finds them and does only the remaining 2."""
-    from pipeline.batch import dask_client
+    from monofit.studies.batch import dask_client
 
     out = tmp_path / "study"
 

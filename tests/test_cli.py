@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-import models
-import pipeline.cli
-from pipeline import load_scene
-from pipeline.cli import main
+import monofit.cli
+import monofit.models
+from monofit import load_scene
+from monofit.cli import main
 
 SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
 INTERACTING = str(SCENES / "silica-interacting.toml")
@@ -36,7 +36,7 @@ def test_resonances_prints_interface_keys(capsys):
     out = capsys.readouterr().out
     result = json.loads(out)
     assert set(result) == RESONANCE_KEYS
-    assert result == models.resonances(load_scene(INTERACTING).monolayer)
+    assert result == monofit.models.resonances(load_scene(INTERACTING).monolayer)
     assert out.startswith("{\n  \"")  # indent 2
 
 
@@ -126,9 +126,9 @@ def test_branches_csv_to_stdout(capsys):
 
 def test_dispersion_error_exits_1(monkeypatch, capsys):
     def failing_solve(monolayer, k, model):
-        raise models.DispersionError("no bracket at k = 1e6 rad/m")
+        raise monofit.models.DispersionError("no bracket at k = 1e6 rad/m")
 
-    monkeypatch.setattr(pipeline.cli, "solve", failing_solve)
+    monkeypatch.setattr(monofit.models, "solve", failing_solve)  # the CLI imports it per call
     assert main(["branches", INTERACTING, "--k", "1e6"]) == 1
     captured = capsys.readouterr()
     assert "no bracket at k = 1e6 rad/m" in captured.err
@@ -142,7 +142,7 @@ def test_branches_csv_to_file_matches_solve(tmp_path, capsys):
     assert capsys.readouterr().out == ""
     rows = parse_branches(out.read_text(encoding="utf-8"))
     # The scene's model is "auto": without peaks, the most complete model (stitched).
-    dispersion = models.solve(load_scene(INTERACTING).monolayer, [1e6, 2e6], model="stitched")
+    dispersion = monofit.models.solve(load_scene(INTERACTING).monolayer, [1e6, 2e6], model="stitched")
     expected = [
         (float(k), j, float(f), *map(float, modes))
         for k, fs, ms in zip(dispersion.k, dispersion.f_Hz, dispersion.modes)
@@ -151,8 +151,8 @@ def test_branches_csv_to_file_matches_solve(tmp_path, capsys):
     assert rows == expected  # %.17g round-trips every float exactly
 
 
-def test_python_dash_m_pipeline_is_the_cli():
-    result = subprocess.run([sys.executable, "-m", "pipeline", "resonances", INTERACTING],
+def test_python_dash_m_monofit_is_the_cli():
+    result = subprocess.run([sys.executable, "-m", "monofit", "resonances", INTERACTING],
                             capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
     assert set(json.loads(result.stdout)) == RESONANCE_KEYS

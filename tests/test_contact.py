@@ -5,8 +5,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from models import Material, contact_stiffness
-from models.contact import dmt_mindlin_stiffness, effective_modulus, effective_shear_modulus
+from monofit.models import Material, contact_stiffness
+from monofit.models.contact import (
+    dmt_mindlin_stiffness,
+    effective_modulus,
+    effective_shear_modulus,
+)
 
 DIAMETER = 1.08e-6
 WORK = 0.063

@@ -1,10 +1,10 @@
-"""pipeline.document: one page, two renderings with the same tables; numbers carry their
+"""monofit.reporting.document: one page, two renderings with the same tables; numbers carry their
 source, key and exact value."""
 import math
 
 from pages import html_page, markdown_tables
 
-from pipeline.document import (
+from monofit.reporting.document import (
     Figure,
     Heading,
     Link,

@@ -7,15 +7,14 @@ import math
 
 import numpy as np
 import pytest
+from cases import DIAMETER, SILICA, k_crossing, silica
 from numpy.testing import assert_allclose
 
-from models import DispersionError, Material, Monolayer, resonances, solve
-from models.elastic import dynamic_stiffness, mode_count
-from models.rayleigh import rayleigh_speed
-from models.resonances import horizontal_rotational_resonances
-from models.spheres import sphere_block
-
-from cases import DIAMETER, SILICA, k_crossing, silica
+from monofit.models import DispersionError, Material, Monolayer, resonances, solve
+from monofit.models.elastic import dynamic_stiffness, mode_count
+from monofit.models.rayleigh import rayleigh_speed
+from monofit.models.resonances import horizontal_rotational_resonances
+from monofit.models.spheres import sphere_block
 
 LATTICE = {"elastic-full": "effective", "elastic-longwave": "longwave", "vertical": "vertical"}
 
@@ -197,7 +196,7 @@ def test_nanoscale_and_macroscale(rng):
     g = 9.81
     # 2 mm steel beads on glass, contacts loaded by gravity (stiffness given directly).
     m = steel.density * math.pi * (2e-3) ** 3 / 6
-    from models.contact import effective_modulus, effective_shear_modulus
+    from monofit.models.contact import effective_modulus, effective_shear_modulus
     glass = Material(2500.0, 63e9, 0.22)
     a = (3 * 1e-3 * m * g / (4 * effective_modulus(steel, glass))) ** (1 / 3)
     macro = Monolayer(steel, glass, 2e-3, 4e-6, 2 * effective_modulus(steel, glass) * a,
@@ -231,7 +230,7 @@ def test_bad_wavenumbers_are_refused(interacting):
 
 def test_count_mismatch_raises(interacting, monkeypatch):
     """A solver that loses a root must not return quietly."""
-    import models.elastic as elastic
+    import monofit.models.elastic as elastic
 
     real = elastic._roots_of_intervals
 
@@ -247,7 +246,7 @@ def test_count_mismatch_raises(interacting, monkeypatch):
 @pytest.mark.parametrize("model", ["elastic-full", "elastic-longwave", "vertical",
                                    "rigid-discrete", "rigid-effective"])
 def test_batch_equals_one_by_one(interacting, model, rng):
-    from models import solve_batch
+    from monofit.models import solve_batch
 
     k = np.linspace(0.1, 1.4, 6) * k_crossing(interacting)
     factors = rng.uniform(0.5, 2.0, (4, 4))
@@ -263,8 +262,8 @@ def test_batch_equals_one_by_one(interacting, model, rng):
 
 def test_compiled_kernel_matches_numpy_secular(interacting, rng):
     """The numba inner loop evaluates the same mu_-, mu_+ as the vectorised NumPy code."""
-    from models._kernels import secular_eigenvalues
-    from models.elastic import _Rows, _secular
+    from monofit.models._kernels import secular_eigenvalues
+    from monofit.models.elastic import _Rows, _secular
 
     for model in ("elastic-full", "vertical"):
         k = np.linspace(0.05, 1.5, 8) * k_crossing(interacting)
@@ -279,7 +278,7 @@ def test_compiled_kernel_matches_numpy_secular(interacting, rng):
 
 def test_secular_sign_change_at_a_pole_is_not_a_root(isolated):
     """det C flips sign across a rigid-base resonance (a pole), D does not: no root there."""
-    from models.elastic import _Rows, _secular
+    from monofit.models.elastic import _Rows, _secular
 
     k = np.array([1.5 * k_crossing(isolated, "f_N_Hz")])
     block = sphere_block(isolated, k, "effective")

@@ -5,11 +5,11 @@ import math
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
-
 import reference as ref
 from cases import DIAMETER, SILICA, k_crossing, silica
-from models import Material, Monolayer, solve
+from numpy.testing import assert_allclose
+
+from monofit.models import Material, Monolayer, solve
 
 RTOL = 1e-10
 

@@ -4,15 +4,15 @@ import math
 
 import numpy as np
 import pytest
+from fitcases import longwave_case, vertical_case
 from numpy.testing import assert_allclose
 
-import models
-import pipeline.likelihood as likelihood_module
-from fitcases import longwave_case, vertical_case
-from pipeline.errors import FitError
-from pipeline.fit import least_squares
-from pipeline.likelihood import PeakLikelihood
-from pipeline.params import build_problem
+import monofit.inference.likelihood as likelihood_module
+import monofit.models
+from monofit.errors import FitError
+from monofit.inference.least_squares import least_squares
+from monofit.inference.likelihood import PeakLikelihood
+from monofit.inference.params import build_problem
 
 
 def fit(scene, peaks, seed=0, **kw):
@@ -95,7 +95,7 @@ def test_solver_failing_everywhere_is_a_fit_error(tmp_path, rng, monkeypatch):
     like = PeakLikelihood(problem, peaks)
 
     def broken(*args, **kwargs):
-        raise models.DispersionError("test: no roots")
+        raise monofit.models.DispersionError("test: no roots")
 
     monkeypatch.setattr(likelihood_module, "solve_batch", broken)
     with pytest.raises(FitError, match="ln L = -inf"):

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from models import Material
-from models.halfspace import surface_stiffness
-from models.rayleigh import rayleigh_speed
+from monofit.models import Material
+from monofit.models.halfspace import surface_stiffness
+from monofit.models.rayleigh import rayleigh_speed
 
 
 def kappa_of(nu):

@@ -3,14 +3,14 @@ import math
 
 import numpy as np
 import pytest
+from fitcases import longwave_case, vertical_case
 from numpy.testing import assert_allclose
 
-import models
-import pipeline.likelihood as likelihood_module
-from fitcases import longwave_case, vertical_case
-from pipeline.likelihood import LogPosterior, PeakLikelihood
-from pipeline.params import build_problem
-from pipeline.peaks import Peaks
+import monofit.inference.likelihood as likelihood_module
+import monofit.models
+from monofit.formats.peaks import Peaks
+from monofit.inference.likelihood import LogPosterior, PeakLikelihood
+from monofit.inference.params import build_problem
 
 
 def brute_force(problem, peaks, u, *, window, threshold=0.1):
@@ -26,7 +26,7 @@ def brute_force(problem, peaks, u, *, window, threshold=0.1):
     jitter = values.get("jitter_Hz", 0.0)
     total = 0.0
     for i in range(len(peaks)):
-        solved = models.solve(monolayer, [peaks.k_rad_per_m[i]], problem.model)
+        solved = monofit.models.solve(monolayer, [peaks.k_rad_per_m[i]], problem.model)
         f_model, modes = solved.f_Hz[0], solved.modes[0]
         sigma = 0.0 if peaks.sigma_Hz is None else peaks.sigma_Hz[i]
         width = math.sqrt(sigma**2 + jitter**2)
@@ -68,7 +68,7 @@ def test_mixture_equals_brute_force(tmp_path, rng, labels):
 def test_nan_padding_takes_no_part(tmp_path, rng):
     """At the lowest k the longwave model has one branch; the others are NaN padding."""
     scene, peaks = longwave_case(tmp_path, rng, n_k=6)
-    f = models.solve(scene.monolayer, np.unique(peaks.k_rad_per_m), scene.model).f_Hz
+    f = monofit.models.solve(scene.monolayer, np.unique(peaks.k_rad_per_m), scene.model).f_Hz
     assert np.isnan(f).any()  # the case has padding
     problem = build_problem(scene, peaks, scene.model)
     like = PeakLikelihood(problem, peaks)
@@ -144,7 +144,7 @@ def test_failed_solve_is_minus_inf_for_that_set_only(tmp_path, rng, monkeypatch)
 
     def flaky(monolayer, k, model, springs, **options):
         if np.any(springs["K_N"] > 2000.0):
-            raise models.DispersionError("test: refused")
+            raise monofit.models.DispersionError("test: refused")
         return real(monolayer, k, model, springs, **options)
 
     monkeypatch.setattr(likelihood_module, "solve_batch", flaky)

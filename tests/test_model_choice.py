@@ -4,13 +4,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cases import k_crossing, silica
 from numpy.testing import assert_allclose
 
-from cases import k_crossing, silica
-from models import solve
-from models.stitched import crossover
-from pipeline import load_scene, read_peaks
-from pipeline.model_choice import choose_model, most_complete_model, parameter_cloud
+from monofit import load_scene, read_peaks
+from monofit.inference.model_choice import (
+    choose_model,
+    most_complete_model,
+    parameter_cloud,
+)
+from monofit.models import solve
+from monofit.models.stitched import crossover
 
 DATA = Path(__file__).resolve().parent.parent / "data_synthetic"
 

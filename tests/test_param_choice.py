@@ -9,10 +9,9 @@ import pytest
 from fitcases import longwave_case, scene_file, vertical_case
 from numpy.testing import assert_allclose
 
-from models import contact_stiffness
-from pipeline import load_scene, read_peaks
-from pipeline.errors import InputError
-from pipeline.param_choice import (
+from monofit import load_scene, read_peaks
+from monofit.errors import InputError
+from monofit.inference.param_choice import (
     BIC_MARGIN,
     Candidate,
     candidate_scene,
@@ -23,8 +22,10 @@ from pipeline.param_choice import (
     grid_log_evidence,
     laplace_log_evidence,
 )
-from pipeline.params import build_problem
-from pipeline.workflow import fit_least_squares, run_fit
+from monofit.inference.params import build_problem
+from monofit.inference.scene_fit import fit_least_squares
+from monofit.inference.workflow import run_fit
+from monofit.models import contact_stiffness
 
 DATA = Path(__file__).resolve().parent.parent / "data_synthetic"
 SMALL = {"seed": 3, "n_starts": 1, "n_candidates": 32}

@@ -3,19 +3,18 @@ import math
 
 import numpy as np
 import pytest
+from fitcases import scene_file, vertical_case
 from numpy.testing import assert_allclose
 from scipy import integrate
 
-import models
-from fitcases import scene_file, vertical_case
-from pipeline import InputError, load_scene
-from pipeline.params import (
+import monofit.models
+from monofit import InputError, load_scene
+from monofit.formats.parameters import PARAMETER_TABLE, label
+from monofit.inference.params import (
     DEFAULT_OUTLIER_FRACTION,
-    PARAMETER_TABLE,
     FitParameter,
     Prior,
     build_problem,
-    label,
 )
 
 
@@ -93,7 +92,7 @@ def test_adhesion_springs_follow_dmt_mindlin(tmp_path, rng, interacting):
     springs = problem.springs(problem.values(u))
     for i, w in enumerate(works):
         w_ss = works[::-1][i]
-        direct = models.contact_stiffness(scene.monolayer.sphere, scene.monolayer.substrate,
+        direct = monofit.models.contact_stiffness(scene.monolayer.sphere, scene.monolayer.substrate,
                                           scene.monolayer.diameter, w, w_ss,
                                           interacting=interacting)
         assert_allclose(springs["K_N"][i], direct.K_N, rtol=1e-12)

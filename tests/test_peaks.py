@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_array_equal
 
-from pipeline import InputError, Peaks, read_peaks, write_peaks
-from pipeline.peaks import PEAK_COLUMNS, UNKNOWN_BRANCH, format_peaks
+from monofit import InputError, Peaks, read_peaks, write_peaks
+from monofit.formats.peaks import PEAK_COLUMNS, UNKNOWN_BRANCH, format_peaks
 
 GOOD = """# scene: silica-interacting
 # model: elastic-full

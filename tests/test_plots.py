@@ -8,11 +8,11 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from numpy.testing import assert_allclose
 
-from models import Dispersion, resonances
-from pipeline import load_scene, synthesize
-from pipeline.cli import main
-from pipeline.plots import _segments, _wavelength_ticks, plot_peaks
-from pipeline.synth import true_branches
+from monofit import load_scene, synthesize
+from monofit.cli import main
+from monofit.models import Dispersion, resonances
+from monofit.reporting.plots import _segments, _wavelength_ticks, plot_peaks
+from monofit.studies.synth import true_branches
 
 SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
 PNG = b"\x89PNG\r\n\x1a\n"

@@ -4,13 +4,13 @@ import emcee
 import h5py
 import numpy as np
 import pytest
+from fitcases import longwave_case, vertical_case
 from numpy.testing import assert_array_equal
 
-from fitcases import longwave_case, vertical_case
-from pipeline.fit import least_squares
-from pipeline.likelihood import LogPosterior, PeakLikelihood
-from pipeline.params import build_problem
-from pipeline.posterior import SamplerSettings, sample_posterior
+from monofit.inference.least_squares import least_squares
+from monofit.inference.likelihood import LogPosterior, PeakLikelihood
+from monofit.inference.params import build_problem
+from monofit.inference.posterior import SamplerSettings, sample_posterior
 
 NEVER = dict(tau_factor=1e9, check_every=50, progress=False)  # runs to max_steps
 

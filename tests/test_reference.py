@@ -8,13 +8,13 @@ import math
 
 import numpy as np
 import pytest
+import reference as ref
 from numpy.testing import assert_allclose, assert_array_equal
 
-from models.materials import Material
-from models.rayleigh import rayleigh_speed
-from models.resonances import omega_hr_rh_paper, resonances
-from models.system import Monolayer
-import reference as ref
+from monofit.models.materials import Material
+from monofit.models.rayleigh import rayleigh_speed
+from monofit.models.resonances import omega_hr_rh_paper, resonances
+from monofit.models.system import Monolayer
 
 SILICA = Material(2200.0, 73e9, 0.17)
 #: Spheres 1e12 times lighter than silica: m / (rho A) -> 0, the substrate decouples.

@@ -9,9 +9,14 @@ from pathlib import Path
 import pytest
 from pages import check_page, html_page, markdown_tables, named_tables
 
-from pipeline import load_scene, synthesize, write_peaks
-from pipeline.cli import main
-from pipeline.report import fit_inputs, generate_reports, is_current, scene_jobs
+from monofit import load_scene, synthesize, write_peaks
+from monofit.cli import main
+from monofit.reporting.report import (
+    fit_inputs,
+    generate_reports,
+    is_current,
+    scene_jobs,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORTS = ROOT / "reports"

@@ -6,9 +6,9 @@ import pytest
 import scipy.linalg
 from numpy.testing import assert_allclose
 
-from models import Material, Monolayer, resonances
-from models.rayleigh import rayleigh_speed
-from models.resonances import (
+from monofit.models import Material, Monolayer, resonances
+from monofit.models.rayleigh import rayleigh_speed
+from monofit.models.resonances import (
     horizontal_rotational_resonances,
     omega_hr_rh_paper,
     rotational_lattice_stiffness,

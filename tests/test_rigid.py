@@ -3,12 +3,11 @@ import math
 
 import numpy as np
 import pytest
+from cases import DIAMETER, silica
 from numpy.testing import assert_allclose
 
-from models import resonances, solve
-from models.resonances import horizontal_rotational_resonances
-
-from cases import DIAMETER, silica
+from monofit.models import resonances, solve
+from monofit.models.resonances import horizontal_rotational_resonances
 
 
 def closed_form_omegas(mono):

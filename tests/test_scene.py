@@ -10,10 +10,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from models import Material, Monolayer, resonances
-from models.contact import effective_modulus, effective_shear_modulus
-from pipeline import InputError, Scene, load_scene
-from pipeline.scene import MODEL_NAMES
+from monofit import InputError, Scene, load_scene
+from monofit.formats.parameters import MODEL_NAMES
+from monofit.models import Material, Monolayer, resonances
+from monofit.models.contact import effective_modulus, effective_shear_modulus
 
 SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
 

@@ -1,10 +1,10 @@
 """The stitched model: elastic effective medium below the crossover, discrete lattice on a
 rigid base beyond it."""
 import numpy as np
+from cases import k_crossing
 from numpy.testing import assert_allclose
 
-from cases import k_crossing, silica
-from models import solve
+from monofit.models import solve
 
 
 def test_crossover_is_where_the_models_agree_best(interacting):
@@ -57,8 +57,8 @@ def test_isolated_spheres_need_no_stitch(isolated):
 
 
 def test_batch_keeps_the_crossover_of_the_base_monolayer(interacting):
-    from models import solve_batch
-    from models.stitched import crossover, stitch
+    from monofit.models import solve_batch
+    from monofit.models.stitched import crossover, stitch
 
     k = np.geomspace(0.3, 3.0, 12) * k_crossing(interacting)
     springs = {"K_N": np.array([0.8, 1.0, 1.25]) * interacting.K_N}

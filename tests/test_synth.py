@@ -8,14 +8,18 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from models import solve
-from pipeline import InputError, load_scene, read_peaks, synthesize
-from pipeline.cli import main
-from pipeline.peaks import UNKNOWN_BRANCH, format_peaks
-from pipeline.synth import (
-    synthesis_model, synthesize_detail, true_branches, true_parameters,
+from monofit import InputError, load_scene, read_peaks, synthesize
+from monofit.cli import main
+from monofit.formats.peaks import UNKNOWN_BRANCH, format_peaks
+from monofit.formats.scene import VISIBILITY_RULES
+from monofit.inference.visibility import visibility_weight
+from monofit.models import solve
+from monofit.studies.synth import (
+    synthesis_model,
+    synthesize_detail,
+    true_branches,
+    true_parameters,
 )
-from pipeline.visibility import VISIBILITY_RULES, visibility_weight
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "data_synthetic" / "scenes"

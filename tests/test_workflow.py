@@ -4,11 +4,11 @@ import json
 
 import numpy as np
 import pytest
-
 from fitcases import vertical_case
-from pipeline.cli import main
-from pipeline.peaks import write_peaks
-from pipeline.result import (
+
+from monofit.cli import main
+from monofit.formats.peaks import write_peaks
+from monofit.formats.result import (
     CONTRACT_KEYS,
     DIAGNOSTICS_KEYS,
     EXTRA_KEYS,
@@ -16,7 +16,7 @@ from pipeline.result import (
     TIMING_KEYS,
     VERSION_KEYS,
 )
-from pipeline.workflow import run_fit
+from monofit.inference.workflow import run_fit
 
 FAST = '[fit]\nn_walkers = 8\nn_starts = 2\nseed = 11\nparameterisation = "stiffness"\n'
 PARAMETER_EXTRAS = {"unit", "prior", "prior_width_ratio", "constrained"}

@@ -1,0 +1,189 @@
+"""The vocabulary of fit parameters: one table of names, LaTeX labels and units, and the
+validated ``[fit]`` table of a scene.
+
+Every quantity a fit can report is a row of :data:`PARAMETER_TABLE` (bilby style): the name
+is the scene's key (``K_N_N_per_m``, ``work_of_adhesion_J_m2``) and the key of
+``result.json``, with a LaTeX label and a unit that plots and reports take from here and
+nowhere else. What the parameterisations mean and how priors are built from these settings:
+:mod:`monofit.inference.params`.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+from ..models.names import MODELS
+
+__all__ = [
+    "MODEL_NAMES",
+    "ADHESION_PARAMETERS",
+    "FitConfig",
+    "NUISANCE_PARAMETERS",
+    "PARAMETERISATIONS",
+    "PARAMETERISATION_CHOICES",
+    "PARAMETER_TABLE",
+    "PRIOR_KINDS",
+    "ParameterConfig",
+    "ParameterInfo",
+    "PriorConfig",
+    "STIFFNESS_PARAMETERS",
+    "label",
+]
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    """One row of the parameter table.
+
+    Attributes
+    ----------
+    name : str
+        Key in scene files and ``result.json`` (unit in the name).
+    latex : str
+        LaTeX symbol, math mode included (``"$K_N$"``).
+    unit : str
+        Unit as plain text (``"N/m"``; ``""`` for a pure number).
+    unit_latex : str
+        Unit in LaTeX math (``r"\\mathrm{N/m}"``).
+    description : str
+        One line for reports.
+    positive : bool
+        The value is positive: sampled and fitted as its logarithm.
+    """
+
+    name: str
+    latex: str
+    unit: str
+    unit_latex: str
+    description: str
+    positive: bool = True
+
+    @property
+    def label(self) -> str:
+        """Axis label: symbol and unit (``"$K_N$ ($\\mathrm{N/m}$)"``)."""
+        return f"{self.latex} (${self.unit_latex}$)" if self.unit else self.latex
+
+
+#: name -> (LaTeX label, unit, description): the one table plots and reports use.
+PARAMETER_TABLE: Mapping[str, ParameterInfo] = MappingProxyType({
+    info.name: info
+    for info in (
+        ParameterInfo("K_N_N_per_m", "$K_N$", "N/m", r"\mathrm{N/m}",
+                      "sphere-substrate normal contact stiffness"),
+        ParameterInfo("K_S_N_per_m", "$K_S$", "N/m", r"\mathrm{N/m}",
+                      "sphere-substrate shear contact stiffness"),
+        ParameterInfo("G_N_N_per_m", "$G_N$", "N/m", r"\mathrm{N/m}",
+                      "sphere-sphere normal contact stiffness"),
+        ParameterInfo("G_S_N_per_m", "$G_S$", "N/m", r"\mathrm{N/m}",
+                      "sphere-sphere shear contact stiffness"),
+        ParameterInfo("work_of_adhesion_J_m2", "$w$", "J/m^2", r"\mathrm{J/m^2}",
+                      "sphere-substrate work of adhesion"),
+        ParameterInfo("sphere_work_of_adhesion_J_m2", r"$w_\mathrm{ss}$", "J/m^2",
+                      r"\mathrm{J/m^2}", "sphere-sphere work of adhesion"),
+        ParameterInfo("jitter_Hz", "$s$", "Hz", r"\mathrm{Hz}",
+                      "extra frequency scatter, added in quadrature to sigma_Hz"),
+        ParameterInfo("outlier_fraction", r"$\epsilon$", "", "",
+                      "prior probability that a peak lies on no branch", positive=False),
+    )
+})
+
+STIFFNESS_PARAMETERS = ("K_N_N_per_m", "K_S_N_per_m", "G_N_N_per_m", "G_S_N_per_m")
+ADHESION_PARAMETERS = ("work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2")
+NUISANCE_PARAMETERS = ("jitter_Hz", "outlier_fraction")
+PARAMETERISATIONS = ("stiffness", "adhesion", "single-adhesion")
+#: Names a scene's ``[model] name`` (and ``monofit --model``) may take. ``auto`` is not a
+#: model: it asks the pipeline to choose one.
+MODEL_NAMES = ("auto", *MODELS)
+#: What ``[fit] parameterisation`` may say: a parameterisation, or ``auto`` (compare them).
+PARAMETERISATION_CHOICES = ("auto", *PARAMETERISATIONS)
+PRIOR_KINDS = ("uniform", "log-uniform", "normal", "log-normal")
+
+
+def label(name: str) -> str:
+    """Axis label of a parameter of :data:`PARAMETER_TABLE` (symbol and unit)."""
+    return PARAMETER_TABLE[name].label
+
+
+# --------------------------------------------------------------------------- scene config
+
+
+@dataclass(frozen=True)
+class PriorConfig:
+    """A prior as a scene gives it (``prior = "log-uniform"`` or an inline table).
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`PRIOR_KINDS`.
+    loc, scale : float or None
+        ``normal``: mean and standard deviation (the parameter's unit); ``log-normal``:
+        median (the parameter's unit) and standard deviation of its natural logarithm.
+        None for the uniform kinds.
+    """
+
+    kind: str
+    loc: float | None = None
+    scale: float | None = None
+
+
+@dataclass(frozen=True)
+class ParameterConfig:
+    """One ``[fit.NAME]`` table: what a scene says about one parameter.
+
+    Attributes
+    ----------
+    name : str
+    fixed : bool or None
+        None: the default (free, except ``outlier_fraction``).
+    value : float or None
+        Start value of a free parameter, or the value a fixed one is held at; None: the
+        scene's ``[contact]`` value (or the default of a nuisance parameter).
+    min, max : float or None
+        Bounds of a free parameter (its unit); None: the default.
+    prior : PriorConfig or None
+        None: log-uniform (uniform for ``outlier_fraction``).
+    """
+
+    name: str
+    fixed: bool | None = None
+    value: float | None = None
+    min: float | None = None
+    max: float | None = None
+    prior: PriorConfig | None = None
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """The validated ``[fit]`` table of a scene (all keys optional).
+
+    Attributes
+    ----------
+    parameterisation : str
+        ``"auto"`` (default: compared, :mod:`monofit.inference.param_choice`), ``"stiffness"``,
+        ``"adhesion"`` or ``"single-adhesion"``.
+    jitter : bool or None
+        Fit an extra scatter ``jitter_Hz``; None (``"auto"``, default): when the peaks have
+        no ``sigma_Hz``.
+    n_walkers : int
+        emcee walkers (default 32).
+    max_steps : int
+        Cap on the posterior chain length (default 20000); a chain stopped by it is
+        reported ``converged: false``.
+    seed : int or None
+        Seed of the fit (least-squares starts and sampler); None: drawn and reported.
+    n_starts : int
+        Least-squares starts (default 4).
+    parameters : Mapping of str to ParameterConfig
+        The ``[fit.NAME]`` tables.
+    """
+
+    parameterisation: str = "auto"
+    jitter: bool | None = None
+    n_walkers: int = 32
+    max_steps: int = 20000
+    seed: int | None = None
+    n_starts: int = 4
+    parameters: Mapping[str, ParameterConfig] = field(
+        default_factory=lambda: MappingProxyType({})
+    )

@@ -1,0 +1,655 @@
+"""Scene files: one physical sample plus how it was (or will be) measured.
+
+A scene is a TOML file (format: docs, "File formats"). :func:`load_scene` reads
+it, validates every key and builds the :class:`monofit.models.Monolayer` it describes. Units are SI
+throughout, and every key that carries a unit says it in its name.
+
+Validation is strict: an unknown key or table, a missing required key, a value of the wrong
+type or outside physics is an :class:`~monofit.errors.InputError` whose message names the
+file, the dotted key (``sphere.poisson_ratio``) and the value. Nothing is silently ignored
+or repaired.
+
+Required: ``name``; ``[sphere]`` ``diameter_m``, ``density_kg_m3``, ``youngs_modulus_Pa``,
+``poisson_ratio``; ``[substrate]`` the same without the diameter; ``[monolayer]``
+``packing`` and ``interacting``; ``[contact]`` either ``work_of_adhesion_J_m2`` or the
+stiffnesses directly (``K_N_N_per_m`` and ``K_S_N_per_m``, plus ``G_N_N_per_m`` and
+``G_S_N_per_m`` when ``interacting = true``). ``[model]`` and ``[measurement]`` are
+optional. ``[measurement]`` needs ``wavelengths_m`` or ``k_rad_per_m`` and ``sigma_Hz``;
+its other keys (``seed``, ``detection_threshold``, ``visibility``, ``outlier_fraction``,
+``outlier_scale_Hz``, ``drop_fraction``, ``write_branch_labels``, ``model``) tell the
+synthetic-peaks generator (:mod:`monofit.studies.synth`) how to imitate a measurement; see
+:class:`Measurement`. ``[fit]`` is optional too: how ``monofit fit`` fits the scene
+(parameterisation, jitter, sampler settings, and one ``[fit.NAME]`` table per parameter to
+fix it or give its bounds and prior); see :class:`monofit.inference.params.FitConfig`.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import tomllib
+
+from ..errors import InputError
+from ..models import Material, Monolayer, packing_area
+from ..models.system import PACKINGS
+from .parameters import (
+    ADHESION_PARAMETERS,
+    MODEL_NAMES,
+    NUISANCE_PARAMETERS,
+    PARAMETER_TABLE,
+    PARAMETERISATION_CHOICES,
+    PRIOR_KINDS,
+    STIFFNESS_PARAMETERS,
+    FitConfig,
+    ParameterConfig,
+    PriorConfig,
+)
+
+__all__ = [
+    "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY", "Measurement", "Scene",
+    "VISIBILITY_RULES", "load_scene",
+]
+
+#: Names ``measurement.visibility`` may take (what each means:
+#: :mod:`monofit.inference.visibility`).
+VISIBILITY_RULES = ("vertical", "substrate", "all")
+#: The probe's visibility rule and detection threshold where a scene gives none.
+DEFAULT_VISIBILITY = "vertical"
+DEFAULT_DETECTION_THRESHOLD = 0.1
+
+
+_MATERIAL_KEYS = ("density_kg_m3", "youngs_modulus_Pa", "poisson_ratio")
+#: Scene key of each contact stiffness -> field of :class:`monofit.models.Monolayer`.
+_STIFFNESS_KEYS = {
+    "K_N_N_per_m": "K_N",
+    "K_S_N_per_m": "K_S",
+    "G_N_N_per_m": "G_N",
+    "G_S_N_per_m": "G_S",
+}
+_ADHESION_KEYS = ("work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2")
+_MEASUREMENT_KEYS = (
+    "wavelengths_m", "k_rad_per_m", "sigma_Hz", "seed", "detection_threshold", "visibility",
+    "outlier_fraction", "outlier_scale_Hz", "drop_fraction", "write_branch_labels", "model",
+)
+_FIT_KEYS = ("parameterisation", "jitter", "n_walkers", "max_steps", "seed", "n_starts")
+_FIT_PARAMETER_KEYS = ("fixed", "value", "min", "max", "prior")
+
+
+@dataclass(frozen=True, eq=False)
+class Measurement:
+    """How a scene is (or was) measured: what ``monofit synth`` simulates.
+
+    Parameters
+    ----------
+    k_rad_per_m : ndarray, shape (n,)
+        Wavenumbers (rad/m), in the order of the file; k = 2 pi / wavelength when the file
+        gives ``wavelengths_m``. Read-only.
+    sigma_Hz : float
+        1-sigma uncertainty of every peak frequency (Hz).
+    seed : int or None
+        Seed of the noise generator; None when the file gives none.
+    wavelengths_m : ndarray, shape (n,), or None
+        The grating periods (m) when the file gives ``wavelengths_m``, None when it gives
+        ``k_rad_per_m``. Read-only.
+    detection_threshold : float
+        A branch is detected at a wavenumber when its visibility weight is at least this,
+        in [0, 1] (default 0.1).
+    visibility : str
+        Visibility rule, one of :data:`monofit.inference.visibility.VISIBILITY_RULES` (default
+        ``"vertical"``: weight sqrt(w0^2 + Z^2) of the normalised amplitudes).
+    outlier_fraction : float
+        Fraction of the kept peaks replaced by outliers, in [0, 1] (default 0).
+    outlier_scale_Hz : float or None
+        Standard deviation (Hz) of an outlier about its branch; None (not given) means
+        10 ``sigma_Hz``.
+    drop_fraction : float
+        Fraction of the detected peaks dropped at random, in [0, 1) (default 0).
+    write_branch_labels : bool
+        Write the ``branch`` column (default False: branches unknown, as in real data).
+    model : str or None
+        Model the synthetic peaks are computed with, one of :data:`MODEL_NAMES`; None (not
+        given) means the scene's ``[model] name``.
+    """
+
+    k_rad_per_m: np.ndarray
+    sigma_Hz: float
+    seed: int | None = None
+    wavelengths_m: np.ndarray | None = None
+    detection_threshold: float = DEFAULT_DETECTION_THRESHOLD
+    visibility: str = DEFAULT_VISIBILITY
+    outlier_fraction: float = 0.0
+    outlier_scale_Hz: float | None = None
+    drop_fraction: float = 0.0
+    write_branch_labels: bool = False
+    model: str | None = None
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One physical sample plus how it is measured, as read from a scene file.
+
+    Parameters
+    ----------
+    name : str
+        Scene name, used for report folders.
+    path : Path
+        File the scene was read from.
+    monolayer : monofit.models.Monolayer
+        The physical system, contact stiffnesses included (N/m).
+    model : str
+        Model name from ``[model]``, one of :data:`MODEL_NAMES`; ``"auto"`` by default.
+    measurement : Measurement or None
+        The ``[measurement]`` table; None when the file has none.
+    contact : Mapping
+        The validated ``[contact]`` table: ``work_of_adhesion_J_m2`` and
+        ``sphere_work_of_adhesion_J_m2`` (J/m^2, None when not given; the sphere-sphere
+        value defaults to the sphere-substrate one for interacting spheres) and each
+        stiffness override the file gives (``K_N_N_per_m`` ..., N/m). Read-only.
+    fit : monofit.inference.params.FitConfig or None
+        The ``[fit]`` table; None when the file has none (every default applies).
+    """
+
+    name: str
+    path: Path
+    monolayer: Monolayer
+    model: str = "auto"
+    measurement: Measurement | None = None
+    contact: Mapping[str, float | None] = field(
+        default_factory=lambda: MappingProxyType({})
+    )
+    fit: FitConfig | None = None
+
+    @property
+    def visibility(self) -> tuple[str, float]:
+        """The probe's visibility rule and detection threshold: the scene's
+        ``[measurement]`` ones, else :data:`DEFAULT_VISIBILITY` and
+        :data:`DEFAULT_DETECTION_THRESHOLD`."""
+        if self.measurement is None:
+            return DEFAULT_VISIBILITY, DEFAULT_DETECTION_THRESHOLD
+        return self.measurement.visibility, self.measurement.detection_threshold
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML scene file.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    InputError
+        The file is not valid TOML, or a key is unknown, missing, of the wrong type or
+        outside physics. The message names the file, the dotted key and the value.
+    OSError
+        The file cannot be read.
+    """
+    path = Path(path)
+    source = str(path)
+    with path.open("rb") as stream:
+        try:
+            data = tomllib.load(stream)
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"{source}: not valid TOML: {exc}") from exc
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{source}: not valid TOML: not UTF-8 text ({exc})") from exc
+        except ValueError as exc:  # tomllib lets some through, e.g. a 5000-digit integer
+            raise InputError(f"{source}: not valid TOML: {exc}") from exc
+
+    top = _Table(source, "", data)
+    top.require_known(
+        ("name", "sphere", "substrate", "monolayer", "contact", "model", "measurement", "fit")
+    )
+    name = top.string("name")
+
+    sphere_table = top.table("sphere")
+    sphere_table.require_known(("diameter_m", *_MATERIAL_KEYS))
+    diameter = sphere_table.real("diameter_m", _positive, "must be positive")
+    sphere = _material(sphere_table)
+    substrate_table = top.table("substrate")
+    substrate_table.require_known(_MATERIAL_KEYS)
+    substrate = _material(substrate_table)
+
+    layer_table = top.table("monolayer")
+    layer_table.require_known(("packing", "interacting", "area_per_sphere_m2"))
+    packing = layer_table.choice("packing", tuple(PACKINGS))
+    interacting = layer_table.boolean("interacting")
+    area = layer_table.real(
+        "area_per_sphere_m2", _positive, "must be positive", required=False
+    )
+    if area is None:
+        area = packing_area(packing, diameter)
+
+    contact = _contact(top.table("contact"), interacting)
+    try:
+        monolayer = _monolayer(contact, sphere, substrate, diameter, area, packing, interacting)
+    except ValueError as exc:  # a derived spring out of range, e.g. overflow to inf
+        raise InputError(f"{source}: {exc}") from exc
+
+    model_table = top.table("model", required=False)
+    model = "auto"
+    if model_table is not None:
+        model_table.require_known(("name",))
+        model = model_table.choice("name", MODEL_NAMES, required=False) or "auto"
+
+    measurement_table = top.table("measurement", required=False)
+    measurement = None if measurement_table is None else _measurement(measurement_table)
+
+    fit_table = top.table("fit", required=False)
+    fit = None if fit_table is None else _fit(fit_table, interacting)
+
+    return Scene(
+        name=name,
+        path=path,
+        monolayer=monolayer,
+        model=model,
+        measurement=measurement,
+        contact=MappingProxyType(contact),
+        fit=fit,
+    )
+
+
+# --------------------------------------------------------------------------- the tables
+
+
+def _material(table: _Table) -> Material:
+    return Material(
+        density=table.real("density_kg_m3", _positive, "must be positive"),
+        youngs_modulus=table.real("youngs_modulus_Pa", _positive, "must be positive"),
+        poisson_ratio=table.real(
+            "poisson_ratio", lambda nu: -1.0 < nu < 0.5, "must lie in (-1, 0.5)"
+        ),
+    )
+
+
+def _contact(table: _Table, interacting: bool) -> dict[str, float | None]:
+    """The validated ``[contact]`` table (see :attr:`Scene.contact`)."""
+    table.require_known((*_ADHESION_KEYS, *_STIFFNESS_KEYS))
+    work = table.real(
+        "work_of_adhesion_J_m2",
+        _positive,
+        "must be positive (zero adhesion gives K_N = 0: the spheres have no normal contact)",
+        required=False,
+    )
+    sphere_work = table.real(
+        "sphere_work_of_adhesion_J_m2", _non_negative, "must be non-negative", required=False
+    )
+    if sphere_work is not None and work is None:
+        raise table.error(
+            "sphere_work_of_adhesion_J_m2",
+            sphere_work,
+            f"needs {table.dotted('work_of_adhesion_J_m2')} as well "
+            "(give the sphere-substrate stiffnesses as overrides if they are known)",
+        )
+    stiffness = {}
+    for key in _STIFFNESS_KEYS:
+        if key == "K_N_N_per_m":
+            value = table.real(
+                key, _positive, "must be positive (spheres with no normal contact float away)",
+                required=False,
+            )
+        else:
+            value = table.real(key, _non_negative, "must be non-negative", required=False)
+        if value is not None:
+            stiffness[key] = value
+
+    if not interacting:
+        for key in ("sphere_work_of_adhesion_J_m2", "G_N_N_per_m", "G_S_N_per_m"):
+            if key in table.data:
+                raise table.error(
+                    key,
+                    table.data[key],
+                    "contradicts monolayer.interacting = false (isolated spheres have "
+                    "G_N = G_S = 0)",
+                )
+    elif work is not None and sphere_work is None:
+        sphere_work = work
+
+    if work is None:
+        needed = ["K_N_N_per_m", "K_S_N_per_m"]
+        if interacting:
+            needed += ["G_N_N_per_m", "G_S_N_per_m"]
+        for key in needed:
+            if key not in stiffness:
+                raise InputError(
+                    f"{table.source}: {table.dotted(key)}: missing required key (give it, or "
+                    f"{table.dotted('work_of_adhesion_J_m2')} to derive the stiffnesses)"
+                )
+    return {"work_of_adhesion_J_m2": work, "sphere_work_of_adhesion_J_m2": sphere_work,
+            **stiffness}
+
+
+def _monolayer(
+    contact: dict[str, float | None],
+    sphere: Material,
+    substrate: Material,
+    diameter: float,
+    area: float,
+    packing: str,
+    interacting: bool,
+) -> Monolayer:
+    """The monolayer of a validated scene: springs from adhesion, then the overrides."""
+    overrides = {
+        attribute: contact[key] for key, attribute in _STIFFNESS_KEYS.items() if key in contact
+    }
+    work = contact["work_of_adhesion_J_m2"]
+    if work is None:  # _contact made sure every spring the monolayer needs is given
+        springs = {"G_N": 0.0, "G_S": 0.0, **overrides}
+        return Monolayer(sphere, substrate, diameter, area, packing=packing, **springs)
+    derived = Monolayer.from_adhesion(
+        sphere, substrate, diameter, work, contact["sphere_work_of_adhesion_J_m2"],
+        interacting=interacting, packing=packing, area_per_sphere=area,
+    )
+    return derived.with_stiffness(**overrides)
+
+
+def _measurement(table: _Table) -> Measurement:
+    table.require_known(_MEASUREMENT_KEYS)
+    given = [key for key in ("wavelengths_m", "k_rad_per_m") if key in table.data]
+    if len(given) == 2:
+        raise InputError(
+            f"{table.source}: {table.dotted('wavelengths_m')} = {table.data['wavelengths_m']!r} "
+            f"and {table.dotted('k_rad_per_m')} = {table.data['k_rad_per_m']!r}: "
+            "give one of them, not both"
+        )
+    if not given:
+        raise InputError(
+            f"{table.source}: {table.dotted('wavelengths_m')}: missing required key "
+            f"(or {table.dotted('k_rad_per_m')})"
+        )
+    values = table.positive_array(given[0])
+    wavelengths = None
+    if given[0] == "wavelengths_m":
+        wavelengths = values
+        k = 2.0 * np.pi / values
+        wavelengths.setflags(write=False)
+    else:
+        k = values
+    k.setflags(write=False)
+
+    outlier_fraction = table.real(
+        "outlier_fraction", _fraction, "must lie in [0, 1]", required=False
+    )
+    outlier_scale = table.real("outlier_scale_Hz", _positive, "must be positive", required=False)
+    if outlier_scale is not None and not outlier_fraction:
+        raise table.error(
+            "outlier_scale_Hz",
+            outlier_scale,
+            f"has no effect unless {table.dotted('outlier_fraction')} > 0",
+        )
+    threshold = table.real(
+        "detection_threshold", _fraction,
+        "must lie in [0, 1] (visibility weights of normalised amplitudes do)", required=False,
+    )
+    drop_fraction = table.real(
+        "drop_fraction", lambda value: 0.0 <= value < 1.0,
+        "must lie in [0, 1) (1 would drop every peak)", required=False,
+    )
+    return Measurement(
+        k_rad_per_m=k,
+        sigma_Hz=table.real("sigma_Hz", _positive, "must be positive"),
+        seed=table.integer("seed", _non_negative, "must be non-negative", required=False),
+        wavelengths_m=wavelengths,
+        detection_threshold=DEFAULT_DETECTION_THRESHOLD if threshold is None else threshold,
+        visibility=table.choice("visibility", VISIBILITY_RULES, required=False)
+        or DEFAULT_VISIBILITY,
+        outlier_fraction=outlier_fraction or 0.0,
+        outlier_scale_Hz=outlier_scale,
+        drop_fraction=drop_fraction or 0.0,
+        write_branch_labels=bool(table.boolean("write_branch_labels", required=False)),
+        model=table.choice("model", MODEL_NAMES, required=False),
+    )
+
+
+def _fit(table: _Table, interacting: bool) -> FitConfig:
+    """The validated ``[fit]`` table (see :class:`monofit.inference.params.FitConfig`)."""
+    parameterisation = (
+        table.choice("parameterisation", PARAMETERISATION_CHOICES, required=False) or "auto"
+    )
+    stiffness = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
+    adhesion = (ADHESION_PARAMETERS if interacting and parameterisation != "single-adhesion"
+                else ADHESION_PARAMETERS[:1])
+    # "auto" compares the parameterisations: the tables of either may be given
+    contact = {"stiffness": stiffness, "auto": (*stiffness, *adhesion)}.get(parameterisation,
+                                                                            adhesion)
+    names = (*contact, *NUISANCE_PARAMETERS)
+    for key, value in table.data.items():
+        if key in _FIT_KEYS or key in names:
+            continue
+        if key in PARAMETER_TABLE:
+            reason = (
+                f"not a parameter of fit.parameterisation = {parameterisation!r}"
+                + ("" if interacting else " for isolated spheres (monolayer.interacting = false)")
+                + f" (parameters: {', '.join(names)})"
+            )
+        else:
+            reason = (f"unknown key (allowed here: {', '.join(_FIT_KEYS)}, or a table "
+                      f"[fit.NAME] for NAME one of {', '.join(names)})")
+        raise table.error(key, value, reason)
+
+    jitter = table.data.get("jitter", "auto")
+    if not (isinstance(jitter, bool) or jitter == "auto"):
+        raise table.error("jitter", jitter, 'must be true, false or "auto"')
+    n_walkers = table.integer("n_walkers", lambda n: n >= 4 and n % 2 == 0,
+                              "must be an even integer >= 4", required=False)
+    max_steps = table.integer("max_steps", lambda n: n >= 1, "must be positive", required=False)
+    n_starts = table.integer("n_starts", lambda n: n >= 1, "must be positive", required=False)
+    seed = table.integer("seed", _non_negative, "must be non-negative", required=False)
+    parameters = {}
+    for name in names:
+        sub = table.table(name, required=False)
+        if sub is not None:
+            parameters[name] = _fit_parameter(sub, name)
+    defaults = FitConfig()
+    return FitConfig(
+        parameterisation=parameterisation,
+        jitter=None if jitter == "auto" else jitter,
+        n_walkers=defaults.n_walkers if n_walkers is None else n_walkers,
+        max_steps=defaults.max_steps if max_steps is None else max_steps,
+        seed=seed,
+        n_starts=defaults.n_starts if n_starts is None else n_starts,
+        parameters=MappingProxyType(parameters),
+    )
+
+
+def _fit_parameter(table: _Table, name: str) -> ParameterConfig:
+    """One ``[fit.NAME]`` table; numbers are in the parameter's unit."""
+    table.require_known(_FIT_PARAMETER_KEYS)
+    positive = PARAMETER_TABLE[name].positive
+    check, reason = ((_positive, "must be positive") if positive else
+                     (lambda v: 0.0 <= v < 1.0, "must lie in [0, 1)"))
+    fixed = table.boolean("fixed", required=False)
+    value = table.real("value", check, reason, required=False)
+    low = table.real("min", check if positive else _non_negative, reason, required=False)
+    high = table.real("max", check, reason, required=False)
+    prior = _prior_config(table) if "prior" in table.data else None
+    if fixed:
+        for key in ("min", "max", "prior"):
+            if key in table.data:
+                raise table.error(key, table.data[key], "has no effect when fixed = true")
+    if low is not None and high is not None and not low < high:
+        raise table.error("max", high, f"must be above {table.dotted('min')} = {low!r}")
+    if value is not None and not fixed:
+        if (low is not None and value < low) or (high is not None and value > high):
+            raise table.error("value", value, f"start value outside [min, max] = [{low!r}, {high!r}]")
+    return ParameterConfig(name=name, fixed=fixed, value=value, min=low, max=high, prior=prior)
+
+
+def _prior_config(table: _Table) -> PriorConfig:
+    """``prior = "uniform" | "log-uniform"`` or ``{distribution = "normal", mean, sd}`` or
+    ``{distribution = "log-normal", median, sd_ln}``."""
+    value = table.data["prior"]
+    if isinstance(value, str):
+        if value not in ("uniform", "log-uniform"):
+            raise table.error(
+                "prior", value,
+                'must be "uniform", "log-uniform", or an inline table '
+                '{distribution = "normal", mean = ..., sd = ...} or '
+                '{distribution = "log-normal", median = ..., sd_ln = ...}',
+            )
+        if value == "log-uniform" and not PARAMETER_TABLE[table.prefix.split(".")[-1]].positive:
+            if "min" not in table.data:
+                raise table.error("prior", value, "needs a positive min (log-uniform from 0 is improper)")
+        return PriorConfig(value)
+    sub = table.table("prior")
+    kind = sub.choice("distribution", tuple(k for k in PRIOR_KINDS if "normal" in k))
+    if kind == "normal":
+        sub.require_known(("distribution", "mean", "sd"))
+        return PriorConfig(kind, sub.real("mean", math.isfinite, "must be finite"),
+                           sub.real("sd", _positive, "must be positive"))
+    sub.require_known(("distribution", "median", "sd_ln"))
+    return PriorConfig(kind, sub.real("median", _positive, "must be positive"),
+                       sub.real("sd_ln", _positive, "must be positive"))
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _positive(value: float) -> bool:
+    return value > 0
+
+
+def _non_negative(value: float) -> bool:
+    return value >= 0
+
+
+def _fraction(value: float) -> bool:
+    return 0.0 <= value <= 1.0
+
+
+def _is_real(value: Any) -> bool:
+    """True for a TOML integer or float (a TOML boolean is not a number)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+_MISSING = object()
+
+
+@dataclass(frozen=True)
+class _Table:
+    """One table of a scene file, with the file name and dotted prefix its errors need."""
+
+    source: str
+    prefix: str
+    data: Mapping[str, Any]
+
+    def dotted(self, key: str) -> str:
+        return f"{self.prefix}.{key}" if self.prefix else key
+
+    def error(self, key: str, value: Any, reason: str) -> InputError:
+        return InputError(f"{self.source}: {self.dotted(key)} = {value!r}: {reason}")
+
+    def require_known(self, allowed: tuple[str, ...]) -> None:
+        for key, value in self.data.items():
+            if key not in allowed:
+                raise self.error(
+                    key, value, f"unknown key (allowed here: {', '.join(allowed)})"
+                )
+
+    def _get(self, key: str, required: bool) -> Any:
+        if key in self.data:
+            return self.data[key]
+        if required:
+            raise InputError(f"{self.source}: {self.dotted(key)}: missing required key")
+        return _MISSING
+
+    def table(self, key: str, *, required: bool = True) -> _Table | None:
+        value = self._get(key, required)
+        if value is _MISSING:
+            return None
+        if not isinstance(value, dict):
+            raise self.error(key, value, "must be a table")
+        return _Table(self.source, self.dotted(key), value)
+
+    def string(self, key: str, *, required: bool = True) -> str | None:
+        value = self._get(key, required)
+        if value is _MISSING:
+            return None
+        if not isinstance(value, str):
+            raise self.error(key, value, "must be a string")
+        if not value.strip():
+            raise self.error(key, value, "must not be empty")
+        return value
+
+    def choice(self, key: str, allowed: tuple[str, ...], *, required: bool = True) -> str | None:
+        value = self._get(key, required)
+        if value is _MISSING:
+            return None
+        if not isinstance(value, str):
+            raise self.error(key, value, "must be a string")
+        if value not in allowed:
+            raise self.error(key, value, f"must be one of {', '.join(allowed)}")
+        return value
+
+    def boolean(self, key: str, *, required: bool = True) -> bool | None:
+        value = self._get(key, required)
+        if value is _MISSING:
+            return None
+        if not isinstance(value, bool):
+            raise self.error(key, value, "must be true or false")
+        return value
+
+    def real(
+        self,
+        key: str,
+        check: Callable[[float], bool],
+        reason: str,
+        *,
+        required: bool = True,
+    ) -> float | None:
+        """A finite number that passes `check` (an integer is accepted as a float)."""
+        value = self._get(key, required)
+        if value is _MISSING:
+            return None
+        return self._checked_real(key, value, check, reason)
+
+    def _checked_real(
+        self, key: str, value: Any, check: Callable[[float], bool], reason: str
+    ) -> float:
+        if not _is_real(value):
+            raise self.error(key, value, "must be a number")
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # a TOML integer beyond the float range
+            finite = False
+        if not finite:
+            raise self.error(key, value, "must be finite")
+        if not check(value):
+            raise self.error(key, value, reason)
+        return float(value)
+
+    def integer(
+        self,
+        key: str,
+        check: Callable[[int], bool],
+        reason: str,
+        *,
+        required: bool = True,
+    ) -> int | None:
+        value = self._get(key, required)
+        if value is _MISSING:
+            return None
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise self.error(key, value, "must be an integer")
+        if not check(value):
+            raise self.error(key, value, reason)
+        return value
+
+    def positive_array(self, key: str) -> np.ndarray:
+        """A non-empty array of finite positive numbers, shape (n,)."""
+        value = self._get(key, True)
+        if not isinstance(value, list) or not value:
+            raise self.error(key, value, "must be a non-empty array of positive numbers")
+        for index, item in enumerate(value):
+            self._checked_real(f"{key}[{index}]", item, _positive, "must be positive")
+        return np.array(value, dtype=float)

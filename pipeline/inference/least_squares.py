@@ -1,0 +1,567 @@
+"""Least squares with lmfit: a robust multi-start search, then a Levenberg-Marquardt
+refinement that gives standard errors and correlations.
+
+The likelihood (:mod:`monofit.inference.likelihood`) of sharp peaks is a landscape of narrow
+valleys, one for each way of assigning peaks to branches, on a flat floor of "every peak
+is an outlier". A local optimiser started away from the right valley cannot find it. So:
+
+1. **Annealed population search (batched).** The starting guess (the scene's
+   ``[contact]`` values) and ``n_candidates`` Latin-hypercube points spanning the prior's
+   central 99.8 % in the sampling space (log stiffness) are scored at the widest smoothing
+   stage: every noise width s_i is widened to sqrt(s_i^2 + (c f_i)^2), c = 10 %, which
+   merges the valleys of neighbouring branch assignments. The best 32 local maxima among
+   the candidates (one per valley, the guess always kept) then climb through the stages
+   c = 10 %, 3 %, 1 % by a (1+1) evolution strategy, the whole population in one batched
+   likelihood call per round (a batch costs little more than one solve). Nuisance
+   parameters (jitter, outlier fraction) are held meanwhile: under a width floor they sit
+   in a flat valley.
+2. **Nelder-Mead from the best starts.** From the guess's descendant and the best other
+   distinct members (``n_starts`` in all), ``lmfit.Minimizer(..., method="nelder")``
+   minimises -ln L - ln pi (pi: the normal and log-normal priors; uniform priors act as
+   bounds only) at c = 0.3 %, then, after a grid search of each free nuisance parameter,
+   at c = 0 (the likelihood itself) with every parameter free. The best end point wins,
+   and the starts that reach it (within 1 in ln L) are counted.
+3. **Refinement.** At that optimum each peak is assigned to its most probable branch, or
+   to none when its outlier probability exceeds 0.5. With that assignment held fixed,
+   ``lmfit.Minimizer(..., method="leastsq")`` fits the weighted residuals
+   (f_i - f_b(i)) / s_i (plus (x - mean) / sd for each normal prior) over the contact
+   parameters, with the nuisance parameters (jitter, outlier fraction) held at the
+   Nelder-Mead optimum. The widths s_i are the noise model itself (``scale_covar=False``).
+   Its covariance gives the standard errors and correlations (in the sampling space;
+   physical standard errors by the delta method, x * stderr(ln x)); a free nuisance
+   parameter's standard error comes from the curvature of ln L along it. Where the held
+   assignment misdescribes the likelihood (a peak between two branches at a narrow
+   avoided crossing, as in the weak-coupling scene) the refinement can end at a lower
+   ln L; if it drops by more than 0.01, the Nelder-Mead optimum is kept and the
+   covariance is taken from the residuals' Jacobian there (``message`` says so).
+
+A parameter the data cannot see leaves the covariance singular: its standard error is
+None, and the posterior (:mod:`monofit.inference.posterior`) reports it unconstrained.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import lmfit
+import numpy as np
+from scipy.stats import qmc
+
+from ..errors import FitError
+from ..formats.parameters import NUISANCE_PARAMETERS
+from .likelihood import PeakLikelihood
+from .params import FitProblem
+
+__all__ = ["LeastSquaresResult", "SMOOTHING_SCHEDULE", "least_squares"]
+
+logger = logging.getLogger(__name__)
+
+#: Relative noise-width floors c of the annealed search, widest first; 0 is exact.
+SMOOTHING_SCHEDULE = (0.1, 0.03, 0.01, 0.003, 0.0)
+#: A peak whose outlier probability exceeds this is assigned to no branch.
+OUTLIER_THRESHOLD = 0.5
+_BIG = 1e150  # the objective outside the bounds (or where ln L = -inf)
+_MISSING_BRANCH_RESIDUAL = 1e3  # refinement: the assigned branch vanished at this point
+#: The refinement's end point replaces the Nelder-Mead optimum unless ln L drops more.
+_REFINE_LOSS = 0.01
+
+
+@dataclass(frozen=True, eq=False)
+class LeastSquaresResult:
+    """The least-squares optimum.
+
+    Attributes
+    ----------
+    u : ndarray, shape (ndim,)
+        Optimum in the sampling space (ln x for positive parameters).
+    values : Mapping of str to float
+        Every parameter at the optimum, free, fixed and derived (their units).
+    stderr : Mapping of str to float or None
+        Standard error of each free and derived parameter (its unit); None where the data
+        do not determine it.
+    stderr_u : ndarray, shape (ndim,)
+        Standard errors in the sampling space (NaN where undetermined).
+    correlation : ndarray, shape (ndim, ndim)
+        Correlation matrix of the free parameters (NaN where undetermined).
+    log_likelihood : float
+        ln L at the optimum.
+    assignment : ndarray of int, shape (n_peaks,)
+        Branch of each peak used by the refinement; -1 for a peak assigned to no branch.
+    outlier_probability : ndarray, shape (n_peaks,)
+        Posterior outlier probability of each peak at the optimum.
+    fit_report : str
+        lmfit's report of the refinement.
+    starts : tuple of dict
+        Per start: ``start`` and ``end`` (sampling space), ``log_likelihood``, ``nfev``.
+    n_agreeing : int
+        Starts whose end point reaches the best ln L within 1.
+    success : bool
+    message : str
+    n_calls : int
+        Likelihood calls (batched calls count once).
+    wall_s : float
+    """
+
+    u: np.ndarray
+    values: Mapping[str, float]
+    stderr: Mapping[str, float | None]
+    stderr_u: np.ndarray
+    correlation: np.ndarray
+    log_likelihood: float
+    assignment: np.ndarray
+    outlier_probability: np.ndarray
+    fit_report: str
+    starts: tuple = ()
+    n_agreeing: int = 0
+    success: bool = True
+    message: str = ""
+    n_calls: int = 0
+    wall_s: float = 0.0
+    names: tuple = field(default=())
+
+
+def least_squares(
+    likelihood: PeakLikelihood,
+    rng: np.random.Generator,
+    *,
+    n_starts: int = 4,
+    n_candidates: int = 256,
+    schedule: tuple[float, ...] = SMOOTHING_SCHEDULE,
+    start_u: np.ndarray | None = None,
+) -> LeastSquaresResult:
+    """Fit the peaks by least squares (module docstring).
+
+    Parameters
+    ----------
+    likelihood : PeakLikelihood
+    rng : numpy.random.Generator
+        Draws the Latin-hypercube candidates.
+    n_starts : int
+        Nelder-Mead searches, from the guess and the best distinct population members.
+    n_candidates : int
+        Latin-hypercube candidates besides the starting guess (0: the guess only).
+    schedule : tuple of float
+        Relative width floors, widest first, ending with 0: all but the last two are the
+        population stages, the last two the Nelder-Mead stages.
+    start_u : ndarray, shape (ndim,), optional
+        Starting guess in the sampling space; default the problem's.
+
+    Returns
+    -------
+    LeastSquaresResult
+
+    Raises
+    ------
+    FitError
+        Every start ends with ln L = -inf, or the refinement does not converge.
+    """
+    if n_starts < 1:
+        raise ValueError(f"`n_starts` must be positive, got {n_starts!r}")
+    if n_candidates < 0:
+        raise ValueError(f"`n_candidates` must be non-negative, got {n_candidates!r}")
+    if len(schedule) < 2 or schedule[-1] != 0.0:
+        raise ValueError(
+            f"`schedule` must have at least 2 stages and end with 0, got {schedule!r}")
+    problem = likelihood.problem
+    clock = time.perf_counter()
+    calls_before = likelihood.n_calls
+    guess = problem.start_u if start_u is None else np.asarray(start_u, dtype=float)
+    if not problem.in_bounds(guess)[0]:
+        raise ValueError(f"`start_u` = {guess} lies outside the bounds")
+
+    starts = _population_search(likelihood, guess, rng, n_starts, n_candidates,
+                                schedule[:-2])
+    runs = []
+    for start in starts:
+        end, nfev = _annealed_nelder(likelihood, start, schedule[-2:])
+        runs.append({"start": start, "end": end, "nfev": nfev})
+    ends = np.array([run["end"] for run in runs])
+    log_like = likelihood(ends) + _informative_log_prior(problem, ends)
+    for run, value in zip(runs, log_like):
+        run["log_likelihood"] = float(value)
+    best = int(np.argmax(log_like))
+    if not np.isfinite(log_like[best]):
+        raise FitError(
+            "least squares failed: ln L = -inf at the end of every start (no parameter set "
+            "within the bounds explains the peaks, or the solver fails there: "
+            f"{likelihood.first_failure or 'no solver failure recorded'})"
+        )
+    n_agreeing = int(np.sum(log_like >= log_like[best] - 1.0))
+    u_best = ends[best]
+    logger.info("least squares: %d of %d starts reach the best ln L = %.6g",
+                n_agreeing, len(runs), log_like[best])
+
+    refined, report, covar_u, success, message = _refine(likelihood, u_best)
+    terms = likelihood.terms(refined[None, :])
+    log_likelihood = float(terms.log_likelihood[0])
+    if not np.isfinite(log_likelihood):
+        raise FitError("least squares failed: the refinement left ln L = -inf")
+    stderr_u = np.sqrt(np.clip(np.diag(covar_u), 0.0, None)) if covar_u is not None else \
+        np.full(problem.ndim, np.nan)
+    stderr_u = np.where(np.isfinite(stderr_u), stderr_u, np.nan)
+    stderr_u = _nuisance_stderr(likelihood, refined, stderr_u)
+    if covar_u is not None:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            correlation = covar_u / np.outer(stderr_u, stderr_u)
+    else:
+        correlation = np.full((problem.ndim, problem.ndim), np.nan)
+    np.fill_diagonal(correlation, np.where(np.isfinite(stderr_u), 1.0, np.nan))
+
+    values = {name: float(v[0]) for name, v in problem.values(refined[None, :]).items()}
+    stderr: dict[str, float | None] = {}
+    for i, parameter in enumerate(problem.free):
+        s = stderr_u[i]
+        stderr[parameter.name] = (
+            None if not np.isfinite(s) else float(values[parameter.name] * s if parameter.log else s)
+        )
+    for name, value in problem.derived({k: np.array([v]) for k, v in values.items()}).items():
+        values[name] = float(value[0])
+        source = problem.derived_source(name)
+        index = problem.names.index(source) if source in problem.names else None
+        s = stderr_u[index] if index is not None else 0.0
+        stderr[name] = None if not np.isfinite(s) else float(values[name] * s / 3.0)
+
+    q = terms.outlier_probability[0]
+    return LeastSquaresResult(
+        u=refined,
+        values=MappingProxyType(values),
+        stderr=MappingProxyType(stderr),
+        stderr_u=stderr_u,
+        correlation=correlation,
+        log_likelihood=log_likelihood,
+        assignment=_assignment(terms),
+        outlier_probability=q,
+        fit_report=report,
+        starts=tuple(runs),
+        n_agreeing=n_agreeing,
+        success=success,
+        message=message,
+        n_calls=likelihood.n_calls - calls_before,
+        wall_s=time.perf_counter() - clock,
+        names=problem.names,
+    )
+
+
+# --------------------------------------------------------------------------- stage 1
+
+
+def _population_search(likelihood, guess, rng, n_starts, n_candidates, schedule):
+    """Batched annealed search: the `n_starts` best distinct points after the smoothing
+    stages `schedule` (widest first), the guess always among them.
+
+    The guess and the Latin-hypercube candidates are scored at the widest stage; the best
+    ``_POPULATION`` local maxima among them (each better than its nearest neighbours, one
+    per valley) climb each stage by a (1+1) evolution strategy with the 1/5th success
+    rule, all members in one batched call per round. The nuisance parameters are held.
+    """
+    problem = likelihood.problem
+    vary = np.array([p.name not in NUISANCE_PARAMETERS for p in problem.free])
+    points = [guess[None, :]]
+    if n_candidates:
+        low = np.array([p.prior_quantiles_u(0.001) for p in problem.free], dtype=float)
+        high = np.array([p.prior_quantiles_u(0.999) for p in problem.free], dtype=float)
+        sampler = qmc.LatinHypercube(d=int(vary.sum()), seed=rng)
+        cloud = np.tile(guess, (n_candidates, 1))
+        cloud[:, vary] = low[vary] + sampler.random(n_candidates) * (high - low)[vary]
+        points.append(cloud)
+    candidates = np.concatenate(points)
+    if not schedule:
+        return [guess]
+    score = _score(likelihood, candidates, schedule[0])
+    span = problem.u_upper - problem.u_lower
+    population = candidates[_local_maxima(candidates[:, vary] / span[vary], score,
+                                          _POPULATION)]
+    if not any(np.array_equal(row, guess) for row in population):
+        population = np.vstack([guess, population[: _POPULATION - 1]])
+    is_guess = np.all(population == guess, axis=1)
+    for width_floor in schedule:
+        population, score = _climb(likelihood, population, vary, width_floor, rng)
+    chosen = [population[int(np.argmax(np.where(is_guess, score, -np.inf)))]]
+    for index in np.argsort(-score, kind="stable"):
+        if len(chosen) == n_starts:
+            break
+        point = population[index]
+        if all(np.max(np.abs(point - other)[vary] / span[vary]) > 1e-3 for other in chosen):
+            chosen.append(point)
+    return chosen
+
+
+#: Members of the population search.
+_POPULATION = 32
+#: Rounds of the (1+1) evolution strategy per smoothing stage.
+_ROUNDS = 25
+
+
+def _score(likelihood, points, width_floor):
+    problem = likelihood.problem
+    values = np.concatenate([
+        likelihood(batch, width_floor) + _informative_log_prior(problem, batch)
+        for batch in np.array_split(points, max(1, len(points) // 64))
+    ])
+    return np.where(np.isfinite(values), values, -np.inf)
+
+
+def _local_maxima(scaled, score, n):
+    """Indices of up to `n` points better than their 2 d + 2 nearest neighbours, best first
+    (topped up with the best others when there are fewer)."""
+    k = min(len(score) - 1, 2 * scaled.shape[1] + 2)
+    order = np.argsort(-score, kind="stable")
+    if k < 1:
+        return order[:n]
+    distance = np.sqrt(((scaled[:, None, :] - scaled[None, :, :]) ** 2).sum(-1))
+    neighbours = np.argsort(distance, axis=1)[:, 1: k + 1]
+    is_max = np.all(score[:, None] >= score[neighbours], axis=1)
+    maxima = [i for i in order if is_max[i]]
+    rest = [i for i in order if not is_max[i]]
+    return np.array((maxima + rest)[:n])
+
+
+def _climb(likelihood, population, vary, width_floor, rng):
+    """One smoothing stage of the (1+1) evolution strategy for every member at once."""
+    problem = likelihood.problem
+    score = _score(likelihood, population, width_floor)
+    step = np.full(len(population), max(2.0 * width_floor, 1e-3))
+    for _ in range(_ROUNDS):
+        trial = population.copy()
+        trial[:, vary] += step[:, None] * rng.standard_normal((len(population), int(vary.sum())))
+        trial = np.clip(trial, problem.u_lower, problem.u_upper)
+        value = likelihood(trial, width_floor) + _informative_log_prior(problem, trial)
+        better = np.isfinite(value) & (value > score)
+        population[better] = trial[better]
+        score[better] = value[better]
+        step = np.where(better, 1.5 * step, step * 1.5 ** -0.25)
+    return population, score
+
+
+# --------------------------------------------------------------------------- stage 2
+
+
+def _parameters(problem: FitProblem, u: np.ndarray, vary=None, bounds=False) -> lmfit.Parameters:
+    params = lmfit.Parameters()
+    for i, parameter in enumerate(problem.free):
+        low, high = parameter.u_bounds
+        kwargs = {"min": low, "max": high} if bounds else {}
+        params.add(parameter.u_name, value=float(u[i]),
+                   vary=True if vary is None else bool(vary[i]), **kwargs)
+    for parameter in problem.free:
+        if parameter.log:
+            params.add(parameter.name, expr=f"exp({parameter.u_name})")
+    return params
+
+
+def _u_of(problem: FitProblem, params: lmfit.Parameters) -> np.ndarray:
+    return np.array([params[p.u_name].value for p in problem.free])
+
+
+def _informative_log_prior(problem: FitProblem, u: np.ndarray) -> np.ndarray:
+    u = np.atleast_2d(u)
+    total = np.zeros(u.shape[0])
+    for i, parameter in enumerate(problem.free):
+        total = total + parameter.informative_log_prior(parameter.to_x(u[:, i]))
+    return total
+
+
+def _annealed_nelder(likelihood, start, schedule):
+    """Nelder-Mead through the smoothing schedule; the end point and evaluations.
+
+    While a width floor is on, the noise is set by it and the nuisance parameters (jitter,
+    outlier fraction) would drift along a flat valley: they are held. Before the exact
+    stage each free nuisance parameter is set to the best of a 64-point grid over its
+    bounds (one batched call), then everything is free.
+    """
+    problem = likelihood.problem
+    nuisance = np.array([p.name in NUISANCE_PARAMETERS for p in problem.free])
+
+    def objective(params, width_floor):
+        u = _u_of(problem, params)
+        if not problem.in_bounds(u)[0]:
+            return _BIG
+        value = likelihood(u[None, :], width_floor)[0] + _informative_log_prior(problem, u)[0]
+        return -value if np.isfinite(value) else _BIG
+
+    u = np.array(start, dtype=float)
+    nfev = 0
+    for width_floor in schedule:
+        if width_floor == 0.0 and nuisance.any():
+            u, used = _profile_nuisance(likelihood, u, nuisance)
+            nfev += used
+        vary = ~nuisance if width_floor > 0.0 else np.ones(problem.ndim, dtype=bool)
+        if not vary.any():
+            continue
+        step = max(4.0 * width_floor, 0.01)
+        free = np.nonzero(vary)[0]
+        simplex = np.tile(u[free], (len(free) + 1, 1))
+        for row, j in enumerate(free, start=1):
+            # step up, or down where up would leave the bounds
+            up = u[j] + step
+            simplex[row, row - 1] = up if up <= problem.u_upper[j] else u[j] - step
+        simplex = np.clip(simplex, problem.u_lower[free], problem.u_upper[free])
+        tolerance = 1e-5 if width_floor == 0.0 else max(0.1 * width_floor, 1e-4)
+        minimizer = lmfit.Minimizer(objective, _parameters(problem, u, vary),
+                                    fcn_args=(width_floor,), nan_policy="propagate",
+                                    calc_covar=False)
+        result = minimizer.minimize(
+            method="nelder",
+            options={"initial_simplex": simplex, "xatol": tolerance, "fatol": 1e-4,
+                     "maxfev": 400 * len(free)},
+        )
+        u = _u_of(problem, result.params)
+        nfev += result.nfev
+    return u, nfev
+
+
+def _profile_nuisance(likelihood, u, nuisance, n_grid=64):
+    """Set each free nuisance parameter to the best point of a grid over its bounds."""
+    problem = likelihood.problem
+    u = u.copy()
+    for j in np.nonzero(nuisance)[0]:
+        low, high = problem.u_lower[j], problem.u_upper[j]
+        points = np.tile(u, (n_grid, 1))
+        points[:, j] = np.linspace(low, high, n_grid + 2)[1:-1]
+        value = likelihood(points) + _informative_log_prior(problem, points)
+        if np.isfinite(value).any():
+            u[j] = points[int(np.argmax(value)), j]
+    return u, int(nuisance.sum())
+
+
+# --------------------------------------------------------------------------- stage 3
+
+
+def _assignment(terms) -> np.ndarray:
+    """Most probable branch of each peak, -1 where the outlier term is more probable."""
+    q = terms.outlier_probability[0]
+    best = np.argmax(terms.branch_probability[0], axis=-1)
+    return np.where(q > OUTLIER_THRESHOLD, -1, best)
+
+
+def _refine(likelihood, u_best):
+    """leastsq with the branch assignment held: (u, report, covariance, success, message)."""
+    problem = likelihood.problem
+    terms = likelihood.terms(u_best[None, :])
+    assignment = _assignment(terms)
+    used = assignment >= 0
+    vary = np.array([p.name not in NUISANCE_PARAMETERS for p in problem.free])
+    width = terms.width_Hz[0][used]
+    f = likelihood.f[used]
+    rows = np.nonzero(used)[0]
+    slots = assignment[used]
+    normal_priors = [(i, p) for i, p in enumerate(problem.free)
+                     if p.prior.kind in ("normal", "log-normal") and vary[i]]
+
+    def residual(params):
+        u = _u_of(problem, params)
+        branches = likelihood.terms(u[None, :]).f_model_Hz[0]
+        if branches.shape[-1] <= slots.max():  # fewer branches here than at the start
+            branches = np.pad(branches, ((0, 0), (0, slots.max() + 1 - branches.shape[-1])),
+                              constant_values=np.nan)
+        model = branches[rows, slots]
+        r = (f - model) / width
+        r = np.where(np.isfinite(r), r, _MISSING_BRANCH_RESIDUAL)
+        extra = []
+        for i, p in normal_priors:
+            x = float(p.to_x(u[i]))
+            if p.prior.kind == "normal":
+                extra.append((x - p.prior.loc) / p.prior.scale)
+            else:
+                extra.append(math.log(x / p.prior.loc) / p.prior.scale)
+        return np.concatenate([r, extra]) if extra else r
+
+    if not vary.any():
+        raise FitError("least squares: no contact parameter is free")
+    if used.sum() < vary.sum():
+        raise FitError(
+            f"least squares failed: {int(used.sum())} peaks lie on a branch at the optimum, "
+            f"fewer than the {int(vary.sum())} free contact parameters"
+        )
+    minimizer = lmfit.Minimizer(residual, _parameters(problem, u_best, vary, bounds=True),
+                                scale_covar=False, nan_policy="raise")
+    result = minimizer.minimize(method="leastsq", max_nfev=200 * (problem.ndim + 1))
+    if not result.success:
+        raise FitError(f"least squares did not converge: {result.message}")
+    u = _u_of(problem, result.params)
+    covar_u = None
+    if result.covar is not None and np.all(np.isfinite(result.covar)):
+        covar_u = np.full((problem.ndim, problem.ndim), np.nan)
+        position = {p.u_name: i for i, p in enumerate(problem.free)}  # -> sampling order
+        for a, name_a in enumerate(result.var_names):
+            for b, name_b in enumerate(result.var_names):
+                covar_u[position[name_a], position[name_b]] = result.covar[a, b]
+    if covar_u is None:
+        covar_u = _subset_covariance(residual, result.params, problem, vary)
+    report = lmfit.fit_report(result, show_correl=True, min_correl=0.1)
+    message = str(result.message)
+    both = np.vstack([u_best, u])
+    exact = likelihood(both) + _informative_log_prior(problem, both)
+    if not exact[1] >= exact[0] - _REFINE_LOSS:
+        # The held assignment misdescribes the likelihood there (a peak between two
+        # branches at a narrow avoided crossing): keep the optimum, errors from the
+        # residuals' Jacobian at it.
+        logger.info("least squares: the refinement lowered ln L from %.6g to %.6g; the "
+                    "optimum kept", exact[0], exact[1])
+        u = np.array(u_best, dtype=float)
+        covar_u = _subset_covariance(residual, _parameters(problem, u, vary, bounds=True),
+                                     problem, vary)
+        message += (f"; the refinement with the branch assignment held lowered ln L by "
+                    f"{exact[0] - exact[1]:.3g}: the Nelder-Mead optimum is kept, standard "
+                    "errors from the residuals' Jacobian there")
+    return u, report, covar_u, bool(result.success), message
+
+
+def _subset_covariance(residual, params, problem, vary, step=1e-4):
+    """(J^T J)^-1 over the parameters the residuals depend on; NaN rows for the others.
+
+    lmfit gives no covariance when the Jacobian has a zero column (a parameter the data
+    cannot see, e.g. K_S under the vertical model). The Jacobian is then taken by central
+    differences in the sampling space, the columns whose norm is below 1e-6 of the largest
+    dropped, and the rest inverted; if that too is singular every entry is NaN.
+    """
+    names = [p.u_name for p in problem.free]
+    base = params.copy()
+    columns = []
+    for j, name in enumerate(names):
+        if not vary[j]:
+            columns.append(None)
+            continue
+        up, down = base.copy(), base.copy()
+        up[name].set(value=base[name].value + step)
+        down[name].set(value=base[name].value - step)
+        columns.append((residual(up) - residual(down)) / (2.0 * step))
+    covar = np.full((problem.ndim, problem.ndim), np.nan)
+    norms = np.array([0.0 if c is None else float(np.linalg.norm(c)) for c in columns])
+    if not norms.any():
+        return covar
+    keep = np.nonzero(norms > 1e-6 * norms.max())[0]
+    jacobian = np.column_stack([columns[j] for j in keep])
+    try:
+        inverse = np.linalg.inv(jacobian.T @ jacobian)
+    except np.linalg.LinAlgError:
+        return covar
+    if not np.all(np.isfinite(inverse)) or np.any(np.diag(inverse) <= 0):
+        return covar
+    covar[np.ix_(keep, keep)] = inverse
+    return covar
+
+
+def _nuisance_stderr(likelihood, u, stderr_u):
+    """Fill the standard errors of free nuisance parameters from the ln L curvature."""
+    problem = likelihood.problem
+    stderr_u = stderr_u.copy()
+    for i, parameter in enumerate(problem.free):
+        if parameter.name not in NUISANCE_PARAMETERS:
+            continue
+        low, high = parameter.u_bounds
+        h = 1e-3 * max(high - low, 1e-12)
+        if not (low < u[i] - h and u[i] + h < high):
+            stderr_u[i] = np.nan
+            continue
+        points = np.tile(u, (3, 1))
+        points[1, i] += h
+        points[2, i] -= h
+        f0, fp, fm = likelihood(points)
+        curvature = -(fp - 2.0 * f0 + fm) / (h * h)
+        stderr_u[i] = 1.0 / math.sqrt(curvature) if curvature > 0 else np.nan
+    return stderr_u

@@ -1,0 +1,313 @@
+"""The likelihood of dispersion peaks, and the posterior the sampler explores.
+
+Each peak i is a frequency f_i (Hz) at a wavenumber k_i. With the model's branches
+f_b(k_i; theta) (Hz, b = 0, 1, ... ascending; a branch the model does not have at k_i is
+NaN and takes no part), the density of f_i is the mixture
+
+    p(f_i | theta) = (1 - eps) p_branch(f_i) + eps / W,
+
+* an outlier term: a fraction ``eps`` (``outlier_fraction``) of peaks lie on no branch and
+  are spread uniformly over the frequency window [f_lo, f_hi] of width W: the measured
+  range of the peaks widened by 10 % of itself on either side (clipped at 0 Hz);
+* a peak with a branch label b_i (``branch`` column >= 0) lies on that branch:
+  p_branch = N(f_i; f_{b_i}, s_i), zero if the model has no branch b_i at k_i;
+* a peak without a label comes from one of the branches the probe can see at its
+  wavenumber, which is marginalised over:
+
+      p_branch = sum_b w_b N(f_i; f_b, s_i) / sum_b w_b,
+
+  w_b in [0, 1] the branch's detectability, a smooth function of its visibility weight v_b
+  (`monofit.inference.visibility`, the rule and detection threshold t of the scene's
+  ``[measurement]``, default "vertical" and 0.1),
+
+      w_b = (1 + t^2) v_b^2 / (v_b^2 + t^2),
+
+  1 for a branch whose motion is all vertical, 1/2 at the threshold, 0 for a branch with
+  no vertical motion. The weights are normalised over the branches at the wavenumber, so
+  that a peak is one draw from the visible branches: a branch the probe cannot see takes no
+  part, and a parameter set that puts two visible branches where one peak is seen gains
+  nothing by it (each gets half the weight) while it loses at the other branches. Without
+  this, an invisible horizontal-rotational branch could be moved onto a visible branch's
+  peaks to double their density (seen on the weak-coupling scene, K_S 3x off). Near an
+  avoided crossing the two nearby branches share the peak smoothly (the sum is smooth in
+  theta). With ``visibility=None`` every branch has w_b = 1.
+
+The width s_i is the peak's ``sigma_Hz`` with the jitter added in quadrature,
+s_i^2 = sigma_i^2 + jitter^2, or the jitter alone when the peaks have no ``sigma_Hz``.
+Sums run in log space (log-sum-exp), so that far-off branches underflow to -inf and never
+to NaN. A forward solve that fails (:class:`monofit.models.DispersionError`) gives ln L = -inf for
+that parameter set only; such events are counted (:attr:`PeakLikelihood.n_failures`).
+
+The per-peak posterior probability of the outlier term, q_i = (eps / W) / p(f_i | theta),
+and of each branch, tell which peaks no branch explains (q_i > 0.5: flagged in the result)
+and fix the branch assignment for the least-squares refinement (:mod:`monofit.inference.least_squares`).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..formats.scene import DEFAULT_DETECTION_THRESHOLD, DEFAULT_VISIBILITY
+from ..models import DispersionError, solve_batch
+from .params import FitProblem
+from .visibility import visibility_weight
+
+__all__ = ["LogPosterior", "PeakLikelihood", "PeakTerms", "WINDOW_MARGIN"]
+
+logger = logging.getLogger(__name__)
+
+#: The outlier window is the peaks' frequency range widened by this fraction of itself on
+#: either side.
+WINDOW_MARGIN = 0.1
+_LN_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class PeakTerms:
+    """Per-peak pieces of the likelihood at a batch of parameter sets.
+
+    Attributes
+    ----------
+    log_likelihood : ndarray, shape (n_sets,)
+        ln L (-inf where the solver failed).
+    log_density : ndarray, shape (n_sets, n_peaks)
+        ln p(f_i | theta) of each peak.
+    outlier_probability : ndarray, shape (n_sets, n_peaks)
+        Posterior probability q_i that peak i belongs to the outlier term.
+    branch_probability : ndarray, shape (n_sets, n_peaks, n_max)
+        Posterior probability that peak i lies on branch b (rows sum to 1 - q_i).
+    f_model_Hz : ndarray, shape (n_sets, n_peaks, n_max)
+        Model branches at each peak's wavenumber (Hz), NaN-padded.
+    width_Hz : ndarray, shape (n_sets, n_peaks)
+        s_i (Hz), the noise width each peak is compared with.
+    ok : ndarray of bool, shape (n_sets,)
+        False where the forward solve failed.
+    """
+
+    log_likelihood: np.ndarray
+    log_density: np.ndarray
+    outlier_probability: np.ndarray
+    branch_probability: np.ndarray
+    f_model_Hz: np.ndarray
+    width_Hz: np.ndarray
+    ok: np.ndarray
+
+
+class PeakLikelihood:
+    """ln L of a set of peaks for many parameter sets at once (module docstring).
+
+    Parameters
+    ----------
+    problem : FitProblem
+        Parameters, parameterisation, monolayer and model.
+    peaks : monofit.formats.peaks.Peaks
+    verify : bool
+        Passed to :func:`monofit.models.solve_batch` (the Wittrick-Williams root count).
+    visibility : tuple (rule, threshold) or None
+        Visibility rule and detection threshold behind the branch weights w_b (module
+        docstring); None weighs every branch alike.
+
+    Attributes
+    ----------
+    window_Hz : tuple of float
+        (f_lo, f_hi) of the outlier term (Hz).
+    n_calls, n_sets : int
+        Batched calls made, and parameter sets evaluated in them.
+    n_failures : int
+        Parameter sets whose forward solve raised :class:`monofit.models.DispersionError`.
+    time_s : float
+        Wall time spent in calls (s).
+    """
+
+    def __init__(self, problem: FitProblem, peaks, *, verify: bool = True,
+                 visibility: tuple[str, float] | None = (DEFAULT_VISIBILITY,
+                                                          DEFAULT_DETECTION_THRESHOLD)) -> None:
+        self.problem = problem
+        self.peaks = peaks
+        self.verify = verify
+        self.visibility = visibility
+        self.k_unique, self.k_index = np.unique(peaks.k_rad_per_m, return_inverse=True)
+        self.f = np.asarray(peaks.f_Hz, dtype=float)
+        self.sigma = None if peaks.sigma_Hz is None else np.asarray(peaks.sigma_Hz, float)
+        self.label = np.asarray(peaks.branch, dtype=np.int64)
+        self.labelled = self.label >= 0
+        f_min, f_max = float(self.f.min()), float(self.f.max())
+        spread = f_max - f_min if f_max > f_min else f_max
+        self.window_Hz = (max(0.0, f_min - WINDOW_MARGIN * spread),
+                          f_max + WINDOW_MARGIN * spread)
+        self.ln_window = math.log(self.window_Hz[1] - self.window_Hz[0])
+        self.n_calls = 0
+        self.n_sets = 0
+        self.n_failures = 0
+        self.first_failure: str | None = None
+        self.time_s = 0.0
+        omega = self._solve(problem.start_u[None, :])[0][0]
+        if not np.isfinite(omega).any():
+            raise DispersionError(
+                "the forward model failed (or has no branch at any measured wavenumber) "
+                f"at the starting parameters: {self.first_failure or 'no real branch'}"
+            )
+        self.reset_counters()
+
+    @property
+    def n_peaks(self) -> int:
+        return len(self.f)
+
+    def reset_counters(self) -> None:
+        """Zero the call, set, failure and time counters."""
+        self.n_calls = self.n_sets = self.n_failures = 0
+        self.time_s = 0.0
+
+    # ------------------------------------------------------------------ forward model
+
+    def _solve(self, u: np.ndarray):
+        """omega (rad/s), shape (n_sets, n_k_unique, n_max), NaN rows where the solve failed,
+        and the detectability w_b of each branch (same shape; None without visibility)."""
+        values = self.problem.values(u)
+        springs = self.problem.springs(values)
+        monolayer, model, k = self.problem.monolayer, self.problem.model, self.k_unique
+        want = self.visibility is not None
+
+        def one_batch(sp):
+            out = solve_batch(monolayer, k, model, sp, verify=self.verify, return_modes=want)
+            return out if want else (out, None)
+
+        try:
+            omega, modes = one_batch(springs)
+        except DispersionError:
+            # Find which sets fail: solve them one by one.
+            rows = []
+            for i in range(u.shape[0]):
+                try:
+                    rows.append(one_batch({name: v[i:i + 1] for name, v in springs.items()}))
+                except DispersionError as exc:
+                    self.n_failures += 1
+                    if self.first_failure is None:
+                        self.first_failure = str(exc)
+                    logger.debug("forward solve failed at %s: %s",
+                                 {n: float(v[i]) for n, v in values.items()}, exc)
+                    rows.append(None)
+            n_max = max((row[0].shape[-1] for row in rows if row is not None), default=1)
+            omega = np.full((u.shape[0], len(k), n_max), np.nan)
+            modes = np.full((u.shape[0], len(k), n_max, 5), np.nan) if want else None
+            for i, row in enumerate(rows):
+                if row is not None:
+                    n = row[0].shape[-1]
+                    omega[i, :, :n] = row[0][0]
+                    if want:
+                        modes[i, :, :n] = row[1][0]
+        if not want:
+            return omega, None
+        rule, threshold = self.visibility
+        v = visibility_weight(modes.reshape(-1, *modes.shape[2:]), rule).reshape(omega.shape)
+        detect = (1 + threshold**2) * v**2 / (v**2 + threshold**2)
+        return omega, np.nan_to_num(detect, nan=0.0)
+
+    # ------------------------------------------------------------------ the likelihood
+
+    def terms(self, u, width_floor: float = 0.0) -> PeakTerms:
+        """Every per-peak term at sampling-space points `u`, shape (n_sets, ndim).
+
+        `width_floor` c > 0 widens every noise width to sqrt(s_i^2 + (c f_i)^2), a
+        smoother landscape for the least-squares search (:mod:`monofit.inference.least_squares`); c = 0 (the
+        default) is the likelihood itself.
+        """
+        start = time.perf_counter()
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        n_sets = u.shape[0]
+        omega, detect = self._solve(u)
+        ok = np.isfinite(omega).any(axis=(1, 2))
+        values = self.problem.values(u)
+        f_model = omega[:, self.k_index, :] / (2.0 * math.pi)  # (S, n, n_max)
+
+        width2 = np.zeros((n_sets, self.n_peaks))
+        if self.sigma is not None:
+            width2 = width2 + self.sigma[None, :] ** 2
+        if "jitter_Hz" in values:
+            width2 = width2 + values["jitter_Hz"][:, None] ** 2
+        if width_floor:
+            width2 = width2 + (width_floor * self.f[None, :]) ** 2
+        width = np.sqrt(width2)
+        eps = values.get("outlier_fraction", np.zeros(n_sets))[:, None]
+
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = (self.f[None, :, None] - f_model) / width[:, :, None]
+            log_normal = -0.5 * z * z - np.log(width)[:, :, None] - _LN_SQRT_2PI
+            log_normal = np.where(np.isnan(f_model), -np.inf, log_normal)
+            # unlabelled: weights w_b / sum_b w_b over the branches at the peak's k
+            w = detect[:, self.k_index, :] if detect is not None else \
+                np.where(np.isnan(f_model), 0.0, 1.0)
+            ln_branch = log_normal + np.log(w) - np.log(w.sum(axis=-1, keepdims=True))
+            if self.labelled.any():
+                slot = np.arange(f_model.shape[-1])[None, None, :]
+                own = slot == self.label[None, :, None]
+                ln_branch = np.where(
+                    self.labelled[None, :, None], np.where(own, log_normal, -np.inf),
+                    ln_branch,
+                )
+            ln_inlier = np.log1p(-eps) + _logsumexp(ln_branch, axis=-1)
+            ln_outlier = np.broadcast_to(np.log(eps) - self.ln_window, ln_inlier.shape)
+            log_density = np.logaddexp(ln_inlier, ln_outlier)
+            outlier_probability = np.exp(ln_outlier - log_density)
+            branch_probability = np.exp(
+                np.log1p(-eps)[:, :, None] + ln_branch - log_density[:, :, None])
+        log_density = np.where(ok[:, None], log_density, -np.inf)
+        outlier_probability = np.where(np.isnan(outlier_probability), 1.0, outlier_probability)
+        branch_probability = np.nan_to_num(branch_probability, nan=0.0)
+        log_likelihood = np.where(ok, log_density.sum(axis=1), -np.inf)
+        log_likelihood = np.where(np.isnan(log_likelihood), -np.inf, log_likelihood)
+
+        self.n_calls += 1
+        self.n_sets += n_sets
+        self.time_s += time.perf_counter() - start
+        return PeakTerms(
+            log_likelihood=log_likelihood,
+            log_density=log_density,
+            outlier_probability=outlier_probability,
+            branch_probability=branch_probability,
+            f_model_Hz=f_model,
+            width_Hz=width,
+            ok=ok,
+        )
+
+    def __call__(self, u, width_floor: float = 0.0) -> np.ndarray:
+        """ln L at sampling-space points `u`, shape (n_sets, ndim) -> (n_sets,)."""
+        return self.terms(u, width_floor).log_likelihood
+
+
+class LogPosterior:
+    """ln prior + ln L in the sampling space, vectorised: what emcee calls.
+
+    Points outside the bounds get -inf without a forward solve. A NaN (there should be
+    none) is counted in :attr:`n_nan` and replaced by -inf.
+    """
+
+    def __init__(self, likelihood: PeakLikelihood) -> None:
+        self.likelihood = likelihood
+        self.problem = likelihood.problem
+        self.n_nan = 0
+
+    def __call__(self, u) -> np.ndarray:
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        log_prior = self.problem.log_prior(u)
+        inside = np.isfinite(log_prior)
+        out = np.full(u.shape[0], -np.inf)
+        if inside.any():
+            out[inside] = log_prior[inside] + self.likelihood(u[inside])
+        nan = np.isnan(out)
+        if nan.any():
+            self.n_nan += int(nan.sum())
+            out[nan] = -np.inf
+        return out
+
+
+def _logsumexp(x: np.ndarray, axis: int) -> np.ndarray:
+    """log(sum(exp(x))) along `axis`; -inf (not NaN) where every term is -inf."""
+    top = np.max(x, axis=axis, keepdims=True)
+    top = np.where(np.isfinite(top), top, 0.0)
+    with np.errstate(divide="ignore"):
+        return np.log(np.sum(np.exp(x - top), axis=axis)) + np.squeeze(top, axis=axis)

@@ -1,0 +1,756 @@
+"""Parameters only where the data speak: compare the nested parameterisations of a scene by
+an information criterion from the least squares, and by the evidence where that is needed.
+
+Candidates (cheapest first). For spheres that can touch (the area per sphere is the
+packing's, no sparser) both hypotheses about the sphere-sphere contacts are tried, whatever
+the scene's ``interacting`` says; for sparse spheres only the isolated ones:
+
+==================================  ==========================================  ===
+candidate                           free contact parameters                      k
+==================================  ==========================================  ===
+``adhesion, isolated``              w (K_N, K_S by DMT/Mindlin; G_N = G_S = 0)   1
+``single-adhesion, interacting``    w (all four springs; w_ss = w)               1
+``stiffness, isolated``             K_N, K_S (G_N = G_S = 0)                     2
+``adhesion, interacting``           w, w_ss: K_N and G_N free, K_S/K_N and       2
+                                    G_S/G_N tied at their Mindlin values
+``stiffness, interacting``          K_N, K_S, G_N, G_S                           4
+==================================  ==========================================  ===
+
+plus the nuisance parameters of the scene's ``[fit]`` (``jitter_Hz`` when free). Each is
+fitted by :func:`monofit.inference.scene_fit.fit_least_squares` (the automatic model choice made for
+the candidate's own springs, the same seed), which gives the maximum log-likelihood ln L of
+the peaks. A candidate with a simpler one nested in it (adhesion in stiffness, one work of
+adhesion in two) also searches locally from the simpler one's optimum, so that its ln L
+cannot end below it. An interacting candidate's sphere-sphere springs range over their
+prior (default 1/30 to 30 times the DMT/Mindlin value of equal works of adhesion);
+G = 0 is the isolated candidate. With k free parameters and n peaks,
+
+    AIC = 2 k - 2 ln L,        BIC = k ln n - 2 ln L.
+
+The evidence Z = integral L(u) pi(u) du over the sampling space u (log springs, log works
+of adhesion) is approximated for every candidate by Laplace's method at the least-squares
+optimum, exactly for the quadratic expansion of f = ln L + ln pi:
+
+    ln Z = f(u0) + g^T A^-1 g / 2 + (k / 2) ln 2 pi - ln det A / 2,
+
+g and -A the gradient and Hessian of f at u0 by central differences (one batched forward
+solve of 1 + 2 k^2 parameter sets), steps a tenth of the least-squares standard errors. It
+is reported as unreliable where A is not positive definite (a direction the data do not
+constrain), where the Gaussian is not well inside the prior (its standard deviation above
+10 % of the prior's width, or the mode within 3 of them of a bound), or where it is not
+Gaussian (ln p at the 1-sd points of its principal axes more than 0.25 off the quadratic:
+narrow avoided crossings make the likelihood lumpy). Where it matters, that is for the
+candidates the BIC cannot tell apart, the evidence of those with at most
+:data:`GRID_MAX_PARAMETERS` (2) free parameters is integrated directly on a grid
+(:func:`grid_log_evidence`: +-8 sd, the whole prior range along an unconstrained
+parameter), and that value is used.
+
+The choice: the smallest BIC. Where other candidates lie within :data:`BIC_MARGIN` (2,
+"not worth more than a bare mention") of it, the BIC cannot decide between them, and the
+evidence does when it is known for all of them (grid, else reliable Laplace): the largest
+ln Z, unless others lie within :data:`EVIDENCE_MARGIN` (1) of it. What remains tied goes to
+the fewest free parameters, then to the scene's own ``interacting``, then to the smaller
+BIC.
+
+``[fit] parameterisation`` names one parameterisation to skip the comparison (the scene's
+``interacting`` then stands); ``"auto"`` (the default) compares. The ``[fit.NAME]``
+tables apply to the candidates that have NAME; the other hypothesis's sphere-sphere
+parameters take the defaults of :mod:`monofit.inference.params`.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..errors import FitError, InputError
+from ..formats.parameters import (
+    ADHESION_PARAMETERS,
+    NUISANCE_PARAMETERS,
+    PARAMETERISATION_CHOICES,
+    STIFFNESS_PARAMETERS,
+    FitConfig,
+)
+from ..models import DispersionError, contact_stiffness, packing_area
+from .scene_fit import LeastSquaresFit, fit_least_squares
+
+__all__ = [
+    "BIC_MARGIN",
+    "EVIDENCE_MARGIN",
+    "GRID_MAX_PARAMETERS",
+    "Candidate",
+    "CandidateFit",
+    "LaplaceEvidence",
+    "ParameterisationComparison",
+    "candidate_scene",
+    "candidates",
+    "compare_parameterisations",
+    "comparison_markdown",
+    "comparison_table",
+    "grid_log_evidence",
+    "information_criteria",
+    "laplace_log_evidence",
+]
+
+logger = logging.getLogger(__name__)
+
+#: Candidates whose BIC lies less than this above the smallest are not told apart by it.
+BIC_MARGIN = 2.0
+#: Candidates whose ln Z lies less than this below the largest are not told apart by it.
+EVIDENCE_MARGIN = 1.0
+#: Laplace steps, as a fraction of the least-squares standard error in the sampling space.
+_STEP_FRACTION = 0.1
+#: Laplace is reliable when the Gaussian's sd is below this fraction of the prior's width.
+_WIDTH_FRACTION = 0.1
+#: ... and when ln p at its 1-sd points is within this of the quadratic model's.
+_GAUSSIAN_MISS = 0.25
+#: The evidence of a candidate with at most this many free parameters is integrated on a
+#: grid where it matters (:func:`grid_log_evidence`), Laplace's beyond.
+GRID_MAX_PARAMETERS = 2
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One parameterisation of the comparison.
+
+    Attributes
+    ----------
+    parameterisation : str
+        ``"stiffness"``, ``"adhesion"`` or ``"single-adhesion"``.
+    interacting : bool
+        Sphere-sphere springs G_N, G_S present (else zero).
+    """
+
+    parameterisation: str
+    interacting: bool
+
+    @property
+    def name(self) -> str:
+        """``"adhesion, isolated"``, ``"stiffness, interacting"`` ..."""
+        return f"{self.parameterisation}, {'interacting' if self.interacting else 'isolated'}"
+
+
+@dataclass(frozen=True)
+class LaplaceEvidence:
+    """Laplace approximation of the evidence (module docstring).
+
+    Attributes
+    ----------
+    log_evidence : float or None
+        ln Z (the peaks' density unit, 1/Hz^n); None when it cannot be formed.
+    reliable : bool
+    note : str
+        Why it is not reliable, or ``""``.
+    sd_u : ndarray, shape (k,), or None
+        Standard deviations of the Gaussian in the sampling space (None without one).
+    """
+
+    log_evidence: float | None
+    reliable: bool
+    note: str = ""
+    sd_u: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class CandidateFit:
+    """A candidate's least-squares fit and its scores.
+
+    Attributes
+    ----------
+    candidate : Candidate
+    scene : Scene or None
+        The scene as fitted (springs, ``[fit]`` and ``[contact]`` of the candidate).
+    fit : monofit.inference.workflow.LeastSquaresFit or None
+        None when the candidate could not be fitted (see `error`).
+    n_peaks : int
+    evidence : LaplaceEvidence or None
+    grid_evidence : float or None
+        ln Z integrated on a grid (:func:`grid_log_evidence`), where it was needed.
+    error : str or None
+        Why the candidate has no fit.
+    wall_s : float
+        Its least-squares (and evidence) wall time (s).
+    """
+
+    candidate: Candidate
+    scene: Any
+    fit: LeastSquaresFit | None
+    n_peaks: int
+    evidence: LaplaceEvidence | None = None
+    grid_evidence: float | None = None
+    error: str | None = None
+    wall_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.fit is not None
+
+    @property
+    def n_free(self) -> int:
+        return self.fit.problem.ndim if self.ok else 0
+
+    @property
+    def log_likelihood(self) -> float:
+        return self.fit.lsq.log_likelihood if self.ok else -math.inf
+
+    @property
+    def aic(self) -> float:
+        return information_criteria(self.log_likelihood, self.n_free, self.n_peaks)[0]
+
+    @property
+    def bic(self) -> float:
+        return information_criteria(self.log_likelihood, self.n_free, self.n_peaks)[1]
+
+    @property
+    def log_evidence(self) -> float | None:
+        """The evidence the choice uses: the grid's, else Laplace's where reliable."""
+        if self.grid_evidence is not None:
+            return self.grid_evidence
+        if self.evidence is not None and self.evidence.reliable:
+            return self.evidence.log_evidence
+        return None
+
+    @property
+    def evidence_method(self) -> str | None:
+        """``"grid"``, ``"laplace"`` or None: where :attr:`log_evidence` comes from."""
+        if self.grid_evidence is not None:
+            return "grid"
+        return "laplace" if self.log_evidence is not None else None
+
+    def row(self) -> dict:
+        """The candidate's row of the table (JSON-ready)."""
+        row = {"candidate": self.candidate.name,
+               "parameterisation": self.candidate.parameterisation,
+               "interacting": self.candidate.interacting}
+        if not self.ok:
+            row.update(model=None, n_free=None, free=[], n_peaks=self.n_peaks,
+                       log_likelihood=None, aic=None, bic=None, log_evidence_laplace=None,
+                       evidence_reliable=False, evidence_note="", log_evidence_grid=None,
+                       log_evidence=None, evidence_method=None, springs_N_per_m={},
+                       wall_s=self.wall_s, error=self.error)
+            return row
+        values = self.fit.lsq.values
+        springs = {name: float(values.get(name, 0.0)) for name in STIFFNESS_PARAMETERS}
+        row.update(
+            model=self.fit.model, n_free=self.n_free, free=list(self.fit.problem.names),
+            n_peaks=self.n_peaks, log_likelihood=self.log_likelihood, aic=self.aic,
+            bic=self.bic, log_evidence_laplace=self.evidence.log_evidence,
+            evidence_reliable=self.evidence.reliable, evidence_note=self.evidence.note,
+            log_evidence_grid=self.grid_evidence, log_evidence=self.log_evidence,
+            evidence_method=self.evidence_method,
+            springs_N_per_m=springs, wall_s=self.wall_s, error=None)
+        return row
+
+
+@dataclass(frozen=True, eq=False)
+class ParameterisationComparison:
+    """The comparison and its choice (module docstring).
+
+    Attributes
+    ----------
+    fits : tuple of CandidateFit
+        In the order tried (cheapest first).
+    chosen : int
+        Index of the chosen candidate in `fits`.
+    decided_by : str
+        ``"BIC"``, ``"evidence (Laplace)"``, ``"fewest parameters"``, ``"only candidate"``
+        or ``"forced: ..."``.
+    reason : str
+        One sentence: why this one.
+    wall_s : float
+        Wall time of the whole comparison (s).
+    """
+
+    fits: tuple[CandidateFit, ...]
+    chosen: int
+    decided_by: str
+    reason: str
+    wall_s: float = 0.0
+
+    @property
+    def chosen_candidate(self) -> Candidate:
+        return self.fits[self.chosen].candidate
+
+    @property
+    def chosen_fit(self) -> LeastSquaresFit:
+        return self.fits[self.chosen].fit
+
+    @property
+    def chosen_scene(self):
+        return self.fits[self.chosen].scene
+
+    def rows(self) -> list[dict]:
+        """One row per candidate, with ``delta_aic``, ``delta_bic`` (to the smallest),
+        ``delta_log_evidence`` (``log_evidence``, the one the choice uses, to the largest)
+        and ``chosen``."""
+        rows = [fit.row() for fit in self.fits]
+        finite = [r for r in rows if r["bic"] is not None]
+        best_aic = min((r["aic"] for r in finite), default=None)
+        best_bic = min((r["bic"] for r in finite), default=None)
+        best_z = max((r["log_evidence"] for r in finite if r["log_evidence"] is not None),
+                     default=None)
+        for i, r in enumerate(rows):
+            ok = r["bic"] is not None
+            r["delta_aic"] = r["aic"] - best_aic if ok else None
+            r["delta_bic"] = r["bic"] - best_bic if ok else None
+            z = r["log_evidence"]
+            r["delta_log_evidence"] = z - best_z if (z is not None and best_z is not None) \
+                else None
+            r["chosen"] = i == self.chosen
+        return rows
+
+    def to_dict(self) -> dict:
+        """``result.json``'s ``parameterisation_comparison``."""
+        candidate = self.chosen_candidate
+        return {
+            "chosen": candidate.name,
+            "parameterisation": candidate.parameterisation,
+            "interacting": candidate.interacting,
+            "decided_by": self.decided_by,
+            "reason": self.reason,
+            "criterion": (f"smallest BIC = k ln n - 2 ln L; within {BIC_MARGIN:g} of it, the "
+                          "largest evidence ln Z (on a grid for k <= "
+                          f"{GRID_MAX_PARAMETERS}, else Laplace's); within "
+                          f"{EVIDENCE_MARGIN:g} of that, the fewest free parameters k "
+                          "(AIC = 2 k - 2 ln L reported)"),
+            "rows": self.rows(),
+            "wall_s": self.wall_s,
+        }
+
+    def summary(self) -> str:
+        """One line: the choice and why."""
+        return f"{self.chosen_candidate.name} ({self.decided_by}): {self.reason}"
+
+
+# --------------------------------------------------------------------------- scores
+
+
+def information_criteria(log_likelihood: float, n_free: int, n_peaks: int) -> tuple[float, float]:
+    """(AIC, BIC) = (2 k - 2 ln L, k ln n - 2 ln L) for k free parameters and n peaks."""
+    return (2.0 * n_free - 2.0 * log_likelihood,
+            n_free * math.log(n_peaks) - 2.0 * log_likelihood)
+
+
+def laplace_log_evidence(likelihood, u0, stderr_u=None) -> LaplaceEvidence:
+    """Laplace approximation of ln Z about `u0` (module docstring).
+
+    Parameters
+    ----------
+    likelihood : monofit.inference.likelihood.PeakLikelihood
+    u0 : ndarray, shape (k,)
+        The optimum in the sampling space.
+    stderr_u : ndarray, shape (k,), optional
+        Standard errors there (NaN where unknown), which set the finite-difference steps;
+        default 1e-3 of each prior's width.
+    """
+    problem = likelihood.problem
+    u0 = np.asarray(u0, dtype=float)
+    k = u0.size
+    span = problem.u_upper - problem.u_lower
+    step = np.full(k, 1e-3) * span
+    if stderr_u is not None:
+        stderr_u = np.asarray(stderr_u, dtype=float)
+        good = np.isfinite(stderr_u) & (stderr_u > 0)
+        step = np.where(good, _STEP_FRACTION * np.where(good, stderr_u, 1.0), step)
+    points = [u0]
+    for i in range(k):
+        for sign in (1.0, -1.0):
+            points.append(u0 + sign * step[i] * np.eye(k)[i])
+    pairs = [(i, j) for i in range(k) for j in range(i + 1, k)]
+    for i, j in pairs:
+        for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            points.append(u0 + si * step[i] * np.eye(k)[i] + sj * step[j] * np.eye(k)[j])
+    points = np.array(points)
+    if not problem.in_bounds(points).all():
+        return LaplaceEvidence(None, False, "the optimum lies at a prior bound")
+    f = likelihood(points) + problem.log_prior(points)
+    if not np.all(np.isfinite(f)):
+        return LaplaceEvidence(None, False, "ln L is not finite about the optimum")
+    f0 = f[0]
+    plus, minus = f[1:2 * k + 1:2], f[2:2 * k + 1:2]
+    gradient = (plus - minus) / (2 * step)
+    hessian = np.diag((plus - 2 * f0 + minus) / step**2)
+    corners = f[2 * k + 1:].reshape(-1, 4)
+    for (i, j), (pp, pm, mp, mm) in zip(pairs, corners):
+        hessian[i, j] = hessian[j, i] = (pp - pm - mp + mm) / (4 * step[i] * step[j])
+    precision = -hessian
+    try:
+        cholesky = np.linalg.cholesky(precision)
+    except np.linalg.LinAlgError:
+        return LaplaceEvidence(None, False, "the Hessian is not negative definite: a "
+                               "direction the data do not constrain")
+    covariance = np.linalg.inv(precision)
+    shift = covariance @ gradient
+    log_det = 2.0 * float(np.sum(np.log(np.diag(cholesky))))
+    log_z = float(f0 + 0.5 * gradient @ shift + 0.5 * k * math.log(2 * math.pi)
+                  - 0.5 * log_det)
+    sd = np.sqrt(np.diag(covariance))
+    mode = u0 + shift
+    notes = []
+    wide = [p.name for p, s, w in zip(problem.free, sd, span) if s > _WIDTH_FRACTION * w]
+    if wide:
+        notes.append(f"posterior wider than {_WIDTH_FRACTION:g} of the prior in "
+                     f"{', '.join(wide)}")
+    near = [p.name for p, m, s, lo, hi in zip(problem.free, mode, sd, problem.u_lower,
+                                               problem.u_upper)
+            if m - 3 * s < lo or m + 3 * s > hi]
+    if near:
+        notes.append(f"mode within 3 sd of a prior bound in {', '.join(near)}")
+    else:
+        # Is it Gaussian? ln p at the 1-sd points of each principal axis, against the
+        # quadratic model's f(mode) - 1/2.
+        values, vectors = np.linalg.eigh(covariance)
+        axes = (np.sqrt(np.clip(values, 0.0, None)) * vectors).T
+        probes = np.concatenate([mode + axes, mode - axes])
+        if problem.in_bounds(probes).all():
+            f_probe = likelihood(probes) + problem.log_prior(probes)
+            miss = float(np.max(np.abs(f_probe - (f0 + 0.5 * gradient @ shift - 0.5))))
+            if not miss <= _GAUSSIAN_MISS:
+                notes.append(f"not Gaussian: ln p at 1 sd off the quadratic by {miss:.2g}")
+    return LaplaceEvidence(log_z, not notes, "; ".join(notes), sd)
+
+
+def grid_log_evidence(likelihood, center_u, sd_u, half_width: float = 8.0) -> float | None:
+    """ln Z by the trapezoid rule on a grid (one or two free parameters).
+
+    The box is `center_u` +- `half_width` `sd_u` in the sampling space, clipped to the
+    prior bounds (outside them the prior is zero), the whole prior range along a
+    parameter whose sd is unknown (NaN: a direction the data do not constrain);
+    201 points a side for one parameter, 61 for two. None for more than two parameters.
+    """
+    problem = likelihood.problem
+    k = problem.ndim
+    if k > 2:
+        return None
+    n = 201 if k == 1 else 61
+    center_u = np.asarray(center_u, dtype=float)
+    sd_u = np.asarray(sd_u, dtype=float)
+    known = np.isfinite(sd_u) & (sd_u > 0)
+    half = half_width * np.where(known, sd_u, 0.0)
+    low = np.where(known, np.maximum(center_u - half, problem.u_lower), problem.u_lower)
+    high = np.where(known, np.minimum(center_u + half, problem.u_upper), problem.u_upper)
+    axes = [np.linspace(lo, hi, n) for lo, hi in zip(low, high)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, k)
+    f = np.concatenate([likelihood(chunk) + problem.log_prior(chunk)
+                        for chunk in np.array_split(grid, max(1, len(grid) // 512))])
+    if not np.isfinite(f).any():
+        return None
+    top = float(np.max(f))
+    values = np.exp(f - top).reshape((n,) * k)
+    for axis in axes:
+        values = np.trapezoid(values, axis, axis=0)
+    return top + math.log(float(values)) if values > 0 else None
+
+
+# --------------------------------------------------------------------------- candidates
+
+
+def _touching(monolayer) -> bool:
+    """The spheres can touch: the area per sphere is the packing's (no sparser)."""
+    return monolayer.area_per_sphere <= packing_area(monolayer.packing,
+                                                     monolayer.diameter) * (1 + 1e-9)
+
+
+def candidates(scene) -> tuple[Candidate, ...]:
+    """The candidates of a scene, cheapest first (module docstring)."""
+    declared = not scene.monolayer.is_isolated
+    interactions = (False, True) if _touching(scene.monolayer) else (declared,)
+    order = (Candidate("adhesion", False), Candidate("single-adhesion", True),
+             Candidate("stiffness", False), Candidate("adhesion", True),
+             Candidate("stiffness", True))
+    return tuple(c for c in order if c.interacting in interactions)
+
+
+def _contact_names(parameterisation: str, interacting: bool) -> tuple[str, ...]:
+    if parameterisation == "stiffness":
+        return STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
+    if parameterisation == "adhesion" and interacting:
+        return ADHESION_PARAMETERS
+    return ADHESION_PARAMETERS[:1]
+
+
+def candidate_scene(scene, candidate: Candidate):
+    """`scene` as the candidate fits it: its ``[fit]`` parameterisation, only the
+    ``[fit.NAME]`` tables of its parameters, and springs G_N, G_S switched on (guessed
+    from K_N, K_S by the DMT/Mindlin ratios of equal works of adhesion) or off."""
+    monolayer = scene.monolayer
+    contact = dict(scene.contact)
+    if candidate.interacting and monolayer.is_isolated:
+        unit = contact_stiffness(monolayer.sphere, monolayer.substrate, monolayer.diameter,
+                                 1.0, 1.0, interacting=True)
+        monolayer = monolayer.with_stiffness(G_N=monolayer.K_N * unit.G_N / unit.K_N,
+                                             G_S=monolayer.K_S * unit.G_S / unit.K_S)
+    elif not candidate.interacting and not monolayer.is_isolated:
+        monolayer = monolayer.with_stiffness(G_N=0.0, G_S=0.0)
+        for key in ("G_N_N_per_m", "G_S_N_per_m"):
+            contact.pop(key, None)
+    config = scene.fit or FitConfig()
+    keep = (*_contact_names(candidate.parameterisation, candidate.interacting),
+            *NUISANCE_PARAMETERS)
+    tables = {name: spec for name, spec in config.parameters.items() if name in keep}
+    fit = replace(config, parameterisation=candidate.parameterisation,
+                  parameters=MappingProxyType(tables))
+    return replace(scene, monolayer=monolayer, contact=MappingProxyType(contact), fit=fit)
+
+
+# --------------------------------------------------------------------------- comparison
+
+
+def compare_parameterisations(
+    scene,
+    peaks,
+    *,
+    parameterisation: str | None = None,
+    model: str | None = None,
+    seed=0,
+    n_starts: int | None = None,
+    n_candidates: int = 256,
+    verify: bool = True,
+) -> ParameterisationComparison:
+    """Fit each candidate by least squares and choose one (module docstring).
+
+    Parameters
+    ----------
+    scene : Scene
+    peaks : Peaks
+    parameterisation : str, optional
+        ``"auto"`` compares; a parameterisation name fits only it (with the scene's
+        ``interacting``). Default: the scene's ``fit.parameterisation``.
+    model, seed, n_starts, n_candidates, verify
+        As :func:`monofit.inference.scene_fit.fit_least_squares` (every candidate the same seed).
+
+    Returns
+    -------
+    ParameterisationComparison
+
+    Raises
+    ------
+    InputError
+        An unknown `parameterisation`, or bad input every candidate meets.
+    monofit.errors.FitError, monofit.models.DispersionError
+        No candidate could be fitted (the first candidate's error).
+    """
+    clock = time.perf_counter()
+    config = scene.fit or FitConfig()
+    requested = parameterisation or config.parameterisation
+    if requested not in PARAMETERISATION_CHOICES:
+        raise InputError(f"parameterisation {requested!r} is not one of "
+                         f"{', '.join(PARAMETERISATION_CHOICES)}")
+    if requested == "auto":
+        tried = candidates(scene)
+    else:
+        tried = (Candidate(requested, not scene.monolayer.is_isolated),)
+        unused = set(config.parameters) - set(candidate_scene(scene, tried[0]).fit.parameters)
+        if unused:
+            logger.warning("%s: parameterisation %r: the tables [fit.%s] are not used",
+                           scene.path, requested, "], [fit.".join(sorted(unused)))
+    fits, first_error = [], None
+    for candidate in tried:
+        start = time.perf_counter()
+        fitted_scene = candidate_scene(scene, candidate)
+        try:
+            fitted = fit_least_squares(fitted_scene, peaks, model=model, seed=seed,
+                                       n_starts=n_starts, n_candidates=n_candidates,
+                                       verify=verify, start=_nested_start(candidate, fits))
+        except (InputError, FitError, DispersionError) as exc:
+            if len(tried) == 1:
+                raise
+            first_error = first_error or exc
+            logger.info("candidate %s not fitted: %s", candidate.name, exc)
+            fits.append(CandidateFit(candidate, fitted_scene, None, len(peaks),
+                                     error=f"{type(exc).__name__}: {exc}",
+                                     wall_s=time.perf_counter() - start))
+            continue
+        evidence = laplace_log_evidence(fitted.likelihood, fitted.lsq.u, fitted.lsq.stderr_u)
+        fits.append(CandidateFit(candidate, fitted_scene, fitted, len(peaks), evidence,
+                                 wall_s=time.perf_counter() - start))
+        logger.info("candidate %s: ln L = %.6g, k = %d, BIC = %.6g, ln Z = %s",
+                    candidate.name, fits[-1].log_likelihood, fits[-1].n_free, fits[-1].bic,
+                    evidence.log_evidence)
+    if not any(f.ok for f in fits):
+        raise first_error
+    if requested != "auto":
+        where = ("fit.parameterisation" if parameterisation is None else "the parameterisation "
+                 "option")
+        return ParameterisationComparison(
+            tuple(fits), 0, f"forced: {where} = {requested!r}",
+            "no comparison asked for (parameterisation = \"auto\" compares)",
+            time.perf_counter() - clock)
+    fits = _grid_where_it_matters(fits)
+    chosen, decided_by, reason = _choose(fits, declared=not scene.monolayer.is_isolated)
+    if fits[chosen].candidate.interacting != (not scene.monolayer.is_isolated):
+        logger.warning("%s: the peaks are better explained by %s spheres than by the scene's "
+                       "monolayer.interacting = %s", scene.name,
+                       "interacting" if fits[chosen].candidate.interacting else "isolated",
+                       str(not scene.monolayer.is_isolated).lower())
+    return ParameterisationComparison(tuple(fits), chosen, decided_by, reason,
+                                      time.perf_counter() - clock)
+
+
+#: The simpler candidate each one contains (same likelihood on a subset of its parameters).
+_NESTED_IN = {
+    Candidate("stiffness", False): Candidate("adhesion", False),
+    Candidate("adhesion", True): Candidate("single-adhesion", True),
+    Candidate("stiffness", True): Candidate("adhesion", True),
+}
+
+
+def _nested_start(candidate: Candidate, fits) -> dict | None:
+    """The optimum of the simpler candidate nested in `candidate`, as a second start, so
+    that the richer fit cannot end below where the simpler one ended."""
+    parent = _NESTED_IN.get(candidate)
+    done = [f for f in fits if f.candidate == parent and f.ok]
+    if not done:
+        return None
+    values = dict(done[0].fit.lsq.values)
+    values.setdefault("sphere_work_of_adhesion_J_m2", values.get("work_of_adhesion_J_m2"))
+    return values
+
+
+def _near(fits) -> list[int]:
+    """Indices of the fitted candidates within BIC_MARGIN of the smallest BIC."""
+    ok = [i for i, f in enumerate(fits) if f.ok]
+    best = min((fits[i].bic for i in ok), default=math.inf)
+    return [i for i in ok if fits[i].bic - best < BIC_MARGIN]
+
+
+def _grid_where_it_matters(fits) -> list:
+    """Integrate the evidence on a grid for the candidates the BIC cannot tell apart (when
+    there are several) that have at most GRID_MAX_PARAMETERS free parameters."""
+    near = _near(fits)
+    if len(near) < 2:
+        return fits
+    fits = list(fits)
+    for i in near:
+        fit = fits[i]
+        if fit.n_free > GRID_MAX_PARAMETERS:
+            continue
+        start = time.perf_counter()
+        sd = fit.fit.lsq.stderr_u
+        if fit.evidence.sd_u is not None:   # the wider of the two where both are known
+            sd = np.fmax(sd, fit.evidence.sd_u)
+        grid = grid_log_evidence(fit.fit.likelihood, fit.fit.lsq.u, sd)
+        fits[i] = replace(fit, grid_evidence=grid,
+                          wall_s=fit.wall_s + time.perf_counter() - start)
+        logger.info("candidate %s: ln Z on a grid %s (Laplace %s)", fit.candidate.name, grid,
+                    fit.evidence.log_evidence)
+    return fits
+
+
+def _choose(fits, declared: bool) -> tuple[int, str, str]:
+    ok = [i for i, f in enumerate(fits) if f.ok]
+    if len(ok) == 1:
+        return ok[0], "only candidate", "every other candidate failed to fit"
+    best = min(ok, key=lambda i: fits[i].bic)
+    near = _near(fits)
+    if len(near) == 1:
+        runner = min((i for i in ok if i != best), key=lambda i: fits[i].bic)
+        return best, "BIC", (f"the smallest BIC, {fits[runner].bic - fits[best].bic:.3g} "
+                             f"below the next ({fits[runner].candidate.name})")
+
+    def simplest(indices):
+        return min(indices, key=lambda i: (fits[i].n_free,
+                                           fits[i].candidate.interacting != declared,
+                                           fits[i].bic))
+
+    names = ", ".join(fits[i].candidate.name for i in near)
+    if all(fits[i].log_evidence is not None for i in near):
+        top = max(near, key=lambda i: fits[i].log_evidence)
+        z = fits[top].log_evidence
+        close = [i for i in near if z - fits[i].log_evidence < EVIDENCE_MARGIN]
+        methods = " and ".join(sorted({fits[i].evidence_method for i in near}))
+        if len(close) == 1:
+            second = max(fits[i].log_evidence for i in near if i != top)
+            return top, f"evidence ({methods})", (
+                f"BIC within {BIC_MARGIN:g} for {names}; the largest evidence, "
+                f"ln Z {z - second:.3g} above the next")
+        chosen = simplest(close)
+        return chosen, "fewest parameters", (
+            f"BIC within {BIC_MARGIN:g} and ln Z within {EVIDENCE_MARGIN:g} for "
+            f"{', '.join(fits[i].candidate.name for i in close)}: the data cannot tell them "
+            "apart, the fewest free parameters kept")
+    chosen = simplest(near)
+    return chosen, "fewest parameters", (
+        f"BIC within {BIC_MARGIN:g} for {names} and no reliable evidence for all of them: "
+        "the fewest free parameters kept")
+
+
+# --------------------------------------------------------------------------- reports
+
+
+_COLUMNS = ("candidate", "model", "n_free", "log_likelihood", "aic", "bic", "delta_aic",
+            "delta_bic", "log_evidence_laplace", "evidence_reliable", "log_evidence_grid",
+            "log_evidence", "evidence_method", "delta_log_evidence", "chosen", "wall_s",
+            "error")
+
+
+def _rows(source) -> list[dict]:
+    if isinstance(source, ParameterisationComparison):
+        return source.rows()
+    if isinstance(source, Mapping):
+        if "parameterisation_comparison" in source:
+            source = source["parameterisation_comparison"]
+        return list(source["rows"])
+    raise TypeError("`source` must be a ParameterisationComparison, a result.json document "
+                    f"or its parameterisation_comparison, got {type(source).__name__}")
+
+
+def comparison_table(source) -> pd.DataFrame:
+    """The comparison as a table, one row per candidate.
+
+    Parameters
+    ----------
+    source : ParameterisationComparison, or dict
+        The comparison, a ``result.json`` document, or its ``parameterisation_comparison``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``candidate``, ``model``, ``n_free``, ``log_likelihood``, ``aic``, ``bic``,
+        ``delta_aic``, ``delta_bic``, ``log_evidence_laplace``, ``evidence_reliable``,
+        ``log_evidence_grid``, ``log_evidence`` (the one the choice uses),
+        ``evidence_method``, ``delta_log_evidence``, ``chosen``, ``wall_s``, ``error``,
+        and the least-squares
+        springs ``K_N_N_per_m`` ... ``G_S_N_per_m`` (N/m; derived ones included).
+    """
+    records = []
+    for row in _rows(source):
+        record = {key: row.get(key) for key in _COLUMNS}
+        record.update(row.get("springs_N_per_m") or {})
+        records.append(record)
+    return pd.DataFrame.from_records(records)
+
+
+def comparison_markdown(source) -> str:
+    """The comparison as a Markdown table (the chosen row in bold); `source` as for
+    :func:`comparison_table`."""
+
+    def number(value, digits=".2f"):
+        return "" if value is None or (isinstance(value, float) and not math.isfinite(value)) \
+            else format(value, digits)
+
+    lines = [("| candidate | model | k | ln L | AIC | BIC | dBIC | ln Z (Laplace) | ln Z (grid) "
+              "| dln Z |"),
+             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for row in _rows(source):
+        if row.get("error"):
+            lines.append(f"| {row['candidate']} | not fitted: {row['error']} "
+                         "| | | | | | | | |")
+            continue
+        z = number(row["log_evidence_laplace"])
+        if z and not row["evidence_reliable"]:
+            z += " (unreliable)"
+        name = f"**{row['candidate']}**" if row["chosen"] else row["candidate"]
+        lines.append(f"| {name} | {row['model']} | {row['n_free']} | "
+                     f"{number(row['log_likelihood'])} | {number(row['aic'])} | "
+                     f"{number(row['bic'])} | {number(row['delta_bic'])} | {z} | "
+                     f"{number(row.get('log_evidence_grid'))} | "
+                     f"{number(row['delta_log_evidence'])} |")
+    return "\n".join(lines) + "\n"

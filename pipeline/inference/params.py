@@ -1,0 +1,534 @@
+"""Fit parameters: one table of names, labels and units, their priors, and the two
+parameterisations of the contact springs.
+
+Every quantity a fit can report is a row of :data:`PARAMETER_TABLE` (bilby style): the name
+is the scene's key (``K_N_N_per_m``, ``work_of_adhesion_J_m2``), with a LaTeX label and a
+unit that plots and reports take from here and nowhere else.
+
+Parameterisations (``[fit] parameterisation``):
+
+``"stiffness"`` (default)
+    the springs themselves: ``K_N_N_per_m``, ``K_S_N_per_m`` and, for interacting spheres,
+    ``G_N_N_per_m``, ``G_S_N_per_m`` (N/m).
+``"adhesion"``
+    the works of adhesion ``work_of_adhesion_J_m2`` (sphere-substrate) and, for interacting
+    spheres, ``sphere_work_of_adhesion_J_m2`` (J/m^2), mapped to the springs through DMT and
+    Mindlin (:func:`monofit.models.contact_stiffness`): K_N, K_S ~ w^(1/3), G_N, G_S ~ w_ss^(1/3).
+    The four springs are reported as derived quantities. This is the same family as the
+    free springs with the ratios K_S/K_N and G_S/G_N tied at their Mindlin values
+    (4 G*/E* for either contact, whatever the load).
+``"single-adhesion"``
+    one work of adhesion ``work_of_adhesion_J_m2`` for both contacts (w_ss = w): all four
+    springs follow from one number. For isolated spheres the same as ``"adhesion"``.
+``"auto"`` (default)
+    ``monofit fit`` compares the parameterisations by an information criterion from the
+    least squares and fits the chosen one (:mod:`monofit.inference.param_choice`). Without that
+    comparison (:func:`build_problem` called directly), the free springs, ``"stiffness"``.
+
+Two nuisance parameters belong to the likelihood (:mod:`monofit.inference.likelihood`):
+``jitter_Hz``, an unknown extra scatter added in quadrature to the peaks' ``sigma_Hz`` (present
+when the peaks have no ``sigma_Hz``, or when ``[fit] jitter = true``), and
+``outlier_fraction``, the prior probability that a peak lies on no branch.
+
+Each parameter is free or fixed; a free one has bounds and a prior. A positive parameter is
+sampled in log space (u = ln x), ``outlier_fraction`` in linear space; the prior density in
+the sampling space carries the Jacobian, log p_u(u) = log p_x(x(u)) + log |dx/du|.
+
+Defaults, without a ``[fit]`` table (or for whatever it leaves out): every contact parameter
+of the parameterisation is free, started from the scene's ``[contact]`` values (a guess,
+not the answer), with a log-uniform prior from 1/30 to 30 times that guess for a stiffness
+and 1e-4 to 1e4 times for a work of adhesion (the same factor ~21.5 in stiffness);
+``jitter_Hz`` free with a log-uniform prior from 1e-6 to 0.1 times the median peak
+frequency; ``outlier_fraction`` fixed at 0.01 (see :data:`DEFAULT_OUTLIER_FRACTION`).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy import stats
+
+from ..errors import InputError
+from ..formats.parameters import (
+    ADHESION_PARAMETERS,
+    NUISANCE_PARAMETERS,
+    PARAMETER_TABLE,
+    STIFFNESS_PARAMETERS,
+    FitConfig,
+    ParameterConfig,
+    ParameterInfo,
+    PriorConfig,
+)
+from ..models import Monolayer, contact_stiffness
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..formats.peaks import Peaks
+    from ..formats.scene import Scene
+
+__all__ = [
+    "DEFAULT_OUTLIER_FRACTION",
+    "FitParameter",
+    "FitProblem",
+    "Prior",
+    "build_problem",
+]
+
+
+#: Default ``outlier_fraction``, held fixed: a peak further than about 5 sigma from every
+#: branch is then more likely an outlier than a member of a branch.
+DEFAULT_OUTLIER_FRACTION = 0.01
+#: Default prior range of a stiffness: guess / 30 to guess * 30 (log-uniform).
+STIFFNESS_RANGE_FACTOR = 30.0
+#: Default prior range of a work of adhesion: guess / 1e4 to guess * 1e4 (K ~ w^(1/3)).
+ADHESION_RANGE_FACTOR = 1e4
+#: Default jitter prior: log-uniform over these multiples of the median peak frequency.
+JITTER_RANGE = (1e-6, 0.1)
+#: Spring of monofit.models.Monolayer behind each stiffness parameter.
+_SPRING = dict(zip(STIFFNESS_PARAMETERS, ("K_N", "K_S", "G_N", "G_S")))
+#: A normal (log-normal) prior's default bounds: this many sd about its mean (median).
+_PRIOR_SPAN_SD = 8.0
+
+
+# --------------------------------------------------------------------------- priors
+
+
+@dataclass(frozen=True)
+class Prior:
+    """A proper prior on [lower, upper] in the parameter's own unit.
+
+    Attributes
+    ----------
+    kind : str
+        ``"uniform"``, ``"log-uniform"``, ``"normal"`` or ``"log-normal"`` (both truncated
+        to the bounds).
+    lower, upper : float
+        Support (lower < upper; lower > 0 for the log kinds).
+    loc, scale : float or None
+        See :class:`PriorConfig`.
+    """
+
+    kind: str
+    lower: float
+    upper: float
+    loc: float | None = None
+    scale: float | None = None
+
+    def _truncnorm(self):
+        if self.kind == "normal":
+            a, b = (self.lower - self.loc) / self.scale, (self.upper - self.loc) / self.scale
+            return stats.truncnorm(a, b, loc=self.loc, scale=self.scale)
+        centre = math.log(self.loc)
+        a = (math.log(self.lower) - centre) / self.scale
+        b = (math.log(self.upper) - centre) / self.scale
+        return stats.truncnorm(a, b, loc=centre, scale=self.scale)
+
+    def logpdf(self, x) -> np.ndarray:
+        """Log density (per unit of x) at `x`; -inf outside the support."""
+        x = np.asarray(x, dtype=float)
+        inside = (x >= self.lower) & (x <= self.upper)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if self.kind == "uniform":
+                value = np.full(x.shape, -math.log(self.upper - self.lower))
+            elif self.kind == "log-uniform":
+                value = -np.log(x) - math.log(math.log(self.upper / self.lower))
+            elif self.kind == "normal":
+                value = self._truncnorm().logpdf(x)
+            else:
+                value = self._truncnorm().logpdf(np.log(x)) - np.log(x)
+        return np.where(inside, value, -np.inf)
+
+    def ppf(self, q) -> np.ndarray:
+        """Quantile function: the x below which a fraction `q` of the prior lies."""
+        q = np.asarray(q, dtype=float)
+        if self.kind == "uniform":
+            return self.lower + q * (self.upper - self.lower)
+        if self.kind == "log-uniform":
+            return self.lower * (self.upper / self.lower) ** q
+        if self.kind == "normal":
+            return self._truncnorm().ppf(q)
+        return np.exp(self._truncnorm().ppf(q))
+
+    def describe(self) -> str:
+        """One line: kind, parameters and support."""
+        if self.kind == "normal":
+            shape = f"normal(mean={self.loc:.6g}, sd={self.scale:.6g}) "
+        elif self.kind == "log-normal":
+            shape = f"log-normal(median={self.loc:.6g}, sd_ln={self.scale:.6g}) "
+        else:
+            shape = f"{self.kind} "
+        return f"{shape}on [{self.lower:.6g}, {self.upper:.6g}]"
+
+
+# --------------------------------------------------------------------------- the problem
+
+
+@dataclass(frozen=True)
+class FitParameter:
+    """A free parameter: prior, start value, and the space it is fitted in.
+
+    Attributes
+    ----------
+    name : str
+        Key of :data:`PARAMETER_TABLE`.
+    prior : Prior
+    start : float
+        Start value of the least-squares search (the parameter's unit).
+    log : bool
+        Fitted and sampled as u = ln x (else u = x).
+    """
+
+    name: str
+    prior: Prior
+    start: float
+    log: bool
+
+    @property
+    def info(self) -> ParameterInfo:
+        return PARAMETER_TABLE[self.name]
+
+    def to_u(self, x):
+        """Sampling-space value(s) of physical value(s) `x`."""
+        return np.log(x) if self.log else np.asarray(x, dtype=float)
+
+    def to_x(self, u):
+        """Physical value(s) of sampling-space value(s) `u`."""
+        return np.exp(u) if self.log else np.asarray(u, dtype=float)
+
+    @property
+    def u_bounds(self) -> tuple[float, float]:
+        """Bounds in the sampling space."""
+        return float(self.to_u(self.prior.lower)), float(self.to_u(self.prior.upper))
+
+    @property
+    def u_name(self) -> str:
+        """Name of the sampling-space variable (``log_K_N_N_per_m``)."""
+        return f"log_{self.name}" if self.log else self.name
+
+    def log_prior_u(self, u) -> np.ndarray:
+        """Log prior density per unit of u (Jacobian included); -inf outside the bounds."""
+        u = np.asarray(u, dtype=float)
+        low, high = self.u_bounds
+        inside = (u >= low) & (u <= high)
+        x = self.to_x(np.where(inside, u, 0.5 * (low + high)))
+        value = self.prior.logpdf(x) + (u if self.log else 0.0)
+        return np.where(inside, value, -np.inf)
+
+    def prior_quantiles_u(self, q) -> np.ndarray:
+        """Prior quantiles mapped to the sampling space."""
+        return self.to_u(self.prior.ppf(q))
+
+    def informative_log_prior(self, x) -> np.ndarray:
+        """The prior's penalty for least squares: log density of a normal or log-normal
+        prior (per unit of x), zero for the uniform kinds (which act as bounds only)."""
+        if self.prior.kind in ("uniform", "log-uniform"):
+            return np.zeros(np.shape(x))
+        return self.prior.logpdf(x)
+
+
+@dataclass(frozen=True, eq=False)
+class FitProblem:
+    """What is fitted: free parameters, held values, and how they make the springs.
+
+    Attributes
+    ----------
+    parameterisation : str
+        ``"stiffness"``, ``"adhesion"`` or ``"single-adhesion"``.
+    free : tuple of FitParameter
+        In sampling order.
+    fixed : Mapping of str to float
+        Held parameters (their units).
+    monolayer : monofit.models.Monolayer
+        Materials and geometry; its springs are replaced by the fitted ones.
+    model : str
+        Forward model name (``monofit.models.MODELS``).
+    interacting : bool
+    unit_springs : Mapping of str to float
+        Adhesion parameterisation: the springs at w = w_ss = 1 J/m^2 (N/m); the springs
+        at w are these times w^(1/3) (exact for DMT/Mindlin). Empty otherwise.
+    """
+
+    parameterisation: str
+    free: tuple[FitParameter, ...]
+    fixed: Mapping[str, float]
+    monolayer: Monolayer
+    model: str
+    interacting: bool
+    unit_springs: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Names of the free parameters, in sampling order."""
+        return tuple(parameter.name for parameter in self.free)
+
+    @property
+    def ndim(self) -> int:
+        return len(self.free)
+
+    @property
+    def is_adhesion(self) -> bool:
+        """The springs follow from works of adhesion (``adhesion``, ``single-adhesion``)."""
+        return self.parameterisation in ("adhesion", "single-adhesion")
+
+    @property
+    def contact_names(self) -> tuple[str, ...]:
+        """Names of the parameterisation's contact parameters (free or fixed)."""
+        names = ADHESION_PARAMETERS if self.is_adhesion else STIFFNESS_PARAMETERS
+        return tuple(n for n in names if n in self.names or n in self.fixed)
+
+    @property
+    def derived_names(self) -> tuple[str, ...]:
+        """Stiffnesses derived from the works of adhesion (adhesion parameterisations)."""
+        if not self.is_adhesion:
+            return ()
+        return STIFFNESS_PARAMETERS if self.interacting else STIFFNESS_PARAMETERS[:2]
+
+    def derived_source(self, name: str) -> str:
+        """The work of adhesion a derived stiffness `name` follows from: ``w`` for K_N and
+        K_S; ``w_ss`` for G_N and G_S, or ``w`` when the parameterisation ties them."""
+        if name.startswith("K") or self.parameterisation == "single-adhesion":
+            return "work_of_adhesion_J_m2"
+        return "sphere_work_of_adhesion_J_m2"
+
+    @property
+    def start_u(self) -> np.ndarray:
+        """Start values in the sampling space, shape (ndim,)."""
+        return np.array([float(p.to_u(p.start)) for p in self.free])
+
+    @property
+    def u_lower(self) -> np.ndarray:
+        return np.array([p.u_bounds[0] for p in self.free])
+
+    @property
+    def u_upper(self) -> np.ndarray:
+        return np.array([p.u_bounds[1] for p in self.free])
+
+    def values(self, u) -> dict[str, np.ndarray]:
+        """Every parameter (free and fixed) at sampling-space points `u`.
+
+        Parameters
+        ----------
+        u : array_like, shape (n_sets, ndim)
+
+        Returns
+        -------
+        dict
+            name -> ndarray, shape (n_sets,), in the parameter's unit.
+        """
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        n_sets = u.shape[0]
+        out = {p.name: p.to_x(u[:, i]) for i, p in enumerate(self.free)}
+        for name, value in self.fixed.items():
+            out[name] = np.full(n_sets, value)
+        return out
+
+    def springs(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Contact springs (N/m) for :func:`monofit.models.solve_batch`, keyed ``K_N`` ... ``G_S``."""
+        if not self.is_adhesion:
+            return {_SPRING[name]: np.asarray(values[name], float)
+                    for name in STIFFNESS_PARAMETERS if name in values}
+        return {_SPRING[name]: value for name, value in self.derived(values).items()}
+
+    def derived(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Adhesion parameterisations: the four (two) stiffnesses (N/m) at `values`."""
+        if not self.is_adhesion:
+            return {}
+        cube_w = np.cbrt(np.asarray(values["work_of_adhesion_J_m2"], float))
+        out = {"K_N_N_per_m": self.unit_springs["K_N"] * cube_w,
+               "K_S_N_per_m": self.unit_springs["K_S"] * cube_w}
+        if self.interacting:
+            cube_ss = np.cbrt(np.asarray(values[self.derived_source("G_N_N_per_m")], float))
+            out["G_N_N_per_m"] = self.unit_springs["G_N"] * cube_ss
+            out["G_S_N_per_m"] = self.unit_springs["G_S"] * cube_ss
+        return out
+
+    def log_prior(self, u) -> np.ndarray:
+        """Log prior density in the sampling space, shape (n_sets,); -inf out of bounds."""
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        total = np.zeros(u.shape[0])
+        for i, parameter in enumerate(self.free):
+            total = total + parameter.log_prior_u(u[:, i])
+        return total
+
+    def in_bounds(self, u) -> np.ndarray:
+        """True for each point inside every bound, shape (n_sets,)."""
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        return np.all((u >= self.u_lower) & (u <= self.u_upper), axis=1)
+
+
+# --------------------------------------------------------------------------- building
+
+
+def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
+    """The fit problem of a scene and its peaks (defaults: module docstring).
+
+    Parameters
+    ----------
+    scene : Scene
+        Its ``fit`` (a :class:`FitConfig`, or None for the defaults) and ``[contact]``.
+        ``parameterisation = "auto"`` is the free springs here (the comparison,
+        :mod:`monofit.inference.param_choice`, builds each candidate with its own); the
+        ``[fit.NAME]`` tables of the other parameterisations are then left to it.
+    peaks : Peaks
+        For the jitter's default range and whether it is needed.
+    model : str
+        The forward model (``auto`` already resolved).
+
+    Raises
+    ------
+    InputError
+        A start value outside its bounds, jitter switched off for peaks without
+        ``sigma_Hz``, or an adhesion parameterisation of a scene whose stiffness overrides
+        contradict its works of adhesion.
+    """
+    config = scene.fit if getattr(scene, "fit", None) is not None else FitConfig()
+    source = str(scene.path)
+    monolayer = scene.monolayer
+    interacting = not _isolated(scene)
+    parameterisation = config.parameterisation
+    table_names = config.parameters
+    if parameterisation == "auto":
+        parameterisation = "stiffness"
+        table_names = {name: spec for name, spec in config.parameters.items()
+                       if name not in ADHESION_PARAMETERS}
+    guesses: dict[str, float] = {}
+    unit_springs: dict[str, float] = {}
+    if parameterisation == "stiffness":
+        names = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
+        for name in names:
+            guesses[name] = float(getattr(monolayer, _SPRING[name]))
+        range_factor = STIFFNESS_RANGE_FACTOR
+    else:
+        names = (ADHESION_PARAMETERS if interacting and parameterisation == "adhesion"
+                 else ADHESION_PARAMETERS[:1])
+        unit = contact_stiffness(monolayer.sphere, monolayer.substrate, monolayer.diameter,
+                                 1.0, 1.0, interacting=interacting)
+        unit_springs = {"K_N": unit.K_N, "K_S": unit.K_S, "G_N": unit.G_N, "G_S": unit.G_S}
+        guesses = _adhesion_guesses(scene, unit_springs, interacting, source)
+        guesses = {name: guesses[name] for name in names}
+        range_factor = ADHESION_RANGE_FACTOR
+
+    f_scale = float(np.median(peaks.f_Hz))
+    jitter = config.jitter
+    if jitter is None:
+        jitter = peaks.sigma_Hz is None
+    if not jitter and peaks.sigma_Hz is None:
+        raise InputError(
+            f"{source}: fit.jitter = false, but the peaks file {peaks.source} has no sigma_Hz "
+            "column: with neither, the frequency scatter is unknown (set fit.jitter = true "
+            "or \"auto\", or give sigma_Hz)"
+        )
+
+    defaults: dict[str, tuple[float, float, float, bool]] = {}  # start, lower, upper, fixed
+    for name in names:
+        guess = guesses[name]
+        defaults[name] = (guess, guess / range_factor, guess * range_factor, False)
+    if jitter:
+        low, high = JITTER_RANGE
+        start = float(np.median(peaks.sigma_Hz)) if peaks.sigma_Hz is not None else 1e-3 * f_scale
+        defaults["jitter_Hz"] = (start, low * f_scale, high * f_scale, False)
+    defaults["outlier_fraction"] = (DEFAULT_OUTLIER_FRACTION, 0.0, 0.5, True)
+
+    for name in table_names:
+        if name not in defaults:
+            why = ("jitter is off (fit.jitter, or the peaks have sigma_Hz)"
+                   if name == "jitter_Hz" else
+                   f"not a parameter of the {parameterisation!r} parameterisation"
+                   + ("" if interacting else " of isolated spheres"))
+            raise InputError(f"{source}: [fit.{name}]: {why}")
+
+    free: list[FitParameter] = []
+    fixed: dict[str, float] = {}
+    for name, (start, lower, upper, default_fixed) in defaults.items():
+        spec = config.parameters.get(name, ParameterConfig(name))
+        info = PARAMETER_TABLE[name]
+        is_fixed = default_fixed if spec.fixed is None else spec.fixed
+        value = start if spec.value is None else spec.value
+        where = f"{source}: fit.{name}"
+        if is_fixed:
+            if info.positive and not value > 0:
+                raise InputError(f"{where}.value = {value!r}: must be positive")
+            fixed[name] = float(value)
+            continue
+        prior = _prior(spec, info, value, lower, upper, where)
+        if not prior.lower <= value <= prior.upper:
+            origin = "fit.%s.value" % name if spec.value is not None else "the default start"
+            raise InputError(
+                f"{where}: start value {value!r} ({origin}) lies outside the bounds "
+                f"[{prior.lower!r}, {prior.upper!r}]; give fit.{name}.value inside them"
+            )
+        if name == "outlier_fraction" and value == 0.0 and prior.lower == 0.0:
+            value = min(0.01, 0.5 * prior.upper)  # a start strictly inside: never at a bound
+        free.append(FitParameter(name, prior, float(value), log=info.positive))
+    if not any(p.name in defaults and p.name not in NUISANCE_PARAMETERS for p in free):
+        raise InputError(f"{source}: [fit]: every contact parameter is fixed: nothing to fit")
+    return FitProblem(
+        parameterisation=parameterisation,
+        free=tuple(free),
+        fixed=MappingProxyType(fixed),
+        monolayer=monolayer,
+        model=model,
+        interacting=interacting,
+        unit_springs=MappingProxyType(unit_springs),
+    )
+
+
+def _isolated(scene: "Scene") -> bool:
+    """Isolated spheres: G_N = G_S = 0 (``interacting = false``)."""
+    return scene.monolayer.is_isolated
+
+
+def _adhesion_guesses(scene, unit_springs, interacting, source) -> dict[str, float]:
+    contact = scene.contact
+    work = contact.get("work_of_adhesion_J_m2")
+    overrides = [key for key in STIFFNESS_PARAMETERS if key in contact]
+    if work is not None and overrides:
+        raise InputError(
+            f"{source}: contact.{overrides[0]} overrides the spring that "
+            "contact.work_of_adhesion_J_m2 implies; with fit.parameterisation = \"adhesion\" "
+            "every spring follows from the works of adhesion (remove the override, or fit "
+            "the stiffnesses)"
+        )
+    monolayer = scene.monolayer
+    if work is not None:
+        guesses = {"work_of_adhesion_J_m2": float(work)}
+        if interacting:
+            guesses["sphere_work_of_adhesion_J_m2"] = float(
+                contact.get("sphere_work_of_adhesion_J_m2") or work)
+        return guesses
+    # Stiffnesses only: invert K ~ w^(1/3) from the normal springs.
+    guesses = {"work_of_adhesion_J_m2": (monolayer.K_N / unit_springs["K_N"]) ** 3}
+    if interacting:
+        guesses["sphere_work_of_adhesion_J_m2"] = (monolayer.G_N / unit_springs["G_N"]) ** 3
+    return guesses
+
+
+def _prior(spec: ParameterConfig, info: ParameterInfo, value: float, lower: float,
+           upper: float, where: str) -> Prior:
+    """The prior of a free parameter: the scene's choice, bounds defaulted."""
+    config = spec.prior or PriorConfig("log-uniform" if info.positive else "uniform")
+    if config.kind == "normal":
+        lower = config.loc - _PRIOR_SPAN_SD * config.scale
+        upper = config.loc + _PRIOR_SPAN_SD * config.scale
+        if info.positive:
+            lower = max(lower, 1e-6 * abs(config.loc))
+    elif config.kind == "log-normal":
+        lower = config.loc * math.exp(-_PRIOR_SPAN_SD * config.scale)
+        upper = config.loc * math.exp(_PRIOR_SPAN_SD * config.scale)
+    if spec.min is not None:
+        lower = spec.min
+    if spec.max is not None:
+        upper = spec.max
+    if not lower < upper:
+        raise InputError(f"{where}: min = {lower!r} must be below max = {upper!r}")
+    if (info.positive or config.kind in ("log-uniform", "log-normal")) and not lower > 0:
+        raise InputError(
+            f"{where}.min = {lower!r}: must be positive ({info.name} is fitted as its "
+            "logarithm" + (")" if info.positive else f"; a {config.kind} prior needs x > 0)")
+        )
+    if info.name == "outlier_fraction" and not (0.0 <= lower and upper < 1.0):
+        raise InputError(f"{where}: bounds [{lower!r}, {upper!r}] must lie in [0, 1)")
+    return Prior(config.kind, float(lower), float(upper), config.loc, config.scale)

@@ -1,0 +1,182 @@
+"""Least squares of one scene: choose the model the peaks need, build the problem of the
+scene's parameterisation and fit it (:func:`fit_least_squares`); the step that the
+parameterisation comparison (:mod:`monofit.inference.param_choice`) repeats per candidate.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..formats.parameters import FitConfig
+from ..formats.peaks import Peaks
+from ..formats.scene import Scene
+from ..models import MODELS
+from .least_squares import LeastSquaresResult, least_squares
+from .likelihood import PeakLikelihood
+from .model_choice import choose_model, most_complete_model
+from .params import FitProblem, build_problem
+
+__all__ = ["LeastSquaresFit", "fit_least_squares", "fit_model"]
+
+logger = logging.getLogger(__name__)
+
+
+def _choice_sigma(scene: Scene, peaks: Peaks) -> np.ndarray:
+    """The sigma the model choice compares discrepancies with: the peaks' own, else the
+    scene's measurement sigma, else 1 % of the median peak frequency."""
+    if peaks.sigma_Hz is not None:
+        return np.asarray(peaks.sigma_Hz, float)
+    if scene.measurement is not None:
+        return np.full(len(peaks.f_Hz), scene.measurement.sigma_Hz)
+    return np.full(len(peaks.f_Hz), 0.01 * float(np.median(peaks.f_Hz)))
+
+
+def fit_model(scene: Scene, peaks: Peaks | None = None, requested: str | None = None,
+              parameters: dict | None = None) -> tuple[str, str]:
+    """The model a scene is fitted with, and why (``model_choice``).
+
+    Parameters
+    ----------
+    scene : Scene
+    peaks : Peaks, optional
+        The peaks to fit. With them ``auto`` is the cheapest model of the ladder whose
+        branches stay within 0.1 sigma of the most complete model's at every peak
+        (:func:`monofit.inference.model_choice.choose_model`); without them, the most complete
+        model that applies.
+    requested : str, optional
+        A model name overriding the scene's ``[model] name`` (``monofit fit --model``).
+    parameters : dict, optional
+        Parameter sets the data allow (springs, arrays), for the choice; default: a cloud
+        around the scene's starting values.
+
+    Raises
+    ------
+    InputError
+        The model is one :func:`monofit.models.solve` cannot run.
+    """
+    name = requested or scene.model
+    where = "--model" if requested else "scene [model] name"
+    if name == "auto":
+        if peaks is None:
+            model = most_complete_model(scene.monolayer)
+            return model, f"{where} = 'auto' without peaks: the most complete model, {model!r}"
+        choice = choose_model(scene.monolayer, peaks.k_rad_per_m, peaks.f_Hz,
+                              _choice_sigma(scene, peaks), parameters=parameters)
+        return choice.model, f"{where} = 'auto': {choice.summary()}"
+    if name not in MODELS:
+        raise InputError(
+            f"{scene.path if not requested else '--model'}: model {name!r} is not available "
+            f"for fitting (available: {', '.join(MODELS)})"
+        )
+    return name, f"{where} = {name!r}"
+
+
+def _springs_cloud(problem, lsq, n: int = 8) -> dict:
+    """Springs at the least-squares optimum and n Latin-hypercube points within +-2 stderr
+    (x/÷ 1.3 where a parameter has no standard error) in the sampling space."""
+    rng = np.random.default_rng(0)
+    stderr = np.where(np.isfinite(lsq.stderr_u), 2 * lsq.stderr_u, np.log(1.3))
+    u = np.empty((n + 1, lsq.u.size))
+    u[0] = lsq.u
+    for j in range(lsq.u.size):
+        grid = (rng.permutation(n) + rng.uniform(size=n)) / n
+        u[1:, j] = lsq.u[j] + stderr[j] * (2 * grid - 1)
+    u = np.clip(u, problem.u_lower, problem.u_upper)
+    return problem.springs(problem.values(u))
+
+
+@dataclass(frozen=True, eq=False)
+class LeastSquaresFit:
+    """The least-squares fit of a scene: the model, why, the problem and the optimum.
+
+    Attributes
+    ----------
+    model : str
+    model_choice : str
+        The text of ``result.json``'s ``model_choice``.
+    problem : FitProblem
+    likelihood : PeakLikelihood
+    lsq : LeastSquaresResult
+    """
+
+    model: str
+    model_choice: str
+    problem: FitProblem
+    likelihood: PeakLikelihood
+    lsq: LeastSquaresResult
+
+
+def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
+                      seed=0, n_starts: int | None = None, n_candidates: int = 256,
+                      verify: bool = True, start=None) -> LeastSquaresFit:
+    """Choose the model and fit `scene`'s parameterisation to `peaks` by least squares.
+
+    With ``auto`` the model is chosen from the peaks at the starting values, then
+    re-checked over the region the least squares allows; if a more complete model is
+    needed there, the fit is made again with it.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its ``[fit]`` table gives the parameterisation (``auto``: the free springs, see
+        :func:`monofit.inference.params.build_problem`).
+    peaks : Peaks
+    model : str, optional
+        Overrides the scene's ``[model] name``.
+    seed : int or numpy.random.SeedSequence
+        Seed of the Latin-hypercube candidates (each least-squares run starts from it).
+    n_starts : int, optional
+        Nelder-Mead starts; default ``fit.n_starts``.
+    n_candidates : int
+        Latin-hypercube candidates.
+    verify : bool
+        The forward model's Wittrick-Williams root count (:func:`monofit.models.solve_batch`).
+    start : Mapping of str to float, optional
+        A second start (values in their units for the parameters they name, the scene's
+        for the others, clipped to the bounds), e.g. the optimum of a nested simpler fit:
+        a local search from it (Nelder-Mead on the exact likelihood) replaces the global
+        one's optimum when it ends higher.
+
+    Raises
+    ------
+    InputError, monofit.errors.FitError, monofit.models.DispersionError
+    """
+    config = scene.fit or FitConfig()
+    n_starts = config.n_starts if n_starts is None else n_starts
+    auto = (model or scene.model) == "auto"
+    model, model_choice = fit_model(scene, peaks, model)
+
+    def run(name):
+        problem = build_problem(scene, peaks, name)
+        likelihood = PeakLikelihood(problem, peaks, verify=verify, visibility=scene.visibility)
+        lsq = least_squares(likelihood, np.random.default_rng(seed), n_starts=n_starts,
+                            n_candidates=n_candidates)
+        if start:
+            start_u = problem.start_u
+            for i, parameter in enumerate(problem.free):
+                if parameter.name in start:
+                    start_u[i] = np.clip(parameter.to_u(start[parameter.name]),
+                                         *parameter.u_bounds)
+            local = least_squares(likelihood, np.random.default_rng(seed), n_starts=1,
+                                  n_candidates=0, schedule=(0.0, 0.0), start_u=start_u)
+            if local.log_likelihood > lsq.log_likelihood:
+                logger.info("least squares: the local search from the given start ends "
+                            "higher (ln L %.6g against %.6g)", local.log_likelihood,
+                            lsq.log_likelihood)
+                lsq = local
+        return problem, likelihood, lsq
+
+    problem, likelihood, lsq = run(model)
+    if auto:
+        # Re-check the choice over the region the least squares allows; if a more complete
+        # model is needed there, fit again with it.
+        checked, why = fit_model(scene, peaks, None, _springs_cloud(problem, lsq))
+        if checked != model:
+            logger.info("model choice at the optimum: %s instead of %s", checked, model)
+            model, model_choice = checked, why + f" (re-chosen at the least-squares optimum; " \
+                f"the starting guess had given {model!r})"
+            problem, likelihood, lsq = run(model)
+    return LeastSquaresFit(model, model_choice, problem, likelihood, lsq)

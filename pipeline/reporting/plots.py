@@ -1,0 +1,224 @@
+"""Figures. Each plot function takes data plus an optional ``ax`` and returns the figure;
+none computes a model, calls ``savefig`` or ``show``. Only the commands write files.
+
+Figures are built on :class:`matplotlib.figure.Figure` directly, not through ``pyplot``: no
+global state, no window, any backend (files are written with Agg).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+
+from ..formats.peaks import Peaks
+from ..formats.scene import DEFAULT_VISIBILITY
+from ..inference.visibility import visibility_weight
+from ..models import Dispersion
+
+__all__ = ["axis_frequency_unit", "axis_length_unit", "plot_peaks", "top_frequency"]
+
+_FREQUENCY_UNITS = ((1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz"), (1.0, "Hz"))
+#: (metres per unit, unit) for wavelengths; wavenumbers are shown in rad per that unit.
+_LENGTH_UNITS = ((1e-6, "um"), (1e-3, "mm"), (1.0, "m"))
+_NICE_MANTISSAS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0)
+_RESONANCES = (("f_N_Hz", "f_N"), ("f_RH_Hz", "f_RH"), ("f_HR_Hz", "f_HR"))
+_CMAP = "viridis"
+
+
+def plot_peaks(
+    dispersion: Dispersion,
+    peaks: Peaks | None = None,
+    *,
+    resonances: Mapping[str, float] | None = None,
+    visibility: str = DEFAULT_VISIBILITY,
+    threshold: float = 0.1,
+    title: str | None = None,
+    ax: Axes | None = None,
+) -> Figure:
+    """Peaks over the true dispersion branches.
+
+    Each branch of `dispersion` is a line coloured by its visibility weight (colour bar),
+    solid where the weight is at least `threshold` (a measurement sees it) and dotted where
+    not. Peaks are points with their 1-sigma error bars. With `resonances` the substrate's
+    Rayleigh and transverse lines f = c k / 2 pi are drawn, and the contact resonances
+    f_N, f_RH and f_HR (when non-zero) as dashed horizontal lines. Frequency in GHz, MHz,
+    kHz or Hz and wavenumber in rad/um, rad/mm or rad/m, whichever suits the data; the top
+    axis shows the wavelength 2 pi / k in the matching length unit.
+
+    Parameters
+    ----------
+    dispersion : monofit.models.Dispersion
+        True branches on a dense grid of wavenumbers (rad/m), ascending.
+    peaks : Peaks, optional
+        Measured or synthetic peaks.
+    resonances : Mapping, optional
+        The dict of :func:`monofit.models.resonances` (``c_R_m_per_s``, ``c_T_m_per_s``,
+        ``f_N_Hz``, ``f_RH_Hz``, ``f_HR_Hz``).
+    visibility : str
+        Visibility rule of the weight (:mod:`monofit.inference.visibility`).
+    threshold : float
+        Detection threshold of the weight, in [0, 1].
+    title : str, optional
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw in; a new figure when not given.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure of `ax` (or the new one).
+    """
+    if ax is None:
+        figure = Figure(figsize=(7.0, 5.0), layout="constrained")
+        ax = figure.add_subplot()
+    else:
+        figure = ax.figure
+    k = np.asarray(dispersion.k, dtype=float)
+    f = np.asarray(dispersion.f_Hz, dtype=float)
+    weight = visibility_weight(dispersion.modes, visibility)
+
+    k_max = float(k.max())
+    f_top = top_frequency(f, peaks, resonances)
+    if peaks is not None and len(peaks):
+        k_max = max(k_max, float(peaks.k_rad_per_m.max()))
+    f_scale, f_unit = axis_frequency_unit(f_top)
+    length_scale, length_unit = axis_length_unit(2.0 * math.pi / k_max)
+    k_scale = 1.0 / length_scale  # rad/m per rad/unit
+
+    norm = Normalize(0.0, 1.0)
+    segments, segment_weight = _segments(k / k_scale, f / f_scale, weight)
+    seen = segment_weight >= threshold
+    for mask, style, width in ((seen, "solid", 2.0), (~seen, "dotted", 1.2)):
+        lines = LineCollection(segments[mask], cmap=_CMAP, norm=norm, linestyles=style,
+                               linewidths=width, zorder=2)
+        lines.set_array(segment_weight[mask])
+        ax.add_collection(lines)
+    colourbar_source = LineCollection([], cmap=_CMAP, norm=norm)
+    colourbar_source.set_array(np.array([]))
+    figure.colorbar(
+        colourbar_source, ax=ax,
+        label=f"{visibility} visibility weight (solid >= {threshold:g}, dotted below)",
+    )
+
+    if resonances is not None:
+        k_line = np.array([0.0, k_max * 1.05])
+        for key, label, colour in (("c_R_m_per_s", "$c_R k$", "0.35"),
+                                   ("c_T_m_per_s", "$c_T k$", "0.65")):
+            speed = resonances[key]
+            ax.plot(k_line / k_scale, speed * k_line / (2 * math.pi) / f_scale,
+                    color=colour, linewidth=1.0, label=label, zorder=1)
+        marked = sorted((resonances.get(key, 0.0), label) for key, label in _RESONANCES)
+        previous = -math.inf
+        for value, label in marked:
+            if value <= 0:
+                continue
+            ax.axhline(value / f_scale, color="tab:red", linestyle="--", linewidth=0.9,
+                       zorder=1)
+            # Labels of resonances closer than 4 % of the axis are pushed apart.
+            close = value - previous < 0.04 * f_top * 1.08
+            ax.annotate(f"${label[0]}_{{{label[2:]}}}$", (1.0, value / f_scale),
+                        xycoords=("axes fraction", "data"), xytext=(3, 6 if close else 0),
+                        textcoords="offset points", va="center", color="tab:red",
+                        annotation_clip=False)
+            previous = value
+
+    if peaks is not None and len(peaks):
+        sigma = None if peaks.sigma_Hz is None else peaks.sigma_Hz / f_scale
+        ax.errorbar(peaks.k_rad_per_m / k_scale, peaks.f_Hz / f_scale, yerr=sigma,
+                    fmt="o", markersize=3.5, color="black", ecolor="black", elinewidth=0.8,
+                    capsize=0, label=f"peaks ({len(peaks)})", zorder=3)
+
+    ax.set_xlim(0.0, k_max * 1.05 / k_scale)
+    ax.set_ylim(0.0, f_top * 1.08 / f_scale)
+    ax.set_xlabel(f"wavenumber k (rad/{length_unit})")
+    ax.set_ylabel(f"frequency ({f_unit})")
+    # The top axis is the bottom one (k) with ticks at round wavelengths: a reciprocal
+    # transform would put k = 0 at an infinite wavelength.
+    top = ax.secondary_xaxis("top")
+    wavelengths = _wavelength_ticks(k_max * 1.05 / k_scale)
+    top.set_xticks([2.0 * math.pi / value for value in wavelengths],
+                   labels=[f"{value:g}" for value in wavelengths])
+    top.set_xlabel(f"wavelength 2 pi / k ({length_unit})")
+    if title is not None:
+        ax.set_title(title)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper left", fontsize="small")
+    return figure
+
+
+def _segments(k: np.ndarray, f: np.ndarray, weight: np.ndarray):
+    """Line segments, shape (n, 2, 2), joining the roots of neighbouring wavenumbers that
+    belong to one branch, and their mean weight, shape (n,).
+
+    Branch indices shift where a branch appears or leaves (the sorted roots are renumbered),
+    so a root at k[i] is joined to the root at k[i + 1] that is its nearest in frequency,
+    and only when that root has it as its own nearest (mutual nearest neighbours).
+    """
+    segments, weights = [], []
+    for i in range(len(k) - 1):
+        here, there = np.flatnonzero(np.isfinite(f[i])), np.flatnonzero(np.isfinite(f[i + 1]))
+        if not here.size or not there.size:
+            continue
+        distance = np.abs(f[i, here][:, None] - f[i + 1, there][None, :])
+        forward = distance.argmin(axis=1)
+        backward = distance.argmin(axis=0)
+        for a, b in enumerate(forward):
+            if backward[b] == a:
+                j, m = here[a], there[b]
+                segments.append(((k[i], f[i, j]), (k[i + 1], f[i + 1, m])))
+                weights.append(0.5 * (weight[i, j] + weight[i + 1, m]))
+    return np.array(segments, dtype=float).reshape(-1, 2, 2), np.array(weights, dtype=float)
+
+
+def top_frequency(f: np.ndarray, peaks: Peaks | None, resonances) -> float:
+    """Top of the frequency axis (Hz): the peaks and resonances, or the branches."""
+    candidates = []
+    if peaks is not None and len(peaks):
+        candidates.append(float(peaks.f_Hz.max()))
+    if resonances is not None:
+        candidates += [resonances.get(key, 0.0) for key, _ in _RESONANCES]
+    if not candidates or max(candidates) <= 0:
+        finite = f[np.isfinite(f)]
+        candidates.append(float(finite.max()) if finite.size else 1.0)
+    return max(candidates)
+
+
+def axis_frequency_unit(f_top: float) -> tuple[float, str]:
+    """(scale in Hz, name) of the frequency unit for an axis reaching `f_top` (Hz)."""
+    for scale, unit in _FREQUENCY_UNITS:
+        if f_top >= 3 * scale:
+            return scale, unit
+    return _FREQUENCY_UNITS[-1]
+
+
+def axis_length_unit(shortest_wavelength: float) -> tuple[float, str]:
+    """(scale in m, name) of the length unit for wavelengths down to `shortest_wavelength`."""
+    for scale, unit in reversed(_LENGTH_UNITS):
+        if shortest_wavelength >= scale:
+            return scale, unit
+    return _LENGTH_UNITS[0]
+
+
+def _wavelength_ticks(k_end: float) -> list[float]:
+    """Round wavelengths whose ticks sit at least 6 % of the k axis apart."""
+    shortest = 2.0 * np.pi / k_end
+    ticks: list[float] = []
+    last_k = math.inf
+    exponent = math.floor(math.log10(shortest))
+    while len(ticks) < 12:
+        for mantissa in _NICE_MANTISSAS:
+            wavelength = mantissa * 10.0**exponent
+            k = 2.0 * np.pi / wavelength
+            if wavelength < shortest or k > k_end:
+                continue
+            if k < 0.04 * k_end:
+                return ticks
+            if last_k - k >= 0.06 * k_end:
+                ticks.append(wavelength)
+                last_k = k
+        exponent += 1
+    return ticks

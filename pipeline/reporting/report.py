@@ -1,0 +1,936 @@
+"""``monofit report`` and ``monofit demo``: the pages a physicist publishes from.
+
+For each scene (default: every benchmark scene, ``data_synthetic/scenes/*.toml``) with its
+committed peaks (``data_synthetic/peaks/<name>.csv``):
+
+1. **The fit** lives in ``reports/<name>/fit/``: ``result.json``, ``chain.h5``,
+   ``corner.png`` (:func:`monofit.inference.workflow.run_fit`) and ``inputs.json``, the digests of
+   the scene and peaks files, the seed, the chain cap and the monofit version the fit was
+   made from. A fit whose ``inputs.json`` matches is reused as it is (regenerating the
+   pages costs seconds); any other is refitted, and its chain resumes where the same chain
+   stopped (same fingerprint, :mod:`monofit.inference.posterior`). The seed is ``--seed``, else the
+   scene's ``fit.seed``, else 1: reports are reproducible. Several fits run through
+   dask.distributed (:mod:`monofit.studies.batch`: a local cluster of two worker processes, or
+   ``--scheduler``); a task carries the files' text and the chain in, and the result files
+   out, so workers need no shared file system. One fit runs here, with a progress bar.
+2. **The page**, ``reports/<name>/index.html`` and ``README.md`` (the same content), with
+   the figures beside them: the dispersion (peaks over the branches at the posterior
+   median, a 95 % posterior-predictive band from 64 posterior draws, contact resonances
+   dashed, c_R and c_T lines), the branch character (mode amplitudes along each branch),
+   the corner plot, the residuals against k with the flagged outliers; tables of the
+   parameters (truth, least squares, posterior median and intervals, coverage of the
+   truth), the diagnostics, timings, versions and seed; the model choice and why.
+3. **The index**, ``reports/index.html`` and ``README.md``: every scene with a fit, with its
+   headline numbers, and the calibration studies under ``reports/calibration/``.
+
+Every number in a table is read from a JSON document (the fit's ``result.json``, a study's
+``summary.json``); the HTML carries its source, key and exact value
+(:mod:`monofit.reporting.document`), and the tests check each one.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import tempfile
+import time
+import uuid
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FitError, InputError
+from ..formats.files import display_path, save_figure, write_bytes, write_json, write_text
+from ..formats.result import code_digest
+from ..formats.parameters import PARAMETER_TABLE, FitConfig
+from ..formats.peaks import Peaks, read_peaks
+from ..formats.scene import Scene, load_scene
+from ..inference.params import FitProblem, build_problem
+from ..inference.visibility import visibility_weight
+from ..models import DispersionError, resonances, solve, solve_batch
+from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_files
+from .document import (
+    Figure,
+    Heading,
+    Link,
+    Number,
+    Paragraph,
+    Preformatted,
+    Table,
+    dotted,
+    to_html,
+    to_markdown,
+)
+
+__all__ = [
+    "DEFAULT_SEED",
+    "REPORTS_DIR",
+    "SceneJob",
+    "fit_scenes",
+    "generate_reports",
+    "is_current",
+    "report_fit",
+    "scene_jobs",
+    "write_calibration_report",
+    "write_index",
+    "write_scene_report",
+]
+
+logger = logging.getLogger(__name__)
+
+REPORTS_DIR = Path("reports")
+CALIBRATION_DIR = "calibration"
+FIT_DIR = "fit"
+INPUTS_FILE = "inputs.json"
+PAGE_HTML = "index.html"
+PAGE_MARKDOWN = "README.md"
+#: Seed of a report's fit when neither --seed nor the scene's fit.seed gives one.
+DEFAULT_SEED = 1
+#: Wavenumbers of the branch figures, and posterior draws of the predictive band.
+N_GRID = 300
+N_BAND_DRAWS = 64
+BAND_LEVEL = 0.95
+_FIT_FILES = ("result.json", "chain.h5", "corner.png")
+
+Echo = Callable[[str], None]
+
+
+def _quiet(message: str) -> None:
+    logger.info(message)
+
+
+# --------------------------------------------------------------------------- the fits
+
+
+@dataclass(frozen=True)
+class SceneJob:
+    """One scene of a report run.
+
+    Attributes
+    ----------
+    scene_path, peaks_path : Path
+    name : str
+        The scene's name (its report folder).
+    out_dir : Path
+        ``reports/<name>``.
+    seed : int
+    max_steps : int or None
+        Cap on the chain (None: the scene's ``fit.max_steps``).
+    """
+
+    scene_path: Path
+    peaks_path: Path
+    name: str
+    out_dir: Path
+    seed: int
+    max_steps: int | None = None
+
+    @property
+    def fit_dir(self) -> Path:
+        return self.out_dir / FIT_DIR
+
+
+def scene_jobs(scene_paths: Sequence[str | Path] | None = None, *,
+               reports_dir: str | Path = REPORTS_DIR, peaks_dir: str | Path = PEAKS_DIR,
+               seed: int | None = None, max_steps: int | None = None) -> list[SceneJob]:
+    """The jobs of a report run: each scene with its committed peaks.
+
+    Parameters
+    ----------
+    scene_paths : sequence of path, optional
+        Default: every benchmark scene (:func:`monofit.formats.benchmarks.scene_files`).
+    reports_dir : path
+    peaks_dir : path
+        Where ``<name>.csv`` is looked for; then ``../peaks/<name>.csv`` from the scene
+        file (the layout of ``data_synthetic/``), then ``<scene stem>.csv`` beside it.
+    seed, max_steps : int, optional
+
+    Raises
+    ------
+    InputError
+        A scene that does not load, has no peaks file, or shares its name with another.
+    """
+    paths = [Path(p) for p in scene_paths] if scene_paths else scene_files(SCENES_DIR)
+    jobs, names = [], {}
+    for path in paths:
+        scene = load_scene(path)
+        if scene.name in names:
+            raise InputError(f"{path}: name = {scene.name!r} is also the name of "
+                             f"{names[scene.name]} (each report folder is named after its scene)")
+        names[scene.name] = path
+        candidates = [Path(peaks_dir) / f"{scene.name}.csv",
+                      path.parent.parent / "peaks" / f"{scene.name}.csv",  # scenes/ -> peaks/
+                      path.with_suffix(".csv")]
+        peaks_path = next((c for c in candidates if c.is_file()), None)
+        if peaks_path is None:
+            raise InputError(f"{path}: no peaks file for scene {scene.name!r} (looked for "
+                             f"{' and '.join(map(str, candidates))}; `monofit synth-all` "
+                             "writes the benchmark ones)")
+        config = scene.fit or FitConfig()
+        job_seed = seed if seed is not None else (config.seed if config.seed is not None
+                                                  else DEFAULT_SEED)
+        jobs.append(SceneJob(path, peaks_path, scene.name, Path(reports_dir) / scene.name,
+                             int(job_seed), max_steps))
+    return jobs
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _monofit_version() -> str:
+    try:
+        return metadata.version("monofit")
+    except metadata.PackageNotFoundError:  # pragma: no cover
+        return "unknown"
+
+
+def fit_inputs(job: SceneJob) -> dict:
+    """What a report's fit was made from (``fit/inputs.json``)."""
+    return {
+        "scene_file": display_path(job.scene_path),
+        "scene_sha256": _digest(job.scene_path),
+        "peaks_file": display_path(job.peaks_path),
+        "peaks_sha256": _digest(job.peaks_path),
+        "seed": job.seed,
+        "max_steps": job.max_steps,
+        "monofit": _monofit_version(),
+        "code_sha256": code_digest(),
+    }
+
+
+def is_current(job: SceneJob) -> bool:
+    """The fit in ``job.fit_dir`` was made from the job's inputs (and is complete)."""
+    stamp = job.fit_dir / INPUTS_FILE
+    if not stamp.is_file() or not all((job.fit_dir / f).is_file() for f in _FIT_FILES):
+        return False
+    try:
+        stored = json.loads(stamp.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    current = fit_inputs(job)
+    keys = ("scene_sha256", "peaks_sha256", "seed", "max_steps", "monofit", "code_sha256")
+    return all(stored.get(key) == current[key] for key in keys)
+
+
+def report_fit(scene_text: str, scene_file: str, peaks_text: str, peaks_file: str,
+               chain: bytes | None, seed: int, max_steps: int | None,
+               progress: bool = False) -> dict:
+    """One report fit (a dask task): the files' text and a chain in, the result files out.
+
+    Returns
+    -------
+    dict
+        ``ok``; with it ``files`` (name -> bytes of ``result.json``, ``chain.h5``,
+        ``corner.png``), ``message`` and ``wall_s``; without it ``error`` and ``kind``
+        (``"input"`` or ``"method"``).
+    """
+    from ..inference.workflow import CHAIN_FILE, fit
+    from .fit_result import FitResult
+
+    clock = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="monofit-report-") as directory:
+        directory = Path(directory)
+        scene_path = directory / Path(scene_file).name
+        peaks_path = directory / Path(peaks_file).name
+        scene_path.write_text(scene_text, encoding="utf-8")
+        peaks_path.write_text(peaks_text, encoding="utf-8")
+        fit_dir = directory / FIT_DIR
+        fit_dir.mkdir()
+        if chain is not None:
+            (fit_dir / "chain.h5").write_bytes(chain)
+        try:
+            result = FitResult(fit(peaks_path, scene_path, chain_file=fit_dir / CHAIN_FILE,
+                                   seed=seed, max_steps=max_steps, progress=progress))
+            result.save(fit_dir)
+            outcome = result.outcome
+        except InputError as exc:
+            return {"ok": False, "kind": "input", "error": str(exc).replace(str(directory), ".")}
+        except (FitError, DispersionError) as exc:
+            return {"ok": False, "kind": "method", "error": f"{type(exc).__name__}: {exc}"}
+        files = {name: (fit_dir / name).read_bytes() for name in _FIT_FILES}
+    return {"ok": True, "files": files, "message": outcome.posterior.message,
+            "converged": outcome.posterior.converged, "wall_s": time.perf_counter() - clock}
+
+
+def _fit_arguments(job: SceneJob, progress: bool = False) -> tuple:
+    chain_path = job.fit_dir / "chain.h5"
+    chain = chain_path.read_bytes() if chain_path.is_file() else None
+    return (job.scene_path.read_text(encoding="utf-8"), job.scene_path.name,
+            job.peaks_path.read_text(encoding="utf-8"), job.peaks_path.name, chain, job.seed,
+            job.max_steps, progress)
+
+
+def _store_fit(job: SceneJob, outcome: dict) -> None:
+    """Write a finished fit's files into ``job.fit_dir``; ``inputs.json`` last."""
+    job.fit_dir.mkdir(parents=True, exist_ok=True)
+    result = json.loads(outcome["files"]["result.json"])
+    result["peaks"]["file"] = display_path(job.peaks_path)
+    write_bytes(job.fit_dir / "chain.h5", outcome["files"]["chain.h5"])
+    write_bytes(job.fit_dir / "corner.png", outcome["files"]["corner.png"])
+    write_json(job.fit_dir / "result.json", result)
+    write_json(job.fit_dir / INPUTS_FILE, fit_inputs(job))
+
+
+def fit_scenes(jobs: Sequence[SceneJob], *, refit: bool = False, scheduler: str | None = None,
+               n_workers: int = 2, client=None, echo: Echo = _quiet) -> list[tuple[SceneJob, str, str]]:
+    """Make (or reuse) the fit of every job.
+
+    Fits not current (:func:`is_current`; all of them with `refit`) run through dask when
+    there are several, or a `scheduler` or `client` is given; a single one runs here with a
+    progress bar.
+
+    Returns
+    -------
+    list of (SceneJob, kind, message)
+        The fits that failed (kind ``"input"`` or ``"method"``); the others are stored.
+    """
+    from ..studies.batch import as_finished, dask_client
+
+    stale = [job for job in jobs if refit or not is_current(job)]
+    for job in jobs:
+        if job not in stale:
+            echo(f"{job.name}: fit is up to date ({job.fit_dir}), reused")
+    failures = []
+
+    def finish(job, outcome, count):
+        if outcome["ok"]:
+            _store_fit(job, outcome)
+            echo(f"[{count}/{len(stale)}] {job.name}: fitted in {outcome['wall_s']:.1f} s, "
+                 f"{outcome['message']}")
+        else:
+            failures.append((job, outcome["kind"], outcome["error"]))
+            echo(f"[{count}/{len(stale)}] {job.name}: FAILED: {outcome['error']}")
+
+    if not stale:
+        return failures
+    if len(stale) == 1 and scheduler is None and client is None:
+        job = stale[0]
+        echo(f"[1/1] {job.name}: least squares, then the posterior (progress below)")
+        finish(job, report_fit(*_fit_arguments(job, progress=True)), 1)
+        return failures
+    echo(f"fitting {len(stale)} scenes through dask "
+         f"({scheduler or f'a local cluster of {n_workers} workers'})")
+    arguments = [_fit_arguments(job) for job in stale]
+    token = uuid.uuid4().hex[:8]  # unique per run (see monofit.studies.batch.run_batch)
+    keys = [f"report-fit-{job.name}-{job.seed}-{token}" for job in stale]
+
+    def run(on):
+        results = as_finished(report_fit, arguments, client=on, keys=keys)
+        try:
+            for count, (position, value, ok) in enumerate(results, start=1):
+                if not ok:
+                    value = {"ok": False, "kind": "method",
+                             "error": f"task lost: {type(value).__name__}: {value}"}
+                finish(stale[position], value, count)
+        finally:
+            results.close()
+
+    if client is not None:
+        run(client)
+    else:
+        with dask_client(scheduler, n_workers=n_workers) as own:
+            run(own)
+    return failures
+
+
+# --------------------------------------------------------------------------- the page
+
+
+def _fitted_scene(scene: Scene, result: dict) -> Scene:
+    """`scene` as its fit saw it: the result's parameterisation and, where a comparison of
+    parameterisations chose the interaction (``parameterisation_comparison``), its springs."""
+    comparison = result.get("parameterisation_comparison")
+    if isinstance(comparison, dict) and "interacting" in comparison:
+        try:
+            from ..inference.param_choice import Candidate, candidate_scene
+        except ImportError:  # pragma: no cover - the comparison is optional
+            pass
+        else:
+            return candidate_scene(scene, Candidate(result["parameterisation"],
+                                                    bool(comparison["interacting"])))
+    config = scene.fit or FitConfig()
+    parameterisation = result.get("parameterisation", config.parameterisation)
+    return replace(scene, fit=replace(config, parameterisation=parameterisation))
+
+
+def _problem(scene: Scene, peaks: Peaks, result: dict) -> FitProblem:
+    """The fit problem of a result: its model and parameterisation."""
+    problem = build_problem(_fitted_scene(scene, result), peaks, result["model"])
+    expected = tuple(result["diagnostics"]["autocorr_time"])
+    if problem.names != expected:
+        raise InputError(f"{scene.path}: the scene's free parameters {problem.names} are not "
+                         f"those of the fit's result {expected}: refit (--refit)")
+    return problem
+
+
+def _posterior_samples(chain_path: Path, result: dict, ndim: int) -> np.ndarray:
+    """The burned-in, thinned samples of a stored chain (as :mod:`monofit.inference.posterior`)."""
+    import emcee
+
+    backend = emcee.backends.HDFBackend(str(chain_path), name="mcmc", read_only=True)
+    chain = backend.get_chain()
+    diagnostics = result["diagnostics"]
+    if chain.shape[0] != diagnostics["n_steps"] or chain.shape[2] != ndim:
+        raise InputError(f"{chain_path}: the chain ({chain.shape[0]} steps) is not the one of "
+                         f"result.json ({diagnostics['n_steps']} steps): refit (--refit)")
+    return chain[diagnostics["n_burn"]::diagnostics["thin"]].reshape(-1, ndim)
+
+
+def _springs_grid(problem: FitProblem, u: np.ndarray, n: int) -> dict:
+    springs = problem.springs(problem.values(u[None, :]))
+    return {key: np.full(n, float(value[0])) for key, value in springs.items()}
+
+
+def _noise_width(problem: FitProblem, peaks: Peaks, u: np.ndarray) -> np.ndarray:
+    """Per-draw noise width (Hz) of a new peak: the peaks' median sigma and the jitter."""
+    values = problem.values(u)
+    width2 = np.zeros(u.shape[0])
+    if peaks.sigma_Hz is not None:
+        width2 += float(np.median(peaks.sigma_Hz)) ** 2
+    if "jitter_Hz" in values:
+        width2 += values["jitter_Hz"] ** 2
+    return np.sqrt(width2)
+
+
+def _batch_omega(problem: FitProblem, k: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """omega (rad/s), shape (n_draws, n_k, n_max) at draws `u`; a draw whose solve fails
+    is all NaN (and logged)."""
+    springs = problem.springs(problem.values(u))
+    try:
+        return solve_batch(problem.monolayer, k, problem.model, springs)
+    except DispersionError:
+        rows = []
+        for i in range(u.shape[0]):
+            try:
+                rows.append(solve_batch(problem.monolayer, k, problem.model,
+                                        {key: v[i:i + 1] for key, v in springs.items()})[0])
+            except DispersionError as exc:
+                logger.warning("predictive band: the forward model failed at a draw: %s", exc)
+                rows.append(None)
+        n_max = max((r.shape[-1] for r in rows if r is not None), default=1)
+        out = np.full((u.shape[0], len(k), n_max), np.nan)
+        for i, r in enumerate(rows):
+            if r is not None:
+                out[i, :, :r.shape[-1]] = r
+        return out
+
+
+def predictive_band(problem: FitProblem, peaks: Peaks, draws_u: np.ndarray, k: np.ndarray,
+                    rng: np.random.Generator, level: float = BAND_LEVEL):
+    """The posterior-predictive band of the branches on `k`.
+
+    For each posterior draw the branches are solved and a noise N(0, s) is added (s: the
+    peaks' median sigma with the jitter); at each k, over the draws with the most common
+    number of roots there (a branch entering at the c_T line moves the numbering), the
+    central `level` interval of each branch slot.
+    """
+    from .report_plots import Band
+
+    f = _batch_omega(problem, k, draws_u) / (2.0 * math.pi)
+    f = f + rng.standard_normal(f.shape) * _noise_width(problem, peaks, draws_u)[:, None, None]
+    n_roots = np.sum(np.isfinite(f), axis=2)  # (draws, n_k)
+    low = np.full(f.shape[1:], np.nan)
+    high = np.full(f.shape[1:], np.nan)
+    tail = 0.5 * (1.0 - level)
+    for i in range(f.shape[1]):
+        counts = np.bincount(n_roots[:, i])
+        modal = int(np.argmax(counts))
+        chosen = f[n_roots[:, i] == modal, i, :modal]
+        if modal and chosen.shape[0] >= 8:
+            low[i, :modal], high[i, :modal] = np.quantile(chosen, [tail, 1.0 - tail], axis=0)
+    return Band(k=k, low_Hz=low, high_Hz=high, level=level)
+
+
+@dataclass(frozen=True, eq=False)
+class _Residuals:
+    z: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    branch: np.ndarray
+
+
+def _residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np.ndarray,
+               draws_u: np.ndarray, rng: np.random.Generator) -> _Residuals:
+    """Each peak's residual from its most probable branch at the posterior median, in units
+    of its width, and the 95 % predictive interval of that residual over the draws."""
+    from ..inference.likelihood import PeakLikelihood
+
+    likelihood = PeakLikelihood(problem, peaks, visibility=scene.visibility)
+    centre = likelihood.terms(median_u[None, :])
+    branch = np.argmax(centre.branch_probability[0], axis=1)
+    rows = np.arange(len(peaks))
+    f_centre = centre.f_model_Hz[0, rows, branch]
+    width = centre.width_Hz[0]
+    z = (peaks.f_Hz - f_centre) / width
+    spread = likelihood.terms(draws_u)
+    f_draws = spread.f_model_Hz[:, rows, branch]
+    predicted = (f_draws - f_centre) / width + rng.standard_normal(f_draws.shape) \
+        * spread.width_Hz / width
+    with np.errstate(invalid="ignore"):
+        low, high = np.nanquantile(predicted, [0.025, 0.975], axis=0)
+    return _Residuals(z=z, low=low, high=high, branch=branch)
+
+
+def _description(scene_path: Path) -> str:
+    """The ``# description:`` comment of a scene file ('' when it has none)."""
+    for line in scene_path.read_text(encoding="utf-8").splitlines():
+        stripped = line.strip()
+        if stripped.startswith("# description:"):
+            return stripped[len("# description:"):].strip()
+    return ""
+
+
+def _value(document: dict, key: str):
+    from .document import split_key
+
+    value = document
+    for part in split_key(key):
+        value = value[int(part)] if isinstance(value, list) else value[part]
+    return value
+
+
+def _number(document: dict, *parts, source: str = "") -> Number:
+    key = dotted(*map(str, parts))
+    return Number(_value(document, key), key=key, source=source)
+
+
+def _covered(entry: dict, low: str, high: str) -> str:
+    if entry.get("truth") is None:
+        return "\u2014"
+    return "yes" if entry[low] <= entry["truth"] <= entry[high] else "no"
+
+
+def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
+    """The figures (name -> matplotlib Figure) and the blocks of a scene's page."""
+    from .report_plots import plot_branch_character, plot_fit_dispersion, plot_residuals
+
+    scene = load_scene(job.scene_path)
+    peaks = read_peaks(job.peaks_path)
+    problem = _problem(scene, peaks, result)
+    samples_u = _posterior_samples(job.fit_dir / "chain.h5", result, problem.ndim)
+    if samples_u.shape[0] != result["diagnostics"]["n_samples"]:
+        raise InputError(f"{job.fit_dir}: the chain's samples do not match result.json: "
+                         "refit (--refit)")
+    rng = np.random.default_rng(rng_seed)
+    median_u = np.median(samples_u, axis=0)
+    pick = np.unique(np.linspace(0, samples_u.shape[0] - 1, N_BAND_DRAWS).astype(int))
+    draws_u = samples_u[pick]
+
+    k_top = 1.1 * float(peaks.k_rad_per_m.max())
+    k = k_top * np.arange(1, N_GRID + 1) / N_GRID
+    dispersion = solve(problem.monolayer, k, problem.model,
+                       springs=_springs_grid(problem, median_u, len(k)))
+    fitted = problem.springs(problem.values(median_u[None, :]))
+    monolayer = problem.monolayer.with_stiffness(**{key: float(v[0]) for key, v in fitted.items()})
+    contact_resonances = resonances(monolayer)
+    rule, threshold = scene.visibility
+    band = predictive_band(problem, peaks, draws_u, k, rng)
+    residuals = _residuals(problem, peaks, _fitted_scene(scene, result), median_u, draws_u,
+                           rng)
+    flagged = [peak["row"] - 1 for peak in result["peaks"]["flagged"]]
+
+    figures = {
+        "dispersion.png": plot_fit_dispersion(
+            dispersion, peaks, band=band, resonances=contact_resonances, visibility=rule,
+            threshold=threshold,
+            title=f"{scene.name}: peaks over the fitted {result['model']} branches"),
+        "modes.png": plot_branch_character(
+            dispersion, visible=visibility_weight(dispersion.modes, rule) >= threshold,
+            title=f"{scene.name}: mode amplitudes along each branch (posterior median; "
+                  "grey: not seen by the probe)"),
+        "residuals.png": plot_residuals(
+            peaks.k_rad_per_m, residuals.z, band_low=residuals.low, band_high=residuals.high,
+            flagged=flagged, title=f"{scene.name}: residuals from the most probable branch"),
+    }
+    inliers = np.setdiff1d(np.arange(len(peaks)), flagged)
+    finite = inliers[np.isfinite(residuals.z[inliers])]
+    rms = float(np.sqrt(np.mean(residuals.z[finite] ** 2))) if finite.size else math.nan
+    return figures, _scene_blocks(job, scene, result, rms, len(finite))
+
+
+def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int):
+    source = f"{FIT_DIR}/result.json"
+    diagnostics = result["diagnostics"]
+    parameters = result["parameters"]
+    blocks = []
+    description = _description(job.scene_path)
+    summary = (f"Scene file {display_path(job.scene_path)}, peaks {display_path(job.peaks_path)} "
+               f"({result['peaks']['n_peaks']} peaks, {result['peaks']['n_labelled']} with a "
+               f"branch label). Model {result['model']}, {result['parameterisation']} "
+               f"parameterisation, seed {result['seed']}. Fit files in {FIT_DIR}/ "
+               "(result.json, chain.h5, corner.png).")
+    blocks.append(Paragraph((description + "\n\n" if description else "") + summary))
+    if not diagnostics["converged"]:
+        blocks.append(Paragraph(f"WARNING: the posterior did not converge: "
+                                f"{diagnostics['message']}. The intervals below are those of "
+                                "a chain too short to trust."))
+
+    blocks.append(Heading("Dispersion"))
+    blocks.append(Figure("dispersion.png", alt="dispersion", caption=(
+        "Peaks (1-sigma error bars) over the branches at the posterior median, coloured by "
+        "the probe's visibility weight (dotted: below the detection threshold); grey: the "
+        f"{BAND_LEVEL:.0%} posterior-predictive band ({N_BAND_DRAWS} posterior draws with the "
+        "peaks' noise; at this scale often narrower than the lines: the residuals below show "
+        "it); dashed red: the contact resonances at the posterior median; grey "
+        "lines: the substrate's Rayleigh (c_R k) and shear (c_T k) lines. Top axis: the "
+        "wavelength 2 pi / k.")))
+    blocks.append(Heading("Branch character"))
+    blocks.append(Figure("modes.png", alt="branch character", caption=(
+        "Mode amplitudes along each branch at the posterior median: substrate surface "
+        "u0 (horizontal), w0 (vertical), sphere Q (horizontal), Z (vertical), R theta "
+        "(rotation), normalised to unit sum of squares; the vertical ones are i times the "
+        "value shown. A mode's overall sign is arbitrary and kept continuous along the "
+        "branch; grey stretches are not seen by the probe.")))
+
+    blocks.append(Heading("Parameters"))
+    rows = []
+    for name, entry in parameters.items():
+        info = PARAMETER_TABLE[name]
+        cells = [name + (" (derived)" if entry.get("derived") else ""), info.description,
+                 info.unit or "1"]
+        if "truth" in entry:
+            cells.append(_number(result, "parameters", name, "truth", source=source))
+        else:
+            cells.append("\u2014")
+        for key in ("lsq", "lsq_stderr", "median", "q16", "q84", "q02.5", "q97.5"):
+            cells.append(_number(result, "parameters", name, key, source=source))
+        cells += [_covered(entry, "q16", "q84"), _covered(entry, "q02.5", "q97.5"),
+                  _number(result, "parameters", name, "constrained", source=source)]
+        rows.append(cells)
+    blocks.append(Table(
+        ["parameter", "what", "unit", "truth", "least squares", "lsq std. error",
+         "posterior median", "16%", "84%", "2.5%", "97.5%", "truth in 68%", "truth in 95%",
+         "constrained"], rows, name="parameters",
+        caption="Values in the unit of each row. 68% and 95% are the posterior's central "
+                "intervals [16%, 84%] and [2.5%, 97.5%]; constrained: the posterior's 68% "
+                "width is below half the prior's."))
+    priors = [[name, entry["prior"]] for name, entry in parameters.items() if "prior" in entry]
+    if priors:
+        blocks.append(Table(["parameter", "prior"], priors, name="priors"))
+    if result.get("fixed"):
+        blocks.append(Table(["held parameter", "value"],
+                            [[name, _number(result, "fixed", name, source=source)]
+                             for name in result["fixed"]], name="fixed"))
+    blocks.append(Figure(f"{FIT_DIR}/corner.png", alt="corner plot", caption=
+                         "Posterior (corner plot): 2.5%, 50% and 97.5% quantiles dashed, the "
+                         "truth in blue, the least-squares optimum in orange."))
+
+    blocks.append(Heading("Residuals"))
+    blocks.append(Figure("residuals.png", alt="residuals", caption=(
+        "Residual of each peak from its most probable branch at the posterior median, in "
+        "units of its width (sigma and jitter), against k; grey bars: the 95% "
+        "posterior-predictive range of each residual; red crosses: peaks flagged as "
+        f"outliers (posterior outlier probability > 0.5). RMS over the {n_inliers} other "
+        f"peaks: {rms:.3g}.")))
+    flagged = result["peaks"]["flagged"]
+    if flagged:
+        blocks.append(Table(
+            ["data row", "k (rad/m)", "f (Hz)", "outlier probability"],
+            [[_number(result, "peaks", "flagged", i, key, source=source)
+              for key in ("row", "k_rad_per_m", "f_Hz", "outlier_probability")]
+             for i in range(len(flagged))], name="flagged",
+            caption="Peaks no branch explains; none is dropped from the fit."))
+    else:
+        blocks.append(Paragraph("No peak is flagged as an outlier."))
+
+    blocks.append(Heading("Model choice"))
+    blocks.append(Paragraph(f"Model: {result['model']}. Why: {result['model_choice']}"))
+    comparison = result.get("parameterisation_comparison")
+    text = f"Parameterisation: {result['parameterisation']}."
+    if isinstance(comparison, dict):
+        text += (f" Chosen among {len(comparison.get('rows', []))} candidates: "
+                 f"{comparison.get('chosen', '')}, by {comparison.get('decided_by', '')}: "
+                 f"{comparison.get('reason', '')}. Criterion: {comparison.get('criterion', '')}.")
+    blocks.append(Paragraph(text))
+    if isinstance(comparison, dict) and comparison.get("rows"):
+        columns = [("n_free", "free parameters"), ("log_likelihood", "ln L"), ("aic", "AIC"),
+                   ("bic", "BIC"), ("delta_bic", "dBIC"),
+                   ("log_evidence_laplace", "ln Z (Laplace)")]
+        rows = []
+        for i, row in enumerate(comparison["rows"]):
+            cells = [row.get("candidate", ""), row.get("model") or "\u2014"]
+            for key, _ in columns:
+                cells.append(_number(result, "parameterisation_comparison", "rows", i, key,
+                                     source=source) if key in row else "\u2014")
+            cells.append("chosen" if row.get("chosen") else (row.get("error") or
+                                                             row.get("evidence_note") or ""))
+            rows.append(cells)
+        blocks.append(Table(["candidate", "model"] + [label for _, label in columns] + [""],
+                            rows, name="parameterisations",
+                            caption="The least-squares comparison of the parameterisations "
+                                    "(monofit.inference.param_choice)."))
+
+    blocks.append(Heading("Diagnostics"))
+    blocks.append(Paragraph(f"Sampler: {diagnostics['message']}; moves: "
+                            f"{diagnostics.get('moves', '')}."))
+    blocks.append(Table(
+        ["parameter", "autocorrelation time (steps)", "ESS (bulk)", "split R-hat"],
+        [[name, _number(result, "diagnostics", "autocorr_time", name, source=source),
+          _number(result, "diagnostics", "ess", name, source=source),
+          _number(result, "diagnostics", "r_hat", name, source=source)]
+         for name in diagnostics["autocorr_time"]], name="convergence"))
+    sampler_keys = [key for key in (
+        "converged", "n_walkers", "n_steps", "n_burn", "thin", "n_samples",
+        "acceptance_fraction", "max_steps", "tau_factor", "tau_rtol", "check_every",
+        "resumed_from_step", "n_likelihood_calls", "n_solver_failures") if key in diagnostics]
+    blocks.append(Table(["sampler", "value"],
+                        [[key, _number(result, "diagnostics", key, source=source)]
+                         for key in sampler_keys], name="sampler"))
+    least = result["least_squares"]
+    lsq_keys = [key for key in ("log_likelihood", "success", "n_starts", "n_agreeing",
+                                "n_calls") if key in least]
+    blocks.append(Table(["least squares", "value"],
+                        [[key, _number(result, "least_squares", key, source=source)]
+                         for key in lsq_keys], name="least_squares",
+                        caption=f"Least squares: {least.get('message', '')}"))
+    blocks.append(Preformatted(least.get("fit_report", "")))
+
+    blocks.append(Heading("Timings, versions and seed"))
+    blocks.append(Table(["timing", "seconds"],
+                        [[key, _number(result, "timing_s", key, source=source)]
+                         for key in result["timing_s"]], name="timing",
+                        caption="lsq: least squares; posterior: sampling (resumed steps "
+                                "excluded); forward_call / likelihood_batch_call: one "
+                                "likelihood call of one parameter set / of half the walkers."))
+    blocks.append(Table(["", "value"],
+                        [["seed", _number(result, "seed", source=source)]]
+                        + [[name, _number(result, "versions", name, source=source)]
+                           for name in result["versions"]],
+                        name="versions"))
+    return blocks
+
+
+def write_scene_report(job: SceneJob) -> dict:
+    """Write ``job.out_dir``'s page (HTML, Markdown, figures); returns its result.json."""
+    result = json.loads((job.fit_dir / "result.json").read_text(encoding="utf-8"))
+    figures, blocks = scene_page(job, result)
+    for name, figure in figures.items():
+        save_figure(figure, job.out_dir / name, dpi=110)
+    title = f"monofit report: {job.name}"
+    write_text(job.out_dir / PAGE_HTML, to_html(title, blocks))
+    write_text(job.out_dir / PAGE_MARKDOWN, to_markdown(title, blocks))
+    return result
+
+
+# --------------------------------------------------------------------------- the index
+
+
+def write_index(reports_dir: str | Path = REPORTS_DIR) -> list[str]:
+    """Write ``reports/index.html`` and ``README.md``: every scene report (a folder with
+    ``fit/result.json``) and every calibration study (``calibration/*/summary.json``).
+
+    Returns the scene names listed.
+    """
+    reports_dir = Path(reports_dir)
+    rows, names = [], []
+    for path in sorted(reports_dir.glob(f"*/{FIT_DIR}/result.json")):
+        name = path.parent.parent.name
+        result = json.loads(path.read_text(encoding="utf-8"))
+        source = f"{name}/{FIT_DIR}/result.json"
+        names.append(name)
+        parameters = result["parameters"]
+        with_truth = [e for e in parameters.values() if e.get("truth") is not None]
+        in68 = sum(_covered(e, "q16", "q84") == "yes" for e in with_truth)
+        in95 = sum(_covered(e, "q02.5", "q97.5") == "yes" for e in with_truth)
+        d = result["diagnostics"]
+        worst_rhat = max(d["r_hat"], key=d["r_hat"].get)
+        worst_ess = min(d["ess"], key=d["ess"].get)
+        headline = "K_N_N_per_m" if "K_N_N_per_m" in parameters else next(iter(parameters))
+        rows.append([
+            Link(name, f"{name}/{PAGE_HTML}"), result["model"], result["parameterisation"],
+            _number(result, "peaks", "n_peaks", source=source),
+            _number(result, "parameters", headline, "median", source=source),
+            _number(result, "parameters", headline, "truth", source=source)
+            if parameters[headline].get("truth") is not None else "\u2014",
+            f"{in68}/{len(with_truth)}" if with_truth else "\u2014",
+            f"{in95}/{len(with_truth)}" if with_truth else "\u2014",
+            _number(result, "diagnostics", "converged", source=source),
+            _number(result, "diagnostics", "r_hat", worst_rhat, source=source),
+            _number(result, "diagnostics", "ess", worst_ess, source=source),
+            ", ".join(f"row {peak['row']}" for peak in result["peaks"]["flagged"]) or "none",
+            _number(result, "timing_s", "total", source=source),
+        ])
+    blocks = [Paragraph(
+        "Generated by `monofit report` (every benchmark scene; `monofit report SCENE.toml` "
+        "for some). Each scene's page shows the dispersion with the fitted branches and a "
+        "posterior-predictive band, the branch character, the corner plot, the parameter "
+        "table, diagnostics and residuals; its fit (result.json, chain.h5) is in its fit/ "
+        "folder."),
+        Heading("Scenes"),
+        Table(["scene", "model", "parameterisation", "peaks", "K_N median (N/m)",
+               "K_N truth (N/m)", "truth in 68%", "truth in 95%", "converged", "max R-hat",
+               "min ESS", "flagged peaks", "fit time (s)"], rows, name="scenes",
+              caption="K_N: the sphere-substrate normal contact stiffness (the first "
+                      "parameter where a scene has no K_N). Truth in 68% / 95%: parameters "
+                      "whose central posterior interval covers the truth.")]
+    studies = []
+    for path in sorted(reports_dir.glob(f"{CALIBRATION_DIR}/*/summary.json")):
+        summary = json.loads(path.read_text(encoding="utf-8"))
+        source = f"{CALIBRATION_DIR}/{path.parent.name}/summary.json"
+        studies.append([Link(path.parent.name, f"{CALIBRATION_DIR}/{path.parent.name}/"
+                                               f"{PAGE_HTML}"),
+                        _number(summary, "n_fits", source=source),
+                        _number(summary, "n_failed", source=source),
+                        _number(summary, "calibrated", source=source), summary["verdict"]])
+    if studies:
+        blocks += [Heading("Calibration studies"),
+                   Table(["scene", "fits", "failed", "calibrated", "verdict"], studies,
+                         name="calibration")]
+    others = [p.name for p in sorted(reports_dir.iterdir()) if p.is_dir()
+              and p.name not in names and p.name != CALIBRATION_DIR] if reports_dir.is_dir() else []
+    if others:
+        blocks.append(Paragraph("Other folders here: " + ", ".join(f"{o}/" for o in others)
+                                + " (peaks: the benchmark datasets' figures; bench: "
+                                  "`monofit bench`)."))
+    title = "monofit reports"
+    write_text(reports_dir / PAGE_HTML, to_html(title, blocks))
+    write_text(reports_dir / PAGE_MARKDOWN, to_markdown(title, blocks))
+    return names
+
+
+def generate_reports(scene_paths: Sequence[str | Path] | None = None, *,
+                     reports_dir: str | Path = REPORTS_DIR, peaks_dir: str | Path = PEAKS_DIR,
+                     seed: int | None = None,
+                     max_steps: int | None = None, refit: bool = False,
+                     scheduler: str | None = None, n_workers: int = 2, client=None,
+                     echo: Echo = _quiet) -> list[tuple[SceneJob, str, str]]:
+    """``monofit report``: fit (or reuse), write every scene's page and the index.
+
+    Returns the failed fits, as :func:`fit_scenes` (their pages are not written).
+    """
+    jobs = scene_jobs(scene_paths, reports_dir=reports_dir, peaks_dir=peaks_dir, seed=seed,
+                      max_steps=max_steps)
+    failures = fit_scenes(jobs, refit=refit, scheduler=scheduler, n_workers=n_workers,
+                          client=client, echo=echo)
+    failed = {job.name for job, _, _ in failures}
+    for job in jobs:
+        if job.name in failed:
+            continue
+        clock = time.perf_counter()
+        write_scene_report(job)
+        echo(f"{job.name}: report written to {job.out_dir / PAGE_HTML} and {PAGE_MARKDOWN} "
+             f"({time.perf_counter() - clock:.1f} s)")
+    write_index(reports_dir)
+    echo(f"index: {Path(reports_dir) / PAGE_HTML}")
+    return failures
+
+
+# --------------------------------------------------------------------------- calibration
+
+
+def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=None) -> None:
+    """Write a calibration study's page: ``summary.json``, figures, ``index.html``,
+    ``README.md`` (:mod:`monofit.studies.calibration`)."""
+    from ..studies.calibration import (
+        LEVELS,
+        TABLE_FILE,
+        rank_bin_edges,
+        rank_bin_probability,
+    )
+    from .calibration_plots import (
+        plot_coverage,
+        plot_pp,
+        plot_rank_histogram,
+        plot_recovery,
+    )
+
+    out_dir = Path(out_dir)
+    document = summary.as_dict()
+    write_json(out_dir / "summary.json", document)
+    names = summary.names
+    levels = [level for level, _, _, _ in LEVELS]
+    by = {(c.name, c.level): c for c in summary.coverage}
+    fraction = np.array([[by[n, lv].fraction for lv in levels] for n in names])
+    stderr = np.array([[by[n, lv].stderr for lv in levels] for n in names])
+    nominal_sd = np.array([[by[n, lv].nominal_sd for lv in levels] for n in names])
+    title = f"{summary.scene}: {summary.n_fits} fits"
+    figures = {
+        "coverage.png": plot_coverage(names, levels, fraction, stderr, nominal_sd,
+                                      title=f"{title}: interval coverage"),
+        "pp.png": plot_pp(summary.cdf, title=f"{title}: P-P plot"),
+        "ranks.png": plot_rank_histogram(
+            summary.ranks, rank_bin_edges(summary.n_draws, summary.n_bins),
+            rank_bin_probability(summary.n_draws, summary.n_bins),
+            title=f"{title}: rank of the truth among {summary.n_draws} posterior draws"),
+        "recovery.png": plot_recovery(summary.truth, summary.median, summary.q16, summary.q84,
+                                      title=f"{title}: posterior against truth"),
+    }
+    for name, figure in figures.items():
+        save_figure(figure, out_dir / name, dpi=110)
+
+    source = "summary.json"
+    settings = study["settings"]
+    blocks = [
+        Paragraph(
+            f"Simulation-based calibration of the posterior for scene {study['scene']} "
+            f"({study['scene_file']}). For each fit i the true parameters are drawn from the "
+            f"fit's own prior ({study['parameterisation']} parameterisation), peaks are "
+            "simulated from them as `monofit synth` does for the scene (its wavenumbers, "
+            "noise, detection threshold, drops and outliers), and the peaks are fitted "
+            f"(least squares, then emcee with {settings['n_walkers']} walkers, at most "
+            f"{settings['max_steps']} steps). The truth is covered by a calibrated "
+            "posterior's 68% (95%) central interval in 68% (95%) of the fits, and its rank "
+            f"among {settings['n_draws']} posterior draws is uniform. Fit i's seed is "
+            f"SeedSequence([{study['study_seed']}, i]); the table {TABLE_FILE} has one row "
+            "per fit, written as it finished (the study resumes from it)."),
+        Heading("Verdict"),
+        Paragraph(summary.verdict() + (
+            " Criterion: |coverage - nominal| <= 2 sqrt(nominal (1 - nominal) / n); the "
+            f"exact binomial p-values below test the same, with {len(summary.coverage)} "
+            "tests at once (one of them below 0.05 by chance is not unusual).")),
+        Heading("Coverage"),
+        Table(["parameter", "interval", "fits", "covering", "coverage", "std. error",
+               "nominal", "nominal sd", "95% CI low", "95% CI high", "binomial p",
+               "within binomial error"],
+              [[c.name, f"{c.level:.0%}"] + [
+                  _number(document, "coverage", c.name, f"{c.level:.2f}", key, source=source)
+                  for key in ("n", "k", "fraction", "stderr", "nominal", "nominal_sd",
+                              "ci95_low", "ci95_high", "p_value", "within_binomial_error")]
+               for c in summary.coverage], name="coverage",
+              caption="std. error: sqrt(c (1 - c) / n) of the observed coverage c; nominal "
+                      "sd: sqrt(p (1 - p) / n) for a calibrated posterior; 95% CI: "
+                      "Clopper-Pearson; binomial p: exact two-sided test of coverage = "
+                      "nominal."),
+        Figure("coverage.png", "Observed coverage (binomial standard errors) against nominal "
+                               "(grey: +- 2 binomial sd of a calibrated posterior)."),
+        Heading("Uniformity of the ranks"),
+        Table(["parameter", "rank histogram chi-square p", "P-P Kolmogorov-Smirnov p"],
+              [[name, _number(document, "rank_chi2_p_value", name, source=source),
+                _number(document, "pp_ks_p_value", name, source=source)] for name in names],
+              name="uniformity",
+              caption=f"Rank histogram: {summary.n_bins} bins over the ranks 0 ... "
+                      f"{summary.n_draws}, chi-square against uniform; P-P: the posterior "
+                      "CDF at the truth against uniform."),
+        Figure("pp.png", "P-P plot: fraction of fits whose posterior CDF at the truth is "
+                         "below x, against x (grey: the 95% simultaneous DKW band)."),
+        Figure("ranks.png", "Rank of the truth among the posterior draws (grey: the 95% "
+                            "binomial range of each bin for uniform ranks)."),
+        Figure("recovery.png", "Posterior median and 68% interval against the truth."),
+        Heading("The study"),
+        Table(["", "value"], [
+            ["fits summarised", _number(document, "n_fits", source=source)],
+            ["failed fits", _number(document, "n_failed", source=source)],
+            ["not converged (kept)", _number(document, "n_unconverged", source=source)],
+            ["fit wall time, total (s)", _number(document, "fit_wall_s_total",
+                                                 source=source)],
+        ], name="study"),
+        Table(["parameter", "prior (truth drawn from it)"],
+              [[name, prior] for name, prior in study["parameters"].items()], name="priors"),
+    ]
+    if batch is not None:
+        blocks.append(Paragraph(
+            f"Last run: {batch.n_done} fits done, {batch.n_skipped} already in the table, "
+            f"{batch.n_lost} lost, in {batch.wall_s:.0f} s."))
+    if summary.failures:
+        blocks.append(Table(["fit", "why it failed"],
+                            [[_number(document, "failures", j, "index", source=source),
+                              message] for j, (_, message) in enumerate(summary.failures)],
+                            name="failures"))
+    page = f"monofit calibration: {summary.scene}"
+    write_text(out_dir / PAGE_HTML, to_html(page, blocks))
+    write_text(out_dir / PAGE_MARKDOWN, to_markdown(page, blocks))

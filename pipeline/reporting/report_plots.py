@@ -1,0 +1,273 @@
+"""Figures of a fit report. Each plot function takes data plus an optional ``ax`` (or
+``fig``) and returns the figure; none computes a model, calls ``savefig`` or ``show``
+(:mod:`monofit.reporting.report` computes and writes).
+
+* :func:`plot_fit_dispersion`: the peaks over the fitted branches (:func:`monofit.reporting.plots.
+  plot_peaks`) with the posterior-predictive band drawn under them;
+* :func:`plot_branch_character`: the mode amplitudes (u0, w0, Q, Z, R theta) along each
+  branch, one panel a branch, as the paper's mode-shape panels;
+* :func:`plot_residuals`: the peaks' residuals against k in units of their width, with the
+  predictive band of each and the flagged outliers marked.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from ..formats.peaks import Peaks
+from ..formats.scene import DEFAULT_VISIBILITY
+from ..models import AMPLITUDES, Dispersion
+from .plots import axis_frequency_unit, axis_length_unit, plot_peaks, top_frequency
+
+__all__ = ["Band", "plot_branch_character", "plot_fit_dispersion", "plot_residuals"]
+
+_AMPLITUDE_LABELS = {"u0": "$u_0$", "w0": "$w_0$ (x i)", "Q": "$Q$", "Z": "$Z$ (x i)",
+                     "Rtheta": r"$R\theta$"}
+_AMPLITUDE_COLOURS = {"u0": "tab:blue", "w0": "tab:orange", "Q": "tab:green", "Z": "tab:red",
+                      "Rtheta": "tab:purple"}
+
+
+@dataclass(frozen=True)
+class Band:
+    """A posterior-predictive band of the branches.
+
+    Attributes
+    ----------
+    k : ndarray, shape (n_k,)
+        Wavenumbers (rad/m).
+    low_Hz, high_Hz : ndarray, shape (n_k, n_max)
+        Lower and upper edges per branch slot (Hz), NaN where the slot is empty.
+    level : float
+        Central probability of the band (0.95).
+    """
+
+    k: np.ndarray
+    low_Hz: np.ndarray
+    high_Hz: np.ndarray
+    level: float = 0.95
+
+
+def _scales(dispersion: Dispersion, peaks: Peaks | None, resonances) -> tuple:
+    """The axis scales :func:`monofit.reporting.plots.plot_peaks` chooses for the same data."""
+    k_max = float(np.max(dispersion.k))
+    if peaks is not None and len(peaks):
+        k_max = max(k_max, float(peaks.k_rad_per_m.max()))
+    f_scale, f_unit = axis_frequency_unit(top_frequency(dispersion.f_Hz, peaks, resonances))
+    length_scale, length_unit = axis_length_unit(2.0 * math.pi / k_max)
+    return f_scale, f_unit, 1.0 / length_scale, length_unit
+
+
+def plot_fit_dispersion(
+    dispersion: Dispersion,
+    peaks: Peaks,
+    *,
+    band: Band | None = None,
+    resonances: Mapping[str, float] | None = None,
+    visibility: str = DEFAULT_VISIBILITY,
+    threshold: float = 0.1,
+    title: str | None = None,
+    ax: Axes | None = None,
+) -> Figure:
+    """Peaks with their error bars over the fitted branches and a predictive band.
+
+    Parameters
+    ----------
+    dispersion : monofit.models.Dispersion
+        The branches at the fitted parameters on a dense grid of k (rad/m).
+    peaks : Peaks
+    band : Band, optional
+        Posterior-predictive band, drawn in grey under the branches.
+    resonances : Mapping, optional
+        :func:`monofit.models.resonances` of the fitted monolayer: contact resonances dashed,
+        c_R k and c_T k lines.
+    visibility, threshold, title, ax
+        As :func:`monofit.reporting.plots.plot_peaks` (MHz or the unit the data suit, against k,
+        the wavelength on the top axis).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    figure = plot_peaks(dispersion, peaks, resonances=resonances, visibility=visibility,
+                        threshold=threshold, title=title, ax=ax)
+    ax = figure.axes[0] if ax is None else ax
+    if band is not None:
+        f_scale, _, k_scale, _ = _scales(dispersion, peaks, resonances)
+        x = np.asarray(band.k) / k_scale
+        for slot in range(band.low_Hz.shape[1]):
+            low, high = band.low_Hz[:, slot] / f_scale, band.high_Hz[:, slot] / f_scale
+            ax.fill_between(x, low, high, where=np.isfinite(low) & np.isfinite(high),
+                            color="0.55", alpha=0.45, linewidth=0, zorder=1.5,
+                            label=f"{band.level:.0%} posterior predictive" if slot == 0
+                            else None)
+        ax.legend(loc="upper left", fontsize="small")
+    return figure
+
+
+def _continuous_sign(modes: np.ndarray) -> np.ndarray:
+    """Amplitudes of one branch along k, each row's overall sign chosen to overlap the
+    previous row positively (the sign of a mode is arbitrary; this keeps lines unbroken)."""
+    out = np.array(modes, dtype=float)
+    previous = None
+    for i in range(out.shape[0]):
+        if not np.all(np.isfinite(out[i])):
+            previous = None
+            continue
+        if previous is not None and float(out[i] @ previous) < 0:
+            out[i] = -out[i]
+        previous = out[i]
+    return out
+
+
+def plot_branch_character(
+    dispersion: Dispersion,
+    *,
+    visible: np.ndarray | None = None,
+    title: str | None = None,
+    fig: Figure | None = None,
+) -> Figure:
+    """The mode amplitudes (u0, w0, Q, Z, R theta) along each branch, one panel a branch.
+
+    Branch b is the b-th lowest root at each k (the numbering of ``monofit branches``).
+    Amplitudes are normalised (sum of squares 1); the vertical ones are i times the value
+    shown. Each mode's overall sign is arbitrary; along a branch it is kept continuous.
+
+    Parameters
+    ----------
+    dispersion : monofit.models.Dispersion
+        Branches and modes on a grid of k (rad/m).
+    visible : ndarray of bool, shape (n_k, n_max), optional
+        Where a measurement sees the branch; unseen stretches are shaded.
+    title : str, optional
+    fig : matplotlib.figure.Figure, optional
+        An empty figure to draw on.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    k = np.asarray(dispersion.k, dtype=float)
+    modes = np.asarray(dispersion.modes, dtype=float)
+    slots = [b for b in range(modes.shape[1]) if np.isfinite(modes[:, b, 0]).any()]
+    n_columns = 2 if len(slots) > 1 else 1
+    n_rows = max(1, math.ceil(len(slots) / n_columns))
+    if fig is None:
+        fig = Figure(figsize=(5.2 * n_columns, 2.6 * n_rows + 0.6), layout="constrained")
+    length_scale, length_unit = axis_length_unit(2.0 * math.pi / float(k.max()))
+    x = k * length_scale
+    f_top = np.nanmax(dispersion.f_Hz) if np.isfinite(dispersion.f_Hz).any() else 1.0
+    f_scale, f_unit = axis_frequency_unit(f_top)
+    axes = fig.subplots(n_rows, n_columns, sharex=True, squeeze=False)
+    for panel, ax in enumerate(axes.flat):
+        if panel >= len(slots):
+            ax.set_visible(False)
+            continue
+        b = slots[panel]
+        amplitudes = _continuous_sign(modes[:, b, :])
+        for j, name in enumerate(AMPLITUDES):
+            ax.plot(x, amplitudes[:, j], color=_AMPLITUDE_COLOURS[name], linewidth=1.3,
+                    label=_AMPLITUDE_LABELS[name])
+        if visible is not None:
+            unseen = ~np.asarray(visible[:, b], dtype=bool) & np.isfinite(modes[:, b, 0])
+            ax.fill_between(x, -1.05, 1.05, where=unseen, color="0.9", linewidth=0,
+                            zorder=0)
+        f = dispersion.f_Hz[:, b]
+        finite = f[np.isfinite(f)]
+        ax.set_title(f"branch {b}: {finite.min() / f_scale:.4g} to "
+                     f"{finite.max() / f_scale:.4g} {f_unit}", fontsize="medium")
+        ax.set_ylim(-1.05, 1.05)
+        ax.axhline(0.0, color="0.6", linewidth=0.6)
+        ax.set_ylabel("amplitude")
+        if panel >= len(slots) - n_columns:
+            ax.set_xlabel(f"wavenumber k (rad/{length_unit})")
+            ax.tick_params(labelbottom=True)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=5, fontsize="small")
+    if title:
+        fig.suptitle(title, fontsize="medium")
+    return fig
+
+
+def plot_residuals(
+    k: np.ndarray,
+    residual: np.ndarray,
+    *,
+    band_low: np.ndarray | None = None,
+    band_high: np.ndarray | None = None,
+    flagged: Sequence[int] = (),
+    labelled_rows: bool = True,
+    title: str | None = None,
+    ax: Axes | None = None,
+) -> Figure:
+    """Residuals of the peaks in units of their width, against k.
+
+    Parameters
+    ----------
+    k : ndarray, shape (n,)
+        Wavenumbers of the peaks (rad/m).
+    residual : ndarray, shape (n,)
+        (f_i - f_b(k_i)) / s_i for the branch b each peak is assigned to (NaN: none).
+    band_low, band_high : ndarray, shape (n,), optional
+        Posterior-predictive interval of each residual (same units), drawn as grey bars.
+    flagged : sequence of int
+        Indices (0-based) of the peaks flagged as outliers: red crosses, labelled with
+        their 1-based data row.
+    labelled_rows : bool
+        Write the row number beside each flagged peak.
+    title : str, optional
+    ax : matplotlib.axes.Axes, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if ax is None:
+        figure = Figure(figsize=(7.0, 3.6), layout="constrained")
+        ax = figure.add_subplot()
+    else:
+        figure = ax.figure
+    k = np.asarray(k, dtype=float)
+    residual = np.asarray(residual, dtype=float)
+    length_scale, length_unit = axis_length_unit(2.0 * math.pi / float(k.max()))
+    x = k * length_scale
+    if band_low is not None and band_high is not None:
+        ax.vlines(x, band_low, band_high, color="0.6", linewidth=4.0, alpha=0.6, zorder=1,
+                  label="95% posterior predictive")
+    for level, style in ((1.0, ":"), (2.0, "--")):
+        for sign in (-1.0, 1.0):
+            ax.axhline(sign * level, color="0.5", linestyle=style, linewidth=0.8, zorder=0)
+    ax.axhline(0.0, color="0.3", linewidth=0.8, zorder=0)
+    flagged = np.zeros(len(k), dtype=bool) if not len(flagged) else \
+        np.isin(np.arange(len(k)), np.asarray(flagged, dtype=int))
+    inlier = ~flagged & np.isfinite(residual)
+    ax.plot(x[inlier], residual[inlier], "o", color="black", markersize=3.5, zorder=3,
+            label="peaks")
+    outlier = flagged & np.isfinite(residual)
+    if outlier.any():
+        ax.plot(x[outlier], residual[outlier], "x", color="tab:red", markersize=7,
+                markeredgewidth=1.6, zorder=4, label="flagged outliers")
+        if labelled_rows:
+            for i in np.flatnonzero(outlier):
+                ax.annotate(f"row {i + 1}", (x[i], residual[i]), xytext=(4, 4),
+                            textcoords="offset points", color="tab:red", fontsize="small")
+    finite = np.abs(residual[np.isfinite(residual)])
+    if finite.size and finite.max() > 6.0:
+        # linear within +-3 widths, logarithmic beyond: outliers stay on the axes
+        ax.set_yscale("symlog", linthresh=3.0)
+        low, high = ax.get_ylim()
+        ticks = [t for t in (-1000, -300, -100, -30, -10, -3, -2, -1, 0, 1, 2, 3, 10, 30, 100,
+                             300, 1000) if low <= t <= high]
+        ax.set_yticks(ticks, labels=[f"{t:g}" for t in ticks])
+        ax.minorticks_off()
+    ax.set_xlabel(f"wavenumber k (rad/{length_unit})")
+    ax.set_ylabel("residual / width")
+    ax.set_xlim(0.0, 1.05 * float(x.max()))
+    if title:
+        ax.set_title(title, fontsize="medium")
+    ax.legend(loc="best", fontsize="small")
+    return figure

@@ -1,0 +1,573 @@
+"""Calibration of the posterior: simulation-based calibration (SBC) and interval coverage.
+
+For fit i = 0, 1, ..., N - 1 of a study of one scene:
+
+1. the fit's seed is ``SeedSequence([study_seed, i])``: fit i is the same whatever N, so a
+   study extends (``--n 40`` then ``--n 100``) and resumes fit by fit;
+2. true parameters are drawn from the fit's own prior (the scene's ``[fit]`` priors; by
+   default log-uniform from 1/30 to 30 times the ``[contact]`` values). Drawing from the
+   prior the posterior is computed with is what makes the test exact: averaged over the
+   prior, a posterior's 68 % interval covers the truth in 68 % of the draws and the rank of
+   the truth among posterior draws is uniform, whatever the data (Talts et al. 2018,
+   arXiv:1804.06788);
+3. peaks are simulated from the drawn parameters the way :func:`monofit.studies.synth.synthesize`
+   does for the scene (its ``[measurement]``: wavenumbers, noise, detection, drops,
+   outliers), with the fit's own noise stream;
+4. the peaks are fitted (least squares, then a posterior with the study's sampler settings:
+   fewer walkers and a lower cap than a report's fit) with the scene's model choice;
+5. the row of the table records, per free parameter: truth, least squares and its standard
+   error, posterior median and the 68 % and 95 % central intervals, whether each covers the
+   truth, the rank of the truth among ``n_draws`` posterior draws taken evenly through the
+   thinned chain (0 ... n_draws), and the posterior CDF at the truth (fraction of all samples
+   below it; the P-P plot's abscissa); plus the fit's diagnostics.
+
+The parameterisation is held fixed over the study (a scene's ``auto`` means the free springs
+here): the prior the truth is drawn from must be the prior of every fit. Nuisance parameters
+(``jitter_Hz``, ``outlier_fraction``) must be fixed: the simulation has no model for them.
+
+The fits run as independent tasks through :mod:`monofit.studies.batch` (dask.distributed) and land,
+as they finish, in ``results.csv`` of the study directory; :func:`summarise` turns the table
+into coverage with binomial errors and the uniformity tests the report states.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import os
+import socket
+import tempfile
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+from scipy import stats
+
+from ..errors import FitError, InputError
+from ..formats.parameters import NUISANCE_PARAMETERS, FitConfig
+from ..formats.scene import Scene, load_scene
+from ..inference.params import FitProblem, build_problem
+from ..inference.posterior import SamplerSettings
+from ..models import DispersionError
+from .batch import ResultTable, Task, dask_client, run_batch
+from .synth import synthesize
+
+__all__ = [
+    "STAT_COLUMNS",
+    "CalibrationSettings",
+    "CalibrationSummary",
+    "Coverage",
+    "calibration_fit",
+    "draw_truth",
+    "fit_seed",
+    "prepare_scene",
+    "run_calibration",
+    "study_columns",
+    "summarise",
+]
+
+logger = logging.getLogger(__name__)
+
+#: Per-parameter columns of the table, each ``NAME.STAT``.
+STAT_COLUMNS = ("truth", "lsq", "lsq_stderr", "median", "q02.5", "q16", "q84", "q97.5",
+                "in68", "in95", "rank", "cdf")
+#: Columns of every table, before the per-parameter ones.
+BASE_COLUMNS = ("index", "seed", "status", "message", "model", "n_peaks", "converged",
+                "n_steps", "tau_max", "acceptance_fraction", "r_hat_max", "ess_min",
+                "n_draws", "wall_s", "worker")
+#: Nominal levels of the central intervals and their quantile keys.
+LEVELS = ((0.68, "q16", "q84", "in68"), (0.95, "q02.5", "q97.5", "in95"))
+#: Files of a study directory.
+TABLE_FILE = "results.csv"
+STUDY_FILE = "study.json"
+
+
+@dataclass(frozen=True)
+class CalibrationSettings:
+    """How each fit of a study is made.
+
+    Attributes
+    ----------
+    n_walkers : int
+        Walkers of each posterior (even, >= 2 x free parameters).
+    max_steps : int
+        Cap on each chain (a capped fit is kept and counted as not converged).
+    n_draws : int
+        Posterior draws the rank of the truth is taken among (ranks 0 ... n_draws).
+    n_candidates : int
+        Latin-hypercube candidates of each least-squares search.
+    """
+
+    n_walkers: int = 16
+    max_steps: int = 4000
+    n_draws: int = 99
+    n_candidates: int = 256
+
+    def __post_init__(self) -> None:
+        if self.n_walkers < 4 or self.n_walkers % 2:
+            raise InputError(f"--walkers must be even and >= 4, got {self.n_walkers!r}")
+        if self.max_steps < 1:
+            raise InputError(f"--max-steps must be positive, got {self.max_steps!r}")
+        if self.n_draws < 1:
+            raise InputError(f"`n_draws` must be positive, got {self.n_draws!r}")
+
+
+def fit_seed(study_seed: int, index: int) -> int:
+    """The seed of fit `index` of a study: independent of the study's size."""
+    return int(np.random.SeedSequence([int(study_seed), int(index)]).generate_state(1)[0])
+
+
+def prepare_scene(scene: Scene) -> Scene:
+    """The scene the study fits: its parameterisation pinned (``auto`` -> the free springs).
+
+    Raises
+    ------
+    InputError
+        The scene has no ``[measurement]`` (nothing to simulate), or a free nuisance
+        parameter (the simulation cannot draw it).
+    """
+    if scene.measurement is None:
+        raise InputError(f"{scene.path}: no [measurement] table: a calibration study "
+                         "simulates the scene's measurement")
+    config = scene.fit or FitConfig()
+    if config.parameterisation == "auto":
+        config = replace(config, parameterisation="stiffness")
+    return replace(scene, fit=config)
+
+
+def _problem(scene: Scene) -> FitProblem:
+    """The fit problem the truth is drawn from (the scene's own peaks set the jitter's need)."""
+    problem = build_problem(scene, synthesize(scene), "elastic-full")
+    nuisance = [name for name in problem.names if name in NUISANCE_PARAMETERS]
+    if nuisance:
+        raise InputError(
+            f"{scene.path}: {', '.join(nuisance)} is free; a calibration study draws contact "
+            "parameters only (fix it in [fit], or give the peaks sigma_Hz)"
+        )
+    return problem
+
+
+def draw_truth(problem: FitProblem, rng: np.random.Generator) -> dict[str, float]:
+    """One draw of every free parameter from its prior (the parameter's unit)."""
+    return {p.name: float(p.prior.ppf(rng.uniform())) for p in problem.free}
+
+
+def study_columns(names: Sequence[str]) -> tuple[str, ...]:
+    """The columns of a study's table for free parameters `names`."""
+    return BASE_COLUMNS + tuple(f"{name}.{stat}" for name in names for stat in STAT_COLUMNS)
+
+
+def _truth_scene(scene: Scene, problem: FitProblem, truth: Mapping[str, float]) -> Scene:
+    """`scene` with the springs of `truth` (its [contact] then holds them as overrides)."""
+    values = {name: np.array([value]) for name, value in truth.items()}
+    values.update({name: np.array([v]) for name, v in problem.fixed.items()})
+    springs = {key: float(v[0]) for key, v in problem.springs(values).items()}
+    monolayer = scene.monolayer.with_stiffness(**springs)
+    contact = {f"{key}_N_per_m": value for key, value in springs.items()}
+    return replace(scene, monolayer=monolayer, contact=MappingProxyType(contact))
+
+
+def calibration_fit(scene_text: str, scene_file: str, index: int, seed: int,
+                    settings: CalibrationSettings) -> dict:
+    """One fit of a study (the dask task): draw, simulate, fit; the table row.
+
+    Runs in a temporary directory and keeps no file; a failure of the method (no visible
+    branch, the forward model, the least squares) is a row with ``status = "failed"``.
+
+    Parameters
+    ----------
+    scene_text : str
+        The scene file's text (tasks carry their inputs: no shared file system).
+    scene_file : str
+        Its file name (messages).
+    index, seed : int
+        The fit's index in the study and its seed (:func:`fit_seed`).
+    settings : CalibrationSettings
+    """
+    from ..inference.workflow import run_fit
+
+    clock = time.perf_counter()
+    row: dict = {"index": int(index), "seed": int(seed), "n_draws": settings.n_draws,
+                 "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    draw_seed, noise_seed, fitting_seed = np.random.SeedSequence(int(seed)).spawn(3)
+    with tempfile.TemporaryDirectory(prefix="monofit-calibration-") as directory:
+        path = Path(directory) / Path(scene_file).name
+        path.write_text(scene_text, encoding="utf-8")
+        try:
+            scene = prepare_scene(load_scene(path))
+            problem = _problem(scene)
+            truth = draw_truth(problem, np.random.default_rng(draw_seed))
+            for name, value in truth.items():
+                row[f"{name}.truth"] = value
+            peaks = synthesize(_truth_scene(scene, problem, truth),
+                               np.random.default_rng(noise_seed))
+            peaks = replace(peaks, truth=MappingProxyType(dict(truth)))
+            sampler = SamplerSettings(n_walkers=settings.n_walkers,
+                                      max_steps=settings.max_steps, progress=False)
+            outcome = run_fit(peaks, scene, Path(directory) / "fit",
+                              seed=int(fitting_seed.generate_state(1)[0]), settings=sampler,
+                              n_candidates=settings.n_candidates)
+        except (InputError, FitError, DispersionError, ValueError, RuntimeError) as exc:
+            row.update(status="failed", message=f"{type(exc).__name__}: {exc}",
+                       wall_s=time.perf_counter() - clock)
+            logger.warning("calibration fit %d failed: %s", index, exc)
+            return row
+    result = outcome.result
+    diagnostics = result["diagnostics"]
+    posterior = outcome.posterior
+    samples_u = posterior.samples_u
+    pick = np.unique(np.linspace(0, samples_u.shape[0] - 1, settings.n_draws).astype(int))
+    for j, parameter in enumerate(outcome.problem.free):
+        name = parameter.name
+        entry = result["parameters"][name]
+        truth_u = float(parameter.to_u(truth[name]))
+        for stat in ("lsq", "lsq_stderr", "median", "q02.5", "q16", "q84", "q97.5"):
+            row[f"{name}.{stat}"] = entry[stat]
+        for _, low, high, key in LEVELS:
+            row[f"{name}.{key}"] = bool(entry[low] <= truth[name] <= entry[high])
+        row[f"{name}.rank"] = int(np.count_nonzero(samples_u[pick, j] < truth_u))
+        row[f"{name}.cdf"] = float(np.mean(samples_u[:, j] < truth_u))
+    row.update(
+        status="ok", message=diagnostics["message"], model=result["model"],
+        n_peaks=result["peaks"]["n_peaks"], converged=bool(diagnostics["converged"]),
+        n_steps=int(diagnostics["n_steps"]),
+        tau_max=float(max(diagnostics["autocorr_time"].values())),
+        acceptance_fraction=float(diagnostics["acceptance_fraction"]),
+        r_hat_max=float(max(diagnostics["r_hat"].values())),
+        ess_min=float(min(diagnostics["ess"].values())),
+        n_draws=len(pick), wall_s=time.perf_counter() - clock,
+    )
+    return row
+
+
+# --------------------------------------------------------------------------- the summary
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """Coverage of one central interval of one parameter.
+
+    Attributes
+    ----------
+    name : str
+    level : float
+        Nominal coverage (0.68, 0.95).
+    n : int
+        Fits.
+    k : int
+        Fits whose interval covers the truth.
+    """
+
+    name: str
+    level: float
+    n: int
+    k: int
+
+    @property
+    def fraction(self) -> float:
+        return self.k / self.n if self.n else math.nan
+
+    @property
+    def stderr(self) -> float:
+        """Binomial standard error of the observed fraction, sqrt(c (1 - c) / n)."""
+        c = self.fraction
+        return math.sqrt(c * (1.0 - c) / self.n) if self.n else math.nan
+
+    @property
+    def nominal_sd(self) -> float:
+        """Binomial standard deviation of the fraction for a calibrated posterior,
+        sqrt(p (1 - p) / n) with p the nominal level."""
+        return math.sqrt(self.level * (1.0 - self.level) / self.n) if self.n else math.nan
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        """95 % Clopper-Pearson interval of the coverage."""
+        ci = stats.binomtest(self.k, self.n, self.level).proportion_ci(0.95, "exact")
+        return float(ci.low), float(ci.high)
+
+    @property
+    def p_value(self) -> float:
+        """Two-sided exact binomial test of coverage = nominal."""
+        return float(stats.binomtest(self.k, self.n, self.level).pvalue)
+
+    @property
+    def nominal(self) -> bool:
+        """Within binomial error: |c - p| <= 2 sqrt(p (1 - p) / n)."""
+        return abs(self.fraction - self.level) <= 2.0 * self.nominal_sd
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationSummary:
+    """The study's outcome (what the report shows).
+
+    Attributes
+    ----------
+    scene : str
+    names : tuple of str
+        Free parameters.
+    n_fits : int
+        Fits with status ``ok`` among the first N of the study (the summary's sample).
+    n_failed : int
+    n_unconverged : int
+        Of the ``ok`` fits, chains stopped by the cap.
+    coverage : tuple of Coverage
+    rank_p_value : dict
+        name -> chi-square test p-value of the rank histogram's uniformity.
+    ks_p_value : dict
+        name -> Kolmogorov-Smirnov p-value of the posterior CDF at the truth against
+        uniform (the P-P plot).
+    ranks, cdf, truth, median, q16, q84 : dict of name -> ndarray
+    n_draws : int
+    n_bins : int
+        Bins of the rank histogram.
+    wall_s : float
+        Sum of the fits' wall times.
+    failures : tuple of (int, str)
+        (index, message) of the failed fits.
+    """
+
+    scene: str
+    names: tuple[str, ...]
+    n_fits: int
+    n_failed: int
+    n_unconverged: int
+    coverage: tuple[Coverage, ...]
+    rank_p_value: dict
+    ks_p_value: dict
+    ranks: dict
+    cdf: dict
+    truth: dict
+    median: dict
+    q16: dict
+    q84: dict
+    n_draws: int
+    n_bins: int
+    wall_s: float
+    failures: tuple
+
+    @property
+    def all_nominal(self) -> bool:
+        return all(c.nominal for c in self.coverage)
+
+    def verdict(self) -> str:
+        """One sentence: is the posterior calibrated within binomial error?"""
+        if not self.n_fits:
+            return "No fit finished: nothing to judge."
+        parts = [f"{c.name} {c.level:.0%}: {c.fraction:.3f} +- {c.stderr:.3f}"
+                 for c in self.coverage]
+        off = [f"{c.name} at {c.level:.0%}" for c in self.coverage if not c.nominal]
+        if not off:
+            return (f"Calibrated within binomial error: over {self.n_fits} fits every "
+                    f"coverage is within 2 binomial standard deviations of nominal "
+                    f"({'; '.join(parts)}).")
+        return (f"Not calibrated within binomial error: {', '.join(off)} differ from nominal "
+                f"by more than 2 binomial standard deviations ({'; '.join(parts)}).")
+
+    def as_dict(self) -> dict:
+        """JSON-ready numbers of the summary (``summary.json`` of the report; NaN -> None)."""
+        coverage: dict = {}
+        for c in self.coverage:
+            low, high = c.interval if c.n else (math.nan, math.nan)
+            coverage.setdefault(c.name, {})[f"{c.level:.2f}"] = {
+                "nominal": c.level, "n": c.n, "k": c.k, "fraction": c.fraction,
+                "stderr": c.stderr, "nominal_sd": c.nominal_sd, "ci95_low": low,
+                "ci95_high": high, "p_value": c.p_value if c.n else math.nan,
+                "within_binomial_error": bool(c.nominal) if c.n else False,
+            }
+        return _finite({
+            "scene": self.scene,
+            "n_fits": self.n_fits,
+            "n_failed": self.n_failed,
+            "n_unconverged": self.n_unconverged,
+            "n_draws": self.n_draws,
+            "n_bins": self.n_bins,
+            "fit_wall_s_total": self.wall_s,
+            "verdict": self.verdict(),
+            "calibrated": bool(self.n_fits and self.all_nominal),
+            "criterion": "within binomial error: |coverage - nominal| <= 2 sqrt(nominal "
+                         "(1 - nominal) / n_fits)",
+            "coverage": coverage,
+            "rank_chi2_p_value": dict(self.rank_p_value),
+            "pp_ks_p_value": dict(self.ks_p_value),
+            "failures": [{"index": i, "message": m} for i, m in self.failures],
+        })
+
+
+def _finite(value):
+    """`value` with every non-finite float replaced by None (strict JSON)."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def summarise(rows: Sequence[Mapping[str, str]], names: Sequence[str], scene: str, n: int,
+              n_draws: int, n_bins: int = 10) -> CalibrationSummary:
+    """Coverage, rank and P-P statistics of the first `n` fits of a study table.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Rows of the table (CSV text, :attr:`monofit.studies.batch.ResultTable.rows`).
+    names : sequence of str
+        Free parameters.
+    scene : str
+    n : int
+        Fits 0 ... n - 1 are summarised (a table may hold more).
+    n_draws : int
+        Draws the ranks are taken among (ranks 0 ... n_draws).
+    n_bins : int
+        Bins of the rank histogram (for its chi-square test).
+    """
+    chosen = sorted((r for r in rows if int(r["index"]) < n), key=lambda r: int(r["index"]))
+    ok = [r for r in chosen if r["status"] == "ok"]
+    failures = tuple((int(r["index"]), r["message"]) for r in chosen if r["status"] != "ok")
+
+    def column(name, stat, kind=float):
+        if kind is bool:
+            return np.array([r[f"{name}.{stat}"] == "true" for r in ok], dtype=bool)
+        return np.array([float(r[f"{name}.{stat}"]) for r in ok], dtype=kind)
+
+    coverage = []
+    rank_p, ks_p, ranks, cdf, truth, median, q16, q84 = {}, {}, {}, {}, {}, {}, {}, {}
+    for name in names:
+        for level, _, _, key in LEVELS:
+            coverage.append(Coverage(name, level, len(ok), int(column(name, key, bool).sum())))
+        ranks[name] = column(name, "rank", int) if ok else np.zeros(0, int)
+        cdf[name] = column(name, "cdf")
+        truth[name], median[name] = column(name, "truth"), column(name, "median")
+        q16[name], q84[name] = column(name, "q16"), column(name, "q84")
+        if ok:
+            counts = rank_histogram(ranks[name], n_draws, n_bins)[0]
+            expected = rank_bin_probability(n_draws, n_bins) * len(ok)
+            rank_p[name] = float(stats.chisquare(counts, expected).pvalue)
+            ks_p[name] = float(stats.kstest(cdf[name], "uniform").pvalue)
+        else:
+            rank_p[name] = ks_p[name] = math.nan
+    return CalibrationSummary(
+        scene=scene, names=tuple(names), n_fits=len(ok), n_failed=len(failures),
+        n_unconverged=sum(r["converged"] != "true" for r in ok), coverage=tuple(coverage),
+        rank_p_value=rank_p, ks_p_value=ks_p, ranks=ranks, cdf=cdf, truth=truth,
+        median=median, q16=q16, q84=q84, n_draws=n_draws, n_bins=n_bins,
+        wall_s=float(sum(float(r["wall_s"]) for r in chosen if r["wall_s"])),
+        failures=failures,
+    )
+
+
+def rank_bin_edges(n_draws: int, n_bins: int) -> np.ndarray:
+    """Edges of `n_bins` bins over the ranks 0 ... n_draws (as equal as integers allow)."""
+    return np.unique(np.round(np.linspace(0, n_draws + 1, n_bins + 1)).astype(int))
+
+
+def rank_bin_probability(n_draws: int, n_bins: int) -> np.ndarray:
+    """Probability of each rank bin under calibration (ranks uniform on 0 ... n_draws)."""
+    return np.diff(rank_bin_edges(n_draws, n_bins)) / (n_draws + 1)
+
+
+def rank_histogram(ranks: np.ndarray, n_draws: int, n_bins: int):
+    """(counts, edges) of the ranks in the bins of :func:`rank_bin_edges`."""
+    edges = rank_bin_edges(n_draws, n_bins)
+    counts = np.histogram(np.asarray(ranks), bins=edges - 0.5)[0]
+    return counts, edges
+
+
+# --------------------------------------------------------------------------- the study
+
+
+def _digest(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def study_description(scene_path: Path, scene_text: str, scene: Scene, problem: FitProblem,
+                      study_seed: int, settings: CalibrationSettings) -> dict:
+    """What defines a study (``study.json``): a table is resumed only by the same study."""
+    return {
+        "scene": scene.name,
+        "scene_file": str(scene_path),
+        "scene_sha256": _digest(scene_text),
+        "study_seed": int(study_seed),
+        "parameterisation": problem.parameterisation,
+        "parameters": {p.name: p.prior.describe() for p in problem.free},
+        "fixed": dict(problem.fixed),
+        "truth_drawn_from": "the fit prior (simulation-based calibration)",
+        "settings": {"n_walkers": settings.n_walkers, "max_steps": settings.max_steps,
+                     "n_draws": settings.n_draws, "n_candidates": settings.n_candidates},
+        "fit_seed": "numpy SeedSequence([study_seed, index]); it spawns the truth draw, the "
+                    "noise and the fit's seed",
+    }
+
+
+def run_calibration(
+    scene_path: str | Path,
+    n: int,
+    out_dir: str | Path,
+    *,
+    study_seed: int = 1,
+    settings: CalibrationSettings | None = None,
+    scheduler: str | None = None,
+    n_workers: int = 2,
+    processes: bool = True,
+    client=None,
+    progress: Callable[[int, int, dict], None] | None = None,
+):
+    """Run (or resume, or extend) the study of a scene; returns (summary, batch, study).
+
+    The fits not yet in ``out_dir/results.csv`` run through dask (a LocalCluster of
+    `n_workers` processes, the cluster at `scheduler`, or the given `client`), each row
+    appended as its fit finishes. Writes ``study.json`` and ``results.csv``; the report is
+    :func:`monofit.reporting.report.write_calibration_report`'s.
+
+    Raises
+    ------
+    InputError
+        Bad scene or options, or ``out_dir`` holds another study.
+    """
+    from ..formats.files import write_json
+
+    if n < 1:
+        raise InputError(f"--n must be positive, got {n!r}")
+    settings = settings or CalibrationSettings()
+    scene_path = Path(scene_path)
+    scene_text = scene_path.read_text(encoding="utf-8")
+    scene = prepare_scene(load_scene(scene_path))
+    problem = _problem(scene)
+    if settings.n_walkers < 2 * problem.ndim:
+        raise InputError(f"--walkers {settings.n_walkers} must be at least twice the "
+                         f"{problem.ndim} free parameters")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    study = study_description(scene_path, scene_text, scene, problem, study_seed, settings)
+    study_file = out_dir / STUDY_FILE
+    if study_file.exists():
+        stored = json.loads(study_file.read_text(encoding="utf-8"))
+        keys = ("scene_sha256", "study_seed", "parameters", "fixed", "settings")
+        differ = [key for key in keys if stored.get(key) != study.get(key)]
+        if differ:
+            raise InputError(
+                f"{out_dir}: holds a study with other {', '.join(differ)} "
+                f"(see {study_file}); choose another --out, or remove the directory"
+            )
+    else:
+        write_json(study_file, study)
+    table = ResultTable(out_dir / TABLE_FILE, study_columns(problem.names))
+    tasks = [Task({"index": i, "seed": fit_seed(study_seed, i)},
+                  (scene_text, scene_path.name, i, fit_seed(study_seed, i), settings))
+             for i in range(n)]
+    if client is not None:
+        batch = run_batch(calibration_fit, tasks, table, client=client,
+                          name=f"calibrate-{scene.name}", progress=progress)
+    elif all(table.key(t.key) in table.done() for t in tasks):
+        batch = run_batch(calibration_fit, tasks, table, client=None, progress=progress)
+    else:
+        with dask_client(scheduler, n_workers=n_workers, processes=processes) as own:
+            batch = run_batch(calibration_fit, tasks, table, client=own,
+                              name=f"calibrate-{scene.name}", progress=progress)
+    summary = summarise(table.rows, problem.names, scene.name, n, settings.n_draws)
+    return summary, batch, study

@@ -1,0 +1,292 @@
+"""Synthetic dispersion peaks that look like a transient-grating measurement.
+
+:func:`synthesize` turns a scene into :class:`~monofit.formats.peaks.Peaks` the way a measurement
+does, from the scene's true parameters and its ``[measurement]`` table:
+
+1. solve the forward model (``measurement.model``, else the scene's ``[model] name``;
+   ``"auto"`` means the most complete model that applies,
+   `monofit.inference.model_choice.most_complete_model`: ``stitched`` for interacting spheres,
+   ``elastic-full`` for isolated ones) at the wavenumbers of the grating periods;
+2. keep, at each wavenumber, the branches a probe of vertical motion sees: those whose
+   visibility weight (:mod:`monofit.inference.visibility`; default rule ``"vertical"``, weight
+   sqrt(w0^2 + Z^2) of the normalised amplitudes) is at least
+   ``measurement.detection_threshold`` (default 0.1). Nearly horizontal and rotational
+   modes are missing, as in real data;
+3. add Gaussian noise N(0, ``sigma_Hz``) to each frequency;
+4. drop ``round(drop_fraction * n)`` of the n detected peaks at random (at least one peak
+   is kept);
+5. replace ``round(outlier_fraction * n_kept)`` of the kept peaks by outliers
+   |f_true + N(0, ``outlier_scale_Hz``)| (default scale 10 ``sigma_Hz``); an outlier's
+   branch label is -1 (it lies on no branch);
+6. round every frequency to a resolution of the largest power of ten not above
+   ``sigma_Hz / 1000`` (a thousandth of the noise: statistically nothing, but it keeps the
+   committed datasets independent of the last bits of the root finder), and sort the peaks
+   by grating period (scene order) and frequency.
+
+Branch labels (the model's branch index, 0 = lowest at that k) are written only when
+``measurement.write_branch_labels`` is true. The peaks carry the scene name, the model, the
+seed and the true stiffnesses ``K_N_N_per_m``, ``K_S_N_per_m``, ``G_N_N_per_m``,
+``G_S_N_per_m`` (N/m), plus ``work_of_adhesion_J_m2`` and ``sphere_work_of_adhesion_J_m2``
+(J/m^2) when the scene gives them, so a fit can report truth beside its estimate.
+
+The only randomness is a :class:`numpy.random.Generator` (``default_rng(seed)``); the same
+scene and seed give the same peaks, bit for bit. ``monofit synth-all`` (or
+``python -m pipeline synth-all``) regenerates every benchmark dataset.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..formats.peaks import UNKNOWN_BRANCH, Peaks
+from ..formats.scene import Scene
+from ..inference.model_choice import most_complete_model
+from ..inference.visibility import visibility_weight
+from ..models import MODELS, Dispersion, solve
+
+__all__ = [
+    "Synthesis",
+    "synthesis_model",
+    "synthesize",
+    "synthesize_detail",
+    "true_branches",
+    "true_parameters",
+]
+
+logger = logging.getLogger(__name__)
+
+#: Default outlier spread, in units of ``sigma_Hz``.
+DEFAULT_OUTLIER_SCALE_SIGMAS = 10.0
+
+
+@dataclass(frozen=True, eq=False)
+class Synthesis:
+    """Synthetic peaks and how each came about (for tests and diagnostics).
+
+    Attributes
+    ----------
+    peaks : Peaks
+        What :func:`synthesize` returns.
+    f_true_Hz : ndarray, shape (n,)
+        The true branch frequency under each peak (Hz), in the order of `peaks`.
+    branch : ndarray of int, shape (n,)
+        The model branch index of each peak (0 = lowest at that k), whether or not the
+        labels are written.
+    outlier : ndarray of bool, shape (n,)
+        True where the peak was replaced by an outlier.
+    n_detected : int
+        Peaks detected before any was dropped.
+    n_dropped : int
+        Peaks dropped.
+    """
+
+    peaks: Peaks
+    f_true_Hz: np.ndarray
+    branch: np.ndarray
+    outlier: np.ndarray
+    n_detected: int
+    n_dropped: int
+
+
+def synthesis_model(scene: Scene) -> str:
+    """The model synthetic peaks of `scene` are computed with (``auto`` resolved).
+
+    Raises
+    ------
+    InputError
+        The scene names a model that :func:`monofit.models.solve` cannot run (yet).
+    """
+    measurement = scene.measurement
+    requested = (measurement.model if measurement is not None else None) or scene.model
+    if requested == "auto":
+        # The truth is the most complete model (what an automatic fit compares against).
+        model = most_complete_model(scene.monolayer)
+        logger.info("model 'auto' -> %r for synthesis", model)
+        return model
+    if requested not in MODELS:
+        raise InputError(
+            f"{scene.path}: model {requested!r} is not available yet for synthesis "
+            f"(available: {', '.join(MODELS)})"
+        )
+    return requested
+
+
+def true_parameters(scene: Scene) -> dict[str, float]:
+    """The true parameters of `scene` recorded with synthetic peaks.
+
+    Returns
+    -------
+    dict
+        ``K_N_N_per_m``, ``K_S_N_per_m``, ``G_N_N_per_m``, ``G_S_N_per_m`` (N/m), and
+        ``work_of_adhesion_J_m2``, ``sphere_work_of_adhesion_J_m2`` (J/m^2) where given.
+    """
+    monolayer = scene.monolayer
+    truth = {
+        "K_N_N_per_m": monolayer.K_N,
+        "K_S_N_per_m": monolayer.K_S,
+        "G_N_N_per_m": monolayer.G_N,
+        "G_S_N_per_m": monolayer.G_S,
+    }
+    for key in ("work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2"):
+        value = scene.contact.get(key)
+        if value is not None:
+            truth[key] = value
+    return truth
+
+
+def synthesize(
+    scene: Scene, rng: np.random.Generator | None = None, *, seed: int | None = None
+) -> Peaks:
+    """Synthetic peaks of `scene`, as a measurement would give them (module docstring).
+
+    Parameters
+    ----------
+    scene : Scene
+        Must have a ``[measurement]`` table.
+    rng : numpy.random.Generator, optional
+        Source of the noise. Default: ``numpy.random.default_rng(seed)``.
+    seed : int, optional
+        Seed replacing ``measurement.seed`` (not with `rng`). With neither a seed nor
+        `rng` the noise is not reproducible.
+
+    Returns
+    -------
+    Peaks
+        ``k_rad_per_m`` (and ``wavelength_m`` when the scene gives grating periods),
+        ``f_Hz``, ``sigma_Hz`` (the scene's sigma), ``branch`` (labels, or all unknown),
+        ``truth``, ``scene``, ``model``, ``seed`` (None when `rng` is given) and notes on
+        how the peaks were made.
+
+    Raises
+    ------
+    InputError
+        The scene has no ``[measurement]``, names an unavailable model, or no branch is
+        visible at any of its wavenumbers.
+    monofit.models.DispersionError
+        The forward model failed.
+    """
+    return synthesize_detail(scene, rng, seed=seed).peaks
+
+
+def synthesize_detail(
+    scene: Scene, rng: np.random.Generator | None = None, *, seed: int | None = None
+) -> Synthesis:
+    """Like :func:`synthesize`, with the true frequency, branch and outlier flag of each peak."""
+    measurement = scene.measurement
+    if measurement is None:
+        raise InputError(f"{scene.path}: no [measurement] table: nothing to synthesize")
+    if rng is not None and seed is not None:
+        raise ValueError("give `rng` or `seed`, not both")
+    if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
+        raise ValueError(f"`seed` must be a non-negative integer, got {seed!r}")
+    model = synthesis_model(scene)
+    dispersion = solve(scene.monolayer, measurement.k_rad_per_m, model=model)
+
+    weight = visibility_weight(dispersion.modes, measurement.visibility)
+    with np.errstate(invalid="ignore"):
+        visible = weight >= measurement.detection_threshold  # NaN (no root): False
+    rows, branches = np.nonzero(visible)  # by wavenumber (scene order), then branch
+    n = len(rows)
+    if n == 0:
+        raise InputError(
+            f"{scene.path}: no branch has {measurement.visibility!r} visibility weight >= "
+            f"measurement.detection_threshold = {measurement.detection_threshold!r} at any "
+            "measured wavenumber: no peaks"
+        )
+    f_true = dispersion.f_Hz[rows, branches]
+
+    if rng is None:
+        used_seed = measurement.seed if seed is None else int(seed)
+        rng = np.random.default_rng(used_seed)
+    else:
+        used_seed = None
+    sigma = measurement.sigma_Hz
+    noise = rng.normal(0.0, sigma, n)
+    n_dropped = min(_round_half_up(measurement.drop_fraction * n), n - 1)
+    kept = np.sort(rng.choice(n, size=n - n_dropped, replace=False))
+    n_kept = len(kept)
+    n_outliers = _round_half_up(measurement.outlier_fraction * n_kept)
+    outlier_positions = rng.choice(n_kept, size=n_outliers, replace=False)
+    scale = measurement.outlier_scale_Hz
+    if scale is None:
+        scale = DEFAULT_OUTLIER_SCALE_SIGMAS * sigma
+    offsets = rng.normal(0.0, scale, n_outliers)
+
+    rows, branches, f_true = rows[kept], branches[kept], f_true[kept]
+    f = f_true + noise[kept]
+    f[outlier_positions] = np.abs(f_true[outlier_positions] + offsets)
+    outlier = np.zeros(n_kept, dtype=bool)
+    outlier[outlier_positions] = True
+    decimals = -math.floor(math.log10(sigma / 1000.0))
+    f = np.array([round(float(value), decimals) for value in f])
+
+    order = np.lexsort((f, rows))
+    rows, branches, f_true, f, outlier = (
+        rows[order], branches[order], f_true[order], f[order], outlier[order])
+    labels = np.where(outlier, UNKNOWN_BRANCH, branches)
+    wavelengths = measurement.wavelengths_m
+    notes = (
+        f"synthetic peaks of scene file {scene.path.name} (monofit synth)",
+        f"detected: {measurement.visibility!r} visibility weight >= "
+        f"{measurement.detection_threshold!r}: {n} of the "
+        f"{int(np.count_nonzero(~np.isnan(dispersion.omega)))} branch frequencies at "
+        f"{len(dispersion.k)} wavenumbers",
+        f"noise: Gaussian, sigma_Hz = {sigma!r}; f_Hz rounded to {10.0 ** -decimals:g} Hz",
+        f"dropped: {n_dropped} of {n}; outliers: {n_outliers} of {n_kept}"
+        + (f" (outlier_scale_Hz = {scale!r})" if n_outliers else ""),
+    )
+    peaks = Peaks(
+        k_rad_per_m=dispersion.k[rows],
+        f_Hz=f,
+        sigma_Hz=np.full(n_kept, sigma),
+        branch=labels if measurement.write_branch_labels else None,
+        wavelength_m=None if wavelengths is None else wavelengths[rows],
+        truth=true_parameters(scene),
+        scene=scene.name,
+        model=model,
+        seed=used_seed,
+        notes=notes,
+    )
+    return Synthesis(
+        peaks=peaks,
+        f_true_Hz=f_true,
+        branch=branches,
+        outlier=outlier,
+        n_detected=n,
+        n_dropped=n_dropped,
+    )
+
+
+def true_branches(scene: Scene, k_max: float, n: int = 600) -> Dispersion:
+    """The true branches of `scene` on an even grid, for plots.
+
+    Parameters
+    ----------
+    scene : Scene
+    k_max : float
+        Largest wavenumber (rad/m); the grid is k_max / n, 2 k_max / n, ..., k_max.
+    n : int
+        Number of wavenumbers.
+
+    Returns
+    -------
+    monofit.models.Dispersion
+        Of the synthesis model (:func:`synthesis_model`), the model the peaks come from.
+    """
+    if not (math.isfinite(k_max) and k_max > 0):
+        raise ValueError(f"`k_max` must be positive and finite (rad/m), got {k_max!r}")
+    if n < 2:
+        raise ValueError(f"`n` must be at least 2, got {n!r}")
+    k = k_max * np.arange(1, n + 1) / n
+    return solve(scene.monolayer, k, model=synthesis_model(scene))
+
+
+def _round_half_up(value: float) -> int:
+    return int(math.floor(value + 0.5))
+
+
+# --------------------------------------------------------------------------- datasets
