@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import os
 import sys
@@ -57,6 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         make argparse exit with status 2 itself (``SystemExit``).
     """
     args = _parser().parse_args(argv)
+    handler = _progress_log(args.quiet)
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning  # one line, no source line
@@ -76,7 +78,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FitError as exc:
         print(f"{_PROG}: the fit failed: {exc}", file=sys.stderr)
         return EXIT_METHOD_FAILURE
+    finally:
+        logging.getLogger("monofit").removeHandler(handler)
     return EXIT_OK
+
+
+def _progress_log(quiet: bool) -> logging.Handler:
+    """Show the library's progress messages (its INFO log) on stderr, one line each."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(f"{_PROG}: %(message)s"))
+    handler.setLevel(logging.WARNING if quiet else logging.INFO)
+    logger = logging.getLogger("monofit")
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    return handler
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -86,6 +101,8 @@ def _parser() -> argparse.ArgumentParser:
         "(Wallen, Maznev & Boechler, PRB 92, 174303, 2015). SI units throughout.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress messages on stderr (warnings and errors only)")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     resonances = commands.add_parser(
@@ -626,8 +643,10 @@ def _add_bench_command(commands) -> None:
                        "steps (a few minutes)")
     bench.add_argument("--forward-only", action="store_true",
                        help="only the forward-model part (seconds)")
-    bench.add_argument("--out", default=str(BENCH_DIR), metavar="DIR",
-                       help=f"output directory (default: {BENCH_DIR})")
+    bench.add_argument("--out", default=None, metavar="DIR",
+                       help=f"output directory (default: {BENCH_DIR} for the full run, the one "
+                       f"whose files are committed; {PARTIAL_BENCH_DIR} for a partial one: "
+                       "--quick, --forward-only or --scenes)")
     bench.add_argument("--scene-dir", default=str(SCENES_DIR), metavar="DIR",
                        help=f"scene directory (default: {SCENES_DIR})")
     bench.add_argument("--peaks-dir", default=str(PEAKS_DIR), metavar="DIR",
@@ -637,8 +656,9 @@ def _add_bench_command(commands) -> None:
     bench.set_defaults(run=_run_bench)
 
 
-#: Where ``monofit bench`` writes.
+#: Where ``monofit bench`` writes: the full run (committed), a partial one (not).
 BENCH_DIR = Path("reports") / "bench"
+PARTIAL_BENCH_DIR = Path("monofit-bench")
 
 
 def _name_list(text: str) -> list[str]:
@@ -670,7 +690,8 @@ def _run_bench(args: argparse.Namespace) -> None:
     from .studies.bench import markdown_table as forward_markdown
     from .studies.bench import pareto_violations, run_forward_bench
 
-    out = Path(args.out)
+    partial = args.quick or args.forward_only or args.scenes is not None
+    out = Path(args.out) if args.out else PARTIAL_BENCH_DIR if partial else BENCH_DIR
     forward_scenes = _bench_scenes(args, args.scenes)
     _echo(f"bench: forward model, {len(forward_scenes)} scene(s) -> {out}/forward.*")
     table = run_forward_bench(forward_scenes, args.peaks_dir, out,
