@@ -15,11 +15,14 @@ from .system import Monolayer
 __all__ = ["MODELS", "Dispersion", "solve", "solve_batch", "branches", "AMPLITUDES"]
 
 #: model name -> (substrate, sphere-sphere lattice treatment); "stitched" joins two of them
-#: (`models.stitched`).
+#: (`models.stitched`). "elastic-discrete" keeps the discrete lattice's Bloch-wave springs
+#: (Eq. DRdet_disc) on the elastic half-space: no long-wave expansion of the lattice, the
+#: substrate coupled through the same area-averaged traction as in Eq. DRdet.
 _LADDER = {
     "vertical": ("elastic", "vertical"),
     "elastic-longwave": ("elastic", "longwave"),
     "elastic-full": ("elastic", "effective"),
+    "elastic-discrete": ("elastic", "discrete"),
     "rigid-effective": ("rigid", "effective"),
     "rigid-discrete": ("rigid", "discrete"),
 }
