@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ._checks import require_positive
 from .materials import Material
 
 __all__ = [
@@ -49,17 +50,21 @@ class ContactStiffness:
 
 def effective_modulus(a: Material, b: Material) -> float:
     """E* = [(1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2]^-1 (Pa)."""
-    return 1.0 / (
+    e_star = 1.0 / (
         (1.0 - a.poisson_ratio**2) / a.youngs_modulus
         + (1.0 - b.poisson_ratio**2) / b.youngs_modulus
     )
+    return require_positive("effective modulus E*", e_star, "Pa",
+                            f"youngs_modulus = {a.youngs_modulus!r} and {b.youngs_modulus!r} Pa")
 
 
 def effective_shear_modulus(a: Material, b: Material) -> float:
     """Mindlin's G* = [(2 - nu_1)/G_1 + (2 - nu_2)/G_2]^-1 (Pa)."""
-    return 1.0 / (
+    g_star = 1.0 / (
         (2.0 - a.poisson_ratio) / a.shear_modulus + (2.0 - b.poisson_ratio) / b.shear_modulus
     )
+    return require_positive("effective shear modulus G*", g_star, "Pa",
+                            f"shear moduli {a.shear_modulus!r} and {b.shear_modulus!r} Pa")
 
 
 def dmt_mindlin_stiffness(
@@ -75,14 +80,39 @@ def dmt_mindlin_stiffness(
         Effective radius of curvature R_c of the contact (m).
     work_of_adhesion : float
         Work of adhesion w (J/m^2); zero gives a contact with no stiffness.
+
+    Raises
+    ------
+    ValueError
+        If an input is not positive and finite (w: non-negative), if a derived quantity
+        (F_DMT, a, K_N, K_S) leaves the floating-point range, or if the contact radius a
+        is not smaller than R_c, where the linearised Hertz contact does not apply.
     """
     if not (work_of_adhesion >= 0 and math.isfinite(work_of_adhesion)):
         raise ValueError(
             f"`work_of_adhesion` must be non-negative and finite (J/m^2), got {work_of_adhesion!r}"
         )
-    force = 2.0 * math.pi * work_of_adhesion * radius  # F_DMT
-    contact_radius = (3.0 * radius * force / (4.0 * e_star)) ** (1.0 / 3.0)
-    return 2.0 * e_star * contact_radius, 8.0 * g_star * contact_radius
+    for name, value, unit in (("e_star", e_star, "Pa"), ("g_star", g_star, "Pa"),
+                              ("radius", radius, "m")):
+        require_positive(f"`{name}`", value, unit, "the caller")
+    if work_of_adhesion == 0:
+        return 0.0, 0.0
+    inputs = (f"work_of_adhesion = {work_of_adhesion!r} J/m^2, R_c = {radius!r} m, "
+              f"E* = {e_star!r} Pa")
+    force = require_positive("DMT adhesive force F_DMT = 2 pi w R_c",
+                             2.0 * math.pi * work_of_adhesion * radius, "N", inputs)
+    contact_radius = require_positive(
+        "contact radius a", (3.0 * radius * force / (4.0 * e_star)) ** (1.0 / 3.0), "m", inputs)
+    if not contact_radius < radius:
+        raise ValueError(
+            f"contact radius a = {contact_radius!r} m, formed from {inputs}, is not smaller "
+            "than the radius of curvature R_c: the linearised Hertz (DMT) contact does not apply"
+        )
+    K_N = require_positive("normal contact stiffness 2 E* a", 2.0 * e_star * contact_radius,
+                           "N/m", inputs)
+    K_S = require_positive("shear contact stiffness 8 G* a", 8.0 * g_star * contact_radius,
+                           "N/m", f"{inputs}, G* = {g_star!r} Pa")
+    return K_N, K_S
 
 
 def contact_stiffness(

@@ -380,7 +380,9 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     DispersionError
         Where the roots found and the mode count disagree, or a refinement fails.
     """
-    sec = _secular(monolayer, k, block)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        sec = _secular(monolayer, k, block)
+    _check_scales(sec)
     data = _Rows(sec, np.arange(k.size)).kernel_data
     kk, left, right, left_pole, right_pole = _candidates(sec)
     rk, rx, rpole = _roots_of_intervals(sec, data, kk, left, right, left_pole, right_pole, rtol)
@@ -412,10 +414,42 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     modes = np.full((n_k, n_max, 2 + n_p), np.nan)
     modes[all_k, slot] = amp
     omega = np.sqrt(x_out * sec.scale2[:, None])
+    found = ~np.isnan(x_out)
+    broken = found & ~(np.isfinite(omega) & np.all(np.isfinite(modes), axis=2))
+    if broken.any():
+        i = np.flatnonzero(broken.any(axis=1))[0]
+        raise DispersionError(f"elastic solver: a root at k = {k[i]:.6g} rad/m has a "
+                              "non-finite frequency or mode shape")
 
     if verify:
         _verify_counts(sec, data, x_out, counts)
     return omega, modes
+
+
+def _check_scales(sec: _Secular) -> None:
+    """Raise DispersionError where a scale of the problem left the floating-point range.
+
+    (c_T k)^2 and mu k A must be positive normal numbers, and the rigid-base data and the
+    pole positions x_j = lambda_j / (c_T k)^2 finite: otherwise the secular function is not
+    representable at that k (wavenumbers far beyond the physical range: 1e-300 or 1e300).
+    """
+    tiny = np.finfo(float).tiny
+    with np.errstate(all="ignore"):
+        x_modes = sec.x_modes
+        ok = (np.isfinite(sec.scale2) & (sec.scale2 >= tiny) & np.isfinite(sec.muA)
+              & (sec.muA >= tiny) & np.all(np.isfinite(x_modes), axis=1)
+              & np.all(np.isfinite(sec.vecs), axis=(1, 2))
+              & np.all(np.isfinite(sec.a), axis=(1, 2)) & np.all(np.isfinite(sec.b), axis=(1, 2))
+              & np.all(np.isfinite(sec.etkle), axis=(1, 2)))
+    if not ok.all():
+        i = np.flatnonzero(~ok)[0]
+        x_max = np.max(np.abs(x_modes[i]))
+        raise DispersionError(
+            f"elastic solver: at k = {sec.k[i]:.6g} rad/m the problem's scales leave the "
+            f"floating-point range ((c_T k)^2 = {sec.scale2[i]:.3g} rad^2/s^2, mu k A = "
+            f"{sec.muA[i]:.3g} N/m, largest |lambda_j| / (c_T k)^2 = {x_max:.3g}): "
+            "the method cannot answer there"
+        )
 
 
 def _verify_counts(sec: _Secular, data, x_roots, counts):

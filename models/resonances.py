@@ -36,15 +36,22 @@ def horizontal_rotational_resonances(
 
     The k = 0 horizontal-rotational pair solves
     det([[K_S - m w^2, K_S], [K_S, K_S + g - J w^2]]) = 0 with J = I / R^2 and g the lattice
-    rotational stiffness: m J x^2 - b x + K_S g = 0 for x = w^2, b = m (K_S + g) + J K_S.
-    The lower root is taken as 2 K_S g / (b + sqrt(disc)) so that it stays accurate as
-    K_S g -> 0 (isolated spheres: the rolling mode, omega_HR = 0).
+    rotational stiffness: m J x^2 - b x + K_S g = 0 for x = w^2, b = m (K_S + g) + J K_S,
+    solved divided by m J (so that neither m J nor b^2 can overflow). The lower root is
+    taken as 2 K_S g / (b + sqrt(disc)) so that it stays accurate as K_S g -> 0 (isolated
+    spheres: the rolling mode, omega_HR = 0).
     """
     m, J, g = mass, rotational_mass, rotational_stiffness
-    b = m * (K_S + g) + J * K_S
-    root = math.sqrt(max(b * b - 4.0 * m * J * K_S * g, 0.0))
-    x_high = (b + root) / (2.0 * m * J)
-    x_low = 2.0 * K_S * g / (b + root) if b > 0 else 0.0
+    # Divided by m J (no overflow for any m, J whose squared frequencies are finite):
+    # x^2 - s x + p q = 0 with p = K_S / m, q = g / J, s = K_S / J + q + p.
+    p, q = K_S / m, g / J
+    s = K_S / J + q + p
+    if s == 0:
+        return 0.0, 0.0
+    # 4 p q / s^2 <= 1, computed as a product of ratios that cannot overflow.
+    root = s * math.sqrt(max(1.0 - 4.0 * (p / s) * (q / s), 0.0))
+    x_high = 0.5 * (s + root)
+    x_low = 2.0 * p * (q / (s + root))
     return math.sqrt(x_low), math.sqrt(x_high)
 
 
@@ -81,6 +88,12 @@ def resonances(monolayer: Monolayer) -> dict[str, float]:
     )
     omega_s = math.sqrt(monolayer.K_S / m)
     two_pi = 2.0 * math.pi
+    for name, value in (("omega_HR", omega_hr), ("omega_RH", omega_rh)):
+        if not math.isfinite(value):
+            raise ValueError(
+                f"{name} = {value!r} rad/s, formed from K_S = {monolayer.K_S!r} N/m, "
+                f"G_S = {monolayer.G_S!r} N/m, m = {m!r} kg, I / R^2 = {J!r} kg, is not finite"
+            )
     return {
         "f_N_Hz": math.sqrt(monolayer.K_N / m) / two_pi,
         "f_S_Hz": omega_s / two_pi,

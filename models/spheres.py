@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import DispersionError
 from .system import PACKINGS, Monolayer
 
 __all__ = ["SphereBlock", "sphere_block", "LATTICES"]
@@ -149,8 +150,17 @@ def sphere_block(monolayer: Monolayer, k: np.ndarray, lattice: str,
     Kc[:, 0, 0] = Kc[:, 0, 2] = Kc[:, 2, 0] = Kc[:, 2, 2] = K_S
     Kc[:, 1, 1] = K_N
     J = monolayer.moment_of_inertia / monolayer.radius**2
+    with np.errstate(over="ignore", invalid="ignore"):
+        lattice_terms = _lattice_terms(monolayer, k, lattice, G_N, G_S)
+    finite = np.all(np.isfinite(lattice_terms), axis=(1, 2))
+    if not finite.all():
+        i = np.flatnonzero(~finite)[0]
+        raise DispersionError(
+            f"{lattice} sphere-sphere stiffness overflows at k = {k[i]:.6g} rad/m "
+            f"(k D = {k[i] * monolayer.diameter:.3g}): the method cannot answer there"
+        )
     return SphereBlock(
-        lattice=_lattice_terms(monolayer, k, lattice, G_N, G_S),
+        lattice=lattice_terms,
         springs=Kc,
         mass=np.array([m, m, J]),
         follow=np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]),

@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ._checks import require_positive
 from .contact import ContactStiffness, contact_stiffness
 from .materials import Material
 
@@ -73,6 +74,25 @@ class Monolayer:
             raise ValueError("`K_N` must be positive: spheres with no normal contact float away")
         if self.packing not in PACKINGS:
             raise ValueError(f"`packing` must be one of {sorted(PACKINGS)}, got {self.packing!r}")
+        self._check_derived()
+
+    def _check_derived(self) -> None:
+        """Mass, rotational mass and the squared frequencies spring / mass, where formed."""
+        sizes = f"density = {self.sphere.density!r} kg/m^3, diameter = {self.diameter!r} m"
+        try:
+            mass = self.mass
+        except OverflowError:
+            mass = math.inf
+        require_positive("sphere mass m = rho pi D^3 / 6", mass, "kg", sizes)
+        rotational = require_positive("rotational mass I / R^2 = 2 m / 5",
+                                      self.moment_of_inertia / self.radius**2, "kg", sizes)
+        for name in ("K_N", "K_S", "G_N", "G_S"):
+            value = getattr(self, name)
+            if value == 0:
+                continue
+            for inertia, label in ((mass, "m"), (rotational, "I / R^2")):
+                require_positive(f"squared frequency {name} / {label}", value / inertia,
+                                 "rad^2/s^2", f"{name} = {value!r} N/m, {label} = {inertia!r} kg")
 
     @classmethod
     def from_adhesion(
