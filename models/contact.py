@@ -94,7 +94,7 @@ def dmt_mindlin_stiffness(
         )
     for name, value, unit in (("e_star", e_star, "Pa"), ("g_star", g_star, "Pa"),
                               ("radius", radius, "m")):
-        require_positive(f"`{name}`", value, unit, "the caller")
+        require_positive(f"`{name}`", value, unit, "the arguments")
     if work_of_adhesion == 0:
         return 0.0, 0.0
     inputs = (f"work_of_adhesion = {work_of_adhesion!r} J/m^2, R_c = {radius!r} m, "
@@ -140,6 +140,8 @@ def contact_stiffness(
     """
     if sphere_work_of_adhesion is None:
         sphere_work_of_adhesion = work_of_adhesion
+    if not (diameter > 0 and math.isfinite(diameter)):
+        raise ValueError(f"`diameter` must be positive and finite (m), got {diameter!r}")
     radius = diameter / 2.0
     K_N, K_S = dmt_mindlin_stiffness(
         effective_modulus(sphere, substrate),

@@ -473,7 +473,8 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
     # negative eigenvalues of C just above zero frequency.
     mm0, mp0 = secular_eigenvalues(np.arange(n_k), np.full(n_k, _X_FLOOR), data)
     n0 = np.sum(sec.lam <= 0, axis=1) + (mm0 < 0) + (mp0 < 0)
-    first = np.where(counts > 0, 0.5 * np.nan_to_num(x_roots[:, 0], nan=1.0), 0.5)
+    lowest = x_roots[:, 0] if n_max else np.full(n_k, np.nan)    # no root at any k
+    first = np.where(counts > 0, 0.5 * np.nan_to_num(lowest, nan=1.0), 0.5)
     both = np.concatenate([first, np.ones(n_k)])
     kk = np.concatenate([np.arange(n_k), np.arange(n_k)])
     found = mode_count(_modal_dynamic_stiffness(sec, both, kk))

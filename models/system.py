@@ -25,11 +25,15 @@ PACKINGS = {
 
 def packing_area(packing: str, diameter: float) -> float:
     """Area of the primitive cell (m^2): D^2 (square) or sqrt(3)/2 D^2 (hexagonal)."""
-    if packing == "square":
-        return diameter**2
-    if packing == "hexagonal":
-        return 0.5 * math.sqrt(3.0) * diameter**2
-    raise ValueError(f"`packing` must be one of {sorted(PACKINGS)}, got {packing!r}")
+    if packing not in PACKINGS:
+        raise ValueError(f"`packing` must be one of {sorted(PACKINGS)}, got {packing!r}")
+    try:
+        square = diameter**2
+    except OverflowError:
+        square = math.inf
+    area = square if packing == "square" else 0.5 * math.sqrt(3.0) * square
+    return require_positive("primitive cell area", area, "m^2",
+                            f"diameter = {diameter!r} m, packing = {packing!r}")
 
 
 @dataclass(frozen=True)
