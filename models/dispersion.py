@@ -106,7 +106,7 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     substrate, lattice = _LADDER[model]
     block = sphere_block(monolayer, k, lattice, springs)
     if substrate == "rigid":
-        omega, amp = solve_rigid(block)
+        omega, amp = solve_rigid(block, k)
         amp = np.concatenate([np.zeros(amp.shape[:2] + (2,)), amp], axis=2)
         amp[np.isnan(omega)] = np.nan
     else:

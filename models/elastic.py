@@ -53,7 +53,7 @@ import numpy as np
 from ._kernels import refine_roots, secular_eigenvalues
 from .errors import DispersionError
 from .halfspace import surface_stiffness
-from .spheres import SphereBlock
+from .spheres import SphereBlock, check_zero_modes
 from .system import Monolayer
 
 __all__ = ["solve_elastic", "dynamic_stiffness", "mode_count"]
@@ -176,7 +176,9 @@ def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secula
     lam, W = np.linalg.eigh(inv_sqrt_m[:, None] * K_p * inv_sqrt_m[None, :])
     vecs = inv_sqrt_m[None, :, None] * W
     lam_scale = np.max(np.abs(lam), axis=1, keepdims=True)
-    lam = np.where(np.abs(lam) <= _ZERO_MODE * lam_scale, 0.0, lam)
+    near_zero = np.abs(lam) <= _ZERO_MODE * lam_scale
+    check_zero_modes(block, lam, near_zero, _ZERO_MODE * lam_scale[:, 0], k, "elastic solver")
+    lam = np.where(near_zero, 0.0, lam)
     E = block.follow
     vecs_t = np.swapaxes(vecs, 1, 2)
     KLE = block.lattice @ E

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spheres import SphereBlock
+from .spheres import SphereBlock, check_zero_modes
 
 __all__ = ["solve_rigid"]
 
@@ -18,8 +18,14 @@ __all__ = ["solve_rigid"]
 _ZERO_MODE = 1e-13
 
 
-def solve_rigid(block: SphereBlock):
+def solve_rigid(block: SphereBlock, k: np.ndarray | None = None):
     """Branches of the spheres on a rigid base.
+
+    Parameters
+    ----------
+    block : SphereBlock
+    k : ndarray, shape (n_k,), optional
+        The wavenumbers (rad/m) of `block`, for error messages.
 
     Returns
     -------
@@ -27,6 +33,12 @@ def solve_rigid(block: SphereBlock):
         Angular frequencies (rad/s), ascending, NaN where omega^2 <= 0.
     modes : ndarray, shape (n_k, n_p, n_p)
         Amplitudes in block.dofs (unit sum of squares; largest component positive).
+
+    Raises
+    ------
+    DispersionError
+        Where an eigenvalue is too small to resolve and is not a zero-frequency mode
+        (`models.spheres.check_zero_modes`).
     """
     inv_sqrt_m = 1.0 / np.sqrt(block.mass)
     K = inv_sqrt_m[:, None] * block.stiffness * inv_sqrt_m[None, :]
@@ -39,6 +51,8 @@ def solve_rigid(block: SphereBlock):
     modes = modes * sign
     scale = np.max(np.abs(lam), axis=1, keepdims=True)
     real = lam > _ZERO_MODE * scale
+    check_zero_modes(block, lam, np.abs(lam) <= _ZERO_MODE * scale, _ZERO_MODE * scale[:, 0],
+                     np.full(lam.shape[0], np.nan) if k is None else k, "rigid-base solver")
     omega = np.where(real, np.sqrt(np.where(real, lam, 0.0)), np.nan)
     # Keep real branches first (ascending), NaN padding after.
     order = np.argsort(np.where(real, lam, np.inf), axis=1, kind="stable")

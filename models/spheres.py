@@ -49,7 +49,7 @@ import numpy as np
 from .errors import DispersionError
 from .system import PACKINGS, Monolayer
 
-__all__ = ["SphereBlock", "sphere_block", "LATTICES"]
+__all__ = ["SphereBlock", "sphere_block", "LATTICES", "check_zero_modes", "free_motions"]
 
 #: How each model treats the sphere-sphere springs.
 LATTICES = ("discrete", "effective", "longwave", "vertical")
@@ -166,3 +166,74 @@ def sphere_block(monolayer: Monolayer, k: np.ndarray, lattice: str,
         follow=np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]),
         dofs=("Q", "Z", "Rtheta"),
     )
+
+
+def free_motions(block: SphereBlock, threshold: np.ndarray) -> np.ndarray:
+    """Number of independent sphere motions whose stiffness is within `threshold` of zero.
+
+    With K_N > 0 the only candidates are rolling (Q = -R theta, which never strains the
+    sphere-substrate springs) and pure Q or pure R theta (free when K_S = 0 and the lattice
+    does not resist them). Each is measured by its Rayleigh quotient v^T K_p v / v^T M v,
+    rolling from the lattice alone (the contact term K_S (Q + R theta)^2 vanishes exactly).
+
+    Parameters
+    ----------
+    block : SphereBlock
+    threshold : ndarray, shape (n_k,)
+        Largest omega^2 (rad^2/s^2) that counts as zero.
+
+    Returns
+    -------
+    ndarray of int, shape (n_k,)
+        0, 1 or 2.
+    """
+    if block.dofs == ("Z",):
+        return np.zeros(threshold.shape, int)
+    m, _, J = block.mass
+    K, L = block.stiffness, block.lattice
+    free_q = K[:, 0, 0] / m <= threshold
+    free_t = K[:, 2, 2] / J <= threshold
+    rolling = (L[:, 0, 0] + L[:, 2, 2] - 2.0 * L[:, 0, 2]) / (m + J) <= threshold
+    n_free = free_q.astype(int) + free_t + rolling
+    return np.minimum(n_free, 2)
+
+
+def check_zero_modes(block: SphereBlock, lam: np.ndarray, near_zero: np.ndarray,
+                     threshold: np.ndarray, k: np.ndarray, where: str) -> None:
+    """Raise DispersionError where a rigid-base eigenvalue is too small to resolve.
+
+    An eigenvalue omega^2 within the solver's tolerance of zero is a zero-frequency mode
+    only if the spheres have a motion that no spring resists (to the same tolerance,
+    `free_motions`): rolling, as of isolated spheres or at the zone edge of a lattice
+    without normal springs. More near-zero eigenvalues than such motions means a genuine
+    branch whose frequency is below the resolution of the eigensolver (springs that differ
+    by more than about 13 orders of magnitude): it would otherwise be dropped silently.
+
+    Parameters
+    ----------
+    block : SphereBlock
+    lam : ndarray, shape (n_k, n_p)
+        Rigid-base eigenvalues omega^2 (rad^2/s^2).
+    near_zero : ndarray of bool, shape (n_k, n_p)
+        Which of them the caller treats as zero.
+    threshold : ndarray, shape (n_k,)
+        The caller's zero tolerance on omega^2 (rad^2/s^2).
+    k : ndarray, shape (n_k,)
+        Wavenumbers (rad/m), for the message.
+    where : str
+        The solver, for the message.
+    """
+    n_small = near_zero.sum(axis=1)
+    if not n_small.any():
+        return
+    bad = np.flatnonzero(n_small > free_motions(block, threshold))
+    if bad.size:
+        i = bad[0]
+        small = lam[i][near_zero[i]]
+        raise DispersionError(
+            f"{where}: at k = {k[i]:.6g} rad/m a rigid-base eigenvalue omega^2 = "
+            f"{small[np.argmax(np.abs(small))]:.3g} rad^2/s^2 is below the eigensolver's "
+            f"resolution ({threshold[i]:.3g} rad^2/s^2) but no motion of the spheres is "
+            "free of spring forces: the springs span too many orders of magnitude to "
+            "resolve that branch"
+        )

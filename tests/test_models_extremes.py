@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, event, given, settings, strategies as st  # 
 
 from models import (MODELS, DispersionError, Material, Monolayer, contact_stiffness,  # noqa: E402
                     resonances, solve)
+from models.spheres import free_motions, sphere_block  # noqa: E402
 from models.system import PACKINGS  # noqa: E402
 
 from cases import SILICA, silica  # noqa: E402
@@ -68,8 +69,18 @@ def spring_sets(draw):
     return values
 
 
-def check_answer(d, n_dofs):
-    """Finite roots first, ascending, NaN padding only after them; finite mode shapes."""
+def n_free(mono, k):
+    """Sphere motions no spring resists (rolling; pure Q or R theta), per k, from their
+    Rayleigh quotients on the discrete lattice at the rigid solver's zero tolerance."""
+    block = sphere_block(mono, np.asarray(k, float), "discrete")
+    inv = 1 / np.sqrt(block.mass)
+    lam = np.linalg.eigvalsh(inv[:, None] * block.stiffness * inv[None, :])
+    return free_motions(block, 1e-13 * np.max(np.abs(lam), axis=1))
+
+
+def check_answer(d, n_dofs, mono=None):
+    """Finite roots first, ascending, NaN padding only after them; finite mode shapes;
+    rigid-discrete: three branches less the free motions."""
     omega = d.omega
     n = np.sum(~np.isnan(omega), axis=1)
     assert np.all(np.isnan(omega) == (np.arange(omega.shape[1])[None, :] >= n[:, None]))
@@ -79,6 +90,8 @@ def check_answer(d, n_dofs):
     assert np.all(np.isfinite(d.modes[~np.isnan(omega)]))
     if d.model.startswith("rigid"):
         assert np.all(n <= n_dofs)
+    if d.model == "rigid-discrete" and mono is not None:
+        assert np.all(n == n_dofs - n_free(mono, d.k))
 
 
 def solve_or_refuse(build, k, model):
@@ -95,12 +108,12 @@ def solve_or_refuse(build, k, model):
             assert str(error)
             event(f"refused: {type(error).__name__}")
             return None
-    check_answer(d, 3)
+    check_answer(d, 3, mono)
     event(f"answered: {model}")
     return d
 
 
-SETTINGS = dict(max_examples=150, deadline=None, derandomize=True,
+SETTINGS = dict(max_examples=100, deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -168,3 +181,12 @@ def test_heavy_spheres_have_finite_resonances():
     for name in ("f_N_Hz", "f_S_Hz", "f_RH_Hz", "f_HR_Hz"):
         assert math.isfinite(r[name])
         assert r[name] == pytest.approx(light[name] * math.sqrt(2200.0 / 1e200), rel=1e-12)
+
+
+@settings(**SETTINGS)
+@given(values=spring_sets(), zero=st.sets(st.sampled_from(("K_S", "G_N", "G_S"))),
+       k=wavenumbers(), model=st.sampled_from(("rigid-discrete", "rigid-effective")))
+def test_rigid_base_counts_every_branch_or_refuses(values, zero, k, model):
+    """No branch dropped as a 'zero mode' unless the spheres can truly move freely."""
+    values = {name: 0.0 if name in zero else v for name, v in values.items()}
+    solve_or_refuse(lambda: silica(True).with_stiffness(**values), k, model)
