@@ -46,9 +46,11 @@ class Dispersion:
         exp(i (omega t - k x)) the physical vertical amplitudes are i w0 and i Z.
     model : str
     info : dict
-        What the model reports beside the branches (``stitched``: the crossover
-        wavenumber ``crossover_k_rad_per_m`` and the largest relative mismatch of the two
-        descriptions there, ``crossover_mismatch``).
+        What the model reports beside the branches (``stitched``: ``formulation``, "stitch"
+        or "elastic-discrete"; for a stitch the crossover wavenumber
+        ``crossover_k_rad_per_m`` and the largest relative mismatch of the two descriptions
+        there, ``crossover_mismatch``; for "elastic-discrete" the ``reason`` no stitch
+        exists, see `models.stitched`).
     """
 
     k: np.ndarray
@@ -91,10 +93,19 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     springs : dict, optional
         Per-wavenumber contact springs ("K_N", "K_S", "G_N", "G_S", arrays shaped like `k`,
         N/m) replacing the monolayer's: many parameter sets solved in one vectorised call
-        (see `solve_batch`). The stitched model keeps the crossover of `monolayer` itself.
+        (see `solve_batch`). The stitched model keeps the formulation and crossover of
+        `monolayer` itself.
     rtol : float, optional
         Elastic models: relative tolerance of the root refinement on (omega / c_T k)^2
         (default 4 ulps, full precision; looser values trade accuracy for speed).
+
+    Raises
+    ------
+    ValueError
+        For a bad argument (`model`, `k`).
+    DispersionError
+        Where the method cannot answer: a wavenumber whose scales leave the floating-point
+        range, a rigid-base branch below the eigensolver's resolution, a failed mode count.
     """
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
