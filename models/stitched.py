@@ -65,7 +65,7 @@ from .errors import DispersionError
 from .resonances import resonances
 from .system import Monolayer
 
-__all__ = ["StitchPlan", "plan", "crossover", "stitch", "STITCH_TOLERANCE", "MIN_OVERLAP"]
+__all__ = ["MIN_OVERLAP", "STITCH_TOLERANCE", "StitchPlan", "crossover", "plan", "stitch"]
 
 #: Candidate crossover wavenumbers tried between the highest crossing and the zone edge.
 _N_CANDIDATES = 48

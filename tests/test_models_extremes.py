@@ -12,14 +12,21 @@ import numpy as np
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, event, given, settings, strategies as st  # noqa: E402
+from cases import SILICA, silica
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 
-from models import (MODELS, DispersionError, Material, Monolayer, contact_stiffness,  # noqa: E402
-                    resonances, solve)
-from models.spheres import free_motions, sphere_block  # noqa: E402
-from models.system import PACKINGS  # noqa: E402
-
-from cases import SILICA, silica  # noqa: E402
+from models import (
+    MODELS,
+    DispersionError,
+    Material,
+    Monolayer,
+    contact_stiffness,
+    resonances,
+    solve,
+)
+from models.spheres import free_motions, sphere_block
+from models.system import PACKINGS
 
 EDGES = (0.0, 5e-324, 1e-308, 1e-300, 1e300, 1e308, 1.7976931348623157e308)
 
@@ -113,8 +120,8 @@ def solve_or_refuse(build, k, model):
     return d
 
 
-SETTINGS = dict(max_examples=100, deadline=None, derandomize=True,
-                suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = {"max_examples": 100, "deadline": None, "derandomize": True,
+            "suppress_health_check": [HealthCheck.too_slow]}
 
 
 @settings(**SETTINGS)

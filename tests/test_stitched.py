@@ -1,10 +1,10 @@
 """The stitched model: elastic effective medium below the crossover, discrete lattice on a
-rigid base beyond it."""
+rigid base beyond it; elastic-discrete where no stitch exists (strongly bonded spheres)."""
 import numpy as np
 import pytest
+from cases import SILICA, k_crossing, silica
 from numpy.testing import assert_allclose
 
-from cases import SILICA, k_crossing, silica
 from models import Material, Monolayer, resonances, solve
 from models.elastic import dynamic_stiffness, mode_count
 from models.spheres import sphere_block
