@@ -120,7 +120,7 @@ def solve_or_refuse(build, k, model):
     return d
 
 
-SETTINGS = {"max_examples": 100, "deadline": None, "derandomize": True,
+SETTINGS = {"max_examples": 100, "deadline": None, "derandomize": True, "database": None,
             "suppress_health_check": [HealthCheck.too_slow]}
 
 
