@@ -173,7 +173,14 @@ def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secula
     m = block.mass
     inv_sqrt_m = 1.0 / np.sqrt(m)
     K_p = block.stiffness
-    lam, W = np.linalg.eigh(inv_sqrt_m[:, None] * K_p * inv_sqrt_m[None, :])
+    scaled = inv_sqrt_m[:, None] * K_p * inv_sqrt_m[None, :]
+    finite = np.all(np.isfinite(scaled), axis=(1, 2))
+    if not finite.all():
+        raise DispersionError(
+            f"elastic solver: at k = {k[np.flatnonzero(~finite)[0]]:.6g} rad/m the sphere "
+            "stiffness / mass overflows the floating-point range: the method cannot answer there"
+        )
+    lam, W = np.linalg.eigh(scaled)
     vecs = inv_sqrt_m[None, :, None] * W
     lam_scale = np.max(np.abs(lam), axis=1, keepdims=True)
     near_zero = np.abs(lam) <= _ZERO_MODE * lam_scale

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import DispersionError
 from .spheres import SphereBlock, check_zero_modes
 
 __all__ = ["solve_rigid"]
@@ -41,7 +42,14 @@ def solve_rigid(block: SphereBlock, k: np.ndarray | None = None):
         (`models.spheres.check_zero_modes`).
     """
     inv_sqrt_m = 1.0 / np.sqrt(block.mass)
-    K = inv_sqrt_m[:, None] * block.stiffness * inv_sqrt_m[None, :]
+    with np.errstate(over="ignore", invalid="ignore"):
+        K = inv_sqrt_m[:, None] * block.stiffness * inv_sqrt_m[None, :]
+    finite = np.all(np.isfinite(K), axis=(1, 2))
+    if not finite.all():
+        i = np.flatnonzero(~finite)[0]
+        where = "" if k is None else f" at k = {k[i]:.6g} rad/m"
+        raise DispersionError(f"rigid-base solver{where}: stiffness / mass overflows the "
+                              "floating-point range: the method cannot answer there")
     lam, W = np.linalg.eigh(K)
     vecs = inv_sqrt_m[None, :, None] * W                     # columns are modes
     modes = np.swapaxes(vecs, 1, 2)

@@ -24,6 +24,7 @@ from models import (
     contact_stiffness,
     resonances,
     solve,
+    solve_batch,
 )
 from models.spheres import free_motions, sphere_block
 from models.system import PACKINGS
@@ -197,3 +198,23 @@ def test_rigid_base_counts_every_branch_or_refuses(values, zero, k, model):
     """No branch dropped as a 'zero mode' unless the spheres can truly move freely."""
     values = {name: 0.0 if name in zero else v for name, v in values.items()}
     solve_or_refuse(lambda: silica(True).with_stiffness(**values), k, model)
+
+
+@settings(**{**SETTINGS, "max_examples": 60})
+@given(values=spring_sets(), k=wavenumbers(), model=st.sampled_from(MODELS))
+def test_batch_springs_answer_or_refuse(values, k, model):
+    """Springs given per parameter set bypass `Monolayer`'s checks: the solver's own
+    checks must still answer cleanly."""
+    base = silica(True)
+    springs = {name: np.array([v, getattr(base, name)]) for name, v in values.items()}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            omega = solve_batch(base, k, model, springs)
+        except (ValueError, DispersionError) as error:
+            assert str(error)
+            return
+    roots = omega[~np.isnan(omega)]
+    assert np.all(np.isfinite(roots)) and np.all(roots > 0)
+    n = np.sum(~np.isnan(omega), axis=2)
+    assert np.all(np.isnan(omega) == (np.arange(omega.shape[2]) >= n[..., None]))
