@@ -17,7 +17,8 @@ from models.spheres import sphere_block
 
 from cases import DIAMETER, SILICA, k_crossing, silica
 
-LATTICE = {"elastic-full": "effective", "elastic-longwave": "longwave", "vertical": "vertical"}
+LATTICE = {"elastic-full": "effective", "elastic-longwave": "longwave", "vertical": "vertical",
+           "elastic-discrete": "discrete"}
 
 
 def assembled(mono, k, omega, model):
@@ -53,7 +54,8 @@ def check_count(mono, d, rng, n=40):
         assert np.all(base == base[0]), f"count disagrees with roots at k={k}"
 
 
-@pytest.mark.parametrize("model", ["elastic-full", "elastic-longwave", "vertical"])
+@pytest.mark.parametrize("model", ["elastic-full", "elastic-longwave", "vertical",
+                                   "elastic-discrete"])
 @pytest.mark.parametrize("interacting_spheres", [True, False])
 def test_roots_are_roots_and_complete(model, interacting_spheres, rng):
     mono = silica(interacting_spheres)
@@ -245,7 +247,7 @@ def test_count_mismatch_raises(interacting, monkeypatch):
 
 
 @pytest.mark.parametrize("model", ["elastic-full", "elastic-longwave", "vertical",
-                                   "rigid-discrete", "rigid-effective"])
+                                   "elastic-discrete", "rigid-discrete", "rigid-effective"])
 def test_batch_equals_one_by_one(interacting, model, rng):
     from models import solve_batch
 
@@ -297,3 +299,15 @@ def test_secular_sign_change_at_a_pole_is_not_a_root(isolated):
     assert counts[0] == counts[1]                                        # D does not
     d = solve(isolated, k)
     assert np.nanmin(np.abs(d.omega[0] / omega_n - 1)) > 1e-6
+
+
+@pytest.mark.parametrize("ratio", [1.0, 3.0, 10.0])
+def test_elastic_discrete_roots_of_strongly_bonded_spheres(ratio, rng):
+    """Sphere-sphere springs up to ten times the sphere-substrate ones (where the stitched
+    model answers with elastic-discrete): every root makes D singular, none is missing."""
+    base = silica(True)
+    mono = base.with_stiffness(G_N=ratio * base.K_N, G_S=ratio * base.K_S)
+    k = np.geomspace(0.01, 1.0, 30) * mono.brillouin_zone_edge
+    d = solve(mono, k, "elastic-discrete")
+    check_roots_are_roots(mono, d)
+    check_count(mono, d, rng)
