@@ -34,9 +34,11 @@ class Dispersion:
         exp(i (omega t - k x)) the physical vertical amplitudes are i w0 and i Z.
     model : str
     info : dict
-        What the model reports beside the branches (``stitched``: the crossover
-        wavenumber ``crossover_k_rad_per_m`` and the largest relative mismatch of the two
-        descriptions there, ``crossover_mismatch``).
+        What the model reports beside the branches (``stitched``: ``formulation``, "stitch"
+        or "elastic-discrete"; for a stitch the crossover wavenumber
+        ``crossover_k_rad_per_m`` and the largest relative mismatch of the two descriptions
+        there, ``crossover_mismatch``; for "elastic-discrete" the ``reason`` no stitch
+        exists, see `models.stitched`).
     """
 
     k: np.ndarray
@@ -79,10 +81,19 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     springs : dict, optional
         Per-wavenumber contact springs ("K_N", "K_S", "G_N", "G_S", arrays shaped like `k`,
         N/m) replacing the monolayer's: many parameter sets solved in one vectorised call
-        (see `solve_batch`). The stitched model keeps the crossover of `monolayer` itself.
+        (see `solve_batch`). The stitched model keeps the formulation and crossover of
+        `monolayer` itself.
     rtol : float, optional
         Elastic models: relative tolerance of the root refinement on (omega / c_T k)^2
         (default 4 ulps, full precision; looser values trade accuracy for speed).
+
+    Raises
+    ------
+    ValueError
+        For a bad argument (`model`, `k`).
+    DispersionError
+        Where the method cannot answer: a wavenumber whose scales leave the floating-point
+        range, a rigid-base branch below the eigensolver's resolution, a failed mode count.
     """
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
@@ -94,7 +105,7 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     substrate, lattice = LADDER[model]
     block = sphere_block(monolayer, k, lattice, springs)
     if substrate == "rigid":
-        omega, amp = solve_rigid(block)
+        omega, amp = solve_rigid(block, k)
         amp = np.concatenate([np.zeros(amp.shape[:2] + (2,)), amp], axis=2)
         amp[np.isnan(omega)] = np.nan
     else:

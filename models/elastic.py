@@ -53,7 +53,7 @@ import numpy as np
 from ._kernels import refine_roots, secular_eigenvalues
 from .errors import DispersionError
 from .halfspace import surface_stiffness
-from .spheres import SphereBlock
+from .spheres import SphereBlock, check_zero_modes
 from .system import Monolayer
 
 __all__ = ["solve_elastic", "dynamic_stiffness", "mode_count"]
@@ -173,10 +173,19 @@ def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secula
     m = block.mass
     inv_sqrt_m = 1.0 / np.sqrt(m)
     K_p = block.stiffness
-    lam, W = np.linalg.eigh(inv_sqrt_m[:, None] * K_p * inv_sqrt_m[None, :])
+    scaled = inv_sqrt_m[:, None] * K_p * inv_sqrt_m[None, :]
+    finite = np.all(np.isfinite(scaled), axis=(1, 2))
+    if not finite.all():
+        raise DispersionError(
+            f"elastic solver: at k = {k[np.flatnonzero(~finite)[0]]:.6g} rad/m the sphere "
+            "stiffness / mass overflows the floating-point range: the method cannot answer there"
+        )
+    lam, W = np.linalg.eigh(scaled)
     vecs = inv_sqrt_m[None, :, None] * W
     lam_scale = np.max(np.abs(lam), axis=1, keepdims=True)
-    lam = np.where(np.abs(lam) <= _ZERO_MODE * lam_scale, 0.0, lam)
+    near_zero = np.abs(lam) <= _ZERO_MODE * lam_scale
+    check_zero_modes(block, lam, near_zero, _ZERO_MODE * lam_scale[:, 0], k, "elastic solver")
+    lam = np.where(near_zero, 0.0, lam)
     E = block.follow
     vecs_t = np.swapaxes(vecs, 1, 2)
     KLE = block.lattice @ E
@@ -380,7 +389,9 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     DispersionError
         Where the roots found and the mode count disagree, or a refinement fails.
     """
-    sec = _secular(monolayer, k, block)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        sec = _secular(monolayer, k, block)
+    _check_scales(sec)
     data = _Rows(sec, np.arange(k.size)).kernel_data
     kk, left, right, left_pole, right_pole = _candidates(sec)
     rk, rx, rpole = _roots_of_intervals(sec, data, kk, left, right, left_pole, right_pole, rtol)
@@ -412,10 +423,42 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     modes = np.full((n_k, n_max, 2 + n_p), np.nan)
     modes[all_k, slot] = amp
     omega = np.sqrt(x_out * sec.scale2[:, None])
+    found = ~np.isnan(x_out)
+    broken = found & ~(np.isfinite(omega) & np.all(np.isfinite(modes), axis=2))
+    if broken.any():
+        i = np.flatnonzero(broken.any(axis=1))[0]
+        raise DispersionError(f"elastic solver: a root at k = {k[i]:.6g} rad/m has a "
+                              "non-finite frequency or mode shape")
 
     if verify:
         _verify_counts(sec, data, x_out, counts)
     return omega, modes
+
+
+def _check_scales(sec: _Secular) -> None:
+    """Raise DispersionError where a scale of the problem left the floating-point range.
+
+    (c_T k)^2 and mu k A must be positive normal numbers, and the rigid-base data and the
+    pole positions x_j = lambda_j / (c_T k)^2 finite: otherwise the secular function is not
+    representable at that k (wavenumbers far beyond the physical range: 1e-300 or 1e300).
+    """
+    tiny = np.finfo(float).tiny
+    with np.errstate(all="ignore"):
+        x_modes = sec.x_modes
+        ok = (np.isfinite(sec.scale2) & (sec.scale2 >= tiny) & np.isfinite(sec.muA)
+              & (sec.muA >= tiny) & np.all(np.isfinite(x_modes), axis=1)
+              & np.all(np.isfinite(sec.vecs), axis=(1, 2))
+              & np.all(np.isfinite(sec.a), axis=(1, 2)) & np.all(np.isfinite(sec.b), axis=(1, 2))
+              & np.all(np.isfinite(sec.etkle), axis=(1, 2)))
+    if not ok.all():
+        i = np.flatnonzero(~ok)[0]
+        x_max = np.max(np.abs(x_modes[i]))
+        raise DispersionError(
+            f"elastic solver: at k = {sec.k[i]:.6g} rad/m the problem's scales leave the "
+            f"floating-point range ((c_T k)^2 = {sec.scale2[i]:.3g} rad^2/s^2, mu k A = "
+            f"{sec.muA[i]:.3g} N/m, largest |lambda_j| / (c_T k)^2 = {x_max:.3g}): "
+            "the method cannot answer there"
+        )
 
 
 def _verify_counts(sec: _Secular, data, x_roots, counts):
@@ -439,7 +482,8 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
     # negative eigenvalues of C just above zero frequency.
     mm0, mp0 = secular_eigenvalues(np.arange(n_k), np.full(n_k, _X_FLOOR), data)
     n0 = np.sum(sec.lam <= 0, axis=1) + (mm0 < 0) + (mp0 < 0)
-    first = np.where(counts > 0, 0.5 * np.nan_to_num(x_roots[:, 0], nan=1.0), 0.5)
+    lowest = x_roots[:, 0] if n_max else np.full(n_k, np.nan)    # no root at any k
+    first = np.where(counts > 0, 0.5 * np.nan_to_num(lowest, nan=1.0), 0.5)
     both = np.concatenate([first, np.ones(n_k)])
     kk = np.concatenate([np.arange(n_k), np.arange(n_k)])
     found = mode_count(_modal_dynamic_stiffness(sec, both, kk))

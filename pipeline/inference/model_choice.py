@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..models import DispersionError, Monolayer, solve_batch
-from ..models.stitched import crossover
 
 __all__ = ["LADDER", "ModelChoice", "best_time", "choose_model", "most_complete_model", "peak_discrepancy",
            "parameter_cloud"]
@@ -88,15 +87,10 @@ class ModelChoice:
 
 def most_complete_model(monolayer: Monolayer) -> str:
     """The most complete model of the ladder that applies: ``stitched`` for interacting
-    spheres whose avoided crossings lie inside the Brillouin zone, else ``elastic-full``
-    (exact for isolated spheres)."""
-    if monolayer.is_isolated:
-        return "elastic-full"
-    try:
-        crossover(monolayer)
-    except DispersionError:
-        return "elastic-full"
-    return "stitched"
+    spheres (the elastic effective medium joined to the discrete lattice where the two
+    agree, else the discrete lattice on the elastic half-space: :mod:`monofit.models.stitched`),
+    ``elastic-full`` for isolated ones (exact there)."""
+    return "elastic-full" if monolayer.is_isolated else "stitched"
 
 
 def parameter_cloud(monolayer: Monolayer, n: int = 8, spread: float = 1.3,
