@@ -1,6 +1,7 @@
 """Shared fixtures."""
 import numpy as np
 import pytest
+
 from cases import silica
 
 

@@ -9,11 +9,11 @@ import emcee
 import numpy as np
 import pandas as pd
 import pytest
-from fitcases import vertical_case
 from matplotlib.figure import Figure
 from numpy.testing import assert_allclose, assert_array_equal
 
 import monofit
+from fitcases import vertical_case
 from monofit.formats.result import CONTRACT_KEYS
 
 FAST = '[fit]\nn_walkers = 8\nn_starts = 2\nseed = 3\nparameterisation = "stiffness"\n'

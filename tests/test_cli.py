@@ -13,8 +13,9 @@ import monofit.cli
 import monofit.models
 from monofit import load_scene
 from monofit.cli import main
+from paths import ROOT
 
-SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
+SCENES = ROOT / "data_synthetic" / "scenes"
 INTERACTING = str(SCENES / "silica-interacting.toml")
 RESONANCE_KEYS = {
     "f_N_Hz", "f_S_Hz", "f_RH_Hz", "f_HR_Hz", "f_RH_iso_Hz", "K_N_N_per_m", "K_S_N_per_m",

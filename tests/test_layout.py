@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from paths import ROOT
+
 #: Folder -> import name (pyproject.toml's package-dir).
 FOLDERS = {"pipeline": "monofit", "models": "monofit.models"}
 #: Layers, lowest first: a module may import its own layer and those below it.

@@ -105,7 +105,7 @@ def synthesis_model(scene: Scene) -> str:
     if requested == "auto":
         # The truth is the most complete model (what an automatic fit compares against).
         model = most_complete_model(scene.monolayer)
-        logger.info("model 'auto' -> %r for synthesis", model)
+        logger.debug("model 'auto' -> %r for synthesis", model)
         return model
     if requested not in MODELS:
         raise InputError(

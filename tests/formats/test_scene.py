@@ -2,7 +2,6 @@
 import copy
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,8 +13,9 @@ from monofit import InputError, Scene, load_scene
 from monofit.formats.parameters import MODEL_NAMES
 from monofit.models import Material, Monolayer, resonances
 from monofit.models.contact import effective_modulus, effective_shear_modulus
+from paths import ROOT
 
-SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
+SCENES = ROOT / "data_synthetic" / "scenes"
 
 BASE = {
     "name": "test-scene",

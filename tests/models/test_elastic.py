@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 import pytest
-from cases import DIAMETER, SILICA, k_crossing, silica
 from numpy.testing import assert_allclose
 
+from cases import DIAMETER, SILICA, k_crossing, silica
 from monofit.models import DispersionError, Material, Monolayer, resonances, solve
 from monofit.models.elastic import dynamic_stiffness, mode_count
 from monofit.models.rayleigh import rayleigh_speed

@@ -1,6 +1,5 @@
 """`monofit bench`: the end-to-end table on one scene with tiny settings (files written,
 errors and the Pareto verdict recomputed independently), and the command line."""
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -13,8 +12,9 @@ from monofit.studies.bench_end_to_end import (
     pareto_front,
     run_end_to_end_bench,
 )
+from paths import ROOT
 
-DATA = Path(__file__).resolve().parent.parent / "data_synthetic"
+DATA = ROOT / "data_synthetic"
 SCENE = "weak-coupling"          # sparse spheres: two candidates, the cheapest comparison
 TINY = {"n_walkers": 8, "max_steps": 40, "n_candidates": 16}
 SETTINGS = (

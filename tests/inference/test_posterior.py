@@ -4,9 +4,9 @@ import emcee
 import h5py
 import numpy as np
 import pytest
-from fitcases import longwave_case, vertical_case
 from numpy.testing import assert_array_equal
 
+from fitcases import longwave_case, vertical_case
 from monofit.inference.least_squares import least_squares
 from monofit.inference.likelihood import LogPosterior, PeakLikelihood
 from monofit.inference.params import build_problem

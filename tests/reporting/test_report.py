@@ -7,7 +7,6 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from pages import check_page, html_page, markdown_tables, named_tables
 
 from monofit import load_scene, synthesize, write_peaks
 from monofit.cli import main
@@ -17,8 +16,9 @@ from monofit.reporting.report import (
     is_current,
     scene_jobs,
 )
+from pages import check_page, html_page, markdown_tables, named_tables
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 REPORTS = ROOT / "reports"
 
 SCENE = """# description: a small isolated silica scene for the report tests

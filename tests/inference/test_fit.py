@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 import pytest
-from fitcases import longwave_case, vertical_case
 from numpy.testing import assert_allclose
 
 import monofit.inference.likelihood as likelihood_module
 import monofit.models
+from fitcases import longwave_case, vertical_case
 from monofit.errors import FitError
 from monofit.inference.least_squares import least_squares
 from monofit.inference.likelihood import PeakLikelihood

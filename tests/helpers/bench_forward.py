@@ -1,4 +1,4 @@
-"""Speed against error of the forward model: ``python tests/bench_forward.py``.
+"""Speed against error of the forward model: ``python tests/helpers/bench_forward.py``.
 
 All branches of ``elastic-full`` for the interacting silica monolayer of the paper at 200
 wavenumbers from 0.05 to 1.5 times the wavenumber of its highest avoided crossing (the
@@ -7,11 +7,11 @@ issue, run in the same process: for each k, the paper's determinant (Eq. DRdet) 
 frequencies evenly spaced in (0, c_T k], then ``scipy.optimize.brentq`` on every sign change.
 Prints both times and their ratio, the roots each finds and the largest error of each against
 a converged reference (a dense scan with bracketing refinement of the printed determinant,
-tests/reference.py), and the cost of monofit in units of one batched evaluation of the
+tests/helpers/reference.py), and the cost of monofit in units of one batched evaluation of the
 determinant at all 200 wavenumbers.
 
 A script of the source checkout, beside the baseline and the reference it runs
-(tests/reference.py), not part of the installed package.
+(tests/helpers/reference.py), not part of the installed package.
 """
 from __future__ import annotations
 
@@ -20,8 +20,8 @@ import math
 import time
 
 import numpy as np
-import reference
 
+import reference
 from monofit.models import Material, Monolayer, resonances, solve
 from monofit.models.elastic import dynamic_stiffness
 from monofit.models.spheres import sphere_block
@@ -53,7 +53,7 @@ def _match(found, reference):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python tests/bench_forward.py", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python tests/helpers/bench_forward.py", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n-k", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=20, help="repeats of the fast solve")

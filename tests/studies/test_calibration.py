@@ -6,7 +6,6 @@ import json
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from pages import check_page
 
 from monofit import load_scene
 from monofit.errors import InputError
@@ -24,6 +23,7 @@ from monofit.studies.calibration import (
     study_columns,
     summarise,
 )
+from pages import check_page
 
 SCENE = """name = "tiny-study"
 

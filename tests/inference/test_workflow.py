@@ -4,8 +4,8 @@ import json
 
 import numpy as np
 import pytest
-from fitcases import vertical_case
 
+from fitcases import vertical_case
 from monofit.cli import main
 from monofit.formats.peaks import write_peaks
 from monofit.formats.result import (

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from cases import SILICA, silica
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
+from cases import SILICA, silica
 from monofit.models import (
     MODELS,
     DispersionError,

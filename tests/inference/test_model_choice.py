@@ -1,12 +1,11 @@
 """The automatic model choice: the cheapest model the peaks cannot tell from the most
 complete one."""
-from pathlib import Path
 
 import numpy as np
 import pytest
-from cases import k_crossing, silica
 from numpy.testing import assert_allclose
 
+from cases import k_crossing, silica
 from monofit import load_scene, read_peaks
 from monofit.inference.model_choice import (
     choose_model,
@@ -15,8 +14,9 @@ from monofit.inference.model_choice import (
 )
 from monofit.models import solve
 from monofit.models.stitched import crossover
+from paths import ROOT
 
-DATA = Path(__file__).resolve().parent.parent / "data_synthetic"
+DATA = ROOT / "data_synthetic"
 
 EXPECTED = {
     "silica-isolated": "elastic-longwave",

@@ -2,7 +2,6 @@
 import math
 import shutil
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,8 +19,8 @@ from monofit.studies.synth import (
     true_branches,
     true_parameters,
 )
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "data_synthetic" / "scenes"
 PEAKS = ROOT / "data_synthetic" / "peaks"
 FIGURES = ROOT / "reports" / "peaks"

@@ -1,14 +1,14 @@
 """Every root against the paper's printed determinants (Eqs. DRdet, DRdet_reduced,
 DRdet_disc, DRdet_cont_RB), solved independently by a dense scan with bracketing
-refinement (tests/reference.py): same count, each root within 1e-10 relative."""
+refinement (tests/helpers/reference.py): same count, each root within 1e-10 relative."""
 import math
 
 import numpy as np
 import pytest
-import reference as ref
-from cases import DIAMETER, SILICA, k_crossing, silica
 from numpy.testing import assert_allclose
 
+import reference as ref
+from cases import DIAMETER, SILICA, k_crossing, silica
 from monofit.models import Material, Monolayer, solve
 
 RTOL = 1e-10

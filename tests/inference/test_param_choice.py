@@ -2,13 +2,12 @@
 recomputed independently, the Laplace evidence against quadrature, and the choice on the
 benchmark scenes (least squares only, small settings)."""
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
-from fitcases import longwave_case, scene_file, vertical_case
 from numpy.testing import assert_allclose
 
+from fitcases import longwave_case, scene_file, vertical_case
 from monofit import load_scene, read_peaks
 from monofit.errors import InputError
 from monofit.inference.param_choice import (
@@ -26,8 +25,9 @@ from monofit.inference.params import build_problem
 from monofit.inference.scene_fit import fit_least_squares
 from monofit.inference.workflow import run_fit
 from monofit.models import contact_stiffness
+from paths import ROOT
 
-DATA = Path(__file__).resolve().parent.parent / "data_synthetic"
+DATA = ROOT / "data_synthetic"
 SMALL = {"seed": 3, "n_starts": 1, "n_candidates": 32}
 
 

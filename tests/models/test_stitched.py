@@ -2,9 +2,9 @@
 rigid base beyond it; elastic-discrete where no stitch exists (strongly bonded spheres)."""
 import numpy as np
 import pytest
-from cases import SILICA, k_crossing, silica
 from numpy.testing import assert_allclose
 
+from cases import SILICA, k_crossing, silica
 from monofit.models import Material, Monolayer, resonances, solve
 from monofit.models.elastic import dynamic_stiffness, mode_count
 from monofit.models.spheres import sphere_block

@@ -2,8 +2,6 @@
 source, key and exact value."""
 import math
 
-from pages import html_page, markdown_tables
-
 from monofit.reporting.document import (
     Figure,
     Heading,
@@ -17,6 +15,7 @@ from monofit.reporting.document import (
     to_html,
     to_markdown,
 )
+from pages import html_page, markdown_tables
 
 
 def test_format_value():

@@ -3,9 +3,9 @@ import math
 
 import numpy as np
 import pytest
-from cases import DIAMETER, silica
 from numpy.testing import assert_allclose
 
+from cases import DIAMETER, silica
 from monofit.models import resonances, solve
 from monofit.models.resonances import horizontal_rotational_resonances
 

@@ -1,6 +1,5 @@
 """Figures: plot functions return figures and write nothing; the command writes the file."""
 import os
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +12,9 @@ from monofit.cli import main
 from monofit.models import Dispersion, resonances
 from monofit.reporting.plots import _segments, _wavelength_ticks, plot_peaks
 from monofit.studies.synth import true_branches
+from paths import ROOT
 
-SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
+SCENES = ROOT / "data_synthetic" / "scenes"
 PNG = b"\x89PNG\r\n\x1a\n"
 
 

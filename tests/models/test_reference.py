@@ -1,4 +1,4 @@
-"""Checks of the reference determinants (tests/reference.py) against limits and identities.
+"""Checks of the reference determinants (tests/helpers/reference.py) against limits and identities.
 
 The reference is used to test the fast solver, so it is tested here on its own: the phase
 change that makes it real, the structure of the printed matrices, a Hermitian form built
@@ -8,9 +8,9 @@ import math
 
 import numpy as np
 import pytest
-import reference as ref
 from numpy.testing import assert_allclose, assert_array_equal
 
+import reference as ref
 from monofit.models.materials import Material
 from monofit.models.rayleigh import rayleigh_speed
 from monofit.models.resonances import omega_hr_rh_paper, resonances
