@@ -5,6 +5,7 @@ Physics only: numbers in, numbers out (SI units; frequencies in Hz at the public
 from .contact import ContactStiffness, contact_stiffness
 from .dispersion import AMPLITUDES, MODELS, Dispersion, branches, solve, solve_batch
 from .errors import DispersionError
+from .layered import Layer
 from .materials import Material
 from .resonances import resonances
 from .system import Monolayer, packing_area
@@ -18,6 +19,7 @@ __all__ = [
     "solve_batch",
     "ContactStiffness",
     "DispersionError",
+    "Layer",
     "Material",
     "Monolayer",
     "contact_stiffness",

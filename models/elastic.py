@@ -53,6 +53,8 @@ import numpy as np
 from ._kernels import refine_roots, secular_eigenvalues
 from .errors import DispersionError
 from .halfspace import surface_stiffness
+from .layered import (assembled_stack, layer_data, pole_count_at_one, rows_of,
+                      stack_poles, stack_stiffness)
 from .spheres import SphereBlock
 from .system import Monolayer
 
@@ -83,6 +85,12 @@ class _Secular:
     b: np.ndarray          # (n_k, n_p, 2) v_j^T M E
     residue: np.ndarray    # (n_k, n_p, 2) -v_j^T Kc E = h_j(lambda_j)
     coupled: np.ndarray    # (n_k, n_p) bool
+    layers: tuple          # film stack (`models.layered.layer_data`), n_layers may be 0
+    stack_poles: np.ndarray  # (n_k, n_sp) x of the poles of the stack's S in (0, 1), NaN-padded
+
+    @property
+    def layered(self) -> bool:
+        return self.layers[0].shape[0] > 0
 
     @property
     def x_modes(self) -> np.ndarray:
@@ -106,13 +114,21 @@ class _Rows:
         self.b0, self.b1 = (np.ascontiguousarray(sec.b[idx, :, c].T) for c in (0, 1))
         self.coupled = np.ascontiguousarray(sec.coupled[idx].T)
         self.any_free = not self.coupled.all()
+        self.layers = rows_of(sec.layers, idx)
+        self.layered = sec.layered
 
     @property
     def kernel_data(self) -> tuple:
         """The arrays `models._kernels` works on (see its docstring)."""
         return (self.scale2, self.muA, self.kappa, self.e00, self.e01, self.e11,
                 self.m00, self.m01, self.m11, self.lam, self.a0, self.a1, self.b0, self.b1,
-                self.coupled)
+                self.coupled, self.layers)
+
+    def surface(self, x):
+        """S / (mu k) of the substrate (bare or layered) at x: (s_uu, s_uw, s_ww)."""
+        if not self.layered:
+            return surface_stiffness(x, self.kappa)
+        return stack_stiffness(np.arange(x.size), x, self.kappa, self.layers)[:3]
 
     def parts(self, x):
         """The smooth part B = (pB, qB, rB) of C and its pole terms s_j h_j h_j^T at x.
@@ -120,7 +136,7 @@ class _Rows:
         Returns pB, qB, rB of shape (N,), s and the two components of h, each (n_p, N).
         """
         w2 = x * self.scale2
-        su, suw, sw = surface_stiffness(x, self.kappa)
+        su, suw, sw = self.surface(x)
         pB = self.muA * su + self.e00 - w2 * self.m00
         qB = self.muA * suw + self.e01 - w2 * self.m01
         rB = self.muA * sw + self.e11 - w2 * self.m11
@@ -187,20 +203,30 @@ def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secula
     bound = (_DECOUPLED * np.linalg.norm(KcE, axis=(1, 2))[:, None]
              * np.linalg.norm(vecs, axis=1))
     coupled = np.linalg.norm(residue, axis=2) > bound
+    kappa = (sub.c_T / sub.c_L) ** 2
+    layers = layer_data(monolayer.layers, sub, k)
+    n_poles = int(pole_count_at_one(k.size, kappa, layers).max()) if layers[0].shape[0] else 0
+    poles = (stack_poles(k.size, kappa, layers, n_poles) if n_poles
+             else np.full((k.size, 0), np.nan))
     return _Secular(
         k=k,
         scale2=(sub.c_T * k) ** 2,
         muA=sub.shear_modulus * k * monolayer.area_per_sphere,
-        kappa=(sub.c_T / sub.c_L) ** 2,
+        kappa=kappa,
         etkle=E.T @ KLE,
         etme=E.T @ (m[:, None] * E),
         lam=lam, vecs=vecs, a=a, b=b, residue=residue, coupled=coupled,
+        layers=layers, stack_poles=poles,
     )
 
 
-def _surface_block(x, kappa, muA):
-    """A S in (u0, w0'), shape (n, 2, 2), from S / (mu k) and mu k A."""
-    su, suw, sw = surface_stiffness(x, kappa)
+def _surface_block(x, kappa, muA, layers=None):
+    """A S in (u0, w0'), shape (n, 2, 2), from S / (mu k) and mu k A (with `layers`, the
+    stack's data of the same rows, `models.layered.layer_data`: the layered S)."""
+    if layers is None or layers[0].shape[0] == 0:
+        su, suw, sw = surface_stiffness(x, kappa)
+    else:
+        su, suw, sw = stack_stiffness(np.arange(x.size), x, kappa, layers)[:3]
     S = np.stack([np.stack([su, suw], -1), np.stack([suw, sw], -1)], -2)
     return S * muA[:, None, None]
 
@@ -218,7 +244,8 @@ def dynamic_stiffness(monolayer: Monolayer, k, omega, block: SphereBlock) -> np.
     Returns
     -------
     ndarray, shape (n, 2 + n_p, 2 + n_p)
-        Rows and columns in the order (u0, w0', *block.dofs).
+        Rows and columns in the order (u0, w0', *block.dofs). With films, A S is the exact
+        surface stiffness of the stack (`models.layered`), infinite at its clamped-top modes.
     """
     sub = monolayer.substrate
     k = np.asarray(k, float)
@@ -227,7 +254,8 @@ def dynamic_stiffness(monolayer: Monolayer, k, omega, block: SphereBlock) -> np.
     E, Kc = block.follow, block.springs
     n_p = Kc.shape[-1]
     D = np.zeros((k.size, 2 + n_p, 2 + n_p))
-    D[:, :2, :2] = _surface_block(x, (sub.c_T / sub.c_L) ** 2, muA) + E.T @ Kc @ E
+    layers = layer_data(monolayer.layers, sub, k)
+    D[:, :2, :2] = _surface_block(x, (sub.c_T / sub.c_L) ** 2, muA, layers) + E.T @ Kc @ E
     D[:, :2, 2:] = -(E.T @ Kc)
     D[:, 2:, :2] = -(Kc @ E)
     D[:, 2:, 2:] = block.stiffness - (omega**2)[:, None, None] * np.diag(block.mass)
@@ -251,7 +279,12 @@ def _candidates(sec: _Secular):
     n_k, n_p = sec.lam.shape
     xj = sec.x_modes
     in_range = sec.coupled & (xj >= 0.0) & (xj < 1.0)
-    poles = np.sort(np.where(in_range, xj, np.inf), axis=1)
+    poles = np.where(in_range, xj, np.inf)
+    if sec.stack_poles.shape[1]:
+        # The film stack's surface stiffness has poles too (its clamped-top modes).
+        sp = sec.stack_poles
+        poles = np.concatenate([poles, np.where(np.isfinite(sp) & (sp < 1.0), sp, np.inf)], 1)
+    poles = np.sort(poles, axis=1)
     left = np.concatenate([np.zeros((n_k, 1)), poles], axis=1)
     right = np.concatenate([poles, np.ones((n_k, 1))], axis=1)
     left_pole = np.concatenate([np.zeros((n_k, 1), bool), np.isfinite(poles)], axis=1)
@@ -324,7 +357,9 @@ def _surface_mode(sec: _Secular, x, idx, pole):
     pB, qB, rB, s, h0, h1 = _Rows(sec, idx).parts(x)
     s, h0, h1 = s.T, h0.T, h1.T                                  # (n, n_p)
     h = np.stack([h0, h1], axis=-1)
-    on_pole = np.isfinite(pole)
+    # Only a sphere pole has the closed form below (a root on a pole of a film stack, an
+    # avoided crossing narrower than 4 ulps, takes the generic null vector).
+    on_pole = np.isfinite(pole) & np.any(sec.x_modes[idx] == pole[:, None], axis=1)
     j_pole = np.argmin(np.abs(sec.x_modes[idx] - np.where(on_pole, pole, -1.0)[:, None]), axis=1)
     drop = on_pole[:, None] & (np.arange(s.shape[1])[None, :] == j_pole[:, None])
     s_rest = np.where(drop, 0.0, s)
@@ -433,6 +468,11 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
     resolved however light the spheres are). So the number of roots at each k is proven.
     Between consecutive roots N = #{lambda_j < omega^2} + neg C (Haynsworth) must step by
     one: each root is a genuine, simple crossing, none double-counted.
+
+    With films the whole D also carries the degrees of freedom of every interface of the
+    stack (`models.layered.assembled_stack`), so its own J0 term is zero (no sublayer has a
+    clamped mode below c_T k); between roots the Haynsworth form gains the J0 term of the
+    condensed stack, its clamped-top modes below omega (`models.layered.stack_terms`).
     """
     n_k, n_max = x_roots.shape
     # Modes at omega -> 0+ by the pole structure: zero / unstable rigid-base modes plus the
@@ -454,6 +494,8 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
         mm, mp = secular_eigenvalues(mk, mid, data)
         below = sec.lam[mk] < (mid * sec.scale2[mk])[:, None]
         n_mid = np.sum(below, axis=1) + (mm < 0) + (mp < 0)
+        if sec.layered:     # J0: the modes of the film stack with its top surface clamped
+            n_mid = n_mid + stack_stiffness(mk, mid, sec.kappa, sec.layers)[3]
         both, kk = np.concatenate([both, mid]), np.concatenate([kk, mk])
         found = np.concatenate([found, n_mid])
         expected = np.concatenate([expected, (n0[:, None] + col)[inner]])
@@ -468,14 +510,20 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
 
 
 def _modal_dynamic_stiffness(sec: _Secular, x, idx):
-    """D in the coordinates (u0, w0', eta_1..eta_np), shape (n, 2 + n_p, 2 + n_p)."""
+    """D in the coordinates (u0, w0', [interfaces of a film stack,] eta_1..eta_np), shape
+    (n, 2 + n_i + n_p, 2 + n_i + n_p)."""
     w2 = x * sec.scale2[idx]
     n_p = sec.lam.shape[1]
-    D = np.zeros((x.size, 2 + n_p, 2 + n_p))
-    D[:, :2, :2] = (_surface_block(x, sec.kappa, sec.muA[idx]) + sec.etkle[idx]
-                    - w2[:, None, None] * sec.etme)
+    if sec.layered:
+        stack = assembled_stack(idx, x, sec.kappa, sec.layers) * sec.muA[idx][:, None, None]
+    else:
+        stack = _surface_block(x, sec.kappa, sec.muA[idx])
+    n_s = stack.shape[1]
+    D = np.zeros((x.size, n_s + n_p, n_s + n_p))
+    D[:, :n_s, :n_s] = stack
+    D[:, :2, :2] = stack[:, :2, :2] + sec.etkle[idx] - w2[:, None, None] * sec.etme
     h = sec.a[idx] - w2[:, None, None] * sec.b[idx]
-    D[:, 2:, :2] = h
-    D[:, :2, 2:] = np.swapaxes(h, 1, 2)
-    D[:, 2 + np.arange(n_p), 2 + np.arange(n_p)] = sec.lam[idx] - w2[:, None]
+    D[:, n_s:, :2] = h
+    D[:, :2, n_s:] = np.swapaxes(h, 1, 2)
+    D[:, n_s + np.arange(n_p), n_s + np.arange(n_p)] = sec.lam[idx] - w2[:, None]
     return D

@@ -1,15 +1,18 @@
-"""The physical system: a monolayer of identical spheres on an isotropic half-space.
+"""The physical system: a monolayer of identical spheres on an isotropic half-space, bare
+or coated with films (`models.layered`).
 
 Units are SI: m, kg, N/m, Pa.
 """
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .contact import ContactStiffness, contact_stiffness
+from .contact import ContactStiffness, contact_stiffness, effective_modulus
+from .layered import Layer, as_layers
 from .materials import Material
 
 __all__ = ["Monolayer", "PACKINGS", "packing_area"]
@@ -48,6 +51,15 @@ class Monolayer:
         Sphere-sphere normal and shear stiffness (N/m); both zero for isolated spheres.
     packing : str
         Lattice whose nearest neighbours carry G_N and G_S: "square" or "hexagonal".
+    layers : tuple of Layer
+        Films on the half-space, top layer first (the spheres sit on it); `Layer` objects or
+        (thickness in m, Material) pairs. Default: none, the bare half-space. Every elastic
+        model then uses the exact surface stiffness of the layered half-space
+        (`models.layered`). The contact springs are those of a contact with the top layer
+        (`from_adhesion` uses its elastic constants): right when the top layer is thicker
+        than the contact radius `contact_radius`, and increasingly wrong (the film is then
+        squeezed, the contact feels the layers below) when it is thinner; a UserWarning says
+        so. Layers of zero thickness are ignored.
     """
 
     sphere: Material
@@ -59,8 +71,10 @@ class Monolayer:
     G_N: float = 0.0
     G_S: float = 0.0
     packing: str = "square"
+    layers: tuple = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "layers", as_layers(self.layers))
         for name in ("diameter", "area_per_sphere"):
             value = getattr(self, name)
             if not (value > 0 and math.isfinite(value)):
@@ -73,6 +87,15 @@ class Monolayer:
             raise ValueError("`K_N` must be positive: spheres with no normal contact float away")
         if self.packing not in PACKINGS:
             raise ValueError(f"`packing` must be one of {sorted(PACKINGS)}, got {self.packing!r}")
+        kept = [la for la in self.layers if la.thickness > 0]
+        top = kept[0] if kept else None
+        if top is not None and top.thickness < self.contact_radius:
+            warnings.warn(
+                f"the top layer ({top.thickness:.3g} m) is thinner than the sphere-substrate "
+                f"contact radius ({self.contact_radius:.3g} m): the contact springs, computed "
+                f"with the top layer's elastic constants, neglect the layers below",
+                UserWarning, stacklevel=3,
+            )
 
     @classmethod
     def from_adhesion(
@@ -86,15 +109,23 @@ class Monolayer:
         interacting: bool = True,
         packing: str = "square",
         area_per_sphere: float | None = None,
+        layers=(),
     ) -> "Monolayer":
-        """A monolayer whose springs follow from DMT/Mindlin contact mechanics."""
+        """A monolayer whose springs follow from DMT/Mindlin contact mechanics.
+
+        With `layers` (top first) the sphere-substrate springs are those of a contact with
+        the top layer's material (see the class docstring for when that fails).
+        """
+        layers = as_layers(layers)
+        kept = [la for la in layers if la.thickness > 0]
+        contact_material = kept[0].material if kept else substrate
         springs = contact_stiffness(
-            sphere, substrate, diameter, work_of_adhesion, sphere_work_of_adhesion,
+            sphere, contact_material, diameter, work_of_adhesion, sphere_work_of_adhesion,
             interacting=interacting,
         )
         area = packing_area(packing, diameter) if area_per_sphere is None else area_per_sphere
         return cls(sphere, substrate, diameter, area, springs.K_N, springs.K_S,
-                   springs.G_N, springs.G_S, packing)
+                   springs.G_N, springs.G_S, packing, layers)
 
     def with_stiffness(self, **stiffness: float) -> "Monolayer":
         """A copy with some of the springs K_N, K_S, G_N, G_S (N/m) replaced."""
@@ -109,6 +140,19 @@ class Monolayer:
     def stiffness(self) -> ContactStiffness:
         """The four contact springs (N/m)."""
         return ContactStiffness(self.K_N, self.K_S, self.G_N, self.G_S)
+
+    @property
+    def contact_material(self) -> Material:
+        """The material the spheres touch: the top layer of non-zero thickness, or the
+        half-space."""
+        kept = [la for la in self.layers if la.thickness > 0]
+        return kept[0].material if kept else self.substrate
+
+    @property
+    def contact_radius(self) -> float:
+        """Radius a = K_N / (2 E*) of the sphere-substrate contact (m), from the DMT normal
+        spring K_N = 2 E* a (Eq. springConst) with E* of the sphere and `contact_material`."""
+        return self.K_N / (2.0 * effective_modulus(self.sphere, self.contact_material))
 
     @property
     def radius(self) -> float:

@@ -1,0 +1,540 @@
+"""Exact surface stiffness of a layered half-space (films on the substrate) below the
+half-space's shear-wave line, with its poles and their count.
+
+Units: SI at the public edge (m, Pa, kg/m^3, rad/m, rad/s); inside, tractions are scaled by
+mu k of the half-space, depth by 1/k, and x = omega^2 / (c_T k)^2 with c_T the half-space's,
+exactly as in `models.halfspace`, so that the layered stiffness S / (mu k) replaces the bare
+one in the solver's real symmetric formulation.
+
+State vector and propagator
+---------------------------
+For exp(i (omega t - k x)) and z up (solid below the top surface), write the displacement
+(U, i W) and the tractions on horizontal planes (sigma_xz, sigma_zz) = mu_hs k (T, i Sigma),
+all real. Hooke's law and the equations of motion give, with zeta = k z, m = mu / mu_hs,
+d = rho / rho_hs, kappa = c_T^2 / c_L^2 of the layer, g = 1 - 2 kappa (= lambda / (lambda +
+2 mu)):
+
+    dU/dzeta     = -W + T / m
+    dSigma/dzeta = -d x W + T
+    dW/dzeta     = g U + (kappa / m) Sigma
+    dT/dzeta     = (4 m (1 - kappa) - d x) U - g Sigma
+
+(4 mu (1 - kappa) = 4 mu (lambda + mu) / (lambda + 2 mu) is the plane-strain plate modulus.)
+The system is real and chequered: A = [[0, A12], [A21, 0]] in the groups (U, Sigma),
+(W, T), so the propagator over a layer of scaled thickness H = k h, y(bottom) =
+exp(-A H) y(top), is
+
+    exp(-A H) = [[C(N1), -H A12 S(N2)], [-H A21 S(N1), C(N2)]],
+    N1 = H^2 A12 A21,  N2 = H^2 A21 A12,  C(n) = cosh(sqrt n),  S(n) = sinh(sqrt n) / sqrt n.
+
+C and S are entire in n, and each 2x2 N has the eigenvalues u = H^2 a^2, v = H^2 b^2
+(a^2 = 1 - kappa x d / m, b^2 = 1 - x d / m: the layer's alpha^2, beta^2), so by
+Cayley-Hamilton f(N) = f(v) I + [u, v]f (N - v I), with the divided difference [u, v]f
+(confluent when u = v). The four numbers C(v), S(v), [u, v]C, [u, v]S are summed as power
+series. Nothing here divides by a, b, a - b or x: the propagator is exact and smooth through
+omega = 0 (a = b = 1), through the layer's own shear and longitudinal lines (b = 0, a = 0) and
+on both sides of them (evanescent or propagating in the layer).
+
+Stability for thick layers: each layer is cut into n equal sublayers with
+H_sub max(1, |a|, |b|) <= 2 for every x in [0, 1], so that |u|, |v| <= 4, the series converge
+in a dozen terms with no cancellation, and no sublayer is ill conditioned. The exponential
+growth never appears: it is what the condensation below divides out, one sublayer at a time.
+
+Stiffness of a sublayer and condensation
+----------------------------------------
+With v = (U, W), t = (T, Sigma) and P = exp(-A H) split into 2x2 blocks, the external forces
+on the faces are t_top on the top face and -t_bottom on the bottom one, so the sublayer's
+dynamic stiffness is (real symmetric)
+
+    K_tt = -Pvt^-1 Pvv,  K_tb = Pvt^-1 = K_bt^T,  K_bb = -Ptt Pvt^-1.
+
+Pvt is invertible for x <= 1: its zeros are the modes of the sublayer with both faces
+clamped, and the energy bound omega^2 >= c_T^2 (k^2 + pi^2 / h^2) of a clamped layer (the
+strain energy is at least mu |grad u|^2 since lambda + mu > 0, then Poincare) puts them above
+c_T,hs k when H_sub sqrt(c_T,hs^2 / c_T^2 - 1) < pi, which H_sub <= 2 / max(1, |b|) ensures.
+Starting from the half-space's S (`models.halfspace`), each sublayer from the bottom up
+condenses its bottom face away:
+
+    S_above = K_tt - K_tb M^-1 K_bt,   M = K_bb + S_below,
+
+and with M = sum_e m_e e e^T (eigenpairs of the 2x2 M),
+
+    S_above = K_tt - sum_e (K_tb e)(K_tb e)^T / m_e,
+
+a smooth matrix plus two rank-one pole terms. The solver's secular determinant is expanded in
+such terms (`models._kernels`), so it stays accurate beside a pole; M itself is evaluated the
+same way (its determinant expanded in the terms of S_below).
+
+Poles and the Wittrick-Williams count
+-------------------------------------
+The poles of the top surface stiffness are the modes of the layered half-space with its top
+surface clamped (m_e = 0 at the top interface). Their number below omega is
+
+    J0(omega) = sum over sublayers of [J_clamped(sublayer) + neg M],
+
+with J_clamped = 0 by the choice of sublayers (Sylvester's inertia of the block elimination
+of the interfaces; a pole of a deeper S turns one eigenvalue of M from -inf to +inf while
+adding one to the deeper count, so J0 steps only at poles of the top S). J0 is the J0 term of
+the Wittrick-Williams algorithm for the surface degrees of freedom: the solver adds it to its
+count. Poles exist only for a film slower than the half-space and k h large enough
+(omega >= c_T,film k on a clamped mode); they are located by bisection on J0 to a few ulps.
+
+Precision: the condensation subtracts terms of size m / H from one of size 1, so a thin
+sublayer loses about eps / (k h) in relative precision (1e-13 at k h = 1e-3); layers of zero
+thickness are skipped (a film of no thickness is no film).
+
+Contact: the springs of the spheres see the top layer's elastic constants
+(`models.system.Monolayer`), which assumes the film is thicker than the contact radius.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .halfspace import surface_stiffness
+from .materials import Material
+
+__all__ = [
+    "Layer",
+    "as_layers",
+    "layer_data",
+    "layered_surface_stiffness",
+    "thin_film_coefficient",
+]
+
+#: Largest k h_sub max(1, |a|, |b|) of a sublayer.
+_H_SUB_MAX = 2.0
+
+
+@dataclass(frozen=True)
+class Layer:
+    """A film on the substrate.
+
+    Parameters
+    ----------
+    thickness : float
+        Thickness h (m), non-negative; a layer of zero thickness is ignored.
+    material : Material
+    """
+
+    thickness: float
+    material: Material
+
+    def __post_init__(self) -> None:
+        if not (self.thickness >= 0 and math.isfinite(self.thickness)):
+            raise ValueError(
+                f"`thickness` of a layer must be non-negative and finite (m), got {self.thickness!r}"
+            )
+        if not isinstance(self.material, Material):
+            raise TypeError(f"`material` of a layer must be a Material, got {self.material!r}")
+
+
+def as_layers(layers) -> tuple:
+    """Validate `layers` (top layer first) into a tuple of `Layer`.
+
+    Accepts `Layer` objects or (thickness, Material) pairs.
+    """
+    if isinstance(layers, (Layer, str, bytes)) or not hasattr(layers, "__iter__"):
+        raise TypeError(f"`layers` must be a sequence of Layer, got {layers!r}")
+    out = []
+    for i, layer in enumerate(layers):
+        if isinstance(layer, Layer):
+            out.append(layer)
+        elif isinstance(layer, (tuple, list)) and len(layer) == 2:
+            out.append(Layer(float(layer[0]), layer[1]))
+        else:
+            raise TypeError(
+                f"`layers[{i}]` must be a Layer or a (thickness, Material) pair, got {layer!r}"
+            )
+    return tuple(out)
+
+
+def layer_data(layers, substrate: Material, k) -> tuple:
+    """Per-wavenumber data of the stack for the compiled kernels, bottom layer first.
+
+    Returns (n_sub, H_sub, m, d, kappa_layer): int64 and float arrays of shape
+    (n_layers, n_k), then float arrays of shape (n_layers,): the number and scaled thickness
+    k h / n_sub of the sublayers, mu / mu_hs, rho / rho_hs and c_T^2 / c_L^2 of each layer.
+    Layers of zero thickness are left out; with none the arrays have n_layers = 0.
+    """
+    k = np.asarray(k, float)
+    kept = [la for la in reversed(layers) if la.thickness > 0]
+    n_l = len(kept)
+    m = np.array([la.material.shear_modulus / substrate.shear_modulus for la in kept], float)
+    d = np.array([la.material.density / substrate.density for la in kept], float)
+    kap = np.array([(la.material.c_T / la.material.c_L) ** 2 for la in kept], float)
+    H = np.array([la.thickness for la in kept], float)[:, None] * k[None, :]
+    # |a|, |b| <= w = sqrt(max(1, r^2 - 1)) for x in [0, 1], r = c_T,hs / c_T,layer.
+    w = np.sqrt(np.maximum(1.0, d / m - 1.0)) if n_l else np.zeros(0)
+    n_sub = np.maximum(1, np.ceil(H * w[:, None] / _H_SUB_MAX)).astype(np.int64)
+    H_sub = H / n_sub
+    return (np.ascontiguousarray(n_sub.reshape(n_l, k.size)),
+            np.ascontiguousarray(H_sub.reshape(n_l, k.size)), m, d, kap)
+
+
+def rows_of(ldata: tuple, idx) -> tuple:
+    """The layer data of a list of rows (wavenumber indices, repeats allowed)."""
+    n_sub, H_sub, m, d, kap = ldata
+    return (np.ascontiguousarray(n_sub[:, idx]), np.ascontiguousarray(H_sub[:, idx]), m, d, kap)
+
+
+# --- compiled kernels ----------------------------------------------------------------------
+
+@njit(cache=True)
+def _entire(u, v):
+    """C(v), S(v), [u, v]C, [u, v]S (C = cosh sqrt, S = sinh sqrt / sqrt) by power series."""
+    c = 1.0
+    s = 1.0
+    dc = 0.0
+    ds = 0.0
+    vn = 1.0        # v^(n-1), then v^n
+    hn = 0.0        # complete homogeneous h_{n-1}(u, v)
+    fc = 1.0        # 1 / (2n)!
+    fs = 1.0        # 1 / (2n + 1)!
+    big = max(abs(u), abs(v))
+    bn = 1.0        # big^n
+    for n in range(1, 60):
+        hn = u * hn + vn
+        vn *= v
+        fc /= (2.0 * n - 1.0) * (2.0 * n)
+        fs /= (2.0 * n) * (2.0 * n + 1.0)
+        c += vn * fc
+        s += vn * fs
+        dc += hn * fc
+        ds += hn * fs
+        bn *= big
+        if (n + 1.0) * bn * fc < 1e-18:
+            break
+    return c, s, dc, ds
+
+
+@njit(cache=True)
+def _sublayer(x, H, m, d, kap):
+    """Dynamic stiffness / (mu_hs k) of one sublayer: K_tt (00, 01, 11), K_tb (00, 01, 10,
+    11), K_bb (00, 01, 11)."""
+    dx = d * x
+    g = 1.0 - 2.0 * kap
+    # A12 (rows U', Sigma'; columns W, T), A21 (rows W', T'; columns U, Sigma)
+    p00, p01, p10, p11 = -1.0, 1.0 / m, -dx, 1.0
+    q00, q01, q10, q11 = g, kap / m, 4.0 * m * (1.0 - kap) - dx, -g
+    H2 = H * H
+    u = H2 * (1.0 - kap * dx / m)
+    v = H2 * (1.0 - dx / m)
+    c, s, dc, ds = _entire(u, v)
+    # N1 = H^2 A12 A21, N2 = H^2 A21 A12, minus v I
+    n1_00 = H2 * (p00 * q00 + p01 * q10) - v
+    n1_01 = H2 * (p00 * q01 + p01 * q11)
+    n1_10 = H2 * (p10 * q00 + p11 * q10)
+    n1_11 = H2 * (p10 * q01 + p11 * q11) - v
+    n2_00 = H2 * (q00 * p00 + q01 * p10) - v
+    n2_01 = H2 * (q00 * p01 + q01 * p11)
+    n2_10 = H2 * (q10 * p00 + q11 * p10)
+    n2_11 = H2 * (q10 * p01 + q11 * p11) - v
+    C1_00, C1_01, C1_10, C1_11 = c + dc * n1_00, dc * n1_01, dc * n1_10, c + dc * n1_11
+    C2_00, C2_01, C2_10, C2_11 = c + dc * n2_00, dc * n2_01, dc * n2_10, c + dc * n2_11
+    S1_00, S1_01, S1_10, S1_11 = s + ds * n1_00, ds * n1_01, ds * n1_10, s + ds * n1_11
+    S2_00, S2_01, S2_10, S2_11 = s + ds * n2_00, ds * n2_01, ds * n2_10, s + ds * n2_11
+    # Q12 = -H A12 S(N2) (rows U, Sigma; columns W, T); Q21 = -H A21 S(N1) (rows W, T; cols U, Sigma)
+    Q12_00 = -H * (p00 * S2_00 + p01 * S2_10)
+    Q12_01 = -H * (p00 * S2_01 + p01 * S2_11)
+    Q12_10 = -H * (p10 * S2_00 + p11 * S2_10)
+    Q12_11 = -H * (p10 * S2_01 + p11 * S2_11)
+    Q21_00 = -H * (q00 * S1_00 + q01 * S1_10)
+    Q21_01 = -H * (q00 * S1_01 + q01 * S1_11)
+    Q21_10 = -H * (q10 * S1_00 + q11 * S1_10)
+    Q21_11 = -H * (q10 * S1_01 + q11 * S1_11)
+    # Blocks in v = (U, W), t = (T, Sigma)
+    vv00, vv01, vv10, vv11 = C1_00, Q12_00, Q21_00, C2_00
+    vt00, vt01, vt10, vt11 = Q12_01, C1_01, C2_01, Q21_01
+    tt00, tt01, tt10, tt11 = C2_11, Q21_11, Q12_11, C1_11
+    det = vt00 * vt11 - vt01 * vt10
+    G00, G01, G10, G11 = vt11 / det, -vt01 / det, -vt10 / det, vt00 / det
+    ktt00 = -(G00 * vv00 + G01 * vv10)
+    ktt01 = -(G00 * vv01 + G01 * vv11)
+    ktt10 = -(G10 * vv00 + G11 * vv10)
+    ktt11 = -(G10 * vv01 + G11 * vv11)
+    kbb00 = -(tt00 * G00 + tt01 * G10)
+    kbb01 = -(tt00 * G01 + tt01 * G11)
+    kbb10 = -(tt10 * G00 + tt11 * G10)
+    kbb11 = -(tt10 * G01 + tt11 * G11)
+    return (ktt00, 0.5 * (ktt01 + ktt10), ktt11, G00, G01, G10, G11,
+            kbb00, 0.5 * (kbb01 + kbb10), kbb11)
+
+
+@njit(cache=True)
+def _bare(x, kappa):
+    beta = math.sqrt(1.0 - x)
+    alpha = math.sqrt(1.0 - kappa * x)
+    common = (1.0 + alpha * beta) / (1.0 + kappa - kappa * x)
+    ab = alpha + beta
+    return (alpha * common, (kappa + x * (1.0 - kappa) ** 2 / (ab * ab)) * common,
+            beta * common)
+
+
+@njit(cache=True)
+def stack_terms(x, i, kappa, layers, ts, t0, t1, off):
+    """Surface stiffness / (mu_hs k) of the stack at (row i, x) in pole form.
+
+    Returns (p, q, r, n_terms, j0): S = [[p, q], [q, r]] + sum of the n_terms (0 or 2)
+    rank-one terms ts[j] (t0[j], t1[j]) (t0[j], t1[j])^T written at j = off, off + 1, and
+    the clamped-top count J0 (poles of S below x).
+    """
+    n_sub, H_sub, m, d, kap = layers
+    p, q, r = _bare(x, kappa)
+    nt = 0
+    neg = 0
+    for la in range(n_sub.shape[0]):
+        H = H_sub[la, i]
+        for _ in range(n_sub[la, i]):
+            (tt00, tt01, tt11, tb00, tb01, tb10, tb11,
+             bb00, bb01, bb11) = _sublayer(x, H, m[la], d[la], kap[la])
+            pB = bb00 + p
+            qB = bb01 + q
+            rB = bb11 + r
+            det = pB * rB - qB * qB
+            pM, qM, rM = pB, qB, rB
+            for j in range(off, off + nt):
+                det += ts[j] * (rB * t0[j] * t0[j] - 2.0 * qB * t0[j] * t1[j]
+                                + pB * t1[j] * t1[j])
+                pM += ts[j] * t0[j] * t0[j]
+                qM += ts[j] * t0[j] * t1[j]
+                rM += ts[j] * t1[j] * t1[j]
+            if nt == 2:
+                cross = t0[off] * t1[off + 1] - t1[off] * t0[off + 1]
+                det += ts[off] * ts[off + 1] * cross * cross
+            half_trace = 0.5 * (pM + rM)
+            spread = math.hypot(0.5 * (pM - rM), qM)
+            big = half_trace + spread if half_trace >= 0.0 else half_trace - spread
+            small = det / big
+            if small == 0.0:
+                small = 1e-300
+            neg += (big < 0.0) + (small < 0.0)
+            e0, e1 = qM, big - pM
+            f0, f1 = big - rM, qM
+            ne = math.hypot(e0, e1)
+            nf = math.hypot(f0, f1)
+            if nf > ne:
+                e0, e1, ne = f0, f1, nf
+            if ne == 0.0:
+                e0, e1 = 1.0, 0.0
+            else:
+                e0 /= ne
+                e1 /= ne
+            p, q, r = tt00, tt01, tt11
+            ts[off] = -1.0 / big
+            t0[off] = tb00 * e0 + tb01 * e1
+            t1[off] = tb10 * e0 + tb11 * e1
+            ts[off + 1] = -1.0 / small
+            t0[off + 1] = -tb00 * e1 + tb01 * e0
+            t1[off + 1] = -tb10 * e1 + tb11 * e0
+            nt = 2
+    return p, q, r, nt, neg
+
+
+@njit(cache=True)
+def stack_stiffness(rows, x, kappa, layers):
+    """Entries (p, q, r) of S / (mu_hs k) (pole terms summed) and J0 at each (rows[c], x[c])."""
+    ts, t0, t1 = np.empty(2), np.empty(2), np.empty(2)
+    p = np.empty(x.size)
+    q = np.empty(x.size)
+    r = np.empty(x.size)
+    j0 = np.empty(x.size, dtype=np.int64)
+    for c in range(x.size):
+        pc, qc, rc, nt, neg = stack_terms(x[c], rows[c], kappa, layers, ts, t0, t1, 0)
+        for j in range(nt):
+            pc += ts[j] * t0[j] * t0[j]
+            qc += ts[j] * t0[j] * t1[j]
+            rc += ts[j] * t1[j] * t1[j]
+        p[c], q[c], r[c], j0[c] = pc, qc, rc, neg
+    return p, q, r, j0
+
+
+@njit(cache=True)
+def _count(x, i, kappa, layers, ts, t0, t1):
+    return stack_terms(x, i, kappa, layers, ts, t0, t1, 0)[4]
+
+
+@njit(cache=True)
+def stack_poles(n_rows, kappa, layers, n_max):
+    """x of the poles of the top surface stiffness in (0, 1) for each row, by bisection on
+    J0 to 2 ulps; shape (n_rows, n_max), NaN-padded (n_max at least the largest J0(1))."""
+    ts, t0, t1 = np.empty(2), np.empty(2), np.empty(2)
+    out = np.full((n_rows, n_max), np.nan)
+    for i in range(n_rows):
+        total = _count(1.0, i, kappa, layers, ts, t0, t1)
+        lo = 0.0
+        for j in range(1, total + 1):
+            hi = 1.0
+            while hi - lo > 4.4e-16 * hi:
+                mid = 0.5 * (lo + hi)
+                if _count(mid, i, kappa, layers, ts, t0, t1) >= j:
+                    hi = mid
+                else:
+                    lo = mid
+            out[i, j - 1] = hi
+            lo = hi
+    return out
+
+
+@njit(cache=True)
+def pole_count_at_one(n_rows, kappa, layers):
+    """J0 at x = 1 (poles of the top surface stiffness below c_T k) for each row."""
+    ts, t0, t1 = np.empty(2), np.empty(2), np.empty(2)
+    out = np.empty(n_rows, dtype=np.int64)
+    for i in range(n_rows):
+        out[i] = _count(1.0, i, kappa, layers, ts, t0, t1)
+    return out
+
+
+@njit(cache=True)
+def _assemble(rows, x, kappa, layers):
+    n_sub, H_sub, m, d, kap = layers
+    n = x.size
+    total = np.zeros(n, dtype=np.int64)
+    for c in range(n):
+        for la in range(n_sub.shape[0]):
+            total[c] += n_sub[la, rows[c]]
+    n_max = 0
+    for c in range(n):
+        n_max = max(n_max, total[c])
+    size = 2 * (n_max + 1)
+    K = np.zeros((n, size, size))
+    for c in range(n):
+        i = rows[c]
+        nt = total[c]
+        top = 2 * nt          # the half-space's surface closes the chain at the bottom
+        su, suw, sw = _bare(x[c], kappa)
+        K[c, top, top] += su
+        K[c, top, top + 1] += suw
+        K[c, top + 1, top] += suw
+        K[c, top + 1, top + 1] += sw
+        for j in range(top + 2, size):
+            K[c, j, j] = 1.0
+        for la in range(n_sub.shape[0]):          # bottom layer first, upwards
+            for _ in range(n_sub[la, i]):
+                bot = top
+                top = bot - 2
+                (tt00, tt01, tt11, tb00, tb01, tb10, tb11,
+                 bb00, bb01, bb11) = _sublayer(x[c], H_sub[la, i], m[la], d[la], kap[la])
+                K[c, top, top] += tt00
+                K[c, top, top + 1] += tt01
+                K[c, top + 1, top] += tt01
+                K[c, top + 1, top + 1] += tt11
+                K[c, bot, bot] += bb00
+                K[c, bot, bot + 1] += bb01
+                K[c, bot + 1, bot] += bb01
+                K[c, bot + 1, bot + 1] += bb11
+                K[c, top, bot] += tb00
+                K[c, top, bot + 1] += tb01
+                K[c, top + 1, bot] += tb10
+                K[c, top + 1, bot + 1] += tb11
+                K[c, bot, top] += tb00
+                K[c, bot + 1, top] += tb01
+                K[c, bot, top + 1] += tb10
+                K[c, bot + 1, top + 1] += tb11
+    return K
+
+
+def assembled_stack(rows, x, kappa: float, layers) -> np.ndarray:
+    """The stack's dynamic stiffness / (mu_hs k) in all its interface degrees of freedom.
+
+    Degrees of freedom (U, W) of the top surface first, then of each interface downwards to
+    the top of the half-space, whose surface stiffness closes the chain. Rows with fewer
+    sublayers than others are padded with identity blocks (no negative eigenvalue). No
+    sublayer has a clamped mode below c_T k of the half-space, so the number of negative
+    eigenvalues of a system built on it is its Wittrick-Williams count, independently of
+    the condensation and its pole terms.
+
+    Returns
+    -------
+    ndarray, shape (n, 2 (n_max_sub + 1), 2 (n_max_sub + 1))
+    """
+    return _assemble(np.asarray(rows, np.int64), np.asarray(x, float), float(kappa), layers)
+
+
+# --- public helpers ------------------------------------------------------------------------
+
+def layered_surface_stiffness(substrate: Material, layers, k, omega):
+    """Exact surface stiffness S (N/m^3) of `layers` (top first) on the half-space.
+
+    Parameters
+    ----------
+    substrate : Material
+        The half-space.
+    layers : sequence of Layer
+        Top layer first.
+    k, omega : array_like, same shape
+        Wavenumber (rad/m) and angular frequency (rad/s), 0 <= omega <= c_T k of the
+        half-space.
+
+    Returns
+    -------
+    ndarray, shape k.shape + (2, 2)
+        S in the coordinates (u0, w0') of `models.halfspace` (w0 = i w0'), symmetric; it is
+        infinite at the modes of the stack with its top surface clamped.
+    """
+    layers = as_layers(layers)
+    k, omega = np.broadcast_arrays(np.asarray(k, float), np.asarray(omega, float))
+    shape = k.shape
+    k, omega = k.ravel(), omega.ravel()
+    x = (omega / (substrate.c_T * k)) ** 2
+    if np.any(~(x >= 0) | (x > 1)):
+        raise ValueError("`omega` must lie in [0, c_T k] of the substrate")
+    ldata = layer_data(layers, substrate, k)
+    p, q, r, _ = stack_stiffness(np.arange(k.size), x, (substrate.c_T / substrate.c_L) ** 2,
+                                 ldata)
+    S = np.stack([np.stack([p, q], -1), np.stack([q, r], -1)], -2)
+    return (S * (substrate.shear_modulus * k)[:, None, None]).reshape(shape + (2, 2))
+
+
+def thin_film_coefficient(substrate: Material, film: Material) -> float:
+    """First-order change of the Rayleigh speed by a thin film: (dc/c_R) / (k h) as kh -> 0.
+
+    Derivation (Tiersten's thin-film perturbation, here from the propagator). For a film of
+    scaled thickness H = k h, exp(-A H) = I - A H + O(H^2), and the condensation of the film
+    onto the half-space's S (the Moebius form S_top = (Ptt - S Pvt)^-1 (S Pvv - Ptv)) gives
+
+        S_top = S + H (Atv + Att S - S Avv - S Avt S) + O(H^2)
+
+    with A's blocks in (v, t): Avv = [[0, -1], [g, 0]], Avt = diag(1/m, kappa/m),
+    Atv = diag(4 m (1 - kappa) - d x, -d x), Att = -Avv^T. At the Rayleigh root S e = 0
+    (e = (e_u, e_w) the surface displacement), and every term but Atv is annihilated by
+    e^T . e (S is symmetric): to first order only the film's membrane dynamic stiffness
+    Atv acts (its plate modulus 4 mu' (1 - kappa') in-plane, its inertia rho' h omega^2 in
+    both directions). First-order perturbation of the root of det S then gives
+
+        delta x = -H e^T Atv e / (e^T dS/dx e),    delta c / c_R = delta x / (2 x_R),
+
+    i.e. delta c / c_R = -(k h / 2 x_R) [(4 m (1 - kappa) - d x_R) e_u^2 - d x_R e_w^2]
+    / (e^T dS/dx e) with x_R = (c_R / c_T)^2, Tiersten's formula (J. Appl. Phys. 40, 770,
+    1969; Auld, Acoustic Fields and Waves, vol. 2, Eq. 12.108 with the Rayleigh wave's
+    displacements and its power flow e^T dS/dx e). dS/dx is taken by complex step.
+
+    Returns
+    -------
+    float
+        (delta c / c_R) / (k h), dimensionless; negative when the film's inertia wins (a
+        slow film), positive when its stiffness does.
+    """
+    from .rayleigh import rayleigh_speed
+
+    c_R = rayleigh_speed(substrate)
+    x_R = (c_R / substrate.c_T) ** 2
+    kappa = (substrate.c_T / substrate.c_L) ** 2
+    su, suw, sw = surface_stiffness(np.array(x_R), kappa)
+    # null vector of S at the Rayleigh root
+    e = np.array([suw, -su]) if abs(su) >= abs(sw) else np.array([sw, -suw])
+    e = e / np.linalg.norm(e)
+    step = 1e-20
+    du, duw, dw = (np.imag(v) / step
+                   for v in surface_stiffness(np.array(x_R + 1j * step), kappa))
+    dS = np.array([[du, duw], [duw, dw]])
+    m = film.shear_modulus / substrate.shear_modulus
+    d = film.density / substrate.density
+    kap = (film.c_T / film.c_L) ** 2
+    Atv = np.diag([4.0 * m * (1.0 - kap) - d * x_R, -d * x_R])
+    dx = -(e @ Atv @ e) / (e @ dS @ e)
+    return float(dx / (2.0 * x_R))
