@@ -11,8 +11,8 @@ pole at the ends of its interval.
 `data` is the tuple (scale2, muA, kappa, e00, e01, e11, m00, m01, m11, lam, a0, a1, b0, b1,
 coupled, layers) of `models.elastic._Rows.kernel_data`: per-row arrays of shape (N,),
 per-mode arrays of shape (n_p, N) and the film stack (`models.layered.layer_data`). With
-films the surface stiffness is the stack's (`models.layered.stack_terms`): a smooth part and
-two rank-one pole terms, appended after the n_p sphere terms of the expansion.
+films the surface stiffness is the stack's, S = N / delta (`models.layered.stack_terms`),
+and the determinant is expanded in 1 / delta as well, accurate beside its poles.
 """
 from __future__ import annotations
 
@@ -31,8 +31,8 @@ def _mu_pair(x, i, data, s, h0, h1):
     scale2, muA, kappa, e00, e01, e11, m00, m01, m11, lam, a0, a1, b0, b1, coupled, layers = data
     w2 = x * scale2[i]
     n_p = lam.shape[0]
-    n_t = n_p
-    if layers[0].shape[0] == 0:
+    layered = layers[0].shape[0] > 0
+    if not layered:
         beta = math.sqrt(1.0 - x)
         alpha = math.sqrt(1.0 - kappa * x)
         common = (1.0 + alpha * beta) / (1.0 + kappa - kappa * x)
@@ -40,14 +40,11 @@ def _mu_pair(x, i, data, s, h0, h1):
         pB = muA[i] * alpha * common + e00[i] - w2 * m00
         qB = muA[i] * (kappa + x * (1.0 - kappa) ** 2 / (ab * ab)) * common + e01[i] - w2 * m01
         rB = muA[i] * beta * common + e11[i] - w2 * m11
-    else:
-        ps, qs, rs, n_s, _ = stack_terms(x, i, kappa, layers, s, h0, h1, n_p)
-        pB = muA[i] * ps + e00[i] - w2 * m00
-        qB = muA[i] * qs + e01[i] - w2 * m01
-        rB = muA[i] * rs + e11[i] - w2 * m11
-        for j in range(n_p, n_p + n_s):
-            s[j] *= muA[i]
-        n_t = n_p + n_s
+    else:                           # the stack's S = N / delta enters after the expansion
+        pB = e00[i] - w2 * m00
+        qB = e01[i] - w2 * m01
+        rB = e11[i] - w2 * m11
+        n00, n01, n11, delta, det_y, _ = stack_terms(x, i, kappa, layers)
     for j in range(n_p):
         d = lam[j, i] - w2
         h0[j] = a0[j, i] - w2 * b0[j, i]
@@ -61,14 +58,26 @@ def _mu_pair(x, i, data, s, h0, h1):
             rB -= d * b1[j, i] * b1[j, i]
     det = pB * rB - qB * qB
     p, q, r = pB, qB, rB
-    for j in range(n_t):
+    for j in range(n_p):
         det += s[j] * (rB * h0[j] * h0[j] - 2.0 * qB * h0[j] * h1[j] + pB * h1[j] * h1[j])
         p += s[j] * h0[j] * h0[j]
         q += s[j] * h0[j] * h1[j]
         r += s[j] * h1[j] * h1[j]
-        for m in range(j + 1, n_t):
+        for m in range(j + 1, n_p):
             cross = h0[j] * h1[m] - h1[j] * h0[m]
             det += s[j] * s[m] * cross * cross
+    if layered:
+        # C = C_rest + g N, g = mu k A / delta: for 2x2, det(P + Q) = det P + det Q
+        # + tr(adj(N) P) g, with det(g N) = (mu k A)^2 det Y / delta (det N = delta det Y),
+        # and tr(adj(N) C_rest) linear in the pole terms of C_rest.
+        g = muA[i] / delta
+        tr = n11 * pB + n00 * rB - 2.0 * n01 * qB
+        for j in range(n_p):
+            tr += s[j] * (n11 * h0[j] * h0[j] - 2.0 * n01 * h0[j] * h1[j] + n00 * h1[j] * h1[j])
+        det += g * tr + muA[i] * g * det_y
+        p += g * n00
+        q += g * n01
+        r += g * n11
     half_trace = 0.5 * (p + r)
     spread = math.hypot(0.5 * (p - r), q)
     if half_trace >= 0.0:
@@ -81,7 +90,7 @@ def _mu_pair(x, i, data, s, h0, h1):
 @njit(cache=True)
 def secular_eigenvalues(rows, x, data):
     """(mu_-, mu_+) of C at each (rows[c], x[c])."""
-    n_p = data[9].shape[0] + 2          # sphere modes, then up to two pole terms of a film stack
+    n_p = data[9].shape[0]
     s, h0, h1 = np.empty(n_p), np.empty(n_p), np.empty(n_p)
     mu_minus = np.empty(x.size)
     mu_plus = np.empty(x.size)
@@ -107,7 +116,7 @@ def refine_roots(rows, lo, hi, sign, at_right, at_left, x_l, x_r, data, rtol, ma
 
     Returns (roots, converged).
     """
-    n_p = data[9].shape[0] + 2          # sphere modes, then up to two pole terms of a film stack
+    n_p = data[9].shape[0]
     s, h0, h1 = np.empty(n_p), np.empty(n_p), np.empty(n_p)
     root = np.empty(lo.size)
     ok = np.zeros(lo.size, dtype=np.bool_)

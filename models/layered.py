@@ -53,17 +53,16 @@ clamped, and the energy bound omega^2 >= c_T^2 (k^2 + pi^2 / h^2) of a clamped l
 strain energy is at least mu |grad u|^2 since lambda + mu > 0, then Poincare) puts them above
 c_T,hs k when H_sub sqrt(c_T,hs^2 / c_T^2 - 1) < pi, which H_sub <= 2 / max(1, |b|) ensures.
 Starting from the half-space's S (`models.halfspace`), each sublayer from the bottom up
-condenses its bottom face away:
+condenses its bottom face away, S_above = K_tt - K_tb M^-1 K_bt with M = K_bb + S_below,
+evaluated in the equivalent Moebius form of the propagator,
 
-    S_above = K_tt - K_tb M^-1 K_bt,   M = K_bb + S_below,
+    S_above = X^-1 Y,   X = Ptt - S_below Pvt = -M Pvt,   Y = S_below Pvv - Ptv,
 
-and with M = sum_e m_e e e^T (eigenpairs of the 2x2 M),
-
-    S_above = K_tt - sum_e (K_tb e)(K_tb e)^T / m_e,
-
-a smooth matrix plus two rank-one pole terms. The solver's secular determinant is expanded in
-such terms (`models._kernels`), so it stays accurate beside a pole; M itself is evaluated the
-same way (its determinant expanded in the terms of S_below).
+which has no cancellation for thin sublayers (P ~ I: a film of thickness 0 is exactly the
+half-space) nor for thick ones (bounded P). At the top the stiffness is returned as
+S = N / delta with N = adj(X) Y and delta = det X, and det S = det Y / delta: the solver's
+secular determinant is expanded in 1 / delta (`models._kernels`), so it stays accurate
+beside a pole of S (delta = 0).
 
 Poles and the Wittrick-Williams count
 -------------------------------------
@@ -79,9 +78,12 @@ the Wittrick-Williams algorithm for the surface degrees of freedom: the solver a
 count. Poles exist only for a film slower than the half-space and k h large enough
 (omega >= c_T,film k on a clamped mode); they are located by bisection on J0 to a few ulps.
 
-Precision: the condensation subtracts terms of size m / H from one of size 1, so a thin
-sublayer loses about eps / (k h) in relative precision (1e-13 at k h = 1e-3); layers of zero
-thickness are skipped (a film of no thickness is no film).
+Precision: full for thin films. Within a relative distance epsilon of a pole of a deeper
+interface (a clamped mode of the lower part of a stack of several sublayers, where S is
+finite but the intermediate S_below is not), about eps / epsilon is lost. The assembled
+interface stiffness of `assembled_stack` (used by the count check) has entries of size
+m / (k h_sub) for thin sublayers; its inertia is what is used. Layers of zero thickness are
+skipped (a film of no thickness is no film).
 
 Contact: the springs of the spheres see the top layer's elastic constants
 (`models.system.Monolayer`), which assumes the film is thicker than the contact radius.
@@ -212,9 +214,8 @@ def _entire(u, v):
 
 
 @njit(cache=True)
-def _sublayer(x, H, m, d, kap):
-    """Dynamic stiffness / (mu_hs k) of one sublayer: K_tt (00, 01, 11), K_tb (00, 01, 10,
-    11), K_bb (00, 01, 11)."""
+def _propagator(x, H, m, d, kap):
+    """exp(-A H) of one sublayer as its 2x2 blocks Pvv, Pvt, Ptv, Ptt (each 00, 01, 10, 11)."""
     dx = d * x
     g = 1.0 - 2.0 * kap
     # A12 (rows U', Sigma'; columns W, T), A21 (rows W', T'; columns U, Sigma)
@@ -247,9 +248,18 @@ def _sublayer(x, H, m, d, kap):
     Q21_10 = -H * (q10 * S1_00 + q11 * S1_10)
     Q21_11 = -H * (q10 * S1_01 + q11 * S1_11)
     # Blocks in v = (U, W), t = (T, Sigma)
-    vv00, vv01, vv10, vv11 = C1_00, Q12_00, Q21_00, C2_00
-    vt00, vt01, vt10, vt11 = Q12_01, C1_01, C2_01, Q21_01
-    tt00, tt01, tt10, tt11 = C2_11, Q21_11, Q12_11, C1_11
+    return (C1_00, Q12_00, Q21_00, C2_00,          # Pvv
+            Q12_01, C1_01, C2_01, Q21_01,          # Pvt
+            Q21_10, C2_10, C1_10, Q12_10,          # Ptv
+            C2_11, Q21_11, Q12_11, C1_11)          # Ptt
+
+
+@njit(cache=True)
+def _sublayer(x, H, m, d, kap):
+    """Dynamic stiffness / (mu_hs k) of one sublayer: K_tt (00, 01, 11), K_tb (00, 01, 10,
+    11), K_bb (00, 01, 11)."""
+    (vv00, vv01, vv10, vv11, vt00, vt01, vt10, vt11,
+     tv00, tv01, tv10, tv11, tt00, tt01, tt10, tt11) = _propagator(x, H, m, d, kap)
     det = vt00 * vt11 - vt01 * vt10
     G00, G01, G10, G11 = vt11 / det, -vt01 / det, -vt10 / det, vt00 / det
     ktt00 = -(G00 * vv00 + G01 * vv10)
@@ -275,102 +285,92 @@ def _bare(x, kappa):
 
 
 @njit(cache=True)
-def stack_terms(x, i, kappa, layers, ts, t0, t1, off):
-    """Surface stiffness / (mu_hs k) of the stack at (row i, x) in pole form.
+def stack_terms(x, i, kappa, layers):
+    """Surface stiffness / (mu_hs k) of the stack at (row i, x) as S = N / delta.
 
-    Returns (p, q, r, n_terms, j0): S = [[p, q], [q, r]] + sum of the n_terms (0 or 2)
-    rank-one terms ts[j] (t0[j], t1[j]) (t0[j], t1[j])^T written at j = off, off + 1, and
-    the clamped-top count J0 (poles of S below x).
+    Each sublayer maps the stiffness S below its bottom face to the one above its top face
+    by the Moebius form of the condensation,
+
+        S_above = X^-1 Y,   X = Ptt - S Pvt,   Y = S Pvv - Ptv,
+
+    (exact for any thickness, and with no cancellation for thin sublayers, where P ~ I).
+    At the top it is returned unnormalised: N = adj(X) Y (symmetric), delta = det X, and
+    det Y, so that det S = det Y / delta and the secular determinant can be expanded in 1 /
+    delta, accurate beside a pole (delta = 0). X = -M Pvt with M = K_bb + S the interface
+    stiffness, so neg M is known from det M = det X / det Pvt and its trace; J0 is their sum.
+
+    Returns (n00, n01, n11, delta, det_y, j0). With no layers: the bare S, delta = 1.
     """
     n_sub, H_sub, m, d, kap = layers
-    p, q, r = _bare(x, kappa)
-    nt = 0
+    s00, s01, s11 = _bare(x, kappa)
+    n00, n01, n11, delta, det_y = s00, s01, s11, 1.0, s00 * s11 - s01 * s01
     neg = 0
+    first = True
     for la in range(n_sub.shape[0]):
         H = H_sub[la, i]
         for _ in range(n_sub[la, i]):
-            (tt00, tt01, tt11, tb00, tb01, tb10, tb11,
-             bb00, bb01, bb11) = _sublayer(x, H, m[la], d[la], kap[la])
-            pB = bb00 + p
-            qB = bb01 + q
-            rB = bb11 + r
-            det = pB * rB - qB * qB
-            pM, qM, rM = pB, qB, rB
-            for j in range(off, off + nt):
-                det += ts[j] * (rB * t0[j] * t0[j] - 2.0 * qB * t0[j] * t1[j]
-                                + pB * t1[j] * t1[j])
-                pM += ts[j] * t0[j] * t0[j]
-                qM += ts[j] * t0[j] * t1[j]
-                rM += ts[j] * t1[j] * t1[j]
-            if nt == 2:
-                cross = t0[off] * t1[off + 1] - t1[off] * t0[off + 1]
-                det += ts[off] * ts[off + 1] * cross * cross
-            half_trace = 0.5 * (pM + rM)
-            spread = math.hypot(0.5 * (pM - rM), qM)
-            big = half_trace + spread if half_trace >= 0.0 else half_trace - spread
-            small = det / big
-            if small == 0.0:
-                small = 1e-300
-            neg += (big < 0.0) + (small < 0.0)
-            e0, e1 = qM, big - pM
-            f0, f1 = big - rM, qM
-            ne = math.hypot(e0, e1)
-            nf = math.hypot(f0, f1)
-            if nf > ne:
-                e0, e1, ne = f0, f1, nf
-            if ne == 0.0:
-                e0, e1 = 1.0, 0.0
-            else:
-                e0 /= ne
-                e1 /= ne
-            p, q, r = tt00, tt01, tt11
-            ts[off] = -1.0 / big
-            t0[off] = tb00 * e0 + tb01 * e1
-            t1[off] = tb10 * e0 + tb11 * e1
-            ts[off + 1] = -1.0 / small
-            t0[off + 1] = -tb00 * e1 + tb01 * e0
-            t1[off + 1] = -tb10 * e1 + tb11 * e0
-            nt = 2
-    return p, q, r, nt, neg
+            if not first:
+                s00, s01, s11 = n00 / delta, n01 / delta, n11 / delta
+            first = False
+            (vv00, vv01, vv10, vv11, vt00, vt01, vt10, vt11,
+             tv00, tv01, tv10, tv11, tt00, tt01, tt10, tt11) = _propagator(
+                x, H, m[la], d[la], kap[la])
+            x00 = tt00 - (s00 * vt00 + s01 * vt10)
+            x01 = tt01 - (s00 * vt01 + s01 * vt11)
+            x10 = tt10 - (s01 * vt00 + s11 * vt10)
+            x11 = tt11 - (s01 * vt01 + s11 * vt11)
+            y00 = s00 * vv00 + s01 * vv10 - tv00
+            y01 = s00 * vv01 + s01 * vv11 - tv01
+            y10 = s01 * vv00 + s11 * vv10 - tv10
+            y11 = s01 * vv01 + s11 * vv11 - tv11
+            delta = x00 * x11 - x01 * x10
+            det_y = y00 * y11 - y01 * y10
+            n00 = x11 * y00 - x01 * y10
+            n01 = 0.5 * ((x11 * y01 - x01 * y11) + (x00 * y10 - x10 * y00))
+            n11 = x00 * y11 - x10 * y01
+            # inertia of M = K_bb + S, K_bb = -Ptt Pvt^-1
+            det_vt = vt00 * vt11 - vt01 * vt10
+            g00, g01, g10, g11 = vt11 / det_vt, -vt01 / det_vt, -vt10 / det_vt, vt00 / det_vt
+            trace_m = -(tt00 * g00 + tt01 * g10) - (tt10 * g01 + tt11 * g11) + s00 + s11
+            det_m = delta / det_vt
+            if det_m < 0.0:
+                neg += 1
+            elif trace_m < 0.0:
+                neg += 2
+    return n00, n01, n11, delta, det_y, neg
 
 
 @njit(cache=True)
 def stack_stiffness(rows, x, kappa, layers):
-    """Entries (p, q, r) of S / (mu_hs k) (pole terms summed) and J0 at each (rows[c], x[c])."""
-    ts, t0, t1 = np.empty(2), np.empty(2), np.empty(2)
+    """Entries (p, q, r) of S / (mu_hs k) and J0 at each (rows[c], x[c])."""
     p = np.empty(x.size)
     q = np.empty(x.size)
     r = np.empty(x.size)
     j0 = np.empty(x.size, dtype=np.int64)
     for c in range(x.size):
-        pc, qc, rc, nt, neg = stack_terms(x[c], rows[c], kappa, layers, ts, t0, t1, 0)
-        for j in range(nt):
-            pc += ts[j] * t0[j] * t0[j]
-            qc += ts[j] * t0[j] * t1[j]
-            rc += ts[j] * t1[j] * t1[j]
-        p[c], q[c], r[c], j0[c] = pc, qc, rc, neg
+        n00, n01, n11, delta, _, neg = stack_terms(x[c], rows[c], kappa, layers)
+        p[c], q[c], r[c], j0[c] = n00 / delta, n01 / delta, n11 / delta, neg
     return p, q, r, j0
 
 
 @njit(cache=True)
-def _count(x, i, kappa, layers, ts, t0, t1):
-    return stack_terms(x, i, kappa, layers, ts, t0, t1, 0)[4]
+def _count(x, i, kappa, layers):
+    return stack_terms(x, i, kappa, layers)[5]
 
 
 @njit(cache=True)
 def stack_poles(n_rows, kappa, layers, n_max):
     """x of the poles of the top surface stiffness in (0, 1) for each row, by bisection on
     J0 to 2 ulps; shape (n_rows, n_max), NaN-padded (n_max at least the largest J0(1))."""
-    ts, t0, t1 = np.empty(2), np.empty(2), np.empty(2)
     out = np.full((n_rows, n_max), np.nan)
     for i in range(n_rows):
-        total = _count(1.0, i, kappa, layers, ts, t0, t1)
+        total = _count(1.0, i, kappa, layers)
         lo = 0.0
         for j in range(1, total + 1):
             hi = 1.0
             while hi - lo > 4.4e-16 * hi:
                 mid = 0.5 * (lo + hi)
-                if _count(mid, i, kappa, layers, ts, t0, t1) >= j:
+                if _count(mid, i, kappa, layers) >= j:
                     hi = mid
                 else:
                     lo = mid
@@ -382,10 +382,9 @@ def stack_poles(n_rows, kappa, layers, n_max):
 @njit(cache=True)
 def pole_count_at_one(n_rows, kappa, layers):
     """J0 at x = 1 (poles of the top surface stiffness below c_T k) for each row."""
-    ts, t0, t1 = np.empty(2), np.empty(2), np.empty(2)
     out = np.empty(n_rows, dtype=np.int64)
     for i in range(n_rows):
-        out[i] = _count(1.0, i, kappa, layers, ts, t0, t1)
+        out[i] = _count(1.0, i, kappa, layers)
     return out
 
 
