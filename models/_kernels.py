@@ -70,6 +70,8 @@ def _mu_pair(x, i, data, s, h0, h1):
         # C = C_rest + g N, g = mu k A / delta: for 2x2, det(P + Q) = det P + det Q
         # + tr(adj(N) P) g, with det(g N) = (mu k A)^2 det Y / delta (det N = delta det Y),
         # and tr(adj(N) C_rest) linear in the pole terms of C_rest.
+        if delta == 0.0:            # exactly on a pole: never evaluated by the solver
+            delta = 1e-290
         g = muA[i] / delta
         tr = n11 * pB + n00 * rB - 2.0 * n01 * qB
         for j in range(n_p):

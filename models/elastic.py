@@ -43,6 +43,18 @@ disagreement raises DispersionError saying where.
 
 The solver's variable is x = omega^2 / (c_T k)^2 in [0, 1]: relative precision is kept at
 low frequency, and the branch point of the half-space at omega = c_T k sits at x = 1.
+
+Films (`Monolayer.layers`)
+--------------------------
+With films on the half-space, A S is the exact surface stiffness of the stack
+(`models.layered`; c_T and mu stay the half-space's, so x and the bound region are
+unchanged) and the branches include the stack's guided modes (Sezawa modes of a slow film).
+S is still a dynamic stiffness, but it has poles of its own: the modes of the stack with its
+top surface clamped. They are located (`models.layered.stack_poles`) and join the spheres'
+poles as interval ends, so the monotonicity argument above holds between consecutive poles
+of either kind; the kernels expand the determinant in 1 / det of the stack's condensation so
+that it stays accurate beside them. The count gains the J0 term of these clamped-top modes
+between roots, and the whole D of the check carries every interface of the stack.
 """
 from __future__ import annotations
 
@@ -67,6 +79,9 @@ _ZERO_MODE = 1e-13
 _DECOUPLED = 1e-12
 #: Lowest x = (omega / c_T k)^2 examined when a resonance sits at omega = 0.
 _X_FLOOR = 1e-24
+#: Relative margin kept from a pole of a film stack's surface stiffness, which is located to
+#: the rounding of its determinant (a few ulps, `models.layered.stack_poles`) only.
+_STACK_MARGIN = 1e-12
 
 
 @dataclass(frozen=True)
@@ -300,10 +315,16 @@ def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_p
     """Every zero of mu_- and mu_+ in each interval.
 
     Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
-    that pole than 4 ulps (NaN otherwise).
+    that pole than 4 ulps (1e-12 for a pole of a film stack; NaN otherwise).
     """
-    x_a = np.where(left_pole, np.maximum(left * (1 + 4 * _EPS), _X_FLOOR), left)
-    x_b = np.where(right_pole, right * (1 - 4 * _EPS), right)
+    margin_a = margin_b = 4 * _EPS
+    if sec.stack_poles.shape[1]:
+        # A pole of a film stack is known to the rounding of its determinant only.
+        sp = sec.stack_poles[kk]
+        margin_a = np.where(np.any(sp == left[:, None], axis=1), _STACK_MARGIN, 4 * _EPS)
+        margin_b = np.where(np.any(sp == right[:, None], axis=1), _STACK_MARGIN, 4 * _EPS)
+    x_a = np.where(left_pole, np.maximum(left * (1 + margin_a), _X_FLOOR), left)
+    x_b = np.where(right_pole, right * (1 - margin_b), right)
     mm_a, mp_a = secular_eigenvalues(kk, x_a, data)
     mm_b, mp_b = secular_eigenvalues(kk, x_b, data)
     found_k, found_x, found_pole = [], [], []

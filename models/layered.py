@@ -310,6 +310,8 @@ def stack_terms(x, i, kappa, layers):
         H = H_sub[la, i]
         for _ in range(n_sub[la, i]):
             if not first:
+                if delta == 0.0:    # exactly on a pole of a deeper interface
+                    delta = 1e-290
                 s00, s01, s11 = n00 / delta, n01 / delta, n11 / delta
             first = False
             (vv00, vv01, vv10, vv11, vt00, vt01, vt10, vt11,
@@ -349,6 +351,8 @@ def stack_stiffness(rows, x, kappa, layers):
     j0 = np.empty(x.size, dtype=np.int64)
     for c in range(x.size):
         n00, n01, n11, delta, _, neg = stack_terms(x[c], rows[c], kappa, layers)
+        if delta == 0.0:
+            delta = 1e-290
         p[c], q[c], r[c], j0[c] = n00 / delta, n01 / delta, n11 / delta, neg
     return p, q, r, j0
 

@@ -15,6 +15,7 @@ Needs a source checkout (the baseline and the reference live in tests/reference.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import time
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from models import Material, Monolayer, resonances, solve
+from models import Layer, Material, Monolayer, resonances, solve
 from models.elastic import dynamic_stiffness
 from models.spheres import sphere_block
 
@@ -106,6 +107,12 @@ def main(argv=None) -> int:
           f"ratio {vec_best / fast_best:7.1f}x")
     print(f"  cost of monofit = {fast_best / unit:.1f} batched determinant evaluations at all "
           f"{args.n_k} k ({1e6 * unit:.1f} us each)")
+    # The same solve on a substrate coated with 100 nm of aluminium (issue 13), same springs.
+    coated = dataclasses.replace(mono, layers=(Layer(100e-9, Material(2700.0, 70e9, 0.35)),))
+    solve(coated, k)
+    layered_best, _, _ = _best_of(lambda: solve(coated, k), args.repeats)
+    print(f"  monofit, 100 nm Al film {1e3 * layered_best:9.3f} ms, layered / bare "
+          f"{layered_best / fast_best:.2f}")
 
     # Roots against each other and against the converged reference.
     missed_by_base = sum(_match(b, o)[1] for b, o in zip(base, ours))

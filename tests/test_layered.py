@@ -275,3 +275,31 @@ def test_contact_uses_the_top_layer_and_warns_when_it_is_thinner_than_the_contac
     with pytest.warns(UserWarning, match="thinner than the sphere-substrate contact radius"):
         Monolayer.from_adhesion(SILICA, SILICA, DIAMETER, ADHESION,
                                 layers=[Layer(0.5 * a, ALUMINIUM)])
+
+
+def test_compiled_kernel_matches_numpy_secular_with_films(rng):
+    """The numba inner loop (determinant expanded in 1 / delta) and the vectorised NumPy
+    code (summed S) give the same mu_-, mu_+ away from the stack's poles; beside a pole mu_-
+    runs to -inf on its left and mu_+ to +inf on its right, as the bracketing assumes."""
+    from models._kernels import secular_eigenvalues
+    from models.elastic import _Rows, _secular
+
+    for h in (100e-9, 1.5e-6):
+        mono = Monolayer.from_adhesion(SILICA, SILICA, DIAMETER, ADHESION,
+                                       layers=[Layer(h, ALUMINIUM)])
+        k = np.linspace(0.05, 1.5, 8) * math.pi / DIAMETER
+        sec = _secular(mono, k, sphere_block(mono, k, "effective"))
+        rows = _Rows(sec, np.arange(k.size))
+        x = rng.uniform(0, 1, k.size)
+        mu_m, mu_p, _ = rows.eigenvalues(x)
+        got_m, got_p = secular_eigenvalues(np.arange(k.size), x, rows.kernel_data)
+        assert_allclose(got_m, mu_m, rtol=1e-10)
+        assert_allclose(got_p, mu_p, rtol=1e-10)
+    kk, jj = np.nonzero(np.isfinite(sec.stack_poles))
+    assert kk.size > 0
+    xp = sec.stack_poles[kk, jj]
+    left_m, left_p = secular_eigenvalues(kk, xp * (1 - 1e-12), rows.kernel_data)
+    right_m, right_p = secular_eigenvalues(kk, xp * (1 + 1e-12), rows.kernel_data)
+    typical = np.abs(secular_eigenvalues(kk, xp * (1 - 1e-3), rows.kernel_data)[0])
+    assert np.all(left_m < -1e6 * typical)
+    assert np.all(right_p > 1e6 * typical)
