@@ -503,7 +503,7 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
     first = np.where(counts > 0, 0.5 * np.nan_to_num(x_roots[:, 0], nan=1.0), 0.5)
     both = np.concatenate([first, np.ones(n_k)])
     kk = np.concatenate([np.arange(n_k), np.arange(n_k)])
-    found = mode_count(_modal_dynamic_stiffness(sec, both, kk))
+    found = _full_count(sec, both, kk)
     expected = np.concatenate([n0, n0 + counts])
     bad = found != expected
     if not np.any(bad) and n_max > 1:
@@ -528,6 +528,29 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
             f"count at omega/(c_T k) = {np.sqrt(both[i]):.9g} is {found[i]} modes but the "
             f"roots found imply {expected[i]}; a branch would be missing or spurious"
         )
+
+
+def _full_count(sec: _Secular, x, idx):
+    """Negative eigenvalues of the whole D at (idx, x) (Wittrick-Williams count).
+
+    With films, the interfaces of the stack are first eliminated from the bottom up by block
+    Gaussian elimination on the assembled D (Sylvester: the inertia is that of the 2x2
+    pivots plus that of what remains), in the stiffness form K of the sublayers, not the
+    Moebius form the roots were found with; what remains, (u0, w0', eta), is counted by the
+    symmetric eigensolver. This keeps the check linear in the number of sublayers.
+    """
+    D = _modal_dynamic_stiffness(sec, x, idx)
+    if not sec.layered:
+        return mode_count(D)
+    n_s = D.shape[1] - sec.lam.shape[1]
+    neg = np.zeros(x.size, dtype=np.int64)
+    for b in range(n_s - 2, 0, -2):
+        pivot = D[:, b:b + 2, b:b + 2]
+        neg += np.sum(np.linalg.eigvalsh(pivot) < 0, axis=-1)
+        up = D[:, b - 2:b, b:b + 2]
+        D[:, b - 2:b, b - 2:b] -= up @ np.linalg.solve(pivot, np.swapaxes(up, 1, 2))
+    keep = np.r_[0, 1, n_s:D.shape[1]]
+    return neg + mode_count(D[:, keep][:, :, keep])
 
 
 def _modal_dynamic_stiffness(sec: _Secular, x, idx):
