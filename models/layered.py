@@ -512,9 +512,12 @@ def thin_film_coefficient(substrate: Material, film: Material) -> float:
         delta x = -H e^T Atv e / (e^T dS/dx e),    delta c / c_R = delta x / (2 x_R),
 
     i.e. delta c / c_R = -(k h / 2 x_R) [(4 m (1 - kappa) - d x_R) e_u^2 - d x_R e_w^2]
-    / (e^T dS/dx e) with x_R = (c_R / c_T)^2, Tiersten's formula (J. Appl. Phys. 40, 770,
-    1969; Auld, Acoustic Fields and Waves, vol. 2, Eq. 12.108 with the Rayleigh wave's
-    displacements and its power flow e^T dS/dx e). dS/dx is taken by complex step.
+    / (e^T dS/dx e) with x_R = (c_R / c_T)^2: Tiersten's thin-film formula (J. Appl.
+    Phys. 40, 770, 1969), the film's kinetic minus plate-strain energy over the Rayleigh
+    wave's energy flow, here in the surface-stiffness form (e^T dS/dx e is, up to a factor,
+    that energy flow). dS/dx is taken by complex step. For a film of the substrate's own
+    material the coefficient vanishes (the half-space's S solves the Riccati equation
+    Atv + Att S - S Avv - S Avt S = 0, whose e^T . e at the root is e^T Atv e = 0).
 
     Returns
     -------

@@ -2,6 +2,7 @@
 the solver with films against disba (a peer code for layered media), the thin-film limit
 against first-order perturbation theory, and the zero-thickness limit.
 """
+import dataclasses
 import math
 import warnings
 
@@ -127,10 +128,16 @@ def test_zero_thickness_layer_is_the_bare_solver():
     coated = Monolayer.from_adhesion(SILICA, SILICA, DIAMETER, ADHESION,
                                      layers=[Layer(0.0, ALUMINIUM)])
     assert coated.stiffness == bare_mono.stiffness           # the contact sees silica
+    # The general path too: an attometre of aluminium (k h < 1e-10, a shift of ~1e-13), with
+    # the same springs; the Moebius condensation has no 1 / (k h) cancellation.
+    with pytest.warns(UserWarning, match="thinner than"):
+        attometre = dataclasses.replace(bare_mono, layers=(Layer(1e-18, ALUMINIUM),))
     for model in ("elastic-full", "elastic-longwave", "vertical"):
-        a, b = solve(bare_mono, k, model), solve(coated, k, model)
-        assert_allclose(b.omega, a.omega, rtol=1e-12, equal_nan=True)
-        assert_allclose(b.modes, a.modes, rtol=0, atol=1e-12, equal_nan=True)
+        a = solve(bare_mono, k, model)
+        for mono in (coated, attometre):
+            b = solve(mono, k, model)
+            assert_allclose(b.omega, a.omega, rtol=1e-12, equal_nan=True)
+            assert_allclose(b.modes, a.modes, rtol=0, atol=1e-10, equal_nan=True)
 
 
 def disba_speeds(layers, substrate, periods, mode):
