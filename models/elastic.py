@@ -65,8 +65,14 @@ import numpy as np
 from ._kernels import refine_roots, secular_eigenvalues
 from .errors import DispersionError
 from .halfspace import surface_stiffness
-from .layered import (assembled_stack, layer_data, pole_count_at_one, rows_of,
-                      stack_poles, stack_stiffness)
+from .layered import (
+    assembled_stack,
+    layer_data,
+    pole_count_at_one,
+    rows_of,
+    stack_poles,
+    stack_stiffness,
+)
 from .spheres import SphereBlock
 from .system import Monolayer
 

@@ -128,7 +128,8 @@ class Layer:
     def __post_init__(self) -> None:
         if not (self.thickness >= 0 and math.isfinite(self.thickness)):
             raise ValueError(
-                f"`thickness` of a layer must be non-negative and finite (m), got {self.thickness!r}"
+                "`thickness` of a layer must be non-negative and finite (m), "
+                f"got {self.thickness!r}"
             )
         if not isinstance(self.material, Material):
             raise TypeError(f"`material` of a layer must be a Material, got {self.material!r}")
@@ -238,7 +239,8 @@ def _propagator(x, H, m, d, kap):
     C2_00, C2_01, C2_10, C2_11 = c + dc * n2_00, dc * n2_01, dc * n2_10, c + dc * n2_11
     S1_00, S1_01, S1_10, S1_11 = s + ds * n1_00, ds * n1_01, ds * n1_10, s + ds * n1_11
     S2_00, S2_01, S2_10, S2_11 = s + ds * n2_00, ds * n2_01, ds * n2_10, s + ds * n2_11
-    # Q12 = -H A12 S(N2) (rows U, Sigma; columns W, T); Q21 = -H A21 S(N1) (rows W, T; cols U, Sigma)
+    # Q12 = -H A12 S(N2) (rows U, Sigma; columns W, T),
+    # Q21 = -H A21 S(N1) (rows W, T; columns U, Sigma)
     Q12_00 = -H * (p00 * S2_00 + p01 * S2_10)
     Q12_01 = -H * (p00 * S2_01 + p01 * S2_11)
     Q12_10 = -H * (p10 * S2_00 + p11 * S2_10)
@@ -259,7 +261,7 @@ def _sublayer(x, H, m, d, kap):
     """Dynamic stiffness / (mu_hs k) of one sublayer: K_tt (00, 01, 11), K_tb (00, 01, 10,
     11), K_bb (00, 01, 11)."""
     (vv00, vv01, vv10, vv11, vt00, vt01, vt10, vt11,
-     tv00, tv01, tv10, tv11, tt00, tt01, tt10, tt11) = _propagator(x, H, m, d, kap)
+     _, _, _, _, tt00, tt01, tt10, tt11) = _propagator(x, H, m, d, kap)
     det = vt00 * vt11 - vt01 * vt10
     G00, G01, G10, G11 = vt11 / det, -vt01 / det, -vt10 / det, vt00 / det
     ktt00 = -(G00 * vv00 + G01 * vv10)

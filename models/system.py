@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .contact import ContactStiffness, contact_stiffness, effective_modulus
-from .layered import Layer, as_layers
+from .layered import as_layers
 from .materials import Material
 
 __all__ = ["Monolayer", "PACKINGS", "packing_area"]

@@ -10,15 +10,21 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from models import DispersionError, Layer, Material, Monolayer, solve
+from models import Layer, Material, Monolayer, solve
 from models.elastic import dynamic_stiffness, mode_count
 from models.halfspace import surface_stiffness
-from models.layered import (assembled_stack, layer_data, layered_surface_stiffness,
-                            stack_poles, stack_stiffness, thin_film_coefficient)
+from models.layered import (
+    assembled_stack,
+    layer_data,
+    layered_surface_stiffness,
+    stack_poles,
+    stack_stiffness,
+    thin_film_coefficient,
+)
 from models.rayleigh import rayleigh_speed
 from models.spheres import sphere_block
 
-from cases import DIAMETER, SILICA, ADHESION
+from cases import ADHESION, DIAMETER, SILICA
 
 ALUMINIUM = Material(2700.0, 70e9, 0.35)          # slower than silica (c_T 3.10 vs 3.77 km/s)
 NITRIDE = Material(3100.0, 250e9, 0.23)           # faster (c_T 5.78 km/s)
@@ -112,7 +118,7 @@ def test_poles_are_the_clamped_top_modes():
     for xp in poles:
         for side in (-1, 1):
             xs = np.array([xp * (1 + side * 1e-9)])
-            p, q, r, _ = stack_stiffness(np.zeros(1, np.int64), xs, KAPPA, ld)
+            p, _, r, _ = stack_stiffness(np.zeros(1, np.int64), xs, KAPPA, ld)
             assert max(abs(p[0]), abs(r[0])) > 1e6          # S / (mu k) ~ 1 elsewhere
         xs = xp * (1 + np.array([-1e-7, 1e-7]))
         K = assembled_stack(np.zeros(2, np.int64), xs, KAPPA, ld)
@@ -305,8 +311,8 @@ def test_compiled_kernel_matches_numpy_secular_with_films(rng):
     kk, jj = np.nonzero(np.isfinite(sec.stack_poles))
     assert kk.size > 0
     xp = sec.stack_poles[kk, jj]
-    left_m, left_p = secular_eigenvalues(kk, xp * (1 - 1e-12), rows.kernel_data)
-    right_m, right_p = secular_eigenvalues(kk, xp * (1 + 1e-12), rows.kernel_data)
+    left_m, _ = secular_eigenvalues(kk, xp * (1 - 1e-12), rows.kernel_data)
+    _, right_p = secular_eigenvalues(kk, xp * (1 + 1e-12), rows.kernel_data)
     typical = np.abs(secular_eigenvalues(kk, xp * (1 - 1e-3), rows.kernel_data)[0])
     assert np.all(left_m < -1e6 * typical)
     assert np.all(right_p > 1e6 * typical)
