@@ -18,6 +18,7 @@ _EXPORTS = {
     "ContactStiffness": "contact",
     "contact_stiffness": "contact",
     "DispersionError": "errors",
+    "Layer": "layered",
     "Material": "materials",
     "resonances": "resonances",
     "Monolayer": "system",

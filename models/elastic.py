@@ -43,6 +43,18 @@ disagreement raises DispersionError saying where.
 
 The solver's variable is x = omega^2 / (c_T k)^2 in [0, 1]: relative precision is kept at
 low frequency, and the branch point of the half-space at omega = c_T k sits at x = 1.
+
+Films (`Monolayer.layers`)
+--------------------------
+With films on the half-space, A S is the exact surface stiffness of the stack
+(`models.layered`; c_T and mu stay the half-space's, so x and the bound region are
+unchanged) and the branches include the stack's guided modes (Sezawa modes of a slow film).
+S is still a dynamic stiffness, but it has poles of its own: the modes of the stack with its
+top surface clamped. They are located (`models.layered.stack_poles`) and join the spheres'
+poles as interval ends, so the monotonicity argument above holds between consecutive poles
+of either kind; the kernels expand the determinant in 1 / det of the stack's condensation so
+that it stays accurate beside them. The count gains the J0 term of these clamped-top modes
+between roots, and the whole D of the check carries every interface of the stack.
 """
 from __future__ import annotations
 
@@ -53,6 +65,14 @@ import numpy as np
 from ._kernels import refine_roots, secular_eigenvalues
 from .errors import DispersionError
 from .halfspace import surface_stiffness
+from .layered import (
+    assembled_stack,
+    layer_data,
+    pole_count_at_one,
+    rows_of,
+    stack_poles,
+    stack_stiffness,
+)
 from .spheres import SphereBlock, check_zero_modes
 from .system import Monolayer
 
@@ -65,6 +85,9 @@ _ZERO_MODE = 1e-13
 _DECOUPLED = 1e-12
 #: Lowest x = (omega / c_T k)^2 examined when a resonance sits at omega = 0.
 _X_FLOOR = 1e-24
+#: Relative margin kept from a pole of a film stack's surface stiffness, which is located to
+#: the rounding of its determinant (a few ulps, `models.layered.stack_poles`) only.
+_STACK_MARGIN = 1e-12
 
 
 @dataclass(frozen=True)
@@ -83,6 +106,12 @@ class _Secular:
     b: np.ndarray          # (n_k, n_p, 2) v_j^T M E
     residue: np.ndarray    # (n_k, n_p, 2) -v_j^T Kc E = h_j(lambda_j)
     coupled: np.ndarray    # (n_k, n_p) bool
+    layers: tuple          # film stack (`models.layered.layer_data`), n_layers may be 0
+    stack_poles: np.ndarray  # (n_k, n_sp) x of the poles of the stack's S in (0, 1), NaN-padded
+
+    @property
+    def layered(self) -> bool:
+        return self.layers[0].shape[0] > 0
 
     @property
     def x_modes(self) -> np.ndarray:
@@ -106,13 +135,21 @@ class _Rows:
         self.b0, self.b1 = (np.ascontiguousarray(sec.b[idx, :, c].T) for c in (0, 1))
         self.coupled = np.ascontiguousarray(sec.coupled[idx].T)
         self.any_free = not self.coupled.all()
+        self.layers = rows_of(sec.layers, idx)
+        self.layered = sec.layered
 
     @property
     def kernel_data(self) -> tuple:
         """The arrays `models._kernels` works on (see its docstring)."""
         return (self.scale2, self.muA, self.kappa, self.e00, self.e01, self.e11,
                 self.m00, self.m01, self.m11, self.lam, self.a0, self.a1, self.b0, self.b1,
-                self.coupled)
+                self.coupled, self.layers)
+
+    def surface(self, x):
+        """S / (mu k) of the substrate (bare or layered) at x: (s_uu, s_uw, s_ww)."""
+        if not self.layered:
+            return surface_stiffness(x, self.kappa)
+        return stack_stiffness(np.arange(x.size), x, self.kappa, self.layers)[:3]
 
     def parts(self, x):
         """The smooth part B = (pB, qB, rB) of C and its pole terms s_j h_j h_j^T at x.
@@ -120,7 +157,7 @@ class _Rows:
         Returns pB, qB, rB of shape (N,), s and the two components of h, each (n_p, N).
         """
         w2 = x * self.scale2
-        su, suw, sw = surface_stiffness(x, self.kappa)
+        su, suw, sw = self.surface(x)
         pB = self.muA * su + self.e00 - w2 * self.m00
         qB = self.muA * suw + self.e01 - w2 * self.m01
         rB = self.muA * sw + self.e11 - w2 * self.m11
@@ -196,20 +233,30 @@ def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secula
     bound = (_DECOUPLED * np.linalg.norm(KcE, axis=(1, 2))[:, None]
              * np.linalg.norm(vecs, axis=1))
     coupled = np.linalg.norm(residue, axis=2) > bound
+    kappa = (sub.c_T / sub.c_L) ** 2
+    layers = layer_data(monolayer.layers, sub, k)
+    n_poles = int(pole_count_at_one(k.size, kappa, layers).max()) if layers[0].shape[0] else 0
+    poles = (stack_poles(k.size, kappa, layers, n_poles) if n_poles
+             else np.full((k.size, 0), np.nan))
     return _Secular(
         k=k,
         scale2=(sub.c_T * k) ** 2,
         muA=sub.shear_modulus * k * monolayer.area_per_sphere,
-        kappa=(sub.c_T / sub.c_L) ** 2,
+        kappa=kappa,
         etkle=E.T @ KLE,
         etme=E.T @ (m[:, None] * E),
         lam=lam, vecs=vecs, a=a, b=b, residue=residue, coupled=coupled,
+        layers=layers, stack_poles=poles,
     )
 
 
-def _surface_block(x, kappa, muA):
-    """A S in (u0, w0'), shape (n, 2, 2), from S / (mu k) and mu k A."""
-    su, suw, sw = surface_stiffness(x, kappa)
+def _surface_block(x, kappa, muA, layers=None):
+    """A S in (u0, w0'), shape (n, 2, 2), from S / (mu k) and mu k A (with `layers`, the
+    stack's data of the same rows, `models.layered.layer_data`: the layered S)."""
+    if layers is None or layers[0].shape[0] == 0:
+        su, suw, sw = surface_stiffness(x, kappa)
+    else:
+        su, suw, sw = stack_stiffness(np.arange(x.size), x, kappa, layers)[:3]
     S = np.stack([np.stack([su, suw], -1), np.stack([suw, sw], -1)], -2)
     return S * muA[:, None, None]
 
@@ -227,7 +274,8 @@ def dynamic_stiffness(monolayer: Monolayer, k, omega, block: SphereBlock) -> np.
     Returns
     -------
     ndarray, shape (n, 2 + n_p, 2 + n_p)
-        Rows and columns in the order (u0, w0', *block.dofs).
+        Rows and columns in the order (u0, w0', *block.dofs). With films, A S is the exact
+        surface stiffness of the stack (`models.layered`), infinite at its clamped-top modes.
     """
     sub = monolayer.substrate
     k = np.asarray(k, float)
@@ -236,7 +284,8 @@ def dynamic_stiffness(monolayer: Monolayer, k, omega, block: SphereBlock) -> np.
     E, Kc = block.follow, block.springs
     n_p = Kc.shape[-1]
     D = np.zeros((k.size, 2 + n_p, 2 + n_p))
-    D[:, :2, :2] = _surface_block(x, (sub.c_T / sub.c_L) ** 2, muA) + E.T @ Kc @ E
+    layers = layer_data(monolayer.layers, sub, k)
+    D[:, :2, :2] = _surface_block(x, (sub.c_T / sub.c_L) ** 2, muA, layers) + E.T @ Kc @ E
     D[:, :2, 2:] = -(E.T @ Kc)
     D[:, 2:, :2] = -(Kc @ E)
     D[:, 2:, 2:] = block.stiffness - (omega**2)[:, None, None] * np.diag(block.mass)
@@ -260,7 +309,12 @@ def _candidates(sec: _Secular):
     n_k, n_p = sec.lam.shape
     xj = sec.x_modes
     in_range = sec.coupled & (xj >= 0.0) & (xj < 1.0)
-    poles = np.sort(np.where(in_range, xj, np.inf), axis=1)
+    poles = np.where(in_range, xj, np.inf)
+    if sec.stack_poles.shape[1]:
+        # The film stack's surface stiffness has poles too (its clamped-top modes).
+        sp = sec.stack_poles
+        poles = np.concatenate([poles, np.where(np.isfinite(sp) & (sp < 1.0), sp, np.inf)], 1)
+    poles = np.sort(poles, axis=1)
     left = np.concatenate([np.zeros((n_k, 1)), poles], axis=1)
     right = np.concatenate([poles, np.ones((n_k, 1))], axis=1)
     left_pole = np.concatenate([np.zeros((n_k, 1), bool), np.isfinite(poles)], axis=1)
@@ -276,10 +330,16 @@ def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_p
     """Every zero of mu_- and mu_+ in each interval.
 
     Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
-    that pole than 4 ulps (NaN otherwise).
+    that pole than 4 ulps (1e-12 for a pole of a film stack; NaN otherwise).
     """
-    x_a = np.where(left_pole, np.maximum(left * (1 + 4 * _EPS), _X_FLOOR), left)
-    x_b = np.where(right_pole, right * (1 - 4 * _EPS), right)
+    margin_a = margin_b = 4 * _EPS
+    if sec.stack_poles.shape[1]:
+        # A pole of a film stack is known to the rounding of its determinant only.
+        sp = sec.stack_poles[kk]
+        margin_a = np.where(np.any(sp == left[:, None], axis=1), _STACK_MARGIN, 4 * _EPS)
+        margin_b = np.where(np.any(sp == right[:, None], axis=1), _STACK_MARGIN, 4 * _EPS)
+    x_a = np.where(left_pole, np.maximum(left * (1 + margin_a), _X_FLOOR), left)
+    x_b = np.where(right_pole, right * (1 - margin_b), right)
     mm_a, mp_a = secular_eigenvalues(kk, x_a, data)
     mm_b, mp_b = secular_eigenvalues(kk, x_b, data)
     found_k, found_x, found_pole = [], [], []
@@ -333,7 +393,9 @@ def _surface_mode(sec: _Secular, x, idx, pole):
     pB, qB, rB, s, h0, h1 = _Rows(sec, idx).parts(x)
     s, h0, h1 = s.T, h0.T, h1.T                                  # (n, n_p)
     h = np.stack([h0, h1], axis=-1)
-    on_pole = np.isfinite(pole)
+    # Only a sphere pole has the closed form below (a root on a pole of a film stack, an
+    # avoided crossing narrower than 4 ulps, takes the generic null vector).
+    on_pole = np.isfinite(pole) & np.any(sec.x_modes[idx] == pole[:, None], axis=1)
     j_pole = np.argmin(np.abs(sec.x_modes[idx] - np.where(on_pole, pole, -1.0)[:, None]), axis=1)
     drop = on_pole[:, None] & (np.arange(s.shape[1])[None, :] == j_pole[:, None])
     s_rest = np.where(drop, 0.0, s)
@@ -476,6 +538,11 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
     resolved however light the spheres are). So the number of roots at each k is proven.
     Between consecutive roots N = #{lambda_j < omega^2} + neg C (Haynsworth) must step by
     one: each root is a genuine, simple crossing, none double-counted.
+
+    With films the whole D also carries the degrees of freedom of every interface of the
+    stack (`models.layered.assembled_stack`), so its own J0 term is zero (no sublayer has a
+    clamped mode below c_T k); between roots the Haynsworth form gains the J0 term of the
+    condensed stack, its clamped-top modes below omega (`models.layered.stack_terms`).
     """
     n_k, n_max = x_roots.shape
     # Modes at omega -> 0+ by the pole structure: zero / unstable rigid-base modes plus the
@@ -486,7 +553,7 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
     first = np.where(counts > 0, 0.5 * np.nan_to_num(lowest, nan=1.0), 0.5)
     both = np.concatenate([first, np.ones(n_k)])
     kk = np.concatenate([np.arange(n_k), np.arange(n_k)])
-    found = mode_count(_modal_dynamic_stiffness(sec, both, kk))
+    found = _full_count(sec, both, kk)
     expected = np.concatenate([n0, n0 + counts])
     bad = found != expected
     if not np.any(bad) and n_max > 1:
@@ -498,6 +565,8 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
         mm, mp = secular_eigenvalues(mk, mid, data)
         below = sec.lam[mk] < (mid * sec.scale2[mk])[:, None]
         n_mid = np.sum(below, axis=1) + (mm < 0) + (mp < 0)
+        if sec.layered:     # J0: the modes of the film stack with its top surface clamped
+            n_mid = n_mid + stack_stiffness(mk, mid, sec.kappa, sec.layers)[3]
         both, kk = np.concatenate([both, mid]), np.concatenate([kk, mk])
         found = np.concatenate([found, n_mid])
         expected = np.concatenate([expected, (n0[:, None] + col)[inner]])
@@ -511,15 +580,44 @@ def _verify_counts(sec: _Secular, data, x_roots, counts):
         )
 
 
+def _full_count(sec: _Secular, x, idx):
+    """Negative eigenvalues of the whole D at (idx, x) (Wittrick-Williams count).
+
+    With films, the interfaces of the stack are first eliminated from the bottom up by block
+    Gaussian elimination on the assembled D (Sylvester: the inertia is that of the 2x2
+    pivots plus that of what remains), in the stiffness form K of the sublayers, not the
+    Moebius form the roots were found with; what remains, (u0, w0', eta), is counted by the
+    symmetric eigensolver. This keeps the check linear in the number of sublayers.
+    """
+    D = _modal_dynamic_stiffness(sec, x, idx)
+    if not sec.layered:
+        return mode_count(D)
+    n_s = D.shape[1] - sec.lam.shape[1]
+    neg = np.zeros(x.size, dtype=np.int64)
+    for b in range(n_s - 2, 0, -2):
+        pivot = D[:, b:b + 2, b:b + 2]
+        neg += np.sum(np.linalg.eigvalsh(pivot) < 0, axis=-1)
+        up = D[:, b - 2:b, b:b + 2]
+        D[:, b - 2:b, b - 2:b] -= up @ np.linalg.solve(pivot, np.swapaxes(up, 1, 2))
+    keep = np.r_[0, 1, n_s:D.shape[1]]
+    return neg + mode_count(D[:, keep][:, :, keep])
+
+
 def _modal_dynamic_stiffness(sec: _Secular, x, idx):
-    """D in the coordinates (u0, w0', eta_1..eta_np), shape (n, 2 + n_p, 2 + n_p)."""
+    """D in the coordinates (u0, w0', [interfaces of a film stack,] eta_1..eta_np), shape
+    (n, 2 + n_i + n_p, 2 + n_i + n_p)."""
     w2 = x * sec.scale2[idx]
     n_p = sec.lam.shape[1]
-    D = np.zeros((x.size, 2 + n_p, 2 + n_p))
-    D[:, :2, :2] = (_surface_block(x, sec.kappa, sec.muA[idx]) + sec.etkle[idx]
-                    - w2[:, None, None] * sec.etme)
+    if sec.layered:
+        stack = assembled_stack(idx, x, sec.kappa, sec.layers) * sec.muA[idx][:, None, None]
+    else:
+        stack = _surface_block(x, sec.kappa, sec.muA[idx])
+    n_s = stack.shape[1]
+    D = np.zeros((x.size, n_s + n_p, n_s + n_p))
+    D[:, :n_s, :n_s] = stack
+    D[:, :2, :2] = stack[:, :2, :2] + sec.etkle[idx] - w2[:, None, None] * sec.etme
     h = sec.a[idx] - w2[:, None, None] * sec.b[idx]
-    D[:, 2:, :2] = h
-    D[:, :2, 2:] = np.swapaxes(h, 1, 2)
-    D[:, 2 + np.arange(n_p), 2 + np.arange(n_p)] = sec.lam[idx] - w2[:, None]
+    D[:, n_s:, :2] = h
+    D[:, :2, n_s:] = np.swapaxes(h, 1, 2)
+    D[:, n_s + np.arange(n_p), n_s + np.arange(n_p)] = sec.lam[idx] - w2[:, None]
     return D

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..formats.parameters import PARAMETER_TABLE, FitConfig
 from ..formats.files import display_path
+from ..formats.parameters import PARAMETER_TABLE, FitConfig
 from ..formats.peaks import Peaks, read_peaks
 from ..formats.result import CONSTRAINED_RATIO, interval_summary, versions, write_result
 from ..formats.scene import Scene, load_scene
