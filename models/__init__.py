@@ -7,6 +7,7 @@ from .dispersion import AMPLITUDES, MODELS, Dispersion, branches, solve, solve_b
 from .errors import DispersionError
 from .materials import Material
 from .resonances import resonances
+from .response import response
 from .system import Monolayer, packing_area
 
 __all__ = [
@@ -23,4 +24,5 @@ __all__ = [
     "contact_stiffness",
     "packing_area",
     "resonances",
+    "response",
 ]

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .elastic import solve_elastic
+from .leaky import DEFAULT_WIDTH, leaky_branches, leaky_stitched
 from .rigid import solve_rigid
 from .spheres import sphere_block
 from .stitched import stitch
@@ -71,8 +72,9 @@ def _check_k(k) -> np.ndarray:
 
 
 def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool = True,
-          springs: dict | None = None, rtol: float | None = None) -> Dispersion:
-    """Every real branch of `model` at wavenumbers `k`.
+          springs: dict | None = None, rtol: float | None = None, leaky: bool = False,
+          max_frequency_Hz=None, max_width: float = DEFAULT_WIDTH) -> Dispersion:
+    """Every real branch of `model` at wavenumbers `k` (with `leaky`: and every leaky one).
 
     Parameters
     ----------
@@ -92,10 +94,25 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     rtol : float, optional
         Elastic models: relative tolerance of the root refinement on (omega / c_T k)^2
         (default 4 ulps, full precision; looser values trade accuracy for speed).
+    leaky : bool
+        Elastic models and the elastic part of ``stitched``: also the poles above c_T k
+        (`models.leaky`). `omega` and `modes` are then complex: Re omega the line's angular
+        frequency, Im omega >= 0 its amplitude decay rate (the half width at half maximum,
+        rad/s); bound branches have Im omega = 0 (unless the contacts are lossy,
+        `Monolayer.loss_factor`). Every pole with c_T k <= Re omega <= 2 pi max_frequency_Hz
+        and Im omega <= max_width Re omega is returned, counted by the argument principle.
+    max_frequency_Hz : float or array_like, shape (n_k,), optional
+        Top of the leaky search (Hz); default twice the larger of c_L k and the highest
+        rigid-base sphere resonance (`models.leaky.default_max_frequency`).
+    max_width : float
+        Largest half width over frequency of a leaky line searched, in (0, 1].
     """
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
     k = _check_k(k)
+    if leaky:
+        return _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz,
+                            max_width)
     if model == "stitched":
         options = {"verify": verify} if rtol is None else {"verify": verify, "rtol": rtol}
         omega, amp, info = stitch(monolayer, k, springs, **options)
@@ -114,6 +131,30 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
             full[..., [0, 1, 3]] = amp
             full[np.isnan(omega)] = np.nan
             amp = full
+    return Dispersion(k=k, omega=omega, modes=amp, model=model)
+
+
+def _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz, max_width):
+    if not (0 < max_width <= 1):
+        raise ValueError(f"`max_width` must lie in (0, 1], got {max_width!r}")
+    max_frequency = None
+    if max_frequency_Hz is not None:
+        f = np.asarray(max_frequency_Hz, dtype=float)
+        if f.ndim > 1 or f.size not in (1, k.size) or not np.all(np.isfinite(f) & (f > 0)):
+            raise ValueError("`max_frequency_Hz` must be positive and finite, a scalar or one "
+                             f"per wavenumber, got {max_frequency_Hz!r}")
+        max_frequency = 2.0 * math.pi * f
+    options = {} if rtol is None else {"rtol": rtol}
+    if model == "stitched":
+        omega, amp, info = leaky_stitched(monolayer, k, springs, max_frequency=max_frequency,
+                                          width=max_width, verify=verify, **options)
+        return Dispersion(k=k, omega=omega, modes=amp, model=model, info=info)
+    substrate, lattice = _LADDER[model]
+    if substrate != "elastic":
+        raise ValueError(f"`leaky=True` needs an elastic substrate; {model!r} has a rigid one")
+    block = sphere_block(monolayer, k, lattice, springs)
+    omega, amp = leaky_branches(monolayer, k, block, max_frequency=max_frequency,
+                                width=max_width, verify=verify, **options)
     return Dispersion(k=k, omega=omega, modes=amp, model=model)
 
 
@@ -157,6 +198,11 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
     return omega
 
 
-def branches(monolayer: Monolayer, k, model: str = "elastic-full") -> np.ndarray:
-    """Frequencies (Hz) of every real branch, shape (len(k), n_max), ascending, NaN-padded."""
-    return solve(monolayer, k, model).f_Hz
+def branches(monolayer: Monolayer, k, model: str = "elastic-full", *, leaky: bool = False,
+             **options) -> np.ndarray:
+    """Frequencies (Hz) of every branch, shape (len(k), n_max), ascending, NaN-padded.
+
+    With `leaky` (elastic models, `solve`): complex, Re the line frequency, Im >= 0 its half
+    width at half maximum (Hz), 0 for bound branches; `options` go to `solve`.
+    """
+    return solve(monolayer, k, model, leaky=leaky, **options).f_Hz

@@ -48,6 +48,10 @@ class Monolayer:
         Sphere-sphere normal and shear stiffness (N/m); both zero for isolated spheres.
     packing : str
         Lattice whose nearest neighbours carry G_N and G_S: "square" or "hexagonal".
+    loss_factor : float
+        Contact loss factor eta >= 0 (dimensionless): every spring K acts as K (1 + i eta)
+        in the surface response and the leaky solve (`models.response`,
+        `models.solve(..., leaky=True)`); the real branches (`leaky=False`) use K.
     """
 
     sphere: Material
@@ -59,6 +63,7 @@ class Monolayer:
     G_N: float = 0.0
     G_S: float = 0.0
     packing: str = "square"
+    loss_factor: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("diameter", "area_per_sphere"):
@@ -73,6 +78,9 @@ class Monolayer:
             raise ValueError("`K_N` must be positive: spheres with no normal contact float away")
         if self.packing not in PACKINGS:
             raise ValueError(f"`packing` must be one of {sorted(PACKINGS)}, got {self.packing!r}")
+        if not (self.loss_factor >= 0 and math.isfinite(self.loss_factor)):
+            raise ValueError(
+                f"`loss_factor` must be non-negative and finite, got {self.loss_factor!r}")
 
     @classmethod
     def from_adhesion(

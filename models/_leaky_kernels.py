@@ -1,0 +1,243 @@
+"""Compiled inner loops of the leaky solver (numba): the secular function G of
+`models.leaky` at complex s = omega / (c_T k) on a sheet, and Newton's method on it.
+
+Same mathematics as `models.leaky._Data.secular` (the NumPy reference; tests compare them).
+`data` is the tuple (kappa, e, m, lam, a, b, coupled) of `models.leaky._Data.kernel_data`:
+e (n_k, 2, 2) complex, m (n_k, 2, 2), lam (n_k, n_p) complex, a (n_k, n_p, 2) complex,
+b (n_k, n_p, 2), coupled (n_k, n_p) bool, all dimensionless. Sheets: 0 proper,
+1 shear-leaky (beta = i sqrt(x - 1)), 2 leaky (also alpha = i sqrt(kappa x - 1)).
+"""
+from __future__ import annotations
+
+import cmath
+
+import numpy as np
+from numba import njit
+
+__all__ = ["secular_values", "newton_roots", "contour_moments"]
+
+
+@njit(cache=True)
+def _secular(s, i, sheet, kappa, e, m, lam, a, b, coupled):
+    d = np.empty(3, dtype=np.complex128)
+    h0 = np.empty(3, dtype=np.complex128)
+    h1 = np.empty(3, dtype=np.complex128)
+    return _secular_work(s, i, sheet, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+
+
+@njit(cache=True)
+def _secular_work(s, i, sheet, kappa, e, m, lam, a, b, coupled, d, h0, h1):
+    x = s * s
+    if sheet == 0:
+        beta = cmath.sqrt(1.0 - x)
+        alpha = cmath.sqrt(1.0 - kappa * x)
+        common = (1.0 + alpha * beta) / (1.0 + kappa - kappa * x)
+        ab = alpha + beta
+        su = alpha * common
+        suw = (kappa + x * (1.0 - kappa) ** 2 / (ab * ab)) * common
+        sw = beta * common
+    else:
+        beta = 1j * cmath.sqrt(x - 1.0)
+        if sheet == 2:
+            alpha = 1j * cmath.sqrt(kappa * x - 1.0)
+        else:
+            alpha = cmath.sqrt(1.0 - kappa * x)
+        inv = 1.0 / (1.0 - alpha * beta)
+        su = alpha * x * inv
+        suw = (2.0 - x - 2.0 * alpha * beta) * inv
+        sw = beta * x * inv
+    pB = su + e[i, 0, 0] - x * m[i, 0, 0]
+    qB = suw + e[i, 0, 1] - x * m[i, 0, 1]
+    rB = sw + e[i, 1, 1] - x * m[i, 1, 1]
+    n_p = lam.shape[1]
+    for j in range(n_p):
+        dj = lam[i, j] - x
+        if coupled[i, j]:
+            d[j] = dj
+            h0[j] = a[i, j, 0] - x * b[i, j, 0]
+            h1[j] = a[i, j, 1] - x * b[i, j, 1]
+        else:
+            d[j] = 1.0
+            h0[j] = 0.0
+            h1[j] = 0.0
+            pB -= dj * b[i, j, 0] * b[i, j, 0]
+            qB -= dj * b[i, j, 0] * b[i, j, 1]
+            rB -= dj * b[i, j, 1] * b[i, j, 1]
+    prod_all = 1.0 + 0j
+    for j in range(n_p):
+        prod_all *= d[j]
+    G = (pB * rB - qB * qB) * prod_all
+    for j in range(n_p):
+        others = 1.0 + 0j
+        for l in range(n_p):
+            if l != j:
+                others *= d[l]
+        G -= (rB * h0[j] * h0[j] - 2.0 * qB * h0[j] * h1[j] + pB * h1[j] * h1[j]) * others
+        for q in range(j + 1, n_p):
+            rest = 1.0 + 0j
+            for l in range(n_p):
+                if l != j and l != q:
+                    rest *= d[l]
+            cross = h0[q] * h1[j] - h1[q] * h0[j]
+            G += cross * cross * rest
+    return G
+
+
+@njit(cache=True)
+def secular_values(s, rows, sheets, kappa, e, m, lam, a, b, coupled):
+    """G at each (s[n], rows[n], sheets[n])."""
+    out = np.empty(s.size, dtype=np.complex128)
+    d = np.empty(3, dtype=np.complex128)
+    h0 = np.empty(3, dtype=np.complex128)
+    h1 = np.empty(3, dtype=np.complex128)
+    for n in range(s.size):
+        out[n] = _secular_work(s[n], rows[n], sheets[n], kappa, e, m, lam, a, b, coupled,
+                               d, h0, h1)
+    return out
+
+
+@njit(cache=True)
+def newton_roots(s0, rows, sheets, kappa, e, m, lam, a, b, coupled, rtol, max_iter):
+    """Newton's method on G from each s0 (derivative by a central difference, relative step
+    1e-6: G is analytic, so the error of the step is O(1e-12) and only slows the last
+    iteration). Returns the roots and a flag: converged to `rtol` or stalled at the
+    rounding level (last step below 1e-11 relative)."""
+    out = np.empty(s0.size, dtype=np.complex128)
+    ok = np.zeros(s0.size, dtype=np.bool_)
+    d = np.empty(3, dtype=np.complex128)
+    h0 = np.empty(3, dtype=np.complex128)
+    h1 = np.empty(3, dtype=np.complex128)
+    for n in range(s0.size):
+        s = s0[n]
+        i, sh = rows[n], sheets[n]
+        step = 1.0
+        for _ in range(max_iter):
+            h = 1e-6 * abs(s)
+            G = _secular_work(s, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+            if G == 0:
+                step = 0.0
+                break
+            dG = (_secular_work(s + h, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+                  - _secular_work(s - h, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+                  ) / (2.0 * h)
+            delta = G / dG
+            if not (np.isfinite(delta.real) and np.isfinite(delta.imag)):
+                break
+            s = s - delta
+            step = abs(delta) / abs(s)
+            if step <= rtol:
+                break
+        out[n] = s
+        ok[n] = step <= 1e-11
+    return out, ok
+
+
+@njit(cache=True)
+def contour_moments(rows, sheets, verts, centre, radius, n_edge, n_mom, max_phase, max_log,
+                    max_depth, kappa, e, m, lam, a, b, coupled):
+    """Winding number of G and power sums of its zeros for each closed polygon.
+
+    Each polygon verts[r] (its vertices, the last repeating the first) is walked edge by
+    edge, `n_edge` segments per edge (clustered towards the corners); a segment is bisected
+    (depth first, so that the walk stays in order) until the phase of G steps by at most
+    `max_phase` and |G| by at most a factor exp(max_log). Along the walk the unwrapped
+    L = log G is accumulated with the trapezoid integrals I_p = oint y^(p-1) L dy,
+    y = (s - centre) / radius, p = 1..n_mom; the power sums are
+    sigma_p = y_0^p N - p I_p / (2 pi i).
+
+    Returns winding (float, N before rounding), sigma (n, n_mom) and status (0 ok, 1 a
+    segment could not be resolved: G zero, not finite, or bisected `max_depth` times) with
+    the point where it failed.
+    """
+    n = rows.size
+    winding = np.zeros(n)
+    sigma = np.zeros((n, n_mom), dtype=np.complex128)
+    status = np.zeros(n, dtype=np.int64)
+    where = np.zeros(n, dtype=np.complex128)
+    d = np.empty(3, dtype=np.complex128)
+    h0 = np.empty(3, dtype=np.complex128)
+    h1 = np.empty(3, dtype=np.complex128)
+    st_za = np.empty(max_depth + 2, dtype=np.complex128)
+    st_zb = np.empty(max_depth + 2, dtype=np.complex128)
+    st_Ga = np.empty(max_depth + 2, dtype=np.complex128)
+    st_Gb = np.empty(max_depth + 2, dtype=np.complex128)
+    st_dp = np.empty(max_depth + 2, dtype=np.int64)
+    integ = np.zeros(n_mom, dtype=np.complex128)
+    for r in range(n):
+        i, sh = rows[r], sheets[r]
+        c, rad = centre[r], radius[r]
+        z0 = verts[r, 0]
+        G0 = _secular_work(z0, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+        if G0 == 0 or not (np.isfinite(G0.real) and np.isfinite(G0.imag)):
+            status[r] = 1
+            where[r] = z0
+            continue
+        L = cmath.log(G0)
+        total = 0.0
+        for p in range(n_mom):
+            integ[p] = 0.0
+        za = z0
+        Ga = G0
+        failed = False
+        n_vert = verts.shape[1] - 1
+        for edge in range(n_vert):
+            va, vb = verts[r, edge], verts[r, edge + 1]
+            for q in range(n_edge):
+                f = 0.5 - 0.5 * np.cos(np.pi * (q + 1) / n_edge)
+                zb = va + f * (vb - va)
+                if edge == n_vert - 1 and q == n_edge - 1:
+                    zb = z0
+                    Gb = G0
+                else:
+                    Gb = _secular_work(zb, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+                # Depth-first bisection of (za, zb).
+                top = 0
+                st_za[0], st_zb[0], st_Ga[0], st_Gb[0], st_dp[0] = za, zb, Ga, Gb, 0
+                while top >= 0:
+                    sa, sb, ga, gb, dp = st_za[top], st_zb[top], st_Ga[top], st_Gb[top], st_dp[top]
+                    if gb == 0 or not (np.isfinite(gb.real) and np.isfinite(gb.imag)):
+                        failed = True
+                        where[r] = sb
+                        break
+                    step = cmath.log(gb / ga)
+                    if abs(step.imag) <= max_phase and abs(step.real) <= max_log:
+                        top -= 1
+                        ya = (sa - c) / rad
+                        yb = (sb - c) / rad
+                        Lb = L + step
+                        pa = 1.0 + 0j
+                        pb = 1.0 + 0j
+                        for p in range(n_mom):
+                            integ[p] += 0.5 * (pa * L + pb * Lb) * (yb - ya)
+                            pa *= ya
+                            pb *= yb
+                        L = Lb
+                        total += step.imag
+                        continue
+                    if dp >= max_depth:
+                        failed = True
+                        where[r] = sa
+                        break
+                    sm = 0.5 * (sa + sb)
+                    gm = _secular_work(sm, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+                    # Replace the top by the right half, push the left half above it.
+                    st_za[top], st_zb[top], st_Ga[top], st_Gb[top], st_dp[top] = sm, sb, gm, gb, dp + 1
+                    top += 1
+                    st_za[top], st_zb[top], st_Ga[top], st_Gb[top], st_dp[top] = sa, sm, ga, gm, dp + 1
+                if failed:
+                    break
+                za, Ga = zb, Gb
+            if failed:
+                break
+        if failed:
+            status[r] = 1
+            continue
+        N = total / (2.0 * np.pi)
+        winding[r] = N
+        y0 = (z0 - c) / rad
+        Nr = np.round(N)
+        yp = 1.0 + 0j
+        for p in range(n_mom):
+            yp *= y0
+            sigma[r, p] = yp * Nr - (p + 1) * integ[p] / (2j * np.pi)
+    return winding, sigma, status, where

@@ -1,0 +1,159 @@
+"""The surface response: displacements of a monolayer on an elastic half-space driven by a
+vertical stress on the substrate surface, at real frequency with outgoing radiation.
+
+Formulation
+-----------
+A stress sigma_zz = p exp(i (omega t - k x)) applied to the surface (force per area in +z,
+the direction out of the solid; p = 1 Pa) puts the force A p on the surface's vertical degree
+of freedom of each cell of area A. In the real coordinates of `models.spheres`
+(w0 = i w0', Z = i Z') the dynamic stiffness D of `models.elastic` is D' = P^-1 D_phys P,
+P = diag(1, i, [1, i, 1]), so the load is F' = P^-1 F_phys = (0, -i A p, 0, ...) and the
+physical amplitudes are y_phys = P D'^-1 F'.
+
+On the real axis the half-space's alpha and beta are the outgoing ones (the limit from
+Im omega < 0 of the physical sheet, `models.leaky`): sqrt(1 - x) below the line, i sqrt(x - 1)
+above it (x = (omega / c_T k)^2; likewise alpha with kappa x). Below c_T k the surface
+stiffness is that of `models.halfspace`; above it, complex, its imaginary part is the
+radiation. A contact loss factor eta multiplies every spring by (1 + i eta).
+
+The poles of this response continued into Im omega > 0 are the branches of
+`models.solve(..., leaky=True)`: near an isolated narrow pole omega_p = omega_r + i gamma,
+|Z|^2 is a Lorentzian of half width gamma about omega_r (tests check both).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .leaky import monolayer_loss
+from .spheres import SphereBlock
+from .system import Monolayer
+
+__all__ = ["response", "surface_response", "outgoing_surface_stiffness"]
+
+
+def outgoing_surface_stiffness(x, kappa: float):
+    """S / (mu k) on the real axis with outgoing radiation, entries (s_uu, s_uw, s_ww).
+
+    Parameters
+    ----------
+    x : ndarray
+        (omega / c_T k)^2, real, >= 0.
+    kappa : float
+        c_T^2 / c_L^2.
+    """
+    x = np.asarray(x, dtype=float)
+    below = x < 1.0
+    beta = np.where(below, np.sqrt(np.abs(1.0 - x)) + 0j, 1j * np.sqrt(np.abs(x - 1.0)))
+    alpha = np.where(kappa * x < 1.0, np.sqrt(np.abs(1.0 - kappa * x)) + 0j,
+                     1j * np.sqrt(np.abs(kappa * x - 1.0)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Below the line: the form free of 0/0 at omega -> 0 (models.halfspace).
+        common = (1.0 + alpha * beta) / (1.0 + kappa - kappa * x)
+        stable = (alpha * common,
+                  (kappa + x * (1.0 - kappa) ** 2 / (alpha + beta) ** 2) * common,
+                  beta * common)
+        # Above it: the direct form (its 1 - alpha beta never vanishes there, while the
+        # stable form is 0/0 at x = 1 + 1/kappa).
+        inv = 1.0 / (1.0 - alpha * beta)
+        direct = (alpha * x * inv, (2.0 - x - 2.0 * alpha * beta) * inv, beta * x * inv)
+    return tuple(np.where(below, s, d) for s, d in zip(stable, direct))
+
+
+def surface_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
+                     block: SphereBlock) -> np.ndarray:
+    """Physical amplitudes (u0, w0, *block.dofs) per unit vertical surface stress.
+
+    Parameters
+    ----------
+    k : ndarray, shape (n_k,)
+        Wavenumbers (rad/m).
+    omega : ndarray, shape (n_f,)
+        Angular frequencies (rad/s), real, >= 0.
+    block : SphereBlock
+        Sphere model at `k`.
+
+    Returns
+    -------
+    ndarray, shape (n_k, n_f, 2 + n_p), complex
+        Amplitudes (m/Pa) of the wave exp(i (omega t - k x)).
+    """
+    sub = monolayer.substrate
+    loss = 1.0 + 1j * monolayer_loss(monolayer)
+    kappa = (sub.c_T / sub.c_L) ** 2
+    n_k, n_f = k.size, omega.size
+    n_p = block.mass.size
+    x = (omega[None, :] / (sub.c_T * k[:, None])) ** 2                  # (n_k, n_f)
+    su, suw, sw = outgoing_surface_stiffness(x, kappa)
+    muA = (sub.shear_modulus * k * monolayer.area_per_sphere)[:, None]
+    E = block.follow
+    Kc = loss * block.springs                                             # (n_k, n_p, n_p)
+    Kp = loss * block.stiffness
+    D = np.zeros((n_k, n_f, 2 + n_p, 2 + n_p), dtype=complex)
+    etke = E.T @ Kc @ E                                                   # (n_k, 2, 2)
+    D[..., 0, 0] = muA * su + etke[:, None, 0, 0]
+    D[..., 0, 1] = D[..., 1, 0] = muA * suw + etke[:, None, 0, 1]
+    D[..., 1, 1] = muA * sw + etke[:, None, 1, 1]
+    D[..., :2, 2:] = -(E.T @ Kc)[:, None]
+    D[..., 2:, :2] = -(Kc @ E)[:, None]
+    D[..., 2:, 2:] = Kp[:, None] - (omega**2)[None, :, None, None] * np.diag(block.mass)
+    # Diagonal scaling (a congruence) before the solve: the entries span many decades for
+    # sparse or light spheres.
+    diag = np.abs(np.diagonal(D, axis1=-2, axis2=-1))
+    scale = 1.0 / np.sqrt(np.maximum(diag, 1e-300 + 1e-30 * diag.max(axis=-1, keepdims=True)))
+    F = np.zeros((n_k, n_f, 2 + n_p), dtype=complex)
+    F[..., 1] = -1j * monolayer.area_per_sphere                            # P^-1 (0, A p)
+    Ds = scale[..., :, None] * D * scale[..., None, :]
+    y = scale * np.linalg.solve(Ds, (scale * F)[..., None])[..., 0]
+    phase = np.ones(2 + n_p, dtype=complex)
+    phase[1] = 1j
+    for j, name in enumerate(block.dofs):
+        if name == "Z":
+            phase[2 + j] = 1j
+    return y * phase
+
+
+def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full") -> np.ndarray:
+    """Surface and sphere displacements for a unit vertical stress on the substrate surface.
+
+    Parameters
+    ----------
+    monolayer : Monolayer
+        With its `loss_factor` (springs K (1 + i eta)).
+    k : array_like, shape (n_k,)
+        Wavenumbers (rad/m), positive.
+    f_Hz : array_like, shape (n_f,)
+        Frequencies (Hz), real, non-negative.
+    model : str
+        ``elastic-full``, ``elastic-longwave`` or ``vertical``; ``stitched`` gives the
+        response of its elastic part (``elastic-full``).
+
+    Returns
+    -------
+    ndarray, shape (n_k, n_f, 5), complex
+        Physical amplitudes (u0, w0, Q, Z, R theta) in m/Pa of the wave exp(i (omega t - k x))
+        driven by sigma_zz = 1 Pa exp(i (omega t - k x)) at the surface (force per area
+        along +z, out of the solid), outgoing radiation. Unlike `models.Dispersion.modes`
+        the vertical columns are the physical amplitudes w0 and Z themselves. The vertical
+        model has Q = R theta = 0.
+    """
+    from .dispersion import MODELS, _LADDER, _check_k
+    from .spheres import sphere_block
+
+    if model not in MODELS:
+        raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
+    k = _check_k(k)
+    f = np.atleast_1d(np.asarray(f_Hz, dtype=float))
+    if f.ndim != 1 or not np.all(np.isfinite(f) & (f >= 0)):
+        raise ValueError(f"`f_Hz` must be a one-dimensional array of finite frequencies >= 0, "
+                         f"got {f_Hz!r}")
+    lattice = "effective" if model == "stitched" else _LADDER[model][1]
+    if model != "stitched" and _LADDER[model][0] != "elastic":
+        raise ValueError(f"`response` needs an elastic substrate; {model!r} has a rigid one")
+    block = sphere_block(monolayer, k, lattice)
+    y = surface_response(monolayer, k, 2.0 * np.pi * f, block)
+    cols = {"Q": 2, "Z": 3, "Rtheta": 4}
+    out = np.zeros((k.size, f.size, 5), dtype=complex)
+    out[..., :2] = y[..., :2]
+    for j, name in enumerate(block.dofs):
+        out[..., cols[name]] = y[..., 2 + j]
+    return out
