@@ -1,0 +1,151 @@
+"""The surface response to a vertical stress: an independent route through the potentials,
+its poles (bound branches and the leaky lines' peaks and widths), the contact loss factor."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import reference as ref
+from cases import k_crossing, silica
+from models import response, solve
+
+
+def outgoing(x, kappa):
+    """alpha, beta on the real axis, outgoing above each line."""
+    beta = np.sqrt(1 - x + 0j) if x < 1 else 1j * np.sqrt(x - 1)
+    alpha = np.sqrt(1 - kappa * x + 0j) if kappa * x < 1 else 1j * np.sqrt(kappa * x - 1)
+    return alpha, beta
+
+
+def response_from_potentials(mono, k, f, full=True):
+    """(u0, w0, Q, Z, R theta) for sigma_zz = 1 Pa at the surface, from the potentials.
+
+    Unknowns (phi, psi, Q, Z, theta); rows 1-3 are the sphere equations of Eq. DRdet
+    (tests/reference.py, entry by entry as printed); the boundary conditions are written
+    here afresh from Eq. BC with the load: sigma_zz - (K_N / A)(Z - w0) = p and
+    sigma_zx - (K_S / A)(Q - u0 + R theta) = 0, with u0 = -i k phi - k beta psi,
+    w0 = k alpha phi - i k psi, sigma_zx = mu k^2 (-2 i alpha phi - (1 + beta^2) psi),
+    sigma_zz = mu k^2 ((1 + beta^2) phi - 2 i beta psi).
+    """
+    p = ref.parameters(mono)
+    omega = 2 * math.pi * f
+    x = (omega / (p.c_T * k)) ** 2
+    alpha, beta = outgoing(x, (p.c_T / p.c_L) ** 2)
+    M = ref._elastic_literal(p, k, omega**2, alpha, beta, full)[:3]
+    mu = mono.substrate.shear_modulus
+    A = mono.area_per_sphere
+    u0 = np.array([-1j * k, -k * beta, 0, 0, 0])
+    w0 = np.array([k * alpha, -1j * k, 0, 0, 0])
+    szx = mu * k**2 * np.array([-2j * alpha, -(1 + beta**2), 0, 0, 0])
+    szz = mu * k**2 * np.array([1 + beta**2, -2j * beta, 0, 0, 0])
+    Q, Z, Rth = np.eye(5)[2], np.eye(5)[3], p.R * np.eye(5)[4]
+    row_zz = szz - mono.K_N / A * (Z - w0)
+    row_zx = szx - mono.K_S / A * (Q - u0 + Rth)
+    sysm = np.vstack([M, row_zz, row_zx])
+    rhs = np.array([0, 0, 0, 1.0, 0])
+    sol = np.linalg.solve(sysm, rhs)
+    return np.array([u0 @ sol, w0 @ sol, sol[2], sol[3], p.R * sol[4]])
+
+
+@pytest.mark.parametrize("interacting_spheres", [True, False])
+def test_response_matches_potentials(interacting_spheres):
+    mono = silica(interacting_spheres)
+    ks = np.array([0.2, 1.0, 1.7]) * k_crossing(mono, "f_N_Hz")
+    f = np.linspace(1e6, 6e8, 37)
+    r = response(mono, ks, f, "elastic-full")
+    assert r.shape == (3, 37, 5)
+    for i, k in enumerate(ks):
+        for j, fj in enumerate(f):
+            expected = response_from_potentials(mono, k, fj)
+            # rtol 1e-7: the 5x5 of the potentials spans many decades, and Q - u0 + R theta
+            # (the shear spring's stretch) cancels at low frequency.
+            assert_allclose(r[i, j], expected, rtol=1e-7, atol=1e-12 * np.max(np.abs(expected)))
+
+
+def test_longwave_and_vertical_and_stitched(interacting):
+    ks = np.array([0.5, 1.2]) * k_crossing(interacting, "f_N_Hz")
+    f = np.linspace(1e7, 5e8, 9)
+    r = response(interacting, ks, f, "elastic-longwave")
+    for i, k in enumerate(ks):
+        for j, fj in enumerate(f):
+            assert_allclose(r[i, j], response_from_potentials(interacting, k, fj, full=False),
+                            rtol=1e-8, atol=1e-20)
+    assert_allclose(response(interacting, ks, f, "stitched"),
+                    response(interacting, ks, f, "elastic-full"), rtol=0, atol=0)
+    rv = response(interacting, ks, f, "vertical")
+    assert np.all(rv[..., [2, 4]] == 0)
+    # The vertical model is the full one without shear springs or lattice (K_S = G = 0).
+    bare = interacting.with_stiffness(K_S=0.0, G_N=0.0, G_S=0.0)
+    assert_allclose(rv, response(bare, ks, f, "elastic-full"), rtol=1e-9, atol=1e-22)
+
+
+def test_poles_of_the_response_are_the_bound_branches(interacting):
+    k = np.array([1.2]) * k_crossing(interacting, "f_N_Hz")
+    d = solve(interacting, k, "elastic-full")
+    for f_b in d.f_Hz[0][np.isfinite(d.f_Hz[0])]:
+        z = response(interacting, k, f_b * (1 + np.array([1e-6, 1e-7])), "elastic-full")
+        # A simple pole: the amplitude grows tenfold when the distance shrinks tenfold.
+        ratio = np.abs(z[0, 1]) / np.abs(z[0, 0])
+        big = np.argmax(np.abs(z[0, 0]))
+        assert_allclose(ratio[big], 10, rtol=1e-3)
+
+
+def peak_and_half_width(mono, k, pole_Hz, model, column=3, span=6.0, n=20001):
+    """Frequency of the maximum of |column|^2 near a pole and its half width at half
+    maximum (Hz), from a fine grid with linear interpolation of the half-maximum points."""
+    f = pole_Hz.real + pole_Hz.imag * np.linspace(-span, span, n)
+    p2 = np.abs(response(mono, [k], f, model)[0, :, column]) ** 2
+    i = int(np.argmax(p2))
+    # Parabola through the three samples at the top.
+    y0, y1, y2 = p2[i - 1: i + 2]
+    df = f[1] - f[0]
+    f_peak = f[i] + 0.5 * df * (y0 - y2) / (y0 - 2 * y1 + y2)
+    half = 0.5 * p2[i]
+    lo = np.flatnonzero(p2[:i] < half)[-1]
+    hi = i + np.flatnonzero(p2[i:] < half)[0]
+    f_lo = np.interp(half, [p2[lo], p2[lo + 1]], [f[lo], f[lo + 1]])
+    f_hi = np.interp(half, [p2[hi], p2[hi - 1]], [f[hi], f[hi - 1]])
+    return f_peak, 0.5 * (f_hi - f_lo)
+
+
+@pytest.mark.parametrize("area_factor,tolerance", [(100.0, 0.01), (10.0, 0.03)])
+def test_leaky_peak_and_width_from_the_response(isolated, area_factor, tolerance):
+    # Sparse spheres: a narrow leaky vertical line above c_T k. Tolerances are fractions of
+    # the width: the line is a Lorentzian up to the slowly varying background and the
+    # partner pole at -conj(omega_p), corrections of order (width / frequency).
+    mono = dataclasses.replace(isolated, area_per_sphere=area_factor * isolated.area_per_sphere)
+    k = 0.3 * math.sqrt(mono.K_N / mono.mass) / mono.substrate.c_T
+    for model in ("vertical", "elastic-full"):
+        d = solve(mono, [k], model, leaky=True)
+        row = d.f_Hz[0]
+        pole = row[np.isfinite(row.real) & (row.imag > 0)]
+        pole = pole[np.argmin(np.abs(pole.real - math.sqrt(mono.K_N / mono.mass) / (2 * np.pi)))]
+        f_peak, hwhm = peak_and_half_width(mono, k, pole, model)
+        assert abs(f_peak - pole.real) < tolerance * pole.imag
+        assert abs(hwhm - pole.imag) < tolerance * pole.imag
+
+
+def test_lossy_bound_line_width(isolated):
+    # Below c_T k a lossless line is a pole on the real axis; with contact loss its peak
+    # in the response has the half width of the lossy pole.
+    lossy = dataclasses.replace(isolated, loss_factor=2e-3)
+    k = 1.5 * k_crossing(isolated, "f_N_Hz")
+    d = solve(lossy, [k], "vertical", leaky=True)
+    row = d.f_Hz[0][np.isfinite(d.f_Hz[0].real)]
+    below = row[row.real < lossy.substrate.c_T * k / (2 * np.pi)]
+    top = below[np.argmax(below.real)]          # the sphere-like bound branch
+    assert top.imag > 0
+    f_peak, hwhm = peak_and_half_width(lossy, k, top, "vertical")
+    assert abs(f_peak - top.real) < 0.01 * top.imag
+    assert abs(hwhm - top.imag) < 0.01 * top.imag
+
+
+def test_response_checks_arguments(interacting):
+    with pytest.raises(ValueError, match="f_Hz"):
+        response(interacting, [1e5], [-1.0])
+    with pytest.raises(ValueError, match="rigid"):
+        response(interacting, [1e5], [1e6], "rigid-discrete")
+    with pytest.raises(ValueError, match="`k`"):
+        response(interacting, [0.0], [1e6])
