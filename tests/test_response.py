@@ -3,6 +3,7 @@ its poles (bound branches and the leaky lines' peaks and widths), the contact lo
 import dataclasses
 import math
 
+import mpmath as mp
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -20,33 +21,52 @@ def outgoing(x, kappa):
 
 
 def response_from_potentials(mono, k, f, full=True):
-    """(u0, w0, Q, Z, R theta) for sigma_zz = 1 Pa at the surface, from the potentials.
+    """(u0, w0, Q, Z, R theta) for sigma_zz = 1 Pa at the surface, from the potentials,
+    in mpmath at 40 digits (in double precision this 5x5 loses up to 1e-7 in Q and
+    R theta of isolated spheres at low frequency, next to their rolling mode).
 
-    Unknowns (phi, psi, Q, Z, theta); rows 1-3 are the sphere equations of Eq. DRdet
-    (tests/reference.py, entry by entry as printed); the boundary conditions are written
-    here afresh from Eq. BC with the load: sigma_zz - (K_N / A)(Z - w0) = p and
+    Unknowns (phi, psi, Q, Z, theta); rows 1-3 are the sphere equations of Eq. DRdet as
+    printed (Eq. DRdet_reduced without `full`); the boundary conditions are written here
+    afresh from Eq. BC with the load: sigma_zz - (K_N / A)(Z - w0) = p and
     sigma_zx - (K_S / A)(Q - u0 + R theta) = 0, with u0 = -i k phi - k beta psi,
     w0 = k alpha phi - i k psi, sigma_zx = mu k^2 (-2 i alpha phi - (1 + beta^2) psi),
     sigma_zz = mu k^2 ((1 + beta^2) phi - 2 i beta psi).
     """
+    mp.mp.dps = 40
     p = ref.parameters(mono)
-    omega = 2 * math.pi * f
-    x = (omega / (p.c_T * k)) ** 2
-    alpha, beta = outgoing(x, (p.c_T / p.c_L) ** 2)
-    M = ref._elastic_literal(p, k, omega**2, alpha, beta, full)[:3]
-    mu = mono.substrate.shear_modulus
-    A = mono.area_per_sphere
-    u0 = np.array([-1j * k, -k * beta, 0, 0, 0])
-    w0 = np.array([k * alpha, -1j * k, 0, 0, 0])
-    szx = mu * k**2 * np.array([-2j * alpha, -(1 + beta**2), 0, 0, 0])
-    szz = mu * k**2 * np.array([1 + beta**2, -2j * beta, 0, 0, 0])
-    Q, Z, Rth = np.eye(5)[2], np.eye(5)[3], p.R * np.eye(5)[4]
-    row_zz = szz - mono.K_N / A * (Z - w0)
-    row_zx = szx - mono.K_S / A * (Q - u0 + Rth)
-    sysm = np.vstack([M, row_zz, row_zx])
-    rhs = np.array([0, 0, 0, 1.0, 0])
-    sol = np.linalg.solve(sysm, rhs)
-    return np.array([u0 @ sol, w0 @ sol, sol[2], sol[3], p.R * sol[4]])
+    k = mp.mpf(k)
+    omega = 2 * mp.pi * mp.mpf(f)
+    x = (omega / (mp.mpf(p.c_T) * k)) ** 2
+    kap = (mp.mpf(p.c_T) / mp.mpf(p.c_L)) ** 2
+    beta = mp.sqrt(1 - x) if x < 1 else 1j * mp.sqrt(x - 1)
+    alpha = mp.sqrt(1 - kap * x) if kap * x < 1 else 1j * mp.sqrt(kap * x - 1)
+    w2 = omega**2
+    wS2, wN2 = mp.mpf(p.omega_S2), mp.mpf(p.omega_N2)
+    R, I_m = mp.mpf(p.R), mp.mpf(p.I) / mp.mpf(p.m)
+    cN2k2 = mp.mpf(p.c_N2) * k**2 if full else 0
+    cS2k2 = mp.mpf(p.c_S2) * k**2 if full else 0
+    cT2k2 = mp.mpf(p.c_theta2) * k**2 if full else 0
+    ikcS2 = 1j * k * mp.mpf(p.c_S2) if full else 0
+    rows = [
+        [1j * k * wS2, k * beta * wS2, cN2k2 + wS2 - w2, 0, R * wS2],
+        [-k * alpha * wN2, 1j * k * wN2, 0, cS2k2 + wN2 - w2, -ikcS2],
+        [1j * k * R * wS2, k * R * beta * wS2, R * wS2, ikcS2,
+         I_m * (cT2k2 + mp.mpf(p.omega_theta2) - w2)],
+    ]
+    mu = mp.mpf(mono.substrate.shear_modulus)
+    A = mp.mpf(mono.area_per_sphere)
+    u0 = [-1j * k, -k * beta, 0, 0, 0]
+    w0 = [k * alpha, -1j * k, 0, 0, 0]
+    szx = [mu * k**2 * -2j * alpha, -mu * k**2 * (1 + beta**2), 0, 0, 0]
+    szz = [mu * k**2 * (1 + beta**2), mu * k**2 * -2j * beta, 0, 0, 0]
+    Q, Z, Rth = [0, 0, 1, 0, 0], [0, 0, 0, 1, 0], [0, 0, 0, 0, R]
+    KN, KS = mp.mpf(mono.K_N) / A, mp.mpf(mono.K_S) / A
+    rows.append([szz[c] - KN * (Z[c] - w0[c]) for c in range(5)])
+    rows.append([szx[c] - KS * (Q[c] - u0[c] + Rth[c]) for c in range(5)])
+    sol = mp.lu_solve(mp.matrix(rows), mp.matrix([0, 0, 0, 1, 0]))
+    out = [sum(u0[c] * sol[c] for c in range(5)), sum(w0[c] * sol[c] for c in range(5)),
+           sol[2], sol[3], R * sol[4]]
+    return np.array([complex(v) for v in out])
 
 
 @pytest.mark.parametrize("interacting_spheres", [True, False])
@@ -59,9 +79,7 @@ def test_response_matches_potentials(interacting_spheres):
     for i, k in enumerate(ks):
         for j, fj in enumerate(f):
             expected = response_from_potentials(mono, k, fj)
-            # rtol 1e-7: the 5x5 of the potentials spans many decades, and Q - u0 + R theta
-            # (the shear spring's stretch) cancels at low frequency.
-            assert_allclose(r[i, j], expected, rtol=1e-7, atol=1e-12 * np.max(np.abs(expected)))
+            assert_allclose(r[i, j], expected, rtol=1e-10, atol=1e-12 * np.max(np.abs(expected)))
 
 
 def test_longwave_and_vertical_and_stitched(interacting):
@@ -71,7 +89,7 @@ def test_longwave_and_vertical_and_stitched(interacting):
     for i, k in enumerate(ks):
         for j, fj in enumerate(f):
             assert_allclose(r[i, j], response_from_potentials(interacting, k, fj, full=False),
-                            rtol=1e-8, atol=1e-20)
+                            rtol=1e-10, atol=1e-12 * np.max(np.abs(r[i, j])))
     assert_allclose(response(interacting, ks, f, "stitched"),
                     response(interacting, ks, f, "elastic-full"), rtol=0, atol=0)
     rv = response(interacting, ks, f, "vertical")
