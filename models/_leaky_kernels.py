@@ -98,9 +98,8 @@ def secular_values(s, rows, sheets, kappa, e, m, lam, a, b, coupled):
 
 @njit(cache=True)
 def newton_roots(s0, rows, sheets, kappa, e, m, lam, a, b, coupled, rtol, max_iter):
-    """Newton's method on G from each s0 (derivative by a central difference, relative step
-    1e-6: G is analytic, so the error of the step is O(1e-12) and only slows the last
-    iteration). Returns the roots and a flag: converged to `rtol` or stalled at the
+    """The secant method on G from each s0 (second point s0 (1 + 1e-7)): one evaluation per
+    step, order 1.618. Returns the roots and a flag: converged to `rtol` or stalled at the
     rounding level (last step below 1e-11 relative)."""
     out = np.empty(s0.size, dtype=np.complex128)
     ok = np.zeros(s0.size, dtype=np.bool_)
@@ -108,21 +107,23 @@ def newton_roots(s0, rows, sheets, kappa, e, m, lam, a, b, coupled, rtol, max_it
     h0 = np.empty(3, dtype=np.complex128)
     h1 = np.empty(3, dtype=np.complex128)
     for n in range(s0.size):
-        s = s0[n]
         i, sh = rows[n], sheets[n]
+        s_old = s0[n]
+        s = s0[n] * (1.0 + 1e-7)
+        G_old = _secular_work(s_old, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
         step = 1.0
         for _ in range(max_iter):
-            h = 1e-6 * abs(s)
             G = _secular_work(s, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
             if G == 0:
                 step = 0.0
                 break
-            dG = (_secular_work(s + h, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
-                  - _secular_work(s - h, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
-                  ) / (2.0 * h)
-            delta = G / dG
+            denom = G - G_old
+            if denom == 0:
+                break
+            delta = G * (s - s_old) / denom
             if not (np.isfinite(delta.real) and np.isfinite(delta.imag)):
                 break
+            s_old, G_old = s, G
             s = s - delta
             step = abs(delta) / abs(s)
             if step <= rtol:
@@ -133,8 +134,8 @@ def newton_roots(s0, rows, sheets, kappa, e, m, lam, a, b, coupled, rtol, max_it
 
 
 @njit(cache=True)
-def contour_moments(rows, sheets, verts, centre, radius, n_edge, n_mom, max_phase, max_log,
-                    max_depth, kappa, e, m, lam, a, b, coupled):
+def contour_moments(rows, sheets, verts, centre, radius, degree, n_edge, n_mom, max_phase,
+                    max_log, max_depth, kappa, e, m, lam, a, b, coupled):
     """Winding number of G and power sums of its zeros for each closed polygon.
 
     Each polygon verts[r] (its vertices, the last repeating the first) is walked edge by
@@ -145,15 +146,21 @@ def contour_moments(rows, sheets, verts, centre, radius, n_edge, n_mom, max_phas
     y = (s - centre) / radius, p = 1..n_mom; the power sums are
     sigma_p = y_0^p N - p I_p / (2 pi i).
 
+    G is divided by s^degree[r] (its growth at large s): the quotient has the same zeros in
+    a region away from s = 0, the same winding number and the same power sums (1 / s is
+    analytic there), and a modulus that varies slowly, so that the magnitude test of the
+    sampling looks for near-zeros only.
+
     Returns winding (float, N before rounding), sigma (n, n_mom) and status (0 ok, 1 a
     segment could not be resolved: G zero, not finite, or bisected `max_depth` times) with
-    the point where it failed.
+    the point where it failed, and the number of evaluations of G per polygon.
     """
     n = rows.size
     winding = np.zeros(n)
     sigma = np.zeros((n, n_mom), dtype=np.complex128)
     status = np.zeros(n, dtype=np.int64)
     where = np.zeros(n, dtype=np.complex128)
+    evals = np.zeros(n, dtype=np.int64)
     d = np.empty(3, dtype=np.complex128)
     h0 = np.empty(3, dtype=np.complex128)
     h1 = np.empty(3, dtype=np.complex128)
@@ -167,7 +174,8 @@ def contour_moments(rows, sheets, verts, centre, radius, n_edge, n_mom, max_phas
         i, sh = rows[r], sheets[r]
         c, rad = centre[r], radius[r]
         z0 = verts[r, 0]
-        G0 = _secular_work(z0, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+        deg = degree[r]
+        G0 = _secular_work(z0, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1) / z0**deg
         if G0 == 0 or not (np.isfinite(G0.real) and np.isfinite(G0.imag)):
             status[r] = 1
             where[r] = z0
@@ -189,7 +197,9 @@ def contour_moments(rows, sheets, verts, centre, radius, n_edge, n_mom, max_phas
                     zb = z0
                     Gb = G0
                 else:
-                    Gb = _secular_work(zb, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+                    Gb = _secular_work(zb, i, sh, kappa, e, m, lam, a, b, coupled, d, h0,
+                                       h1) / zb**deg
+                    evals[r] += 1
                 # Depth-first bisection of (za, zb).
                 top = 0
                 st_za[0], st_zb[0], st_Ga[0], st_Gb[0], st_dp[0] = za, zb, Ga, Gb, 0
@@ -219,7 +229,9 @@ def contour_moments(rows, sheets, verts, centre, radius, n_edge, n_mom, max_phas
                         where[r] = sa
                         break
                     sm = 0.5 * (sa + sb)
-                    gm = _secular_work(sm, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+                    gm = _secular_work(sm, i, sh, kappa, e, m, lam, a, b, coupled, d, h0,
+                                       h1) / sm**deg
+                    evals[r] += 1
                     # Replace the top by the right half, push the left half above it.
                     st_za[top], st_zb[top], st_Ga[top], st_Gb[top], st_dp[top] = sm, sb, gm, gb, dp + 1
                     top += 1
@@ -240,4 +252,43 @@ def contour_moments(rows, sheets, verts, centre, radius, n_edge, n_mom, max_phas
         for p in range(n_mom):
             yp *= y0
             sigma[r, p] = yp * Nr - (p + 1) * integ[p] / (2j * np.pi)
-    return winding, sigma, status, where
+    return winding, sigma, status, where, evals
+
+
+@njit(cache=True)
+def newton_roots_branch(s0, rows, sheets, branch, kappa, e, m, lam, a, b, coupled, rtol,
+                        max_iter):
+    """Newton's method near a branch point b = branch[n]: on G(b + tau^2) in tau, where G
+    is analytic (in s it goes as sqrt(s - b), on which Newton steps overshoot).
+    Same returns as `newton_roots` (roots in s)."""
+    out = np.empty(s0.size, dtype=np.complex128)
+    ok = np.zeros(s0.size, dtype=np.bool_)
+    d = np.empty(3, dtype=np.complex128)
+    h0 = np.empty(3, dtype=np.complex128)
+    h1 = np.empty(3, dtype=np.complex128)
+    for n in range(s0.size):
+        bp = branch[n]
+        tau = cmath.sqrt(s0[n] - bp)
+        i, sh = rows[n], sheets[n]
+        step = 1.0
+        for _ in range(max_iter):
+            h = 1e-6 * max(abs(tau), 1e-12)
+            G = _secular_work(bp + tau * tau, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+            if G == 0:
+                step = 0.0
+                break
+            tp, tm = tau + h, tau - h
+            dG = (_secular_work(bp + tp * tp, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
+                  - _secular_work(bp + tm * tm, i, sh, kappa, e, m, lam, a, b, coupled, d, h0,
+                                  h1)) / (2.0 * h)
+            delta = G / dG
+            if not (np.isfinite(delta.real) and np.isfinite(delta.imag)):
+                break
+            tau = tau - delta
+            s = bp + tau * tau
+            step = abs(2.0 * tau * delta) / abs(s)
+            if step <= rtol:
+                break
+        out[n] = bp + tau * tau
+        ok[n] = step <= 1e-11
+    return out, ok

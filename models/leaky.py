@@ -74,7 +74,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._leaky_kernels import contour_moments, newton_roots, secular_values
+from ._leaky_kernels import (contour_moments, newton_roots, newton_roots_branch,
+                             secular_values)
 from .elastic import _secular
 from .errors import DispersionError
 from .spheres import SphereBlock
@@ -95,7 +96,7 @@ _BELOW = 0.25
 _MAX_PHASE_STEP = 0.5
 _MAX_LOG_STEP = 1.0
 #: Initial segments per edge of a contour.
-_N_EDGE = 8
+_N_EDGE = 4
 #: Most bisections of one segment of the sampling before giving up.
 _MAX_DEPTH = 48
 #: Power sums computed per region (more roots than this: the region is split).
@@ -291,6 +292,8 @@ class _Regions:
 
 
 _SHEET_NAMES = ("proper", "shear-leaky", "leaky")
+#: Work counters (evaluations of G on contours, regions walked), for benchmarks.
+_STATS = {"evaluations": 0, "regions": 0}
 
 
 def _evaluate(data: _Data, regions: _Regions, i, s):
@@ -308,8 +311,13 @@ def _region_moments(data: _Data, regions: _Regions):
     """
     centre = 0.5 * (regions.lo + regions.hi) + 0.25j * regions.width * (regions.lo + regions.hi)
     radius = np.maximum(0.5 * (regions.hi - regions.lo), regions.width * regions.hi)
-    winding, sigma, status, where = contour_moments(
-        regions.row, regions.sheet, regions.vertices(), centre, radius, _N_EDGE, _N_MOMENTS,
+    # Growth of G at large s: det B ~ s^4 (s^3 without horizontal mass: the vertical
+    # model), each pole factor d_j ~ s^2.
+    n_p = data.lam.shape[1]
+    degree = np.full(regions.row.size, 2 * n_p + (4 if data.m[0, 0, 0] != 0 else 3))
+    winding, sigma, status, where, evals = contour_moments(
+        regions.row, regions.sheet, regions.vertices(), centre, radius, degree, _N_EDGE,
+        _N_MOMENTS,
         _MAX_PHASE_STEP, _MAX_LOG_STEP, _MAX_DEPTH, *data.kernel_data)
     if np.any(status):
         j = int(np.flatnonzero(status)[0])
@@ -319,6 +327,8 @@ def _region_moments(data: _Data, regions: _Regions):
             f" (a root on, or too close to, the boundary of the search region)"
         )
     count = np.rint(winding).astype(int)
+    _STATS["evaluations"] += int(evals.sum())
+    _STATS["regions"] += int(evals.size)
     return count, np.abs(winding - count), sigma, centre, radius
 
 
@@ -336,6 +346,47 @@ def _roots_from_power_sums(sigma, count):
         disc = np.sqrt(e[1] * e[1] - 4 * e[2])
         return np.array([0.5 * (e[1] + disc), 0.5 * (e[1] - disc)])
     return np.roots([(-1) ** i * e[i] for i in range(count + 1)])
+
+
+def _roots_from_power_sums_batch(sigma, count):
+    """`_roots_from_power_sums` for many regions with the same count: shape (n, count)."""
+    n = sigma.shape[0]
+    e = [np.ones(n, complex)]
+    for j in range(1, count + 1):
+        acc = np.zeros(n, complex)
+        for i in range(1, j + 1):
+            acc = acc + (-1) ** (i - 1) * e[j - i] * sigma[:, i - 1]
+        e.append(acc / j)
+    # Companion matrix of y^c - e1 y^(c-1) + e2 y^(c-2) - ...
+    comp = np.zeros((n, count, count), complex)
+    comp[:, 1:, :-1] = np.eye(count - 1)
+    for i in range(1, count + 1):
+        comp[:, 0, i - 1] = (-1) ** (i - 1) * e[i]
+    return np.linalg.eigvals(comp)
+
+
+def _guesses(has, count, sigma, centre, radius):
+    """Starting points of Newton's method from the power sums: (region index, s)."""
+    gi, gs = [], []
+    one = has[count[has] == 1]
+    gi.append(one)
+    gs.append(centre[one] + radius[one] * sigma[one, 0])
+    two = has[count[has] == 2]
+    if two.size:
+        e1 = sigma[two, 0]
+        e2 = 0.5 * (e1 * e1 - sigma[two, 1])
+        disc = np.sqrt(e1 * e1 - 4 * e2)
+        gi += [two, two]
+        gs += [centre[two] + radius[two] * 0.5 * (e1 + disc),
+               centre[two] + radius[two] * 0.5 * (e1 - disc)]
+    for c in np.unique(count[has][count[has] > 2]):
+        many = has[count[has] == c]
+        y = _roots_from_power_sums_batch(sigma[many], int(c))       # (n, c)
+        gi.append(np.repeat(many, c))
+        gs.append((centre[many, None] + radius[many, None] * y).ravel())
+    gi, gs = np.concatenate(gi), np.concatenate(gs)
+    order = np.argsort(gi, kind="stable")
+    return gi[order], gs[order]
 
 
 def _newton(data: _Data, regions: _Regions, i, s):
@@ -363,31 +414,36 @@ def _find(data: _Data, regions: _Regions):
             raise DispersionError(
                 f"leaky count: negative winding number at k = {data.k[regions.row[j]]:.9g} "
                 f"rad/m (G has a pole in the region: the formulation is broken there)")
-        has = np.flatnonzero(count > 0)
-        guess_i, guess_s = [], []
-        too_many = has[count[has] > _N_MOMENTS]
-        has = has[count[has] <= _N_MOMENTS]
-        for j in has:
-            y = _roots_from_power_sums(sigma[j], int(count[j]))
-            guess_i.append(np.full(y.size, j))
-            guess_s.append(centre[j] + radius[j] * y)
-        if not guess_i and too_many.size == 0:
-            break
-        gi = np.concatenate(guess_i) if guess_i else np.zeros(0, int)
-        gs = np.concatenate(guess_s) if guess_s else np.zeros(0, complex)
+        has = np.flatnonzero((count > 0) & (count <= _N_MOMENTS))
+        too_many = np.flatnonzero(count > _N_MOMENTS)
+        gi, gs = _guesses(has, count, sigma, centre, radius)
         roots, ok = _newton(data, regions, gi, gs)
         ok &= regions.inside(gi, roots)
+        if not ok.all():
+            # Beside a branch point (the corners s = 1, s_L on the real axis) Newton in s
+            # overshoots: retry in tau, s = b + tau^2.
+            retry = np.flatnonzero(~ok)
+            lo, hi = regions.lo[gi[retry]], regions.hi[gi[retry]]
+            b = np.where(np.abs(gs[retry] - lo) <= np.abs(gs[retry] - hi), lo, hi)
+            r2, ok2 = newton_roots_branch(
+                np.ascontiguousarray(gs[retry]), regions.row[gi[retry]],
+                regions.sheet[gi[retry]], b.astype(float), *data.kernel_data, _NEWTON_RTOL,
+                _NEWTON_ITER)
+            ok2 &= regions.inside(gi[retry], r2)
+            roots[retry[ok2]] = r2[ok2]
+            ok[retry[ok2]] = True
         good = np.ones(regions.row.size, bool)
         good[np.unique(gi[~ok])] = False
         good[too_many] = False
-        # Distinct roots in each region.
-        for j in has:
-            rj = roots[gi == j]
-            if rj.size > 1:
-                gap = np.where(np.eye(rj.size, dtype=bool), np.inf,
-                               np.abs(rj[:, None] - rj[None, :]))
-                if np.min(gap) <= 1e-9 * np.max(np.abs(rj)):
-                    good[j] = False
+        # Distinct roots in each region (gi is sorted by region).
+        same = (gi[1:] == gi[:-1])
+        if same.any():
+            order = np.lexsort((roots.real, gi))
+            r_sorted, g_sorted = roots[order], gi[order]
+            for shift in range(1, int(count.max())):
+                pair = g_sorted[shift:] == g_sorted[:-shift]
+                close = np.abs(r_sorted[shift:] - r_sorted[:-shift]) <= 1e-9 * np.abs(r_sorted[shift:])
+                good[g_sorted[shift:][pair & close]] = False
         keep = good[gi]
         found_row.append(regions.row[gi[keep]])
         found_sheet.append(regions.sheet[gi[keep]])
@@ -465,7 +521,10 @@ def leaky_poles(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
     n_k = k.size
     scale = np.sqrt(data.scale2)
     if max_frequency is None:
-        max_frequency = default_max_frequency(monolayer, k, block)
+        # default_max_frequency, from the rigid-base modes already at hand.
+        # (Re of the lossy lambda_j is the lossless one.)
+        top = np.sqrt(np.maximum(data.lam.real.max(axis=1), 0.0) * data.scale2)
+        max_frequency = 2.0 * np.maximum(top, monolayer.substrate.c_L * k)
     s_max = np.broadcast_to(np.asarray(max_frequency, float), (n_k,)) / scale
     s_L = 1.0 / math.sqrt(data.kappa)
     rows, sheets, los, his = [], [], [], []
