@@ -14,7 +14,7 @@ import cmath
 import numpy as np
 from numba import njit
 
-__all__ = ["secular_values", "newton_roots", "contour_moments"]
+__all__ = ["contour_moments", "newton_roots", "secular_values"]
 
 
 @njit(cache=True)
@@ -134,6 +134,14 @@ def newton_roots(s0, rows, sheets, kappa, e, m, lam, a, b, coupled, rtol, max_it
 
 
 @njit(cache=True)
+def _ipow(z, n):
+    out = 1.0 + 0j
+    for _ in range(n):
+        out *= z
+    return out
+
+
+@njit(cache=True)
 def contour_moments(rows, sheets, verts, centre, radius, degree, n_edge, n_mom, max_phase,
                     max_log, max_depth, kappa, e, m, lam, a, b, coupled):
     """Winding number of G and power sums of its zeros for each closed polygon.
@@ -175,7 +183,7 @@ def contour_moments(rows, sheets, verts, centre, radius, degree, n_edge, n_mom, 
         c, rad = centre[r], radius[r]
         z0 = verts[r, 0]
         deg = degree[r]
-        G0 = _secular_work(z0, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1) / z0**deg
+        G0 = _secular_work(z0, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1) / _ipow(z0, deg)
         if G0 == 0 or not (np.isfinite(G0.real) and np.isfinite(G0.imag)):
             status[r] = 1
             where[r] = z0
@@ -198,7 +206,7 @@ def contour_moments(rows, sheets, verts, centre, radius, degree, n_edge, n_mom, 
                     Gb = G0
                 else:
                     Gb = _secular_work(zb, i, sh, kappa, e, m, lam, a, b, coupled, d, h0,
-                                       h1) / zb**deg
+                                       h1) / _ipow(zb, deg)
                     evals[r] += 1
                 # Depth-first bisection of (za, zb).
                 top = 0
@@ -230,7 +238,7 @@ def contour_moments(rows, sheets, verts, centre, radius, degree, n_edge, n_mom, 
                         break
                     sm = 0.5 * (sa + sb)
                     gm = _secular_work(sm, i, sh, kappa, e, m, lam, a, b, coupled, d, h0,
-                                       h1) / sm**deg
+                                       h1) / _ipow(sm, deg)
                     evals[r] += 1
                     # Replace the top by the right half, push the left half above it.
                     st_za[top], st_zb[top], st_Ga[top], st_Gb[top], st_dp[top] = sm, sb, gm, gb, dp + 1

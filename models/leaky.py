@@ -55,17 +55,41 @@ In the dimensionless frequency s = omega / (c_T k) the search region at each k i
 
 (width: the largest half width at half maximum over line frequency of a line still counted
 as a peak; s_max from the stated maximum frequency), split at s_L = c_L / c_T into its two
-sheets. Each part is closed by a trapezoid whose bottom edge runs just below the real axis
-(Im s = -delta Re s, on the physical sheet, zero-free), so that a non-radiating real mode is
-inside rather than on the contour; its corners at s = 1 and s = s_L touch the branch points,
-where G is continuous. The number of zeros in each part is the winding number of G along
-its boundary, from the phase of G sampled adaptively (every segment bisected until the phase
-steps less than `_MAX_PHASE_STEP` and |G| changes less than a factor e^`_MAX_LOG_STEP`).
-The roots themselves come from the same samples: the power sums sum_i s_i^p =
-(1 / 2 pi i) oint s^p G'/G ds, integrated by parts on the unwrapped log G (Delves-Lyness),
-give the polynomial whose roots start a Newton iteration on G; the polished roots must be
-distinct, inside the part, and as many as the count, or the part is split in two and each
-half counted again. Any disagreement left raises DispersionError naming k and the region.
+sheets. Each part is closed by a polygon whose bottom edge runs well below the real axis
+(Im s = -_BELOW Re s, on the physical sheet, where a passive system has no zero: a zero at
+Im omega < 0 with evanescent fields would be a free oscillation growing without a source),
+so that narrow lines just above the axis, and non-radiating real modes, lie inside and far
+from the boundary; the polygon has vertices at the real-axis points s = 1 and s = s_L, the
+branch points, where G is continuous but not analytic. The number of zeros in each part is
+the winding number of G / s^n along its boundary (n the growth of G at large s, which keeps
+|G / s^n| slowly varying and changes neither the zeros nor the winding nor the moments
+below), from its phase sampled adaptively: every segment is bisected until the phase steps
+less than `_MAX_PHASE_STEP` and the modulus less than a factor e^`_MAX_LOG_STEP`, or the
+solve raises. (This is the standard safeguard of argument-principle root counting, not a
+bound: two zeros closer to the boundary than the sampling, on the same segment, would
+cancel. Tests compare the count with an independent fine-grid winding of the paper's
+determinant.)
+
+The roots come from the same walk: the power sums sum_i y_i^p =
+(1 / 2 pi i) oint y^p G'/G dy (y the region's centred, scaled s), integrated by parts on
+the unwrapped log G (Delves-Lyness), give the polynomial whose roots start a secant
+iteration on G (to 1e-14 relative); beside a branch point b the iteration runs in
+tau = sqrt(s - b), in which G is analytic. The polished roots must be distinct, inside the
+part and exactly as many as the count; if not, the part is split in two and each half
+counted again (after two splits also with many starting points). Any disagreement left
+raises DispersionError naming k and the region. The count guards every leaky solve (the
+`verify` option of `models.solve` concerns the bound solver's Wittrick-Williams check).
+
+Below and at the shear line
+---------------------------
+A bound branch meets c_T k tangentially (beta is the analytic variable there, and
+1 - omega / c_T k ~ beta^2). Followed the other way, as the wavenumber falls, the analytic
+root crosses beta = 0 onto the improper real axis (beta < 0, real omega < c_T k, no peak),
+meets its mirror image there and leaves as the leaky pole with its conjugate; the leaky pole
+enters the search region through Re omega = c_T k with a width of the order of the coupling
+m / (rho A). So the branch is continuous on the Riemann surface but, in the returned
+arrays, the leaky part starts at the line with a finite width, a k-gap of the same order
+after the bound part ends (tests/test_leaky.py: test_branch_leaves_through_the_shear_line).
 """
 from __future__ import annotations
 
@@ -74,15 +98,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._leaky_kernels import (contour_moments, newton_roots, newton_roots_branch,
-                             secular_values)
+from ._leaky_kernels import (
+    contour_moments,
+    newton_roots,
+    newton_roots_branch,
+    secular_values,
+)
 from .elastic import _secular
 from .errors import DispersionError
 from .spheres import SphereBlock
 from .system import Monolayer
 
-__all__ = ["leaky_poles", "sheet_alpha_beta", "surface_stiffness_sheet", "SHEETS",
-           "DEFAULT_WIDTH", "default_max_frequency"]
+__all__ = [
+    "DEFAULT_WIDTH",
+    "SHEETS",
+    "default_max_frequency",
+    "leaky_poles",
+    "sheet_alpha_beta",
+    "surface_stiffness_sheet",
+]
 
 #: The sheets: name -> (alpha continued leaky?, beta continued leaky?).
 SHEETS = {"proper": (False, False), "shear-leaky": (False, True), "leaky": (True, True)}
@@ -104,6 +138,8 @@ _N_MOMENTS = 8
 #: Newton iterations and relative tolerance of the polish.
 _NEWTON_ITER = 40
 _NEWTON_RTOL = 1e-14
+#: Splittings after which a region whose roots are not all found also tries many starts.
+_MULTISTART_DEPTH = 2
 #: Most splittings of a region whose roots could not all be found from its moments.
 _MAX_SPLIT = 12
 
@@ -389,6 +425,53 @@ def _guesses(has, count, sigma, centre, radius):
     return gi[order], gs[order]
 
 
+def _multistart(data: _Data, regions: _Regions, redo, count):
+    """Second try for regions whose moments gave bad starts: Newton from a fan of points
+    around each real-axis corner (in tau, s = b + tau^2: the branch points) and from a grid
+    over the region. Returns (region index, root) of the distinct roots found inside, and
+    the regions where exactly `count` of them were found."""
+    radii = np.geomspace(1e-8, 0.3, 12)
+    angles = np.linspace(0.05, 0.95, 5) * np.pi / 2
+    starts_i, starts_s, starts_b = [], [], []
+    for j in redo:
+        lo, hi, w = regions.lo[j], regions.hi[j], regions.width[j]
+        size = hi - lo
+        fan_lo = lo + (radii[:, None] * size) * np.exp(1j * angles[None, :])
+        fan_hi = hi + (radii[:, None] * size) * np.exp(1j * (np.pi - angles[None, :]))
+        gx, gy = np.meshgrid(np.linspace(0.05, 0.95, 6), np.linspace(0.02, 0.9, 6))
+        re = lo + gx * size
+        grid = re + 1j * gy * w * re
+        for pts, b in ((fan_lo.ravel(), lo), (fan_hi.ravel(), hi), (grid.ravel(), np.nan)):
+            starts_i.append(np.full(pts.size, j))
+            starts_s.append(pts)
+            starts_b.append(np.full(pts.size, b))
+    si, ss, sb = (np.concatenate(a) for a in (starts_i, starts_s, starts_b))
+    at_corner = np.isfinite(sb)
+    roots = np.empty(ss.shape, complex)
+    ok = np.zeros(ss.shape, bool)
+    r1, o1 = newton_roots_branch(np.ascontiguousarray(ss[at_corner]), regions.row[si[at_corner]],
+                                 regions.sheet[si[at_corner]], sb[at_corner], *data.kernel_data,
+                                 _NEWTON_RTOL, _NEWTON_ITER)
+    roots[at_corner], ok[at_corner] = r1, o1
+    r2, o2 = _newton(data, regions, si[~at_corner], ss[~at_corner])
+    roots[~at_corner], ok[~at_corner] = r2, o2
+    ok &= regions.inside(si, roots)
+    out_i, out_s, fixed = [], [], []
+    for j in redo:
+        rj = roots[(si == j) & ok]
+        distinct = []
+        for r in rj:
+            if all(abs(r - q) > 1e-9 * abs(r) for q in distinct):
+                distinct.append(r)
+        if len(distinct) == count[j]:
+            fixed.append(j)
+            out_i.append(np.full(len(distinct), j))
+            out_s.append(np.array(distinct))
+    if not fixed:
+        return np.zeros(0, int), np.zeros(0, complex), np.zeros(0, int)
+    return np.concatenate(out_i), np.concatenate(out_s), np.array(fixed)
+
+
 def _newton(data: _Data, regions: _Regions, i, s):
     """Newton's method on G from s (regions i); returns the roots and a converged flag."""
     return newton_roots(np.ascontiguousarray(s, dtype=complex), regions.row[i],
@@ -444,6 +527,14 @@ def _find(data: _Data, regions: _Regions):
                 pair = g_sorted[shift:] == g_sorted[:-shift]
                 close = np.abs(r_sorted[shift:] - r_sorted[:-shift]) <= 1e-9 * np.abs(r_sorted[shift:])
                 good[g_sorted[shift:][pair & close]] = False
+        redo = np.flatnonzero(~good & (count > 0) & (count <= _N_MOMENTS))
+        if redo.size and depth >= _MULTISTART_DEPTH:
+            extra_i, extra_s, fixed = _multistart(data, regions, redo, count)
+            good[fixed] = True
+            keep_extra = np.isin(extra_i, fixed)
+            drop = np.isin(gi, fixed)
+            gi = np.concatenate([gi[~drop], extra_i[keep_extra]])
+            roots = np.concatenate([roots[~drop], extra_s[keep_extra]])
         keep = good[gi]
         found_row.append(regions.row[gi[keep]])
         found_sheet.append(regions.sheet[gi[keep]])

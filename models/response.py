@@ -28,7 +28,7 @@ from .leaky import monolayer_loss
 from .spheres import SphereBlock
 from .system import Monolayer
 
-__all__ = ["response", "surface_response", "outgoing_surface_stiffness"]
+__all__ = ["outgoing_surface_stiffness", "response", "surface_response"]
 
 
 def outgoing_surface_stiffness(x, kappa: float):
@@ -136,7 +136,7 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full") -> np.n
         the vertical columns are the physical amplitudes w0 and Z themselves. The vertical
         model has Q = R theta = 0.
     """
-    from .dispersion import MODELS, _LADDER, _check_k
+    from .dispersion import _LADDER, MODELS, _check_k
     from .spheres import sphere_block
 
     if model not in MODELS:

@@ -106,6 +106,10 @@ def main(argv=None) -> int:
           f"ratio {vec_best / fast_best:7.1f}x")
     print(f"  cost of monofit = {fast_best / unit:.1f} batched determinant evaluations at all "
           f"{args.n_k} k ({1e6 * unit:.1f} us each)")
+    leaky_best, _, leaky_disp = _best_of(lambda: solve(mono, k, leaky=True), args.repeats)
+    n_leaky = int(np.sum(np.isfinite(leaky_disp.omega.real) & (leaky_disp.omega.imag > 0)))
+    print(f"  leaky solve         {1e3 * leaky_best:9.3f} ms, {n_leaky} leaky poles (argument-"
+          f"principle count), {leaky_best / fast_best:.2f}x the bound solve")
 
     # Roots against each other and against the converged reference.
     missed_by_base = sum(_match(b, o)[1] for b, o in zip(base, ours))

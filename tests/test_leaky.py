@@ -5,18 +5,19 @@ Convention: waves exp(i (omega t - k x)); a leaky pole has Im omega > 0 (decays 
 sits on the sheet continued from the outgoing solution (models/leaky.py).
 """
 import dataclasses
+import itertools
 import math
 
 import mpmath as mp
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
-
 import reference as ref
 from cases import DIAMETER, SILICA, k_crossing, silica
-from models import DispersionError, Material, Monolayer, branches, resonances, solve
+from numpy.testing import assert_allclose
+
+from models import DispersionError, Material, Monolayer, branches, solve
+from models.halfspace import surface_stiffness
 from models.leaky import leaky_poles, sheet_alpha_beta, surface_stiffness_sheet
-from models.halfspace import surface_stiffness  # noqa: I001
 from models.spheres import sphere_block
 
 LATTICE = {"elastic-full": "effective", "elastic-longwave": "longwave", "vertical": "vertical"}
@@ -92,7 +93,7 @@ def leaky_rayleigh_root(nu):
         return (2 - x) ** 2 - 4 * mp.sqrt(1 - kap * x) * 1j * mp.sqrt(x - 1)
 
     cubic = [-16 * (1 - kap), 24 - 16 * kap, -8, 1]
-    start = [x for x in mp.polyroots(cubic[::-1]) if mp.im(x) > 0][0]
+    start = next(x for x in mp.polyroots(cubic[::-1]) if mp.im(x) > 0)
     x = mp.findroot(rayleigh, start)
     assert abs(rayleigh(x)) < 1e-25
     return complex(mp.sqrt(x)), float(1 / mp.sqrt(kap))
@@ -191,7 +192,7 @@ def paper_root(p, k, model, omega0, sheet):
     x0 = mp.mpc(omega0)
     h = abs(x0) * mp.mpf(10) ** -8
     scale = abs(paper_det_mp(p, k, model, x0 + h, sheet) - paper_det_mp(p, k, model, x0, sheet)) / h
-    f = lambda w: paper_det_mp(p, k, model, w, sheet) / scale  # noqa: E731
+    f = lambda w: paper_det_mp(p, k, model, w, sheet) / scale
     root = mp.findroot(f, x0, solver="secant", tol=mp.mpf(10) ** -80, verify=False,
                        maxsteps=60)
     assert abs(f(root)) < 1e-30 * abs(root)
@@ -235,7 +236,7 @@ def paper_det_np(p, k, model, s, sheet):
 def winding(f, vertices, n_per_edge=6000):
     """Winding number of f around a polygon, from a fixed fine sampling."""
     z = np.concatenate([a + (b - a) * np.linspace(0, 1, n_per_edge, endpoint=False)
-                        for a, b in zip(vertices[:-1], vertices[1:])] + [vertices[:1]])
+                        for a, b in itertools.pairwise(vertices)] + [vertices[:1]])
     v = f(z)
     steps = np.angle(v[1:] / v[:-1])
     assert np.max(np.abs(steps)) < 1.0        # the sampling resolves the phase
@@ -261,7 +262,7 @@ def test_count_matches_independent_winding_of_paper_determinant(model, interacti
             # Bottom edge below the real axis, on the physical sheet (no zeros there).
             verts = np.array([lo - 0.2j * lo, hi - 0.2j * hi, hi, hi + 1j * width * hi,
                               lo + 1j * width * lo, lo, lo - 0.2j * lo])
-            n = winding(lambda z: paper_det_np(p, k, model, z, sheet), verts)
+            n = winding(lambda z, k=k, sheet=sheet: paper_det_np(p, k, model, z, sheet), verts)
             assert abs(n - round(n)) < 1e-6
             # det M = k^2 (1 - alpha beta) mu^2 det H (tests/reference.py): 1 - alpha beta
             # has no zero on the outgoing sheets, so the zeros are the modes.
@@ -328,7 +329,7 @@ def test_leaky_modes_are_null_vectors(interacting):
             # Build the paper's matrix at the pole and check the null vector
             # (phi, psi, Q, Z, theta) reproduces the reported surface/sphere amplitudes.
             M = np.array(paper_matrix_np(p, k[i], omega, sheet))
-            u, sv, vh = np.linalg.svd(M)
+            _, sv, vh = np.linalg.svd(M)
             assert sv[-1] < 1e-9 * sv[0]
             phi, psi, Q, Z, th = vh[-1].conj()
             x = (omega / (p.c_T * k[i])) ** 2

@@ -6,10 +6,10 @@ import math
 import mpmath as mp
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
-
 import reference as ref
 from cases import k_crossing, silica
+from numpy.testing import assert_allclose
+
 from models import response, solve
 
 
