@@ -39,9 +39,12 @@ class Dispersion:
         Wavenumbers (rad/m).
     omega : ndarray, shape (n_k, n_max)
         Angular frequencies (rad/s) of every real branch, ascending per row, NaN-padded.
+        From ``solve(..., leaky=True)``: complex, ascending in real part, Im omega >= 0 the
+        amplitude decay rate (1/s).
     modes : ndarray, shape (n_k, n_max, 5)
         Amplitudes (u0, w0, Q, Z, R theta), unit sum of squares, NaN-padded. For the wave
-        exp(i (omega t - k x)) the physical vertical amplitudes are i w0 and i Z.
+        exp(i (omega t - k x)) the physical vertical amplitudes are i w0 and i Z. Complex
+        with `leaky` (unit sum of |.|^2, largest component real and positive).
     model : str
     info : dict
         What the model reports beside the branches (``stitched``: the crossover

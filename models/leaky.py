@@ -328,8 +328,6 @@ class _Regions:
 
 
 _SHEET_NAMES = ("proper", "shear-leaky", "leaky")
-#: Work counters (evaluations of G on contours, regions walked), for benchmarks.
-_STATS = {"evaluations": 0, "regions": 0}
 
 
 def _evaluate(data: _Data, regions: _Regions, i, s):
@@ -363,8 +361,7 @@ def _region_moments(data: _Data, regions: _Regions):
             f" (a root on, or too close to, the boundary of the search region)"
         )
     count = np.rint(winding).astype(int)
-    _STATS["evaluations"] += int(evals.sum())
-    _STATS["regions"] += int(evals.size)
+    del evals
     return count, np.abs(winding - count), sigma, centre, radius
 
 

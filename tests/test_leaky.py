@@ -439,3 +439,24 @@ def test_root_on_the_contour_raises(isolated):
     pole = omega[0][np.isfinite(omega[0].real)][0]
     with pytest.raises(DispersionError, match="k = "):
         leaky_poles(isolated, k, block, max_frequency=pole.real, width=0.5)
+
+
+@pytest.mark.parametrize("model", ["elastic-full", "vertical"])
+@pytest.mark.parametrize("case", ["interacting", "sparse"])
+def test_count_does_not_depend_on_the_sampling(model, case, monkeypatch):
+    # The same poles with a sampling four times finer and phase steps half as large: the
+    # adaptive walk has resolved every zero near the contours.
+    import models.leaky as leaky
+
+    mono = silica(case == "interacting")
+    if case == "sparse":
+        mono = dataclasses.replace(mono, area_per_sphere=1e3 * mono.area_per_sphere)
+    k = np.geomspace(0.01, 3, 60) * k_crossing(mono, "f_N_Hz")
+    block = sphere_block(mono, k, LATTICE[model])
+    omega, _, _ = leaky_poles(mono, k, block)
+    monkeypatch.setattr(leaky, "_N_EDGE", 16)
+    monkeypatch.setattr(leaky, "_MAX_PHASE_STEP", 0.3)
+    monkeypatch.setattr(leaky, "_MAX_LOG_STEP", 0.5)
+    fine, _, _ = leaky_poles(mono, k, block)
+    assert fine.shape == omega.shape
+    assert_allclose(fine, omega, rtol=1e-12, equal_nan=True)
