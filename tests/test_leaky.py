@@ -446,7 +446,7 @@ def test_root_on_the_contour_raises(isolated):
 def test_count_does_not_depend_on_the_sampling(model, case, monkeypatch):
     # The same poles with a sampling four times finer and phase steps half as large: the
     # adaptive walk has resolved every zero near the contours.
-    import models.leaky as leaky
+    from models import leaky
 
     mono = silica(case == "interacting")
     if case == "sparse":
