@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import importlib
 
-#: Public name -> module of this package that defines it.
+#: Public name -> module of this package that defines it. No module bears the name of a
+#: function exported here: importing it would replace the function on the package.
 _EXPORTS = {
     "AMPLITUDES": "dispersion",
     "Dispersion": "dispersion",
@@ -20,7 +21,8 @@ _EXPORTS = {
     "DispersionError": "errors",
     "Layer": "layered",
     "Material": "materials",
-    "resonances": "resonances",
+    "resonances": "contact_resonances",
+    "response": "surface_response",
     "Monolayer": "system",
     "packing_area": "system",
 }

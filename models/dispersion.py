@@ -1,71 +1,24 @@
-"""The public forward model: every branch of a monolayer, by model name."""
+"""The public forward model: every branch of a monolayer, by model name (the rungs of the
+ladder, :mod:`monofit.models.rungs`; the stitched model; the leaky branches)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from .elastic import solve_elastic
+from .leaky import DEFAULT_WIDTH, leaky_branches, leaky_stitched
 from .names import LADDER, MODELS
-from .rigid import solve_rigid
+from .rungs import AMPLITUDES, Dispersion, check_wavenumbers, solve_rung
 from .spheres import sphere_block
 from .stitched import stitch
 from .system import Monolayer
 
 __all__ = ["MODELS", "Dispersion", "solve", "solve_batch", "branches", "AMPLITUDES"]
 
-#: Columns of `Dispersion.modes`. Vertical amplitudes are i times the reported value.
-AMPLITUDES = ("u0", "w0", "Q", "Z", "Rtheta")
-
-
-@dataclass(frozen=True)
-class Dispersion:
-    """Branches of one model at a set of wavenumbers.
-
-    Attributes
-    ----------
-    k : ndarray, shape (n_k,)
-        Wavenumbers (rad/m).
-    omega : ndarray, shape (n_k, n_max)
-        Angular frequencies (rad/s) of every real branch, ascending per row, NaN-padded.
-    modes : ndarray, shape (n_k, n_max, 5)
-        Amplitudes (u0, w0, Q, Z, R theta), unit sum of squares, NaN-padded. For the wave
-        exp(i (omega t - k x)) the physical vertical amplitudes are i w0 and i Z.
-    model : str
-    info : dict
-        What the model reports beside the branches (``stitched``: ``formulation``, "stitch"
-        or "elastic-discrete"; for a stitch the crossover wavenumber
-        ``crossover_k_rad_per_m`` and the largest relative mismatch of the two descriptions
-        there, ``crossover_mismatch``; for "elastic-discrete" the ``reason`` no stitch
-        exists, see `models.stitched`).
-    """
-
-    k: np.ndarray
-    omega: np.ndarray
-    modes: np.ndarray
-    model: str
-    info: dict = field(default_factory=dict)
-
-    @property
-    def f_Hz(self) -> np.ndarray:
-        """Frequencies (Hz), shape (n_k, n_max)."""
-        return self.omega / (2.0 * math.pi)
-
-
-def _check_k(k) -> np.ndarray:
-    k = np.atleast_1d(np.asarray(k, dtype=float))
-    if k.ndim != 1:
-        raise ValueError(f"`k` must be one-dimensional, got shape {k.shape}")
-    bad = ~(np.isfinite(k) & (k > 0))
-    if bad.any():
-        raise ValueError(f"`k` must be positive and finite (rad/m), got {k[bad][0]!r}")
-    return k
-
-
 def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool = True,
-          springs: dict | None = None, rtol: float | None = None) -> Dispersion:
-    """Every real branch of `model` at wavenumbers `k`.
+          springs: dict | None = None, rtol: float | None = None, leaky: bool = False,
+          max_frequency_Hz=None, max_width: float = DEFAULT_WIDTH) -> Dispersion:
+    """Every real branch of `model` at wavenumbers `k` (with `leaky`: and every leaky one).
 
     Parameters
     ----------
@@ -86,6 +39,18 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     rtol : float, optional
         Elastic models: relative tolerance of the root refinement on (omega / c_T k)^2
         (default 4 ulps, full precision; looser values trade accuracy for speed).
+    leaky : bool
+        Elastic models and the elastic part of ``stitched``: also the poles above c_T k
+        (`models.leaky`). `omega` and `modes` are then complex: Re omega the line's angular
+        frequency, Im omega >= 0 its amplitude decay rate (the half width at half maximum,
+        rad/s); bound branches have Im omega = 0 (unless the contacts are lossy,
+        `Monolayer.loss_factor`). Every pole with c_T k <= Re omega <= 2 pi max_frequency_Hz
+        and Im omega <= max_width Re omega is returned, counted by the argument principle.
+    max_frequency_Hz : float or array_like, shape (n_k,), optional
+        Top of the leaky search (Hz); default twice the larger of c_L k and the highest
+        rigid-base sphere resonance (`models.leaky.default_max_frequency`).
+    max_width : float
+        Largest half width over frequency of a leaky line searched, in (0, 1].
 
     Raises
     ------
@@ -97,25 +62,38 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     """
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
-    k = _check_k(k)
+    k = check_wavenumbers(k)
+    if leaky:
+        return _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz,
+                            max_width)
     if model == "stitched":
         options = {"verify": verify} if rtol is None else {"verify": verify, "rtol": rtol}
         omega, amp, info = stitch(monolayer, k, springs, **options)
         return Dispersion(k=k, omega=omega, modes=amp, model=model, info=info)
+    return solve_rung(monolayer, k, model, verify=verify, springs=springs, rtol=rtol)
+
+
+def _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz, max_width):
+    if not (0 < max_width <= 1):
+        raise ValueError(f"`max_width` must lie in (0, 1], got {max_width!r}")
+    max_frequency = None
+    if max_frequency_Hz is not None:
+        f = np.asarray(max_frequency_Hz, dtype=float)
+        if f.ndim > 1 or f.size not in (1, k.size) or not np.all(np.isfinite(f) & (f > 0)):
+            raise ValueError("`max_frequency_Hz` must be positive and finite, a scalar or one "
+                             f"per wavenumber, got {max_frequency_Hz!r}")
+        max_frequency = 2.0 * math.pi * f
+    options = {} if rtol is None else {"rtol": rtol}
+    if model == "stitched":
+        omega, amp, info = leaky_stitched(monolayer, k, springs, max_frequency=max_frequency,
+                                          width=max_width, verify=verify, **options)
+        return Dispersion(k=k, omega=omega, modes=amp, model=model, info=info)
     substrate, lattice = LADDER[model]
+    if substrate != "elastic":
+        raise ValueError(f"`leaky=True` needs an elastic substrate; {model!r} has a rigid one")
     block = sphere_block(monolayer, k, lattice, springs)
-    if substrate == "rigid":
-        omega, amp = solve_rigid(block, k)
-        amp = np.concatenate([np.zeros(amp.shape[:2] + (2,)), amp], axis=2)
-        amp[np.isnan(omega)] = np.nan
-    else:
-        options = {} if rtol is None else {"rtol": float(rtol)}
-        omega, amp = solve_elastic(monolayer, k, block, verify=verify, **options)
-        if block.dofs == ("Z",):
-            full = np.zeros(amp.shape[:2] + (5,))
-            full[..., [0, 1, 3]] = amp
-            full[np.isnan(omega)] = np.nan
-            amp = full
+    omega, amp = leaky_branches(monolayer, k, block, max_frequency=max_frequency,
+                                width=max_width, verify=verify, **options)
     return Dispersion(k=k, omega=omega, modes=amp, model=model)
 
 
@@ -143,7 +121,7 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
     modes : ndarray, shape (n_sets, n_k, n_max, 5)
         Only with `return_modes`: amplitudes (u0, w0, Q, Z, R theta) as in `Dispersion`.
     """
-    k = _check_k(k)
+    k = check_wavenumbers(k)
     arrays = {name: np.atleast_1d(np.asarray(v, float)) for name, v in springs.items()}
     n_sets = max((v.size for v in arrays.values()), default=1)
     for name, v in arrays.items():
@@ -159,6 +137,11 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
     return omega
 
 
-def branches(monolayer: Monolayer, k, model: str = "elastic-full") -> np.ndarray:
-    """Frequencies (Hz) of every real branch, shape (len(k), n_max), ascending, NaN-padded."""
-    return solve(monolayer, k, model).f_Hz
+def branches(monolayer: Monolayer, k, model: str = "elastic-full", *, leaky: bool = False,
+             **options) -> np.ndarray:
+    """Frequencies (Hz) of every branch, shape (len(k), n_max), ascending, NaN-padded.
+
+    With `leaky` (elastic models, `solve`): complex, Re the line frequency, Im >= 0 its half
+    width at half maximum (Hz), 0 for bound branches; `options` go to `solve`.
+    """
+    return solve(monolayer, k, model, leaky=leaky, **options).f_Hz

@@ -76,7 +76,7 @@ from .layered import (
 from .spheres import SphereBlock, check_zero_modes
 from .system import Monolayer
 
-__all__ = ["solve_elastic", "dynamic_stiffness", "mode_count"]
+__all__ = ["dynamic_stiffness", "mode_count", "secular_data", "solve_elastic"]
 
 _EPS = np.finfo(float).eps
 #: Rigid-base eigenvalues below this fraction of the largest are zero modes (rolling).
@@ -205,7 +205,9 @@ class _Rows:
         return mu_minus, mu_plus, (p, q, r)
 
 
-def _secular(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secular:
+def secular_data(monolayer: Monolayer, k: np.ndarray, block: SphereBlock) -> _Secular:
+    """The secular data of the solve at wavenumbers `k`: rigid-base modes, residues and the
+    surface blocks (also the leaky solver's input, `monofit.models.leaky`)."""
     sub = monolayer.substrate
     m = block.mass
     inv_sqrt_m = 1.0 / np.sqrt(m)
@@ -452,7 +454,7 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
         Where the roots found and the mode count disagree, or a refinement fails.
     """
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        sec = _secular(monolayer, k, block)
+        sec = secular_data(monolayer, k, block)
     _check_scales(sec)
     data = _Rows(sec, np.arange(k.size)).kernel_data
     kk, left, right, left_pole, right_pole = _candidates(sec)

@@ -61,8 +61,9 @@ from functools import lru_cache
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .contact_resonances import resonances
 from .errors import DispersionError
-from .resonances import resonances
+from .rungs import solve_rung
 from .system import Monolayer
 
 __all__ = ["MIN_OVERLAP", "STITCH_TOLERANCE", "StitchPlan", "crossover", "plan", "stitch"]
@@ -135,7 +136,6 @@ def _fallback(reason: str) -> StitchPlan:
 def plan(monolayer: Monolayer) -> StitchPlan:
     """How the stitched model answers for `monolayer`: the stitch and its crossover, or
     ``elastic-discrete`` and why (see the module docstring). Cached per monolayer."""
-    from .dispersion import solve  # a cycle at import time otherwise
 
     r = resonances(monolayer)
     f_top = max(r["f_N_Hz"], r["f_RH_Hz"], r["f_HR_Hz"])
@@ -148,8 +148,8 @@ def plan(monolayer: Monolayer) -> StitchPlan:
             "and inside the zone"
         )
     k = np.geomspace(k_lo, k_hi, _N_CANDIDATES)
-    elastic = solve(monolayer, k, "elastic-full")
-    rigid = solve(monolayer, k, "rigid-discrete")
+    elastic = solve_rung(monolayer, k, "elastic-full")
+    rigid = solve_rung(monolayer, k, "rigid-discrete")
     J = monolayer.moment_of_inertia / monolayer.radius**2
     mass = np.array([monolayer.mass, monolayer.mass, J])
     mismatch = np.full(k.size, np.inf)
@@ -180,8 +180,8 @@ def plan(monolayer: Monolayer) -> StitchPlan:
             "a stitch may jump"
         )
     below = np.linspace(k_c / _N_COMPLETE, k_c, _N_COMPLETE)
-    n_effective = np.isfinite(solve(monolayer, below, "rigid-effective").omega).sum(axis=1)
-    n_discrete = np.isfinite(solve(monolayer, below, "rigid-discrete").omega).sum(axis=1)
+    n_effective = np.isfinite(solve_rung(monolayer, below, "rigid-effective").omega).sum(axis=1)
+    n_discrete = np.isfinite(solve_rung(monolayer, below, "rigid-discrete").omega).sum(axis=1)
     lost = np.flatnonzero(n_effective < n_discrete)
     if lost.size:
         return _fallback(
@@ -252,18 +252,17 @@ def stitch(monolayer: Monolayer, k: np.ndarray, springs: dict | None = None,
     DispersionError
         Past the crossover, where a row has no elastic branch to keep as the Rayleigh-like one.
     """
-    from .dispersion import solve
 
     if crossover_k is None:
         p = plan(monolayer)
         if p.formulation == "elastic-discrete":
-            d = solve(monolayer, k, "elastic-discrete", springs=springs, **options)
+            d = solve_rung(monolayer, k, "elastic-discrete", springs=springs, **options)
             return d.omega, d.modes, {"formulation": "elastic-discrete", "reason": p.reason}
         k_c, mismatch = p.crossover_k, p.mismatch
     else:
         k_c, mismatch = float(crossover_k), float("nan")
-    elastic = solve(monolayer, k, "elastic-full", springs=springs, **options)
-    rigid = solve(monolayer, k, "rigid-discrete", springs=springs)
+    elastic = solve_rung(monolayer, k, "elastic-full", springs=springs, **options)
+    rigid = solve_rung(monolayer, k, "rigid-discrete", springs=springs)
     short = k >= k_c
     share = np.where(np.isfinite(elastic.omega), _substrate_share(elastic.modes), -np.inf)
     none = np.flatnonzero(short & ~np.isfinite(elastic.omega).any(axis=1))

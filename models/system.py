@@ -65,6 +65,10 @@ class Monolayer:
         than the contact radius `contact_radius`, and increasingly wrong (the film is then
         squeezed, the contact feels the layers below) when it is thinner; a UserWarning says
         so. Layers of zero thickness are ignored.
+    loss_factor : float
+        Contact loss factor eta >= 0 (dimensionless): every spring K acts as K (1 + i eta)
+        in the surface response and the leaky solve (`models.response`,
+        `models.solve(..., leaky=True)`); the real branches (`leaky=False`) use K.
     """
 
     sphere: Material
@@ -77,6 +81,7 @@ class Monolayer:
     G_S: float = 0.0
     packing: str = "square"
     layers: tuple = ()
+    loss_factor: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "layers", as_layers(self.layers))
@@ -120,6 +125,9 @@ class Monolayer:
             for inertia, label in ((mass, "m"), (rotational, "I / R^2")):
                 require_positive(f"squared frequency {name} / {label}", value / inertia,
                                  "rad^2/s^2", f"{name} = {value!r} N/m, {label} = {inertia!r} kg")
+        if not (self.loss_factor >= 0 and math.isfinite(self.loss_factor)):
+            raise ValueError(
+                f"`loss_factor` must be non-negative and finite, got {self.loss_factor!r}")
 
     @classmethod
     def from_adhesion(

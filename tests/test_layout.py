@@ -101,16 +101,10 @@ def test_models_import_nothing_of_the_pipeline():
                 assert target.startswith("monofit.models"), f"{module}:{line} imports {target}"
 
 
-#: Cycles still to be removed (each an edge that closes one). TODO: the stitched model's
-#: rewrite (issue 10, item 7) removes this one.
-KNOWN_CYCLE_EDGES = {("monofit.models.stitched", "monofit.models.dispersion")}
-
-
 def test_no_import_cycle():
     graph = {module: {target for target, _, _ in _imports(module)
                       if target in MODULES and target != module
-                      and not module.startswith(target + ".")  # a package's own __init__
-                      and (module, target) not in KNOWN_CYCLE_EDGES}
+                      and not module.startswith(target + ".")}  # a package's own __init__
              for module in MODULES}
     state: dict[str, int] = {}
     stack: list[str] = []

@@ -21,8 +21,9 @@ __all__ = ["CORNER_FILE", "FitResult"]
 
 CORNER_FILE = "corner.png"
 #: Columns of :meth:`FitResult.summary`, in order (``truth`` only where the peaks carry it).
-_SUMMARY_COLUMNS = ("unit", "lsq", "lsq_stderr", "median", "q02.5", "q16", "q84", "q97.5",
-                    "truth", "constrained", "derived")
+#: The estimate and its intervals first: a narrow terminal shows them before it elides.
+_SUMMARY_COLUMNS = ("median", "q16", "q84", "q02.5", "q97.5", "truth", "unit", "lsq",
+                    "lsq_stderr", "constrained", "derived")
 
 
 class FitResult:

@@ -11,9 +11,9 @@ from numpy.testing import assert_allclose
 
 from cases import DIAMETER, SILICA, k_crossing, silica
 from monofit.models import DispersionError, Material, Monolayer, resonances, solve
+from monofit.models.contact_resonances import horizontal_rotational_resonances
 from monofit.models.elastic import dynamic_stiffness, mode_count
 from monofit.models.rayleigh import rayleigh_speed
-from monofit.models.resonances import horizontal_rotational_resonances
 from monofit.models.spheres import sphere_block
 
 LATTICE = {"elastic-full": "effective", "elastic-longwave": "longwave", "vertical": "vertical",
@@ -265,11 +265,11 @@ def test_batch_equals_one_by_one(interacting, model, rng):
 def test_compiled_kernel_matches_numpy_secular(interacting, rng):
     """The numba inner loop evaluates the same mu_-, mu_+ as the vectorised NumPy code."""
     from monofit.models._kernels import secular_eigenvalues
-    from monofit.models.elastic import _Rows, _secular
+    from monofit.models.elastic import _Rows, secular_data
 
     for model in ("elastic-full", "vertical"):
         k = np.linspace(0.05, 1.5, 8) * k_crossing(interacting)
-        sec = _secular(interacting, k, sphere_block(interacting, k, LATTICE[model]))
+        sec = secular_data(interacting, k, sphere_block(interacting, k, LATTICE[model]))
         rows = _Rows(sec, np.arange(k.size))
         x = rng.uniform(0, 1, k.size)
         mu_m, mu_p, _ = rows.eigenvalues(x)
@@ -280,11 +280,11 @@ def test_compiled_kernel_matches_numpy_secular(interacting, rng):
 
 def test_secular_sign_change_at_a_pole_is_not_a_root(isolated):
     """det C flips sign across a rigid-base resonance (a pole), D does not: no root there."""
-    from monofit.models.elastic import _Rows, _secular
+    from monofit.models.elastic import _Rows, secular_data
 
     k = np.array([1.5 * k_crossing(isolated, "f_N_Hz")])
     block = sphere_block(isolated, k, "effective")
-    sec = _secular(isolated, k, block)
+    sec = secular_data(isolated, k, block)
     omega_n = math.sqrt(isolated.K_N / isolated.mass)
     x_n = (omega_n / (SILICA.c_T * k[0])) ** 2
     assert x_n < 1 and sec.coupled[0].any()

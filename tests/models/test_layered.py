@@ -294,13 +294,13 @@ def test_compiled_kernel_matches_numpy_secular_with_films(rng):
     code (summed S) give the same mu_-, mu_+ away from the stack's poles; beside a pole mu_-
     runs to -inf on its left and mu_+ to +inf on its right, as the bracketing assumes."""
     from monofit.models._kernels import secular_eigenvalues
-    from monofit.models.elastic import _Rows, _secular
+    from monofit.models.elastic import _Rows, secular_data
 
     for h in (100e-9, 1.5e-6):
         mono = Monolayer.from_adhesion(SILICA, SILICA, DIAMETER, ADHESION,
                                        layers=[Layer(h, ALUMINIUM)])
         k = np.linspace(0.05, 1.5, 8) * math.pi / DIAMETER
-        sec = _secular(mono, k, sphere_block(mono, k, "effective"))
+        sec = secular_data(mono, k, sphere_block(mono, k, "effective"))
         rows = _Rows(sec, np.arange(k.size))
         x = rng.uniform(0, 1, k.size)
         mu_m, mu_p, _ = rows.eigenvalues(x)

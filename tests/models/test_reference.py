@@ -11,9 +11,9 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 import reference as ref
+from monofit.models.contact_resonances import omega_hr_rh_paper, resonances
 from monofit.models.materials import Material
 from monofit.models.rayleigh import rayleigh_speed
-from monofit.models.resonances import omega_hr_rh_paper, resonances
 from monofit.models.system import Monolayer
 
 SILICA = Material(2200.0, 73e9, 0.17)

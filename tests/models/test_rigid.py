@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 
 from cases import DIAMETER, silica
 from monofit.models import resonances, solve
-from monofit.models.resonances import horizontal_rotational_resonances
+from monofit.models.contact_resonances import horizontal_rotational_resonances
 
 
 def closed_form_omegas(mono):

@@ -7,12 +7,12 @@ import scipy.linalg
 from numpy.testing import assert_allclose
 
 from monofit.models import Material, Monolayer, resonances
-from monofit.models.rayleigh import rayleigh_speed
-from monofit.models.resonances import (
+from monofit.models.contact_resonances import (
     horizontal_rotational_resonances,
     omega_hr_rh_paper,
     rotational_lattice_stiffness,
 )
+from monofit.models.rayleigh import rayleigh_speed
 
 SILICA = Material(2200.0, 73e9, 0.17)
 DIAMETER = 1.08e-6
