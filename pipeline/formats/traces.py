@@ -1,0 +1,546 @@
+"""Trace files: one transient-grating time trace per grating period (CSV).
+
+Format (issue 12, item 1). Comment lines (first non-blank character ``#``) come first; blank
+lines among them are skipped. Comments of these exact forms carry metadata:
+
+``# wavelength_m: X`` or ``# k_rad_per_m: X`` (exactly one of them)
+    the grating period (m), or the wavenumber (rad/m) k = 2 pi / wavelength;
+``# scene: NAME`` (optional)
+    the scene the trace belongs to.
+
+Any other comment is a free note. Then comes the header ``time_s,signal`` and one sample a
+row: the time (s) and the probe signal (arbitrary units), both finite; the times ascending
+and evenly spaced (every interval within a relative 1e-6 of the mean interval), at least
+:data:`MIN_SAMPLES` of them. Trailing blank lines are allowed; nothing else may follow the
+header but samples.
+
+Validation is strict, and every problem is an :class:`~pipeline.errors.InputError` naming
+the file, the data row (1-based) with its line number, the column and the value (the
+command line exits 2). Reading is fast: the samples go through the C parser of pandas, and
+only a file that fails it is scanned row by row to name the first bad cell (100 traces of
+1e5 samples read in a few seconds).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import re
+import warnings
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError
+from ..files import write_text
+
+__all__ = [
+    "MIN_SAMPLES",
+    "SPACING_RTOL",
+    "TRACE_COLUMNS",
+    "Trace",
+    "format_trace",
+    "read_trace",
+    "read_traces",
+    "write_trace",
+]
+
+#: The header of a trace file, in this order.
+TRACE_COLUMNS = ("time_s", "signal")
+#: Fewest samples a trace may have.
+MIN_SAMPLES = 16
+#: Every sampling interval must lie within this relative tolerance of the mean interval.
+SPACING_RTOL = 1e-6
+#: Outside these ranges a grating period (m) or sampling interval (s) looks like a unit
+#: mistake (um instead of m, ns instead of s): a warning, not an error.
+_PLAUSIBLE_WAVELENGTH_M = (1e-8, 1e-2)
+_PLAUSIBLE_INTERVAL_S = 1e-3
+
+_NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+_METADATA = re.compile(r"#\s*(wavelength_m|k_rad_per_m|scene)\s*:(.*)")
+_LOOKS_LIKE_METADATA = re.compile(r"#\s*(wavelength_m|k_rad_per_m|scene)\s*(=|:|\Z)")
+
+
+@dataclass(frozen=True, eq=False)
+class Trace:
+    """One transient-grating time trace at one grating period.
+
+    Parameters
+    ----------
+    time_s : array_like, shape (n,)
+        Sample times (s), ascending and evenly spaced (relative tolerance
+        :data:`SPACING_RTOL`), n >= :data:`MIN_SAMPLES`.
+    signal : array_like, shape (n,)
+        Probe signal at each time (arbitrary units), finite.
+    k_rad_per_m : float
+        Wavenumber of the grating (rad/m), positive.
+    wavelength_m : float or None
+        Grating period (m) when the trace was given with one; then `k_rad_per_m` must be
+        2 pi / `wavelength_m`, and a file written from the trace has a ``# wavelength_m:``
+        line.
+    scene : str or None
+        Scene the trace belongs to.
+    notes : tuple of str
+        Free one-line comments.
+    source : Path or None
+        File the trace was read from; not part of equality.
+
+    Arrays are copied and read-only. Two traces are equal when every field but `source`
+    is equal, arrays element by element and exactly.
+    """
+
+    time_s: np.ndarray
+    signal: np.ndarray
+    k_rad_per_m: float
+    wavelength_m: float | None = None
+    scene: str | None = None
+    notes: tuple[str, ...] = ()
+    source: Path | None = None
+
+    def __post_init__(self) -> None:
+        time = _vector("time_s", self.time_s)
+        signal = _vector("signal", self.signal, len(time))
+        if len(time) < MIN_SAMPLES:
+            raise ValueError(f"`time_s` must have at least {MIN_SAMPLES} samples, got {len(time)}")
+        for name, values in (("time_s", time), ("signal", signal)):
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:
+                raise ValueError(f"`{name}[{bad[0]}]` must be finite, got {float(values[bad[0]])!r}")
+        problem = _spacing_problem(time)
+        if problem is not None:
+            raise ValueError(f"`time_s[{problem[0]}]` = {float(time[problem[0]])!r}: {problem[1]}")
+        k = _positive("k_rad_per_m", self.k_rad_per_m)
+        if self.wavelength_m is not None:
+            wavelength = _positive("wavelength_m", self.wavelength_m)
+            if k != 2.0 * math.pi / wavelength:
+                raise ValueError("`k_rad_per_m` must equal 2 pi / `wavelength_m`")
+            object.__setattr__(self, "wavelength_m", wavelength)
+        object.__setattr__(self, "k_rad_per_m", k)
+        object.__setattr__(self, "time_s", time)
+        object.__setattr__(self, "signal", signal)
+        if self.scene is not None:
+            if not isinstance(self.scene, str) or not self.scene.strip() or _multiline(self.scene):
+                raise ValueError(f"`scene` must be a non-empty one-line string, got {self.scene!r}")
+            object.__setattr__(self, "scene", self.scene.strip())
+        notes = tuple(self.notes)
+        for note in notes:
+            if not isinstance(note, str) or _multiline(note):
+                raise ValueError(f"every note must be a one-line string, got {note!r}")
+            if _LOOKS_LIKE_METADATA.match("# " + note.strip()):
+                raise ValueError(f"a note must not look like metadata ('# {note.strip()}')")
+        object.__setattr__(self, "notes", tuple(note.strip() for note in notes))
+        if self.source is not None:
+            object.__setattr__(self, "source", Path(self.source))
+
+    @classmethod
+    def from_wavelength(cls, time_s, signal, wavelength_m: float, **kwargs) -> "Trace":
+        """A trace given with its grating period `wavelength_m` (m); k = 2 pi / wavelength."""
+        wavelength = _positive("wavelength_m", wavelength_m)
+        return cls(time_s, signal, 2.0 * math.pi / wavelength, wavelength_m=wavelength, **kwargs)
+
+    def __len__(self) -> int:
+        return len(self.time_s)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Trace):
+            return NotImplemented
+        return (
+            np.array_equal(self.time_s, other.time_s)
+            and np.array_equal(self.signal, other.signal)
+            and (self.k_rad_per_m, self.wavelength_m, self.scene, self.notes)
+            == (other.k_rad_per_m, other.wavelength_m, other.scene, other.notes)
+        )
+
+    __hash__ = None
+
+    @property
+    def sampling_interval_s(self) -> float:
+        """Mean interval between samples (s)."""
+        return float((self.time_s[-1] - self.time_s[0]) / (len(self.time_s) - 1))
+
+    @property
+    def duration_s(self) -> float:
+        """Record length T = n dt (s): the FFT resolution is 1 / T."""
+        return len(self.time_s) * self.sampling_interval_s
+
+
+def _multiline(text: str) -> bool:
+    return "\n" in text or "\r" in text
+
+
+def _vector(name: str, values, n: int | None = None) -> np.ndarray:
+    array = np.array(values, dtype=float)
+    if array.ndim != 1:
+        raise ValueError(f"`{name}` must be one-dimensional, got shape {array.shape}")
+    if n is not None and len(array) != n:
+        raise ValueError(f"`{name}` must have shape ({n},), got {array.shape}")
+    array.setflags(write=False)
+    return array
+
+
+def _positive(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"`{name}` must be a number, got {value!r}")
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"`{name}` must be finite and positive, got {value!r}")
+    return value
+
+
+def _spacing_problem(time: np.ndarray) -> tuple[int, str] | None:
+    """The first sample (index) whose time breaks ascending even spacing, and why."""
+    steps = np.diff(time)
+    bad = np.flatnonzero(steps <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        return i, f"times must be ascending (previous time {float(time[i - 1])!r})"
+    interval = (time[-1] - time[0]) / (len(time) - 1)
+    off = np.flatnonzero(np.abs(steps - interval) > SPACING_RTOL * interval)
+    if off.size:
+        i = int(off[0]) + 1
+        return i, (
+            f"times must be evenly spaced: interval {float(steps[i - 1])!r} s from the previous "
+            f"sample, mean interval {float(interval)!r} s (relative tolerance {SPACING_RTOL:g})"
+        )
+    return None
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def read_trace(path: str | Path) -> Trace:
+    """Read and validate one trace file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file (format: module docstring).
+
+    Returns
+    -------
+    Trace
+        With ``source`` set to `path`.
+
+    Raises
+    ------
+    InputError
+        The file is not UTF-8 text, metadata is missing, repeated or malformed, the header
+        is not ``time_s,signal``, or a sample is missing, malformed, not finite, out of
+        order or off the even spacing. The message names the file, the data row (1-based)
+        with its line, the column and the value.
+    OSError
+        The file cannot be read.
+
+    Warns
+    -----
+    UserWarning
+        The grating period lies outside 10 nm to 1 cm, or the sampling interval exceeds
+        1 ms: a unit mistake (um, ns) looks like that.
+    """
+    path = Path(path)
+    return _parse(path.read_bytes(), str(path), path)
+
+
+def read_traces(sources: str | Path | Iterable[str | Path]) -> tuple[Trace, ...]:
+    """Read several traces: files, folders of ``*.csv`` files, or a mix.
+
+    Parameters
+    ----------
+    sources : str, Path, or iterable of them
+        Trace files, and folders whose ``*.csv`` files (not recursive, sorted by name) are
+        trace files.
+
+    Returns
+    -------
+    tuple of Trace
+        In the order given, each folder's files by name.
+
+    Raises
+    ------
+    InputError
+        A path does not exist, a folder holds no ``*.csv`` file, a file is given twice, no
+        source is given, or a file is not a valid trace (see :func:`read_trace`).
+    """
+    if isinstance(sources, (str, Path)):
+        sources = [sources]
+    paths: list[Path] = []
+    for source in sources:
+        source = Path(source)
+        if source.is_dir():
+            found = sorted(p for p in source.glob("*.csv") if p.is_file())
+            if not found:
+                raise InputError(f"{source}: a folder with no trace files (*.csv)")
+            paths.extend(found)
+        elif source.is_file():
+            paths.append(source)
+        else:
+            raise InputError(f"{source}: no such trace file or folder")
+    if not paths:
+        raise InputError("no trace files given")
+    seen: dict[Path, Path] = {}
+    for path in paths:
+        resolved = path.resolve()
+        if resolved in seen:
+            raise InputError(f"{path}: trace file given twice (also as {seen[resolved]})")
+        seen[resolved] = path
+    return tuple(read_trace(path) for path in paths)
+
+
+def _decode(data: bytes, source: str) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{source}: not UTF-8 text ({exc})") from None
+
+
+def _parse(data: bytes, source: str, path: Path | None = None) -> Trace:
+    """Parse the bytes of a trace file (see :func:`read_trace`).
+
+    The comments and header are decoded line by line; the samples go to the C parser as
+    bytes, and are decoded (and scanned) only when that parser refuses them.
+    """
+    metadata: dict[str, tuple[str, int]] = {}
+    notes: list[str] = []
+    position = 3 if data.startswith(b"\xef\xbb\xbf") else 0  # a UTF-8 byte-order mark
+    number = 0
+    header_line = None
+    while position < len(data):
+        end = data.find(b"\n", position)
+        end = len(data) if end < 0 else end
+        line = _decode(data[position:end], f"{source}: line {number + 1}")
+        number += 1
+        position = end + 1
+        stripped = line.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            _comment(stripped, source, number, metadata, notes)
+            continue
+        names = [cell.strip() for cell in _cells(line, source, number)]
+        if tuple(names) != TRACE_COLUMNS:
+            _header_error(names, source, number)
+        header_line = number
+        break
+    if header_line is None:
+        raise InputError(f"{source}: no header line (expected '{','.join(TRACE_COLUMNS)}')")
+    lengths = [key for key in ("wavelength_m", "k_rad_per_m") if key in metadata]
+    if len(lengths) == 2:
+        raise InputError(
+            f"{source}: lines {metadata['wavelength_m'][1]} and {metadata['k_rad_per_m'][1]}: "
+            "both '# wavelength_m:' and '# k_rad_per_m:' given: give exactly one"
+        )
+    if not lengths:
+        raise InputError(
+            f"{source}: no '# wavelength_m: X' or '# k_rad_per_m: X' comment before the "
+            f"header (line {header_line}): the trace needs its grating period"
+        )
+    length_key = lengths[0]
+    length_value = _length(metadata[length_key], length_key, source)
+
+    raw = data[position:].rstrip()
+    if not raw:
+        raise InputError(f"{source}: no samples after the header (line {header_line})")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            table = pd.read_csv(
+                io.BytesIO(raw), header=None, names=list(TRACE_COLUMNS), dtype=float,
+                engine="c", na_filter=False, skip_blank_lines=False, comment=None,
+            ).to_numpy()
+    except (ValueError, pd.errors.ParserError):  # ParserError is a ValueError; explicit
+        table = None
+    if table is None or table.shape[1] != 2:
+        body = _decode(raw, source)
+        _scan(body, source, header_line)
+        raise InputError(f"{source}: the samples after line {header_line} cannot be read")
+    time, signal = table[:, 0].copy(), table[:, 1].copy()
+    for column, values in (("time_s", time), ("signal", signal)):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            row = int(bad[0]) + 1
+            raise _cell_error(source, row, header_line + row, column,
+                              _raw_cell(raw, row, column), "must be finite")
+    if len(time) < MIN_SAMPLES:
+        raise InputError(
+            f"{source}: {len(time)} samples after the header (line {header_line}); a trace "
+            f"needs at least {MIN_SAMPLES}"
+        )
+    problem = _spacing_problem(time)
+    if problem is not None:
+        row = problem[0] + 1
+        raise _cell_error(source, row, header_line + row, "time_s",
+                          _raw_cell(raw, row, "time_s"), problem[1])
+
+    interval = (time[-1] - time[0]) / (len(time) - 1)
+    wavelength = length_value if length_key == "wavelength_m" else 2.0 * math.pi / length_value
+    low, high = _PLAUSIBLE_WAVELENGTH_M
+    if not low <= wavelength <= high:
+        warnings.warn(
+            f"{source}: line {metadata[length_key][1]}: grating period {wavelength:.3g} m is "
+            f"outside {low:g} to {high:g} m: check the units of '{length_key}'",
+            UserWarning, stacklevel=3,
+        )
+    if interval > _PLAUSIBLE_INTERVAL_S:
+        warnings.warn(
+            f"{source}: sampling interval {interval:.3g} s exceeds {_PLAUSIBLE_INTERVAL_S:g} s: "
+            "are the times in ns or us rather than s?",
+            UserWarning, stacklevel=3,
+        )
+    scene = metadata["scene"][0] if "scene" in metadata else None
+    common = dict(scene=scene, notes=tuple(notes), source=path)
+    if length_key == "wavelength_m":
+        return Trace.from_wavelength(time, signal, length_value, **common)
+    return Trace(time, signal, length_value, **common)
+
+
+def _cells(line: str, source: str, number: int) -> list[str]:
+    try:
+        return next(csv.reader([line], strict=True))
+    except csv.Error as exc:
+        raise InputError(f"{source}: line {number}: not CSV ({exc})") from None
+
+
+def _comment(stripped, source, number, metadata, notes) -> None:
+    """Record one comment line: metadata (wavelength_m, k_rad_per_m, scene) or a free note."""
+    match = _METADATA.fullmatch(stripped)
+    if match is None:
+        near = _LOOKS_LIKE_METADATA.match(stripped)
+        if near is not None:
+            raise InputError(
+                f"{source}: line {number}: comment {stripped!r}: expected "
+                f"'# {near.group(1)}: VALUE'"
+            )
+        notes.append(stripped[1:].strip())
+        return
+    kind, content = match.group(1), match.group(2).strip()
+    where = f"{source}: line {number}: '# {kind}:' comment"
+    if kind in metadata:
+        raise InputError(f"{where} {content!r}: given twice (first on line {metadata[kind][1]})")
+    if not content:
+        raise InputError(f"{where}: empty")
+    metadata[kind] = (content, number)
+
+
+def _length(entry: tuple[str, int], key: str, source: str) -> float:
+    content, number = entry
+    where = f"{source}: line {number}: '# {key}:' comment {content!r}"
+    if not _NUMBER.fullmatch(content):
+        raise InputError(f"{where}: not a number")
+    value = float(content)
+    if not math.isfinite(value):
+        raise InputError(f"{where}: not finite")
+    if value <= 0:
+        raise InputError(f"{where}: must be positive")
+    return value
+
+
+def _header_error(names: list[str], source: str, number: int):
+    where = f"{source}: line {number} (header)"
+    expected = ",".join(TRACE_COLUMNS)
+    for name in names:
+        if name not in TRACE_COLUMNS:
+            raise InputError(f"{where}, column {name!r}: unknown column (expected '{expected}')")
+        if names.count(name) > 1:
+            raise InputError(f"{where}, column {name!r}: repeated column (expected '{expected}')")
+    missing = [name for name in TRACE_COLUMNS if name not in names]
+    if missing:
+        raise InputError(f"{where}: missing column {missing[0]!r} (expected '{expected}')")
+    raise InputError(f"{where}: columns {','.join(names)!r} in the wrong order (expected "
+                     f"'{expected}')")
+
+
+def _cell_error(source: str, row: int, line: int, column: str, text: str, reason: str):
+    return InputError(f"{source}: row {row} (line {line}), column {column} = {text!r}: {reason}")
+
+
+def _body_line(body: str, row: int) -> str:
+    """The text of data row `row` (1-based) of `body`, without its line ending."""
+    start = 0
+    for _ in range(row - 1):
+        start = body.index("\n", start) + 1
+    end = body.find("\n", start)
+    line = body[start:] if end < 0 else body[start:end]
+    return line[:-1] if line.endswith("\r") else line
+
+
+def _raw_cell(raw: bytes, row: int, column: str) -> str:
+    """The text of one cell of the samples `raw` (bytes after the header), for a message."""
+    cells = next(csv.reader([_body_line(raw.decode("utf-8", "replace"), row)]))
+    index = TRACE_COLUMNS.index(column)
+    return cells[index].strip() if index < len(cells) else ""
+
+
+def _scan(body: str, source: str, header_line: int) -> None:
+    """Name the first bad row of a body the fast parser refused (an InputError)."""
+    lines = body.split("\n")
+    for row, line in enumerate(lines, start=1):
+        number = header_line + row
+        if line.endswith("\r"):
+            line = line[:-1]
+        if "\r" in line:
+            raise InputError(f"{source}: row {row} (line {number}): a carriage return inside the line")
+        stripped = line.strip()
+        if not stripped:
+            raise InputError(f"{source}: row {row} (line {number}): a blank line among the samples")
+        if stripped.startswith("#"):
+            raise InputError(f"{source}: row {row} (line {number}): a comment among the samples "
+                             "(comments must come before the header)")
+        cells = _cells(line, source, number)
+        if len(cells) != len(TRACE_COLUMNS):
+            raise InputError(
+                f"{source}: row {row} (line {number}): {len(cells)} cells, but the header "
+                f"(line {header_line}) has {len(TRACE_COLUMNS)} columns ({','.join(TRACE_COLUMNS)})"
+            )
+        for column, cell in zip(TRACE_COLUMNS, cells):
+            text = cell.strip()
+            if not text:
+                raise _cell_error(source, row, number, column, text, "empty cell")
+            if text.lower().lstrip("+-") == "nan":
+                raise _cell_error(source, row, number, column, text, "NaN is not allowed")
+            if text.lower().lstrip("+-") in ("inf", "infinity"):
+                raise _cell_error(source, row, number, column, text, "must be finite")
+            if not _NUMBER.fullmatch(text):
+                raise _cell_error(source, row, number, column, text, "not a number")
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def format_trace(trace: Trace) -> str:
+    """The text of the trace file of `trace` (what :func:`write_trace` writes).
+
+    Numbers are written as their shortest exact representation (``repr``), so reading the
+    text back gives the same numbers bit for bit. A ``# wavelength_m:`` line when the trace
+    carries its grating period, else ``# k_rad_per_m:``.
+    """
+    lines = [f"# {note}".rstrip() for note in trace.notes]
+    if trace.scene is not None:
+        lines.append(f"# scene: {trace.scene}")
+    if trace.wavelength_m is not None:
+        lines.append(f"# wavelength_m: {trace.wavelength_m!r}")
+    else:
+        lines.append(f"# k_rad_per_m: {trace.k_rad_per_m!r}")
+    lines.append(",".join(TRACE_COLUMNS))
+    samples = map("{!r},{!r}".format, trace.time_s.tolist(), trace.signal.tolist())
+    return "\n".join(lines) + "\n" + "\n".join(samples) + "\n"
+
+
+def write_trace(path: str | Path, trace: Trace) -> None:
+    """Write `trace` as a trace file, atomically (a temporary file, then ``os.replace``).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; replaced if it exists. A reader never sees a half-written file.
+    trace : Trace
+        Valid by construction, so the file reads back equal to it.
+
+    Raises
+    ------
+    OSError
+        The file cannot be written.
+    """
+    write_text(path, format_trace(trace))
