@@ -1,0 +1,497 @@
+"""Lines of one trace: detection, matrix-pencil estimate, least-squares refinement, count
+chosen by an information criterion, uncertainties from the Fisher information."""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from . import _model
+from ._pencil import detect_peaks, pencil_basis, pencil_poles, spectrum
+
+__all__ = ["CRITERIA", "LineEstimate", "LineFit", "extract_lines"]
+
+logger = logging.getLogger(__name__)
+
+#: Criteria for the number of lines: score of a model with P parameters and residual sum of
+#: squares RSS over N samples (lower is better).
+CRITERIA = {
+    "bic": lambda rss, n, p: n * math.log(rss / n) + p * math.log(n),
+    "aic": lambda rss, n, p: n * math.log(rss / n) + 2.0 * p,
+}
+_SPACING_RTOL = 1e-6
+_MIN_SAMPLES = 16
+_MAX_DECAY_PER_SAMPLE = 1.0
+
+
+@dataclass(frozen=True)
+class LineEstimate:
+    """One damped sinusoid ``amplitude exp(-gamma (t - t0)) cos(2 pi f (t - t0) + phase)``.
+
+    Conventions: t0 is the time of the trace's first sample; gamma (1/s) is the amplitude
+    decay rate, so the power spectrum of the line is a Lorentzian of full width at half
+    maximum ``fwhm_Hz = gamma / pi`` (Hz). Every ``*_sigma*`` is a 1-sigma uncertainty from
+    the Fisher information at the least-squares optimum, the noise variance estimated from
+    the residual (white Gaussian noise).
+
+    Attributes
+    ----------
+    f_Hz, sigma_Hz : float
+        Frequency (Hz) and its uncertainty (Hz).
+    fwhm_Hz, fwhm_sigma_Hz : float
+        Full width at half maximum of the line (Hz) and its uncertainty (Hz). Not
+        constrained to be positive: for a line narrower than its uncertainty the estimate
+        may fall slightly below zero (unbiased; the interval covers zero).
+    amplitude, amplitude_sigma : float
+        Amplitude at t0 (units of the signal), > 0, and its uncertainty.
+    phase_rad, phase_sigma_rad : float
+        Phase at t0 (rad, in (-pi, pi]) and its uncertainty (rad).
+    """
+
+    f_Hz: float
+    sigma_Hz: float
+    fwhm_Hz: float
+    fwhm_sigma_Hz: float
+    amplitude: float
+    amplitude_sigma: float
+    phase_rad: float
+    phase_sigma_rad: float
+
+    @property
+    def decay_rate_per_s(self) -> float:
+        """Amplitude decay rate gamma = pi * fwhm_Hz (1/s)."""
+        return math.pi * self.fwhm_Hz
+
+    @property
+    def significance(self) -> float:
+        """amplitude / amplitude_sigma."""
+        return self.amplitude / self.amplitude_sigma if self.amplitude_sigma > 0 else math.inf
+
+
+@dataclass(frozen=True, eq=False)
+class LineFit:
+    """The lines extracted from one trace, and how they were chosen.
+
+    Attributes
+    ----------
+    lines : tuple of LineEstimate
+        The lines kept, by ascending frequency.
+    background : str
+        Background model (``"none"``, ``"constant"``, ``"exponential"``).
+    background_parameters : dict of str to float
+        ``offset`` (signal units), and for ``"exponential"`` also ``amplitude`` (signal
+        units, at t0) and ``rate_per_s`` (1/s): background = offset + amplitude
+        exp(-rate (t - t0)).
+    noise_sigma : float
+        Standard deviation of the residual (signal units), sqrt(RSS / (N - P)).
+    n_detected : int
+        Peaks of the windowed, zero-padded spectrum above the detection threshold.
+    n_candidates : int
+        Most lines tried (each detected peak may hide two lines).
+    n_rejected : int
+        Candidate lines left out by the criterion: ``n_candidates - len(lines)``.
+    criterion : str
+        ``"bic"`` or ``"aic"``.
+    scores : tuple of (int, float)
+        (number of lines, criterion score) of every model tried.
+    covariance : ndarray, shape (4K, 4K)
+        Covariance of ``[f_Hz, fwhm_Hz, amplitude, phase_rad]`` of each line in turn.
+    success : bool
+        Whether the least squares of the chosen model converged.
+    message : str
+    time_origin_s, sampling_interval_s : float
+        t0 and dt (s).
+    """
+
+    lines: tuple[LineEstimate, ...]
+    background: str
+    background_parameters: dict
+    noise_sigma: float
+    n_detected: int
+    n_candidates: int
+    n_rejected: int
+    criterion: str
+    scores: tuple
+    covariance: np.ndarray
+    success: bool
+    message: str
+    time_origin_s: float
+    sampling_interval_s: float
+    _theta: np.ndarray = field(repr=False)
+    _scale: float = field(repr=False)
+    _offset: float = field(repr=False)
+
+    @property
+    def f_Hz(self) -> np.ndarray:
+        """Frequencies of the lines (Hz), shape (K,)."""
+        return np.array([line.f_Hz for line in self.lines])
+
+    @property
+    def sigma_Hz(self) -> np.ndarray:
+        """Their 1-sigma uncertainties (Hz), shape (K,)."""
+        return np.array([line.sigma_Hz for line in self.lines])
+
+    @property
+    def fwhm_Hz(self) -> np.ndarray:
+        """Full widths at half maximum (Hz), shape (K,)."""
+        return np.array([line.fwhm_Hz for line in self.lines])
+
+    def evaluate(self, time_s, background: bool = True) -> np.ndarray:
+        """The fitted signal at `time_s` (s), with or without the background."""
+        n = (np.asarray(time_s, dtype=float) - self.time_origin_s) / self.sampling_interval_s
+        kind = self.background if background else "none"
+        theta = self._theta
+        if not background:
+            theta = theta[: 4 * len(self.lines)]
+        value = _model.model(n, theta, len(self.lines), kind) * self._scale
+        return value + self._offset if background else value
+
+
+def _validate(time_s, signal):
+    time = np.asarray(time_s, dtype=float)
+    values = np.asarray(signal, dtype=float)
+    if time.ndim != 1 or values.shape != time.shape:
+        raise ValueError(f"`time_s` and `signal` must be one-dimensional of one length, got "
+                         f"shapes {time.shape} and {values.shape}")
+    if len(time) < _MIN_SAMPLES:
+        raise ValueError(f"`time_s` must have at least {_MIN_SAMPLES} samples, got {len(time)}")
+    for name, array in (("time_s", time), ("signal", values)):
+        if not np.all(np.isfinite(array)):
+            raise ValueError(f"`{name}` must be finite")
+    steps = np.diff(time)
+    interval = (time[-1] - time[0]) / (len(time) - 1)
+    if not (interval > 0 and np.all(np.abs(steps - interval) <= _SPACING_RTOL * interval)):
+        raise ValueError("`time_s` must be ascending and evenly spaced")
+    return time, values, float(interval)
+
+
+def extract_lines(
+    time_s,
+    signal,
+    *,
+    max_lines: int = 6,
+    background: str = "exponential",
+    criterion: str = "bic",
+    f_min_Hz: float | None = None,
+    f_max_Hz: float | None = None,
+    pad_factor: int = 8,
+    false_alarm: float = 0.01,
+) -> LineFit:
+    """Extract the damped sinusoids (lines) of one transient-grating trace.
+
+    Steps: (1) an initial background (``background`` model, grid over its rate, linear least
+    squares) is removed; (2) lines are detected as peaks of the Hann-windowed, zero-padded
+    power spectrum above a false-alarm threshold; (3) for K = 0, 1, ... up to twice the
+    detected peaks (a peak may hide two unresolved lines; at most `max_lines`), a matrix
+    pencil of the background-free signal gives K lines, which are refined together with the
+    background by nonlinear least squares in the time domain (scipy ``least_squares``,
+    analytic Jacobian; a second start adds the strongest residual peak to the K - 1 optimum);
+    (4) K is the one of lowest `criterion` score (BIC: N ln(RSS/N) + P ln N, P the number of
+    parameters; the search stops at the first K that does not lower the score); (5)
+    uncertainties are the inverse Fisher information at the optimum, the noise variance
+    RSS / (N - P).
+
+    Parameters
+    ----------
+    time_s : array_like, shape (N,)
+        Sample times (s), ascending, evenly spaced, N >= 16.
+    signal : array_like, shape (N,)
+        The trace (any units).
+    max_lines : int
+        Most lines to fit.
+    background : {"exponential", "constant", "none"}
+        Background model: offset + amplitude exp(-rate (t - t0)) (the thermal grating), an
+        offset, or nothing.
+    criterion : {"bic", "aic"}
+        Chooses the number of lines.
+    f_min_Hz, f_max_Hz : float, optional
+        Band searched for lines (Hz). Defaults: 2 / T (a line with fewer than two cycles in
+        the record of length T is indistinguishable from the background) and the Nyquist
+        frequency less 2 / T.
+    pad_factor : int
+        The detection spectrum is zero-padded to at least this many times N samples.
+    false_alarm : float
+        Probability that noise alone gives a detected spectral peak, in (0, 1).
+
+    Returns
+    -------
+    LineFit
+        The lines (f, width, amplitude, phase with uncertainties), the background, and the
+        counts of detected, tried and rejected lines.
+
+    Raises
+    ------
+    ValueError
+        An argument is malformed (the message names it).
+    """
+    time, values, dt = _validate(time_s, signal)
+    if background not in _model.BACKGROUNDS:
+        raise ValueError(f"`background` must be one of {sorted(_model.BACKGROUNDS)}, "
+                         f"got {background!r}")
+    if criterion not in CRITERIA:
+        raise ValueError(f"`criterion` must be one of {sorted(CRITERIA)}, got {criterion!r}")
+    if isinstance(max_lines, bool) or not isinstance(max_lines, (int, np.integer)) or max_lines < 0:
+        raise ValueError(f"`max_lines` must be a non-negative integer, got {max_lines!r}")
+    if not 0 < false_alarm < 1:
+        raise ValueError(f"`false_alarm` must lie in (0, 1), got {false_alarm!r}")
+    if isinstance(pad_factor, bool) or not isinstance(pad_factor, (int, np.integer)) or pad_factor < 1:
+        raise ValueError(f"`pad_factor` must be a positive integer, got {pad_factor!r}")
+    n_samples = len(time)
+    record = n_samples * dt
+    f_lo = (2.0 / record if f_min_Hz is None else float(f_min_Hz)) * dt
+    f_hi = (0.5 / dt - 2.0 / record if f_max_Hz is None else float(f_max_Hz)) * dt
+    if not 0 < f_lo < f_hi <= 0.5:
+        raise ValueError(f"the band `f_min_Hz`, `f_max_Hz` = {f_lo / dt!r}, {f_hi / dt!r} Hz "
+                         f"must satisfy 0 < f_min < f_max <= Nyquist ({0.5 / dt!r} Hz)")
+
+    n = np.arange(n_samples, dtype=float)
+    offset = float(np.mean(values)) if background != "none" else 0.0
+    scale = float(np.std(values)) or 1.0
+    y = (values - offset) / scale
+    setting = _Setting(n, y, background, (f_lo, f_hi), rate_max=2.0 * np.pi * f_lo)
+
+    rate0, bg_model = _initial_background(setting)
+    residual = y - bg_model
+    frequency, power, window_energy = spectrum(residual, pad_factor)
+    peaks, _ = detect_peaks(frequency, power, window_energy, (f_lo, f_hi), n_samples, false_alarm)
+    n_detected = len(peaks)
+    k_max = min(max_lines, max(1, 2 * n_detected)) if max_lines else 0
+    basis = pencil_basis(residual, 2 * k_max + 2) if k_max else None
+
+    score = CRITERIA[criterion]
+    fits: dict[int, _Fit] = {0: setting.refine([], [], rate0)}
+    scores = [(0, score(fits[0].rss, n_samples, fits[0].size))]
+    best = 0
+    for k in range(1, k_max + 1):
+        starts = [_pencil_start(setting, basis, residual, k, peaks, rate0)]
+        previous = fits[k - 1]
+        starts.append(_residual_start(setting, previous, pad_factor))
+        candidates = [setting.refine(f, g, rate) for f, g, rate in starts if f is not None]
+        fits[k] = min(candidates, key=lambda fit: fit.rss)
+        scores.append((k, score(fits[k].rss, n_samples, fits[k].size)))
+        if scores[-1][1] < scores[best][1]:
+            best = k
+        else:
+            break  # one more line did not pay: stop
+    chosen = fits[best]
+    n_candidates = max(k for k, _ in scores)
+    logger.debug("scores %s: %d lines of %d candidates", scores, best, n_candidates)
+    return _line_fit(chosen, setting, best, dt, time[0], scale, offset, n_detected,
+                     n_candidates, criterion, tuple(scores))
+
+
+@dataclass
+class _Fit:
+    theta: np.ndarray
+    n_lines: int
+    rss: float
+    jacobian: np.ndarray
+    success: bool
+    message: str
+
+    @property
+    def size(self) -> int:
+        return len(self.theta)
+
+
+@dataclass
+class _Setting:
+    n: np.ndarray
+    y: np.ndarray
+    kind: str
+    band: tuple
+    rate_max: float
+
+    def refine(self, f, g, rate) -> _Fit:
+        """Least squares of K lines (start f, g) plus the background (start rate)."""
+        k = len(f)
+        f = np.clip(np.asarray(f, dtype=float), self.band[0] * (1 + 1e-9), self.band[1] * (1 - 1e-9))
+        g = np.clip(np.asarray(g, dtype=float), 0.0, _MAX_DECAY_PER_SAMPLE * (1 - 1e-9))
+        rate = float(np.clip(rate, 0.0, self.rate_max * (1 - 1e-9))) if rate is not None else None
+        design = _model.linear_design(self.n, f, g, self.kind, rate)
+        linear = np.linalg.lstsq(design, self.y, rcond=None)[0] if design.shape[1] else []
+        theta0 = _model.pack(f, g, linear, self.kind, rate)
+        if theta0.size == 0:
+            return _Fit(theta0, 0, float(self.y @ self.y), np.empty((len(self.n), 0)), True,
+                        "no parameters")
+        lower = np.full(theta0.size, -np.inf)
+        upper = np.full(theta0.size, np.inf)
+        for j in range(k):
+            lower[4 * j: 4 * j + 2] = self.band[0], -1.0 / len(self.n)
+            upper[4 * j: 4 * j + 2] = self.band[1], _MAX_DECAY_PER_SAMPLE
+        if self.kind == "exponential":
+            lower[-1], upper[-1] = -self.rate_max, self.rate_max
+        cache = {}
+
+        def evaluate(theta):
+            key = theta.tobytes()
+            if key not in cache:
+                cache.clear()
+                cache[key] = _model.model_jacobian(self.n, theta, k, self.kind)
+            return cache[key]
+
+        def residual(theta):
+            return evaluate(theta)[0] - self.y
+
+        def jacobian(theta):
+            return evaluate(theta)[1]
+
+        # Levenberg-Marquardt (MINPACK) without bounds first: fast, and at an interior
+        # optimum the bounds do not matter. If a line lands out of the band or grows
+        # (decay below -1/N per sample), or the background rate leaves [-rate_max,
+        # rate_max], the bounded trust-region method starts from the clipped point. A
+        # slightly negative decay (an undamped line) is kept: the estimate stays unbiased
+        # and its uncertainty covers zero.
+        result = least_squares(residual, theta0, jac=jacobian, method="lm", x_scale="jac",
+                               ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=50 * (k + 2))
+        if not self.acceptable(result.x, k):
+            start = np.clip(result.x, lower, upper)
+            inside = np.where(np.isfinite(upper - lower), 1e-9 * (upper - lower), 0.0)
+            start = np.clip(start, lower + inside, upper - inside)
+            result = least_squares(residual, start, jac=jacobian, bounds=(lower, upper),
+                                   method="trf", x_scale="jac", ftol=1e-10, xtol=1e-10,
+                                   gtol=1e-10, max_nfev=50 * (k + 2))
+        rss = float(result.fun @ result.fun)
+        if not np.all(np.isfinite(result.x)):
+            raise RuntimeError("least squares diverged")
+        jacobian = evaluate(result.x)[1]
+        return _Fit(result.x, k, rss, jacobian, bool(result.success), str(result.message))
+
+    def acceptable(self, theta, k) -> bool:
+        """Whether an unbounded optimum may stand (see :meth:`refine`)."""
+        f, g = theta[0: 4 * k: 4], theta[1: 4 * k: 4]
+        ok = bool(np.all((f > self.band[0]) & (f < self.band[1]) & (g > -1.0 / len(self.n))
+                         & (g < _MAX_DECAY_PER_SAMPLE)))
+        if self.kind == "exponential":
+            ok = ok and abs(theta[-1]) <= self.rate_max
+        return ok
+
+
+def _initial_background(setting: _Setting):
+    """Background start: rate on a grid, offset and amplitude by linear least squares."""
+    n, y = setting.n, setting.y
+    if setting.kind == "none":
+        return None, np.zeros_like(y)
+    if setting.kind == "constant":
+        return None, np.full_like(y, y.mean())
+    best = None
+    for rate in np.geomspace(0.05 / len(n), setting.rate_max, 24):
+        design = _model.linear_design(n, [], [], "exponential", rate)
+        coef, *_ = np.linalg.lstsq(design, y, rcond=None)
+        fitted = design @ coef
+        rss = float(np.sum((y - fitted) ** 2))
+        if best is None or rss < best[0]:
+            best = (rss, rate, fitted)
+    return best[1], best[2]
+
+
+def _pencil_start(setting, basis, residual, k, peaks, rate):
+    """K lines from the matrix pencil of order 2K + 2 (two poles spare for what is left of
+    the background), strongest first; detected spectral peaks fill any shortfall."""
+    poles = pencil_poles(basis, 2 * k + 2)
+    f = np.angle(poles) / (2.0 * np.pi)
+    g = -np.log(np.abs(poles))
+    keep = (f > setting.band[0]) & (f < setting.band[1]) & (g < _MAX_DECAY_PER_SAMPLE)
+    f, g = f[keep], np.maximum(g[keep], 0.0)
+    if len(f):
+        design = _model.linear_design(setting.n, f, g, "none")
+        coef = np.linalg.lstsq(design, residual, rcond=None)[0].reshape(-1, 2)
+        energy = np.hypot(coef[:, 0], coef[:, 1]) ** 2 / np.maximum(2.0 * g, 1.0 / len(setting.n))
+        order = np.argsort(energy)[::-1][:k]
+        f, g = list(f[order]), list(g[order])
+    else:
+        f, g = [], []
+    for peak in peaks:
+        if len(f) >= k:
+            break
+        if all(abs(peak - other) > 1.0 / len(setting.n) for other in f):
+            f.append(peak)
+            g.append(1.0 / len(setting.n))
+    if len(f) < k:
+        return None, None, None
+    return f, g, rate
+
+
+def _residual_start(setting, previous: _Fit, pad_factor):
+    """The K - 1 optimum plus one line at the strongest peak of its residual's spectrum."""
+    k = previous.n_lines
+    theta = previous.theta
+    fitted = _model.model(setting.n, theta, k, setting.kind)
+    frequency, power, _ = spectrum(setting.y - fitted, pad_factor)
+    inside = (frequency > setting.band[0]) & (frequency < setting.band[1])
+    f_new = frequency[inside][np.argmax(power[inside])]
+    f = [theta[4 * j] for j in range(k)] + [f_new]
+    g = [theta[4 * j + 1] for j in range(k)] + [1.0 / len(setting.n)]
+    rate = theta[-1] if setting.kind == "exponential" else None
+    return f, g, rate
+
+
+def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candidates,
+              criterion, scores) -> LineFit:
+    n_samples = len(setting.n)
+    dof = max(n_samples - fit.size, 1)
+    variance = fit.rss / dof
+    if fit.size:
+        covariance = _model.covariance_from_jacobian(fit.jacobian, variance)
+    else:
+        covariance = np.empty((0, 0))
+    theta = fit.theta
+    lines = []
+    transform = np.zeros((4 * k, fit.size))
+    for j in range(k):
+        f, g, a_cos, b_sin = theta[4 * j: 4 * j + 4]
+        amplitude = math.hypot(a_cos, b_sin)
+        phase = math.atan2(-b_sin, a_cos)
+        # d(f_Hz, fwhm_Hz, amplitude, phase) / d(f, g, A, B)
+        block = np.zeros((4, 4))
+        block[0, 0] = 1.0 / dt
+        block[1, 1] = 1.0 / (math.pi * dt)
+        block[2, 2:] = scale * a_cos / amplitude, scale * b_sin / amplitude
+        block[3, 2:] = b_sin / amplitude ** 2, -a_cos / amplitude ** 2
+        transform[4 * j: 4 * j + 4, 4 * j: 4 * j + 4] = block
+        values = (f / dt, g / (math.pi * dt), amplitude * scale, phase)
+        lines.append((values, j))
+    line_covariance = transform @ covariance @ transform.T if k else np.empty((0, 0))
+    estimates = []
+    for values, j in lines:
+        sigma = np.sqrt(np.maximum(np.diag(line_covariance)[4 * j: 4 * j + 4], 0.0))
+        estimates.append(LineEstimate(
+            f_Hz=float(values[0]), sigma_Hz=float(sigma[0]),
+            fwhm_Hz=float(values[1]), fwhm_sigma_Hz=float(sigma[1]),
+            amplitude=float(values[2]), amplitude_sigma=float(sigma[2]),
+            phase_rad=float(values[3]), phase_sigma_rad=float(sigma[3]),
+        ))
+    order = np.argsort([line.f_Hz for line in estimates], kind="stable")
+    index = np.concatenate([np.arange(4 * j, 4 * j + 4) for j in order]) if k else []
+    line_covariance = line_covariance[np.ix_(index, index)] if k else line_covariance
+    start = 4 * k
+    parameters = {}
+    if setting.kind in ("constant", "exponential"):
+        parameters["offset"] = float(theta[start] * scale + offset)
+    else:
+        parameters["offset"] = float(offset)
+    if setting.kind == "exponential":
+        parameters["amplitude"] = float(theta[start + 1] * scale)
+        parameters["rate_per_s"] = float(theta[start + 2] / dt)
+    return LineFit(
+        lines=tuple(estimates[i] for i in order),
+        background=setting.kind,
+        background_parameters=parameters,
+        noise_sigma=float(math.sqrt(variance) * scale),
+        n_detected=n_detected,
+        n_candidates=n_candidates,
+        n_rejected=n_candidates - k,
+        criterion=criterion,
+        scores=scores,
+        covariance=line_covariance,
+        success=fit.success,
+        message=fit.message,
+        time_origin_s=float(t0),
+        sampling_interval_s=dt,
+        _theta=theta,
+        _scale=scale,
+        _offset=offset,
+    )

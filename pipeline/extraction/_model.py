@@ -1,0 +1,127 @@
+"""The signal model: damped sinusoids plus a slowly decaying background, in white noise.
+
+Kernel units are samples: n = (t - t0) / dt, frequency in cycles per sample (f dt), decay
+rate per sample (gamma dt). The public wrappers convert to seconds and hertz.
+
+Line j is ``A_j exp(-g_j n) cos(2 pi f_j n) + B_j exp(-g_j n) sin(2 pi f_j n)``, that is
+``a_j exp(-g_j n) cos(2 pi f_j n + phi_j)`` with ``A = a cos(phi)``, ``B = -a sin(phi)``.
+The background is one of
+
+``"none"``         zero;
+``"constant"``     ``c0``;
+``"exponential"``  ``c0 + c1 exp(-b n)``: the thermal-grating term decaying at rate b.
+
+Parameter vector order: ``[f_1, g_1, A_1, B_1, ..., f_K, g_K, A_K, B_K, background...]``
+with background ``[]``, ``[c0]`` or ``[c0, c1, b]``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "BACKGROUNDS",
+    "background_size",
+    "covariance_from_jacobian",
+    "model",
+    "model_jacobian",
+]
+
+#: Background models and their number of parameters.
+BACKGROUNDS = {"none": 0, "constant": 1, "exponential": 3}
+_LINE = 4
+
+
+def background_size(kind: str) -> int:
+    """Number of background parameters of `kind`."""
+    return BACKGROUNDS[kind]
+
+
+def model(n: np.ndarray, theta: np.ndarray, n_lines: int, kind: str) -> np.ndarray:
+    """The model signal at sample positions `n` (shape (N,)) for parameters `theta`."""
+    return model_jacobian(n, theta, n_lines, kind, jacobian=False)[0]
+
+
+def model_jacobian(n, theta, n_lines, kind, jacobian=True):
+    """Model signal, shape (N,), and its Jacobian d model / d theta, shape (N, P) (or None).
+
+    Analytic derivatives: for a line, d/df = 2 pi n exp(-g n) (B cos - A sin),
+    d/dg = -n * line, d/dA = exp(-g n) cos, d/dB = exp(-g n) sin; for the background
+    d/dc0 = 1, d/dc1 = exp(-b n), d/db = -n c1 exp(-b n).
+    """
+    theta = np.asarray(theta, dtype=float)
+    size = len(theta)
+    value = np.zeros_like(n, dtype=float)
+    jac = np.empty((len(n), size)) if jacobian else None
+    for j in range(n_lines):
+        f, g, a, b = theta[_LINE * j: _LINE * j + _LINE]
+        envelope = np.exp(-g * n)
+        phase = 2.0 * np.pi * f * n
+        cos, sin = envelope * np.cos(phase), envelope * np.sin(phase)
+        line = a * cos + b * sin
+        value += line
+        if jacobian:
+            col = _LINE * j
+            jac[:, col] = 2.0 * np.pi * n * (b * cos - a * sin)
+            jac[:, col + 1] = -n * line
+            jac[:, col + 2] = cos
+            jac[:, col + 3] = sin
+    start = _LINE * n_lines
+    if kind == "constant":
+        value += theta[start]
+        if jacobian:
+            jac[:, start] = 1.0
+    elif kind == "exponential":
+        c0, c1, rate = theta[start: start + 3]
+        decay = np.exp(-rate * n)
+        value += c0 + c1 * decay
+        if jacobian:
+            jac[:, start] = 1.0
+            jac[:, start + 1] = decay
+            jac[:, start + 2] = -n * c1 * decay
+    return value, jac
+
+
+def linear_design(n, f, g, kind, rate=None):
+    """Columns of the parameters that enter linearly (A, B per line; c0, c1), given the
+    nonlinear ones (f, g per line; the background rate). Shape (N, 2K + background)."""
+    columns = []
+    for fj, gj in zip(f, g):
+        envelope = np.exp(-gj * n)
+        phase = 2.0 * np.pi * fj * n
+        columns += [envelope * np.cos(phase), envelope * np.sin(phase)]
+    if kind in ("constant", "exponential"):
+        columns.append(np.ones_like(n, dtype=float))
+    if kind == "exponential":
+        columns.append(np.exp(-rate * n))
+    if not columns:
+        return np.empty((len(n), 0))
+    return np.column_stack(columns)
+
+
+def pack(f, g, linear, kind, rate=None) -> np.ndarray:
+    """The parameter vector from nonlinear (f, g, rate) and linear (A, B, ..., c0, c1) parts."""
+    k = len(f)
+    theta = []
+    for j in range(k):
+        theta += [f[j], g[j], linear[2 * j], linear[2 * j + 1]]
+    if kind == "constant":
+        theta.append(linear[2 * k])
+    elif kind == "exponential":
+        theta += [linear[2 * k], linear[2 * k + 1], rate]
+    return np.array(theta, dtype=float)
+
+
+def covariance_from_jacobian(jac: np.ndarray, variance: float, rcond: float = 1e-9):
+    """``variance * (J^T J)^-1``, the inverse Fisher information of white Gaussian noise.
+
+    Columns are scaled to unit norm first; directions whose singular value falls below
+    `rcond` times the largest (a parameter the data do not determine, such as the rate of a
+    background of zero amplitude) are left out (pseudo-inverse), so that they do not spoil
+    the variances of the others.
+    """
+    norms = np.linalg.norm(jac, axis=0)
+    norms[norms == 0] = 1.0
+    _, s, vt = np.linalg.svd(jac / norms, full_matrices=False)
+    keep = s > rcond * s[0] if s.size else s.astype(bool)
+    inverse = (vt[keep].T / s[keep] ** 2) @ vt[keep]
+    return variance * inverse / np.outer(norms, norms)
