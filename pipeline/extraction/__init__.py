@@ -1,10 +1,29 @@
 """Extraction: from transient-grating traces to dispersion peaks.
 
-Pure numpy/scipy (and pandas for the peaks table); imports nothing of the pipeline but
-:mod:`..errors`, and no plotting outside :mod:`.bench`. Conventions: times in s,
-frequencies in Hz; a line is ``a exp(-gamma (t - t0)) cos(2 pi f (t - t0) + phi)`` with t0
-the first sample; its full width at half maximum is ``fwhm_Hz = gamma / pi``.
+Pure numpy/scipy (pandas for the peaks table); imports nothing of the pipeline but
+:mod:`..errors`, and plots only in :mod:`.bench`. Units: times in s, frequencies in Hz.
+Convention: a line is ``a exp(-gamma (t - t0)) cos(2 pi f (t - t0) + phi)`` with t0 the
+first sample; its power spectrum is a Lorentzian of full width at half maximum
+``fwhm_Hz = gamma / pi``.
+
+Public: :func:`extract_lines` (one trace -> :class:`LineFit` of :class:`LineEstimate`),
+:func:`extract_peaks` (several traces -> a peaks table), :func:`cramer_rao_bound` and
+:func:`damped_sinusoids` (the bound and the signal of the same model), and
+:func:`fft_lorentzian` (the baseline of the open transient-grating codes).
 """
 from ._lines import CRITERIA, LineEstimate, LineFit, extract_lines
+from ._peaks import PEAK_TABLE_COLUMNS, ExtractedPeaks, extract_peaks
+from .crb import CramerRao, cramer_rao_bound, damped_sinusoids
 
-__all__ = ["CRITERIA", "LineEstimate", "LineFit", "extract_lines"]
+__all__ = [
+    "CRITERIA",
+    "PEAK_TABLE_COLUMNS",
+    "CramerRao",
+    "ExtractedPeaks",
+    "LineEstimate",
+    "LineFit",
+    "cramer_rao_bound",
+    "damped_sinusoids",
+    "extract_lines",
+    "extract_peaks",
+]

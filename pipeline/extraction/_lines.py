@@ -439,34 +439,19 @@ def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candid
     else:
         covariance = np.empty((0, 0))
     theta = fit.theta
-    lines = []
-    transform = np.zeros((4 * k, fit.size))
-    for j in range(k):
-        f, g, a_cos, b_sin = theta[4 * j: 4 * j + 4]
-        amplitude = math.hypot(a_cos, b_sin)
-        phase = math.atan2(-b_sin, a_cos)
-        # d(f_Hz, fwhm_Hz, amplitude, phase) / d(f, g, A, B)
-        block = np.zeros((4, 4))
-        block[0, 0] = 1.0 / dt
-        block[1, 1] = 1.0 / (math.pi * dt)
-        block[2, 2:] = scale * a_cos / amplitude, scale * b_sin / amplitude
-        block[3, 2:] = b_sin / amplitude ** 2, -a_cos / amplitude ** 2
-        transform[4 * j: 4 * j + 4, 4 * j: 4 * j + 4] = block
-        values = (f / dt, g / (math.pi * dt), amplitude * scale, phase)
-        lines.append((values, j))
-    line_covariance = transform @ covariance @ transform.T if k else np.empty((0, 0))
-    estimates = []
-    for values, j in lines:
-        sigma = np.sqrt(np.maximum(np.diag(line_covariance)[4 * j: 4 * j + 4], 0.0))
-        estimates.append(LineEstimate(
-            f_Hz=float(values[0]), sigma_Hz=float(sigma[0]),
-            fwhm_Hz=float(values[1]), fwhm_sigma_Hz=float(sigma[1]),
-            amplitude=float(values[2]), amplitude_sigma=float(sigma[2]),
-            phase_rad=float(values[3]), phase_sigma_rad=float(sigma[3]),
-        ))
-    order = np.argsort([line.f_Hz for line in estimates], kind="stable")
-    index = np.concatenate([np.arange(4 * j, 4 * j + 4) for j in order]) if k else []
-    line_covariance = line_covariance[np.ix_(index, index)] if k else line_covariance
+    values, line_covariance = _model.physical_lines(theta, covariance, k, dt, scale)
+    sigma = np.sqrt(np.maximum(np.diag(line_covariance), 0.0)).reshape(k, 4)
+    estimates = [
+        LineEstimate(
+            f_Hz=float(v[0]), sigma_Hz=float(e[0]), fwhm_Hz=float(v[1]),
+            fwhm_sigma_Hz=float(e[1]), amplitude=float(v[2]), amplitude_sigma=float(e[2]),
+            phase_rad=float(v[3]), phase_sigma_rad=float(e[3]),
+        )
+        for v, e in zip(values, sigma)
+    ]
+    order = np.argsort(values[:, 0], kind="stable")
+    index = (4 * order[:, None] + np.arange(4)).ravel()
+    line_covariance = line_covariance[np.ix_(index, index)]
     start = 4 * k
     parameters = {}
     if setting.kind in ("constant", "exponential"):

@@ -20,6 +20,7 @@ import numpy as np
 
 __all__ = [
     "BACKGROUNDS",
+    "physical_lines",
     "background_size",
     "covariance_from_jacobian",
     "model",
@@ -125,3 +126,62 @@ def covariance_from_jacobian(jac: np.ndarray, variance: float, rcond: float = 1e
     keep = s > rcond * s[0] if s.size else s.astype(bool)
     inverse = (vt[keep].T / s[keep] ** 2) @ vt[keep]
     return variance * inverse / np.outer(norms, norms)
+
+
+def physical_lines(theta: np.ndarray, covariance: np.ndarray, n_lines: int, dt: float,
+                   scale: float = 1.0):
+    """Line parameters in physical units and their covariance.
+
+    Parameters
+    ----------
+    theta : ndarray, shape (P,)
+        Kernel parameters (sample units; signal divided by `scale`).
+    covariance : ndarray, shape (P, P)
+        Their covariance.
+    n_lines : int
+    dt : float
+        Sampling interval (s).
+    scale : float
+        Signal units per kernel unit.
+
+    Returns
+    -------
+    values : ndarray, shape (K, 4)
+        ``f_Hz, fwhm_Hz, amplitude, phase_rad`` of each line: f / dt, g / (pi dt),
+        scale * hypot(A, B), atan2(-B, A).
+    line_covariance : ndarray, shape (4K, 4K)
+        Their covariance, propagated to first order (delta method).
+    """
+    size = len(theta)
+    values = np.zeros((n_lines, 4))
+    transform = np.zeros((4 * n_lines, size))
+    for j in range(n_lines):
+        f, g, a_cos, b_sin = theta[_LINE * j: _LINE * j + _LINE]
+        amplitude = float(np.hypot(a_cos, b_sin))
+        values[j] = f / dt, g / (np.pi * dt), amplitude * scale, np.arctan2(-b_sin, a_cos)
+        block = np.zeros((4, 4))
+        block[0, 0] = 1.0 / dt
+        block[1, 1] = 1.0 / (np.pi * dt)
+        block[2, 2:] = scale * a_cos / amplitude, scale * b_sin / amplitude
+        block[3, 2:] = b_sin / amplitude ** 2, -a_cos / amplitude ** 2
+        transform[4 * j: 4 * j + 4, 4 * j: 4 * j + 4] = block
+    return values, transform @ covariance @ transform.T
+
+
+def kernel_parameters(f_Hz, fwhm_Hz, amplitude, phase_rad, dt, kind="none",
+                      background=None) -> np.ndarray:
+    """The kernel parameter vector of lines (and background) given in physical units.
+
+    `background` is ``{"offset": c0}`` or ``{"offset": c0, "amplitude": c1,
+    "rate_per_s": beta}`` for the ``"constant"`` and ``"exponential"`` kinds.
+    """
+    theta = []
+    for f, w, a, phi in zip(f_Hz, fwhm_Hz, amplitude, phase_rad):
+        theta += [f * dt, np.pi * w * dt, a * np.cos(phi), -a * np.sin(phi)]
+    background = dict(background or {})
+    if kind == "constant":
+        theta.append(background.get("offset", 0.0))
+    elif kind == "exponential":
+        theta += [background.get("offset", 0.0), background.get("amplitude", 0.0),
+                  background.get("rate_per_s", 0.0) * dt]
+    return np.array(theta, dtype=float)

@@ -1,0 +1,115 @@
+"""Peaks from several traces: one row per extracted line, the peaks file's columns."""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..errors import FitError, InputError
+from ._lines import LineFit, extract_lines
+
+__all__ = ["ExtractedPeaks", "PEAK_TABLE_COLUMNS", "extract_peaks"]
+
+logger = logging.getLogger(__name__)
+
+#: Columns of :attr:`ExtractedPeaks.table` after the length column (``k_rad_per_m`` or
+#: ``wavelength_m``).
+PEAK_TABLE_COLUMNS = ("f_Hz", "sigma_Hz", "fwhm_Hz", "fwhm_sigma_Hz")
+
+
+@dataclass(frozen=True, eq=False)
+class ExtractedPeaks:
+    """The lines of several traces as a peaks table.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per line: ``wavelength_m`` (m) when every trace gives its grating period,
+        else ``k_rad_per_m`` (rad/m); then ``f_Hz``, ``sigma_Hz``, ``fwhm_Hz``,
+        ``fwhm_sigma_Hz`` (Hz). Sorted by wavenumber, then frequency.
+    fits : tuple of LineFit
+        The fit of each trace, in the order given.
+    notes : tuple of str
+        One-line comments for the peaks file: the method, the criterion and, per trace,
+        the lines kept and the candidate lines below the criterion left out.
+    n_rejected : int
+        Candidate lines left out, all traces together.
+    """
+
+    table: pd.DataFrame
+    fits: tuple[LineFit, ...]
+    notes: tuple[str, ...]
+    n_rejected: int
+
+
+def extract_peaks(traces, **options) -> ExtractedPeaks:
+    """Extract the lines of every trace (:func:`extract_lines`) into one peaks table.
+
+    Parameters
+    ----------
+    traces : sequence of Trace
+        Objects with ``time_s``, ``signal``, ``k_rad_per_m``, ``wavelength_m`` (None or m)
+        and ``source`` (for messages), such as :class:`pipeline.formats.traces.Trace`.
+    **options
+        Passed to :func:`extract_lines` (``max_lines``, ``background``, ``criterion``,
+        ``f_min_Hz``, ``f_max_Hz``, ...).
+
+    Returns
+    -------
+    ExtractedPeaks
+        ``table`` has the columns of a peaks file; write it with the lead's peaks writer
+        (``sigma_Hz`` is always positive; ``fwhm_Hz`` of a line narrower than its
+        uncertainty may be slightly negative).
+
+    Raises
+    ------
+    InputError
+        No traces, or an option is malformed (the message names it).
+    FitError
+        The least squares of a trace failed to converge (the message names the trace).
+    """
+    traces = list(traces)
+    if not traces:
+        raise InputError("no traces to extract peaks from")
+    use_wavelength = all(getattr(t, "wavelength_m", None) is not None for t in traces)
+    rows, fits, notes = [], [], []
+    total_rejected = 0
+    for index, trace in enumerate(traces):
+        name = str(getattr(trace, "source", None) or f"trace {index}")
+        try:
+            fit = extract_lines(trace.time_s, trace.signal, **options)
+        except ValueError as exc:
+            raise InputError(f"{name}: {exc}") from None
+        except RuntimeError as exc:
+            raise FitError(f"{name}: line extraction failed: {exc}") from None
+        if not fit.success:
+            raise FitError(f"{name}: least squares did not converge ({fit.message})")
+        fits.append(fit)
+        total_rejected += fit.n_rejected
+        length = trace.wavelength_m if use_wavelength else trace.k_rad_per_m
+        for line in fit.lines:
+            rows.append((length, line.f_Hz, line.sigma_Hz, line.fwhm_Hz, line.fwhm_sigma_Hz))
+        where = (f"wavelength_m = {trace.wavelength_m!r}" if trace.wavelength_m is not None
+                 else f"k_rad_per_m = {trace.k_rad_per_m!r}")
+        notes.append(f"extraction: {where}: {len(fit.lines)} lines kept, {fit.n_rejected} "
+                     f"candidate lines below the criterion ({fit.criterion.upper()}) left out")
+        logger.info("%s: %d lines, %d rejected", name, len(fit.lines), fit.n_rejected)
+    criterion = fits[0].criterion.upper()
+    notes.insert(0, "extraction: matrix pencil + least squares of damped sinusoids and "
+                    f"background; number of lines by {criterion}; sigma from the Fisher "
+                    "information; fwhm_Hz = decay rate / pi")
+    notes.insert(1, f"extraction: {total_rejected} candidate lines below the criterion left "
+                    f"out in {len(traces)} traces")
+    length_column = "wavelength_m" if use_wavelength else "k_rad_per_m"
+    table = pd.DataFrame(rows, columns=[length_column, *PEAK_TABLE_COLUMNS])
+    if use_wavelength:
+        table = table.assign(_k=2.0 * math.pi / table[length_column])
+    else:
+        table = table.assign(_k=table[length_column])
+    table = table.sort_values(["_k", "f_Hz"], kind="stable").drop(columns="_k")
+    table = table.reset_index(drop=True)
+    return ExtractedPeaks(table=table, fits=tuple(fits), notes=tuple(notes),
+                          n_rejected=total_rejected)
