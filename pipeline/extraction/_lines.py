@@ -345,10 +345,13 @@ class _Setting:
         # rate_max], the bounded trust-region method starts from the clipped point. A
         # slightly negative decay (an undamped line) is kept: the estimate stays unbiased
         # and its uncertainty covers zero.
-        result = least_squares(residual, theta0, jac=jacobian, method="lm", x_scale="jac",
-                               ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=50 * (k + 2))
-        if not self.acceptable(result.x, k):
-            start = np.clip(result.x, lower, upper)
+        with np.errstate(over="ignore", invalid="ignore"):
+            result = least_squares(residual, theta0, jac=jacobian, method="lm",
+                                   x_scale="jac", ftol=1e-10, xtol=1e-10, gtol=1e-10,
+                                   max_nfev=50 * (k + 2))
+        finite = bool(np.all(np.isfinite(result.x)) and np.isfinite(result.cost))
+        if not (finite and self.acceptable(result.x, k)):
+            start = np.clip(result.x if finite else theta0, lower, upper)
             inside = np.where(np.isfinite(upper - lower), 1e-9 * (upper - lower), 0.0)
             start = np.clip(start, lower + inside, upper - inside)
             result = least_squares(residual, start, jac=jacobian, bounds=(lower, upper),
