@@ -179,6 +179,7 @@ def extract_lines(
     f_max_Hz: float | None = None,
     pad_factor: int = 8,
     false_alarm: float = 0.01,
+    min_significance: float = 4.0,
 ) -> LineFit:
     """Extract the damped sinusoids (lines) of one transient-grating trace.
 
@@ -190,7 +191,9 @@ def extract_lines(
     background by nonlinear least squares in the time domain (scipy ``least_squares``,
     analytic Jacobian; a second start adds the strongest residual peak to the K - 1 optimum);
     (4) K is the one of lowest `criterion` score (BIC: N ln(RSS/N) + P ln N, P the number of
-    parameters; the search stops at the first K that does not lower the score); (5)
+    parameters; the search stops at the first K that does not lower the score) among the
+    models whose every line has an amplitude at least `min_significance` times its
+    uncertainty (BIC alone lets a growing or short-lived line fit a noise burst); (5)
     uncertainties are the inverse Fisher information at the optimum, the noise variance
     RSS / (N - P).
 
@@ -215,6 +218,8 @@ def extract_lines(
         The detection spectrum is zero-padded to at least this many times N samples.
     false_alarm : float
         Probability that noise alone gives a detected spectral peak, in (0, 1).
+    min_significance : float
+        Least amplitude / amplitude uncertainty of a line kept, >= 0.
 
     Returns
     -------
@@ -235,6 +240,8 @@ def extract_lines(
         raise ValueError(f"`criterion` must be one of {sorted(CRITERIA)}, got {criterion!r}")
     if isinstance(max_lines, bool) or not isinstance(max_lines, (int, np.integer)) or max_lines < 0:
         raise ValueError(f"`max_lines` must be a non-negative integer, got {max_lines!r}")
+    if not (isinstance(min_significance, (int, float)) and min_significance >= 0):
+        raise ValueError(f"`min_significance` must be a number >= 0, got {min_significance!r}")
     if not 0 < false_alarm < 1:
         raise ValueError(f"`false_alarm` must lie in (0, 1), got {false_alarm!r}")
     if isinstance(pad_factor, bool) or not isinstance(pad_factor, (int, np.integer)) or pad_factor < 1:
@@ -276,6 +283,10 @@ def extract_lines(
             best = k
         else:
             break  # one more line did not pay: stop
+    # The model of lowest score among those whose every line is significant.
+    best = min((k for k, _ in scores if k == 0
+                or _weakest(fits[k], n_samples) >= min_significance),
+               key=lambda k: scores[k][1])
     chosen = fits[best]
     n_candidates = max(k for k, _ in scores)
     logger.debug("scores %s: %d lines of %d candidates", scores, best, n_candidates)
@@ -371,6 +382,15 @@ class _Setting:
         if self.kind == "exponential":
             ok = ok and abs(theta[-1]) <= self.rate_max
         return ok
+
+
+def _weakest(fit: _Fit, n_samples: int) -> float:
+    """Smallest amplitude significance a / sigma_a of the lines of `fit`."""
+    variance = fit.rss / max(n_samples - fit.size, 1)
+    covariance = _model.covariance_from_jacobian(fit.jacobian, variance)
+    values, line_covariance = _model.physical_lines(fit.theta, covariance, fit.n_lines, 1.0)
+    sigma = np.sqrt(np.maximum(np.diag(line_covariance)[2::4], 1e-300))
+    return float(np.min(values[:, 2] / sigma))
 
 
 def _initial_background(setting: _Setting):

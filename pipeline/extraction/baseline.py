@@ -3,7 +3,7 @@
 What those codes do (and what the extraction benchmark compares against): differentiate
 the trace (which suppresses the slowly decaying thermal-grating background), zero-pad it,
 take the power spectrum, smooth it with a moving average, pick its peaks, fit a Lorentzian
-to each with ``scipy.optimize.curve_fit`` and quote the square root of the covariance's
+to each (within 1.5 / T of it) with ``scipy.optimize.curve_fit`` and quote the square root of the covariance's
 diagonal as the uncertainty. Padded and smoothed spectral bins are not independent, so
 that covariance is not a valid uncertainty; and two lines closer than about 1 / T merge into
 one peak.
@@ -88,9 +88,12 @@ def fft_lorentzian(time_s, signal, *, pad_factor: int = 8, smooth_bins: int | No
     hits, _ = find_peaks(banded, height=height, distance=pad_factor)
     hits = hits[np.argsort(power[hits])[::-1][:max_lines]]
     peaks = []
-    half_window = 3.0 / record
     for hit in hits:
         center = frequency[hit]
+        # Fit within 1.5 natural bins of the peak, and short of halfway to the next one.
+        others = np.abs(frequency[hits] - center)
+        others = others[others > 0]
+        half_window = min(1.5 / record, 0.5 * others.min()) if others.size else 1.5 / record
         near = np.abs(frequency - center) <= half_window
         start = (power[hit] - floor, center, 1.0 / record, floor)
         try:
