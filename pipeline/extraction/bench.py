@@ -35,7 +35,7 @@ from ._lines import extract_lines
 from .baseline import fft_lorentzian
 from .crb import cramer_rao_bound, damped_sinusoids
 
-__all__ = ["BenchResult", "extraction_bench", "plot_bench"]
+__all__ = ["BenchResult", "extraction_bench", "plot_bench", "trace_read_bench"]
 
 DT_S = 0.5e-9
 N_SAMPLES = 400
@@ -201,13 +201,49 @@ def plot_bench(table: pd.DataFrame, figure=None):
     return figure
 
 
+def trace_read_bench(folder, *, n_traces: int = 100, n_samples: int = 100_000,
+                     seed: int = 1, verbose: bool = True) -> dict:
+    """Time writing and reading `n_traces` trace files of `n_samples` samples in `folder`.
+
+    Returns
+    -------
+    dict
+        ``write_s`` and ``read_s`` (s, wall clock) and ``samples_per_s`` of the reading.
+    """
+    from pathlib import Path
+
+    from ..formats.traces import Trace, read_traces, write_trace
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    time_s = np.arange(n_samples) * DT_S
+    start = time.perf_counter()
+    for index in range(n_traces):
+        trace = Trace.from_wavelength(time_s, rng.normal(size=n_samples), 1e-6 * (index + 1))
+        write_trace(folder / f"trace_{index:04d}.csv", trace)
+    written = time.perf_counter()
+    traces = read_traces(folder)
+    read = time.perf_counter()
+    result = {"write_s": written - start, "read_s": read - written,
+              "samples_per_s": n_traces * n_samples / (read - written)}
+    if verbose:
+        print(f"trace files: wrote {n_traces} x {n_samples} samples in {result['write_s']:.1f} s, "
+              f"read them in {result['read_s']:.1f} s ({result['samples_per_s']:.3g} samples/s)")
+    return result
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description="extraction benchmark (issue 12, item 5)")
     parser.add_argument("--reps", type=int, default=100)
     parser.add_argument("--seed", type=int, default=20261216)
     parser.add_argument("--out", help="figure file (PNG, SVG, ...)")
     parser.add_argument("--table", help="CSV of the table")
+    parser.add_argument("--read-speed", metavar="FOLDER",
+                        help="also time writing and reading 100 traces of 1e5 samples there")
     args = parser.parse_args(argv)
+    if args.read_speed:
+        trace_read_bench(args.read_speed)
     result = extraction_bench(reps=args.reps, seed=args.seed)
     if args.out:
         from ..files import save_figure
