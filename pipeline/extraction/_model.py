@@ -20,11 +20,11 @@ import numpy as np
 
 __all__ = [
     "BACKGROUNDS",
-    "physical_lines",
     "background_size",
     "covariance_from_jacobian",
     "model",
     "model_jacobian",
+    "physical_lines",
 ]
 
 #: Background models and their number of parameters.

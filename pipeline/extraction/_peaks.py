@@ -5,13 +5,12 @@ import logging
 import math
 from dataclasses import dataclass
 
-import numpy as np
 import pandas as pd
 
 from ..errors import FitError, InputError
 from ._lines import LineFit, extract_lines
 
-__all__ = ["ExtractedPeaks", "PEAK_TABLE_COLUMNS", "extract_peaks"]
+__all__ = ["PEAK_TABLE_COLUMNS", "ExtractedPeaks", "extract_peaks"]
 
 logger = logging.getLogger(__name__)
 

@@ -11,6 +11,8 @@ __all__ = ["PencilBasis", "detect_peaks", "pencil_basis", "pencil_poles", "spect
 #: Largest pencil parameter L: the Hankel matrix is (N - L) x (L + 1); beyond this the SVD
 #: costs more than it gains (the nonlinear refinement recovers the rest).
 MAX_PENCIL = 400
+#: Power ratio below which a peak next to a stronger one is taken for its side lobe.
+LEAKAGE = 2e-3
 
 
 class PencilBasis:
@@ -89,5 +91,12 @@ def detect_peaks(frequency, power, window_energy, band, n, false_alarm):
     local = np.zeros_like(inside)
     local[1:-1] = (power[1:-1] > power[:-2]) & (power[1:-1] >= power[2:])
     hits = np.flatnonzero(local & inside & (power > threshold))
-    order = np.argsort(power[hits])[::-1]
-    return frequency[hits[order]], noise_power
+    hits = hits[np.argsort(power[hits])[::-1]]
+    # Side lobes of the Hann window (the first at 2.5 / n, -31.5 dB) are not lines: drop a
+    # peak within 6 / n of a stronger one and below LEAKAGE times its power.
+    kept = []
+    for hit in hits:
+        if not any(abs(frequency[hit] - frequency[other]) < 6.0 / n
+                   and power[hit] < LEAKAGE * power[other] for other in kept):
+            kept.append(hit)
+    return frequency[np.array(kept, dtype=int)], noise_power

@@ -223,9 +223,9 @@ def trace_read_bench(folder, *, n_traces: int = 100, n_samples: int = 100_000,
         trace = Trace.from_wavelength(time_s, rng.normal(size=n_samples), 1e-6 * (index + 1))
         write_trace(folder / f"trace_{index:04d}.csv", trace)
     written = time.perf_counter()
-    traces = read_traces(folder)
+    count = len(read_traces(folder))
     read = time.perf_counter()
-    result = {"write_s": written - start, "read_s": read - written,
+    result = {"write_s": written - start, "read_s": read - written, "traces": count,
               "samples_per_s": n_traces * n_samples / (read - written)}
     if verbose:
         print(f"trace files: wrote {n_traces} x {n_samples} samples in {result['write_s']:.1f} s, "

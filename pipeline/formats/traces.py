@@ -136,7 +136,7 @@ class Trace:
             object.__setattr__(self, "source", Path(self.source))
 
     @classmethod
-    def from_wavelength(cls, time_s, signal, wavelength_m: float, **kwargs) -> "Trace":
+    def from_wavelength(cls, time_s, signal, wavelength_m: float, **kwargs) -> Trace:
         """A trace given with its grating period `wavelength_m` (m); k = 2 pi / wavelength."""
         wavelength = _positive("wavelength_m", wavelength_m)
         return cls(time_s, signal, 2.0 * math.pi / wavelength, wavelength_m=wavelength, **kwargs)
@@ -183,7 +183,7 @@ def _vector(name: str, values, n: int | None = None) -> np.ndarray:
 
 def _positive(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"`{name}` must be a number, got {value!r}")
+        raise TypeError(f"`{name}` must be a number, got {value!r}")
     value = float(value)
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"`{name}` must be finite and positive, got {value!r}")
@@ -390,7 +390,7 @@ def _parse(data: bytes, source: str, path: Path | None = None) -> Trace:
             UserWarning, stacklevel=3,
         )
     scene = metadata["scene"][0] if "scene" in metadata else None
-    common = dict(scene=scene, notes=tuple(notes), source=path)
+    common = {"scene": scene, "notes": tuple(notes), "source": path}
     if length_key == "wavelength_m":
         return Trace.from_wavelength(time, signal, length_value, **common)
     return Trace(time, signal, length_value, **common)
@@ -463,7 +463,7 @@ def _body_line(body: str, row: int) -> str:
         start = body.index("\n", start) + 1
     end = body.find("\n", start)
     line = body[start:] if end < 0 else body[start:end]
-    return line[:-1] if line.endswith("\r") else line
+    return line.removesuffix("\r")
 
 
 def _raw_cell(raw: bytes, row: int, column: str) -> str:
@@ -478,8 +478,7 @@ def _scan(body: str, source: str, header_line: int) -> None:
     lines = body.split("\n")
     for row, line in enumerate(lines, start=1):
         number = header_line + row
-        if line.endswith("\r"):
-            line = line[:-1]
+        line = line.removesuffix("\r")
         if "\r" in line:
             raise InputError(f"{source}: row {row} (line {number}): a carriage return inside the line")
         stripped = line.strip()

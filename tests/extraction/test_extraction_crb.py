@@ -1,11 +1,10 @@
 """The signal model, its analytic Jacobian, and the Cramer-Rao bound helper."""
 import numpy as np
 import pytest
+from extraction_cases import BACKGROUND, DT, THREE, TIME, N
 from numpy.testing import assert_allclose
 
-from extraction_cases import BACKGROUND, DT, N, THREE, TIME
-from pipeline.extraction import cramer_rao_bound, damped_sinusoids
-from pipeline.extraction import _model
+from pipeline.extraction import _model, cramer_rao_bound, damped_sinusoids
 
 
 def test_damped_sinusoids_is_the_closed_form():

@@ -2,11 +2,20 @@
 within tolerances set by the Cramer-Rao bound, resolution below 1 / T, calibrated sigmas."""
 import numpy as np
 import pytest
+from extraction_cases import (
+    BACKGROUND,
+    RECORD,
+    SINGLE,
+    THREE,
+    TIME,
+    N,
+    bound,
+    clean,
+    lines,
+    pair,
+)
 from numpy.testing import assert_allclose
 
-from extraction_cases import (
-    BACKGROUND, DT, N, RECORD, SINGLE, THREE, TIME, bound, clean, lines, pair,
-)
 from pipeline.extraction import extract_lines
 
 # An estimate within 4.5 of its bound's sigma: a miss by chance has probability < 1e-5.

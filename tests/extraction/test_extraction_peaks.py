@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from extraction_cases import SINGLE, THREE, TIME, N, bound, clean
 from numpy.testing import assert_allclose, assert_array_equal
 
-from extraction_cases import N, SINGLE, THREE, TIME, bound, clean
 from pipeline.errors import InputError
 from pipeline.extraction import PEAK_TABLE_COLUMNS, extract_peaks
 from pipeline.formats.traces import Trace

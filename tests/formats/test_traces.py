@@ -8,7 +8,12 @@ from numpy.testing import assert_array_equal
 
 from pipeline.errors import InputError
 from pipeline.formats.traces import (
-    MIN_SAMPLES, Trace, format_trace, read_trace, read_traces, write_trace,
+    MIN_SAMPLES,
+    Trace,
+    format_trace,
+    read_trace,
+    read_traces,
+    write_trace,
 )
 
 N = 20
@@ -124,20 +129,20 @@ def _cases():
         "one cell": (replace_row(good, 8, f"{7 * DT!r}"),
                      rf"row 8 \(line {header + 8}\): 1 cells, but the header"),
         "decimal comma": (replace_row(good, 8, "1,75e-09;0.5"),
-                          rf"row 8 \(line {header + 8}\), column signal = '75e-09;0.5': "
-                          "not a number"),
+                          (rf"row 8 \(line {header + 8}\), column signal = '75e-09;0.5': "
+                          "not a number")),
         "blank line": (replace_row(good, 9, ""), rf"row 9 \(line {header + 9}\): a blank line"),
         "comment inside": (replace_row(good, 9, "# late"),
                            rf"row 9 \(line {header + 9}\): a comment among the samples"),
         "descending": (replace_row(good, 10, f"{5 * DT!r},0.1"),
-                       rf"row 10 \(line {header + 10}\), column time_s = '1.25e-09': times "
-                       "must be ascending"),
+                       (rf"row 10 \(line {header + 10}\), column time_s = '1.25e-09': times "
+                       "must be ascending")),
         "uneven": (replace_row(good, 11, f"{10 * DT * (1 + 1e-4)!r},0.1"),
-                   rf"row 11 \(line {header + 11}\), column time_s = '2.50025e-09': times "
-                   "must be evenly spaced"),
+                   (rf"row 11 \(line {header + 11}\), column time_s = '2.50025e-09': times "
+                   "must be evenly spaced")),
         "repeated time": (replace_row(good, 12, f"{10 * DT!r},0.1"),
-                          rf"row 12 \(line {header + 12}\), column time_s = '2.5e-09': "
-                          "times must be ascending"),
+                          (rf"row 12 \(line {header + 12}\), column time_s = '2.5e-09': "
+                          "times must be ascending")),
         "no length": (good.replace("# wavelength_m: 5e-06\n", ""),
                       r"no '# wavelength_m: X' or '# k_rad_per_m: X' comment"),
         "both lengths": (good_text(extra="# k_rad_per_m: 1e6\n"),
@@ -153,8 +158,8 @@ def _cases():
         "length inf": (good_text(meta="# wavelength_m: 1e999\n"),
                        r"line 2: '# wavelength_m:' comment '1e999': not finite"),
         "length with =": (good_text(meta="# wavelength_m = 5e-6\n"),
-                          r"line 2: comment '# wavelength_m = 5e-6': expected "
-                          r"'# wavelength_m: VALUE'"),
+                          (r"line 2: comment '# wavelength_m = 5e-6': expected "
+                          r"'# wavelength_m: VALUE'")),
         "empty scene": (good.replace("# scene: silica-interacting", "# scene:"),
                         r"line 1: '# scene:' comment: empty"),
         "scene twice": (good_text(extra="# scene: other\n"),
@@ -170,8 +175,8 @@ def _cases():
         "no header": ("# wavelength_m: 5e-06\n", "no header line"),
         "no samples": ("# wavelength_m: 5e-06\ntime_s,signal\n\n", "no samples after the header"),
         "too few": (good_text(n=MIN_SAMPLES - 1),
-                    rf"{MIN_SAMPLES - 1} samples after the header \(line 4\); a trace needs "
-                    rf"at least {MIN_SAMPLES}"),
+                    (rf"{MIN_SAMPLES - 1} samples after the header \(line 4\); a trace needs "
+                    rf"at least {MIN_SAMPLES}")),
     }
     return cases
 
