@@ -19,8 +19,8 @@ logger = logging.getLogger(__name__)
 #: Criteria for the number of lines: score of a model with P parameters and residual sum of
 #: squares RSS over N samples (lower is better).
 CRITERIA = {
-    "bic": lambda rss, n, p: n * math.log(rss / n) + p * math.log(n),
-    "aic": lambda rss, n, p: n * math.log(rss / n) + 2.0 * p,
+    "bic": lambda rss, n, p: n * math.log(max(rss, 1e-300) / n) + p * math.log(n),
+    "aic": lambda rss, n, p: n * math.log(max(rss, 1e-300) / n) + 2.0 * p,
 }
 _SPACING_RTOL = 1e-6
 _MIN_SAMPLES = 16
@@ -416,7 +416,8 @@ def _pencil_start(setting, basis, residual, k, peaks, rate):
     the background), strongest first; detected spectral peaks fill any shortfall."""
     poles = pencil_poles(basis, 2 * k + 2)
     f = np.angle(poles) / (2.0 * np.pi)
-    g = -np.log(np.abs(poles))
+    with np.errstate(divide="ignore"):  # a zero pole (a silent signal) decays at once
+        g = -np.log(np.abs(poles))
     keep = (f > setting.band[0]) & (f < setting.band[1]) & (g < _MAX_DECAY_PER_SAMPLE)
     f, g = f[keep], np.maximum(g[keep], 0.0)
     if len(f):

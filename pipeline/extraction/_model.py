@@ -162,8 +162,9 @@ def physical_lines(theta: np.ndarray, covariance: np.ndarray, n_lines: int, dt: 
         block = np.zeros((4, 4))
         block[0, 0] = 1.0 / dt
         block[1, 1] = 1.0 / (np.pi * dt)
-        block[2, 2:] = scale * a_cos / amplitude, scale * b_sin / amplitude
-        block[3, 2:] = b_sin / amplitude ** 2, -a_cos / amplitude ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):  # a zero amplitude: NaN
+            block[2, 2:] = scale * a_cos / amplitude, scale * b_sin / amplitude
+            block[3, 2:] = b_sin / amplitude ** 2, -a_cos / amplitude ** 2
         transform[4 * j: 4 * j + 4, 4 * j: 4 * j + 4] = block
     return values, transform @ covariance @ transform.T
 

@@ -164,3 +164,15 @@ def test_malformed_traces_are_refused():
         extract_lines(TIME, clean(SINGLE)[:-1])
     with pytest.raises(ValueError, match="at least 16"):
         extract_lines(TIME[:8], clean(SINGLE)[:8])
+
+
+def test_a_silent_trace_gives_no_line():
+    fit = extract_lines(TIME, np.zeros(N), background="none")
+    assert fit.lines == () and fit.noise_sigma == 0.0
+
+
+def test_aic_also_recovers_three_lines():
+    sigma = 0.01
+    fit = extract_lines(TIME, clean(THREE) + np.random.default_rng(31).normal(0, sigma, N),
+                        criterion="aic")
+    assert_recovered(fit, THREE, bound(THREE, sigma))
