@@ -184,8 +184,11 @@ def plot_bench(table: pd.DataFrame, figure=None):
         axes[1].plot(rows["separation_T"], rows["resolved"], marker=marker, color=color,
                      alpha=min(alpha, 1.0), label=f"{method}, SNR {snr:g}")
     axes[1].axvline(0.5, color="k", lw=0.8, ls=":")
-    axes[1].set(xscale="log", xlabel="separation x T", ylabel="fraction resolved",
-                title="two lines")
+    axes[1].set(xscale="log", xlabel="separation x T (units of the FFT resolution 1 / T)",
+                ylabel="fraction resolved", title="two lines")
+    separations = sorted(pairs["separation_T"].unique())
+    axes[1].set_xticks(separations, [f"{value:g}" for value in separations])
+    axes[1].minorticks_off()
     axes[1].legend(fontsize=7)
     for method, (color, marker) in styles.items():
         rows = table[table["method"] == method]
