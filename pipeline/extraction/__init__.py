@@ -1,8 +1,9 @@
 """Extraction: from transient-grating traces to dispersion peaks.
 
-Pure numpy/scipy (pandas for the peaks table). Imports nothing of the pipeline but
-:mod:`..errors`; only :mod:`.bench` also imports :mod:`..files`, :mod:`..formats.traces`
-and matplotlib (a test walks the imports). Units: times in s, frequencies in Hz.
+Pure numpy/scipy (pandas for the peaks table).
+
+May import: :mod:`monofit.errors`, :mod:`monofit.formats` (only :mod:`.bench` does, and
+matplotlib). Units: times in s, frequencies in Hz.
 Convention: a line is ``a exp(-gamma (t - t0)) cos(2 pi f (t - t0) + phi)`` with t0 the
 first sample; its power spectrum is a Lorentzian of full width at half maximum
 ``fwhm_Hz = gamma / pi``.

@@ -51,7 +51,7 @@ def extract_peaks(traces, **options) -> ExtractedPeaks:
     ----------
     traces : sequence of Trace
         Objects with ``time_s``, ``signal``, ``k_rad_per_m``, ``wavelength_m`` (None or m)
-        and ``source`` (for messages), such as :class:`pipeline.formats.traces.Trace`.
+        and ``source`` (for messages), such as :class:`monofit.formats.traces.Trace`.
     **options
         Passed to :func:`extract_lines` (``max_lines``, ``background``, ``criterion``,
         ``f_min_Hz``, ``f_max_Hz``, ...).

@@ -18,9 +18,9 @@ For each case and method, over `reps` seeded noise draws:
 ``cover68``, ``cover95``  fraction of |error| / stated sigma below 1 and 1.96, with
                   ``cover_se`` the binomial standard error of a 68 % coverage.
 
-The extraction is :func:`~pipeline.extraction.extract_lines` (defaults); the baseline is
-:func:`~pipeline.extraction.baseline.fft_lorentzian`. Run ``python -m
-pipeline.extraction.bench`` (prints the table; ``--reps``, ``--out`` for the figure).
+The extraction is :func:`~monofit.extraction.extract_lines` (defaults); the baseline is
+:func:`~monofit.extraction.baseline.fft_lorentzian`. Run ``python -m
+monofit.extraction.bench`` (prints the table; ``--reps``, ``--out`` for the figure).
 """
 from __future__ import annotations
 
@@ -249,10 +249,10 @@ def main(argv=None) -> None:
         trace_read_bench(args.read_speed)
     result = extraction_bench(reps=args.reps, seed=args.seed)
     if args.out:
-        from ..files import save_figure
+        from ..formats.files import save_figure
         save_figure(result.figure, args.out)
     if args.table:
-        from ..files import write_text
+        from ..formats.files import write_text
         write_text(args.table, result.table.to_csv(index=False))
 
 

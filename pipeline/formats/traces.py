@@ -14,7 +14,7 @@ and evenly spaced (every interval within a relative 1e-6 of the mean interval), 
 :data:`MIN_SAMPLES` of them. Trailing blank lines are allowed; nothing else may follow the
 header but samples.
 
-Validation is strict, and every problem is an :class:`~pipeline.errors.InputError` naming
+Validation is strict, and every problem is an :class:`~monofit.errors.InputError` naming
 the file, the data row (1-based) with its line number, the column and the value (the
 command line exits 2). Reading is fast: the samples go through the C parser of pandas, and
 only a file that fails it is scanned row by row to name the first bad cell (100 traces of
@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from ..files import write_text
+from .files import write_text
 
 __all__ = [
     "MIN_SAMPLES",

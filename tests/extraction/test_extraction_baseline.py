@@ -1,8 +1,8 @@
 """The FFT-Lorentzian baseline finds an isolated line and merges two within 1 / T."""
 import numpy as np
-from extraction_cases import RECORD, SINGLE, TIME, N, clean, pair
 
-from pipeline.extraction.baseline import fft_lorentzian, lorentzian
+from extraction_cases import RECORD, SINGLE, TIME, N, clean, pair
+from monofit.extraction.baseline import fft_lorentzian, lorentzian
 
 
 def test_lorentzian_half_width():

@@ -1,10 +1,10 @@
 """The signal model, its analytic Jacobian, and the Cramer-Rao bound helper."""
 import numpy as np
 import pytest
-from extraction_cases import BACKGROUND, DT, THREE, TIME, N
 from numpy.testing import assert_allclose
 
-from pipeline.extraction import _model, cramer_rao_bound, damped_sinusoids
+from extraction_cases import BACKGROUND, DT, THREE, TIME, N
+from monofit.extraction import _model, cramer_rao_bound, damped_sinusoids
 
 
 def test_damped_sinusoids_is_the_closed_form():

@@ -2,9 +2,9 @@
 import ast
 from pathlib import Path
 
-import pipeline.extraction
+import monofit.extraction
 
-PACKAGE = Path(pipeline.extraction.__file__).parent
+PACKAGE = Path(monofit.extraction.__file__).parent
 STANDARD = {"__future__", "argparse", "dataclasses", "logging", "math", "time", "warnings",
             "pathlib"}
 THIRD_PARTY = {"numpy", "scipy", "pandas"}

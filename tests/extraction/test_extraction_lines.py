@@ -2,6 +2,8 @@
 within tolerances set by the Cramer-Rao bound, resolution below 1 / T, calibrated sigmas."""
 import numpy as np
 import pytest
+from numpy.testing import assert_allclose
+
 from extraction_cases import (
     BACKGROUND,
     RECORD,
@@ -14,9 +16,7 @@ from extraction_cases import (
     lines,
     pair,
 )
-from numpy.testing import assert_allclose
-
-from pipeline.extraction import extract_lines
+from monofit.extraction import extract_lines
 
 # An estimate within 4.5 of its bound's sigma: a miss by chance has probability < 1e-5.
 Z = 4.5

@@ -4,12 +4,12 @@ import math
 
 import numpy as np
 import pytest
-from extraction_cases import SINGLE, THREE, TIME, N, bound, clean
 from numpy.testing import assert_allclose, assert_array_equal
 
-from pipeline.errors import InputError
-from pipeline.extraction import PEAK_TABLE_COLUMNS, extract_peaks
-from pipeline.formats.traces import Trace
+from extraction_cases import SINGLE, THREE, TIME, N, bound, clean
+from monofit.errors import InputError
+from monofit.extraction import PEAK_TABLE_COLUMNS, extract_peaks
+from monofit.formats.traces import Trace
 
 SIGMA = 0.01
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from pipeline.errors import InputError
-from pipeline.formats.traces import (
+from monofit.errors import InputError
+from monofit.formats.traces import (
     MIN_SAMPLES,
     Trace,
     format_trace,

@@ -1,7 +1,7 @@
 """Signals with known lines for the extraction tests (shared by its test modules)."""
 import numpy as np
 
-from pipeline.extraction import cramer_rao_bound, damped_sinusoids
+from monofit.extraction import cramer_rao_bound, damped_sinusoids
 
 DT = 0.5e-9  # s
 N = 400
