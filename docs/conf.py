@@ -54,6 +54,15 @@ if os.environ.get("MONOFIT_DOCS_NO_API"):
     exclude_patterns += ["api.md", "api"]
     suppress_warnings = ["toc.excluded", "myst.xref_missing"]
 
+# Bind monofit.models.resonances (the function) before its submodule of the same name is
+# imported: the import system would otherwise leave the package attribute pointing at the
+# submodule, and autodoc would document a module as the function `monofit.resonances`.
+# Harmless once monofit.models binds the name eagerly.
+if not os.environ.get("MONOFIT_DOCS_NO_API"):
+    import monofit.models
+
+    monofit.models.resonances  # noqa: B018 - the lazy attribute, bound to the function
+
 html_theme = "alabaster"
 html_title = f"monofit {release}"
 html_static_path: list[str] = []
