@@ -31,8 +31,8 @@ eigenvalues, N(omega) = #{lambda_j < omega^2} + neg C(omega) (Haynsworth's inert
 additivity), counts the modes below omega (the clamped half-space has none below c_T k).
 Zero-frequency and unstable modes are counted at omega -> 0+: the rolling mode of isolated
 spheres, and the effective medium's unphysical mode whose omega^2 turns negative at short
-wavelengths. Both eigenvalues mu_- <= mu_+ of C fall strictly between consecutive poles, from
-+inf just after a pole (mu_+) to -inf just before the next (mu_-): in each interval each of
+wavelengths. Both eigenvalues ``mu_- <= mu_+`` of C fall strictly between consecutive poles, from
++inf just after a pole (``mu_+``) to -inf just before the next (``mu_-``): in each interval each of
 them has at most one zero, which exists iff its sign changes across the interval. Signs at
 the ends (some of them the known infinities) thus find every root with no scanning, and a
 bracketing solver converges on each (compiled, `models._kernels`). Every call then checks
@@ -218,7 +218,7 @@ def dynamic_stiffness(monolayer: Monolayer, k, omega, block: SphereBlock) -> np.
     Returns
     -------
     ndarray, shape (n, 2 + n_p, 2 + n_p)
-        Rows and columns in the order (u0, w0', *block.dofs).
+        Rows and columns in the order ``(u0, w0', *block.dofs)``.
     """
     sub = monolayer.substrate
     k = np.asarray(k, float)
@@ -373,7 +373,7 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     omega : ndarray, shape (n_k, n_max)
         Angular frequencies (rad/s), ascending, NaN-padded.
     modes : ndarray, shape (n_k, n_max, 2 + n_p)
-        Amplitudes (u0, w0', *block.dofs), unit sum of squares, NaN-padded.
+        Amplitudes ``(u0, w0', *block.dofs)``, unit sum of squares, NaN-padded.
 
     Raises
     ------

@@ -21,8 +21,8 @@ wave with phase p = exp(-i k d), the contact displacement
 
 (the rotation term: each sphere's contact point on the equator moves by -R theta cos(phi)
 vertically for the paper's sign of theta, which moves the bottom point by +R theta). Half
-the energy of each contact belongs to each sphere, so with ka = |p - 1|^2 = 2 - 2 cos(kd),
-kb = |1 + p|^2 = 2 + 2 cos(kd), ks = sin(kd):
+the energy of each contact belongs to each sphere, so with ``ka = |p - 1|^2 = 2 - 2 cos(kd)``,
+``kb = |1 + p|^2 = 2 + 2 cos(kd)``, ks = sin(kd):
 
     K_QQ = sum (1/2) (G_N c^2 + G_S s^2) ka      K_ZZ = sum (1/2) G_S ka
     K_TT = sum (1/2) G_S c^2 kb                  K_ZT = -sum G_S c ks

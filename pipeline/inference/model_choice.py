@@ -45,7 +45,7 @@ class ModelChoice:
     reason : str
         One sentence: why this model.
     discrepancy_sigma : dict
-        Per model tried: the largest |f_model - f_reference| / sigma over the peaks and
+        Per model tried: the largest ``|f_model - f_reference| / sigma`` over the peaks and
         parameter sets (0 for the reference itself; absent for models not tried).
     forward_call_s : dict
         Per model tried: the time of one forward call at the measured wavenumbers (s).
@@ -115,7 +115,7 @@ def parameter_cloud(monolayer: Monolayer, n: int = 8, spread: float = 1.3,
 
 
 def peak_discrepancy(f_reference, f_model, k_index, f_peak, sigma):
-    """Largest |f_model - f_reference| / sigma at the peaks, over parameter sets.
+    """Largest ``|f_model - f_reference| / sigma`` at the peaks, over parameter sets.
 
     Parameters
     ----------

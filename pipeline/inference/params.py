@@ -32,7 +32,7 @@ when the peaks have no ``sigma_Hz``, or when ``[fit] jitter = true``), and
 
 Each parameter is free or fixed; a free one has bounds and a prior. A positive parameter is
 sampled in log space (u = ln x), ``outlier_fraction`` in linear space; the prior density in
-the sampling space carries the Jacobian, log p_u(u) = log p_x(x(u)) + log |dx/du|.
+the sampling space carries the Jacobian, ``log p_u(u) = log p_x(x(u)) + log |dx/du|``.
 
 Defaults, without a ``[fit]`` table (or for whatever it leaves out): every contact parameter
 of the parameterisation is free, started from the scene's ``[contact]`` values (a guess,

@@ -181,6 +181,7 @@ class BufferedHDFBackend(emcee.backends.HDFBackend):
         self._buffer: list = []
 
     def save_step(self, state, accepted) -> None:
+        """Keep one step in memory; :meth:`flush` writes it."""
         if state.blobs is not None:  # pragma: no cover - the fit has no blobs
             self.flush()
             super().save_step(state, accepted)

@@ -14,7 +14,7 @@ Rules (``measurement.visibility``):
     spheres together. Nearly horizontal and rotational modes (Q, R theta, u0) have weight
     near 0 and are missed, as in real data.
 ``"substrate"``
-    weight = |w0|: a probe that sees only the substrate surface between the spheres.
+    weight = ``|w0|``: a probe that sees only the substrate surface between the spheres.
 ``"all"``
     weight = 1 for every real branch: an ideal probe that sees every mode.
 """

@@ -10,15 +10,15 @@ comparison's choice). For each fit:
 
 * ``wall_s``: its wall time (``timing_s.total``);
 * ``error_sigma``: the largest, over the springs whose true value is not zero, of
-  |posterior median - truth| / sigma_ref, sigma_ref the automatic fit's posterior standard
+  ``|posterior median - truth| / sigma_ref``, sigma_ref the automatic fit's posterior standard
   deviation of that spring ((q84 - q16) / 2; derived springs included);
 * ``mc_error_sigma``: the Monte Carlo error of that median in the same unit,
   sqrt(pi / 2) sd / sqrt(ESS) (the smallest ESS of the fit), for telling a real difference
   from sampling noise;
-* ``method_error_sigma``: the largest |median - median_ref| / sigma_ref, the shift from the
+* ``method_error_sigma``: the largest ``|median - median_ref| / sigma_ref``, the shift from the
   reference fit of the same peaks (the most complete model, the ``"most complete model"``
   setting, or the automatic fit where that is the most complete model). With one noise
-  realisation per scene, |median - truth| is mostly the realisation's own scatter (about
+  realisation per scene, ``|median - truth|`` is mostly the realisation's own scatter (about
   1 sd), the same for every setting, and a biased setting can land nearer the truth by
   chance; the shift from the reference is what the setting itself adds.
 

@@ -296,7 +296,7 @@ class Coverage:
 
     @property
     def nominal(self) -> bool:
-        """Within binomial error: |c - p| <= 2 sqrt(p (1 - p) / n)."""
+        """Within binomial error: ``|c - p| <= 2 sqrt(p (1 - p) / n)``."""
         return abs(self.fraction - self.level) <= 2.0 * self.nominal_sd
 
 

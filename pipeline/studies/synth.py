@@ -16,7 +16,7 @@ does, from the scene's true parameters and its ``[measurement]`` table:
 4. drop ``round(drop_fraction * n)`` of the n detected peaks at random (at least one peak
    is kept);
 5. replace ``round(outlier_fraction * n_kept)`` of the kept peaks by outliers
-   |f_true + N(0, ``outlier_scale_Hz``)| (default scale 10 ``sigma_Hz``); an outlier's
+   ``|f_true + N(0, outlier_scale_Hz)|`` (default scale 10 ``sigma_Hz``); an outlier's
    branch label is -1 (it lies on no branch);
 6. round every frequency to a resolution of the largest power of ten not above
    ``sigma_Hz / 1000`` (a thousandth of the noise: statistically nothing, but it keeps the
