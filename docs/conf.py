@@ -9,7 +9,6 @@ Pages are Markdown (MyST); the API reference is generated from the numpydoc docs
 """
 from __future__ import annotations
 
-import os
 from importlib import metadata
 
 project = "monofit"
@@ -48,20 +47,13 @@ numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
 
-# Until the package face is merged the API page cannot import `monofit`: set
-# MONOFIT_DOCS_NO_API=1 to build the rest (never in CI).
-if os.environ.get("MONOFIT_DOCS_NO_API"):
-    exclude_patterns += ["api.md", "api"]
-    suppress_warnings = ["toc.excluded", "myst.xref_missing"]
-
 # Bind monofit.models.resonances (the function) before its submodule of the same name is
 # imported: the import system would otherwise leave the package attribute pointing at the
 # submodule, and autodoc would document a module as the function `monofit.resonances`.
 # Harmless once monofit.models binds the name eagerly.
-if not os.environ.get("MONOFIT_DOCS_NO_API"):
-    import monofit.models
+import monofit.models  # noqa: E402
 
-    monofit.models.resonances  # noqa: B018 - the lazy attribute, bound to the function
+monofit.models.resonances  # noqa: B018 - the lazy attribute, bound to the function
 
 html_theme = "alabaster"
 html_title = f"monofit {release}"
