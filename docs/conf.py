@@ -61,6 +61,6 @@ html_static_path: list[str] = []
 html_theme_options = {
     "description": "Acoustic dispersion of a microsphere monolayer: forward model and fit",
     "fixed_sidebar": True,
-    "page_width": "1100px",
+    "page_width": "1200px",
     "sidebar_width": "230px",
 }
