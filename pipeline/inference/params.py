@@ -7,7 +7,7 @@ unit that plots and reports take from here and nowhere else.
 
 Parameterisations (``[fit] parameterisation``):
 
-``"stiffness"`` (default)
+``"stiffness"``
     the springs themselves: ``K_N_N_per_m``, ``K_S_N_per_m`` and, for interacting spheres,
     ``G_N_N_per_m``, ``G_S_N_per_m`` (N/m).
 ``"adhesion"``
