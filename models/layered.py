@@ -36,7 +36,7 @@ omega = 0 (a = b = 1), through the layer's own shear and longitudinal lines (b =
 on both sides of them (evanescent or propagating in the layer).
 
 Stability for thick layers: each layer is cut into n equal sublayers with
-H_sub max(1, |a|, |b|) <= 2 for every x in [0, 1], so that |u|, |v| <= 4, the series converge
+H_sub max(1, ``|a|``, ``|b|``) <= 2 for every x in [0, 1], so that ``|u|``, ``|v|`` <= 4, the series converge
 in a dozen terms with no cancellation, and no sublayer is ill conditioned. The exponential
 growth never appears: it is what the condensation below divides out, one sublayer at a time.
 
@@ -50,8 +50,8 @@ dynamic stiffness is (real symmetric)
 
 Pvt is invertible for x <= 1: its zeros are the modes of the sublayer with both faces
 clamped, and the energy bound omega^2 >= c_T^2 (k^2 + pi^2 / h^2) of a clamped layer (the
-strain energy is at least mu |grad u|^2 since lambda + mu > 0, then Poincare) puts them above
-c_T,hs k when H_sub sqrt(c_T,hs^2 / c_T^2 - 1) < pi, which H_sub <= 2 / max(1, |b|) ensures.
+strain energy is at least mu ``|grad u|^2`` since lambda + mu > 0, then Poincare) puts them above
+c_T,hs k when H_sub sqrt(c_T,hs^2 / c_T^2 - 1) < pi, which H_sub <= 2 / max(1, ``|b|``) ensures.
 Starting from the half-space's S (`models.halfspace`), each sublayer from the bottom up
 condenses its bottom face away, S_above = K_tt - K_tb M^-1 K_bt with M = K_bb + S_below,
 evaluated in the equivalent Moebius form of the propagator,

@@ -7,7 +7,7 @@ For a plane wave exp(i (omega t - k x)) the half-space's potentials go as exp(k 
 exp(k beta z) (z < 0 in the solid), alpha^2 = 1 - kappa x, beta^2 = 1 - x, with
 x = omega^2 / (c_T k)^2 and kappa = c_T^2 / c_L^2. On the real axis above c_T k the outgoing
 wave (energy carried down, to z -> -inf) is beta = +i sqrt(x - 1): its phase
-omega t - k x + k |beta| z is constant on z = -omega t / (k |beta|), which descends.
+omega t - k x + k ``|beta|`` z is constant on z = -omega t / (k ``|beta|``), which descends.
 The same value is the limit from below (Im x < 0) of the proper beta = sqrt(1 - x) (Re > 0):
 a causal response exp(i omega t) is analytic for Im omega < 0, so the real-axis response
 *is* the physical sheet seen from below, and its continuation upwards through the real axis
@@ -62,7 +62,7 @@ so that narrow lines just above the axis, and non-radiating real modes, lie insi
 from the boundary; the polygon has vertices at the real-axis points s = 1 and s = s_L, the
 branch points, where G is continuous but not analytic. The number of zeros in each part is
 the winding number of G / s^n along its boundary (n the growth of G at large s, which keeps
-|G / s^n| slowly varying and changes neither the zeros nor the winding nor the moments
+``|G / s^n|`` slowly varying and changes neither the zeros nor the winding nor the moments
 below), from its phase sampled adaptively: every segment is bisected until the phase steps
 less than `_MAX_PHASE_STEP` and the modulus less than a factor e^`_MAX_LOG_STEP`, or the
 solve raises. (This is the standard safeguard of argument-principle root counting, not a
@@ -248,7 +248,7 @@ class _Data:
         return G
 
     def mode(self, s, idx, sheet):
-        """Mode amplitudes (u0, w0', *dofs) at roots s (rows idx), unit sum of |.|^2,
+        """Mode amplitudes (u0, w0', ``*dofs``) at roots s (rows idx), unit sum of ``|.|^2``,
         largest component real and positive. Shape (n, 2 + n_p), complex."""
         pB, qB, rB, d, h = self.parts(s, idx, sheet)
         coupled = self.coupled[idx]
@@ -595,7 +595,7 @@ def leaky_poles(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
         Poles (rad/s), ascending in real part, NaN-padded; Im omega >= 0 is the amplitude
         decay rate (1/s).
     modes : ndarray, shape (n_k, n_max, 2 + n_p), complex
-        Amplitudes (u0, w0', *block.dofs) (w0 = i w0', Z = i Z'), unit sum of |.|^2,
+        Amplitudes (u0, w0', ``*block.dofs``) (w0 = i w0', Z = i Z'), unit sum of ``|.|^2``,
         the largest real positive.
     sheet : ndarray, shape (n_k, n_max), int
         Sheet of each pole: 0 proper, 1 shear-leaky, 2 leaky; -1 padding.
@@ -683,7 +683,7 @@ def leaky_poles(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
 
 
 def _five(amp: np.ndarray, dofs) -> np.ndarray:
-    """Amplitudes (u0, w0', *dofs) spread on the five columns (u0, w0, Q, Z, R theta)."""
+    """Amplitudes (u0, w0', ``*dofs``) spread on the five columns (u0, w0, Q, Z, R theta)."""
     cols = {"Q": 2, "Z": 3, "Rtheta": 4}
     out = np.zeros(amp.shape[:-1] + (5,), dtype=amp.dtype)
     out[..., 0:2] = amp[..., 0:2]
@@ -740,7 +740,7 @@ def leaky_stitched(monolayer: Monolayer, k: np.ndarray, springs=None, *, max_fre
     """The stitched model with the leaky poles of its elastic part (``elastic-full``).
 
     Below the crossover k_c every leaky pole of ``elastic-full``; from k_c on those whose
-    substrate share sum |u0|^2 + |w0|^2 is at least one half, the rule `models.stitched`
+    substrate share sum ``|u0|^2`` + ``|w0|^2`` is at least one half, the rule `models.stitched`
     applies to the bound branches. Returns (omega, modes, info).
     """
     if monolayer_loss(monolayer) > 0:

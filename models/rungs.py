@@ -35,7 +35,7 @@ class Dispersion:
     modes : ndarray, shape (n_k, n_max, 5)
         Amplitudes (u0, w0, Q, Z, R theta), unit sum of squares, NaN-padded. For the wave
         exp(i (omega t - k x)) the physical vertical amplitudes are i w0 and i Z. Complex
-        with `leaky` (unit sum of |.|^2, largest component real and positive).
+        with `leaky` (unit sum of ``|.|^2``, largest component real and positive).
     model : str
     info : dict
         What the model reports beside the branches (``stitched``: ``formulation``, "stitch"

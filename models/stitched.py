@@ -14,7 +14,7 @@ best: on a grid from the highest avoided crossing to the zone edge, the sphere-l
 elastic branches (substrate share of the squared amplitudes below one half) are matched
 one to one with the rigid-discrete branches by their character, the mass-weighted overlap
 
-    |a^T M b| / sqrt(a^T M a  b^T M b)      (a, b: the (Q, Z, R theta) parts)
+    ``|a^T M b|`` / sqrt(a^T M a  b^T M b)      (a, b: the (Q, Z, R theta) parts)
 
 of their mode shapes (an assignment that maximises the total overlap), not by their order:
 two branches that cross each other are never paired with each other's partners. k_c

@@ -18,7 +18,7 @@ radiation. A contact loss factor eta multiplies every spring by (1 + i eta).
 
 The poles of this response continued into Im omega > 0 are the branches of
 `models.solve(..., leaky=True)`: near an isolated narrow pole omega_p = omega_r + i gamma,
-|Z|^2 is a Lorentzian of half width gamma about omega_r (tests check both).
+``|Z|^2`` is a Lorentzian of half width gamma about omega_r (tests check both).
 """
 from __future__ import annotations
 
@@ -63,7 +63,7 @@ def outgoing_surface_stiffness(x, kappa: float):
 
 def surface_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
                      block: SphereBlock) -> np.ndarray:
-    """Physical amplitudes (u0, w0, *block.dofs) per unit vertical surface stress.
+    """Physical amplitudes (u0, w0, ``*block.dofs``) per unit vertical surface stress.
 
     Parameters
     ----------

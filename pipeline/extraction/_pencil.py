@@ -57,7 +57,7 @@ def spectrum(y: np.ndarray, pad_factor: int):
     frequency : ndarray, shape (M,)
         Cycles per sample, 0 to 1/2.
     power : ndarray, shape (M,)
-        |FFT|^2 of the windowed, padded signal.
+        ``|FFT|^2`` of the windowed, padded signal.
     window_energy : float
         Sum of the squared window: white noise of variance s2 gives mean power s2 * this.
     """

@@ -9,14 +9,17 @@ amplitude around 200 MHz, separated by 0.3 to 3 times 1 / T, at SNR 10, 100, 100
 
 For each case and method, over `reps` seeded noise draws:
 
-``resolved``      fraction of draws with the right number of lines, each estimate closer to
-                  its own line than to the other (within half the separation; one line:
-                  within 1 / (2T));
-``rms_over_crb``  root-mean-square frequency error over the resolved draws, over the
-                  Cramer-Rao bound of the same model (every parameter unknown);
-``sigma_over_crb`` mean stated sigma over the bound;
-``cover68``, ``cover95``  fraction of |error| / stated sigma below 1 and 1.96, with
-                  ``cover_se`` the binomial standard error of a 68 % coverage.
+``resolved``
+    fraction of draws with the right number of lines, each estimate closer to its own line
+    than to the other (within half the separation; one line: within 1 / (2T));
+``rms_over_crb``
+    root-mean-square frequency error over the resolved draws, over the Cramer-Rao bound of
+    the same model (every parameter unknown);
+``sigma_over_crb``
+    mean stated sigma over the bound;
+``cover68``, ``cover95``
+    fraction of ``|error|`` / stated sigma below 1 and 1.96, with ``cover_se`` the binomial
+    standard error of a 68 % coverage.
 
 The extraction is :func:`~monofit.extraction.extract_lines` (defaults); the baseline is
 :func:`~monofit.extraction.baseline.fft_lorentzian`. Run ``python -m
