@@ -10,10 +10,13 @@ file, the dotted key (``sphere.poisson_ratio``) and the value. Nothing is silent
 or repaired.
 
 Required: ``name``; ``[sphere]`` ``diameter_m``, ``density_kg_m3``, ``youngs_modulus_Pa``,
-``poisson_ratio``; ``[substrate]`` the same without the diameter; ``[monolayer]``
+``poisson_ratio``; ``[substrate]`` the same without the diameter (the half-space; films
+on it are ``[[substrate.layers]]`` tables, top layer first, each ``thickness_m`` and the
+three material keys); ``[monolayer]``
 ``packing`` and ``interacting``; ``[contact]`` either ``work_of_adhesion_J_m2`` or the
 stiffnesses directly (``K_N_N_per_m`` and ``K_S_N_per_m``, plus ``G_N_N_per_m`` and
-``G_S_N_per_m`` when ``interacting = true``). ``[model]`` and ``[measurement]`` are
+``G_S_N_per_m`` when ``interacting = true``), and optionally ``loss_factor`` (the contacts'
+loss factor eta >= 0: springs K (1 + i eta) in the response and the leaky solve). ``[model]`` and ``[measurement]`` are
 optional. ``[measurement]`` needs ``wavelengths_m`` or ``k_rad_per_m`` and ``sigma_Hz``;
 its other keys (``seed``, ``detection_threshold``, ``visibility``, ``outlier_fraction``,
 ``outlier_scale_Hz``, ``drop_fraction``, ``write_branch_labels``, ``model``) tell the
@@ -26,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -35,7 +38,7 @@ import numpy as np
 import tomllib
 
 from ..errors import InputError
-from ..models import Material, Monolayer, packing_area
+from ..models import Layer, Material, Monolayer, packing_area
 from ..models.system import PACKINGS
 from .parameters import (
     ADHESION_PARAMETERS,
@@ -217,8 +220,9 @@ def load_scene(path: str | Path) -> Scene:
     diameter = sphere_table.real("diameter_m", _positive, "must be positive")
     sphere = _material(sphere_table)
     substrate_table = top.table("substrate")
-    substrate_table.require_known(_MATERIAL_KEYS)
+    substrate_table.require_known((*_MATERIAL_KEYS, "layers"))
     substrate = _material(substrate_table)
+    layers = _layers(substrate_table)
 
     layer_table = top.table("monolayer")
     layer_table.require_known(("packing", "interacting", "area_per_sphere_m2"))
@@ -230,9 +234,14 @@ def load_scene(path: str | Path) -> Scene:
     if area is None:
         area = packing_area(packing, diameter)
 
-    contact = _contact(top.table("contact"), interacting)
+    contact_table = top.table("contact")
+    contact = _contact(contact_table, interacting)
+    loss_factor = contact_table.real(
+        "loss_factor", _non_negative, "must be non-negative", required=False) or 0.0
     try:
-        monolayer = _monolayer(contact, sphere, substrate, diameter, area, packing, interacting)
+        monolayer = _monolayer(contact, sphere, substrate, diameter, area, packing, interacting,
+                               layers)
+        monolayer = replace(monolayer, loss_factor=loss_factor)
     except ValueError as exc:  # a derived spring out of range, e.g. overflow to inf
         raise InputError(f"{source}: {exc}") from exc
 
@@ -272,9 +281,25 @@ def _material(table: _Table) -> Material:
     )
 
 
+def _layers(table: _Table) -> tuple[Layer, ...]:
+    """The validated ``[[substrate.layers]]`` films, top layer first (none: a bare
+    half-space)."""
+    value = table.data.get("layers", [])
+    if not isinstance(value, list) or not all(isinstance(item, dict) for item in value):
+        raise table.error("layers", value, "must be an array of tables ([[substrate.layers]])")
+    layers = []
+    for i, item in enumerate(value):
+        layer = _Table(table.source, f"{table.dotted('layers')}[{i}]", item)
+        layer.require_known(("thickness_m", *_MATERIAL_KEYS))
+        thickness = layer.real("thickness_m", _positive, "must be positive")
+        layers.append(Layer(thickness, _material(layer)))
+    return tuple(layers)
+
+
 def _contact(table: _Table, interacting: bool) -> dict[str, float | None]:
-    """The validated ``[contact]`` table (see :attr:`Scene.contact`)."""
-    table.require_known((*_ADHESION_KEYS, *_STIFFNESS_KEYS))
+    """The validated ``[contact]`` table (see :attr:`Scene.contact`; its ``loss_factor`` is
+    the monolayer's)."""
+    table.require_known((*_ADHESION_KEYS, *_STIFFNESS_KEYS, "loss_factor"))
     work = table.real(
         "work_of_adhesion_J_m2",
         _positive,
@@ -337,18 +362,21 @@ def _monolayer(
     area: float,
     packing: str,
     interacting: bool,
+    layers: tuple[Layer, ...] = (),
 ) -> Monolayer:
-    """The monolayer of a validated scene: springs from adhesion, then the overrides."""
+    """The monolayer of a validated scene: springs from adhesion (against the top layer's
+    material where the substrate is coated), then the overrides."""
     overrides = {
         attribute: contact[key] for key, attribute in _STIFFNESS_KEYS.items() if key in contact
     }
     work = contact["work_of_adhesion_J_m2"]
     if work is None:  # _contact made sure every spring the monolayer needs is given
         springs = {"G_N": 0.0, "G_S": 0.0, **overrides}
-        return Monolayer(sphere, substrate, diameter, area, packing=packing, **springs)
+        return Monolayer(sphere, substrate, diameter, area, packing=packing, layers=layers,
+                         **springs)
     derived = Monolayer.from_adhesion(
         sphere, substrate, diameter, work, contact["sphere_work_of_adhesion_J_m2"],
-        interacting=interacting, packing=packing, area_per_sphere=area,
+        interacting=interacting, packing=packing, area_per_sphere=area, layers=layers,
     )
     return derived.with_stiffness(**overrides)
 

@@ -610,3 +610,67 @@ def test_fuzz_scene_text_loads_or_raises_input_error(tmp_path, text):
         load_scene(path)
     except InputError:
         pass
+
+
+LAYERED = """
+name = "coated"
+[sphere]
+diameter_m = 1.0e-6
+density_kg_m3 = 1050.0
+youngs_modulus_Pa = 3.5e9
+poisson_ratio = 0.34
+[substrate]
+density_kg_m3 = 2200.0
+youngs_modulus_Pa = 73e9
+poisson_ratio = 0.17
+[[substrate.layers]]
+thickness_m = 100e-9
+density_kg_m3 = 2700.0
+youngs_modulus_Pa = 70e9
+poisson_ratio = 0.35
+[monolayer]
+packing = "square"
+interacting = false
+[contact]
+work_of_adhesion_J_m2 = 0.05
+loss_factor = 0.01
+"""
+
+
+def test_layers_and_loss_factor(tmp_path):
+    from monofit.models import Layer
+
+    path = tmp_path / "coated.toml"
+    path.write_text(LAYERED, encoding="utf-8")
+    scene = load_scene(path)
+    aluminium = Material(2700.0, 70e9, 0.35)
+    assert scene.monolayer.layers == (Layer(100e-9, aluminium),)
+    assert scene.monolayer.loss_factor == 0.01
+    # the springs are those of a contact with the top layer, not with the half-space
+    expected = Monolayer.from_adhesion(Material(1050.0, 3.5e9, 0.34), Material(2200.0, 73e9, 0.17),
+                                       1.0e-6, 0.05, interacting=False,
+                                       layers=((100e-9, aluminium),))
+    assert scene.monolayer.K_N == pytest.approx(expected.K_N, rel=1e-15)
+    bare = load_scene(_write(tmp_path, LAYERED.replace("[[substrate.layers]]\nthickness_m = 100e-9\n"
+                                                       "density_kg_m3 = 2700.0\nyoungs_modulus_Pa = 70e9\n"
+                                                       "poisson_ratio = 0.35\n", "")))
+    assert bare.monolayer.layers == ()
+    assert bare.monolayer.K_N != pytest.approx(scene.monolayer.K_N, rel=1e-3)
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "scene.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("change, message", [
+    (("thickness_m = 100e-9", "thickness_m = -1e-9"), "substrate.layers[0].thickness_m = -1e-09"),
+    (("thickness_m = 100e-9", "thickness = 1e-7"), "substrate.layers[0].thickness"),
+    (("poisson_ratio = 0.35", "poisson_ratio = 0.6"), "substrate.layers[0].poisson_ratio = 0.6"),
+    (("loss_factor = 0.01", "loss_factor = -0.1"), "contact.loss_factor = -0.1"),
+])
+def test_bad_layers_and_loss_factor_name_the_key(tmp_path, change, message):
+    with pytest.raises(InputError) as error:
+        load_scene(_write(tmp_path, LAYERED.replace(*change)))
+    assert message in str(error.value)
