@@ -11,7 +11,12 @@ the header, every later line one peak. Columns:
 ``sigma_Hz`` (optional)
     1-sigma uncertainty of ``f_Hz`` (Hz), positive;
 ``branch`` (optional)
-    branch index (0 = lowest at that k); ``-1`` or an empty cell means unknown.
+    branch index (0 = lowest at that k); ``-1`` or an empty cell means unknown;
+``fwhm_Hz`` (optional)
+    full width at half maximum of the measured line (Hz), finite: an estimate of a width
+    smaller than its own uncertainty may come out slightly negative, and is kept so;
+``fwhm_sigma_Hz`` (optional, needs ``fwhm_Hz``)
+    1-sigma uncertainty of ``fwhm_Hz`` (Hz), positive.
 
 Comments of these exact forms carry metadata (synthetic data): ``# scene: NAME``,
 ``# model: NAME``, ``# seed: N`` and one ``# truth: KEY = VALUE`` line per true parameter,
@@ -51,7 +56,8 @@ __all__ = [
 ]
 
 #: Columns a peaks file may have.
-PEAK_COLUMNS = ("k_rad_per_m", "wavelength_m", "f_Hz", "sigma_Hz", "branch")
+PEAK_COLUMNS = ("k_rad_per_m", "wavelength_m", "f_Hz", "sigma_Hz", "branch", "fwhm_Hz",
+                "fwhm_sigma_Hz")
 #: Branch index meaning "not known".
 UNKNOWN_BRANCH = -1
 #: A peak whose implied phase velocity 2 pi f / k (m/s) lies outside this range is an error.
@@ -107,6 +113,10 @@ class Peaks:
         Free one-line comments.
     source : Path or None
         File the peaks were read from; not part of equality.
+    fwhm_Hz : array_like, shape (n,), or None
+        Full width at half maximum of each measured line (Hz); None when not known.
+    fwhm_sigma_Hz : array_like, shape (n,), or None
+        1-sigma uncertainty of `fwhm_Hz` (Hz); needs `fwhm_Hz`.
 
     Arrays are copied and read-only. Two ``Peaks`` are equal when every field but
     `source` is equal, arrays element by element and exactly.
@@ -123,6 +133,8 @@ class Peaks:
     seed: int | None = None
     notes: tuple[str, ...] = ()
     source: Path | None = None
+    fwhm_Hz: np.ndarray | None = None
+    fwhm_sigma_Hz: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         k = _vector("k_rad_per_m", self.k_rad_per_m)
@@ -131,6 +143,11 @@ class Peaks:
         _set(self, "f_Hz", _vector("f_Hz", self.f_Hz, n))
         if self.sigma_Hz is not None:
             _set(self, "sigma_Hz", _vector("sigma_Hz", self.sigma_Hz, n))
+        if self.fwhm_sigma_Hz is not None and self.fwhm_Hz is None:
+            raise ValueError("`fwhm_sigma_Hz` needs `fwhm_Hz`")
+        for name in ("fwhm_Hz", "fwhm_sigma_Hz"):
+            if getattr(self, name) is not None:
+                _set(self, name, _vector(name, getattr(self, name), n))
         if self.wavelength_m is not None:
             wavelength = _vector("wavelength_m", self.wavelength_m, n)
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -188,7 +205,8 @@ class Peaks:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Peaks):
             return NotImplemented
-        arrays = ("k_rad_per_m", "f_Hz", "sigma_Hz", "branch", "wavelength_m")
+        arrays = ("k_rad_per_m", "f_Hz", "sigma_Hz", "branch", "wavelength_m", "fwhm_Hz",
+                  "fwhm_sigma_Hz")
         for name in arrays:
             a, b = getattr(self, name), getattr(other, name)
             if (a is None) != (b is None) or (a is not None and not np.array_equal(a, b)):
@@ -363,6 +381,9 @@ def _parse(text: str, source: str, path: Path | None = None) -> Peaks:
         seed=metadata.get("seed"),
         notes=tuple(notes),
         source=path,
+        fwhm_Hz=np.array(columns["fwhm_Hz"]) if "fwhm_Hz" in columns else None,
+        fwhm_sigma_Hz=(np.array(columns["fwhm_sigma_Hz"]) if "fwhm_sigma_Hz" in columns
+                       else None),
     )
 
 
@@ -435,6 +456,8 @@ def _header(cells: list[str], source: str, number: int) -> list[str]:
         )
     if "f_Hz" not in names:
         raise InputError(f"{where}: missing column 'f_Hz' (columns: {','.join(names)})")
+    if "fwhm_sigma_Hz" in names and "fwhm_Hz" not in names:
+        raise InputError(f"{where}: column 'fwhm_sigma_Hz' needs the column 'fwhm_Hz'")
     return names
 
 
@@ -453,7 +476,9 @@ def _number_cell(text: str, column: str, source: str, row: int, line: int) -> fl
     if not _NUMBER.fullmatch(text):
         raise _cell_error(source, row, line, column, text, "not a number")
     value = float(text)
-    if column == "sigma_Hz":
+    if column == "fwhm_Hz":
+        return value
+    if column in ("sigma_Hz", "fwhm_sigma_Hz"):
         if value < 0:
             raise _cell_error(source, row, line, column, text,
                               "a negative uncertainty: sigma must be positive")
@@ -558,6 +583,9 @@ def format_peaks(peaks: Peaks) -> str:
     columns.append(("f_Hz", peaks.f_Hz))
     if peaks.sigma_Hz is not None:
         columns.append(("sigma_Hz", peaks.sigma_Hz))
+    for name in ("fwhm_Hz", "fwhm_sigma_Hz"):
+        if getattr(peaks, name) is not None:
+            columns.append((name, getattr(peaks, name)))
     labels = peaks.has_branch_labels
     lines.append(",".join(name for name, _ in columns) + (",branch" if labels else ""))
     for index in range(len(peaks)):

@@ -305,7 +305,8 @@ def test_macroscale_data_loads_without_warning(tmp_path):
 
 
 def test_columns_constant():
-    assert PEAK_COLUMNS == ("k_rad_per_m", "wavelength_m", "f_Hz", "sigma_Hz", "branch")
+    assert PEAK_COLUMNS == ("k_rad_per_m", "wavelength_m", "f_Hz", "sigma_Hz", "branch",
+                            "fwhm_Hz", "fwhm_sigma_Hz")
 
 
 # --------------------------------------------------------------------------- fuzzing
@@ -399,3 +400,28 @@ def test_fuzz_round_trip(tmp_path, k, ratio, sigma, labels):
     path = tmp_path / "rt.csv"
     write_peaks(path, peaks)
     assert read_peaks(path) == peaks
+
+
+def test_line_widths_round_trip(tmp_path):
+    peaks = Peaks(k_rad_per_m=[1e6, 2e6], f_Hz=[1e8, 2e8], sigma_Hz=[1e5, 2e5],
+                  fwhm_Hz=[3e6, -1e4], fwhm_sigma_Hz=[2e5, 3e4])
+    path = tmp_path / "widths.csv"
+    write_peaks(path, peaks)
+    assert path.read_text(encoding="utf-8").splitlines()[0] == \
+        "k_rad_per_m,f_Hz,sigma_Hz,fwhm_Hz,fwhm_sigma_Hz"
+    back = read_peaks(path)
+    assert back == peaks
+    assert back.fwhm_Hz[1] == -1e4  # an unbiased estimate of a width below its sigma
+
+
+@pytest.mark.parametrize("text, message", [
+    ("k_rad_per_m,f_Hz,fwhm_sigma_Hz\n1e6,1e8,1e5\n", "'fwhm_sigma_Hz' needs the column 'fwhm_Hz'"),
+    ("k_rad_per_m,f_Hz,fwhm_Hz,fwhm_sigma_Hz\n1e6,1e8,3e6,0\n", "column fwhm_sigma_Hz = '0'"),
+    ("k_rad_per_m,f_Hz,fwhm_Hz\n1e6,1e8,nan\n", "column fwhm_Hz = 'nan'"),
+])
+def test_bad_line_widths_name_the_cell(tmp_path, text, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(InputError) as error:
+        read_peaks(path)
+    assert message in str(error.value)
