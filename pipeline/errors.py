@@ -1,6 +1,6 @@
 """Errors raised by the pipeline at its edge with the outside world."""
 
-__all__ = ["FitError", "InputError"]
+__all__ = ["FitError", "InputError", "Interrupted"]
 
 
 class InputError(ValueError):
@@ -15,3 +15,25 @@ class FitError(RuntimeError):
     """The fitting method itself failed: least squares that did not converge, or a
     likelihood that no parameter set within the bounds makes finite. The command line exits
     with status 1 and prints the message."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a long run, with a one-line message saying what was saved and how to
+    resume (``"interrupted at step 300; the chain is saved in D/chain.h5; rerun the same
+    command to resume"``). The command line prints it and exits with status 130.
+
+    Parameters
+    ----------
+    message : str
+    saved : dict of str to bytes, optional
+        Files to keep (name -> content), for a run whose files live elsewhere (a report
+        fit's chain, made in a temporary folder).
+    """
+
+    def __init__(self, message: str, saved: dict | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.saved = dict(saved or {})
+
+    def __str__(self) -> str:
+        return self.message

@@ -610,3 +610,115 @@ def test_fuzz_scene_text_loads_or_raises_input_error(tmp_path, text):
         load_scene(path)
     except InputError:
         pass
+
+
+# --------------------------------------------------------------------------- derived quantities
+# (issue 10: extreme values that pass the per-key checks must not crash what follows)
+
+
+@pytest.mark.parametrize(("key", "value", "says"), [
+    ("sphere.youngs_modulus_Pa", 1e308, "c_T = sqrt(E / (2 (1 + nu) rho)) = 1.39e+152 m/s"),
+    ("sphere.youngs_modulus_Pa", 1e-308, "c_T = sqrt(E / (2 (1 + nu) rho)) = 1.39e-156 m/s"),
+    ("substrate.youngs_modulus_Pa", 1e-308, "lies outside the [1, 100000] m/s"),
+    ("sphere.density_kg_m3", 1e-300, "c_T = sqrt(E / (2 (1 + nu) rho)) = inf m/s"),
+    ("substrate.density_kg_m3", 1e300, "c_T = sqrt(E / (2 (1 + nu) rho)) = 1.77e-145 m/s"),
+    ("sphere.poisson_ratio", 0.4999999999999, "c_L = c_T sqrt(2 (1 - nu) / (1 - 2 nu))"),
+    ("contact.work_of_adhesion_J_m2", 1e308, "gives K_N = inf N/m"),
+    ("contact.work_of_adhesion_J_m2", 1e-308, "gives K_N = 0 N/m"),
+    ("contact.K_N_N_per_m", 1e308, "the contact resonance sqrt(K_N / m) / 2 pi = inf Hz"),
+    ("contact.G_N_N_per_m", 1e308, "sqrt(G_N / m) / 2 pi = inf Hz"),
+    ("sphere.diameter_m", 1e-120, "mass m = rho pi D^3 / 6 = 0"),
+    ("sphere.diameter_m", 1e-75, "moment of inertia I = m D^2 / 10 = 0"),
+    ("sphere.diameter_m", 1e110, "mass m = rho pi D^3 / 6 = inf"),
+    ("measurement.wavelengths_m", [1e308], "k D = 6.79e-314"),
+    ("measurement.wavelengths_m", [1e-308], "k = inf rad/m"),
+    ("measurement.wavelengths_m", [4e-6, 1e-10], "outside [6.28e-06, 6.28e+03]"),
+    ("measurement.k_rad_per_m", [1e300], "k D = 1.08e+294"),
+    ("measurement.seed", 10**25, "must be an integer from 0 to 999999999999999999"),
+    ("fit.seed", 10**18, "must be an integer from 0 to 999999999999999999"),
+])
+def test_derived_quantity_out_of_range_names_key_and_value(tmp_path, key, value, says):
+    scene = edited((key, value))
+    if key == "contact.K_N_N_per_m" or key == "contact.G_N_N_per_m":
+        scene["contact"] = {"K_N_N_per_m": 1e3, "K_S_N_per_m": 1e3, "G_N_N_per_m": 1e2,
+                            "G_S_N_per_m": 1e2, key.split(".")[1]: value}
+    if key == "measurement.k_rad_per_m":
+        del scene["measurement"]["wavelengths_m"]
+    path = write_scene(tmp_path, scene, filename="extreme.toml")
+    with pytest.raises(InputError) as info:
+        load_scene(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: ")
+    shown = repr(value[-1]) if isinstance(value, list) else repr(value)
+    assert f"{key}" in message and shown in message, message
+    assert says in message, message
+    assert "\n" not in message
+
+
+def test_values_near_the_limits_still_load(tmp_path):
+    """The ranges refuse only what no solid or measurement gives: a soft gel substrate,
+    tungsten spheres, a grating period of 1e5 diameters all load."""
+    scene = edited(("substrate.youngs_modulus_Pa", 1e5), ("substrate.density_kg_m3", 1000.0),
+                   ("substrate.poisson_ratio", 0.49), ("sphere.density_kg_m3", 19300.0),
+                   ("sphere.youngs_modulus_Pa", 411e9),
+                   ("measurement.wavelengths_m", [1.08e-1, 1.08e-9 * 2]))
+    loaded = load_scene(write_scene(tmp_path, scene))
+    assert_allclose(loaded.monolayer.substrate.c_T, math.sqrt(1e5 / 2.98 / 1000.0), rtol=1e-12)
+
+
+def test_byte_order_mark_is_read_as_the_csv_readers_do(tmp_path):
+    text = toml_text(BASE)
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode("utf-8"))
+    plain = write_scene(tmp_path, BASE)
+    assert load_scene(path).monolayer == load_scene(plain).monolayer
+    assert load_scene(path).name == "test-scene"
+
+
+@pytest.mark.parametrize("name", ["two\nlines", "tab\there", "nul\x00", "sep\u2028"])
+def test_name_must_be_one_line(tmp_path, name):
+    with pytest.raises(InputError, match=r"name = .*: must be one line of text"):
+        load_scene(write_scene(tmp_path, edited(("name", name))))
+
+
+@pytest.mark.parametrize(("name", "slug"), [
+    ("silica-isolated", "silica-isolated"),
+    ("../../x", "x"),
+    ("/etc/passwd", "etc-passwd"),
+    ("run 3/a", "run-3-a"),
+    (".hidden", "hidden"),
+    ("Glas \u00e9tude", "Glas-\u00e9tude"),
+])
+def test_scene_slug_is_a_safe_file_name(tmp_path, name, slug):
+    scene = load_scene(write_scene(tmp_path, edited(("name", name))))
+    assert scene.name == name  # the label is kept as written
+    assert scene.slug == slug
+
+
+# --------------------------------------------------------------------------- packing
+
+
+def test_packing_is_optional_for_isolated_spheres_with_an_area(tmp_path):
+    area = 4.0e-12
+    scene = load_scene(write_scene(tmp_path, edited(
+        ("monolayer.packing", DELETE), ("monolayer.interacting", False),
+        ("monolayer.area_per_sphere_m2", area))))
+    assert scene.monolayer.area_per_sphere == area
+    assert scene.monolayer.is_isolated
+    # the springs and resonances are those of the same spheres with either packing
+    square = load_scene(write_scene(tmp_path, edited(
+        ("monolayer.interacting", False), ("monolayer.area_per_sphere_m2", area)), "sq.toml"))
+    assert resonances(scene.monolayer) == resonances(square.monolayer)
+
+
+@pytest.mark.parametrize(("edits", "says"), [
+    ((("monolayer.interacting", True), ("monolayer.area_per_sphere_m2", 4e-12)),
+     "neighbour directions"),
+    ((("monolayer.interacting", False),), "isolated spheres need only the area per sphere"),
+])
+def test_packing_is_required_otherwise(tmp_path, edits, says):
+    path = write_scene(tmp_path, edited(("monolayer.packing", DELETE), *edits))
+    with pytest.raises(InputError) as info:
+        load_scene(path)
+    assert f"{path}: monolayer.packing: missing required key" in str(info.value)
+    assert says in str(info.value)

@@ -1,6 +1,8 @@
-"""Atomic file output: every file the pipeline writes appears whole or not at all."""
+"""Atomic file output: every file the pipeline writes appears whole or not at all; and the
+lock that keeps two runs out of one folder."""
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -8,22 +10,73 @@ import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
+from ..errors import InputError
+
 __all__ = [
-    "append_text", "atomic_path", "display_path", "save_figure", "write_bytes", "write_json",
-    "write_text",
+    "LOCK_FILE", "append_text", "atomic_path", "display_path", "folder_lock", "save_figure",
+    "write_bytes", "write_json", "write_text",
 ]
+
+#: The lock file :func:`folder_lock` holds in a folder.
+LOCK_FILE = ".monofit.lock"
 
 
 @contextmanager
 def atomic_path(path):
-    """Yield a temporary path beside `path`; on success it replaces `path` (os.replace)."""
+    """Yield a temporary path beside `path`; on success it replaces `path` (os.replace).
+
+    An OSError about the temporary file (a folder that does not exist, no permission) is
+    raised about `path` instead: the message names the file asked for, not a hidden one.
+    """
     path = Path(path)
     temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
     try:
         yield temporary
         os.replace(temporary, path)
+    except OSError as exc:
+        if exc.filename is not None and os.fspath(exc.filename) == os.fspath(temporary):
+            if exc.errno == errno.ENOENT and not path.parent.is_dir():
+                raise FileNotFoundError(exc.errno, f"{exc.strerror} (no folder "
+                                        f"{path.parent})", str(path)) from None
+            raise type(exc)(exc.errno, exc.strerror, str(path)) from None
+        raise
     finally:
         temporary.unlink(missing_ok=True)
+
+
+@contextmanager
+def folder_lock(folder, what: str):
+    """Hold an operating-system lock on `folder` (its :data:`LOCK_FILE`) while inside.
+
+    The lock is released when the block ends, and by the operating system when the process
+    dies (a killed run leaves no stale lock). `folder` is created if needed.
+
+    Parameters
+    ----------
+    folder : str or Path
+    what : str
+        What holds it, for the message (``"fit"``).
+
+    Raises
+    ------
+    monofit.errors.InputError
+        Another process holds the lock: at once, without waiting.
+    """
+    from filelock import FileLock, Timeout
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    lock = FileLock(folder / LOCK_FILE, timeout=0, thread_local=False,
+                    preserve_lock_file=True)
+    try:
+        lock.acquire()
+    except Timeout:
+        raise InputError(f"{folder}: another {what} holds it (lock {folder / LOCK_FILE}); "
+                         f"wait for it to finish, or choose another folder") from None
+    try:
+        yield folder
+    finally:
+        lock.release()
 
 
 def write_text(path, text: str) -> None:

@@ -14,8 +14,8 @@ the header, every later line one peak. Columns:
     branch index (0 = lowest at that k); ``-1`` or an empty cell means unknown.
 
 Comments of these exact forms carry metadata (synthetic data): ``# scene: NAME``,
-``# model: NAME``, ``# seed: N`` and one ``# truth: KEY = VALUE`` line per true parameter,
-for example ``# truth: K_N_N_per_m = 992.7479589312313``. Any other comment is a free note.
+``# model: NAME``, ``# seed: N`` (N from 0 to 10**18 - 1) and one ``# truth: KEY = VALUE``
+line per true parameter, for example ``# truth: K_N_N_per_m = 992.7479589312313``. Any other comment is a free note.
 
 Validation is strict: a missing, unknown or repeated column, an empty, NaN, infinite or
 non-numeric cell, a non-positive frequency, wavenumber or wavelength, a non-positive sigma,
@@ -41,6 +41,7 @@ from ..errors import InputError
 from .files import write_text
 
 __all__ = [
+    "MAX_SEED",
     "PEAK_COLUMNS",
     "SPEED_LIMITS_M_PER_S",
     "UNKNOWN_BRANCH",
@@ -60,6 +61,11 @@ SPEED_LIMITS_M_PER_S = (1.0, 1e5)
 _PLAUSIBLE_SPEED_M_PER_S = (10.0, 2e4)
 _TYPICAL_SPEED_M_PER_S = 3000.0
 _MAX_BRANCH = 1_000_000
+#: Largest seed a ``# seed:`` comment (and so a scene's seed) may hold: 18 digits.
+MAX_SEED = 10**18 - 1
+#: A frequency above this (Hz) is no acoustic wave of any solid (their highest phonon
+#: frequencies are some 1e13 Hz): a too-fast peak with such an f_Hz blames f_Hz, not k.
+_MAX_ACOUSTIC_F_HZ = 1e14
 
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 _INTEGER = re.compile(r"[+-]?\d{1,18}")
@@ -169,9 +175,9 @@ class Peaks:
                 _set(self, name, value.strip())
         if self.seed is not None and (
             not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool)
-            or self.seed < 0
+            or not 0 <= self.seed <= MAX_SEED
         ):
-            raise ValueError(f"`seed` must be a non-negative integer, got {self.seed!r}")
+            raise ValueError(f"`seed` must be an integer from 0 to {MAX_SEED}, got {self.seed!r}")
         notes = tuple(self.notes)
         for note in notes:
             if not isinstance(note, str) or _multiline(note):
@@ -494,18 +500,22 @@ def _check_speed(
 ) -> None:
     """The phase velocity 2 pi f / k (m/s) if within SPEED_LIMITS_M_PER_S, else a
     unit-mistake error."""
-    speed = 2.0 * math.pi * f / k
+    speed = 2.0 * math.pi * (f / k)  # inf where it overflows
     low, high = SPEED_LIMITS_M_PER_S
     if low <= speed <= high:
         return speed
-    # Too fast: the length number is too large (wavelength) or too small (k).
-    # Too slow: the frequency number is too small.
-    column = length_column if speed > high else "f_Hz"
+    # Too fast: the length number is too large (wavelength) or too small (k), unless the
+    # frequency is beyond any acoustic one. Too slow: the frequency number is too small.
+    column = length_column if speed > high and f <= _MAX_ACOUSTIC_F_HZ else "f_Hz"
     formula = "f_Hz * wavelength_m" if length_column == "wavelength_m" else "2 pi f_Hz / k_rad_per_m"
     message = (
         f"implied phase velocity {formula} = {speed:.3g} m/s lies outside "
         f"[{low:g}, {high:g}] m/s (a physical sample gives 10 to 20000 m/s)"
     )
+    if column == "f_Hz" and speed > high:
+        message += f": f_Hz is above {_MAX_ACOUSTIC_F_HZ:g} Hz, beyond any acoustic wave"
+        text = cells[header.index(column)].strip()
+        raise _cell_error(source, row, line, column, text, message)
     best = None
     for factor, unit in _UNIT_GUESSES[column]:
         corrected = speed / factor if speed > high else speed * factor

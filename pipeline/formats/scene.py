@@ -11,7 +11,11 @@ or repaired.
 
 Required: ``name``; ``[sphere]`` ``diameter_m``, ``density_kg_m3``, ``youngs_modulus_Pa``,
 ``poisson_ratio``; ``[substrate]`` the same without the diameter; ``[monolayer]``
-``packing`` and ``interacting``; ``[contact]`` either ``work_of_adhesion_J_m2`` or the
+``interacting`` and ``packing`` (``packing`` may be left out for isolated spheres,
+``interacting = false``, that give ``area_per_sphere_m2``: sparse or disordered spheres,
+whose dispersion depends on the area alone; the monolayer then records the densest packing,
+``"hexagonal"``, so that such spheres count as touching only at its close-packed area
+sqrt(3)/2 D^2); ``[contact]`` either ``work_of_adhesion_J_m2`` or the
 stiffnesses directly (``K_N_N_per_m`` and ``K_S_N_per_m``, plus ``G_N_N_per_m`` and
 ``G_S_N_per_m`` when ``interacting = true``). ``[model]`` and ``[measurement]`` are
 optional. ``[measurement]`` needs ``wavelengths_m`` or ``k_rad_per_m`` and ``sigma_Hz``;
@@ -21,10 +25,29 @@ synthetic-peaks generator (:mod:`monofit.studies.synth`) how to imitate a measur
 :class:`Measurement`. ``[fit]`` is optional too: how ``monofit fit`` fits the scene
 (parameterisation, jitter, sampler settings, and one ``[fit.NAME]`` table per parameter to
 fix it or give its bounds and prior); see :class:`monofit.inference.params.FitConfig`.
+
+``name`` is a label: any one line of text (no control characters). Where it names a file
+or folder (report folders, ``<name>.csv`` of ``monofit synth-all``) its
+:func:`~monofit.formats.paths.slug` is used (:attr:`Scene.slug`). A file that starts with a
+UTF-8 byte-order mark is read as if it had none (as the peaks reader does).
+
+What follows from the numbers is checked where it is formed, each against the range of
+physics and of floating point, with a message naming the keys and values it came from:
+every material's bulk wave speeds c_T = sqrt(E / (2 (1 + nu) rho)) and c_L must lie in
+:data:`~monofit.formats.peaks.SPEED_LIMITS_M_PER_S` (1 to 1e5 m/s, the phase velocities
+the peaks reader accepts); the sphere's mass and moment of inertia must be finite and
+positive; the contact springs (derived from the works of adhesion or given) finite, K_N
+positive, and the contact resonances sqrt(K / m) finite and positive; every wavenumber
+k (given, or 2 pi / wavelength) finite with k D within :data:`KD_LIMITS` (the grating
+period between a thousandth of a diameter, below any contact radius, and a million
+diameters). Seeds (``measurement.seed``, ``fit.seed``) are integers from 0 to
+:data:`~monofit.formats.peaks.MAX_SEED` (what a peaks file's ``# seed:`` line holds).
 """
 from __future__ import annotations
 
+import codecs
 import math
+import unicodedata
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +58,7 @@ import numpy as np
 import tomllib
 
 from ..errors import InputError
-from ..models import Material, Monolayer, packing_area
+from ..models import Material, Monolayer, contact_stiffness, packing_area
 from ..models.system import PACKINGS
 from .parameters import (
     ADHESION_PARAMETERS,
@@ -49,10 +72,12 @@ from .parameters import (
     ParameterConfig,
     PriorConfig,
 )
+from .paths import slug
+from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
 
 __all__ = [
-    "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY", "Measurement", "Scene",
-    "VISIBILITY_RULES", "load_scene",
+    "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY", "KD_LIMITS", "Measurement", "Scene",
+    "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
 ]
 
 #: Names ``measurement.visibility`` may take (what each means:
@@ -61,6 +86,11 @@ VISIBILITY_RULES = ("vertical", "substrate", "all")
 #: The probe's visibility rule and detection threshold where a scene gives none.
 DEFAULT_VISIBILITY = "vertical"
 DEFAULT_DETECTION_THRESHOLD = 0.1
+#: Range of k D (wavenumber times sphere diameter) a scene may ask for: grating periods
+#: 2 pi / k from D / 1000 (below any contact radius) to 1e6 D.
+KD_LIMITS = (2.0 * math.pi * 1e-6, 2.0 * math.pi * 1e3)
+#: Packing a monolayer records when the scene gives none (isolated spheres with an area).
+_PACKING_WITHOUT_LATTICE = "hexagonal"
 
 
 _MATERIAL_KEYS = ("density_kg_m3", "youngs_modulus_Pa", "poisson_ratio")
@@ -136,7 +166,7 @@ class Scene:
     Parameters
     ----------
     name : str
-        Scene name, used for report folders.
+        Scene name: a label, one line of any text (its file name is :attr:`slug`).
     path : Path
         File the scene was read from.
     monolayer : monofit.models.Monolayer
@@ -163,6 +193,12 @@ class Scene:
         default_factory=lambda: MappingProxyType({})
     )
     fit: FitConfig | None = None
+
+    @property
+    def slug(self) -> str:
+        """The file and folder name of the scene (:func:`monofit.formats.paths.slug` of
+        its name): report folders, ``<slug>.csv`` of ``monofit synth-all``."""
+        return slug(self.name)
 
     @property
     def visibility(self) -> tuple[str, float]:
@@ -196,21 +232,25 @@ def load_scene(path: str | Path) -> Scene:
     """
     path = Path(path)
     source = str(path)
-    with path.open("rb") as stream:
-        try:
-            data = tomllib.load(stream)
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"{source}: not valid TOML: {exc}") from exc
-        except UnicodeDecodeError as exc:
-            raise InputError(f"{source}: not valid TOML: not UTF-8 text ({exc})") from exc
-        except ValueError as exc:  # tomllib lets some through, e.g. a 5000-digit integer
-            raise InputError(f"{source}: not valid TOML: {exc}") from exc
+    raw = path.read_bytes()
+    if raw.startswith(codecs.BOM_UTF8):  # as the CSV readers (utf-8-sig) do
+        raw = raw[len(codecs.BOM_UTF8):]
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{source}: not valid TOML: not UTF-8 text ({exc})") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{source}: not valid TOML: {exc}") from exc
+    except ValueError as exc:  # tomllib lets some through, e.g. a 5000-digit integer
+        raise InputError(f"{source}: not valid TOML: {exc}") from exc
 
     top = _Table(source, "", data)
     top.require_known(
         ("name", "sphere", "substrate", "monolayer", "contact", "model", "measurement", "fit")
     )
     name = top.string("name")
+    if any(unicodedata.category(c) in ("Cc", "Zl", "Zp") for c in name):
+        raise top.error("name", name, "must be one line of text (no control characters)")
 
     sphere_table = top.table("sphere")
     sphere_table.require_known(("diameter_m", *_MATERIAL_KEYS))
@@ -219,22 +259,33 @@ def load_scene(path: str | Path) -> Scene:
     substrate_table = top.table("substrate")
     substrate_table.require_known(_MATERIAL_KEYS)
     substrate = _material(substrate_table)
+    _check_inertia(sphere_table, sphere, diameter)
 
     layer_table = top.table("monolayer")
     layer_table.require_known(("packing", "interacting", "area_per_sphere_m2"))
-    packing = layer_table.choice("packing", tuple(PACKINGS))
     interacting = layer_table.boolean("interacting")
     area = layer_table.real(
         "area_per_sphere_m2", _positive, "must be positive", required=False
     )
+    if area is None or interacting:
+        if "packing" not in layer_table.data:
+            why = ("the sphere-sphere springs of interacting spheres act along the lattice's "
+                   "neighbour directions" if interacting else
+                   f"or give {layer_table.dotted('area_per_sphere_m2')}: isolated spheres need "
+                   "only the area per sphere")
+            raise InputError(f"{source}: {layer_table.dotted('packing')}: missing required "
+                             f"key ({why})")
+        packing = layer_table.choice("packing", tuple(PACKINGS))
+    else:
+        packing = (layer_table.choice("packing", tuple(PACKINGS), required=False)
+                   or _PACKING_WITHOUT_LATTICE)
     if area is None:
         area = packing_area(packing, diameter)
 
-    contact = _contact(top.table("contact"), interacting)
-    try:
-        monolayer = _monolayer(contact, sphere, substrate, diameter, area, packing, interacting)
-    except ValueError as exc:  # a derived spring out of range, e.g. overflow to inf
-        raise InputError(f"{source}: {exc}") from exc
+    contact_table = top.table("contact")
+    contact = _contact(contact_table, interacting)
+    monolayer = _monolayer(contact_table, contact, sphere, substrate, diameter, area, packing,
+                           interacting)
 
     model_table = top.table("model", required=False)
     model = "auto"
@@ -243,7 +294,8 @@ def load_scene(path: str | Path) -> Scene:
         model = model_table.choice("name", MODEL_NAMES, required=False) or "auto"
 
     measurement_table = top.table("measurement", required=False)
-    measurement = None if measurement_table is None else _measurement(measurement_table)
+    measurement = (None if measurement_table is None
+                   else _measurement(measurement_table, diameter))
 
     fit_table = top.table("fit", required=False)
     fit = None if fit_table is None else _fit(fit_table, interacting)
@@ -263,13 +315,46 @@ def load_scene(path: str | Path) -> Scene:
 
 
 def _material(table: _Table) -> Material:
-    return Material(
+    """A material whose bulk wave speeds lie within SPEED_LIMITS_M_PER_S."""
+    material = Material(
         density=table.real("density_kg_m3", _positive, "must be positive"),
         youngs_modulus=table.real("youngs_modulus_Pa", _positive, "must be positive"),
         poisson_ratio=table.real(
             "poisson_ratio", lambda nu: -1.0 < nu < 0.5, "must lie in (-1, 0.5)"
         ),
     )
+    nu = material.poisson_ratio
+    c_T = math.sqrt(material.youngs_modulus / (2.0 * (1.0 + nu)) / material.density)
+    c_L = c_T * math.sqrt(2.0 * (1.0 - nu) / (1.0 - 2.0 * nu))
+    low, high = SPEED_LIMITS_M_PER_S
+    for speed, formula in ((c_T, "c_T = sqrt(E / (2 (1 + nu) rho))"),
+                           (c_L, "c_L = c_T sqrt(2 (1 - nu) / (1 - 2 nu))")):
+        if not low <= speed <= high:
+            raise InputError(
+                f"{table.source}: {_values(table, _MATERIAL_KEYS)}: the bulk wave speed "
+                f"{formula} = {speed:.3g} m/s lies outside the [{low:g}, {high:g}] m/s of "
+                "any solid (a unit mistake?)"
+            )
+    return material
+
+
+def _values(table: _Table, keys) -> str:
+    """``sphere.density_kg_m3 = 2200.0, ...`` for the `keys` of `table` it has."""
+    return ", ".join(f"{table.dotted(key)} = {table.data[key]!r}" for key in keys
+                     if key in table.data)
+
+
+def _check_inertia(table: _Table, sphere: Material, diameter: float) -> None:
+    """The sphere's mass and moment of inertia: finite and positive (no underflow)."""
+    mass = sphere.density * math.pi * (diameter * diameter * diameter) / 6.0  # ** overflows
+    inertia = 0.1 * mass * (diameter * diameter)
+    for value, what in ((mass, "mass m = rho pi D^3 / 6"),
+                        (inertia, "moment of inertia I = m D^2 / 10")):
+        if not (0.0 < value < math.inf):
+            raise InputError(
+                f"{table.source}: {_values(table, ('diameter_m', 'density_kg_m3'))}: the "
+                f"sphere's {what} = {value:.3g} is not a positive finite number"
+            )
 
 
 def _contact(table: _Table, interacting: bool) -> dict[str, float | None]:
@@ -330,6 +415,7 @@ def _contact(table: _Table, interacting: bool) -> dict[str, float | None]:
 
 
 def _monolayer(
+    table: _Table,
     contact: dict[str, float | None],
     sphere: Material,
     substrate: Material,
@@ -338,22 +424,76 @@ def _monolayer(
     packing: str,
     interacting: bool,
 ) -> Monolayer:
-    """The monolayer of a validated scene: springs from adhesion, then the overrides."""
+    """The monolayer of a validated scene: springs from adhesion, then the overrides; each
+    spring finite (K_N positive) and each contact resonance sqrt(K / m) finite and positive,
+    else an InputError naming the ``[contact]`` values it came from."""
     overrides = {
         attribute: contact[key] for key, attribute in _STIFFNESS_KEYS.items() if key in contact
     }
     work = contact["work_of_adhesion_J_m2"]
-    if work is None:  # _contact made sure every spring the monolayer needs is given
-        springs = {"G_N": 0.0, "G_S": 0.0, **overrides}
-        return Monolayer(sphere, substrate, diameter, area, packing=packing, **springs)
-    derived = Monolayer.from_adhesion(
-        sphere, substrate, diameter, work, contact["sphere_work_of_adhesion_J_m2"],
-        interacting=interacting, packing=packing, area_per_sphere=area,
-    )
-    return derived.with_stiffness(**overrides)
+    springs = {"G_N": 0.0, "G_S": 0.0}  # _contact made sure the others are given
+    if work is not None:
+        try:
+            derived = contact_stiffness(sphere, substrate, diameter, work,
+                                        contact["sphere_work_of_adhesion_J_m2"],
+                                        interacting=interacting)
+        except (ArithmeticError, ValueError) as exc:  # overflow or underflow in DMT/Mindlin
+            raise InputError(f"{table.source}: {_values(table, _ADHESION_KEYS)}: the contact "
+                             f"springs cannot be derived ({exc})") from exc
+        springs = {name: getattr(derived, name) for name in ("K_N", "K_S", "G_N", "G_S")}
+    springs.update(overrides)
+    mass = sphere.density * math.pi * (diameter * diameter * diameter) / 6.0
+    for name, value in springs.items():
+        key = next(k for k, attribute in _STIFFNESS_KEYS.items() if attribute == name)
+        if name in overrides:
+            origin = f"{table.dotted(key)} = {table.data[key]!r}"
+        else:
+            keys = ("work_of_adhesion_J_m2" if name in ("K_N", "K_S")
+                    else "sphere_work_of_adhesion_J_m2",)
+            origin = (_values(table, keys) or _values(table, _ADHESION_KEYS)) + \
+                " (with the materials and the diameter)"
+        resonance = math.sqrt(value / mass) / (2.0 * math.pi) if value >= 0 else math.nan
+        positive = value > 0 if name == "K_N" else value >= 0
+        if not (positive and math.isfinite(value) and math.isfinite(resonance)
+                and (resonance > 0 or value == 0)):
+            raise InputError(
+                f"{table.source}: {origin}: gives {name} = {value:.3g} N/m and the contact "
+                f"resonance sqrt({name} / m) / 2 pi = {resonance:.3g} Hz, which must be "
+                f"{'positive' if name == 'K_N' else 'non-negative'} and finite"
+            )
+    return Monolayer(sphere, substrate, diameter, area, packing=packing, **springs)
 
 
-def _measurement(table: _Table) -> Measurement:
+def check_wavenumbers(k: np.ndarray, diameter: float, what: str) -> None:
+    """Refuse wavenumbers (rad/m) that are not finite or whose k D lies outside KD_LIMITS.
+
+    Parameters
+    ----------
+    k : ndarray, shape (n,)
+        Wavenumbers (rad/m).
+    diameter : float
+        Sphere diameter D (m).
+    what : callable or str
+        Names entry i for the message: ``what(i)`` (a callable) or ``f"{what}[{i}]"``.
+
+    Raises
+    ------
+    InputError
+        Naming the first offending entry, its value and k.
+    """
+    low, high = KD_LIMITS
+    for index, value in enumerate(np.asarray(k, dtype=float)):
+        kd = value * diameter
+        if not (math.isfinite(value) and low <= kd <= high):
+            label = what(index) if callable(what) else f"{what}[{index}] = {value!r}"
+            raise InputError(
+                f"{label}: gives k = {value:.3g} rad/m and k D = {kd:.3g} with the sphere "
+                f"diameter D = {diameter!r} m, outside [{low:.3g}, {high:.3g}] (grating "
+                "periods from D / 1000 to 1e6 D)"
+            )
+
+
+def _measurement(table: _Table, diameter: float) -> Measurement:
     table.require_known(_MEASUREMENT_KEYS)
     given = [key for key in ("wavelengths_m", "k_rad_per_m") if key in table.data]
     if len(given) == 2:
@@ -371,10 +511,13 @@ def _measurement(table: _Table) -> Measurement:
     wavelengths = None
     if given[0] == "wavelengths_m":
         wavelengths = values
-        k = 2.0 * np.pi / values
+        with np.errstate(over="ignore"):
+            k = 2.0 * np.pi / values
         wavelengths.setflags(write=False)
     else:
         k = values
+    check_wavenumbers(k, diameter, lambda i: (
+        f"{table.source}: {table.dotted(given[0])}[{i}] = {table.data[given[0]][i]!r}"))
     k.setflags(write=False)
 
     outlier_fraction = table.real(
@@ -398,7 +541,7 @@ def _measurement(table: _Table) -> Measurement:
     return Measurement(
         k_rad_per_m=k,
         sigma_Hz=table.real("sigma_Hz", _positive, "must be positive"),
-        seed=table.integer("seed", _non_negative, "must be non-negative", required=False),
+        seed=table.integer("seed", _seed_range, _SEED_REASON, required=False),
         wavelengths_m=wavelengths,
         detection_threshold=DEFAULT_DETECTION_THRESHOLD if threshold is None else threshold,
         visibility=table.choice("visibility", VISIBILITY_RULES, required=False)
@@ -444,7 +587,7 @@ def _fit(table: _Table, interacting: bool) -> FitConfig:
                               "must be an even integer >= 4", required=False)
     max_steps = table.integer("max_steps", lambda n: n >= 1, "must be positive", required=False)
     n_starts = table.integer("n_starts", lambda n: n >= 1, "must be positive", required=False)
-    seed = table.integer("seed", _non_negative, "must be non-negative", required=False)
+    seed = table.integer("seed", _seed_range, _SEED_REASON, required=False)
     parameters = {}
     for name in names:
         sub = table.table(name, required=False)
@@ -521,6 +664,13 @@ def _positive(value: float) -> bool:
 
 def _non_negative(value: float) -> bool:
     return value >= 0
+
+
+_SEED_REASON = f"must be an integer from 0 to {MAX_SEED} (what a peaks file's seed holds)"
+
+
+def _seed_range(value: int) -> bool:
+    return 0 <= value <= MAX_SEED
 
 
 def _fraction(value: float) -> bool:

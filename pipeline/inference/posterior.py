@@ -58,7 +58,8 @@ import numpy as np
 
 from .likelihood import LogPosterior
 
-__all__ = ["CHAIN_GROUP", "BufferedHDFBackend", "PosteriorResult", "SamplerSettings", "sample_posterior"]
+__all__ = ["CHAIN_GROUP", "BufferedHDFBackend", "PosteriorResult", "SamplerSettings", "sample_posterior",
+           "stored_steps"]
 
 logger = logging.getLogger(__name__)
 
@@ -493,3 +494,18 @@ def _arviz_diagnostics(chain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             ess[j] = float(arviz.ess(draws, method="bulk"))
             r_hat[j] = float(arviz.rhat(draws, method="rank"))
     return ess, r_hat
+
+
+def stored_steps(path: str | Path) -> int:
+    """Steps of the chain stored in `path` (0 when there is no readable chain): what a
+    rerun resumes from, after an interruption for instance."""
+    path = Path(path)
+    if not path.is_file():
+        return 0
+    try:
+        with h5py.File(path, "r") as stream:
+            if CHAIN_GROUP not in stream:
+                return 0
+            return int(stream[CHAIN_GROUP].attrs.get("iteration", 0))
+    except OSError:
+        return 0
