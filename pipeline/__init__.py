@@ -30,7 +30,7 @@ _EXPORTS = {
     "benchmark_files": "monofit.formats.benchmarks",
     "synthesize": "monofit.studies.synth",
     "branches": "monofit.models",
-    "resonances": "monofit.models",
+    "resonances": "monofit.models.resonances",  # the submodule shadows the package name
     "DispersionError": "monofit.models",
     "fit": "monofit.api",
     "report": "monofit.api",

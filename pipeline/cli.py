@@ -1,9 +1,11 @@
 """The ``monofit`` command line (also ``python -m pipeline``).
 
 Exit status: 0 on success; 2 on bad input (a scene or option that cannot be used, a missing
-file), with a one-line message on stderr and no traceback; 1 when the method itself fails
+file, a value the forward model cannot take, an output folder another fit holds), with a
+one-line message on stderr and no traceback; 1 when the method itself fails
 (:class:`monofit.models.DispersionError`, :class:`monofit.errors.FitError`, a posterior that did not
-converge), with its message.
+converge), with its message; 130 on Ctrl-C, with one line saying what is saved and how to
+resume.
 """
 from __future__ import annotations
 
@@ -13,14 +15,15 @@ import math
 import os
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
 # Only light modules at import time, so that `monofit --help` answers at once; each command
 # imports the numerical stack it needs.
-from .errors import FitError, InputError
+from .errors import FitError, InputError, Interrupted
 from .formats.benchmarks import FIGURES_DIR, PEAKS_DIR, SCENES_DIR
 from .formats.parameters import MODEL_NAMES, PARAMETERISATION_CHOICES
 from .models.errors import DispersionError
@@ -37,6 +40,9 @@ __all__ = ["main"]
 EXIT_OK = 0
 EXIT_METHOD_FAILURE = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a Ctrl-C
+#: Largest seed an option takes (what a peaks file's ``# seed:`` holds).
+MAX_SEED = 10**18 - 1
 
 _PROG = "monofit"
 _BRANCHES_HEADER = "k_rad_per_m,branch,f_Hz,u0,w0,Q,Z,Rtheta"
@@ -53,8 +59,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 success, 2 bad input, 1 failure of the method. Malformed arguments
-        make argparse exit with status 2 itself (``SystemExit``).
+        Exit status: 0 success, 2 bad input, 1 failure of the method, 130 interrupted
+        (Ctrl-C). Malformed arguments make argparse exit with status 2 itself
+        (``SystemExit``).
     """
     args = _parser().parse_args(argv)
     try:
@@ -76,7 +83,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FitError as exc:
         print(f"{_PROG}: the fit failed: {exc}", file=sys.stderr)
         return EXIT_METHOD_FAILURE
+    except KeyboardInterrupt as exc:
+        message = exc.message if isinstance(exc, Interrupted) else "interrupted"
+        print(f"{_PROG}: {message}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return EXIT_OK
+
+
+@contextmanager
+def _model_input(source: str) -> Iterator[None]:
+    """A ValueError of the forward model on the user's input is bad input (exit 2), its
+    message prefixed with `source` (the scene file)."""
+    try:
+        yield
+    except InputError:
+        raise
+    except ValueError as exc:
+        raise InputError(f"{source}: the forward model cannot take this scene: {exc}") from exc
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -276,10 +299,12 @@ def _version() -> str:
 
 def _run_resonances(args: argparse.Namespace) -> None:
     from .formats.scene import load_scene
-    from .models import resonances
+    from .models.resonances import resonances  # not `.models`: the submodule shadows it
 
     scene = load_scene(args.scene)
-    print(json.dumps(resonances(scene.monolayer), indent=2))
+    with _model_input(args.scene):
+        values = resonances(scene.monolayer)
+    print(json.dumps(values, indent=2))
 
 
 # --------------------------------------------------------------------------- branches
@@ -355,10 +380,16 @@ def _run_branches(args: argparse.Namespace) -> None:
     from .formats.scene import load_scene
     from .models import solve
 
+    from .formats.scene import check_wavenumbers
+
     k = _wavenumbers(args)
     scene = load_scene(args.scene)
+    option = "--k" if args.k is not None else "--k-min/--k-max"
+    check_wavenumbers(k, scene.monolayer.diameter,
+                      lambda i: f"{option}: {float(k[i])!r} rad/m with the scene {args.scene}")
     model = _model_name(args.model or scene.model, scene)
-    dispersion = solve(scene.monolayer, k, model=model)
+    with _model_input(args.scene):
+        dispersion = solve(scene.monolayer, k, model=model)
     if "crossover_k_rad_per_m" in dispersion.info:
         print(f"{_PROG}: stitched: elastic-full below k = "
               f"{dispersion.info['crossover_k_rad_per_m']:.6g} rad/m, rigid-discrete from there "
@@ -391,8 +422,8 @@ def _seed(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"expected an integer from 0 to {MAX_SEED}, got {text!r}")
     return value
 
 
@@ -402,7 +433,9 @@ def _run_synth(args: argparse.Namespace) -> None:
     from .studies.synth import synthesize
 
     scene = load_scene(args.scene)
-    write_peaks(args.out, synthesize(scene, seed=args.seed))
+    with _model_input(args.scene):
+        peaks = synthesize(scene, seed=args.seed)
+    write_peaks(args.out, peaks)
 
 
 def _run_plot_peaks(args: argparse.Namespace) -> None:
@@ -411,12 +444,15 @@ def _run_plot_peaks(args: argparse.Namespace) -> None:
     from .studies.synth import synthesize
 
     scene = load_scene(args.scene)
-    peaks = synthesize(scene) if args.peaks is None else read_peaks(args.peaks)
-    _save_figure(_peaks_figure(scene, peaks), Path(args.out))
+    with _model_input(args.scene):
+        peaks = synthesize(scene) if args.peaks is None else read_peaks(args.peaks)
+        figure = _peaks_figure(scene, peaks)
+    _save_figure(figure, Path(args.out))
 
 
 def _run_synth_all(args: argparse.Namespace) -> None:
     from .formats.benchmarks import scene_files
+    from .formats.paths import output_path
     from .formats.peaks import write_peaks
     from .formats.scene import load_scene
     from .studies.synth import synthesize
@@ -424,32 +460,40 @@ def _run_synth_all(args: argparse.Namespace) -> None:
     scenes = [load_scene(path) for path in scene_files(args.scenes)]
     names: dict[str, Path] = {}
     for scene in scenes:
-        if scene.name in names:
+        if scene.slug in names:
             raise InputError(
-                f"{scene.path}: name = {scene.name!r} is also the name of {names[scene.name]} "
-                "(each dataset is named after its scene)"
+                f"{scene.path}: name = {scene.name!r} gives the file name {scene.slug!r} of "
+                f"{names[scene.slug]} too (each dataset is named after its scene)"
             )
-        names[scene.name] = scene.path
+        names[scene.slug] = scene.path
     peaks_dir = Path(args.peaks_dir)
-    peaks_dir.mkdir(parents=True, exist_ok=True)
     figures_dir = Path(args.figures_dir)
+    targets = {}
+    for scene in scenes:
+        what = f"{scene.path}: name = {scene.name!r} (file name {scene.slug!r})"
+        targets[scene.slug] = (
+            output_path(peaks_dir, f"{scene.slug}.csv", what=what),
+            None if args.no_figures else output_path(figures_dir, f"{scene.slug}.png",
+                                                     what=what))
+    peaks_dir.mkdir(parents=True, exist_ok=True)
     if not args.no_figures:
         figures_dir.mkdir(parents=True, exist_ok=True)
     for scene in scenes:
-        peaks = synthesize(scene)
-        peaks_path = peaks_dir / f"{scene.name}.csv"
+        peaks_path, figure_path = targets[scene.slug]
+        with _model_input(str(scene.path)):
+            peaks = synthesize(scene)
+            figure = None if figure_path is None else _peaks_figure(scene, peaks)
         write_peaks(peaks_path, peaks)
         written = [str(peaks_path)]
-        if not args.no_figures:
-            figure_path = figures_dir / f"{scene.name}.png"
-            _save_figure(_peaks_figure(scene, peaks), figure_path)
+        if figure is not None:
+            _save_figure(figure, figure_path)
             written.append(str(figure_path))
         print(f"{scene.name}: {len(peaks)} peaks -> {', '.join(written)}")
 
 
 def _peaks_figure(scene: Scene, peaks: Peaks):
     """Peaks over the true branches of `scene` (the synthesis model), resonances marked."""
-    from .models import resonances
+    from .models.resonances import resonances  # not `.models`: the submodule shadows it
     from .reporting.plots import plot_peaks
     from .studies.synth import synthesis_model, true_branches
 
@@ -493,15 +537,28 @@ def _positive_int(text: str) -> int:
 
 def _run_fit(args: argparse.Namespace) -> None:
     from .api import fit
+    from .formats.files import folder_lock
+    from .formats.paths import output_path
+    from .inference.posterior import stored_steps
     from .inference.workflow import CHAIN_FILE, RESULT_FILE
+    from .reporting.fit_result import CORNER_FILE
 
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    result = fit(args.peaks, args.scene, chain_file=out / CHAIN_FILE, seed=args.seed,
-                 max_steps=args.max_steps, model=args.model,
-                 parameterisation=args.parameterisation)
-    result.save(out)
-    path = out / RESULT_FILE
+    with folder_lock(out, "fit"):  # a second fit into `out` exits 2 at once
+        chain, path, _ = (output_path(out, name, what=f"--out {out}: {name}")
+                          for name in (CHAIN_FILE, RESULT_FILE, CORNER_FILE))
+        try:
+            result = fit(args.peaks, args.scene, chain_file=chain, seed=args.seed,
+                         max_steps=args.max_steps, model=args.model,
+                         parameterisation=args.parameterisation)
+        except KeyboardInterrupt:
+            steps = stored_steps(chain)
+            raise Interrupted(
+                f"interrupted at step {steps}; the chain is saved in {chain}; rerun the same "
+                "command to resume" if steps else
+                "interrupted before the posterior's first step (nothing to resume); rerun "
+                "the same command to start again") from None
+        result.save(out)
     posterior = result.outcome.posterior
     comparison = result.outcome.result["parameterisation_comparison"]
     print(f"{_PROG}: parameterisation {comparison['chosen']!r} ({comparison['decided_by']}), "
@@ -572,11 +629,17 @@ def _run_calibrate(args: argparse.Namespace) -> None:
     )
     from .studies.calibration import CalibrationSettings, run_calibration
 
+    from .formats.paths import output_path
+
     scene = load_scene(args.scene)
-    out = Path(args.out) if args.out else REPORTS_DIR / CALIBRATION_DIR / scene.name
+    out = Path(args.out) if args.out else output_path(
+        REPORTS_DIR / CALIBRATION_DIR, scene.slug,
+        what=f"{args.scene}: name = {scene.name!r} (folder {scene.slug!r})")
     settings = CalibrationSettings(n_walkers=args.walkers, max_steps=args.max_steps)
+    finished = [0, args.n]
 
     def progress(done: int, total: int, row: dict) -> None:
+        finished[:] = [done, total]
         state = row["status"] if row["status"] != "ok" else (
             "ok" if row.get("converged") else "ok, not converged")
         _echo(f"calibrate: [{done}/{total}] fit {row['index']} ({state}) in "
@@ -589,9 +652,10 @@ def _run_calibrate(args: argparse.Namespace) -> None:
             args.scene, args.n, out, study_seed=args.seed, settings=settings,
             scheduler=args.scheduler, n_workers=args.workers, progress=progress)
     except KeyboardInterrupt:
-        _echo(f"calibrate: interrupted; the finished fits are in {out / 'results.csv'}: "
-              "rerun the same command to resume")
-        raise SystemExit(130) from None
+        raise Interrupted(
+            f"calibrate: interrupted after {finished[0]} of the {finished[1]} fits to do; the "
+            f"finished fits are saved in {out / 'results.csv'}; rerun the same command to "
+            "resume") from None
     write_calibration_report(summary, study, out, batch)
     if out.parent.name == CALIBRATION_DIR and (out.parent.parent / PAGE_HTML).is_file():
         write_index(out.parent.parent)

@@ -48,8 +48,9 @@ def atomic_path(path):
 def folder_lock(folder, what: str):
     """Hold an operating-system lock on `folder` (its :data:`LOCK_FILE`) while inside.
 
-    The lock is released when the block ends, and by the operating system when the process
-    dies (a killed run leaves no stale lock). `folder` is created if needed.
+    The lock is released (and its file removed) when the block ends, and by the operating
+    system when the process dies: a killed run leaves no stale lock, at most the empty lock
+    file. `folder` is created if needed.
 
     Parameters
     ----------
@@ -66,8 +67,7 @@ def folder_lock(folder, what: str):
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    lock = FileLock(folder / LOCK_FILE, timeout=0, thread_local=False,
-                    preserve_lock_file=True)
+    lock = FileLock(folder / LOCK_FILE, timeout=0, thread_local=False)
     try:
         lock.acquire()
     except Timeout:
@@ -76,6 +76,9 @@ def folder_lock(folder, what: str):
     try:
         yield folder
     finally:
+        # Removed while still held: a peer that opened the old file then finds it unlinked
+        # when it gets the lock, and starts over on a new one (filelock checks).
+        (folder / LOCK_FILE).unlink(missing_ok=True)
         lock.release()
 
 

@@ -40,7 +40,8 @@ positive; the contact springs (derived from the works of adhesion or given) fini
 positive, and the contact resonances sqrt(K / m) finite and positive; every wavenumber
 k (given, or 2 pi / wavelength) finite with k D within :data:`KD_LIMITS` (the grating
 period between a thousandth of a diameter, below any contact radius, and a million
-diameters). Seeds (``measurement.seed``, ``fit.seed``) are integers from 0 to
+diameters); ``area_per_sphere_m2`` within :data:`AREA_LIMITS` (from sqrt(3)/2 D^2, the
+close-packed layer, to 1e6 D^2). Seeds (``measurement.seed``, ``fit.seed``) are integers from 0 to
 :data:`~monofit.formats.peaks.MAX_SEED` (what a peaks file's ``# seed:`` line holds).
 """
 from __future__ import annotations
@@ -76,7 +77,7 @@ from .paths import slug
 from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
 
 __all__ = [
-    "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY", "KD_LIMITS", "Measurement", "Scene",
+    "AREA_LIMITS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY", "KD_LIMITS", "Measurement", "Scene",
     "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
 ]
 
@@ -89,6 +90,10 @@ DEFAULT_DETECTION_THRESHOLD = 0.1
 #: Range of k D (wavenumber times sphere diameter) a scene may ask for: grating periods
 #: 2 pi / k from D / 1000 (below any contact radius) to 1e6 D.
 KD_LIMITS = (2.0 * math.pi * 1e-6, 2.0 * math.pi * 1e3)
+#: Range of ``area_per_sphere_m2`` in units of D^2: from the densest packing of touching
+#: spheres, sqrt(3)/2 D^2 (hexagonal; less would make them overlap), to 1e6 D^2 (spheres
+#: some 1000 diameters apart, a load the substrate barely feels).
+AREA_LIMITS = (0.5 * math.sqrt(3.0) * (1.0 - 1e-12), 1e6)
 #: Packing a monolayer records when the scene gives none (isolated spheres with an area).
 _PACKING_WITHOUT_LATTICE = "hexagonal"
 
@@ -281,6 +286,15 @@ def load_scene(path: str | Path) -> Scene:
                    or _PACKING_WITHOUT_LATTICE)
     if area is None:
         area = packing_area(packing, diameter)
+    else:
+        low, high = (limit * diameter * diameter for limit in AREA_LIMITS)
+        if not low <= area <= high:
+            raise InputError(
+                f"{source}: {layer_table.dotted('area_per_sphere_m2')} = "
+                f"{layer_table.data['area_per_sphere_m2']!r}: is {area / diameter**2:.3g} D^2 "
+                f"with {sphere_table.dotted('diameter_m')} = {diameter!r}, outside "
+                f"[{AREA_LIMITS[0]:.4g}, {AREA_LIMITS[1]:g}] D^2 (from the close-packed "
+                "hexagonal layer to spheres 1000 diameters apart)")
 
     contact_table = top.table("contact")
     contact = _contact(contact_table, interacting)

@@ -43,15 +43,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FitError, InputError
+from ..errors import FitError, InputError, Interrupted
 from ..formats.files import display_path, save_figure, write_bytes, write_json, write_text
+from ..formats.paths import output_path
 from ..formats.result import code_digest
 from ..formats.parameters import PARAMETER_TABLE, FitConfig
 from ..formats.peaks import Peaks, read_peaks
 from ..formats.scene import Scene, load_scene
 from ..inference.params import FitProblem, build_problem
+from ..inference.posterior import stored_steps
 from ..inference.visibility import visibility_weight
-from ..models import DispersionError, resonances, solve, solve_batch
+from ..models import DispersionError, solve, solve_batch
+from ..models.resonances import resonances  # not `..models`: the submodule shadows it
 from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_files
 from .document import (
     Figure,
@@ -114,9 +117,10 @@ class SceneJob:
     ----------
     scene_path, peaks_path : Path
     name : str
-        The scene's name (its report folder).
+        The scene's name (a label: its report folder is its slug,
+        :attr:`monofit.formats.scene.Scene.slug`).
     out_dir : Path
-        ``reports/<name>``.
+        ``reports/<slug>``, checked to lie inside the reports folder.
     seed : int
     max_steps : int or None
         Cap on the chain (None: the scene's ``fit.max_steps``).
@@ -145,25 +149,31 @@ def scene_jobs(scene_paths: Sequence[str | Path] | None = None, *,
         Default: every benchmark scene (:func:`monofit.formats.benchmarks.scene_files`).
     reports_dir : path
     peaks_dir : path
-        Where ``<name>.csv`` is looked for; then ``../peaks/<name>.csv`` from the scene
-        file (the layout of ``data_synthetic/``), then ``<scene stem>.csv`` beside it.
+        Where ``<slug>.csv`` is looked for (the scene's file name,
+        :attr:`monofit.formats.scene.Scene.slug`); then ``../peaks/<slug>.csv`` from the
+        scene file (the layout of ``data_synthetic/``), then ``<scene stem>.csv`` beside it.
     seed, max_steps : int, optional
 
     Raises
     ------
     InputError
-        A scene that does not load, has no peaks file, or shares its name with another.
+        A scene that does not load, has no peaks file, shares its folder name with another,
+        or whose folder would lie outside `reports_dir` (a symbolic link out of it).
     """
     paths = [Path(p) for p in scene_paths] if scene_paths else scene_files(SCENES_DIR)
     jobs, names = [], {}
     for path in paths:
         scene = load_scene(path)
-        if scene.name in names:
-            raise InputError(f"{path}: name = {scene.name!r} is also the name of "
-                             f"{names[scene.name]} (each report folder is named after its scene)")
-        names[scene.name] = path
-        candidates = [Path(peaks_dir) / f"{scene.name}.csv",
-                      path.parent.parent / "peaks" / f"{scene.name}.csv",  # scenes/ -> peaks/
+        if scene.slug in names:
+            raise InputError(f"{path}: name = {scene.name!r} gives the folder name "
+                             f"{scene.slug!r} of {names[scene.slug]} too (each report folder "
+                             "is named after its scene)")
+        names[scene.slug] = path
+        what = f"{path}: name = {scene.name!r} (folder {scene.slug!r})"
+        out_dir = output_path(reports_dir, scene.slug, what=what)
+        output_path(out_dir, FIT_DIR, what=what)
+        candidates = [Path(peaks_dir) / f"{scene.slug}.csv",
+                      path.parent.parent / "peaks" / f"{scene.slug}.csv",  # scenes/ -> peaks/
                       path.with_suffix(".csv")]
         peaks_path = next((c for c in candidates if c.is_file()), None)
         if peaks_path is None:
@@ -173,8 +183,7 @@ def scene_jobs(scene_paths: Sequence[str | Path] | None = None, *,
         config = scene.fit or FitConfig()
         job_seed = seed if seed is not None else (config.seed if config.seed is not None
                                                   else DEFAULT_SEED)
-        jobs.append(SceneJob(path, peaks_path, scene.name, Path(reports_dir) / scene.name,
-                             int(job_seed), max_steps))
+        jobs.append(SceneJob(path, peaks_path, scene.name, out_dir, int(job_seed), max_steps))
     return jobs
 
 
@@ -248,6 +257,10 @@ def report_fit(scene_text: str, scene_file: str, peaks_text: str, peaks_file: st
                                    seed=seed, max_steps=max_steps, progress=progress))
             result.save(fit_dir)
             outcome = result.outcome
+        except KeyboardInterrupt:  # the chain made so far goes back with the interruption
+            chain_path = fit_dir / CHAIN_FILE
+            saved = {CHAIN_FILE: chain_path.read_bytes()} if chain_path.is_file() else {}
+            raise Interrupted("interrupted", saved) from None
         except InputError as exc:
             return {"ok": False, "kind": "input", "error": str(exc).replace(str(directory), ".")}
         except (FitError, DispersionError) as exc:
@@ -265,15 +278,35 @@ def _fit_arguments(job: SceneJob, progress: bool = False) -> tuple:
             job.max_steps, progress)
 
 
+def _target(folder: Path, name: str, job: SceneJob) -> Path:
+    """``folder / name``, refused unless inside `folder` (:func:`output_path`)."""
+    return output_path(folder, name, what=f"{job.scene_path}: name = {job.name!r}")
+
+
 def _store_fit(job: SceneJob, outcome: dict) -> None:
     """Write a finished fit's files into ``job.fit_dir``; ``inputs.json`` last."""
     job.fit_dir.mkdir(parents=True, exist_ok=True)
     result = json.loads(outcome["files"]["result.json"])
     result["peaks"]["file"] = display_path(job.peaks_path)
-    write_bytes(job.fit_dir / "chain.h5", outcome["files"]["chain.h5"])
-    write_bytes(job.fit_dir / "corner.png", outcome["files"]["corner.png"])
-    write_json(job.fit_dir / "result.json", result)
-    write_json(job.fit_dir / INPUTS_FILE, fit_inputs(job))
+    write_bytes(_target(job.fit_dir, "chain.h5", job), outcome["files"]["chain.h5"])
+    write_bytes(_target(job.fit_dir, "corner.png", job), outcome["files"]["corner.png"])
+    write_json(_target(job.fit_dir, "result.json", job), result)
+    write_json(_target(job.fit_dir, INPUTS_FILE, job), fit_inputs(job))
+
+
+def _keep_interrupted(job: SceneJob, interruption: Interrupted) -> Interrupted:
+    """Store the chain an interrupted fit made, and say where (one line)."""
+    chain = interruption.saved.get("chain.h5")
+    if not chain:
+        return Interrupted(f"{job.name}: interrupted before the posterior's first step "
+                           "(nothing to resume); rerun the same command to start again")
+    job.fit_dir.mkdir(parents=True, exist_ok=True)
+    path = _target(job.fit_dir, "chain.h5", job)
+    # no longer the chain of a stored result: the next run refits (and resumes this chain)
+    _target(job.fit_dir, INPUTS_FILE, job).unlink(missing_ok=True)
+    write_bytes(path, chain)
+    return Interrupted(f"{job.name}: interrupted at step {stored_steps(path)}; the chain is "
+                       f"saved in {path}; rerun the same command to resume")
 
 
 def fit_scenes(jobs: Sequence[SceneJob], *, refit: bool = False, scheduler: str | None = None,
@@ -311,13 +344,18 @@ def fit_scenes(jobs: Sequence[SceneJob], *, refit: bool = False, scheduler: str 
     if len(stale) == 1 and scheduler is None and client is None:
         job = stale[0]
         echo(f"[1/1] {job.name}: least squares, then the posterior (progress below)")
-        finish(job, report_fit(*_fit_arguments(job, progress=True)), 1)
+        try:
+            outcome = report_fit(*_fit_arguments(job, progress=True))
+        except Interrupted as interruption:
+            raise _keep_interrupted(job, interruption) from None
+        finish(job, outcome, 1)
         return failures
     echo(f"fitting {len(stale)} scenes through dask "
          f"({scheduler or f'a local cluster of {n_workers} workers'})")
     arguments = [_fit_arguments(job) for job in stale]
     token = uuid.uuid4().hex[:8]  # unique per run (see monofit.studies.batch.run_batch)
-    keys = [f"report-fit-{job.name}-{job.seed}-{token}" for job in stale]
+    keys = [f"report-fit-{job.out_dir.name}-{job.seed}-{token}" for job in stale]
+    finished = [0]
 
     def run(on):
         results = as_finished(report_fit, arguments, client=on, keys=keys)
@@ -327,14 +365,20 @@ def fit_scenes(jobs: Sequence[SceneJob], *, refit: bool = False, scheduler: str 
                     value = {"ok": False, "kind": "method",
                              "error": f"task lost: {type(value).__name__}: {value}"}
                 finish(stale[position], value, count)
+                finished[0] = count
         finally:
             results.close()
 
-    if client is not None:
-        run(client)
-    else:
-        with dask_client(scheduler, n_workers=n_workers) as own:
-            run(own)
+    try:
+        if client is not None:
+            run(client)
+        else:
+            with dask_client(scheduler, n_workers=n_workers) as own:
+                run(own)
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted after {finished[0]} of the {len(stale)} fits (those "
+                          "are saved; the others start again); rerun the same command to "
+                          "resume") from None
     return failures
 
 
@@ -710,10 +754,10 @@ def write_scene_report(job: SceneJob) -> dict:
     result = json.loads((job.fit_dir / "result.json").read_text(encoding="utf-8"))
     figures, blocks = scene_page(job, result)
     for name, figure in figures.items():
-        save_figure(figure, job.out_dir / name, dpi=110)
+        save_figure(figure, _target(job.out_dir, name, job), dpi=110)
     title = f"monofit report: {job.name}"
-    write_text(job.out_dir / PAGE_HTML, to_html(title, blocks))
-    write_text(job.out_dir / PAGE_MARKDOWN, to_markdown(title, blocks))
+    write_text(_target(job.out_dir, PAGE_HTML, job), to_html(title, blocks))
+    write_text(_target(job.out_dir, PAGE_MARKDOWN, job), to_markdown(title, blocks))
     return result
 
 
@@ -742,7 +786,8 @@ def write_index(reports_dir: str | Path = REPORTS_DIR) -> list[str]:
         worst_ess = min(d["ess"], key=d["ess"].get)
         headline = "K_N_N_per_m" if "K_N_N_per_m" in parameters else next(iter(parameters))
         rows.append([
-            Link(name, f"{name}/{PAGE_HTML}"), result["model"], result["parameterisation"],
+            Link(str(result.get("scene") or name), f"{name}/{PAGE_HTML}"), result["model"],
+            result["parameterisation"],
             _number(result, "peaks", "n_peaks", source=source),
             _number(result, "parameters", headline, "median", source=source),
             _number(result, "parameters", headline, "truth", source=source)

@@ -562,12 +562,12 @@ def run_calibration(
              for i in range(n)]
     if client is not None:
         batch = run_batch(calibration_fit, tasks, table, client=client,
-                          name=f"calibrate-{scene.name}", progress=progress)
+                          name=f"calibrate-{scene.slug}", progress=progress)
     elif all(table.key(t.key) in table.done() for t in tasks):
         batch = run_batch(calibration_fit, tasks, table, client=None, progress=progress)
     else:
         with dask_client(scheduler, n_workers=n_workers, processes=processes) as own:
             batch = run_batch(calibration_fit, tasks, table, client=own,
-                              name=f"calibrate-{scene.name}", progress=progress)
+                              name=f"calibrate-{scene.slug}", progress=progress)
     summary = summarise(table.rows, problem.names, scene.name, n, settings.n_draws)
     return summary, batch, study

@@ -1,0 +1,205 @@
+"""Property: the command line answers every scene and option with exit 0, 1 or 2 and a
+message, never a traceback (issue 10). Scenes and options are drawn across and beyond the
+valid ranges: physical values, the edges of floating point, wrong signs and types; the
+commands are the cheap ones (resonances, branches at a few k, synth of a few wavelengths).
+"""
+import contextlib
+import io
+import json
+import math
+import tempfile
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+
+from monofit.cli import main
+from monofit.formats.parameters import MODEL_NAMES
+
+#: Values no per-key check is tuned for: the edges of floating point and of sense.
+EXTREMES = [0.0, -1.0, 5e-324, 1e-308, 1e-300, 1e-30, 1e30, 1e300, 1e308, math.inf,
+            -math.inf, math.nan, 10**30]
+
+
+def physical(low_exp, high_exp, typical):
+    """A number of physics: typical, or log-uniform over a physical range."""
+    return st.one_of(st.just(typical), st.floats(low_exp, high_exp).map(lambda e: 10.0 ** e))
+
+
+def toml_value(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # TOML takes no surrogate pairs
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    raise TypeError(value)
+
+
+#: Keys an edit may set to an extreme value (a list key: its first entry).
+EDITABLE = ["sphere.diameter_m", "sphere.density_kg_m3", "sphere.youngs_modulus_Pa",
+            "sphere.poisson_ratio", "substrate.density_kg_m3", "substrate.youngs_modulus_Pa",
+            "substrate.poisson_ratio", "monolayer.area_per_sphere_m2",
+            "contact.work_of_adhesion_J_m2", "contact.K_N_N_per_m", "contact.K_S_N_per_m",
+            "contact.G_N_N_per_m", "measurement.wavelengths_m", "measurement.k_rad_per_m",
+            "measurement.sigma_Hz", "measurement.seed"]
+
+
+@st.composite
+def scenes(draw, models):
+    """The text of a scene file and the diameter (m) it gives: physical values, and up to
+    two keys set to extremes."""
+    interacting = draw(st.booleans())
+    diameter = draw(physical(-8, -2, 1.08e-6))
+    tables = {
+        "sphere": {
+            "diameter_m": diameter,
+            "density_kg_m3": draw(physical(2.5, 4.3, 2200.0)),
+            "youngs_modulus_Pa": draw(physical(6, 12, 73e9)),
+            "poisson_ratio": draw(st.one_of(st.just(0.17), st.floats(-0.9, 0.49))),
+        },
+        "substrate": {
+            "density_kg_m3": draw(physical(2.5, 4.3, 2200.0)),
+            "youngs_modulus_Pa": draw(physical(6, 12, 73e9)),
+            "poisson_ratio": draw(st.one_of(st.just(0.17), st.floats(-0.9, 0.49))),
+        },
+        "monolayer": {"interacting": interacting},
+        "contact": {},
+        "model": {"name": draw(st.sampled_from(models))},
+    }
+    if interacting or draw(st.booleans()):
+        tables["monolayer"]["packing"] = draw(st.sampled_from(["square", "hexagonal"]))
+    if not interacting or draw(st.booleans()):
+        if draw(st.booleans()) or "packing" not in tables["monolayer"]:
+            tables["monolayer"]["area_per_sphere_m2"] = diameter ** 2 * draw(st.floats(1, 20))
+    if draw(st.booleans()):
+        tables["contact"]["work_of_adhesion_J_m2"] = draw(physical(-3, 0, 0.063))
+    else:
+        names = ["K_N_N_per_m", "K_S_N_per_m"] + (["G_N_N_per_m", "G_S_N_per_m"]
+                                                  if interacting else [])
+        for name in names:
+            tables["contact"][name] = draw(physical(0, 5, 1e3))
+    periods = draw(st.lists(st.floats(0.2, 1.5), min_size=1, max_size=3, unique=True))
+    if draw(st.booleans()):
+        tables["measurement"] = {"wavelengths_m": [diameter * 10 ** p for p in periods]}
+    else:
+        tables["measurement"] = {"k_rad_per_m": [2 * math.pi / (diameter * 10 ** p)
+                                                 for p in periods]}
+    tables["measurement"]["sigma_Hz"] = draw(physical(3, 8, 0.5e6))
+    tables["measurement"]["seed"] = draw(st.integers(0, 10**6))
+    for dotted in draw(st.lists(st.sampled_from(EDITABLE), max_size=1)):
+        table, key = dotted.split(".")
+        value = draw(st.sampled_from(EXTREMES))
+        tables[table][key] = [value] if key in ("wavelengths_m", "k_rad_per_m") else value
+    name = draw(st.one_of(
+        st.just("fuzz"),
+        st.text(st.characters(exclude_categories=["Cs", "Cc"]), min_size=1, max_size=12),
+        st.sampled_from(["../../x", "/abs", "a/b", "..", "two\nlines", " "])))
+    lines = [f"name = {toml_value(name)}"]
+    for table, content in tables.items():
+        lines.append(f"[{table}]")
+        lines += [f"{key} = {toml_value(value)}" for key, value in content.items()]
+    return "\n".join(lines) + "\n", diameter
+
+
+@st.composite
+def commands(draw, diameter, models):
+    """The command and its options; wavenumbers about the sphere's scale, or extreme."""
+    kind = draw(st.sampled_from(["resonances", "branches", "branches", "synth", "synth"]))
+    if kind == "resonances":
+        return ["resonances"]
+    if kind == "synth":
+        extra = ["--seed", str(draw(st.integers(0, 10**6)))] if draw(st.booleans()) else []
+        return ["synth", "--out", "{out}/peaks.csv", *extra]
+    k = draw(st.lists(st.floats(0.1, 1.5).map(lambda p: 2 * math.pi / (diameter * 10 ** p)),
+                      min_size=1, max_size=3))
+    k += draw(st.lists(st.sampled_from([1e-300, 1e-30, 1.0, 1e30, 1e300]), max_size=1))
+    return ["branches", "--k", ",".join(repr(float(x)) for x in k),
+            "--model", draw(st.sampled_from(models))]
+
+
+@st.composite
+def runs(draw, models):
+    text, diameter = draw(scenes(models))
+    return text, draw(commands(diameter, models))
+
+
+#: Models without a root search of the elastic half-space (closed forms, rigid base).
+DIRECT_MODELS = ("vertical", "elastic-longwave", "rigid-effective", "rigid-discrete")
+
+
+def check(run):
+    """Run one command line; exit 0, 1 or 2, a message on failure, never a traceback."""
+    text, command = run
+    with tempfile.TemporaryDirectory() as folder:
+        scene = Path(folder) / "scene.toml"
+        scene.write_text(text, encoding="utf-8")
+        argv = [command[0], str(scene)] + [a.format(out=folder) for a in command[1:]]
+        err, out = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+            try:
+                status = main(argv)
+            except SystemExit as exc:  # argparse: a malformed option
+                status = exc.code
+        message = err.getvalue()
+        assert status in (0, 1, 2), (argv, text, message)
+        assert "Traceback" not in message, (argv, text, message)
+        if status:
+            assert message.strip(), (argv, text)  # a failure always says why
+
+
+#: Found by this test: the elastic solver's IndexError (issue 10, item 3, solver side).
+SOFT_SUBSTRATE = """name = "fuzz"
+[sphere]
+diameter_m = 1.08e-06
+density_kg_m3 = 2200.0
+youngs_modulus_Pa = 73e9
+poisson_ratio = 0.17
+[substrate]
+density_kg_m3 = 2200.0
+youngs_modulus_Pa = 1e6
+poisson_ratio = 0.17
+[monolayer]
+interacting = true
+packing = "square"
+[contact]
+K_N_N_per_m = 1000.0
+K_S_N_per_m = 1000.0
+G_N_N_per_m = 1000.0
+G_S_N_per_m = 1000.0
+[model]
+name = "auto"
+[measurement]
+k_rad_per_m = [581776.4173314432]
+sigma_Hz = 500000.0
+seed = 0
+"""
+_SETTINGS = settings(max_examples=100, deadline=None, derandomize=True,
+                     suppress_health_check=[HealthCheck.too_slow])
+
+
+@_SETTINGS
+@given(run=runs(DIRECT_MODELS))
+def test_the_command_line_never_shows_a_traceback(run):
+    check(run)
+
+
+# TODO(issue 10, item 3, solver side): models/elastic.py raises IndexError on some valid
+# scenes (e.g. silica on a soft substrate, c_T = 14 m/s, interacting, k = 5.8e5 rad/m, model
+# auto -> elastic-full); the forward-model fix makes this pass: then remove the mark.
+@pytest.mark.xfail(raises=(IndexError, ZeroDivisionError), strict=False,
+                   reason="the elastic solver's IndexError (issue 10, item 3, solver side)")
+@_SETTINGS
+@given(run=runs(MODEL_NAMES))
+@example(run=(SOFT_SUBSTRATE, ["synth", "--out", "{out}/peaks.csv"]))
+def test_the_command_line_never_shows_a_traceback_with_any_model(run):
+    check(run)
