@@ -41,7 +41,8 @@ EXIT_OK = 0
 EXIT_METHOD_FAILURE = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a Ctrl-C
-#: Largest seed an option takes (what a peaks file's ``# seed:`` holds).
+#: Largest seed an option takes: :data:`monofit.formats.peaks.MAX_SEED` (what a peaks
+#: file's ``# seed:`` holds), repeated here to keep numpy out of `monofit --help`.
 MAX_SEED = 10**18 - 1
 
 _PROG = "monofit"
@@ -377,10 +378,8 @@ def _model_name(requested: str, scene) -> str:
 
 
 def _run_branches(args: argparse.Namespace) -> None:
-    from .formats.scene import load_scene
+    from .formats.scene import check_wavenumbers, load_scene
     from .models import solve
-
-    from .formats.scene import check_wavenumbers
 
     k = _wavenumbers(args)
     scene = load_scene(args.scene)

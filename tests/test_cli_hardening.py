@@ -104,6 +104,13 @@ def test_a_26_digit_seed_is_refused_at_load(tmp_path, capsys):
     assert info.value.code == 2
 
 
+def test_the_seed_limit_of_the_options_is_the_peaks_file_one():
+    import monofit.cli
+    from monofit.formats.peaks import MAX_SEED
+
+    assert monofit.cli.MAX_SEED == MAX_SEED
+
+
 def test_f_hz_beyond_any_acoustic_wave_blames_f_hz(tmp_path, capsys):
     peaks = tmp_path / "p.csv"
     peaks.write_text("wavelength_m,f_Hz\n4e-6,1e308\n", encoding="utf-8")

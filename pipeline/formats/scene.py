@@ -36,13 +36,14 @@ physics and of floating point, with a message naming the keys and values it came
 every material's bulk wave speeds c_T = sqrt(E / (2 (1 + nu) rho)) and c_L must lie in
 :data:`~monofit.formats.peaks.SPEED_LIMITS_M_PER_S` (1 to 1e5 m/s, the phase velocities
 the peaks reader accepts); the sphere's mass and moment of inertia must be finite and
-positive; the contact springs (derived from the works of adhesion or given) finite, K_N
-positive, and the contact resonances sqrt(K / m) finite and positive; every wavenumber
-k (given, or 2 pi / wavelength) finite with k D within :data:`KD_LIMITS` (the grating
-period between a thousandth of a diameter, below any contact radius, and a million
-diameters); ``area_per_sphere_m2`` within :data:`AREA_LIMITS` (from sqrt(3)/2 D^2, the
-close-packed layer, to 1e6 D^2). Seeds (``measurement.seed``, ``fit.seed``) are integers from 0 to
-:data:`~monofit.formats.peaks.MAX_SEED` (what a peaks file's ``# seed:`` line holds).
+positive; the contact springs (derived from the works of adhesion or given) and their
+contact resonances sqrt(K / m) / 2 pi finite, and positive for K_N (no underflow to 0);
+every wavenumber k (given, or 2 pi / wavelength) finite with k D within :data:`KD_LIMITS`
+(the grating period between a thousandth of a diameter, below any contact radius, and a
+million diameters); ``area_per_sphere_m2`` within :data:`AREA_LIMITS` (from sqrt(3)/2 D^2,
+the close-packed layer, to 1e6 D^2). Seeds (``measurement.seed``, ``fit.seed``) are
+integers from 0 to :data:`~monofit.formats.peaks.MAX_SEED` (what a peaks file's
+``# seed:`` line holds).
 """
 from __future__ import annotations
 
