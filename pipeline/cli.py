@@ -535,15 +535,16 @@ def _positive_int(text: str) -> int:
 
 
 def _run_fit(args: argparse.Namespace) -> None:
-    from .api import fit
     from .formats.files import folder_lock
     from .formats.paths import output_path
-    from .inference.posterior import stored_steps
-    from .inference.workflow import CHAIN_FILE, RESULT_FILE
-    from .reporting.fit_result import CORNER_FILE
 
     out = Path(args.out)
-    with folder_lock(out, "fit"):  # a second fit into `out` exits 2 at once
+    with folder_lock(out, "fit"):  # a second fit into `out` exits 2 at once: lock, then import
+        from .api import fit
+        from .inference.posterior import stored_steps
+        from .inference.workflow import CHAIN_FILE, RESULT_FILE
+        from .reporting.fit_result import CORNER_FILE
+
         chain, path, _ = (output_path(out, name, what=f"--out {out}: {name}")
                           for name in (CHAIN_FILE, RESULT_FILE, CORNER_FILE))
         try:
