@@ -1,17 +1,30 @@
-"""Figures: plot functions return figures and write nothing; the command writes the file."""
+"""Figures: plot functions return figures and write nothing; the command writes the file.
+The report's figures: the resonance region enlarged, the stitched crossover marked, corner
+titles rounded; no title cut or lying on a panel, no tick labels running together."""
+import itertools
 import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from numpy.testing import assert_allclose
 
 from monofit import load_scene, synthesize
 from monofit.cli import main
-from monofit.models import Dispersion, resonances
+from monofit.models import Dispersion, resonances, solve
+from monofit.reporting.document import round_to_uncertainty
 from monofit.reporting.plots import _segments, _wavelength_ticks, plot_peaks
+from monofit.reporting.posterior_plots import plot_corner
+from monofit.reporting.report_plots import (
+    MIN_ZOOM,
+    ZOOM_HEADROOM,
+    plot_branch_character,
+    plot_fit_dispersion,
+    resonance_window,
+)
 from monofit.studies.synth import true_branches
 
 SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
@@ -103,3 +116,103 @@ def test_plot_peaks_command_bad_input_exits_2(tmp_path, capsys):
     assert main(["plot-peaks", str(scene), "--out", str(tmp_path / "f.xyz")]) == 2
     assert "format 'xyz' is not supported" in capsys.readouterr().err
     assert not (tmp_path / "f.png").exists() and not (tmp_path / "f.xyz").exists()
+
+
+# --------------------------------------------------------------------------- report figures
+
+
+def _extent(artist, renderer):
+    return artist.get_window_extent(renderer)
+
+
+def assert_legible(figure):
+    """No title or text outside the figure or over an axes, no two x tick labels of one axes
+    running into each other."""
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()  # also runs the layout engine
+    renderer = canvas.get_renderer()
+    bounds = figure.bbox
+    axes = [ax for ax in figure.axes if ax.get_visible() and ax.get_label() != "<colorbar>"]
+    texts = list(figure.texts) + ([figure._suptitle] if figure._suptitle else [])
+    for text in texts:
+        if not text.get_text():
+            continue
+        box = _extent(text, renderer)
+        assert box.x0 >= bounds.x0 - 1 and box.x1 <= bounds.x1 + 1, f"cut: {text.get_text()!r}"
+        assert box.y0 >= bounds.y0 - 1 and box.y1 <= bounds.y1 + 1, f"cut: {text.get_text()!r}"
+        for ax in axes:
+            assert not box.overlaps(ax.bbox), f"{text.get_text()!r} lies on an axes"
+            if ax.get_title():
+                assert not box.overlaps(_extent(ax.title, renderer)), \
+                    f"{text.get_text()!r} lies on the panel title {ax.get_title()!r}"
+    for ax in axes:
+        if ax.get_title():
+            box = _extent(ax.title, renderer)
+            assert box.x0 >= bounds.x0 - 1 and box.x1 <= bounds.x1 + 1, \
+                f"cut: {ax.get_title()!r}"
+        labels = [label for label in ax.get_xticklabels()
+                  if label.get_visible() and label.get_text()]
+        boxes = sorted((_extent(label, renderer) for label in labels), key=lambda b: b.x0)
+        for left, right in itertools.pairwise(boxes):
+            assert left.x1 <= right.x0 + 0.5, \
+                f"x tick labels run together on {ax.get_title()!r}"
+
+
+@pytest.fixture(scope="module")
+def interacting():
+    scene = load_scene(SCENES / "silica-interacting.toml")
+    dispersion = solve(scene.monolayer, 3.4e6 * np.arange(1, 121) / 120, model="stitched")
+    return scene, synthesize(scene), dispersion
+
+
+def test_fit_dispersion_enlarges_the_resonance_region(interacting):
+    scene, peaks, dispersion = interacting
+    found = resonances(scene.monolayer)
+    k_c = dispersion.info["crossover_k_rad_per_m"]
+    figure = plot_fit_dispersion(dispersion, peaks, resonances=found, crossover_k=k_c,
+                                 title="silica-interacting")
+    overview, zoomed = [ax for ax in figure.axes if ax.get_label() != "<colorbar>"][:2]
+    highest = max(found["f_N_Hz"], found["f_RH_Hz"], found["f_HR_Hz"])
+    assert_allclose(zoomed.get_ylim(), (0.0, ZOOM_HEADROOM * highest / 1e6), rtol=1e-12)
+    k_end, f_end = resonance_window(dispersion, peaks, found)
+    assert_allclose(zoomed.get_xlim()[1], k_end * 1e-6, rtol=1e-12)
+    assert f_end < overview.get_ylim()[1] * 1e6 / MIN_ZOOM  # a real enlargement
+    assert "avoided crossings" in zoomed.get_title()
+    assert any(line.get_xdata()[0] == pytest.approx(k_c * 1e-6) for line in zoomed.lines)
+    assert figure.get_suptitle() == "silica-interacting"
+    assert_legible(figure)
+    # without resonances, or asked not to: one panel, as before
+    single = plot_fit_dispersion(dispersion, peaks, resonances=found, zoom=False)
+    assert len([ax for ax in single.axes if ax.get_label() != "<colorbar>"]) == 1
+    assert resonance_window(dispersion, peaks, None) is None
+
+
+def test_branch_character_marks_the_stitched_crossover(interacting):
+    _, _, dispersion = interacting
+    k_c = dispersion.info["crossover_k_rad_per_m"]
+    figure = plot_branch_character(dispersion, crossover_k=k_c, title="modes $x$ <y>")
+    panels = [ax for ax in figure.axes if ax.get_visible()]
+    for ax in panels:
+        assert any(np.allclose(line.get_xdata(), k_c * 1e-6) for line in ax.lines)
+    labels = [text.get_text() for text in figure.legends[0].get_texts()]
+    assert labels[-1] == f"stitched crossover $k_c$ = {k_c * 1e-6:.2f} rad/um"
+    assert figure.get_suptitle() == r"modes \$x\$ <y>"  # a $ in a name is not mathtext
+    assert_legible(figure)
+
+
+@pytest.mark.parametrize("n", [1, 2, 4])
+def test_corner_titles_are_rounded_and_clear_of_the_panels(n):
+    pytest.importorskip("corner")
+    rng = np.random.default_rng(7)
+    names = ["work_of_adhesion_J_m2", "K_N_N_per_m", "K_S_N_per_m", "jitter_Hz"][:n]
+    centre = np.array([0.0629536, 992.5, 900.3, 2.3e5])[:n]
+    width = np.array([0.000159, 0.84, 0.76, 3.0e4])[:n]
+    samples = centre + width * rng.standard_normal((4000, n))
+    figure = plot_corner(samples, names, truths={names[0]: centre[0]},
+                         lsq={names[0]: centre[0]},
+                         title="polystyrene-on-aluminium: stitched, adhesion parameterisation")
+    diagonal = figure.axes[0] if n == 1 else np.array(figure.axes).reshape(n, n)[0, 0]
+    low, median, high = np.quantile(samples[:, 0], [0.16, 0.5, 0.84])
+    value, _ = round_to_uncertainty(median, min(high - median, median - low))
+    assert diagonal.get_title().startswith(f"$w$ = ${value}^{{+")
+    assert_legible(figure)

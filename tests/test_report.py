@@ -1,21 +1,44 @@
-"""`monofit report`: the pages of a small fit (figures, every number against result.json,
-Markdown = HTML), reuse of an up-to-date fit, the index; the committed reports checked the
-same way; a headless-browser rendering when Chromium is installed."""
+"""`monofit report`: the pages of a small fit (figures, every number against result.json at
+the precision shown, Markdown = HTML), reuse of an up-to-date fit, the index; the committed
+reports checked the same way; in headless Chromium, every page fits a 1280 px window (the
+test fails instead of skipping under CI=true when no browser runs)."""
+import html
 import json
+import os
+import re
 import shutil
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from pages import check_page, html_page, markdown_tables, named_tables
+from pages import (
+    check_numbers,
+    check_page,
+    chromium,
+    html_page,
+    markdown_tables,
+    measure_layout,
+    named_tables,
+    run_chromium,
+)
 
 from monofit import load_scene, synthesize, write_peaks
 from monofit.cli import main
+from monofit.reporting.document import (
+    PAGE_FORMAT,
+    Number,
+    Table,
+    round_to_uncertainty,
+    to_html,
+)
 from monofit.reporting.report import (
     fit_inputs,
     generate_reports,
     is_current,
     scene_jobs,
+    truth_coverage,
+    write_index,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -125,22 +148,78 @@ def test_index_numbers_are_the_result_json_ones(reported):
 
 
 def check_page_index(folder: Path) -> int:
-    # the index has no figure of its own: check its numbers only
-    page = html_page(folder / "index.html")
-    assert page.tables and page.tables[0][1][0][1] != ""
-    texts = [[[text for _, text in row] for row in table] for table in page.tables]
-    assert markdown_tables(folder / "README.md") == texts
-    from pages import lookup
+    """The index has no figure of its own: its numbers (each from a scene's result.json)
+    and its Markdown twin."""
+    page = folder / "index.html"
+    assert html_page(page).tables[0][1][0][1] != ""
+    return check_page(page, "", figures=False)
 
-    count = 0
-    for table in page.tables:
-        for row in table[1:]:
-            for attrs, text in row:
-                if "data-key" in attrs:
-                    document = json.loads((folder / attrs["data-source"]).read_text("utf-8"))
-                    assert repr(lookup(document, attrs["data-key"])) == attrs["data-value"]
-                    count += 1
-    return count
+
+def test_numbers_are_rounded_by_their_uncertainty(reported):
+    """Two significant digits of the uncertainty, the value to the same decimal place; a
+    time to three significant digits; every number agrees with result.json as shown."""
+    root, _, _, _ = reported
+    page = root / "reports" / "tiny-isolated" / "index.html"
+    result = json.loads((page.parent / "fit" / "result.json").read_text(encoding="utf-8"))
+    tables = named_tables(page)
+    for row in tables["parameters"][1:]:
+        cells = dict(zip(tables["parameters"][0], row))
+        entry = result["parameters"][row[0].removesuffix(" (derived)")]
+        value, error = round_to_uncertainty(entry["lsq"], entry["lsq_stderr"])
+        assert (cells["least squares"], cells["lsq std. error"]) == (value, error)
+        assert len(error.replace(".", "").replace("-", "").lstrip("0").split("e")[0]) == 2
+        spread = 0.5 * (entry["q84"] - entry["q16"])
+        for column, key in (("posterior median", "median"), ("16%", "q16"), ("84%", "q84")):
+            assert cells[column] == round_to_uncertainty(entry[key], spread)[0]
+    for name, seconds in tables["timing"][1:]:
+        digits = seconds.split("e")[0].replace(".", "").lstrip("0")
+        assert len(digits) <= 3, (name, seconds)
+    assert check_numbers(page, "fit/result.json") > 20
+
+
+def test_index_counts_free_parameters_only(reported):
+    """Springs derived from one work of adhesion are not counted as more successes."""
+    parameters = {
+        "work_of_adhesion_J_m2": {"truth": 1.0, "q16": 0.9, "q84": 1.1},
+        "K_N_N_per_m": {"truth": 1.0, "q16": 0.9, "q84": 1.1, "derived": True},
+        "K_S_N_per_m": {"truth": 1.0, "q16": 0.9, "q84": 1.1, "derived": True},
+        "jitter_Hz": {"truth": 5.0, "q16": 0.9, "q84": 1.1},
+        "outlier_fraction": {"truth": None, "q16": 0.0, "q84": 0.1},
+    }
+    assert truth_coverage(parameters, "q16", "q84") == (1, 2)
+    # a scene that gives the springs: one free parameter, its truth only in the derived ones
+    springs = {"work_of_adhesion_J_m2": {"truth": None, "q16": 0.9, "q84": 1.1},
+               "K_N_N_per_m": {"truth": 1.0, "q16": 0.9, "q84": 1.1, "derived": True},
+               "K_S_N_per_m": {"truth": 1.0, "q16": 0.9, "q84": 1.1, "derived": True}}
+    assert truth_coverage(springs, "q16", "q84") == (1, 1)
+    springs["K_S_N_per_m"]["truth"] = 2.0
+    assert truth_coverage(springs, "q16", "q84") == (0, 1)
+    assert truth_coverage({"a": {"truth": None, "q16": 0.0, "q84": 1.0}}, "q16", "q84") == (0, 0)
+    root, _, _, _ = reported
+    result = json.loads((root / "reports" / "tiny-isolated" / "fit" / "result.json")
+                        .read_text(encoding="utf-8"))
+    index = named_tables(root / "reports" / "index.html")["scenes"]
+    row = dict(zip(index[0], index[1]))
+    covered, counted = truth_coverage(result["parameters"], "q16", "q84")
+    assert row["truth in 68%"] == f"{covered}/{counted}"
+
+
+def test_index_escapes_names_in_markdown_and_shows_no_backticks(reported, tmp_path):
+    root, _, _, _ = reported
+    reports = tmp_path / "reports"
+    hostile = "<img src=x onerror=alert(1)>|*b*`c`"
+    shutil.copytree(root / "reports" / "tiny-isolated" / "fit", reports / hostile / "fit")
+    write_index(reports)
+    markdown = (reports / "README.md").read_text(encoding="utf-8")
+    assert "[\\<img src=x onerror=alert(1)\\>\\|\\*b\\*\\`c\\`](" in markdown
+    assert "<img" not in markdown.replace("\\<img", "")
+    assert markdown_tables(reports / "README.md")[0][1][0] == hostile
+    page = (reports / "index.html").read_text(encoding="utf-8")
+    assert "<img" not in page
+    shown = html.escape(hostile, quote=True)
+    assert "`" not in page.replace(shown, "")  # code is <code>, not Markdown backticks
+    assert "<code>monofit report</code>" in page
+    assert check_page_index(reports) > 0
 
 
 def test_up_to_date_fit_is_reused(reported):
@@ -198,28 +277,113 @@ def test_committed_calibration_report(summary):
     assert check_page(summary.parent / "index.html", "summary.json") > 20
 
 
-def _chromium():
-    for name in ("chromium", "chromium-browser", "google-chrome", "chrome", "headless_shell"):
-        path = shutil.which(name)
-        if path:
-            return path
-    return None
+# --------------------------------------------------------------------------- in a browser
+
+ON_CI = os.environ.get("CI", "").lower() == "true"
+WINDOW = (1280, 2000)
+#: Every committed page a reader opens: the scene reports, the index, the calibration studies.
+_COMMITTED_PAGES = sorted(REPORTS.glob("*/index.html")) + sorted(
+    REPORTS.glob("calibration/*/index.html")) + sorted(REPORTS.glob("index.html"))
 
 
-@pytest.mark.skipif(_chromium() is None, reason="no Chromium on this machine: the page is "
-                    "not rendered in a browser")
-def test_page_renders_in_headless_chromium(reported, tmp_path):
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    """A working headless Chromium, or a skip (a failure under CI, where the page test
+    must run: ``CI=true``)."""
+    work = tmp_path_factory.mktemp("chromium")
+
+    def unavailable(why):
+        if ON_CI:
+            pytest.fail(f"CI=true and {why}: the page test must run in a browser here "
+                        "(.ci/run installs Chromium)")
+        pytest.skip(f"{why}: the pages are not rendered in a browser")
+
+    if chromium() is None:
+        unavailable("no Chromium on this machine")
+    probe = work / "probe.html"
+    probe.write_text("<!DOCTYPE html><html><head></head><body><table><tr><td>x</td></tr>"
+                     "</table></body></html>", encoding="utf-8")
+    try:
+        layout = measure_layout(probe, work)
+    except (RuntimeError, OSError, subprocess.TimeoutExpired) as exc:
+        unavailable(f"Chromium does not run ({exc})")
+    assert layout["measured"] == 1
+    return work
+
+
+def _fits(layout: dict, page: Path) -> None:
+    assert layout["width"] > 1200, layout  # a 1280 px window, less its scroll bar
+    assert layout["overflowing"] == [], \
+        f"{page}: wider than a {WINDOW[0]} px window: {layout['overflowing']}"
+    assert layout["scroll_width"] <= layout["width"], \
+        f"{page}: the page scrolls sideways ({layout['scroll_width']} > {layout['width']} px)"
+    assert layout["broken_images"] == [], f"{page}: figures not shown: {layout['broken_images']}"
+
+
+def test_page_renders_in_headless_chromium(reported, browser, tmp_path):
     root, _, _, _ = reported
+    for page in (root / "reports" / "tiny-isolated" / "index.html",
+                 root / "reports" / "index.html"):
+        layout = measure_layout(page, browser, *WINDOW)
+        assert layout["measured"] >= (5 if page.parent.name == "tiny-isolated" else 1)
+        _fits(layout, page)
     page = root / "reports" / "tiny-isolated" / "index.html"
     shot = tmp_path / "page.png"
-    subprocess.run([_chromium(), "--headless", "--disable-gpu", "--no-sandbox",
-                    f"--screenshot={shot}", "--window-size=1200,3000", page.as_uri()],
-                   check=True, timeout=60, capture_output=True)
+    done = run_chromium([f"--screenshot={shot}", f"--window-size={WINDOW[0]},{WINDOW[1]}",
+                         page.as_uri()], browser)
+    assert done.returncode == 0, done.stderr[-2000:]
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    dom = subprocess.run([_chromium(), "--headless", "--disable-gpu", "--no-sandbox",
-                          "--dump-dom", page.as_uri()], check=True, timeout=60,
-                         capture_output=True, text=True).stdout
-    assert "tiny-isolated" in dom and "<table" in dom
+
+
+def test_layout_check_finds_an_overflowing_table_and_a_missing_figure(browser, tmp_path):
+    """The check can fail: a 3000 px table and a cell that cannot wrap overflow a 1280 px
+    window, and a figure that is not there is reported."""
+    (tmp_path / "wide.html").write_text(
+        '<!DOCTYPE html><html><head></head><body><table data-table="wide" '
+        'style="width: 3000px"><tr><td>x</td></tr></table><img src="missing.png" alt="">'
+        "</body></html>", encoding="utf-8")
+    layout = measure_layout(tmp_path / "wide.html", browser, *WINDOW)
+    assert [entry["name"] for entry in layout["overflowing"]] == ["wide"]
+    assert layout["overflowing"][0]["right"] > 2900
+    assert layout["broken_images"] == ["missing.png"]
+    with pytest.raises(AssertionError, match="wider than a 1280 px window"):
+        _fits(layout, tmp_path / "wide.html")
+    # the renderer's own page: one word too long to wrap
+    blocks = [Table(["name", "value"], [["x" * 600, Number(1.0, key="a")]], name="long")]
+    (tmp_path / "long.html").write_text(to_html("long", blocks), encoding="utf-8")
+    layout = measure_layout(tmp_path / "long.html", browser, *WINDOW)
+    assert [entry["name"] for entry in layout["overflowing"]] == ["long"]
+
+
+@pytest.fixture(scope="module")
+def committed_layouts(browser):
+    """The layout of every committed page, measured three at a time."""
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        layouts = pool.map(lambda page: measure_layout(page, browser, *WINDOW),
+                           _COMMITTED_PAGES)
+        return dict(zip(_COMMITTED_PAGES, layouts))
+
+
+@pytest.mark.skipif(not _COMMITTED_PAGES, reason="no committed reports under reports/")
+@pytest.mark.parametrize("page", _COMMITTED_PAGES,
+                         ids=lambda p: str(p.parent.relative_to(REPORTS)))
+def test_committed_page_fits_a_1280_px_window(committed_layouts, page):
+    """Strict for every page the current renderer made (PAGE_FORMAT); a page rendered
+    before it (wider tables, six-digit numbers) is an expected failure until `monofit
+    report` regenerates it."""
+    try:
+        _fits(committed_layouts[page], page)
+    except AssertionError:
+        if page_format(page) < PAGE_FORMAT:
+            pytest.xfail(f"{page} was rendered before page format {PAGE_FORMAT}: regenerate it")
+        raise
+
+
+def page_format(page: Path) -> int:
+    """The page format a committed HTML page declares (0: none, an older page)."""
+    match = re.search(r'<meta name="monofit-page" content="(\d+)">',
+                      page.read_text(encoding="utf-8"))
+    return int(match.group(1)) if match else 0
 
 
 @pytest.mark.slow

@@ -20,7 +20,8 @@ from ..formats.scene import DEFAULT_VISIBILITY
 from ..inference.visibility import visibility_weight
 from ..models import Dispersion
 
-__all__ = ["axis_frequency_unit", "axis_length_unit", "plot_peaks", "top_frequency"]
+__all__ = ["axis_frequency_unit", "axis_length_unit", "plain_text", "plot_peaks",
+           "top_frequency"]
 
 _FREQUENCY_UNITS = ((1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz"), (1.0, "Hz"))
 #: (metres per unit, unit) for wavelengths; wavenumbers are shown in rad per that unit.
@@ -39,6 +40,7 @@ def plot_peaks(
     threshold: float = 0.1,
     title: str | None = None,
     ax: Axes | None = None,
+    colorbar: bool = True,
 ) -> Figure:
     """Peaks over the true dispersion branches.
 
@@ -66,6 +68,8 @@ def plot_peaks(
     title : str, optional
     ax : matplotlib.axes.Axes, optional
         Axes to draw in; a new figure when not given.
+    colorbar : bool
+        Add the colour bar of the visibility weight beside `ax`.
 
     Returns
     -------
@@ -97,12 +101,13 @@ def plot_peaks(
                                linewidths=width, zorder=2)
         lines.set_array(segment_weight[mask])
         ax.add_collection(lines)
-    colourbar_source = LineCollection([], cmap=_CMAP, norm=norm)
-    colourbar_source.set_array(np.array([]))
-    figure.colorbar(
-        colourbar_source, ax=ax,
-        label=f"{visibility} visibility weight (solid >= {threshold:g}, dotted below)",
-    )
+    if colorbar:
+        colourbar_source = LineCollection([], cmap=_CMAP, norm=norm)
+        colourbar_source.set_array(np.array([]))
+        figure.colorbar(
+            colourbar_source, ax=ax,
+            label=f"{visibility} visibility weight (solid >= {threshold:g}, dotted below)",
+        )
 
     if resonances is not None:
         k_line = np.array([0.0, k_max * 1.05])
@@ -144,10 +149,16 @@ def plot_peaks(
                    labels=[f"{value:g}" for value in wavelengths])
     top.set_xlabel(f"wavelength 2 pi / k ({length_unit})")
     if title is not None:
-        ax.set_title(title)
+        ax.set_title(plain_text(title))
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper left", fontsize="small")
     return figure
+
+
+def plain_text(text: str) -> str:
+    """`text` for a matplotlib title or label, shown as written: a ``$`` (in a scene name)
+    does not start mathtext."""
+    return text.replace("$", r"\$")
 
 
 def _segments(k: np.ndarray, f: np.ndarray, weight: np.ndarray):

@@ -5,14 +5,42 @@ Labels come from the parameter table (:data:`monofit.inference.params.PARAMETER_
 """
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
-from ..formats.parameters import label
+from ..formats.parameters import PARAMETER_TABLE, label
+from .document import round_to_uncertainty
+from .plots import plain_text
 
-__all__ = ["plot_corner"]
+__all__ = ["plot_corner", "summary_title"]
+
+#: Points per character of the figure title, for wrapping it into the space it has.
+_POINTS_PER_CHARACTER = 0.58
+
+
+def summary_title(name: str, column: np.ndarray) -> str:
+    """A panel title: the parameter's symbol, its posterior median and the distances to the
+    16 % and 84 % quantiles, rounded by the smaller distance (two significant digits), and
+    the unit: ``$K_N$ = $992.52^{+0.84}_{-0.83}$ N/m``."""
+    info = PARAMETER_TABLE[name]
+    low, median, high = np.quantile(column, [0.16, 0.5, 0.84])
+    plus, minus = high - median, median - low
+    spread = min(plus, minus) if min(plus, minus) > 0 else max(plus, minus)
+    value, _ = round_to_uncertainty(median, spread)
+    _, plus_text = round_to_uncertainty(median, plus)
+    _, minus_text = round_to_uncertainty(median, minus)
+    unit = f" ${info.unit_latex}$" if info.unit else ""
+    return f"{info.latex} = ${value}^{{+{plus_text}}}_{{-{minus_text}}}$" + unit
+
+
+def _wrapped(text: str, width_inches: float, fontsize_points: float) -> str:
+    characters = max(12, int(width_inches * 72.0 / (fontsize_points * _POINTS_PER_CHARACTER)))
+    return "\n".join(textwrap.wrap(text, characters, break_on_hyphens=False,
+                                   break_long_words=False)) or text
 
 
 def plot_corner(
@@ -25,6 +53,10 @@ def plot_corner(
     fig: Figure | None = None,
 ) -> Figure:
     """Corner plot of posterior samples, in physical units.
+
+    Each 1-d panel is titled with the median and the 68 % interval, rounded by its width
+    (:func:`summary_title`); the figure title is wrapped into the empty upper-right
+    triangle (one parameter: above the panel), where it overlaps no panel.
 
     Parameters
     ----------
@@ -52,15 +84,14 @@ def plot_corner(
             f"`samples` must have shape (n, {len(names)}), got {samples.shape}"
         )
     n = len(names)
-    if fig is None:
-        size = 2.0 * n + 1.0 if n > 1 else 4.0
-        fig = Figure(figsize=(size, size))
     truth_values = None
     if truths:
         truth_values = [truths.get(name) for name in names]
         if all(value is None for value in truth_values):
             truth_values = None
     if n == 1:  # corner cannot draw truths on a single panel: draw it here
+        if fig is None:
+            fig = Figure(figsize=(5.0, 4.2), layout="constrained")
         ax = fig.subplots()
         ax.hist(samples[:, 0], bins=40, histtype="step", color="k")
         for q in np.quantile(samples[:, 0], [0.025, 0.5, 0.975]):
@@ -71,23 +102,36 @@ def plot_corner(
             ax.axvline(lsq[names[0]], color="tab:orange", lw=1.0, ls="--")
         ax.set_xlabel(label(names[0]))
         ax.set_yticks([])
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.set_title(summary_title(names[0], samples[:, 0]), fontsize="medium")
         if title:
-            fig.suptitle(title)
+            width = fig.get_figwidth()
+            fig.suptitle(_wrapped(plain_text(title), 0.95 * width, 11.0), fontsize=11.0)
         return fig
+    if fig is None:
+        size = 2.0 * n + 1.0
+        fig = Figure(figsize=(size, size))
     corner.corner(
         samples,
         labels=[label(name) for name in names],
         truths=truth_values,
         quantiles=[0.025, 0.5, 0.975],
-        show_titles=True,
-        title_fmt=".4g",
+        max_n_ticks=4,
         fig=fig,
     )
-    if lsq:
-        axes = np.array(fig.axes).reshape(n, n)
-        for i, name in enumerate(names):
-            if name in lsq:
-                axes[i, i].axvline(lsq[name], color="tab:orange", lw=1.0, ls="--")
-    if title:  # the upper-right triangle of a corner plot is empty
-        fig.text(0.98, 0.98, title, ha="right", va="top")
+    axes = np.array(fig.axes).reshape(n, n)
+    for i in range(n):
+        for j in range(i + 1, n):
+            axes[i, j].set_visible(False)  # the empty upper triangle
+    for i, name in enumerate(names):
+        axes[i, i].set_title(summary_title(name, samples[:, i]), fontsize="small")
+        if lsq and name in lsq:
+            axes[i, i].axvline(lsq[name], color="tab:orange", lw=1.0, ls="--")
+    if title:  # the upper-right triangle of a corner plot is empty: the title goes there
+        top_right = axes[0, n - 1].get_position()
+        left = axes[0, 1].get_position().x0
+        width = (top_right.x1 - left) * fig.get_figwidth()
+        fig.text(0.5 * (left + top_right.x1), 0.5 * (top_right.y0 + top_right.y1),
+                 _wrapped(plain_text(title), 0.9 * width, 10.0), ha="center", va="center",
+                 fontsize=10.0)
     return fig

@@ -54,6 +54,7 @@ from ..inference.visibility import visibility_weight
 from ..models import DispersionError, resonances, solve, solve_batch
 from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_files
 from .document import (
+    Code,
     Figure,
     Heading,
     Link,
@@ -494,9 +495,28 @@ def _value(document: dict, key: str):
     return value
 
 
-def _number(document: dict, *parts, source: str = "") -> Number:
+def _number(document: dict, *parts, source: str = "", **rounding) -> Number:
+    """The number at `parts` of `document`, as a cell; `rounding`: ``uncertainty``,
+    ``decimals`` or ``digits`` (:func:`monofit.reporting.document.format_value`)."""
     key = dotted(*map(str, parts))
-    return Number(_value(document, key), key=key, source=source)
+    return Number(_value(document, key), key=key, source=source, **rounding)
+
+
+#: How the report shows numbers that have no uncertainty of their own.
+TIME_DIGITS = 3  # seconds
+CRITERION_DECIMALS = 1  # ln L, AIC, BIC, their differences, ln Z
+R_HAT_DECIMALS = 3
+PROBABILITY_DIGITS = 2  # p-values, acceptance and outlier probabilities
+
+
+def posterior_spread(entry: dict) -> float | None:
+    """Half the posterior's central 68 % interval of a parameter (its unit), the
+    uncertainty its values are rounded by; None where the interval is missing or empty."""
+    low, high = entry.get("q16"), entry.get("q84")
+    if low is None or high is None:
+        return None
+    spread = 0.5 * (float(high) - float(low))
+    return spread if math.isfinite(spread) and spread > 0 else None
 
 
 def _covered(entry: dict, low: str, high: str) -> str:
@@ -505,9 +525,36 @@ def _covered(entry: dict, low: str, high: str) -> str:
     return "yes" if entry[low] <= entry["truth"] <= entry[high] else "no"
 
 
+def truth_coverage(parameters: dict, low: str, high: str) -> tuple[int, int]:
+    """(covered, counted): of the independent parameters with a truth, how many the central
+    interval [`low`, `high`] covers.
+
+    Independent are the free parameters. Derived ones (the springs computed from one work
+    of adhesion) are covered or not together with what they derive from and are not counted
+    again, except where that is their only truth: a single free parameter without a truth
+    of its own (a scene that gives the springs, not the work of adhesion) counts once,
+    covered when the intervals of all its derived parameters cover theirs.
+    """
+    free = [entry for entry in parameters.values() if not entry.get("derived")]
+    with_truth = [entry for entry in free if entry.get("truth") is not None]
+    if with_truth:
+        return sum(_covered(e, low, high) == "yes" for e in with_truth), len(with_truth)
+    derived = [entry for entry in parameters.values()
+               if entry.get("derived") and entry.get("truth") is not None]
+    if len(free) == 1 and derived:
+        return int(all(_covered(e, low, high) == "yes" for e in derived)), 1
+    return 0, 0
+
+
 def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
     """The figures (name -> matplotlib Figure) and the blocks of a scene's page."""
-    from .report_plots import plot_branch_character, plot_fit_dispersion, plot_residuals
+    from .plots import axis_length_unit
+    from .report_plots import (
+        plot_branch_character,
+        plot_fit_dispersion,
+        plot_residuals,
+        resonance_window,
+    )
 
     scene = load_scene(job.scene_path)
     peaks = read_peaks(job.peaks_path)
@@ -534,13 +581,15 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
                            rng)
     flagged = [peak["row"] - 1 for peak in result["peaks"]["flagged"]]
 
+    crossover_k = dispersion.info.get("crossover_k_rad_per_m")
     figures = {
         "dispersion.png": plot_fit_dispersion(
             dispersion, peaks, band=band, resonances=contact_resonances, visibility=rule,
-            threshold=threshold,
+            threshold=threshold, crossover_k=crossover_k,
             title=f"{scene.name}: peaks over the fitted {result['model']} branches"),
         "modes.png": plot_branch_character(
             dispersion, visible=visibility_weight(dispersion.modes, rule) >= threshold,
+            crossover_k=crossover_k,
             title=f"{scene.name}: mode amplitudes along each branch (posterior median; "
                   "grey: not seen by the probe)"),
         "residuals.png": plot_residuals(
@@ -550,21 +599,31 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
     inliers = np.setdiff1d(np.arange(len(peaks)), flagged)
     finite = inliers[np.isfinite(residuals.z[inliers])]
     rms = float(np.sqrt(np.mean(residuals.z[finite] ** 2))) if finite.size else math.nan
-    return figures, _scene_blocks(job, scene, result, rms, len(finite))
+    zoomed = resonance_window(dispersion, peaks, contact_resonances) is not None
+    crossover = None
+    if crossover_k is not None:
+        length_scale, length_unit = axis_length_unit(2.0 * math.pi / float(k.max()))
+        crossover = (f"{crossover_k * length_scale:.3g} rad/{length_unit}",
+                     f"{2.0 * math.pi / crossover_k / length_scale:.3g} {length_unit}")
+    return figures, _scene_blocks(job, scene, result, rms, len(finite), zoomed=zoomed,
+                                  crossover=crossover)
 
 
-def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int):
+def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int, *,
+                  zoomed: bool = False, crossover: tuple[str, str] | None = None):
     source = f"{FIT_DIR}/result.json"
     diagnostics = result["diagnostics"]
     parameters = result["parameters"]
     blocks = []
     description = _description(job.scene_path)
-    summary = (f"Scene file {display_path(job.scene_path)}, peaks {display_path(job.peaks_path)} "
-               f"({result['peaks']['n_peaks']} peaks, {result['peaks']['n_labelled']} with a "
-               f"branch label). Model {result['model']}, {result['parameterisation']} "
-               f"parameterisation, seed {result['seed']}. Fit files in {FIT_DIR}/ "
-               "(result.json, chain.h5, corner.png).")
-    blocks.append(Paragraph((description + "\n\n" if description else "") + summary))
+    summary = ("Scene file ", Code(display_path(job.scene_path)), ", peaks ",
+               Code(display_path(job.peaks_path)),
+               (f" ({result['peaks']['n_peaks']} peaks, {result['peaks']['n_labelled']} with "
+                f"a branch label). Model {result['model']}, {result['parameterisation']} "
+                f"parameterisation, seed {result['seed']}. Fit files in "), Code(f"{FIT_DIR}/"),
+               " (", Code("result.json"), ", ", Code("chain.h5"), ", ", Code("corner.png"),
+               ").")
+    blocks.append(Paragraph(((description + "\n\n",) if description else ()) + summary))
     if not diagnostics["converged"]:
         blocks.append(Paragraph(f"WARNING: the posterior did not converge: "
                                 f"{diagnostics['message']}. The intervals below are those of "
@@ -572,43 +631,65 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
 
     blocks.append(Heading("Dispersion"))
     blocks.append(Figure("dispersion.png", alt="dispersion", caption=(
-        "Peaks (1-sigma error bars) over the branches at the posterior median, coloured by "
+        ("Left: all peaks; right: the resonance region (framed in red on the left) enlarged, "
+         "where the Rayleigh-like branch crosses the contact resonances and the branches "
+         "repel (avoided crossings). " if zoomed else "")
+        + "Peaks (1-sigma error bars) over the branches at the posterior median, coloured by "
         "the probe's visibility weight (dotted: below the detection threshold); grey: the "
         f"{BAND_LEVEL:.0%} posterior-predictive band ({N_BAND_DRAWS} posterior draws with the "
         "peaks' noise; at this scale often narrower than the lines: the residuals below show "
         "it); dashed red: the contact resonances at the posterior median; grey "
         "lines: the substrate's Rayleigh (c_R k) and shear (c_T k) lines. Top axis: the "
-        "wavelength 2 pi / k.")))
+        "wavelength 2 pi / k."
+        + (" Dashed vertical line: the stitched model's crossover k_c (see the branch "
+           "character below)." if crossover is not None and zoomed else ""))))
     blocks.append(Heading("Branch character"))
     blocks.append(Figure("modes.png", alt="branch character", caption=(
         "Mode amplitudes along each branch at the posterior median: substrate surface "
         "u0 (horizontal), w0 (vertical), sphere Q (horizontal), Z (vertical), R theta "
         "(rotation), normalised to unit sum of squares; the vertical ones are i times the "
         "value shown. A mode's overall sign is arbitrary and kept continuous along the "
-        "branch; grey stretches are not seen by the probe.")))
+        "branch; grey stretches are not seen by the probe."
+        + ("" if crossover is None else
+           f" Dashed vertical line: the stitched model's crossover, k_c = {crossover[0]} "
+           f"(wavelength {crossover[1]}). Below k_c the branches are the elastic effective "
+           "medium's (elastic-full); from k_c on, the sphere-like branches are the "
+           "rigid-base discrete lattice's, which is right where the lattice's discreteness "
+           "matters and the substrate hardly moves. The two descriptions agree best at k_c "
+           "but not exactly, so the amplitudes step there: the step is the switch of "
+           "model, not physics."))))
 
     blocks.append(Heading("Parameters"))
     rows = []
     for name, entry in parameters.items():
         info = PARAMETER_TABLE[name]
+        spread = posterior_spread(entry)
+        lsq_error = entry.get("lsq_stderr")
+        lsq_rounding = {"uncertainty": lsq_error} if lsq_error else {"uncertainty": spread}
+
+        def cell(key, name=name, **rounding):
+            return _number(result, "parameters", name, key, source=source, **rounding)
+
         cells = [name + (" (derived)" if entry.get("derived") else ""), info.description,
                  info.unit or "1"]
-        if "truth" in entry:
-            cells.append(_number(result, "parameters", name, "truth", source=source))
-        else:
-            cells.append("\u2014")
-        for key in ("lsq", "lsq_stderr", "median", "q16", "q84", "q02.5", "q97.5"):
-            cells.append(_number(result, "parameters", name, key, source=source))
+        cells.append(cell("truth", uncertainty=spread) if "truth" in entry else "\u2014")
+        cells += [cell("lsq", **lsq_rounding), cell("lsq_stderr", digits=2)]
+        cells += [cell(key, uncertainty=spread)
+                  for key in ("median", "q16", "q84", "q02.5", "q97.5")]
         cells += [_covered(entry, "q16", "q84"), _covered(entry, "q02.5", "q97.5"),
-                  _number(result, "parameters", name, "constrained", source=source)]
+                  cell("constrained")]
         rows.append(cells)
     blocks.append(Table(
         ["parameter", "what", "unit", "truth", "least squares", "lsq std. error",
          "posterior median", "16%", "84%", "2.5%", "97.5%", "truth in 68%", "truth in 95%",
          "constrained"], rows, name="parameters",
-        caption="Values in the unit of each row. 68% and 95% are the posterior's central "
-                "intervals [16%, 84%] and [2.5%, 97.5%]; constrained: the posterior's 68% "
-                "width is below half the prior's."))
+        caption="Values in the unit of each row, rounded by their uncertainty: the least "
+                "squares to the second significant digit of its standard error, the truth "
+                "and the posterior columns to that of half the posterior's 68% width. 68% "
+                "and 95% are the posterior's central intervals [16%, 84%] and [2.5%, 97.5%]; "
+                "constrained: the posterior's 68% width is below half the prior's. Derived "
+                "parameters follow from the free ones and are not counted in the index's "
+                "coverage."))
     priors = [[name, entry["prior"]] for name, entry in parameters.items() if "prior" in entry]
     if priors:
         blocks.append(Table(["parameter", "prior"], priors, name="priors"))
@@ -631,7 +712,8 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
     if flagged:
         blocks.append(Table(
             ["data row", "k (rad/m)", "f (Hz)", "outlier probability"],
-            [[_number(result, "peaks", "flagged", i, key, source=source)
+            [[_number(result, "peaks", "flagged", i, key, source=source,
+                      digits=PROBABILITY_DIGITS if key == "outlier_probability" else None)
               for key in ("row", "k_rad_per_m", "f_Hz", "outlier_probability")]
              for i in range(len(flagged))], name="flagged",
             caption="Peaks no branch explains; none is dropped from the fit."))
@@ -651,48 +733,57 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
         columns = [("n_free", "free parameters"), ("log_likelihood", "ln L"), ("aic", "AIC"),
                    ("bic", "BIC"), ("delta_bic", "dBIC"),
                    ("log_evidence_laplace", "ln Z (Laplace)")]
+        if any(row.get("log_evidence_grid") is not None for row in comparison["rows"]):
+            columns.append(("log_evidence_grid", "ln Z (grid)"))
         rows = []
         for i, row in enumerate(comparison["rows"]):
             cells = [row.get("candidate", ""), row.get("model") or "\u2014"]
             for key, _ in columns:
                 cells.append(_number(result, "parameterisation_comparison", "rows", i, key,
-                                     source=source) if key in row else "\u2014")
+                                     source=source, decimals=CRITERION_DECIMALS)
+                             if key in row else "\u2014")
             cells.append("chosen" if row.get("chosen") else (row.get("error") or
                                                              row.get("evidence_note") or ""))
             rows.append(cells)
         blocks.append(Table(["candidate", "model"] + [label for _, label in columns] + [""],
                             rows, name="parameterisations",
                             caption="The least-squares comparison of the parameterisations "
-                                    "(monofit.inference.param_choice)."))
+                                    "(monofit.inference.param_choice); ln L, AIC, BIC and ln Z "
+                                    "to 0.1 (a difference of 2 in BIC decides)."))
 
     blocks.append(Heading("Diagnostics"))
     blocks.append(Paragraph(f"Sampler: {diagnostics['message']}; moves: "
                             f"{diagnostics.get('moves', '')}."))
     blocks.append(Table(
         ["parameter", "autocorrelation time (steps)", "ESS (bulk)", "split R-hat"],
-        [[name, _number(result, "diagnostics", "autocorr_time", name, source=source),
-          _number(result, "diagnostics", "ess", name, source=source),
-          _number(result, "diagnostics", "r_hat", name, source=source)]
+        [[name, _number(result, "diagnostics", "autocorr_time", name, source=source, digits=3),
+          _number(result, "diagnostics", "ess", name, source=source, decimals=0),
+          _number(result, "diagnostics", "r_hat", name, source=source,
+                  decimals=R_HAT_DECIMALS)]
          for name in diagnostics["autocorr_time"]], name="convergence"))
     sampler_keys = [key for key in (
         "converged", "n_walkers", "n_steps", "n_burn", "thin", "n_samples",
         "acceptance_fraction", "max_steps", "tau_factor", "tau_rtol", "check_every",
         "resumed_from_step", "n_likelihood_calls", "n_solver_failures") if key in diagnostics]
     blocks.append(Table(["sampler", "value"],
-                        [[key, _number(result, "diagnostics", key, source=source)]
+                        [[key, _number(result, "diagnostics", key, source=source,
+                                       digits=PROBABILITY_DIGITS if key == "acceptance_fraction"
+                                       else None)]
                          for key in sampler_keys], name="sampler"))
     least = result["least_squares"]
     lsq_keys = [key for key in ("log_likelihood", "success", "n_starts", "n_agreeing",
                                 "n_calls") if key in least]
     blocks.append(Table(["least squares", "value"],
-                        [[key, _number(result, "least_squares", key, source=source)]
+                        [[key, _number(result, "least_squares", key, source=source,
+                                       decimals=CRITERION_DECIMALS)]
                          for key in lsq_keys], name="least_squares",
                         caption=f"Least squares: {least.get('message', '')}"))
     blocks.append(Preformatted(least.get("fit_report", "")))
 
     blocks.append(Heading("Timings, versions and seed"))
     blocks.append(Table(["timing", "seconds"],
-                        [[key, _number(result, "timing_s", key, source=source)]
+                        [[key, _number(result, "timing_s", key, source=source,
+                                       digits=TIME_DIGITS)]
                          for key in result["timing_s"]], name="timing",
                         caption="lsq: least squares; posterior: sampling (resumed steps "
                                 "excluded); forward_call / likelihood_batch_call: one "
@@ -734,40 +825,46 @@ def write_index(reports_dir: str | Path = REPORTS_DIR) -> list[str]:
         source = f"{name}/{FIT_DIR}/result.json"
         names.append(name)
         parameters = result["parameters"]
-        with_truth = [e for e in parameters.values() if e.get("truth") is not None]
-        in68 = sum(_covered(e, "q16", "q84") == "yes" for e in with_truth)
-        in95 = sum(_covered(e, "q02.5", "q97.5") == "yes" for e in with_truth)
+        in68, counted = truth_coverage(parameters, "q16", "q84")
+        in95, _ = truth_coverage(parameters, "q02.5", "q97.5")
         d = result["diagnostics"]
         worst_rhat = max(d["r_hat"], key=d["r_hat"].get)
         worst_ess = min(d["ess"], key=d["ess"].get)
         headline = "K_N_N_per_m" if "K_N_N_per_m" in parameters else next(iter(parameters))
+        spread = posterior_spread(parameters[headline])
         rows.append([
             Link(name, f"{name}/{PAGE_HTML}"), result["model"], result["parameterisation"],
             _number(result, "peaks", "n_peaks", source=source),
-            _number(result, "parameters", headline, "median", source=source),
-            _number(result, "parameters", headline, "truth", source=source)
+            _number(result, "parameters", headline, "median", source=source,
+                    uncertainty=spread),
+            _number(result, "parameters", headline, "truth", source=source,
+                    uncertainty=spread)
             if parameters[headline].get("truth") is not None else "\u2014",
-            f"{in68}/{len(with_truth)}" if with_truth else "\u2014",
-            f"{in95}/{len(with_truth)}" if with_truth else "\u2014",
+            f"{in68}/{counted}" if counted else "\u2014",
+            f"{in95}/{counted}" if counted else "\u2014",
             _number(result, "diagnostics", "converged", source=source),
-            _number(result, "diagnostics", "r_hat", worst_rhat, source=source),
-            _number(result, "diagnostics", "ess", worst_ess, source=source),
+            _number(result, "diagnostics", "r_hat", worst_rhat, source=source,
+                    decimals=R_HAT_DECIMALS),
+            _number(result, "diagnostics", "ess", worst_ess, source=source, decimals=0),
             ", ".join(f"row {peak['row']}" for peak in result["peaks"]["flagged"]) or "none",
-            _number(result, "timing_s", "total", source=source),
+            _number(result, "timing_s", "total", source=source, digits=TIME_DIGITS),
         ])
-    blocks = [Paragraph(
-        "Generated by `monofit report` (every benchmark scene; `monofit report SCENE.toml` "
-        "for some). Each scene's page shows the dispersion with the fitted branches and a "
-        "posterior-predictive band, the branch character, the corner plot, the parameter "
-        "table, diagnostics and residuals; its fit (result.json, chain.h5) is in its fit/ "
-        "folder."),
+    blocks = [Paragraph((
+        "Generated by ", Code("monofit report"), " (every benchmark scene; ",
+        Code("monofit report SCENE.toml"), (
+            " for some). Each scene's page shows the dispersion with the fitted branches and "
+            "a posterior-predictive band, the branch character, the corner plot, the "
+            "parameter table, diagnostics and residuals; its fit ("), Code("result.json"),
+        ", ", Code("chain.h5"), ") is in its ", Code("fit/"), " folder.")),
         Heading("Scenes"),
         Table(["scene", "model", "parameterisation", "peaks", "K_N median (N/m)",
                "K_N truth (N/m)", "truth in 68%", "truth in 95%", "converged", "max R-hat",
                "min ESS", "flagged peaks", "fit time (s)"], rows, name="scenes",
               caption="K_N: the sphere-substrate normal contact stiffness (the first "
-                      "parameter where a scene has no K_N). Truth in 68% / 95%: parameters "
-                      "whose central posterior interval covers the truth.")]
+                      "parameter where a scene has no K_N), rounded by half its posterior 68% "
+                      "width. Truth in 68% / 95%: free parameters whose central posterior "
+                      "interval covers the truth (derived ones, such as the springs of one "
+                      "work of adhesion, are not counted again).")]
     studies = []
     for path in sorted(reports_dir.glob(f"{CALIBRATION_DIR}/*/summary.json")):
         summary = json.loads(path.read_text(encoding="utf-8"))
@@ -784,9 +881,12 @@ def write_index(reports_dir: str | Path = REPORTS_DIR) -> list[str]:
     others = [p.name for p in sorted(reports_dir.iterdir()) if p.is_dir()
               and p.name not in names and p.name != CALIBRATION_DIR] if reports_dir.is_dir() else []
     if others:
-        blocks.append(Paragraph("Other folders here: " + ", ".join(f"{o}/" for o in others)
-                                + " (peaks: the benchmark datasets' figures; bench: "
-                                  "`monofit bench`)."))
+        parts: list = ["Other folders here: "]
+        for i, other in enumerate(others):
+            parts += [", " if i else "", Code(f"{other}/")]
+        parts += [" (peaks: the benchmark datasets' figures; bench: ", Code("monofit bench"),
+                  ")."]
+        blocks.append(Paragraph(parts))
     title = "monofit reports"
     write_text(reports_dir / PAGE_HTML, to_html(title, blocks))
     write_text(reports_dir / PAGE_MARKDOWN, to_markdown(title, blocks))
@@ -821,6 +921,11 @@ def generate_reports(scene_paths: Sequence[str | Path] | None = None, *,
 
 
 # --------------------------------------------------------------------------- calibration
+
+#: Rounding of the coverage table's columns: the fractions by their binomial standard error.
+_BY_STDERR = ("fraction", "ci95_low", "ci95_high")
+_CALIBRATION_ROUNDING = {"stderr": {"digits": 2}, "nominal_sd": {"digits": 2},
+                         "p_value": {"digits": PROBABILITY_DIGITS}}
 
 
 def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=None) -> None:
@@ -866,18 +971,20 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
     source = "summary.json"
     settings = study["settings"]
     blocks = [
-        Paragraph(
-            f"Simulation-based calibration of the posterior for scene {study['scene']} "
-            f"({study['scene_file']}). For each fit i the true parameters are drawn from the "
-            f"fit's own prior ({study['parameterisation']} parameterisation), peaks are "
-            "simulated from them as `monofit synth` does for the scene (its wavenumbers, "
+        Paragraph((
+            f"Simulation-based calibration of the posterior for scene {study['scene']} (",
+            Code(study["scene_file"]), (
+                "). For each fit i the true parameters are drawn from the fit's own prior "
+                f"({study['parameterisation']} parameterisation), peaks are simulated from "
+                "them as "), Code("monofit synth"), (
+            " does for the scene (its wavenumbers, "
             "noise, detection threshold, drops and outliers), and the peaks are fitted "
             f"(least squares, then emcee with {settings['n_walkers']} walkers, at most "
             f"{settings['max_steps']} steps). The truth is covered by a calibrated "
             "posterior's 68% (95%) central interval in 68% (95%) of the fits, and its rank "
             f"among {settings['n_draws']} posterior draws is uniform. Fit i's seed is "
-            f"SeedSequence([{study['study_seed']}, i]); the table {TABLE_FILE} has one row "
-            "per fit, written as it finished (the study resumes from it)."),
+            f"SeedSequence([{study['study_seed']}, i]); the table "), Code(TABLE_FILE),
+            " has one row per fit, written as it finished (the study resumes from it).")),
         Heading("Verdict"),
         Paragraph(summary.verdict() + (
             " Criterion: |coverage - nominal| <= 2 sqrt(nominal (1 - nominal) / n); the "
@@ -888,7 +995,9 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
                "nominal", "nominal sd", "95% CI low", "95% CI high", "binomial p",
                "within binomial error"],
               [[c.name, f"{c.level:.0%}"] + [
-                  _number(document, "coverage", c.name, f"{c.level:.2f}", key, source=source)
+                  _number(document, "coverage", c.name, f"{c.level:.2f}", key, source=source,
+                          **_CALIBRATION_ROUNDING.get(key, {}) or (
+                              {"uncertainty": c.stderr} if key in _BY_STDERR else {}))
                   for key in ("n", "k", "fraction", "stderr", "nominal", "nominal_sd",
                               "ci95_low", "ci95_high", "p_value", "within_binomial_error")]
                for c in summary.coverage], name="coverage",
@@ -900,8 +1009,10 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
                                "(grey: +- 2 binomial sd of a calibrated posterior)."),
         Heading("Uniformity of the ranks"),
         Table(["parameter", "rank histogram chi-square p", "P-P Kolmogorov-Smirnov p"],
-              [[name, _number(document, "rank_chi2_p_value", name, source=source),
-                _number(document, "pp_ks_p_value", name, source=source)] for name in names],
+              [[name, _number(document, "rank_chi2_p_value", name, source=source,
+                              digits=PROBABILITY_DIGITS),
+                _number(document, "pp_ks_p_value", name, source=source,
+                        digits=PROBABILITY_DIGITS)] for name in names],
               name="uniformity",
               caption=f"Rank histogram: {summary.n_bins} bins over the ranks 0 ... "
                       f"{summary.n_draws}, chi-square against uniform; P-P: the posterior "
@@ -917,7 +1028,7 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
             ["failed fits", _number(document, "n_failed", source=source)],
             ["not converged (kept)", _number(document, "n_unconverged", source=source)],
             ["fit wall time, total (s)", _number(document, "fit_wall_s_total",
-                                                 source=source)],
+                                                 source=source, digits=TIME_DIGITS)],
         ], name="study"),
         Table(["parameter", "prior (truth drawn from it)"],
               [[name, prior] for name, prior in study["parameters"].items()], name="priors"),

@@ -18,11 +18,18 @@ from dataclasses import dataclass
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from ..formats.peaks import Peaks
 from ..formats.scene import DEFAULT_VISIBILITY
 from ..models import AMPLITUDES, Dispersion
-from .plots import axis_frequency_unit, axis_length_unit, plot_peaks, top_frequency
+from .plots import (
+    axis_frequency_unit,
+    axis_length_unit,
+    plain_text,
+    plot_peaks,
+    top_frequency,
+)
 
 __all__ = ["Band", "plot_branch_character", "plot_fit_dispersion", "plot_residuals"]
 
@@ -62,6 +69,40 @@ def _scales(dispersion: Dispersion, peaks: Peaks | None, resonances) -> tuple:
     return f_scale, f_unit, 1.0 / length_scale, length_unit
 
 
+#: The resonance window reaches this factor above the highest contact resonance, and this
+#: factor beyond the wavenumber where the Rayleigh line meets it.
+ZOOM_HEADROOM = 1.3
+ZOOM_K_FACTOR = 2.0
+#: A zoomed panel is drawn only when it magnifies the frequency axis at least this much.
+MIN_ZOOM = 1.6
+
+
+def resonance_window(dispersion: Dispersion, peaks: Peaks | None,
+                     resonances: Mapping[str, float] | None) -> tuple[float, float] | None:
+    """(k_end in rad/m, f_end in Hz) of the resonance region, where the branches cross the
+    contact resonances (the avoided crossings); None when it is most of the figure anyway.
+
+    The window spans 0 to :data:`ZOOM_HEADROOM` times the highest resonance, and 0 to
+    :data:`ZOOM_K_FACTOR` times the wavenumber where the Rayleigh line c_R k reaches it
+    (capped at the figure's k range).
+    """
+    if resonances is None:
+        return None
+    highest = max((resonances.get(key, 0.0) or 0.0) for key in ("f_N_Hz", "f_RH_Hz",
+                                                                 "f_HR_Hz"))
+    if not highest > 0:
+        return None
+    f_end = ZOOM_HEADROOM * highest
+    f_top = 1.08 * top_frequency(dispersion.f_Hz, peaks, resonances)
+    if f_top < MIN_ZOOM * f_end:
+        return None
+    k_full = float(np.max(dispersion.k))
+    if peaks is not None and len(peaks):
+        k_full = max(k_full, float(peaks.k_rad_per_m.max()))
+    k_cross = 2.0 * math.pi * highest / resonances["c_R_m_per_s"]
+    return min(1.05 * k_full, ZOOM_K_FACTOR * k_cross), f_end
+
+
 def plot_fit_dispersion(
     dispersion: Dispersion,
     peaks: Peaks,
@@ -71,9 +112,17 @@ def plot_fit_dispersion(
     visibility: str = DEFAULT_VISIBILITY,
     threshold: float = 0.1,
     title: str | None = None,
+    zoom: bool = True,
+    crossover_k: float | None = None,
     ax: Axes | None = None,
 ) -> Figure:
-    """Peaks with their error bars over the fitted branches and a predictive band.
+    """Peaks with their error bars over the fitted branches and a predictive band; beside
+    them, the resonance region enlarged.
+
+    The Rayleigh-like branch runs up to the highest peak; the avoided crossings with the
+    contact resonances lie in a small corner of that range. With `zoom` (and `resonances`),
+    the figure has two panels: all peaks (left, the enlarged region framed) and the
+    resonance region (:func:`resonance_window`) on its own axes (right).
 
     Parameters
     ----------
@@ -85,28 +134,81 @@ def plot_fit_dispersion(
     resonances : Mapping, optional
         :func:`monofit.models.resonances` of the fitted monolayer: contact resonances dashed,
         c_R k and c_T k lines.
-    visibility, threshold, title, ax
+    visibility, threshold, title
         As :func:`monofit.reporting.plots.plot_peaks` (MHz or the unit the data suit, against k,
         the wavelength on the top axis).
+    zoom : bool
+        Add the panel of the resonance region (when the window is a real enlargement).
+    crossover_k : float, optional
+        The stitched model's crossover wavenumber (rad/m), marked by a dashed line in the
+        resonance region (the branches step there where the two descriptions differ).
+    ax : matplotlib.axes.Axes, optional
+        Draw one panel (all peaks, no zoom) into these axes.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    figure = plot_peaks(dispersion, peaks, resonances=resonances, visibility=visibility,
-                        threshold=threshold, title=title, ax=ax)
-    ax = figure.axes[0] if ax is None else ax
-    if band is not None:
-        f_scale, _, k_scale, _ = _scales(dispersion, peaks, resonances)
-        x = np.asarray(band.k) / k_scale
-        for slot in range(band.low_Hz.shape[1]):
-            low, high = band.low_Hz[:, slot] / f_scale, band.high_Hz[:, slot] / f_scale
-            ax.fill_between(x, low, high, where=np.isfinite(low) & np.isfinite(high),
-                            color="0.55", alpha=0.45, linewidth=0, zorder=1.5,
-                            label=f"{band.level:.0%} posterior predictive" if slot == 0
-                            else None)
-        ax.legend(loc="upper left", fontsize="small")
+    window = resonance_window(dispersion, peaks, resonances) if zoom and ax is None else None
+    if ax is not None:
+        panels = [ax]
+        figure = ax.figure
+    elif window is None:
+        figure = Figure(figsize=(7.0, 5.0), layout="constrained")
+        panels = [figure.add_subplot()]
+    else:
+        figure = Figure(figsize=(11.0, 5.2), layout="constrained")
+        panels = list(figure.subplots(1, 2, width_ratios=[1.0, 1.55]))
+    for i, panel in enumerate(panels):
+        plot_peaks(dispersion, peaks, resonances=resonances, visibility=visibility,
+                   threshold=threshold, ax=panel, colorbar=i == len(panels) - 1)
+        if band is not None:
+            _draw_band(panel, band, dispersion, peaks, resonances)
+    if window is None:
+        if title:
+            panels[0].set_title(plain_text(title))
+        panels[0].legend(loc="upper left", fontsize="small")
+        return figure
+
+    overview, zoomed = panels
+    f_scale, f_unit, k_scale, _ = _scales(dispersion, peaks, resonances)
+    k_end, f_end = window
+    zoomed.set_xlim(0.0, k_end / k_scale)
+    zoomed.set_ylim(0.0, f_end / f_scale)
+    overview.add_patch(Rectangle((0.0, 0.0), k_end / k_scale, f_end / f_scale, fill=False,
+                                 edgecolor="tab:red", linestyle="-", linewidth=1.0, zorder=4))
+    overview.annotate("enlarged right", (k_end / k_scale, f_end / f_scale), xytext=(3, 3),
+                      textcoords="offset points", color="tab:red", fontsize="small",
+                      ha="left", va="bottom")
+    overview.set_title("all peaks", fontsize="medium")
+    zoomed.set_title(f"resonance region: avoided crossings (below "
+                     f"{f_end / f_scale:.3g} {f_unit})", fontsize="medium")
+    if crossover_k is not None and crossover_k < k_end:
+        zoomed.axvline(crossover_k / k_scale, color="0.25", linestyle="--", linewidth=0.9,
+                       zorder=1)
+        zoomed.annotate(" stitched crossover $k_c$", (crossover_k / k_scale, 0.0),
+                        xycoords=("data", "axes fraction"), xytext=(0, 3),
+                        textcoords="offset points", ha="left", va="bottom",
+                        fontsize="small", color="0.25")
+    overview.legend(loc="upper left", fontsize="small")
+    legend = zoomed.get_legend()
+    if legend is not None:
+        legend.remove()
+    if title:
+        figure.suptitle(plain_text(title), fontsize="large")
     return figure
+
+
+def _draw_band(ax: Axes, band: Band, dispersion: Dispersion, peaks: Peaks | None,
+               resonances) -> None:
+    f_scale, _, k_scale, _ = _scales(dispersion, peaks, resonances)
+    x = np.asarray(band.k) / k_scale
+    for slot in range(band.low_Hz.shape[1]):
+        low, high = band.low_Hz[:, slot] / f_scale, band.high_Hz[:, slot] / f_scale
+        ax.fill_between(x, low, high, where=np.isfinite(low) & np.isfinite(high),
+                        color="0.55", alpha=0.45, linewidth=0, zorder=1.5,
+                        label=f"{band.level:.0%} posterior predictive" if slot == 0
+                        else None)
 
 
 def _continuous_sign(modes: np.ndarray) -> np.ndarray:
@@ -128,6 +230,7 @@ def plot_branch_character(
     dispersion: Dispersion,
     *,
     visible: np.ndarray | None = None,
+    crossover_k: float | None = None,
     title: str | None = None,
     fig: Figure | None = None,
 ) -> Figure:
@@ -137,12 +240,19 @@ def plot_branch_character(
     Amplitudes are normalised (sum of squares 1); the vertical ones are i times the value
     shown. Each mode's overall sign is arbitrary; along a branch it is kept continuous.
 
+    The stitched model changes description at its crossover k_c (elastic effective medium
+    below, rigid-base discrete lattice above, :mod:`monofit.models.stitched`): the mode
+    shapes of the two descriptions differ there, so the amplitudes step. With
+    `crossover_k` a dashed line marks k_c in every panel.
+
     Parameters
     ----------
     dispersion : monofit.models.Dispersion
         Branches and modes on a grid of k (rad/m).
     visible : ndarray of bool, shape (n_k, n_max), optional
         Where a measurement sees the branch; unseen stretches are shaded.
+    crossover_k : float, optional
+        The stitched model's crossover wavenumber (rad/m).
     title : str, optional
     fig : matplotlib.figure.Figure, optional
         An empty figure to draw on.
@@ -182,14 +292,25 @@ def plot_branch_character(
                      f"{finite.max() / f_scale:.4g} {f_unit}", fontsize="medium")
         ax.set_ylim(-1.05, 1.05)
         ax.axhline(0.0, color="0.6", linewidth=0.6)
+        if crossover_k is not None:
+            x_c = crossover_k * length_scale
+            ax.axvline(x_c, color="0.25", linestyle="--", linewidth=0.9, zorder=1,
+                       label=f"stitched crossover $k_c$ = {x_c:.2f} rad/{length_unit}")
+            if panel == 0:
+                for text, side in ((r"elastic $\leftarrow$ ", "right"),
+                                   (r" $\rightarrow$ rigid-base lattice", "left")):
+                    ax.annotate(text, (x_c, 1.0), xycoords=("data", "axes fraction"),
+                                xytext=(0, -3), textcoords="offset points", ha=side,
+                                va="top", fontsize="x-small", color="0.25")
         ax.set_ylabel("amplitude")
         if panel >= len(slots) - n_columns:
             ax.set_xlabel(f"wavenumber k (rad/{length_unit})")
             ax.tick_params(labelbottom=True)
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=5, fontsize="small")
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(handles),
+               fontsize="small")
     if title:
-        fig.suptitle(title, fontsize="medium")
+        fig.suptitle(plain_text(title), fontsize="medium")
     return fig
 
 
@@ -268,6 +389,6 @@ def plot_residuals(
     ax.set_ylabel("residual / width")
     ax.set_xlim(0.0, 1.05 * float(x.max()))
     if title:
-        ax.set_title(title, fontsize="medium")
+        ax.set_title(plain_text(title), fontsize="medium")
     ax.legend(loc="best", fontsize="small")
     return figure
