@@ -9,8 +9,10 @@ with bisection safeguards) on mu_sigma(x) (x_r - x) or mu_sigma(x) (x - x_l), wh
 pole at the ends of its interval.
 
 `data` is the tuple (scale2, muA, kappa, e00, e01, e11, m00, m01, m11, lam, a0, a1, b0, b1,
-coupled) of `models.elastic._Rows.kernel_data`: per-row arrays of shape (N,) and per-mode
-arrays of shape (n_p, N).
+coupled, layers) of `models.elastic._Rows.kernel_data`: per-row arrays of shape (N,),
+per-mode arrays of shape (n_p, N) and the film stack (`models.layered.layer_data`). With
+films the surface stiffness is the stack's, S = N / delta (`models.layered.stack_terms`),
+and the determinant is expanded in 1 / delta as well, accurate beside its poles.
 """
 from __future__ import annotations
 
@@ -19,21 +21,30 @@ import math
 import numpy as np
 from numba import njit
 
+from .layered import stack_terms
+
 __all__ = ["secular_eigenvalues", "refine_roots"]
 
 
 @njit(cache=True)
 def _mu_pair(x, i, data, s, h0, h1):
-    scale2, muA, kappa, e00, e01, e11, m00, m01, m11, lam, a0, a1, b0, b1, coupled = data
+    scale2, muA, kappa, e00, e01, e11, m00, m01, m11, lam, a0, a1, b0, b1, coupled, layers = data
     w2 = x * scale2[i]
-    beta = math.sqrt(1.0 - x)
-    alpha = math.sqrt(1.0 - kappa * x)
-    common = (1.0 + alpha * beta) / (1.0 + kappa - kappa * x)
-    ab = alpha + beta
-    pB = muA[i] * alpha * common + e00[i] - w2 * m00
-    qB = muA[i] * (kappa + x * (1.0 - kappa) ** 2 / (ab * ab)) * common + e01[i] - w2 * m01
-    rB = muA[i] * beta * common + e11[i] - w2 * m11
     n_p = lam.shape[0]
+    layered = layers[0].shape[0] > 0
+    if not layered:
+        beta = math.sqrt(1.0 - x)
+        alpha = math.sqrt(1.0 - kappa * x)
+        common = (1.0 + alpha * beta) / (1.0 + kappa - kappa * x)
+        ab = alpha + beta
+        pB = muA[i] * alpha * common + e00[i] - w2 * m00
+        qB = muA[i] * (kappa + x * (1.0 - kappa) ** 2 / (ab * ab)) * common + e01[i] - w2 * m01
+        rB = muA[i] * beta * common + e11[i] - w2 * m11
+    else:                           # the stack's S = N / delta enters after the expansion
+        pB = e00[i] - w2 * m00
+        qB = e01[i] - w2 * m01
+        rB = e11[i] - w2 * m11
+        n00, n01, n11, delta, det_y, _ = stack_terms(x, i, kappa, layers)
     for j in range(n_p):
         d = lam[j, i] - w2
         h0[j] = a0[j, i] - w2 * b0[j, i]
@@ -55,6 +66,20 @@ def _mu_pair(x, i, data, s, h0, h1):
         for m in range(j + 1, n_p):
             cross = h0[j] * h1[m] - h1[j] * h0[m]
             det += s[j] * s[m] * cross * cross
+    if layered:
+        # C = C_rest + g N, g = mu k A / delta: for 2x2, det(P + Q) = det P + det Q
+        # + tr(adj(N) P) g, with det(g N) = (mu k A)^2 det Y / delta (det N = delta det Y),
+        # and tr(adj(N) C_rest) linear in the pole terms of C_rest.
+        if delta == 0.0:            # exactly on a pole: never evaluated by the solver
+            delta = 1e-290
+        g = muA[i] / delta
+        tr = n11 * pB + n00 * rB - 2.0 * n01 * qB
+        for j in range(n_p):
+            tr += s[j] * (n11 * h0[j] * h0[j] - 2.0 * n01 * h0[j] * h1[j] + n00 * h1[j] * h1[j])
+        det += g * tr + muA[i] * g * det_y
+        p += g * n00
+        q += g * n01
+        r += g * n11
     half_trace = 0.5 * (p + r)
     spread = math.hypot(0.5 * (p - r), q)
     if half_trace >= 0.0:

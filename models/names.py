@@ -4,11 +4,14 @@ from __future__ import annotations
 __all__ = ["LADDER", "MODELS"]
 
 #: model name -> (substrate, sphere-sphere lattice treatment); "stitched" joins two of them
-#: (`monofit.models.stitched`).
+#: (`monofit.models.stitched`). "elastic-discrete" keeps the discrete lattice's Bloch-wave
+#: springs (Eq. DRdet_disc) on the elastic half-space: no long-wave expansion of the lattice,
+#: the substrate coupled through the same area-averaged traction as in Eq. DRdet.
 LADDER = {
     "vertical": ("elastic", "vertical"),
     "elastic-longwave": ("elastic", "longwave"),
     "elastic-full": ("elastic", "effective"),
+    "elastic-discrete": ("elastic", "discrete"),
     "rigid-effective": ("rigid", "effective"),
     "rigid-discrete": ("rigid", "discrete"),
 }

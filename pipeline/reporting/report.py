@@ -44,15 +44,15 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FitError, InputError
+from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_files
 from ..formats.files import display_path, save_figure, write_bytes, write_json, write_text
-from ..formats.result import code_digest
 from ..formats.parameters import PARAMETER_TABLE, FitConfig
 from ..formats.peaks import Peaks, read_peaks
+from ..formats.result import code_digest
 from ..formats.scene import Scene, load_scene
 from ..inference.params import FitProblem, build_problem
 from ..inference.visibility import visibility_weight
 from ..models import DispersionError, resonances, solve, solve_batch
-from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_files
 from .document import (
     Code,
     Figure,

@@ -12,16 +12,6 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from pages import (
-    check_numbers,
-    check_page,
-    chromium,
-    html_page,
-    markdown_tables,
-    measure_layout,
-    named_tables,
-    run_chromium,
-)
 
 from monofit import load_scene, synthesize, write_peaks
 from monofit.cli import main
@@ -40,8 +30,18 @@ from monofit.reporting.report import (
     truth_coverage,
     write_index,
 )
+from pages import (
+    check_numbers,
+    check_page,
+    chromium,
+    html_page,
+    markdown_tables,
+    measure_layout,
+    named_tables,
+    run_chromium,
+)
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 REPORTS = ROOT / "reports"
 
 SCENE = """# description: a small isolated silica scene for the report tests

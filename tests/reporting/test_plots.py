@@ -3,7 +3,6 @@ The report's figures: the resonance region enlarged, the stitched crossover mark
 titles rounded; no title cut or lying on a panel, no tick labels running together."""
 import itertools
 import os
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,8 +25,9 @@ from monofit.reporting.report_plots import (
     resonance_window,
 )
 from monofit.studies.synth import true_branches
+from paths import ROOT
 
-SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
+SCENES = ROOT / "data_synthetic" / "scenes"
 PNG = b"\x89PNG\r\n\x1a\n"
 
 

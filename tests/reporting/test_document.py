@@ -5,7 +5,6 @@ import math
 import re
 
 import pytest
-from pages import html_page, markdown_tables, shown_agrees
 
 from monofit.reporting.document import (
     Code,
@@ -25,6 +24,7 @@ from monofit.reporting.document import (
     to_html,
     to_markdown,
 )
+from pages import html_page, markdown_tables, shown_agrees
 
 
 def test_format_value():
