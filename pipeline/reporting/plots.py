@@ -29,6 +29,8 @@ _LENGTH_UNITS = ((1e-6, "um"), (1e-3, "mm"), (1.0, "m"))
 _NICE_MANTISSAS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0)
 _RESONANCES = (("f_N_Hz", "f_N"), ("f_RH_Hz", "f_RH"), ("f_HR_Hz", "f_HR"))
 _CMAP = "viridis"
+#: Least distance of two wavelength ticks: a fraction of the k axis, and inches.
+_TICK_GAP, _TICK_GAP_INCHES = 0.06, 0.4
 
 
 def plot_peaks(
@@ -144,7 +146,10 @@ def plot_peaks(
     # The top axis is the bottom one (k) with ticks at round wavelengths: a reciprocal
     # transform would put k = 0 at an infinite wavelength.
     top = ax.secondary_xaxis("top")
-    wavelengths = _wavelength_ticks(k_max * 1.05 / k_scale)
+    # ticks at least 6 % of the axis and 0.4 inch apart (a narrow panel has fewer)
+    width_inches = ax.get_position().width * figure.get_figwidth()
+    wavelengths = _wavelength_ticks(k_max * 1.05 / k_scale,
+                                    gap=max(_TICK_GAP, _TICK_GAP_INCHES / width_inches))
     top.set_xticks([2.0 * math.pi / value for value in wavelengths],
                    labels=[f"{value:g}" for value in wavelengths])
     top.set_xlabel(f"wavelength 2 pi / k ({length_unit})")
@@ -214,8 +219,8 @@ def axis_length_unit(shortest_wavelength: float) -> tuple[float, str]:
     return _LENGTH_UNITS[0]
 
 
-def _wavelength_ticks(k_end: float) -> list[float]:
-    """Round wavelengths whose ticks sit at least 6 % of the k axis apart."""
+def _wavelength_ticks(k_end: float, gap: float = _TICK_GAP) -> list[float]:
+    """Round wavelengths whose ticks sit at least `gap` (a fraction) of the k axis apart."""
     shortest = 2.0 * np.pi / k_end
     ticks: list[float] = []
     last_k = math.inf
@@ -228,7 +233,7 @@ def _wavelength_ticks(k_end: float) -> list[float]:
                 continue
             if k < 0.04 * k_end:
                 return ticks
-            if last_k - k >= 0.06 * k_end:
+            if last_k - k >= gap * k_end:
                 ticks.append(wavelength)
                 last_k = k
         exponent += 1

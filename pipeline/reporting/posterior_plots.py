@@ -10,7 +10,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import MaxNLocator, ScalarFormatter
 
 from ..formats.parameters import PARAMETER_TABLE, label
 from .document import round_to_uncertainty
@@ -123,6 +123,12 @@ def plot_corner(
     for i in range(n):
         for j in range(i + 1, n):
             axes[i, j].set_visible(False)  # the empty upper triangle
+        for j in range(i + 1):  # 250000 as 2.5 (x 10^5 at the axis end): labels stay apart
+            for axis in (axes[i, j].xaxis, axes[i, j].yaxis):
+                formatter = axis.get_major_formatter()
+                if isinstance(formatter, ScalarFormatter):
+                    formatter.set_powerlimits((-3, 4))
+                    formatter.set_useMathText(True)
     for i, name in enumerate(names):
         axes[i, i].set_title(summary_title(name, samples[:, i]), fontsize="small")
         if lsq and name in lsq:

@@ -2,6 +2,7 @@
 The report's figures: the resonance region enlarged, the stitched crossover marked, corner
 titles rounded; no title cut or lying on a panel, no tick labels running together."""
 import itertools
+import math
 import os
 
 import numpy as np
@@ -127,7 +128,7 @@ def _extent(artist, renderer):
 
 def assert_legible(figure):
     """No title or text outside the figure or over an axes, no two x tick labels of one axes
-    running into each other."""
+    (bottom or top) closer than 0.03 inch: running into each other."""
     canvas = FigureCanvasAgg(figure)
     canvas.draw()  # also runs the layout engine
     renderer = canvas.get_renderer()
@@ -145,17 +146,23 @@ def assert_legible(figure):
             if ax.get_title():
                 assert not box.overlaps(_extent(ax.title, renderer)), \
                     f"{text.get_text()!r} lies on the panel title {ax.get_title()!r}"
-    for ax in axes:
-        if ax.get_title():
+    for ax in axes + [child for ax in axes for child in ax.child_axes]:  # with top axes
+        if getattr(ax, "get_title", lambda: "")():
             box = _extent(ax.title, renderer)
             assert box.x0 >= bounds.x0 - 1 and box.x1 <= bounds.x1 + 1, \
                 f"cut: {ax.get_title()!r}"
-        labels = [label for label in ax.get_xticklabels()
-                  if label.get_visible() and label.get_text()]
-        boxes = sorted((_extent(label, renderer) for label in labels), key=lambda b: b.x0)
-        for left, right in itertools.pairwise(boxes):
-            assert left.x1 <= right.x0 + 0.5, \
-                f"x tick labels run together on {ax.get_title()!r}"
+        labels = sorted((label for label in ax.get_xticklabels()
+                         if label.get_visible() and label.get_text()),
+                        key=lambda label: _extent(label, renderer).x0)
+        for left, right in itertools.pairwise(labels):
+            a, b = _extent(left, renderer), _extent(right, renderer)
+            angle = math.radians(left.get_rotation() % 180.0)
+            if angle == 0.0:
+                gap = b.x0 - a.x1
+            else:  # slanted labels: the distance across their lines of text
+                gap = (b.x0 - a.x0) * math.sin(angle) - left.get_fontsize() * figure.dpi / 72
+            assert gap >= 0.03 * figure.dpi, \
+                f"tick labels run together: {left.get_text()!r} and {right.get_text()!r}"
 
 
 @pytest.fixture(scope="module")
@@ -215,4 +222,13 @@ def test_corner_titles_are_rounded_and_clear_of_the_panels(n):
     low, median, high = np.quantile(samples[:, 0], [0.16, 0.5, 0.84])
     value, _ = round_to_uncertainty(median, min(high - median, median - low))
     assert diagonal.get_title().startswith(f"$w$ = ${value}^{{+")
+    assert_legible(figure)
+
+
+def test_fit_dispersion_of_millimetre_beads_is_legible(steel):
+    """kHz and rad/mm; the narrow left panel gets fewer wavelength ticks, none overlapping."""
+    scene, peaks, dispersion = steel
+    figure = plot_fit_dispersion(dispersion, peaks, resonances=resonances(scene.monolayer),
+                                 title="steel-beads-mm")
+    assert len([ax for ax in figure.axes if ax.get_label() != "<colorbar>"]) == 2
     assert_legible(figure)
