@@ -58,6 +58,7 @@ __all__ = [
     "split_key",
     "to_html",
     "to_markdown",
+    "uncertainty_place",
 ]
 
 MISSING = "\u2014"  # em dash

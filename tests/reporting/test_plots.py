@@ -146,7 +146,7 @@ def assert_legible(figure):
             if ax.get_title():
                 assert not box.overlaps(_extent(ax.title, renderer)), \
                     f"{text.get_text()!r} lies on the panel title {ax.get_title()!r}"
-    for ax in axes + [child for ax in axes for child in ax.child_axes]:  # with top axes
+    for ax in axes + [child for parent in axes for child in parent.child_axes]:  # top axes too
         if getattr(ax, "get_title", lambda: "")():
             box = _extent(ax.title, renderer)
             assert box.x0 >= bounds.x0 - 1 and box.x1 <= bounds.x1 + 1, \
