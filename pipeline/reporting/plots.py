@@ -20,7 +20,8 @@ from ..formats.scene import DEFAULT_VISIBILITY
 from ..inference.visibility import visibility_weight
 from ..models import Dispersion
 
-__all__ = ["axis_frequency_unit", "axis_length_unit", "plot_peaks", "top_frequency"]
+__all__ = ["axis_frequency_unit", "axis_length_unit", "plain_text", "plot_peaks",
+           "top_frequency"]
 
 _FREQUENCY_UNITS = ((1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz"), (1.0, "Hz"))
 #: (metres per unit, unit) for wavelengths; wavenumbers are shown in rad per that unit.
@@ -28,6 +29,8 @@ _LENGTH_UNITS = ((1e-6, "um"), (1e-3, "mm"), (1.0, "m"))
 _NICE_MANTISSAS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0)
 _RESONANCES = (("f_N_Hz", "f_N"), ("f_RH_Hz", "f_RH"), ("f_HR_Hz", "f_HR"))
 _CMAP = "viridis"
+#: Least distance of two wavelength ticks: a fraction of the k axis, and inches.
+_TICK_GAP, _TICK_GAP_INCHES = 0.06, 0.4
 
 
 def plot_peaks(
@@ -39,6 +42,7 @@ def plot_peaks(
     threshold: float = 0.1,
     title: str | None = None,
     ax: Axes | None = None,
+    colorbar: bool = True,
 ) -> Figure:
     """Peaks over the true dispersion branches.
 
@@ -66,6 +70,8 @@ def plot_peaks(
     title : str, optional
     ax : matplotlib.axes.Axes, optional
         Axes to draw in; a new figure when not given.
+    colorbar : bool
+        Add the colour bar of the visibility weight beside `ax`.
 
     Returns
     -------
@@ -97,12 +103,13 @@ def plot_peaks(
                                linewidths=width, zorder=2)
         lines.set_array(segment_weight[mask])
         ax.add_collection(lines)
-    colourbar_source = LineCollection([], cmap=_CMAP, norm=norm)
-    colourbar_source.set_array(np.array([]))
-    figure.colorbar(
-        colourbar_source, ax=ax,
-        label=f"{visibility} visibility weight (solid >= {threshold:g}, dotted below)",
-    )
+    if colorbar:
+        colourbar_source = LineCollection([], cmap=_CMAP, norm=norm)
+        colourbar_source.set_array(np.array([]))
+        figure.colorbar(
+            colourbar_source, ax=ax,
+            label=f"{visibility} visibility weight (solid >= {threshold:g}, dotted below)",
+        )
 
     if resonances is not None:
         k_line = np.array([0.0, k_max * 1.05])
@@ -139,15 +146,24 @@ def plot_peaks(
     # The top axis is the bottom one (k) with ticks at round wavelengths: a reciprocal
     # transform would put k = 0 at an infinite wavelength.
     top = ax.secondary_xaxis("top")
-    wavelengths = _wavelength_ticks(k_max * 1.05 / k_scale)
+    # ticks at least 6 % of the axis and 0.4 inch apart (a narrow panel has fewer)
+    width_inches = ax.get_position().width * figure.get_figwidth()
+    wavelengths = _wavelength_ticks(k_max * 1.05 / k_scale,
+                                    gap=max(_TICK_GAP, _TICK_GAP_INCHES / width_inches))
     top.set_xticks([2.0 * math.pi / value for value in wavelengths],
                    labels=[f"{value:g}" for value in wavelengths])
     top.set_xlabel(f"wavelength 2 pi / k ({length_unit})")
     if title is not None:
-        ax.set_title(title)
+        ax.set_title(plain_text(title))
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper left", fontsize="small")
     return figure
+
+
+def plain_text(text: str) -> str:
+    """`text` for a matplotlib title or label, shown as written: a ``$`` (in a scene name)
+    does not start mathtext."""
+    return text.replace("$", r"\$")
 
 
 def _segments(k: np.ndarray, f: np.ndarray, weight: np.ndarray):
@@ -203,8 +219,8 @@ def axis_length_unit(shortest_wavelength: float) -> tuple[float, str]:
     return _LENGTH_UNITS[0]
 
 
-def _wavelength_ticks(k_end: float) -> list[float]:
-    """Round wavelengths whose ticks sit at least 6 % of the k axis apart."""
+def _wavelength_ticks(k_end: float, gap: float = _TICK_GAP) -> list[float]:
+    """Round wavelengths whose ticks sit at least `gap` (a fraction) of the k axis apart."""
     shortest = 2.0 * np.pi / k_end
     ticks: list[float] = []
     last_k = math.inf
@@ -217,7 +233,7 @@ def _wavelength_ticks(k_end: float) -> list[float]:
                 continue
             if k < 0.04 * k_end:
                 return ticks
-            if last_k - k >= 0.06 * k_end:
+            if last_k - k >= gap * k_end:
                 ticks.append(wavelength)
                 last_k = k
         exponent += 1
