@@ -1,9 +1,13 @@
 """`monofit fit`: result.json in the contract's layout, reproducibility, resumption, the
-adhesion parameterisation, exit statuses."""
+adhesion parameterisation, exit statuses; the grid posterior (two free parameters, the
+default) and emcee (forced)."""
+import functools
 import json
+import math
 
 import numpy as np
 import pytest
+from scipy import stats
 from fitcases import vertical_case
 
 from monofit.cli import main
@@ -16,6 +20,7 @@ from monofit.formats.result import (
     TIMING_KEYS,
     VERSION_KEYS,
 )
+from monofit.inference import workflow
 from monofit.inference.workflow import run_fit
 
 FAST = '[fit]\nn_walkers = 8\nn_starts = 2\nseed = 11\nparameterisation = "stiffness"\n'
@@ -34,6 +39,26 @@ def fitted(tmp_path_factory):
     status = main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out)])
     result = json.loads((out / "result.json").read_text(encoding="utf-8"))
     return status, result, out, scene, peaks_path
+
+
+@pytest.fixture(scope="module")
+def fitted_emcee(tmp_path_factory):
+    """The same CLI fit with the posterior forced to emcee (``fit(posterior="emcee")``)."""
+    tmp_path = tmp_path_factory.mktemp("fit-emcee")
+    rng = np.random.default_rng(2)
+    scene, peaks = vertical_case(tmp_path, rng, fit=FAST, outliers=[(5, 3.0e8)])
+    peaks_path = tmp_path / "peaks.csv"
+    write_peaks(peaks_path, peaks)
+    out = tmp_path / "out"
+    with pytest.MonkeyPatch.context() as patch:
+        _force_emcee(patch)
+        status = main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out)])
+    result = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    return status, result, out, scene, peaks_path
+
+
+def _force_emcee(patch):
+    patch.setattr(workflow, "fit", functools.partial(workflow.fit, posterior="emcee"))
 
 
 def test_fit_exits_0_and_writes_the_files(fitted):
@@ -58,15 +83,49 @@ def test_result_layout_is_the_contract(fitted):
     diagnostics = result["diagnostics"]
     assert set(DIAGNOSTICS_KEYS) <= set(diagnostics)
     assert set(diagnostics["autocorr_time"]) == set(result["parameters"])
-    assert isinstance(diagnostics["n_walkers"], int) and diagnostics["n_walkers"] == 8
+    # two free parameters: the grid; its draws stored as one walker's steps
+    assert diagnostics["method"] == "grid" and diagnostics["emcee_settings"] is None
+    assert diagnostics["n_walkers"] == 1 and diagnostics["acceptance_fraction"] is None
     assert isinstance(diagnostics["n_steps"], int)
+    assert diagnostics["n_steps"] == diagnostics["n_samples"] == 4096
     assert isinstance(diagnostics["converged"], bool) and diagnostics["converged"]
-    assert 0 < diagnostics["acceptance_fraction"] < 1
+    grid = diagnostics["grid"]
+    assert grid["converged"] and grid["quadrature_error"]["log_evidence"] < 1e-3
+    assert grid["quadrature_error"]["quantiles_sd"] < 0.03
+    assert diagnostics["autocorr_time"] == {name: 1.0 for name in result["parameters"]}
     assert set(TIMING_KEYS) <= set(result["timing_s"])
     assert all(result["timing_s"][key] > 0 for key in TIMING_KEYS)
     assert set(VERSION_KEYS) <= set(result["versions"])
     assert result["seed"] == 11
     assert "[[Variables]]" in result["least_squares"]["fit_report"]
+
+
+def test_emcee_result_layout(fitted_emcee):
+    status, result, out, _, _ = fitted_emcee
+    assert status == 0
+    diagnostics = result["diagnostics"]
+    assert set(DIAGNOSTICS_KEYS) <= set(diagnostics)
+    assert diagnostics["method"] == "emcee" and diagnostics["grid"] is None
+    assert diagnostics["method_reason"] == "forced: posterior = 'emcee'"
+    # the scene sets n_walkers = 8: kept (not the dimension's rule)
+    assert isinstance(diagnostics["n_walkers"], int) and diagnostics["n_walkers"] == 8
+    assert diagnostics["emcee_settings"]["n_walkers"] == 8
+    assert "fit.n_walkers = 8" in diagnostics["emcee_settings"]["rule"]
+    assert isinstance(diagnostics["converged"], bool) and diagnostics["converged"]
+    assert 0 < diagnostics["acceptance_fraction"] < 1
+
+
+def test_grid_and_emcee_agree(fitted, fitted_emcee):
+    """Same problem, two methods: every quantile of K_N agrees within 3 Monte Carlo
+    standard errors of the chain's, sqrt(p (1 - p) / ESS) / phi(z_p) sd for the p-quantile
+    of a near-Gaussian posterior (K_S is its flat prior under the vertical model)."""
+    grid, chain = (f[1]["parameters"]["K_N_N_per_m"] for f in (fitted, fitted_emcee))
+    ess = fitted_emcee[1]["diagnostics"]["ess"]["K_N_N_per_m"]
+    sd = 0.5 * (grid["q84"] - grid["q16"])
+    for key, p in (("q02.5", 0.025), ("q16", 0.16), ("median", 0.5), ("q84", 0.84),
+                   ("q97.5", 0.975)):
+        mc = math.sqrt(p * (1 - p) / ess) / stats.norm.pdf(stats.norm.ppf(p))
+        assert abs(grid[key] - chain[key]) < 3 * mc * sd, key
 
 
 def test_truth_and_constraint_reported(fitted):
@@ -86,8 +145,18 @@ def test_outlier_flagged(fitted):
     assert len(result["peaks"]["outlier_probability"]) == result["peaks"]["n_peaks"]
 
 
-def test_rerun_resumes_and_reproduces(fitted, tmp_path):
-    _, result, out, scene, peaks_path = fitted
+def test_grid_rerun_reproduces(fitted, tmp_path):
+    _, result, _, scene, peaks_path = fitted
+    fresh = tmp_path / "fresh"
+    assert main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(fresh)]) == 0
+    again = json.loads((fresh / "result.json").read_text(encoding="utf-8"))
+    assert again["parameters"] == result["parameters"]
+    assert again["diagnostics"]["grid"] == result["diagnostics"]["grid"]
+
+
+def test_rerun_resumes_and_reproduces(fitted_emcee, tmp_path, monkeypatch):
+    _force_emcee(monkeypatch)
+    _, result, out, scene, peaks_path = fitted_emcee
     again = main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out)])
     second = json.loads((out / "result.json").read_text(encoding="utf-8"))
     assert again == 0
@@ -111,8 +180,10 @@ def test_seed_option_changes_the_chain(fitted, tmp_path):
         result["parameters"]["K_N_N_per_m"]["median"]
 
 
-def test_unconverged_posterior_exits_1_and_still_writes(fitted, tmp_path, capsys):
-    _, _, _, scene, peaks_path = fitted
+def test_unconverged_posterior_exits_1_and_still_writes(fitted_emcee, tmp_path, capsys,
+                                                       monkeypatch):
+    _force_emcee(monkeypatch)
+    _, _, _, scene, peaks_path = fitted_emcee
     out = tmp_path / "short"
     status = main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out),
                    "--max-steps", "60"])

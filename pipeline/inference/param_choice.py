@@ -79,10 +79,14 @@ from ..formats.parameters import (
     FitConfig,
 )
 from ..models import DispersionError, contact_stiffness, packing_area
+from .grid import grid_posterior
+from .likelihood import LogPosterior
 from .scene_fit import LeastSquaresFit, fit_least_squares
 
 __all__ = [
     "BIC_MARGIN",
+    "DECISIVE_BIC",
+    "FAST_CANDIDATES",
     "EVIDENCE_MARGIN",
     "GRID_MAX_PARAMETERS",
     "Candidate",
@@ -114,6 +118,13 @@ _GAUSSIAN_MISS = 0.25
 #: The evidence of a candidate with at most this many free parameters is integrated on a
 #: grid where it matters (:func:`grid_log_evidence`), Laplace's beyond.
 GRID_MAX_PARAMETERS = 2
+#: Fast comparison: a candidate nested in a fitted one whose local fit from the nested
+#: optimum leaves its BIC more than this above the best so far is not searched globally
+#: (6: "strong" on the scale of Kass & Raftery 1995, a Bayes factor of about 20).
+DECISIVE_BIC = 6.0
+#: Fast comparison: Latin-hypercube candidates of the global search by the number of
+#: free contact parameters (more: the `n_candidates` asked for).
+FAST_CANDIDATES = {1: 32, 2: 64}
 
 
 @dataclass(frozen=True)
@@ -177,6 +188,15 @@ class CandidateFit:
         Why the candidate has no fit.
     wall_s : float
         Its least-squares (and evidence) wall time (s).
+    grid : monofit.inference.grid.GridPosterior or None
+        The adaptive grid `grid_evidence` came from (fast comparison): the posterior of
+        the chosen candidate reuses it.
+    search : str
+        How its optimum was found: ``"global"`` (Latin hypercube, population, Nelder-Mead,
+        and the nested start where there is one) or ``"local"`` (from the nested optimum
+        only: the BIC gap was decisive, :data:`DECISIVE_BIC`).
+    n_candidates : int or None
+        Latin-hypercube candidates of its global search (None: none made).
     """
 
     candidate: Candidate
@@ -187,6 +207,9 @@ class CandidateFit:
     grid_evidence: float | None = None
     error: str | None = None
     wall_s: float = 0.0
+    grid: Any = None
+    search: str = "global"
+    n_candidates: int | None = None
 
     @property
     def ok(self) -> bool:
@@ -233,7 +256,8 @@ class CandidateFit:
             row.update(model=None, n_free=None, free=[], n_peaks=self.n_peaks,
                        log_likelihood=None, aic=None, bic=None, log_evidence_laplace=None,
                        evidence_reliable=False, evidence_note="", log_evidence_grid=None,
-                       log_evidence=None, evidence_method=None, springs_N_per_m={},
+                       log_evidence=None, evidence_method=None, springs_N_per_m={}, search=self.search,
+                       n_candidates=self.n_candidates,
                        wall_s=self.wall_s, error=self.error)
             return row
         values = self.fit.lsq.values
@@ -245,7 +269,8 @@ class CandidateFit:
             evidence_reliable=self.evidence.reliable, evidence_note=self.evidence.note,
             log_evidence_grid=self.grid_evidence, log_evidence=self.log_evidence,
             evidence_method=self.evidence_method,
-            springs_N_per_m=springs, wall_s=self.wall_s, error=None)
+            springs_N_per_m=springs, search=self.search, n_candidates=self.n_candidates,
+            wall_s=self.wall_s, error=None)
         return row
 
 
@@ -266,6 +291,8 @@ class ParameterisationComparison:
         One sentence: why this one.
     wall_s : float
         Wall time of the whole comparison (s).
+    fast : bool
+        Made the fast way (:func:`compare_parameterisations`).
     """
 
     fits: tuple[CandidateFit, ...]
@@ -273,6 +300,7 @@ class ParameterisationComparison:
     decided_by: str
     reason: str
     wall_s: float = 0.0
+    fast: bool = False
 
     @property
     def chosen_candidate(self) -> Candidate:
@@ -322,6 +350,15 @@ class ParameterisationComparison:
                           "(AIC = 2 k - 2 ln L reported)"),
             "rows": self.rows(),
             "wall_s": self.wall_s,
+            "mode": "fast" if self.fast else "full",
+            "search": (f"fast: global searches of {FAST_CANDIDATES[1]} (1 contact parameter) "
+                       f"or {FAST_CANDIDATES[2]} (2) Latin-hypercube points; a candidate "
+                       "nested in a fitted one first fitted locally from its optimum, not "
+                       "searched globally when its BIC then lies more than "
+                       f"{DECISIVE_BIC:g} above the best; evidence grids adaptive "
+                       "(monofit.inference.grid)") if self.fast else
+                      "full: every candidate searched globally with all Latin-hypercube "
+                      "points; fixed evidence grids",
         }
 
     def summary(self) -> str:
@@ -513,6 +550,7 @@ def compare_parameterisations(
     n_starts: int | None = None,
     n_candidates: int = 256,
     verify: bool = True,
+    fast: bool = False,
 ) -> ParameterisationComparison:
     """Fit each candidate by least squares and choose one (module docstring).
 
@@ -525,6 +563,14 @@ def compare_parameterisations(
         ``interacting``). Default: the scene's ``fit.parameterisation``.
     model, seed, n_starts, n_candidates, verify
         As :func:`monofit.inference.scene_fit.fit_least_squares` (every candidate the same seed).
+    fast : bool
+        Compare without refitting every candidate from scratch: a candidate with one or
+        two free contact parameters is searched with :data:`FAST_CANDIDATES` Latin-hypercube
+        points (at most `n_candidates`); a candidate nested in a fitted one is first
+        fitted locally from the nested optimum, and not searched globally when its BIC
+        then lies more than :data:`DECISIVE_BIC` above the best so far; the evidence
+        grids are the adaptive ones of :mod:`monofit.inference.grid`, kept for the
+        posterior. False (default): every candidate searched in full, fixed grids.
 
     Returns
     -------
@@ -555,10 +601,31 @@ def compare_parameterisations(
     for candidate in tried:
         start = time.perf_counter()
         fitted_scene = candidate_scene(scene, candidate)
+        nested = _nested_start(candidate, fits)
+        search, used = "global", n_candidates
         try:
-            fitted = fit_least_squares(fitted_scene, peaks, model=model, seed=seed,
-                                       n_starts=n_starts, n_candidates=n_candidates,
-                                       verify=verify, start=_nested_start(candidate, fits))
+            fitted = None
+            if fast and nested is not None:
+                fitted = fit_least_squares(fitted_scene, peaks, model=model, seed=seed,
+                                           n_starts=n_starts, verify=verify, start=nested,
+                                           global_search=False)
+                gap = (information_criteria(fitted.lsq.log_likelihood, fitted.problem.ndim,
+                                            len(peaks))[1]
+                       - min((f.bic for f in fits if f.ok), default=math.inf))
+                if gap > DECISIVE_BIC:
+                    search, used = "local", None
+                    logger.info("candidate %s: BIC %.3g above the best after the local fit "
+                                "from the nested optimum: no global search", candidate.name,
+                                gap)
+                else:
+                    fitted = None
+            if fitted is None:
+                if fast:
+                    k = len(_contact_names(candidate.parameterisation, candidate.interacting))
+                    used = min(n_candidates, FAST_CANDIDATES.get(k, n_candidates))
+                fitted = fit_least_squares(fitted_scene, peaks, model=model, seed=seed,
+                                           n_starts=n_starts, n_candidates=used,
+                                           verify=verify, start=nested)
         except (InputError, FitError, DispersionError) as exc:
             if len(tried) == 1:
                 raise
@@ -570,7 +637,8 @@ def compare_parameterisations(
             continue
         evidence = laplace_log_evidence(fitted.likelihood, fitted.lsq.u, fitted.lsq.stderr_u)
         fits.append(CandidateFit(candidate, fitted_scene, fitted, len(peaks), evidence,
-                                 wall_s=time.perf_counter() - start))
+                                 wall_s=time.perf_counter() - start, search=search,
+                                 n_candidates=used))
         logger.info("candidate %s: ln L = %.6g, k = %d, BIC = %.6g, ln Z = %s",
                     candidate.name, fits[-1].log_likelihood, fits[-1].n_free, fits[-1].bic,
                     evidence.log_evidence)
@@ -582,8 +650,8 @@ def compare_parameterisations(
         return ParameterisationComparison(
             tuple(fits), 0, f"forced: {where} = {requested!r}",
             "no comparison asked for (parameterisation = \"auto\" compares)",
-            time.perf_counter() - clock)
-    fits = _grid_where_it_matters(fits)
+            time.perf_counter() - clock, fast)
+    fits = _grid_where_it_matters(fits, adaptive=fast)
     chosen, decided_by, reason = _choose(fits, declared=not scene.monolayer.is_isolated)
     if fits[chosen].candidate.interacting != (not scene.monolayer.is_isolated):
         logger.warning("%s: the peaks are better explained by %s spheres than by the scene's "
@@ -591,7 +659,7 @@ def compare_parameterisations(
                        "interacting" if fits[chosen].candidate.interacting else "isolated",
                        str(not scene.monolayer.is_isolated).lower())
     return ParameterisationComparison(tuple(fits), chosen, decided_by, reason,
-                                      time.perf_counter() - clock)
+                                      time.perf_counter() - clock, fast)
 
 
 #: The simpler candidate each one contains (same likelihood on a subset of its parameters).
@@ -621,9 +689,11 @@ def _near(fits) -> list[int]:
     return [i for i in ok if fits[i].bic - best < BIC_MARGIN]
 
 
-def _grid_where_it_matters(fits) -> list:
+def _grid_where_it_matters(fits, adaptive: bool = False) -> list:
     """Integrate the evidence on a grid for the candidates the BIC cannot tell apart (when
-    there are several) that have at most GRID_MAX_PARAMETERS free parameters."""
+    there are several) that have at most GRID_MAX_PARAMETERS free parameters; `adaptive`:
+    on the adaptive grid of :mod:`monofit.inference.grid` (kept in ``CandidateFit.grid``),
+    else on the fixed one of :func:`grid_log_evidence`."""
     near = _near(fits)
     if len(near) < 2:
         return fits
@@ -636,8 +706,18 @@ def _grid_where_it_matters(fits) -> list:
         sd = fit.fit.lsq.stderr_u
         if fit.evidence.sd_u is not None:   # the wider of the two where both are known
             sd = np.fmax(sd, fit.evidence.sd_u)
-        grid = grid_log_evidence(fit.fit.likelihood, fit.fit.lsq.u, sd)
-        fits[i] = replace(fit, grid_evidence=grid,
+        table = None
+        if adaptive:
+            problem = fit.fit.problem
+            try:
+                table = grid_posterior(LogPosterior(fit.fit.likelihood), problem.names,
+                                       fit.fit.lsq.u, sd, problem.u_lower, problem.u_upper)
+            except ValueError as exc:
+                logger.info("candidate %s: no grid evidence: %s", fit.candidate.name, exc)
+            grid = None if table is None else table.log_evidence
+        else:
+            grid = grid_log_evidence(fit.fit.likelihood, fit.fit.lsq.u, sd)
+        fits[i] = replace(fit, grid_evidence=grid, grid=table,
                           wall_s=fit.wall_s + time.perf_counter() - start)
         logger.info("candidate %s: ln Z on a grid %s (Laplace %s)", fit.candidate.name, grid,
                     fit.evidence.log_evidence)

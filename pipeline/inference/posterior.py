@@ -56,9 +56,13 @@ import emcee
 import h5py
 import numpy as np
 
+from ..formats.files import atomic_path
+from .grid import GridPosterior
 from .likelihood import LogPosterior
 
-__all__ = ["CHAIN_GROUP", "BufferedHDFBackend", "PosteriorResult", "SamplerSettings", "sample_posterior"]
+__all__ = ["CHAIN_GROUP", "GRID_DRAWS", "BufferedHDFBackend", "PosteriorResult", "SamplerSettings",
+           "grid_posterior_result", "sample_posterior", "settings_for_dimension",
+           "write_draws"]
 
 logger = logging.getLogger(__name__)
 
@@ -144,6 +148,11 @@ class PosteriorResult:
     tau_history : tuple of (int, tuple of float)
         (step, tau) at every check.
     message : str
+    method : str
+        ``"emcee"``, or ``"grid"`` (:func:`grid_posterior_result`: independent draws from
+        a quadrature grid, stored as one walker's steps).
+    grid : monofit.inference.grid.GridPosterior or None
+        The grid, for the ``"grid"`` method.
     """
 
     names: tuple[str, ...]
@@ -164,6 +173,8 @@ class PosteriorResult:
     resumed_from: int
     tau_history: tuple
     message: str
+    method: str = "emcee"
+    grid: object = None
 
 
 class BufferedHDFBackend(emcee.backends.HDFBackend):
@@ -493,3 +504,91 @@ def _arviz_diagnostics(chain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             ess[j] = float(arviz.ess(draws, method="bulk"))
             r_hat[j] = float(arviz.rhat(draws, method="rank"))
     return ess, r_hat
+
+
+# --------------------------------------------------------------------------- by dimension
+
+
+def settings_for_dimension(ndim: int, *, max_steps: int = 20000,
+                           progress: bool | None = None) -> tuple[SamplerSettings, str]:
+    """emcee settings chosen from the number of free parameters, and the rule in words.
+
+    Walkers: 4 ndim, at least 8 (even; emcee needs more than 2 ndim, and the differential
+    evolution moves propose from pairs of other walkers). The cost of a step is one
+    vectorised call per half ensemble, nearly proportional to the walkers, while the steps
+    the convergence rule needs (``tau_factor`` tau) hardly depend on them: few walkers
+    are cheapest. Convergence checked every 50 steps for ndim <= 4, else 100 (the
+    check is a few ms; checking often stops soon after the rule is met). The rule
+    itself (chain >= 50 tau, tau stable within 2 %), burn-in (2 max tau) and thinning
+    (min tau / 2) are those of :func:`sample_posterior`.
+    """
+    if ndim < 1:
+        raise ValueError(f"`ndim` must be positive, got {ndim!r}")
+    n_walkers = max(8, 4 * ndim)
+    n_walkers += n_walkers % 2
+    check_every = 50 if ndim <= 4 else 100
+    settings = SamplerSettings(n_walkers=n_walkers, max_steps=max_steps,
+                               check_every=check_every, progress=progress)
+    rule = (f"chosen from the dimension ({ndim} free): n_walkers = max(8, 4 ndim) = "
+            f"{n_walkers}, check_every = {check_every} (50 for ndim <= 4, else 100); stop at "
+            f">= {settings.tau_factor:g} tau with tau stable within {settings.tau_rtol:g}; "
+            "burn-in 2 max tau, thin min tau / 2")
+    return settings, rule
+
+
+# --------------------------------------------------------------------------- grid
+
+
+#: Independent draws taken from a grid posterior.
+GRID_DRAWS = 4096
+
+
+def grid_posterior_result(grid: GridPosterior, rng: np.random.Generator,
+                          n_draws: int = GRID_DRAWS) -> PosteriorResult:
+    """A :class:`PosteriorResult` of independent draws from a grid posterior.
+
+    The draws are stored as the chain of one walker (shape (n_draws, 1, k)), no burn-in,
+    no thinning, so that every reader of a chain reads them unchanged. The emcee-only
+    diagnostics take the values of independent draws: tau = 1, ESS = n_draws,
+    R-hat = 1; the acceptance fraction is NaN (no proposals).
+    """
+    if n_draws < 2:
+        raise ValueError(f"`n_draws` must be at least 2, got {n_draws!r}")
+    clock = time.perf_counter()
+    draws = grid.draws(n_draws, rng)
+    log_prob = _interpolated_log_density(grid, draws)
+    k = grid.ndim
+    return PosteriorResult(
+        names=tuple(grid.names), samples_u=draws, chain_u=draws[:, None, :],
+        log_prob=log_prob[:, None], accepted=np.zeros(1), tau=np.ones(k),
+        converged=bool(grid.converged), n_steps=int(n_draws), n_burn=0, thin=1,
+        acceptance_fraction=math.nan, ess=np.full(k, float(n_draws)), r_hat=np.ones(k),
+        wall_s=grid.wall_s + time.perf_counter() - clock, n_calls=int(grid.n_calls),
+        resumed_from=0, tau_history=(), message=grid.message, method="grid", grid=grid)
+
+
+def _interpolated_log_density(grid: GridPosterior, u: np.ndarray) -> np.ndarray:
+    from scipy.interpolate import RegularGridInterpolator
+
+    table = np.where(np.isfinite(grid.log_density), grid.log_density,
+                     np.min(grid.log_density[np.isfinite(grid.log_density)]) - 50.0)
+    return RegularGridInterpolator(grid.axes, table, bounds_error=False, fill_value=None)(u)
+
+
+def write_draws(path: str | Path, posterior: PosteriorResult, fingerprint: str = "") -> None:
+    """Store a posterior's chain (a grid's draws: one walker) in emcee's HDF5 layout
+    (group ``mcmc``), atomically, replacing what was there."""
+    chain = posterior.chain_u
+    n_steps, n_walkers, ndim = chain.shape
+    with atomic_path(Path(path)) as temporary:
+        with h5py.File(temporary, "w") as stream:
+            stream.attrs[_FINGERPRINT_ATTR] = fingerprint
+            group = stream.create_group(CHAIN_GROUP)
+            group.attrs["version"] = f"monofit ({posterior.method} draws)"
+            group.attrs["nwalkers"] = n_walkers
+            group.attrs["ndim"] = ndim
+            group.attrs["has_blobs"] = False
+            group.attrs["iteration"] = n_steps
+            group.create_dataset("chain", data=chain)
+            group.create_dataset("log_prob", data=posterior.log_prob)
+            group.create_dataset("accepted", data=posterior.accepted)

@@ -111,7 +111,8 @@ class LeastSquaresFit:
 
 def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                       seed=0, n_starts: int | None = None, n_candidates: int = 256,
-                      verify: bool = True, start=None) -> LeastSquaresFit:
+                      verify: bool = True, start=None,
+                      global_search: bool = True) -> LeastSquaresFit:
     """Choose the model and fit `scene`'s parameterisation to `peaks` by least squares.
 
     With ``auto`` the model is chosen from the peaks at the starting values, then
@@ -139,11 +140,17 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         for the others, clipped to the bounds), e.g. the optimum of a nested simpler fit:
         a local search from it (Nelder-Mead on the exact likelihood) replaces the global
         one's optimum when it ends higher.
+    global_search : bool
+        False: only the local search from `start` (which is then required), no
+        Latin-hypercube search: the cheap first look of the parameterisation comparison
+        at a candidate nested in a fitted one.
 
     Raises
     ------
     InputError, monofit.errors.FitError, monofit.models.DispersionError
     """
+    if not global_search and not start:
+        raise ValueError("`global_search` = False needs a `start`")
     config = scene.fit or FitConfig()
     n_starts = config.n_starts if n_starts is None else n_starts
     auto = (model or scene.model) == "auto"
@@ -152,8 +159,10 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
     def run(name):
         problem = build_problem(scene, peaks, name)
         likelihood = PeakLikelihood(problem, peaks, verify=verify, visibility=scene.visibility)
-        lsq = least_squares(likelihood, np.random.default_rng(seed), n_starts=n_starts,
-                            n_candidates=n_candidates)
+        lsq = None
+        if global_search:
+            lsq = least_squares(likelihood, np.random.default_rng(seed), n_starts=n_starts,
+                                n_candidates=n_candidates)
         if start:
             start_u = problem.start_u
             for i, parameter in enumerate(problem.free):
@@ -162,7 +171,9 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                                          *parameter.u_bounds)
             local = least_squares(likelihood, np.random.default_rng(seed), n_starts=1,
                                   n_candidates=0, schedule=(0.0, 0.0), start_u=start_u)
-            if local.log_likelihood > lsq.log_likelihood:
+            if lsq is None:
+                lsq = local
+            elif local.log_likelihood > lsq.log_likelihood:
                 logger.info("least squares: the local search from the given start ends "
                             "higher (ln L %.6g against %.6g)", local.log_likelihood,
                             lsq.log_likelihood)

@@ -34,11 +34,24 @@ from .least_squares import LeastSquaresResult
 from .likelihood import LogPosterior, PeakLikelihood
 from .param_choice import compare_parameterisations
 from .params import FitProblem
-from .posterior import PosteriorResult, SamplerSettings, sample_posterior
+from .grid import GRID_MAX_DIM, grid_posterior
+from .posterior import (
+    PosteriorResult,
+    SamplerSettings,
+    grid_posterior_result,
+    sample_posterior,
+    settings_for_dimension,
+    write_draws,
+)
 
-__all__ = ["FitOutcome", "fit", "run_fit"]
+__all__ = ["COMPARISON_MODES", "POSTERIOR_METHODS", "FitOutcome", "fit", "run_fit"]
 
 logger = logging.getLogger(__name__)
+
+#: Choices of :func:`fit`'s ``posterior`` option.
+POSTERIOR_METHODS = ("auto", "grid", "emcee")
+#: Choices of :func:`fit`'s ``comparison`` option.
+COMPARISON_MODES = ("fast", "full")
 
 RESULT_FILE = "result.json"
 CHAIN_FILE = "chain.h5"
@@ -91,6 +104,8 @@ def fit(
     pool=None,
     parameterisation: str | None = None,
     verify: bool = True,
+    posterior: str = "auto",
+    comparison: str = "fast",
 ) -> FitOutcome:
     """Fit `peaks` with the model of `scene`, in memory.
 
@@ -122,6 +137,21 @@ def fit(
     verify : bool
         Check every forward solve's roots against the Wittrick-Williams count (default;
         ``False`` is faster and what ``monofit bench`` compares with).
+    posterior : {"auto", "grid", "emcee"}
+        ``auto`` (default): deterministic quadrature on an adaptive grid
+        (:mod:`monofit.inference.grid`) for at most two free parameters, emcee beyond;
+        ``emcee`` forces the sampler, ``grid`` the grid (an error beyond two).
+    comparison : {"fast", "full"}
+        How ``auto`` compares the parameterisations
+        (:func:`monofit.inference.param_choice.compare_parameterisations`): ``fast``
+        (default) reuses nested optima, searches 1- and 2-D candidates with fewer
+        Latin-hypercube points and skips decided ones; ``full`` refits every candidate
+        with the whole global search (the path before issue 14).
+
+    Emcee settings. Given `settings` are used as they are; otherwise, where the scene
+    leaves ``fit.n_walkers`` at its default, walkers and checks are chosen from the
+    dimension (:func:`monofit.inference.posterior.settings_for_dimension`), else the
+    scene's ``n_walkers`` is kept; ``diagnostics.emcee_settings`` says which.
 
     Returns
     -------
@@ -137,19 +167,27 @@ def fit(
         The forward model fails at the starting parameters.
     """
     clock = time.perf_counter()
+    if posterior not in POSTERIOR_METHODS:
+        raise InputError(f"posterior {posterior!r} is not one of {', '.join(POSTERIOR_METHODS)}")
+    if comparison not in COMPARISON_MODES:
+        raise InputError(f"comparison {comparison!r} is not one of "
+                         f"{', '.join(COMPARISON_MODES)}")
     scene = scene if isinstance(scene, Scene) else load_scene(scene)
     peaks = peaks if isinstance(peaks, Peaks) else read_peaks(peaks)
     seed = _seed(scene, seed)
+    given_settings = settings
     settings = _settings(scene, settings, max_steps, progress)
 
     lsq_seed, posterior_seed = np.random.SeedSequence(seed).spawn(2)
-    comparison = compare_parameterisations(
+    compared = compare_parameterisations(
         scene, peaks, parameterisation=parameterisation, model=model, seed=lsq_seed,
-        n_candidates=n_candidates, verify=verify)
-    scene, fitted = comparison.chosen_scene, comparison.chosen_fit
+        n_candidates=n_candidates, verify=verify, fast=comparison == "fast")
+    scene, fitted = compared.chosen_scene, compared.chosen_fit
     model, model_choice = fitted.model, fitted.model_choice
     problem, likelihood, lsq = fitted.problem, fitted.likelihood, fitted.lsq
-    if settings.n_walkers < 2 * problem.ndim:
+    method, method_reason = _method(posterior, problem.ndim)
+    settings, settings_rule = _emcee_settings(scene, settings, given_settings, problem.ndim)
+    if method == "emcee" and settings.n_walkers < 2 * problem.ndim:
         raise InputError(
             f"{scene.path}: fit.n_walkers = {settings.n_walkers} must be at least twice the "
             f"{problem.ndim} free parameters"
@@ -157,12 +195,24 @@ def fit(
     forward_call, batch_call = _call_times(likelihood, lsq.u, settings.n_walkers // 2)
 
     failures_before = likelihood.n_failures
-    posterior = sample_posterior(
-        LogPosterior(likelihood), lsq.u, lsq.stderr_u,
-        None if chain_file is None else Path(chain_file), settings,
-        int(posterior_seed.generate_state(1)[0]),
-        fingerprint=_fingerprint(problem, peaks, settings, seed, lsq), pool=pool,
-    )
+    fingerprint = _fingerprint(problem, peaks, settings, seed, lsq)
+    if method == "grid":
+        grid = compared.fits[compared.chosen].grid
+        if grid is None:
+            sd = _grid_sd(compared.fits[compared.chosen], lsq)
+            grid = grid_posterior(LogPosterior(likelihood), problem.names, lsq.u, sd,
+                                  problem.u_lower, problem.u_upper)
+        posterior_result = grid_posterior_result(
+            grid, np.random.default_rng(posterior_seed))
+        if chain_file is not None:
+            write_draws(chain_file, posterior_result, fingerprint)
+    else:
+        posterior_result = sample_posterior(
+            LogPosterior(likelihood), lsq.u, lsq.stderr_u,
+            None if chain_file is None else Path(chain_file), settings,
+            int(posterior_seed.generate_state(1)[0]), fingerprint=fingerprint, pool=pool,
+        )
+    posterior = posterior_result
     n_failures = likelihood.n_failures - failures_before
     if n_failures:
         logger.warning("the forward model failed at %d parameter sets during sampling "
@@ -170,10 +220,12 @@ def fit(
 
     result = _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posterior,
                      settings, seed, n_failures)
-    result["parameterisation_comparison"] = comparison.to_dict()
+    result["diagnostics"].update(_method_diagnostics(posterior, method_reason, settings,
+                                                     settings_rule))
+    result["parameterisation_comparison"] = compared.to_dict()
     result["timing_s"] = {
         "lsq": lsq.wall_s,
-        "parameterisation_comparison": comparison.wall_s,
+        "parameterisation_comparison": compared.wall_s,
         "posterior": posterior.wall_s,
         "forward_call": forward_call,
         "likelihood_batch_call": batch_call,
@@ -193,6 +245,81 @@ def run_fit(peaks: str | Path | Peaks, scene: str | Path | Scene, out_dir: str |
     outcome = fit(peaks, scene, chain_file=out_dir / CHAIN_FILE, **options)
     write_result(out_dir / RESULT_FILE, outcome.result)
     return outcome
+
+
+def _method(requested: str, ndim: int) -> tuple[str, str]:
+    """The posterior method and why (``diagnostics.method_reason``)."""
+    if requested == "emcee":
+        return "emcee", "forced: posterior = 'emcee'"
+    if requested == "grid":
+        if ndim > GRID_MAX_DIM:
+            raise InputError(f"posterior = 'grid' takes at most {GRID_MAX_DIM} free "
+                             f"parameters; the fit has {ndim}")
+        return "grid", "forced: posterior = 'grid'"
+    if ndim <= GRID_MAX_DIM:
+        return "grid", (f"{ndim} free parameter{'s' if ndim > 1 else ''} (at most "
+                        f"{GRID_MAX_DIM}): deterministic quadrature on an adaptive grid")
+    return "emcee", f"{ndim} free parameters (more than {GRID_MAX_DIM}): emcee"
+
+
+def _emcee_settings(scene: Scene, settings: SamplerSettings,
+                    given: SamplerSettings | None, ndim: int) -> tuple[SamplerSettings, str]:
+    """The sampler settings the fit uses and the rule in words (module docstring of
+    :func:`fit`: given ones, else the scene's n_walkers, else chosen from the dimension)."""
+    if given is not None:
+        return settings, "given (SamplerSettings passed to fit)"
+    config = scene.fit or FitConfig()
+    if config.n_walkers != FitConfig().n_walkers:
+        return settings, f"the scene's fit.n_walkers = {config.n_walkers}"
+    chosen, rule = settings_for_dimension(ndim, max_steps=settings.max_steps,
+                                          progress=settings.progress)
+    return chosen, rule
+
+
+def _grid_sd(candidate, lsq) -> np.ndarray:
+    """Widths of the grid's first box: the least-squares standard errors, or the wider
+    Laplace ones where both are known."""
+    sd = np.asarray(lsq.stderr_u, dtype=float)
+    evidence = candidate.evidence
+    if evidence is not None and evidence.sd_u is not None:
+        sd = np.fmax(sd, evidence.sd_u)
+    return sd
+
+
+def _method_diagnostics(posterior: PosteriorResult, reason: str, settings: SamplerSettings,
+                        rule: str) -> dict:
+    """The keys of ``diagnostics`` that say how the posterior was computed; for the grid,
+    the emcee-only ones set to the values of independent draws or null."""
+    out = {"method": posterior.method, "method_reason": reason}
+    if posterior.method == "grid":
+        grid = posterior.grid
+        out.update({
+            "grid": grid.to_dict(),
+            "emcee_settings": None,
+            # independent draws: tau = 1, ESS = n, R-hat = 1 (posterior.grid_posterior_result);
+            # no proposals, no sampler settings
+            "n_walkers": 1,
+            "acceptance_fraction": None,
+            "tau_factor": None,
+            "tau_rtol": None,
+            "check_every": None,
+            "max_steps": None,
+            "moves": "none: independent draws from the quadrature grid (stored as one "
+                     "walker's steps)",
+            "n_likelihood_evaluations": int(grid.n_evaluations),
+        })
+    else:
+        out.update({
+            "grid": None,
+            "emcee_settings": {
+                "n_walkers": settings.n_walkers, "check_every": settings.check_every,
+                "tau_factor": settings.tau_factor, "tau_rtol": settings.tau_rtol,
+                "max_steps": settings.max_steps, "ball_scale": settings.ball_scale,
+                "burn_in": "2 max tau", "thin": "min tau / 2", "rule": rule,
+            },
+            "n_likelihood_evaluations": int(posterior.n_calls * settings.n_walkers // 2),
+        })
+    return out
 
 
 def _seed(scene: Scene, seed: int | None) -> int:
@@ -267,13 +394,17 @@ def _physical_samples(problem: FitProblem, samples_u: np.ndarray) -> dict[str, n
 def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posterior, settings,
             seed, n_failures) -> dict:
     samples = _physical_samples(problem, posterior.samples_u)
+    exact = _grid_quantiles(problem, posterior)
     truth = dict(peaks.truth)
     parameters = {}
     for i, parameter in enumerate(problem.free):
         name = parameter.name
-        entry = _entry(name, lsq, samples[name], truth)
+        entry = _entry(name, lsq, samples[name], truth, exact.get(name))
         low_u, high_u = parameter.prior_quantiles_u([0.16, 0.84])
-        post_low, post_high = np.quantile(posterior.samples_u[:, i], [0.16, 0.84])
+        if posterior.grid is not None:
+            post_low, post_high = posterior.grid.quantiles_u[i][[1, 3]]
+        else:
+            post_low, post_high = np.quantile(posterior.samples_u[:, i], [0.16, 0.84])
         prior_width = float(high_u - low_u)
         ratio = float(post_high - post_low) / prior_width if prior_width > 0 else math.nan
         entry["prior"] = parameter.prior.describe()
@@ -281,7 +412,7 @@ def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posteri
         entry["constrained"] = bool(ratio < CONSTRAINED_RATIO)
         parameters[name] = entry
     for name in problem.derived_names:
-        entry = _entry(name, lsq, samples[name], truth)
+        entry = _entry(name, lsq, samples[name], truth, exact.get(name))
         entry["derived"] = True
         source = problem.derived_source(name)
         entry["constrained"] = parameters[source]["constrained"] if source in parameters else True
@@ -351,9 +482,22 @@ def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posteri
     }
 
 
-def _entry(name, lsq, samples, truth) -> dict:
+def _grid_quantiles(problem: FitProblem, posterior: PosteriorResult) -> dict:
+    """name -> ``interval_summary``-like dict from the grid's marginal quantiles (free
+    parameters) and their images (derived ones: increasing in one free parameter each);
+    empty without a grid."""
+    grid = posterior.grid
+    if grid is None:
+        return {}
+    keys = ("q02.5", "q16", "median", "q84", "q97.5")   # grid.QUANTILES, in order
+    values = _physical_samples(problem, grid.quantiles_u.T)   # row r: every quantile r
+    return {name: {key: float(v) for key, v in zip(keys, values[name])}
+            for name in (*problem.names, *problem.derived_names)}
+
+
+def _entry(name, lsq, samples, truth, exact=None) -> dict:
     entry = {"lsq": lsq.values[name], "lsq_stderr": lsq.stderr.get(name)}
-    entry.update(interval_summary(samples))
+    entry.update(interval_summary(samples) if exact is None else exact)
     ordered = {key: entry[key] for key in
                ("lsq", "lsq_stderr", "median", "q02.5", "q16", "q84", "q97.5")}
     if name in truth:
