@@ -18,8 +18,9 @@ def fit(peaks: str | Path | Peaks, scene: str | Path | Scene, **options) -> FitR
     """Fit a scene's contact parameters to measured (or synthetic) dispersion peaks.
 
     The model and the parameterisation are chosen from the peaks (unless the scene or the
-    options say which), fitted by least squares, then the posterior is sampled (emcee)
-    until converged. Everything stays in memory unless ``chain_file`` is given; write the
+    options say which), fitted by least squares, then the posterior is computed: on an
+    adaptive quadrature grid for one or two free parameters, else sampled by emcee until
+    converged. Everything stays in memory unless ``chain_file`` is given; write the
     files with :meth:`FitResult.save`.
 
     Parameters
@@ -31,7 +32,8 @@ def fit(peaks: str | Path | Peaks, scene: str | Path | Scene, **options) -> FitR
     **options
         Of :func:`monofit.inference.workflow.fit`: ``chain_file`` (HDF5, resumable),
         ``seed``, ``max_steps``, ``progress``, ``model``, ``parameterisation``,
-        ``settings``, ``n_candidates``, ``pool``, ``verify``.
+        ``settings``, ``n_candidates``, ``pool``, ``verify``, ``posterior`` (``"auto"``,
+        ``"grid"``, ``"emcee"``), ``comparison`` (``"fast"``, ``"full"``).
 
     Returns
     -------

@@ -132,6 +132,8 @@ def least_squares(
     n_candidates: int = 256,
     schedule: tuple[float, ...] = SMOOTHING_SCHEDULE,
     start_u: np.ndarray | None = None,
+    population: int | None = None,
+    rounds: int | None = None,
 ) -> LeastSquaresResult:
     """Fit the peaks by least squares (module docstring).
 
@@ -149,6 +151,10 @@ def least_squares(
         population stages, the last two the Nelder-Mead stages.
     start_u : ndarray, shape (ndim,), optional
         Starting guess in the sampling space; default the problem's.
+    population : int, optional
+        Members of the population search (default 32).
+    rounds : int, optional
+        Rounds of its evolution strategy per smoothing stage (default 25).
 
     Returns
     -------
@@ -163,6 +169,11 @@ def least_squares(
         raise ValueError(f"`n_starts` must be positive, got {n_starts!r}")
     if n_candidates < 0:
         raise ValueError(f"`n_candidates` must be non-negative, got {n_candidates!r}")
+    population = _POPULATION if population is None else population
+    rounds = _ROUNDS if rounds is None else rounds
+    if population < 1 or rounds < 0:
+        raise ValueError(f"`population` must be positive and `rounds` non-negative, got "
+                         f"{population!r} and {rounds!r}")
     if len(schedule) < 2 or schedule[-1] != 0.0:
         raise ValueError(
             f"`schedule` must have at least 2 stages and end with 0, got {schedule!r}")
@@ -174,7 +185,7 @@ def least_squares(
         raise ValueError(f"`start_u` = {guess} lies outside the bounds")
 
     starts = _population_search(likelihood, guess, rng, n_starts, n_candidates,
-                                schedule[:-2])
+                                schedule[:-2], population, rounds)
     runs = []
     for start in starts:
         end, nfev = _annealed_nelder(likelihood, start, schedule[-2:])
@@ -249,7 +260,8 @@ def least_squares(
 # --------------------------------------------------------------------------- stage 1
 
 
-def _population_search(likelihood, guess, rng, n_starts, n_candidates, schedule):
+def _population_search(likelihood, guess, rng, n_starts, n_candidates, schedule,
+                       size=None, rounds=None):
     """Batched annealed search: the `n_starts` best distinct points after the smoothing
     stages `schedule` (widest first), the guess always among them.
 
@@ -273,13 +285,14 @@ def _population_search(likelihood, guess, rng, n_starts, n_candidates, schedule)
         return [guess]
     score = _score(likelihood, candidates, schedule[0])
     span = problem.u_upper - problem.u_lower
-    population = candidates[_local_maxima(candidates[:, vary] / span[vary], score,
-                                          _POPULATION)]
+    size = _POPULATION if size is None else size
+    population = candidates[_local_maxima(candidates[:, vary] / span[vary], score, size)]
     if not any(np.array_equal(row, guess) for row in population):
-        population = np.vstack([guess, population[: _POPULATION - 1]])
+        population = np.vstack([guess, population[: size - 1]])
     is_guess = np.all(population == guess, axis=1)
     for width_floor in schedule:
-        population, score = _climb(likelihood, population, vary, width_floor, rng)
+        population, score = _climb(likelihood, population, vary, width_floor, rng,
+                                   _ROUNDS if rounds is None else rounds)
     chosen = [population[int(np.argmax(np.where(is_guess, score, -np.inf)))]]
     for index in np.argsort(-score, kind="stable"):
         if len(chosen) == n_starts:
@@ -320,12 +333,12 @@ def _local_maxima(scaled, score, n):
     return np.array((maxima + rest)[:n])
 
 
-def _climb(likelihood, population, vary, width_floor, rng):
+def _climb(likelihood, population, vary, width_floor, rng, rounds=None):
     """One smoothing stage of the (1+1) evolution strategy for every member at once."""
     problem = likelihood.problem
     score = _score(likelihood, population, width_floor)
     step = np.full(len(population), max(2.0 * width_floor, 1e-3))
-    for _ in range(_ROUNDS):
+    for _ in range(_ROUNDS if rounds is None else rounds):
         trial = population.copy()
         trial[:, vary] += step[:, None] * rng.standard_normal((len(population), int(vary.sum())))
         trial = np.clip(trial, problem.u_lower, problem.u_upper)

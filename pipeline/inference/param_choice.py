@@ -87,6 +87,7 @@ __all__ = [
     "BIC_MARGIN",
     "DECISIVE_BIC",
     "FAST_CANDIDATES",
+    "FAST_SEARCH",
     "EVIDENCE_MARGIN",
     "GRID_MAX_PARAMETERS",
     "Candidate",
@@ -122,9 +123,14 @@ GRID_MAX_PARAMETERS = 2
 #: optimum leaves its BIC more than this above the best so far is not searched globally
 #: (6: "strong" on the scale of Kass & Raftery 1995, a Bayes factor of about 20).
 DECISIVE_BIC = 6.0
-#: Fast comparison: Latin-hypercube candidates of the global search by the number of
-#: free contact parameters (more: the `n_candidates` asked for).
-FAST_CANDIDATES = {1: 32, 2: 64}
+#: Fast comparison: the global search by the number of free contact parameters (more: the
+#: full search): Latin-hypercube candidates (at most the `n_candidates` asked for),
+#: population members, evolution rounds per smoothing stage and Nelder-Mead starts (at most
+#: the scene's), against 256, 32, 25 and 4 in full.
+FAST_SEARCH = {1: {"n_candidates": 32, "population": 8, "rounds": 12, "n_starts": 2},
+               2: {"n_candidates": 64, "population": 12, "rounds": 15, "n_starts": 2}}
+#: Latin-hypercube candidates of :data:`FAST_SEARCH`.
+FAST_CANDIDATES = {k: v["n_candidates"] for k, v in FAST_SEARCH.items()}
 
 
 @dataclass(frozen=True)
@@ -351,8 +357,8 @@ class ParameterisationComparison:
             "rows": self.rows(),
             "wall_s": self.wall_s,
             "mode": "fast" if self.fast else "full",
-            "search": (f"fast: global searches of {FAST_CANDIDATES[1]} (1 contact parameter) "
-                       f"or {FAST_CANDIDATES[2]} (2) Latin-hypercube points; a candidate "
+            "search": (f"fast: global searches of {FAST_SEARCH[1]} (1 contact parameter), "
+                       f"{FAST_SEARCH[2]} (2), else in full; a candidate "
                        "nested in a fitted one first fitted locally from its optimum, not "
                        "searched globally when its BIC then lies more than "
                        f"{DECISIVE_BIC:g} above the best; evidence grids adaptive "
@@ -565,8 +571,8 @@ def compare_parameterisations(
         As :func:`monofit.inference.scene_fit.fit_least_squares` (every candidate the same seed).
     fast : bool
         Compare without refitting every candidate from scratch: a candidate with one or
-        two free contact parameters is searched with :data:`FAST_CANDIDATES` Latin-hypercube
-        points (at most `n_candidates`); a candidate nested in a fitted one is first
+        two free contact parameters is searched with the smaller global search of
+        :data:`FAST_SEARCH` (Latin-hypercube points, population, rounds, starts); a candidate nested in a fitted one is first
         fitted locally from the nested optimum, and not searched globally when its BIC
         then lies more than :data:`DECISIVE_BIC` above the best so far; the evidence
         grids are the adaptive ones of :mod:`monofit.inference.grid`, kept for the
@@ -620,12 +626,19 @@ def compare_parameterisations(
                 else:
                     fitted = None
             if fitted is None:
-                if fast:
-                    k = len(_contact_names(candidate.parameterisation, candidate.interacting))
-                    used = min(n_candidates, FAST_CANDIDATES.get(k, n_candidates))
+                options = {}
+                k = len(_contact_names(candidate.parameterisation, candidate.interacting))
+                if fast and k in FAST_SEARCH:
+                    options = dict(FAST_SEARCH[k])
+                    used = min(n_candidates, options.pop("n_candidates"))
+                    most = (fitted_scene.fit or FitConfig()).n_starts \
+                        if n_starts is None else n_starts
+                    options["n_starts"] = min(most, options["n_starts"])
+                else:
+                    options["n_starts"] = n_starts
                 fitted = fit_least_squares(fitted_scene, peaks, model=model, seed=seed,
-                                           n_starts=n_starts, n_candidates=used,
-                                           verify=verify, start=nested)
+                                           n_candidates=used, verify=verify, start=nested,
+                                           **options)
         except (InputError, FitError, DispersionError) as exc:
             if len(tried) == 1:
                 raise

@@ -112,7 +112,8 @@ class LeastSquaresFit:
 def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                       seed=0, n_starts: int | None = None, n_candidates: int = 256,
                       verify: bool = True, start=None,
-                      global_search: bool = True) -> LeastSquaresFit:
+                      global_search: bool = True, population: int | None = None,
+                      rounds: int | None = None) -> LeastSquaresFit:
     """Choose the model and fit `scene`'s parameterisation to `peaks` by least squares.
 
     With ``auto`` the model is chosen from the peaks at the starting values, then
@@ -144,6 +145,9 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         False: only the local search from `start` (which is then required), no
         Latin-hypercube search: the cheap first look of the parameterisation comparison
         at a candidate nested in a fitted one.
+    population, rounds : int, optional
+        Size and rounds per stage of the population search
+        (:func:`monofit.inference.least_squares.least_squares`; defaults there).
 
     Raises
     ------
@@ -162,7 +166,8 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         lsq = None
         if global_search:
             lsq = least_squares(likelihood, np.random.default_rng(seed), n_starts=n_starts,
-                                n_candidates=n_candidates)
+                                n_candidates=n_candidates, population=population,
+                                rounds=rounds)
         if start:
             start_u = problem.start_u
             for i, parameter in enumerate(problem.free):

@@ -196,17 +196,31 @@ def fit(
 
     failures_before = likelihood.n_failures
     fingerprint = _fingerprint(problem, peaks, settings, seed, lsq)
+    grid = None
     if method == "grid":
         grid = compared.fits[compared.chosen].grid
         if grid is None:
             sd = _grid_sd(compared.fits[compared.chosen], lsq)
             grid = grid_posterior(LogPosterior(likelihood), problem.names, lsq.u, sd,
                                   problem.u_lower, problem.u_upper)
+        if not grid.converged and posterior == "auto":
+            # the grid cannot resolve this posterior within its node cap (a second mode,
+            # a width far from the least squares'): the sampler instead
+            method = "emcee"
+            method_reason = (f"{method_reason}, but {grid.message}: emcee instead "
+                             f"({grid.n_evaluations} grid evaluations spent)")
+            logger.warning("%s", method_reason)
+    if method == "grid":
         posterior_result = grid_posterior_result(
             grid, np.random.default_rng(posterior_seed))
         if chain_file is not None:
             write_draws(chain_file, posterior_result, fingerprint)
     else:
+        if settings.n_walkers < 2 * problem.ndim:
+            raise InputError(
+                f"{scene.path}: fit.n_walkers = {settings.n_walkers} must be at least twice "
+                f"the {problem.ndim} free parameters"
+            )
         posterior_result = sample_posterior(
             LogPosterior(likelihood), lsq.u, lsq.stderr_u,
             None if chain_file is None else Path(chain_file), settings,
@@ -221,7 +235,7 @@ def fit(
     result = _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posterior,
                      settings, seed, n_failures)
     result["diagnostics"].update(_method_diagnostics(posterior, method_reason, settings,
-                                                     settings_rule))
+                                                     settings_rule, grid))
     result["parameterisation_comparison"] = compared.to_dict()
     result["timing_s"] = {
         "lsq": lsq.wall_s,
@@ -287,9 +301,10 @@ def _grid_sd(candidate, lsq) -> np.ndarray:
 
 
 def _method_diagnostics(posterior: PosteriorResult, reason: str, settings: SamplerSettings,
-                        rule: str) -> dict:
+                        rule: str, grid=None) -> dict:
     """The keys of ``diagnostics`` that say how the posterior was computed; for the grid,
-    the emcee-only ones set to the values of independent draws or null."""
+    the emcee-only ones set to the values of independent draws or null; for emcee after a
+    grid that did not converge, that grid (``grid.converged`` false)."""
     out = {"method": posterior.method, "method_reason": reason}
     if posterior.method == "grid":
         grid = posterior.grid
@@ -310,7 +325,7 @@ def _method_diagnostics(posterior: PosteriorResult, reason: str, settings: Sampl
         })
     else:
         out.update({
-            "grid": None,
+            "grid": None if grid is None else grid.to_dict(),
             "emcee_settings": {
                 "n_walkers": settings.n_walkers, "check_every": settings.check_every,
                 "tau_factor": settings.tau_factor, "tau_rtol": settings.tau_rtol,

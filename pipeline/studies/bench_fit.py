@@ -12,12 +12,28 @@ prints:
 * the overhead ratio posterior_wall / (n_calls * t_call), with t_call the time of one
   vectorised call (target <= 2: no cost beyond the forward model).
 
+With ``--before-after`` it instead times the whole automatic fit (comparison, least squares,
+posterior) before and after issue 14, in the same process, for the isolated polystyrene on
+aluminium and the interacting silica scenes (their committed peaks); ``monofit demo`` (the
+interacting silica fit and its report page, which studies/ may not import) is timed the
+same way by ``python tests/bench_fit_demo.py``:
+
+* *before*: ``fit(comparison="full", posterior="emcee")`` with the scene's sampler settings
+  (32 walkers): every candidate searched in full, the emcee posterior;
+* *after*: ``fit()``'s defaults: the fast comparison, the grid posterior for one or two
+  free parameters (emcee, with settings from the dimension, beyond).
+
+It prints each fit's times, the chosen parameterisation and model, the posterior method
+and the quantiles of both runs side by side (they agree within the chain's Monte Carlo
+error), and the ratios against the targets (10 s a fit, 15 s the demo).
+
 Numbers only: nothing here asserts a timing.
 """
 from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 import tempfile
 import time
@@ -25,11 +41,21 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main"]
+__all__ = ["BEFORE", "TARGET_DEMO_S", "TARGET_FIT_S", "before_after", "main", "warm_up"]
 
 _ROOT = Path(__file__).resolve().parent.parent
 _SCENE = _ROOT / "data_synthetic" / "scenes" / "silica-interacting.toml"
 _PEAKS = _ROOT / "data_synthetic" / "peaks" / "silica-interacting.csv"
+
+#: The options of :func:`monofit.inference.workflow.fit` that give the path before issue 14
+#: (with the scene's sampler settings passed explicitly).
+BEFORE = {"comparison": "full", "posterior": "emcee"}
+#: Targets of issue 14 (s, two cores).
+TARGET_FIT_S = 10.0
+TARGET_DEMO_S = 15.0
+#: The scenes of the comparison: (label, benchmark name).
+_CASES = (("(a) isolated polystyrene on aluminium", "polystyrene-on-aluminium"),
+          ("(b) interacting silica", "silica-interacting"))
 
 
 def main(argv=None) -> int:
@@ -44,9 +70,14 @@ def main(argv=None) -> int:
     parser.add_argument("--max-steps", type=int, default=None)
     parser.add_argument("--n-walkers", type=int, default=None)
     parser.add_argument("-v", "--verbose", action="store_true", help="log the steps")
+    parser.add_argument("--before-after", action="store_true",
+                        help="time the whole automatic fit before and after issue 14 "
+                             "(module docstring)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(name)s: %(message)s")
+    if args.before_after:
+        return before_after(seed=args.seed)
 
     from ..formats.peaks import read_peaks
     from ..formats.scene import load_scene
@@ -97,6 +128,88 @@ def main(argv=None) -> int:
               f"{posterior.ess[i] / max(timing['posterior'], 1e-12):8.1f} "
               f"{posterior.r_hat[i]:7.4f}  {entry['median']:.6g}  "
               f"{'' if truth is None else f'{truth:.6g}'}")
+    return 0
+
+
+def _timed_fit(peaks, scene, seed, before):
+    from ..formats.parameters import FitConfig
+    from ..inference.posterior import SamplerSettings
+    from ..inference.workflow import fit
+
+    options = {}
+    if before:
+        config = scene.fit or FitConfig()
+        options = dict(BEFORE, settings=SamplerSettings(
+            n_walkers=config.n_walkers, max_steps=config.max_steps, progress=False))
+    start = time.perf_counter()
+    outcome = fit(peaks, scene, seed=seed, progress=False, **options)
+    return outcome, time.perf_counter() - start
+
+
+def warm_up() -> None:
+    """Compile the forward model's kernels outside every timing: one likelihood call for
+    every candidate of both scenes, with the model each would be fitted with."""
+    from ..formats.benchmarks import benchmark_files
+    from ..formats.peaks import read_peaks
+    from ..formats.scene import load_scene
+    from ..inference.likelihood import PeakLikelihood
+    from ..inference.param_choice import candidate_scene, candidates
+    from ..inference.params import build_problem
+    from ..inference.scene_fit import fit_model
+
+    for _, name in _CASES:
+        scene_path, peaks_path = benchmark_files(name)
+        scene, peaks = load_scene(scene_path), read_peaks(peaks_path)
+        for candidate in candidates(scene):
+            fitted = candidate_scene(scene, candidate)
+            model, _ = fit_model(fitted, peaks)
+            problem = build_problem(fitted, peaks, model)
+            PeakLikelihood(problem, peaks)(problem.start_u[None, :])
+
+
+def before_after(seed: int = 1) -> int:
+    """Print the fit times before and after issue 14 (module docstring); returns 0."""
+    from ..formats.benchmarks import benchmark_files
+    from ..formats.peaks import read_peaks
+    from ..formats.scene import load_scene
+
+    warm_up()
+    rows = []
+    for label, name in _CASES:
+        scene_path, peaks_path = benchmark_files(name)
+        scene, peaks = load_scene(scene_path), read_peaks(peaks_path)
+        runs = {when: _timed_fit(peaks, scene, seed, when == "before")
+                for when in ("before", "after")}
+        print(f"{label}: {name}, {len(peaks)} peaks, seed {seed}", flush=True)
+        for when, (outcome, wall) in runs.items():
+            result = outcome.result
+            timing, diagnostics = result["timing_s"], result["diagnostics"]
+            comparison = result["parameterisation_comparison"]
+            print(f"  {when:6s} total {wall:7.2f} s = comparison "
+                  f"{timing['parameterisation_comparison']:6.2f} s + posterior "
+                  f"{timing['posterior']:6.2f} s ({diagnostics['method']}, "
+                  f"{diagnostics['n_likelihood_evaluations']} parameter sets) + rest; "
+                  f"chosen {comparison['chosen']!r} ({comparison['decided_by']}), model "
+                  f"{result['model']!r}")
+        (old, old_wall), (new, new_wall) = runs["before"], runs["after"]
+        same = (old.result["parameterisation_comparison"]["chosen"]
+                == new.result["parameterisation_comparison"]["chosen"])
+        print(f"  speed-up {old_wall / new_wall:.2f}x; same parameterisation: {same}; "
+              f"after / target {new_wall / TARGET_FIT_S:.2f} "
+              f"({'met' if new_wall <= TARGET_FIT_S else 'missed'} by "
+              f"{abs(TARGET_FIT_S - new_wall):.1f} s)")
+        if same:
+            ess = old.result["diagnostics"]["ess"]
+            print("  parameter                      before: q02.5 / median / q97.5      "
+                  "after: q02.5 / median / q97.5     |diff| / (MC s.e. of before)")
+            for key in new.problem.names:
+                a, b = old.result["parameters"][key], new.result["parameters"][key]
+                sd = 0.5 * (a["q84"] - a["q16"])
+                mc = 1.25 * sd / math.sqrt(ess[key])  # s.e. of the median, ~Gaussian
+                print(f"  {key:28s} {a['q02.5']:.5g} / {a['median']:.5g} / "
+                      f"{a['q97.5']:.5g}    {b['q02.5']:.5g} / {b['median']:.5g} / "
+                      f"{b['q97.5']:.5g}    median {abs(a['median'] - b['median']) / mc:.2f}")
+        rows.append((label, old_wall, new_wall))
     return 0
 
 

@@ -236,12 +236,18 @@ def calibration_fit(scene_text: str, scene_file: str, index: int, seed: int,
         n_peaks=result["peaks"]["n_peaks"], converged=bool(diagnostics["converged"]),
         n_steps=int(diagnostics["n_steps"]),
         tau_max=float(max(diagnostics["autocorr_time"].values())),
-        acceptance_fraction=float(diagnostics["acceptance_fraction"]),
+        # None for the grid posterior (no proposals): NaN in the table
+        acceptance_fraction=_float(diagnostics["acceptance_fraction"]),
         r_hat_max=float(max(diagnostics["r_hat"].values())),
         ess_min=float(min(diagnostics["ess"].values())),
         n_draws=len(pick), wall_s=time.perf_counter() - clock,
     )
     return row
+
+
+def _float(value) -> float:
+    """`value` as a float; None (a diagnostic the posterior method has not) as NaN."""
+    return math.nan if value is None else float(value)
 
 
 # --------------------------------------------------------------------------- the summary

@@ -1,0 +1,127 @@
+"""The grid posterior (monofit.inference.grid) against closed forms and against emcee on the
+same densities; the emcee settings chosen from the dimension."""
+import math
+
+import emcee
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy import stats
+
+from monofit.inference.grid import QUANTILES, grid_posterior
+from monofit.inference.posterior import settings_for_dimension
+
+P = np.array(QUANTILES)
+
+
+def _gaussian_1d(mu=0.3, sd=0.05, log_scale=math.log(2.0)):
+    return lambda u: stats.norm.logpdf(u[:, 0], mu, sd) + log_scale
+
+
+def test_closed_form_gaussian_1d():
+    """Quantiles element-wise against the normal's to 1e-4 sd, ln Z to 1e-8 (the density
+    integrates to 2), from a box centred off the mode with a wrong sd."""
+    grid = grid_posterior(_gaussian_1d(), ["a"], [0.31], [0.04], [-1.0], [1.0])
+    assert grid.converged
+    assert_allclose(grid.quantiles_u[0], stats.norm.ppf(P, 0.3, 0.05), rtol=0, atol=1e-4 * 0.05)
+    assert grid.log_evidence == pytest.approx(math.log(2.0), abs=1e-8)
+    assert grid.sd_u[0] == pytest.approx(0.05, rel=1e-6)
+    assert grid.error_log_evidence < 1e-3 and grid.error_quantiles_sd < 0.03
+
+
+def test_the_box_grows_when_the_sd_is_too_small():
+    """A start sd 10 times too small: the box grows until its faces are 16 below the top."""
+    grid = grid_posterior(_gaussian_1d(), ["a"], [0.3], [0.005], [-1.0], [1.0])
+    assert grid.n_growths > 0
+    assert_allclose(grid.quantiles_u[0], stats.norm.ppf(P, 0.3, 0.05), rtol=0, atol=1e-4 * 0.05)
+
+
+def test_closed_form_truncated_exponential_unknown_sd():
+    """An unconstrained direction (sd unknown: the whole prior range) with a density that
+    is largest at a prior bound: p(u) ~ exp(-u / 0.3) on [0, 2]."""
+    scale, top = 0.3, 2.0
+    grid = grid_posterior(lambda u: -u[:, 0] / scale, ["a"], [0.1], [np.nan], [0.0], [top])
+    mass = 1 - math.exp(-top / scale)
+    exact = -scale * np.log(1 - P * mass)
+    assert_allclose(grid.quantiles_u[0], exact, rtol=0, atol=2e-4)
+    assert grid.log_evidence == pytest.approx(math.log(scale * mass), abs=1e-3)
+
+
+C = np.array([[0.04**2, 0.8 * 0.04 * 0.1], [0.8 * 0.04 * 0.1, 0.1**2]])
+M = np.array([1.0, -0.5])
+
+
+def _gaussian_2d(u):
+    return stats.multivariate_normal(M, C).logpdf(u)
+
+
+@pytest.fixture(scope="module")
+def grid_2d():
+    return grid_posterior(_gaussian_2d, ["a", "b"], [1.01, -0.45], [0.04, 0.1], [-5, -5],
+                          [5, 5])
+
+
+def test_closed_form_gaussian_2d(grid_2d):
+    """Correlated (rho = 0.8) bivariate normal: each marginal's quantiles element-wise to
+    5e-3 sd, ln Z = 0 to 1e-6."""
+    assert grid_2d.converged
+    for j in range(2):
+        sd = math.sqrt(C[j, j])
+        assert_allclose(grid_2d.quantiles_u[j], stats.norm.ppf(P, M[j], sd), rtol=0,
+                        atol=5e-3 * sd)
+    assert grid_2d.log_evidence == pytest.approx(0.0, abs=1e-6)
+
+
+def test_draws_are_the_posterior(grid_2d):
+    """20000 draws: mean within 4 standard errors, covariance within 5 %, and the
+    empirical quantiles within 4 standard errors of the exact ones."""
+    n = 20000
+    draws = grid_2d.draws(n, np.random.default_rng(7))
+    sd = np.sqrt(np.diag(C))
+    assert np.all(np.abs(draws.mean(axis=0) - M) < 4 * sd / math.sqrt(n))
+    assert_allclose(np.cov(draws.T), C, rtol=0.05, atol=0.05 * C[0, 1])
+    for j in range(2):
+        se = np.sqrt(P * (1 - P) / n) / stats.norm.pdf(stats.norm.ppf(P)) * sd[j]
+        assert np.all(np.abs(np.quantile(draws[:, j], P) - stats.norm.ppf(P, M[j], sd[j]))
+                      < 4 * se)
+
+
+def test_grid_agrees_with_emcee_on_the_same_density(grid_2d):
+    """emcee on the same density (seeded, 32 walkers, 3000 steps after 500 of burn-in):
+    every quantile within 3 Monte Carlo standard errors (from emcee's own ESS)."""
+    rng = np.random.default_rng(11)
+    sampler = emcee.EnsembleSampler(32, 2, _gaussian_2d, vectorize=True)
+    sampler.random_state = np.random.RandomState(11).get_state()
+    start = M + 0.01 * rng.standard_normal((32, 2))
+    sampler.run_mcmc(start, 3500, progress=False)
+    chain = sampler.get_chain(discard=500)
+    tau = emcee.autocorr.integrated_time(chain, tol=0)
+    samples = chain.reshape(-1, 2)
+    for j in range(2):
+        ess = samples.shape[0] / tau[j]
+        sd = math.sqrt(C[j, j])
+        se = np.sqrt(P * (1 - P) / ess) / stats.norm.pdf(stats.norm.ppf(P)) * sd
+        difference = np.abs(np.quantile(samples[:, j], P) - grid_2d.quantiles_u[j])
+        assert np.all(difference < 3 * se), (j, difference / se)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="1 or 2"):
+        grid_posterior(lambda u: np.zeros(len(u)), "abc", [0, 0, 0], [1, 1, 1], [-1] * 3,
+                       [1] * 3)
+    with pytest.raises(ValueError, match="lower < upper"):
+        grid_posterior(_gaussian_1d(), ["a"], [0.3], [0.05], [1.0], [-1.0])
+    with pytest.raises(ValueError, match="-inf at every node"):
+        grid_posterior(lambda u: np.full(len(u), -np.inf), ["a"], [0.3], [0.05], [-1.0],
+                       [1.0])
+
+
+def test_emcee_settings_from_the_dimension():
+    walkers = [settings_for_dimension(k)[0].n_walkers for k in (1, 2, 3, 4, 5, 8)]
+    assert walkers == [8, 8, 12, 16, 20, 32]
+    checks = [settings_for_dimension(k)[0].check_every for k in (1, 4, 5)]
+    assert checks == [50, 50, 100]
+    settings, rule = settings_for_dimension(4, max_steps=123)
+    assert settings.max_steps == 123 and "16" in rule
+    with pytest.raises(ValueError, match="ndim"):
+        settings_for_dimension(0)
