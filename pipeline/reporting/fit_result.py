@@ -6,14 +6,13 @@ import copy
 import shutil
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from ..formats.files import atomic_path, save_figure
+from ..formats.files import save_figure
 from ..formats.result import write_result
-from ..inference.posterior import CHAIN_GROUP
+from ..inference.posterior import write_draws
 from ..inference.workflow import CHAIN_FILE, RESULT_FILE, FitOutcome
 from .posterior_plots import plot_corner
 
@@ -107,25 +106,7 @@ class FitResult:
         save_figure(self.plot_corner(), paths[CORNER_FILE])
         source = self.outcome.chain_file
         if source is None:
-            _write_chain(paths[CHAIN_FILE], self.outcome)
+            write_draws(paths[CHAIN_FILE], self.outcome.posterior)
         elif source.resolve() != paths[CHAIN_FILE].resolve():
             shutil.copyfile(source, paths[CHAIN_FILE])
         return paths
-
-
-def _write_chain(path: Path, outcome: FitOutcome) -> None:
-    """The in-memory chain in emcee's HDF5 layout (group ``mcmc``), written atomically."""
-    posterior = outcome.posterior
-    chain = posterior.chain_u
-    n_steps, n_walkers, ndim = chain.shape
-    with atomic_path(path) as temporary:
-        with h5py.File(temporary, "w") as stream:
-            group = stream.create_group(CHAIN_GROUP)
-            group.attrs["version"] = "monofit (in-memory chain)"
-            group.attrs["nwalkers"] = n_walkers
-            group.attrs["ndim"] = ndim
-            group.attrs["has_blobs"] = False
-            group.attrs["iteration"] = n_steps
-            group.create_dataset("chain", data=chain)
-            group.create_dataset("log_prob", data=posterior.log_prob)
-            group.create_dataset("accepted", data=posterior.accepted)

@@ -15,6 +15,7 @@ import pytest
 
 from monofit import load_scene, synthesize, write_peaks
 from monofit.cli import main
+from monofit.formats.paths import slug
 from monofit.reporting.document import (
     PAGE_FORMAT,
     Number,
@@ -208,7 +209,11 @@ def test_index_escapes_names_in_markdown_and_shows_no_backticks(reported, tmp_pa
     root, _, _, _ = reported
     reports = tmp_path / "reports"
     hostile = "<img src=x onerror=alert(1)>|*b*`c`"
-    shutil.copytree(root / "reports" / "tiny-isolated" / "fit", reports / hostile / "fit")
+    fit = reports / slug(hostile) / "fit"  # the label is shown, its slug names the folder
+    shutil.copytree(root / "reports" / "tiny-isolated" / "fit", fit)
+    result = json.loads((fit / "result.json").read_text(encoding="utf-8"))
+    result["scene"] = hostile
+    (fit / "result.json").write_text(json.dumps(result), encoding="utf-8")
     write_index(reports)
     markdown = (reports / "README.md").read_text(encoding="utf-8")
     assert "[\\<img src=x onerror=alert(1)\\>\\|\\*b\\*\\`c\\`](" in markdown
