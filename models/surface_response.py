@@ -22,6 +22,8 @@ The poles of this response continued into Im omega > 0 are the branches of
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .leaky import monolayer_loss
@@ -39,15 +41,24 @@ def outgoing_surface_stiffness(x, kappa: float):
     Parameters
     ----------
     x : ndarray
-        (omega / c_T k)^2, real, >= 0.
+        (omega / c_T k)^2, real and >= 0, or complex from omega with Re omega >= 0 and
+        Im omega < 0 (the causal half-plane of the exp(i omega t) convention).
     kappa : float
         c_T^2 / c_L^2.
     """
-    x = np.asarray(x, dtype=float)
-    below = x < 1.0
-    beta = np.where(below, np.sqrt(np.abs(1.0 - x)) + 0j, 1j * np.sqrt(np.abs(x - 1.0)))
-    alpha = np.where(kappa * x < 1.0, np.sqrt(np.abs(1.0 - kappa * x)) + 0j,
-                     1j * np.sqrt(np.abs(kappa * x - 1.0)))
+    if np.iscomplexobj(x):
+        # Complex frequency with Im omega < 0 (the causal side): Im (1 - x) > 0 there, and
+        # the principal roots are the outgoing ones, continuous with the real-axis limit.
+        x = np.asarray(x, dtype=complex)
+        below = x.real < 1.0
+        beta = np.sqrt(1.0 - x)
+        alpha = np.sqrt(1.0 - kappa * x)
+    else:
+        x = np.asarray(x, dtype=float)
+        below = x < 1.0
+        beta = np.where(below, np.sqrt(np.abs(1.0 - x)) + 0j, 1j * np.sqrt(np.abs(x - 1.0)))
+        alpha = np.where(kappa * x < 1.0, np.sqrt(np.abs(1.0 - kappa * x)) + 0j,
+                         1j * np.sqrt(np.abs(kappa * x - 1.0)))
     with np.errstate(divide="ignore", invalid="ignore"):
         # Below the line: the form free of 0/0 at omega -> 0 (models.halfspace).
         common = (1.0 + alpha * beta) / (1.0 + kappa - kappa * x)
@@ -70,7 +81,7 @@ def surface_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
     k : ndarray, shape (n_k,)
         Wavenumbers (rad/m).
     omega : ndarray, shape (n_f,)
-        Angular frequencies (rad/s), real, >= 0.
+        Angular frequencies (rad/s), real and >= 0, or complex with Im omega < 0.
     block : SphereBlock
         Sphere model at `k`.
 
@@ -114,7 +125,8 @@ def surface_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
     return y * phase
 
 
-def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full") -> np.ndarray:
+def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full", *,
+             decay_per_s: float = 0.0) -> np.ndarray:
     """Surface and sphere displacements for a unit vertical stress on the substrate surface.
 
     Parameters
@@ -128,6 +140,12 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full") -> np.n
     model : str
         ``elastic-full``, ``elastic-longwave`` or ``vertical``; ``stitched`` gives the
         response of its elastic part (``elastic-full``).
+    decay_per_s : float
+        epsilon >= 0 (1/s): the response at the complex frequency omega - i epsilon, where it
+        is analytic (causal). It is the spectrum of the impulse response times
+        exp(-epsilon t): transient signals are computed from it by an inverse FFT and a
+        multiplication by exp(+epsilon t) without the wrap-around of undamped lines (the
+        exponential-window method of discrete-wavenumber seismology).
 
     Returns
     -------
@@ -145,11 +163,14 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full") -> np.n
     if f.ndim != 1 or not np.all(np.isfinite(f) & (f >= 0)):
         raise ValueError(f"`f_Hz` must be a one-dimensional array of finite frequencies >= 0, "
                          f"got {f_Hz!r}")
+    if not (math.isfinite(decay_per_s) and decay_per_s >= 0):
+        raise ValueError(f"`decay_per_s` must be finite and >= 0, got {decay_per_s!r}")
     lattice = "effective" if model == "stitched" else LADDER[model][1]
     if model != "stitched" and LADDER[model][0] != "elastic":
         raise ValueError(f"`response` needs an elastic substrate; {model!r} has a rigid one")
     block = sphere_block(monolayer, k, lattice)
-    y = surface_response(monolayer, k, 2.0 * np.pi * f, block)
+    omega = 2.0 * np.pi * f if decay_per_s == 0 else 2.0 * np.pi * f - 1j * decay_per_s
+    y = surface_response(monolayer, k, omega, block)
     cols = {"Q": 2, "Z": 3, "Rtheta": 4}
     out = np.zeros((k.size, f.size, 5), dtype=complex)
     out[..., :2] = y[..., :2]

@@ -5,13 +5,18 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
+from .errors import InputError
+from .extraction import ExtractedPeaks, extract_peaks
 from .formats.peaks import Peaks
+from .formats.traces import read_traces
 from .formats.scene import Scene
 from .inference import workflow
 from .reporting.fit_result import FitResult
 from .reporting.report import REPORTS_DIR, generate_reports
 
-__all__ = ["fit", "report"]
+__all__ = ["fit", "is_trace_source", "peaks_from_traces", "report"]
 
 
 def fit(peaks: str | Path | Peaks, scene: str | Path | Scene, **options) -> FitResult:
@@ -75,3 +80,70 @@ def report(scenes: Sequence[str | Path] | None = None, *, out: str | Path = REPO
         The fits that failed (their pages are not written); empty when all succeeded.
     """
     return generate_reports(scenes, reports_dir=out, **options)
+
+
+def peaks_from_traces(sources, **options) -> tuple[Peaks, ExtractedPeaks]:
+    """Extract the lines of trace files into peaks (the lines' frequencies with sigma_Hz).
+
+    Parameters
+    ----------
+    sources : str, Path or sequence of them
+        Trace files and folders of them (:func:`monofit.formats.traces.read_traces`).
+    **options
+        Of :func:`monofit.extraction.extract_lines`.
+
+    Returns
+    -------
+    peaks : Peaks
+        ``wavelength_m`` when every trace gives its grating period, ``f_Hz`` and
+        ``sigma_Hz`` (Hz); the extraction's notes, then one note per line with its
+        ``fwhm_Hz`` and ``fwhm_sigma_Hz`` (the peaks file has no width columns yet). The
+        scene name when every trace names the same scene.
+    extracted : ExtractedPeaks
+        The full extraction (table with the widths, fits, rejected-line count).
+
+    Raises
+    ------
+    monofit.InputError
+        Bad trace files or options; no line found in any trace.
+    monofit.FitError
+        The least squares of a trace failed.
+    """
+    traces = read_traces(sources)
+    extracted = extract_peaks(traces, **options)
+    table = extracted.table
+    if table.empty:
+        raise InputError("no line was extracted from the traces (no peaks to write)")
+    scenes = {trace.scene for trace in traces}
+    length = "wavelength_m" if "wavelength_m" in table else "k_rad_per_m"
+    widths = tuple(
+        f"fwhm: {length} = {row[length]!r}, f_Hz = {row.f_Hz!r}, fwhm_Hz = {row.fwhm_Hz!r}, "
+        f"fwhm_sigma_Hz = {row.fwhm_sigma_Hz!r}" for row in table.itertuples(index=False))
+    notes = extracted.notes + widths
+    if length == "wavelength_m":
+        wavelength = table["wavelength_m"].to_numpy(dtype=float)
+        peaks = Peaks(k_rad_per_m=2.0 * np.pi / wavelength, wavelength_m=wavelength,
+                      f_Hz=table["f_Hz"].to_numpy(dtype=float),
+                      sigma_Hz=table["sigma_Hz"].to_numpy(dtype=float), notes=notes,
+                      scene=scenes.pop() if len(scenes) == 1 else None)
+    else:
+        peaks = Peaks(k_rad_per_m=table["k_rad_per_m"].to_numpy(dtype=float),
+                      f_Hz=table["f_Hz"].to_numpy(dtype=float),
+                      sigma_Hz=table["sigma_Hz"].to_numpy(dtype=float), notes=notes,
+                      scene=scenes.pop() if len(scenes) == 1 else None)
+    return peaks, extracted
+
+
+def is_trace_source(path: str | Path) -> bool:
+    """Whether `path` is a folder (of trace files) or a file whose header is ``time_s,...``."""
+    path = Path(path)
+    if path.is_dir():
+        return True
+    if not path.is_file():
+        return False
+    with open(path, encoding="utf-8", errors="replace") as stream:
+        for line in stream:
+            stripped = line.strip()
+            if stripped and not stripped.startswith("#"):
+                return stripped.replace(" ", "").startswith("time_s,")
+    return False

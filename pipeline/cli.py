@@ -138,6 +138,46 @@ def _parser() -> argparse.ArgumentParser:
                        help="seed of the noise (default: the scene's measurement.seed)")
     synth.set_defaults(run=_run_synth)
 
+    traces = commands.add_parser(
+        "synth-traces",
+        help="simulated transient-grating traces of a scene's [measurement], one file per "
+        "grating period",
+        description="The probe signal computed from the surface response (monofit.models."
+        "response): a vertical step stress (thermoelastic grating), the vertical motion of "
+        "the surface and sphere tops weighted by area, a two-pole detector, the thermal "
+        "background and white noise at --snr (module monofit.studies.synth_traces). Writes "
+        "DIR/<scene>_NN.csv. Defaults adapted to the scene's frequencies.",
+    )
+    traces.add_argument("scene", metavar="SCENE.toml")
+    traces.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    traces.add_argument("--seed", type=_seed, metavar="N",
+                        help="seed of the noise (default: the scene's measurement.seed)")
+    traces.add_argument("--snr", type=float, metavar="X",
+                        help="strongest line's amplitude at t0 over the noise sd (default 100)")
+    traces.add_argument("--sampling-interval", type=float, metavar="S",
+                        help="sampling interval (s) (default 1 / (2.5 f_top), f_top = 1.1 "
+                        "c_L k_max / 2 pi)")
+    traces.add_argument("--record", type=float, metavar="S",
+                        help="record length (s) (default 60 Rayleigh periods, in [50, 400] ns)")
+    traces.add_argument("--bandwidth", type=float, metavar="HZ",
+                        help="detector corner frequency (Hz) (default f_top)")
+    traces.add_argument("--sphere-weight", type=float, metavar="PHI",
+                        help="probe weight of the sphere tops (default: covered area fraction)")
+    traces.set_defaults(run=_run_synth_traces)
+
+    extract = commands.add_parser(
+        "extract",
+        help="peaks from trace files (matrix pencil + least squares; sigma_Hz from the Fisher "
+        "information)",
+        description="Reads trace files and folders of them, extracts the lines of each "
+        "(monofit.extraction.extract_peaks) and writes a peaks file with sigma_Hz; the "
+        "widths (fwhm_Hz, fwhm_sigma_Hz), the method and the count of candidate lines left "
+        "out are comment lines.",
+    )
+    extract.add_argument("traces", nargs="+", metavar="TRACES", help="trace files or folders")
+    extract.add_argument("--out", required=True, metavar="PEAKS.csv", help="output peaks file")
+    extract.set_defaults(run=_run_extract)
+
     plot = commands.add_parser(
         "plot-peaks",
         help="figure of peaks over a scene's true branches",
@@ -175,7 +215,8 @@ def _parser() -> argparse.ArgumentParser:
         "same fit is resumed. Exit status 1 when the fit fails or the posterior does not "
         "converge within --max-steps (the result is written all the same).",
     )
-    fit.add_argument("peaks", metavar="PEAKS.csv")
+    fit.add_argument("peaks", metavar="PEAKS.csv",
+                     help="peaks file, or a trace file or folder of them (extracted first)")
     fit.add_argument("--scene", required=True, metavar="SCENE.toml")
     fit.add_argument("--out", required=True, metavar="DIR", help="output directory")
     fit.add_argument("--seed", type=_seed, metavar="N",
@@ -422,6 +463,29 @@ def _run_synth(args: argparse.Namespace) -> None:
     write_peaks(args.out, synthesize(scene, seed=args.seed))
 
 
+def _run_synth_traces(args: argparse.Namespace) -> None:
+    from .formats.scene import load_scene
+    from .studies.synth_traces import default_settings, synthesize_traces, write_traces
+
+    scene = load_scene(args.scene)
+    settings = default_settings(scene, snr=args.snr, sampling_interval_s=args.sampling_interval,
+                                record_s=args.record, bandwidth_Hz=args.bandwidth,
+                                sphere_weight=args.sphere_weight)
+    paths = write_traces(args.out, synthesize_traces(scene, settings, seed=args.seed),
+                         scene.name)
+    print(f"{scene.name}: {len(paths)} traces -> {args.out}")
+
+
+def _run_extract(args: argparse.Namespace) -> None:
+    from .api import peaks_from_traces
+    from .formats.peaks import write_peaks
+
+    peaks, extracted = peaks_from_traces(args.traces)
+    write_peaks(args.out, peaks)
+    print(f"{args.out}: {len(peaks)} peaks from {len(extracted.fits)} traces, "
+          f"{extracted.n_rejected} candidate lines left out")
+
+
 def _run_plot_peaks(args: argparse.Namespace) -> None:
     from .formats.peaks import read_peaks
     from .formats.scene import load_scene
@@ -512,9 +576,16 @@ def _run_fit(args: argparse.Namespace) -> None:
     from .api import fit
     from .inference.workflow import CHAIN_FILE, RESULT_FILE
 
+    from .api import is_trace_source, peaks_from_traces
+
+    peaks = args.peaks
+    if is_trace_source(peaks):
+        peaks, extracted = peaks_from_traces(peaks)
+        _echo(f"fit: {len(peaks)} peaks extracted from {len(extracted.fits)} traces "
+              f"({extracted.n_rejected} candidate lines left out)")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = fit(args.peaks, args.scene, chain_file=out / CHAIN_FILE, seed=args.seed,
+    result = fit(peaks, args.scene, chain_file=out / CHAIN_FILE, seed=args.seed,
                  max_steps=args.max_steps, model=args.model,
                  parameterisation=args.parameterisation)
     result.save(out)

@@ -1,0 +1,217 @@
+"""Simulated transient-grating traces of a scene, from the surface response (issue 12, item 2).
+
+One trace per grating period of the scene's ``[measurement]``. The signal model, stated:
+
+Excitation
+    The pump is absorbed in a thin surface layer and heats a grating of wavenumber k that
+    stays hot for much longer than an acoustic period (thermal diffusion, rate D k^2, is
+    slow), so the thermal-expansion stress it applies is a *step*: a vertical surface stress
+    sigma_zz(t) = p0 H(t) exp(-i k x) (force per area along +z, out of the solid), p0 = 1 Pa
+    (arbitrary units). Only the vertical stress is applied (``monofit.models.response`` drives
+    the surface vertically); the tangential thermoelastic stress of a shallow source is
+    left out. Its spectrum in the exp(i omega t) convention is 1 / (i omega).
+Probe
+    The diffracted probe measures the grating component of the vertical displacement of
+    what reflects it: the substrate surface and the sphere tops, weighted by the area each
+    covers, s(t) = (1 - phi) w0(t) + phi Z(t), phi = pi R^2 / A the fraction of the cell
+    covered by a sphere's projected disc (pi / 4 for square packing). Rotations and
+    horizontal motion are not seen. Which lines appear and how strongly follows from the
+    response; no visibility threshold is applied.
+Time signal
+    x(t) = (1 / 2 pi) int H(omega) F(omega) exp(i omega t) d omega, H the response, F the
+    source and detector spectra. Causality and the outgoing radiation of the model place the
+    poles in Im omega > 0 (decaying exp(i omega_p t)); the response is therefore evaluated
+    at omega - i epsilon (``response(..., decay_per_s=epsilon)``, analytic there), inverse
+    FFT-ed on a grid of length 4 T (the record T), and multiplied by exp(epsilon t), with
+    epsilon T_grid = 12: the wrap-around of the FFT is suppressed by exp(-12) even for
+    undamped (bound, loss-free) lines. Loss-free bound lines therefore need no artificial
+    loss factor: the finite record handles them (the scene's ``loss_factor`` is used as it
+    is, 0 by default).
+Instrument
+    Detector: two-pole low-pass 1 / (1 + i f / f_c)^2 (causal). Sampling interval dt,
+    record T starting at the pump (t = 0). Background: the thermal grating,
+    ``thermal_amplitude`` times the strongest line's amplitude, decaying as exp(-D k^2 t).
+    White Gaussian noise of standard deviation a / SNR per sample, a the amplitude at t0 of
+    the strongest line (the definition of :mod:`monofit.extraction.bench`), a measured by
+    :func:`monofit.extraction.extract_lines` on the noiseless signal. Traces are scaled so
+    that a = 1.
+
+Defaults (adapted to the scene, resembling a real set-up): f_top = 1.1 c_L k_max / 2 pi
+(above every bound line, which lies below c_T k, and the skimming longitudinal wave),
+dt = 1 / (2.5 f_top) (sub-ns), f_c = f_top; T = 60 Rayleigh periods at each k, clipped to
+[50, 400] ns; SNR 100; thermal amplitude 3; D = 8.5e-7 m^2/s (fused silica).
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..extraction import extract_lines
+from ..formats.scene import Scene
+from ..formats.traces import Trace, write_trace
+from ..models import resonances, response
+from .synth import synthesis_model
+
+__all__ = ["TraceSettings", "default_settings", "simulate_trace", "synthesize_traces",
+           "write_traces"]
+
+logger = logging.getLogger(__name__)
+
+#: epsilon times the length of the FFT grid (the wrap-around is suppressed by exp(-this)).
+_EPSILON_T = 12.0
+_GRID_OVER_RECORD = 4
+
+
+@dataclass(frozen=True)
+class TraceSettings:
+    """Instrument and signal settings of simulated traces.
+
+    Parameters
+    ----------
+    sampling_interval_s : float
+        Sampling interval dt (s).
+    bandwidth_Hz : float
+        Corner frequency f_c of the two-pole detector (Hz).
+    record_s : float or None
+        Record length T (s); None: 60 Rayleigh periods at each k, clipped to [50, 400] ns.
+    snr : float
+        Amplitude of the strongest line at t0 over the noise standard deviation per sample.
+    sphere_weight : float or None
+        Weight phi of the sphere tops' vertical motion Z (the substrate's w0 has 1 - phi);
+        None: the area fraction pi R^2 / A.
+    thermal_amplitude : float
+        Thermal-grating background at t = 0 over the strongest line's amplitude.
+    thermal_diffusivity_m2_s : float
+        D (m^2/s); the background decays at D k^2 (1/s).
+    """
+
+    sampling_interval_s: float
+    bandwidth_Hz: float
+    record_s: float | None = None
+    snr: float = 100.0
+    sphere_weight: float | None = None
+    thermal_amplitude: float = 3.0
+    thermal_diffusivity_m2_s: float = 8.5e-7
+
+    def __post_init__(self) -> None:
+        for name in ("sampling_interval_s", "bandwidth_Hz", "snr", "thermal_diffusivity_m2_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InputError(f"`{name}` must be positive and finite, got {value!r}")
+        if self.record_s is not None and not (math.isfinite(self.record_s)
+                                              and self.record_s > 16 * self.sampling_interval_s):
+            raise InputError(f"`record_s` must be finite and longer than 16 sampling "
+                             f"intervals, got {self.record_s!r}")
+        if self.sphere_weight is not None and not 0 <= self.sphere_weight <= 1:
+            raise InputError(f"`sphere_weight` must be in [0, 1], got {self.sphere_weight!r}")
+        if not (math.isfinite(self.thermal_amplitude) and self.thermal_amplitude >= 0):
+            raise InputError(f"`thermal_amplitude` must be finite and >= 0, got "
+                             f"{self.thermal_amplitude!r}")
+
+
+def default_settings(scene: Scene, **overrides) -> TraceSettings:
+    """The default settings of `scene` (module docstring), with `overrides` (None ignored)."""
+    if scene.measurement is None:
+        raise InputError(f"{scene.path}: no [measurement] table: no grating periods to simulate")
+    c_L = resonances(scene.monolayer)["c_L_m_per_s"]
+    f_top = 1.1 * c_L * float(np.max(scene.measurement.k_rad_per_m)) / (2 * math.pi)
+    values = {"sampling_interval_s": 1.0 / (2.5 * f_top), "bandwidth_Hz": f_top}
+    values.update({key: value for key, value in overrides.items() if value is not None})
+    return TraceSettings(**values)
+
+
+def _record(scene: Scene, k: float, settings: TraceSettings) -> float:
+    if settings.record_s is not None:
+        return settings.record_s
+    c_R = resonances(scene.monolayer)["c_R_m_per_s"]
+    return float(np.clip(60.0 * 2 * math.pi / (c_R * k), 50e-9, 400e-9))
+
+
+def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.random.Generator,
+                   wavelength_m: float | None = None) -> Trace:
+    """One noisy trace of `scene` at wavenumber `k` (rad/m) (the module's signal model).
+
+    Returns
+    -------
+    Trace
+        Times (s) from 0, the signal scaled so that the strongest line has amplitude 1.
+    """
+    dt = settings.sampling_interval_s
+    record = _record(scene, k, settings)
+    n = int(round(record / dt))
+    n_grid = 1 << int(math.ceil(math.log2(_GRID_OVER_RECORD * n)))
+    epsilon = _EPSILON_T / (n_grid * dt)
+    f = np.fft.rfftfreq(n_grid, dt)
+    omega = 2 * math.pi * f - 1j * epsilon
+    H = response(scene.monolayer, [k], f, synthesis_model(scene), decay_per_s=epsilon)[0]
+    phi = settings.sphere_weight
+    if phi is None:
+        phi = min(1.0, math.pi * scene.monolayer.radius**2 / scene.monolayer.area_per_sphere)
+    probe = (1 - phi) * H[:, 1] + phi * H[:, 3]
+    step = 1.0 / (1j * omega)
+    detector = 1.0 / (1 + 1j * omega / (2 * math.pi * settings.bandwidth_Hz)) ** 2
+    windowed = np.fft.irfft(probe * step * detector, n=n_grid) / dt
+    time = dt * np.arange(n)
+    acoustic = windowed[:n] * np.exp(epsilon * time)
+    # The strongest line's amplitude at t0 (as the extraction benchmark defines SNR).
+    scale = float(np.max(np.abs(acoustic - acoustic.mean())))
+    quiet = acoustic / scale + 1e-7 * rng.standard_normal(n)
+    lines = extract_lines(time, quiet, max_lines=6, background="constant").lines
+    if not lines:
+        raise InputError(f"k = {k!r} rad/m: the simulated signal shows no line")
+    amplitude = scale * max(line.amplitude for line in lines)
+    rate = settings.thermal_diffusivity_m2_s * k**2
+    signal = (acoustic / amplitude + settings.thermal_amplitude * np.exp(-rate * time)
+              + rng.standard_normal(n) / settings.snr)
+    notes = (f"synth-traces: step vertical stress, probe (1 - phi) w0 + phi Z with phi = "
+             f"{phi:.6g}, model {synthesis_model(scene)}",
+             f"synth-traces: dt = {dt!r} s, record = {record!r} s, bandwidth = "
+             f"{settings.bandwidth_Hz!r} Hz, SNR = {settings.snr!r}, thermal amplitude "
+             f"{settings.thermal_amplitude!r}, rate {rate!r} 1/s")
+    return Trace(time_s=time, signal=signal, k_rad_per_m=k, wavelength_m=wavelength_m,
+                 scene=scene.name, notes=notes)
+
+
+def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
+                      seed: int | None = None) -> list[Trace]:
+    """A trace per grating period of ``scene.measurement``.
+
+    Parameters
+    ----------
+    scene : Scene
+    settings : TraceSettings, optional
+        Default: :func:`default_settings`.
+    seed : int, optional
+        Seed of the noise; default the scene's ``measurement.seed``.
+    """
+    settings = settings or default_settings(scene)
+    measurement = scene.measurement
+    if measurement is None:
+        raise InputError(f"{scene.path}: no [measurement] table: no grating periods to simulate")
+    rng = np.random.default_rng(measurement.seed if seed is None else seed)
+    wavelengths = measurement.wavelengths_m
+    traces = []
+    for index, k in enumerate(measurement.k_rad_per_m):
+        wavelength = None if wavelengths is None else float(wavelengths[index])
+        k_value = 2 * math.pi / wavelength if wavelength is not None else float(k)
+        traces.append(simulate_trace(scene, k_value, settings, rng, wavelength))
+        logger.info("synth-traces: %s: trace %d/%d", scene.name, index + 1,
+                    len(measurement.k_rad_per_m))
+    return traces
+
+
+def write_traces(folder: str | Path, traces, name: str) -> list[Path]:
+    """Write `traces` as ``folder/<name>_<index>.csv`` (two digits); returns the paths."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for index, trace in enumerate(traces):
+        path = folder / f"{name}_{index:02d}.csv"
+        write_trace(path, trace)
+        paths.append(path)
+    return paths

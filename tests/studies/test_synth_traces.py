@@ -1,0 +1,95 @@
+"""Simulated traces (monofit.studies.synth_traces) -> extraction -> the bound branches.
+
+The extraction never sees the root finder's numbers: the traces come from the surface
+response by an inverse FFT; the branches from `monofit.models.solve` are only the reference.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from monofit.errors import InputError
+from monofit.extraction import extract_peaks
+from monofit.formats.scene import load_scene
+from monofit.formats.traces import read_traces
+from monofit.models import solve
+from monofit.studies.synth_traces import (
+    TraceSettings,
+    default_settings,
+    simulate_trace,
+    synthesize_traces,
+    write_traces,
+)
+from monofit.formats.benchmarks import SCENES_DIR
+
+#: Extracted and true frequencies must agree within this many stated sigmas.
+N_SIGMA = 4.0
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_scene(SCENES_DIR / "silica-isolated.toml")
+
+
+def _one_period(scene, wavelength_m):
+    measurement = dataclasses.replace(scene.measurement, wavelengths_m=np.array([wavelength_m]),
+                                      k_rad_per_m=np.array([2 * math.pi / wavelength_m]))
+    return dataclasses.replace(scene, measurement=measurement)
+
+
+def test_extracted_lines_are_the_vertical_bound_branches(scene, tmp_path):
+    wavelength = 3e-6
+    k = 2 * math.pi / wavelength
+    one = _one_period(scene, wavelength)
+    traces = synthesize_traces(one, seed=3)
+    assert len(traces) == 1 and traces[0].wavelength_m == wavelength
+    paths = write_traces(tmp_path, traces, one.name)
+    (read,) = read_traces(paths)
+    np.testing.assert_array_equal(read.signal, traces[0].signal)
+    table = extract_peaks([read]).table
+    true = solve(scene.monolayer, [k], model="elastic-full").f_Hz[0]
+    true = true[~np.isnan(true)]
+    assert true.size == 3
+    # Branches 0 (the vertical contact resonance) and 2 (Rayleigh-like) move the surface
+    # and the sphere tops vertically: both are found, within N_SIGMA stated sigmas.
+    for f_true in true[[0, 2]]:
+        nearest = table.iloc[int(np.argmin(np.abs(table.f_Hz - f_true)))]
+        assert abs(nearest.f_Hz - f_true) < N_SIGMA * nearest.sigma_Hz, (f_true, nearest)
+        assert nearest.sigma_Hz < 1e-3 * f_true
+    # Branch 1 (horizontal-rotational, ~233 MHz) barely moves anything vertically: unseen.
+    assert np.all(np.abs(table.f_Hz - true[1]) > 20e6)
+
+
+def test_noise_level_follows_the_snr(scene):
+    k = 2 * math.pi / 3e-6
+    settings = default_settings(scene, snr=50.0, thermal_amplitude=0.0)
+    trace = simulate_trace(scene, k, settings, np.random.default_rng(1))
+    assert trace.time_s[1] - trace.time_s[0] == pytest.approx(settings.sampling_interval_s)
+    assert settings.sampling_interval_s < 1e-9
+    # The strongest line has amplitude 1: the residual of the extraction is the noise, 1/SNR.
+    (fit,) = extract_peaks([trace]).fits
+    assert max(line.amplitude for line in fit.lines) == pytest.approx(1.0, rel=0.05)
+
+
+def test_same_seed_same_trace(scene):
+    k = 2 * math.pi / 3e-6
+    settings = default_settings(scene, record_s=20e-9)
+    a = simulate_trace(scene, k, settings, np.random.default_rng(7))
+    b = simulate_trace(scene, k, settings, np.random.default_rng(7))
+    np.testing.assert_array_equal(a.signal, b.signal)
+
+
+@pytest.mark.parametrize("options", [{"snr": 0.0}, {"sphere_weight": 1.5},
+                                     {"record_s": 1e-12}, {"sampling_interval_s": -1.0}])
+def test_bad_settings_name_the_option(scene, options):
+    name = next(iter(options))
+    with pytest.raises(InputError, match=name):
+        default_settings(scene, **options)
+
+
+def test_settings_need_positive_values():
+    with pytest.raises(InputError, match="bandwidth_Hz"):
+        TraceSettings(sampling_interval_s=1e-10, bandwidth_Hz=math.nan)
