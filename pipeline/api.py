@@ -117,7 +117,7 @@ def peaks_from_traces(sources, **options) -> tuple[Peaks, ExtractedPeaks]:
     scenes = {trace.scene for trace in traces}
     length = "wavelength_m" if "wavelength_m" in table else "k_rad_per_m"
     widths = tuple(
-        f"fwhm: {length} = {row[length]!r}, f_Hz = {row.f_Hz!r}, fwhm_Hz = {row.fwhm_Hz!r}, "
+        f"fwhm: {length} = {getattr(row, length)!r}, f_Hz = {row.f_Hz!r}, fwhm_Hz = {row.fwhm_Hz!r}, "
         f"fwhm_sigma_Hz = {row.fwhm_sigma_Hz!r}" for row in table.itertuples(index=False))
     notes = extracted.notes + widths
     if length == "wavelength_m":

@@ -165,3 +165,57 @@ def test_branches_stitched_reports_its_crossover(capsys):
     assert "stitched: elastic-full below k =" in captured.err
     rows = captured.out.strip().splitlines()
     assert rows[0] == "k_rad_per_m,branch,f_Hz,u0,w0,Q,Z,Rtheta" and len(rows) > 3
+
+
+# --------------------------------------------------------------------------- traces
+
+
+@pytest.fixture(scope="module")
+def one_period_scene(tmp_path_factory):
+    """silica-isolated measured at one grating period (3 um): fast to simulate."""
+    text = (ROOT / "data_synthetic" / "scenes" / "silica-isolated.toml").read_text()
+    start = text.index("wavelengths_m =")
+    end = text.index("\n", start)
+    path = tmp_path_factory.mktemp("scene") / "one.toml"
+    path.write_text(text[:start] + "wavelengths_m = [3e-6]" + text[end:])
+    return path
+
+
+def test_synth_traces_then_extract(one_period_scene, tmp_path, capsys):
+    traces = tmp_path / "traces"
+    assert main(["-q", "synth-traces", str(one_period_scene), "--out", str(traces),
+                 "--seed", "2", "--snr", "200"]) == 0
+    files = sorted(traces.glob("*.csv"))
+    assert [f.name for f in files] == ["silica-isolated_00.csv"]
+    out = tmp_path / "peaks.csv"
+    assert main(["-q", "extract", str(traces), "--out", str(out)]) == 0
+    peaks = monofit.read_peaks(out)
+    assert peaks.sigma_Hz is not None and len(peaks) >= 2
+    text = out.read_text()
+    assert "# fwhm: wavelength_m = 3e-06" in text
+    assert "candidate lines below the criterion left out in 1 traces" in text
+    true = monofit.models.solve(load_scene(one_period_scene).monolayer,
+                                [2 * math.pi / 3e-6]).f_Hz[0]
+    for f_true in true[[0, 2]]:  # the vertical branches (tests/studies/test_synth_traces.py)
+        index = int(abs(peaks.f_Hz - f_true).argmin())
+        assert abs(peaks.f_Hz[index] - f_true) < 4 * peaks.sigma_Hz[index]
+
+
+@pytest.mark.parametrize("make", ["missing", "empty-folder", "not-a-trace"])
+def test_extract_bad_input_exits_2(tmp_path, capsys, make):
+    target = tmp_path / "in"
+    if make == "empty-folder":
+        target.mkdir()
+    elif make == "not-a-trace":
+        target = tmp_path / "bad.csv"
+        target.write_text("# wavelength_m: 3e-6\ntime_s,signal\n0,1\n1,x\n")
+    assert main(["extract", str(target), "--out", str(tmp_path / "p.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("monofit: error:")
+    assert not (tmp_path / "p.csv").exists()
+
+
+def test_synth_traces_bad_option_exits_2(one_period_scene, tmp_path, capsys):
+    assert main(["synth-traces", str(one_period_scene), "--out", str(tmp_path),
+                 "--snr", "-1"]) == 2
+    assert "snr" in capsys.readouterr().err

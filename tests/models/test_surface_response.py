@@ -167,3 +167,20 @@ def test_response_checks_arguments(interacting):
         response(interacting, [1e5], [1e6], "rigid-discrete")
     with pytest.raises(ValueError, match="`k`"):
         response(interacting, [0.0], [1e6])
+
+
+def test_complex_frequency_response_is_continuous_and_causal(isolated):
+    """response(decay_per_s=eps) is H(omega - i eps): it tends to the real-axis (outgoing)
+    values as eps -> 0, below and above the shear line, and is smooth at a bound pole."""
+    k = np.array([2 * math.pi / 6e-6])
+    c_T = isolated.substrate.c_T
+    f = np.array([0.3, 0.7, 1.3, 2.5]) * c_T * k[0] / (2 * math.pi)  # off the poles
+    real_axis = response(isolated, k, f)
+    assert_allclose(response(isolated, k, f, decay_per_s=1e2), real_axis, rtol=1e-5)
+    # At a bound (loss-free, real) pole the complex-frequency response stays finite, of
+    # size ~ residue / eps.
+    pole = solve(isolated, k).f_Hz[0, 0]
+    near = response(isolated, k, [pole], decay_per_s=1e6)
+    assert np.all(np.isfinite(near))
+    with pytest.raises(ValueError, match="decay_per_s"):
+        response(isolated, k, f, decay_per_s=-1.0)
