@@ -219,3 +219,11 @@ def test_synth_traces_bad_option_exits_2(one_period_scene, tmp_path, capsys):
     assert main(["synth-traces", str(one_period_scene), "--out", str(tmp_path),
                  "--snr", "-1"]) == 2
     assert "snr" in capsys.readouterr().err
+
+
+def test_fit_on_an_empty_trace_folder_exits_2(tmp_path, capsys):
+    folder = tmp_path / "traces"
+    folder.mkdir()
+    assert main(["fit", str(folder), "--scene", str(SCENES / "silica-isolated.toml"),
+                 "--out", str(tmp_path / "fit")]) == 2
+    assert "no trace files" in capsys.readouterr().err
