@@ -206,12 +206,15 @@ def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
 
 
 def write_traces(folder: str | Path, traces, name: str) -> list[Path]:
-    """Write `traces` as ``folder/<name>_<index>.csv`` (two digits); returns the paths."""
+    """Write `traces` as ``folder/<name>_<index>.csv`` (index zero-padded to at least two
+    digits, so that the files sort in the scene's order); returns the paths."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    traces = list(traces)
+    width = max(2, len(str(len(traces) - 1)))
     paths = []
     for index, trace in enumerate(traces):
-        path = folder / f"{name}_{index:02d}.csv"
+        path = folder / f"{name}_{index:0{width}d}.csv"
         write_trace(path, trace)
         paths.append(path)
     return paths
