@@ -227,3 +227,14 @@ def test_fit_on_an_empty_trace_folder_exits_2(tmp_path, capsys):
     assert main(["fit", str(folder), "--scene", str(SCENES / "silica-isolated.toml"),
                  "--out", str(tmp_path / "fit")]) == 2
     assert "no trace files" in capsys.readouterr().err
+
+
+def test_fit_tells_traces_from_peaks(tmp_path):
+    from monofit.api import is_trace_source
+
+    trace = tmp_path / "t.csv"
+    trace.write_text("# wavelength_m: 3e-6\n\ntime_s,signal\n0,1\n")
+    peaks = tmp_path / "p.csv"
+    peaks.write_text("# time_s, in a note\nwavelength_m,f_Hz\n3e-6,1e8\n")
+    assert is_trace_source(trace) and is_trace_source(tmp_path)
+    assert not is_trace_source(peaks) and not is_trace_source(tmp_path / "missing.csv")
