@@ -75,6 +75,8 @@ _ADHESION_KEYS = ("work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2")
 _MEASUREMENT_KEYS = (
     "wavelengths_m", "k_rad_per_m", "sigma_Hz", "seed", "detection_threshold", "visibility",
     "outlier_fraction", "outlier_scale_Hz", "drop_fraction", "write_branch_labels", "model",
+    *(f"trace_{name}" for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz",
+                                    "sphere_weight")),
 )
 _FIT_KEYS = ("parameterisation", "jitter", "n_walkers", "max_steps", "seed", "n_starts")
 _FIT_PARAMETER_KEYS = ("fixed", "value", "min", "max", "prior")
@@ -114,6 +116,12 @@ class Measurement:
     model : str or None
         Model the synthetic peaks are computed with, one of :data:`MODEL_NAMES`; None (not
         given) means the scene's ``[model] name``.
+    trace_snr, trace_sampling_interval_s, trace_record_s, trace_bandwidth_Hz : float or None
+        Settings of simulated traces (``monofit synth-traces``, :mod:`monofit.studies.
+        synth_traces`): SNR, sampling interval (s), record length (s), detector corner
+        frequency (Hz), each positive; None (not given): the defaults there.
+    trace_sphere_weight : float or None
+        Probe weight of the sphere tops in [0, 1]; None: the covered area fraction.
     """
 
     k_rad_per_m: np.ndarray
@@ -127,6 +135,11 @@ class Measurement:
     drop_fraction: float = 0.0
     write_branch_labels: bool = False
     model: str | None = None
+    trace_snr: float | None = None
+    trace_sampling_interval_s: float | None = None
+    trace_record_s: float | None = None
+    trace_bandwidth_Hz: float | None = None
+    trace_sphere_weight: float | None = None
 
 
 @dataclass(frozen=True)
@@ -408,6 +421,11 @@ def _measurement(table: _Table) -> Measurement:
         drop_fraction=drop_fraction or 0.0,
         write_branch_labels=bool(table.boolean("write_branch_labels", required=False)),
         model=table.choice("model", MODEL_NAMES, required=False),
+        **{f"trace_{name}": table.real(f"trace_{name}", _positive, "must be positive",
+                                       required=False)
+           for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz")},
+        trace_sphere_weight=table.real("trace_sphere_weight", _fraction, "must lie in [0, 1]",
+                                       required=False),
     )
 
 

@@ -39,7 +39,9 @@ Instrument
 Defaults (adapted to the scene, resembling a real set-up): f_top = 1.1 c_L k_max / 2 pi
 (above every bound line, which lies below c_T k, and the skimming longitudinal wave),
 dt = 1 / (2.5 f_top) (sub-ns), f_c = f_top; T = 60 Rayleigh periods at each k, clipped to
-[50, 400] ns; SNR 100; thermal amplitude 3; D = 8.5e-7 m^2/s (fused silica).
+[50, 400] ns; SNR 100; thermal amplitude 3; D = 8.5e-7 m^2/s (fused silica). The
+``trace_*`` keys of ``[measurement]`` replace the first five (:func:`default_settings`), and
+the command's options replace those.
 """
 from __future__ import annotations
 
@@ -115,12 +117,18 @@ class TraceSettings:
 
 
 def default_settings(scene: Scene, **overrides) -> TraceSettings:
-    """The default settings of `scene` (module docstring), with `overrides` (None ignored)."""
-    if scene.measurement is None:
+    """The settings of `scene`: the defaults (module docstring), then the ``trace_*`` keys of
+    its ``[measurement]``, then `overrides` (None ignored)."""
+    measurement = scene.measurement
+    if measurement is None:
         raise InputError(f"{scene.path}: no [measurement] table: no grating periods to simulate")
     c_L = resonances(scene.monolayer)["c_L_m_per_s"]
-    f_top = 1.1 * c_L * float(np.max(scene.measurement.k_rad_per_m)) / (2 * math.pi)
+    f_top = 1.1 * c_L * float(np.max(measurement.k_rad_per_m)) / (2 * math.pi)
     values = {"sampling_interval_s": 1.0 / (2.5 * f_top), "bandwidth_Hz": f_top}
+    for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz", "sphere_weight"):
+        value = getattr(measurement, f"trace_{name}", None)
+        if value is not None:
+            values[name] = value
     values.update({key: value for key, value in overrides.items() if value is not None})
     return TraceSettings(**values)
 

@@ -93,3 +93,17 @@ def test_bad_settings_name_the_option(scene, options):
 def test_settings_need_positive_values():
     with pytest.raises(InputError, match="bandwidth_Hz"):
         TraceSettings(sampling_interval_s=1e-10, bandwidth_Hz=math.nan)
+
+
+def test_measurement_trace_keys_set_the_defaults(scene, tmp_path):
+    text = (SCENES_DIR / "silica-isolated.toml").read_text()
+    path = tmp_path / "keys.toml"
+    path.write_text(text + "trace_snr = 30.0\ntrace_record_s = 80e-9\n"
+                    "trace_sphere_weight = 0.5\n")
+    keyed = load_scene(path)
+    settings = default_settings(keyed)
+    assert (settings.snr, settings.record_s, settings.sphere_weight) == (30.0, 80e-9, 0.5)
+    assert default_settings(keyed, snr=7.0).snr == 7.0  # an option beats the scene
+    path.write_text(text + "trace_sphere_weight = 2.0\n")
+    with pytest.raises(InputError, match="trace_sphere_weight"):
+        load_scene(path)
