@@ -16,12 +16,12 @@ and only the ``vertical`` model is tried below it. For interacting spheres the r
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..models import DispersionError, Monolayer, solve_batch
+from .timing import call_times
 
 __all__ = ["LADDER", "ModelChoice", "best_time", "choose_model", "most_complete_model", "peak_discrepancy",
            "parameter_cloud"]
@@ -134,13 +134,7 @@ def peak_discrepancy(f_reference, f_model, k_index, f_peak, sigma):
 
 def best_time(fn, repeats: int = 3) -> float:
     """Shortest wall time (s) of `repeats` calls of `fn`, after one warm-up call."""
-    fn()
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return float(call_times(fn, repeats).min())
 
 
 def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,

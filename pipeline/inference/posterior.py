@@ -60,7 +60,7 @@ from ..formats.files import atomic_path
 from .grid import GridPosterior
 from .likelihood import LogPosterior
 
-__all__ = ["CHAIN_GROUP", "GRID_DRAWS", "BufferedHDFBackend", "PosteriorResult", "SamplerSettings",
+__all__ = ["CHAIN_GROUP", "GRID_DRAWS", "MOVES", "describe_moves", "BufferedHDFBackend", "PosteriorResult", "SamplerSettings",
            "grid_posterior_result", "sample_posterior", "settings_for_dimension", "stored_steps",
            "write_draws"]
 
@@ -236,8 +236,17 @@ class _MemoryBackend(emcee.backends.Backend):
         """Nothing to write."""
 
 
+#: The sampler's moves: emcee move class names and their probabilities.
+MOVES = (("DEMove", 0.8), ("DESnookerMove", 0.2))
+
+
 def _moves():
-    return [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
+    return [(getattr(emcee.moves, name)(), weight) for name, weight in MOVES]
+
+
+def describe_moves() -> str:
+    """The moves in words: ``"DEMove (0.8) + DESnookerMove (0.2)"``."""
+    return " + ".join(f"{name} ({weight:g})" for name, weight in MOVES)
 
 
 def sample_posterior(

@@ -38,11 +38,13 @@ from .params import FitProblem
 from .posterior import (
     PosteriorResult,
     SamplerSettings,
+    describe_moves,
     grid_posterior_result,
     sample_posterior,
     settings_for_dimension,
     write_draws,
 )
+from .timing import call_times
 
 __all__ = ["COMPARISON_MODES", "POSTERIOR_METHODS", "FitOutcome", "fit", "run_fit"]
 
@@ -365,15 +367,9 @@ def _settings(scene: Scene, settings: SamplerSettings | None, max_steps: int | N
 
 def _call_times(likelihood: PeakLikelihood, u: np.ndarray, batch: int) -> tuple[float, float]:
     """Median wall time (s) of one single-set and one `batch`-set likelihood call."""
-    single, many = [], []
     points = np.tile(u, (batch, 1))
-    for _ in range(7):
-        start = time.perf_counter()
-        likelihood(u[None, :])
-        single.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        likelihood(points)
-        many.append(time.perf_counter() - start)
+    single = call_times(lambda: likelihood(u[None, :]), 7, warm_up=False)
+    many = call_times(lambda: likelihood(points), 7, warm_up=False)
     return float(np.median(single)), float(np.median(many))
 
 
@@ -392,7 +388,7 @@ def _fingerprint(problem: FitProblem, peaks: Peaks, settings: SamplerSettings, s
         "fixed": dict(problem.fixed),
         "n_walkers": settings.n_walkers,
         "ball_scale": settings.ball_scale,
-        "moves": "DE 0.8 + DESnooker 0.2",
+        "moves": describe_moves(),
         "seed": seed,
         "start": [float(x).hex() for x in lsq.u],
     }
@@ -465,7 +461,7 @@ def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posteri
             "check_every": settings.check_every,
             "max_steps": settings.max_steps,
             "resumed_from_step": posterior.resumed_from,
-            "moves": "emcee DEMove (0.8) + DESnookerMove (0.2), vectorised",
+            "moves": f"emcee {describe_moves()}, vectorised",
             "n_likelihood_calls": posterior.n_calls,
             "n_solver_failures": int(n_failures),
             "message": posterior.message,

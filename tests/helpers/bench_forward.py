@@ -18,11 +18,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import time
 
 import numpy as np
 
 import reference
+from monofit.inference.timing import call_times
 from monofit.models import Layer, Material, Monolayer, resonances, solve
 from monofit.models.elastic import dynamic_stiffness
 from monofit.models.spheres import sphere_block
@@ -31,12 +31,9 @@ __all__ = ["main"]
 
 
 def _best_of(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times)), out
+    """(shortest, median) wall time of `repeats` calls of `fn`, and its result."""
+    times = call_times(fn, repeats, warm_up=False)
+    return float(times.min()), float(np.median(times)), fn()
 
 
 def _match(found, reference):
