@@ -26,6 +26,7 @@ added to them (never replacing one):
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import sys
 from importlib import metadata
@@ -87,8 +88,12 @@ def versions() -> dict[str, str]:
 
 
 def code_digest() -> str:
-    """SHA-256 of the source of everything that shapes a fit's result (the forward model,
-    the formats and the inference): a stored fit is reused only where this agrees."""
+    """SHA-256 of the code of everything that shapes a fit's result (the forward model, the
+    formats and the inference): a stored fit is reused only where this agrees.
+
+    The code is each module's syntax tree without its docstrings (comments and layout are
+    not in it either): a change of wording reuses the fits, a change of code does not.
+    """
     digest = hashlib.sha256()
     package = Path(__file__).resolve().parents[1]
     folders = (Path(models.__file__).resolve().parent, package / "formats",
@@ -96,8 +101,20 @@ def code_digest() -> str:
     for folder in folders:
         for path in sorted(folder.glob("*.py")):
             digest.update(path.name.encode())
-            digest.update(path.read_bytes())
+            digest.update(_code_without_docstrings(path).encode())
     return digest.hexdigest()
+
+
+def _code_without_docstrings(path: Path) -> str:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                and body and isinstance(body[0], ast.Expr)
+                and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree, include_attributes=False)
 
 
 def write_result(path: str | Path, result: dict) -> None:

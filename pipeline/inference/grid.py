@@ -107,9 +107,9 @@ class GridPosterior:
     quantiles_u : ndarray, shape (k, 5)
         Marginal quantiles at :data:`QUANTILES` (sampling space).
     error_log_evidence : float
-        |ln Z(h) - ln Z(2 h)| of the last refinement (NaN when none was made).
+        ``|ln Z(h) - ln Z(2 h)|`` of the last refinement (NaN when none was made).
     error_quantiles_u : ndarray, shape (k,)
-        Largest |quantile(h) - quantile(2 h)| of each marginal (sampling space).
+        Largest ``|quantile(h) - quantile(2 h)|`` of each marginal (sampling space).
     error_quantiles_sd : float
         The largest of those, in units of each marginal's sd.
     sd_u : ndarray, shape (k,)

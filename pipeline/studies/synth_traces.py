@@ -55,6 +55,7 @@ import numpy as np
 from ..errors import InputError
 from ..extraction import extract_lines
 from ..formats.scene import Scene
+from ..formats.paths import output_path, slug
 from ..formats.traces import Trace, write_trace
 from ..models import resonances, response
 from .synth import synthesis_model
@@ -214,15 +215,23 @@ def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
 
 
 def write_traces(folder: str | Path, traces, name: str) -> list[Path]:
-    """Write `traces` as ``folder/<name>_<index>.csv`` (index zero-padded to at least two
-    digits, so that the files sort in the scene's order); returns the paths."""
+    """Write `traces` as ``folder/<slug>_<index>.csv`` (the slug of the scene's `name`,
+    :func:`monofit.formats.paths.slug`; index zero-padded to at least two digits, so that
+    the files sort in the scene's order); returns the paths.
+
+    Raises
+    ------
+    InputError
+        A target outside `folder` (:func:`monofit.formats.paths.output_path`).
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     traces = list(traces)
     width = max(2, len(str(len(traces) - 1)))
     paths = []
     for index, trace in enumerate(traces):
-        path = folder / f"{name}_{index:0{width}d}.csv"
+        path = output_path(folder, f"{slug(name)}_{index:0{width}d}.csv",
+                           what=f"scene name = {name!r} (folder {str(folder)!r})")
         write_trace(path, trace)
         paths.append(path)
     return paths

@@ -108,3 +108,16 @@ def test_a_lock_held_by_another_process(tmp_path):
     assert holder.returncode == 0
     with folder_lock(folder, "fit"):
         pass
+
+
+def test_code_digest_ignores_docstrings_and_comments(tmp_path, monkeypatch):
+    from monofit.formats import result
+
+    source = tmp_path / "m.py"
+    source.write_text('"""One."""\nx = 1  # a\n\ndef f():\n    """Doc."""\n    return x\n')
+    before = result._code_without_docstrings(source)
+    source.write_text('"""Two, reworded."""\nx = 1  # b\n\n\ndef f():\n    """Other."""\n'
+                      '    return x\n')
+    assert result._code_without_docstrings(source) == before
+    source.write_text('"""Two."""\nx = 2\n\ndef f():\n    return x\n')
+    assert result._code_without_docstrings(source) != before
