@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, TextIO
 # imports the numerical stack it needs.
 from .errors import FitError, InputError, Interrupted
 from .formats.benchmarks import FIGURES_DIR, PEAKS_DIR, SCENES_DIR
-from .formats.parameters import MODEL_NAMES, PARAMETERISATION_CHOICES
+from .formats.parameters import MODEL_NAMES, PARAMETERISATION_CHOICES, POSTERIOR_METHODS
 from .models.errors import DispersionError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -252,6 +252,9 @@ def _parser() -> argparse.ArgumentParser:
     fit.add_argument("--parameterisation", choices=PARAMETERISATION_CHOICES,
                      help="parameterisation to fit (default: the scene's "
                      "fit.parameterisation, 'auto': compared by least squares)")
+    fit.add_argument("--posterior", choices=POSTERIOR_METHODS, default="auto",
+                     help="how the posterior is computed (default auto: quadrature on an "
+                     "adaptive grid for one or two free parameters, else emcee)")
     fit.set_defaults(run=_run_fit)
     _add_bench_command(commands)
     _add_report_commands(commands)
@@ -636,7 +639,7 @@ def _run_fit(args: argparse.Namespace) -> None:
         try:
             result = fit(peaks, args.scene, chain_file=chain, seed=args.seed,
                          max_steps=args.max_steps, model=args.model,
-                         parameterisation=args.parameterisation)
+                         parameterisation=args.parameterisation, posterior=args.posterior)
         except KeyboardInterrupt:
             steps = stored_steps(chain)
             raise Interrupted(

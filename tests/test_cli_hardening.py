@@ -13,7 +13,7 @@ from fitcases import vertical_case
 from monofit.cli import main
 from monofit.formats.files import folder_lock
 from monofit.formats.peaks import write_peaks
-from monofit.inference import posterior
+from monofit.inference import posterior, workflow
 
 SCENES = Path(__file__).resolve().parents[1] / "data_synthetic" / "scenes"
 ISOLATED = SCENES / "silica-isolated.toml"
@@ -335,7 +335,7 @@ def test_ctrl_c_in_a_fit_is_one_line_and_the_chain_resumes(tmp_path, capsys, mon
     write_peaks(peaks_path, peaks)
     out = tmp_path / "out"
     argv = ["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out),
-            "--max-steps", "200"]
+            "--max-steps", "200", "--posterior", "emcee"]  # the chain of emcee is what resumes
     raised = interrupt_at(monkeypatch, 100)
     assert main(argv) == 130
     assert raised == [100]
@@ -352,7 +352,7 @@ def test_ctrl_c_in_a_fit_is_one_line_and_the_chain_resumes(tmp_path, capsys, mon
 
 
 def test_ctrl_c_in_a_report_saves_the_chain_and_the_rerun_resumes_it(tmp_path, capsys,
-                                                                     monkeypatch):
+                                                                     monkeypatch, request):
     """Also the name with a slash of issue 10: one folder, listed in the index."""
     scene, peaks = vertical_case(tmp_path, np.random.default_rng(2), fit=FAST)
     text = scene.path.read_text(encoding="utf-8").replace('name = "test-scene"',
@@ -362,6 +362,9 @@ def test_ctrl_c_in_a_report_saves_the_chain_and_the_rerun_resumes_it(tmp_path, c
     write_peaks(tmp_path / "scene.csv", peaks)  # beside the scene, by its file name
     reports = tmp_path / "reports"
     argv = ["report", str(scene_path), "--out", str(reports), "--max-steps", "200"]
+    emcee_only = pytest.MonkeyPatch()  # the chain of emcee is what resumes: no grid
+    emcee_only.setattr(workflow, "GRID_MAX_DIM", 0)
+    request.addfinalizer(emcee_only.undo)
     raised = interrupt_at(monkeypatch, 100)
     assert main(argv) == 130
     assert raised == [100]

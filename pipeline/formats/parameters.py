@@ -22,6 +22,7 @@ __all__ = [
     "NUISANCE_PARAMETERS",
     "PARAMETERISATIONS",
     "PARAMETERISATION_CHOICES",
+    "POSTERIOR_METHODS",
     "PARAMETER_TABLE",
     "PRIOR_KINDS",
     "ParameterConfig",
@@ -95,6 +96,9 @@ PARAMETERISATIONS = ("stiffness", "adhesion", "single-adhesion")
 #: Names a scene's ``[model] name`` (and ``monofit --model``) may take. ``auto`` is not a
 #: model: it asks the pipeline to choose one.
 MODEL_NAMES = ("auto", *MODELS)
+#: How the posterior is computed (``monofit.fit(posterior=...)``, ``monofit fit
+#: --posterior``): ``auto`` takes the grid for one or two free parameters, else emcee.
+POSTERIOR_METHODS = ("auto", "grid", "emcee")
 #: What ``[fit] parameterisation`` may say: a parameterisation, or ``auto`` (compare them).
 PARAMETERISATION_CHOICES = ("auto", *PARAMETERISATIONS)
 PRIOR_KINDS = ("uniform", "log-uniform", "normal", "log-normal")

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..formats.files import display_path
-from ..formats.parameters import PARAMETER_TABLE, FitConfig
+from ..formats.parameters import PARAMETER_TABLE, POSTERIOR_METHODS, FitConfig
 from ..formats.peaks import Peaks, read_peaks
 from ..formats.result import CONSTRAINED_RATIO, interval_summary, versions, write_result
 from ..formats.scene import Scene, load_scene
@@ -51,7 +51,6 @@ __all__ = ["COMPARISON_MODES", "POSTERIOR_METHODS", "FitOutcome", "fit", "run_fi
 logger = logging.getLogger(__name__)
 
 #: Choices of :func:`fit`'s ``posterior`` option.
-POSTERIOR_METHODS = ("auto", "grid", "emcee")
 #: Choices of :func:`fit`'s ``comparison`` option.
 COMPARISON_MODES = ("fast", "full")
 

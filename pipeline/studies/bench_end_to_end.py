@@ -82,6 +82,9 @@ class E2ESetting:
         The Wittrick-Williams count check.
     n_candidates : int
         Latin-hypercube candidates of each least-squares search.
+    posterior : str
+        ``"auto"`` (the grid for one or two free parameters, else emcee), ``"grid"`` or
+        ``"emcee"``: the sampler settings (walkers, chain length) apply to emcee only.
     """
 
     name: str
@@ -91,6 +94,7 @@ class E2ESetting:
     max_steps: int = 20000
     verify: bool = True
     n_candidates: int = 256
+    posterior: str = "auto"
 
 
 #: The automatic choice first; each other setting changes one thing.
@@ -99,15 +103,16 @@ SETTINGS = (
     E2ESetting("most complete model", model="most complete"),
     E2ESetting("cheaper model", model="cheaper"),
     E2ESetting("no count check", verify=False),
-    E2ESetting("short chain (300 steps)", max_steps=300),
-    E2ESetting("16 walkers", n_walkers=16),
-    E2ESetting("64 walkers", n_walkers=64),
+    E2ESetting("emcee", posterior="emcee"),
+    E2ESetting("short chain (300 steps)", max_steps=300, posterior="emcee"),
+    E2ESetting("16 walkers", n_walkers=16, posterior="emcee"),
+    E2ESetting("64 walkers", n_walkers=64, posterior="emcee"),
     E2ESetting("free stiffnesses", parameterisation="stiffness"),
 )
 #: ``--quick``: fewer settings, and chains capped at 3000 steps.
 QUICK_SETTINGS = tuple(
     E2ESetting(s.name, s.model, s.parameterisation, s.n_walkers, min(s.max_steps, 3000),
-               s.verify, s.n_candidates)
+               s.verify, s.n_candidates, s.posterior)
     for s in SETTINGS if s.name not in ("16 walkers", "64 walkers")
 )
 #: The setting whose fit is the reference of the method error (the auto fit without it).
@@ -150,7 +155,7 @@ def _fit(peaks, scene, setting: E2ESetting, model: str | None, seed: int) -> dic
     with tempfile.TemporaryDirectory(prefix="monofit-bench-") as out:
         outcome = run_fit(peaks, scene, out, seed=seed, settings=settings, model=model,
                           parameterisation=setting.parameterisation, verify=setting.verify,
-                          n_candidates=setting.n_candidates)
+                          n_candidates=setting.n_candidates, posterior=setting.posterior)
     return outcome.result
 
 
@@ -162,6 +167,7 @@ def _row(scene_name, setting, result, truth) -> dict:
         "setting": setting.name,
         "model": result["model"],
         "parameterisation": result["parameterisation_comparison"]["chosen"],
+        "posterior": diagnostics.get("method", "emcee"),
         "n_walkers": diagnostics["n_walkers"],
         "max_steps": diagnostics["max_steps"],
         "verify": setting.verify,

@@ -54,8 +54,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..extraction import extract_lines
-from ..formats.scene import Scene
 from ..formats.paths import output_path, slug
+from ..formats.scene import Scene
 from ..formats.traces import Trace, write_trace
 from ..models import resonances, response
 from .synth import synthesis_model

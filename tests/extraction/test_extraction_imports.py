@@ -9,7 +9,7 @@ STANDARD = {"__future__", "argparse", "dataclasses", "logging", "math", "time", 
             "pathlib"}
 THIRD_PARTY = {"numpy", "scipy", "pandas"}
 PIPELINE = {"errors"}
-BENCH_ONLY = {"matplotlib", "files", "formats.traces", "formats"}
+BENCH_ONLY = {"matplotlib", "formats.files", "formats.traces", "formats"}
 
 
 def imports(path):

@@ -61,7 +61,12 @@ def test_rows_and_auto_flag(bench):
     assert models == {"auto": "elastic-longwave", "cheaper model": "vertical",
                       "most complete model": "elastic-full",
                       "no count check": "elastic-longwave"}
-    assert (table["n_walkers"] == 8).all() and (table["n_steps"] == 40).all()
+    # one free parameter: the grid, whose draws stand as one walker's chain; emcee's
+    # settings apply where emcee runs
+    emcee = table["posterior"] == "emcee"
+    assert (table.loc[emcee, "n_walkers"] == 8).all() and (table.loc[emcee, "n_steps"] == 40).all()
+    assert (table.loc[~emcee, "posterior"] == "grid").all()
+    assert (table.loc[~emcee, "n_walkers"] == 1).all()
     assert list(table["verify"]) == [True, True, True, False]
     assert (table["wall_s"] > table["posterior_s"]).all()
 
