@@ -1,7 +1,6 @@
 """`monofit fit`: result.json in the contract's layout, reproducibility, resumption, the
 adhesion parameterisation, exit statuses; the grid posterior (two free parameters, the
 default) and emcee (forced)."""
-import functools
 import json
 import math
 
@@ -58,7 +57,11 @@ def fitted_emcee(tmp_path_factory):
 
 
 def _force_emcee(patch):
-    patch.setattr(workflow, "fit", functools.partial(workflow.fit, posterior="emcee"))
+    """Every fit with posterior = "emcee", whatever its caller asks (the CLI passes its
+    --posterior option, default auto)."""
+    fit = workflow.fit
+    patch.setattr(workflow, "fit", lambda *args, **options: fit(
+        *args, **{**options, "posterior": "emcee"}))
 
 
 def test_fit_exits_0_and_writes_the_files(fitted):
