@@ -13,12 +13,8 @@ fast.
 from __future__ import annotations
 
 import importlib
-from importlib import metadata
 
-try:
-    __version__ = metadata.version("monofit")
-except metadata.PackageNotFoundError:  # pragma: no cover - run from a source tree
-    __version__ = "0+unknown"
+from .version import __version__ as __version__  # re-exported
 
 #: Public name -> module that defines it.
 _EXPORTS = {

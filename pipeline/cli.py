@@ -18,7 +18,6 @@ import sys
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
@@ -350,10 +349,9 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def _version() -> str:
-    try:
-        return metadata.version("monofit")
-    except metadata.PackageNotFoundError:
-        return "(not installed)"
+    from .version import __version__
+
+    return __version__
 
 
 # --------------------------------------------------------------------------- resonances

@@ -104,3 +104,18 @@ def test_import_monofit_is_light():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == ""
+
+
+def test_the_version_is_read_in_one_place():
+    """``monofit.__version__``, ``monofit --version`` and result.json's ``versions`` agree with
+    the installed distribution's metadata."""
+    from importlib import metadata
+
+    from monofit.formats.result import versions
+
+    installed = metadata.version("monofit")
+    assert monofit.__version__ == installed
+    assert versions()["monofit"] == installed
+    out = subprocess.run([sys.executable, "-m", "monofit", "--version"], capture_output=True,
+                         text=True, check=True).stdout
+    assert out.split() == ["monofit", installed]

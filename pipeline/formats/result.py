@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import models
+from ..version import __version__
 from .files import write_json
 
 __all__ = [
@@ -77,8 +78,8 @@ def interval_summary(samples: np.ndarray) -> dict[str, float]:
 
 def versions() -> dict[str, str]:
     """Versions of monofit and the libraries a result depends on."""
-    out = {}
-    for name in ("monofit", "numpy", "scipy", "emcee", "lmfit", "h5py", "arviz", "corner"):
+    out = {"monofit": __version__}
+    for name in ("numpy", "scipy", "emcee", "lmfit", "h5py", "arviz", "corner"):
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:

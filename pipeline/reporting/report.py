@@ -38,7 +38,6 @@ import time
 import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +54,7 @@ from ..inference.params import FitProblem, build_problem
 from ..inference.posterior import stored_steps
 from ..inference.visibility import visibility_weight
 from ..models import DispersionError, resonances, solve, solve_batch
+from ..version import __version__
 from .document import (
     Code,
     Figure,
@@ -191,13 +191,6 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _monofit_version() -> str:
-    try:
-        return metadata.version("monofit")
-    except metadata.PackageNotFoundError:  # pragma: no cover
-        return "unknown"
-
-
 def fit_inputs(job: SceneJob) -> dict:
     """What a report's fit was made from (``fit/inputs.json``)."""
     return {
@@ -207,7 +200,7 @@ def fit_inputs(job: SceneJob) -> dict:
         "peaks_sha256": _digest(job.peaks_path),
         "seed": job.seed,
         "max_steps": job.max_steps,
-        "monofit": _monofit_version(),
+        "monofit": __version__,
         "code_sha256": code_digest(),
     }
 
