@@ -386,7 +386,6 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     """
     config = scene.fit if getattr(scene, "fit", None) is not None else FitConfig()
     source = str(scene.path)
-    monolayer = scene.monolayer
     interacting = not _isolated(scene)
     parameterisation = config.parameterisation
     table_names = config.parameters
@@ -394,12 +393,43 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
         parameterisation = "stiffness"
         table_names = {name: spec for name, spec in config.parameters.items()
                        if name not in ADHESION_PARAMETERS}
-    guesses: dict[str, float] = {}
+    defaults, unit_springs = _contact_defaults(scene, parameterisation, interacting, source)
+    defaults.update(_nuisance_defaults(config, peaks, source))
+    for name in table_names:
+        if name not in defaults:
+            why = ("jitter is off (fit.jitter, or the peaks have sigma_Hz)"
+                   if name == "jitter_Hz" else
+                   f"not a parameter of the {parameterisation!r} parameterisation"
+                   + ("" if interacting else " of isolated spheres"))
+            raise InputError(f"{source}: [fit.{name}]: {why}")
+    free, fixed = _free_and_fixed(config, defaults, source)
+    if not any(p.name in defaults and p.name not in NUISANCE_PARAMETERS for p in free):
+        raise InputError(f"{source}: [fit]: every contact parameter is fixed: nothing to fit")
+    return FitProblem(
+        parameterisation=parameterisation,
+        free=tuple(free),
+        fixed=MappingProxyType(fixed),
+        monolayer=scene.monolayer,
+        model=model,
+        interacting=interacting,
+        unit_springs=MappingProxyType(unit_springs),
+    )
+
+
+#: Parameter name -> (start, lower, upper, fixed by default), before the [fit] tables.
+_Defaults = dict[str, tuple[float, float, float, bool]]
+
+
+def _contact_defaults(scene: "Scene", parameterisation: str, interacting: bool,
+                      source: str) -> tuple[_Defaults, dict[str, float]]:
+    """Start and range of each contact parameter of `parameterisation` (the scene's own
+    springs, or works of adhesion, times and over the range factor), and the springs of a
+    unit work of adhesion (empty for the stiffness parameterisation)."""
+    monolayer = scene.monolayer
     unit_springs: dict[str, float] = {}
     if parameterisation == "stiffness":
         names = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
-        for name in names:
-            guesses[name] = float(getattr(monolayer, _SPRING[name]))
+        guesses = {name: float(getattr(monolayer, _SPRING[name])) for name in names}
         range_factor = STIFFNESS_RANGE_FACTOR
     else:
         names = (ADHESION_PARAMETERS if interacting and parameterisation == "adhesion"
@@ -408,9 +438,14 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
                                  1.0, 1.0, interacting=interacting)
         unit_springs = {"K_N": unit.K_N, "K_S": unit.K_S, "G_N": unit.G_N, "G_S": unit.G_S}
         guesses = _adhesion_guesses(scene, unit_springs, interacting, source)
-        guesses = {name: guesses[name] for name in names}
         range_factor = ADHESION_RANGE_FACTOR
+    defaults = {name: (guesses[name], guesses[name] / range_factor,
+                       guesses[name] * range_factor, False) for name in names}
+    return defaults, unit_springs
 
+
+def _nuisance_defaults(config: FitConfig, peaks: "Peaks", source: str) -> _Defaults:
+    """The jitter (free, when on) and the outlier fraction (fixed unless a table frees it)."""
     f_scale = float(np.median(peaks.f_Hz))
     jitter = config.jitter
     if jitter is None:
@@ -421,25 +456,19 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
             "column: with neither, the frequency scatter is unknown (set fit.jitter = true "
             "or \"auto\", or give sigma_Hz)"
         )
-
-    defaults: dict[str, tuple[float, float, float, bool]] = {}  # start, lower, upper, fixed
-    for name in names:
-        guess = guesses[name]
-        defaults[name] = (guess, guess / range_factor, guess * range_factor, False)
+    defaults: _Defaults = {}
     if jitter:
         low, high = JITTER_RANGE
         start = float(np.median(peaks.sigma_Hz)) if peaks.sigma_Hz is not None else 1e-3 * f_scale
         defaults["jitter_Hz"] = (start, low * f_scale, high * f_scale, False)
     defaults["outlier_fraction"] = (DEFAULT_OUTLIER_FRACTION, 0.0, 0.5, True)
+    return defaults
 
-    for name in table_names:
-        if name not in defaults:
-            why = ("jitter is off (fit.jitter, or the peaks have sigma_Hz)"
-                   if name == "jitter_Hz" else
-                   f"not a parameter of the {parameterisation!r} parameterisation"
-                   + ("" if interacting else " of isolated spheres"))
-            raise InputError(f"{source}: [fit.{name}]: {why}")
 
+def _free_and_fixed(config: FitConfig, defaults: _Defaults,
+                    source: str) -> tuple[list[FitParameter], dict[str, float]]:
+    """Each parameter with its [fit.NAME] table applied: free (with its prior and a start
+    strictly inside it) or fixed (at its value)."""
     free: list[FitParameter] = []
     fixed: dict[str, float] = {}
     for name, (start, lower, upper, default_fixed) in defaults.items():
@@ -463,17 +492,7 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
         if name == "outlier_fraction" and value == 0.0 and prior.lower == 0.0:
             value = min(0.01, 0.5 * prior.upper)  # a start strictly inside: never at a bound
         free.append(FitParameter(name, prior, float(value), log=info.positive))
-    if not any(p.name in defaults and p.name not in NUISANCE_PARAMETERS for p in free):
-        raise InputError(f"{source}: [fit]: every contact parameter is fixed: nothing to fit")
-    return FitProblem(
-        parameterisation=parameterisation,
-        free=tuple(free),
-        fixed=MappingProxyType(fixed),
-        monolayer=monolayer,
-        model=model,
-        interacting=interacting,
-        unit_springs=MappingProxyType(unit_springs),
-    )
+    return free, fixed
 
 
 def _isolated(scene: "Scene") -> bool:

@@ -290,18 +290,7 @@ def sample_posterior(
     n_walkers = settings.n_walkers
     if n_walkers < 2 * ndim:
         raise ValueError(f"`n_walkers` = {n_walkers} must be at least 2 ndim = {2 * ndim}")
-    if path is None:
-        backend, resumed_from = _MemoryBackend(), 0
-        backend.reset(n_walkers, ndim)
-    else:
-        path = Path(path)
-        backend = BufferedHDFBackend(str(path), name=CHAIN_GROUP)
-        resumed_from = _resumable(backend, path, fingerprint, n_walkers, ndim)
-        if not resumed_from:
-            backend.reset(n_walkers, ndim)
-            with h5py.File(path, "a") as stream:
-                stream.attrs[_FINGERPRINT_ATTR] = fingerprint
-
+    backend, resumed_from = _open_backend(path, fingerprint, n_walkers, ndim)
     if pool is None:
         sampler = emcee.EnsembleSampler(n_walkers, ndim, log_posterior, vectorize=True,
                                         backend=backend, moves=_moves())
@@ -319,6 +308,34 @@ def sample_posterior(
     likelihood = log_posterior.likelihood
     calls_before = likelihood.n_calls
     clock = time.perf_counter()
+    converged, history = _run_until_converged(sampler, backend, state, settings, resumed_from)
+    wall = time.perf_counter() - clock
+    return _summarise_chain(backend, problem.names, settings, converged, history, wall=wall,
+                            n_calls=likelihood.n_calls - calls_before,
+                            resumed_from=resumed_from)
+
+
+def _open_backend(path, fingerprint: str, n_walkers: int, ndim: int):
+    """The chain's store and the step it resumes from (0: a new chain): emcee's in-memory
+    backend for ``path=None``, else the HDF5 file, resumed when its fingerprint agrees."""
+    if path is None:
+        backend = _MemoryBackend()
+        backend.reset(n_walkers, ndim)
+        return backend, 0
+    path = Path(path)
+    backend = BufferedHDFBackend(str(path), name=CHAIN_GROUP)
+    resumed_from = _resumable(backend, path, fingerprint, n_walkers, ndim)
+    if not resumed_from:
+        backend.reset(n_walkers, ndim)
+        with h5py.File(path, "a") as stream:
+            stream.attrs[_FINGERPRINT_ATTR] = fingerprint
+    return backend, resumed_from
+
+
+def _run_until_converged(sampler, backend, state, settings: SamplerSettings,
+                         resumed_from: int) -> tuple[bool, list]:
+    """Advance the chain in blocks of ``check_every`` steps until the convergence test
+    passes or ``max_steps`` is reached; the history of (step, tau) at each check."""
     progress = sys.stderr.isatty() if settings.progress is None else settings.progress
     bar = _progress_bar(progress, resumed_from, _first_target(resumed_from, settings))
     history: list = []
@@ -356,10 +373,15 @@ def sample_posterior(
         backend.flush()
         if bar is not None:
             bar.close()
-    wall = time.perf_counter() - clock
+    return converged, history
 
+
+def _summarise_chain(backend, names, settings: SamplerSettings, converged: bool,
+                     history: list, *, wall: float, n_calls: int,
+                     resumed_from: int) -> PosteriorResult:
+    """Burn-in (2 tau_max), thinning (tau_min / 2), ESS and R-hat of the stored chain."""
     chain = backend.get_chain()
-    n_steps = chain.shape[0]
+    n_steps, _, ndim = chain.shape
     if n_steps < 2:
         raise ValueError(f"the chain has {n_steps} step(s): too short for any estimate")
     tau = emcee.autocorr.integrated_time(chain, tol=0)
@@ -376,7 +398,7 @@ def sample_posterior(
                    f"{settings.tau_factor:g} tau = {settings.tau_factor * np.max(tau):.0f} steps)")
     logger.info("posterior %s", message)
     return PosteriorResult(
-        names=problem.names,
+        names=names,
         samples_u=samples,
         chain_u=chain,
         log_prob=backend.get_log_prob(),
@@ -390,7 +412,7 @@ def sample_posterior(
         ess=ess,
         r_hat=r_hat,
         wall_s=wall,
-        n_calls=likelihood.n_calls - calls_before,
+        n_calls=n_calls,
         resumed_from=int(resumed_from),
         tau_history=tuple(history),
         message=message,
