@@ -13,18 +13,33 @@ the discrete lattice adds nothing (there is none); the reference is then ``elast
 and only the ``vertical`` model is tried below it. For interacting spheres the reference is
 ``stitched`` (``elastic-full`` joined to the discrete lattice past the crossover), or
 ``elastic-full`` where no crossover exists.
+
+Films on the substrate (``Monolayer.layers``) are part of the reference: the reference model
+solves the layered half-space. They are dropped when the data cannot see them: when the
+reference model on the bare half-space (the same contact springs, the films taken out of the
+substrate's stiffness only) moves no branch by more than `tolerance` sigma at any peak, for
+any parameter set. The ladder is then climbed on the bare half-space, every rung still
+compared with the layered reference, so that what is chosen stays within `tolerance` of the
+most complete model as a whole. The decision rests on the branches themselves, not on the
+first-order thin-film formula (:func:`monofit.models.layered.thin_film_coefficient`): that
+formula is the bare Rayleigh wave's shift, which neither bounds the shift of branches
+hybridised with the sphere resonances nor holds for films of k h ~ 1, and the comparison
+costs two solves of the reference, as much as one rung of the ladder.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import logging
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..models import DispersionError, Monolayer, solve_batch
 from .timing import call_times
 
-__all__ = ["LADDER", "ModelChoice", "best_time", "choose_model", "most_complete_model", "peak_discrepancy",
-           "parameter_cloud"]
+logger = logging.getLogger(__name__)
+
+__all__ = ["LADDER", "ModelChoice", "best_time", "choose_model", "has_layers", "most_complete_model",
+           "model_label", "parameter_cloud", "peak_discrepancy", "without_layers"]
 
 #: Models the choice considers, cheapest first.
 LADDER = ("vertical", "elastic-longwave", "elastic-full", "stitched")
@@ -50,6 +65,15 @@ class ModelChoice:
         Per model tried: the time of one forward call at the measured wavenumbers (s).
     tolerance : float
         The allowed discrepancy, as a fraction of sigma.
+    layers_dropped : bool
+        The chosen model solves the bare half-space: the substrate's films (which the
+        reference includes) move no branch by more than `tolerance` sigma at the peaks.
+    film_shift_sigma : float or None
+        The largest ``|f_bare - f_layered| / sigma`` of the reference model at the peaks
+        over the parameter sets: how far the films move a branch. None without films.
+
+    The keys of `discrepancy_sigma` and `forward_call_s` are :func:`model_label`: the model's
+    name, followed by " without layers" where the films were dropped.
     """
 
     model: str
@@ -58,31 +82,71 @@ class ModelChoice:
     discrepancy_sigma: dict = field(default_factory=dict)
     forward_call_s: dict = field(default_factory=dict)
     tolerance: float = 0.1
+    layers_dropped: bool = False
+    film_shift_sigma: float | None = None
+
+    @property
+    def label(self) -> str:
+        """The chosen model's key in `discrepancy_sigma` and `forward_call_s`."""
+        return model_label(self.model, self.layers_dropped)
 
     @property
     def time_saved_per_call_s(self) -> float:
         """Forward-call time of the reference minus that of the chosen model (s)."""
         ref = self.forward_call_s.get(self.reference)
-        own = self.forward_call_s.get(self.model)
+        own = self.forward_call_s.get(self.label)
         return 0.0 if ref is None or own is None else ref - own
+
+    def layers_sentence(self) -> str | None:
+        """What was decided about the substrate's films, with the largest shift in sigma
+        (None without films)."""
+        if self.film_shift_sigma is None:
+            return None
+        shift = f"{self.film_shift_sigma:.3g} sigma (tolerance {self.tolerance:g} sigma)"
+        if self.layers_dropped:
+            return (f"substrate layers dropped: including them moves no branch of "
+                    f"{self.reference} by more than {shift} at the peaks")
+        return (f"substrate layers kept: including them moves a branch of {self.reference} "
+                f"by up to {shift} at the peaks")
 
     def summary(self) -> str:
         """The text of result.json's ``model_choice``."""
         parts = [f"{self.model}: {self.reason}"]
+        layers = self.layers_sentence()
+        if layers:
+            parts.append(layers)
         if self.discrepancy_sigma:
             largest = max((v for m, v in self.discrepancy_sigma.items() if m != self.reference),
                           default=None)
-            if self.model in self.discrepancy_sigma and self.model != self.reference:
+            if self.label in self.discrepancy_sigma and self.label != self.reference:
                 parts.append(f"largest discrepancy from {self.reference} at the peaks "
-                             f"{self.discrepancy_sigma[self.model]:.3g} sigma "
+                             f"{self.discrepancy_sigma[self.label]:.3g} sigma "
                              f"(tolerance {self.tolerance:g} sigma)")
             elif largest is not None:
                 parts.append(f"cheaper models miss by up to {largest:.3g} sigma")
-        if self.reference in self.forward_call_s and self.model in self.forward_call_s:
-            ref, own = self.forward_call_s[self.reference], self.forward_call_s[self.model]
+        if self.reference in self.forward_call_s and self.label in self.forward_call_s:
+            ref, own = self.forward_call_s[self.reference], self.forward_call_s[self.label]
             parts.append(f"forward call {1e3 * own:.3g} ms against {1e3 * ref:.3g} ms for "
                          f"{self.reference} (saves {1e3 * (ref - own):.3g} ms a call)")
         return "; ".join(parts)
+
+
+def has_layers(monolayer: Monolayer) -> bool:
+    """The substrate carries a film of non-zero thickness."""
+    return any(layer.thickness > 0 for layer in monolayer.layers)
+
+
+def without_layers(monolayer: Monolayer) -> Monolayer:
+    """The monolayer on the bare half-space: the films taken out of the substrate's
+    stiffness, the contact springs unchanged (they stay those of a contact with the top
+    layer: dropping a film the data cannot see does not change what the spheres touch)."""
+    return replace(monolayer, layers=()) if monolayer.layers else monolayer
+
+
+def model_label(model: str, layers_dropped: bool = False) -> str:
+    """Key of a model tried by `choose_model`: its name, + " without layers" where the
+    substrate's films were dropped."""
+    return f"{model} without layers" if layers_dropped else model
 
 
 def most_complete_model(monolayer: Monolayer) -> str:
@@ -172,28 +236,52 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         reference, ladder = "stitched", LADDER
         proof = None
 
-    def frequencies(model):
-        return solve_batch(monolayer, k_unique, model, parameters) / (2 * np.pi)
+    def frequencies(mono, model):
+        return solve_batch(mono, k_unique, model, parameters) / (2 * np.pi)
 
     try:
-        f_ref = frequencies(reference)
+        f_ref = frequencies(monolayer, reference)
     except DispersionError:
         if reference != "stitched":
             raise
         reference, ladder = "elastic-full", LADDER[:3]
-        f_ref = frequencies(reference)
+        f_ref = frequencies(monolayer, reference)
     single = {n: v[:1] for n, v in parameters.items()}
     timing = {reference: best_time(lambda: solve_batch(monolayer, k_unique, reference, single))}
     discrepancy = {reference: 0.0}
+    candidate, dropped, film_shift = monolayer, False, None
+    if has_layers(monolayer):
+        bare = without_layers(monolayer)
+        try:
+            f_bare = frequencies(bare, reference)
+        except DispersionError as exc:   # the bare solve cannot answer: keep the films
+            logger.info("model choice: %s on the bare half-space fails (%s): layers kept",
+                        reference, exc)
+            film_shift = float("inf")
+        else:
+            film_shift = peak_discrepancy(f_ref, f_bare, k_index, f_peak, sigma)
+        if film_shift <= tolerance:
+            candidate, dropped = bare, True
+            label = model_label(reference, True)
+            discrepancy[label] = film_shift
+            timing[label] = best_time(lambda: solve_batch(bare, k_unique, reference, single))
     for model in ladder:
         if model == reference:
             break
-        discrepancy[model] = peak_discrepancy(f_ref, frequencies(model), k_index, f_peak, sigma)
-        timing[model] = best_time(lambda: solve_batch(monolayer, k_unique, model, single))
-        if discrepancy[model] <= tolerance:
+        label = model_label(model, dropped)
+        discrepancy[label] = peak_discrepancy(f_ref, frequencies(candidate, model), k_index,
+                                              f_peak, sigma)
+        timing[label] = best_time(lambda: solve_batch(candidate, k_unique, model, single))
+        if discrepancy[label] <= tolerance:
             return ModelChoice(model, reference,
                                f"the cheapest model within {tolerance:g} sigma of {reference} "
-                               "at every peak", discrepancy, timing, tolerance)
-    reason = proof if proof else (f"no cheaper model stays within {tolerance:g} sigma of it "
-                                  "at every peak")
-    return ModelChoice(reference, reference, reason, discrepancy, timing, tolerance)
+                               "at every peak", discrepancy, timing, tolerance, dropped,
+                               film_shift)
+    if dropped:
+        reason = (f"{reference} on the bare half-space stays within {tolerance:g} sigma of "
+                  "it with the layers at every peak; no cheaper model does")
+    else:
+        reason = proof if proof else (f"no cheaper model stays within {tolerance:g} sigma "
+                                      "of it at every peak")
+    return ModelChoice(reference, reference, reason, discrepancy, timing, tolerance, dropped,
+                       film_shift)

@@ -404,7 +404,7 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     else:
         names = (ADHESION_PARAMETERS if interacting and parameterisation == "adhesion"
                  else ADHESION_PARAMETERS[:1])
-        unit = contact_stiffness(monolayer.sphere, monolayer.substrate, monolayer.diameter,
+        unit = contact_stiffness(monolayer.sphere, monolayer.contact_material, monolayer.diameter,
                                  1.0, 1.0, interacting=interacting)
         unit_springs = {"K_N": unit.K_N, "K_S": unit.K_S, "G_N": unit.G_N, "G_S": unit.G_S}
         guesses = _adhesion_guesses(scene, unit_springs, interacting, source)

@@ -5,7 +5,8 @@ parameterisation comparison (:mod:`monofit.inference.param_choice`) repeats per 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -16,10 +17,10 @@ from ..formats.scene import Scene
 from ..models import MODELS
 from .least_squares import LeastSquaresResult, least_squares
 from .likelihood import PeakLikelihood
-from .model_choice import choose_model, most_complete_model
+from .model_choice import choose_model, model_label, most_complete_model, without_layers
 from .params import FitProblem, build_problem
 
-__all__ = ["LeastSquaresFit", "fit_least_squares", "fit_model"]
+__all__ = ["FitModel", "LeastSquaresFit", "fit_choice", "fit_least_squares", "fit_model"]
 
 logger = logging.getLogger(__name__)
 
@@ -34,9 +35,27 @@ def _choice_sigma(scene: Scene, peaks: Peaks) -> np.ndarray:
     return np.full(len(peaks.f_Hz), 0.01 * float(np.median(peaks.f_Hz)))
 
 
-def fit_model(scene: Scene, peaks: Peaks | None = None, requested: str | None = None,
-              parameters: dict | None = None) -> tuple[str, str]:
-    """The model a scene is fitted with, and why (``model_choice``).
+class FitModel(NamedTuple):
+    """The model a scene is fitted with (:func:`fit_choice`).
+
+    Attributes
+    ----------
+    model : str
+    reason : str
+        The text of ``result.json``'s ``model_choice``.
+    layers_dropped : bool
+        The fit solves the bare half-space: ``auto`` found that the substrate's films move no
+        branch by more than 0.1 sigma at the peaks.
+    """
+
+    model: str
+    reason: str
+    layers_dropped: bool = False
+
+
+def fit_choice(scene: Scene, peaks: Peaks | None = None, requested: str | None = None,
+               parameters: dict | None = None) -> FitModel:
+    """The model a scene is fitted with, whether it keeps the substrate's films, and why.
 
     Parameters
     ----------
@@ -44,10 +63,12 @@ def fit_model(scene: Scene, peaks: Peaks | None = None, requested: str | None = 
     peaks : Peaks, optional
         The peaks to fit. With them ``auto`` is the cheapest model of the ladder whose
         branches stay within 0.1 sigma of the most complete model's at every peak
-        (:func:`monofit.inference.model_choice.choose_model`); without them, the most complete
-        model that applies.
+        (:func:`monofit.inference.model_choice.choose_model`), on the bare half-space when
+        the films make no difference of 0.1 sigma; without them, the most complete model
+        that applies, with the films.
     requested : str, optional
-        A model name overriding the scene's ``[model] name`` (``monofit fit --model``).
+        A model name overriding the scene's ``[model] name`` (``monofit fit --model``). A
+        named model keeps the films.
     parameters : dict, optional
         Parameter sets the data allow (springs, arrays), for the choice; default: a cloud
         around the scene's starting values.
@@ -62,16 +83,26 @@ def fit_model(scene: Scene, peaks: Peaks | None = None, requested: str | None = 
     if name == "auto":
         if peaks is None:
             model = most_complete_model(scene.monolayer)
-            return model, f"{where} = 'auto' without peaks: the most complete model, {model!r}"
+            return FitModel(model, f"{where} = 'auto' without peaks: the most complete model, "
+                                   f"{model!r}")
         choice = choose_model(scene.monolayer, peaks.k_rad_per_m, peaks.f_Hz,
                               _choice_sigma(scene, peaks), parameters=parameters)
-        return choice.model, f"{where} = 'auto': {choice.summary()}"
+        return FitModel(choice.model, f"{where} = 'auto': {choice.summary()}",
+                        choice.layers_dropped)
     if name not in MODELS:
         raise InputError(
             f"{scene.path if not requested else '--model'}: model {name!r} is not available "
             f"for fitting (available: {', '.join(MODELS)})"
         )
-    return name, f"{where} = {name!r}"
+    return FitModel(name, f"{where} = {name!r}")
+
+
+def fit_model(scene: Scene, peaks: Peaks | None = None, requested: str | None = None,
+              parameters: dict | None = None) -> tuple[str, str]:
+    """The model a scene is fitted with, and why (``model_choice``): :func:`fit_choice`
+    without the decision about the substrate's films."""
+    choice = fit_choice(scene, peaks, requested, parameters)
+    return choice.model, choice.reason
 
 
 def _springs_cloud(problem, lsq, n: int = 8) -> dict:
@@ -98,8 +129,11 @@ class LeastSquaresFit:
     model_choice : str
         The text of ``result.json``'s ``model_choice``.
     problem : FitProblem
+        Its monolayer is the bare half-space's where the films were dropped.
     likelihood : PeakLikelihood
     lsq : LeastSquaresResult
+    layers_dropped : bool
+        The substrate's films were left out of the fit (``auto``, :func:`fit_choice`).
     """
 
     model: str
@@ -107,6 +141,7 @@ class LeastSquaresFit:
     problem: FitProblem
     likelihood: PeakLikelihood
     lsq: LeastSquaresResult
+    layers_dropped: bool = False
 
 
 def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
@@ -158,10 +193,12 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
     config = scene.fit or FitConfig()
     n_starts = config.n_starts if n_starts is None else n_starts
     auto = (model or scene.model) == "auto"
-    model, model_choice = fit_model(scene, peaks, model)
+    model, model_choice, dropped = fit_choice(scene, peaks, model)
 
-    def run(name):
+    def run(name, drop):
         problem = build_problem(scene, peaks, name)
+        if drop:   # the same parameters and contact (the top layer's), the bare substrate
+            problem = replace(problem, monolayer=without_layers(problem.monolayer))
         likelihood = PeakLikelihood(problem, peaks, verify=verify, visibility=scene.visibility)
         lsq = None
         if global_search:
@@ -185,14 +222,19 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                 lsq = local
         return problem, likelihood, lsq
 
-    problem, likelihood, lsq = run(model)
+    problem, likelihood, lsq = run(model, dropped)
     if auto:
-        # Re-check the choice over the region the least squares allows; if a more complete
-        # model is needed there, fit again with it.
-        checked, why = fit_model(scene, peaks, None, _springs_cloud(problem, lsq))
-        if checked != model:
-            logger.info("model choice at the optimum: %s instead of %s", checked, model)
-            model, model_choice = checked, why + f" (re-chosen at the least-squares optimum; " \
-                f"the starting guess had given {model!r})"
-            problem, likelihood, lsq = run(model)
-    return LeastSquaresFit(model, model_choice, problem, likelihood, lsq)
+        # Re-check the choice over the region the least squares allows (the films too:
+        # the decision that stands is the one at the optimum); if another model is needed
+        # there, fit again with it.
+        checked, why, checked_drop = fit_choice(scene, peaks, None,
+                                                _springs_cloud(problem, lsq))
+        if (checked, checked_drop) != (model, dropped):
+            before = model_label(model, dropped)
+            logger.info("model choice at the optimum: %s instead of %s",
+                        model_label(checked, checked_drop), before)
+            model, dropped = checked, checked_drop
+            model_choice = why + (f" (re-chosen at the least-squares optimum; the starting "
+                                  f"guess had given {before!r})")
+            problem, likelihood, lsq = run(model, dropped)
+    return LeastSquaresFit(model, model_choice, problem, likelihood, lsq, dropped)

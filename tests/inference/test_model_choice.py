@@ -1,6 +1,9 @@
 """The automatic model choice: the cheapest model the peaks cannot tell from the most
 complete one."""
 
+import dataclasses
+import warnings
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -12,7 +15,8 @@ from monofit.inference.model_choice import (
     most_complete_model,
     parameter_cloud,
 )
-from monofit.models import solve
+from monofit.inference.scene_fit import fit_choice, fit_least_squares
+from monofit.models import Layer, Material, solve
 from monofit.models.stitched import crossover
 from paths import ROOT
 
@@ -90,3 +94,91 @@ def test_long_wave_model_not_good_enough_gives_elastic_full():
 def test_most_complete_model():
     assert most_complete_model(silica(False)) == "elastic-full"
     assert most_complete_model(silica(True)) == "stitched"
+
+
+# --- films on the substrate (issue 13): only what the peaks can see ------------------------
+
+ALUMINIUM = Material(2700.0, 70e9, 0.35)
+
+
+def coated(scene, thickness):
+    """`scene` with an aluminium film of `thickness` (m) under its spheres (a film thinner
+    than the contact radius warns: the springs stay those of the scene)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        mono = dataclasses.replace(scene.monolayer, layers=(Layer(thickness, ALUMINIUM),))
+    return dataclasses.replace(scene, monolayer=mono)
+
+
+def independent_film_shift(layered, k, f, sigma, model, cloud):
+    """Max over parameter sets and peaks of |f_bare - f_layered| / sigma: each peak's nearest
+    layered branch against the nearest bare one, one solve at a time."""
+    bare = dataclasses.replace(layered, layers=())
+    worst = 0.0
+    for j in range(cloud["K_N"].size):
+        springs = {n: float(v[j]) for n, v in cloud.items()}
+        with_film, without = layered.with_stiffness(**springs), bare.with_stiffness(**springs)
+        for ki, fi, si in zip(k, f, sigma):
+            ref = solve(with_film, [ki], model).f_Hz[0]
+            ref = ref[np.isfinite(ref)]
+            target = ref[np.argmin(np.abs(ref - fi))]
+            own = solve(without, [ki], model).f_Hz[0]
+            own = own[np.isfinite(own)]
+            worst = max(worst, np.min(np.abs(own - target)) / si)
+    return worst
+
+
+@pytest.mark.filterwarnings("ignore:the top layer:UserWarning")
+@pytest.mark.parametrize("thickness, dropped", [(5e-9, True), (200e-9, False)])
+def test_film_dropped_only_when_no_branch_moves_a_tenth_sigma(thickness, dropped):
+    """5 nm of aluminium on silica under 0.5 MHz sigmas at periods of 19 to 50 um moves the
+    branches by ~0.03 sigma (first order: 0.16 % of c_R per 100 nm at 20 um): dropped. 200 nm
+    moves them by tens of sigma: kept. The shift reported is the one an independent
+    peak-by-peak solve finds, and the reason names it."""
+    base = load_scene(DATA / "scenes" / "silica-vertical.toml")
+    peaks = read_peaks(DATA / "peaks" / "silica-vertical.csv")
+    scene = coated(base, thickness)
+    sigma = np.full(peaks.f_Hz.shape, 0.5e6)
+    choice = choose_model(scene.monolayer, peaks.k_rad_per_m, peaks.f_Hz, sigma)
+    assert choice.layers_dropped is dropped
+    cloud = parameter_cloud(scene.monolayer)
+    cloud = {n: cloud[n] for n in ("K_N", "K_S")}
+    expected = independent_film_shift(scene.monolayer, peaks.k_rad_per_m, peaks.f_Hz, sigma,
+                                      choice.reference, cloud)
+    assert_allclose(choice.film_shift_sigma, expected, rtol=1e-6)
+    if dropped:
+        assert choice.film_shift_sigma <= 0.1
+        assert choice.label == f"{choice.model} without layers"
+        assert choice.label in choice.discrepancy_sigma
+    else:
+        assert choice.film_shift_sigma > 10
+        assert not any("without layers" in key for key in choice.discrepancy_sigma)
+    summary = choice.summary()
+    word = "dropped" if dropped else "kept"
+    assert f"substrate layers {word}" in summary
+    assert f"{choice.film_shift_sigma:.3g} sigma" in summary
+
+
+def test_no_film_says_nothing_about_layers():
+    _, _, _, choice = choice_for("silica-vertical")
+    assert choice.film_shift_sigma is None and not choice.layers_dropped
+    assert "layers" not in choice.summary()
+
+
+@pytest.mark.filterwarnings("ignore:the top layer:UserWarning")
+@pytest.mark.parametrize("thickness, dropped", [(5e-9, True), (200e-9, False)])
+def test_fit_choice_and_the_fitted_problem_follow_the_films(thickness, dropped):
+    """`fit_choice` passes the decision on, and the least-squares problem then solves the
+    bare half-space (same springs, same contact) or the coated one."""
+    base = load_scene(DATA / "scenes" / "silica-vertical.toml")
+    peaks = read_peaks(DATA / "peaks" / "silica-vertical.csv")
+    scene = coated(base, thickness)
+    decision = fit_choice(scene, peaks)
+    assert decision.layers_dropped is dropped
+    assert ("substrate layers dropped" in decision.reason) is dropped
+    named = fit_choice(scene, peaks, "elastic-full")
+    assert not named.layers_dropped            # a named model keeps the films
+    fitted = fit_least_squares(scene, peaks, seed=1, n_starts=1, n_candidates=16)
+    assert fitted.layers_dropped is dropped
+    assert bool(fitted.problem.monolayer.layers) is not dropped
+    assert fitted.problem.monolayer.K_N == scene.monolayer.K_N
