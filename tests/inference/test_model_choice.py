@@ -31,6 +31,7 @@ EXPECTED = {
     "silica-hexagonal": "stitched",
     "polystyrene-on-aluminium": "stitched",
     "sparse-noisy": "stitched",
+    "polystyrene-on-aluminium-glass": "elastic-longwave",   # isolated; the film kept
 }
 
 
@@ -49,6 +50,8 @@ def test_benchmark_scene_choice(name):
         assert "elastic-full" not in choice.discrepancy_sigma
         assert "exact" in choice.reason
     assert choice.model in choice.summary()
+    if scene.monolayer.layers:               # 200 nm of Al: ~20 sigma at the peaks
+        assert not choice.layers_dropped and choice.film_shift_sigma > 10
 
 
 def independent_discrepancy(mono, k, f, sigma, model, reference, cloud):

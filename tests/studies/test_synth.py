@@ -263,7 +263,7 @@ def test_committed_dataset_is_reproduced_byte_for_byte(scene_file):
 
 def test_every_dataset_and_figure_has_its_scene():
     names = sorted(load_scene(path).name for path in SCENE_FILES)
-    assert names == [path.stem for path in SCENE_FILES]
+    assert names == sorted(path.stem for path in SCENE_FILES)  # "a-b" < "a.toml" as paths
     assert sorted(path.stem for path in PEAKS.glob("*.csv")) == names
     assert sorted(path.stem for path in FIGURES.glob("*.png")) == names
 
