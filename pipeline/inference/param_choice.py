@@ -557,6 +557,7 @@ def compare_parameterisations(
     n_candidates: int = 256,
     verify: bool = True,
     fast: bool = False,
+    drop_layers: bool = False,
 ) -> ParameterisationComparison:
     """Fit each candidate by least squares and choose one (module docstring).
 
@@ -567,7 +568,7 @@ def compare_parameterisations(
     parameterisation : str, optional
         ``"auto"`` compares; a parameterisation name fits only it (with the scene's
         ``interacting``). Default: the scene's ``fit.parameterisation``.
-    model, seed, n_starts, n_candidates, verify
+    model, seed, n_starts, n_candidates, verify, drop_layers
         As :func:`monofit.inference.scene_fit.fit_least_squares` (every candidate the same seed).
     fast : bool
         Compare without refitting every candidate from scratch: a candidate with one or
@@ -614,7 +615,7 @@ def compare_parameterisations(
             if fast and nested is not None:
                 fitted = fit_least_squares(fitted_scene, peaks, model=model, seed=seed,
                                            n_starts=n_starts, verify=verify, start=nested,
-                                           global_search=False)
+                                           global_search=False, drop_layers=drop_layers)
                 gap = (information_criteria(fitted.lsq.log_likelihood, fitted.problem.ndim,
                                             len(peaks))[1]
                        - min((f.bic for f in fits if f.ok), default=math.inf))
@@ -638,7 +639,7 @@ def compare_parameterisations(
                     options["n_starts"] = n_starts
                 fitted = fit_least_squares(fitted_scene, peaks, model=model, seed=seed,
                                            n_candidates=used, verify=verify, start=nested,
-                                           **options)
+                                           drop_layers=drop_layers, **options)
         except (InputError, FitError, DispersionError) as exc:
             if len(tried) == 1:
                 raise

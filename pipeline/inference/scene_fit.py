@@ -148,7 +148,7 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                       seed=0, n_starts: int | None = None, n_candidates: int = 256,
                       verify: bool = True, start=None,
                       global_search: bool = True, population: int | None = None,
-                      rounds: int | None = None) -> LeastSquaresFit:
+                      rounds: int | None = None, drop_layers: bool = False) -> LeastSquaresFit:
     """Choose the model and fit `scene`'s parameterisation to `peaks` by least squares.
 
     With ``auto`` the model is chosen from the peaks at the starting values, then
@@ -183,6 +183,10 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
     population, rounds : int, optional
         Size and rounds per stage of the population search
         (:func:`monofit.inference.least_squares.least_squares`; defaults there).
+    drop_layers : bool
+        Fit on the bare half-space whatever the model choice says about the substrate's
+        films (the same springs and contact): the fit that ignores the films, whose bias a
+        report shows.
 
     Raises
     ------
@@ -194,6 +198,10 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
     n_starts = config.n_starts if n_starts is None else n_starts
     auto = (model or scene.model) == "auto"
     model, model_choice, dropped = fit_choice(scene, peaks, model)
+    forced = drop_layers and any(layer.thickness > 0 for layer in scene.monolayer.layers)
+    if forced and not dropped:
+        dropped = True
+        model_choice += "; substrate layers dropped: forced (drop_layers)"
 
     def run(name, drop):
         problem = build_problem(scene, peaks, name)
@@ -229,6 +237,7 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         # there, fit again with it.
         checked, why, checked_drop = fit_choice(scene, peaks, None,
                                                 _springs_cloud(problem, lsq))
+        checked_drop = checked_drop or forced
         if (checked, checked_drop) != (model, dropped):
             before = model_label(model, dropped)
             logger.info("model choice at the optimum: %s instead of %s",

@@ -33,6 +33,7 @@ from ..formats.scene import Scene, load_scene
 from .grid import GRID_MAX_DIM, grid_posterior
 from .least_squares import LeastSquaresResult
 from .likelihood import LogPosterior, PeakLikelihood
+from .model_choice import has_layers
 from .param_choice import compare_parameterisations
 from .params import FitProblem
 from .posterior import (
@@ -107,6 +108,7 @@ def fit(
     verify: bool = True,
     posterior: str = "auto",
     comparison: str = "fast",
+    drop_layers: bool = False,
 ) -> FitOutcome:
     """Fit `peaks` with the model of `scene`, in memory.
 
@@ -148,6 +150,10 @@ def fit(
         (default) reuses nested optima, searches 1- and 2-D candidates with fewer
         Latin-hypercube points and skips decided ones; ``full`` refits every candidate
         with the whole global search (the path before issue 14).
+    drop_layers : bool
+        Fit on the bare half-space whatever the model choice says about the substrate's
+        films (the same springs and contact): the fit that ignores the films, whose bias a
+        report shows (:func:`monofit.inference.scene_fit.fit_least_squares`).
 
     Emcee settings. Given `settings` are used as they are; otherwise, where the scene
     leaves ``fit.n_walkers`` at its default, walkers and checks are chosen from the
@@ -182,7 +188,8 @@ def fit(
     lsq_seed, posterior_seed = np.random.SeedSequence(seed).spawn(2)
     compared = compare_parameterisations(
         scene, peaks, parameterisation=parameterisation, model=model, seed=lsq_seed,
-        n_candidates=n_candidates, verify=verify, fast=comparison == "fast")
+        n_candidates=n_candidates, verify=verify, fast=comparison == "fast",
+        drop_layers=drop_layers)
     scene, fitted = compared.chosen_scene, compared.chosen_fit
     model, model_choice = fitted.model, fitted.model_choice
     problem, likelihood, lsq = fitted.problem, fitted.likelihood, fitted.lsq
@@ -238,6 +245,11 @@ def fit(
     result["diagnostics"].update(_method_diagnostics(posterior, method_reason, settings,
                                                      settings_rule, grid))
     result["parameterisation_comparison"] = compared.to_dict()
+    if has_layers(scene.monolayer):
+        result["substrate_layers"] = {
+            "n_layers": sum(layer.thickness > 0 for layer in scene.monolayer.layers),
+            "in_fit": not fitted.layers_dropped,
+        }
     result["timing_s"] = {
         "lsq": lsq.wall_s,
         "parameterisation_comparison": compared.wall_s,

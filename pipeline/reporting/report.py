@@ -49,8 +49,9 @@ from ..formats.files import display_path, save_figure, write_bytes, write_json, 
 from ..formats.parameters import PARAMETER_TABLE, FitConfig
 from ..formats.paths import output_path
 from ..formats.peaks import Peaks, read_peaks
-from ..formats.result import code_digest
+from ..formats.result import code_digest, write_result
 from ..formats.scene import Scene, load_scene
+from ..inference.model_choice import has_layers, without_layers
 from ..inference.params import FitProblem, build_problem
 from ..inference.posterior import stored_steps
 from ..inference.visibility import visibility_weight
@@ -70,10 +71,13 @@ from .document import (
 )
 
 __all__ = [
+    "BARE_FIT_FILE",
     "DEFAULT_SEED",
     "REPORTS_DIR",
     "SceneJob",
+    "film_bias",
     "fit_scenes",
+    "fit_without_layers",
     "generate_reports",
     "is_current",
     "report_fit",
@@ -98,6 +102,8 @@ N_GRID = 300
 N_BAND_DRAWS = 64
 BAND_LEVEL = 0.95
 _FIT_FILES = ("result.json", "chain.h5", "corner.png")
+#: The result.json of the fit on the bare half-space (scenes with films only).
+BARE_FIT_FILE = "without-layers.json"
 
 Echo = Callable[[str], None]
 
@@ -235,8 +241,9 @@ def report_fit(scene_text: str, scene_file: str, peaks_text: str, peaks_file: st
     -------
     dict
         ``ok``; with it ``files`` (name -> bytes of ``result.json``, ``chain.h5``,
-        ``corner.png``), ``message`` and ``wall_s``; without it ``error`` and ``kind``
-        (``"input"`` or ``"method"``).
+        ``corner.png``, and for a scene with films ``without-layers.json``: the fit of
+        :func:`fit_without_layers`), ``message`` and ``wall_s``; without it ``error`` and
+        ``kind`` (``"input"`` or ``"method"``).
     """
     from ..inference.workflow import CHAIN_FILE, fit
     from .fit_result import FitResult
@@ -257,6 +264,11 @@ def report_fit(scene_text: str, scene_file: str, peaks_text: str, peaks_file: st
                                    seed=seed, max_steps=max_steps, progress=progress))
             result.save(fit_dir)
             outcome = result.outcome
+            if has_layers(outcome.scene.monolayer):
+                bare = fit_without_layers(outcome.scene, outcome.peaks, outcome.result, seed)
+                bare["film_bias"] = film_bias(json.loads((fit_dir / "result.json").read_text(
+                    encoding="utf-8")), bare)
+                write_result(fit_dir / BARE_FIT_FILE, bare)
         except KeyboardInterrupt:  # the chain made so far goes back with the interruption
             chain_path = fit_dir / CHAIN_FILE
             saved = {CHAIN_FILE: chain_path.read_bytes()} if chain_path.is_file() else {}
@@ -265,7 +277,8 @@ def report_fit(scene_text: str, scene_file: str, peaks_text: str, peaks_file: st
             return {"ok": False, "kind": "input", "error": str(exc).replace(str(directory), ".")}
         except (FitError, DispersionError) as exc:
             return {"ok": False, "kind": "method", "error": f"{type(exc).__name__}: {exc}"}
-        files = {name: (fit_dir / name).read_bytes() for name in _FIT_FILES}
+        files = {name: (fit_dir / name).read_bytes() for name in _FIT_FILES
+                 + (BARE_FIT_FILE,) if (fit_dir / name).is_file()}
     return {"ok": True, "files": files, "message": outcome.posterior.message,
             "converged": outcome.posterior.converged, "wall_s": time.perf_counter() - clock}
 
@@ -290,6 +303,11 @@ def _store_fit(job: SceneJob, outcome: dict) -> None:
     result["peaks"]["file"] = display_path(job.peaks_path)
     write_bytes(_target(job.fit_dir, "chain.h5", job), outcome["files"]["chain.h5"])
     write_bytes(_target(job.fit_dir, "corner.png", job), outcome["files"]["corner.png"])
+    bare = _target(job.fit_dir, BARE_FIT_FILE, job)
+    if BARE_FIT_FILE in outcome["files"]:
+        write_bytes(bare, outcome["files"][BARE_FIT_FILE])
+    else:
+        bare.unlink(missing_ok=True)
     write_json(_target(job.fit_dir, "result.json", job), result)
     write_json(_target(job.fit_dir, INPUTS_FILE, job), fit_inputs(job))
 
@@ -382,6 +400,58 @@ def fit_scenes(jobs: Sequence[SceneJob], *, refit: bool = False, scheduler: str 
     return failures
 
 
+def fit_without_layers(scene: Scene, peaks: Peaks, result: dict, seed: int) -> dict:
+    """The result.json of a fit that ignores the substrate's films: the same peaks, the
+    model and parameterisation of `result`, on the bare half-space (the films taken out of
+    the substrate's stiffness; the contact springs, and so the adhesion parameterisation's
+    springs per work of adhesion, stay those of a contact with the top layer), its
+    posterior on the grid where it has at most two free parameters (else emcee).
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene as the fit saw it (``FitOutcome.scene``), with its films.
+    peaks : Peaks
+    result : dict
+        The fit with the films (result.json).
+    seed : int
+    """
+    from ..inference.workflow import fit
+
+    if not has_layers(scene.monolayer):
+        raise ValueError(f"`scene` {scene.name!r} has no films on its substrate")
+    outcome = fit(peaks, scene, seed=seed, model=result["model"],
+                  parameterisation=result["parameterisation"], drop_layers=True)
+    return outcome.result
+
+
+def film_bias(with_film: dict, without_film: dict) -> list[dict]:
+    """Each parameter's shift of the posterior median from the truth, in units of its
+    posterior spread (half the central 68 % width), in the fit with the films and in the
+    one without (result.json documents).
+
+    Returns
+    -------
+    list of dict
+        One per parameter with a truth in both: ``name``, ``truth``, and for ``"with"`` and
+        ``"without"`` the ``median``, ``spread`` and ``shift_sd`` = (median - truth) /
+        spread (None where the spread is zero or missing), ``covered95``.
+    """
+    rows = []
+    for name, entry in with_film["parameters"].items():
+        other = without_film["parameters"].get(name)
+        if other is None or entry.get("truth") is None or other.get("truth") is None:
+            continue
+        row = {"name": name, "truth": float(entry["truth"])}
+        for key, e in (("with", entry), ("without", other)):
+            spread = posterior_spread(e)
+            shift = None if spread is None else (float(e["median"]) - row["truth"]) / spread
+            row[key] = {"median": float(e["median"]), "spread": spread, "shift_sd": shift,
+                        "covered95": _covered(e, "q02.5", "q97.5")}
+        rows.append(row)
+    return rows
+
+
 # --------------------------------------------------------------------------- the page
 
 
@@ -405,6 +475,8 @@ def _fitted_scene(scene: Scene, result: dict) -> Scene:
 def _problem(scene: Scene, peaks: Peaks, result: dict) -> FitProblem:
     """The fit problem of a result: its model and parameterisation."""
     problem = build_problem(_fitted_scene(scene, result), peaks, result["model"])
+    if result.get("substrate_layers", {}).get("in_fit") is False:  # auto dropped the films
+        problem = replace(problem, monolayer=without_layers(problem.monolayer))
     expected = tuple(result["diagnostics"]["autocorr_time"])
     if problem.names != expected:
         raise InputError(f"{scene.path}: the scene's free parameters {problem.names} are not "
@@ -648,12 +720,63 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
         length_scale, length_unit = axis_length_unit(2.0 * math.pi / float(k.max()))
         crossover = (f"{crossover_k * length_scale:.3g} rad/{length_unit}",
                      f"{2.0 * math.pi / crossover_k / length_scale:.3g} {length_unit}")
+    bare_path = job.fit_dir / BARE_FIT_FILE
+    bare = (json.loads(bare_path.read_text(encoding="utf-8"))
+            if has_layers(scene.monolayer) and bare_path.is_file() else None)
     return figures, _scene_blocks(job, scene, result, rms, len(finite), zoomed=zoomed,
-                                  crossover=crossover)
+                                  crossover=crossover, bare=bare)
+
+
+def _film_blocks(scene: Scene, result: dict, bare: dict) -> list:
+    """The section on a fit that ignores the substrate's films: each parameter's shift of
+    the median from the truth in posterior spreads, with and without the films."""
+    source = f"{FIT_DIR}/{BARE_FIT_FILE}"
+    layers = [layer for layer in scene.monolayer.layers if layer.thickness > 0]
+    stack = ", ".join(f"{1e9 * layer.thickness:.4g} nm" for layer in layers)
+    kept = result.get("substrate_layers", {}).get("in_fit", True)
+    blocks = [Heading("Ignoring the film")]
+    blocks.append(Paragraph((
+        f"The substrate carries {len(layers)} film{'s' if len(layers) > 1 else ''} "
+        f"({stack}, top first); the fit above {'includes' if kept else 'drops'} "
+        f"{'them' if len(layers) > 1 else 'it'} (see the model choice). Here the same peaks "
+        "are fitted again on the bare half-space (the films taken out of the substrate's "
+        "stiffness; the same model, parameterisation and contact springs), in ",
+        Code(source), ". Shift: the posterior median minus the truth, in units of the "
+        "posterior spread (half the central 68% width) of that fit; |shift| > 2 is a bias "
+        "the intervals do not cover.")))
+    rows = []
+    for i, row in enumerate(bare.get("film_bias", [])):
+        def cell(*parts, i=i, **rounding):
+            return _number(bare, "film_bias", i, *parts, source=source, **rounding)
+        spread = row["with"]["spread"]
+        rows.append([row["name"], cell("truth", uncertainty=spread),
+                     cell("with", "median", uncertainty=spread),
+                     cell("with", "shift_sd", decimals=1), row["with"]["covered95"],
+                     cell("without", "median", uncertainty=row["without"]["spread"]),
+                     cell("without", "shift_sd", decimals=1), row["without"]["covered95"]])
+    blocks.append(Table(
+        ["parameter", "truth", "median, with the film", "shift (sd), with",
+         "truth in 95%, with", "median, without the film", "shift (sd), without",
+         "truth in 95%, without"], rows, name="film_bias",
+        caption="Each parameter's posterior median and its shift from the truth in "
+                "posterior spreads, in the fit with the films (the page above) and in the "
+                "fit on the bare half-space."))
+    blocks.append(Table(
+        ["fit", "model", "max ln L (least squares)"],
+        [["with the film", result["model"],
+          _number(result, "least_squares", "log_likelihood", source=f"{FIT_DIR}/result.json",
+                  decimals=CRITERION_DECIMALS)],
+         ["without the film", bare["model"],
+          _number(bare, "least_squares", "log_likelihood", source=source,
+                  decimals=CRITERION_DECIMALS)]], name="film_likelihood",
+        caption="How well each fit explains the peaks: the log-likelihood at the "
+                "least-squares optimum."))
+    return blocks
 
 
 def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int, *,
-                  zoomed: bool = False, crossover: tuple[str, str] | None = None):
+                  zoomed: bool = False, crossover: tuple[str, str] | None = None,
+                  bare: dict | None = None):
     source = f"{FIT_DIR}/result.json"
     diagnostics = result["diagnostics"]
     parameters = result["parameters"]
@@ -793,6 +916,9 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
                             caption="The least-squares comparison of the parameterisations "
                                     "(monofit.inference.param_choice); ln L, AIC, BIC and ln Z "
                                     "to 0.1 (a difference of 2 in BIC decides)."))
+
+    if bare is not None:
+        blocks.extend(_film_blocks(scene, result, bare))
 
     blocks.append(Heading("Diagnostics"))
     blocks.append(Paragraph(f"Sampler: {diagnostics['message']}; moves: "

@@ -185,3 +185,8 @@ def test_fit_choice_and_the_fitted_problem_follow_the_films(thickness, dropped):
     assert fitted.layers_dropped is dropped
     assert bool(fitted.problem.monolayer.layers) is not dropped
     assert fitted.problem.monolayer.K_N == scene.monolayer.K_N
+    if not dropped:                            # the fit that ignores the film, on request
+        forced = fit_least_squares(scene, peaks, seed=1, n_starts=1, n_candidates=16,
+                                   drop_layers=True)
+        assert forced.layers_dropped and forced.problem.monolayer.layers == ()
+        assert "substrate layers dropped: forced" in forced.model_choice
