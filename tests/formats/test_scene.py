@@ -789,3 +789,26 @@ def test_packing_is_required_otherwise(tmp_path, edits, says):
         load_scene(path)
     assert f"{path}: monolayer.packing: missing required key" in str(info.value)
     assert says in str(info.value)
+
+
+def test_a_film_thinner_than_the_contact_radius_warns_on_loading(tmp_path):
+    """The springs use the top layer's constants, which fails when the film is thinner than
+    the contact radius a = K_N / 2 E* (Eq. springConst, E* of the sphere against the film):
+    the loader warns, naming both lengths; a film thicker than a loads silently."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        thick = load_scene(_write(tmp_path, LAYERED))
+    sphere, film = Material(1050.0, 3.5e9, 0.34), Material(2700.0, 70e9, 0.35)
+    e_star = 1.0 / ((1 - sphere.poisson_ratio ** 2) / sphere.youngs_modulus
+                    + (1 - film.poisson_ratio ** 2) / film.youngs_modulus)
+    a = thick.monolayer.K_N / (2.0 * e_star)
+    assert 5e-9 < a < 100e-9                      # tens of nm: between the two films
+    assert thick.monolayer.contact_radius == pytest.approx(a, rel=1e-12)
+    with pytest.warns(UserWarning, match="thinner than the sphere-substrate contact radius") as caught:
+        thin = load_scene(_write(tmp_path, LAYERED.replace("thickness_m = 100e-9",
+                                                           "thickness_m = 5e-9")))
+    message = str(caught[0].message)
+    assert "5e-09 m" in message and f"{a:.3g} m" in message
+    assert thin.monolayer.K_N == pytest.approx(thick.monolayer.K_N, rel=1e-15)  # same contact
