@@ -6,6 +6,10 @@ time of one forward call at the scene's measured wavenumbers and the largest bra
 at the peaks against a converged reference (the most complete model at full precision), in
 units of the peaks' sigma. The automatic choice's point is marked; it should sit on the
 lower-left edge: no other setting both faster and more accurate.
+
+Films: for each scene whose substrate carries films, the time of the most complete model's
+forward call with the films and on the bare half-space (the same springs), and their ratio
+(issue 13: at most 2 for one layer), measured in the same process.
 """
 from __future__ import annotations
 
@@ -22,12 +26,15 @@ from ..inference.model_choice import (
     LADDER,
     best_time,
     choose_model,
+    has_layers,
     most_complete_model,
     peak_discrepancy,
+    without_layers,
 )
 from ..models import DispersionError, solve
 
-__all__ = ["SETTINGS", "forward_table", "markdown_table", "pareto_violations", "plot_forward"]
+__all__ = ["SETTINGS", "film_cost_table", "forward_table", "markdown_table", "pareto_violations",
+           "plot_forward"]
 
 
 @dataclass(frozen=True)
@@ -83,6 +90,29 @@ def forward_table(scene_paths, peaks_dir, repeats: int = 5) -> pd.DataFrame:
                     "n_peaks": peaks.f_Hz.size, "n_k": k.size,
                 })
     return pd.DataFrame(rows)
+
+
+def film_cost_table(scene_paths, peaks_dir, repeats: int = 5) -> pd.DataFrame:
+    """One row per scene with films: the most complete model's forward-call time at the
+    scene's measured wavenumbers with the films and on the bare half-space (s), their
+    ratio and the number of films."""
+    rows = []
+    for path in scene_paths:
+        scene = load_scene(path)
+        mono = scene.monolayer
+        if not has_layers(mono):
+            continue
+        peaks = read_peaks(Path(peaks_dir) / f"{scene.name}.csv")
+        k = np.unique(peaks.k_rad_per_m)
+        model = most_complete_model(mono)
+        bare = without_layers(mono)
+        layered_s = best_time(lambda: solve(mono, k, model), repeats)
+        bare_s = best_time(lambda: solve(bare, k, model), repeats)
+        rows.append({"scene": scene.name, "model": model,
+                     "n_layers": sum(layer.thickness > 0 for layer in mono.layers),
+                     "layered_s": layered_s, "bare_s": bare_s, "ratio": layered_s / bare_s})
+    return pd.DataFrame(rows, columns=["scene", "model", "n_layers", "layered_s", "bare_s",
+                                       "ratio"])
 
 
 def pareto_violations(table: pd.DataFrame) -> pd.DataFrame:
@@ -164,6 +194,22 @@ def run_forward_bench(scene_paths, peaks_dir, out_dir, repeats: int = 5) -> pd.D
                "Time of one forward call at each scene's measured wavenumbers, and the largest "
                "branch error at its peaks against the most complete model at full precision, "
                "in units of the peaks' sigma.\n\n" + verdict + "\n\n![](forward.png)\n\n"
-               + markdown_table(table))
+               + markdown_table(table) + _film_section(scene_paths, peaks_dir, repeats))
     save_figure(plot_forward(table), out_dir / "forward.png")
     return table
+
+
+def _film_section(scene_paths, peaks_dir, repeats) -> str:
+    films = film_cost_table(scene_paths, peaks_dir, repeats)
+    if films.empty:
+        return ""
+    lines = ["", "## Films: layered against bare", "",
+             "The most complete model's forward call with the substrate's films and on the "
+             "bare half-space (same springs), same process.", "",
+             "| scene | model | films | layered (ms) | bare (ms) | layered / bare |",
+             "| --- | --- | ---: | ---: | ---: | ---: |"]
+    for _, r in films.iterrows():
+        lines.append(f"| {r['scene']} | {r['model']} | {r['n_layers']} | "
+                     f"{1e3 * r['layered_s']:.3f} | {1e3 * r['bare_s']:.3f} | "
+                     f"{r['ratio']:.2f} |")
+    return "\n".join(lines) + "\n"
