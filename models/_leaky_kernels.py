@@ -289,6 +289,9 @@ def newton_roots_branch(s0, rows, sheets, branch, kappa, e, m, lam, a, b, couple
             dG = (_secular_work(bp + tp * tp, i, sh, kappa, e, m, lam, a, b, coupled, d, h0, h1)
                   - _secular_work(bp + tm * tm, i, sh, kappa, e, m, lam, a, b, coupled, d, h0,
                                   h1)) / (2.0 * h)
+            if dG == 0:  # tau = 0 exactly (a start on the branch point): no slope there
+                tau = tau + 1e-3 * max(abs(tau), 1e-6)
+                continue
             delta = G / dG
             if not (np.isfinite(delta.real) and np.isfinite(delta.imag)):
                 break

@@ -83,6 +83,9 @@ def _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz, m
             raise ValueError("`max_frequency_Hz` must be positive and finite, a scalar or one "
                              f"per wavenumber, got {max_frequency_Hz!r}")
         max_frequency = 2.0 * math.pi * f
+    if monolayer.layers:
+        raise ValueError("`leaky=True` has the bare half-space only: `monolayer.layers` (films) "
+                         "are not supported yet")
     options = {} if rtol is None else {"rtol": rtol}
     if model == "stitched":
         omega, amp, info = leaky_stitched(monolayer, k, springs, max_frequency=max_frequency,
@@ -98,7 +101,7 @@ def _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz, m
 
 
 def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: bool = True,
-                return_modes: bool = False):
+                return_modes: bool = False, leaky: bool = False):
     """Branches for many parameter sets at the same wavenumbers, in one vectorised solve.
 
     Parameters
@@ -113,11 +116,16 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
 
     return_modes : bool
         Also return the mode amplitudes.
+    leaky : bool or array_like of bool, shape (n_k,)
+        Also the leaky branches (`solve` with ``leaky=True``, default search region): `omega`
+        and `modes` are then complex. A mask solves leaky only at the wavenumbers it marks
+        (the costlier solve where it is needed) and bound at the others (imaginary part 0),
+        in one complex array; an all-False mask is ``leaky=False`` (real arrays).
 
     Returns
     -------
     omega : ndarray, shape (n_sets, n_k, n_max)
-        Angular frequencies (rad/s), ascending, NaN-padded.
+        Angular frequencies (rad/s), ascending (in real part), NaN-padded.
     modes : ndarray, shape (n_sets, n_k, n_max, 5)
         Only with `return_modes`: amplitudes (u0, w0, Q, Z, R theta) as in `Dispersion`.
     """
@@ -129,8 +137,26 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
             raise ValueError(f"`springs[{name!r}]` must have shape ({n_sets},), got {v.shape}")
         if not np.all(np.isfinite(v) & (v >= 0)):
             raise ValueError(f"`springs[{name!r}]` must be non-negative and finite, got {v}")
+    mask = np.asarray(leaky)
+    if mask.ndim == 0:
+        mask = np.full(k.size, bool(leaky))
+    elif mask.shape != k.shape or mask.dtype != bool:
+        raise ValueError(f"`leaky` must be a bool or a boolean mask of shape {k.shape}, got "
+                         f"{leaky!r}")
+    if mask.any() and not mask.all():
+        parts = [(m, solve_batch(monolayer, k[m], model, springs, verify=verify,
+                                 return_modes=True, leaky=flag))
+                 for m, flag in ((mask, True), (~mask, False))]
+        n_max = max(part[1][0].shape[-1] for part in parts)
+        omega = np.full((n_sets, k.size, n_max), np.nan + 0j)
+        modes = np.full((n_sets, k.size, n_max, 5), np.nan + 0j)
+        for m, (om, md) in parts:
+            omega[:, m, :om.shape[-1]] = om
+            modes[:, m, :om.shape[-1]] = md
+        return (omega, modes) if return_modes else omega
     rows = {name: np.repeat(np.broadcast_to(v, (n_sets,)), k.size) for name, v in arrays.items()}
-    d = solve(monolayer, np.tile(k, n_sets), model, verify=verify, springs=rows)
+    d = solve(monolayer, np.tile(k, n_sets), model, verify=verify, springs=rows,
+              leaky=bool(mask.all()) and k.size > 0)
     omega = d.omega.reshape(n_sets, k.size, -1)
     if return_modes:
         return omega, d.modes.reshape(n_sets, k.size, -1, 5)

@@ -1,7 +1,7 @@
 """The names of the forward models (no numerics: cheap to import)."""
 from __future__ import annotations
 
-__all__ = ["LADDER", "MODELS"]
+__all__ = ["LADDER", "LEAKY_MODELS", "MODELS"]
 
 #: model name -> (substrate, sphere-sphere lattice treatment); "stitched" joins two of them
 #: (`monofit.models.stitched`). "elastic-discrete" keeps the discrete lattice's Bloch-wave
@@ -17,3 +17,7 @@ LADDER = {
 }
 #: Every model :func:`monofit.models.solve` runs.
 MODELS = tuple(LADDER) + ("stitched",)
+#: Models with leaky branches above the shear line (`solve(..., leaky=True)`): every model on
+#: the elastic half-space, and ``stitched`` (its elastic part). Not on films (`Monolayer.layers`).
+LEAKY_MODELS = tuple(name for name, (substrate, _) in LADDER.items()
+                     if substrate == "elastic") + ("stitched",)

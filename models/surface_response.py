@@ -168,6 +168,9 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full", *,
     lattice = "effective" if model == "stitched" else LADDER[model][1]
     if model != "stitched" and LADDER[model][0] != "elastic":
         raise ValueError(f"`response` needs an elastic substrate; {model!r} has a rigid one")
+    if monolayer.layers:
+        raise ValueError("`response` has the bare half-space only: `monolayer.layers` (films) "
+                         "are not supported yet")
     block = sphere_block(monolayer, k, lattice)
     omega = 2.0 * np.pi * f if decay_per_s == 0 else 2.0 * np.pi * f - 1j * decay_per_s
     y = surface_response(monolayer, k, omega, block)

@@ -430,6 +430,41 @@ def test_leaky_needs_elastic_substrate_and_checks_arguments(interacting):
         solve(interacting, [1e6], "vertical", leaky=True, max_frequency_Hz=-1.0)
 
 
+def test_leaky_and_response_refuse_films(isolated):
+    """The leaky sheets and the response are those of the bare half-space: with films they
+    would silently ignore them, so they refuse (a mask of all False stays the bound solve)."""
+    from monofit.models import Layer, response, solve_batch
+    filmed = dataclasses.replace(isolated, layers=(Layer(100e-9, SILICA),))
+    with pytest.raises(ValueError, match="layers"):
+        solve(filmed, [1e6], "elastic-full", leaky=True)
+    with pytest.raises(ValueError, match="layers"):
+        response(filmed, [1e6], [1e8], "elastic-full")
+    bound = solve_batch(filmed, [1e6], "elastic-full", {"K_N": [filmed.K_N]},
+                        leaky=np.array([False]))
+    assert not np.iscomplexobj(bound)
+    with pytest.raises(ValueError, match="boolean mask"):
+        solve_batch(isolated, [1e6, 2e6], "vertical", {"K_N": [isolated.K_N]},
+                    leaky=np.array([True]))
+
+
+def test_batch_mask_is_leaky_where_marked(isolated):
+    """solve_batch with a mask: leaky rows equal the leaky solve, the others the bound one
+    (imaginary part 0), each row as if solved alone."""
+    from monofit.models import solve_batch
+    k = np.array([0.3, 0.5, 2.0]) * k_crossing(isolated, "f_N_Hz")
+    springs = {"K_N": isolated.K_N * np.array([0.8, 1.0, 1.25])}
+    mask = np.array([True, False, True])
+    omega, modes = solve_batch(isolated, k, "vertical", springs, return_modes=True, leaky=mask)
+    for flag, j in ((True, 0), (False, 1), (True, 2)):
+        alone, alone_modes = solve_batch(isolated, k[j:j + 1], "vertical", springs,
+                                         return_modes=True, leaky=flag)
+        n = alone.shape[-1]
+        assert_allclose(omega[:, j, :n], alone[:, 0], rtol=1e-13)
+        assert_allclose(modes[:, j, :n], alone_modes[:, 0], rtol=1e-12, atol=1e-14)
+        assert np.all(np.isnan(omega[:, j, n:]))
+    assert np.all(omega[:, 1].imag[np.isfinite(omega[:, 1].real)] == 0)
+
+
 def test_root_on_the_contour_raises(isolated):
     # A search top placed exactly on a narrow pole: the count cannot be resolved there and
     # the solver says where instead of guessing.
