@@ -24,7 +24,9 @@ is an outlier". A local optimiser started away from the right valley cannot find
 3. **Refinement.** At that optimum each peak is assigned to its most probable branch, or
    to none when its outlier probability exceeds 0.5. With that assignment held fixed,
    ``lmfit.Minimizer(..., method="leastsq")`` fits the weighted residuals
-   (f_i - f_b(i)) / s_i (plus (x - mean) / sd for each normal prior) over the contact
+   (f_i - f_b(i)) / s_i (Re f_b for a leaky branch; with measured widths also
+   (Gamma_i - 2 Im f_b(i)) / t_i, `monofit.inference.likelihood`) (plus (x - mean) / sd
+   for each normal prior) over the contact
    parameters, with the nuisance parameters (jitter, outlier fraction) held at the
    Nelder-Mead optimum. The widths s_i are the noise model itself (``scale_covar=False``).
    Its covariance gives the standard errors and correlations (in the sampling space;
@@ -465,14 +467,22 @@ def _refine(likelihood, u_best):
     normal_priors = [(i, p) for i, p in enumerate(problem.free)
                      if p.prior.kind in ("normal", "log-normal") and vary[i]]
 
+    fwhm = None if likelihood.fwhm is None else likelihood.fwhm[used]
+    fwhm_width = None if terms.fwhm_width_Hz is None else terms.fwhm_width_Hz[0][used]
+
+    def pad(values):
+        if values.shape[-1] <= slots.max():  # fewer branches here than at the start
+            values = np.pad(values, ((0, 0), (0, slots.max() + 1 - values.shape[-1])),
+                            constant_values=np.nan)
+        return values[rows, slots]
+
     def residual(params):
         u = _u_of(problem, params)
-        branches = likelihood.terms(u[None, :]).f_model_Hz[0]
-        if branches.shape[-1] <= slots.max():  # fewer branches here than at the start
-            branches = np.pad(branches, ((0, 0), (0, slots.max() + 1 - branches.shape[-1])),
-                              constant_values=np.nan)
-        model = branches[rows, slots]
+        at = likelihood.terms(u[None, :])
+        model = pad(at.f_model_Hz[0])
         r = (f - model) / width
+        if fwhm is not None:  # the measured widths: (Gamma_i - 2 Im f_b(i)) / t_i
+            r = np.concatenate([r, (fwhm - 2.0 * pad(at.halfwidth_model_Hz[0])) / fwhm_width])
         r = np.where(np.isfinite(r), r, _MISSING_BRANCH_RESIDUAL)
         extra = []
         for i, p in normal_priors:

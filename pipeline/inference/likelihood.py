@@ -38,6 +38,43 @@ Sums run in log space (log-sum-exp), so that far-off branches underflow to -inf 
 to NaN. A forward solve that fails (:class:`monofit.models.DispersionError`) gives ln L = -inf for
 that parameter set only; such events are counted (:attr:`PeakLikelihood.n_failures`).
 
+Peaks above the shear line
+--------------------------
+A peak at f_i > c_T k_i / 2 pi (c_T the substrate's shear wave speed) lies where the
+elastic models have no bound branch: there the modes radiate into the substrate and are
+poles at complex frequency (`monofit.models.solve` with ``leaky=True``). At every
+wavenumber with such a peak (:attr:`PeakLikelihood.leaky_k`; elastic models and
+``stitched``, on the bare half-space) the forward call is the leaky solve, which returns the
+bound branches and the leaky ones together, f_b = Re f_b + i Im f_b (Hz), Im f_b >= 0 the
+half width at half maximum (0 for a bound branch on lossless contacts). Re f_b is the line
+frequency in N(f_i; Re f_b, s_i); the detectability is w_b = (as above, with v_b from the
+moduli of the complex amplitudes) x g_b, g_b = 1 / (1 + (Q_min / Q_b)^4) the line
+detectability of its quality factor Q_b = Re f_b / (2 Im f_b), Q_min = 3
+(`monofit.inference.visibility.line_detectability`; g = 1 for a bound line). Wavenumbers
+without such a peak keep the bound solve, so that without peaks above c_T k the likelihood
+is the one above, bit for bit. ``leaky=True`` solves leaky at every wavenumber,
+``leaky=False`` never.
+
+Measured widths
+---------------
+With the peaks file's ``fwhm_Hz`` column (Gamma_i, the measured full width at half maximum)
+a peak is the pair (f_i, Gamma_i), and its density the same mixture over the joint density:
+
+    p(f_i, Gamma_i | theta) = (1 - eps) sum_b pi_b N(f_i; Re f_b, s_i) N(Gamma_i; 2 Im f_b, t_i)
+                              + eps / W * 1 / (2 h f_i),
+
+pi_b the branch weights above (w_b / sum w_b, or the label). A line on branch b has the
+model's full width 2 Im f_b: from the radiation for a leaky branch; from the contact loss
+factor alone for a bound one (0 without it, then solved leaky at every wavenumber with a
+measured width, to have it). t_i is ``fwhm_sigma_Hz``, or without it 2 s_i: for a damped
+sinusoid A exp((i omega - gamma) t) the signal is analytic in omega + i gamma, so the
+Fisher information of omega and gamma is the same (Cauchy-Riemann) and the Cramer-Rao
+bounds are equal; the FWHM being 2 gamma / 2 pi, its uncertainty is twice that of the line
+frequency. An outlier's width is spread uniformly over [0, 2 h f_i], h = 1/2 the largest
+half width over frequency the leaky solve searches (`monofit.models.leaky.DEFAULT_WIDTH`):
+the broadest line still a peak. Both densities carry 1/Hz^2, so that q_i below does not
+depend on units. Without the column the factor is absent (the likelihood above).
+
 The per-peak posterior probability of the outlier term, q_i = (eps / W) / p(f_i | theta),
 and of each branch, tell which peaks no branch explains (q_i > 0.5: flagged in the result)
 and fix the branch assignment for the least-squares refinement (:mod:`monofit.inference.least_squares`).
@@ -53,10 +90,13 @@ import numpy as np
 
 from ..formats.scene import DEFAULT_DETECTION_THRESHOLD, DEFAULT_VISIBILITY
 from ..models import DispersionError, solve_batch
+from ..models.leaky import DEFAULT_WIDTH
+from ..models.names import LEAKY_MODELS
 from .params import FitProblem
-from .visibility import visibility_weight
+from .visibility import line_detectability, visibility_weight
 
-__all__ = ["LogPosterior", "PeakLikelihood", "PeakTerms", "WINDOW_MARGIN"]
+__all__ = ["LogPosterior", "PeakLikelihood", "PeakTerms", "WINDOW_MARGIN", "has_leaky_branches",
+           "peaks_above_shear_line"]
 
 logger = logging.getLogger(__name__)
 
@@ -64,6 +104,22 @@ logger = logging.getLogger(__name__)
 #: either side.
 WINDOW_MARGIN = 0.1
 _LN_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+#: An outlier's FWHM is uniform on [0, OUTLIER_FWHM_RANGE f_i] (module docstring).
+OUTLIER_FWHM_RANGE = 2.0 * DEFAULT_WIDTH
+
+
+def has_leaky_branches(model: str, monolayer=None) -> bool:
+    """Whether `model` (on `monolayer`, if given) has leaky branches above c_T k: the elastic
+    models and ``stitched``, on the bare half-space (the leaky solve has no films)."""
+    if monolayer is not None and monolayer.layers:
+        return False
+    return model in LEAKY_MODELS
+
+
+def peaks_above_shear_line(k_rad_per_m, f_Hz, monolayer) -> np.ndarray:
+    """Boolean, shape (n_peaks,): f_i > c_T k_i / 2 pi, c_T the substrate's shear speed."""
+    line = monolayer.substrate.c_T * np.asarray(k_rad_per_m, float) / (2.0 * math.pi)
+    return np.asarray(f_Hz, float) > line
 
 
 @dataclass(frozen=True)
@@ -81,9 +137,15 @@ class PeakTerms:
     branch_probability : ndarray, shape (n_sets, n_peaks, n_max)
         Posterior probability that peak i lies on branch b (rows sum to 1 - q_i).
     f_model_Hz : ndarray, shape (n_sets, n_peaks, n_max)
-        Model branches at each peak's wavenumber (Hz), NaN-padded.
+        Model branches at each peak's wavenumber (Hz), NaN-padded; for a leaky branch its
+        real part, the line frequency.
     width_Hz : ndarray, shape (n_sets, n_peaks)
         s_i (Hz), the noise width each peak is compared with.
+    halfwidth_model_Hz : ndarray, shape (n_sets, n_peaks, n_max)
+        Im f_b (Hz): half width at half maximum of each branch, 0 for a bound one (on
+        lossless contacts), NaN-padded like `f_model_Hz`.
+    fwhm_width_Hz : ndarray, shape (n_sets, n_peaks), or None
+        t_i (Hz), the width each measured FWHM is compared with; None without ``fwhm_Hz``.
     ok : ndarray of bool, shape (n_sets,)
         False where the forward solve failed.
     """
@@ -95,6 +157,8 @@ class PeakTerms:
     f_model_Hz: np.ndarray
     width_Hz: np.ndarray
     ok: np.ndarray
+    halfwidth_model_Hz: np.ndarray | None = None
+    fwhm_width_Hz: np.ndarray | None = None
 
 
 class PeakLikelihood:
@@ -109,7 +173,13 @@ class PeakLikelihood:
         Passed to :func:`monofit.models.solve_batch` (the Wittrick-Williams root count).
     visibility : tuple (rule, threshold) or None
         Visibility rule and detection threshold behind the branch weights w_b (module
-        docstring); None weighs every branch alike.
+        docstring); None weighs every branch alike (bar the line detectability of broad
+        leaky lines).
+    leaky : bool or None
+        Where the forward call includes the leaky branches: None (default) at the
+        wavenumbers with a peak above c_T k (and, with measured widths on lossy contacts,
+        everywhere), if the model has leaky branches; True at every wavenumber (ValueError
+        if the model has none); False nowhere (today's bound branches only).
 
     Attributes
     ----------
@@ -121,11 +191,16 @@ class PeakLikelihood:
         Parameter sets whose forward solve raised :class:`monofit.models.DispersionError`.
     time_s : float
         Wall time spent in calls (s).
+    leaky_k : ndarray of bool, shape (n_k_unique,)
+        Wavenumbers (of :attr:`k_unique`) solved with the leaky branches.
+    above_shear_line : ndarray of bool, shape (n_peaks,)
+        Peaks with f_i > c_T k_i / 2 pi.
     """
 
     def __init__(self, problem: FitProblem, peaks, *, verify: bool = True,
                  visibility: tuple[str, float] | None = (DEFAULT_VISIBILITY,
-                                                          DEFAULT_DETECTION_THRESHOLD)) -> None:
+                                                          DEFAULT_DETECTION_THRESHOLD),
+                 leaky: bool | None = None) -> None:
         self.problem = problem
         self.peaks = peaks
         self.verify = verify
@@ -133,6 +208,12 @@ class PeakLikelihood:
         self.k_unique, self.k_index = np.unique(peaks.k_rad_per_m, return_inverse=True)
         self.f = np.asarray(peaks.f_Hz, dtype=float)
         self.sigma = None if peaks.sigma_Hz is None else np.asarray(peaks.sigma_Hz, float)
+        self.fwhm = None if peaks.fwhm_Hz is None else np.asarray(peaks.fwhm_Hz, float)
+        self.fwhm_sigma = (None if peaks.fwhm_sigma_Hz is None
+                           else np.asarray(peaks.fwhm_sigma_Hz, float))
+        self.above_shear_line = peaks_above_shear_line(peaks.k_rad_per_m, peaks.f_Hz,
+                                                       problem.monolayer)
+        self.leaky_k = self._leaky_wavenumbers(leaky)
         self.label = np.asarray(peaks.branch, dtype=np.int64)
         self.labelled = self.label >= 0
         f_min, f_max = float(self.f.min()), float(self.f.max())
@@ -153,6 +234,34 @@ class PeakLikelihood:
             )
         self.reset_counters()
 
+    def _leaky_wavenumbers(self, leaky: bool | None) -> np.ndarray:
+        monolayer, model = self.problem.monolayer, self.problem.model
+        n_k = len(self.k_unique)
+        if leaky is False:
+            return np.zeros(n_k, bool)
+        possible = has_leaky_branches(model, monolayer)
+        if model == "stitched" and monolayer.loss_factor > 0:
+            possible = False  # the stitched leaky solve has no lossy rigid-base part
+        if leaky is True:
+            if not possible:
+                raise ValueError(f"`leaky=True`: the model {model!r} (on this substrate) has "
+                                 "no leaky branches; use an elastic model on the bare "
+                                 "half-space")
+            return np.ones(n_k, bool)
+        if leaky is not None:
+            raise ValueError(f"`leaky` must be None, True or False, got {leaky!r}")
+        if not possible:
+            if self.above_shear_line.any():
+                logger.info("%d peaks lie above c_T k, but the model %r has no leaky "
+                            "branches: they are compared with its real branches",
+                            int(self.above_shear_line.sum()), model)
+            return np.zeros(n_k, bool)
+        if self.fwhm is not None and monolayer.loss_factor > 0:
+            return np.ones(n_k, bool)
+        mask = np.zeros(n_k, bool)
+        np.logical_or.at(mask, self.k_index, self.above_shear_line)
+        return mask
+
     @property
     def n_peaks(self) -> int:
         return len(self.f)
@@ -172,8 +281,12 @@ class PeakLikelihood:
         monolayer, model, k = self.problem.monolayer, self.problem.model, self.k_unique
         want = self.visibility is not None
 
+        leaky_k = self.leaky_k
+
         def one_batch(sp):
-            out = solve_batch(monolayer, k, model, sp, verify=self.verify, return_modes=want)
+            # Leaky solve only where needed (`leaky_k`); the bound one (cheaper) elsewhere.
+            out = solve_batch(monolayer, k, model, sp, verify=self.verify, return_modes=want,
+                              leaky=leaky_k)
             return out if want else (out, None)
 
         try:
@@ -192,8 +305,10 @@ class PeakLikelihood:
                                  {n: float(v[i]) for n, v in values.items()}, exc)
                     rows.append(None)
             n_max = max((row[0].shape[-1] for row in rows if row is not None), default=1)
-            omega = np.full((u.shape[0], len(k), n_max), np.nan)
-            modes = np.full((u.shape[0], len(k), n_max, 5), np.nan) if want else None
+            dtype = complex if leaky_k.any() else float
+            omega = np.full((u.shape[0], len(k), n_max), np.nan, dtype=dtype)
+            modes = np.full((u.shape[0], len(k), n_max, 5), np.nan, dtype=dtype) if want \
+                else None
             for i, row in enumerate(rows):
                 if row is not None:
                     n = row[0].shape[-1]
@@ -201,10 +316,14 @@ class PeakLikelihood:
                     if want:
                         modes[i, :, :n] = row[1][0]
         if not want:
-            return omega, None
+            if not leaky_k.any():
+                return omega, None
+            return omega, np.nan_to_num(line_detectability(omega), nan=0.0)
         rule, threshold = self.visibility
         v = visibility_weight(modes.reshape(-1, *modes.shape[2:]), rule).reshape(omega.shape)
         detect = (1 + threshold**2) * v**2 / (v**2 + threshold**2)
+        if leaky_k.any():
+            detect = detect * line_detectability(omega)
         return omega, np.nan_to_num(detect, nan=0.0)
 
     # ------------------------------------------------------------------ the likelihood
@@ -212,9 +331,10 @@ class PeakLikelihood:
     def terms(self, u, width_floor: float = 0.0) -> PeakTerms:
         """Every per-peak term at sampling-space points `u`, shape (n_sets, ndim).
 
-        `width_floor` c > 0 widens every noise width to sqrt(s_i^2 + (c f_i)^2), a
-        smoother landscape for the least-squares search (:mod:`monofit.inference.least_squares`); c = 0 (the
-        default) is the likelihood itself.
+        `width_floor` c > 0 widens every noise width to sqrt(s_i^2 + (c f_i)^2) (and each
+        FWHM width to sqrt(t_i^2 + (2 c f_i)^2)), a smoother landscape for the least-squares
+        search (:mod:`monofit.inference.least_squares`); c = 0 (the default) is the
+        likelihood itself.
         """
         start = time.perf_counter()
         u = np.atleast_2d(np.asarray(u, dtype=float))
@@ -222,7 +342,12 @@ class PeakLikelihood:
         omega, detect = self._solve(u)
         ok = np.isfinite(omega).any(axis=(1, 2))
         values = self.problem.values(u)
-        f_model = omega[:, self.k_index, :] / (2.0 * math.pi)  # (S, n, n_max)
+        f_complex = omega[:, self.k_index, :] / (2.0 * math.pi)  # (S, n, n_max)
+        f_model = f_complex.real if np.iscomplexobj(f_complex) else f_complex
+        halfwidth = (f_complex.imag if np.iscomplexobj(f_complex)
+                     else np.where(np.isnan(f_model), np.nan, 0.0))
+        if np.iscomplexobj(f_complex):
+            f_model = np.where(np.isnan(f_complex.imag), np.nan, f_model)
 
         width2 = np.zeros((n_sets, self.n_peaks))
         if self.sigma is not None:
@@ -233,10 +358,23 @@ class PeakLikelihood:
             width2 = width2 + (width_floor * self.f[None, :]) ** 2
         width = np.sqrt(width2)
         eps = values.get("outlier_fraction", np.zeros(n_sets))[:, None]
+        fwhm_width = None
+        if self.fwhm is not None:
+            if self.fwhm_sigma is not None:
+                fwhm_width2 = np.broadcast_to(self.fwhm_sigma[None, :] ** 2, width.shape)
+                if width_floor:
+                    fwhm_width2 = fwhm_width2 + (2.0 * width_floor * self.f[None, :]) ** 2
+                fwhm_width = np.sqrt(fwhm_width2)
+            else:
+                fwhm_width = 2.0 * width  # Cramer-Rao: sigma(FWHM) = 2 sigma(f)
 
         with np.errstate(invalid="ignore", divide="ignore"):
             z = (self.f[None, :, None] - f_model) / width[:, :, None]
             log_normal = -0.5 * z * z - np.log(width)[:, :, None] - _LN_SQRT_2PI
+            if fwhm_width is not None:
+                zw = (self.fwhm[None, :, None] - 2.0 * halfwidth) / fwhm_width[:, :, None]
+                log_normal = (log_normal - 0.5 * zw * zw - np.log(fwhm_width)[:, :, None]
+                              - _LN_SQRT_2PI)
             log_normal = np.where(np.isnan(f_model), -np.inf, log_normal)
             # unlabelled: weights w_b / sum_b w_b over the branches at the peak's k
             w = detect[:, self.k_index, :] if detect is not None else \
@@ -251,6 +389,8 @@ class PeakLikelihood:
                 )
             ln_inlier = np.log1p(-eps) + _logsumexp(ln_branch, axis=-1)
             ln_outlier = np.broadcast_to(np.log(eps) - self.ln_window, ln_inlier.shape)
+            if fwhm_width is not None:
+                ln_outlier = ln_outlier - np.log(OUTLIER_FWHM_RANGE * self.f)[None, :]
             log_density = np.logaddexp(ln_inlier, ln_outlier)
             outlier_probability = np.exp(ln_outlier - log_density)
             branch_probability = np.exp(
@@ -272,6 +412,8 @@ class PeakLikelihood:
             f_model_Hz=f_model,
             width_Hz=width,
             ok=ok,
+            halfwidth_model_Hz=halfwidth,
+            fwhm_width_Hz=fwhm_width,
         )
 
     def __call__(self, u, width_floor: float = 0.0) -> np.ndarray:

@@ -93,3 +93,29 @@ def longwave_case(tmp_path, rng, *, fit="", sigma=0.5e6, n_k=8, guess_factor=1.0
     k = np.linspace(2.5e5, 1.5e6, n_k)
     peaks = make_peaks(truth, k, "elastic-longwave", sigma, rng, **peaks_kw)
     return scene, peaks
+
+
+def leaky_case(tmp_path, rng, *, sigma=0.5e6, fwhm_sigma=0.5e6, with_fwhm=True,
+               with_fwhm_sigma=True, model="elastic-longwave",
+               wavelengths=(20e-6, 40e-6, 70e-6, 100e-6)):
+    """Isolated silica at long grating periods: the vertical resonance above c_T k.
+
+    Peaks on every branch of `model`'s leaky solve whose quality factor Re f / FWHM is at
+    least 3 (bound and leaky), frequency noise `sigma`, and (with `with_fwhm`) measured
+    widths 2 Im f + N(0, fwhm_sigma), made directly with monofit.models.solve."""
+    scene = load_scene(scene_file(tmp_path, model=model, name="leaky"))
+    k = 2.0 * np.pi / np.asarray(wavelengths)
+    f = monofit.models.solve(scene.monolayer, k, model, leaky=True).f_Hz
+    rows, slots = np.nonzero(np.isfinite(f.real) & (f.real >= 3.0 * 2.0 * f.imag))
+    line = f[rows, slots]
+    n = len(rows)
+    fwhm = 2.0 * line.imag + fwhm_sigma * rng.standard_normal(n) if with_fwhm else None
+    peaks = Peaks(
+        k_rad_per_m=k[rows],
+        f_Hz=line.real + sigma * rng.standard_normal(n),
+        sigma_Hz=np.full(n, sigma),
+        fwhm_Hz=fwhm,
+        fwhm_sigma_Hz=np.full(n, fwhm_sigma) if (with_fwhm and with_fwhm_sigma) else None,
+        truth={"K_N_N_per_m": scene.monolayer.K_N, "K_S_N_per_m": scene.monolayer.K_S},
+    )
+    return scene, peaks
