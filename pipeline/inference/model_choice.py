@@ -13,6 +13,14 @@ the discrete lattice adds nothing (there is none); the reference is then ``elast
 and only the ``vertical`` model is tried below it. For interacting spheres the reference is
 ``stitched`` (``elastic-full`` joined to the discrete lattice past the crossover), or
 ``elastic-full`` where no crossover exists.
+
+Peaks above the shear line (f > c_T k / 2 pi) lie where only leaky branches can explain them
+(:mod:`monofit.inference.likelihood`). At the wavenumbers with such peaks the models are
+compared on their leaky solve (the real parts, the line frequencies; every model of the
+ladder has leaky branches, `monofit.models.names.LEAKY_MODELS`, the rigid-base models none),
+and the reason says how many peaks lie there. On a layered substrate no model has leaky
+branches: the comparison stays on the real branches, and the reason says that those peaks
+are compared with real branches only.
 """
 from __future__ import annotations
 
@@ -21,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..models import DispersionError, Monolayer, solve_batch
+from .likelihood import has_leaky_branches, peaks_above_shear_line
 from .timing import call_times
 
 __all__ = ["LADDER", "ModelChoice", "best_time", "choose_model", "most_complete_model", "peak_discrepancy",
@@ -50,6 +59,8 @@ class ModelChoice:
         Per model tried: the time of one forward call at the measured wavenumbers (s).
     tolerance : float
         The allowed discrepancy, as a fraction of sigma.
+    n_leaky_peaks : int
+        Peaks above the shear line c_T k (compared on the leaky branches).
     """
 
     model: str
@@ -58,6 +69,7 @@ class ModelChoice:
     discrepancy_sigma: dict = field(default_factory=dict)
     forward_call_s: dict = field(default_factory=dict)
     tolerance: float = 0.1
+    n_leaky_peaks: int = 0
 
     @property
     def time_saved_per_call_s(self) -> float:
@@ -172,8 +184,25 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         reference, ladder = "stitched", LADDER
         proof = None
 
+    above = peaks_above_shear_line(k_peak, f_peak, monolayer)
+    leaky_k = np.zeros(k_unique.size, bool)
+    np.logical_or.at(leaky_k, k_index, above)
+    n_above = int(above.sum())
+    leaky_note = ""
+    if n_above:
+        if all(has_leaky_branches(m, monolayer) for m in LADDER):
+            leaky_note = (f"; {n_above} peaks lie above the shear line c_T k, where only a "
+                          "model with leaky branches explains them: compared on the leaky "
+                          "branches there")
+        else:
+            leaky_k[:] = False
+            leaky_note = (f"; {n_above} peaks lie above the shear line c_T k, but on a layered "
+                          "substrate no model has leaky branches: compared with the real "
+                          "branches only")
+
     def frequencies(model):
-        return solve_batch(monolayer, k_unique, model, parameters) / (2 * np.pi)
+        omega = solve_batch(monolayer, k_unique, model, parameters, leaky=leaky_k)
+        return np.real(omega) / (2 * np.pi)
 
     try:
         f_ref = frequencies(reference)
@@ -183,17 +212,21 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         reference, ladder = "elastic-full", LADDER[:3]
         f_ref = frequencies(reference)
     single = {n: v[:1] for n, v in parameters.items()}
-    timing = {reference: best_time(lambda: solve_batch(monolayer, k_unique, reference, single))}
+    timing = {reference: best_time(lambda: solve_batch(monolayer, k_unique, reference, single,
+                                                       leaky=leaky_k))}
     discrepancy = {reference: 0.0}
     for model in ladder:
         if model == reference:
             break
         discrepancy[model] = peak_discrepancy(f_ref, frequencies(model), k_index, f_peak, sigma)
-        timing[model] = best_time(lambda: solve_batch(monolayer, k_unique, model, single))
+        timing[model] = best_time(lambda: solve_batch(monolayer, k_unique, model, single,
+                                                      leaky=leaky_k))
         if discrepancy[model] <= tolerance:
             return ModelChoice(model, reference,
                                f"the cheapest model within {tolerance:g} sigma of {reference} "
-                               "at every peak", discrepancy, timing, tolerance)
+                               f"at every peak{leaky_note}", discrepancy, timing, tolerance,
+                               n_above)
     reason = proof if proof else (f"no cheaper model stays within {tolerance:g} sigma of it "
                                   "at every peak")
-    return ModelChoice(reference, reference, reason, discrepancy, timing, tolerance)
+    return ModelChoice(reference, reference, reason + leaky_note, discrepancy, timing,
+                       tolerance, n_above)
