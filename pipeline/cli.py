@@ -585,9 +585,12 @@ def _peaks_figure(scene: Scene, peaks: Peaks):
     if measurement is not None:
         k_top = max(k_top, float(measurement.k_rad_per_m.max()))
     dispersion = true_branches(scene, 1.1 * k_top)
+    leaky = (true_branches(scene, 1.1 * k_top, leaky=True)
+             if measurement is not None and measurement.leaky_lines else None)
     return plot_peaks(
         dispersion,
         peaks,
+        leaky=leaky,
         resonances=resonances(scene.monolayer),
         visibility="vertical" if measurement is None else measurement.visibility,
         threshold=0.1 if measurement is None else measurement.detection_threshold,

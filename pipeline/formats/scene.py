@@ -114,6 +114,7 @@ _ADHESION_KEYS = ("work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2")
 _MEASUREMENT_KEYS = (
     "wavelengths_m", "k_rad_per_m", "sigma_Hz", "seed", "detection_threshold", "visibility",
     "outlier_fraction", "outlier_scale_Hz", "drop_fraction", "write_branch_labels", "model",
+    "leaky_lines",
     *(f"trace_{name}" for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz",
                                     "sphere_weight")),
 )
@@ -161,6 +162,11 @@ class Measurement:
         frequency (Hz), each positive; None (not given): the defaults there.
     trace_sphere_weight : float or None
         Probe weight of the sphere tops in [0, 1]; None: the covered area fraction.
+    leaky_lines : bool
+        Synthetic peaks include the leaky lines above c_T k (quality factor >= 3), with
+        frequency noise growing with the width and the ``fwhm_Hz`` / ``fwhm_sigma_Hz``
+        columns (:mod:`monofit.studies.synth`); default False, which keeps the existing
+        datasets bit for bit.
     """
 
     k_rad_per_m: np.ndarray
@@ -179,6 +185,7 @@ class Measurement:
     trace_record_s: float | None = None
     trace_bandwidth_Hz: float | None = None
     trace_sphere_weight: float | None = None
+    leaky_lines: bool = False
 
 
 @dataclass(frozen=True)
@@ -613,6 +620,7 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
            for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz")},
         trace_sphere_weight=table.real("trace_sphere_weight", _fraction, "must lie in [0, 1]",
                                        required=False),
+        leaky_lines=bool(table.boolean("leaky_lines", required=False)),
     )
 
 

@@ -23,6 +23,40 @@ does, from the scene's true parameters and its ``[measurement]`` table:
    committed datasets independent of the last bits of the root finder), and sort the peaks
    by grating period (scene order) and frequency.
 
+Leaky lines (``measurement.leaky_lines = true``; default false)
+--------------------------------------------------------------
+Step 1 is then the leaky solve (`monofit.models.solve(..., leaky=True)`): complex branch
+frequencies f_b, Re f_b the line frequency, Im f_b >= 0 its half width (Hz), the leaky lines
+above c_T k included (the model must have leaky branches: elastic models and ``stitched`` on
+the bare half-space). Step 2 keeps a branch when its visibility weight (moduli of the complex
+amplitudes) reaches the threshold *and* its quality factor Q = Re f / FWHM = Re f / (2 Im f)
+is at least :data:`monofit.inference.visibility.MIN_QUALITY_FACTOR` = 3 (a broader line is no
+peak). Step 3's noise grows with the width, by the Cramer-Rao bound of a damped sinusoid
+A exp((i omega - gamma) t) in white noise over the record [0, T]: with the amplitude and
+phase unknown,
+
+    var(omega) = var(gamma) = (N0 / 2 A^2) / (T^3 mu(gamma T)),
+    mu(x) = m2 - m1^2 / m0,   m_n = int_0^1 tau^n exp(-2 x tau) d tau,
+
+(the Fisher information splits into the blocks (phase, omega) and (log amplitude, gamma),
+equal by the analyticity of the signal in omega + i gamma, so the two bounds are equal and
+uncorrelated). mu(0) = 1/12, mu(x) -> 1/(8 x^3) for x >> 1. ``sigma_Hz`` is read as the
+uncertainty of an undamped line over the record, so a line of decay rate gamma = 2 pi Im f
+gets
+
+    sigma_f = sigma_Hz * sqrt(mu(0) / mu(gamma T))       (:func:`frequency_noise_factor`),
+
+1 for a bound line, sqrt(2/3) (gamma T)^(3/2) for gamma T >> 1; T the record length of
+simulated traces (``measurement.trace_record_s``, else :func:`record_length_s`: 60 Rayleigh
+periods at that k, in [50, 400] ns). Each peak's ``sigma_Hz`` column is its own sigma_f, the
+measured width ``fwhm_Hz`` = 2 Im f + N(0, 2 sigma_f) (FWHM = gamma / pi, so its sigma is
+twice that of the frequency), ``fwhm_sigma_Hz`` = 2 sigma_f; widths are rounded like the
+frequencies. These noise draws come after all the others.
+
+The key is opt-in so that the committed benchmark datasets, made without it, stay
+reproducible bit for bit from their scenes and seeds: with it the detected branches, the
+noise widths and the random draws all change.
+
 Branch labels (the model's branch index, 0 = lowest at that k) are written only when
 ``measurement.write_branch_labels`` is true. The peaks carry the scene name, the model, the
 seed and the true stiffnesses ``K_N_N_per_m``, ``K_S_N_per_m``, ``G_N_N_per_m``,
@@ -44,12 +78,15 @@ import numpy as np
 from ..errors import InputError
 from ..formats.peaks import UNKNOWN_BRANCH, Peaks
 from ..formats.scene import Scene
+from ..inference.likelihood import has_leaky_branches
 from ..inference.model_choice import most_complete_model
-from ..inference.visibility import visibility_weight
-from ..models import MODELS, Dispersion, solve
+from ..inference.visibility import MIN_QUALITY_FACTOR, visibility_weight
+from ..models import MODELS, Dispersion, resonances, solve
 
 __all__ = [
     "Synthesis",
+    "frequency_noise_factor",
+    "record_length_s",
     "synthesis_model",
     "synthesize",
     "synthesize_detail",
@@ -61,6 +98,47 @@ logger = logging.getLogger(__name__)
 
 #: Default outlier spread, in units of ``sigma_Hz``.
 DEFAULT_OUTLIER_SCALE_SIGMAS = 10.0
+#: Gauss-Legendre nodes of the moments m_n (exact to rounding for gamma T below the switch).
+_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(64)
+#: Above this gamma T the moments take their large-x form (error ~ exp(-2 x)).
+_LARGE_DECAY = 20.0
+
+
+def frequency_noise_factor(decay_times_record) -> np.ndarray:
+    """sqrt(mu(0) / mu(x)): how much the Cramer-Rao frequency uncertainty of a damped
+    sinusoid grows over that of an undamped one, x = gamma T (module docstring).
+
+    Parameters
+    ----------
+    decay_times_record : array_like
+        x = gamma T >= 0: amplitude decay rate (1/s) times record length (s).
+
+    Returns
+    -------
+    ndarray, same shape
+        >= 1; 1 at x = 0, sqrt(2/3) x^(3/2) for x >> 1.
+    """
+    x = np.asarray(decay_times_record, dtype=float)
+    if not np.all(np.isfinite(x) & (x >= 0)):
+        raise ValueError(f"`decay_times_record` must be finite and >= 0, got {x!r}")
+    tau = 0.5 * (_NODES + 1.0)
+    small = np.minimum(x, _LARGE_DECAY)[..., None]
+    kernel = 0.5 * _WEIGHTS * np.exp(-2.0 * small * tau)
+    m0, m1, m2 = (np.sum(kernel * tau ** n, axis=-1) for n in range(3))
+    mu = np.where(x > _LARGE_DECAY, 1.0 / (8.0 * np.maximum(x, 1.0) ** 3),
+                  m2 - m1 * m1 / m0)
+    return np.sqrt((1.0 / 12.0) / mu)
+
+
+def record_length_s(scene: Scene, k: float) -> float:
+    """Record length T (s) of a measurement of `scene` at wavenumber `k` (rad/m):
+    ``measurement.trace_record_s``, else 60 Rayleigh periods, clipped to [50, 400] ns (the
+    simulated traces' default, `monofit.studies.synth_traces`)."""
+    measurement = scene.measurement
+    if measurement is not None and measurement.trace_record_s is not None:
+        return float(measurement.trace_record_s)
+    c_R = resonances(scene.monolayer)["c_R_m_per_s"]
+    return float(np.clip(60.0 * 2 * math.pi / (c_R * k), 50e-9, 400e-9))
 
 
 @dataclass(frozen=True, eq=False)
@@ -184,11 +262,19 @@ def synthesize_detail(
     if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
         raise ValueError(f"`seed` must be a non-negative integer, got {seed!r}")
     model = synthesis_model(scene)
-    dispersion = solve(scene.monolayer, measurement.k_rad_per_m, model=model)
+    leaky = measurement.leaky_lines
+    if leaky and not has_leaky_branches(model, scene.monolayer):
+        raise InputError(f"{scene.path}: measurement.leaky_lines = true needs a model with "
+                         f"leaky branches (elastic, on the bare half-space); {model!r} "
+                         "has none here")
+    dispersion = solve(scene.monolayer, measurement.k_rad_per_m, model=model, leaky=leaky)
 
     weight = visibility_weight(dispersion.modes, measurement.visibility)
     with np.errstate(invalid="ignore"):
         visible = weight >= measurement.detection_threshold  # NaN (no root): False
+        if leaky:
+            f_line = dispersion.f_Hz
+            visible &= f_line.real >= MIN_QUALITY_FACTOR * 2.0 * f_line.imag
     rows, branches = np.nonzero(visible)  # by wavenumber (scene order), then branch
     n = len(rows)
     if n == 0:
@@ -198,6 +284,8 @@ def synthesize_detail(
             "measured wavenumber: no peaks"
         )
     f_true = dispersion.f_Hz[rows, branches]
+    half_true = f_true.imag if leaky else np.zeros(n)
+    f_true = f_true.real if leaky else f_true
 
     if rng is None:
         used_seed = measurement.seed if seed is None else int(seed)
@@ -205,7 +293,13 @@ def synthesize_detail(
     else:
         used_seed = None
     sigma = measurement.sigma_Hz
-    noise = rng.normal(0.0, sigma, n)
+    sigma_line = np.full(n, sigma)
+    if leaky:
+        record = np.array([record_length_s(scene, k) for k in dispersion.k[rows]])
+        sigma_line = sigma * frequency_noise_factor(2.0 * math.pi * half_true * record)
+        noise = rng.normal(0.0, sigma_line, n)
+    else:
+        noise = rng.normal(0.0, sigma, n)
     n_dropped = min(_round_half_up(measurement.drop_fraction * n), n - 1)
     kept = np.sort(rng.choice(n, size=n - n_dropped, replace=False))
     n_kept = len(kept)
@@ -216,6 +310,10 @@ def synthesize_detail(
         scale = DEFAULT_OUTLIER_SCALE_SIGMAS * sigma
     offsets = rng.normal(0.0, scale, n_outliers)
 
+    fwhm = None
+    if leaky:  # after every other draw (module docstring)
+        fwhm = 2.0 * half_true + rng.normal(0.0, 2.0 * sigma_line, n)
+        fwhm, half_true, sigma_line = fwhm[kept], half_true[kept], sigma_line[kept]
     rows, branches, f_true = rows[kept], branches[kept], f_true[kept]
     f = f_true + noise[kept]
     f[outlier_positions] = np.abs(f_true[outlier_positions] + offsets)
@@ -227,6 +325,9 @@ def synthesize_detail(
     order = np.lexsort((f, rows))
     rows, branches, f_true, f, outlier = (
         rows[order], branches[order], f_true[order], f[order], outlier[order])
+    if leaky:
+        fwhm = np.array([round(float(value), decimals) for value in fwhm[order]])
+        sigma_line = np.array([round(float(value), decimals) for value in sigma_line[order]])
     labels = np.where(outlier, UNKNOWN_BRANCH, branches)
     wavelengths = measurement.wavelengths_m
     notes = (
@@ -239,10 +340,19 @@ def synthesize_detail(
         f"dropped: {n_dropped} of {n}; outliers: {n_outliers} of {n_kept}"
         + (f" (outlier_scale_Hz = {scale!r})" if n_outliers else ""),
     )
+    if leaky:
+        notes += (
+            f"leaky lines: leaky solve, lines with Re f / FWHM >= {MIN_QUALITY_FACTOR:g}; "
+            f"{int(np.count_nonzero(half_true > 0))} of {n_kept} peaks have a width; "
+            "sigma_Hz per peak = sigma * sqrt(mu(0) / mu(gamma T)) (Cramer-Rao, damped "
+            "sinusoid); fwhm_Hz = 2 Im f + N(0, 2 sigma_Hz), fwhm_sigma_Hz = 2 sigma_Hz",
+        )
     peaks = Peaks(
         k_rad_per_m=dispersion.k[rows],
         f_Hz=f,
-        sigma_Hz=np.full(n_kept, sigma),
+        sigma_Hz=sigma_line if leaky else np.full(n_kept, sigma),
+        fwhm_Hz=fwhm,
+        fwhm_sigma_Hz=2.0 * sigma_line if leaky else None,
         branch=labels if measurement.write_branch_labels else None,
         wavelength_m=None if wavelengths is None else wavelengths[rows],
         truth=true_parameters(scene),
@@ -261,7 +371,7 @@ def synthesize_detail(
     )
 
 
-def true_branches(scene: Scene, k_max: float, n: int = 600) -> Dispersion:
+def true_branches(scene: Scene, k_max: float, n: int = 600, *, leaky: bool = False) -> Dispersion:
     """The true branches of `scene` on an even grid, for plots.
 
     Parameters
@@ -271,6 +381,8 @@ def true_branches(scene: Scene, k_max: float, n: int = 600) -> Dispersion:
         Largest wavenumber (rad/m); the grid is k_max / n, 2 k_max / n, ..., k_max.
     n : int
         Number of wavenumbers.
+    leaky : bool
+        The leaky solve (complex frequencies, `monofit.models.solve`).
 
     Returns
     -------
@@ -282,7 +394,7 @@ def true_branches(scene: Scene, k_max: float, n: int = 600) -> Dispersion:
     if n < 2:
         raise ValueError(f"`n` must be at least 2, got {n!r}")
     k = k_max * np.arange(1, n + 1) / n
-    return solve(scene.monolayer, k, model=synthesis_model(scene))
+    return solve(scene.monolayer, k, model=synthesis_model(scene), leaky=leaky)
 
 
 def _round_half_up(value: float) -> int:

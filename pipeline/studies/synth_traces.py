@@ -58,7 +58,7 @@ from ..formats.paths import output_path, slug
 from ..formats.scene import Scene
 from ..formats.traces import Trace, write_trace
 from ..models import resonances, response
-from .synth import synthesis_model
+from .synth import record_length_s, synthesis_model
 
 __all__ = ["TraceSettings", "default_settings", "simulate_trace", "synthesize_traces",
            "write_traces"]
@@ -137,8 +137,7 @@ def default_settings(scene: Scene, **overrides) -> TraceSettings:
 def _record(scene: Scene, k: float, settings: TraceSettings) -> float:
     if settings.record_s is not None:
         return settings.record_s
-    c_R = resonances(scene.monolayer)["c_R_m_per_s"]
-    return float(np.clip(60.0 * 2 * math.pi / (c_R * k), 50e-9, 400e-9))
+    return record_length_s(scene, k)
 
 
 def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.random.Generator,

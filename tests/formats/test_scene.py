@@ -501,6 +501,7 @@ BENCHMARKS = sorted(SCENES.glob("*.toml"))
 EXPECTED_BENCHMARKS = {
     "silica-isolated", "silica-interacting", "silica-hexagonal", "silica-vertical",
     "polystyrene-on-aluminium", "weak-coupling", "sparse-noisy", "steel-beads-mm",
+    "silica-leaky",
 }
 
 

@@ -20,6 +20,7 @@ DATA = ROOT / "data_synthetic"
 
 EXPECTED = {
     "silica-isolated": "elastic-longwave",
+    "silica-leaky": "elastic-longwave",      # isolated; its leaky peaks need leaky branches
     "silica-vertical": "elastic-longwave",
     "steel-beads-mm": "elastic-longwave",
     "weak-coupling": "elastic-longwave",
