@@ -11,7 +11,7 @@ from collections.abc import Mapping
 
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.collections import LineCollection
+from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
@@ -43,6 +43,7 @@ def plot_peaks(
     title: str | None = None,
     ax: Axes | None = None,
     colorbar: bool = True,
+    leaky: Dispersion | None = None,
 ) -> Figure:
     """Peaks over the true dispersion branches.
 
@@ -72,6 +73,11 @@ def plot_peaks(
         Axes to draw in; a new figure when not given.
     colorbar : bool
         Add the colour bar of the visibility weight beside `ax`.
+    leaky : monofit.models.Dispersion, optional
+        The leaky solve (`monofit.models.solve(..., leaky=True)`, complex frequencies) on a
+        grid of k: its branches with a width (Im f > 0) are drawn as a purple line at Re f
+        in a band Re f +- Im f (the half width at half maximum), over the real branches of
+        `dispersion`.
 
     Returns
     -------
@@ -110,6 +116,9 @@ def plot_peaks(
             colourbar_source, ax=ax,
             label=f"{visibility} visibility weight (solid >= {threshold:g}, dotted below)",
         )
+
+    if leaky is not None:
+        _draw_leaky(ax, leaky, k_scale, f_scale)
 
     if resonances is not None:
         k_line = np.array([0.0, k_max * 1.05])
@@ -166,16 +175,15 @@ def plain_text(text: str) -> str:
     return text.replace("$", r"\$")
 
 
-def _segments(k: np.ndarray, f: np.ndarray, weight: np.ndarray):
-    """Line segments, shape (n, 2, 2), joining the roots of neighbouring wavenumbers that
-    belong to one branch, and their mean weight, shape (n,).
+def _segment_pairs(f: np.ndarray) -> list[tuple[int, int, int]]:
+    """(i, j, m): root j at k[i] and root m at k[i + 1] belong to one branch.
 
     Branch indices shift where a branch appears or leaves (the sorted roots are renumbered),
     so a root at k[i] is joined to the root at k[i + 1] that is its nearest in frequency,
     and only when that root has it as its own nearest (mutual nearest neighbours).
     """
-    segments, weights = [], []
-    for i in range(len(k) - 1):
+    pairs = []
+    for i in range(len(f) - 1):
         here, there = np.flatnonzero(np.isfinite(f[i])), np.flatnonzero(np.isfinite(f[i + 1]))
         if not here.size or not there.size:
             continue
@@ -184,10 +192,40 @@ def _segments(k: np.ndarray, f: np.ndarray, weight: np.ndarray):
         backward = distance.argmin(axis=0)
         for a, b in enumerate(forward):
             if backward[b] == a:
-                j, m = here[a], there[b]
-                segments.append(((k[i], f[i, j]), (k[i + 1], f[i + 1, m])))
-                weights.append(0.5 * (weight[i, j] + weight[i + 1, m]))
+                pairs.append((i, int(here[a]), int(there[b])))
+    return pairs
+
+
+def _segments(k: np.ndarray, f: np.ndarray, weight: np.ndarray):
+    """Line segments, shape (n, 2, 2), joining the roots of neighbouring wavenumbers that
+    belong to one branch (`_segment_pairs`), and their mean weight, shape (n,)."""
+    segments, weights = [], []
+    for i, j, m in _segment_pairs(f):
+        segments.append(((k[i], f[i, j]), (k[i + 1], f[i + 1, m])))
+        weights.append(0.5 * (weight[i, j] + weight[i + 1, m]))
     return np.array(segments, dtype=float).reshape(-1, 2, 2), np.array(weights, dtype=float)
+
+
+def _draw_leaky(ax: Axes, leaky: Dispersion, k_scale: float, f_scale: float) -> None:
+    """The branches of `leaky` with a width: line at Re f, band Re f +- Im f (purple)."""
+    k = np.asarray(leaky.k, dtype=float) / k_scale
+    f = np.asarray(leaky.f_Hz)
+    centre = np.where(np.isnan(f.imag), np.nan, f.real) / f_scale
+    half = np.nan_to_num(f.imag, nan=0.0) / f_scale
+    quads, lines = [], []
+    for i, j, m in _segment_pairs(centre):
+        if half[i, j] <= 0 and half[i + 1, m] <= 0:
+            continue  # bound there: drawn with the real branches
+        a, b = centre[i, j], centre[i + 1, m]
+        quads.append(((k[i], a - half[i, j]), (k[i + 1], b - half[i + 1, m]),
+                      (k[i + 1], b + half[i + 1, m]), (k[i], a + half[i, j])))
+        lines.append(((k[i], a), (k[i + 1], b)))
+    if not quads:
+        return
+    ax.add_collection(PolyCollection(quads, facecolors="tab:purple", edgecolors="none",
+                                     alpha=0.22, zorder=1.6,
+                                     label="leaky branches: Re f ± Im f (HWHM)"))
+    ax.add_collection(LineCollection(lines, colors="tab:purple", linewidths=1.3, zorder=2.1))
 
 
 def top_frequency(f: np.ndarray, peaks: Peaks | None, resonances) -> float:

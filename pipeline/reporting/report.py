@@ -51,6 +51,7 @@ from ..formats.paths import output_path
 from ..formats.peaks import Peaks, read_peaks
 from ..formats.result import code_digest
 from ..formats.scene import Scene, load_scene
+from ..inference.likelihood import has_leaky_branches, peaks_above_shear_line
 from ..inference.params import FitProblem, build_problem
 from ..inference.posterior import stored_steps
 from ..inference.visibility import visibility_weight
@@ -496,6 +497,7 @@ class _Residuals:
     low: np.ndarray
     high: np.ndarray
     branch: np.ndarray
+    halfwidth_Hz: np.ndarray  # Im f of each peak's branch at the median (0: bound)
 
 
 def _residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np.ndarray,
@@ -517,7 +519,8 @@ def _residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np.nda
         * spread.width_Hz / width
     with np.errstate(invalid="ignore"):
         low, high = np.nanquantile(predicted, [0.025, 0.975], axis=0)
-    return _Residuals(z=z, low=low, high=high, branch=branch)
+    return _Residuals(z=z, low=low, high=high, branch=branch,
+                      halfwidth_Hz=centre.halfwidth_model_Hz[0, rows, branch])
 
 
 def _description(scene_path: Path) -> str:
@@ -615,6 +618,15 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
     k = k_top * np.arange(1, N_GRID + 1) / N_GRID
     dispersion = solve(problem.monolayer, k, problem.model,
                        springs=_springs_grid(problem, median_u, len(k)))
+    above = peaks_above_shear_line(peaks.k_rad_per_m, peaks.f_Hz, problem.monolayer)
+    leaky = None
+    if above.any() and has_leaky_branches(problem.model, problem.monolayer) and not (
+            problem.model == "stitched" and problem.monolayer.loss_factor > 0):
+        try:
+            leaky = solve(problem.monolayer, k, problem.model, leaky=True,
+                          springs=_springs_grid(problem, median_u, len(k)))
+        except DispersionError as exc:
+            logger.warning("%s: the leaky branches of the figure failed: %s", scene.name, exc)
     fitted = problem.springs(problem.values(median_u[None, :]))
     monolayer = problem.monolayer.with_stiffness(**{key: float(v[0]) for key, v in fitted.items()})
     contact_resonances = resonances(monolayer)
@@ -628,7 +640,7 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
     figures = {
         "dispersion.png": plot_fit_dispersion(
             dispersion, peaks, band=band, resonances=contact_resonances, visibility=rule,
-            threshold=threshold, crossover_k=crossover_k,
+            threshold=threshold, crossover_k=crossover_k, leaky=leaky,
             title=f"{scene.name}: peaks over the fitted {result['model']} branches"),
         "modes.png": plot_branch_character(
             dispersion, visible=visibility_weight(dispersion.modes, rule) >= threshold,
@@ -648,12 +660,17 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
         length_scale, length_unit = axis_length_unit(2.0 * math.pi / float(k.max()))
         crossover = (f"{crossover_k * length_scale:.3g} rad/{length_unit}",
                      f"{2.0 * math.pi / crossover_k / length_scale:.3g} {length_unit}")
+    leaky_rows = [(int(i), float(peaks.k_rad_per_m[i]), float(peaks.f_Hz[i]),
+                   None if peaks.fwhm_Hz is None else float(peaks.fwhm_Hz[i]),
+                   2.0 * float(residuals.halfwidth_Hz[i]))
+                  for i in np.flatnonzero(above)]
     return figures, _scene_blocks(job, scene, result, rms, len(finite), zoomed=zoomed,
-                                  crossover=crossover)
+                                  crossover=crossover, leaky_rows=leaky_rows)
 
 
 def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int, *,
-                  zoomed: bool = False, crossover: tuple[str, str] | None = None):
+                  zoomed: bool = False, crossover: tuple[str, str] | None = None,
+                  leaky_rows: Sequence[tuple] = ()):
     source = f"{FIT_DIR}/result.json"
     diagnostics = result["diagnostics"]
     parameters = result["parameters"]
@@ -762,6 +779,8 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
             caption="Peaks no branch explains; none is dropped from the fit."))
     else:
         blocks.append(Paragraph("No peak is flagged as an outlier."))
+    if leaky_rows:
+        blocks.append(_leaky_table(leaky_rows))
 
     blocks.append(Heading("Model choice"))
     blocks.append(Paragraph(f"Model: {result['model']}. Why: {result['model_choice']}"))
@@ -837,6 +856,23 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
                            for name in result["versions"]],
                         name="versions"))
     return blocks
+
+
+def _leaky_table(leaky_rows: Sequence[tuple]) -> Table:
+    """The peaks above the shear line c_T k: explained by leaky branches (the fit's
+    likelihood, docs/fit.md), with the measured and the model's line widths."""
+    def width(value):
+        return "" if value is None or not math.isfinite(value) else f"{value:.3g}"
+
+    rows = [[str(i + 1), f"{k:.6g}", f"{f:.6g}", width(fwhm), width(model)]
+            for i, k, f, fwhm, model in leaky_rows]
+    return Table(
+        ["data row", "k (rad/m)", "f (Hz)", "measured FWHM (Hz)", "model FWHM 2 Im f (Hz)"],
+        rows, name="leaky",
+        caption=(f"Leaky peaks: {len(rows)} peaks lie above the shear line c_T k, where the "
+                 "modes radiate into the substrate; they are explained by the leaky branches "
+                 "(purple bands in the dispersion figure: Re f +- Im f). Model FWHM at the "
+                 "posterior median, of each peak's most probable branch (0: a bound branch)."))
 
 
 def write_scene_report(job: SceneJob) -> dict:

@@ -115,6 +115,7 @@ def plot_fit_dispersion(
     zoom: bool = True,
     crossover_k: float | None = None,
     ax: Axes | None = None,
+    leaky: Dispersion | None = None,
 ) -> Figure:
     """Peaks with their error bars over the fitted branches and a predictive band; beside
     them, the resonance region enlarged.
@@ -144,6 +145,9 @@ def plot_fit_dispersion(
         resonance region (the branches step there where the two descriptions differ).
     ax : matplotlib.axes.Axes, optional
         Draw one panel (all peaks, no zoom) into these axes.
+    leaky : monofit.models.Dispersion, optional
+        The leaky solve at the fitted parameters: its broadened branches as bands
+        Re f +- Im f (:func:`monofit.reporting.plots.plot_peaks`).
 
     Returns
     -------
@@ -161,7 +165,7 @@ def plot_fit_dispersion(
         panels = list(figure.subplots(1, 2, width_ratios=[1.0, 1.55]))
     for i, panel in enumerate(panels):
         plot_peaks(dispersion, peaks, resonances=resonances, visibility=visibility,
-                   threshold=threshold, ax=panel, colorbar=i == len(panels) - 1)
+                   threshold=threshold, ax=panel, colorbar=i == len(panels) - 1, leaky=leaky)
         if band is not None:
             _draw_band(panel, band, dispersion, peaks, resonances)
     if window is None:
