@@ -24,7 +24,7 @@ does, from the scene's true parameters and its ``[measurement]`` table:
    by grating period (scene order) and frequency.
 
 Leaky lines (``measurement.leaky_lines = true``; default false)
---------------------------------------------------------------
+---------------------------------------------------------------
 Step 1 is then the leaky solve (`monofit.models.solve(..., leaky=True)`): complex branch
 frequencies f_b, Re f_b the line frequency, Im f_b >= 0 its half width (Hz), the leaky lines
 above c_T k included (the model must have leaky branches: elastic models and ``stitched`` on
