@@ -25,6 +25,14 @@ first-order thin-film formula (:func:`monofit.models.layered.thin_film_coefficie
 formula is the bare Rayleigh wave's shift, which neither bounds the shift of branches
 hybridised with the sphere resonances nor holds for films of k h ~ 1, and the comparison
 costs two solves of the reference, as much as one rung of the ladder.
+
+Peaks above the shear line (f > c_T k / 2 pi) lie where only leaky branches can explain them
+(:mod:`monofit.inference.likelihood`). At the wavenumbers with such peaks the models are
+compared on their leaky solve (the real parts, the line frequencies; every model of the
+ladder has leaky branches, `monofit.models.names.LEAKY_MODELS`, the rigid-base models none),
+and the reason says how many peaks lie there. On a layered substrate no model has leaky
+branches: the comparison stays on the real branches, and the reason says that those peaks
+are compared with real branches only.
 """
 from __future__ import annotations
 
@@ -34,6 +42,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..models import DispersionError, Monolayer, solve_batch
+from .likelihood import has_leaky_branches, peaks_above_shear_line
 from .timing import call_times
 
 logger = logging.getLogger(__name__)
@@ -71,6 +80,8 @@ class ModelChoice:
     film_shift_sigma : float or None
         The largest ``|f_bare - f_layered| / sigma`` of the reference model at the peaks
         over the parameter sets: how far the films move a branch. None without films.
+    n_leaky_peaks : int
+        Peaks above the shear line c_T k (compared on the leaky branches).
 
     The keys of `discrepancy_sigma` and `forward_call_s` are :func:`model_label`: the model's
     name, followed by " without layers" where the films were dropped.
@@ -84,6 +95,7 @@ class ModelChoice:
     tolerance: float = 0.1
     layers_dropped: bool = False
     film_shift_sigma: float | None = None
+    n_leaky_peaks: int = 0
 
     @property
     def label(self) -> str:
@@ -236,8 +248,25 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         reference, ladder = "stitched", LADDER
         proof = None
 
+    above = peaks_above_shear_line(k_peak, f_peak, monolayer)
+    leaky_k = np.zeros(k_unique.size, bool)
+    np.logical_or.at(leaky_k, k_index, above)
+    n_above = int(above.sum())
+    leaky_note = ""
+    if n_above:
+        if all(has_leaky_branches(m, monolayer) for m in LADDER):
+            leaky_note = (f"; {n_above} peaks lie above the shear line c_T k, where only a "
+                          "model with leaky branches explains them: compared on the leaky "
+                          "branches there")
+        else:
+            leaky_k[:] = False
+            leaky_note = (f"; {n_above} peaks lie above the shear line c_T k, but on a layered "
+                          "substrate no model has leaky branches: compared with the real "
+                          "branches only")
+
     def frequencies(mono, model):
-        return solve_batch(mono, k_unique, model, parameters) / (2 * np.pi)
+        omega = solve_batch(mono, k_unique, model, parameters, leaky=leaky_k)
+        return np.real(omega) / (2 * np.pi)
 
     try:
         f_ref = frequencies(monolayer, reference)
@@ -247,7 +276,8 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         reference, ladder = "elastic-full", LADDER[:3]
         f_ref = frequencies(monolayer, reference)
     single = {n: v[:1] for n, v in parameters.items()}
-    timing = {reference: best_time(lambda: solve_batch(monolayer, k_unique, reference, single))}
+    timing = {reference: best_time(lambda: solve_batch(monolayer, k_unique, reference, single,
+                                                       leaky=leaky_k))}
     discrepancy = {reference: 0.0}
     candidate, dropped, film_shift = monolayer, False, None
     if has_layers(monolayer):
@@ -271,17 +301,18 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         label = model_label(model, dropped)
         discrepancy[label] = peak_discrepancy(f_ref, frequencies(candidate, model), k_index,
                                               f_peak, sigma)
-        timing[label] = best_time(lambda: solve_batch(candidate, k_unique, model, single))
+        timing[label] = best_time(lambda: solve_batch(candidate, k_unique, model, single,
+                                                      leaky=leaky_k))
         if discrepancy[label] <= tolerance:
             return ModelChoice(model, reference,
                                f"the cheapest model within {tolerance:g} sigma of {reference} "
-                               "at every peak", discrepancy, timing, tolerance, dropped,
-                               film_shift)
+                               f"at every peak{leaky_note}", discrepancy, timing, tolerance,
+                               dropped, film_shift, n_above)
     if dropped:
         reason = (f"{reference} on the bare half-space stays within {tolerance:g} sigma of "
                   "it with the layers at every peak; no cheaper model does")
     else:
         reason = proof if proof else (f"no cheaper model stays within {tolerance:g} sigma "
                                       "of it at every peak")
-    return ModelChoice(reference, reference, reason, discrepancy, timing, tolerance, dropped,
-                       film_shift)
+    return ModelChoice(reference, reference, reason + leaky_note, discrepancy, timing,
+                       tolerance, dropped, film_shift, n_above)
