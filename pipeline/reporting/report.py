@@ -50,8 +50,8 @@ from ..formats.paths import output_path
 from ..formats.peaks import Peaks, read_peaks
 from ..formats.result import code_digest, write_result
 from ..formats.scene import Scene, load_scene
-from ..inference.model_choice import has_layers, without_layers
 from ..inference.likelihood import has_leaky_branches, peaks_above_shear_line
+from ..inference.model_choice import has_layers, without_layers
 from ..inference.params import FitProblem, build_problem
 from ..inference.posterior import stored_steps
 from ..inference.visibility import visibility_weight

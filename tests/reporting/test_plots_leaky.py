@@ -3,7 +3,6 @@ import math
 
 import numpy as np
 from matplotlib.collections import LineCollection, PolyCollection
-from numpy.testing import assert_allclose
 
 from monofit import load_scene, synthesize
 from monofit.models import resonances, solve
