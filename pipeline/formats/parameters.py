@@ -169,8 +169,10 @@ class FitConfig:
     jitter : bool or None
         Fit an extra scatter ``jitter_Hz``; None (``"auto"``, default): when the peaks have
         no ``sigma_Hz``.
-    n_walkers : int
-        emcee walkers (default 32).
+    n_walkers : int or None
+        emcee walkers; None (the key left out, default): chosen from the dimension at fit
+        time (:func:`monofit.inference.posterior.settings_for_dimension`), 32 where a
+        fixed number is needed. A given value, 32 included, is kept.
     max_steps : int
         Cap on the posterior chain length (default 20000); a chain stopped by it is
         reported ``converged: false``.
@@ -184,7 +186,7 @@ class FitConfig:
 
     parameterisation: str = "auto"
     jitter: bool | None = None
-    n_walkers: int = 32
+    n_walkers: int | None = None
     max_steps: int = 20000
     seed: int | None = None
     n_starts: int = 4

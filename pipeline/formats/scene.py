@@ -659,7 +659,7 @@ def _fit(table: _Table, interacting: bool) -> FitConfig:
     return FitConfig(
         parameterisation=parameterisation,
         jitter=None if jitter == "auto" else jitter,
-        n_walkers=defaults.n_walkers if n_walkers is None else n_walkers,
+        n_walkers=n_walkers,
         max_steps=defaults.max_steps if max_steps is None else max_steps,
         seed=seed,
         n_starts=defaults.n_starts if n_starts is None else n_starts,

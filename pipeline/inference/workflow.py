@@ -150,7 +150,7 @@ def fit(
         with the whole global search (the path before issue 14).
 
     Emcee settings. Given `settings` are used as they are; otherwise, where the scene
-    leaves ``fit.n_walkers`` at its default, walkers and checks are chosen from the
+    leaves ``fit.n_walkers`` out, walkers and checks are chosen from the
     dimension (:func:`monofit.inference.posterior.settings_for_dimension`), else the
     scene's ``n_walkers`` is kept; ``diagnostics.emcee_settings`` says which.
 
@@ -284,7 +284,7 @@ def _emcee_settings(scene: Scene, settings: SamplerSettings,
     if given is not None:
         return settings, "given (SamplerSettings passed to fit)"
     config = scene.fit or FitConfig()
-    if config.n_walkers != FitConfig().n_walkers:
+    if config.n_walkers is not None:
         return settings, f"the scene's fit.n_walkers = {config.n_walkers}"
     chosen, rule = settings_for_dimension(ndim, max_steps=settings.max_steps,
                                           progress=settings.progress)
@@ -354,8 +354,9 @@ def _settings(scene: Scene, settings: SamplerSettings | None, max_steps: int | N
     config = scene.fit or FitConfig()
     if max_steps is not None and max_steps < 1:
         raise InputError(f"--max-steps must be positive, got {max_steps!r}")
-    settings = settings or SamplerSettings(n_walkers=config.n_walkers,
-                                           max_steps=config.max_steps, progress=progress)
+    walkers = {} if config.n_walkers is None else {"n_walkers": config.n_walkers}
+    settings = settings or SamplerSettings(max_steps=config.max_steps, progress=progress,
+                                           **walkers)
     if max_steps is not None:
         settings = replace(settings, max_steps=max_steps)
     return settings

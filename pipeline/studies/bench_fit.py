@@ -91,7 +91,7 @@ def main(argv=None) -> int:
     peaks = read_peaks(peaks_path) if peaks_path.exists() else synthesize(scene)
     config = scene.fit
     settings = SamplerSettings(
-        n_walkers=args.n_walkers or (config.n_walkers if config else 32),
+        n_walkers=args.n_walkers or (config.n_walkers if config and config.n_walkers else 32),
         max_steps=args.max_steps or (config.max_steps if config else 20000),
         progress=sys.stderr.isatty(),
     )
@@ -140,7 +140,7 @@ def _timed_fit(peaks, scene, seed, before):
     if before:
         config = scene.fit or FitConfig()
         options = dict(BEFORE, settings=SamplerSettings(
-            n_walkers=config.n_walkers, max_steps=config.max_steps, progress=False))
+            n_walkers=config.n_walkers or 32, max_steps=config.max_steps, progress=False))
     start = time.perf_counter()
     outcome = fit(peaks, scene, seed=seed, progress=False, **options)
     return outcome, time.perf_counter() - start

@@ -232,3 +232,45 @@ def test_adhesion_parameterisation_reports_derived_stiffnesses(tmp_path):
     assert np.isclose(k_n["q16"], scale * work["q16"] ** (1 / 3), rtol=1e-9)
     assert np.isclose(k_n["lsq_stderr"], k_n["lsq"] * work["lsq_stderr"] / work["lsq"] / 3,
                       rtol=1e-9)
+
+
+@pytest.mark.parametrize("walkers_line, walkers, rule", [
+    # the key given, even at emcee's default 32: kept
+    ("n_walkers = 32\n", 32, "the scene's fit.n_walkers = 32"),
+    # the key left out: chosen from the dimension, max(8, 4 ndim) = 8 for two free
+    ("", 8, "chosen from the dimension (2 free)"),
+])
+def test_scene_walkers_kept_when_given(tmp_path, walkers_line, walkers, rule):
+    rng = np.random.default_rng(2)
+    fit = FAST.replace("n_walkers = 8\n", walkers_line)
+    scene, peaks = vertical_case(tmp_path, rng, fit=fit)
+    assert scene.fit.n_walkers == (walkers if walkers_line else None)
+    outcome = workflow.fit(peaks, scene, posterior="emcee", max_steps=20, progress=False)
+    diagnostics = outcome.result["diagnostics"]
+    assert diagnostics["n_walkers"] == walkers
+    assert diagnostics["emcee_settings"]["n_walkers"] == walkers
+    assert diagnostics["emcee_settings"]["rule"].startswith(rule)
+
+
+def test_grid_falls_back_to_emcee_when_not_converged(tmp_path, monkeypatch):
+    """A node cap of 9 (the first grid cannot be halved within it): the grid cannot
+    converge, ``auto`` runs emcee instead and says why; the failed grid is kept in
+    ``diagnostics.grid``. ``posterior = "grid"`` keeps the unconverged grid instead."""
+    from monofit.inference import grid as grid_module
+
+    monkeypatch.setattr(grid_module, "MAX_POINTS", {1: 9, 2: 9})
+    rng = np.random.default_rng(2)
+    scene, peaks = vertical_case(tmp_path, rng, fit=FAST)
+    outcome = workflow.fit(peaks, scene, max_steps=20, progress=False)
+    diagnostics = outcome.result["diagnostics"]
+    assert diagnostics["method"] == "emcee"
+    assert "grid not converged" in diagnostics["method_reason"]
+    assert "exceeds the cap of 9 nodes" in diagnostics["method_reason"]
+    assert "emcee instead" in diagnostics["method_reason"]
+    assert diagnostics["grid"]["converged"] is False
+    assert diagnostics["grid"]["n_halvings"] == 0
+    assert diagnostics["emcee_settings"]["n_walkers"] == 8
+    assert outcome.posterior.method == "emcee"
+    forced = workflow.fit(peaks, scene, posterior="grid", progress=False)
+    assert forced.result["diagnostics"]["method"] == "grid"
+    assert forced.result["diagnostics"]["grid"]["converged"] is False
