@@ -698,7 +698,8 @@ def _run_demo(args: argparse.Namespace) -> None:
     out = Path(args.out)
     _echo(f"demo: the interacting silica monolayer (benchmark scene {DEMO_SCENE!r}): its "
           "committed peaks fitted by least squares (the model and the parameterisation "
-          "chosen from the peaks), then the posterior (emcee), then the report, into "
+          "chosen from the peaks), then the posterior (quadrature on a grid for one or two "
+          "free parameters, else emcee), then the report, into "
           f"{out}/")
     failures = generate_reports([scene], reports_dir=out, seed=args.seed, refit=True,
                                 echo=_echo, peaks_dir=peaks.parent)

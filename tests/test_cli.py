@@ -242,3 +242,18 @@ def test_fit_tells_traces_from_peaks(tmp_path):
     peaks.write_text("# time_s, in a note\nwavelength_m,f_Hz\n3e-6,1e8\n")
     assert is_trace_source(trace) and is_trace_source(tmp_path)
     assert not is_trace_source(peaks) and not is_trace_source(tmp_path / "missing.csv")
+
+
+def test_demo_message_names_the_posterior_method(tmp_path, monkeypatch, capsys):
+    """The demo says which posterior runs (the grid for the demo's two free parameters),
+    not emcee alone; the fit itself is replaced here (the reporting test runs it)."""
+    import monofit.reporting.report as report
+
+    calls = []
+    monkeypatch.setattr(report, "generate_reports",
+                        lambda scenes, **options: calls.append(scenes) or [])
+    assert main(["demo", "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert len(calls) == 1
+    assert "posterior (emcee)" not in err
+    assert "quadrature on a grid for one or two free parameters, else emcee" in err

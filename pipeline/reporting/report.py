@@ -795,6 +795,10 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
                                     "to 0.1 (a difference of 2 in BIC decides)."))
 
     blocks.append(Heading("Diagnostics"))
+    if "method" in diagnostics:
+        # how the posterior was computed (grid or emcee) and why, as result.json says
+        blocks.append(Paragraph(f"Posterior: {diagnostics['method']} "
+                                f"({diagnostics.get('method_reason') or 'no reason given'})."))
     blocks.append(Paragraph(f"Sampler: {diagnostics['message']}; moves: "
                             f"{diagnostics.get('moves', '')}."))
     blocks.append(Table(

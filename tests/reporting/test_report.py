@@ -143,6 +143,18 @@ def test_flagged_outliers_are_listed(reported):
         assert "No peak is flagged" in markdown
 
 
+def test_page_says_how_the_posterior_was_computed(reported):
+    root, _, _, _ = reported
+    folder = root / "reports" / "tiny-isolated"
+    diagnostics = json.loads((folder / "fit" / "result.json").read_text(
+        encoding="utf-8"))["diagnostics"]
+    # one or two free parameters: the grid, and result.json's reason for it
+    assert diagnostics["method"] == "grid" and diagnostics["method_reason"]
+    line = f"Posterior: grid ({diagnostics['method_reason']})."
+    assert line in (folder / "README.md").read_text(encoding="utf-8")
+    assert line in html.unescape((folder / "index.html").read_text(encoding="utf-8"))
+
+
 def test_index_numbers_are_the_result_json_ones(reported):
     root, _, _, _ = reported
     assert check_page_index(root / "reports") > 0
