@@ -9,22 +9,35 @@ estimated and reported.
 
 Grid. A lattice u_j = c_j + i h_j about the least-squares optimum c, spacing h_j = sd_j / 2
 (one parameter) or sd_j (two) to start (sd: the least-squares standard error, or the wider
-Laplace one),
-over the box c +- :data:`HALF_WIDTH` (6) sd clipped to the prior bounds; the whole prior
-range, on 33 nodes, along a parameter whose sd is unknown (the data do not constrain it).
+Laplace one), over the box c +- :data:`HALF_WIDTH` (6) sd clipped to the prior bounds; the
+whole prior range, on 33 nodes, along a parameter whose sd is unknown (the data do not
+constrain it). h_j is made a whole fraction of the prior range and c moved by at most h_j / 2
+so that both prior bounds are nodes at every spacing: a posterior against a bound keeps its
+mass there, and the trapezoid rule's error at the bound falls with h as everywhere else.
 
-Adaptation, two loops, every likelihood value cached (a refinement evaluates only the new
-nodes; a batch is one vectorised likelihood call):
+Adaptation, every likelihood value cached (a refinement evaluates only the new nodes; a
+batch is one vectorised likelihood call):
 
 1. *Box.* While ln p on a face of the box that is not a prior bound is above
    max ln p - :data:`EDGE_DROP` (16), that side grows by a quarter of the box's width:
    the mass outside the box is then below about e^-16 ~ 1e-7 of the total.
-2. *Spacing.* The evidence and the five quantiles (2.5, 16, 50, 84, 97.5 %) of each
-   marginal are computed at spacing h and at 2 h (every other node). While they differ by
-   more than :data:`LOG_Z_TOL` (1e-3) in ln Z or :data:`QUANTILE_TOL` (0.03 sd) in a
-   quantile, h is halved, up to :data:`MAX_POINTS` nodes in all. The difference between
-   the last two levels is the reported error estimate (an over-estimate of the error of
-   the finer: both rules converge at least as h^2).
+2. *Scale.* Where a marginal's sd on that grid is below half the sd its spacing assumed
+   (the least squares' sd over-estimated: an optimum at a bound or in a side minimum), the
+   grid is made again about its mode with that sd (at least a quarter of the old spacing:
+   a mode on one node has no width on the grid), up to 6 times.
+3. *Spacing, axis by axis.* The evidence and the five quantiles (2.5, 16, 50, 84, 97.5 %)
+   of each marginal are computed at the current spacings h and with the spacing of one axis
+   doubled, for each axis, and of both (a ridge across the axes, a strong correlation,
+   shows only there: the trapezoid rule's aliasing follows the dual lattice). All spacings
+   are halved once; then the axes whose doubling changes ln Z by more than
+   :data:`LOG_Z_TOL` (1e-3) or a quantile by more than :data:`QUANTILE_TOL` (0.03 sd) are
+   halved (all of them where only the joint doubling does), up to :data:`MAX_POINTS`
+   evaluations. The largest change is the reported error estimate (an over-estimate of the
+   error of the finer: both rules converge at least as h^2).
+4. *Where the mass is.* A new node whose coarser neighbours all lie :data:`SKIP_DROP` (24)
+   below the maximum is not evaluated: it takes their mean ln p (linear interpolation).
+   Its mass is below e^-24 ~ 4e-11 of the top node's; a narrow or tilted posterior then
+   costs evaluations in proportion to its area, not the box's.
 
 Rules. ln Z by the trapezoid rule over the box (for a smooth density that vanishes at the
 box's faces the rule converges faster than any power of h). A marginal is the trapezoid
@@ -57,6 +70,7 @@ __all__ = [
     "MAX_POINTS",
     "QUANTILES",
     "QUANTILE_TOL",
+    "SKIP_DROP",
     "GridPosterior",
     "grid_posterior",
 ]
@@ -75,8 +89,11 @@ LOG_Z_TOL = 1e-3
 #: finer spacing's error is then below about a third of it: both rules converge as h^2 or
 #: faster).
 QUANTILE_TOL = 0.03
-#: Cap on the grid's nodes (1-D, 2-D).
+#: Cap on the parameter sets the grid evaluates (1-D, 2-D).
 MAX_POINTS = {1: 4097, 2: 9000}
+#: A new node whose coarse neighbours are all this far below the maximum of ln p is
+#: interpolated, not evaluated (its mass is below e^-24 ~ 4e-11 of the top node's).
+SKIP_DROP = 24.0
 #: The marginal quantiles computed and checked (probabilities).
 QUANTILES = (0.025, 0.16, 0.5, 0.84, 0.975)
 #: Nodes along an axis the data do not constrain (its whole prior range).
@@ -84,6 +101,10 @@ _UNCONSTRAINED_NODES = 33
 #: Box growths and halvings at most.
 _MAX_GROWTH = 8
 _MAX_HALVINGS = 8
+#: The grid is made again about its mode where a marginal's sd is below this fraction of
+#: the sd the first spacing assumed (the least squares' sd over-estimated 2 times or more).
+_RESCALE = 0.5
+_MAX_RESCALINGS = 6
 #: Initial spacing in sd (1-D, 2-D).
 _FIRST_SPACING = {1: 0.5, 2: 1.0}
 #: Parameter sets per vectorised likelihood call.
@@ -123,8 +144,14 @@ class GridPosterior:
     n_calls : int
         Vectorised likelihood calls.
     n_halvings, n_growths : int
+        Refinements (each halves the spacing of the axes that need it) and box growths.
     wall_s : float
     message : str
+    n_rescalings : int
+        Times the grid was made again about its mode with the posterior's own width.
+    n_interpolated : int
+        Nodes filled by interpolation where all their coarse neighbours are
+        :data:`SKIP_DROP` below the maximum (not evaluated).
     """
 
     names: tuple
@@ -144,6 +171,8 @@ class GridPosterior:
     n_growths: int
     wall_s: float
     message: str
+    n_rescalings: int = 0
+    n_interpolated: int = 0
 
     @property
     def ndim(self) -> int:
@@ -186,6 +215,8 @@ class GridPosterior:
             "n_evaluations": int(self.n_evaluations),
             "n_halvings": int(self.n_halvings),
             "n_box_growths": int(self.n_growths),
+            "n_rescalings": int(self.n_rescalings),
+            "n_interpolated": int(self.n_interpolated),
             "converged": bool(self.converged),
         }
 
@@ -318,37 +349,186 @@ def _conditional_draws(axes, density, first, q) -> np.ndarray:
 
 
 class _Table:
-    """Cached ln p on a lattice: integer node indices (at the finest spacing) -> value."""
+    """Cached ln p on a lattice: integer node indices (at the finest spacing) -> value.
+
+    A node beyond a prior bound is put on the bound (just inside it: exp(ln b) may round
+    above b, where the prior density is zero), so that an axis that reaches a bound ends
+    there and no mass between the bound and the last lattice node is lost.
+    """
 
     def __init__(self, log_density, center, base_step, lower, upper):
         self.log_density = log_density
-        # a node on a bound is put just inside it: exp(ln b) may round above b, where the
-        # prior density is zero
         inset = 1e-12 * (upper - lower)
         self.lower, self.upper = lower + inset, upper - inset
         self.center = center
         self.base_step = base_step
         self.values: dict = {}
         self.n_calls = 0
+        self.n_evaluated = 0
+        self.n_skipped = 0
 
-    def evaluate(self, index_axes) -> np.ndarray:
-        """ln p on the tensor product of integer node indices, shape (n_1, ..., n_k)."""
+    def _plan(self, index_axes, coarse_axes, floor):
+        """The keys of the mesh, the missing ones to evaluate, and the missing ones whose
+        coarse neighbours are all below `floor` (filled by interpolation, not evaluated)."""
         mesh = np.stack(np.meshgrid(*index_axes, indexing="ij"), axis=-1)
         keys = [tuple(row) for row in mesh.reshape(-1, mesh.shape[-1])]
         missing = [key for key in dict.fromkeys(keys) if key not in self.values]
+        skipped = {}
+        if coarse_axes is not None and missing:
+            evaluate = []
+            for key in missing:
+                corners = _corners(key, coarse_axes)
+                known = [self.values.get(corner) for corner in corners]
+                if all(value is not None for value in known) and max(known) < floor:
+                    # linear in ln p between the coarse neighbours (a midpoint: their mean)
+                    skipped[key] = float(np.mean(known))
+                else:
+                    evaluate.append(key)
+            missing = evaluate
+        return mesh.shape[:-1], keys, missing, skipped
+
+    def count_new(self, index_axes, coarse_axes=None, floor=-np.inf) -> int:
+        """Parameter sets :meth:`evaluate` would compute (nothing is evaluated)."""
+        return len(self._plan(index_axes, coarse_axes, floor)[2])
+
+    def evaluate(self, index_axes, coarse_axes=None, floor=-np.inf) -> np.ndarray:
+        """ln p on the tensor product of integer node indices, shape (n_1, ..., n_k).
+
+        With `coarse_axes` (the axes of the previous spacing, whose nodes are known), a
+        new node whose coarse neighbours all have ln p below `floor` is not evaluated: it
+        holds the interpolation of their values (module docstring, *where the mass is*).
+        """
+        shape, keys, missing, skipped = self._plan(index_axes, coarse_axes, floor)
         if missing:
-            u = np.clip(self.center + np.array(missing, dtype=float) * self.base_step,
-                        self.lower, self.upper)
+            u = self.u_nodes(np.array(missing, dtype=float))
             chunks = np.array_split(u, max(1, math.ceil(len(u) / _CHUNK)))
             values = np.concatenate([self.log_density(chunk) for chunk in chunks])
             self.n_calls += len(chunks)
+            self.n_evaluated += len(missing)
             for key, value in zip(missing, values):
                 self.values[key] = float(value) if np.isfinite(value) else -np.inf
-        return np.array([self.values[key] for key in keys]).reshape(mesh.shape[:-1])
+        self.values.update(skipped)
+        self.n_skipped += len(skipped)
+        return np.array([self.values[key] for key in keys]).reshape(shape)
+
+    def u_nodes(self, indices) -> np.ndarray:
+        return np.clip(self.center + indices * self.base_step, self.lower, self.upper)
 
     def u(self, j, indices) -> np.ndarray:
         return np.clip(self.center[j] + np.asarray(indices, dtype=float) * self.base_step[j],
                        self.lower[j], self.upper[j])
+
+
+def _corners(key, coarse_axes):
+    """The nodes of the coarse lattice around `key` (itself where it is one)."""
+    around = []
+    for i, axis in zip(key, coarse_axes):
+        p = int(np.searchsorted(axis, i))
+        if p < len(axis) and axis[p] == i:
+            around.append((i,))
+        else:
+            around.append((int(axis[max(p - 1, 0)]), int(axis[min(p, len(axis) - 1)])))
+    if len(around) == 1:
+        return [(a,) for a in around[0]]
+    return [(a, b) for a in around[0] for b in around[1]]
+
+
+class _Lattice:
+    """The box and the spacing of one grid: a `_Table` and per-axis index ranges/strides."""
+
+    def __init__(self, log_density, center, step, known, lower, upper):
+        k = center.size
+        self.k = k
+        self.full = 2 ** _MAX_HALVINGS                  # the initial spacing in base units
+        # both prior bounds on the lattice (the spacing a whole fraction of the range, the
+        # centre moved by at most half a spacing): a box that reaches a bound ends on a
+        # node there at every spacing, so the trapezoid rule's error there halves with h
+        # as everywhere and the change from 2h to h sees it
+        span = upper - lower
+        step = span / np.ceil(span / step - 1e-9)
+        center = lower + np.round((center - lower) / step) * step
+        self.step = step
+        self.table = _Table(log_density, center, step / self.full, lower, upper)
+        self.lower, self.upper = lower, upper
+        sd_nodes = np.where(known, np.ceil(HALF_WIDTH / _FIRST_SPACING[k]), 0)
+        # the node at or just beyond each bound (put on the bound by the table)
+        t_lo, t_hi = (lower - center) / step, (upper - center) / step
+        self.lo_bound = np.where(np.abs(t_lo - np.round(t_lo)) < 1e-9, np.round(t_lo),
+                                 np.floor(t_lo))
+        self.hi_bound = np.where(np.abs(t_hi - np.round(t_hi)) < 1e-9, np.round(t_hi),
+                                 np.ceil(t_hi))
+        self.lo_i = np.where(known, np.maximum(-sd_nodes, self.lo_bound), 0)
+        self.hi_i = np.where(known, np.minimum(sd_nodes, self.hi_bound),
+                             _UNCONSTRAINED_NODES - 1)
+        self.strides = np.full(k, self.full)
+
+    def index_axes(self, strides=None):
+        """Node indices of each axis at `strides` (base units); nodes beyond a bound but
+        the outermost (which the table puts on the bound) and nodes closer to a bound than
+        a thousandth of the spacing are left out."""
+        strides = self.strides if strides is None else strides
+        out = []
+        for j in range(self.k):
+            index = np.arange(int(self.lo_i[j]) * self.full,
+                              int(self.hi_i[j]) * self.full + 1, int(strides[j]))
+            u = self.table.center[j] + index * self.table.base_step[j]
+            gap = 1e-3 * strides[j] * self.table.base_step[j]
+            inside = (u > self.lower[j] + gap) & (u < self.upper[j] - gap)
+            inside[[0, -1]] = True
+            out.append(index[inside])
+        return out
+
+    def values(self, strides=None, coarse=None, floor=-np.inf):
+        axes_i = self.index_axes(strides)
+        return axes_i, self.table.evaluate(axes_i, coarse, floor)
+
+    def grow(self) -> int:
+        """Box stage (module docstring): returns the growths made."""
+        growths = 0
+        while True:
+            _, f = self.values()
+            if not np.isfinite(f).any():
+                raise ValueError("ln p is -inf at every node of the grid: no parameter set "
+                                 "there is allowed")
+            top = np.max(f)
+            grown = False
+            for j in range(self.k):
+                faces = (np.take(f, 0, axis=j), np.take(f, -1, axis=j))
+                width = max(1.0, math.ceil(0.25 * (self.hi_i[j] - self.lo_i[j])))
+                if self.lo_i[j] > self.lo_bound[j] and np.max(faces[0]) > top - EDGE_DROP:
+                    self.lo_i[j] = max(self.lo_bound[j], self.lo_i[j] - width)
+                    grown = True
+                if self.hi_i[j] < self.hi_bound[j] and np.max(faces[1]) > top - EDGE_DROP:
+                    self.hi_i[j] = min(self.hi_bound[j], self.hi_i[j] + width)
+                    grown = True
+            if not grown or growths >= _MAX_GROWTH:
+                return growths
+            growths += 1
+
+    def summary(self, strides=None, coarse=None, floor=-np.inf):
+        axes_i, f = self.values(strides, coarse, floor)
+        axes = tuple(self.table.u(j, a) for j, a in enumerate(axes_i))
+        density = _density(f)
+        log_z = float(np.max(f)) + math.log(_trapezoid_total(axes, density))
+        return _Summary(axes, f, log_z, _quantiles(axes, density), _marginal_sd(axes, density))
+
+
+@dataclass(frozen=True, eq=False)
+class _Summary:
+    axes: tuple
+    log_density: np.ndarray
+    log_z: float
+    quantiles: np.ndarray
+    sd: np.ndarray
+
+    def mode(self) -> np.ndarray:
+        index = np.unravel_index(np.argmax(self.log_density), self.log_density.shape)
+        return np.array([axis[i] for axis, i in zip(self.axes, index)])
+
+    def change(self, other: "_Summary") -> tuple[float, np.ndarray]:
+        """|ln Z| and the largest |quantile| change of each marginal against `other`."""
+        return (abs(self.log_z - other.log_z),
+                np.max(np.abs(self.quantiles - other.quantiles), axis=1))
 
 
 def grid_posterior(log_density, names, center_u, sd_u, lower_u, upper_u, *,
@@ -369,7 +549,7 @@ def grid_posterior(log_density, names, center_u, sd_u, lower_u, upper_u, *,
     lower_u, upper_u : ndarray, shape (k,)
         Prior bounds in the sampling space (finite).
     max_points : int, optional
-        Node cap; default :data:`MAX_POINTS` for k.
+        Cap on the parameter sets evaluated; default :data:`MAX_POINTS` for k.
 
     Returns
     -------
@@ -394,100 +574,89 @@ def grid_posterior(log_density, names, center_u, sd_u, lower_u, upper_u, *,
     known = np.isfinite(sd) & (sd > 0)
     center = np.clip(center, lower, upper)
     span = upper - lower
-    # initial spacing: sd / 2 in 1-D, sd in 2-D (at most a 16th of the prior range); the
-    # whole prior on 33 nodes where sd is unknown
     first = _FIRST_SPACING[k]
-    step = np.where(known, np.minimum(first * np.where(known, sd, 1.0), span / 16),
-                    span / (_UNCONSTRAINED_NODES - 1))
-    center = np.where(known, center, lower)
-    level = _MAX_HALVINGS
-    base = step / 2 ** level                       # finest possible spacing
-    table = _Table(log_density, center, base, lower, upper)
-    full = 2 ** level                              # the initial spacing in base units
-    stride = full                                  # the current spacing in base units
-    lo_i = np.where(known, -np.ceil(HALF_WIDTH * np.where(known, sd, 0) / step), 0)
-    hi_i = np.where(known, np.ceil(HALF_WIDTH * np.where(known, sd, 0) / step),
-                    _UNCONSTRAINED_NODES - 1)
-    # in units of the current spacing, clipped to the bounds
-    lo_bound = np.ceil((lower - center) / step - 1e-9)
-    hi_bound = np.floor((upper - center) / step + 1e-9)
-    lo_i, hi_i = np.maximum(lo_i, lo_bound), np.minimum(hi_i, hi_bound)
+    spent_evaluations = spent_calls = 0
 
-    def index_axes(lo, hi, stride_now):
-        # nodes from lo to hi (in units of the initial spacing), at spacing stride_now
-        return [np.arange(int(lo[j]) * full, int(hi[j]) * full + 1, stride_now)
-                for j in range(k)]
-
-    def values(stride_now):
-        axes_i = index_axes(lo_i, hi_i, stride_now)
-        return axes_i, table.evaluate(axes_i)
-
-    # 1. the box
-    growths = 0
+    # 1. the box, and its scale (a posterior much narrower than the first spacing: the
+    # grid again about its mode with its own width)
+    rescalings = 0
     while True:
-        axes_i, f = values(stride)
-        if not np.isfinite(f).any():
-            raise ValueError("ln p is -inf at every node of the grid: no parameter set there "
-                             "is allowed")
-        top = np.max(f)
-        grown = False
-        for j in range(k):
-            faces = (np.take(f, 0, axis=j), np.take(f, -1, axis=j))
-            width = max(1.0, math.ceil(0.25 * (hi_i[j] - lo_i[j])))
-            if lo_i[j] > lo_bound[j] and np.max(faces[0]) > top - EDGE_DROP:
-                lo_i[j] = max(lo_bound[j], lo_i[j] - width)
-                grown = True
-            if hi_i[j] < hi_bound[j] and np.max(faces[1]) > top - EDGE_DROP:
-                hi_i[j] = min(hi_bound[j], hi_i[j] + width)
-                grown = True
-        if not grown or growths >= _MAX_GROWTH:
+        # initial spacing: sd / 2 in 1-D, sd in 2-D (at most a 16th of the prior range);
+        # the whole prior on 33 nodes where sd is unknown
+        step = np.where(known, np.minimum(first * np.where(known, sd, 1.0), span / 16),
+                        span / (_UNCONSTRAINED_NODES - 1))
+        lattice = _Lattice(log_density, np.where(known, center, lower), step, known, lower,
+                           upper)
+        growths = lattice.grow()
+        coarse = lattice.summary()
+        narrow = coarse.sd < _RESCALE * step / first
+        if not narrow.any() or rescalings >= _MAX_RESCALINGS:
             break
-        growths += 1
+        rescalings += 1
+        spent_evaluations += lattice.table.n_evaluated
+        spent_calls += lattice.table.n_calls
+        logger.info("grid: the posterior's sd %s is below %g x the spacing %s: the grid "
+                    "again about its mode", coarse.sd, _RESCALE, step)
+        center = coarse.mode()
+        # a mode on one node has no width on the grid: a quarter of the spacing then
+        sd = np.where(narrow, np.maximum(coarse.sd, 0.25 * step), sd)
+        known = known | narrow
 
-    # 2. the spacing
-    def summary(stride_now):
-        axes_i, f = values(stride_now)
-        axes = tuple(table.u(j, a) for j, a in enumerate(axes_i))
-        density = _density(f)
-        log_z = float(np.max(f)) + math.log(_trapezoid_total(axes, density))
-        return axes, f, log_z, _quantiles(axes, density), _marginal_sd(axes, density)
-
-    axes, f, log_z, quantiles, sd_post = summary(stride)
+    # 2. the spacing, axis by axis
+    table = lattice.table
+    current = coarse
     error_z, error_q = math.nan, np.full(k, np.nan)
     halvings, converged = 0, False
     message = ""
+    refine = np.ones(k, dtype=bool)                  # the first halving: every axis
     while True:
-        if stride == 1 or halvings >= _MAX_HALVINGS:
+        if np.any(lattice.strides[refine] == 1) or halvings >= _MAX_HALVINGS * k:
             message = "the grid reached its finest spacing"
             break
-        n_next = int(np.prod([2 * len(a) - 1 for a in axes]))
-        if n_next > max_points:
-            message = (f"the next refinement ({n_next} nodes) exceeds the cap of "
-                       f"{max_points} nodes")
+        strides = np.where(refine, lattice.strides // 2, lattice.strides)
+        coarse_axes = lattice.index_axes()
+        floor = float(np.max(current.log_density)) - SKIP_DROP
+        n_next = table.n_evaluated + table.count_new(lattice.index_axes(strides),
+                                                     coarse_axes, floor)
+        if spent_evaluations + n_next > max_points:
+            message = (f"the next refinement ({spent_evaluations + n_next} evaluations) "
+                       f"exceeds the cap of {max_points}")
             break
-        stride //= 2
+        lattice.strides = strides
         halvings += 1
-        fine = summary(stride)
-        error_z = abs(fine[2] - log_z)
-        error_q = np.max(np.abs(fine[3] - quantiles), axis=1)
-        axes, f, log_z, quantiles, sd_post = fine
-        scale = np.where(sd_post > 0, sd_post, 1.0)
-        if error_z < LOG_Z_TOL and np.all(error_q < QUANTILE_TOL * scale):
+        current = lattice.summary(None, coarse_axes, floor)
+        # the change from doubling each axis's spacing alone, and all of them (a ridge
+        # across the axes is seen only by the latter); those nodes are all known
+        scale = np.where(current.sd > 0, current.sd, 1.0)
+        refine = np.zeros(k, dtype=bool)
+        error_z, error_q = 0.0, np.zeros(k)
+        for doubled in [[j] for j in range(k)] + ([list(range(k))] if k > 1 else []):
+            coarser = lattice.strides.copy()
+            coarser[doubled] *= 2
+            change_z, change_q = current.change(lattice.summary(coarser))
+            error_z, error_q = max(error_z, change_z), np.maximum(error_q, change_q)
+            if change_z >= LOG_Z_TOL or np.any(change_q >= QUANTILE_TOL * scale):
+                if len(doubled) == 1 or not refine.any():
+                    refine[doubled] = True
+        if not refine.any():
             converged = True
             break
-    scale = np.where(sd_post > 0, sd_post, 1.0)
+    scale = np.where(current.sd > 0, current.sd, 1.0)
     error_sd = float(np.max(error_q / scale))
+    f = current.log_density
+    n_evaluations = spent_evaluations + table.n_evaluated
     if converged:
-        message = (f"grid converged: {int(np.prod(f.shape))} nodes, ln Z to "
-                   f"{error_z:.1e}, quantiles to {error_sd:.1e} sd")
+        message = (f"grid converged: {int(np.prod(f.shape))} nodes ({n_evaluations} "
+                   f"evaluated), ln Z to {error_z:.1e}, quantiles to {error_sd:.1e} sd")
     else:
         message = (f"grid not converged: {message}; ln Z changed by {error_z:.2g} and the "
                    f"quantiles by {error_sd:.2g} sd at the last halving")
         logger.warning("%s", message)
     return GridPosterior(
-        names=tuple(names), axes=axes, log_density=f, log_evidence=log_z,
-        quantiles_u=quantiles, error_log_evidence=error_z, error_quantiles_u=error_q,
-        error_quantiles_sd=error_sd, sd_u=sd_post, converged=converged,
-        n_points=int(np.prod(f.shape)), n_evaluations=len(table.values),
-        n_calls=table.n_calls, n_halvings=halvings, n_growths=growths,
-        wall_s=time.perf_counter() - clock, message=message)
+        names=tuple(names), axes=current.axes, log_density=f, log_evidence=current.log_z,
+        quantiles_u=current.quantiles, error_log_evidence=error_z, error_quantiles_u=error_q,
+        error_quantiles_sd=error_sd, sd_u=current.sd, converged=converged,
+        n_points=int(np.prod(f.shape)), n_evaluations=n_evaluations,
+        n_calls=spent_calls + table.n_calls, n_halvings=halvings, n_growths=growths,
+        wall_s=time.perf_counter() - clock, message=message, n_rescalings=rescalings,
+        n_interpolated=table.n_skipped)

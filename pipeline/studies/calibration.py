@@ -67,7 +67,9 @@ __all__ = [
     "prepare_scene",
     "run_calibration",
     "study_columns",
+    "study_problem",
     "summarise",
+    "truth_scene",
 ]
 
 logger = logging.getLogger(__name__)
@@ -139,7 +141,7 @@ def prepare_scene(scene: Scene) -> Scene:
     return replace(scene, fit=config)
 
 
-def _problem(scene: Scene) -> FitProblem:
+def study_problem(scene: Scene) -> FitProblem:
     """The fit problem the truth is drawn from (the scene's own peaks set the jitter's need)."""
     problem = build_problem(scene, synthesize(scene), "elastic-full")
     nuisance = [name for name in problem.names if name in NUISANCE_PARAMETERS]
@@ -161,7 +163,7 @@ def study_columns(names: Sequence[str]) -> tuple[str, ...]:
     return BASE_COLUMNS + tuple(f"{name}.{stat}" for name in names for stat in STAT_COLUMNS)
 
 
-def _truth_scene(scene: Scene, problem: FitProblem, truth: Mapping[str, float]) -> Scene:
+def truth_scene(scene: Scene, problem: FitProblem, truth: Mapping[str, float]) -> Scene:
     """`scene` with the springs of `truth` (its [contact] then holds them as overrides)."""
     values = {name: np.array([value]) for name, value in truth.items()}
     values.update({name: np.array([v]) for name, v in problem.fixed.items()})
@@ -199,11 +201,11 @@ def calibration_fit(scene_text: str, scene_file: str, index: int, seed: int,
         path.write_text(scene_text, encoding="utf-8")
         try:
             scene = prepare_scene(load_scene(path))
-            problem = _problem(scene)
+            problem = study_problem(scene)
             truth = draw_truth(problem, np.random.default_rng(draw_seed))
             for name, value in truth.items():
                 row[f"{name}.truth"] = value
-            peaks = synthesize(_truth_scene(scene, problem, truth),
+            peaks = synthesize(truth_scene(scene, problem, truth),
                                np.random.default_rng(noise_seed))
             peaks = replace(peaks, truth=MappingProxyType(dict(truth)))
             sampler = SamplerSettings(n_walkers=settings.n_walkers,
@@ -543,7 +545,7 @@ def run_calibration(
     scene_path = Path(scene_path)
     scene_text = scene_path.read_text(encoding="utf-8")
     scene = prepare_scene(load_scene(scene_path))
-    problem = _problem(scene)
+    problem = study_problem(scene)
     if settings.n_walkers < 2 * problem.ndim:
         raise InputError(f"--walkers {settings.n_walkers} must be at least twice the "
                          f"{problem.ndim} free parameters")

@@ -8,7 +8,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy import stats
 
-from monofit.inference.grid import QUANTILES, grid_posterior
+from monofit.inference.grid import MAX_POINTS, QUANTILES, grid_posterior
 from monofit.inference.posterior import settings_for_dimension
 
 P = np.array(QUANTILES)
@@ -125,3 +125,98 @@ def test_emcee_settings_from_the_dimension():
     assert settings.max_steps == 123 and "16" in rule
     with pytest.raises(ValueError, match="ndim"):
         settings_for_dimension(0)
+
+
+# --------------------------------------------------------------------------- hard shapes
+# Each of these fell back to emcee (or, against a bound, converged to a wrong answer)
+# before the grid refined axis by axis where the mass is, put the prior bounds on its
+# lattice and rescaled itself about its mode; references are closed forms or independent
+# dense 1-D quadratures of the exact marginal.
+
+
+def _dense_quantiles(pdf, lo, hi, n=200001):
+    """Quantiles at P of the density `pdf` on [lo, hi] by a dense trapezoid CDF."""
+    y = np.linspace(lo, hi, n)
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (pdf(y[1:]) + pdf(y[:-1])) * np.diff(y))])
+    return np.interp(P, cdf / cdf[-1], y)
+
+
+def test_posterior_against_a_prior_bound():
+    """Bivariate normal (rho = 0.3) truncated at x > -0.5, half a sd from its mode: x is a
+    truncated normal, y has density phi(y) Phi((rho y + 0.5) / sqrt(1 - rho^2)) up to a
+    constant; ln Z = ln Phi(0.5). Quantiles element-wise to 5e-3 sd, ln Z to 1e-3 (it
+    was ln 0.5 before the bound was on the lattice: the mass in [-0.5, 0] was lost)."""
+    rho, bound = 0.3, -0.5
+    density = stats.multivariate_normal([0, 0], [[1, rho], [rho, 1]]).logpdf
+    grid = grid_posterior(density, ["x", "y"], [0.1, 0.1], [1.2, 0.9], [bound, -20],
+                          [20, 20])
+    assert grid.converged
+    assert grid.axes[0][0] == pytest.approx(bound, abs=1e-9)
+    assert_allclose(grid.quantiles_u[0], stats.truncnorm.ppf(P, bound, np.inf), rtol=0,
+                    atol=5e-3)
+    y_quantiles = _dense_quantiles(lambda y: stats.norm.pdf(y) * stats.norm.sf(
+        (bound - rho * y) / math.sqrt(1 - rho**2)), -12, 12)
+    assert_allclose(grid.quantiles_u[1], y_quantiles, rtol=0, atol=5e-3)
+    assert grid.log_evidence == pytest.approx(math.log(stats.norm.sf(bound)), abs=1e-3)
+
+
+def test_strongly_correlated_gaussian_within_the_cap():
+    """rho = 0.99 (the ridge 0.14 sd wide across the axes): converged within the default
+    cap, most of the box interpolated (below the maximum by SKIP_DROP), quantiles to
+    1e-3 sd, ln Z = 0 to 1e-3."""
+    rho, sd, mean = 0.99, np.array([0.04, 0.1]), np.array([1.0, -0.5])
+    cov = np.array([[sd[0]**2, rho * sd[0] * sd[1]], [rho * sd[0] * sd[1], sd[1]**2]])
+    grid = grid_posterior(stats.multivariate_normal(mean, cov).logpdf, ["a", "b"],
+                          mean + 0.2 * sd, 1.1 * sd, [-5, -5], [5, 5])
+    assert grid.converged and grid.n_evaluations <= MAX_POINTS[2]
+    assert grid.n_interpolated > grid.n_evaluations
+    assert grid.n_points == grid.n_evaluations + grid.n_interpolated
+    for j in range(2):
+        assert_allclose(grid.quantiles_u[j], stats.norm.ppf(P, mean[j], sd[j]), rtol=0,
+                        atol=1e-3 * sd[j])
+    assert grid.log_evidence == pytest.approx(0.0, abs=1e-3)
+
+
+def test_banana():
+    """p(x, y) ~ exp(-x^2 / 2 - (y - b (x^2 - 1))^2 / (2 w^2)): x is N(0, 1), the
+    y marginal a dense quadrature of phi(x) N(y; b (x^2 - 1), w) over x; ln Z =
+    ln(2 pi w). Quantiles to 0.03 sd (the grid's tolerance), ln Z to 1e-3."""
+    b, w = 0.5, 0.3
+
+    def density(u):
+        return -0.5 * u[:, 0]**2 - 0.5 * (u[:, 1] - b * (u[:, 0]**2 - 1))**2 / w**2
+
+    grid = grid_posterior(density, ["x", "y"], [0.0, 0.0], [1.0, 0.6], [-20, -20], [20, 20])
+    assert grid.converged
+    x = np.linspace(-10, 10, 4001)
+
+    def y_density(y):
+        return np.trapezoid(stats.norm.pdf(x) * stats.norm.pdf(y[:, None], b * (x**2 - 1), w),
+                            x, axis=1)
+
+    sd_y = math.sqrt(w**2 + 2 * b**2)
+    assert_allclose(grid.quantiles_u[0], stats.norm.ppf(P), rtol=0, atol=0.03)
+    assert_allclose(grid.quantiles_u[1], _dense_quantiles(y_density, -4, 40, 20001), rtol=0,
+                    atol=0.03 * sd_y)
+    assert grid.log_evidence == pytest.approx(math.log(2 * math.pi * w), abs=1e-3)
+
+
+def test_a_posterior_far_narrower_than_the_least_squares_sd_rescales():
+    """The second sd given 380 times too large (a least-squares optimum against a bound
+    with a meaningless standard error): the grid finds the mode, is made again about it
+    with its own width and converges; quantiles to 1e-3 sd, ln Z = 0 to 1e-3."""
+    sd, mean = np.array([0.2, 0.01]), np.array([1.0, 2.0])
+    grid = grid_posterior(stats.multivariate_normal(mean, np.diag(sd**2)).logpdf, ["a", "b"],
+                          [1.0, 2.3], [0.2, 3.8], [-5, -5], [5, 6])
+    assert grid.converged and grid.n_rescalings >= 1
+    for j in range(2):
+        assert_allclose(grid.quantiles_u[j], stats.norm.ppf(P, mean[j], sd[j]), rtol=0,
+                        atol=1e-3 * sd[j])
+    assert grid.log_evidence == pytest.approx(0.0, abs=1e-3)
+
+
+def test_a_tiny_cap_is_reported_not_converged():
+    """A cap below the first refinement: not converged, and the message says so."""
+    grid = grid_posterior(_gaussian_2d, ["a", "b"], [1.01, -0.45], [0.04, 0.1], [-5, -5],
+                          [5, 5], max_points=50)
+    assert not grid.converged and "exceeds the cap of 50" in grid.message

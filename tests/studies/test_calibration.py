@@ -13,7 +13,6 @@ from monofit.reporting.report import write_calibration_report
 from monofit.studies.calibration import (
     CalibrationSettings,
     Coverage,
-    _problem,
     draw_truth,
     fit_seed,
     prepare_scene,
@@ -21,6 +20,7 @@ from monofit.studies.calibration import (
     rank_bin_probability,
     run_calibration,
     study_columns,
+    study_problem,
     summarise,
 )
 from pages import check_page
@@ -82,7 +82,7 @@ def test_fit_seed_depends_on_index_and_study_only():
 def test_truth_is_drawn_from_the_fit_prior(scene_path):
     scene = prepare_scene(load_scene(scene_path))
     assert scene.fit.parameterisation == "stiffness"  # auto is pinned
-    problem = _problem(scene)
+    problem = study_problem(scene)
     rng = np.random.default_rng(7)
     draws = [draw_truth(problem, rng) for _ in range(4000)]
     k_n = np.array([d["K_N_N_per_m"] for d in draws])
@@ -101,7 +101,7 @@ def test_scene_without_measurement_or_with_free_jitter_is_refused(scene_path, tm
     jitter = tmp_path / "jitter.toml"
     jitter.write_text(SCENE.replace("n_starts = 1", "n_starts = 1\njitter = true"))
     with pytest.raises(InputError, match="jitter_Hz is free"):
-        _problem(prepare_scene(load_scene(jitter)))
+        study_problem(prepare_scene(load_scene(jitter)))
 
 
 def test_coverage_arithmetic():
