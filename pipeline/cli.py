@@ -839,6 +839,16 @@ def _run_bench(args: argparse.Namespace) -> None:
           if violations.empty else
           f"Settings both faster and more accurate than the automatic choice:\n"
           f"{forward_markdown(violations)}")
+    from .studies.bench_floor import floor_markdown, run_floor_bench
+
+    _echo(f"bench: forward cost per (wavenumber, parameter set) against its floor -> "
+          f"{out}/forward_floor.*")
+    floor = run_floor_bench(forward_scenes, args.peaks_dir, out,
+                            repeats=3 if args.quick else 5, seed=args.seed)
+    print()
+    print("Forward model: cost per (wavenumber, parameter set), batched, against the floor "
+          "(roots x determinant evaluations per root x cost of one)")
+    print(floor_markdown(floor))
     if args.forward_only:
         return
 
@@ -863,3 +873,13 @@ def _run_bench(args: argparse.Namespace) -> None:
     print("End to end: fit wall time against parameter error")
     print(end_to_end_markdown(table))
     print(verdict_markdown(verdicts))
+
+    from .reporting.demo_bench import demo_before_after
+    from .studies.bench_fit import before_after
+
+    _echo("bench: the whole automatic fit before and after issue 14 (full comparison and "
+          "emcee against the defaults), the two cases of the issue and the demo")
+    print()
+    print("Before and after issue 14, in the same process")
+    before_after(seed=args.seed)
+    print(demo_before_after(args.seed))

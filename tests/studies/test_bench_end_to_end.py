@@ -125,10 +125,14 @@ def test_bench_forward_only_cli(tmp_path, capsys):
     status = main(["bench", "--forward-only", "--scenes", SCENE, "--out", str(tmp_path),
                    "--scene-dir", str(DATA / "scenes"), "--peaks-dir", str(DATA / "peaks")])
     assert status == 0
-    for name in ("forward.csv", "forward.md", "forward.png"):
+    for name in ("forward.csv", "forward.md", "forward.png", "forward_floor.csv",
+                 "forward_floor.md"):
         assert (tmp_path / name).stat().st_size > 0
     out = capsys.readouterr().out
     assert "| weak-coupling | elastic-longwave | full precision, checked |" in out
+    assert "cost per (wavenumber, parameter set)" in out
+    floor = pd.read_csv(tmp_path / "forward_floor.csv")
+    assert list(floor["model"]) == ["elastic-full", "elastic-longwave", "vertical"]
     table = pd.read_csv(tmp_path / "forward.csv")
     assert table["auto"].sum() == 1
     assert not (tmp_path / "end_to_end.csv").exists()
