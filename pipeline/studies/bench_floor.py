@@ -3,7 +3,8 @@
 For a scene (its committed peaks' wavenumbers) and an elastic model of the ladder, a batch
 of :data:`N_SETS` parameter sets (the scene's springs times log-normal factors of 5 %,
 seeded) is solved in one :func:`monofit.models.solve_batch` call, with and without the
-Wittrick-Williams count check; its best time over the batch's n_k x n_sets rows is the
+Wittrick-Williams count check; its best time (of at least 7, the three timed calls
+interleaved so that each sees the same load) over the batch's n_k x n_sets rows is the
 *cost per (k, set)*.
 
 The floor is what any root finder on the paper's determinant must pay for those roots,
@@ -27,6 +28,7 @@ Numbers only: nothing here asserts a timing.
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +37,6 @@ from scipy.optimize import brentq
 
 from ..formats.peaks import read_peaks
 from ..formats.scene import load_scene
-from ..inference.model_choice import best_time
 from ..models import solve_batch
 from ..models.elastic import dynamic_stiffness
 from ..models.names import LADDER
@@ -50,6 +51,22 @@ TARGET_US = 5.0
 #: Frequencies per k of the vectorised determinant whose cost is timed.
 _N_OMEGA = 64
 _RTOL = 4 * np.finfo(float).eps
+#: Fewest timed calls of each (shortest of them kept).
+_MIN_REPEATS = 7
+
+
+def _interleaved_best(functions, repeats: int) -> list[float]:
+    """Shortest wall time (s) of each of `functions`, called in turn `repeats` times after
+    one warm-up each: on a loaded machine each sees the same spells of load."""
+    for function in functions:
+        function()
+    best = [math.inf] * len(functions)
+    for _ in range(repeats):
+        for i, function in enumerate(functions):
+            clock = time.perf_counter()
+            function()
+            best[i] = min(best[i], time.perf_counter() - clock)
+    return best
 
 
 def _springs(monolayer, rng, n_sets):
@@ -99,17 +116,18 @@ def floor_table(scene_paths, peaks_dir, models=("elastic-full", "elastic-longwav
         for model in models:
             lattice = LADDER[model][1]
             rows_per_call = k.size * N_SETS
-            checked = best_time(lambda: solve_batch(mono, k, model, springs), repeats)
-            unchecked = best_time(lambda: solve_batch(mono, k, model, springs, verify=False),
-                                  repeats)
-            omega = solve_batch(mono, k, model, springs)
-            roots = float(np.mean(np.sum(np.isfinite(omega), axis=-1)))
-            per_root = _evaluations_per_root(mono, k, lattice, omega[0], c_T)
             kk = np.repeat(k, _N_OMEGA)
             probe = (c_T * kk * np.tile(np.linspace(0.02, 0.98, _N_OMEGA), k.size))
             block = sphere_block(mono, kk, lattice)
-            one = best_time(lambda: np.linalg.det(dynamic_stiffness(mono, kk, probe, block)),
-                            repeats) / kk.size
+            checked, unchecked, determinant = _interleaved_best((
+                lambda: solve_batch(mono, k, model, springs),
+                lambda: solve_batch(mono, k, model, springs, verify=False),
+                lambda: np.linalg.det(dynamic_stiffness(mono, kk, probe, block)),
+            ), max(repeats, _MIN_REPEATS))
+            one = determinant / kk.size
+            omega = solve_batch(mono, k, model, springs)
+            roots = float(np.mean(np.sum(np.isfinite(omega), axis=-1)))
+            per_root = _evaluations_per_root(mono, k, lattice, omega[0], c_T)
             floor = roots * per_root * one
             rows.append({
                 "scene": scene.name, "model": model, "n_k": int(k.size), "n_sets": N_SETS,
