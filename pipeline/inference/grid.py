@@ -649,8 +649,9 @@ def grid_posterior(log_density, names, center_u, sd_u, lower_u, upper_u, *,
         message = (f"grid converged: {int(np.prod(f.shape))} nodes ({n_evaluations} "
                    f"evaluated), ln Z to {error_z:.1e}, quantiles to {error_sd:.1e} sd")
     else:
-        message = (f"grid not converged: {message}; ln Z changed by {error_z:.2g} and the "
-                   f"quantiles by {error_sd:.2g} sd at the last halving")
+        changes = (f"ln Z changed by {error_z:.2g} and the quantiles by {error_sd:.2g} sd "
+                   "at the last halving" if halvings else "no refinement was made")
+        message = f"grid not converged: {message}; {changes}"
         logger.warning("%s", message)
     return GridPosterior(
         names=tuple(names), axes=current.axes, log_density=f, log_evidence=current.log_z,

@@ -179,8 +179,18 @@ def test_seed_option_changes_the_chain(fitted, tmp_path):
                  "--seed", "12"]) == 0
     other = json.loads((out / "result.json").read_text(encoding="utf-8"))
     assert other["seed"] == 12
-    assert other["parameters"]["K_N_N_per_m"]["median"] != \
-        result["parameters"]["K_N_N_per_m"]["median"]
+    # the grid's draws follow the seed; its quantiles are quadrature, not sampling: the
+    # same within the quadrature's error estimate (the lattice sits on the prior bounds,
+    # so least-squares optima that differ in the last digits give the same grid)
+    import h5py
+
+    with h5py.File(out / "chain.h5", "r") as new, \
+            h5py.File(fitted[2] / "chain.h5", "r") as old:
+        assert not np.array_equal(new["mcmc/chain"][()], old["mcmc/chain"][()])
+    tolerance = 0.03 * 0.5 * (result["parameters"]["K_N_N_per_m"]["q84"]
+                              - result["parameters"]["K_N_N_per_m"]["q16"])
+    assert other["parameters"]["K_N_N_per_m"]["median"] == pytest.approx(
+        result["parameters"]["K_N_N_per_m"]["median"], abs=tolerance)
 
 
 def test_unconverged_posterior_exits_1_and_still_writes(fitted_emcee, tmp_path, capsys,
@@ -253,7 +263,7 @@ def test_scene_walkers_kept_when_given(tmp_path, walkers_line, walkers, rule):
 
 
 def test_grid_falls_back_to_emcee_when_not_converged(tmp_path, monkeypatch):
-    """A node cap of 9 (the first grid cannot be halved within it): the grid cannot
+    """A cap of 9 evaluations (the first grid cannot be refined within it): the grid cannot
     converge, ``auto`` runs emcee instead and says why; the failed grid is kept in
     ``diagnostics.grid``. ``posterior = "grid"`` keeps the unconverged grid instead."""
     from monofit.inference import grid as grid_module
@@ -265,7 +275,7 @@ def test_grid_falls_back_to_emcee_when_not_converged(tmp_path, monkeypatch):
     diagnostics = outcome.result["diagnostics"]
     assert diagnostics["method"] == "emcee"
     assert "grid not converged" in diagnostics["method_reason"]
-    assert "exceeds the cap of 9 nodes" in diagnostics["method_reason"]
+    assert "exceeds the cap of 9" in diagnostics["method_reason"]
     assert "emcee instead" in diagnostics["method_reason"]
     assert diagnostics["grid"]["converged"] is False
     assert diagnostics["grid"]["n_halvings"] == 0
