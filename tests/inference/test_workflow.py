@@ -179,8 +179,18 @@ def test_seed_option_changes_the_chain(fitted, tmp_path):
                  "--seed", "12"]) == 0
     other = json.loads((out / "result.json").read_text(encoding="utf-8"))
     assert other["seed"] == 12
-    assert other["parameters"]["K_N_N_per_m"]["median"] != \
-        result["parameters"]["K_N_N_per_m"]["median"]
+    # the grid's draws follow the seed; its quantiles are quadrature, not sampling: the
+    # same within the quadrature's error estimate (the lattice sits on the prior bounds,
+    # so least-squares optima that differ in the last digits give the same grid)
+    import h5py
+
+    with h5py.File(out / "chain.h5", "r") as new, \
+            h5py.File(fitted[2] / "chain.h5", "r") as old:
+        assert not np.array_equal(new["mcmc/chain"][()], old["mcmc/chain"][()])
+    tolerance = 0.03 * 0.5 * (result["parameters"]["K_N_N_per_m"]["q84"]
+                              - result["parameters"]["K_N_N_per_m"]["q16"])
+    assert other["parameters"]["K_N_N_per_m"]["median"] == pytest.approx(
+        result["parameters"]["K_N_N_per_m"]["median"], abs=tolerance)
 
 
 def test_unconverged_posterior_exits_1_and_still_writes(fitted_emcee, tmp_path, capsys,
@@ -232,3 +242,45 @@ def test_adhesion_parameterisation_reports_derived_stiffnesses(tmp_path):
     assert np.isclose(k_n["q16"], scale * work["q16"] ** (1 / 3), rtol=1e-9)
     assert np.isclose(k_n["lsq_stderr"], k_n["lsq"] * work["lsq_stderr"] / work["lsq"] / 3,
                       rtol=1e-9)
+
+
+@pytest.mark.parametrize("walkers_line, walkers, rule", [
+    # the key given, even at emcee's default 32: kept
+    ("n_walkers = 32\n", 32, "the scene's fit.n_walkers = 32"),
+    # the key left out: chosen from the dimension, max(8, 4 ndim) = 8 for two free
+    ("", 8, "chosen from the dimension (2 free)"),
+])
+def test_scene_walkers_kept_when_given(tmp_path, walkers_line, walkers, rule):
+    rng = np.random.default_rng(2)
+    fit = FAST.replace("n_walkers = 8\n", walkers_line)
+    scene, peaks = vertical_case(tmp_path, rng, fit=fit)
+    assert scene.fit.n_walkers == (walkers if walkers_line else None)
+    outcome = workflow.fit(peaks, scene, posterior="emcee", max_steps=20, progress=False)
+    diagnostics = outcome.result["diagnostics"]
+    assert diagnostics["n_walkers"] == walkers
+    assert diagnostics["emcee_settings"]["n_walkers"] == walkers
+    assert diagnostics["emcee_settings"]["rule"].startswith(rule)
+
+
+def test_grid_falls_back_to_emcee_when_not_converged(tmp_path, monkeypatch):
+    """A cap of 9 evaluations (the first grid cannot be refined within it): the grid cannot
+    converge, ``auto`` runs emcee instead and says why; the failed grid is kept in
+    ``diagnostics.grid``. ``posterior = "grid"`` keeps the unconverged grid instead."""
+    from monofit.inference import grid as grid_module
+
+    monkeypatch.setattr(grid_module, "MAX_POINTS", {1: 9, 2: 9})
+    rng = np.random.default_rng(2)
+    scene, peaks = vertical_case(tmp_path, rng, fit=FAST)
+    outcome = workflow.fit(peaks, scene, max_steps=20, progress=False)
+    diagnostics = outcome.result["diagnostics"]
+    assert diagnostics["method"] == "emcee"
+    assert "grid not converged" in diagnostics["method_reason"]
+    assert "exceeds the cap of 9" in diagnostics["method_reason"]
+    assert "emcee instead" in diagnostics["method_reason"]
+    assert diagnostics["grid"]["converged"] is False
+    assert diagnostics["grid"]["n_halvings"] == 0
+    assert diagnostics["emcee_settings"]["n_walkers"] == 8
+    assert outcome.posterior.method == "emcee"
+    forced = workflow.fit(peaks, scene, posterior="grid", progress=False)
+    assert forced.result["diagnostics"]["method"] == "grid"
+    assert forced.result["diagnostics"]["grid"]["converged"] is False
