@@ -84,7 +84,10 @@ class LineFit:
     background_parameters : dict of str to float
         ``offset`` (signal units), and for ``"exponential"`` also ``amplitude`` (signal
         units, at t0) and ``rate_per_s`` (1/s): background = offset + amplitude
-        exp(-rate (t - t0)).
+        exp(-rate (t - t0)); and ``value_at_t0`` (offset + amplitude) and
+        ``change_over_record`` (the initial slope times the record, -amplitude rate N dt),
+        finite even where a background that hardly decays over the record makes offset
+        and amplitude large and of opposite sign (infinite for a rate of exactly 0).
     noise_sigma : float
         Standard deviation of the residual (signal units), sqrt(RSS / (N - P)).
     n_detected : int
@@ -142,7 +145,7 @@ class LineFit:
     def evaluate(self, time_s, background: bool = True) -> np.ndarray:
         """The fitted signal at `time_s` (s), with or without the background."""
         n = (np.asarray(time_s, dtype=float) - self.time_origin_s) / self.sampling_interval_s
-        kind = self.background if background else "none"
+        kind = _model.FIT_FORM[self.background] if background else "none"
         theta = self._theta
         if not background:
             theta = theta[: 4 * len(self.lines)]
@@ -258,7 +261,8 @@ def extract_lines(
     offset = float(np.mean(values)) if background != "none" else 0.0
     scale = float(np.std(values)) or 1.0
     y = (values - offset) / scale
-    setting = _Setting(n, y, background, (f_lo, f_hi), rate_max=2.0 * np.pi * f_lo)
+    setting = _Setting(n, y, _model.FIT_FORM[background], (f_lo, f_hi),
+                       rate_max=2.0 * np.pi * f_lo)
 
     rate0, bg_model = _initial_background(setting)
     residual = y - bg_model
@@ -333,7 +337,7 @@ class _Setting:
         for j in range(k):
             lower[4 * j: 4 * j + 2] = self.band[0], -1.0 / len(self.n)
             upper[4 * j: 4 * j + 2] = self.band[1], _MAX_DECAY_PER_SAMPLE
-        if self.kind == "exponential":
+        if self.kind == "decay":
             lower[-1], upper[-1] = -self.rate_max, self.rate_max
         cache = {}
 
@@ -379,7 +383,7 @@ class _Setting:
         f, g = theta[0: 4 * k: 4], theta[1: 4 * k: 4]
         ok = bool(np.all((f > self.band[0]) & (f < self.band[1]) & (g > -1.0 / len(self.n))
                          & (g < _MAX_DECAY_PER_SAMPLE)))
-        if self.kind == "exponential":
+        if self.kind == "decay":
             ok = ok and abs(theta[-1]) <= self.rate_max
         return ok
 
@@ -402,7 +406,7 @@ def _initial_background(setting: _Setting):
         return None, np.full_like(y, y.mean())
     best = None
     for rate in np.geomspace(0.05 / len(n), setting.rate_max, 24):
-        design = _model.linear_design(n, [], [], "exponential", rate)
+        design = _model.linear_design(n, [], [], "decay", rate)
         coef, *_ = np.linalg.lstsq(design, y, rcond=None)
         fitted = design @ coef
         rss = float(np.sum((y - fitted) ** 2))
@@ -449,7 +453,7 @@ def _residual_start(setting, previous: _Fit, pad_factor):
     f_new = frequency[inside][np.argmax(power[inside])]
     f = [theta[4 * j] for j in range(k)] + [f_new]
     g = [theta[4 * j + 1] for j in range(k)] + [1.0 / len(setting.n)]
-    rate = theta[-1] if setting.kind == "exponential" else None
+    rate = theta[-1] if setting.kind == "decay" else None
     return f, g, rate
 
 
@@ -478,16 +482,22 @@ def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candid
     line_covariance = line_covariance[np.ix_(index, index)]
     start = 4 * k
     parameters = {}
-    if setting.kind in ("constant", "exponential"):
+    if setting.kind == "constant":
         parameters["offset"] = float(theta[start] * scale + offset)
     else:
         parameters["offset"] = float(offset)
-    if setting.kind == "exponential":
-        parameters["amplitude"] = float(theta[start + 1] * scale)
-        parameters["rate_per_s"] = float(theta[start + 2] / dt)
+    if setting.kind == "decay":
+        d0, d1, rate = theta[start: start + 3]
+        c0, c1, rate = _model.decay_to_exponential(d0, d1, rate, n_samples)
+        parameters["offset"] = float(c0 * scale + offset)
+        parameters["amplitude"] = float(c1 * scale)
+        parameters["rate_per_s"] = float(rate / dt)
+        parameters["value_at_t0"] = float(d0 * scale + offset)
+        parameters["change_over_record"] = float(-d1 * scale)
+    kinds = {form: kind for kind, form in _model.FIT_FORM.items()}
     return LineFit(
         lines=tuple(estimates[i] for i in order),
-        background=setting.kind,
+        background=kinds[setting.kind],
         background_parameters=parameters,
         noise_sigma=float(math.sqrt(variance) * scale),
         n_detected=n_detected,

@@ -11,17 +11,30 @@ The background is one of
 ``"constant"``     ``c0``;
 ``"exponential"``  ``c0 + c1 exp(-b n)``: the thermal-grating term decaying at rate b.
 
+The least squares fits the exponential background in another form of the same function,
+``"decay"``: ``d0 + d1 h(n; b)`` with ``h(n; b) = (1 - exp(-b n)) / (b N)`` (N = len(n)),
+that is d0 = c0 + c1 the background at t0 and d1 = -c1 b N its change over the record at
+the initial slope. A thermal grating that decays little over the record (b N << 1) is
+nearly a straight line: c0 and c1 then grow without bound in opposite directions as b goes
+to zero (a valley in which Levenberg-Marquardt exhausts its evaluations), while d0, d1 and
+b stay finite and h tends to n / N. :func:`decay_to_exponential` converts back.
+
 Parameter vector order: ``[f_1, g_1, A_1, B_1, ..., f_K, g_K, A_K, B_K, background...]``
 with background ``[]``, ``[c0]`` or ``[c0, c1, b]``.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
     "BACKGROUNDS",
+    "FIT_FORM",
     "background_size",
     "covariance_from_jacobian",
+    "decay_basis",
+    "decay_to_exponential",
     "model",
     "model_jacobian",
     "physical_lines",
@@ -29,7 +42,48 @@ __all__ = [
 
 #: Background models and their number of parameters.
 BACKGROUNDS = {"none": 0, "constant": 1, "exponential": 3}
+#: The form each background is fitted in (module docstring).
+FIT_FORM = {"none": "none", "constant": "constant", "exponential": "decay"}
 _LINE = 4
+#: Below this |b n| the decay basis h and its derivative use their Taylor series
+#: (truncation below 1e-12 relative), above it the closed form (no cancellation left).
+_SERIES = 1e-2
+
+
+def decay_basis(n: np.ndarray, rate: float, derivative: bool = False):
+    """``h(n; b) = (1 - exp(-b n)) / (b N)`` (and dh/db), finite and smooth at b = 0.
+
+    Series: h = (n / N) (1 - x/2 + x^2/6 - x^3/24 + x^4/120), x = b n;
+    dh/db = (n^2 / N) (-1/2 + x/3 - x^2/8 + x^3/30 - x^4/144).
+    """
+    n = np.asarray(n, dtype=float)
+    size = len(n)
+    x = rate * n
+    small = np.abs(x) < _SERIES
+    h = np.empty_like(n)
+    xs = x[small]
+    h[small] = n[small] / size * (1 - xs / 2 + xs**2 / 6 - xs**3 / 24 + xs**4 / 120)
+    big = ~small
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h[big] = -np.expm1(-x[big]) / (rate * size)
+    if not derivative:
+        return h
+    dh = np.empty_like(n)
+    dh[small] = n[small] ** 2 / size * (-0.5 + xs / 3 - xs**2 / 8 + xs**3 / 30 - xs**4 / 144)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dh[big] = (n[big] * np.exp(-x[big]) - h[big] * size) / (rate * size)
+    return h, dh
+
+
+def decay_to_exponential(d0: float, d1: float, rate: float, size: int):
+    """(c0, c1, b) of the ``"exponential"`` form from (d0, d1, b) of ``"decay"`` over `size`
+    samples: c1 = -d1 / (b N), c0 = d0 - c1. Infinite c0, c1 (signs of the slope) for
+    b = 0, the straight-line limit."""
+    if rate == 0:
+        c1 = -math.copysign(math.inf, d1) if d1 else 0.0
+        return (-c1 if d1 else d0), c1, 0.0
+    c1 = -d1 / (rate * size)
+    return d0 - c1, c1, rate
 
 
 def background_size(kind: str) -> int:
@@ -47,7 +101,8 @@ def model_jacobian(n, theta, n_lines, kind, jacobian=True):
 
     Analytic derivatives: for a line, d/df = 2 pi n exp(-g n) (B cos - A sin),
     d/dg = -n * line, d/dA = exp(-g n) cos, d/dB = exp(-g n) sin; for the background
-    d/dc0 = 1, d/dc1 = exp(-b n), d/db = -n c1 exp(-b n).
+    d/dc0 = 1, d/dc1 = exp(-b n), d/db = -n c1 exp(-b n); for ``"decay"`` d/dd0 = 1,
+    d/dd1 = h, d/db = d1 dh/db.
     """
     theta = np.asarray(theta, dtype=float)
     size = len(theta)
@@ -79,6 +134,15 @@ def model_jacobian(n, theta, n_lines, kind, jacobian=True):
             jac[:, start] = 1.0
             jac[:, start + 1] = decay
             jac[:, start + 2] = -n * c1 * decay
+    elif kind == "decay":
+        d0, d1, rate = theta[start: start + 3]
+        basis = decay_basis(n, rate, derivative=jacobian)
+        h = basis[0] if jacobian else basis
+        value += d0 + d1 * h
+        if jacobian:
+            jac[:, start] = 1.0
+            jac[:, start + 1] = h
+            jac[:, start + 2] = d1 * basis[1]
     return value, jac
 
 
@@ -90,10 +154,12 @@ def linear_design(n, f, g, kind, rate=None):
         envelope = np.exp(-gj * n)
         phase = 2.0 * np.pi * fj * n
         columns += [envelope * np.cos(phase), envelope * np.sin(phase)]
-    if kind in ("constant", "exponential"):
+    if kind in ("constant", "exponential", "decay"):
         columns.append(np.ones_like(n, dtype=float))
     if kind == "exponential":
         columns.append(np.exp(-rate * n))
+    if kind == "decay":
+        columns.append(decay_basis(n, rate))
     if not columns:
         return np.empty((len(n), 0))
     return np.column_stack(columns)
@@ -107,7 +173,7 @@ def pack(f, g, linear, kind, rate=None) -> np.ndarray:
         theta += [f[j], g[j], linear[2 * j], linear[2 * j + 1]]
     if kind == "constant":
         theta.append(linear[2 * k])
-    elif kind == "exponential":
+    elif kind in ("exponential", "decay"):
         theta += [linear[2 * k], linear[2 * k + 1], rate]
     return np.array(theta, dtype=float)
 

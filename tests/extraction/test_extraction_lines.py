@@ -47,6 +47,25 @@ def test_three_lines_on_a_background(seed):
                     rtol=0.05)
 
 
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("decay_over_record", [0.01, 0.1])
+def test_a_background_that_hardly_decays(seed, decay_over_record):
+    # b N << 1: c0 + c1 exp(-b n) is nearly a straight line; fitted as c0, c1, b the least
+    # squares wandered down the valley c0 = -c1 -> infinity, b -> 0 and ran out of
+    # evaluations (4 of these 12 seeded cases). The fitted form d0 + d1 h(n; b) stays finite.
+    sigma = 0.01
+    parameters = {"offset": 0.0, "amplitude": 3.0, "rate_per_s": decay_over_record / RECORD}
+    rng = np.random.default_rng(seed)
+    signal = clean(THREE, parameters=parameters) + rng.normal(0, sigma, N)
+    fit = extract_lines(TIME, signal)
+    assert fit.success, fit.message
+    assert_recovered(fit, THREE, bound(THREE, sigma, parameters=parameters))
+    background = clean(lines([], [], [], []), parameters=parameters)
+    assert_allclose(fit.evaluate(TIME) - fit.evaluate(TIME, background=False), background,
+                    rtol=0, atol=3 * sigma)
+    assert_allclose(fit.background_parameters["value_at_t0"], 3.0, rtol=0, atol=3 * sigma)
+
+
 def test_phases_and_the_fitted_signal():
     sigma = 0.01
     rng = np.random.default_rng(7)

@@ -107,3 +107,23 @@ def test_measurement_trace_keys_set_the_defaults(scene, tmp_path):
     path.write_text(text + "trace_sphere_weight = 2.0\n")
     with pytest.raises(InputError, match="trace_sphere_weight"):
         load_scene(path)
+
+
+@pytest.mark.parametrize("wavelength, seed", [(20e-6, 1), (24e-6, 2)])
+def test_long_periods_extract_although_the_background_hardly_decays(scene, wavelength, seed):
+    # At 20-30 um the thermal grating decays by ~1 % over the record (D k^2 T ~ 0.01): in
+    # the form c0 + c1 exp(-b n) the least squares ran out of evaluations on these seeded
+    # traces (c0 = -c1 growing, b -> 0); the fitted form d0 + d1 (1 - exp(-b n)) / (b N)
+    # stays finite. Both bound branches (the vertical resonance and the Rayleigh-like
+    # one) are found.
+    k = 2 * math.pi / wavelength
+    (trace,) = synthesize_traces(_one_period(scene, wavelength), seed=seed)
+    (fit,) = extract_peaks([trace]).fits
+    assert fit.success, fit.message
+    assert fit.background == "exponential"
+    true = solve(scene.monolayer, [k], model="elastic-full").f_Hz[0]
+    true = true[~np.isnan(true)]
+    assert true.size == 2
+    for f_true in true:
+        nearest = fit.lines[int(np.argmin(np.abs(fit.f_Hz - f_true)))]
+        assert abs(nearest.f_Hz - f_true) < N_SIGMA * nearest.sigma_Hz, (f_true, nearest)
