@@ -92,7 +92,8 @@ def peaks_from_traces(sources, **options) -> tuple[Peaks, ExtractedPeaks]:
     sources : str, Path or sequence of them
         Trace files and folders of them (:func:`monofit.formats.traces.read_traces`).
     **options
-        Of :func:`monofit.extraction.extract_lines`.
+        Of :func:`monofit.extraction.extract_peaks` (``start_s``) and
+        :func:`monofit.extraction.extract_lines`.
 
     Returns
     -------

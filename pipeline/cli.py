@@ -200,6 +200,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     extract.add_argument("traces", nargs="+", metavar="TRACES", help="trace files or folders")
     extract.add_argument("--out", required=True, metavar="PEAKS.csv", help="output peaks file")
+    extract.add_argument("--start", type=float, default=None, metavar="SECONDS",
+                         help="fit each trace from this time on (s, the trace's clock; "
+                         "default: from its first sample)")
     extract.set_defaults(run=_run_extract)
 
     plot = commands.add_parser(
@@ -219,8 +222,10 @@ def _parser() -> argparse.ArgumentParser:
         "synth-all",
         help="regenerate the synthetic peaks (and figures) of every benchmark scene",
         description="For every SCENES/*.toml write PEAKS_DIR/<name>.csv and "
-        "FIGURES_DIR/<name>.png. Paths are relative to the working directory: run it from "
-        "the repository root.",
+        "FIGURES_DIR/<name>.png, the peaks straight from the forward model's branches plus "
+        "Gaussian noise (monofit synth), or with --through-traces through simulated traces "
+        "(synth-traces, then extract, seeded by the scene). Paths are relative to the "
+        "working directory: run it from the repository root.",
     )
     synth_all.add_argument("--scenes", default=str(SCENES_DIR), metavar="DIR",
                            help=f"scene directory (default: {SCENES_DIR})")
@@ -229,6 +234,9 @@ def _parser() -> argparse.ArgumentParser:
     synth_all.add_argument("--figures-dir", default=str(FIGURES_DIR), metavar="DIR",
                            help=f"figure output directory (default: {FIGURES_DIR})")
     synth_all.add_argument("--no-figures", action="store_true", help="write no figures")
+    synth_all.add_argument("--through-traces", action="store_true",
+                           help="peaks through simulated traces and the extraction, not "
+                           "straight from the forward model's branches")
     synth_all.set_defaults(run=_run_synth_all)
 
     fit = commands.add_parser(
@@ -515,7 +523,7 @@ def _run_extract(args: argparse.Namespace) -> None:
     from .api import peaks_from_traces
     from .formats.peaks import write_peaks
 
-    peaks, extracted = peaks_from_traces(args.traces)
+    peaks, extracted = peaks_from_traces(args.traces, start_s=args.start)
     write_peaks(args.out, peaks)
     print(f"{args.out}: {len(peaks)} peaks from {len(extracted.fits)} traces, "
           f"{extracted.n_rejected} candidate lines left out")
@@ -539,6 +547,7 @@ def _run_synth_all(args: argparse.Namespace) -> None:
     from .formats.peaks import write_peaks
     from .formats.scene import load_scene
     from .studies.synth import synthesize
+    from .studies.synth_traces import peaks_through_traces
 
     scenes = [load_scene(path) for path in scene_files(args.scenes)]
     names: dict[str, Path] = {}
@@ -564,7 +573,7 @@ def _run_synth_all(args: argparse.Namespace) -> None:
     for scene in scenes:
         peaks_path, figure_path = targets[scene.slug]
         with _model_input(str(scene.path)):
-            peaks = synthesize(scene)
+            peaks = peaks_through_traces(scene)[0] if args.through_traces else synthesize(scene)
             figure = None if figure_path is None else _peaks_figure(scene, peaks)
         write_peaks(peaks_path, peaks)
         written = [str(peaks_path)]

@@ -178,6 +178,7 @@ def extract_lines(
     max_lines: int = 6,
     background: str = "exponential",
     criterion: str = "bic",
+    start_s: float | None = None,
     f_min_Hz: float | None = None,
     f_max_Hz: float | None = None,
     pad_factor: int = 8,
@@ -213,6 +214,13 @@ def extract_lines(
         offset, or nothing.
     criterion : {"bic", "aic"}
         Chooses the number of lines.
+    start_s : float, optional
+        Samples before this time (s, the trace's own clock) are left out; t0 is then the
+        first sample kept (at least 16 must remain). Default: every sample. The first
+        nanoseconds after a step excitation hold the surface's settling (bulk and leaky
+        arrivals, the quasi-static deformation), which is neither a damped sinusoid nor
+        the background: fitted from t = 0 it biases the lines near it (a stated sigma
+        too small by 16 % on silica-isolated at 3 um, :mod:`monofit.studies.synth_traces`).
     f_min_Hz, f_max_Hz : float, optional
         Band searched for lines (Hz). Defaults: 2 / T (a line with fewer than two cycles in
         the record of length T is indistinguishable from the background) and the Nyquist
@@ -235,6 +243,16 @@ def extract_lines(
     ValueError
         An argument is malformed (the message names it).
     """
+    if start_s is not None:
+        if not (isinstance(start_s, (int, float, np.floating)) and math.isfinite(start_s)):
+            raise ValueError(f"`start_s` must be a finite number, got {start_s!r}")
+        time = np.asarray(time_s, dtype=float)
+        if time.ndim == 1 and np.shape(signal) == time.shape:
+            kept = time >= start_s
+            if np.count_nonzero(kept) < _MIN_SAMPLES:
+                raise ValueError(f"`start_s` = {start_s!r} s leaves fewer than {_MIN_SAMPLES} "
+                                 f"samples")
+            time_s, signal = time[kept], np.asarray(signal)[kept]
     time, values, dt = _validate(time_s, signal)
     if background not in _model.BACKGROUNDS:
         raise ValueError(f"`background` must be one of {sorted(_model.BACKGROUNDS)}, "

@@ -5,6 +5,7 @@ import logging
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 
 from ..errors import FitError, InputError
@@ -44,7 +45,7 @@ class ExtractedPeaks:
     n_rejected: int
 
 
-def extract_peaks(traces, **options) -> ExtractedPeaks:
+def extract_peaks(traces, *, start_s=None, **options) -> ExtractedPeaks:
     """Extract the lines of every trace (:func:`extract_lines`) into one peaks table.
 
     Parameters
@@ -52,6 +53,9 @@ def extract_peaks(traces, **options) -> ExtractedPeaks:
     traces : sequence of Trace
         Objects with ``time_s``, ``signal``, ``k_rad_per_m``, ``wavelength_m`` (None or m)
         and ``source`` (for messages), such as :class:`monofit.formats.traces.Trace`.
+    start_s : float or sequence of float, optional
+        Time (s) from which each trace is fitted (:func:`extract_lines`), one for all or
+        one per trace.
     **options
         Passed to :func:`extract_lines` (``max_lines``, ``background``, ``criterion``,
         ``f_min_Hz``, ``f_max_Hz``, ...).
@@ -74,12 +78,19 @@ def extract_peaks(traces, **options) -> ExtractedPeaks:
     if not traces:
         raise InputError("no traces to extract peaks from")
     use_wavelength = all(getattr(t, "wavelength_m", None) is not None for t in traces)
+    if start_s is None or np.ndim(start_s) == 0:
+        starts = [start_s] * len(traces)
+    else:
+        starts = list(start_s)
+        if len(starts) != len(traces):
+            raise InputError(f"`start_s` gives {len(starts)} times for {len(traces)} traces")
     rows, fits, notes = [], [], []
     total_rejected = 0
     for index, trace in enumerate(traces):
         name = str(getattr(trace, "source", None) or f"trace {index}")
         try:
-            fit = extract_lines(trace.time_s, trace.signal, **options)
+            start = None if starts[index] is None else float(starts[index])
+            fit = extract_lines(trace.time_s, trace.signal, start_s=start, **options)
         except ValueError as exc:
             raise InputError(f"{name}: {exc}") from None
         except RuntimeError as exc:
@@ -93,8 +104,10 @@ def extract_peaks(traces, **options) -> ExtractedPeaks:
             rows.append((length, line.f_Hz, line.sigma_Hz, line.fwhm_Hz, line.fwhm_sigma_Hz))
         where = (f"wavelength_m = {trace.wavelength_m!r}" if trace.wavelength_m is not None
                  else f"k_rad_per_m = {trace.k_rad_per_m!r}")
-        notes.append(f"extraction: {where}: {len(fit.lines)} lines kept, {fit.n_rejected} "
-                     f"candidate lines below the criterion ({fit.criterion.upper()}) left out")
+        from_where = "" if starts[index] is None else f" (from t = {float(starts[index])!r} s)"
+        notes.append(f"extraction: {where}{from_where}: {len(fit.lines)} lines kept, "
+                     f"{fit.n_rejected} candidate lines below the criterion "
+                     f"({fit.criterion.upper()}) left out")
         logger.info("%s: %d lines, %d rejected", name, len(fit.lines), fit.n_rejected)
     criterion = fits[0].criterion.upper()
     notes.insert(0, "extraction: matrix pencil + least squares of damped sinusoids and "

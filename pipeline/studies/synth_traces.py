@@ -33,8 +33,8 @@ Instrument
     ``thermal_amplitude`` times the strongest line's amplitude, decaying as exp(-D k^2 t).
     White Gaussian noise of standard deviation a / SNR per sample, a the amplitude at t0 of
     the strongest line (the definition of :mod:`monofit.extraction.bench`), a measured by
-    :func:`monofit.extraction.extract_lines` on the noiseless signal. Traces are scaled so
-    that a = 1.
+    :func:`monofit.extraction.extract_lines` on the noiseless signal (constant background;
+    exponential where that finds no line). Traces are scaled so that a = 1.
 
 Defaults (adapted to the scene, resembling a real set-up): f_top = 1.1 c_L k_max / 2 pi
 (above every bound line, which lies below c_T k, and the skimming longitudinal wave),
@@ -52,19 +52,23 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from ..extraction import extract_lines
+from ..errors import FitError, InputError
+from ..extraction import ExtractedPeaks, extract_lines, extract_peaks
 from ..formats.paths import output_path, slug
+from ..formats.peaks import Peaks
 from ..formats.scene import Scene
 from ..formats.traces import Trace, write_trace
 from ..models import resonances, response
-from .synth import synthesis_model
+from .synth import synthesis_model, true_parameters
 
-__all__ = ["TraceSettings", "default_settings", "simulate_trace", "synthesize_traces",
-           "write_traces"]
+__all__ = ["SETTLING_TRANSITS", "TraceSettings", "default_settings", "peaks_through_traces",
+           "settling_time", "simulate_trace", "synthesize_traces", "write_traces"]
 
 logger = logging.getLogger(__name__)
 
+#: The extraction of a benchmark dataset starts this many shear-wave transits of the grating
+#: period, SETTLING_TRANSITS * 2 pi / (c_T k), after the pump (:func:`settling_time`).
+SETTLING_TRANSITS = 4.0
 #: epsilon times the length of the FFT grid (the wrap-around is suppressed by exp(-this)).
 _EPSILON_T = 12.0
 _GRID_OVER_RECORD = 4
@@ -172,6 +176,11 @@ def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.rand
     quiet = acoustic / scale + 1e-7 * rng.standard_normal(n)
     lines = extract_lines(time, quiet, max_lines=6, background="constant").lines
     if not lines:
+        # The quasi-static settling of the surface after the step (a drop over the first
+        # few ns, the bulk and surface arrivals) is no constant: where it hides every line
+        # from the constant background (silica-hexagonal at 4 um), fit it as exponential.
+        lines = extract_lines(time, quiet, max_lines=6, background="exponential").lines
+    if not lines:
         raise InputError(f"k = {k!r} rad/m: the simulated signal shows no line")
     amplitude = scale * max(line.amplitude for line in lines)
     rate = settings.thermal_diffusivity_m2_s * k**2
@@ -235,3 +244,75 @@ def write_traces(folder: str | Path, traces, name: str) -> list[Path]:
         write_trace(path, trace)
         paths.append(path)
     return paths
+
+
+def settling_time(scene: Scene, k: float) -> float:
+    """The time (s) after which a benchmark trace at wavenumber `k` (rad/m) is fitted:
+    :data:`SETTLING_TRANSITS` shear-wave transits of the grating period, 4 * 2 pi / (c_T k).
+
+    The step stress leaves the surface settling for the first few transits (bulk and leaky
+    arrivals, the quasi-static deformation: a drop over ~3 ns at 3 um on the silica
+    scenes), which is neither a damped sinusoid nor the exponential background. Fitted from
+    t = 0, the line count toggled between draws (a broad line absorbing the settling, or
+    not) and the Rayleigh-like line of silica-isolated at 3 um came out biased by -1.5
+    sigma in the draws without it: over 200 noise draws its stated 68 / 95 % intervals
+    covered 0.575 / 0.920 (std of the pull 1.16). From t = 3 ns (3.75 transits): 0.685 /
+    0.950, std 0.99, the line count fixed.
+    """
+    c_T = resonances(scene.monolayer)["c_T_m_per_s"]
+    return SETTLING_TRANSITS * 2 * math.pi / (c_T * k)
+
+
+def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
+                         seed: int | None = None) -> tuple[Peaks, ExtractedPeaks]:
+    """A benchmark dataset made as a lab makes it: scene -> traces -> extraction -> peaks.
+
+    The traces are :func:`synthesize_traces` (seeded, so the peaks are deterministic), the
+    peaks :func:`monofit.extraction.extract_peaks` with its defaults, each trace fitted from
+    :func:`settling_time` on: the fit never sees a
+    number of the root finder it uses. The peaks carry, as the direct path's
+    (:func:`monofit.studies.synth.synthesize`) do, the scene, the synthesis model, the seed
+    and the true parameters, plus the widths (``fwhm_Hz``, ``fwhm_sigma_Hz``) and the notes
+    of both steps. No branch labels (an extracted line is on no known branch).
+
+    Returns
+    -------
+    peaks : Peaks
+    extracted : ExtractedPeaks
+        The extraction itself (the fit of every trace).
+
+    Raises
+    ------
+    InputError
+        No ``[measurement]``, or no line in any trace.
+    FitError
+        The least squares of a trace failed (the message names the scene and the trace's
+        index in its ``[measurement]``).
+    """
+    measurement = scene.measurement
+    if measurement is None:
+        raise InputError(f"{scene.path}: no [measurement] table: no grating periods to simulate")
+    used_seed = measurement.seed if seed is None else int(seed)
+    settings = settings or default_settings(scene)
+    traces = synthesize_traces(scene, settings, seed=used_seed)
+    try:
+        extracted = extract_peaks(traces, start_s=[settling_time(scene, trace.k_rad_per_m)
+                                                   for trace in traces])
+    except FitError as exc:
+        raise FitError(f"{scene.path}: {exc}") from None
+    table = extracted.table
+    if table.empty:
+        raise InputError(f"{scene.path}: no line was extracted from its simulated traces")
+    columns = {name: table[name].to_numpy(dtype=float)
+               for name in ("f_Hz", "sigma_Hz", "fwhm_Hz", "fwhm_sigma_Hz")}
+    if "wavelength_m" in table:
+        wavelength = table["wavelength_m"].to_numpy(dtype=float)
+        where = {"k_rad_per_m": 2.0 * np.pi / wavelength, "wavelength_m": wavelength}
+    else:
+        where = {"k_rad_per_m": table["k_rad_per_m"].to_numpy(dtype=float)}
+    notes = (f"peaks of scene file {scene.path.name} through simulated traces (monofit "
+             f"synth-all: synth-traces, then extract)", *traces[0].notes[:1],
+             *extracted.notes)
+    peaks = Peaks(**where, **columns, truth=true_parameters(scene), scene=scene.name,
+                  model=synthesis_model(scene), seed=used_seed, notes=notes)
+    return peaks, extracted

@@ -66,6 +66,27 @@ def test_a_background_that_hardly_decays(seed, decay_over_record):
     assert_allclose(fit.background_parameters["value_at_t0"], 3.0, rtol=0, atol=3 * sigma)
 
 
+def test_start_leaves_out_a_settling_transient():
+    # 20 samples of a fast drop that is neither a line nor the background, then the lines
+    # (their t0 the first sample kept): from `start_s` on, the lines are recovered against
+    # the bound of the samples kept.
+    sigma = 0.01
+    m = 20
+    kept_time = TIME[m:]
+    rng = np.random.default_rng(41)
+    settling = 4.0 * np.exp(-np.arange(m) / 4.0) - 2.0
+    signal = np.concatenate([settling, clean(THREE, time=kept_time)]) + rng.normal(0, sigma, N)
+    fit = extract_lines(TIME, signal, start_s=TIME[m])
+    assert fit.time_origin_s == TIME[m]
+    assert_recovered(fit, THREE, bound(THREE, sigma, time=kept_time))
+    assert_allclose(fit.evaluate(kept_time), clean(THREE, time=kept_time), rtol=0,
+                    atol=5 * sigma)
+    with pytest.raises(ValueError, match="`start_s` = .* leaves fewer than 16 samples"):
+        extract_lines(TIME, signal, start_s=TIME[-10])
+    with pytest.raises(ValueError, match="`start_s` must be a finite number"):
+        extract_lines(TIME, signal, start_s=float("nan"))
+
+
 def test_phases_and_the_fitted_signal():
     sigma = 0.01
     rng = np.random.default_rng(7)

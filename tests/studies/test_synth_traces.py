@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from monofit.errors import InputError
-from monofit.extraction import extract_peaks
+from monofit.extraction import extract_lines, extract_peaks
 from monofit.formats.benchmarks import SCENES_DIR
 from monofit.formats.scene import load_scene
 from monofit.formats.traces import read_traces
@@ -127,3 +127,81 @@ def test_long_periods_extract_although_the_background_hardly_decays(scene, wavel
     for f_true in true:
         nearest = fit.lines[int(np.argmin(np.abs(fit.f_Hz - f_true)))]
         assert abs(nearest.f_Hz - f_true) < N_SIGMA * nearest.sigma_Hz, (f_true, nearest)
+
+
+def test_peaks_through_traces_carry_the_truth_and_the_widths(scene, tmp_path):
+    from monofit.formats.peaks import format_peaks, read_peaks, write_peaks
+    from monofit.studies.synth import true_parameters
+    from monofit.studies.synth_traces import peaks_through_traces
+
+    one = _one_period(scene, 3e-6)
+    peaks, extracted = peaks_through_traces(one)
+    assert (peaks.scene, peaks.model, peaks.seed) == (scene.name, "elastic-full", 1)
+    assert dict(peaks.truth) == true_parameters(scene)
+    table = extracted.table
+    np.testing.assert_array_equal(peaks.f_Hz, table.f_Hz)
+    np.testing.assert_array_equal(peaks.fwhm_sigma_Hz, table.fwhm_sigma_Hz)
+    np.testing.assert_array_equal(peaks.wavelength_m, np.full(len(table), 3e-6))
+    assert any("through simulated traces" in note for note in peaks.notes)
+    # Deterministic under the seed: the same scene gives the same file, bit for bit.
+    again, _ = peaks_through_traces(one)
+    assert format_peaks(again) == format_peaks(peaks)
+    write_peaks(tmp_path / "p.csv", peaks)
+    assert read_peaks(tmp_path / "p.csv") == peaks
+
+
+@pytest.mark.slow
+def test_stated_intervals_cover_on_a_simulated_trace(scene):
+    # The calibration of issue 12 item 2: the Rayleigh-like line of silica-isolated at
+    # 3 um (1141.6 MHz, beside the surface's settling after the step) over 200 noise draws
+    # at SNR 100, fitted from settling_time on. From t = 0 its stated 68 / 95 % intervals
+    # covered 0.575 / 0.920 (3.3 and 2.3 binomial standard errors short).
+    from monofit.studies.synth_traces import settling_time
+
+    reps = 200
+    k = 2 * math.pi / 3e-6
+    settings = default_settings(scene, snr=1e12)
+    clean = simulate_trace(scene, k, settings, np.random.default_rng(0))
+    true = solve(scene.monolayer, [k], model="elastic-full").f_Hz[0]
+    rayleigh = true[~np.isnan(true)][-1]
+    assert 1.13e9 < rayleigh < 1.15e9
+    start = settling_time(scene, k)
+    rng = np.random.default_rng(12345)
+    pulls, counts = [], []
+    for _ in range(reps):
+        signal = clean.signal + rng.standard_normal(len(clean.signal)) / 100.0
+        fit = extract_lines(clean.time_s, signal, start_s=start)
+        line = fit.lines[int(np.argmin(np.abs(fit.f_Hz - rayleigh)))]
+        pulls.append((line.f_Hz - rayleigh) / line.sigma_Hz)
+        counts.append(len(fit.lines))
+    pulls = np.abs(np.array(pulls))
+    for p, bound in ((0.6827, 1.0), (0.9545, 1.959964)):
+        inside = np.mean(pulls < bound)
+        assert abs(inside - p) <= 3 * math.sqrt(p * (1 - p) / reps), (p, inside)
+    assert len(set(counts)) == 1, np.bincount(counts)  # the line count no longer toggles
+
+
+def test_synth_all_through_traces(tmp_path, capsys):
+    from monofit.cli import main
+    from monofit.formats.peaks import format_peaks
+    from monofit.studies.synth import synthesize
+    from monofit.studies.synth_traces import peaks_through_traces
+
+    text = (SCENES_DIR / "silica-isolated.toml").read_text(encoding="utf-8")
+    start = text.index("wavelengths_m = [")
+    end = text.index("]", start) + 1
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    (scenes / "one.toml").write_text(text[:start] + "wavelengths_m = [3e-6]" + text[end:],
+                                     encoding="utf-8")
+    scene = load_scene(scenes / "one.toml")
+    for flags, expected in ((["--through-traces"], peaks_through_traces(scene)[0]),
+                            ([], synthesize(scene))):
+        out = tmp_path / ("traces" if flags else "direct")
+        assert main(["synth-all", "--scenes", str(scenes), "--peaks-dir", str(out),
+                     "--no-figures", *flags]) == 0
+        written = (out / "silica-isolated.csv").read_text(encoding="utf-8")
+        assert written == format_peaks(expected)
+    assert "fwhm_sigma_Hz" in (tmp_path / "traces" / "silica-isolated.csv").read_text()
+    assert "fwhm_Hz" not in (tmp_path / "direct" / "silica-isolated.csv").read_text()
+    capsys.readouterr()
