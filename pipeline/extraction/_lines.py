@@ -84,7 +84,10 @@ class LineFit:
     background_parameters : dict of str to float
         ``offset`` (signal units), and for ``"exponential"`` also ``amplitude`` (signal
         units, at t0) and ``rate_per_s`` (1/s): background = offset + amplitude
-        exp(-rate (t - t0)).
+        exp(-rate (t - t0)); and ``value_at_t0`` (offset + amplitude) and
+        ``change_over_record`` (the initial slope times the record, -amplitude rate N dt),
+        finite even where a background that hardly decays over the record makes offset
+        and amplitude large and of opposite sign (infinite for a rate of exactly 0).
     noise_sigma : float
         Standard deviation of the residual (signal units), sqrt(RSS / (N - P)).
     n_detected : int
@@ -142,7 +145,7 @@ class LineFit:
     def evaluate(self, time_s, background: bool = True) -> np.ndarray:
         """The fitted signal at `time_s` (s), with or without the background."""
         n = (np.asarray(time_s, dtype=float) - self.time_origin_s) / self.sampling_interval_s
-        kind = self.background if background else "none"
+        kind = _model.FIT_FORM[self.background] if background else "none"
         theta = self._theta
         if not background:
             theta = theta[: 4 * len(self.lines)]
@@ -175,6 +178,7 @@ def extract_lines(
     max_lines: int = 6,
     background: str = "exponential",
     criterion: str = "bic",
+    start_s: float | None = None,
     f_min_Hz: float | None = None,
     f_max_Hz: float | None = None,
     pad_factor: int = 8,
@@ -210,6 +214,13 @@ def extract_lines(
         offset, or nothing.
     criterion : {"bic", "aic"}
         Chooses the number of lines.
+    start_s : float, optional
+        Samples before this time (s, the trace's own clock) are left out; t0 is then the
+        first sample kept (at least 16 must remain). Default: every sample. The first
+        nanoseconds after a step excitation hold the surface's settling (bulk and leaky
+        arrivals, the quasi-static deformation), which is neither a damped sinusoid nor
+        the background: fitted from t = 0 it biases the lines near it (a stated sigma
+        too small by 16 % on silica-isolated at 3 um, :mod:`monofit.studies.synth_traces`).
     f_min_Hz, f_max_Hz : float, optional
         Band searched for lines (Hz). Defaults: 2 / T (a line with fewer than two cycles in
         the record of length T is indistinguishable from the background) and the Nyquist
@@ -232,6 +243,16 @@ def extract_lines(
     ValueError
         An argument is malformed (the message names it).
     """
+    if start_s is not None:
+        if not (isinstance(start_s, (int, float, np.floating)) and math.isfinite(start_s)):
+            raise ValueError(f"`start_s` must be a finite number, got {start_s!r}")
+        time = np.asarray(time_s, dtype=float)
+        if time.ndim == 1 and np.shape(signal) == time.shape:
+            kept = time >= start_s
+            if np.count_nonzero(kept) < _MIN_SAMPLES:
+                raise ValueError(f"`start_s` = {start_s!r} s leaves fewer than {_MIN_SAMPLES} "
+                                 f"samples")
+            time_s, signal = time[kept], np.asarray(signal)[kept]
     time, values, dt = _validate(time_s, signal)
     if background not in _model.BACKGROUNDS:
         raise ValueError(f"`background` must be one of {sorted(_model.BACKGROUNDS)}, "
@@ -258,7 +279,8 @@ def extract_lines(
     offset = float(np.mean(values)) if background != "none" else 0.0
     scale = float(np.std(values)) or 1.0
     y = (values - offset) / scale
-    setting = _Setting(n, y, background, (f_lo, f_hi), rate_max=2.0 * np.pi * f_lo)
+    setting = _Setting(n, y, _model.FIT_FORM[background], (f_lo, f_hi),
+                       rate_max=2.0 * np.pi * f_lo)
 
     rate0, bg_model = _initial_background(setting)
     residual = y - bg_model
@@ -333,7 +355,7 @@ class _Setting:
         for j in range(k):
             lower[4 * j: 4 * j + 2] = self.band[0], -1.0 / len(self.n)
             upper[4 * j: 4 * j + 2] = self.band[1], _MAX_DECAY_PER_SAMPLE
-        if self.kind == "exponential":
+        if self.kind == "decay":
             lower[-1], upper[-1] = -self.rate_max, self.rate_max
         cache = {}
 
@@ -379,7 +401,7 @@ class _Setting:
         f, g = theta[0: 4 * k: 4], theta[1: 4 * k: 4]
         ok = bool(np.all((f > self.band[0]) & (f < self.band[1]) & (g > -1.0 / len(self.n))
                          & (g < _MAX_DECAY_PER_SAMPLE)))
-        if self.kind == "exponential":
+        if self.kind == "decay":
             ok = ok and abs(theta[-1]) <= self.rate_max
         return ok
 
@@ -402,7 +424,7 @@ def _initial_background(setting: _Setting):
         return None, np.full_like(y, y.mean())
     best = None
     for rate in np.geomspace(0.05 / len(n), setting.rate_max, 24):
-        design = _model.linear_design(n, [], [], "exponential", rate)
+        design = _model.linear_design(n, [], [], "decay", rate)
         coef, *_ = np.linalg.lstsq(design, y, rcond=None)
         fitted = design @ coef
         rss = float(np.sum((y - fitted) ** 2))
@@ -449,7 +471,7 @@ def _residual_start(setting, previous: _Fit, pad_factor):
     f_new = frequency[inside][np.argmax(power[inside])]
     f = [theta[4 * j] for j in range(k)] + [f_new]
     g = [theta[4 * j + 1] for j in range(k)] + [1.0 / len(setting.n)]
-    rate = theta[-1] if setting.kind == "exponential" else None
+    rate = theta[-1] if setting.kind == "decay" else None
     return f, g, rate
 
 
@@ -478,16 +500,22 @@ def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candid
     line_covariance = line_covariance[np.ix_(index, index)]
     start = 4 * k
     parameters = {}
-    if setting.kind in ("constant", "exponential"):
+    if setting.kind == "constant":
         parameters["offset"] = float(theta[start] * scale + offset)
     else:
         parameters["offset"] = float(offset)
-    if setting.kind == "exponential":
-        parameters["amplitude"] = float(theta[start + 1] * scale)
-        parameters["rate_per_s"] = float(theta[start + 2] / dt)
+    if setting.kind == "decay":
+        d0, d1, rate = theta[start: start + 3]
+        c0, c1, rate = _model.decay_to_exponential(d0, d1, rate, n_samples)
+        parameters["offset"] = float(c0 * scale + offset)
+        parameters["amplitude"] = float(c1 * scale)
+        parameters["rate_per_s"] = float(rate / dt)
+        parameters["value_at_t0"] = float(d0 * scale + offset)
+        parameters["change_over_record"] = float(-d1 * scale)
+    kinds = {form: kind for kind, form in _model.FIT_FORM.items()}
     return LineFit(
         lines=tuple(estimates[i] for i in order),
-        background=setting.kind,
+        background=kinds[setting.kind],
         background_parameters=parameters,
         noise_sigma=float(math.sqrt(variance) * scale),
         n_detected=n_detected,
