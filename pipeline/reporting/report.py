@@ -786,9 +786,22 @@ def _film_blocks(scene: Scene, result: dict, bare: dict) -> list:
 def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int, *,
                   zoomed: bool = False, crossover: tuple[str, str] | None = None,
                   bare: dict | None = None, leaky_rows: Sequence[tuple] = ()):
-    source = f"{FIT_DIR}/result.json"
+    """The scene page, section by section."""
+    blocks = _summary_blocks(job, result)
+    blocks += _figure_blocks(zoomed, crossover)
+    blocks += _parameter_blocks(result)
+    blocks += _residual_blocks(result, rms, n_inliers, leaky_rows)
+    blocks += _model_choice_blocks(result)
+    if bare is not None:
+        blocks += _film_blocks(scene, result, bare)
+    blocks += _diagnostic_blocks(result)
+    blocks += _provenance_blocks(result)
+    return blocks
+
+
+def _summary_blocks(job: SceneJob, result: dict) -> list:
+    """What the page was made from, and a warning when the posterior did not converge."""
     diagnostics = result["diagnostics"]
-    parameters = result["parameters"]
     blocks = []
     description = _description(job.scene_path)
     summary = ("Scene file ", Code(display_path(job.scene_path)), ", peaks ",
@@ -803,7 +816,12 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
         blocks.append(Paragraph(f"WARNING: the posterior did not converge: "
                                 f"{diagnostics['message']}. The intervals below are those of "
                                 "a chain too short to trust."))
+    return blocks
 
+
+def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None) -> list:
+    """The dispersion and branch-character figures with their captions."""
+    blocks = []
     blocks.append(Heading("Dispersion"))
     blocks.append(Figure("dispersion.png", alt="dispersion", caption=(
         ("Left: all peaks; right: the resonance region (framed in red on the left) enlarged, "
@@ -833,7 +851,14 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
            "matters and the substrate hardly moves. The two descriptions agree best at k_c "
            "but not exactly, so the amplitudes step there: the step is the switch of "
            "model, not physics."))))
+    return blocks
 
+
+def _parameter_blocks(result: dict) -> list:
+    """The parameter table (rounded by uncertainty), priors, held values and the corner plot."""
+    source = f"{FIT_DIR}/result.json"
+    parameters = result["parameters"]
+    blocks = []
     blocks.append(Heading("Parameters"))
     rows = []
     for name, entry in parameters.items():
@@ -875,7 +900,13 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
     blocks.append(Figure(f"{FIT_DIR}/corner.png", alt="corner plot", caption=
                          "Posterior (corner plot): 2.5%, 50% and 97.5% quantiles dashed, the "
                          "truth in blue, the least-squares optimum in orange."))
+    return blocks
 
+
+def _residual_blocks(result: dict, rms: float, n_inliers: int, leaky_rows: Sequence[tuple]) -> list:
+    """The residual figure, the flagged peaks and the leaky peaks."""
+    source = f"{FIT_DIR}/result.json"
+    blocks = []
     blocks.append(Heading("Residuals"))
     blocks.append(Figure("residuals.png", alt="residuals", caption=(
         "Residual of each peak from its most probable branch at the posterior median, in "
@@ -896,7 +927,13 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
         blocks.append(Paragraph("No peak is flagged as an outlier."))
     if leaky_rows:
         blocks.append(_leaky_table(leaky_rows))
+    return blocks
 
+
+def _model_choice_blocks(result: dict) -> list:
+    """Why this model and this parameterisation (the comparison table)."""
+    source = f"{FIT_DIR}/result.json"
+    blocks = []
     blocks.append(Heading("Model choice"))
     blocks.append(Paragraph(f"Model: {result['model']}. Why: {result['model_choice']}"))
     comparison = result.get("parameterisation_comparison")
@@ -927,10 +964,14 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
                             caption="The least-squares comparison of the parameterisations "
                                     "(monofit.inference.param_choice); ln L, AIC, BIC and ln Z "
                                     "to 0.1 (a difference of 2 in BIC decides)."))
+    return blocks
 
-    if bare is not None:
-        blocks.extend(_film_blocks(scene, result, bare))
 
+def _diagnostic_blocks(result: dict) -> list:
+    """How the posterior was computed, its convergence, the sampler and the least squares."""
+    source = f"{FIT_DIR}/result.json"
+    diagnostics = result["diagnostics"]
+    blocks = []
     blocks.append(Heading("Diagnostics"))
     if "method" in diagnostics:
         # how the posterior was computed (grid or emcee) and why, as result.json says
@@ -963,7 +1004,13 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
                          for key in lsq_keys], name="least_squares",
                         caption=f"Least squares: {least.get('message', '')}"))
     blocks.append(Preformatted(least.get("fit_report", "")))
+    return blocks
 
+
+def _provenance_blocks(result: dict) -> list:
+    """Timings, versions and seed."""
+    source = f"{FIT_DIR}/result.json"
+    blocks = []
     blocks.append(Heading("Timings, versions and seed"))
     blocks.append(Table(["timing", "seconds"],
                         [[key, _number(result, "timing_s", key, source=source,
