@@ -658,7 +658,8 @@ def truth_coverage(parameters: dict, low: str, high: str) -> tuple[int, int]:
 
 
 def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
-    """The figures (name -> matplotlib Figure) and the blocks of a scene's page."""
+    """The figures (name -> matplotlib Figure), the blocks of a scene's page, and the JSON
+    documents (name -> dict) that its tables read beyond fit/result.json."""
     from .plots import axis_length_unit
     from .report_plots import (
         plot_branch_character,
@@ -725,15 +726,35 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
         length_scale, length_unit = axis_length_unit(2.0 * math.pi / float(k.max()))
         crossover = (f"{crossover_k * length_scale:.3g} rad/{length_unit}",
                      f"{2.0 * math.pi / crossover_k / length_scale:.3g} {length_unit}")
-    leaky_rows = [(int(i), float(peaks.k_rad_per_m[i]), float(peaks.f_Hz[i]),
-                   None if peaks.fwhm_Hz is None else float(peaks.fwhm_Hz[i]),
-                   2.0 * float(residuals.halfwidth_Hz[i]))
-                  for i in np.flatnonzero(above)]
+    leaky_peaks = _leaky_document(peaks, above, residuals.halfwidth_Hz)
     bare_path = job.fit_dir / BARE_FIT_FILE
     bare = (json.loads(bare_path.read_text(encoding="utf-8"))
             if has_layers(scene.monolayer) and bare_path.is_file() else None)
-    return figures, _scene_blocks(job, scene, result, rms, len(finite), zoomed=zoomed,
-                                  crossover=crossover, bare=bare, leaky_rows=leaky_rows)
+    blocks = _scene_blocks(job, scene, result, rms, len(finite), zoomed=zoomed,
+                           crossover=crossover, bare=bare, leaky_peaks=leaky_peaks)
+    return figures, blocks, ({LEAKY_PEAKS_FILE: leaky_peaks} if leaky_peaks["peaks"] else {})
+
+
+#: The page's table of leaky peaks is read from this file, next to the page.
+LEAKY_PEAKS_FILE = "leaky_peaks.json"
+
+
+def _leaky_document(peaks: Peaks, above: np.ndarray, halfwidth_Hz: np.ndarray) -> dict:
+    """The peaks above the shear line, with the measured FWHM (None where the peaks file has
+    none) and the model's 2 Im f at the posterior median: the source of the page's table."""
+    def optional(column, i):
+        return None if column is None or not math.isfinite(column[i]) else float(column[i])
+
+    rows = []
+    for i in np.flatnonzero(above):
+        model = float(2.0 * halfwidth_Hz[i])
+        rows.append({"row": int(i) + 1, "k_rad_per_m": float(peaks.k_rad_per_m[i]),
+                     "f_Hz": float(peaks.f_Hz[i]), "sigma_Hz": optional(peaks.sigma_Hz, i),
+                     "fwhm_Hz": optional(peaks.fwhm_Hz, i),
+                     "fwhm_sigma_Hz": optional(peaks.fwhm_sigma_Hz, i),
+                     "model_fwhm_Hz": model if math.isfinite(model) else None})
+    return {"what": "peaks above the shear line c_T k (leaky), with measured and model FWHM",
+            "peaks": rows}
 
 
 def _film_blocks(scene: Scene, result: dict, bare: dict) -> list:
@@ -785,12 +806,12 @@ def _film_blocks(scene: Scene, result: dict, bare: dict) -> list:
 
 def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int, *,
                   zoomed: bool = False, crossover: tuple[str, str] | None = None,
-                  bare: dict | None = None, leaky_rows: Sequence[tuple] = ()):
+                  bare: dict | None = None, leaky_peaks: dict | None = None):
     """The scene page, section by section."""
     blocks = _summary_blocks(job, result)
     blocks += _figure_blocks(zoomed, crossover)
     blocks += _parameter_blocks(result)
-    blocks += _residual_blocks(result, rms, n_inliers, leaky_rows)
+    blocks += _residual_blocks(result, rms, n_inliers, leaky_peaks)
     blocks += _model_choice_blocks(result)
     if bare is not None:
         blocks += _film_blocks(scene, result, bare)
@@ -903,7 +924,8 @@ def _parameter_blocks(result: dict) -> list:
     return blocks
 
 
-def _residual_blocks(result: dict, rms: float, n_inliers: int, leaky_rows: Sequence[tuple]) -> list:
+def _residual_blocks(result: dict, rms: float, n_inliers: int,
+                     leaky_peaks: dict | None) -> list:
     """The residual figure, the flagged peaks and the leaky peaks."""
     source = f"{FIT_DIR}/result.json"
     blocks = []
@@ -925,8 +947,8 @@ def _residual_blocks(result: dict, rms: float, n_inliers: int, leaky_rows: Seque
             caption="Peaks no branch explains; none is dropped from the fit."))
     else:
         blocks.append(Paragraph("No peak is flagged as an outlier."))
-    if leaky_rows:
-        blocks.append(_leaky_table(leaky_rows))
+    if leaky_peaks and leaky_peaks["peaks"]:
+        blocks.append(_leaky_table(leaky_peaks))
     return blocks
 
 
@@ -1027,29 +1049,39 @@ def _provenance_blocks(result: dict) -> list:
     return blocks
 
 
-def _leaky_table(leaky_rows: Sequence[tuple]) -> Table:
+def _leaky_table(document: dict) -> Table:
     """The peaks above the shear line c_T k: explained by leaky branches (the fit's
-    likelihood, docs/fit.md), with the measured and the model's line widths."""
-    def width(value):
-        return "" if value is None or not math.isfinite(value) else f"{value:.3g}"
+    likelihood, docs/fit.md), with the measured and the model's line widths (read from
+    :data:`LEAKY_PEAKS_FILE`)."""
+    def cell(i, key, **rounding):
+        return _number(document, "peaks", i, key, source=LEAKY_PEAKS_FILE, **rounding)
 
-    rows = [[str(i + 1), f"{k:.6g}", f"{f:.6g}", width(fwhm), width(model)]
-            for i, k, f, fwhm, model in leaky_rows]
+    rows = []
+    for i, peak in enumerate(document["peaks"]):
+        fwhm_rounding = ({"uncertainty": peak["fwhm_sigma_Hz"]} if peak["fwhm_sigma_Hz"]
+                         else {"digits": 3})
+        rows.append([cell(i, "row"), cell(i, "k_rad_per_m", digits=6),
+                     cell(i, "f_Hz", **({"uncertainty": peak["sigma_Hz"]} if peak["sigma_Hz"]
+                                        else {"digits": 6})),
+                     cell(i, "fwhm_Hz", **fwhm_rounding), cell(i, "model_fwhm_Hz", digits=3)])
     return Table(
         ["data row", "k (rad/m)", "f (Hz)", "measured FWHM (Hz)", "model FWHM 2 Im f (Hz)"],
         rows, name="leaky",
         caption=(f"Leaky peaks: {len(rows)} peaks lie above the shear line c_T k, where the "
                  "modes radiate into the substrate; they are explained by the leaky branches "
-                 "(purple bands in the dispersion figure: Re f +- Im f). Model FWHM at the "
-                 "posterior median, of each peak's most probable branch (0: a bound branch)."))
+                 "(purple bands in the dispersion figure: Re f +- Im f). Frequencies rounded "
+                 "by their sigma, measured widths by theirs; model FWHM at the posterior "
+                 "median, of each peak's most probable branch (0: a bound branch)."))
 
 
 def write_scene_report(job: SceneJob) -> dict:
     """Write ``job.out_dir``'s page (HTML, Markdown, figures); returns its result.json."""
     result = json.loads((job.fit_dir / "result.json").read_text(encoding="utf-8"))
-    figures, blocks = scene_page(job, result)
+    figures, blocks, documents = scene_page(job, result)
     for name, figure in figures.items():
         save_figure(figure, _target(job.out_dir, name, job), dpi=110)
+    for name, document in documents.items():
+        write_json(_target(job.out_dir, name, job), document)
     title = f"monofit report: {job.name}"
     write_text(_target(job.out_dir, PAGE_HTML, job), to_html(title, blocks))
     write_text(_target(job.out_dir, PAGE_MARKDOWN, job), to_markdown(title, blocks))
