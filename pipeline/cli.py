@@ -884,12 +884,11 @@ def _run_bench(args: argparse.Namespace) -> None:
     print(end_to_end_markdown(table))
     print(verdict_markdown(verdicts))
 
-    from .reporting.demo_bench import demo_before_after
-    from .studies.bench_fit import before_after
+    from .reporting.demo_bench import BEFORE_AFTER_FILE, write_before_after
 
     _echo("bench: the whole automatic fit before and after issue 14 (full comparison and "
-          "emcee against the defaults), the two cases of the issue and the demo")
+          f"emcee against the defaults), the two cases of the issue and the demo -> "
+          f"{out}/{BEFORE_AFTER_FILE}")
     print()
     print("Before and after issue 14, in the same process")
-    before_after(seed=args.seed)
-    print(demo_before_after(args.seed))
+    print(write_before_after(out, args.seed), end="")

@@ -9,17 +9,24 @@ emcee posterior, 32 walkers) patched in, *after* with the defaults. Here rather 
 """
 from __future__ import annotations
 
+import contextlib
 import functools
+import io
 import tempfile
 import time
+from pathlib import Path
 
 from ..formats.benchmarks import benchmark_files
+from ..formats.files import write_text
 from ..inference import workflow
 from ..inference.posterior import SamplerSettings
-from ..studies.bench_fit import BEFORE, TARGET_DEMO_S
+from ..studies.bench_fit import BEFORE, TARGET_DEMO_S, before_after
 from .report import generate_reports
 
-__all__ = ["demo_before_after", "demo_time"]
+__all__ = ["BEFORE_AFTER_FILE", "demo_before_after", "demo_time", "write_before_after"]
+
+#: The before/after table of `monofit bench`, in its output folder.
+BEFORE_AFTER_FILE = "before_after.md"
 
 #: The scene the demo fits.
 DEMO_SCENE = "silica-interacting"
@@ -58,3 +65,21 @@ def demo_before_after(seed: int = 1) -> str:
             f"{old:.2f} s, after {new:.2f} s, speed-up {old / new:.2f}x; after / target "
             f"{new / TARGET_DEMO_S:.2f} ({'met' if new <= TARGET_DEMO_S else 'missed'} by "
             f"{abs(TARGET_DEMO_S - new):.1f} s)")
+
+
+def write_before_after(out_dir: str | Path, seed: int = 1) -> str:
+    """Time the issue's two fits (:func:`monofit.studies.bench_fit.before_after`) and the
+    demo before and after, in this process; write the text to
+    ``out_dir/before_after.md`` and return it."""
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        before_after(seed=seed)
+    text = buffer.getvalue() + demo_before_after(seed) + "\n"
+    write_text(Path(out_dir) / BEFORE_AFTER_FILE,
+               "# The whole automatic fit before and after issue 14\n\n"
+               "`monofit bench`, seed " f"{seed}" ", in one process: *before* the path "
+               "before issue 14 (the full parameterisation comparison and the emcee "
+               "posterior, 32 walkers), *after* the defaults; targets 10 s per fit and 15 s "
+               "for the demo. Wall times of one run on a shared two-core machine.\n\n"
+               "```text\n" + text + "```\n")
+    return text

@@ -20,3 +20,15 @@ def test_a_failed_demo_is_an_error(monkeypatch):
     monkeypatch.setattr(demo_bench, "generate_reports", lambda *args, **options: ["failed"])
     with pytest.raises(RuntimeError, match="the demo failed"):
         demo_bench.demo_time(1, before=False)
+
+
+def test_before_after_is_written_as_printed(monkeypatch, tmp_path):
+    """`monofit bench` keeps the before/after text in OUT/before_after.md (timings replaced)."""
+    monkeypatch.setattr(demo_bench, "before_after", lambda seed: print(f"(a) case, seed {seed}"))
+    monkeypatch.setattr(demo_bench, "demo_time", lambda seed, before: 20.0 if before else 10.0)
+    text = demo_bench.write_before_after(tmp_path, seed=5)
+    assert text.splitlines()[0] == "(a) case, seed 5"
+    assert "before 20.00 s, after 10.00 s, speed-up 2.00x" in text.splitlines()[1]
+    page = (tmp_path / demo_bench.BEFORE_AFTER_FILE).read_text(encoding="utf-8")
+    assert page.startswith("# The whole automatic fit before and after issue 14")
+    assert "```text\n" + text + "```\n" in page
