@@ -386,14 +386,19 @@ def plot_end_to_end(table: pd.DataFrame, fig: Figure | None = None,
 
 
 def end_to_end_markdown(table: pd.DataFrame) -> str:
-    lines = [("| scene | setting | model | parameterisation | walkers | steps | converged | "
-              "wall (s) | error (sd) | worst | MC error (sd) | method error (sd) | auto |"),
-             ("| --- | --- | --- | --- | ---: | ---: | :---: | ---: | ---: | --- | ---: | ---: "
-              "| :---: |")]
+    """The table as Markdown; a grid posterior has no walkers or steps (shown as a dash)."""
+    lines = [("| scene | setting | model | parameterisation | posterior | walkers | steps | "
+              "converged | wall (s) | error (sd) | worst | MC error (sd) | method error (sd) "
+              "| auto |"),
+             ("| --- | --- | --- | --- | --- | ---: | ---: | :---: | ---: | ---: | --- | ---: "
+              "| ---: | :---: |")]
     for _, r in table.iterrows():
+        posterior = r.get("posterior", "emcee")
+        chain = (("\u2014", "\u2014") if posterior == "grid"
+                 else (r["n_walkers"], r["n_steps"]))
         lines.append(
             f"| {r['scene']} | {r['setting']} | {r['model']} | {r['parameterisation']} | "
-            f"{r['n_walkers']} | {r['n_steps']} | {'yes' if r['converged'] else 'no'} | "
+            f"{posterior} | {chain[0]} | {chain[1]} | {'yes' if r['converged'] else 'no'} | "
             f"{r['wall_s']:.1f} | {r['error_sigma']:.3g} | {r['worst_parameter']} | "
             f"{r['mc_error_sigma']:.2g} | {r['method_error_sigma']:.3g}"
             f"{' (ref.)' if r['reference'] else ''} | {'**yes**' if r['auto'] else ''} |")
