@@ -5,8 +5,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from .errors import InputError
 from .extraction import ExtractedPeaks, extract_peaks
 from .formats.peaks import Peaks
@@ -113,18 +111,10 @@ def peaks_from_traces(sources, **options) -> tuple[Peaks, ExtractedPeaks]:
     """
     traces = read_traces(sources)
     extracted = extract_peaks(traces, **options)
-    table = extracted.table
-    if table.empty:
+    if extracted.table.empty:
         raise InputError("no line was extracted from the traces (no peaks to write)")
     scenes = {trace.scene for trace in traces}
-    columns = {name: table[name].to_numpy(dtype=float)
-               for name in ("f_Hz", "sigma_Hz", "fwhm_Hz", "fwhm_sigma_Hz")}
-    if "wavelength_m" in table:
-        wavelength = table["wavelength_m"].to_numpy(dtype=float)
-        where = {"k_rad_per_m": 2.0 * np.pi / wavelength, "wavelength_m": wavelength}
-    else:
-        where = {"k_rad_per_m": table["k_rad_per_m"].to_numpy(dtype=float)}
-    peaks = Peaks(**where, **columns, notes=extracted.notes,
+    peaks = Peaks(**extracted.peak_columns(), notes=extracted.notes,
                   scene=scenes.pop() if len(scenes) == 1 else None)
     return peaks, extracted
 

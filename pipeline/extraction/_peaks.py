@@ -44,6 +44,18 @@ class ExtractedPeaks:
     notes: tuple[str, ...]
     n_rejected: int
 
+    def peak_columns(self) -> dict[str, np.ndarray]:
+        """The table as the keyword arguments of a peaks file's columns: ``k_rad_per_m``
+        (from ``wavelength_m`` = 2 pi / k where the traces give the grating period, which
+        is then kept too), ``f_Hz``, ``sigma_Hz``, ``fwhm_Hz``, ``fwhm_sigma_Hz``."""
+        table = self.table
+        columns = {name: table[name].to_numpy(dtype=float) for name in PEAK_TABLE_COLUMNS}
+        if "wavelength_m" in table:
+            wavelength = table["wavelength_m"].to_numpy(dtype=float)
+            return {"k_rad_per_m": 2.0 * np.pi / wavelength, "wavelength_m": wavelength,
+                    **columns}
+        return {"k_rad_per_m": table["k_rad_per_m"].to_numpy(dtype=float), **columns}
+
 
 def extract_peaks(traces, *, start_s=None, **options) -> ExtractedPeaks:
     """Extract the lines of every trace (:func:`extract_lines`) into one peaks table.

@@ -299,19 +299,11 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
                                                    for trace in traces])
     except FitError as exc:
         raise FitError(f"{scene.path}: {exc}") from None
-    table = extracted.table
-    if table.empty:
+    if extracted.table.empty:
         raise InputError(f"{scene.path}: no line was extracted from its simulated traces")
-    columns = {name: table[name].to_numpy(dtype=float)
-               for name in ("f_Hz", "sigma_Hz", "fwhm_Hz", "fwhm_sigma_Hz")}
-    if "wavelength_m" in table:
-        wavelength = table["wavelength_m"].to_numpy(dtype=float)
-        where = {"k_rad_per_m": 2.0 * np.pi / wavelength, "wavelength_m": wavelength}
-    else:
-        where = {"k_rad_per_m": table["k_rad_per_m"].to_numpy(dtype=float)}
     notes = (f"peaks of scene file {scene.path.name} through simulated traces (monofit "
              f"synth-all: synth-traces, then extract)", *traces[0].notes[:1],
              *extracted.notes)
-    peaks = Peaks(**where, **columns, truth=true_parameters(scene), scene=scene.name,
+    peaks = Peaks(**extracted.peak_columns(), truth=true_parameters(scene), scene=scene.name,
                   model=synthesis_model(scene), seed=used_seed, notes=notes)
     return peaks, extracted
