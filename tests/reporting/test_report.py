@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from fitcases import SILICA
 from monofit import load_scene, synthesize, write_peaks
 from monofit.cli import main
 from monofit.formats.paths import slug
@@ -47,18 +48,7 @@ REPORTS = ROOT / "reports"
 
 SCENE = """# description: a small isolated silica scene for the report tests
 name = "tiny-isolated"
-
-[sphere]
-diameter_m = 1.08e-6
-density_kg_m3 = 2200.0
-youngs_modulus_Pa = 73e9
-poisson_ratio = 0.17
-
-[substrate]
-density_kg_m3 = 2200.0
-youngs_modulus_Pa = 73e9
-poisson_ratio = 0.17
-
+""" + SILICA + """
 [monolayer]
 packing = "square"
 interacting = false

@@ -5,24 +5,14 @@ import json
 
 import pytest
 
+from fitcases import SILICA
 from monofit import load_scene, synthesize, write_peaks
 from monofit.reporting.report import BARE_FIT_FILE, film_bias, generate_reports
 from pages import check_page, named_tables
 
 SCENE = """# description: a small isolated silica scene under 200 nm of aluminium
 name = "tiny-coated"
-
-[sphere]
-diameter_m = 1.08e-6
-density_kg_m3 = 2200.0
-youngs_modulus_Pa = 73e9
-poisson_ratio = 0.17
-
-[substrate]
-density_kg_m3 = 2200.0
-youngs_modulus_Pa = 73e9
-poisson_ratio = 0.17
-
+""" + SILICA + """
 [[substrate.layers]]
 thickness_m = 200e-9
 density_kg_m3 = 2700.0

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from fitcases import SILICA
 from monofit import load_scene
 from monofit.errors import InputError
 from monofit.reporting.report import write_calibration_report
@@ -26,18 +27,7 @@ from monofit.studies.calibration import (
 from pages import check_page
 
 SCENE = """name = "tiny-study"
-
-[sphere]
-diameter_m = 1.08e-6
-density_kg_m3 = 2200.0
-youngs_modulus_Pa = 73e9
-poisson_ratio = 0.17
-
-[substrate]
-density_kg_m3 = 2200.0
-youngs_modulus_Pa = 73e9
-poisson_ratio = 0.17
-
+""" + SILICA + """
 [monolayer]
 packing = "square"
 interacting = false
