@@ -181,7 +181,7 @@ def _parser() -> argparse.ArgumentParser:
                         help="sampling interval (s) (default 1 / (2.5 f_top), f_top = 1.1 "
                         "c_L k_max / 2 pi)")
     traces.add_argument("--record", type=float, metavar="S",
-                        help="record length (s) (default 60 Rayleigh periods, in [50, 400] ns)")
+                        help="record length (s) (default 60 Rayleigh periods, in [50, 400] ns at micrometre periods)")
     traces.add_argument("--bandwidth", type=float, metavar="HZ",
                         help="detector corner frequency (Hz) (default f_top)")
     traces.add_argument("--sphere-weight", type=float, metavar="PHI",
@@ -221,10 +221,11 @@ def _parser() -> argparse.ArgumentParser:
         "synth-all",
         help="regenerate the synthetic peaks (and figures) of every benchmark scene",
         description="For every SCENES/*.toml write PEAKS_DIR/<name>.csv and "
-        "FIGURES_DIR/<name>.png, the peaks straight from the forward model's branches plus "
-        "Gaussian noise (monofit synth), or with --through-traces through simulated traces "
-        "(synth-traces, then extract, seeded by the scene). Paths are relative to the "
-        "working directory: run it from the repository root.",
+        "FIGURES_DIR/<name>.png, the peaks made as the scene's measurement.dataset says: "
+        "through simulated traces (synth-traces, then extract, seeded by the scene; the "
+        "default) or straight from the forward model's branches plus Gaussian noise (monofit "
+        "synth). Paths are relative to the working directory: run it from the repository "
+        "root.",
     )
     synth_all.add_argument("--scenes", default=str(SCENES_DIR), metavar="DIR",
                            help=f"scene directory (default: {SCENES_DIR})")
@@ -233,9 +234,11 @@ def _parser() -> argparse.ArgumentParser:
     synth_all.add_argument("--figures-dir", default=str(FIGURES_DIR), metavar="DIR",
                            help=f"figure output directory (default: {FIGURES_DIR})")
     synth_all.add_argument("--no-figures", action="store_true", help="write no figures")
-    synth_all.add_argument("--through-traces", action="store_true",
-                           help="peaks through simulated traces and the extraction, not "
-                           "straight from the forward model's branches")
+    path = synth_all.add_mutually_exclusive_group()
+    path.add_argument("--through-traces", dest="dataset", action="store_const", const="traces",
+                      help="every scene through simulated traces and the extraction")
+    path.add_argument("--direct", dest="dataset", action="store_const", const="direct",
+                      help="every scene straight from the forward model's branches plus noise")
     synth_all.set_defaults(run=_run_synth_all)
 
     fit = commands.add_parser(
@@ -539,6 +542,9 @@ def _run_plot_peaks(args: argparse.Namespace) -> None:
     _save_figure(figure, Path(args.out))
 
 
+_DATASET_WORDS = {"traces": "through simulated traces", "direct": "direct from the branches"}
+
+
 def _run_synth_all(args: argparse.Namespace) -> None:
     from .formats.benchmarks import scene_files
     from .formats.paths import output_path
@@ -571,14 +577,17 @@ def _run_synth_all(args: argparse.Namespace) -> None:
     for scene in scenes:
         peaks_path, figure_path = targets[scene.slug]
         with _model_input(str(scene.path)):
-            peaks = peaks_through_traces(scene)[0] if args.through_traces else synthesize(scene)
+            # (no [measurement]: synthesize says so)
+            dataset = args.dataset or getattr(scene.measurement, "dataset", "direct")
+            peaks = peaks_through_traces(scene)[0] if dataset == "traces" else synthesize(scene)
             figure = None if figure_path is None else _peaks_figure(scene, peaks)
         write_peaks(peaks_path, peaks)
         written = [str(peaks_path)]
         if figure is not None:
             _save_figure(figure, figure_path)
             written.append(str(figure_path))
-        print(f"{scene.name}: {len(peaks)} peaks -> {', '.join(written)}")
+        print(f"{scene.name}: {len(peaks)} peaks ({_DATASET_WORDS[dataset]}) -> "
+              f"{', '.join(written)}")
 
 
 def _peaks_figure(scene: Scene, peaks: Peaks):

@@ -143,8 +143,9 @@ def test_branches_csv_to_file_matches_solve(tmp_path, capsys):
     assert main(["branches", INTERACTING, "--k", "1e6,2e6", "--out", str(out)]) == 0
     assert capsys.readouterr().out == ""
     rows = parse_branches(out.read_text(encoding="utf-8"))
-    # The scene's model is "auto": without peaks, the most complete model (stitched).
-    dispersion = monofit.models.solve(load_scene(INTERACTING).monolayer, [1e6, 2e6], model="stitched")
+    # The scene's model is "auto": without peaks, the most complete model (elastic-discrete).
+    dispersion = monofit.models.solve(load_scene(INTERACTING).monolayer, [1e6, 2e6],
+                                      model="elastic-discrete")
     expected = [
         (float(k), j, float(f), *map(float, modes))
         for k, fs, ms in zip(dispersion.k, dispersion.f_Hz, dispersion.modes)

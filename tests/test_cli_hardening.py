@@ -161,7 +161,7 @@ def test_synth_all_writes_a_traversing_name_inside_its_folders(tmp_path, capsys)
     renamed(scenes, "../../x")
     peaks_dir, figures_dir = tmp_path / "out" / "peaks", tmp_path / "out" / "figures"
     assert main(["synth-all", "--scenes", str(scenes), "--peaks-dir", str(peaks_dir),
-                 "--figures-dir", str(figures_dir)]) == 0
+                 "--figures-dir", str(figures_dir), "--direct"]) == 0
     assert files_under(tmp_path / "out") == ["figures/x.png", "peaks/x.csv"]
     assert files_under(tmp_path) == ["out/figures/x.png", "out/peaks/x.csv", "scenes/s.toml"]
     assert "../../x: " in capsys.readouterr().out  # the label, as written
@@ -176,7 +176,7 @@ def test_synth_all_refuses_a_link_out_of_its_folder(tmp_path, capsys):
     (tmp_path / "elsewhere.csv").write_text("keep\n", encoding="utf-8")
     (peaks_dir / "x.csv").symlink_to(tmp_path / "elsewhere.csv")
     assert main(["synth-all", "--scenes", str(scenes), "--peaks-dir", str(peaks_dir),
-                 "--no-figures"]) == 2
+                 "--no-figures", "--direct"]) == 2
     one_line_error(capsys, "name = '/x'", f"outside the output folder {peaks_dir}")
     assert (tmp_path / "elsewhere.csv").read_text(encoding="utf-8") == "keep\n"
 

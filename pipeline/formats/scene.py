@@ -81,7 +81,7 @@ from .paths import slug
 from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
 
 __all__ = [
-    "AREA_LIMITS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY", "KD_LIMITS", "Measurement", "Scene",
+    "AREA_LIMITS", "DATASET_PATHS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY", "KD_LIMITS", "Measurement", "Scene",
     "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
 ]
 
@@ -102,6 +102,9 @@ AREA_LIMITS = (0.5 * math.sqrt(3.0) * (1.0 - 1e-12), 1e6)
 _PACKING_WITHOUT_LATTICE = "hexagonal"
 
 
+#: How a benchmark dataset is made (``[measurement] dataset``): through simulated traces and
+#: the extraction (the default), or directly from the branches.
+DATASET_PATHS = ("traces", "direct")
 _MATERIAL_KEYS = ("density_kg_m3", "youngs_modulus_Pa", "poisson_ratio")
 #: Scene key of each contact stiffness -> field of :class:`monofit.models.Monolayer`.
 _STIFFNESS_KEYS = {
@@ -114,7 +117,7 @@ _ADHESION_KEYS = ("work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2")
 _MEASUREMENT_KEYS = (
     "wavelengths_m", "k_rad_per_m", "sigma_Hz", "seed", "detection_threshold", "visibility",
     "outlier_fraction", "outlier_scale_Hz", "drop_fraction", "write_branch_labels", "model",
-    "leaky_lines",
+    "leaky_lines", "dataset",
     *(f"trace_{name}" for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz",
                                     "sphere_weight")),
 )
@@ -167,6 +170,11 @@ class Measurement:
         frequency noise growing with the width and the ``fwhm_Hz`` / ``fwhm_sigma_Hz``
         columns (:mod:`monofit.studies.synth`); default False, which keeps the existing
         datasets bit for bit.
+    dataset : str
+        How ``monofit synth-all`` makes the scene's benchmark dataset, one of
+        :data:`DATASET_PATHS`: ``"traces"`` (default: simulated traces, then the extraction,
+        :func:`monofit.studies.synth_traces.peaks_through_traces`) or ``"direct"`` (the
+        branches plus Gaussian noise, :func:`monofit.studies.synth.synthesize`).
     """
 
     k_rad_per_m: np.ndarray
@@ -186,6 +194,7 @@ class Measurement:
     trace_bandwidth_Hz: float | None = None
     trace_sphere_weight: float | None = None
     leaky_lines: bool = False
+    dataset: str = "traces"
 
 
 @dataclass(frozen=True)
@@ -621,6 +630,7 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
         trace_sphere_weight=table.real("trace_sphere_weight", _fraction, "must lie in [0, 1]",
                                        required=False),
         leaky_lines=bool(table.boolean("leaky_lines", required=False)),
+        dataset=table.choice("dataset", DATASET_PATHS, required=False) or DATASET_PATHS[0],
     )
 
 

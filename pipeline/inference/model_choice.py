@@ -11,8 +11,14 @@ Physics that can be proven is used, not measured: for isolated spheres the spati
 terms vanish identically, so ``elastic-longwave`` is exact (it equals ``elastic-full``) and
 the discrete lattice adds nothing (there is none); the reference is then ``elastic-longwave``
 and only the ``vertical`` model is tried below it. For interacting spheres the reference is
-``stitched`` (``elastic-full`` joined to the discrete lattice past the crossover), or
-``elastic-full`` where no crossover exists.
+``elastic-discrete``, the discrete lattice's Bloch-wave springs on the elastic half-space: the
+effective medium of ``elastic-full`` is its long-wave expansion and the rigid-base lattice its
+limit mu k A >> K, so it contains both (:mod:`monofit.models.stitched`). ``stitched``, which
+joins those two approximations, is not on the ladder: it costs more than ``elastic-discrete``
+(its plan and two solves; 86 against 76 ms for 16 parameter sets at the 14 periods of
+silica-interacting) and approximates it. Peaks extracted from traces (sigma of a few kHz)
+tell the effective medium from the discrete lattice at every period of the interacting
+benchmark scenes, even at 30 um, by 20 to 2000 sigma.
 
 Films on the substrate (``Monolayer.layers``) are part of the reference: the reference model
 solves the layered half-space. They are dropped when the data cannot see them: when the
@@ -51,7 +57,7 @@ __all__ = ["LADDER", "ModelChoice", "best_time", "choose_model", "has_layers", "
            "model_label", "parameter_cloud", "peak_discrepancy", "without_layers"]
 
 #: Models the choice considers, cheapest first.
-LADDER = ("vertical", "elastic-longwave", "elastic-full", "stitched")
+LADDER = ("vertical", "elastic-longwave", "elastic-full", "elastic-discrete")
 SPRINGS = ("K_N", "K_S", "G_N", "G_S")
 
 
@@ -162,11 +168,11 @@ def model_label(model: str, layers_dropped: bool = False) -> str:
 
 
 def most_complete_model(monolayer: Monolayer) -> str:
-    """The most complete model of the ladder that applies: ``stitched`` for interacting
-    spheres (the elastic effective medium joined to the discrete lattice where the two
-    agree, else the discrete lattice on the elastic half-space: :mod:`monofit.models.stitched`),
-    ``elastic-full`` for isolated ones (exact there)."""
-    return "elastic-full" if monolayer.is_isolated else "stitched"
+    """The most complete model of the ladder that applies: ``elastic-discrete`` for
+    interacting spheres (the discrete lattice on the elastic half-space, which contains the
+    effective medium and the rigid-base lattice as limits), ``elastic-full`` for isolated
+    ones (exact there)."""
+    return "elastic-full" if monolayer.is_isolated else "elastic-discrete"
 
 
 def parameter_cloud(monolayer: Monolayer, n: int = 8, spread: float = 1.3,
@@ -245,7 +251,7 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         proof = ("isolated spheres: the spatial-derivative terms vanish, so the long-wave "
                  "model is exact")
     else:
-        reference, ladder = "stitched", LADDER
+        reference, ladder = "elastic-discrete", LADDER
         proof = None
 
     above = peaks_above_shear_line(k_peak, f_peak, monolayer)
@@ -268,13 +274,7 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         omega = solve_batch(mono, k_unique, model, parameters, leaky=leaky_k)
         return np.real(omega) / (2 * np.pi)
 
-    try:
-        f_ref = frequencies(monolayer, reference)
-    except DispersionError:
-        if reference != "stitched":
-            raise
-        reference, ladder = "elastic-full", LADDER[:3]
-        f_ref = frequencies(monolayer, reference)
+    f_ref = frequencies(monolayer, reference)
     single = {n: v[:1] for n, v in parameters.items()}
     timing = {reference: best_time(lambda: solve_batch(monolayer, k_unique, reference, single,
                                                        leaky=leaky_k))}
@@ -299,8 +299,15 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         if model == reference:
             break
         label = model_label(model, dropped)
-        discrepancy[label] = peak_discrepancy(f_ref, frequencies(candidate, model), k_index,
-                                              f_peak, sigma)
+        try:
+            f_model = frequencies(candidate, model)
+        except DispersionError as exc:
+            # (the effective medium's lowest branch turns unstable inside the zone for
+            # strongly bonded spheres: the rung cannot answer, so it cannot be chosen)
+            logger.info("model choice: %s cannot answer (%s): not chosen", model, exc)
+            discrepancy[label] = float("inf")
+            continue
+        discrepancy[label] = peak_discrepancy(f_ref, f_model, k_index, f_peak, sigma)
         timing[label] = best_time(lambda: solve_batch(candidate, k_unique, model, single,
                                                       leaky=leaky_k))
         if discrepancy[label] <= tolerance:

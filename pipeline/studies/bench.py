@@ -68,11 +68,10 @@ def forward_table(scene_paths, peaks_dir, repeats: int = 5) -> pd.DataFrame:
         reference = most_complete_model(mono)
         f_ref = solve(mono, k, reference).f_Hz[None]
         choice = choose_model(mono, peaks.k_rad_per_m, peaks.f_Hz, sigma)
-        ladder = [m for m in LADDER if not (mono.is_isolated and m == "stitched")]
+        # (isolated spheres have no lattice: elastic-discrete is elastic-full there)
+        ladder = [m for m in LADDER if not (mono.is_isolated and m == "elastic-discrete")]
         for model in ladder:
             for setting in SETTINGS:
-                if model == "stitched" and setting.rtol is not None:
-                    continue
                 options = {"verify": setting.verify}
                 if setting.rtol is not None:
                     options["rtol"] = setting.rtol

@@ -5,7 +5,7 @@ does, from the scene's true parameters and its ``[measurement]`` table:
 
 1. solve the forward model (``measurement.model``, else the scene's ``[model] name``;
    ``"auto"`` means the most complete model that applies,
-   `monofit.inference.model_choice.most_complete_model`: ``stitched`` for interacting spheres,
+   `monofit.inference.model_choice.most_complete_model`: ``elastic-discrete`` for interacting spheres,
    ``elastic-full`` for isolated ones) at the wavenumbers of the grating periods;
 2. keep, at each wavenumber, the branches a probe of vertical motion sees: those whose
    visibility weight (:mod:`monofit.inference.visibility`; default rule ``"vertical"``, weight
@@ -48,7 +48,7 @@ gets
 
 1 for a bound line, sqrt(2/3) (gamma T)^(3/2) for gamma T >> 1; T the record length of
 simulated traces (``measurement.trace_record_s``, else :func:`record_length_s`: 60 Rayleigh
-periods at that k, in [50, 400] ns). Each peak's ``sigma_Hz`` column is its own sigma_f, the
+periods at that k, in [50, 400] ns at micrometre periods). Each peak's ``sigma_Hz`` column is its own sigma_f, the
 measured width ``fwhm_Hz`` = 2 Im f + N(0, 2 sigma_f) (FWHM = gamma / pi, so its sigma is
 twice that of the frequency), ``fwhm_sigma_Hz`` = 2 sigma_f; widths are rounded like the
 frequencies. These noise draws come after all the others.
@@ -132,13 +132,22 @@ def frequency_noise_factor(decay_times_record) -> np.ndarray:
 
 def record_length_s(scene: Scene, k: float) -> float:
     """Record length T (s) of a measurement of `scene` at wavenumber `k` (rad/m):
-    ``measurement.trace_record_s``, else 60 Rayleigh periods, clipped to [50, 400] ns (the
-    simulated traces' default, `monofit.studies.synth_traces`)."""
+    ``measurement.trace_record_s``, else 60 Rayleigh periods, clipped to [50, 400] tau (the
+    simulated traces' default, `monofit.studies.synth_traces`).
+
+    tau = max(1 ns, the Rayleigh period at the scene's largest wavenumber): 1 ns for the
+    micrometre periods of a transient-grating set-up (records of 50 to 400 ns), and the
+    clip follows the scene's frequencies where they are far lower (the kHz lines of
+    millimetre beads at centimetre periods: tau = 6.5 us, records of 0.3 to 2.6 ms, where a
+    clip in ns would hold no sample).
+    """
     measurement = scene.measurement
     if measurement is not None and measurement.trace_record_s is not None:
         return float(measurement.trace_record_s)
     c_R = resonances(scene.monolayer)["c_R_m_per_s"]
-    return float(np.clip(60.0 * 2 * math.pi / (c_R * k), 50e-9, 400e-9))
+    k_top = k if measurement is None else max(k, float(np.max(measurement.k_rad_per_m)))
+    tau = max(1e-9, 2 * math.pi / (c_R * k_top))
+    return float(np.clip(60.0 * 2 * math.pi / (c_R * k), 50 * tau, 400 * tau))
 
 
 @dataclass(frozen=True, eq=False)

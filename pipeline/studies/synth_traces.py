@@ -39,7 +39,8 @@ Instrument
 Defaults (adapted to the scene, resembling a real set-up): f_top = 1.1 c_L k_max / 2 pi
 (above every bound line, which lies below c_T k, and the skimming longitudinal wave),
 dt = 1 / (2.5 f_top) (sub-ns), f_c = f_top; T = 60 Rayleigh periods at each k, clipped to
-[50, 400] ns; SNR 100; thermal amplitude 3; D = 8.5e-7 m^2/s (fused silica). The
+[50, 400] ns at micrometre periods (:func:`monofit.studies.synth.record_length_s`: the clip
+scales with the scene's shortest Rayleigh period where that exceeds 1 ns); SNR 100; thermal amplitude 3; D = 8.5e-7 m^2/s (fused silica). The
 ``trace_*`` keys of ``[measurement]`` replace the first five (:func:`default_settings`), and
 the command's options replace those.
 """
@@ -62,7 +63,7 @@ from ..models import resonances, response
 from .synth import record_length_s, synthesis_model, true_parameters
 
 __all__ = ["SETTLING_TRANSITS", "TraceSettings", "default_settings", "peaks_through_traces",
-           "settling_time", "simulate_trace", "synthesize_traces", "write_traces"]
+           "settling_time", "simulate_trace", "synthesize_traces", "trace_model", "write_traces"]
 
 logger = logging.getLogger(__name__)
 
@@ -85,7 +86,7 @@ class TraceSettings:
     bandwidth_Hz : float
         Corner frequency f_c of the two-pole detector (Hz).
     record_s : float or None
-        Record length T (s); None: 60 Rayleigh periods at each k, clipped to [50, 400] ns.
+        Record length T (s); None: :func:`monofit.studies.synth.record_length_s` (60 Rayleigh periods at each k).
     snr : float
         Amplitude of the strongest line at t0 over the noise standard deviation per sample.
     sphere_weight : float or None
@@ -138,6 +139,23 @@ def default_settings(scene: Scene, **overrides) -> TraceSettings:
     return TraceSettings(**values)
 
 
+def trace_model(scene: Scene) -> str:
+    """The model whose surface response makes the traces of `scene`: its synthesis model
+    (:func:`monofit.studies.synth.synthesis_model`; ``elastic-discrete`` for interacting
+    spheres under ``auto``), except ``elastic-discrete`` where a scene asks for ``stitched``.
+
+    The stitched model has no response of its own: past its crossover it is the discrete
+    lattice on a rigid base, and the response of its elastic part, ``elastic-full``, is the
+    effective medium, wrong there (its lowest branch falls and turns unstable inside the
+    Brillouin zone: at 4 um on silica-hexagonal it is gone, and the traces made of it showed
+    a broad line at 30 MHz where the discrete lattice has its lowest branch at 137 MHz).
+    ``elastic-discrete``, the discrete lattice on the elastic half-space, contains both sides
+    of the stitch as limits (:mod:`monofit.models.stitched`).
+    """
+    model = synthesis_model(scene)
+    return "elastic-discrete" if model == "stitched" else model
+
+
 def _record(scene: Scene, k: float, settings: TraceSettings) -> float:
     if settings.record_s is not None:
         return settings.record_s
@@ -160,7 +178,7 @@ def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.rand
     epsilon = _EPSILON_T / (n_grid * dt)
     f = np.fft.rfftfreq(n_grid, dt)
     omega = 2 * math.pi * f - 1j * epsilon
-    H = response(scene.monolayer, [k], f, synthesis_model(scene), decay_per_s=epsilon)[0]
+    H = response(scene.monolayer, [k], f, trace_model(scene), decay_per_s=epsilon)[0]
     phi = settings.sphere_weight
     if phi is None:
         phi = min(1.0, math.pi * scene.monolayer.radius**2 / scene.monolayer.area_per_sphere)
@@ -186,7 +204,7 @@ def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.rand
     signal = (acoustic / amplitude + settings.thermal_amplitude * np.exp(-rate * time)
               + rng.standard_normal(n) / settings.snr)
     notes = (f"synth-traces: step vertical stress, probe (1 - phi) w0 + phi Z with phi = "
-             f"{phi:.6g}, model {synthesis_model(scene)}",
+             f"{phi:.6g}, model {trace_model(scene)}",
              f"synth-traces: dt = {dt!r} s, record = {record!r} s, bandwidth = "
              f"{settings.bandwidth_Hz!r} Hz, SNR = {settings.snr!r}, thermal amplitude "
              f"{settings.thermal_amplitude!r}, rate {rate!r} 1/s")
@@ -270,7 +288,7 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
     peaks :func:`monofit.extraction.extract_peaks` with its defaults, each trace fitted from
     :func:`settling_time` on: the fit never sees a
     number of the root finder it uses. The peaks carry, as the direct path's
-    (:func:`monofit.studies.synth.synthesize`) do, the scene, the synthesis model, the seed
+    (:func:`monofit.studies.synth.synthesize`) do, the scene, the model (:func:`trace_model`), the seed
     and the true parameters, plus the widths (``fwhm_Hz``, ``fwhm_sigma_Hz``) and the notes
     of both steps. No branch labels (an extracted line is on no known branch).
 
@@ -305,5 +323,5 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
              f"synth-all: synth-traces, then extract)", *traces[0].notes[:1],
              *extracted.notes)
     peaks = Peaks(**extracted.peak_columns(), truth=true_parameters(scene), scene=scene.name,
-                  model=synthesis_model(scene), seed=used_seed, notes=notes)
+                  model=trace_model(scene), seed=used_seed, notes=notes)
     return peaks, extracted

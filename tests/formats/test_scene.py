@@ -408,6 +408,7 @@ def test_measurement_defaults(tmp_path):
     assert measurement.drop_fraction == 0.0
     assert measurement.write_branch_labels is False
     assert measurement.model is None
+    assert measurement.dataset == "traces"
     assert_allclose(measurement.wavelengths_m, [4e-6, 5e-6, 6e-6], rtol=0)
     assert not measurement.wavelengths_m.flags.writeable
 
@@ -418,8 +419,9 @@ def test_measurement_generator_keys(tmp_path):
         ("measurement.outlier_fraction", 0.1), ("measurement.outlier_scale_Hz", 3e7),
         ("measurement.drop_fraction", 0.2), ("measurement.write_branch_labels", True),
         ("measurement.model", "vertical"), ("measurement.wavelengths_m", DELETE),
-        ("measurement.k_rad_per_m", [1e6]))))
+        ("measurement.k_rad_per_m", [1e6]), ("measurement.dataset", "direct"))))
     measurement = scene.measurement
+    assert measurement.dataset == "direct"
     assert (measurement.detection_threshold, measurement.visibility) == (0.25, "substrate")
     assert (measurement.outlier_fraction, measurement.outlier_scale_Hz) == (0.1, 3e7)
     assert (measurement.drop_fraction, measurement.write_branch_labels) == (0.2, True)
@@ -453,6 +455,8 @@ BAD_MEASUREMENT = [
     ("measurement.write_branch_labels", 1),
     ("measurement.model", "elastic"),
     ("measurement.model", 3),
+    ("measurement.dataset", "peaks"),
+    ("measurement.dataset", True),
     ("measurement.noise_Hz", 1e6),
 ]
 

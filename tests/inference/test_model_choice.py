@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cases import k_crossing, silica
-from monofit import load_scene, read_peaks
+from monofit import load_scene, read_peaks, synthesize
 from monofit.inference.model_choice import (
     choose_model,
     most_complete_model,
@@ -28,10 +28,12 @@ EXPECTED = {
     "silica-vertical": "elastic-longwave",
     "steel-beads-mm": "elastic-longwave",
     "weak-coupling": "elastic-longwave",
-    "silica-interacting": "stitched",      # periods past the crossover: the lattice matters
-    "silica-hexagonal": "stitched",
-    "polystyrene-on-aluminium": "stitched",
-    "sparse-noisy": "stitched",
+    # interacting: the discrete lattice on the elastic half-space, the reference itself (the
+    # peaks extracted from traces tell the effective medium from it by tens of sigma and more)
+    "silica-interacting": "elastic-discrete",
+    "silica-hexagonal": "elastic-discrete",
+    "polystyrene-on-aluminium": "elastic-discrete",
+    "sparse-noisy": "elastic-discrete",
     "polystyrene-on-aluminium-glass": "elastic-longwave",   # isolated; the film kept
 }
 
@@ -80,24 +82,37 @@ def test_reported_discrepancy_is_real():
     assert_allclose(choice.discrepancy_sigma["vertical"], expected, rtol=1e-9)
 
 
-def test_long_wave_model_not_good_enough_gives_elastic_full():
-    """Interacting spheres measured only below the crossover, around the omega_RH crossing,
-    where the long-wave model shifts the crossing (paper, Fig. DR_RE_Compare)."""
+def _choice_below_crossover(lo, hi):
     mono = silica(True)
     k_c, _ = crossover(mono)
-    k = np.linspace(0.6, 0.95, 8) * min(k_c, k_crossing(mono))
+    k = np.linspace(lo, hi, 8) * min(k_c, k_crossing(mono))
     truth = solve(mono, k, "elastic-full")
     kk, jj = np.nonzero(np.isfinite(truth.omega))
-    f = truth.f_Hz[kk, jj]
-    choice = choose_model(mono, k[kk], f, 0.5e6)
-    assert choice.model == "elastic-full"
-    assert choice.discrepancy_sigma["elastic-longwave"] > 0.1
+    return choose_model(mono, k[kk], truth.f_Hz[kk, jj], 0.5e6)
+
+
+def test_long_wave_model_not_good_enough_gives_elastic_full():
+    """Interacting spheres measured at long periods only (10-30 um, below the crossover),
+    where the long-wave model shifts the omega_RH crossing (paper, Fig. DR_RE_Compare) by
+    ~5 MHz and the effective medium stays within 0.07 sigma of the discrete lattice."""
+    choice = _choice_below_crossover(0.1, 0.3)
+    assert choice.model == "elastic-full" and choice.reference == "elastic-discrete"
+    assert choice.discrepancy_sigma["elastic-longwave"] > 1
     assert choice.discrepancy_sigma["elastic-full"] <= 0.1
+
+
+def test_effective_medium_not_good_enough_near_the_crossover():
+    """Closer to the crossing (periods 9.5-15 um, still below the stitch's k_c) the effective
+    medium, the lattice's expansion to (k D)^2 with k D up to 0.7, misses the discrete
+    lattice by megahertz (3 MHz): the reference itself is chosen."""
+    choice = _choice_below_crossover(0.6, 0.95)
+    assert choice.model == "elastic-discrete"
+    assert 0.5e6 * choice.discrepancy_sigma["elastic-full"] > 1e6
 
 
 def test_most_complete_model():
     assert most_complete_model(silica(False)) == "elastic-full"
-    assert most_complete_model(silica(True)) == "stitched"
+    assert most_complete_model(silica(True)) == "elastic-discrete"
 
 
 # --- films on the substrate (issue 13): only what the peaks can see ------------------------
@@ -173,9 +188,11 @@ def test_no_film_says_nothing_about_layers():
 @pytest.mark.parametrize("thickness, dropped", [(5e-9, True), (200e-9, False)])
 def test_fit_choice_and_the_fitted_problem_follow_the_films(thickness, dropped):
     """`fit_choice` passes the decision on, and the least-squares problem then solves the
-    bare half-space (same springs, same contact) or the coated one."""
+    bare half-space (same springs, same contact) or the coated one. The peaks are the
+    direct path's, with the scene's 0.5 MHz sigma (the committed dataset, extracted from
+    traces, has sigmas of kilohertz, under which 5 nm of aluminium is seen)."""
     base = load_scene(DATA / "scenes" / "silica-vertical.toml")
-    peaks = read_peaks(DATA / "peaks" / "silica-vertical.csv")
+    peaks = synthesize(base)
     scene = coated(base, thickness)
     decision = fit_choice(scene, peaks)
     assert decision.layers_dropped is dropped

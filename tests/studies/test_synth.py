@@ -206,7 +206,7 @@ def test_peaks_carry_scene_truth_and_wavelengths(interacting):
         "G_S_N_per_m": mono.G_S, "work_of_adhesion_J_m2": 0.063,
         "sphere_work_of_adhesion_J_m2": 0.063,
     }
-    assert (peaks.scene, peaks.model, peaks.seed) == ("silica-interacting", "stitched", 1)
+    assert (peaks.scene, peaks.model, peaks.seed) == ("silica-interacting", "elastic-discrete", 1)
     assert set(peaks.wavelength_m) == set(interacting.measurement.wavelengths_m)
     assert_array_equal(peaks.k_rad_per_m, 2 * np.pi / peaks.wavelength_m)
     assert not peaks.has_branch_labels  # not asked for
@@ -227,7 +227,7 @@ def test_truth_without_adhesion():
 
 
 def test_synthesis_model(interacting):
-    assert synthesis_model(interacting) == "stitched"        # auto: the most complete model
+    assert synthesis_model(interacting) == "elastic-discrete"   # auto: the most complete model
     isolated = load_scene(SCENES / "silica-isolated.toml")
     assert synthesis_model(isolated) == "elastic-full"
     assert synthesis_model(measured(interacting, model="vertical")) == "vertical"
@@ -245,20 +245,73 @@ def test_scene_without_measurement_is_an_input_error(interacting):
 def test_true_branches_grid(interacting):
     dispersion = true_branches(interacting, 2e6, n=50)
     assert_allclose(dispersion.k, np.arange(1, 51) * 4e4, rtol=1e-15)
-    assert dispersion.model == "stitched"
+    assert dispersion.model == "elastic-discrete"
 
 
 # --------------------------------------------------------------------------- datasets
 
 
-@pytest.mark.parametrize("scene_file", SCENE_FILES, ids=[p.stem for p in SCENE_FILES])
-def test_committed_dataset_is_reproduced_byte_for_byte(scene_file):
+DIRECT_FILES = [path for path in SCENE_FILES
+                if load_scene(path).measurement.dataset == "direct"]
+TRACE_FILES = [path for path in SCENE_FILES
+               if load_scene(path).measurement.dataset == "traces"]
+
+
+@pytest.mark.parametrize("scene_file", DIRECT_FILES, ids=[p.stem for p in DIRECT_FILES])
+def test_committed_direct_dataset_is_reproduced_byte_for_byte(scene_file):
     scene = load_scene(scene_file)
     committed = PEAKS / f"{scene.name}.csv"
     assert committed.exists(), "run `monofit synth-all` from the repository root"
     assert format_peaks(synthesize(scene)).encode("utf-8") == committed.read_bytes(), (
         f"{committed} is stale: run `monofit synth-all` from the repository root")
     assert read_peaks(committed) == synthesize(scene)
+
+
+def assert_same_lines(made, committed, where, rows=slice(None)):
+    """`made` equals the `rows` of `committed` to well within their uncertainties (the
+    least squares of the extraction converge to ~1e-10 relative; other BLAS builds change
+    the last bits of a trace's fit)."""
+    def column(name):
+        return getattr(committed, name)[rows]
+
+    assert_array_equal(made.k_rad_per_m, column("k_rad_per_m"), err_msg=where)
+    assert_allclose(made.f_Hz, column("f_Hz"), rtol=0, atol=1e-3 * column("sigma_Hz").min(),
+                    err_msg=where)
+    assert_allclose(made.sigma_Hz, column("sigma_Hz"), rtol=1e-4, err_msg=where)
+    assert_allclose(made.fwhm_Hz, column("fwhm_Hz"), rtol=0,
+                    atol=1e-3 * column("fwhm_sigma_Hz").min(), err_msg=where)
+    assert_allclose(made.fwhm_sigma_Hz, column("fwhm_sigma_Hz"), rtol=1e-4, err_msg=where)
+    assert dict(made.truth) == dict(committed.truth) and made.seed == committed.seed, where
+
+
+@pytest.mark.parametrize("scene_file", TRACE_FILES, ids=[p.stem for p in TRACE_FILES])
+def test_committed_trace_dataset_first_period_is_reproduced(scene_file):
+    """The first grating period of each dataset made through traces, regenerated: its trace
+    draws the first numbers of the seeded noise, so it is that of the whole dataset (the
+    whole regeneration is the slow test below)."""
+    from monofit.studies.synth_traces import peaks_through_traces
+
+    scene = load_scene(scene_file)
+    committed = read_peaks(PEAKS / f"{scene.name}.csv")
+    m = scene.measurement
+    first = measured(scene, k_rad_per_m=m.k_rad_per_m[:1],
+                     wavelengths_m=None if m.wavelengths_m is None else m.wavelengths_m[:1])
+    made = peaks_through_traces(first)[0]
+    k0 = (2 * math.pi / m.wavelengths_m[0] if m.wavelengths_m is not None
+          else m.k_rad_per_m[0])
+    rows = np.flatnonzero(committed.k_rad_per_m == k0)
+    assert rows.size, f"{scene.name}: no committed peak at its first period: stale file?"
+    assert_same_lines(made, committed, f"{scene.name}: first period", rows)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene_file", TRACE_FILES, ids=[p.stem for p in TRACE_FILES])
+def test_committed_trace_dataset_is_reproduced(scene_file):
+    from monofit.studies.synth_traces import peaks_through_traces
+
+    scene = load_scene(scene_file)
+    committed = read_peaks(PEAKS / f"{scene.name}.csv")
+    assert_same_lines(peaks_through_traces(scene)[0], committed, scene.name)
 
 
 def test_every_dataset_and_figure_has_its_scene():
@@ -305,11 +358,13 @@ def test_synth_all(tmp_path, capsys):
         shutil.copy(SCENES / f"{name}.toml", scenes)
     peaks_dir, figures_dir = tmp_path / "peaks", tmp_path / "figures"
     assert main(["synth-all", "--scenes", str(scenes), "--peaks-dir", str(peaks_dir),
-                 "--figures-dir", str(figures_dir)]) == 0
+                 "--figures-dir", str(figures_dir), "--direct"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("silica-isolated: ")
+    assert "peaks (direct from the branches) -> " in out
     for name in ("silica-isolated", "steel-beads-mm"):
-        assert (peaks_dir / f"{name}.csv").read_bytes() == (PEAKS / f"{name}.csv").read_bytes()
+        expected = format_peaks(synthesize(load_scene(SCENES / f"{name}.toml")))
+        assert (peaks_dir / f"{name}.csv").read_text(encoding="utf-8") == expected
         assert (figures_dir / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

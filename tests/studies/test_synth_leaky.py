@@ -55,7 +55,10 @@ def test_gamma_and_omega_bounds_are_equal():
 
 @pytest.fixture(scope="module")
 def leaky_scene():
-    return load_scene(LEAKY)
+    """silica-leaky on the direct path with a record of 100 ns (its dataset is made through
+    traces with the default record): gamma T ~ 3.4 for its leaky lines, sigma_f ~ 5 sigma."""
+    scene = load_scene(LEAKY)
+    return replace(scene, measurement=replace(scene.measurement, trace_record_s=100e-9))
 
 
 def test_leaky_lines_law_and_columns(leaky_scene):

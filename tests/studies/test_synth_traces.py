@@ -20,6 +20,7 @@ from monofit.models import solve
 from monofit.studies.synth_traces import (
     TraceSettings,
     default_settings,
+    settling_time,
     simulate_trace,
     synthesize_traces,
     write_traces,
@@ -195,13 +196,78 @@ def test_synth_all_through_traces(tmp_path, capsys):
     (scenes / "one.toml").write_text(text[:start] + "wavelengths_m = [3e-6]" + text[end:],
                                      encoding="utf-8")
     scene = load_scene(scenes / "one.toml")
-    for flags, expected in ((["--through-traces"], peaks_through_traces(scene)[0]),
-                            ([], synthesize(scene))):
-        out = tmp_path / ("traces" if flags else "direct")
+    assert scene.measurement.dataset == "traces"  # the default
+    through, direct = format_peaks(peaks_through_traces(scene)[0]), format_peaks(synthesize(scene))
+    assert "fwhm_sigma_Hz" in through and "fwhm_Hz" not in direct
+    for flags, expected in ((["--through-traces"], through), ([], through),
+                            (["--direct"], direct)):
+        out = tmp_path / "-".join(["out", *flags])
         assert main(["synth-all", "--scenes", str(scenes), "--peaks-dir", str(out),
                      "--no-figures", *flags]) == 0
-        written = (out / "silica-isolated.csv").read_text(encoding="utf-8")
-        assert written == format_peaks(expected)
-    assert "fwhm_sigma_Hz" in (tmp_path / "traces" / "silica-isolated.csv").read_text()
-    assert "fwhm_Hz" not in (tmp_path / "direct" / "silica-isolated.csv").read_text()
+        assert (out / "silica-isolated.csv").read_text(encoding="utf-8") == expected, flags
+    # a scene may ask for the direct path
+    (scenes / "one.toml").write_text(text[:start] + "wavelengths_m = [3e-6]\ndataset = "
+                                     "\"direct\"" + text[end:], encoding="utf-8")
+    assert main(["synth-all", "--scenes", str(scenes), "--peaks-dir", str(tmp_path / "d"),
+                 "--no-figures"]) == 0
+    assert (tmp_path / "d" / "silica-isolated.csv").read_text(encoding="utf-8") == direct
+    assert "(direct from the branches)" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["synth-all", "--through-traces", "--direct"])
     capsys.readouterr()
+
+
+def test_record_follows_the_scene_frequencies():
+    """60 Rayleigh periods, clipped to [50, 400] tau, tau = max(1 ns, the Rayleigh period at
+    the scene's largest k): ns records for the micrometre scenes, ms ones for mm beads."""
+    from monofit.models import resonances
+    from monofit.studies.synth import record_length_s
+
+    for name, tau in (("silica-isolated", 1e-9), ("steel-beads-mm", None)):
+        scene = load_scene(SCENES_DIR / f"{name}.toml")
+        c_R = resonances(scene.monolayer)["c_R_m_per_s"]
+        k = scene.measurement.k_rad_per_m
+        tau = tau or 2 * math.pi / (c_R * k.max())
+        record = np.array([record_length_s(scene, value) for value in k])
+        np.testing.assert_allclose(record, np.clip(60 * 2 * math.pi / (c_R * k), 50 * tau,
+                                                   400 * tau), rtol=1e-15)
+    assert 6.4e-6 < tau < 6.5e-6   # steel on glass at 2 cm: c_R ~ 3.1 km/s
+    one = _one_period(scene, 0.1)   # at 10 cm the bound lines are tens of kHz
+    trace = synthesize_traces(one)[0]
+    assert len(trace) > 200 and 1e-3 < trace.duration_s < 3e-3   # 60 periods of ~30 us
+    f = extract_peaks([trace], start_s=[settling_time(one, trace.k_rad_per_m)]).table.f_Hz
+    true = solve(scene.monolayer, [trace.k_rad_per_m], model="elastic-full").f_Hz[0]
+    true = true[~np.isnan(true)]
+    # every extracted line below the shear line is a bound branch (to 0.5 %: stated sigmas
+    # are tens of Hz; the tolerance only asks for the right branch)
+    c_T = resonances(scene.monolayer)["c_T_m_per_s"]
+    bound = f[f < c_T * trace.k_rad_per_m / (2 * math.pi)].to_numpy()
+    assert bound.size >= 1
+    assert np.all(np.min(np.abs(bound[:, None] / true[None, :] - 1), axis=1) < 5e-3), (bound,
+                                                                                       true)
+
+
+def test_interacting_traces_are_the_discrete_lattice_on_the_elastic_half_space():
+    """Interacting scenes are simulated with elastic-discrete, also where they ask for
+    stitched (which has no response of its own): at 4 um on silica-hexagonal the
+    effective medium's lowest branch is gone (omega^2 < 0; its response, which the traces
+    were once made of, showed a broad line at 30 MHz), the discrete lattice's sits at
+    ~137 MHz; the extracted lines must be the discrete lattice's."""
+    from monofit.studies.synth import synthesis_model
+    from monofit.studies.synth_traces import trace_model
+
+    scene = load_scene(SCENES_DIR / "silica-hexagonal.toml")
+    assert (synthesis_model(scene), trace_model(scene)) == ("elastic-discrete",) * 2
+    asks = dataclasses.replace(scene, measurement=dataclasses.replace(scene.measurement,
+                                                                      model="stitched"))
+    assert (synthesis_model(asks), trace_model(asks)) == ("stitched", "elastic-discrete")
+    one = _one_period(scene, 4e-6)
+    k = 2 * math.pi / 4e-6
+    table = extract_peaks(synthesize_traces(one), start_s=[settling_time(one, k)]).table
+    full = solve(scene.monolayer, [k], model="elastic-full").f_Hz[0]
+    discrete = solve(scene.monolayer, [k], model="elastic-discrete").f_Hz[0]
+    assert np.sum(~np.isnan(full)) < np.sum(~np.isnan(discrete))
+    assert np.nanmin(discrete) > 120e6 and np.all(table.f_Hz > 100e6), table
+    near = np.min(np.abs(table.f_Hz.to_numpy()[:, None] - discrete[None, ~np.isnan(discrete)])
+                  / table.sigma_Hz.to_numpy()[:, None], axis=1)
+    assert np.sum(near < N_SIGMA) >= 2, (table, discrete)
