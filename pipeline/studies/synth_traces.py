@@ -61,8 +61,9 @@ from ..formats.traces import Trace, write_trace
 from ..models import resonances, response
 from .synth import record_length_s, synthesis_model, true_parameters
 
-__all__ = ["SETTLING_TRANSITS", "TraceSettings", "default_settings", "peaks_through_traces",
-           "settling_time", "simulate_trace", "synthesize_traces", "write_traces"]
+__all__ = ["SETTLING_TRANSITS", "THROUGH_TRACES_NOTE", "TraceSettings", "default_settings",
+           "made_through_traces", "peaks_through_traces", "settling_time", "simulate_trace",
+           "synthesize_traces", "trace_at", "write_traces"]
 
 logger = logging.getLogger(__name__)
 
@@ -71,6 +72,9 @@ logger = logging.getLogger(__name__)
 SETTLING_TRANSITS = 4.0
 #: epsilon times the length of the FFT grid (the wrap-around is suppressed by exp(-this)).
 _EPSILON_T = 12.0
+#: The note of a peaks file made by :func:`peaks_through_traces` holds this text
+#: (:func:`made_through_traces` reads it).
+THROUGH_TRACES_NOTE = "through simulated traces"
 _GRID_OVER_RECORD = 4
 
 
@@ -301,9 +305,53 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
         raise FitError(f"{scene.path}: {exc}") from None
     if extracted.table.empty:
         raise InputError(f"{scene.path}: no line was extracted from its simulated traces")
-    notes = (f"peaks of scene file {scene.path.name} through simulated traces (monofit "
+    notes = (f"peaks of scene file {scene.path.name} {THROUGH_TRACES_NOTE} (monofit "
              f"synth-all: synth-traces, then extract)", *traces[0].notes[:1],
              *extracted.notes)
     peaks = Peaks(**extracted.peak_columns(), truth=true_parameters(scene), scene=scene.name,
                   model=synthesis_model(scene), seed=used_seed, notes=notes)
     return peaks, extracted
+
+
+def made_through_traces(peaks: Peaks) -> bool:
+    """Whether `peaks` were made by :func:`peaks_through_traces` (a note of the peaks file
+    says so: ``peaks of scene file X through simulated traces (...)``), not on the direct
+    path (:func:`monofit.studies.synth.synthesize`) or measured."""
+    return any(note.startswith("peaks of scene file ") and f" {THROUGH_TRACES_NOTE} (" in note
+               for note in peaks.notes)
+
+
+def trace_at(scene: Scene, index: int, settings: TraceSettings | None = None,
+             seed: int | None = None) -> Trace:
+    """``synthesize_traces(scene, settings, seed)[index]``, the same bits, simulating only it.
+
+    :func:`synthesize_traces` draws the noise of its traces in turn from one generator, and
+    :func:`simulate_trace` draws two arrays of N standard normals per trace (N its number
+    of samples: the jitter of the noiseless signal whose lines set the scale, then the
+    noise). Those of the traces before `index` are drawn and dropped here (microseconds),
+    not simulated (seconds each).
+
+    Raises
+    ------
+    InputError
+        No ``[measurement]``, or `index` is not one of its grating periods.
+    """
+    settings = settings or default_settings(scene)
+    measurement = scene.measurement
+    if measurement is None:
+        raise InputError(f"{scene.path}: no [measurement] table: no grating periods to simulate")
+    count = len(measurement.k_rad_per_m)
+    if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not (
+            0 <= index < count):
+        raise InputError(f"`index` must be an integer from 0 to {count - 1} (the grating "
+                         f"periods of {scene.path}), got {index!r}")
+    rng = np.random.default_rng(measurement.seed if seed is None else seed)
+    wavelengths = measurement.wavelengths_m
+    k_values = [2 * math.pi / float(wavelengths[i]) if wavelengths is not None
+                else float(measurement.k_rad_per_m[i]) for i in range(index + 1)]
+    for k in k_values[:index]:
+        n = int(round(_record(scene, k, settings) / settings.sampling_interval_s))
+        rng.standard_normal(n)
+        rng.standard_normal(n)
+    wavelength = None if wavelengths is None else float(wavelengths[index])
+    return simulate_trace(scene, k_values[index], settings, rng, wavelength)
