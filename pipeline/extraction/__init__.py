@@ -9,11 +9,19 @@ first sample; its power spectrum is a Lorentzian of full width at half maximum
 ``fwhm_Hz = gamma / pi``.
 
 Public: :func:`extract_lines` (one trace -> :class:`LineFit` of :class:`LineEstimate`),
+:func:`detection_spectrum` (the spectrum it detects lines in, :class:`DetectionSpectrum`),
 :func:`extract_peaks` (several traces -> a peaks table), :func:`cramer_rao_bound` and
 :func:`damped_sinusoids` (the bound and the signal of the same model), and
 :func:`fft_lorentzian` (the baseline of the open transient-grating codes).
 """
-from ._lines import CRITERIA, LineEstimate, LineFit, extract_lines
+from ._lines import (
+    CRITERIA,
+    DetectionSpectrum,
+    LineEstimate,
+    LineFit,
+    detection_spectrum,
+    extract_lines,
+)
 from ._peaks import PEAK_TABLE_COLUMNS, ExtractedPeaks, extract_peaks
 from .crb import CramerRao, cramer_rao_bound, damped_sinusoids
 
@@ -21,11 +29,13 @@ __all__ = [
     "CRITERIA",
     "PEAK_TABLE_COLUMNS",
     "CramerRao",
+    "DetectionSpectrum",
     "ExtractedPeaks",
     "LineEstimate",
     "LineFit",
     "cramer_rao_bound",
     "damped_sinusoids",
+    "detection_spectrum",
     "extract_lines",
     "extract_peaks",
 ]

@@ -10,9 +10,10 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from . import _model
-from ._pencil import detect_peaks, pencil_basis, pencil_poles, spectrum
+from ._pencil import detect_peaks, detection_threshold, pencil_basis, pencil_poles, spectrum
 
-__all__ = ["CRITERIA", "LineEstimate", "LineFit", "extract_lines"]
+__all__ = ["CRITERIA", "DetectionSpectrum", "LineEstimate", "LineFit", "detection_spectrum",
+           "extract_lines"]
 
 logger = logging.getLogger(__name__)
 
@@ -243,49 +244,18 @@ def extract_lines(
     ValueError
         An argument is malformed (the message names it).
     """
-    if start_s is not None:
-        if not (isinstance(start_s, (int, float, np.floating)) and math.isfinite(start_s)):
-            raise ValueError(f"`start_s` must be a finite number, got {start_s!r}")
-        time = np.asarray(time_s, dtype=float)
-        if time.ndim == 1 and np.shape(signal) == time.shape:
-            kept = time >= start_s
-            if np.count_nonzero(kept) < _MIN_SAMPLES:
-                raise ValueError(f"`start_s` = {start_s!r} s leaves fewer than {_MIN_SAMPLES} "
-                                 f"samples")
-            time_s, signal = time[kept], np.asarray(signal)[kept]
-    time, values, dt = _validate(time_s, signal)
-    if background not in _model.BACKGROUNDS:
-        raise ValueError(f"`background` must be one of {sorted(_model.BACKGROUNDS)}, "
-                         f"got {background!r}")
     if criterion not in CRITERIA:
         raise ValueError(f"`criterion` must be one of {sorted(CRITERIA)}, got {criterion!r}")
     if isinstance(max_lines, bool) or not isinstance(max_lines, (int, np.integer)) or max_lines < 0:
         raise ValueError(f"`max_lines` must be a non-negative integer, got {max_lines!r}")
     if not (isinstance(min_significance, (int, float)) and min_significance >= 0):
         raise ValueError(f"`min_significance` must be a number >= 0, got {min_significance!r}")
-    if not 0 < false_alarm < 1:
-        raise ValueError(f"`false_alarm` must lie in (0, 1), got {false_alarm!r}")
-    if isinstance(pad_factor, bool) or not isinstance(pad_factor, (int, np.integer)) or pad_factor < 1:
-        raise ValueError(f"`pad_factor` must be a positive integer, got {pad_factor!r}")
+    detection = _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
+                        false_alarm)
+    time, dt, setting = detection.time, detection.dt, detection.setting
+    rate0, residual, peaks = detection.rate0, detection.residual, detection.peaks
+    scale, offset = detection.scale, detection.offset
     n_samples = len(time)
-    record = n_samples * dt
-    f_lo = (2.0 / record if f_min_Hz is None else float(f_min_Hz)) * dt
-    f_hi = (0.5 / dt - 2.0 / record if f_max_Hz is None else float(f_max_Hz)) * dt
-    if not 0 < f_lo < f_hi <= 0.5:
-        raise ValueError(f"the band `f_min_Hz`, `f_max_Hz` = {f_lo / dt!r}, {f_hi / dt!r} Hz "
-                         f"must satisfy 0 < f_min < f_max <= Nyquist ({0.5 / dt!r} Hz)")
-
-    n = np.arange(n_samples, dtype=float)
-    offset = float(np.mean(values)) if background != "none" else 0.0
-    scale = float(np.std(values)) or 1.0
-    y = (values - offset) / scale
-    setting = _Setting(n, y, _model.FIT_FORM[background], (f_lo, f_hi),
-                       rate_max=2.0 * np.pi * f_lo)
-
-    rate0, bg_model = _initial_background(setting)
-    residual = y - bg_model
-    frequency, power, window_energy = spectrum(residual, pad_factor)
-    peaks, _ = detect_peaks(frequency, power, window_energy, (f_lo, f_hi), n_samples, false_alarm)
     n_detected = len(peaks)
     k_max = min(max_lines, max(1, 2 * n_detected)) if max_lines else 0
     basis = pencil_basis(residual, 2 * k_max + 2) if k_max else None
@@ -314,6 +284,139 @@ def extract_lines(
     logger.debug("scores %s: %d lines of %d candidates", scores, best, n_candidates)
     return _line_fit(chosen, setting, best, dt, time[0], scale, offset, n_detected,
                      n_candidates, criterion, tuple(scores))
+
+
+@dataclass(frozen=True, eq=False)
+class _Detection:
+    time: np.ndarray
+    values: np.ndarray
+    dt: float
+    setting: "_Setting"
+    rate0: float | None
+    residual: np.ndarray
+    frequency: np.ndarray
+    power: np.ndarray
+    window_energy: float
+    peaks: np.ndarray
+    noise_power: float
+    scale: float
+    offset: float
+
+
+@dataclass(frozen=True, eq=False)
+class DetectionSpectrum:
+    """The spectrum :func:`extract_lines` detects lines in, in physical units.
+
+    The trace (from ``start_s`` on) less its mean, divided by its standard deviation
+    ``scale``, less the initial background (step 1 of :func:`extract_lines`), Hann-windowed
+    and zero-padded; powers are multiplied back by ``scale**2``.
+
+    Attributes
+    ----------
+    frequency_Hz : ndarray, shape (M,)
+        0 to the Nyquist frequency (Hz).
+    power : ndarray, shape (M,)
+        ``|FFT|^2`` of the windowed, padded, background-free signal (signal units squared).
+    noise_power : float
+        Mean noise power per bin, median(power in the band) / ln 2 (signal units squared).
+    threshold : float
+        Power above which a local maximum in the band is a detected line (the false-alarm
+        threshold, signal units squared).
+    band_Hz : tuple of float
+        (f_min, f_max) searched (Hz).
+    peaks_Hz : ndarray, shape (D,)
+        Frequencies (Hz) of the detected peaks, strongest first.
+    background_removed : ndarray, shape (N,)
+        The signal whose spectrum this is, before the window (signal units).
+    time_s : ndarray, shape (N,)
+        Its sample times (s).
+    """
+
+    frequency_Hz: np.ndarray
+    power: np.ndarray
+    noise_power: float
+    threshold: float
+    band_Hz: tuple
+    peaks_Hz: np.ndarray
+    background_removed: np.ndarray
+    time_s: np.ndarray
+
+
+def detection_spectrum(
+    time_s,
+    signal,
+    *,
+    background: str = "exponential",
+    start_s: float | None = None,
+    f_min_Hz: float | None = None,
+    f_max_Hz: float | None = None,
+    pad_factor: int = 8,
+    false_alarm: float = 0.01,
+) -> DetectionSpectrum:
+    """The windowed, zero-padded, background-free spectrum :func:`extract_lines` detects
+    lines in (its steps 1 and 2, the same code), with the detection threshold and the
+    detected peaks. Arguments as :func:`extract_lines` (the same defaults).
+
+    Raises
+    ------
+    ValueError
+        An argument is malformed (the message names it).
+    """
+    detection = _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
+                        false_alarm)
+    dt, scale, band = detection.dt, detection.scale, detection.setting.band
+    threshold = detection_threshold(detection.noise_power, band, len(detection.time),
+                                    false_alarm)
+    return DetectionSpectrum(
+        frequency_Hz=detection.frequency / dt, power=detection.power * scale**2,
+        noise_power=detection.noise_power * scale**2, threshold=threshold * scale**2,
+        band_Hz=(band[0] / dt, band[1] / dt), peaks_Hz=np.asarray(detection.peaks) / dt,
+        background_removed=detection.residual * scale, time_s=detection.time)
+
+
+def _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
+            false_alarm) -> _Detection:
+    """Steps (1) and (2) of :func:`extract_lines` (which see for the arguments)."""
+    if start_s is not None:
+        if not (isinstance(start_s, (int, float, np.floating)) and math.isfinite(start_s)):
+            raise ValueError(f"`start_s` must be a finite number, got {start_s!r}")
+        time = np.asarray(time_s, dtype=float)
+        if time.ndim == 1 and np.shape(signal) == time.shape:
+            kept = time >= start_s
+            if np.count_nonzero(kept) < _MIN_SAMPLES:
+                raise ValueError(f"`start_s` = {start_s!r} s leaves fewer than {_MIN_SAMPLES} "
+                                 f"samples")
+            time_s, signal = time[kept], np.asarray(signal)[kept]
+    time, values, dt = _validate(time_s, signal)
+    if background not in _model.BACKGROUNDS:
+        raise ValueError(f"`background` must be one of {sorted(_model.BACKGROUNDS)}, "
+                         f"got {background!r}")
+    if not 0 < false_alarm < 1:
+        raise ValueError(f"`false_alarm` must lie in (0, 1), got {false_alarm!r}")
+    if isinstance(pad_factor, bool) or not isinstance(pad_factor, (int, np.integer)) or pad_factor < 1:
+        raise ValueError(f"`pad_factor` must be a positive integer, got {pad_factor!r}")
+    n_samples = len(time)
+    record = n_samples * dt
+    f_lo = (2.0 / record if f_min_Hz is None else float(f_min_Hz)) * dt
+    f_hi = (0.5 / dt - 2.0 / record if f_max_Hz is None else float(f_max_Hz)) * dt
+    if not 0 < f_lo < f_hi <= 0.5:
+        raise ValueError(f"the band `f_min_Hz`, `f_max_Hz` = {f_lo / dt!r}, {f_hi / dt!r} Hz "
+                         f"must satisfy 0 < f_min < f_max <= Nyquist ({0.5 / dt!r} Hz)")
+
+    n = np.arange(n_samples, dtype=float)
+    offset = float(np.mean(values)) if background != "none" else 0.0
+    scale = float(np.std(values)) or 1.0
+    y = (values - offset) / scale
+    setting = _Setting(n, y, _model.FIT_FORM[background], (f_lo, f_hi),
+                       rate_max=2.0 * np.pi * f_lo)
+
+    rate0, bg_model = _initial_background(setting)
+    residual = y - bg_model
+    frequency, power, window_energy = spectrum(residual, pad_factor)
+    peaks, noise_power = detect_peaks(frequency, power, window_energy, (f_lo, f_hi), n_samples,
+                                      false_alarm)
+    return _Detection(time, values, dt, setting, rate0, residual, frequency, power,
+                      window_energy, peaks, noise_power, scale, offset)
 
 
 @dataclass

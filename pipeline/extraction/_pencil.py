@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PencilBasis", "detect_peaks", "pencil_basis", "pencil_poles", "spectrum"]
+__all__ = ["PencilBasis", "detect_peaks", "detection_threshold", "pencil_basis", "pencil_poles",
+           "spectrum"]
 
 #: Largest pencil parameter L: the Hankel matrix is (N - L) x (L + 1); beyond this the SVD
 #: costs more than it gains (the nonlinear refinement recovers the rest).
@@ -68,6 +69,13 @@ def spectrum(y: np.ndarray, pad_factor: int):
     return np.fft.rfftfreq(size), power, float(np.sum(window ** 2))
 
 
+def detection_threshold(noise_power, band, n, false_alarm) -> float:
+    """The power above which :func:`detect_peaks` takes a peak for a line: noise_power
+    ln(n_independent / false_alarm), n_independent = max(n (band width), 1)."""
+    independent = max(n * (band[1] - band[0]), 1.0)
+    return float(noise_power * np.log(independent / false_alarm))
+
+
 def detect_peaks(frequency, power, window_energy, band, n, false_alarm):
     """Local maxima of `power` within `band` (cycles per sample) above the noise threshold.
 
@@ -86,8 +94,7 @@ def detect_peaks(frequency, power, window_energy, band, n, false_alarm):
     """
     inside = (frequency >= band[0]) & (frequency <= band[1])
     noise_power = float(np.median(power[inside]) / np.log(2.0))
-    independent = max(n * (band[1] - band[0]), 1.0)
-    threshold = noise_power * np.log(independent / false_alarm)
+    threshold = detection_threshold(noise_power, band, n, false_alarm)
     local = np.zeros_like(inside)
     local[1:-1] = (power[1:-1] > power[:-2]) & (power[1:-1] >= power[2:])
     hits = np.flatnonzero(local & inside & (power > threshold))
