@@ -2,5 +2,5 @@
 Markdown).
 
 May import: :mod:`monofit.errors`, :mod:`monofit.models`, :mod:`monofit.formats`,
-:mod:`monofit.inference`, :mod:`monofit.studies`.
+:mod:`monofit.extraction`, :mod:`monofit.inference`, :mod:`monofit.studies`.
 """

@@ -20,12 +20,13 @@ from ..formats.scene import DEFAULT_VISIBILITY
 from ..inference.visibility import visibility_weight
 from ..models import Dispersion
 
-__all__ = ["axis_frequency_unit", "axis_length_unit", "plain_text", "plot_peaks",
-           "top_frequency"]
+__all__ = ["axis_frequency_unit", "axis_length_unit", "axis_time_unit", "plain_text",
+           "plot_peaks", "plot_trace_spectrum", "top_frequency"]
 
 _FREQUENCY_UNITS = ((1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz"), (1.0, "Hz"))
 #: (metres per unit, unit) for wavelengths; wavenumbers are shown in rad per that unit.
 _LENGTH_UNITS = ((1e-6, "um"), (1e-3, "mm"), (1.0, "m"))
+_TIME_UNITS = ((1.0, "s"), (1e-3, "ms"), (1e-6, "us"), (1e-9, "ns"), (1e-12, "ps"))
 _NICE_MANTISSAS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0)
 _RESONANCES = (("f_N_Hz", "f_N"), ("f_RH_Hz", "f_RH"), ("f_HR_Hz", "f_HR"))
 _CMAP = "viridis"
@@ -169,6 +170,110 @@ def plot_peaks(
     return figure
 
 
+def plot_trace_spectrum(
+    time_s,
+    signal,
+    *,
+    start_s: float,
+    fitted_time_s,
+    fitted_signal,
+    frequency_Hz,
+    power,
+    threshold: float,
+    lines_Hz,
+    branches_Hz=(),
+    title: str | None = None,
+    fig: Figure | None = None,
+) -> Figure:
+    """One transient-grating trace (top) and the spectrum its lines were detected in (bottom).
+
+    Top: the signal against time (ns, us or ms, whichever suits the record), the fitted
+    model (background plus damped sinusoids) over the fitted span, and the span before
+    `start_s` shaded and labelled "not fitted". Bottom: the power spectrum (log scale) with
+    the detection threshold dotted, each extracted line as a broad pale red line at its
+    frequency (``gid="extracted-line"``), and the true branches at the trace's wavenumber
+    as thin dashed blue lines over them (``gid="true-branch"``).
+
+    Parameters
+    ----------
+    time_s, signal : array_like, shape (N,)
+        The trace (s, signal units).
+    start_s : float
+        First time fitted (s).
+    fitted_time_s, fitted_signal : array_like, shape (M,)
+        The fitted model over the fitted span (s, signal units).
+    frequency_Hz, power : array_like, shape (F,)
+        The detection spectrum (Hz, signal units squared), such as
+        :class:`monofit.extraction.DetectionSpectrum`'s.
+    threshold : float
+        Its detection threshold (signal units squared).
+    lines_Hz : array_like, shape (K,)
+        Frequencies of the extracted lines (Hz).
+    branches_Hz : array_like, shape (B,)
+        Frequencies of the true branches at the trace's wavenumber (Hz); may be empty.
+    title : str, optional
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw in (two axes are added); a new one when not given.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    figure = fig if fig is not None else Figure(figsize=(8.0, 6.4), layout="constrained")
+    top, bottom = figure.subplots(2, 1)
+    time = np.asarray(time_s, dtype=float)
+    t_scale, t_unit = axis_time_unit(float(time[-1]))
+    values = np.asarray(signal, dtype=float)
+    top.plot(time / t_scale, values, color="0.2", linewidth=0.7, label="trace")
+    top.plot(np.asarray(fitted_time_s, dtype=float) / t_scale, fitted_signal, color="tab:red",
+             linewidth=0.8, linestyle=(0, (4, 2)),
+             label="fitted: background + damped sinusoids")
+    top.axvspan(time[0] / t_scale, start_s / t_scale, color="0.85", zorder=0)
+    narrow = start_s - time[0] < 0.15 * (time[-1] - time[0])
+    top.annotate("not fitted", (0.5 * (time[0] + start_s) / t_scale, 0.04),
+                 xycoords=("data", "axes fraction"), ha="center", va="bottom",
+                 fontsize="small", rotation=90 if narrow else 0)
+    low, high = float(values.min()), float(values.max())
+    span = (high - low) or 1.0
+    top.set_ylim(low - 0.05 * span, high + 0.35 * span)  # room for the legend
+    top.set_xlim(time[0] / t_scale, time[-1] / t_scale)
+    top.set_xlabel(f"time after the pump ({t_unit})")
+    top.set_ylabel("signal")
+    top.legend(loc="upper right", fontsize="small", ncols=2)
+
+    frequency = np.asarray(frequency_Hz, dtype=float)
+    lines = np.asarray(lines_Hz, dtype=float)
+    branches = np.asarray(branches_Hz, dtype=float)
+    marked = np.concatenate([lines, branches])
+    f_end = float(frequency[-1])
+    if marked.size:
+        f_end = min(f_end, 1.3 * float(marked.max()))
+    f_scale, f_unit = axis_frequency_unit(f_end)
+    shown = frequency <= f_end
+    shown_power = np.asarray(power, dtype=float)[shown]
+    bottom.semilogy(frequency[shown] / f_scale, shown_power, color="0.2", linewidth=0.7,
+                    label="spectrum (Hann window, zero-padded, background removed)")
+    bottom.axhline(threshold, color="0.4", linestyle=":", linewidth=1.0,
+                   label="detection threshold")
+    for i, value in enumerate(lines):
+        bottom.axvline(value / f_scale, color="tab:red", linewidth=2.4, alpha=0.45,
+                       gid="extracted-line", label="extracted lines" if i == 0 else None)
+    for i, value in enumerate(branches):
+        bottom.axvline(value / f_scale, color="tab:blue", linestyle="--", linewidth=0.8,
+                       gid="true-branch", label="true branches at this k" if i == 0 else None)
+    positive = shown_power[shown_power > 0]
+    if positive.size:
+        floor = max(float(positive.min()), 1e-3 * threshold)  # the noise shows
+        bottom.set_ylim(floor, float(positive.max()) * (positive.max() / floor) ** 0.3)
+    bottom.set_xlim(0.0, f_end / f_scale)
+    bottom.set_xlabel(f"frequency ({f_unit})")
+    bottom.set_ylabel("power (signal units$^2$)")
+    bottom.legend(loc="upper right", fontsize="small", ncols=2)
+    if title is not None:
+        figure.suptitle(plain_text(title))
+    return figure
+
+
 def plain_text(text: str) -> str:
     """`text` for a matplotlib title or label, shown as written: a ``$`` (in a scene name)
     does not start mathtext."""
@@ -247,6 +352,14 @@ def axis_frequency_unit(f_top: float) -> tuple[float, str]:
         if f_top >= 3 * scale:
             return scale, unit
     return _FREQUENCY_UNITS[-1]
+
+
+def axis_time_unit(t_end: float) -> tuple[float, str]:
+    """(scale in s, name) of the time unit for an axis reaching `t_end` (s)."""
+    for scale, unit in _TIME_UNITS:
+        if t_end >= 3 * scale:
+            return scale, unit
+    return _TIME_UNITS[-1]
 
 
 def axis_length_unit(shortest_wavelength: float) -> tuple[float, str]:

@@ -17,7 +17,10 @@ committed peaks (``data_synthetic/peaks/<name>.csv``):
    the figures beside them: the dispersion (peaks over the branches at the posterior
    median, a 95 % posterior-predictive band from 64 posterior draws, contact resonances
    dashed, c_R and c_T lines), the branch character (mode amplitudes along each branch),
-   the corner plot, the residuals against k with the flagged outliers; tables of the
+   the corner plot, the residuals against k with the flagged outliers; one trace of the
+   dataset and its spectrum with the extracted lines marked, when the peaks were made
+   through simulated traces (:mod:`monofit.reporting.trace_panel`; a sentence says there
+   is no trace for a dataset of the direct path); tables of the
    parameters (truth, least squares, posterior median and intervals, coverage of the
    truth), the diagnostics, timings, versions and seed; the model choice and why.
 3. **The index**, ``reports/index.html`` and ``README.md``: every scene with a fit, with its
@@ -70,6 +73,7 @@ from .document import (
     to_html,
     to_markdown,
 )
+from .trace_panel import TRACE_FIGURE, TRACE_FILE, TracePanel, trace_panel
 
 __all__ = [
     "BARE_FIT_FILE",
@@ -730,9 +734,16 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
     bare_path = job.fit_dir / BARE_FIT_FILE
     bare = (json.loads(bare_path.read_text(encoding="utf-8"))
             if has_layers(scene.monolayer) and bare_path.is_file() else None)
+    panel = trace_panel(scene, peaks)
+    if panel.figure is not None:
+        figures[TRACE_FIGURE] = panel.figure
     blocks = _scene_blocks(job, scene, result, rms, len(finite), zoomed=zoomed,
-                           crossover=crossover, bare=bare, leaky_peaks=leaky_peaks)
-    return figures, blocks, ({LEAKY_PEAKS_FILE: leaky_peaks} if leaky_peaks["peaks"] else {})
+                           crossover=crossover, bare=bare, leaky_peaks=leaky_peaks,
+                           trace=panel)
+    documents = {LEAKY_PEAKS_FILE: leaky_peaks} if leaky_peaks["peaks"] else {}
+    if panel.figure is not None:
+        documents[TRACE_FILE] = panel.document
+    return figures, blocks, documents
 
 
 #: The page's table of leaky peaks is read from this file, next to the page.
@@ -806,10 +817,13 @@ def _film_blocks(scene: Scene, result: dict, bare: dict) -> list:
 
 def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int, *,
                   zoomed: bool = False, crossover: tuple[str, str] | None = None,
-                  bare: dict | None = None, leaky_peaks: dict | None = None):
+                  bare: dict | None = None, leaky_peaks: dict | None = None,
+                  trace: TracePanel | None = None):
     """The scene page, section by section."""
     blocks = _summary_blocks(job, result)
     blocks += _figure_blocks(zoomed, crossover)
+    if trace is not None:
+        blocks += _trace_blocks(trace)
     blocks += _parameter_blocks(result)
     blocks += _residual_blocks(result, rms, n_inliers, leaky_peaks)
     blocks += _model_choice_blocks(result)
@@ -872,6 +886,57 @@ def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None) -> list:
            "matters and the substrate hardly moves. The two descriptions agree best at k_c "
            "but not exactly, so the amplitudes step there: the step is the switch of "
            "model, not physics."))))
+    return blocks
+
+
+def _trace_blocks(panel: TracePanel) -> list:
+    """One trace of the dataset and its spectrum, with the extracted lines marked (numbers
+    read from :data:`~monofit.reporting.trace_panel.TRACE_FILE`); or the sentence why
+    there is none."""
+    blocks = [Heading("Trace and spectrum")]
+    if panel.figure is None:
+        blocks.append(Paragraph(panel.reason))
+        return blocks
+    document = panel.document
+
+    def cell(*parts, **rounding):
+        return _number(document, *parts, source=TRACE_FILE, **rounding)
+
+    blocks.append(Figure(TRACE_FIGURE, alt="trace and spectrum", caption=(
+        "One simulated trace of the dataset, regenerated from the scene and the peaks' seed "
+        "(bit for bit the dataset's; extracted again it gives the peaks file's lines), at "
+        "the grating period with the most extracted lines. Top: the signal (thermal-grating "
+        "background plus the acoustic lines, white noise), the extraction's fitted model "
+        "(background plus damped sinusoids, dashed red) over the fitted span; the first "
+        "shear-wave transits after the pump (shaded) are not fitted. Bottom: the spectrum "
+        "the extraction detects lines in (the initial background removed, Hann window, "
+        "zero-padded), its detection threshold dotted; broad red lines: the extracted "
+        "lines; dashed blue: the true bound branches at this k (a red line without one is "
+        "not on a bound branch: a leaky or bulk arrival).")))
+    length = (["grating period (m)", cell("wavelength_m", digits=4)]
+              if document["wavelength_m"] is not None else
+              ["k (rad/m)", cell("k_rad_per_m", digits=6)])
+    blocks.append(Table(["trace", "value"], [
+        length, ["seed", cell("seed")], ["SNR", cell("snr", digits=3)],
+        ["fitted from (s)", cell("start_s", digits=3)],
+        ["record (s)", cell("record_s", digits=3)],
+        ["sampling interval (s)", cell("sampling_interval_s", digits=3)],
+        ["lines extracted", cell("n_lines")],
+        ["candidate lines below the criterion", cell("n_rejected")]], name="trace"))
+    rows = []
+    for i, line in enumerate(document["lines"]):
+        rounding = {"uncertainty": line["sigma_Hz"]} if line["sigma_Hz"] else {"digits": 6}
+        rows.append([
+            cell("lines", i, "row"), cell("lines", i, "f_Hz", **rounding),
+            cell("lines", i, "sigma_Hz", digits=2),
+            cell("lines", i, "nearest_branch_Hz", **rounding),
+            cell("lines", i, "pull", decimals=1)])
+    blocks.append(Table(
+        ["data row", "f (Hz)", "sigma (Hz)", "nearest true branch (Hz)",
+         "(f - branch) / sigma"], rows, name="trace_lines",
+        caption="The lines of this trace: the peaks file's rows at this period, and the true "
+                "bound branch nearest each (both rounded by the line's sigma; the last column "
+                "the distance in sigmas)."))
     return blocks
 
 
@@ -1082,6 +1147,9 @@ def write_scene_report(job: SceneJob) -> dict:
         save_figure(figure, _target(job.out_dir, name, job), dpi=110)
     for name, document in documents.items():
         write_json(_target(job.out_dir, name, job), document)
+    for name in (TRACE_FIGURE, TRACE_FILE):  # a trace panel the page no longer shows
+        if name not in figures and name not in documents:
+            _target(job.out_dir, name, job).unlink(missing_ok=True)
     title = f"monofit report: {job.name}"
     write_text(_target(job.out_dir, PAGE_HTML, job), to_html(title, blocks))
     write_text(_target(job.out_dir, PAGE_MARKDOWN, job), to_markdown(title, blocks))

@@ -31,6 +31,7 @@ from monofit.reporting.report import (
     scene_jobs,
     truth_coverage,
     write_index,
+    write_scene_report,
 )
 from pages import (
     check_numbers,
@@ -100,6 +101,21 @@ def test_report_writes_pages_figures_and_fit(reported):
     assert (root / "reports" / "index.html").is_file()
     assert (root / "reports" / "README.md").is_file()
     assert any("fitted" in m for m in messages)
+
+
+def test_direct_dataset_has_no_trace_panel(reported):
+    root, scene_path, _, _ = reported
+    folder = root / "reports" / "tiny-isolated"
+    assert not (folder / "trace.png").exists() and not (folder / "trace.json").exists()
+    assert "trace.png" not in html_page(folder / "index.html").images
+    sentence = "No trace is shown: this dataset is the direct path's"
+    assert sentence in (folder / "README.md").read_text(encoding="utf-8")
+    # the panel of an earlier through-traces dataset does not outlive it
+    (folder / "trace.png").write_bytes(b"stale")
+    (folder / "trace.json").write_text("{}", encoding="utf-8")
+    write_scene_report(scene_jobs([scene_path], reports_dir=root / "reports",
+                                  peaks_dir=root / "peaks")[0])
+    assert not (folder / "trace.png").exists() and not (folder / "trace.json").exists()
 
 
 def test_every_number_in_the_tables_is_the_result_json_one(reported):
