@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..extraction import detection_spectrum, extract_lines
 from ..formats.peaks import Peaks
 from ..formats.scene import Scene
@@ -32,7 +33,7 @@ from ..studies.synth_traces import (
     settling_time,
     trace_at,
 )
-from .plots import plot_trace_spectrum
+from .plots import axis_length_unit, plot_trace_spectrum
 
 __all__ = ["REPRODUCE_RTOL", "TRACE_FIGURE", "TRACE_FILE", "TracePanel", "chosen_period",
            "trace_panel"]
@@ -97,10 +98,17 @@ def trace_panel(scene: Scene, peaks: Peaks) -> TracePanel:
                           f"No trace is shown: the peaks file has {why}, so its traces "
                           "cannot be regenerated from the scene.")
     settings = default_settings(scene)
-    trace = trace_at(scene, index, settings, seed=peaks.seed)
+    try:
+        trace = trace_at(scene, index, settings, seed=peaks.seed)
+        start = settling_time(scene, trace.k_rad_per_m)
+        fit = extract_lines(trace.time_s, trace.signal, start_s=start)
+    except (InputError, DispersionError, ValueError, RuntimeError) as exc:
+        logger.warning("%s: the trace at k = %r rad/m could not be regenerated: %s",
+                       scene.name, k, exc)
+        return TracePanel({"through_traces": True}, None,
+                          "No trace is shown: the trace of this period could not be "
+                          f"regenerated from the scene ({exc}).")
     k_trace = trace.k_rad_per_m
-    start = settling_time(scene, k_trace)
-    fit = extract_lines(trace.time_s, trace.signal, start_s=start)
     rows = np.flatnonzero(peaks.k_rad_per_m == k)
     f_file = peaks.f_Hz[rows]
     f_trace = fit.f_Hz
@@ -144,8 +152,11 @@ def trace_panel(scene: Scene, peaks: Peaks) -> TracePanel:
         "branches_Hz": [float(f) for f in branches],
     }
     fitted_time = trace.time_s[trace.time_s >= start]
-    period = (f"grating period {wavelength * 1e6:.4g} um" if wavelength is not None
-              else f"k = {k_trace:.4g} rad/m")
+    if wavelength is not None:
+        length_scale, length_unit = axis_length_unit(wavelength)
+        period = f"grating period {wavelength / length_scale:.4g} {length_unit}"
+    else:
+        period = f"k = {k_trace:.4g} rad/m"
     figure = plot_trace_spectrum(
         trace.time_s, trace.signal, start_s=start, fitted_time_s=fitted_time,
         fitted_signal=fit.evaluate(fitted_time), frequency_Hz=spectrum.frequency_Hz,

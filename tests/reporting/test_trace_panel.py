@@ -168,3 +168,24 @@ def test_page_shows_the_trace_and_its_numbers(dataset):
     k = chosen_period(peaks)
     assert [int(row[0]) for row in tables["trace_lines"][1:]] == list(_rows_at(peaks, k) + 1)
     assert "Trace and spectrum" in (folder / "README.md").read_text(encoding="utf-8")
+
+
+def test_figure_takes_the_units_of_a_slow_scene():
+    # A millimetre-bead scene: kHz lines in a record of milliseconds.
+    from monofit.reporting.plots import plot_trace_spectrum
+
+    time = 2e-6 * np.arange(2000)  # 4 ms
+    signal = np.cos(2 * np.pi * 12e3 * time)
+    frequency = np.linspace(0.0, 250e3, 500)
+    figure = plot_trace_spectrum(time, signal, start_s=0.2e-3, fitted_time_s=time[100:],
+                                 fitted_signal=signal[100:], frequency_Hz=frequency,
+                                 power=1.0 + np.exp(-((frequency - 12e3) / 1e3) ** 2),
+                                 threshold=1.5, lines_Hz=[12e3], branches_Hz=[12.01e3])
+    trace_axes, spectrum_axes = figure.axes
+    assert trace_axes.get_xlabel() == "time after the pump (ms)"
+    assert spectrum_axes.get_xlabel() == "frequency (kHz)"
+    assert spectrum_axes.get_xlim() == pytest.approx((0.0, 1.3 * 12.01))
+    marked = [line.get_xdata()[0] for line in spectrum_axes.get_lines()
+              if line.get_gid() == "extracted-line"]
+    assert marked == pytest.approx([12.0], rel=1e-12)
+    assert any(text.get_text() == "not fitted" for text in trace_axes.texts)
