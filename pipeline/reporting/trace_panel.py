@@ -35,7 +35,7 @@ from ..studies.synth_traces import (
 )
 from .plots import axis_length_unit, plot_trace_spectrum
 
-__all__ = ["REPRODUCE_RTOL", "TRACE_FIGURE", "TRACE_FILE", "TracePanel", "chosen_period",
+__all__ = ["DIRECT_NOTE", "REPRODUCE_RTOL", "TRACE_FIGURE", "TRACE_FILE", "TracePanel", "chosen_period",
            "trace_panel"]
 
 logger = logging.getLogger(__name__)
@@ -43,6 +43,8 @@ logger = logging.getLogger(__name__)
 #: The figure and the JSON document of the panel, next to the page.
 TRACE_FIGURE = "trace.png"
 TRACE_FILE = "trace.json"
+#: How the note of a direct-path dataset (:func:`monofit.studies.synth.synthesize`) begins.
+DIRECT_NOTE = "synthetic peaks of scene file "
 #: The regenerated trace's lines must equal the peaks file's within this relative tolerance.
 REPRODUCE_RTOL = 1e-12
 
@@ -82,10 +84,14 @@ def chosen_period(peaks: Peaks) -> float:
 def trace_panel(scene: Scene, peaks: Peaks) -> TracePanel:
     """The panel of `scene` with its dataset `peaks` (module docstring)."""
     if not made_through_traces(peaks):
+        if any(note.startswith(DIRECT_NOTE) for note in peaks.notes):
+            return TracePanel({"through_traces": False}, None,
+                              "No trace is shown: this dataset is the direct path's (peaks "
+                              "straight from the forward model's branches plus noise), not "
+                              "extracted from simulated traces.")
         return TracePanel({"through_traces": False}, None,
-                          "No trace is shown: this dataset is the direct path's (peaks "
-                          "straight from the forward model's branches plus noise), not "
-                          "extracted from simulated traces.")
+                          "No trace is shown: these peaks were not made from simulated "
+                          "traces by monofit (measured, or made elsewhere).")
     measurement = scene.measurement
     k = chosen_period(peaks)
     index = None

@@ -15,7 +15,13 @@ from monofit import load_scene, write_peaks
 from monofit.extraction import extract_lines
 from monofit.formats.peaks import Peaks, read_peaks
 from monofit.reporting.report import generate_reports
-from monofit.reporting.trace_panel import TRACE_FIGURE, TRACE_FILE, chosen_period, trace_panel
+from monofit.reporting.trace_panel import (
+    DIRECT_NOTE,
+    TRACE_FIGURE,
+    TRACE_FILE,
+    chosen_period,
+    trace_panel,
+)
 from monofit.studies.synth import true_branches
 from monofit.studies.synth_traces import (
     default_settings,
@@ -147,9 +153,13 @@ def test_direct_dataset_gets_a_sentence_not_a_figure(dataset):
     _, scene, _ = dataset
     from monofit import synthesize
 
-    direct = trace_panel(scene, synthesize(scene))
+    peaks = synthesize(scene)
+    assert peaks.notes[0].startswith(DIRECT_NOTE)  # the note synthesize writes
+    direct = trace_panel(scene, peaks)
     assert direct.figure is None
     assert direct.reason.startswith("No trace is shown: this dataset is the direct path's")
+    measured = trace_panel(scene, dataclasses.replace(peaks, notes=()))
+    assert measured.figure is None and "not made from simulated traces" in measured.reason
 
 
 def test_page_shows_the_trace_and_its_numbers(dataset):
