@@ -19,6 +19,18 @@ radiation. A contact loss factor eta multiplies every spring by (1 + i eta).
 The poles of this response continued into Im omega > 0 are the branches of
 `models.solve(..., leaky=True)`: near an isolated narrow pole omega_p = omega_r + i gamma,
 ``|Z|^2`` is a Lorentzian of half width gamma about omega_r (tests check both).
+
+Films (`Monolayer.layers`): the half-space's outgoing stiffness is condensed through the
+layers up to the top surface (`models.layered_outgoing.condense_layers`: the propagators of
+`models.layered` in complex arithmetic, at any x, real or at Im omega < 0); the load acts
+on the top surface, the springs touch the top layer (as in the dispersion solver), and
+S / (mu k) stays scaled by the half-space's mu. Checked (tests/models/
+test_layered_response.py): films of zero thickness or of the substrate's own material give
+the bare response (rtol 1e-10); below c_T k the stiffness is the real kernel's; the poles of
+the response are the layered branches of `models.solve`; the radiated power is positive
+above c_T k. The bare path is unchanged. On the real axis exactly at a mode of the stack
+with its top surface clamped (a slow film's; S infinite) `response` raises
+DispersionError.
 """
 from __future__ import annotations
 
@@ -26,6 +38,8 @@ import math
 
 import numpy as np
 
+from .errors import DispersionError
+from .layered_outgoing import condense_layers
 from .leaky import monolayer_loss
 from .names import LADDER, MODELS
 from .rungs import check_wavenumbers
@@ -97,6 +111,15 @@ def surface_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
     n_p = block.mass.size
     x = (omega[None, :] / (sub.c_T * k[:, None])) ** 2                  # (n_k, n_f)
     su, suw, sw = outgoing_surface_stiffness(x, kappa)
+    if any(la.thickness > 0 for la in monolayer.layers):
+        su, suw, sw = condense_layers(x, (su, suw, sw), sub, monolayer.layers, k)
+        bad = ~(np.isfinite(su) & np.isfinite(suw) & np.isfinite(sw))
+        if np.any(bad):
+            i, j = np.argwhere(bad)[0]
+            raise DispersionError(
+                f"the layered surface stiffness is infinite at k = {k[i]!r} rad/m, omega = "
+                f"{omega[j]!r} rad/s: a mode of the stack with its top surface clamped, on "
+                f"the real axis (evaluate beside it, or at decay_per_s > 0)")
     muA = (sub.shear_modulus * k * monolayer.area_per_sphere)[:, None]
     E = block.follow
     Kc = loss * block.springs                                             # (n_k, n_p, n_p)
@@ -132,7 +155,8 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full", *,
     Parameters
     ----------
     monolayer : Monolayer
-        With its `loss_factor` (springs K (1 + i eta)).
+        With its `loss_factor` (springs K (1 + i eta)) and its `layers` (films: the load
+        acts on the top surface, the springs touch the top layer; module docstring).
     k : array_like, shape (n_k,)
         Wavenumbers (rad/m), positive.
     f_Hz : array_like, shape (n_f,)
@@ -155,6 +179,12 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full", *,
         along +z, out of the solid), outgoing radiation. Unlike `models.Dispersion.modes`
         the vertical columns are the physical amplitudes w0 and Z themselves. The vertical
         model has Q = R theta = 0.
+
+    Raises
+    ------
+    DispersionError
+        With films, a real frequency exactly on a pole of the layered surface stiffness
+        (a clamped-top mode below c_T k); any decay_per_s > 0 avoids it.
     """
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
@@ -168,9 +198,6 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full", *,
     lattice = "effective" if model == "stitched" else LADDER[model][1]
     if model != "stitched" and LADDER[model][0] != "elastic":
         raise ValueError(f"`response` needs an elastic substrate; {model!r} has a rigid one")
-    if monolayer.layers:
-        raise ValueError("`response` has the bare half-space only: `monolayer.layers` (films) "
-                         "are not supported yet")
     block = sphere_block(monolayer, k, lattice)
     omega = 2.0 * np.pi * f if decay_per_s == 0 else 2.0 * np.pi * f - 1j * decay_per_s
     y = surface_response(monolayer, k, omega, block)
