@@ -430,15 +430,18 @@ def test_leaky_needs_elastic_substrate_and_checks_arguments(interacting):
         solve(interacting, [1e6], "vertical", leaky=True, max_frequency_Hz=-1.0)
 
 
-def test_leaky_and_response_refuse_films(isolated):
-    """The leaky sheets and the response are those of the bare half-space: with films they
-    would silently ignore them, so they refuse (a mask of all False stays the bound solve)."""
+def test_leaky_refuses_films_and_the_response_takes_them(isolated):
+    """The leaky sheets are those of the bare half-space: with films they would silently
+    ignore them, so the leaky solve refuses (a mask of all False stays the bound solve). The
+    response takes films (tests/models/test_layered_response.py): a film of the substrate's
+    own material leaves it unchanged, rtol 1e-10, above c_T k too."""
     from monofit.models import Layer, response, solve_batch
     filmed = dataclasses.replace(isolated, layers=(Layer(100e-9, SILICA),))
     with pytest.raises(ValueError, match="layers"):
         solve(filmed, [1e6], "elastic-full", leaky=True)
-    with pytest.raises(ValueError, match="layers"):
-        response(filmed, [1e6], [1e8], "elastic-full")
+    f = [1e8, 2e9]          # below and above c_T k / 2 pi = 0.6 GHz
+    assert_allclose(response(filmed, [1e6], f, "elastic-full"),
+                    response(isolated, [1e6], f, "elastic-full"), rtol=1e-10)
     bound = solve_batch(filmed, [1e6], "elastic-full", {"K_N": [filmed.K_N]},
                         leaky=np.array([False]))
     assert not np.iscomplexobj(bound)
