@@ -54,6 +54,10 @@ __all__ = ["condense_layers", "layer_matrix", "propagator"]
 
 #: Largest k h_sub max(1, |a|, |b|) of a sublayer (as in `models.layered`).
 H_SUB_MAX = 2.0
+#: Largest |u|, |v| the series are summed for (H max(1, |a|, |b|) <= 8, four times the
+#: sublayers': where the layer is oscillatory their largest term, about e^8 / 4, costs at
+#: most three digits).
+_SERIES_MAX = 64.0
 #: Order of the state vector (U, W, T, Sigma) in `layer_matrix` and `propagator`.
 STATE = ("U", "W", "T", "Sigma")
 
@@ -96,6 +100,10 @@ def _entire(u: np.ndarray, v: np.ndarray):
     hn = np.zeros_like(v)          # complete homogeneous h_{n-1}(u, v)
     fc = fs = 1.0
     big = float(np.max(np.maximum(np.abs(u), np.abs(v)), initial=0.0))
+    if not big <= _SERIES_MAX:
+        raise ValueError(f"the propagator's series need |H^2 a^2|, |H^2 b^2| <= {_SERIES_MAX}, "
+                         f"got {big!r}: cut the layer into thinner sublayers "
+                         f"(H max(1, |a|, |b|) <= {H_SUB_MAX})")
     for n in range(1, 80):
         hn = u * hn + vn
         vn = vn * v
@@ -120,7 +128,7 @@ def propagator(x, H, m: float, d: float, kappa: float) -> np.ndarray:
         (omega / c_T,hs k)^2, real or complex.
     H : float or ndarray broadcastable to `x`
         k h, with H max(1, ``|a|``, ``|b|``) <= ~2 (the series are summed to 1e-18 of
-        their largest term; larger arguments cost more terms and lose digits).
+        their largest term); beyond 8 (``|u|`` or ``|v|`` > 64) ValueError.
     m, d, kappa : float
         The layer's mu / mu_hs, rho / rho_hs, c_T^2 / c_L^2.
 

@@ -103,6 +103,9 @@ def test_propagator_is_the_matrix_exponential():
             P = propagator(x, H, m, d, kap)
             E = expm(-H * layer_matrix(x, m, d, kap))
             assert_allclose(P, E, rtol=0, atol=1e-13 * np.max(np.abs(E)))
+    # Beyond H max(1, |a|, |b|) = 4 the series would lose digits: refused, not summed.
+    with pytest.raises(ValueError, match="thinner sublayers"):
+        propagator(np.array([50.0 + 0j]), 5.0, 1.0, 1.0, 0.3)
 
 
 def condensed_by_expm(x, layer, k, n_sub):
@@ -127,8 +130,8 @@ def test_thick_films_at_high_frequency_match_an_expm_condensation(film, kh):
     """Lossless, real omega far above every line (x up to 9, waves propagating in the film
     and radiated into the substrate): the stiffness equals the expm route with four times
     as many sublayers, rtol 1e-9. (A film of the substrate's own material cannot see the
-    sublayer count: any function of A keeps its outgoing subspace. This test can: with
-    sublayers 20 times thicker the entries are off by 1e-2.)"""
+    sublayer count: any function of A keeps its outgoing subspace. This test can: it failed,
+    entries off by 1e-2, with sublayers 20 times thicker and the series summed that far.)"""
     k = 1e6
     x = np.array([0.5, 1.0, 1.7, 2.56, 4.0, 6.5, 9.0])
     layer = Layer(kh / k, film)
