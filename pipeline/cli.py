@@ -181,7 +181,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="sampling interval (s) (default 1 / (2.5 f_top), f_top = 1.1 "
                         "c_L k_max / 2 pi)")
     traces.add_argument("--record", type=float, metavar="S",
-                        help="record length (s) (default 60 Rayleigh periods, in [50, 400] ns at micrometre periods)")
+                        help="record length (s) (default 60 Rayleigh periods, in [50, 400] ns at "
+                        "micrometre periods)")
     traces.add_argument("--bandwidth", type=float, metavar="HZ",
                         help="detector corner frequency (Hz) (default f_top)")
     traces.add_argument("--sphere-weight", type=float, metavar="PHI",

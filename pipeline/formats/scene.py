@@ -81,8 +81,8 @@ from .paths import slug
 from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
 
 __all__ = [
-    "AREA_LIMITS", "DATASET_PATHS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY", "KD_LIMITS", "Measurement", "Scene",
-    "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
+    "AREA_LIMITS", "DATASET_PATHS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY",
+    "KD_LIMITS", "Measurement", "Scene", "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
 ]
 
 #: Names ``measurement.visibility`` may take (what each means:

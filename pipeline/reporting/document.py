@@ -418,13 +418,14 @@ def to_markdown(title: str, blocks: Sequence[object]) -> str:
 # --------------------------------------------------------------------------- HTML
 
 #: Page style: numbers right-aligned on one line, text left-aligned and wrapped, so that the
-#: widest table (the parameters: 14 columns) fits a 1280 px window (checked in a browser
-#: by the tests).
+#: widest table (the parameters: 14 columns, nine of them numbers of up to eight significant
+#: digits where peaks extracted from traces pin a work of adhesion to 1e-5) fits a 1280 px
+#: window (checked in a browser by the tests).
 _STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 76em; margin: 2em auto; padding: 0 1em;
        line-height: 1.45; color: #222; }
-table { border-collapse: collapse; margin: 0.5em 0 1.2em; font-size: 0.88em; }
-th, td { border: 1px solid #bbb; padding: 0.2em 0.45em; text-align: left; }
+table { border-collapse: collapse; margin: 0.5em 0 1.2em; font-size: 0.8em; }
+th, td { border: 1px solid #bbb; padding: 0.2em 0.4em; text-align: left; }
 td[data-value] { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 th { background: #eee; font-weight: 600; }
 figure { margin: 1em 0 1.5em; }

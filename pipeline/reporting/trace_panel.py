@@ -35,8 +35,8 @@ from ..studies.synth_traces import (
 )
 from .plots import axis_length_unit, plot_trace_spectrum
 
-__all__ = ["DIRECT_NOTE", "REPRODUCE_SIGMA", "TRACE_FIGURE", "TRACE_FILE", "TracePanel", "chosen_period",
-           "trace_panel"]
+__all__ = ["DIRECT_NOTE", "REPRODUCE_SIGMA", "TRACE_FIGURE", "TRACE_FILE", "TracePanel",
+           "chosen_period", "trace_panel"]
 
 logger = logging.getLogger(__name__)
 

@@ -5,8 +5,8 @@ does, from the scene's true parameters and its ``[measurement]`` table:
 
 1. solve the forward model (``measurement.model``, else the scene's ``[model] name``;
    ``"auto"`` means the most complete model that applies,
-   `monofit.inference.model_choice.most_complete_model`: ``elastic-discrete`` for interacting spheres,
-   ``elastic-full`` for isolated ones) at the wavenumbers of the grating periods;
+   `monofit.inference.model_choice.most_complete_model`: ``elastic-discrete`` for interacting
+   spheres, ``elastic-full`` for isolated ones) at the wavenumbers of the grating periods;
 2. keep, at each wavenumber, the branches a probe of vertical motion sees: those whose
    visibility weight (:mod:`monofit.inference.visibility`; default rule ``"vertical"``, weight
    sqrt(w0^2 + Z^2) of the normalised amplitudes) is at least
@@ -48,9 +48,9 @@ gets
 
 1 for a bound line, sqrt(2/3) (gamma T)^(3/2) for gamma T >> 1; T the record length of
 simulated traces (``measurement.trace_record_s``, else :func:`record_length_s`: 60 Rayleigh
-periods at that k, in [50, 400] ns at micrometre periods). Each peak's ``sigma_Hz`` column is its own sigma_f, the
-measured width ``fwhm_Hz`` = 2 Im f + N(0, 2 sigma_f) (FWHM = gamma / pi, so its sigma is
-twice that of the frequency), ``fwhm_sigma_Hz`` = 2 sigma_f; widths are rounded like the
+periods at that k, in [50, 400] ns at micrometre periods). Each peak's ``sigma_Hz`` column is
+its own sigma_f, the measured width ``fwhm_Hz`` = 2 Im f + N(0, 2 sigma_f) (FWHM = gamma /
+pi, so its sigma is twice that of the frequency), ``fwhm_sigma_Hz`` = 2 sigma_f; widths are rounded like the
 frequencies. These noise draws come after all the others.
 
 The key is opt-in so that the committed benchmark datasets, made without it, stay

@@ -40,7 +40,8 @@ Defaults (adapted to the scene, resembling a real set-up): f_top = 1.1 c_L k_max
 (above every bound line, which lies below c_T k, and the skimming longitudinal wave),
 dt = 1 / (2.5 f_top) (sub-ns), f_c = f_top; T = 60 Rayleigh periods at each k, clipped to
 [50, 400] ns at micrometre periods (:func:`monofit.studies.synth.record_length_s`: the clip
-scales with the scene's shortest Rayleigh period where that exceeds 1 ns); SNR 100; thermal amplitude 3; D = 8.5e-7 m^2/s (fused silica). The
+scales with the scene's shortest Rayleigh period where that exceeds 1 ns); SNR 100; thermal
+amplitude 3; D = 8.5e-7 m^2/s (fused silica). The
 ``trace_*`` keys of ``[measurement]`` replace the first five (:func:`default_settings`), and
 the command's options replace those.
 """
@@ -90,7 +91,8 @@ class TraceSettings:
     bandwidth_Hz : float
         Corner frequency f_c of the two-pole detector (Hz).
     record_s : float or None
-        Record length T (s); None: :func:`monofit.studies.synth.record_length_s` (60 Rayleigh periods at each k).
+        Record length T (s); None: :func:`monofit.studies.synth.record_length_s` (60
+        Rayleigh periods at each k).
     snr : float
         Amplitude of the strongest line at t0 over the noise standard deviation per sample.
     sphere_weight : float or None
@@ -292,8 +294,8 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
     peaks :func:`monofit.extraction.extract_peaks` with its defaults, each trace fitted from
     :func:`settling_time` on: the fit never sees a
     number of the root finder it uses. The peaks carry, as the direct path's
-    (:func:`monofit.studies.synth.synthesize`) do, the scene, the model (:func:`trace_model`), the seed
-    and the true parameters, plus the widths (``fwhm_Hz``, ``fwhm_sigma_Hz``) and the notes
+    (:func:`monofit.studies.synth.synthesize`) do, the scene, the model
+    (:func:`trace_model`), the seed and the true parameters, plus the widths (``fwhm_Hz``, ``fwhm_sigma_Hz``) and the notes
     of both steps. No branch labels (an extracted line is on no known branch).
 
     Returns
