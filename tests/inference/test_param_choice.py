@@ -54,7 +54,12 @@ def test_isolated_scene_is_not_fitted_with_sphere_sphere_springs(compared):
     assert not problem.interacting
     assert not {"G_N_N_per_m", "G_S_N_per_m"} & set(comparison.chosen_fit.lsq.values)
     rows = comparison.rows()
-    best_interacting = min(r["bic"] for r in rows if r["interacting"])
+    # (a candidate the least squares cannot fit is kept as a row with its error and no
+    # criteria: on the trace-made peaks, sigmas of kHz, the four free springs of "stiffness,
+    # interacting" end with fewer peaks on a branch than parameters)
+    for row in rows:
+        assert (row["bic"] is None) == bool(row["error"]), row
+    best_interacting = min(r["bic"] for r in rows if r["interacting"] and r["bic"] is not None)
     assert best_interacting - comparison.fits[comparison.chosen].bic > 10 * BIC_MARGIN
 
 
@@ -76,6 +81,9 @@ def test_criteria_recomputed(compared, name):
     n = len(peaks.f_Hz)
     bic = {}
     for fit, row in zip(comparison.fits, comparison.rows()):
+        if not fit.ok:                     # not fitted: said why, no criteria
+            assert row["error"] and row["bic"] is None and row["log_likelihood"] is None
+            continue
         lsq, problem = fit.fit.lsq, fit.fit.problem
         log_like = float(fit.fit.likelihood(lsq.u[None, :])[0])   # ln L at the optimum, anew
         k = len(problem.free)
@@ -96,10 +104,18 @@ def test_criteria_recomputed(compared, name):
 @pytest.mark.parametrize("name", ["silica-isolated", "silica-interacting"])
 def test_nested_fits_never_end_below_the_simpler_one(compared, name):
     _, _, comparison = compared[name]
-    ln_l = {fit.candidate.name: fit.log_likelihood for fit in comparison.fits}
+    ln_l = {fit.candidate.name: fit.log_likelihood for fit in comparison.fits if fit.ok}
+    errors = {fit.candidate.name: fit.error for fit in comparison.fits if not fit.ok}
     for rich, simple in (("stiffness, isolated", "adhesion, isolated"),
                          ("adhesion, interacting", "single-adhesion, interacting"),
                          ("stiffness, interacting", "adhesion, interacting")):
+        assert simple in ln_l
+        if rich in errors:
+            # Not fitted (said why): the four free springs of "stiffness, interacting" on
+            # the isolated scene's trace-made peaks. A limitation, not a lower optimum.
+            assert (name, rich) == ("silica-isolated", "stiffness, interacting"), errors
+            assert "least squares" in errors[rich]
+            continue
         assert ln_l[rich] >= ln_l[simple] - 0.01
 
 
