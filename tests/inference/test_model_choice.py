@@ -92,7 +92,7 @@ def _choice_below_crossover(lo, hi):
 
 
 def test_long_wave_model_not_good_enough_gives_elastic_full():
-    """Interacting spheres measured at long periods only (10-30 um, below the crossover),
+    """Interacting spheres measured at long periods only (30-90 um, below the crossover),
     where the long-wave model shifts the omega_RH crossing (paper, Fig. DR_RE_Compare) by
     ~5 MHz and the effective medium stays within 0.07 sigma of the discrete lattice."""
     choice = _choice_below_crossover(0.1, 0.3)
