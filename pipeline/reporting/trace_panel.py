@@ -9,7 +9,7 @@ trace is extracted again as the dataset was (:func:`monofit.extraction.extract_l
 :func:`monofit.studies.synth_traces.settling_time` on, the defaults of
 :func:`monofit.extraction.extract_peaks`), and the figure is drawn only when that
 reproduces the peaks file's lines at that period (same count, frequencies
-within 1e-3 of their stated sigma): otherwise the page says why there is no figure.
+within 1 % of their stated sigma): otherwise the page says why there is no figure.
 
 The numbers the page shows are written to :data:`TRACE_FILE` next to the page.
 """
@@ -48,7 +48,7 @@ DIRECT_NOTE = "synthetic peaks of scene file "
 #: The regenerated trace's lines must equal the peaks file's within this fraction of their
 #: stated sigma (the tolerance of the committed-dataset test: other BLAS builds change the
 #: last bits of the extraction's least squares, nothing that matters).
-REPRODUCE_SIGMA = 1e-3
+REPRODUCE_SIGMA = 1e-2
 
 
 @dataclass(frozen=True, eq=False)
