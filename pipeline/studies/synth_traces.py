@@ -168,6 +168,22 @@ def _record(scene: Scene, k: float, settings: TraceSettings) -> float:
     return record_length_s(scene, k)
 
 
+def _n_samples(scene: Scene, k: float, settings: TraceSettings) -> tuple[float, int]:
+    """The record length (s) of the trace at `k` and its number of samples (also the
+    number of standard normals :func:`simulate_trace` draws for each of its two noises)."""
+    record = _record(scene, k, settings)
+    return record, int(round(record / settings.sampling_interval_s))
+
+
+def _period(measurement, index: int) -> tuple[float, float | None]:
+    """The wavenumber (rad/m) of the `index`-th grating period of `measurement`, and the
+    period (m) where the scene gives wavelengths (None where it gives wavenumbers)."""
+    if measurement.wavelengths_m is None:
+        return float(measurement.k_rad_per_m[index]), None
+    wavelength = float(measurement.wavelengths_m[index])
+    return 2 * math.pi / wavelength, wavelength
+
+
 def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.random.Generator,
                    wavelength_m: float | None = None) -> Trace:
     """One noisy trace of `scene` at wavenumber `k` (rad/m) (the module's signal model).
@@ -178,8 +194,7 @@ def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.rand
         Times (s) from 0, the signal scaled so that the strongest line has amplitude 1.
     """
     dt = settings.sampling_interval_s
-    record = _record(scene, k, settings)
-    n = int(round(record / dt))
+    record, n = _n_samples(scene, k, settings)
     n_grid = 1 << int(math.ceil(math.log2(_GRID_OVER_RECORD * n)))
     epsilon = _EPSILON_T / (n_grid * dt)
     f = np.fft.rfftfreq(n_grid, dt)
@@ -235,12 +250,10 @@ def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
     if measurement is None:
         raise InputError(f"{scene.path}: no [measurement] table: no grating periods to simulate")
     rng = np.random.default_rng(measurement.seed if seed is None else seed)
-    wavelengths = measurement.wavelengths_m
     traces = []
-    for index, k in enumerate(measurement.k_rad_per_m):
-        wavelength = None if wavelengths is None else float(wavelengths[index])
-        k_value = 2 * math.pi / wavelength if wavelength is not None else float(k)
-        traces.append(simulate_trace(scene, k_value, settings, rng, wavelength))
+    for index in range(len(measurement.k_rad_per_m)):
+        k, wavelength = _period(measurement, index)
+        traces.append(simulate_trace(scene, k, settings, rng, wavelength))
         logger.info("synth-traces: %s: trace %d/%d", scene.name, index + 1,
                     len(measurement.k_rad_per_m))
     return traces
@@ -366,12 +379,9 @@ def trace_at(scene: Scene, index: int, settings: TraceSettings | None = None,
         raise InputError(f"`index` must be an integer from 0 to {count - 1} (the grating "
                          f"periods of {scene.path}), got {index!r}")
     rng = np.random.default_rng(measurement.seed if seed is None else seed)
-    wavelengths = measurement.wavelengths_m
-    k_values = [2 * math.pi / float(wavelengths[i]) if wavelengths is not None
-                else float(measurement.k_rad_per_m[i]) for i in range(index + 1)]
-    for k in k_values[:index]:
-        n = int(round(_record(scene, k, settings) / settings.sampling_interval_s))
+    for before in range(index):
+        n = _n_samples(scene, _period(measurement, before)[0], settings)[1]
         rng.standard_normal(n)
         rng.standard_normal(n)
-    wavelength = None if wavelengths is None else float(wavelengths[index])
-    return simulate_trace(scene, k_values[index], settings, rng, wavelength)
+    k, wavelength = _period(measurement, index)
+    return simulate_trace(scene, k, settings, rng, wavelength)

@@ -251,10 +251,9 @@ def test_true_branches_grid(interacting):
 # --------------------------------------------------------------------------- datasets
 
 
-DIRECT_FILES = [path for path in SCENE_FILES
-                if load_scene(path).measurement.dataset == "direct"]
-TRACE_FILES = [path for path in SCENE_FILES
-               if load_scene(path).measurement.dataset == "traces"]
+_DATASET = {path: load_scene(path).measurement.dataset for path in SCENE_FILES}
+DIRECT_FILES = [path for path in SCENE_FILES if _DATASET[path] == "direct"]
+TRACE_FILES = [path for path in SCENE_FILES if _DATASET[path] == "traces"]
 
 
 @pytest.mark.parametrize("scene_file", DIRECT_FILES, ids=[p.stem for p in DIRECT_FILES])
@@ -299,9 +298,7 @@ def test_committed_trace_dataset_first_period_is_reproduced(scene_file):
     first = measured(scene, k_rad_per_m=m.k_rad_per_m[:1],
                      wavelengths_m=None if m.wavelengths_m is None else m.wavelengths_m[:1])
     made = peaks_through_traces(first)[0]
-    k0 = (2 * math.pi / m.wavelengths_m[0] if m.wavelengths_m is not None
-          else m.k_rad_per_m[0])
-    rows = np.flatnonzero(committed.k_rad_per_m == k0)
+    rows = np.flatnonzero(committed.k_rad_per_m == made.k_rad_per_m[0])
     assert rows.size, f"{scene.name}: no committed peak at its first period: stale file?"
     assert_same_lines(made, committed, f"{scene.name}: first period", rows)
 
