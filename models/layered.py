@@ -102,6 +102,7 @@ from .materials import Material
 __all__ = [
     "Layer",
     "as_layers",
+    "entire_terms",
     "layer_data",
     "layered_surface_stiffness",
     "thin_film_coefficient",
@@ -187,8 +188,10 @@ def rows_of(ldata: tuple, idx) -> tuple:
 # --- compiled kernels ----------------------------------------------------------------------
 
 @njit(cache=True)
-def _entire(u, v):
-    """C(v), S(v), [u, v]C, [u, v]S (C = cosh sqrt, S = sinh sqrt / sqrt) by power series."""
+def entire_terms(u, v):
+    """C(v), S(v), [u, v]C, [u, v]S (C = cosh sqrt, S = sinh sqrt / sqrt) by power series,
+    for real or complex scalars u, v (compiled for each; `models.layered_outgoing` sums
+    them at complex x), to 1e-18 of the largest term."""
     c = 1.0
     s = 1.0
     dc = 0.0
@@ -225,7 +228,7 @@ def _propagator(x, H, m, d, kap):
     H2 = H * H
     u = H2 * (1.0 - kap * dx / m)
     v = H2 * (1.0 - dx / m)
-    c, s, dc, ds = _entire(u, v)
+    c, s, dc, ds = entire_terms(u, v)
     # N1 = H^2 A12 A21, N2 = H^2 A21 A12, minus v I
     n1_00 = H2 * (p00 * q00 + p01 * q10) - v
     n1_01 = H2 * (p00 * q01 + p01 * q11)

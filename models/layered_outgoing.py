@@ -46,8 +46,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
-from .layered import as_layers
+from .layered import as_layers, entire_terms
 from .materials import Material
 
 __all__ = ["condense_layers", "layer_matrix", "propagator"]
@@ -91,32 +92,24 @@ def layer_matrix(x, m: float, d: float, kappa: float) -> np.ndarray:
 
 
 def _entire(u: np.ndarray, v: np.ndarray):
-    """C(v), S(v), [u, v]C, [u, v]S for complex arrays with ``|u|``, ``|v|`` <= ~4."""
-    c = np.ones_like(v)
-    s = np.ones_like(v)
-    dc = np.zeros_like(v)
-    ds = np.zeros_like(v)
-    vn = np.ones_like(v)           # v^(n-1), then v^n
-    hn = np.zeros_like(v)          # complete homogeneous h_{n-1}(u, v)
-    fc = fs = 1.0
+    """C(v), S(v), [u, v]C, [u, v]S for complex arrays with ``|u|``, ``|v|`` <= ~4: the
+    series of `models.layered.entire_terms`, element by element."""
     big = float(np.max(np.maximum(np.abs(u), np.abs(v)), initial=0.0))
     if not big <= _SERIES_MAX:
         raise ValueError(f"the propagator's series need |H^2 a^2|, |H^2 b^2| <= {_SERIES_MAX}, "
                          f"got {big!r}: cut the layer into thinner sublayers "
                          f"(H max(1, |a|, |b|) <= {H_SUB_MAX})")
-    for n in range(1, 80):
-        hn = u * hn + vn
-        vn = vn * v
-        fc /= (2.0 * n - 1.0) * (2.0 * n)
-        fs /= (2.0 * n) * (2.0 * n + 1.0)
-        c += vn * fc
-        s += vn * fs
-        dc += hn * fc
-        ds += hn * fs
-        # the remaining terms: |h_n| <= (n + 1) big^n, and they fall faster than geometric
-        if (n + 1.0) * big**n * fc < 1e-18:
-            break
-    return c, s, dc, ds
+    terms = _entire_each(np.ascontiguousarray(u, dtype=complex).ravel(),
+                         np.ascontiguousarray(v, dtype=complex).ravel())
+    return tuple(row.reshape(np.shape(u)) for row in terms)
+
+
+@njit(cache=True)
+def _entire_each(u, v):
+    out = np.empty((4, u.size), dtype=np.complex128)
+    for i in range(u.size):
+        out[0, i], out[1, i], out[2, i], out[3, i] = entire_terms(u[i], v[i])
+    return out
 
 
 def propagator(x, H, m: float, d: float, kappa: float) -> np.ndarray:
