@@ -34,33 +34,53 @@ from monofit.studies.synth_traces import (
 from paths import ROOT
 
 
+def noise_draws(scene, wavelength: float, reps: int, snr: float = 100.0):
+    """Pulls of the extracted lines against the true bound branches over `reps` noise draws.
+
+    One noiseless trace of `scene` at `wavelength` (m) (``simulate_trace`` at SNR 1e12,
+    generator seed 0), then white noise of sd 1 / `snr` (generator seed 12345), each draw
+    extracted from ``settling_time`` on.
+
+    Returns
+    -------
+    true : ndarray, shape (n_b,)
+        The bound branches (Hz) of the scene's trace model at that k.
+    pulls : ndarray, shape (reps, n_b)
+        (f - f_branch) / sigma of the extracted line nearest each branch (NaN where a draw
+        has no line).
+    counts : ndarray of int, shape (reps,)
+        The number of lines of each draw.
+    """
+    k = 2 * math.pi / wavelength
+    clean = simulate_trace(scene, k, default_settings(scene, snr=1e12), np.random.default_rng(0))
+    true = solve(scene.monolayer, [k], model=trace_model(scene)).f_Hz[0]
+    true = true[~np.isnan(true)]
+    start = settling_time(scene, k)
+    rng = np.random.default_rng(12345)
+    pulls = np.full((reps, true.size), np.nan)
+    counts = np.zeros(reps, dtype=int)
+    for draw in range(reps):
+        signal = clean.signal + rng.standard_normal(len(clean.signal)) / snr
+        fit = extract_lines(clean.time_s, signal, start_s=start)
+        counts[draw] = len(fit.lines)
+        for j, f_branch in enumerate(true):
+            if fit.lines:
+                line = fit.lines[int(np.argmin(np.abs(fit.f_Hz - f_branch)))]
+                pulls[draw, j] = (line.f_Hz - f_branch) / line.sigma_Hz
+    return true, pulls, counts
+
+
 def main(name: str, reps: int, periods_m: list[float]) -> None:
     scene = load_scene(ROOT / "data_synthetic" / "scenes" / f"{name}.toml")
     c_T = resonances(scene.monolayer)["c_T_m_per_s"]
     for wavelength in periods_m:
         started = time.perf_counter()
         k = 2 * math.pi / wavelength
-        clean = simulate_trace(scene, k, default_settings(scene, snr=1e12),
-                               np.random.default_rng(0))
-        true = solve(scene.monolayer, [k], model=trace_model(scene)).f_Hz[0]
-        true = true[~np.isnan(true)]
-        start = settling_time(scene, k)
-        rng = np.random.default_rng(12345)
-        pulls = {j: [] for j in range(true.size)}
-        counts = []
-        for _ in range(reps):
-            signal = clean.signal + rng.standard_normal(len(clean.signal)) / 100.0
-            fit = extract_lines(clean.time_s, signal, start_s=start)
-            counts.append(len(fit.lines))
-            for j, f_branch in enumerate(true):
-                if fit.lines:
-                    line = fit.lines[int(np.argmin(np.abs(fit.f_Hz - f_branch)))]
-                    z = (line.f_Hz - f_branch) / line.sigma_Hz
-                    if abs(z) < 20:           # the line of this branch, not a neighbour's
-                        pulls[j].append(z)
+        true, pulls, counts = noise_draws(scene, wavelength, reps)
         for j, f_branch in enumerate(true):
-            z = np.array(pulls[j])
-            if z.size < reps // 2:            # a branch the probe does not see
+            z = pulls[:, j]
+            z = z[np.abs(z) < 20]                 # the line of this branch, not a neighbour's
+            if z.size < reps // 2:                # a branch the probe does not see
                 continue
             print(f"{name} {wavelength * 1e6:.0f} um, branch {j} at {f_branch / 1e6:.2f} MHz "
                   f"(f / c_T k = {f_branch / (c_T * k / (2 * math.pi)):.3f}): n {z.size}, "

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from monofit.errors import InputError
-from monofit.extraction import extract_lines, extract_peaks
+from monofit.extraction import extract_peaks
 from monofit.formats.benchmarks import SCENES_DIR
 from monofit.formats.scene import load_scene
 from monofit.formats.traces import read_traces
@@ -157,25 +157,13 @@ def test_stated_intervals_cover_on_a_simulated_trace(scene):
     # 3 um (1141.6 MHz, beside the surface's settling after the step) over 200 noise draws
     # at SNR 100, fitted from settling_time on. From t = 0 its stated 68 / 95 % intervals
     # covered 0.575 / 0.920 (3.3 and 2.3 binomial standard errors short).
-    from monofit.studies.synth_traces import settling_time
+    from bench_trace_coverage import noise_draws
 
     reps = 200
-    k = 2 * math.pi / 3e-6
-    settings = default_settings(scene, snr=1e12)
-    clean = simulate_trace(scene, k, settings, np.random.default_rng(0))
-    true = solve(scene.monolayer, [k], model="elastic-full").f_Hz[0]
-    rayleigh = true[~np.isnan(true)][-1]
+    true, pulls, counts = noise_draws(scene, 3e-6, reps)
+    rayleigh = true[-1]
     assert 1.13e9 < rayleigh < 1.15e9
-    start = settling_time(scene, k)
-    rng = np.random.default_rng(12345)
-    pulls, counts = [], []
-    for _ in range(reps):
-        signal = clean.signal + rng.standard_normal(len(clean.signal)) / 100.0
-        fit = extract_lines(clean.time_s, signal, start_s=start)
-        line = fit.lines[int(np.argmin(np.abs(fit.f_Hz - rayleigh)))]
-        pulls.append((line.f_Hz - rayleigh) / line.sigma_Hz)
-        counts.append(len(fit.lines))
-    pulls = np.abs(np.array(pulls))
+    pulls = np.abs(pulls[:, -1])
     for p, bound in ((0.6827, 1.0), (0.9545, 1.959964)):
         inside = np.mean(pulls < bound)
         assert abs(inside - p) <= 3 * math.sqrt(p * (1 - p) / reps), (p, inside)
