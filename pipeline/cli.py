@@ -896,9 +896,9 @@ def _run_bench(args: argparse.Namespace) -> None:
 
     from .reporting.demo_bench import BEFORE_AFTER_FILE, write_before_after
 
-    _echo("bench: the whole automatic fit before and after issue 14 (full comparison and "
-          f"emcee against the defaults), the two cases of the issue and the demo -> "
+    _echo("bench: the whole automatic fit, the full path (full comparison and emcee) "
+          f"against the defaults, on two benchmark scenes and the demo -> "
           f"{out}/{BEFORE_AFTER_FILE}")
     print()
-    print("Before and after issue 14, in the same process")
+    print("The full path against the defaults, in the same process")
     print(write_before_after(out, args.seed), end="")

@@ -76,6 +76,7 @@ def test_save_writes_todays_files_and_the_chain(fitted, tmp_path):
     assert backend.iteration == posterior.n_steps
 
 
+@pytest.mark.long
 def test_fit_with_a_chain_file_resumes_it(tmp_path):
     scene, peaks = vertical_case(tmp_path, np.random.default_rng(4), fit=FAST)
     first = monofit.fit(peaks, scene, chain_file=tmp_path / "chain.h5", max_steps=100,

@@ -329,6 +329,7 @@ def interrupt_at(monkeypatch, step):
     return raised
 
 
+@pytest.mark.long
 def test_ctrl_c_in_a_fit_is_one_line_and_the_chain_resumes(tmp_path, capsys, monkeypatch):
     scene, peaks = vertical_case(tmp_path, np.random.default_rng(2), fit=FAST)
     peaks_path = tmp_path / "peaks.csv"
@@ -351,6 +352,7 @@ def test_ctrl_c_in_a_fit_is_one_line_and_the_chain_resumes(tmp_path, capsys, mon
     assert result["diagnostics"]["n_steps"] == 200
 
 
+@pytest.mark.long
 def test_ctrl_c_in_a_report_saves_the_chain_and_the_rerun_resumes_it(tmp_path, capsys,
                                                                      monkeypatch, request):
     """Also the name with a slash of issue 10: one folder, listed in the index."""

@@ -24,6 +24,7 @@ def scratch(tmp_path, monkeypatch):
     return tmp_path
 
 
+@pytest.mark.long
 def test_readme_session_runs_as_written(scratch, capsys):
     namespace: dict = {}
     exec(compile(_session(), "README.md", "exec"), namespace)  # noqa: S102 - the README's code

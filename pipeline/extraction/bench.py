@@ -1,7 +1,7 @@
 """Extraction benchmark: errors and stated sigmas against the Cramer-Rao bound, interval
 coverage, and resolution of close lines, with the FFT-Lorentzian baseline in the same run.
 
-Signal (issue 12, item 5): damped lines of FWHM 3 MHz on the thermal-grating background
+Signal: damped lines of FWHM 3 MHz on the thermal-grating background
 ``0.2 + 3 exp(-t / 300 ns)`` sampled every 0.5 ns for T = 200 ns (N = 400, 1 / T = 5 MHz),
 in white Gaussian noise. SNR is the amplitude of a line at t0 over the noise standard
 deviation per sample. Cases: one line at 120 MHz over SNR 10 to 1000; two lines of equal
@@ -240,7 +240,7 @@ def trace_read_bench(folder, *, n_traces: int = 100, n_samples: int = 100_000,
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description="extraction benchmark (issue 12, item 5)")
+    parser = argparse.ArgumentParser(description="extraction benchmark: errors and sigmas against the Cramer-Rao bound")
     parser.add_argument("--reps", type=int, default=100)
     parser.add_argument("--seed", type=int, default=20261216)
     parser.add_argument("--out", help="figure file (PNG, SVG, ...)")

@@ -1,6 +1,6 @@
 """Trace files: one transient-grating time trace per grating period (CSV).
 
-Format (issue 12, item 1). Comment lines (first non-blank character ``#``) come first; blank
+Format. Comment lines (first non-blank character ``#``) come first; blank
 lines among them are skipped. Comments of these exact forms carry metadata:
 
 ``# wavelength_m: X`` or ``# k_rad_per_m: X`` (exactly one of them)

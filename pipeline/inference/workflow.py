@@ -149,7 +149,7 @@ def fit(
         (:func:`monofit.inference.param_choice.compare_parameterisations`): ``fast``
         (default) reuses nested optima, searches 1- and 2-D candidates with fewer
         Latin-hypercube points and skips decided ones; ``full`` refits every candidate
-        with the whole global search (the path before issue 14).
+        with the whole global search.
     drop_layers : bool
         Fit on the bare half-space whatever the model choice says about the substrate's
         films (the same springs and contact): the fit that ignores the films, whose bias a

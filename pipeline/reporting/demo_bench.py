@@ -1,9 +1,9 @@
-"""``monofit demo`` timed before and after issue 14, in the same process (``monofit bench``
+"""``monofit demo`` timed on the full path and with the defaults, in the same process (``monofit bench``
 and ``tests/helpers/bench_fit_demo.py``).
 
 What the demo does (the interacting silica fit from its committed peaks and its report
-page, into a temporary folder), timed twice: *before* with the fit's options of the path
-before issue 14 (:data:`monofit.studies.bench_fit.BEFORE`: the full comparison and the
+page, into a temporary folder), timed twice: *before* with the fit's options of the full
+path (:data:`monofit.studies.bench_fit.BEFORE`: the full comparison and the
 emcee posterior, 32 walkers) patched in, *after* with the defaults. Here rather than in
 :mod:`monofit.studies` because it writes the report page. Numbers only.
 """
@@ -68,7 +68,7 @@ def demo_before_after(seed: int = 1) -> str:
 
 
 def write_before_after(out_dir: str | Path, seed: int = 1) -> str:
-    """Time the issue's two fits (:func:`monofit.studies.bench_fit.before_after`) and the
+    """Time the two benchmark fits (:func:`monofit.studies.bench_fit.before_after`) and the
     demo before and after, in this process; write the text to
     ``out_dir/before_after.md`` and return it."""
     buffer = io.StringIO()
@@ -76,9 +76,9 @@ def write_before_after(out_dir: str | Path, seed: int = 1) -> str:
         before_after(seed=seed)
     text = buffer.getvalue() + demo_before_after(seed) + "\n"
     write_text(Path(out_dir) / BEFORE_AFTER_FILE,
-               "# The whole automatic fit before and after issue 14\n\n"
-               "`monofit bench`, seed " f"{seed}" ", in one process: *before* the path "
-               "before issue 14 (the full parameterisation comparison and the emcee "
+               "# The whole automatic fit: the full path against the defaults\n\n"
+               "`monofit bench`, seed " f"{seed}" ", in one process: *before* the full "
+               "path (the full parameterisation comparison and the emcee "
                "posterior, 32 walkers), *after* the defaults; targets 10 s per fit and 15 s "
                "for the demo. Wall times of one run on a shared two-core machine.\n\n"
                "```text\n" + text + "```\n")

@@ -9,7 +9,7 @@ lower-left edge: no other setting both faster and more accurate.
 
 Films: for each scene whose substrate carries films, the time of the most complete model's
 forward call with the films and on the bare half-space (the same springs), and their ratio
-(issue 13: at most 2 for one layer), measured in the same process.
+(the target: at most 2 for one layer), measured in the same process.
 """
 from __future__ import annotations
 

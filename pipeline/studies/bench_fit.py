@@ -13,7 +13,7 @@ prints:
   vectorised call (target <= 2: no cost beyond the forward model).
 
 With ``--before-after`` it instead times the whole automatic fit (comparison, least squares,
-posterior) before and after issue 14, in the same process, for the isolated polystyrene on
+posterior) on the full path and with the defaults, in the same process, for the isolated polystyrene on
 aluminium and the interacting silica scenes (their committed peaks); ``monofit demo`` (the
 interacting silica fit and its report page, which studies/ may not import) is timed the
 same way by ``python tests/bench_fit_demo.py``:
@@ -47,10 +47,10 @@ _ROOT = Path(__file__).resolve().parent.parent
 _SCENE = _ROOT / "data_synthetic" / "scenes" / "silica-interacting.toml"
 _PEAKS = _ROOT / "data_synthetic" / "peaks" / "silica-interacting.csv"
 
-#: The options of :func:`monofit.inference.workflow.fit` that give the path before issue 14
-#: (with the scene's sampler settings passed explicitly).
+#: The options of :func:`monofit.inference.workflow.fit` that give the full path (every
+#: candidate fitted, emcee; with the scene's sampler settings passed explicitly).
 BEFORE = {"comparison": "full", "posterior": "emcee"}
-#: Targets of issue 14 (s, two cores).
+#: Targets of the whole automatic fit and of the demo (s, two idle cores).
 TARGET_FIT_S = 10.0
 TARGET_DEMO_S = 15.0
 #: The scenes of the comparison: (label, benchmark name).
@@ -71,8 +71,8 @@ def main(argv=None) -> int:
     parser.add_argument("--n-walkers", type=int, default=None)
     parser.add_argument("-v", "--verbose", action="store_true", help="log the steps")
     parser.add_argument("--before-after", action="store_true",
-                        help="time the whole automatic fit before and after issue 14 "
-                             "(module docstring)")
+                        help="time the whole automatic fit, the full path against the "
+                             "defaults (module docstring)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(name)s: %(message)s")
@@ -168,7 +168,8 @@ def warm_up() -> None:
 
 
 def before_after(seed: int = 1) -> int:
-    """Print the fit times before and after issue 14 (module docstring); returns 0."""
+    """Print the fit times on the full path and with the defaults (module docstring);
+    returns 0."""
     from ..formats.benchmarks import benchmark_files
     from ..formats.peaks import read_peaks
     from ..formats.scene import load_scene

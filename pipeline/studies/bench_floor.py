@@ -46,7 +46,7 @@ __all__ = ["N_SETS", "TARGET_US", "floor_markdown", "floor_table", "run_floor_be
 
 #: Parameter sets of the batched call.
 N_SETS = 16
-#: The issue's target cost per (k, set) with the count check (us).
+#: The target cost per (k, set) with the count check (us).
 TARGET_US = 5.0
 #: Frequencies per k of the vectorised determinant whose cost is timed.
 _N_OMEGA = 64
@@ -170,7 +170,7 @@ def run_floor_bench(scene_paths, peaks_dir, out_dir, *, repeats: int = 5,
                f"One batched call of {N_SETS} parameter sets at each scene's measured "
                "wavenumbers, with and without the count check; the floor is roots x "
                "determinant evaluations per root (brentq to 4 ulps) x the cost of one "
-               f"vectorised determinant evaluation; the issue's target is {TARGET_US:g} us "
+               f"vectorised determinant evaluation; the target is {TARGET_US:g} us "
                "with the check (monofit.studies.bench_floor).\n\n" + floor_markdown(table)
                + "\n")
     return table

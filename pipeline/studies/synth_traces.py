@@ -1,4 +1,4 @@
-"""Simulated transient-grating traces of a scene, from the surface response (issue 12, item 2).
+"""Simulated transient-grating traces of a scene, from the surface response.
 
 One trace per grating period of the scene's ``[measurement]``. The signal model, stated:
 

@@ -52,6 +52,7 @@ def test_recovers_truth_within_three_stderr(tmp_path, seed):
     assert result.n_agreeing >= 1 and len(result.starts) >= 1
 
 
+@pytest.mark.long
 def test_outlier_is_assigned_to_no_branch(tmp_path, rng):
     scene, peaks = longwave_case(tmp_path, rng, outliers=[(4, 4.0e8)])
     problem, result = fit(scene, peaks)
@@ -62,6 +63,7 @@ def test_outlier_is_assigned_to_no_branch(tmp_path, rng):
         assert abs(result.values[name] - peaks.truth[name]) < 3 * result.stderr[name]
 
 
+@pytest.mark.long
 def test_unlabelled_peaks_find_their_branches(tmp_path, rng):
     scene, peaks = longwave_case(tmp_path, rng, labels=True)
     unlabelled = type(peaks)(peaks.k_rad_per_m, peaks.f_Hz, peaks.sigma_Hz, None,
@@ -80,6 +82,7 @@ def test_invisible_parameter_has_no_stderr(tmp_path, rng):
         3 * result.stderr["K_N_N_per_m"]
 
 
+@pytest.mark.long
 def test_jitter_estimated_without_sigma(tmp_path):
     rng = np.random.default_rng(7)
     scene, peaks = longwave_case(tmp_path, rng, with_sigma=False, sigma=1e6, n_k=12)

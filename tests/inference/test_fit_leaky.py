@@ -8,6 +8,7 @@ from monofit.inference.likelihood import PeakLikelihood
 from monofit.inference.params import build_problem
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("with_fwhm", [True, pytest.param(False, marks=pytest.mark.slow)])
 def test_leaky_peaks_fit_recovers_truth(tmp_path, with_fwhm):
     """Isolated silica at 20-100 um (the vertical resonance above c_T k, the

@@ -86,6 +86,7 @@ def test_draws_are_the_posterior(grid_2d):
                       < 4 * se)
 
 
+@pytest.mark.long
 def test_grid_agrees_with_emcee_on_the_same_density(grid_2d):
     """emcee on the same density (seeded, 32 walkers, 3000 steps after 500 of burn-in):
     every quantile within 3 Monte Carlo standard errors (from emcee's own ESS)."""
@@ -177,6 +178,7 @@ def test_strongly_correlated_gaussian_within_the_cap():
     assert grid.log_evidence == pytest.approx(0.0, abs=1e-3)
 
 
+@pytest.mark.long
 def test_banana():
     """p(x, y) ~ exp(-x^2 / 2 - (y - b (x^2 - 1))^2 / (2 w^2)): x is N(0, 1), the
     y marginal a dense quadrature of phi(x) N(y; b (x^2 - 1), w) over x; ln Z =

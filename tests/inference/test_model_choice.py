@@ -184,6 +184,7 @@ def test_no_film_says_nothing_about_layers():
     assert "layers" not in choice.summary()
 
 
+@pytest.mark.long
 @pytest.mark.filterwarnings("ignore:the top layer:UserWarning")
 @pytest.mark.parametrize("thickness, dropped", [(5e-9, True), (200e-9, False)])
 def test_fit_choice_and_the_fitted_problem_follow_the_films(thickness, dropped):

@@ -46,6 +46,7 @@ def compared():
     return out
 
 
+@pytest.mark.long
 def test_isolated_scene_is_not_fitted_with_sphere_sphere_springs(compared):
     _, _, comparison = compared["silica-isolated"]
     assert not comparison.chosen_candidate.interacting

@@ -157,6 +157,7 @@ def test_grid_rerun_reproduces(fitted, tmp_path):
     assert again["diagnostics"]["grid"] == result["diagnostics"]["grid"]
 
 
+@pytest.mark.long
 def test_rerun_resumes_and_reproduces(fitted_emcee, tmp_path, monkeypatch):
     _force_emcee(monkeypatch)
     _, result, out, scene, peaks_path = fitted_emcee

@@ -30,5 +30,5 @@ def test_before_after_is_written_as_printed(monkeypatch, tmp_path):
     assert text.splitlines()[0] == "(a) case, seed 5"
     assert "before 20.00 s, after 10.00 s, speed-up 2.00x" in text.splitlines()[1]
     page = (tmp_path / demo_bench.BEFORE_AFTER_FILE).read_text(encoding="utf-8")
-    assert page.startswith("# The whole automatic fit before and after issue 14")
+    assert page.startswith("# The whole automatic fit: the full path against the defaults")
     assert "```text\n" + text + "```\n" in page

@@ -162,6 +162,7 @@ def test_direct_dataset_gets_a_sentence_not_a_figure(dataset):
     assert measured.figure is None and "not made from simulated traces" in measured.reason
 
 
+@pytest.mark.long
 def test_page_shows_the_trace_and_its_numbers(dataset):
     root, scene, peaks = dataset
     failures = generate_reports([scene.path], reports_dir=root / "reports",

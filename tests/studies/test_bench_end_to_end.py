@@ -34,6 +34,7 @@ def bench(tmp_path_factory):
     return out, table, verdicts
 
 
+@pytest.mark.long
 def test_files_written(bench):
     out, table, _ = bench
     for name in ("end_to_end.csv", "end_to_end.md", "end_to_end.png"):

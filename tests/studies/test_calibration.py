@@ -142,6 +142,7 @@ def test_rank_bins_cover_every_rank_once():
     assert_allclose(rank_bin_probability(19, 10), np.full(10, 0.1))
 
 
+@pytest.mark.long
 def test_study_on_a_local_cluster_resumes_after_an_interruption(scene_path, tmp_path):
     """Two worker processes; the first run is stopped once 2 fits are in the table (the
     others cancelled); the second finds them and does only the remaining 2."""

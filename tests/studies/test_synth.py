@@ -285,7 +285,12 @@ def assert_same_lines(made, committed, where, rows=slice(None)):
     assert dict(made.truth) == dict(committed.truth) and made.seed == committed.seed, where
 
 
-@pytest.mark.parametrize("scene_file", TRACE_FILES, ids=[p.stem for p in TRACE_FILES])
+#: The weak-coupling scene's first trace is long (about 90 s to extract): in the CI run only.
+TRACE_CASES = [pytest.param(p, id=p.stem, marks=[pytest.mark.long] if p.stem == "weak-coupling"
+                            else []) for p in TRACE_FILES]
+
+
+@pytest.mark.parametrize("scene_file", TRACE_CASES)
 def test_committed_trace_dataset_first_period_is_reproduced(scene_file):
     """The first grating period of each dataset made through traces, regenerated: its trace
     draws the first numbers of the seeded noise, so it is that of the whole dataset (the
