@@ -18,14 +18,6 @@ __all__ = ["contour_moments", "newton_roots", "secular_values"]
 
 
 @njit(cache=True)
-def _secular(s, i, sheet, kappa, e, m, lam, a, b, coupled):
-    d = np.empty(3, dtype=np.complex128)
-    h0 = np.empty(3, dtype=np.complex128)
-    h1 = np.empty(3, dtype=np.complex128)
-    return _secular_work(s, i, sheet, kappa, e, m, lam, a, b, coupled, d, h0, h1)
-
-
-@njit(cache=True)
 def _secular_work(s, i, sheet, kappa, e, m, lam, a, b, coupled, d, h0, h1):
     x = s * s
     if sheet == 0:

@@ -102,7 +102,6 @@ from ._leaky_kernels import (
     contour_moments,
     newton_roots,
     newton_roots_branch,
-    secular_values,
 )
 from .elastic import secular_data, solve_elastic
 from .errors import DispersionError
@@ -331,12 +330,6 @@ class _Regions:
 _SHEET_NAMES = ("proper", "shear-leaky", "leaky")
 
 
-def _evaluate(data: _Data, regions: _Regions, i, s):
-    """G at points s of regions i (any mix of sheets), compiled."""
-    return secular_values(np.ascontiguousarray(s, dtype=complex), regions.row[i],
-                          regions.sheet[i], *data.kernel_data)
-
-
 def _region_moments(data: _Data, regions: _Regions):
     """Winding numbers and power sums of the zeros of G for every region (compiled walk of
     each boundary, `models._leaky_kernels.contour_moments`).
@@ -366,24 +359,9 @@ def _region_moments(data: _Data, regions: _Regions):
     return count, np.abs(winding - count), sigma, centre, radius
 
 
-def _roots_from_power_sums(sigma, count):
-    """Roots of the monic polynomial with the power sums sigma (Newton's identities)."""
-    e = [1.0 + 0j]
-    for n in range(1, count + 1):
-        acc = 0j
-        for i in range(1, n + 1):
-            acc += (-1) ** (i - 1) * e[n - i] * sigma[i - 1]
-        e.append(acc / n)
-    if count == 1:
-        return np.array([e[1]])
-    if count == 2:
-        disc = np.sqrt(e[1] * e[1] - 4 * e[2])
-        return np.array([0.5 * (e[1] + disc), 0.5 * (e[1] - disc)])
-    return np.roots([(-1) ** i * e[i] for i in range(count + 1)])
-
-
 def _roots_from_power_sums_batch(sigma, count):
-    """`_roots_from_power_sums` for many regions with the same count: shape (n, count)."""
+    """Roots of the monic polynomials with the power sums sigma (Newton's identities), for
+    many regions with the same count: shape (n, count)."""
     n = sigma.shape[0]
     e = [np.ones(n, complex)]
     for j in range(1, count + 1):

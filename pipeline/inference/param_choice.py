@@ -86,7 +86,6 @@ from .scene_fit import LeastSquaresFit, fit_least_squares
 __all__ = [
     "BIC_MARGIN",
     "DECISIVE_BIC",
-    "FAST_CANDIDATES",
     "FAST_SEARCH",
     "EVIDENCE_MARGIN",
     "GRID_MAX_PARAMETERS",
@@ -129,9 +128,6 @@ DECISIVE_BIC = 6.0
 #: the scene's), against 256, 32, 25 and 4 in full.
 FAST_SEARCH = {1: {"n_candidates": 32, "population": 8, "rounds": 12, "n_starts": 2},
                2: {"n_candidates": 64, "population": 12, "rounds": 15, "n_starts": 2}}
-#: Latin-hypercube candidates of :data:`FAST_SEARCH`.
-FAST_CANDIDATES = {k: v["n_candidates"] for k, v in FAST_SEARCH.items()}
-
 
 @dataclass(frozen=True)
 class Candidate:

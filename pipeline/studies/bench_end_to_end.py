@@ -52,7 +52,6 @@ __all__ = [
     "SETTINGS",
     "E2ESetting",
     "end_to_end_markdown",
-    "end_to_end_table",
     "pareto_front",
     "pareto_verdicts",
     "plot_end_to_end",
@@ -216,33 +215,6 @@ def _errors(table: pd.DataFrame, names) -> pd.DataFrame:
         group["reference"] = group["setting"] == reference["setting"]
         out.append(group)
     return pd.concat(out, ignore_index=True)
-
-
-def end_to_end_table(scene_paths, peaks_dir, settings=SETTINGS, *, seed: int = 1,
-                     progress: bool | None = None) -> pd.DataFrame:
-    """Run every setting on every scene; one row per (scene, setting) actually run.
-
-    Parameters
-    ----------
-    scene_paths : sequence of path
-    peaks_dir : path
-        Holds ``<scene name>.csv``, peaks with the true springs (``# truth:``).
-    settings : sequence of E2ESetting
-        The first is the automatic choice the others are compared with.
-    seed : int
-        Seed of every fit.
-    progress : bool, optional
-        tqdm bar; default when stderr is a terminal.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Columns: scene, setting, model, parameterisation (the candidate fitted), n_walkers,
-        max_steps, verify, n_steps, converged, wall_s, comparison_s, posterior_s, min_ess,
-        auto, error_sigma, worst_parameter, mc_error_sigma, and per spring NAME with a
-        true value: median_NAME, sd_NAME, truth_NAME (N/m).
-    """
-    return _run(scene_paths, peaks_dir, settings, seed, progress)[0]
 
 
 def _run(scene_paths, peaks_dir, settings, seed, progress):
