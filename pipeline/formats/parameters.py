@@ -29,6 +29,7 @@ __all__ = [
     "ParameterInfo",
     "PriorConfig",
     "STIFFNESS_PARAMETERS",
+    "contact_parameters",
     "label",
 ]
 
@@ -193,3 +194,26 @@ class FitConfig:
     parameters: Mapping[str, ParameterConfig] = field(
         default_factory=lambda: MappingProxyType({})
     )
+
+
+def contact_parameters(parameterisation: str, interacting: bool) -> tuple[str, ...]:
+    """The contact parameters a parameterisation frees: the one rule the scene loader, the
+    priors and the parameterisation comparison all read.
+
+    ``stiffness``: K_N, K_S (and G_N, G_S between interacting spheres); ``adhesion``: the
+    sphere-substrate work of adhesion (and the sphere-sphere one between interacting
+    spheres); ``single-adhesion``: one work of adhesion for both contacts; ``auto``: the
+    parameters of either a stiffness or an adhesion fit (the comparison picks one).
+    """
+    stiffness = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
+    adhesion = ADHESION_PARAMETERS if interacting else ADHESION_PARAMETERS[:1]
+    if parameterisation == "stiffness":
+        return stiffness
+    if parameterisation == "adhesion":
+        return adhesion
+    if parameterisation == "single-adhesion":
+        return ADHESION_PARAMETERS[:1]
+    if parameterisation == "auto":
+        return (*stiffness, *adhesion)
+    raise ValueError(f"unknown parameterisation {parameterisation!r} (one of "
+                     f"{', '.join(PARAMETERISATION_CHOICES)})")

@@ -66,16 +66,15 @@ from ..errors import InputError
 from ..models import Layer, Material, Monolayer, contact_stiffness, packing_area
 from ..models.system import PACKINGS
 from .parameters import (
-    ADHESION_PARAMETERS,
     MODEL_NAMES,
     NUISANCE_PARAMETERS,
     PARAMETER_TABLE,
     PARAMETERISATION_CHOICES,
     PRIOR_KINDS,
-    STIFFNESS_PARAMETERS,
     FitConfig,
     ParameterConfig,
     PriorConfig,
+    contact_parameters,
 )
 from .paths import slug
 from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
@@ -639,13 +638,8 @@ def _fit(table: _Table, interacting: bool) -> FitConfig:
     parameterisation = (
         table.choice("parameterisation", PARAMETERISATION_CHOICES, required=False) or "auto"
     )
-    stiffness = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
-    adhesion = (ADHESION_PARAMETERS if interacting and parameterisation != "single-adhesion"
-                else ADHESION_PARAMETERS[:1])
     # "auto" compares the parameterisations: the tables of either may be given
-    contact = {"stiffness": stiffness, "auto": (*stiffness, *adhesion)}.get(parameterisation,
-                                                                            adhesion)
-    names = (*contact, *NUISANCE_PARAMETERS)
+    names = (*contact_parameters(parameterisation, interacting), *NUISANCE_PARAMETERS)
     for key, value in table.data.items():
         if key in _FIT_KEYS or key in names:
             continue

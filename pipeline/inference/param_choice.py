@@ -72,15 +72,16 @@ import pandas as pd
 
 from ..errors import FitError, InputError
 from ..formats.parameters import (
-    ADHESION_PARAMETERS,
     NUISANCE_PARAMETERS,
     PARAMETERISATION_CHOICES,
     STIFFNESS_PARAMETERS,
     FitConfig,
+    contact_parameters,
 )
-from ..models import DispersionError, contact_stiffness, packing_area
+from ..models import DispersionError, packing_area
 from .grid import grid_posterior
 from .likelihood import LogPosterior
+from .params import adhesion_unit_springs
 from .scene_fit import LeastSquaresFit, fit_least_squares
 
 __all__ = [
@@ -507,14 +508,6 @@ def candidates(scene) -> tuple[Candidate, ...]:
     return tuple(c for c in order if c.interacting in interactions)
 
 
-def _contact_names(parameterisation: str, interacting: bool) -> tuple[str, ...]:
-    if parameterisation == "stiffness":
-        return STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
-    if parameterisation == "adhesion" and interacting:
-        return ADHESION_PARAMETERS
-    return ADHESION_PARAMETERS[:1]
-
-
 def candidate_scene(scene, candidate: Candidate):
     """`scene` as the candidate fits it: its ``[fit]`` parameterisation, only the
     ``[fit.NAME]`` tables of its parameters, and springs G_N, G_S switched on (guessed
@@ -522,16 +515,15 @@ def candidate_scene(scene, candidate: Candidate):
     monolayer = scene.monolayer
     contact = dict(scene.contact)
     if candidate.interacting and monolayer.is_isolated:
-        unit = contact_stiffness(monolayer.sphere, monolayer.substrate, monolayer.diameter,
-                                 1.0, 1.0, interacting=True)
-        monolayer = monolayer.with_stiffness(G_N=monolayer.K_N * unit.G_N / unit.K_N,
-                                             G_S=monolayer.K_S * unit.G_S / unit.K_S)
+        unit = adhesion_unit_springs(monolayer, interacting=True)
+        monolayer = monolayer.with_stiffness(G_N=monolayer.K_N * unit["G_N"] / unit["K_N"],
+                                             G_S=monolayer.K_S * unit["G_S"] / unit["K_S"])
     elif not candidate.interacting and not monolayer.is_isolated:
         monolayer = monolayer.with_stiffness(G_N=0.0, G_S=0.0)
         for key in ("G_N_N_per_m", "G_S_N_per_m"):
             contact.pop(key, None)
     config = scene.fit or FitConfig()
-    keep = (*_contact_names(candidate.parameterisation, candidate.interacting),
+    keep = (*contact_parameters(candidate.parameterisation, candidate.interacting),
             *NUISANCE_PARAMETERS)
     tables = {name: spec for name, spec in config.parameters.items() if name in keep}
     fit = replace(config, parameterisation=candidate.parameterisation,
@@ -624,7 +616,7 @@ def compare_parameterisations(
                     fitted = None
             if fitted is None:
                 options = {}
-                k = len(_contact_names(candidate.parameterisation, candidate.interacting))
+                k = len(contact_parameters(candidate.parameterisation, candidate.interacting))
                 if fast and k in FAST_SEARCH:
                     options = dict(FAST_SEARCH[k])
                     used = min(n_candidates, options.pop("n_candidates"))

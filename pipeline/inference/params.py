@@ -62,6 +62,7 @@ from ..formats.parameters import (
     ParameterConfig,
     ParameterInfo,
     PriorConfig,
+    contact_parameters,
 )
 from ..models import Monolayer, contact_stiffness
 
@@ -74,6 +75,7 @@ __all__ = [
     "FitParameter",
     "FitProblem",
     "Prior",
+    "adhesion_unit_springs",
     "build_problem",
 ]
 
@@ -426,22 +428,28 @@ def _contact_defaults(scene: "Scene", parameterisation: str, interacting: bool,
     springs, or works of adhesion, times and over the range factor), and the springs of a
     unit work of adhesion (empty for the stiffness parameterisation)."""
     monolayer = scene.monolayer
-    unit_springs: dict[str, float] = {}
+    names = contact_parameters(parameterisation, interacting)
+    springs: dict[str, float] = {}
     if parameterisation == "stiffness":
-        names = STIFFNESS_PARAMETERS if interacting else STIFFNESS_PARAMETERS[:2]
         guesses = {name: float(getattr(monolayer, _SPRING[name])) for name in names}
         range_factor = STIFFNESS_RANGE_FACTOR
     else:
-        names = (ADHESION_PARAMETERS if interacting and parameterisation == "adhesion"
-                 else ADHESION_PARAMETERS[:1])
-        unit = contact_stiffness(monolayer.sphere, monolayer.contact_material, monolayer.diameter,
-                                 1.0, 1.0, interacting=interacting)
-        unit_springs = {"K_N": unit.K_N, "K_S": unit.K_S, "G_N": unit.G_N, "G_S": unit.G_S}
-        guesses = _adhesion_guesses(scene, unit_springs, interacting, source)
+        springs = adhesion_unit_springs(monolayer, interacting)
+        guesses = _adhesion_guesses(scene, springs, interacting, source)
         range_factor = ADHESION_RANGE_FACTOR
     defaults = {name: (guesses[name], guesses[name] / range_factor,
                        guesses[name] * range_factor, False) for name in names}
-    return defaults, unit_springs
+    return defaults, springs
+
+
+def adhesion_unit_springs(monolayer, interacting: bool = True) -> dict[str, float]:
+    """Springs K_N, K_S, G_N, G_S (N/m) of unit works of adhesion (1 J/m^2), DMT and Mindlin
+    (:func:`monofit.models.contact_stiffness`), against the material the spheres touch: the
+    top film of a coated substrate, else the half-space (``Monolayer.contact_material``).
+    The springs of works w, w_ss are these times w^(1/3), w_ss^(1/3)."""
+    unit = contact_stiffness(monolayer.sphere, monolayer.contact_material, monolayer.diameter,
+                             1.0, 1.0, interacting=interacting)
+    return {"K_N": unit.K_N, "K_S": unit.K_S, "G_N": unit.G_N, "G_S": unit.G_S}
 
 
 def _nuisance_defaults(config: FitConfig, peaks: "Peaks", source: str) -> _Defaults:

@@ -816,3 +816,18 @@ def test_a_film_thinner_than_the_contact_radius_warns_on_loading(tmp_path):
     message = str(caught[0].message)
     assert "5e-09 m" in message and f"{a:.3g} m" in message
     assert thin.monolayer.K_N == pytest.approx(thick.monolayer.K_N, rel=1e-15)  # same contact
+
+
+def test_contact_parameters_is_the_one_table_of_what_each_parameterisation_frees():
+    from monofit.formats.parameters import contact_parameters
+
+    k, w = ("K_N_N_per_m", "K_S_N_per_m", "G_N_N_per_m", "G_S_N_per_m"), (
+        "work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2")
+    expected = {("stiffness", True): k, ("stiffness", False): k[:2],
+                ("adhesion", True): w, ("adhesion", False): w[:1],
+                ("single-adhesion", True): w[:1], ("single-adhesion", False): w[:1],
+                ("auto", True): (*k, *w), ("auto", False): (*k[:2], w[0])}
+    for (name, interacting), names in expected.items():
+        assert contact_parameters(name, interacting) == names, (name, interacting)
+    with pytest.raises(ValueError, match="unknown parameterisation 'springs'"):
+        contact_parameters("springs", True)

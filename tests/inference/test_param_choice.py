@@ -249,3 +249,44 @@ def test_run_fit_samples_the_chosen_one_and_reports_the_table(tmp_path, rng):
                     rtol=1e-12)
     assert "**adhesion, isolated**" in comparison_markdown(result)
     assert result["timing_s"]["parameterisation_comparison"] > 0
+
+
+def _coated_close_packed(tmp_path, interacting: bool, fit: str = ""):
+    """Silica spheres, square close packing, on 2 um of polystyrene-like film on silica: the
+    film, not the half-space, is what the spheres touch."""
+    text = scene_file(tmp_path, interacting=interacting, model="elastic-longwave",
+                      name="coated", fit=fit).read_text(encoding="utf-8")
+    film = ("[[substrate.layers]]\nthickness_m = 2e-6\ndensity_kg_m3 = 1050.0\n"
+            "youngs_modulus_Pa = 3.4e9\npoisson_ratio = 0.34\n\n[monolayer]")
+    path = tmp_path / "coated.toml"
+    path.write_text(text.replace("[monolayer]", film, 1), encoding="utf-8")
+    return load_scene(path)
+
+
+def test_interacting_candidate_on_a_coated_substrate_uses_the_films_springs(tmp_path):
+    """The interacting candidate of an isolated close-packed scene guesses G_N, G_S from K_N,
+    K_S with the DMT/Mindlin ratios against the contact material (the top film), as the
+    priors do; against the bare half-space the guess would be 4.7 times too small here."""
+    (tmp_path / "a").mkdir()
+    isolated = _coated_close_packed(tmp_path / "a", False)
+    m = isolated.monolayer
+    film, half_space = m.contact_material, m.substrate
+    assert film.youngs_modulus == 3.4e9 and half_space.youngs_modulus == 73e9
+    on = candidate_scene(isolated, Candidate("adhesion", True)).monolayer
+    w = 0.063   # the scene's work of adhesion: K_N, K_S are those of w against the film
+    direct = contact_stiffness(m.sphere, film, m.diameter, w, w, interacting=True)
+    assert_allclose([m.K_N, m.K_S], [direct.K_N, direct.K_S], rtol=1e-12)
+    assert_allclose([on.G_N, on.G_S], [direct.G_N, direct.G_S], rtol=1e-12)
+    wrong = contact_stiffness(m.sphere, half_space, m.diameter, w, w, interacting=True)
+    assert abs(on.G_N / (m.K_N * wrong.G_N / wrong.K_N) - 1) > 0.5   # the drift this prevents
+    # and the priors of the interacting scene's adhesion fit use the same unit springs
+    (tmp_path / "b").mkdir()
+    interacting = _coated_close_packed(tmp_path / "b", True,
+                                       '[fit]\nparameterisation = "adhesion"\n')
+    _, peaks = vertical_case(tmp_path, np.random.default_rng(3))
+    problem = build_problem(interacting, peaks, "elastic-longwave")
+    springs = problem.derived({"work_of_adhesion_J_m2": np.array([w]),
+                               "sphere_work_of_adhesion_J_m2": np.array([w])})
+    assert_allclose([springs[n][0] for n in ("K_N_N_per_m", "K_S_N_per_m", "G_N_N_per_m",
+                                               "G_S_N_per_m")],
+                    [direct.K_N, direct.K_S, direct.G_N, direct.G_S], rtol=1e-12)
