@@ -36,7 +36,7 @@ _EXPORTS = {
 }
 
 __all__ = sorted(_EXPORTS)
-_SUBPACKAGES = ("api", "cli", "errors", "formats", "inference", "models", "reporting",
+_SUBPACKAGES = ("api", "cli", "errors", "extraction", "formats", "inference", "models", "reporting",
                 "studies")
 
 

@@ -1,4 +1,4 @@
-"""The ``monofit`` command line (also ``python -m pipeline``).
+"""The ``monofit`` command line (also ``python -m monofit``).
 
 Exit status: 0 on success; 2 on bad input (a scene or option that cannot be used, a missing
 file, a value the forward model cannot take, an output folder another fit holds), with a

@@ -149,3 +149,15 @@ def test_the_checker_sees_a_wrong_import(tmp_path, monkeypatch):
     (target, names, _), = _imports("monofit.formats.fake")
     assert (target, names) == ("monofit.reporting.plots", ("plot_peaks",))
     assert _layer(target) > _layer("monofit.formats.fake")
+
+
+def test_every_subpackage_is_an_attribute_of_monofit():
+    """``monofit.NAME`` imports each subpackage on first use (the package's lazy
+    ``__getattr__``), none forgotten."""
+    import monofit
+
+    folders = [path.parent.name for path in (ROOT / "pipeline").glob("*/__init__.py")]
+    names = [*folders, "models", "api", "cli", "errors"]
+    assert "extraction" in folders
+    for name in names:
+        assert getattr(monofit, name).__name__ == f"monofit.{name}", name

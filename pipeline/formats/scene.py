@@ -27,7 +27,7 @@ its other keys (``seed``, ``detection_threshold``, ``visibility``, ``outlier_fra
 synthetic-peaks generator (:mod:`monofit.studies.synth`) how to imitate a measurement; see
 :class:`Measurement`. ``[fit]`` is optional too: how ``monofit fit`` fits the scene
 (parameterisation, jitter, sampler settings, and one ``[fit.NAME]`` table per parameter to
-fix it or give its bounds and prior); see :class:`monofit.inference.params.FitConfig`.
+fix it or give its bounds and prior); see :class:`monofit.formats.parameters.FitConfig`.
 
 ``name`` is a label: any one line of text (no control characters). Where it names a file
 or folder (report folders, ``<name>.csv`` of ``monofit synth-all``) its
@@ -217,7 +217,7 @@ class Scene:
         ``sphere_work_of_adhesion_J_m2`` (J/m^2, None when not given; the sphere-sphere
         value defaults to the sphere-substrate one for interacting spheres) and each
         stiffness override the file gives (``K_N_N_per_m`` ..., N/m). Read-only.
-    fit : monofit.inference.params.FitConfig or None
+    fit : monofit.formats.parameters.FitConfig or None
         The ``[fit]`` table; None when the file has none (every default applies).
     """
 
@@ -634,7 +634,7 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
 
 
 def _fit(table: _Table, interacting: bool) -> FitConfig:
-    """The validated ``[fit]`` table (see :class:`monofit.inference.params.FitConfig`)."""
+    """The validated ``[fit]`` table (see :class:`monofit.formats.parameters.FitConfig`)."""
     parameterisation = (
         table.choice("parameterisation", PARAMETERISATION_CHOICES, required=False) or "auto"
     )

@@ -37,15 +37,13 @@ import math
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
 __all__ = ["BEFORE", "TARGET_DEMO_S", "TARGET_FIT_S", "before_after", "main", "warm_up"]
 
-_ROOT = Path(__file__).resolve().parent.parent
-_SCENE = _ROOT / "data_synthetic" / "scenes" / "silica-interacting.toml"
-_PEAKS = _ROOT / "data_synthetic" / "peaks" / "silica-interacting.csv"
+#: The benchmark scene timed by default.
+_DEFAULT_SCENE = "silica-interacting"
 
 #: The options of :func:`monofit.inference.workflow.fit` that give the full path (every
 #: candidate fitted, emcee; with the scene's sampler settings passed explicitly).
@@ -61,10 +59,11 @@ _CASES = (("(a) isolated polystyrene on aluminium", "polystyrene-on-aluminium"),
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m monofit.studies.bench_fit", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scene", default=str(_SCENE), help="scene file (default: %(default)s)")
+    parser.add_argument("--scene", default=None,
+                        help=f"scene file (default: the shipped {_DEFAULT_SCENE} scene)")
     parser.add_argument("--peaks", default=None,
-                        help="peaks file (default: data_synthetic/peaks/<scene name>.csv, or "
-                             "the scene's synthetic peaks when there is none)")
+                        help="peaks file (default: the shipped peaks of a benchmark scene of "
+                             "that name, or the scene's synthetic peaks when there are none)")
     parser.add_argument("--model", default=None, help="fit with this model (default: the scene's)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--max-steps", type=int, default=None)
@@ -79,16 +78,20 @@ def main(argv=None) -> int:
     if args.before_after:
         return before_after(seed=args.seed)
 
+    from ..formats.benchmarks import benchmark_files, benchmark_names
     from ..formats.peaks import read_peaks
     from ..formats.scene import load_scene
     from ..inference.posterior import SamplerSettings
     from ..inference.workflow import run_fit
     from .synth import synthesize
 
-    scene = load_scene(args.scene)
-    peaks_path = Path(args.peaks) if args.peaks else _ROOT / "data_synthetic" / "peaks" / \
-        f"{scene.name}.csv"
-    peaks = read_peaks(peaks_path) if peaks_path.exists() else synthesize(scene)
+    scene = load_scene(args.scene or benchmark_files(_DEFAULT_SCENE)[0])
+    if args.peaks:
+        peaks = read_peaks(args.peaks)
+    elif scene.name in benchmark_names():
+        peaks = read_peaks(benchmark_files(scene.name)[1])
+    else:
+        peaks = synthesize(scene)
     config = scene.fit
     settings = SamplerSettings(
         n_walkers=args.n_walkers or (config.n_walkers if config and config.n_walkers else 32),

@@ -65,7 +65,7 @@ seed and the true stiffnesses ``K_N_N_per_m``, ``K_S_N_per_m``, ``G_N_N_per_m``,
 
 The only randomness is a :class:`numpy.random.Generator` (``default_rng(seed)``); the same
 scene and seed give the same peaks, bit for bit. ``monofit synth-all`` (or
-``python -m pipeline synth-all``) regenerates every benchmark dataset.
+``python -m monofit synth-all``) regenerates every benchmark dataset.
 """
 from __future__ import annotations
 
