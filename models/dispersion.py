@@ -83,6 +83,11 @@ def _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz, m
             raise ValueError("`max_frequency_Hz` must be positive and finite, a scalar or one "
                              f"per wavenumber, got {max_frequency_Hz!r}")
         max_frequency = 2.0 * math.pi * f
+    if monolayer.has_spread:
+        raise ValueError(
+            "`leaky=True` solves the poles of one sphere's response; this monolayer has "
+            f"stiffness_spread = {monolayer.stiffness_spread!r}, diameter_spread = "
+            f"{monolayer.diameter_spread!r}: its averaged lines are in `models.response`")
     if monolayer.layers:
         raise ValueError("`leaky=True` has the bare half-space only: `monolayer.layers` (films) "
                          "are not supported yet")

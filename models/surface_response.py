@@ -38,6 +38,7 @@ import math
 
 import numpy as np
 
+from .ensemble import isolated_average
 from .errors import DispersionError
 from .layered_outgoing import condense_layers
 from .leaky import monolayer_loss
@@ -46,7 +47,7 @@ from .rungs import check_wavenumbers
 from .spheres import SphereBlock, sphere_block
 from .system import Monolayer
 
-__all__ = ["outgoing_surface_stiffness", "response", "surface_response"]
+__all__ = ["isolated_response", "outgoing_surface_stiffness", "response", "surface_response"]
 
 
 def outgoing_surface_stiffness(x, kappa: float):
@@ -86,6 +87,70 @@ def outgoing_surface_stiffness(x, kappa: float):
     return tuple(np.where(below, s, d) for s, d in zip(stable, direct))
 
 
+def _substrate_stiffness(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray):
+    """S / (mu k) of the (bare or layered) substrate at (k, omega), each of shape (n_k, n_f)."""
+    sub = monolayer.substrate
+    kappa = (sub.c_T / sub.c_L) ** 2
+    x = (omega[None, :] / (sub.c_T * k[:, None])) ** 2                  # (n_k, n_f)
+    su, suw, sw = outgoing_surface_stiffness(x, kappa)
+    if any(la.thickness > 0 for la in monolayer.layers):
+        su, suw, sw = condense_layers(x, (su, suw, sw), sub, monolayer.layers, k)
+        bad = ~(np.isfinite(su) & np.isfinite(suw) & np.isfinite(sw))
+        if np.any(bad):
+            i, j = np.argwhere(bad)[0]
+            raise DispersionError(
+                f"the layered surface stiffness is infinite at k = {k[i]!r} rad/m, omega = "
+                f"{omega[j]!r} rad/s: a mode of the stack with its top surface clamped, on "
+                f"the real axis (evaluate beside it, or at decay_per_s > 0)")
+    return su, suw, sw
+
+
+def isolated_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
+                      vertical_only: bool = False) -> np.ndarray:
+    """The response of isolated spheres through their condensed dynamic stiffness.
+
+    The sphere coordinates are eliminated sphere by sphere (`models.ensemble`): the surface
+    (u0, w0') carries A S + diag(<Delta_u>, <Delta_w>), the mean over the ensemble of the
+    spheres' dynamic stiffness (for a monolayer without spread, its one sphere's; the
+    algebra is then that of `surface_response`, an independent route), and the sphere
+    columns are the mean amplitudes <Q>, <Z>, <R theta>.
+
+    Parameters
+    ----------
+    monolayer : Monolayer
+        Isolated spheres (G_N = G_S = 0).
+    k : ndarray, shape (n_k,)
+        Wavenumbers (rad/m).
+    omega : ndarray, shape (n_f,)
+        Angular frequencies (rad/s), real and >= 0, or complex with Im omega < 0.
+    vertical_only : bool
+        The vertical model (spheres with Z only).
+
+    Returns
+    -------
+    ndarray, shape (n_k, n_f, 5), complex
+        As `response`: physical (u0, w0, Q, Z, R theta) in m/Pa.
+    """
+    average = isolated_average(monolayer, omega, vertical_only)
+    su, suw, sw = _substrate_stiffness(monolayer, k, omega)
+    area = monolayer.area_per_sphere
+    muA = (monolayer.substrate.shear_modulus * k * area)[:, None]
+    d_uu = muA * su + average.horizontal[None, :]
+    d_uw = muA * suw
+    d_ww = muA * sw + average.vertical[None, :]
+    # (u0, w0') = D^-1 (0, -i A), D the symmetric 2 x 2 above (Cramer's rule).
+    det = d_uu * d_ww - d_uw * d_uw
+    u0 = 1j * area * d_uw / det
+    w0 = 1j * (-1j * area * d_uu / det)                               # w0 = i w0'
+    out = np.empty((k.size, omega.size, 5), dtype=complex)
+    out[..., 0] = u0
+    out[..., 1] = w0
+    out[..., 2] = average.Q[None, :] * u0
+    out[..., 3] = average.Z[None, :] * w0
+    out[..., 4] = average.Rtheta[None, :] * u0
+    return out
+
+
 def surface_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
                      block: SphereBlock) -> np.ndarray:
     """Physical amplitudes (u0, w0, ``*block.dofs``) per unit vertical surface stress.
@@ -104,23 +169,11 @@ def surface_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
     ndarray, shape (n_k, n_f, 2 + n_p), complex
         Amplitudes (m/Pa) of the wave exp(i (omega t - k x)).
     """
-    sub = monolayer.substrate
     loss = 1.0 + 1j * monolayer_loss(monolayer)
-    kappa = (sub.c_T / sub.c_L) ** 2
     n_k, n_f = k.size, omega.size
     n_p = block.mass.size
-    x = (omega[None, :] / (sub.c_T * k[:, None])) ** 2                  # (n_k, n_f)
-    su, suw, sw = outgoing_surface_stiffness(x, kappa)
-    if any(la.thickness > 0 for la in monolayer.layers):
-        su, suw, sw = condense_layers(x, (su, suw, sw), sub, monolayer.layers, k)
-        bad = ~(np.isfinite(su) & np.isfinite(suw) & np.isfinite(sw))
-        if np.any(bad):
-            i, j = np.argwhere(bad)[0]
-            raise DispersionError(
-                f"the layered surface stiffness is infinite at k = {k[i]!r} rad/m, omega = "
-                f"{omega[j]!r} rad/s: a mode of the stack with its top surface clamped, on "
-                f"the real axis (evaluate beside it, or at decay_per_s > 0)")
-    muA = (sub.shear_modulus * k * monolayer.area_per_sphere)[:, None]
+    su, suw, sw = _substrate_stiffness(monolayer, k, omega)
+    muA = (monolayer.substrate.shear_modulus * k * monolayer.area_per_sphere)[:, None]
     E = block.follow
     Kc = loss * block.springs                                             # (n_k, n_p, n_p)
     Kp = loss * block.stiffness
@@ -198,8 +251,16 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full", *,
     lattice = "effective" if model == "stitched" else LADDER[model][1]
     if model != "stitched" and LADDER[model][0] != "elastic":
         raise ValueError(f"`response` needs an elastic substrate; {model!r} has a rigid one")
-    block = sphere_block(monolayer, k, lattice)
     omega = 2.0 * np.pi * f if decay_per_s == 0 else 2.0 * np.pi * f - 1j * decay_per_s
+    if monolayer.has_spread:
+        if not monolayer.is_isolated:
+            raise ValueError(
+                "`response` averages a stiffness_spread or diameter_spread for isolated "
+                f"spheres only (G_N = G_S = 0); this monolayer has G_N = {monolayer.G_N!r}, "
+                f"G_S = {monolayer.G_S!r} N/m: interacting disordered spheres need an "
+                "effective-medium average that is not implemented")
+        return isolated_response(monolayer, k, omega, vertical_only=lattice == "vertical")
+    block = sphere_block(monolayer, k, lattice)
     y = surface_response(monolayer, k, omega, block)
     cols = {"Q": 2, "Z": 3, "Rtheta": 4}
     out = np.zeros((k.size, f.size, 5), dtype=complex)

@@ -16,7 +16,7 @@ from .contact import ContactStiffness, contact_stiffness, effective_modulus
 from .layered import as_layers
 from .materials import Material
 
-__all__ = ["Monolayer", "PACKINGS", "packing_area"]
+__all__ = ["Monolayer", "PACKINGS", "SPREAD_LIMITS", "packing_area"]
 
 #: In-plane directions (rad) of the nearest neighbours of each packing, measured from the
 #: propagation direction x, which runs along a lattice vector (paper Fig. 1b for "square").
@@ -24,6 +24,10 @@ PACKINGS = {
     "square": (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi),
     "hexagonal": tuple(j * math.pi / 3.0 for j in range(6)),
 }
+
+#: Exclusive upper bounds of a monolayer's spreads (`Monolayer.stiffness_spread`: sd of ln K
+#: below 1, a factor e among the contacts; `Monolayer.diameter_spread`: sd of ln D below 0.5).
+SPREAD_LIMITS = {"stiffness_spread": 1.0, "diameter_spread": 0.5}
 
 
 def packing_area(packing: str, diameter: float) -> float:
@@ -69,6 +73,16 @@ class Monolayer:
         Contact loss factor eta >= 0 (dimensionless): every spring K acts as K (1 + i eta)
         in the surface response and the leaky solve (`models.response`,
         `models.solve(..., leaky=True)`); the real branches (`leaky=False`) use K.
+    stiffness_spread : float
+        s_K in [0, 1): standard deviation of ln K among contacts of spheres of one diameter
+        (all four springs of a contact scale together through its contact radius).
+    diameter_spread : float
+        s_D in [0, 0.5): standard deviation of ln D (the relative sd of D to first order;
+        exactly sqrt(exp(s_D^2) - 1)); the springs follow as D^(2/3) (DMT), the masses as
+        D^3. With a spread, `diameter` and the springs are the ensemble's means, and
+        `models.response` averages the spheres' dynamic stiffness (`models.ensemble`:
+        isolated spheres only; the real and leaky branches are those of the mean sphere,
+        and `solve(..., leaky=True)` refuses a spread).
     """
 
     sphere: Material
@@ -82,6 +96,8 @@ class Monolayer:
     packing: str = "square"
     layers: tuple = ()
     loss_factor: float = 0.0
+    stiffness_spread: float = 0.0
+    diameter_spread: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "layers", as_layers(self.layers))
@@ -128,6 +144,10 @@ class Monolayer:
         if not (self.loss_factor >= 0 and math.isfinite(self.loss_factor)):
             raise ValueError(
                 f"`loss_factor` must be non-negative and finite, got {self.loss_factor!r}")
+        for name, limit in SPREAD_LIMITS.items():
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and 0.0 <= value < limit):
+                raise ValueError(f"`{name}` must be a number in [0, {limit:g}), got {value!r}")
 
     @classmethod
     def from_adhesion(
@@ -200,6 +220,11 @@ class Monolayer:
     def moment_of_inertia(self) -> float:
         """I = (2/5) m R^2 of a solid sphere (kg m^2)."""
         return 0.4 * self.mass * self.radius**2
+
+    @property
+    def has_spread(self) -> bool:
+        """Whether the spheres are an ensemble (a stiffness or diameter spread)."""
+        return self.stiffness_spread > 0 or self.diameter_spread > 0
 
     @property
     def is_isolated(self) -> bool:

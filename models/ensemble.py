@@ -1,0 +1,229 @@
+"""Disordered monolayers: the dynamic stiffness of isolated spheres averaged over a lognormal
+spread of contact stiffness and diameter.
+
+Units are SI: m, kg, N/m, rad/s.
+
+The ensemble
+------------
+Each sphere j has its own diameter D_j and springs K_j (all four springs of one contact scale
+together through its contact radius a: K_N = 2 E* a, K_S = 8 G* a, Eq. springConst):
+
+    ln D_j = ln D_0 + s_D xi_D,                         (`Monolayer.diameter_spread` = s_D)
+    ln K_j = ln K_0 + s_K xi_K + (2/3) s_D xi_D,        (`Monolayer.stiffness_spread` = s_K)
+
+xi_K, xi_D independent standard normal. The (2/3) is DMT's a ~ R_c^(2/3) at a fixed work of
+adhesion (a^3 = 3 R F_DMT / 4 E*, F_DMT = 2 pi w R); s_K is the contact disorder among
+spheres of one diameter (roughness, adhesion), so the total sd of ln K is
+sqrt(s_K^2 + (4/9) s_D^2). A sphere's mass and rotational mass scale as D^3
+(m = rho pi D^3 / 6, I / R^2 = 2 m / 5). The number of spheres per area, 1 / A, is the
+monolayer's.
+
+The monolayer's `diameter` and springs are the ensemble's *means* (not its medians):
+E[D] = D and E[K] = K, hence D_0 = D exp(-s_D^2 / 2) and
+K_0 = K exp(-(s_K^2 + (4/9) s_D^2) / 2). With both spreads zero every sphere is the
+monolayer's own.
+
+Dynamic stiffness of one isolated sphere
+----------------------------------------
+For a sphere without neighbours (G_N = G_S = 0) the contact couples the vertical motion and
+the horizontal-rotational motion separately. Vertical: m omega^2 Z = K_N (Z - w0), so
+Z / w0 = K_N / (K_N - m omega^2) and the force per displacement the sphere puts on the
+surface's degree of freedom (the Schur complement of the sphere block of
+`models.surface_response`) is
+
+    Delta_w = K_N - K_N^2 / (K_N - m omega^2) = K_N m omega^2 / (m omega^2 - K_N).
+
+Horizontal: the shear spring carries F = K_S (Q + R theta - u0) and drives both Q (mass m) and
+R theta (mass J = I / R^2): m omega^2 Q = J omega^2 R theta = F. Eliminating Q and R theta,
+
+    Delta_u = K_S mu omega^2 / (mu omega^2 - K_S),   mu = m J / (m + J) = 2 m / 7,
+    Q / u0 = (mu / m) K_S / (K_S - mu omega^2),      R theta / u0 = (mu / J) K_S / (K_S - mu omega^2),
+
+the horizontal-rotational resonance omega^2 = K_S (1/m + 1/J) = 7 K_S / (2 m); rolling
+(Q = -R theta) strains no spring and is not driven. The contact loss factor eta enters as
+K (1 + i eta).
+
+The average
+-----------
+In the dilute limit each sphere acts on the substrate through its own Delta, and the
+coherent surface wave sees their mean per area, <Delta> / A, in place of the single sphere's
+(the sphere columns of the response are the mean amplitudes <Z>, <Q>, <R theta> over the
+spheres). What this leaves out is the incoherent field: waves scattered by one sphere's
+deviation Delta_j - <Delta> and received by another. Relative to the mean it is of order
+the variance of Delta times the substrate's point compliance between spheres; it vanishes
+for dilute spheres and spreads small against the line's own width, and is largest near a
+broadened resonance of close spheres. That correction is the subject of an effective-medium
+(coherent-potential) treatment of interacting spheres, not of this module.
+
+Every quantity above depends on (K, m) through lambda = K / (m omega^2) and, linearly, on m.
+Rotate (xi_K, xi_D) to orthonormal (zeta_1, zeta_2) with
+
+    ln lambda = ln lambda_0 + s zeta_1,    s = sqrt(s_K^2 + (7/3)^2 s_D^2),
+    ln m = ln m_0 + a_m zeta_1 + b zeta_2,  a_m = -7 s_D^2 / s,  b = 3 s_K s_D / s.
+
+The zeta_2 average is then exact: E[m | zeta_1] = m_0 exp(a_m zeta_1 + b^2 / 2), and likewise
+E[K | zeta_1] = lambda m omega^2; the average over the ensemble is the average over zeta_1 of
+the homogeneous formulas evaluated at these conditional mean springs and masses (the "nodes").
+
+The zeta_1 average is a Gauss-Hermite quadrature on a contour shifted into the complex
+zeta_1-plane. The Gaussian density is entire, and the integrand has poles only where
+lambda = 1: at s zeta_1 = -ln lambda_0 + 2 pi i n. For Re omega > 0 and Im omega <= 0 (the
+causal side of `models.response`) and eta >= 0, arg lambda_0 = atan(eta) - arg(omega^2) lies
+in [0, 3 pi / 2), so the poles with n = 0 lie on or below the real axis and those with n = 1
+at Im zeta_1 = (2 pi - arg lambda_0) / s > pi / (2 s). The line zeta_1 = t + i c with
+0 < c < pi / (2 s) has the same integral as the real axis (Cauchy; the integrand decays as
+the Gaussian at both ends), is a finite distance from every pole, and the quadrature
+converges geometrically in the number of nodes; on the real axis a fixed rule would instead
+see its nodes as a few discrete populations of spheres, each with its own narrow line, for
+loss-free springs on the real frequency axis. The shifted rule is
+
+    E[g(zeta_1)] = sum_i w_i exp(-i c t_i + c^2 / 2) g(t_i + i c),
+
+(t_i, w_i) the probabilists' Gauss-Hermite rule normalised to sum 1. We take
+c = min(2, 1.2 / s) (the factor exp(c^2 / 2) <= e^2 costs at most a digit to cancellation)
+and `N_NODES` nodes: against 250 nodes the averaged stiffness agrees to 1e-12 relative for
+s <= 0.6 and to 1e-6 at the largest spreads allowed (s_K = 0.99, s_D = 0.49), loss-free on
+the real axis, the hardest case. tests/models/test_ensemble.py checks the rule against more
+nodes, a Monte Carlo average over sampled spheres and the first-order closed form at small
+spread.
+
+Small spread, first order. For s_D = 0 and s_K = s << 1 the resonance omega_0^2 = K / m is
+Gaussian to first order, K = K_0 (1 + s xi), and
+
+    <1 / (m omega^2 - K (1 + i eta))> = -i sqrt(pi / 2) / sigma * w((m omega^2 - K_0 (1 + i eta)) / (sqrt(2) sigma)),
+    sigma = s K_0,
+
+w the Faddeeva function: the line is a Voigt profile whose Gaussian part, for eta << s, has
+the half width at half maximum sqrt(2 ln 2) s f_0 / 2 in frequency (the sd of f_0 is s f_0 / 2,
+since f_0 ~ sqrt(K)).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .system import Monolayer
+
+__all__ = ["N_NODES", "IsolatedAverage", "ensemble_nodes",
+           "isolated_average", "sphere_stiffness"]
+
+#: Gauss-Hermite nodes of the zeta_1 average.
+N_NODES = 96
+
+#: Ratio of the horizontal-rotational reduced mass to the mass: m J / (m + J) / m, J = 2 m / 5.
+_REDUCED = 2.0 / 7.0
+
+
+@dataclass(frozen=True)
+class IsolatedAverage:
+    """Dynamic stiffness and amplitudes of isolated spheres, averaged over the ensemble.
+
+    Attributes
+    ----------
+    vertical, horizontal : ndarray, shape (n_f,), complex
+        <Delta_w>, <Delta_u> (N/m): the spheres' mean force on the surface per unit
+        vertical, horizontal surface displacement (zero horizontal for the vertical model).
+    Z, Q, Rtheta : ndarray, shape (n_f,), complex
+        Mean sphere amplitudes per unit surface displacement: <Z> / w0, <Q> / u0,
+        <R theta> / u0.
+    """
+
+    vertical: np.ndarray
+    horizontal: np.ndarray
+    Z: np.ndarray
+    Q: np.ndarray
+    Rtheta: np.ndarray
+
+
+def ensemble_nodes(monolayer: Monolayer, n_nodes: int = N_NODES):
+    """Complex weights and conditional mean spheres of the zeta_1 average.
+
+    Returns
+    -------
+    weights : ndarray, shape (n,), complex
+        Sum to 1 (to the rule's accuracy); n = 1 without a spread.
+    stiffness_scale : ndarray, shape (n,), complex
+        E[K | zeta_1] / K for every spring K of the monolayer (its mean).
+    mass : ndarray, shape (n,), complex
+        E[m | zeta_1] (kg).
+    """
+    s_K, s_D = monolayer.stiffness_spread, monolayer.diameter_spread
+    s = math.hypot(s_K, 7.0 * s_D / 3.0)
+    if s == 0.0:
+        return np.ones(1, complex), np.ones(1, complex), np.full(1, monolayer.mass + 0j)
+    t, w = np.polynomial.hermite_e.hermegauss(n_nodes)
+    w = w / w.sum()
+    c = min(2.0, 1.2 / s)
+    zeta = t + 1j * c
+    weights = w * np.exp(-1j * c * t + 0.5 * c * c)
+    a_m = -7.0 * s_D * s_D / s
+    b = 3.0 * s_K * s_D / s
+    a_K = a_m + s
+    # Medians from the means: E[K] = K, E[D] = D (so E[m] = m exp(3 s_D^2)).
+    ln_K0 = -0.5 * (s_K * s_K + 4.0 / 9.0 * s_D * s_D)
+    ln_m0 = -1.5 * s_D * s_D
+    stiffness_scale = np.exp(ln_K0 + a_K * zeta + 0.5 * b * b)
+    mass = monolayer.mass * np.exp(ln_m0 + a_m * zeta + 0.5 * b * b)
+    return weights, stiffness_scale, mass
+
+
+def sphere_stiffness(K_N, K_S, mass, omega2):
+    """Delta_w, Delta_u and the amplitude ratios of one isolated sphere (module docstring).
+
+    Parameters
+    ----------
+    K_N, K_S : array_like, complex
+        Springs with their loss, K (1 + i eta) (N/m).
+    mass : array_like
+        Sphere mass m (kg); the rotational mass is 2 m / 5.
+    omega2 : array_like, complex
+        omega^2 (rad^2/s^2); all four broadcast together.
+
+    Returns
+    -------
+    tuple of ndarray
+        (Delta_w, Delta_u, Z / w0, Q / u0, R theta / u0).
+    """
+    m_w2 = mass * omega2
+    mu_w2 = _REDUCED * m_w2
+    # Without a shear spring the sphere is not driven horizontally (also at omega = 0).
+    shear = np.where(K_S == 0, 0.0, K_S / np.where(K_S == 0, 1.0, K_S - mu_w2))
+    return (K_N * m_w2 / (m_w2 - K_N), -mu_w2 * shear, K_N / (K_N - m_w2),
+            _REDUCED * shear, 2.5 * _REDUCED * shear)
+
+
+def isolated_average(monolayer: Monolayer, omega: np.ndarray, vertical_only: bool = False,
+                     n_nodes: int = N_NODES) -> IsolatedAverage:
+    """The ensemble average of the isolated spheres' dynamic stiffness and amplitudes.
+
+    Parameters
+    ----------
+    monolayer : Monolayer
+        Isolated (G_N = G_S = 0), with its `stiffness_spread`, `diameter_spread` and
+        `loss_factor`.
+    omega : ndarray, shape (n_f,)
+        Angular frequencies (rad/s), real >= 0 or complex with Im omega <= 0.
+    vertical_only : bool
+        The vertical model: the spheres have Z only (no horizontal contact).
+    n_nodes : int
+        Gauss-Hermite nodes of the average.
+
+    Returns
+    -------
+    IsolatedAverage
+    """
+    if not monolayer.is_isolated:
+        raise ValueError("`isolated_average` needs isolated spheres (G_N = G_S = 0)")
+    weights, scale, mass = ensemble_nodes(monolayer, n_nodes)
+    loss = 1.0 + 1j * monolayer.loss_factor
+    omega2 = (np.asarray(omega) ** 2)[:, None]
+    K_N = loss * monolayer.K_N * scale
+    K_S = loss * monolayer.K_S * scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        parts = sphere_stiffness(K_N, K_S, mass, omega2)
+    vertical, horizontal, Z, Q, Rtheta = (part @ weights for part in parts)
+    if vertical_only:
+        horizontal, Q, Rtheta = (np.zeros_like(vertical) for _ in range(3))
+    return IsolatedAverage(vertical, horizontal, Z, Q, Rtheta)
