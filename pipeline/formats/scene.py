@@ -20,7 +20,10 @@ whose dispersion depends on the area alone; the monolayer then records the dense
 sqrt(3)/2 D^2); ``[contact]`` either ``work_of_adhesion_J_m2`` or the
 stiffnesses directly (``K_N_N_per_m`` and ``K_S_N_per_m``, plus ``G_N_N_per_m`` and
 ``G_S_N_per_m`` when ``interacting = true``), and optionally ``loss_factor`` (the contacts'
-loss factor eta >= 0: springs K (1 + i eta) in the response and the leaky solve). ``[model]`` and ``[measurement]`` are
+loss factor eta >= 0: springs K (1 + i eta) in the response and the leaky solve), and for
+isolated spheres ``stiffness_spread`` (sd of ln K among the contacts; with ``[sphere]``
+``diameter_spread``, the sd of ln D, a lognormal ensemble whose means are the scene's
+springs and diameter, averaged by :func:`monofit.models.response`). ``[model]`` and ``[measurement]`` are
 optional. ``[measurement]`` needs ``wavelengths_m`` or ``k_rad_per_m`` and ``sigma_Hz``;
 its other keys (``seed``, ``detection_threshold``, ``visibility``, ``outlier_fraction``,
 ``outlier_scale_Hz``, ``drop_fraction``, ``write_branch_labels``, ``model``) tell the
@@ -64,7 +67,7 @@ import tomllib
 
 from ..errors import InputError
 from ..models import Layer, Material, Monolayer, contact_stiffness, packing_area
-from ..models.system import PACKINGS
+from ..models.system import PACKINGS, SPREAD_LIMITS
 from .parameters import (
     ADHESION_PARAMETERS,
     MODEL_NAMES,
@@ -291,7 +294,7 @@ def load_scene(path: str | Path) -> Scene:
         raise top.error("name", name, "must be one line of text (no control characters)")
 
     sphere_table = top.table("sphere")
-    sphere_table.require_known(("diameter_m", *_MATERIAL_KEYS))
+    sphere_table.require_known(("diameter_m", *_MATERIAL_KEYS, "diameter_spread"))
     diameter = sphere_table.real("diameter_m", _positive, "must be positive")
     sphere = _material(sphere_table)
     substrate_table = top.table("substrate")
@@ -336,7 +339,8 @@ def load_scene(path: str | Path) -> Scene:
         "loss_factor", _non_negative, "must be non-negative", required=False) or 0.0
     monolayer = _monolayer(contact_table, contact, sphere, substrate, diameter, area, packing,
                            interacting, layers)
-    monolayer = replace(monolayer, loss_factor=loss_factor)
+    monolayer = replace(monolayer, loss_factor=loss_factor,
+                        **_spreads(sphere_table, contact_table, interacting))
 
     model_table = top.table("model", required=False)
     model = "auto"
@@ -421,10 +425,32 @@ def _layers(table: _Table) -> tuple[Layer, ...]:
     return tuple(layers)
 
 
+def _spreads(sphere_table: _Table, contact_table: _Table,
+             interacting: bool) -> dict[str, float]:
+    """``contact.stiffness_spread`` and ``sphere.diameter_spread`` (default 0): the
+    monolayer's lognormal ensemble (:mod:`monofit.models.ensemble`), for isolated spheres."""
+    spreads = {}
+    for table, key in ((contact_table, "stiffness_spread"), (sphere_table, "diameter_spread")):
+        limit = SPREAD_LIMITS[key]
+        value = table.real(key, lambda v, limit=limit: 0.0 <= v < limit,
+                           f"must lie in [0, {limit:g}) (a standard deviation of a logarithm)",
+                           required=False)
+        if not value:
+            continue
+        if interacting:
+            raise table.error(
+                key, table.data[key],
+                "the ensemble average is implemented for isolated spheres only "
+                "(monolayer.interacting = false): touching spheres with a spread need an "
+                "effective-medium average that monofit does not have")
+        spreads[key] = value
+    return spreads
+
+
 def _contact(table: _Table, interacting: bool) -> dict[str, float | None]:
     """The validated ``[contact]`` table (see :attr:`Scene.contact`; its ``loss_factor`` is
     the monolayer's)."""
-    table.require_known((*_ADHESION_KEYS, *_STIFFNESS_KEYS, "loss_factor"))
+    table.require_known((*_ADHESION_KEYS, *_STIFFNESS_KEYS, "loss_factor", "stiffness_spread"))
     work = table.real(
         "work_of_adhesion_J_m2",
         _positive,

@@ -386,6 +386,7 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     """
     config = scene.fit if getattr(scene, "fit", None) is not None else FitConfig()
     source = str(scene.path)
+    _refuse_spread(scene, source)
     interacting = not _isolated(scene)
     parameterisation = config.parameterisation
     table_names = config.parameters
@@ -493,6 +494,19 @@ def _free_and_fixed(config: FitConfig, defaults: _Defaults,
             value = min(0.01, 0.5 * prior.upper)  # a start strictly inside: never at a bound
         free.append(FitParameter(name, prior, float(value), log=info.positive))
     return free, fixed
+
+
+def _refuse_spread(scene: "Scene", source: str) -> None:
+    """A scene with a stiffness or diameter spread: the fit's forward model is the
+    homogeneous monolayer's branches, which would ignore the spread silently."""
+    monolayer = scene.monolayer
+    for key, value in (("contact.stiffness_spread", monolayer.stiffness_spread),
+                       ("sphere.diameter_spread", monolayer.diameter_spread)):
+        if value > 0:
+            raise InputError(
+                f"{source}: {key} = {value!r}: the fit models identical spheres (the branches "
+                "of the mean sphere) and cannot take a spread yet; remove the key to fit the "
+                "peaks with a homogeneous monolayer")
 
 
 def _isolated(scene: "Scene") -> bool:

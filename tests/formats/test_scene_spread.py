@@ -1,0 +1,81 @@
+"""Scene keys of a disordered monolayer: [contact] stiffness_spread, [sphere] diameter_spread."""
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from monofit import InputError, load_scene
+from monofit.inference.params import build_problem
+from monofit.models import response
+from paths import ROOT
+
+ISOLATED = (ROOT / "data_synthetic" / "scenes" / "silica-isolated.toml").read_text("utf-8")
+INTERACTING = (ROOT / "data_synthetic" / "scenes" / "silica-interacting.toml").read_text("utf-8")
+
+
+def _spread_scene(tmp_path, text=ISOLATED, stiffness=None, diameter=None):
+    if stiffness is not None:
+        text = text.replace("[contact]\n", f"[contact]\nstiffness_spread = {stiffness}\n", 1)
+    if diameter is not None:
+        text = text.replace("[sphere]\n", f"[sphere]\ndiameter_spread = {diameter}\n", 1)
+    path = tmp_path / "spread.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_spreads_reach_the_monolayer_and_the_response(tmp_path):
+    plain = load_scene(ROOT / "data_synthetic" / "scenes" / "silica-isolated.toml")
+    scene = load_scene(_spread_scene(tmp_path, stiffness=0.1, diameter=0.03))
+    assert (scene.monolayer.stiffness_spread, scene.monolayer.diameter_spread) == (0.1, 0.03)
+    # The scene's springs and diameter are the ensemble's means: unchanged by the keys.
+    assert dataclasses.replace(scene.monolayer, stiffness_spread=0.0,
+                               diameter_spread=0.0) == plain.monolayer
+    k, f = [2 * np.pi / 6e-6], np.linspace(5e7, 3e8, 51)
+    spread, single = response(scene.monolayer, k, f), response(plain.monolayer, k, f)
+    assert np.max(np.abs(spread - single)) > 0.1 * np.max(np.abs(single))
+    zero = load_scene(_spread_scene(tmp_path, stiffness=0, diameter=0.0))
+    assert zero.monolayer == plain.monolayer
+
+
+@pytest.mark.parametrize("key,value,says", [
+    ("stiffness", "-0.1", "contact.stiffness_spread = -0.1: must lie in [0, 1)"),
+    ("stiffness", "1.0", "contact.stiffness_spread = 1.0: must lie in [0, 1)"),
+    ("stiffness", "nan", "contact.stiffness_spread = nan"),
+    ("stiffness", '"0.1"', "contact.stiffness_spread = '0.1'"),
+    ("diameter", "0.5", "sphere.diameter_spread = 0.5: must lie in [0, 0.5)"),
+    ("diameter", "inf", "sphere.diameter_spread = inf"),
+])
+def test_bad_spreads_name_the_key(tmp_path, key, value, says):
+    with pytest.raises(InputError) as error:
+        load_scene(_spread_scene(tmp_path, **{key: value}))
+    assert says in str(error.value)
+    assert str(tmp_path / "spread.toml") in str(error.value)
+
+
+def test_interacting_spheres_with_a_spread_are_refused(tmp_path):
+    with pytest.raises(InputError, match=r"contact.stiffness_spread = 0.1: .*isolated spheres"):
+        load_scene(_spread_scene(tmp_path, INTERACTING, stiffness=0.1))
+    with pytest.raises(InputError, match=r"sphere.diameter_spread = 0.02: .*isolated spheres"):
+        load_scene(_spread_scene(tmp_path, INTERACTING, diameter=0.02))
+    assert load_scene(_spread_scene(tmp_path, INTERACTING, stiffness=0.0)).monolayer.G_N > 0
+
+
+def test_the_fit_refuses_a_spread(tmp_path):
+    scene = load_scene(_spread_scene(tmp_path, diameter=0.05))
+    with pytest.raises(InputError, match=r"sphere.diameter_spread = 0.05: the fit models "
+                                         r"identical spheres"):
+        build_problem(scene, None, "elastic-full")
+
+
+def test_cli_fit_of_a_spread_scene_exits_2(tmp_path):
+    scene = _spread_scene(tmp_path, stiffness=0.2)
+    peaks = tmp_path / "peaks.csv"
+    peaks.write_text("wavelength_m,f_Hz,sigma_Hz\n6e-06,1.3e8,1e6\n1e-05,1.3e8,1e6\n",
+                     encoding="utf-8")
+    run = subprocess.run([sys.executable, "-m", "monofit", "fit", str(peaks), "--scene", str(scene),
+                          "--out", str(tmp_path / "fit")], capture_output=True, text=True)
+    assert run.returncode == 2, run.stderr
+    assert "contact.stiffness_spread = 0.2" in run.stderr
+    assert "Traceback" not in run.stderr
