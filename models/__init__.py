@@ -13,6 +13,7 @@ _EXPORTS = {
     "AMPLITUDES": "dispersion",
     "Dispersion": "dispersion",
     "branches": "dispersion",
+    "broadened_line": "broadening",
     "solve": "dispersion",
     "solve_batch": "dispersion",
     "MODELS": "names",
