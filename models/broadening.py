@@ -18,8 +18,8 @@ width L (loss and radiation, from the pole of the mean sphere) and a Gaussian sp
 frequency with sd sigma_f (sigma_f = s f_0 / 2 for a spread s of ln (K / m), since
 f_0 ~ sqrt(K / m)) has the amplitude <1 / (f_0' - f - i L)> over f_0' ~ N(f_0, sigma_f^2),
 proportional to w((f - f_0 + i L) / (sqrt(2) sigma_f)), w the Faddeeva function; its
-``|.|^2`` has the half width x_half sqrt(2) sigma_f, where |w(x_half + i y)|^2 =
-|w(i y)|^2 / 2 and y = L / (sqrt(2) sigma_f). Loss-free (y = 0) this is 1.0062 sqrt(2)
+``|.|^2`` has the half width x_half sqrt(2) sigma_f, where ``|w(x_half + i y)|^2 =
+|w(i y)|^2 / 2`` and y = L / (sqrt(2) sigma_f). Loss-free (y = 0) this is 1.0062 sqrt(2)
 sigma_f = 1.423 sigma_f, not the 1.1774 sigma_f of the Gaussian absorption (Im of the
 amplitude): ``|w|^2`` keeps the dispersive part of the line. For large y it tends to L.
 """
