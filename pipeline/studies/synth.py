@@ -270,6 +270,7 @@ def synthesize_detail(
         raise ValueError("give `rng` or `seed`, not both")
     if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
         raise ValueError(f"`seed` must be a non-negative integer, got {seed!r}")
+    _refuse_spread(scene)
     model = synthesis_model(scene)
     leaky = measurement.leaky_lines
     if leaky and not has_leaky_branches(model, scene.monolayer):
@@ -378,6 +379,19 @@ def synthesize_detail(
         n_detected=n,
         n_dropped=n_dropped,
     )
+
+
+def _refuse_spread(scene: Scene) -> None:
+    """Synthetic peaks are the branches of identical spheres: a scene with a spread is
+    simulated by its traces instead (``monofit synth-traces``, the averaged response)."""
+    monolayer = scene.monolayer
+    for key, value in (("contact.stiffness_spread", monolayer.stiffness_spread),
+                       ("sphere.diameter_spread", monolayer.diameter_spread)):
+        if value > 0:
+            raise InputError(
+                f"{scene.path}: {key} = {value!r}: synthetic peaks are the branches of "
+                "identical spheres and would ignore the spread; simulate the scene's traces "
+                "(monofit synth-traces), whose lines are the ensemble's")
 
 
 def true_branches(scene: Scene, k_max: float, n: int = 600, *, leaky: bool = False) -> Dispersion:

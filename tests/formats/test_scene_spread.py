@@ -79,3 +79,11 @@ def test_cli_fit_of_a_spread_scene_exits_2(tmp_path):
     assert run.returncode == 2, run.stderr
     assert "contact.stiffness_spread = 0.2" in run.stderr
     assert "Traceback" not in run.stderr
+
+
+def test_synthetic_peaks_refuse_a_spread(tmp_path):
+    from monofit.studies.synth import synthesize
+
+    scene = load_scene(_spread_scene(tmp_path, stiffness=0.1))
+    with pytest.raises(InputError, match=r"contact.stiffness_spread = 0.1: synthetic peaks"):
+        synthesize(scene, seed=1)
