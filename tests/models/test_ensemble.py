@@ -168,3 +168,20 @@ def test_interacting_spread_and_leaky_solve_refuse(interacting, isolated):
     with pytest.raises(ValueError, match="stiffness_spread"):
         solve(dataclasses.replace(isolated, stiffness_spread=0.1), k, "elastic-full",
               leaky=True)
+
+
+def test_zero_spread_with_films_and_loss_is_the_homogeneous_response(isolated):
+    # Films (the condensed layered stiffness) and a loss factor take the same road.
+    from monofit.models import Layer, Material
+
+    aluminium = Material(2700.0, 70e9, 0.35)
+    mono = dataclasses.replace(isolated, layers=(Layer(200e-9, aluminium),), loss_factor=0.02)
+    k = np.array([0.7, 1.4]) * k_crossing(isolated, "f_N_Hz")
+    f = np.linspace(2e7, 1.5e9, 151)
+    full = response(mono, k, f, "elastic-full", decay_per_s=1e7)
+    condensed = isolated_response(mono, k, 2 * np.pi * f - 1j * 1e7)
+    assert_allclose(condensed, full, rtol=1e-11, atol=0)
+    # With a spread the stitched model's response is elastic-full's, as without one.
+    spread = dataclasses.replace(mono, stiffness_spread=0.1)
+    assert np.array_equal(response(spread, k, f, "stitched", decay_per_s=1e7),
+                          response(spread, k, f, "elastic-full", decay_per_s=1e7))
