@@ -74,7 +74,8 @@ def broadened_line(monolayer, k: float, f_Hz: float, model: str = "elastic-full"
     ValueError
         Bad arguments.
     DispersionError
-        No isolated peak near `f_Hz`: the maximum stays at the window's edge or a half
+        The line at `f_Hz` is not a peak of the column: the nearest peak is more than two
+        of its half widths away (another line's). Or no isolated peak near `f_Hz`: the maximum stays at the window's edge or a half
         maximum is not reached on both sides (a neighbouring line, or a line narrower than
         the window's resolution, such as a loss-free bound line, which is a real pole).
     """
@@ -102,6 +103,12 @@ def broadened_line(monolayer, k: float, f_Hz: float, model: str = "elastic-full"
                 break
             previous, found = found, refined
             if abs(found[1] - previous[1]) <= 1e-2 * found[1]:
+                if abs(found[0] - f_Hz) > 2.0 * found[1]:
+                    raise DispersionError(
+                        f"the peak of |{column}|^2 nearest {f_Hz:.9g} Hz at k = {k:.9g} rad/m "
+                        f"is another line's, at {found[0]:.9g} Hz (half width "
+                        f"{found[1]:.3g} Hz): the line at {f_Hz:.9g} Hz does not show as a "
+                        f"peak of |{column}|^2 (another column may show it)")
                 return complex(*found)
         break
     raise DispersionError(

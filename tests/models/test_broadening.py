@@ -75,3 +75,18 @@ def test_a_loss_free_bound_line_has_no_width_to_measure(sparse):
     assert pole.imag == 0
     with pytest.raises(DispersionError, match="real pole"):
         broadened_line(sparse, k, pole.real, "vertical", max_tries=3)
+
+
+def test_a_line_that_the_column_does_not_show_is_not_replaced_by_another(isolated):
+    # The horizontal-rotational line of isolated spheres barely moves Z; |Z|^2 peaks at the
+    # vertical line instead, which must not be returned for it. Q shows it.
+    spread = dataclasses.replace(isolated, stiffness_spread=0.1)
+    k = 2 * math.pi / 6e-6
+    row = solve(isolated, [k], "elastic-full", leaky=True).f_Hz[0]
+    f_rh = row[np.argmin(np.abs(row.real - 232e6))].real
+    with pytest.raises(DispersionError, match="another line's"):
+        broadened_line(spread, k, f_rh, column="Z")
+    line = broadened_line(spread, k, f_rh, column="Q")
+    assert abs(line.real - f_rh) < 2 * line.imag
+    # The Gaussian half width of a spread 0.1 (sd of f0: 5 %): within a factor 1.5.
+    assert 0.7 < line.imag / (1.423 * 0.05 * f_rh) < 1.5
