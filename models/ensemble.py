@@ -99,6 +99,7 @@ since f_0 ~ sqrt(K)).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -137,6 +138,16 @@ class IsolatedAverage:
     Rtheta: np.ndarray
 
 
+@functools.lru_cache(maxsize=8)
+def _hermite_rule(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Probabilists' Gauss-Hermite nodes and weights (summing to 1), read-only."""
+    t, w = np.polynomial.hermite_e.hermegauss(n_nodes)
+    w = w / w.sum()
+    t.setflags(write=False)
+    w.setflags(write=False)
+    return t, w
+
+
 def ensemble_nodes(monolayer: Monolayer, n_nodes: int = N_NODES):
     """Complex weights and conditional mean spheres of the zeta_1 average.
 
@@ -153,8 +164,7 @@ def ensemble_nodes(monolayer: Monolayer, n_nodes: int = N_NODES):
     s = math.hypot(s_K, 7.0 * s_D / 3.0)
     if s == 0.0:
         return np.ones(1, complex), np.ones(1, complex), np.full(1, monolayer.mass + 0j)
-    t, w = np.polynomial.hermite_e.hermegauss(n_nodes)
-    w = w / w.sum()
+    t, w = _hermite_rule(n_nodes)
     c = min(2.0, 1.2 / s)
     zeta = t + 1j * c
     weights = w * np.exp(-1j * c * t + 0.5 * c * c)
@@ -188,10 +198,15 @@ def sphere_stiffness(K_N, K_S, mass, omega2):
     """
     m_w2 = mass * omega2
     mu_w2 = _REDUCED * m_w2
-    # Without a shear spring the sphere is not driven horizontally (also at omega = 0).
-    shear = np.where(K_S == 0, 0.0, K_S / np.where(K_S == 0, 1.0, K_S - mu_w2))
-    return (K_N * m_w2 / (m_w2 - K_N), -mu_w2 * shear, K_N / (K_N - m_w2),
-            _REDUCED * shear, 2.5 * _REDUCED * shear)
+    if np.all(K_S != 0):
+        shear = K_S / (K_S - mu_w2)
+    else:
+        # Without a shear spring the sphere is not driven horizontally (also at omega = 0).
+        shear = np.where(K_S == 0, 0.0, K_S / np.where(K_S == 0, 1.0, K_S - mu_w2))
+    vertical = K_N / (K_N - m_w2)
+    # Delta_w = K_N m omega^2 / (m omega^2 - K_N) = -m omega^2 Z / w0, likewise Delta_u.
+    return (-m_w2 * vertical, -mu_w2 * shear, vertical, _REDUCED * shear,
+            2.5 * _REDUCED * shear)
 
 
 def isolated_average(monolayer: Monolayer, omega: np.ndarray, vertical_only: bool = False,
@@ -223,7 +238,9 @@ def isolated_average(monolayer: Monolayer, omega: np.ndarray, vertical_only: boo
     K_S = loss * monolayer.K_S * scale
     with np.errstate(divide="ignore", invalid="ignore"):
         parts = sphere_stiffness(K_N, K_S, mass, omega2)
-    vertical, horizontal, Z, Q, Rtheta = (part @ weights for part in parts)
+    # einsum, not a BLAS matrix-vector product: faster for these shapes and thread-free.
+    vertical, horizontal, Z, Q, Rtheta = (np.einsum("fn,n->f", part, weights)
+                                          for part in parts)
     if vertical_only:
         horizontal, Q, Rtheta = (np.zeros_like(vertical) for _ in range(3))
     return IsolatedAverage(vertical, horizontal, Z, Q, Rtheta)
