@@ -52,8 +52,11 @@ spheres). What this leaves out is the incoherent field: waves scattered by one s
 deviation Delta_j - <Delta> and received by another. Relative to the mean it is of order
 the variance of Delta times the substrate's point compliance between spheres; it vanishes
 for dilute spheres and spreads small against the line's own width, and is largest near a
-broadened resonance of close spheres. That correction is the subject of an effective-medium
-(coherent-potential) treatment of interacting spheres, not of this module.
+broadened resonance of close spheres. Measured against disordered periodic supercells with
+all multiple scattering (tests/models/test_ensemble_supercell.py; spread 0.1, loss 0.01):
+within their sampling error (1e-3) at 100 D^2 per sphere, up to 1 % near the line at
+10 D^2 and about 5 % close-packed. That correction is the subject of an effective-medium
+(coherent-potential) treatment, not of this module.
 
 Every quantity above depends on (K, m) through lambda = K / (m omega^2) and, linearly, on m.
 Rotate (xi_K, xi_D) to orthonormal (zeta_1, zeta_2) with
