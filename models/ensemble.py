@@ -108,6 +108,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import DispersionError
 from .system import Monolayer
 
 __all__ = ["N_NODES", "IsolatedAverage", "ensemble_nodes",
@@ -246,4 +247,11 @@ def isolated_average(monolayer: Monolayer, omega: np.ndarray, vertical_only: boo
                                           for part in parts)
     if vertical_only:
         horizontal, Q, Rtheta = (np.zeros_like(vertical) for _ in range(3))
+    finite = np.isfinite(vertical) & np.isfinite(horizontal) & np.isfinite(Z) & np.isfinite(Q)
+    if not finite.all():
+        j = int(np.flatnonzero(~finite)[0])
+        raise DispersionError(
+            f"the spheres' dynamic stiffness is infinite at omega = {omega[j]!r} rad/s: a "
+            "contact resonance of identical loss-free spheres, on the real axis (evaluate "
+            "beside it, or at decay_per_s > 0)")
     return IsolatedAverage(vertical, horizontal, Z, Q, Rtheta)

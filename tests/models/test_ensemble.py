@@ -185,3 +185,10 @@ def test_zero_spread_with_films_and_loss_is_the_homogeneous_response(isolated):
     spread = dataclasses.replace(mono, stiffness_spread=0.1)
     assert np.array_equal(response(spread, k, f, "stitched", decay_per_s=1e7),
                           response(spread, k, f, "elastic-full", decay_per_s=1e7))
+
+
+def test_condensed_route_on_a_real_sphere_pole_raises(isolated):
+    from monofit.models import DispersionError
+
+    with pytest.raises(DispersionError, match="contact resonance"):
+        isolated_average(isolated, np.array([1e8, math.sqrt(isolated.K_N / isolated.mass)]))
