@@ -31,6 +31,11 @@ the response are the layered branches of `models.solve`; the radiated power is p
 above c_T k. The bare path is unchanged. On the real axis exactly at a mode of the stack
 with its top surface clamped (a slow film's; S infinite) `response` raises
 DispersionError.
+
+Ensembles (`Monolayer.stiffness_spread`, `Monolayer.diameter_spread`; isolated spheres
+only): the sphere coordinates are condensed sphere by sphere and the surface carries the
+ensemble's mean dynamic stiffness (`models.ensemble`, `isolated_response`); the sphere
+columns are the mean amplitudes. Without a spread the path above is taken unchanged.
 """
 from __future__ import annotations
 
@@ -209,7 +214,9 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full", *,
     ----------
     monolayer : Monolayer
         With its `loss_factor` (springs K (1 + i eta)) and its `layers` (films: the load
-        acts on the top surface, the springs touch the top layer; module docstring).
+        acts on the top surface, the springs touch the top layer; module docstring), and
+        its `stiffness_spread` and `diameter_spread` (isolated spheres: the ensemble
+        average of `models.ensemble`; interacting spheres with a spread raise ValueError).
     k : array_like, shape (n_k,)
         Wavenumbers (rad/m), positive.
     f_Hz : array_like, shape (n_f,)
@@ -238,6 +245,8 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full", *,
     DispersionError
         With films, a real frequency exactly on a pole of the layered surface stiffness
         (a clamped-top mode below c_T k); any decay_per_s > 0 avoids it.
+    ValueError
+        Bad arguments, or a spread on interacting spheres (no effective-medium average).
     """
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
