@@ -31,6 +31,7 @@ _EXPORTS = {
     "fit": "monofit.api",
     "report": "monofit.api",
     "FitResult": "monofit.reporting.fit_result",
+    "load_result": "monofit.reporting.fit_result",
     "InputError": "monofit.errors",
     "FitError": "monofit.errors",
 }

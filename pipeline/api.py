@@ -37,10 +37,14 @@ def fit(peaks: str | Path | Peaks, scene: str | Path | Scene, **options) -> FitR
         ``seed``, ``max_steps``, ``progress``, ``model``, ``parameterisation``,
         ``settings``, ``n_candidates``, ``pool``, ``verify``, ``posterior`` (``"auto"``,
         ``"grid"``, ``"emcee"``), ``comparison`` (``"fast"``, ``"full"``).
+        ``progress=True`` shows the fit's progress on stderr (the ``monofit`` logger's
+        INFO messages and the posterior's progress), without configuring logging yourself.
 
     Returns
     -------
     FitResult
+        Its ``verdict`` says whether the data answer: a fit that constrains no parameter or
+        leaves most peaks unexplained has ``verdict.ok`` False (the command line exits 1).
 
     Raises
     ------
@@ -56,6 +60,7 @@ def fit(peaks: str | Path | Peaks, scene: str | Path | Scene, **options) -> FitR
     >>> scene_file, peaks_file = monofit.benchmark_files("silica-isolated")  # doctest: +SKIP
     >>> result = monofit.fit(peaks_file, scene_file, seed=1)                  # doctest: +SKIP
     >>> result.summary()                                                      # doctest: +SKIP
+    >>> print(result.table())                       # value +- sd [95 %], verdict  # doctest: +SKIP
     """
     return FitResult(workflow.fit(peaks, scene, **options))
 

@@ -267,9 +267,51 @@ def _parser() -> argparse.ArgumentParser:
                      help="how the posterior is computed (default auto: quadrature on an "
                      "adaptive grid for one or two free parameters, else emcee)")
     fit.set_defaults(run=_run_fit)
+    _add_show_command(commands)
     _add_bench_command(commands)
     _add_report_commands(commands)
+    _global_options_anywhere(parser)
     return parser
+
+
+def _global_options_anywhere(parser: argparse.ArgumentParser) -> None:
+    """Let the global ``-q/--quiet`` follow the command too (``monofit fit -q ...``): each
+    command's parser takes it as well, leaving the global value alone when absent."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for command in action.choices.values():
+                command.add_argument("-q", "--quiet", action="store_true",
+                                     default=argparse.SUPPRESS,
+                                     help="no progress messages on stderr (as before the "
+                                     "command)")
+
+
+def _add_show_command(commands) -> None:
+    show = commands.add_parser(
+        "show",
+        help="the answer of a fit folder: value +- sd [95 %% interval], verdict, held fixed",
+        description="Print the result of a fit (DIR/result.json, written by `monofit fit`, "
+        "`monofit report` or FitResult.save): each parameter's posterior median +- sd and "
+        "95 %% interval with its unit, rounded to two significant digits of the sd; the "
+        "verdict; and what the fit held fixed. Exit status 0 whatever the verdict.",
+    )
+    show.add_argument("directory", metavar="DIR", help="fit folder (or its result.json)")
+    show.add_argument("--format", choices=("text", "csv", "latex", "json"), default="text",
+                      help="output format (default text)")
+    show.set_defaults(run=_run_show)
+
+
+def _run_show(args: argparse.Namespace) -> None:
+    from .formats.record import load_record
+    from .reporting.answer import format_answer
+
+    sys.stdout.write(format_answer(load_record(args.directory), args.format))
+
+
+def _existing_file(path: str, argument: str) -> None:
+    """Refuse a missing input file naming the argument it was given for."""
+    if not Path(path).exists():
+        raise InputError(f"{argument} {path}: no such file")
 
 
 #: The benchmark scene `monofit demo` fits, and where it writes by default.
@@ -643,21 +685,22 @@ def _run_fit(args: argparse.Namespace) -> None:
     from .formats.paths import output_path
 
     out = Path(args.out)
+    scene, peaks = _checked_fit_inputs(args)   # before the numerical stack: bad input at once
     with folder_lock(out, "fit"):  # a second fit into `out` exits 2 at once: lock, then import
-        from .api import fit, is_trace_source, peaks_from_traces
+        from .api import fit, peaks_from_traces
+        from .formats.checks import check_peaks_against_scene
+        from .formats.record import CHAIN_FILE, CORNER_FILE, RESULT_FILE
         from .inference.posterior import stored_steps
-        from .inference.workflow import CHAIN_FILE, RESULT_FILE
-        from .reporting.fit_result import CORNER_FILE
 
-        peaks = args.peaks
-        if is_trace_source(peaks):
-            peaks, extracted = peaks_from_traces(peaks)
+        if peaks is None:
+            peaks, extracted = peaks_from_traces(args.peaks)
+            check_peaks_against_scene(peaks, scene)
             _echo(f"fit: {len(peaks)} peaks extracted from {len(extracted.fits)} traces "
                   f"({extracted.n_rejected} candidate lines left out)")
         chain, path, _ = (output_path(out, name, what=f"--out {out}: {name}")
                           for name in (CHAIN_FILE, RESULT_FILE, CORNER_FILE))
         try:
-            result = fit(peaks, args.scene, chain_file=chain, seed=args.seed,
+            result = fit(peaks, scene, chain_file=chain, seed=args.seed,
                          max_steps=args.max_steps, model=args.model,
                          parameterisation=args.parameterisation, posterior=args.posterior)
         except KeyboardInterrupt:
@@ -673,11 +716,42 @@ def _run_fit(args: argparse.Namespace) -> None:
     print(f"{_PROG}: parameterisation {comparison['chosen']!r} ({comparison['decided_by']}), "
           f"model {result.outcome.result['model']!r}", file=sys.stderr)
     print(f"{path}: {posterior.message}")
+    print(result.table(), end="")
     if not posterior.converged:
         raise FitError(
             f"the posterior did not converge: {posterior.message}; {path} is written with "
             "converged: false (rerun with a larger --max-steps to continue the chain)"
         )
+    verdict = result.verdict
+    if not verdict.ok:
+        raise FitError(f"the verdict is failed: {'; '.join(verdict.problems)} "
+                       f"({verdict.n_flagged} of {verdict.n_peaks} peaks flagged; {path} is "
+                       "written with verdict.status = failed)")
+
+
+def _checked_fit_inputs(args: argparse.Namespace):
+    """The scene and (unless PEAKS is a trace source) the peaks of `monofit fit`, read and
+    checked against each other before the numerical stack is imported: (scene, peaks or
+    None for traces)."""
+    _existing_file(args.scene, "--scene")
+    _existing_file(args.peaks, "PEAKS")
+    from .formats.checks import check_peaks_against_scene
+    from .formats.peaks import read_peaks
+    from .formats.scene import load_scene
+
+    scene = load_scene(args.scene)
+    if Path(args.peaks).is_dir():
+        return scene, None
+    try:
+        peaks = read_peaks(args.peaks)
+    except InputError:
+        from .api import is_trace_source
+
+        if is_trace_source(args.peaks):
+            return scene, None
+        raise
+    check_peaks_against_scene(peaks, scene)
+    return scene, peaks
 
 
 # --------------------------------------------------------------------------- reports

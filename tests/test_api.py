@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import json
+import logging
+import re
 import subprocess
 import sys
 
@@ -15,6 +17,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 import monofit
 from fitcases import vertical_case
 from monofit.formats.result import CONTRACT_KEYS
+from monofit.reporting.answer import decimals_for
 
 FAST = '[fit]\nn_walkers = 8\nn_starts = 2\nseed = 3\nparameterisation = "stiffness"\n'
 
@@ -49,9 +52,15 @@ def test_summary_is_the_parameter_table(fitted):
     parameters = result.to_dict()["parameters"]
     assert list(table.index) == list(parameters)
     for name, entry in parameters.items():
+        sd = 0.5 * (entry["q84"] - entry["q16"])
+        assert table.loc[name, "sd"] == pytest.approx(sd, rel=0.05)
         for column in ("median", "q02.5", "q97.5", "truth"):
-            assert table.loc[name, column] == entry[column]
+            if entry["constrained"]:   # rounded to two significant digits of the sd
+                assert table.loc[name, column] == round(entry[column], decimals_for(sd))
+            else:                      # to two significant digits of its own
+                assert table.loc[name, column] == pytest.approx(entry[column], rel=0.05)
         assert table.loc[name, "unit"] == "N/m"
+    assert "..." not in repr(table)
 
 
 def test_plot_corner_returns_a_figure(fitted):
@@ -119,3 +128,89 @@ def test_the_version_is_read_in_one_place():
     out = subprocess.run([sys.executable, "-m", "monofit", "--version"], capture_output=True,
                          text=True, check=True).stdout
     assert out.split() == ["monofit", installed]
+
+
+def test_the_verdict_is_carried_and_its_chi2_is_lmfits(fitted):
+    """chi^2 of the explained peaks at the optimum equals lmfit's chi-square of the same
+    least squares (an independent sum of the same residuals: no peak is flagged here)."""
+    result, _, _ = fitted
+    verdict = result.verdict
+    document = result.to_dict()
+    assert document["verdict"] == verdict.to_json()
+    assert verdict.n_flagged == len(document["peaks"]["flagged"]) == 0
+    lmfit_chi2 = float(re.search(r"chi-square\s+=\s+([0-9.eE+-]+)",
+                                 document["least_squares"]["fit_report"]).group(1))
+    goodness = verdict.goodness
+    assert goodness.chi2 == pytest.approx(lmfit_chi2, rel=1e-6)
+    assert goodness.n_terms == document["peaks"]["n_peaks"]
+    assert goodness.dof == goodness.n_terms - 2
+    # the vertical model sees K_N only: K_S unconstrained, the fit doubtful but not failed
+    assert verdict.constrained == ("K_N_N_per_m",)
+    assert verdict.unconstrained == ("K_S_N_per_m",)
+    assert verdict.status == "doubtful" and verdict.ok
+    assert document["held_fixed"]["sphere"]["diameter_m"] == pytest.approx(1.08e-6)
+    assert "K_N_N_per_m" in result.table() and "verdict: doubtful" in result.table()
+
+
+def test_goodness_of_fit_against_an_independent_sum(fitted):
+    """At the truth, chi^2 is sum ((f - f_model) / sigma)^2 with the branches of
+    monofit.models.solve: the likelihood's terms against the forward model itself."""
+    from monofit.inference.likelihood import PeakLikelihood
+    from monofit.inference.verdict import goodness_of_fit
+
+    result, _, _ = fitted
+    outcome = result.outcome
+    problem, peaks = outcome.problem, outcome.peaks
+    truth = dict(peaks.truth)
+    u = np.array([p.to_u(truth[p.name]) for p in problem.free])
+    likelihood = PeakLikelihood(problem, peaks, visibility=outcome.scene.visibility)
+    goodness = goodness_of_fit(likelihood, u, np.zeros(len(peaks)), problem.ndim, False)
+    monolayer = outcome.scene.monolayer       # the peaks were made on it (fitcases)
+    assert (monolayer.K_N, monolayer.K_S) == (truth["K_N_N_per_m"], truth["K_S_N_per_m"])
+    branches = monofit.models.solve(monolayer, peaks.k_rad_per_m, "vertical").f_Hz
+    nearest = np.nanmin(np.abs(branches - peaks.f_Hz[:, None]), axis=1)
+    expected = float(np.sum((nearest / peaks.sigma_Hz) ** 2))
+    assert goodness.chi2 == pytest.approx(expected, rel=1e-8)
+    assert goodness.dof == len(peaks) - 2
+
+
+def test_save_is_a_set_and_never_writes_through_a_link(fitted, tmp_path, monkeypatch):
+    import monofit.reporting.fit_result as fit_result
+
+    result, _, _ = fitted
+    out = tmp_path / "out"
+    out.mkdir()
+    outside = tmp_path / "outside.json"
+    outside.write_text("keep me", encoding="utf-8")
+    (out / "result.json").symlink_to(outside)
+    (out / "chain.h5").write_bytes(b"old chain")
+
+    def failing(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(fit_result, "save_figure", failing)
+    with pytest.raises(OSError, match="cannot save the fit there: disk full"):
+        result.save(out)
+    # nothing replaced: the link and the old chain as they were, no temporary left
+    assert (out / "result.json").is_symlink() and (out / "chain.h5").read_bytes() == b"old chain"
+    assert sorted(p.name for p in out.iterdir()) == ["chain.h5", "result.json"]
+    monkeypatch.undo()
+    paths = result.save(out)
+    assert outside.read_text(encoding="utf-8") == "keep me"
+    assert not paths["result.json"].is_symlink()
+    assert json.loads(paths["result.json"].read_text(encoding="utf-8"))["verdict"]
+    assert sorted(p.name for p in out.iterdir()) == ["chain.h5", "corner.png", "result.json"]
+    loaded = monofit.load_result(out)
+    assert loaded.verdict == result.verdict
+    assert loaded.record.parameters == result.record.parameters
+
+
+def test_progress_true_shows_the_monofit_log(capsys):
+    from monofit.inference.workflow import _progress_shown
+
+    logger = logging.getLogger("monofit.inference.workflow")
+    with _progress_shown(True):
+        logger.info("a stage")
+    logger.info("not shown")
+    assert capsys.readouterr().err == "monofit: a stage\n"
+    assert not logging.getLogger("monofit").handlers

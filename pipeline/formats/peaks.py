@@ -448,6 +448,7 @@ def _header(cells: list[str], source: str, number: int) -> list[str]:
         if name not in PEAK_COLUMNS:
             raise InputError(
                 f"{where}, column {name!r}: unknown column (allowed: {', '.join(PEAK_COLUMNS)})"
+                f"{_delimiter_hint(name)}"
             )
         if names.count(name) > 1:
             raise InputError(f"{where}, column {name!r}: repeated column")
@@ -627,3 +628,15 @@ def write_peaks(path: str | Path, peaks: Peaks) -> None:
         The file cannot be written.
     """
     write_text(path, format_peaks(peaks))
+
+
+def _delimiter_hint(cell: str) -> str:
+    """A hint for a header cell that holds several column names joined by another
+    delimiter (a spreadsheet's semicolon or tab export): peaks files are comma-separated."""
+    for delimiter, name in ((";", "semicolon"), ("\t", "tab"), ("|", "bar")):
+        if any(part.strip() in PEAK_COLUMNS for part in cell.split(delimiter)[1:]) or (
+                delimiter in cell and cell.split(delimiter)[0].strip() in PEAK_COLUMNS):
+            return (f"; the file looks {name}-delimited: peaks files are comma-separated "
+                    f"(replace each {delimiter!r} by ',')")
+    return ""
+

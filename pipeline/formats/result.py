@@ -20,6 +20,10 @@ added to them (never replacing one):
   (1-based data row), ``k_rad_per_m``, ``f_Hz``, ``outlier_probability``.
 * ``parameterisation_comparison``: the candidates' table (AIC, BIC, Laplace evidence) and
   the choice (:meth:`monofit.inference.param_choice.ParameterisationComparison.to_dict`).
+* ``verdict`` (:class:`monofit.formats.record.Verdict`): peaks explained and flagged, the
+  parameters the data constrain, the goodness of fit, and the status ``ok``, ``doubtful``
+  or ``failed``; ``held_fixed``: the sphere, substrate, monolayer and film properties the
+  fit takes as exact (:func:`monofit.formats.record.held_fixed_values`).
 * ``least_squares``: ``log_likelihood``, ``success``, ``message``, ``n_starts``,
   ``n_agreeing``, ``n_calls``, ``correlation`` (name -> name -> coefficient) and
   ``fit_report`` (lmfit's report).
@@ -56,7 +60,7 @@ CONTRACT_KEYS = ("scene", "model", "model_choice", "parameters", "diagnostics", 
                  "versions", "seed")
 #: Top-level keys added to the contract.
 EXTRA_KEYS = ("parameterisation", "fixed", "peaks", "least_squares",
-              "parameterisation_comparison")
+              "parameterisation_comparison", "verdict", "held_fixed")
 #: Keys of every parameter (``truth`` too where the peaks carry it).
 PARAMETER_KEYS = ("lsq", "lsq_stderr", "median", "q02.5", "q16", "q84", "q97.5")
 DIAGNOSTICS_KEYS = ("n_walkers", "n_steps", "autocorr_time", "acceptance_fraction",

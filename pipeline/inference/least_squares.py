@@ -205,7 +205,7 @@ def least_squares(
         )
     n_agreeing = int(np.sum(log_like >= log_like[best] - 1.0))
     u_best = ends[best]
-    logger.info("least squares: %d of %d starts reach the best ln L = %.6g",
+    logger.info("least squares: %d of %d starts reach the best ln L = %.2f",
                 n_agreeing, len(runs), log_like[best])
 
     refined, report, covar_u, success, message = _refine(likelihood, u_best)
@@ -523,8 +523,8 @@ def _refine(likelihood, u_best):
         # The held assignment misdescribes the likelihood there (a peak between two
         # branches at a narrow avoided crossing): keep the optimum, errors from the
         # residuals' Jacobian at it.
-        logger.info("least squares: the refinement lowered ln L from %.6g to %.6g; the "
-                    "optimum kept", exact[0], exact[1])
+        logger.info("least squares: the refinement lowered ln L by %.3g (from %.2f to "
+                    "%.2f); the optimum kept", exact[0] - exact[1], exact[0], exact[1])
         u = np.array(u_best, dtype=float)
         covar_u = _subset_covariance(residual, _parameters(problem, u, vary, bounds=True),
                                      problem, vary)

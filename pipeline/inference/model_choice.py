@@ -145,7 +145,7 @@ class ModelChoice:
         if self.reference in self.forward_call_s and self.label in self.forward_call_s:
             ref, own = self.forward_call_s[self.reference], self.forward_call_s[self.label]
             parts.append(f"forward call {1e3 * own:.3g} ms against {1e3 * ref:.3g} ms for "
-                         f"{self.reference} (saves {1e3 * (ref - own):.3g} ms a call)")
+                         f"{self.reference} ({_cost_comparison(ref, own)})")
         return "; ".join(parts)
 
 
@@ -323,3 +323,15 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
                                       "of it at every peak")
     return ModelChoice(reference, reference, reason + leaky_note, discrepancy, timing,
                        tolerance, dropped, film_shift, n_above)
+
+
+def _cost_comparison(reference_s: float, own_s: float) -> str:
+    """What a forward call of the chosen model saves against the reference's, in words that
+    hold: within 1 % of each other the two cost the same."""
+    difference = reference_s - own_s
+    if abs(difference) <= 0.01 * max(reference_s, own_s):
+        return "the same cost within 1 %"
+    if difference > 0:
+        return f"saves {1e3 * difference:.3g} ms a call"
+    return f"costs {-1e3 * difference:.3g} ms a call more"
+

@@ -78,6 +78,7 @@ from ..formats.parameters import (
     STIFFNESS_PARAMETERS,
     FitConfig,
 )
+from ..formats.record import log_text
 from ..models import DispersionError, contact_stiffness, packing_area
 from .grid import grid_posterior
 from .likelihood import LogPosterior
@@ -653,9 +654,9 @@ def compare_parameterisations(
         fits.append(CandidateFit(candidate, fitted_scene, fitted, len(peaks), evidence,
                                  wall_s=time.perf_counter() - start, search=search,
                                  n_candidates=used))
-        logger.info("candidate %s: ln L = %.6g, k = %d, BIC = %.6g, ln Z = %s",
-                    candidate.name, fits[-1].log_likelihood, fits[-1].n_free, fits[-1].bic,
-                    evidence.log_evidence)
+        logger.info("candidate %s: ln L = %s, k = %d, BIC = %s, ln Z = %s",
+                    candidate.name, log_text(fits[-1].log_likelihood), fits[-1].n_free,
+                    log_text(fits[-1].bic), log_text(evidence.log_evidence))
     if not any(f.ok for f in fits):
         raise first_error
     if requested != "auto":
@@ -733,8 +734,8 @@ def _grid_where_it_matters(fits, adaptive: bool = False) -> list:
             grid = grid_log_evidence(fit.fit.likelihood, fit.fit.lsq.u, sd)
         fits[i] = replace(fit, grid_evidence=grid, grid=table,
                           wall_s=fit.wall_s + time.perf_counter() - start)
-        logger.info("candidate %s: ln Z on a grid %s (Laplace %s)", fit.candidate.name, grid,
-                    fit.evidence.log_evidence)
+        logger.info("candidate %s: ln Z on a grid %s (Laplace %s)", fit.candidate.name,
+                    log_text(grid), log_text(fit.evidence.log_evidence))
     return fits
 
 

@@ -57,17 +57,19 @@ import h5py
 import numpy as np
 
 from ..formats.files import atomic_path
+from ..formats.record import CHAIN_GROUP
 from .grid import GridPosterior
 from .likelihood import LogPosterior
 
 __all__ = ["CHAIN_GROUP", "GRID_DRAWS", "MOVES", "describe_moves", "BufferedHDFBackend", "PosteriorResult", "SamplerSettings",
            "grid_posterior_result", "sample_posterior", "settings_for_dimension", "stored_steps",
-           "write_draws"]
+           "write_draws", "PROGRESS_INTERVAL_S"]
 
 logger = logging.getLogger(__name__)
 
 _FINGERPRINT_ATTR = "monofit_fingerprint"
-CHAIN_GROUP = "mcmc"
+#: Seconds between two progress lines of the sampler without a progress bar.
+PROGRESS_INTERVAL_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -358,13 +360,23 @@ def _run_until_converged(sampler, backend, state, settings: SamplerSettings,
 
     step = backend.iteration
     converged = bool(step) and step % settings.check_every == 0 and check(step)
+    # without a bar (off a terminal: a log file, a batch job) a plain line at most every
+    # PROGRESS_INTERVAL_S through the module logger
+    last_line = time.perf_counter()
     try:
         while not converged and step < settings.max_steps:
             target = min(settings.max_steps,
                          (step // settings.check_every + 1) * settings.check_every)
-            for state in sampler.sample(state, iterations=target - step, store=True):
+            for i, state in enumerate(sampler.sample(state, iterations=target - step,
+                                                     store=True)):
                 if bar is not None:
                     bar.update(1)
+                elif time.perf_counter() - last_line >= PROGRESS_INTERVAL_S:
+                    last_line = time.perf_counter()
+                    tau_text = (f", tau_max = {max(history[-1][1]):.1f} at step "
+                                f"{history[-1][0]}" if history else "")
+                    logger.info("posterior: step %d (at most %d)%s", step + i + 1,
+                                settings.max_steps, tau_text)
             backend.flush()
             step = backend.iteration
             if step % settings.check_every == 0:

@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import InputError
 from ..formats.parameters import FitConfig
 from ..formats.peaks import Peaks
+from ..formats.record import log_text
 from ..formats.scene import Scene
 from ..models import MODELS
 from .least_squares import LeastSquaresResult, least_squares
@@ -225,8 +226,9 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                 lsq = local
             elif local.log_likelihood > lsq.log_likelihood:
                 logger.info("least squares: the local search from the given start ends "
-                            "higher (ln L %.6g against %.6g)", local.log_likelihood,
-                            lsq.log_likelihood)
+                            "higher, by %.3g in ln L (%s against %s)",
+                            local.log_likelihood - lsq.log_likelihood,
+                            log_text(local.log_likelihood), log_text(lsq.log_likelihood))
                 lsq = local
         return problem, likelihood, lsq
 

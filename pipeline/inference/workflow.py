@@ -18,16 +18,21 @@ import hashlib
 import json
 import logging
 import math
+import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..formats.checks import check_peaks_against_scene
 from ..formats.files import display_path
 from ..formats.parameters import PARAMETER_TABLE, POSTERIOR_METHODS, FitConfig
 from ..formats.peaks import Peaks, read_peaks
+from ..formats.record import CHAIN_FILE, RESULT_FILE, FitRecord, held_fixed_values
 from ..formats.result import CONSTRAINED_RATIO, interval_summary, versions, write_result
 from ..formats.scene import Scene, load_scene
 from .grid import GRID_MAX_DIM, grid_posterior
@@ -46,6 +51,7 @@ from .posterior import (
     write_draws,
 )
 from .timing import call_times
+from .verdict import fit_verdict, goodness_of_fit
 
 __all__ = ["COMPARISON_MODES", "POSTERIOR_METHODS", "FitOutcome", "fit", "run_fit"]
 
@@ -55,8 +61,6 @@ logger = logging.getLogger(__name__)
 #: Choices of :func:`fit`'s ``comparison`` option.
 COMPARISON_MODES = ("fast", "full")
 
-RESULT_FILE = "result.json"
-CHAIN_FILE = "chain.h5"
 #: Posterior draws the per-peak outlier probabilities are averaged over.
 _PEAK_DRAWS = 256
 
@@ -77,6 +81,8 @@ class FitOutcome:
     posterior : PosteriorResult
     chain_file : Path or None
         The chain's HDF5 file; None when it was kept in memory.
+    record : FitRecord or None
+        `result` typed (:class:`monofit.formats.record.FitRecord`), its verdict included.
     """
 
     result: dict
@@ -86,6 +92,7 @@ class FitOutcome:
     least_squares: LeastSquaresResult
     posterior: PosteriorResult
     chain_file: Path | None = None
+    record: FitRecord | None = None
 
     def samples(self) -> dict[str, np.ndarray]:
         """Posterior samples of the free and derived parameters, in their units."""
@@ -124,7 +131,10 @@ def fit(
     max_steps : int, optional
         Overrides the scene's ``fit.max_steps``.
     progress : bool, optional
-        Progress bar; default when stderr is a terminal.
+        True: the fit's progress on stderr (the ``monofit`` logger's INFO messages: its
+        stages, the least squares, the posterior; and emcee's progress bar). Default: the
+        bar when stderr is a terminal; off a terminal the sampler logs a line every
+        :data:`~monofit.inference.posterior.PROGRESS_INTERVAL_S` seconds instead.
     settings : SamplerSettings, optional
         Sampler settings; ``n_walkers`` and ``max_steps`` default to the scene's.
     n_candidates : int
@@ -173,6 +183,40 @@ def fit(
     monofit.models.DispersionError
         The forward model fails at the starting parameters.
     """
+    with _progress_shown(progress):
+        return _fit(peaks, scene, chain_file=chain_file, seed=seed, max_steps=max_steps,
+                    progress=progress, settings=settings, n_candidates=n_candidates,
+                    model=model, pool=pool, parameterisation=parameterisation, verify=verify,
+                    posterior=posterior, comparison=comparison, drop_layers=drop_layers)
+
+
+@contextmanager
+def _progress_shown(progress: bool | None) -> Iterator[None]:
+    """With ``progress=True``, the ``monofit`` logger's INFO messages (the fit's stages, the
+    posterior's progress) on stderr for the fit's duration, unless a handler of the
+    ``monofit`` logger already shows them (the command line's)."""
+    package_logger = logging.getLogger("monofit")
+    if not progress or package_logger.handlers:
+        yield
+        return
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("monofit: %(message)s"))
+    handler.setLevel(logging.INFO)
+    level = package_logger.level
+    package_logger.addHandler(handler)
+    if package_logger.getEffectiveLevel() > logging.INFO:
+        package_logger.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        package_logger.removeHandler(handler)
+        package_logger.setLevel(level)
+
+
+def _fit(peaks, scene, *, chain_file, seed, max_steps, progress, settings, n_candidates,
+         model, pool, parameterisation, verify, posterior, comparison,
+         drop_layers) -> FitOutcome:
+    """:func:`fit` without the progress handler."""
     clock = time.perf_counter()
     if posterior not in POSTERIOR_METHODS:
         raise InputError(f"posterior {posterior!r} is not one of {', '.join(POSTERIOR_METHODS)}")
@@ -181,6 +225,9 @@ def fit(
                          f"{', '.join(COMPARISON_MODES)}")
     scene = scene if isinstance(scene, Scene) else load_scene(scene)
     peaks = peaks if isinstance(peaks, Peaks) else read_peaks(peaks)
+    check_peaks_against_scene(peaks, scene)
+    logger.info("fit: %d peaks, scene %r: choosing the model and parameterisation by least "
+                "squares", len(peaks), scene.name)
     seed = _seed(scene, seed)
     given_settings = settings
     settings = _settings(scene, settings, max_steps, progress)
@@ -193,6 +240,8 @@ def fit(
     scene, fitted = compared.chosen_scene, compared.chosen_fit
     model, model_choice = fitted.model, fitted.model_choice
     problem, likelihood, lsq = fitted.problem, fitted.likelihood, fitted.lsq
+    logger.info("fit: parameterisation %r chosen (%s), model %r; %d free parameters",
+                compared.chosen, compared.decided_by, model, problem.ndim)
     method, method_reason = _method(posterior, problem.ndim)
     settings, settings_rule = _emcee_settings(scene, settings, given_settings, problem.ndim)
     if method == "emcee" and settings.n_walkers < 2 * problem.ndim:
@@ -218,6 +267,8 @@ def fit(
             method_reason = (f"{method_reason}, but {grid.message}: emcee instead "
                              f"({grid.n_evaluations} grid evaluations spent)")
             logger.warning("%s", method_reason)
+    logger.info("fit: posterior by %s", "quadrature on a grid" if method == "grid"
+                else f"emcee ({settings.n_walkers} walkers, at most {settings.max_steps} steps)")
     if method == "grid":
         posterior_result = grid_posterior_result(
             grid, np.random.default_rng(posterior_seed))
@@ -258,9 +309,13 @@ def fit(
         "likelihood_batch_call": batch_call,
         "total": time.perf_counter() - clock,
     }
+    record = FitRecord.from_json(result)
+    result = record.to_json()
+    logger.info("fit: %s", record.verdict.message)
     return FitOutcome(result=result, scene=scene, peaks=peaks, problem=problem,
                       least_squares=lsq, posterior=posterior,
-                      chain_file=None if chain_file is None else Path(chain_file))
+                      chain_file=None if chain_file is None else Path(chain_file),
+                      record=record)
 
 
 def run_fit(peaks: str | Path | Peaks, scene: str | Path | Scene, out_dir: str | Path,
@@ -447,6 +502,9 @@ def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posteri
          "f_Hz": float(peaks.f_Hz[i]), "outlier_probability": float(outlier[i])}
         for i in np.nonzero(outlier > 0.5)[0]
     ]
+    goodness = goodness_of_fit(likelihood, lsq.u, outlier, problem.ndim,
+                               noise_fitted="jitter_Hz" in problem.names)
+    verdict = fit_verdict(parameters, problem.names, len(peaks), len(flagged), goodness)
     names = problem.names
     correlation = {
         a: {b: float(lsq.correlation[i, j]) for j, b in enumerate(names)}
@@ -483,6 +541,8 @@ def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posteri
         "seed": int(seed),
         "parameterisation": problem.parameterisation,
         "fixed": dict(problem.fixed),
+        "verdict": verdict.to_json(),
+        "held_fixed": held_fixed_values(scene.monolayer),
         "peaks": {
             "file": None if peaks.source is None else display_path(peaks.source),
             "n_peaks": len(peaks),

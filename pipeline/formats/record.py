@@ -1,0 +1,444 @@
+"""The fit record: ``result.json`` as typed, frozen dataclasses, and the fit folder's layout.
+
+A fit folder holds :data:`RESULT_FILE` (the record), :data:`CHAIN_FILE` (the posterior
+chain in emcee's HDF5 layout, group :data:`CHAIN_GROUP`) and :data:`CORNER_FILE`.
+:class:`FitRecord` reads every ``result.json`` written so far: the keys this module adds
+(``verdict``, ``held_fixed``) are derived from the older keys where a file lacks them, so a
+record from before them still loads (with the goodness of fit "not computed" and the held
+values taken from the scene file when it is at hand).
+
+Only the standard library is imported here, so that ``monofit show`` answers without the
+numerical stack.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import InputError
+
+__all__ = [
+    "CHAIN_FILE",
+    "CHAIN_GROUP",
+    "CORNER_FILE",
+    "FLAGGED_FAILURE_FRACTION",
+    "FitRecord",
+    "GOODNESS_P_LIMIT",
+    "GoodnessOfFit",
+    "INPUTS_FILE",
+    "NUISANCE_PARAMETERS",
+    "ParameterEstimate",
+    "RESULT_FILE",
+    "STATUSES",
+    "Verdict",
+    "held_fixed_values",
+    "load_record",
+    "log_text",
+]
+
+#: The fit folder's files.
+RESULT_FILE = "result.json"
+CHAIN_FILE = "chain.h5"
+CORNER_FILE = "corner.png"
+#: Written by ``monofit report`` beside a fit: the files and digests the fit was made from.
+INPUTS_FILE = "inputs.json"
+#: The HDF5 group of the chain (``emcee.backends.HDFBackend(path, name=CHAIN_GROUP)``):
+#: ``chain`` (steps, walkers, free parameters in the sampling space) and ``log_prob``.
+CHAIN_GROUP = "mcmc"
+#: A fit that flags more than this fraction of its peaks (no branch explains them) fails.
+FLAGGED_FAILURE_FRACTION = 0.5
+#: A fit whose goodness-of-fit p value lies below this (chi^2 too large for its degrees of
+#: freedom) or above one minus it (too small: the stated sigmas too large) is doubtful.
+GOODNESS_P_LIMIT = 1e-3
+
+#: Free parameters that describe the data's noise, not the sample: the verdict's
+#: "constrained" counts the others (all of them when only these are free).
+NUISANCE_PARAMETERS = ("jitter_Hz", "outlier_fraction")
+#: Verdict statuses, best first: ``failed`` exits the command line with status 1.
+STATUSES = ("ok", "doubtful", "failed")
+
+
+def log_text(value: float | None) -> str:
+    """A log likelihood or log evidence for a console line: two decimals, or "not
+    computed" for None and "-inf" where no parameter set explains the data."""
+    if value is None:
+        return "not computed"
+    value = float(value)
+    if math.isnan(value):
+        return "not computed"
+    if math.isinf(value):
+        return "-inf" if value < 0 else "inf"
+    return f"{value:.2f}"
+
+
+def _number(value) -> float | None:
+    """A JSON number as float, None for null (a value the fit could not determine)."""
+    return None if value is None else float(value)
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    """One parameter's estimate (``result.json`` ``parameters.<name>``), in its unit.
+
+    Attributes
+    ----------
+    name, unit : str
+    median, q02_5, q16, q84, q97_5 : float
+        Posterior median and quantiles.
+    lsq : float
+        Least-squares optimum.
+    lsq_stderr, truth, prior_width_ratio : float or None
+    prior : str or None
+        The prior in one line (None for a derived parameter).
+    constrained : bool
+        The data narrow it: the posterior's 68 % width below half the prior's.
+    derived : bool
+        A function of the free parameters (the stiffnesses of the adhesion parameterisation).
+    """
+
+    name: str
+    unit: str
+    median: float
+    q02_5: float
+    q16: float
+    q84: float
+    q97_5: float
+    lsq: float | None = None
+    lsq_stderr: float | None = None
+    truth: float | None = None
+    prior: str | None = None
+    prior_width_ratio: float | None = None
+    constrained: bool = True
+    derived: bool = False
+
+    @property
+    def sd(self) -> float:
+        """Posterior standard deviation as half the central 68 % width, (q84 - q16) / 2."""
+        return 0.5 * (self.q84 - self.q16)
+
+    @classmethod
+    def from_json(cls, name: str, entry: dict) -> ParameterEstimate:
+        try:
+            return cls(
+                name=name, unit=str(entry.get("unit", "")),
+                median=float(entry["median"]), q02_5=float(entry["q02.5"]),
+                q16=float(entry["q16"]), q84=float(entry["q84"]),
+                q97_5=float(entry["q97.5"]), lsq=_number(entry.get("lsq")),
+                lsq_stderr=_number(entry.get("lsq_stderr")),
+                truth=_number(entry.get("truth")), prior=entry.get("prior"),
+                prior_width_ratio=_number(entry.get("prior_width_ratio")),
+                constrained=bool(entry.get("constrained", True)),
+                derived=bool(entry.get("derived", False)),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"parameters.{name}: {exc!r} is not a parameter estimate "
+                             "(median, q02.5, q16, q84, q97.5)") from exc
+
+
+@dataclass(frozen=True)
+class GoodnessOfFit:
+    """chi^2 of the explained peaks at the least-squares optimum against its expectation.
+
+    Each explained peak (outlier probability at most 1/2) adds z^2 = ((f - f_b) / s)^2 on
+    its most probable branch b (and the same of its width where the peaks carry
+    ``fwhm_Hz``); with n terms and p free parameters chi^2 follows the chi^2 law of
+    n - p degrees of freedom, mean n - p and standard deviation sqrt(2 (n - p)), when the
+    model is right and the stated sigmas are the noise.
+
+    Attributes
+    ----------
+    chi2 : float
+    n_terms, dof : int
+    p_value : float or None
+        P(chi^2_dof >= chi2); None without degrees of freedom.
+    informative : bool
+        False where the noise width is itself fitted (``jitter_Hz``): chi^2 is then near
+        its expectation by construction and says nothing.
+    """
+
+    chi2: float
+    n_terms: int
+    dof: int
+    p_value: float | None
+    informative: bool = True
+
+    @property
+    def expected(self) -> float:
+        return float(self.dof)
+
+    @property
+    def expected_sd(self) -> float:
+        return math.sqrt(2.0 * self.dof) if self.dof > 0 else 0.0
+
+    def describe(self) -> str:
+        """One line: chi^2 against its expectation, with the p value."""
+        if self.dof <= 0:
+            return (f"chi^2 = {self.chi2:.1f} over {self.n_terms} terms and no degree of "
+                    "freedom: not tested")
+        text = (f"chi^2 = {self.chi2:.1f} for {self.dof} degrees of freedom (expected "
+                f"{self.expected:.0f} +- {self.expected_sd:.1f}, p = {self.p_value:.2g})")
+        if not self.informative:
+            text += "; the noise width is fitted (jitter_Hz), so chi^2 tests nothing"
+        return text
+
+    def to_json(self) -> dict:
+        return {"chi2": self.chi2, "n_terms": self.n_terms, "dof": self.dof,
+                "expected": self.expected, "expected_sd": self.expected_sd,
+                "p_value": self.p_value, "informative": self.informative,
+                "description": self.describe()}
+
+    @classmethod
+    def from_json(cls, entry: dict | None) -> GoodnessOfFit | None:
+        if entry is None:
+            return None
+        return cls(chi2=float(entry["chi2"]), n_terms=int(entry["n_terms"]),
+                   dof=int(entry["dof"]), p_value=_number(entry.get("p_value")),
+                   informative=bool(entry.get("informative", True)))
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether a fit answers: peaks explained and flagged, parameters constrained,
+    goodness of fit.
+
+    ``status`` is ``failed`` when no free parameter is constrained or more than
+    :data:`FLAGGED_FAILURE_FRACTION` of the peaks are flagged (the command line exits 1);
+    ``doubtful`` when some free parameter is unconstrained, some peak is flagged beyond a
+    quarter of them, or chi^2 lies outside its central 1 - 2 x 1e-3; else ``ok``.
+    ``problems`` say why it failed, ``warnings`` why it is doubtful.
+    """
+
+    status: str
+    n_peaks: int
+    n_flagged: int
+    constrained: tuple[str, ...]
+    unconstrained: tuple[str, ...]
+    goodness: GoodnessOfFit | None = None
+    problems: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        """False for a failed fit (one that says nothing about its parameters)."""
+        return self.status != "failed"
+
+    @property
+    def n_explained(self) -> int:
+        return self.n_peaks - self.n_flagged
+
+    @property
+    def message(self) -> str:
+        """The verdict in one line."""
+        head = (f"{self.n_explained} of {self.n_peaks} peaks explained, {self.n_flagged} "
+                f"flagged; constrained: {', '.join(self.constrained) or 'none'}")
+        head += "; " + ("goodness of fit not computed" if self.goodness is None
+                        else self.goodness.describe())
+        notes = self.problems if self.status == "failed" else self.warnings
+        return f"{self.status}: {head}" + "".join(f"; {note}" for note in notes)
+
+    @classmethod
+    def judge(cls, n_peaks: int, n_flagged: int, constrained, unconstrained,
+              goodness: GoodnessOfFit | None = None) -> Verdict:
+        """The verdict of these counts (class docstring)."""
+        constrained, unconstrained = tuple(constrained), tuple(unconstrained)
+        problems, warnings = [], []
+        if not constrained:
+            problems.append(
+                "the data constrain none of the free parameters (each posterior is as "
+                "wide as its prior): check the scene's units and the peaks' columns")
+        if n_peaks and n_flagged > FLAGGED_FAILURE_FRACTION * n_peaks:
+            problems.append(
+                f"no branch explains {n_flagged} of the {n_peaks} peaks: the model does not "
+                "describe these peaks (a unit typed wrong in the scene or the peaks file?)")
+        if unconstrained and constrained:
+            warnings.append(f"the data do not constrain {', '.join(unconstrained)}")
+        if n_flagged and 4 * n_flagged > n_peaks and not problems:
+            warnings.append(f"{n_flagged} of {n_peaks} peaks flagged")
+        if goodness is not None and goodness.informative and goodness.p_value is not None:
+            if goodness.p_value < GOODNESS_P_LIMIT:
+                warnings.append("chi^2 far above its expectation: the model misses the "
+                                "explained peaks by more than their sigmas")
+            elif goodness.p_value > 1.0 - GOODNESS_P_LIMIT:
+                warnings.append("chi^2 far below its expectation: the stated sigmas are "
+                                "larger than the scatter")
+        status = "failed" if problems else "doubtful" if warnings else "ok"
+        return cls(status=status, n_peaks=int(n_peaks), n_flagged=int(n_flagged),
+                   constrained=constrained, unconstrained=unconstrained, goodness=goodness,
+                   problems=tuple(problems), warnings=tuple(warnings))
+
+    def to_json(self) -> dict:
+        return {
+            "status": self.status, "message": self.message, "n_peaks": self.n_peaks,
+            "n_explained": self.n_explained, "n_flagged": self.n_flagged,
+            "constrained": list(self.constrained), "unconstrained": list(self.unconstrained),
+            "goodness_of_fit": None if self.goodness is None else self.goodness.to_json(),
+            "problems": list(self.problems), "warnings": list(self.warnings),
+        }
+
+    @classmethod
+    def from_json(cls, entry: dict) -> Verdict:
+        return cls(status=str(entry["status"]), n_peaks=int(entry["n_peaks"]),
+                   n_flagged=int(entry["n_flagged"]),
+                   constrained=tuple(entry["constrained"]),
+                   unconstrained=tuple(entry["unconstrained"]),
+                   goodness=GoodnessOfFit.from_json(entry.get("goodness_of_fit")),
+                   problems=tuple(entry.get("problems", ())),
+                   warnings=tuple(entry.get("warnings", ())))
+
+    @classmethod
+    def of_document(cls, document: dict) -> Verdict:
+        """The verdict a ``result.json`` carries, or the one its older keys imply (the
+        flagged peaks and the constrained parameters; goodness of fit not computed)."""
+        if document.get("verdict") is not None:
+            return cls.from_json(document["verdict"])
+        parameters = document.get("parameters", {})
+        free = [name for name, entry in parameters.items() if not entry.get("derived")]
+        free = [name for name in free if name not in NUISANCE_PARAMETERS] or free
+        peaks = document.get("peaks", {})
+        return cls.judge(
+            int(peaks.get("n_peaks", 0)), len(peaks.get("flagged", ())),
+            [name for name in free if parameters[name].get("constrained", True)],
+            [name for name in free if not parameters[name].get("constrained", True)])
+
+
+@dataclass(frozen=True)
+class FitRecord:
+    """A fit's ``result.json``, typed.
+
+    Attributes
+    ----------
+    scene, model, parameterisation : str
+    parameters : tuple of ParameterEstimate
+        Free parameters first, then derived ones (the file's order).
+    fixed : dict of str to float
+        Fit parameters held at their values (``outlier_fraction``, ...).
+    held_fixed : dict or None
+        The scene's properties the fit takes as exact: ``sphere`` and ``substrate``
+        (material constants, the sphere's ``diameter_m``), ``monolayer``
+        (``area_per_sphere_m2``, ``packing``) and ``films`` (one entry a layer); None where
+        the record does not carry them (older files).
+    verdict : Verdict
+    seed : int or None
+    document : dict
+        The whole ``result.json`` (every key, also those not typed here).
+    """
+
+    scene: str
+    model: str
+    parameterisation: str | None
+    parameters: tuple[ParameterEstimate, ...]
+    fixed: dict
+    verdict: Verdict
+    held_fixed: dict | None = None
+    seed: int | None = None
+    document: dict = field(default_factory=dict, repr=False)
+
+    def parameter(self, name: str) -> ParameterEstimate:
+        for estimate in self.parameters:
+            if estimate.name == name:
+                return estimate
+        raise KeyError(f"no parameter {name!r} in the fit of {self.scene!r} "
+                       f"(it has {', '.join(p.name for p in self.parameters)})")
+
+    @property
+    def posterior_message(self) -> str:
+        """How the posterior ended (``diagnostics.message``)."""
+        return str(self.document.get("diagnostics", {}).get("message", "not recorded"))
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.document.get("diagnostics", {}).get("converged", False))
+
+    def to_json(self) -> dict:
+        """The ``result.json`` document, with ``verdict`` and ``held_fixed`` set."""
+        document = dict(self.document)
+        document["verdict"] = self.verdict.to_json()
+        if self.held_fixed is not None:
+            document["held_fixed"] = self.held_fixed
+        return document
+
+    @classmethod
+    def from_json(cls, document: dict, *, held_fixed: dict | None = None,
+                  source: str = "result.json") -> FitRecord:
+        """The record of a ``result.json`` document (module docstring: older files too);
+        `held_fixed` where the document lacks it."""
+        try:
+            parameters = tuple(ParameterEstimate.from_json(name, entry)
+                               for name, entry in document["parameters"].items())
+            return cls(scene=str(document["scene"]), model=str(document["model"]),
+                       parameterisation=document.get("parameterisation"),
+                       parameters=parameters, fixed=dict(document.get("fixed") or {}),
+                       verdict=Verdict.of_document(document),
+                       held_fixed=document.get("held_fixed", held_fixed),
+                       seed=document.get("seed"), document=document)
+        except InputError as exc:
+            raise InputError(f"{source}: {exc}") from exc
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise InputError(f"{source}: not a fit result ({exc!r} missing or malformed)"
+                             ) from exc
+
+
+def load_record(directory: str | Path) -> FitRecord:
+    """Read a fit folder's ``result.json`` (or the file itself) into a :class:`FitRecord`.
+
+    Where the file does not carry ``held_fixed`` (written before it), the values are taken
+    from the scene file named in the folder's ``inputs.json`` when that file is at hand.
+
+    Raises
+    ------
+    InputError
+        No such folder or file, not JSON, or not a fit result.
+    """
+    path = Path(directory)
+    if path.is_dir():
+        path = path / RESULT_FILE
+    if not path.is_file():
+        raise InputError(f"{directory}: no fit result here (expected {path})")
+    try:
+        document = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: cannot read the fit result: {exc}") from exc
+    if not isinstance(document, dict):
+        raise InputError(f"{path}: not a fit result (a JSON object is expected)")
+    held = None
+    if "held_fixed" not in document:
+        held = _held_from_inputs(path.parent / INPUTS_FILE)
+    return FitRecord.from_json(document, held_fixed=held, source=str(path))
+
+
+def _held_from_inputs(inputs: Path) -> dict | None:
+    """The held-fixed values of the scene an ``inputs.json`` names, if it can be read."""
+    try:
+        scene_file = json.loads(inputs.read_text(encoding="utf-8"))["scene_file"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    candidates = [Path(scene_file), inputs.parent / scene_file]
+    candidates += [parent / scene_file for parent in inputs.resolve().parents]
+    for candidate in candidates:
+        if candidate.is_file():
+            from .scene import load_scene
+
+            try:
+                return held_fixed_values(load_scene(candidate).monolayer)
+            except InputError:
+                return None
+    return None
+
+
+def held_fixed_values(monolayer) -> dict:
+    """The properties of a :class:`monofit.models.Monolayer` a fit holds exact (SI units):
+    the :attr:`FitRecord.held_fixed` layout."""
+    def material(m) -> dict:
+        return {"density_kg_m3": float(m.density), "youngs_modulus_Pa": float(m.youngs_modulus),
+                "poisson_ratio": float(m.poisson_ratio)}
+
+    return {
+        "sphere": {"diameter_m": float(monolayer.diameter), **material(monolayer.sphere)},
+        "substrate": material(monolayer.substrate),
+        "monolayer": {"area_per_sphere_m2": float(monolayer.area_per_sphere),
+                      "packing": str(monolayer.packing)},
+        "films": [{"thickness_m": float(layer.thickness), **material(layer.material)}
+                  for layer in getattr(monolayer, "layers", ()) if layer.thickness > 0],
+    }
