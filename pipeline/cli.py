@@ -685,18 +685,19 @@ def _run_fit(args: argparse.Namespace) -> None:
     from .formats.paths import output_path
 
     out = Path(args.out)
-    scene, peaks = _checked_fit_inputs(args)   # before the numerical stack: bad input at once
+    scene, read = _checked_fit_inputs(args)   # before the numerical stack: bad input at once
     with folder_lock(out, "fit"):  # a second fit into `out` exits 2 at once: lock, then import
-        from .api import fit, peaks_from_traces
-        from .formats.checks import check_peaks_against_scene
-        from .formats.record import CHAIN_FILE, CORNER_FILE, RESULT_FILE
+        from .api import fit, is_trace_source, peaks_from_traces
         from .inference.posterior import stored_steps
+        from .inference.workflow import CHAIN_FILE, RESULT_FILE
+        from .reporting.fit_result import CORNER_FILE
 
-        if peaks is None:
-            peaks, extracted = peaks_from_traces(args.peaks)
-            check_peaks_against_scene(peaks, scene)
+        peaks = args.peaks
+        if is_trace_source(peaks):
+            peaks, extracted = peaks_from_traces(peaks)
             _echo(f"fit: {len(peaks)} peaks extracted from {len(extracted.fits)} traces "
                   f"({extracted.n_rejected} candidate lines left out)")
+        peaks = _peaks_for_scene(peaks, read, scene)
         chain, path, _ = (output_path(out, name, what=f"--out {out}: {name}")
                           for name in (CHAIN_FILE, RESULT_FILE, CORNER_FILE))
         try:
@@ -727,6 +728,17 @@ def _run_fit(args: argparse.Namespace) -> None:
         raise FitError(f"the verdict is failed: {'; '.join(verdict.problems)} "
                        f"({verdict.n_flagged} of {verdict.n_peaks} peaks flagged; {path} is "
                        "written with verdict.status = failed)")
+
+
+def _peaks_for_scene(peaks, read, scene):
+    """The peaks to fit: those read before the fit's imports, else the extracted ones,
+    checked against the scene."""
+    if read is not None:
+        return read
+    from .formats.checks import check_peaks_against_scene
+
+    check_peaks_against_scene(peaks, scene)
+    return peaks
 
 
 def _checked_fit_inputs(args: argparse.Namespace):

@@ -241,7 +241,7 @@ def _fit(peaks, scene, *, chain_file, seed, max_steps, progress, settings, n_can
     model, model_choice = fitted.model, fitted.model_choice
     problem, likelihood, lsq = fitted.problem, fitted.likelihood, fitted.lsq
     logger.info("fit: parameterisation %r chosen (%s), model %r; %d free parameters",
-                compared.chosen, compared.decided_by, model, problem.ndim)
+                compared.chosen_candidate.name, compared.decided_by, model, problem.ndim)
     method, method_reason = _method(posterior, problem.ndim)
     settings, settings_rule = _emcee_settings(scene, settings, given_settings, problem.ndim)
     if method == "emcee" and settings.n_walkers < 2 * problem.ndim:
@@ -311,7 +311,10 @@ def _fit(peaks, scene, *, chain_file, seed, max_steps, progress, settings, n_can
     }
     record = FitRecord.from_json(result)
     result = record.to_json()
-    logger.info("fit: %s", record.verdict.message)
+    verdict = record.verdict
+    logger.info("fit: done in %.0f s; verdict %s (%d of %d peaks explained, constrained: %s)",
+                result["timing_s"]["total"], verdict.status, verdict.n_explained,
+                verdict.n_peaks, ", ".join(verdict.constrained) or "none")
     return FitOutcome(result=result, scene=scene, peaks=peaks, problem=problem,
                       least_squares=lsq, posterior=posterior,
                       chain_file=None if chain_file is None else Path(chain_file),

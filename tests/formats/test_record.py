@@ -106,3 +106,12 @@ def test_goodness_of_fit_far_from_its_expectation_makes_a_fit_doubtful():
     (-math.inf, "-inf"), (0.004, "0.00")])
 def test_log_text(value, text):
     assert log_text(value) == text
+
+
+def test_the_films_are_held_fixed_with_their_thickness():
+    record = load_record(ROOT / "reports" / "polystyrene-on-aluminium-glass" / "fit")
+    (film,) = record.held_fixed["films"]
+    assert film["thickness_m"] == pytest.approx(200e-9, rel=1e-15)
+    assert (film["density_kg_m3"], film["youngs_modulus_Pa"], film["poisson_ratio"]) == (
+        2700.0, 70e9, 0.35)
+    assert record.held_fixed["substrate"]["youngs_modulus_Pa"] == 73e9
