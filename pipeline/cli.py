@@ -64,7 +64,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         (Ctrl-C). Malformed arguments make argparse exit with status 2 itself
         (``SystemExit``).
     """
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
     handler = _progress_log(args.quiet)
     try:
         with warnings.catch_warnings():
@@ -77,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except (InputError, OSError) as exc:  # OSError: a file that cannot be read or written
-        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+        print(f"{_PROG}: error: {_missing_file_message(exc, args, parser)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except DispersionError as exc:
         print(f"{_PROG}: the dispersion solver failed: {exc}", file=sys.stderr)
@@ -92,6 +93,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         logging.getLogger("monofit").removeHandler(handler)
     return EXIT_OK
+
+
+def _missing_file_message(exc: Exception, args: argparse.Namespace,
+                          parser: argparse.ArgumentParser) -> str:
+    """The message of `exc`; for a file not found that one of the arguments names, that
+    argument and the file (``--scene s.toml: no such file``, ``SCENE.toml nope.toml: no
+    such file``), not ``[Errno 2]``."""
+    if not isinstance(exc, FileNotFoundError) or exc.filename is None:
+        return str(exc)
+    missing = os.fspath(exc.filename)
+    labels = _argument_labels(parser, getattr(args, "command", None))
+    for name, value in vars(args).items():
+        if name == "out":   # an output: its own messages say what is missing (a folder)
+            continue
+        values = value if isinstance(value, (list, tuple)) else [value]
+        if any(isinstance(v, (str, Path)) and os.fspath(v) == missing for v in values):
+            return f"{labels.get(name, name)} {missing}: no such file"
+    return str(exc)
+
+
+def _argument_labels(parser: argparse.ArgumentParser, command: str | None) -> dict:
+    """dest -> how `command`'s help spells the argument: its long option, or the metavar of
+    a positional one."""
+    labels = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            for inner in action.choices[command]._actions:
+                if inner.option_strings:
+                    labels[inner.dest] = max(inner.option_strings, key=len)
+                else:
+                    labels[inner.dest] = inner.metavar or inner.dest.upper()
+    return labels
 
 
 def _progress_log(quiet: bool) -> logging.Handler:
@@ -340,7 +373,8 @@ def _add_report_commands(commands) -> None:
 
     demo = commands.add_parser(
         "demo",
-        help="fit the interacting silica scene and write its report (a few minutes at most)",
+        help="fit the interacting silica scene and write its report (under a minute on two "
+        "idle cores)",
         description="Fits the shipped benchmark peaks of silica-interacting with its scene "
         "(least squares, then the posterior, with progress) and writes OUT/silica-interacting/"
         "index.html and README.md, and OUT/index.html; nothing outside OUT. Works from any "
@@ -746,7 +780,7 @@ def _checked_fit_inputs(args: argparse.Namespace):
     checked against each other before the numerical stack is imported: (scene, peaks or
     None for traces)."""
     _existing_file(args.scene, "--scene")
-    _existing_file(args.peaks, "PEAKS")
+    _existing_file(args.peaks, "PEAKS.csv")
     from .formats.checks import check_peaks_against_scene
     from .formats.peaks import read_peaks
     from .formats.scene import load_scene

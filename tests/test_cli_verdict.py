@@ -82,10 +82,17 @@ def test_missing_files_name_their_argument(tmp_path, capsys):
     scene = scene_file(tmp_path)
     assert main(["fit", str(tmp_path / "none.csv"), "--scene", str(scene), "--out",
                  str(tmp_path / "o")]) == 2
-    assert "PEAKS " in _one_line(capsys.readouterr().err)
+    assert "PEAKS.csv " in _one_line(capsys.readouterr().err)
     assert main(["fit", str(PEAKS), "--scene", str(tmp_path / "none.toml"), "--out",
                  str(tmp_path / "o")]) == 2
     assert "--scene " in _one_line(capsys.readouterr().err)
+    for argv in (["resonances", "nope.toml"], ["branches", "nope.toml", "--k", "1e6"],
+                 ["plot-peaks", str(scene), "nope.csv", "--out", str(tmp_path / "f.png")]):
+        assert main(argv) == 2
+        line = _one_line(capsys.readouterr().err)
+        assert line.endswith("nope.toml: no such file") or line.endswith(
+            "nope.csv: no such file"), line
+        assert "Errno" not in line and ("SCENE.toml nope" in line or "PEAKS.csv nope" in line)
 
 
 def test_a_semicolon_csv_gets_a_delimiter_hint(tmp_path, capsys):

@@ -255,7 +255,7 @@ class Verdict:
         if unconstrained and constrained:
             warnings.append(f"the data do not constrain {', '.join(unconstrained)}")
         if n_flagged and 4 * n_flagged > n_peaks and not problems:
-            warnings.append(f"{n_flagged} of {n_peaks} peaks flagged")
+            warnings.append("more than a quarter of the peaks flagged")
         if goodness is not None and goodness.informative and goodness.p_value is not None:
             if goodness.p_value < GOODNESS_P_LIMIT:
                 warnings.append("chi^2 far above its expectation: the model misses the "
