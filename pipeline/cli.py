@@ -341,6 +341,15 @@ def _run_show(args: argparse.Namespace) -> None:
     sys.stdout.write(format_answer(load_record(args.directory), args.format))
 
 
+def _show_fit_folder(directory: Path) -> None:
+    """Print the answer of a fit folder as `monofit show` does, if it holds a result."""
+    from .formats.record import RESULT_FILE, load_record
+    from .reporting.answer import format_answer
+
+    if (directory / RESULT_FILE).is_file():
+        sys.stdout.write(format_answer(load_record(directory)))
+
+
 def _existing_file(path: str, argument: str) -> None:
     """Refuse a missing input file naming the argument it was given for."""
     if not Path(path).exists():
@@ -844,6 +853,7 @@ def _run_demo(args: argparse.Namespace) -> None:
     failures = generate_reports([scene], reports_dir=out, seed=args.seed, refit=True,
                                 echo=_echo, peaks_dir=peaks.parent)
     _report_failures(failures)
+    _show_fit_folder(out / "silica-interacting" / "fit")
     _echo(f"demo: done in {time.perf_counter() - clock:.0f} s: open "
           f"{out / 'silica-interacting' / PAGE_HTML} (or README.md beside it)")
 
