@@ -30,6 +30,7 @@ __all__ = [
     "INPUTS_FILE",
     "NUISANCE_PARAMETERS",
     "ParameterEstimate",
+    "REPORT_FIT_FOLDER",
     "RESULT_FILE",
     "STATUSES",
     "Verdict",
@@ -44,6 +45,8 @@ CHAIN_FILE = "chain.h5"
 CORNER_FILE = "corner.png"
 #: Written by ``monofit report`` beside a fit: the files and digests the fit was made from.
 INPUTS_FILE = "inputs.json"
+#: The fit's folder inside a report's scene folder (``reports/<scene>/fit``).
+REPORT_FIT_FOLDER = "fit"
 #: The HDF5 group of the chain (``emcee.backends.HDFBackend(path, name=CHAIN_GROUP)``):
 #: ``chain`` (steps, walkers, free parameters in the sampling space) and ``log_prob``.
 CHAIN_GROUP = "mcmc"
@@ -381,7 +384,8 @@ class FitRecord:
 
 
 def load_record(directory: str | Path) -> FitRecord:
-    """Read a fit folder's ``result.json`` (or the file itself) into a :class:`FitRecord`.
+    """Read a fit folder's ``result.json`` (or the file itself, or a report's scene folder
+    with its fit in ``fit/``) into a :class:`FitRecord`.
 
     Where the file does not carry ``held_fixed`` (written before it), the values are taken
     from the scene file named in the folder's ``inputs.json`` when that file is at hand.
@@ -393,7 +397,10 @@ def load_record(directory: str | Path) -> FitRecord:
     """
     path = Path(directory)
     if path.is_dir():
-        path = path / RESULT_FILE
+        # a report's scene folder holds its fit in fit/
+        nested = path / REPORT_FIT_FOLDER / RESULT_FILE
+        path = nested if not (path / RESULT_FILE).is_file() and nested.is_file() \
+            else path / RESULT_FILE
     if not path.is_file():
         raise InputError(f"{directory}: no fit result here (expected {path})")
     try:

@@ -91,6 +91,13 @@ def test_show_csv_json_latex(capsys):
     assert latex.count(r"\\") == 4     # header and three parameters
 
 
+def test_show_takes_a_report_scene_folder_too(capsys):
+    assert main(["show", str(FOLDER.parent), "--format", "csv"]) == 0
+    from_scene_folder = capsys.readouterr().out
+    assert main(["show", str(FOLDER / "result.json"), "--format", "csv"]) == 0
+    assert capsys.readouterr().out == from_scene_folder
+
+
 def test_show_a_missing_folder_exits_2(tmp_path, capsys):
     assert main(["show", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err
