@@ -315,8 +315,8 @@ def _global_options_anywhere(parser: argparse.ArgumentParser) -> None:
             for command in action.choices.values():
                 command.add_argument("-q", "--quiet", action="store_true",
                                      default=argparse.SUPPRESS,
-                                     help="no progress messages on stderr (as before the "
-                                     "command)")
+                                     help="no progress messages on stderr (warnings and "
+                                     "errors only; also accepted before the command)")
 
 
 def _add_show_command(commands) -> None:
