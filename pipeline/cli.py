@@ -64,7 +64,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         (Ctrl-C). Malformed arguments make argparse exit with status 2 itself
         (``SystemExit``).
     """
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
     handler = _progress_log(args.quiet)
     try:
         with warnings.catch_warnings():
@@ -77,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except (InputError, OSError) as exc:  # OSError: a file that cannot be read or written
-        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+        print(f"{_PROG}: error: {_missing_file_message(exc, args, parser)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except DispersionError as exc:
         print(f"{_PROG}: the dispersion solver failed: {exc}", file=sys.stderr)
@@ -92,6 +93,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         logging.getLogger("monofit").removeHandler(handler)
     return EXIT_OK
+
+
+def _missing_file_message(exc: Exception, args: argparse.Namespace,
+                          parser: argparse.ArgumentParser) -> str:
+    """The message of `exc`; for a file not found that one of the arguments names, that
+    argument and the file (``--scene s.toml: no such file``, ``SCENE.toml nope.toml: no
+    such file``), not ``[Errno 2]``."""
+    if not isinstance(exc, FileNotFoundError) or exc.filename is None:
+        return str(exc)
+    missing = os.fspath(exc.filename)
+    labels = _argument_labels(parser, getattr(args, "command", None))
+    for name, value in vars(args).items():
+        if name == "out":   # an output: its own messages say what is missing (a folder)
+            continue
+        values = value if isinstance(value, (list, tuple)) else [value]
+        if any(isinstance(v, (str, Path)) and os.fspath(v) == missing for v in values):
+            return f"{labels.get(name, name)} {missing}: no such file"
+    return str(exc)
+
+
+def _argument_labels(parser: argparse.ArgumentParser, command: str | None) -> dict:
+    """dest -> how `command`'s help spells the argument: its long option, or the metavar of
+    a positional one."""
+    labels = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            for inner in action.choices[command]._actions:
+                if inner.option_strings:
+                    labels[inner.dest] = max(inner.option_strings, key=len)
+                else:
+                    labels[inner.dest] = inner.metavar or inner.dest.upper()
+    return labels
 
 
 def _progress_log(quiet: bool) -> logging.Handler:
@@ -267,9 +300,60 @@ def _parser() -> argparse.ArgumentParser:
                      help="how the posterior is computed (default auto: quadrature on an "
                      "adaptive grid for one or two free parameters, else emcee)")
     fit.set_defaults(run=_run_fit)
+    _add_show_command(commands)
     _add_bench_command(commands)
     _add_report_commands(commands)
+    _global_options_anywhere(parser)
     return parser
+
+
+def _global_options_anywhere(parser: argparse.ArgumentParser) -> None:
+    """Let the global ``-q/--quiet`` follow the command too (``monofit fit -q ...``): each
+    command's parser takes it as well, leaving the global value alone when absent."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for command in action.choices.values():
+                command.add_argument("-q", "--quiet", action="store_true",
+                                     default=argparse.SUPPRESS,
+                                     help="no progress messages on stderr (warnings and "
+                                     "errors only; also accepted before the command)")
+
+
+def _add_show_command(commands) -> None:
+    show = commands.add_parser(
+        "show",
+        help="the answer of a fit folder: value +- sd [95 %% interval], verdict, held fixed",
+        description="Print the result of a fit (DIR/result.json, written by `monofit fit`, "
+        "`monofit report` or FitResult.save): each parameter's posterior median +- sd and "
+        "95 %% interval with its unit, rounded to two significant digits of the sd; the "
+        "verdict; and what the fit held fixed. Exit status 0 whatever the verdict.",
+    )
+    show.add_argument("directory", metavar="DIR", help="fit folder (or its result.json)")
+    show.add_argument("--format", choices=("text", "csv", "latex", "json"), default="text",
+                      help="output format (default text)")
+    show.set_defaults(run=_run_show)
+
+
+def _run_show(args: argparse.Namespace) -> None:
+    from .formats.record import load_record
+    from .reporting.answer import format_answer
+
+    sys.stdout.write(format_answer(load_record(args.directory), args.format))
+
+
+def _show_fit_folder(directory: Path) -> None:
+    """Print the answer of a fit folder as `monofit show` does, if it holds a result."""
+    from .formats.record import RESULT_FILE, load_record
+    from .reporting.answer import format_answer
+
+    if (directory / RESULT_FILE).is_file():
+        sys.stdout.write(format_answer(load_record(directory)))
+
+
+def _existing_file(path: str, argument: str) -> None:
+    """Refuse a missing input file naming the argument it was given for."""
+    if not Path(path).exists():
+        raise InputError(f"{argument} {path}: no such file")
 
 
 #: The benchmark scene `monofit demo` fits, and where it writes by default.
@@ -298,7 +382,8 @@ def _add_report_commands(commands) -> None:
 
     demo = commands.add_parser(
         "demo",
-        help="fit the interacting silica scene and write its report (a few minutes at most)",
+        help="fit the interacting silica scene and write its report (under a minute on two "
+        "idle cores)",
         description="Fits the shipped benchmark peaks of silica-interacting with its scene "
         "(least squares, then the posterior, with progress) and writes OUT/silica-interacting/"
         "index.html and README.md, and OUT/index.html; nothing outside OUT. Works from any "
@@ -643,6 +728,7 @@ def _run_fit(args: argparse.Namespace) -> None:
     from .formats.paths import output_path
 
     out = Path(args.out)
+    scene, read = _checked_fit_inputs(args)   # before the numerical stack: bad input at once
     with folder_lock(out, "fit"):  # a second fit into `out` exits 2 at once: lock, then import
         from .api import fit, is_trace_source, peaks_from_traces
         from .inference.posterior import stored_steps
@@ -654,10 +740,11 @@ def _run_fit(args: argparse.Namespace) -> None:
             peaks, extracted = peaks_from_traces(peaks)
             _echo(f"fit: {len(peaks)} peaks extracted from {len(extracted.fits)} traces "
                   f"({extracted.n_rejected} candidate lines left out)")
+        peaks = _peaks_for_scene(peaks, read, scene)
         chain, path, _ = (output_path(out, name, what=f"--out {out}: {name}")
                           for name in (CHAIN_FILE, RESULT_FILE, CORNER_FILE))
         try:
-            result = fit(peaks, args.scene, chain_file=chain, seed=args.seed,
+            result = fit(peaks, scene, chain_file=chain, seed=args.seed,
                          max_steps=args.max_steps, model=args.model,
                          parameterisation=args.parameterisation, posterior=args.posterior)
         except KeyboardInterrupt:
@@ -673,11 +760,53 @@ def _run_fit(args: argparse.Namespace) -> None:
     print(f"{_PROG}: parameterisation {comparison['chosen']!r} ({comparison['decided_by']}), "
           f"model {result.outcome.result['model']!r}", file=sys.stderr)
     print(f"{path}: {posterior.message}")
+    print(result.table(), end="")
     if not posterior.converged:
         raise FitError(
             f"the posterior did not converge: {posterior.message}; {path} is written with "
             "converged: false (rerun with a larger --max-steps to continue the chain)"
         )
+    verdict = result.verdict
+    if not verdict.ok:
+        raise FitError(f"the verdict is failed: {'; '.join(verdict.problems)} "
+                       f"({verdict.n_flagged} of {verdict.n_peaks} peaks flagged; {path} is "
+                       "written with verdict.status = failed)")
+
+
+def _peaks_for_scene(peaks, read, scene):
+    """The peaks to fit: those read before the fit's imports, else the extracted ones,
+    checked against the scene."""
+    if read is not None:
+        return read
+    from .formats.checks import check_peaks_against_scene
+
+    check_peaks_against_scene(peaks, scene)
+    return peaks
+
+
+def _checked_fit_inputs(args: argparse.Namespace):
+    """The scene and (unless PEAKS is a trace source) the peaks of `monofit fit`, read and
+    checked against each other before the numerical stack is imported: (scene, peaks or
+    None for traces)."""
+    _existing_file(args.scene, "--scene")
+    _existing_file(args.peaks, "PEAKS.csv")
+    from .formats.checks import check_peaks_against_scene
+    from .formats.peaks import read_peaks
+    from .formats.scene import load_scene
+
+    scene = load_scene(args.scene)
+    if Path(args.peaks).is_dir():
+        return scene, None
+    try:
+        peaks = read_peaks(args.peaks)
+    except InputError:
+        from .api import is_trace_source
+
+        if is_trace_source(args.peaks):
+            return scene, None
+        raise
+    check_peaks_against_scene(peaks, scene)
+    return scene, peaks
 
 
 # --------------------------------------------------------------------------- reports
@@ -724,6 +853,7 @@ def _run_demo(args: argparse.Namespace) -> None:
     failures = generate_reports([scene], reports_dir=out, seed=args.seed, refit=True,
                                 echo=_echo, peaks_dir=peaks.parent)
     _report_failures(failures)
+    _show_fit_folder(out / "silica-interacting" / "fit")
     _echo(f"demo: done in {time.perf_counter() - clock:.0f} s: open "
           f"{out / 'silica-interacting' / PAGE_HTML} (or README.md beside it)")
 
