@@ -225,7 +225,6 @@ class FitResult:
         directory.mkdir(parents=True, exist_ok=True)
         names = (RESULT_FILE, CORNER_FILE, CHAIN_FILE)
         paths = {name: directory / name for name in names}
-        source = outcome.chain_file
         for path in paths.values():
             if path.is_dir() and not path.is_symlink():
                 raise InputError(f"{path}: is a folder; the fit's file of that name cannot "
