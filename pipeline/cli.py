@@ -14,6 +14,7 @@ import json
 import logging
 import math
 import os
+import re
 import sys
 import warnings
 from collections.abc import Iterator, Sequence
@@ -198,11 +199,11 @@ def _parser() -> argparse.ArgumentParser:
         "widths (fwhm_Hz, fwhm_sigma_Hz), the method and the count of candidate lines left "
         "out are comment lines.",
     )
-    extract.add_argument("traces", nargs="+", metavar="TRACES", help="trace files or folders")
+    extract.add_argument("traces", nargs="*", metavar="TRACES",
+                         help="trace files or folders: the documented CSV, lab exports "
+                         "(POS/NEG pairs combined), scope tables (--columns, --time-unit)")
     extract.add_argument("--out", required=True, metavar="PEAKS.csv", help="output peaks file")
-    extract.add_argument("--start", type=float, default=None, metavar="SECONDS",
-                         help="fit each trace from this time on (s, the trace's clock; "
-                         "default: from its first sample)")
+    _add_trace_options(extract)
     extract.set_defaults(run=_run_extract)
 
     plot = commands.add_parser(
@@ -266,6 +267,7 @@ def _parser() -> argparse.ArgumentParser:
     fit.add_argument("--posterior", choices=POSTERIOR_METHODS, default="auto",
                      help="how the posterior is computed (default auto: quadrature on an "
                      "adaptive grid for one or two free parameters, else emcee)")
+    _add_trace_options(fit, "given traces: ")
     fit.set_defaults(run=_run_fit)
     _add_bench_command(commands)
     _add_report_commands(commands)
@@ -521,11 +523,95 @@ def _run_synth_traces(args: argparse.Namespace) -> None:
     print(f"{scene.name}: {len(paths)} traces -> {args.out}")
 
 
-def _run_extract(args: argparse.Namespace) -> None:
+#: Numbers argparse must not take for options: negative times (``--start -1e-9``), also
+#: in comma-separated lists.
+_NEGATIVE_NUMBER = re.compile(r"^-(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?(?:,.*)?$")
+
+
+def _add_trace_options(parser, prefix: str = "") -> None:
+    """The options of reading traces and of where their fits start (extract, fit)."""
+    parser._negative_number_matcher = _NEGATIVE_NUMBER  # so that --start -1e-9 is a value
+    parser.add_argument("--start", type=_start_list, default="auto", metavar="S",
+                        help=prefix + "where each trace's fit starts: 'auto' (default: after "
+                        "the pump and the settling, found from the data), 'first' (its first "
+                        "sample), a time in s on the trace's clock, or one of these per trace, "
+                        "comma-separated, in the order the traces are read")
+    length = parser.add_mutually_exclusive_group()
+    length.add_argument("--wavelength", type=_positive_float, metavar="M",
+                        help=prefix + "grating period (m) of every trace, over the file's")
+    length.add_argument("--k", type=_positive_float, metavar="RAD_PER_M",
+                        help=prefix + "grating wavenumber 2 pi / period (rad/m), over the file's")
+    parser.add_argument("--time-unit", choices=("s", "ms", "us", "ns", "ps"),
+                        help=prefix + "unit of the time column of a lab export or scope table "
+                        "(default: from the column's name, else s)")
+    parser.add_argument("--columns", type=_column_pair, metavar="TIME,SIGNAL",
+                        help=prefix + "the time and signal columns of a scope table (names "
+                        "or 1-based numbers)")
+    parser.add_argument("--pair", nargs=2, action="append", default=[], metavar=("POS", "NEG"),
+                        help=prefix + "a POS and a NEG record combined as POS - NEG (pairs are "
+                        "also found by file name); may be repeated")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0 and math.isfinite(2 * math.pi / value)):
+        raise argparse.ArgumentTypeError(f"expected a finite positive number, got {text!r}")
+    return value
+
+
+def _start_list(text: str):
+    """``--start``: 'auto', 'first', a time (s), or a comma-separated list of them."""
+    items = [item.strip() for item in text.split(",")]
+    values = []
+    for item in items:
+        if item in ("auto", "first"):
+            values.append("auto" if item == "auto" else None)
+            continue
+        try:
+            value = float(item)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected 'auto', 'first' or a time in s (or a comma-separated list of them), "
+                f"got {item!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"expected a finite time in s, got {item!r}")
+        values.append(value)
+    return values[0] if len(values) == 1 else values
+
+
+def _column_pair(text: str) -> tuple[str, str]:
+    items = [item.strip() for item in text.split(",")]
+    if len(items) != 2 or not all(items):
+        raise argparse.ArgumentTypeError(f"expected TIME,SIGNAL (two column names or 1-based "
+                                         f"numbers), got {text!r}")
+    return items[0], items[1]
+
+
+def _trace_reading(args: argparse.Namespace):
+    """The TraceReading of the trace options of `args`."""
+    from .formats.traces import TraceReading
+
+    return TraceReading(wavelength_m=args.wavelength, k_rad_per_m=args.k,
+                        time_unit=args.time_unit, columns=args.columns,
+                        pairs=tuple(tuple(pair) for pair in args.pair))
+
+
+def _traces_to_peaks(sources, args: argparse.Namespace):
+    """The peaks of trace files, read and started as the trace options say."""
     from .api import peaks_from_traces
+
+    return peaks_from_traces(sources, reading=_trace_reading(args), start_s=args.start)
+
+
+def _run_extract(args: argparse.Namespace) -> None:
     from .formats.peaks import write_peaks
 
-    peaks, extracted = peaks_from_traces(args.traces, start_s=args.start)
+    if not args.traces and not args.pair:
+        raise InputError("give the traces: trace files or folders, or --pair POS NEG")
+    peaks, extracted = _traces_to_peaks(args.traces, args)
     write_peaks(args.out, peaks)
     print(f"{args.out}: {len(peaks)} peaks from {len(extracted.fits)} traces, "
           f"{extracted.n_rejected} candidate lines left out")
@@ -644,14 +730,14 @@ def _run_fit(args: argparse.Namespace) -> None:
 
     out = Path(args.out)
     with folder_lock(out, "fit"):  # a second fit into `out` exits 2 at once: lock, then import
-        from .api import fit, is_trace_source, peaks_from_traces
+        from .api import fit, is_trace_source
         from .inference.posterior import stored_steps
         from .inference.workflow import CHAIN_FILE, RESULT_FILE
         from .reporting.fit_result import CORNER_FILE
 
         peaks = args.peaks
-        if is_trace_source(peaks):
-            peaks, extracted = peaks_from_traces(peaks)
+        if is_trace_source(peaks, _trace_reading(args)):
+            peaks, extracted = _traces_to_peaks([peaks], args)
             _echo(f"fit: {len(peaks)} peaks extracted from {len(extracted.fits)} traces "
                   f"({extracted.n_rejected} candidate lines left out)")
         chain, path, _ = (output_path(out, name, what=f"--out {out}: {name}")

@@ -10,7 +10,8 @@ first sample; its power spectrum is a Lorentzian of full width at half maximum
 
 Public: :func:`extract_lines` (one trace -> :class:`LineFit` of :class:`LineEstimate`),
 :func:`detection_spectrum` (the spectrum it detects lines in, :class:`DetectionSpectrum`),
-:func:`extract_peaks` (several traces -> a peaks table), :func:`cramer_rao_bound` and
+:func:`extract_peaks` (several traces -> a peaks table), :func:`settling_start` (where a
+trace is fitted from by default: after the pump and the settling), :func:`cramer_rao_bound` and
 :func:`damped_sinusoids` (the bound and the signal of the same model), and
 :func:`fft_lorentzian` (the baseline of the open transient-grating codes).
 """
@@ -23,6 +24,7 @@ from ._lines import (
     extract_lines,
 )
 from ._peaks import PEAK_TABLE_COLUMNS, ExtractedPeaks, extract_peaks
+from ._start import settling_start
 from .crb import CramerRao, cramer_rao_bound, damped_sinusoids
 
 __all__ = [
@@ -38,4 +40,5 @@ __all__ = [
     "detection_spectrum",
     "extract_lines",
     "extract_peaks",
+    "settling_start",
 ]

@@ -378,7 +378,9 @@ def _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
             false_alarm) -> _Detection:
     """Steps (1) and (2) of :func:`extract_lines` (which see for the arguments)."""
     if start_s is not None:
-        if not (isinstance(start_s, (int, float, np.floating)) and math.isfinite(start_s)):
+        if isinstance(start_s, bool) or not (
+                isinstance(start_s, (int, float, np.integer, np.floating))
+                and math.isfinite(start_s)):
             raise ValueError(f"`start_s` must be a finite number, got {start_s!r}")
         time = np.asarray(time_s, dtype=float)
         if time.ndim == 1 and np.shape(signal) == time.shape:

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -142,7 +143,23 @@ def default_settings(scene: Scene, **overrides) -> TraceSettings:
         if value is not None:
             values[name] = value
     values.update({key: value for key, value in overrides.items() if value is not None})
-    return TraceSettings(**values)
+    return _named_settings(scene, values, overrides)
+
+
+def _named_settings(scene: Scene, values: dict, overrides: dict) -> TraceSettings:
+    """``TraceSettings(**values)``, a refusal naming where the refused value came from: the
+    scene's ``measurement.trace_*`` key, or the option (`overrides`)."""
+    try:
+        return TraceSettings(**values)
+    except InputError as exc:
+        named = re.search(r"`(\w+)`", str(exc))
+        name = named.group(1) if named else None
+        if name is None or name not in values or overrides.get(name) is not None:
+            raise
+        if getattr(scene.measurement, f"trace_{name}", None) is None:
+            raise
+        raise InputError(f"{scene.path}: measurement.trace_{name} = {values[name]!r}: "
+                         f"{exc}") from None
 
 
 def trace_model(scene: Scene) -> str:
