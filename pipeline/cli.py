@@ -596,7 +596,25 @@ def _trace_reading(args: argparse.Namespace):
 
     return TraceReading(wavelength_m=args.wavelength, k_rad_per_m=args.k,
                         time_unit=args.time_unit, columns=args.columns,
-                        pairs=tuple(tuple(pair) for pair in args.pair))
+                        pairs=tuple(tuple(pair) for pair in args.pair),
+                        fallback=_scene_period(getattr(args, "scene", None)))
+
+
+def _scene_period(scene_path):
+    """The grating period of a scene whose ``[measurement]`` has exactly one, as a
+    TraceReading fallback (key, value, where); else None."""
+    if scene_path is None or not Path(scene_path).is_file():
+        return None
+    from .formats.scene import load_scene
+
+    measurement = load_scene(scene_path).measurement
+    if measurement is None or len(measurement.k_rad_per_m) != 1:
+        return None
+    if measurement.wavelengths_m is not None:
+        return ("wavelength_m", float(measurement.wavelengths_m[0]),
+                f"{scene_path}: measurement.wavelengths_m")
+    return ("k_rad_per_m", float(measurement.k_rad_per_m[0]),
+            f"{scene_path}: measurement.k_rad_per_m")
 
 
 def _traces_to_peaks(sources, args: argparse.Namespace):

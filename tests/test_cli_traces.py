@@ -187,3 +187,25 @@ def test_extract_lab_pair_given_explicitly_and_options_conflict(tmp_path, capsys
               "--out", str(tmp_path / "p.csv")])
     assert main(["-q", "extract", "--out", str(tmp_path / "p.csv")]) == 2
     assert "give the traces" in error_line(capsys)
+
+
+def test_fit_takes_the_period_from_a_scene_of_one(tmp_path, capsys):
+    """A trace without its period, fitted with a scene whose [measurement] has one: the
+    scene's period is used (here the extraction then meets the peaks-file checks, since the
+    times are in ns: the message is about them, not about a missing period)."""
+    time, signal = line_trace()
+    rows = "".join(f"{float(t) * 1e9!r},{float(s)!r}\n" for t, s in zip(time, signal))
+    path = tmp_path / "noperiod.csv"
+    path.write_text("time_s,signal\n" + rows)
+    text = SCENE.read_text()
+    start = text.index("wavelengths_m = [")
+    end = text.index("]", start) + 1
+    one = tmp_path / "one.toml"
+    one.write_text(text[:start] + "wavelengths_m = [5e-6]" + text[end:])
+    assert main(["-q", "fit", str(path), "--scene", str(SCENE), "--out",
+                 str(tmp_path / "fit")]) == 2
+    assert "needs its grating period" in error_line(capsys)
+    assert main(["-q", "fit", str(path), "--scene", str(one), "--out",
+                 str(tmp_path / "fit1")]) == 2
+    line = error_line(capsys)
+    assert "fail the peaks-file checks" in line and "wavelength_m" in line

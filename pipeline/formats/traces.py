@@ -249,6 +249,10 @@ class TraceReading:
         header.
     pairs : sequence of (POS, NEG) paths
         POS/NEG records to combine (POS - NEG), besides those paired by file name.
+    fallback : (key, value, where), optional
+        The grating period where neither the file nor `wavelength_m` / `k_rad_per_m` gives
+        one: ``("wavelength_m", 5e-6, "scene.toml: measurement.wavelengths_m")`` (the
+        scene's, when its ``[measurement]`` has exactly one).
     """
 
     wavelength_m: float | None = None
@@ -256,6 +260,7 @@ class TraceReading:
     time_unit: str | None = None
     columns: tuple | None = None
     pairs: tuple = ()
+    fallback: tuple | None = None
 
     def __post_init__(self) -> None:
         if self.wavelength_m is not None and self.k_rad_per_m is not None:
@@ -558,15 +563,19 @@ def _parse(data: bytes, source: str, path: Path | None = None,
             f"{source}: lines {metadata['wavelength_m'][1]} and {metadata['k_rad_per_m'][1]}: "
             "both '# wavelength_m:' and '# k_rad_per_m:' given: give exactly one"
         )
+    elif not lengths and reading.fallback is not None:
+        pass
     elif not lengths:
         raise InputError(
             f"{source}: no '# wavelength_m: X' or '# k_rad_per_m: X' comment before the "
             f"header (line {header_line}): the trace needs its grating period (or give "
-            "--wavelength or --k)"
+            "--wavelength or --k, or fit with a scene of one grating period)"
         )
     if reading.length is not None:
         length_key, length_value = reading.length
         where_length = f"--{'wavelength' if length_key == 'wavelength_m' else 'k'}"
+    elif not lengths:
+        length_key, length_value, where_length = reading.fallback
     else:
         length_key = lengths[0]
         length_value = _length(metadata[length_key], length_key, source)
@@ -689,7 +698,8 @@ def _parse_export_file(text: str, source: str, path: Path,
     length = _export_length(reading, metadata, header, source)
     if length is None:
         raise InputError(f"{source}: no grating period: the file has no 'Grating Spacing' line "
-                         "or '# wavelength_m:' comment; give --wavelength or --k")
+                         "or '# wavelength_m:' comment; give --wavelength or --k (or fit with a "
+                         "scene of one grating period)")
     length_key, length_value, where_length = length
     _plausible(time, length_key, length_value, source, where_length)
     sign = exports.header_sign(table, source)
@@ -719,7 +729,7 @@ def _export_length(reading, metadata, header, source):
     for key in ("wavelength_m", "k_rad_per_m"):
         if key in metadata:
             return key, _length(metadata[key], key, source), f"line {metadata[key][1]}"
-    return None
+    return reading.fallback
 
 
 def _cells(line: str, source: str, number: int) -> list[str]:

@@ -1,0 +1,70 @@
+"""Laboratory traces through `monofit extract`, as they were recorded: the tungsten grating
+calibration of PyTGS (tests/data/pytgs/, POS/NEG pairs of the acquisition program's export).
+
+Reference: tungsten's Rayleigh speed over the grating period. c_R = 2664.3 m/s from its
+elastic constants with the package's own Rayleigh solver (tests/helpers/tungsten.py; 2669.3
+m/s by the other isotropic reading, 0.2 % apart); PyTGS states no fitted value. The grating
+periods are the nominal ones of the spots (grating_guide.txt: the headers all say 4.00 um),
+which differ from the calibrated ones by 0.1-0.5 %: the tolerance is 1 %.
+
+What holds, measured on the three shipped spots (4.0, 4.4, 4.9 um):
+
+- the fit starts by default after the pump's spike and the settling (31.5-32.5 ns, the spike
+  at 25.5 ns), not at the first sample;
+- the SAW packet decays as a Gaussian (walk-off out of the probe spot) and the extraction's
+  exponential lines split it in two lines about 9 MHz apart (664.1 and 672.7 MHz at 4 um),
+  each with a stated sigma of 0.2-0.3 MHz; their mean gives SAW speeds of 2673.7, 2667.1
+  and 2675.8 m/s, 0.1-0.45 % above c_R (the 1 % tolerance holds on every spot; the other
+  four spots of the original folder give 2669-2682 m/s from their strongest line);
+- the SAW speed scatters from spot to spot by 4.6 m/s (0.17 %), 6.7 times the stated sigma
+  of the mean of the two lines (0.69 m/s): the stated sigmas do NOT cover the spot-to-spot
+  scatter, since the periods are nominal and the split lines are a model mismatch (the
+  stated sigma is the Fisher information of a model that is wrong here). The test asserts
+  the scatter against 0.5 % of c_R, not against the stated sigmas.
+Run time: 30-60 s of CPU per trace (the extraction's BIC ladder on band-limited scope
+noise), hence slow-marked.
+"""
+import numpy as np
+import pytest
+from paths import ROOT
+from tungsten import tungsten_rayleigh_speed
+
+from monofit.cli import main
+from monofit.formats.peaks import read_peaks
+
+PYTGS = ROOT / "tests" / "data" / "pytgs"
+#: The shipped spots and their grating periods (um, grating_guide.txt).
+SPOTS = {"spot01": 4.0, "spot03": 4.4, "spot05": 4.9}
+
+
+def saw_lines(peaks, wavelength_m, c_R, band=0.03):
+    """The extracted lines within `band` of c_R / wavelength: (f, sigma) arrays."""
+    f_ref = c_R / wavelength_m
+    near = np.abs(peaks.f_Hz / f_ref - 1) < band
+    return peaks.f_Hz[near], peaks.sigma_Hz[near]
+
+
+@pytest.mark.slow
+def test_tungsten_saw_speed_from_raw_pairs(tmp_path, capsys):
+    c_R = tungsten_rayleigh_speed()
+    speeds, sigmas = [], []
+    for spot, period_um in SPOTS.items():
+        pos = PYTGS / f"Tungsten_Calibration-2025-04-28-04.00um-{spot}-POS-1.txt"
+        out = tmp_path / f"{spot}.csv"
+        assert main(["-q", "extract", str(pos), "--wavelength", f"{period_um}e-6",
+                     "--out", str(out)]) == 0
+        peaks = read_peaks(out)
+        start = float(next(note for note in peaks.notes if "from t =" in note)
+                      .split("from t = ")[1].split(" s)")[0])
+        assert 31e-9 < start < 34e-9  # after the spike at 25.5 ns and the settling
+        f, sigma = saw_lines(peaks, period_um * 1e-6, c_R)
+        assert 1 <= len(f) <= 2
+        speed = float(np.mean(f)) * period_um * 1e-6
+        assert speed == pytest.approx(c_R, rel=0.01)
+        speeds.append(speed)
+        sigmas.append(float(np.sqrt(np.sum(sigma**2))) / len(f) * period_um * 1e-6)
+    scatter = float(np.std(speeds, ddof=1))
+    print(f"SAW speeds {np.round(speeds, 1)} m/s against c_R = {c_R:.1f} m/s; spot-to-spot "
+          f"scatter {scatter:.2f} m/s, {scatter / np.mean(sigmas):.1f} times the mean stated "
+          f"sigma {np.mean(sigmas):.2f} m/s")
+    assert scatter < 0.005 * c_R
