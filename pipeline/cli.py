@@ -590,14 +590,16 @@ def _column_pair(text: str) -> tuple[str, str]:
     return items[0], items[1]
 
 
-def _trace_reading(args: argparse.Namespace):
-    """The TraceReading of the trace options of `args`."""
+def _trace_reading(args: argparse.Namespace, with_scene: bool = True):
+    """The TraceReading of the trace options of `args` (with the period of ``--scene`` as
+    the fallback when `with_scene`)."""
     from .formats.traces import TraceReading
 
     return TraceReading(wavelength_m=args.wavelength, k_rad_per_m=args.k,
                         time_unit=args.time_unit, columns=args.columns,
                         pairs=tuple(tuple(pair) for pair in args.pair),
-                        fallback=_scene_period(getattr(args, "scene", None)))
+                        fallback=_scene_period(getattr(args, "scene", None))
+                        if with_scene else None)
 
 
 def _scene_period(scene_path):
@@ -754,7 +756,7 @@ def _run_fit(args: argparse.Namespace) -> None:
         from .reporting.fit_result import CORNER_FILE
 
         peaks = args.peaks
-        if is_trace_source(peaks, _trace_reading(args)):
+        if is_trace_source(peaks, _trace_reading(args, with_scene=False)):
             peaks, extracted = _traces_to_peaks([peaks], args)
             _echo(f"fit: {len(peaks)} peaks extracted from {len(extracted.fits)} traces "
                   f"({extracted.n_rejected} candidate lines left out)")

@@ -36,6 +36,9 @@ import pandas as pd
 from ..errors import InputError
 
 __all__ = [
+    "KEY_DT",
+    "KEY_GRATING",
+    "KEY_SIGN",
     "TIME_UNITS",
     "LENGTH_UNITS",
     "ExportTable",
@@ -209,7 +212,7 @@ def _choose_columns(columns, names, n_columns, source, line) -> tuple[int, int]:
     return 0, 1
 
 
-def _time_unit(time_unit, name, source, line) -> str:
+def _time_unit(time_unit, name) -> str:
     if time_unit is not None:
         if time_unit not in TIME_UNITS:
             raise InputError(f"--time-unit {time_unit!r}: expected one of "
@@ -273,8 +276,7 @@ def parse_export(text: str, source: str, *, columns=None, time_unit: str | None 
     header_line = first - 1 if names is not None else first
     time_index, signal_index = _choose_columns(columns, names, n_columns, source, header_line)
     label = (lambda i: repr(names[i]) if names is not None else f"{i + 1}")
-    unit = _time_unit(time_unit, None if names is None else names[time_index], source,
-                      header_line)
+    unit = _time_unit(time_unit, None if names is None else names[time_index])
     values = {}
     for index in (time_index, signal_index):
         cells = table.iloc[:, index].str.strip()

@@ -1,7 +1,7 @@
 """Trace files: one transient-grating time trace per grating period (CSV).
 
-Format. A UTF-8 byte-order mark is ignored. Comment lines (first non-blank character ``#``) come first; blank
-lines among them are skipped. Comments of these exact forms carry metadata:
+Format. A UTF-8 byte-order mark is ignored. Comment lines (first non-blank character ``#``)
+come first; blank lines among them are skipped. Comments of these exact forms carry metadata:
 
 ``# wavelength_m: X`` or ``# k_rad_per_m: X`` (exactly one of them)
     the grating period (m), or the wavenumber (rad/m) k = 2 pi / wavelength;

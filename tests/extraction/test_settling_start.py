@@ -22,7 +22,8 @@ def recorded(f_Hz=5e8, n=2000, pump=250, rng=None, background="exponential", lin
     else:  # erfc(q sqrt(alpha t)): far from an exponential, misfit at low frequency
         thermal = 3.0 * erfc(np.sqrt(after / 2e-9))
     spike = 8.0 * np.exp(-after / 2e-10)
-    signal = on * (thermal + spike + line * np.exp(-after / 6e-8) * np.cos(2 * np.pi * f_Hz * after))
+    wave = line * np.exp(-after / 6e-8) * np.cos(2 * np.pi * f_Hz * after)
+    signal = on * (thermal + spike + wave)
     return time, signal + 0.01 * rng.standard_normal(n)
 
 
