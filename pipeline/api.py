@@ -135,7 +135,7 @@ def peaks_from_traces(sources, *, reading: TraceReading | None = None, start_s="
     _same_lines(traces, extracted.fits)
     scenes = {trace.scene for trace in traces}
     try:
-        peaks = Peaks(**extracted.peak_columns(), notes=extracted.notes,
+        peaks = Peaks(**extracted.peak_columns(), notes=extracted.notes + _reading_notes(traces),
                       scene=scenes.pop() if len(scenes) == 1 else None)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -177,6 +177,18 @@ def trace_starts(traces, start_s="auto") -> list:
         else:
             resolved.append(float(start))
     return resolved
+
+
+#: Trace notes of how a trace was read that the peaks file repeats (provenance).
+_READING_NOTES = ("POS - NEG of ", "times as written rounded")
+
+
+def _reading_notes(traces) -> tuple[str, ...]:
+    """The notes of how each trace was read (a POS/NEG pair combined, rounded times
+    replaced by their grid), for the peaks file."""
+    return tuple(f"trace {trace.source.name if trace.source else index}: {note}"
+                 for index, trace in enumerate(traces) for note in trace.notes
+                 if note.startswith(_READING_NOTES))
 
 
 def _same_lines(traces, fits) -> None:

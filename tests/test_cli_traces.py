@@ -19,10 +19,10 @@ DT = 2.5e-10
 F_LINE = 2e8
 
 
-def line_trace(n=400, seed=1, t0=0.0):
+def line_trace(n=400, seed=1, t0=0.0, dt=DT):
     """A damped 200 MHz line on an exponential background, white noise (seeded)."""
     rng = np.random.default_rng(seed)
-    time = t0 + np.arange(n) * DT
+    time = t0 + np.arange(n) * dt
     after = time - t0
     signal = (np.exp(-after / 4e-8) * np.cos(2 * np.pi * F_LINE * after)
               + 0.5 * np.exp(-after / 1e-7) + 0.01 * rng.standard_normal(n))
@@ -167,7 +167,7 @@ def test_bad_link_in_a_trace_folder_is_reported(trace_file, tmp_path, capsys, ki
 def test_scope_export_recipe(tmp_path):
     """An oscilloscope CSV: five-figure times in ns, no header comment, a two-column header,
     the grating period given with --wavelength."""
-    time, signal = line_trace(n=600, t0=-2e-8)
+    time, signal = line_trace(n=600, t0=-2e-8, dt=0.2468e-9)  # not exact in five figures
     rows = "".join(f"{t / 1e-9:.4e},{s:.5f}\n" for t, s in zip(time, signal))
     path = tmp_path / "scope.csv"
     path.write_text("Time,Ch1\n" + rows)
@@ -177,6 +177,8 @@ def test_scope_export_recipe(tmp_path):
     peaks = read_peaks(out)
     assert peaks.wavelength_m[0] == 5e-6
     assert np.abs(peaks.f_Hz - F_LINE).min() < 1e6
+    assert any(note.startswith("trace scope.csv: times as written rounded")
+               for note in peaks.notes)
 
 
 def test_extract_lab_pair_given_explicitly_and_options_conflict(tmp_path, capsys):

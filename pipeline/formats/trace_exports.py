@@ -16,9 +16,9 @@ are time, signal); the time unit is given (``time_unit``) or read from the time 
 (``Time (ns)``, ``time_us``), else seconds.
 
 Times rounded to the digits printed are accepted: every interval must lie within the
-rounding of its two times (half a unit in the last printed digit of each) of the mean
-interval; the times are then replaced by the evenly spaced grid fitted to them (least
-squares), and a note says so.
+rounding of its two times (half a unit in the last printed digit of each) and of the mean
+interval (that of the first and last times over n - 1) of the mean interval; the times are
+then replaced by the evenly spaced grid fitted to them (least squares), and a note says so.
 
 Every problem is an :class:`~monofit.errors.InputError` naming the file, the line (or the
 data row, 1-based, with its line), the key or column and the value.
@@ -140,7 +140,10 @@ def spacing_problem_written(time: np.ndarray, quanta: np.ndarray,
     """The first sample breaking ascending even spacing to the precision written, and why.
 
     An interval may differ from the mean interval by the rounding of its two times
-    (`quanta`, half a unit in the last digit each) plus `rtol` of the mean interval.
+    (`quanta`, half a unit in the last digit each), plus that of the mean interval (the
+    rounding of the first and last times over n - 1), plus `rtol` of the mean interval:
+    with true times t0 + i dt, a printed interval is within q_i + q_(i-1) of dt, and the
+    mean (t_(n-1) - t_0) / (n - 1) within (q_0 + q_(n-1)) / (n - 1) of it.
     """
     steps = np.diff(time)
     bad = np.flatnonzero(steps <= 0)
@@ -148,7 +151,8 @@ def spacing_problem_written(time: np.ndarray, quanta: np.ndarray,
         i = int(bad[0]) + 1
         return i, f"times must be ascending (previous time {float(time[i - 1])!r})"
     interval = (time[-1] - time[0]) / (len(time) - 1)
-    allowed = (quanta[1:] + quanta[:-1]) * (1 + 1e-9) + rtol * interval
+    mean_rounding = (quanta[0] + quanta[-1]) / (len(time) - 1)
+    allowed = (quanta[1:] + quanta[:-1] + mean_rounding) * (1 + 1e-9) + rtol * interval
     off = np.flatnonzero(np.abs(steps - interval) > allowed)
     if off.size:
         i = int(off[0]) + 1

@@ -11,9 +11,9 @@ come first; blank lines among them are skipped. Comments of these exact forms ca
 Any other comment is a free note. Then comes the header ``time_s,signal`` and one sample a
 row: the time (s) and the probe signal (arbitrary units), both finite; the times ascending
 and evenly spaced (every interval within a relative 1e-6 of the mean interval, or within the
-rounding of its two times as written: half a unit in the last printed digit of each; rounded
-times are then replaced by the evenly spaced grid fitted to them, and a note says so), at
-least :data:`MIN_SAMPLES` of them. Trailing blank lines are allowed; nothing else may follow the
+rounding of its two times as written, half a unit in the last printed digit of each, and of
+the mean interval; rounded times are then replaced by the evenly spaced grid fitted to them,
+and a note says so), at least :data:`MIN_SAMPLES` of them. Trailing blank lines are allowed; nothing else may follow the
 header but samples.
 
 Lab exports (a tab-separated header of keys and values, ``Time`` and ``Amplitude`` columns;
@@ -628,7 +628,8 @@ def _parse(data: bytes, source: str, path: Path | None = None,
 
 def _written_grid(time: np.ndarray, quanta: np.ndarray, notes: list[str]):
     """Times rounded as written: (the evenly spaced grid fitted to them, None) when every
-    interval lies within the rounding of its two times of the mean interval, else (`time`,
+    interval lies within the rounding of its two times (and of the mean) of the mean
+    interval, else (`time`,
     the problem). A note records the replacement."""
     problem = exports.spacing_problem_written(time, quanta, SPACING_RTOL)
     if problem is not None:
