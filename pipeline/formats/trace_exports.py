@@ -125,12 +125,24 @@ def _delimiter(line: str) -> str | None:
 
 
 def rounding_quanta(text: pd.Series) -> np.ndarray:
-    """Half a unit in the last printed digit of each number of `text` (0 for exact zeros)."""
+    """Half a unit in the last digit each number of `text` is written to (0 for exact zeros).
+
+    A writer prints a column in one format, so the digits are the column's: in scientific
+    notation the most mantissa decimals of any cell (``%.4e``: 4), in fixed point the most
+    decimals of any cell (``%.6f``: 6). A cell that shows fewer digits (``2.5e-10`` among the
+    shortest round-trip representations, which show up to 17) is not taken as rounded
+    more coarsely than its column.
+    """
     parts = text.str.extract(r"^\s*[+-]?\d*(?:\.(\d*))?(?:[eE]([+-]?\d+))?\s*$")
     decimals = parts[0].fillna("").str.len().to_numpy(dtype=float)
+    scientific = parts[1].notna().to_numpy()
     exponent = pd.to_numeric(parts[1], errors="coerce").fillna(0).to_numpy(dtype=float)
     values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=float)
-    quanta = 0.5 * 10.0 ** (exponent - decimals)
+    quanta = np.zeros(len(values))
+    for kind in (scientific, ~scientific):
+        if kind.any():
+            digits = decimals[kind].max()
+            quanta[kind] = 0.5 * 10.0 ** (exponent[kind] - digits)
     quanta[values == 0] = 0.0
     return quanta
 
