@@ -18,8 +18,10 @@ substrate's c_T. From the data alone:
    (:func:`monofit.extraction.detection_spectrum` from the pump on) weighted by f^2 (the
    spectrum of the derivative, as the open TG codes use): the misfit of a thermal
    background that is not exponential sits at low frequencies, and would otherwise be
-   taken for the line (on the copper example of PyTGS it is 49 MHz against a SAW near
-   700 MHz).
+   taken for the line (on the copper example of PyTGS the unweighted largest peak is at
+   50 MHz, the SAW at 621 MHz; weighted, the largest is a 1019 MHz peak, so the start there
+   is 3.9 ns after the pump instead of the SAW's 6.4 ns: the bound then holds only if that
+   peak is a surface wave, and a start a few ns early is the cost of a rule without c_T).
 3. the start is never later than half the record after the pump, so that at least half the
    samples are fitted; with no detected line it is the pump itself.
 """
