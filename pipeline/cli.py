@@ -508,6 +508,12 @@ def _run_synth(args: argparse.Namespace) -> None:
     write_peaks(args.out, peaks)
 
 
+#: The options of `monofit synth-traces`, by the TraceSettings field each sets.
+_SYNTH_TRACES_OPTIONS = {"snr": "--snr", "sampling_interval_s": "--sampling-interval",
+                         "record_s": "--record", "bandwidth_Hz": "--bandwidth",
+                         "sphere_weight": "--sphere-weight"}
+
+
 def _run_synth_traces(args: argparse.Namespace) -> None:
     from .formats.scene import load_scene
     from .studies.synth_traces import default_settings, synthesize_traces, write_traces
@@ -515,7 +521,8 @@ def _run_synth_traces(args: argparse.Namespace) -> None:
     scene = load_scene(args.scene)
     settings = default_settings(scene, snr=args.snr, sampling_interval_s=args.sampling_interval,
                                 record_s=args.record, bandwidth_Hz=args.bandwidth,
-                                sphere_weight=args.sphere_weight)
+                                sphere_weight=args.sphere_weight,
+                                option_names=_SYNTH_TRACES_OPTIONS)
     paths = write_traces(args.out, synthesize_traces(scene, settings, seed=args.seed),
                          scene.name)
     print(f"{scene.name}: {len(paths)} traces -> {args.out}")

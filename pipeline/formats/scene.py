@@ -82,7 +82,8 @@ from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
 
 __all__ = [
     "AREA_LIMITS", "DATASET_PATHS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY",
-    "KD_LIMITS", "Measurement", "Scene", "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
+    "KD_LIMITS", "MAX_TRACE_SAMPLES", "MIN_TRACE_SAMPLES", "Measurement", "Scene",
+    "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
 ]
 
 #: Names ``measurement.visibility`` may take (what each means:
@@ -121,6 +122,12 @@ _MEASUREMENT_KEYS = (
     *(f"trace_{name}" for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz",
                                     "sphere_weight")),
 )
+#: Fewest and most samples a simulated trace may have (record over sampling interval, at
+#: every grating period): below the minimum no line can be fitted; the maximum bounds the
+#: memory of the simulation and of the extraction (:mod:`monofit.studies.synth_traces`
+#: checks the settings it forms against the same bounds).
+MIN_TRACE_SAMPLES = 64
+MAX_TRACE_SAMPLES = 2**17
 _FIT_KEYS = ("parameterisation", "jitter", "n_walkers", "max_steps", "seed", "n_starts")
 _FIT_PARAMETER_KEYS = ("fixed", "value", "min", "max", "prior")
 
@@ -611,6 +618,10 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
         "drop_fraction", lambda value: 0.0 <= value < 1.0,
         "must lie in [0, 1) (1 would drop every peak)", required=False,
     )
+    trace = {f"trace_{name}": table.real(f"trace_{name}", _positive, "must be positive",
+                                         required=False)
+             for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz")}
+    _check_trace_keys(table, trace)
     return Measurement(
         k_rad_per_m=k,
         sigma_Hz=table.real("sigma_Hz", _positive, "must be positive"),
@@ -624,14 +635,37 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
         drop_fraction=drop_fraction or 0.0,
         write_branch_labels=bool(table.boolean("write_branch_labels", required=False)),
         model=table.choice("model", MODEL_NAMES, required=False),
-        **{f"trace_{name}": table.real(f"trace_{name}", _positive, "must be positive",
-                                       required=False)
-           for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz")},
+        **trace,
         trace_sphere_weight=table.real("trace_sphere_weight", _fraction, "must lie in [0, 1]",
                                        required=False),
         leaky_lines=bool(table.boolean("leaky_lines", required=False)),
         dataset=table.choice("dataset", DATASET_PATHS, required=False) or DATASET_PATHS[0],
     )
+
+
+def _check_trace_keys(table: _Table, trace: dict[str, float | None]) -> None:
+    """The ``trace_*`` keys that bound each other: a record of :data:`MIN_TRACE_SAMPLES` to
+    :data:`MAX_TRACE_SAMPLES` sampling intervals, a finite noise level 1 / snr, and a
+    detector (corner frequency f_c) that settles within the record, f_c T >= 1. Keys left
+    out take defaults that depend on the grating period; ``monofit synth-traces`` checks
+    those combinations when it forms its settings."""
+    snr = trace["trace_snr"]
+    if snr is not None and not math.isfinite(1.0 / snr):
+        raise table.error("trace_snr", snr, "too small (the noise level 1 / snr overflows)")
+    record, dt = trace["trace_record_s"], trace["trace_sampling_interval_s"]
+    bandwidth = trace["trace_bandwidth_Hz"]
+    if record is not None and dt is not None:
+        n = record / dt
+        if not MIN_TRACE_SAMPLES <= n <= MAX_TRACE_SAMPLES:
+            raise InputError(
+                f"{table.source}: {table.dotted('trace_record_s')} = {record!r} over "
+                f"{table.dotted('trace_sampling_interval_s')} = {dt!r} gives {n:.4g} samples: "
+                f"a simulated trace has from {MIN_TRACE_SAMPLES} to {MAX_TRACE_SAMPLES}")
+    if record is not None and bandwidth is not None and bandwidth * record < 1.0:
+        raise table.error("trace_bandwidth_Hz", bandwidth,
+                          f"the detector is still rising at the end of the record "
+                          f"({table.dotted('trace_record_s')} = {record!r}): it must be at "
+                          f"least 1 / record = {1.0 / record:.3g} Hz")
 
 
 def _fit(table: _Table, interacting: bool) -> FitConfig:

@@ -49,7 +49,8 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -58,12 +59,14 @@ from ..errors import FitError, InputError
 from ..extraction import ExtractedPeaks, extract_lines, extract_peaks
 from ..formats.paths import output_path, slug
 from ..formats.peaks import Peaks
-from ..formats.scene import Scene
+from ..formats.scene import MAX_TRACE_SAMPLES, MIN_TRACE_SAMPLES, Scene
 from ..formats.traces import Trace, write_trace
 from ..models import resonances, response
 from .synth import record_length_s, synthesis_model, true_parameters
 
-__all__ = ["SETTLING_TRANSITS", "THROUGH_TRACES_NOTE", "TraceSettings", "default_settings",
+__all__ = ["MAX_TRACE_SAMPLES", "MIN_DETECTOR_GAIN", "MIN_TRACE_SAMPLES",
+           "MIN_BANDWIDTH_RECORDS", "SETTLING_TRANSITS", "THROUGH_TRACES_NOTE", "TraceSettings",
+           "check_settings", "default_settings",
            "made_through_traces", "peaks_through_traces", "settling_time", "simulate_trace",
            "synthesize_traces", "trace_at", "trace_model", "write_traces"]
 
@@ -78,6 +81,17 @@ _EPSILON_T = 12.0
 #: (:func:`made_through_traces` reads it).
 THROUGH_TRACES_NOTE = "through simulated traces"
 _GRID_OVER_RECORD = 4
+# A trace has MIN_TRACE_SAMPLES to MAX_TRACE_SAMPLES samples (monofit.formats.scene: the
+# maximum, 40 times the longest trace of the benchmark scenes' defaults, bounds the memory
+# of the simulation, an FFT grid of 4 times the record, and of the extraction).
+#: The detector's corner frequency times the record must be at least this: the detector's
+#: time constant 1 / (2 pi f_c) is then at most T / (2 pi), its step response settled to
+#: exp(-2 pi) ~ 0.2 % by the end of the record; a slower detector is still rising there and
+#: the trace shows its own step response instead of the lines.
+MIN_BANDWIDTH_RECORDS = 1.0
+#: Smallest detector gain 1 / (1 + (f / f_c)^2) at the strongest line of a trace: below it
+#: the "line" is what is left of the signal after a detector that removed it.
+MIN_DETECTOR_GAIN = 1e-3
 
 
 @dataclass(frozen=True)
@@ -111,38 +125,112 @@ class TraceSettings:
     sphere_weight: float | None = None
     thermal_amplitude: float = 3.0
     thermal_diffusivity_m2_s: float = 8.5e-7
+    #: Where each value came from, for messages: (field, label) pairs such as
+    #: ``("record_s", "--record")`` or ``("snr", "scene.toml: measurement.trace_snr")``.
+    #: A field not listed is named as the field (``record_s``).
+    origins: tuple[tuple[str, str], ...] = field(default=(), compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for name in ("sampling_interval_s", "bandwidth_Hz", "snr", "thermal_diffusivity_m2_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
-                raise InputError(f"`{name}` must be positive and finite, got {value!r}")
+                raise InputError(f"{self.label(name)} = {value!r}: must be positive and finite")
+        if not math.isfinite(1.0 / self.snr):
+            raise InputError(f"{self.label('snr')} = {self.snr!r}: too small (the noise "
+                             f"standard deviation 1 / snr overflows)")
         if self.record_s is not None and not (math.isfinite(self.record_s)
                                               and self.record_s > 16 * self.sampling_interval_s):
-            raise InputError(f"`record_s` must be finite and longer than 16 sampling "
-                             f"intervals, got {self.record_s!r}")
+            raise InputError(f"{self.label('record_s')} = {self.record_s!r} s: must be "
+                             f"finite and longer than 16 sampling intervals "
+                             f"({self.label('sampling_interval_s')} = "
+                             f"{self.sampling_interval_s:.6g} s)")
         if self.sphere_weight is not None and not 0 <= self.sphere_weight <= 1:
-            raise InputError(f"`sphere_weight` must be in [0, 1], got {self.sphere_weight!r}")
+            raise InputError(f"{self.label('sphere_weight')} = {self.sphere_weight!r}: must "
+                             f"be in [0, 1]")
         if not (math.isfinite(self.thermal_amplitude) and self.thermal_amplitude >= 0):
-            raise InputError(f"`thermal_amplitude` must be finite and >= 0, got "
-                             f"{self.thermal_amplitude!r}")
+            raise InputError(f"{self.label('thermal_amplitude')} = "
+                             f"{self.thermal_amplitude!r}: must be finite and >= 0")
+
+    def label(self, name: str) -> str:
+        """How a message names the setting `name`: the option or scene key it came from,
+        else `` `name` ``."""
+        return dict(self.origins).get(name, f"`{name}`")
 
 
-def default_settings(scene: Scene, **overrides) -> TraceSettings:
+def default_settings(scene: Scene, *, option_names: dict[str, str] | None = None,
+                     **overrides) -> TraceSettings:
     """The settings of `scene`: the defaults (module docstring), then the ``trace_*`` keys of
-    its ``[measurement]``, then `overrides` (None ignored)."""
+    its ``[measurement]``, then `overrides` (None ignored), checked against the scene's
+    grating periods (:func:`check_settings`).
+
+    Parameters
+    ----------
+    scene : Scene
+    option_names : dict of str to str, optional
+        How a message names an override (``{"record_s": "--record"}``); default the
+        field's name.
+    **overrides
+        Fields of :class:`TraceSettings`.
+
+    Raises
+    ------
+    InputError
+        A value out of its range; the message names the option or the scene key it came
+        from, and the value.
+    """
     measurement = scene.measurement
     if measurement is None:
         raise InputError(f"{scene.path}: no [measurement] table: no grating periods to simulate")
     c_L = resonances(scene.monolayer)["c_L_m_per_s"]
     f_top = 1.1 * c_L * float(np.max(measurement.k_rad_per_m)) / (2 * math.pi)
     values = {"sampling_interval_s": 1.0 / (2.5 * f_top), "bandwidth_Hz": f_top}
+    origins = {"sampling_interval_s": "the default sampling interval",
+               "bandwidth_Hz": "the default bandwidth", "record_s": "the default record"}
     for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz", "sphere_weight"):
         value = getattr(measurement, f"trace_{name}", None)
         if value is not None:
             values[name] = value
-    values.update({key: value for key, value in overrides.items() if value is not None})
-    return TraceSettings(**values)
+            origins[name] = f"{scene.path}: measurement.trace_{name}"
+    for key, value in overrides.items():
+        if value is not None:
+            values[key] = value
+            origins[key] = (option_names or {}).get(key, f"`{key}`")
+    settings = TraceSettings(**values, origins=tuple(origins.items()))
+    check_settings(scene, settings)
+    return settings
+
+
+def check_settings(scene: Scene, settings: TraceSettings) -> None:
+    """Refuse settings that would make a trace of `scene` that is no measurement.
+
+    At every grating period of ``scene.measurement``: the record holds
+    :data:`MIN_TRACE_SAMPLES` to :data:`MAX_TRACE_SAMPLES` samples, and the detector's
+    corner frequency f_c is at least :data:`MIN_BANDWIDTH_RECORDS` / T (a detector still
+    rising at the end of the record shows its own step response).
+
+    Raises
+    ------
+    InputError
+        Naming the option or scene key, its value and the bound.
+    """
+    dt = settings.sampling_interval_s
+    for index in range(len(scene.measurement.k_rad_per_m)):
+        k, wavelength = _period(scene.measurement, index)
+        at = (f"at the grating period {wavelength!r} m" if wavelength is not None
+              else f"at k = {k!r} rad/m")
+        record, n = _n_samples(scene, k, settings)
+        if not MIN_TRACE_SAMPLES <= n <= MAX_TRACE_SAMPLES:
+            raise InputError(
+                f"{settings.label('record_s')} = {record:.6g} s over "
+                f"{settings.label('sampling_interval_s')} = {dt:.6g} s gives {n} samples "
+                f"{at}: a simulated trace has from {MIN_TRACE_SAMPLES} to "
+                f"{MAX_TRACE_SAMPLES} samples")
+        if settings.bandwidth_Hz * record < MIN_BANDWIDTH_RECORDS:
+            raise InputError(
+                f"{settings.label('bandwidth_Hz')} = {settings.bandwidth_Hz!r} Hz: the "
+                f"detector is still rising at the end of the record "
+                f"({settings.label('record_s')} = {record:.6g} s) {at}; it must be at least "
+                f"{MIN_BANDWIDTH_RECORDS:g} / record = {MIN_BANDWIDTH_RECORDS / record:.3g} Hz")
 
 
 def trace_model(scene: Scene) -> str:
@@ -195,6 +283,11 @@ def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.rand
     """
     dt = settings.sampling_interval_s
     record, n = _n_samples(scene, k, settings)
+    if not MIN_TRACE_SAMPLES <= n <= MAX_TRACE_SAMPLES:
+        raise InputError(f"{settings.label('record_s')} = {record!r} s over "
+                         f"{settings.label('sampling_interval_s')} = {dt!r} s gives {n} "
+                         f"samples at k = {k!r} rad/m: a simulated trace has from "
+                         f"{MIN_TRACE_SAMPLES} to {MAX_TRACE_SAMPLES} samples")
     n_grid = 1 << int(math.ceil(math.log2(_GRID_OVER_RECORD * n)))
     epsilon = _EPSILON_T / (n_grid * dt)
     f = np.fft.rfftfreq(n_grid, dt)
@@ -220,7 +313,9 @@ def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.rand
         lines = extract_lines(time, quiet, max_lines=6, background="exponential").lines
     if not lines:
         raise InputError(f"k = {k!r} rad/m: the simulated signal shows no line")
-    amplitude = scale * max(line.amplitude for line in lines)
+    strongest = max(lines, key=lambda line: line.amplitude)
+    _check_detector(settings, strongest.f_Hz, k)
+    amplitude = scale * strongest.amplitude
     rate = settings.thermal_diffusivity_m2_s * k**2
     signal = (acoustic / amplitude + settings.thermal_amplitude * np.exp(-rate * time)
               + rng.standard_normal(n) / settings.snr)
@@ -231,6 +326,44 @@ def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.rand
              f"{settings.thermal_amplitude!r}, rate {rate!r} 1/s")
     return Trace(time_s=time, signal=signal, k_rad_per_m=k, wavelength_m=wavelength_m,
                  scene=scene.name, notes=notes)
+
+
+def _check_detector(settings: TraceSettings, f_Hz: float, k: float) -> None:
+    """Refuse a trace whose strongest line the detector passes with a gain below
+    :data:`MIN_DETECTOR_GAIN`: the rest is numerical residue of the detector's cut."""
+    gain = 1.0 / (1.0 + (f_Hz / settings.bandwidth_Hz) ** 2)
+    if gain < MIN_DETECTOR_GAIN:
+        raise InputError(
+            f"{settings.label('bandwidth_Hz')} = {settings.bandwidth_Hz!r} Hz: the detector "
+            f"passes {gain:.3g} of the strongest line left at k = {k!r} rad/m "
+            f"({f_Hz:.4g} Hz; at least {MIN_DETECTOR_GAIN:g} is needed): the trace would "
+            f"show what is left after the detector, not the lines; give at least "
+            f"{f_Hz / math.sqrt(1 / MIN_DETECTOR_GAIN - 1):.3g} Hz")
+
+
+def _warn_above_nyquist(scene: Scene, k: float, settings: TraceSettings) -> None:
+    """Warn where a line the vertical probe sees lies above the Nyquist frequency 1 / (2 dt)
+    at `k`: the simulated trace has no such line (its spectrum stops there), where a
+    measurement would alias it.
+
+    The lines are located by the closed forms of :func:`monofit.models.resonances` (no
+    dispersion solve): the vertical contact resonance f_N, near which the sphere-dominated
+    branch lies, and the substrate's Rayleigh wave c_R k / 2 pi, near which the
+    substrate-dominated one lies (a film moves it; the warning is about the scale).
+    """
+    nyquist = 0.5 / settings.sampling_interval_s
+    values = resonances(scene.monolayer)
+    lines = {"the vertical contact resonance f_N": values["f_N_Hz"],
+             "the Rayleigh wave c_R k / 2 pi": values["c_R_m_per_s"] * k / (2 * math.pi)}
+    above = {name: f for name, f in lines.items() if f > nyquist}
+    if above:
+        highest = max(above.values())
+        warnings.warn(
+            f"{settings.label('sampling_interval_s')} = {settings.sampling_interval_s!r} s: "
+            f"the Nyquist frequency {nyquist:.4g} Hz lies below "
+            + " and ".join(f"{name} ({f:.4g} Hz)" for name, f in above.items())
+            + f" at k = {k!r} rad/m: the trace shows no line there; give a sampling "
+            f"interval below {0.5 / highest:.3g} s to see it", stacklevel=3)
 
 
 def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
@@ -249,10 +382,12 @@ def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
     measurement = scene.measurement
     if measurement is None:
         raise InputError(f"{scene.path}: no [measurement] table: no grating periods to simulate")
+    check_settings(scene, settings)
     rng = np.random.default_rng(measurement.seed if seed is None else seed)
     traces = []
     for index in range(len(measurement.k_rad_per_m)):
         k, wavelength = _period(measurement, index)
+        _warn_above_nyquist(scene, k, settings)
         traces.append(simulate_trace(scene, k, settings, rng, wavelength))
         logger.info("synth-traces: %s: trace %d/%d", scene.name, index + 1,
                     len(measurement.k_rad_per_m))
