@@ -21,9 +21,12 @@ import math
 import numpy as np
 from numba import njit
 
+from ._numba_cache import ensure_cache_location
 from .layered import stack_terms
 
 __all__ = ["secular_eigenvalues", "refine_roots"]
+
+ensure_cache_location()  # before the first cached kernel is decorated
 
 
 @njit(cache=True)

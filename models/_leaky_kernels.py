@@ -14,7 +14,11 @@ import cmath
 import numpy as np
 from numba import njit
 
+from ._numba_cache import ensure_cache_location
+
 __all__ = ["contour_moments", "newton_roots", "secular_values"]
+
+ensure_cache_location()  # before the first cached kernel is decorated
 
 
 @njit(cache=True)

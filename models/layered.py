@@ -96,6 +96,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ._numba_cache import ensure_cache_location
 from .halfspace import surface_stiffness
 from .materials import Material
 
@@ -107,6 +108,8 @@ __all__ = [
     "layered_surface_stiffness",
     "thin_film_coefficient",
 ]
+
+ensure_cache_location()  # before the first cached kernel is decorated
 
 #: Largest k h_sub max(1, |a|, |b|) of a sublayer.
 _H_SUB_MAX = 2.0

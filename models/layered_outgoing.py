@@ -48,10 +48,13 @@ import math
 import numpy as np
 from numba import njit
 
+from ._numba_cache import ensure_cache_location
 from .layered import as_layers, entire_terms
 from .materials import Material
 
 __all__ = ["condense_layers", "layer_matrix", "propagator"]
+
+ensure_cache_location()  # before the first cached kernel is decorated
 
 #: Largest k h_sub max(1, |a|, |b|) of a sublayer (as in `models.layered`).
 H_SUB_MAX = 2.0
