@@ -452,6 +452,7 @@ def _run_branches(args: argparse.Namespace) -> None:
     from .formats.scene import check_wavenumbers, load_scene
     from .models import solve
 
+    _check_output(args.out, inputs=[args.scene])
     k = _wavenumbers(args)
     scene = load_scene(args.scene)
     option = "--k" if args.k is not None else "--k-min/--k-max"
@@ -468,8 +469,13 @@ def _run_branches(args: argparse.Namespace) -> None:
     if args.out is None:
         _write_branches(sys.stdout, dispersion)
     else:
-        with open(args.out, "w", encoding="utf-8", newline="") as stream:
-            _write_branches(stream, dispersion)
+        import io
+
+        from .formats.files import write_text
+
+        text = io.StringIO()
+        _write_branches(text, dispersion)
+        write_text(args.out, text.getvalue())
 
 
 def _write_branches(stream: TextIO, dispersion: Dispersion) -> None:
@@ -502,6 +508,7 @@ def _run_synth(args: argparse.Namespace) -> None:
     from .formats.scene import load_scene
     from .studies.synth import synthesize
 
+    _check_output(args.out, inputs=[args.scene])
     scene = load_scene(args.scene)
     with _model_input(args.scene):
         peaks = synthesize(scene, seed=args.seed)
@@ -516,13 +523,19 @@ _SYNTH_TRACES_OPTIONS = {"snr": "--snr", "sampling_interval_s": "--sampling-inte
 
 def _run_synth_traces(args: argparse.Namespace) -> None:
     from .formats.scene import load_scene
-    from .studies.synth_traces import default_settings, synthesize_traces, write_traces
+    from .studies.synth_traces import (
+        default_settings,
+        synthesize_traces,
+        trace_paths,
+        write_traces,
+    )
 
     scene = load_scene(args.scene)
     settings = default_settings(scene, snr=args.snr, sampling_interval_s=args.sampling_interval,
                                 record_s=args.record, bandwidth_Hz=args.bandwidth,
                                 sphere_weight=args.sphere_weight,
                                 option_names=_SYNTH_TRACES_OPTIONS)
+    trace_paths(args.out, len(scene.measurement.k_rad_per_m), scene.name)  # before the work
     paths = write_traces(args.out, synthesize_traces(scene, settings, seed=args.seed),
                          scene.name)
     print(f"{scene.name}: {len(paths)} traces -> {args.out}")
@@ -532,6 +545,7 @@ def _run_extract(args: argparse.Namespace) -> None:
     from .api import peaks_from_traces
     from .formats.peaks import write_peaks
 
+    _check_output(args.out, inputs=args.traces)
     peaks, extracted = peaks_from_traces(args.traces, start_s=args.start)
     write_peaks(args.out, peaks)
     print(f"{args.out}: {len(peaks)} peaks from {len(extracted.fits)} traces, "
@@ -543,11 +557,21 @@ def _run_plot_peaks(args: argparse.Namespace) -> None:
     from .formats.scene import load_scene
     from .studies.synth import synthesize
 
+    _check_output(args.out, inputs=[args.scene] + ([args.peaks] if args.peaks else []))
     scene = load_scene(args.scene)
     with _model_input(args.scene):
         peaks = synthesize(scene) if args.peaks is None else read_peaks(args.peaks)
         figure = _peaks_figure(scene, peaks)
     _save_figure(figure, Path(args.out))
+
+
+def _check_output(out: str | None, inputs) -> None:
+    """Refuse an output file target before the work (monofit.formats.files.check_output_file):
+    a folder, a link, a device, an input of the command; None (stdout) passes."""
+    from .formats.files import check_output_file
+
+    if out is not None:
+        check_output_file(out, "--out", inputs=inputs)
 
 
 _DATASET_WORDS = {"traces": "through simulated traces", "direct": "direct from the branches"}
@@ -645,10 +669,22 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _check_fit_paths(args: argparse.Namespace) -> None:
+    """Before the lock: an output folder that is one (not empty, not a file), and inputs
+    that are regular files (a FIFO or a device would block the reader) or a trace folder."""
+    from .formats.files import check_input_file, check_output_folder
+
+    check_output_folder(args.out)
+    check_input_file(args.scene, "--scene")
+    if not Path(args.peaks).is_dir():
+        check_input_file(args.peaks)
+
+
 def _run_fit(args: argparse.Namespace) -> None:
     from .formats.files import folder_lock
     from .formats.paths import output_path
 
+    _check_fit_paths(args)
     out = Path(args.out)
     with folder_lock(out, "fit"):  # a second fit into `out` exits 2 at once: lock, then import
         from .api import fit, is_trace_source, peaks_from_traces

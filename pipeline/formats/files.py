@@ -1,11 +1,13 @@
-"""Atomic file output: every file the pipeline writes appears whole or not at all; and the
-lock that keeps two runs out of one folder."""
+"""Atomic file output: every file the pipeline writes appears whole or not at all; the
+checks of input and output paths made before any work runs; and the lock that keeps two
+runs out of one folder."""
 from __future__ import annotations
 
 import errno
 import json
 import math
 import os
+import stat
 import uuid
 from contextlib import contextmanager
 from pathlib import Path
@@ -13,8 +15,9 @@ from pathlib import Path
 from ..errors import InputError
 
 __all__ = [
-    "LOCK_FILE", "append_text", "atomic_path", "display_path", "folder_lock", "save_figure",
-    "write_bytes", "write_json", "write_text",
+    "LOCK_FILE", "append_text", "atomic_path", "check_input_file", "check_output_file",
+    "check_output_folder",
+    "display_path", "folder_lock", "save_figure", "write_bytes", "write_json", "write_text",
 ]
 
 #: The lock file :func:`folder_lock` holds in a folder.
@@ -29,19 +32,162 @@ def atomic_path(path):
     raised about `path` instead: the message names the file asked for, not a hidden one.
     """
     path = Path(path)
-    temporary = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    temporary = path.with_name(_temporary_name(path.name))
     try:
         yield temporary
         os.replace(temporary, path)
     except OSError as exc:
-        if exc.filename is not None and os.fspath(exc.filename) == os.fspath(temporary):
+        if exc.filename is None or os.fspath(exc.filename) == os.fspath(temporary):
+            # (no file name: a write or sync of the open temporary, "File too large")
             if exc.errno == errno.ENOENT and not path.parent.is_dir():
                 raise FileNotFoundError(exc.errno, f"{exc.strerror} (no folder "
                                         f"{path.parent})", str(path)) from None
-            raise type(exc)(exc.errno, exc.strerror, str(path)) from None
+            raise type(exc)(exc.errno, exc.strerror or str(exc), str(path)) from None
         raise
     finally:
         temporary.unlink(missing_ok=True)
+
+
+#: Longest file name in bytes of common file systems (NAME_MAX of ext4, XFS, APFS, NTFS).
+_NAME_MAX = 255
+_TOKEN_HEX = 12
+
+
+def _temporary_name(name: str) -> str:
+    """``.<name>.<12 hex>.tmp``, the name cut (at a character) so that the whole fits in
+    :data:`_NAME_MAX` bytes: every legal name has a legal temporary."""
+    tail = f".{uuid.uuid4().hex[:_TOKEN_HEX]}.tmp"
+    room = _NAME_MAX - 1 - len(tail)
+    encoded = os.fsencode(name)
+    if len(encoded) > room:
+        name = encoded[:room].decode("utf-8", "ignore")  # a cut character is dropped
+    return f".{name}{tail}"
+
+
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISSOCK, "a socket"))
+
+
+def _kind(mode: int) -> str:
+    """What a file of `mode` is, in words, where it is not a regular file."""
+    for test, words in _KINDS:
+        if test(mode):
+            return words
+    return "not a regular file"
+
+
+def check_input_file(path, what: str = "") -> Path:
+    """`path`, refused unless it is a regular file (symbolic links followed), without
+    opening it: a FIFO or a device would block the reader or feed it forever.
+
+    Parameters
+    ----------
+    path : str or Path
+    what : str
+        What the file is, for the message (``"--scene"``); the message starts with it.
+
+    Raises
+    ------
+    monofit.errors.InputError
+        `path` is a folder, a FIFO, a device or a socket.
+    FileNotFoundError
+        There is no such file (named in the message).
+    """
+    path = Path(path)
+    info = os.stat(path)  # FileNotFoundError names the path
+    if not stat.S_ISREG(info.st_mode):
+        prefix = f"{what}: " if what else ""
+        raise InputError(f"{prefix}{path}: is {_kind(info.st_mode)}, not a regular file; "
+                         f"refused")
+    return path
+
+
+def check_output_file(path, what: str = "--out", inputs=()) -> Path:
+    """`path` as the target of an output file, checked before the work that makes it.
+
+    Refused: an empty path; a path that names a folder (an existing one, ``/``, or one
+    written with a trailing separator, ``newdir/``: an output file needs a file name); a
+    symbolic link (replacing it would write a regular file in its place, and following it
+    would write outside the folder asked for) or anything but a regular file (a device, a
+    FIFO); the same file as one of `inputs` (the measured data it was made from), or one
+    inside an input folder; a file name longer than the file system takes; a folder that
+    does not exist. An existing regular file is replaced (atomically, as every output).
+
+    Parameters
+    ----------
+    path : str or Path
+    what : str
+        The option, for the message.
+    inputs : iterable of str or Path
+        Input files and folders of the same command.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    monofit.errors.InputError
+        Naming `what`, the path and the reason.
+    FileNotFoundError
+        The folder does not exist (the message names the file and the folder).
+    """
+    text = os.fspath(path)
+    if not text:
+        raise InputError(f"{what} {text!r}: an empty path; give an output file name")
+    if text.endswith(("/", os.sep)) or os.path.basename(text) in ("", ".", ".."):
+        raise InputError(f"{what} {text}: names a folder; give an output file name")
+    path = Path(text)
+    if len(os.fsencode(path.name)) > _NAME_MAX:
+        raise InputError(f"{what} {path}: the file name is {len(os.fsencode(path.name))} "
+                         f"bytes long, more than the {_NAME_MAX} a file system takes")
+    try:
+        info = os.lstat(path)
+    except FileNotFoundError:
+        info = None
+    if info is not None:
+        if stat.S_ISLNK(info.st_mode):
+            raise InputError(f"{what} {path}: is a symbolic link; refused (an output is "
+                             f"never written through or in place of a link: remove it or "
+                             f"give another name)")
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError(f"{what} {path}: is {_kind(info.st_mode)}, not a regular file; "
+                             f"refused")
+        for source in inputs:
+            source = Path(source)
+            try:
+                same = os.path.samefile(source, path)
+                inside = source.is_dir() and path.resolve().parent == source.resolve()
+            except OSError:
+                continue
+            if same:
+                also = "" if os.fspath(source) == text else f" ({source})"
+                raise InputError(f"{what} {path}: is also an input of this command{also}; "
+                                 f"refused (it would be replaced)")
+            if inside and path.suffix.lower() == ".csv":
+                raise InputError(f"{what} {path}: is a file of the input folder {source}; "
+                                 f"refused (it would be replaced)")
+    parent = path.parent
+    if not parent.exists():  # as atomic_path says it
+        raise FileNotFoundError(errno.ENOENT, f"{os.strerror(errno.ENOENT)} (no folder "
+                                f"{parent})", str(path))
+    if not parent.is_dir():
+        raise InputError(f"{what} {path}: {parent} is not a folder")
+    return path
+
+
+def check_output_folder(path, what: str = "--out") -> Path:
+    """`path` as an output folder, checked before the work: refused when empty (it would
+    mean the working directory without saying so), or when it exists and is not a folder
+    (a file, a device; a symbolic link to a folder is a folder)."""
+    text = os.fspath(path)
+    if not text:
+        raise InputError(f"{what} {text!r}: an empty path; give an output folder")
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{what} {path}: exists and is not a folder; refused")
+    return path
 
 
 @contextmanager

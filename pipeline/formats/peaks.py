@@ -43,7 +43,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import InputError
-from .files import write_text
+from .files import check_input_file, write_text
 
 __all__ = [
     "MAX_SEED",
@@ -280,7 +280,7 @@ def read_peaks(path: str | Path) -> Peaks:
         10 kHz: both look like a unit mistake (rad/um and MHz) that the phase-velocity
         check cannot see.
     """
-    path = Path(path)
+    path = check_input_file(path)  # a FIFO or a device would block read_bytes
     data = path.read_bytes()
     try:
         text = data.decode("utf-8-sig")

@@ -65,6 +65,7 @@ import tomllib
 from ..errors import InputError
 from ..models import Layer, Material, Monolayer, contact_stiffness, packing_area
 from ..models.system import PACKINGS
+from .files import check_input_file
 from .parameters import (
     ADHESION_PARAMETERS,
     MODEL_NAMES,
@@ -275,7 +276,7 @@ def load_scene(path: str | Path) -> Scene:
     OSError
         The file cannot be read.
     """
-    path = Path(path)
+    path = check_input_file(path)  # a FIFO or a device would block read_bytes
     source = str(path)
     raw = path.read_bytes()
     if raw.startswith(codecs.BOM_UTF8):  # as the CSV readers (utf-8-sig) do

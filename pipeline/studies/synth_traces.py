@@ -49,7 +49,9 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import warnings
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,10 +59,11 @@ import numpy as np
 
 from ..errors import FitError, InputError
 from ..extraction import ExtractedPeaks, extract_lines, extract_peaks
+from ..formats.files import atomic_path, check_output_file, check_output_folder
 from ..formats.paths import output_path, slug
 from ..formats.peaks import Peaks
 from ..formats.scene import MAX_TRACE_SAMPLES, MIN_TRACE_SAMPLES, Scene
-from ..formats.traces import Trace, write_trace
+from ..formats.traces import Trace, format_trace
 from ..models import resonances, response
 from .synth import record_length_s, synthesis_model, true_parameters
 
@@ -68,7 +71,7 @@ __all__ = ["MAX_TRACE_SAMPLES", "MIN_DETECTOR_GAIN", "MIN_TRACE_SAMPLES",
            "MIN_BANDWIDTH_RECORDS", "SETTLING_TRANSITS", "THROUGH_TRACES_NOTE", "TraceSettings",
            "check_settings", "default_settings",
            "made_through_traces", "peaks_through_traces", "settling_time", "simulate_trace",
-           "synthesize_traces", "trace_at", "trace_model", "write_traces"]
+           "synthesize_traces", "trace_at", "trace_model", "trace_paths", "write_traces"]
 
 logger = logging.getLogger(__name__)
 
@@ -394,26 +397,64 @@ def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
     return traces
 
 
-def write_traces(folder: str | Path, traces, name: str) -> list[Path]:
-    """Write `traces` as ``folder/<slug>_<index>.csv`` (the slug of the scene's `name`,
+def trace_paths(folder: str | Path, count: int, name: str) -> list[Path]:
+    """The files :func:`write_traces` writes for `count` traces of the scene `name`:
+    ``folder/<slug>_<index>.csv`` (the slug of `name`,
     :func:`monofit.formats.paths.slug`; index zero-padded to at least two digits, so that
-    the files sort in the scene's order); returns the paths.
+    the files sort in the scene's order), checked before any trace is simulated.
 
     Raises
     ------
     InputError
-        A target outside `folder` (:func:`monofit.formats.paths.output_path`).
+        `folder` is empty or not a folder; a target lies outside it
+        (:func:`monofit.formats.paths.output_path`), is a link or not a regular file; or
+        the folder holds other ``*.csv`` files, which a later ``monofit extract`` of the
+        folder would read as traces of this run (stale traces of an earlier run with more
+        periods, or another scene's): they are named, never deleted.
     """
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = check_output_folder(folder)
+    width = max(2, len(str(count - 1)))
+    paths = [output_path(folder, f"{slug(name)}_{index:0{width}d}.csv",
+                         what=f"scene name = {name!r} (folder {str(folder)!r})")
+             for index in range(count)]
+    for path in paths:
+        if os.path.lexists(path):  # (the folder is made when missing)
+            check_output_file(path)
+    if folder.is_dir():
+        targets = {path.name for path in paths}
+        stale = sorted(path.name for path in folder.glob("*.csv") if path.name not in targets)
+        if stale:
+            listed = ", ".join(stale[:3]) + (f" and {len(stale) - 3} more" if len(stale) > 3
+                                             else "")
+            raise InputError(
+                f"--out {folder}: holds {len(stale)} other trace file(s) ({listed}) that "
+                f"this run would not replace; an extract of the folder would mix them in: "
+                f"remove them or choose another folder")
+    return paths
+
+
+def write_traces(folder: str | Path, traces, name: str) -> list[Path]:
+    """Write `traces` as the files of :func:`trace_paths`, all or none: each is written to
+    a temporary file first, and only when every one is written are they renamed in place
+    (a failed write leaves the folder as it was). Returns the paths.
+
+    Raises
+    ------
+    InputError
+        See :func:`trace_paths`.
+    OSError
+        A write failed (the message names the trace file).
+    """
     traces = list(traces)
-    width = max(2, len(str(len(traces) - 1)))
-    paths = []
-    for index, trace in enumerate(traces):
-        path = output_path(folder, f"{slug(name)}_{index:0{width}d}.csv",
-                           what=f"scene name = {name!r} (folder {str(folder)!r})")
-        write_trace(path, trace)
-        paths.append(path)
+    paths = trace_paths(folder, len(traces), name)
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    with ExitStack() as stack:
+        for path, trace in zip(paths, traces):
+            temporary = stack.enter_context(atomic_path(path))
+            with open(temporary, "x", encoding="utf-8", newline="") as stream:
+                stream.write(format_trace(trace))
+                stream.flush()
+                os.fsync(stream.fileno())
     return paths
 
 
