@@ -83,7 +83,16 @@ interface (a clamped mode of the lower part of a stack of several sublayers, whe
 finite but the intermediate S_below is not), about eps / epsilon is lost. The assembled
 interface stiffness of `assembled_stack` (used by the count check) has entries of size
 m / (k h_sub) for thin sublayers; its inertia is what is used. Layers of zero thickness are
-skipped (a film of no thickness is no film).
+skipped (a film of no thickness is no film), and so are films with k h < MIN_FILM_KH = 1e-30
+at every wavenumber (their effect, of order k h, is below double precision; kept, the
+sublayer's Pvt ~ k h would underflow).
+
+Thick films: a film with k h > MAX_FILM_KH = 1000 (160 wavelengths) is refused with a
+ValueError naming it. To waves of that wavenumber such a film is a half-space of its own
+material: the surface waves below its shear speed decay into it long before its bottom,
+and those above form of order k h guided modes between its shear speed and the half-space's;
+both the sublayer count (k h max(1, |b|) / 2) and the root count grow with k h, so the solve
+would run for hours. Give the film's material as the substrate instead.
 
 Contact: the springs of the spheres see the top layer's elastic constants
 (`models.system.Monolayer`), which assumes the film is thicker than the contact radius.
@@ -107,12 +116,23 @@ __all__ = [
     "layer_data",
     "layered_surface_stiffness",
     "thin_film_coefficient",
+    "MAX_FILM_KH", "MAX_SUBLAYERS", "MIN_FILM_KH", "film_indices",
 ]
 
 ensure_cache_location()  # before the first cached kernel is decorated
 
 #: Largest k h_sub max(1, |a|, |b|) of a sublayer.
 _H_SUB_MAX = 2.0
+#: Largest k h of a film (about 160 wavelengths): a thicker film is a half-space of its own
+#: material to the waves of that wavenumber, and the sublayer count and the number of its
+#: guided modes (both of order k h) would make every solve hang. Refused (ValueError).
+MAX_FILM_KH = 1000.0
+#: Largest number of sublayers of one film (a very slow film, |b| >> 1, needs many).
+MAX_SUBLAYERS = 10_000
+#: k h below which a film is the half-space to double precision (its effect on the
+#: stiffness is of order k h times the moduli's contrast) and is left out, as one of zero
+#: thickness: kept, its sublayer's Pvt ~ k h would underflow.
+MIN_FILM_KH = 1e-30
 
 
 @dataclass(frozen=True)
@@ -165,10 +185,19 @@ def layer_data(layers, substrate: Material, k) -> tuple:
     Returns (n_sub, H_sub, m, d, kappa_layer): int64 and float arrays of shape
     (n_layers, n_k), then float arrays of shape (n_layers,): the number and scaled thickness
     k h / n_sub of the sublayers, mu / mu_hs, rho / rho_hs and c_T^2 / c_L^2 of each layer.
-    Layers of zero thickness are left out; with none the arrays have n_layers = 0.
+    Layers of zero thickness, or with k h < :data:`MIN_FILM_KH` at every k, are left out;
+    with none the arrays have n_layers = 0.
+
+    Raises
+    ------
+    ValueError
+        A film with k h > :data:`MAX_FILM_KH` (or more than :data:`MAX_SUBLAYERS`
+        sublayers) at some k, or k h < MIN_FILM_KH at some k but not all; the message
+        names the layer, ``layers[i]`` counted from the top.
     """
     k = np.asarray(k, float)
-    kept = [la for la in reversed(layers) if la.thickness > 0]
+    indices = film_indices(layers, substrate, k)
+    kept = [layers[i] for i in indices]
     n_l = len(kept)
     m = np.array([la.material.shear_modulus / substrate.shear_modulus for la in kept], float)
     d = np.array([la.material.density / substrate.density for la in kept], float)
@@ -180,6 +209,64 @@ def layer_data(layers, substrate: Material, k) -> tuple:
     H_sub = H / n_sub
     return (np.ascontiguousarray(n_sub.reshape(n_l, k.size)),
             np.ascontiguousarray(H_sub.reshape(n_l, k.size)), m, d, kap)
+
+
+def film_indices(layers, substrate: Material, k) -> list[int]:
+    """The indices (top layer 0) of the films of `layers` that are films at the wavenumbers
+    `k` (rad/m), bottom layer first, checked against the bounds of thickness.
+
+    Left out: zero thickness, or k h < :data:`MIN_FILM_KH` at every k.
+
+    Raises
+    ------
+    ValueError
+        A film with k h > :data:`MAX_FILM_KH` or more than :data:`MAX_SUBLAYERS`
+        sublayers at some k, or k h < MIN_FILM_KH at some k but not all; the message names
+        it, ``layers[i]``.
+    """
+    k = np.asarray(k, float).ravel()
+    indices = [i for i in reversed(range(len(layers))) if not _negligible(layers[i], k)]
+    kept = [layers[i] for i in indices]
+    m = np.array([la.material.shear_modulus / substrate.shear_modulus for la in kept], float)
+    d = np.array([la.material.density / substrate.density for la in kept], float)
+    H = np.array([la.thickness for la in kept], float)[:, None] * k[None, :]
+    w = np.sqrt(np.maximum(1.0, d / m - 1.0)) if kept else np.zeros(0)
+    _check_thickness(indices, kept, H, w, k)
+    return indices
+
+
+def _negligible(layer: Layer, k: np.ndarray) -> bool:
+    """Whether `layer` is no film at the wavenumbers `k`: zero thickness, or k h below
+    :data:`MIN_FILM_KH` at every one of them."""
+    return layer.thickness == 0 or (k.size > 0 and float(np.max(k)) * layer.thickness
+                                    < MIN_FILM_KH)
+
+
+def _check_thickness(indices, kept, H: np.ndarray, w: np.ndarray, k: np.ndarray) -> None:
+    """Refuse a film thicker than :data:`MAX_FILM_KH` / k, needing more than
+    :data:`MAX_SUBLAYERS` sublayers, or thin enough at some wavenumbers only to underflow
+    there (k h < MIN_FILM_KH); the message names the layer (index from the top)."""
+    for row, (index, layer) in enumerate(zip(indices, kept)):
+        where = f"layers[{index}] (thickness {layer.thickness!r} m)"
+        kh = H[row]
+        worst = int(np.argmax(kh))
+        if kh[worst] > MAX_FILM_KH:
+            raise ValueError(
+                f"{where}: k h = {kh[worst]:.3g} at k = {k[worst]:.4g} rad/m, the film is "
+                f"{kh[worst] / (2 * math.pi):.3g} wavelengths thick (at most "
+                f"{MAX_FILM_KH:g} / k): a film this much thicker than the wavelength is a "
+                "half-space of its own material to the waves; give its material as the "
+                "substrate instead")
+        if kh[worst] * w[row] / _H_SUB_MAX > MAX_SUBLAYERS:
+            raise ValueError(
+                f"{where}: at k = {k[worst]:.4g} rad/m it needs "
+                f"{kh[worst] * w[row] / _H_SUB_MAX:.3g} sublayers (at most {MAX_SUBLAYERS}): "
+                "a film this slow against the substrate and this thick")
+        if np.min(kh) < MIN_FILM_KH:
+            raise ValueError(
+                f"{where}: k h = {np.min(kh):.3g} at k = {k[int(np.argmin(kh))]:.4g} rad/m "
+                f"is below {MIN_FILM_KH:g} (no film to double precision) while it is "
+                f"{kh[worst]:.3g} at k = {k[worst]:.4g} rad/m: solve the two ranges apart")
 
 
 def rows_of(ldata: tuple, idx) -> tuple:

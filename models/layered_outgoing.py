@@ -49,7 +49,7 @@ import numpy as np
 from numba import njit
 
 from ._numba_cache import ensure_cache_location
-from .layered import as_layers, entire_terms
+from .layered import as_layers, entire_terms, film_indices
 from .materials import Material
 
 __all__ = ["condense_layers", "layer_matrix", "propagator"]
@@ -187,7 +187,8 @@ def condense_layers(x, half_space, substrate: Material, layers, k):
     substrate : Material
         The half-space.
     layers : sequence of Layer
-        Top layer first; layers of zero thickness are skipped.
+        Top layer first; layers that are no film at `k` are skipped, too thick ones
+        refused (:func:`monofit.models.layered.film_indices`).
     k : ndarray, shape (n_k,)
         Wavenumbers (rad/m) of the rows of `x`.
 
@@ -201,7 +202,7 @@ def condense_layers(x, half_space, substrate: Material, layers, k):
     k = np.asarray(k, dtype=float)
     su, suw, sw = (np.array(s, dtype=complex) for s in half_space)
     xc = np.asarray(x, dtype=complex)
-    kept = [la for la in reversed(layers) if la.thickness > 0]      # bottom layer first
+    kept = [layers[i] for i in film_indices(layers, substrate, k)]  # bottom layer first
     for la in kept:
         mat = la.material
         m = mat.shear_modulus / substrate.shear_modulus

@@ -536,8 +536,9 @@ def _run_synth_traces(args: argparse.Namespace) -> None:
                                 sphere_weight=args.sphere_weight,
                                 option_names=_SYNTH_TRACES_OPTIONS)
     trace_paths(args.out, len(scene.measurement.k_rad_per_m), scene.name)  # before the work
-    paths = write_traces(args.out, synthesize_traces(scene, settings, seed=args.seed),
-                         scene.name)
+    with _model_input(args.scene):
+        traces = synthesize_traces(scene, settings, seed=args.seed)
+    paths = write_traces(args.out, traces, scene.name)
     print(f"{scene.name}: {len(paths)} traces -> {args.out}")
 
 

@@ -64,6 +64,7 @@ import tomllib
 
 from ..errors import InputError
 from ..models import Layer, Material, Monolayer, contact_stiffness, packing_area
+from ..models.layered import MAX_FILM_KH
 from ..models.system import PACKINGS
 from .files import check_input_file
 from .parameters import (
@@ -83,7 +84,8 @@ from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
 
 __all__ = [
     "AREA_LIMITS", "DATASET_PATHS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY",
-    "KD_LIMITS", "MAX_TRACE_SAMPLES", "MIN_TRACE_SAMPLES", "Measurement", "Scene",
+    "KD_LIMITS", "MAX_TRACE_SAMPLES", "MIN_FILM_THICKNESS_M", "MIN_TRACE_SAMPLES",
+    "Measurement", "Scene",
     "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
 ]
 
@@ -129,6 +131,8 @@ _MEASUREMENT_KEYS = (
 #: checks the settings it forms against the same bounds).
 MIN_TRACE_SAMPLES = 64
 MAX_TRACE_SAMPLES = 2**17
+#: Thinnest film a scene takes (m): one atomic layer.
+MIN_FILM_THICKNESS_M = 1e-10
 _FIT_KEYS = ("parameterisation", "jitter", "n_walkers", "max_steps", "seed", "n_starts")
 _FIT_PARAMETER_KEYS = ("fixed", "value", "min", "max", "prior")
 
@@ -355,6 +359,8 @@ def load_scene(path: str | Path) -> Scene:
     measurement_table = top.table("measurement", required=False)
     measurement = (None if measurement_table is None
                    else _measurement(measurement_table, diameter))
+    if measurement is not None:
+        _check_film_thickness(substrate_table, layers, measurement)
 
     fit_table = top.table("fit", required=False)
     fit = None if fit_table is None else _fit(fit_table, interacting)
@@ -424,9 +430,30 @@ def _layers(table: _Table) -> tuple[Layer, ...]:
     for i, item in enumerate(value):
         layer = _Table(table.source, f"{table.dotted('layers')}[{i}]", item)
         layer.require_known(("thickness_m", *_MATERIAL_KEYS))
-        thickness = layer.real("thickness_m", _positive, "must be positive")
+        thickness = layer.real("thickness_m", lambda h: h >= MIN_FILM_THICKNESS_M,
+                               f"must be at least {MIN_FILM_THICKNESS_M:g} m (one atomic layer: "
+                               "continuum elasticity describes nothing thinner; leave the "
+                               "layer out for the bare substrate)")
         layers.append(Layer(thickness, _material(layer)))
     return tuple(layers)
+
+
+def _check_film_thickness(table: _Table, layers: tuple[Layer, ...],
+                          measurement: Measurement) -> None:
+    """Refuse a film thicker than :data:`monofit.models.layered.MAX_FILM_KH` / k at the
+    scene's largest wavenumber (about 160 wavelengths): to the waves it is a half-space of
+    its own material, and its guided modes and sublayers (of order k h) would make every
+    solve hang."""
+    k_max = float(np.max(measurement.k_rad_per_m))
+    for index, layer in enumerate(layers):
+        if k_max * layer.thickness > MAX_FILM_KH:
+            raise table.error(
+                f"layers[{index}].thickness_m", layer.thickness,
+                f"the film is {k_max * layer.thickness / (2 * math.pi):.3g} wavelengths "
+                f"thick at the shortest grating period ({2 * math.pi / k_max:.3g} m); at "
+                f"most {MAX_FILM_KH:g} / k = {MAX_FILM_KH / k_max:.3g} m: a film this much "
+                "thicker than the wavelength is a half-space of its own material to the "
+                "waves; give its material as [substrate] instead")
 
 
 def _contact(table: _Table, interacting: bool) -> dict[str, float | None]:
