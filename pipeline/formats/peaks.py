@@ -13,8 +13,10 @@ the header, every later line one peak. Columns:
 ``branch`` (optional)
     branch index (0 = lowest at that k); ``-1`` or an empty cell means unknown;
 ``fwhm_Hz`` (optional)
-    full width at half maximum of the measured line (Hz), finite: an estimate of a width
-    smaller than its own uncertainty may come out slightly negative, and is kept so;
+    full width at half maximum of the measured line (Hz), finite, at most 2 f (a quality
+    factor below 1/2 is an overdamped response: no line): an estimate of a width smaller
+    than its own uncertainty may come out slightly negative, and is kept so down to
+    -10 ``fwhm_sigma_Hz`` (a negative width without that column is refused);
 ``fwhm_sigma_Hz`` (optional, needs ``fwhm_Hz``)
     1-sigma uncertainty of ``fwhm_Hz`` (Hz), positive.
 
@@ -47,12 +49,15 @@ from .files import check_input_file, write_text
 
 __all__ = [
     "MAX_SEED",
+    "MAX_WIDTH_OVER_FREQUENCY",
+    "NEGATIVE_WIDTH_SIGMAS",
     "PEAK_COLUMNS",
     "SPEED_LIMITS_M_PER_S",
     "UNKNOWN_BRANCH",
     "Peaks",
     "format_peaks",
     "read_peaks",
+    "width_problem",
     "write_peaks",
 ]
 
@@ -125,7 +130,10 @@ class Peaks:
         1-sigma uncertainty of `fwhm_Hz` (Hz); needs `fwhm_Hz`.
 
     Arrays are copied and read-only. Two ``Peaks`` are equal when every field but
-    `source` is equal, arrays element by element and exactly.
+    `source` is equal, arrays element by element and exactly. The values obey the rules of
+    a peaks file: `k_rad_per_m`, `f_Hz`, `sigma_Hz`, `wavelength_m` and `fwhm_sigma_Hz`
+    finite and positive, `fwhm_Hz` finite and a width (:func:`width_problem`); else
+    ValueError naming the field, the index and the value.
     """
 
     k_rad_per_m: np.ndarray
@@ -154,6 +162,7 @@ class Peaks:
         for name in ("fwhm_Hz", "fwhm_sigma_Hz"):
             if getattr(self, name) is not None:
                 _set(self, name, _vector(name, getattr(self, name), n))
+        self._check_values()
         if self.wavelength_m is not None:
             wavelength = _vector("wavelength_m", self.wavelength_m, n)
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -204,6 +213,26 @@ class Peaks:
         _set(self, "notes", tuple(note.strip() for note in notes))
         if self.source is not None:
             _set(self, "source", Path(self.source))
+
+    def _check_values(self) -> None:
+        """Every wavenumber, frequency and uncertainty finite and positive, every width
+        finite and a width (:func:`width_problem`): what a peaks file may hold."""
+        for name in ("k_rad_per_m", "f_Hz", "sigma_Hz", "wavelength_m", "fwhm_sigma_Hz"):
+            values = getattr(self, name)
+            if values is None:
+                continue
+            bad = np.flatnonzero(~(np.isfinite(values) & (values > 0)))
+            if bad.size:
+                first = int(bad[0])
+                raise ValueError(f"`{name}[{first}]` = {float(values[first])!r}: must be "
+                                 "finite and positive")
+        if self.fwhm_Hz is not None:
+            for i, width in enumerate(self.fwhm_Hz):
+                sigma = None if self.fwhm_sigma_Hz is None else float(self.fwhm_sigma_Hz[i])
+                problem = "must be finite" if not math.isfinite(width) else width_problem(
+                    float(width), float(self.f_Hz[i]), sigma)
+                if problem:
+                    raise ValueError(f"`fwhm_Hz[{i}]` = {float(width)!r}: {problem}")
 
     def __len__(self) -> int:
         return len(self.k_rad_per_m)
@@ -332,6 +361,13 @@ def _parse(text: str, source: str, path: Path | None = None) -> Peaks:
         for name, cell in zip(header, cells):
             parse = _branch_cell if name == "branch" else _number_cell
             values[name] = parse(cell.strip(), name, source, row, number)
+        if "fwhm_Hz" in values:
+            problem = width_problem(values["fwhm_Hz"], values["f_Hz"],
+                                    values.get("fwhm_sigma_Hz"))
+            if problem:
+                raise _cell_error(source, row, line=number, column="fwhm_Hz",
+                                  text=cells[header.index("fwhm_Hz")].strip(),
+                                  reason=problem)
         length = values[length_column]
         k = 2.0 * math.pi / length if length_column == "wavelength_m" else length
         speed = _check_speed(source, row, number, length_column, cells, header, k,
@@ -465,6 +501,36 @@ def _header(cells: list[str], source: str, number: int) -> list[str]:
     if "fwhm_sigma_Hz" in names and "fwhm_Hz" not in names:
         raise InputError(f"{where}: column 'fwhm_sigma_Hz' needs the column 'fwhm_Hz'")
     return names
+
+
+#: Widest line (fwhm / f): a quality factor f / fwhm below 1/2 is an overdamped response,
+#: which does not oscillate: no line.
+MAX_WIDTH_OVER_FREQUENCY = 2.0
+#: A negative width (an estimate of a width smaller than its uncertainty) is kept down to
+#: this many of its fwhm_sigma_Hz below zero (the committed trace datasets reach -5).
+NEGATIVE_WIDTH_SIGMAS = 10.0
+
+
+def width_problem(fwhm_Hz: float, f_Hz: float, fwhm_sigma_Hz: float | None) -> str | None:
+    """Why a line's width `fwhm_Hz` (Hz) cannot be that of a line at `f_Hz`, or None.
+
+    Refused: wider than :data:`MAX_WIDTH_OVER_FREQUENCY` times f (quality factor below
+    1/2: an overdamped response has no line); negative without an uncertainty, or more
+    than :data:`NEGATIVE_WIDTH_SIGMAS` of its `fwhm_sigma_Hz` below zero.
+    """
+    if fwhm_Hz > MAX_WIDTH_OVER_FREQUENCY * f_Hz:
+        return (f"wider than {MAX_WIDTH_OVER_FREQUENCY:g} f_Hz = "
+                f"{MAX_WIDTH_OVER_FREQUENCY * f_Hz!r} (quality factor f / fwhm = "
+                f"{f_Hz / fwhm_Hz:.3g} below 1/2: an overdamped response, no line)")
+    if fwhm_Hz < 0 and fwhm_sigma_Hz is None:
+        return ("a negative width without its uncertainty (a negative estimate is kept "
+                "only with fwhm_sigma_Hz, within "
+                f"{NEGATIVE_WIDTH_SIGMAS:g} of it)")
+    if fwhm_Hz < 0 and fwhm_Hz < -NEGATIVE_WIDTH_SIGMAS * fwhm_sigma_Hz:
+        return (f"negative by {-fwhm_Hz / fwhm_sigma_Hz:.3g} of its fwhm_sigma_Hz = "
+                f"{fwhm_sigma_Hz!r} (at most {NEGATIVE_WIDTH_SIGMAS:g}: a width is not "
+                "negative)")
+    return None
 
 
 def _cell_error(source: str, row: int, line: int, column: str, text: str, reason: str):

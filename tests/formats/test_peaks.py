@@ -142,9 +142,9 @@ def test_write_is_atomic_and_replaces(tmp_path):
 def test_invalid_peaks_are_not_written(tmp_path):
     path = tmp_path / "out.csv"
     path.write_text("old", encoding="utf-8")
-    bad = peaks_example(f_Hz=np.array([np.nan, 1e8, 1e8, 1e8]))
-    with pytest.raises(ValueError, match="f_Hz = 'nan'"):
-        write_peaks(path, bad)
+    # A NaN frequency is refused already in memory (no Peaks to write).
+    with pytest.raises(ValueError, match=r"`f_Hz\[0\]` = nan: must be finite and positive"):
+        write_peaks(path, peaks_example(f_Hz=np.array([np.nan, 1e8, 1e8, 1e8])))
     assert path.read_text(encoding="utf-8") == "old"
     assert sorted(os.listdir(tmp_path)) == ["out.csv"]
 
