@@ -2,6 +2,11 @@
 message, never a traceback (issue 10). Scenes and options are drawn across and beyond the
 valid ranges: physical values, the edges of floating point, wrong signs and types; the
 commands are the cheap ones (resonances, branches at a few k, synth of a few wavelengths).
+
+The output paths of ``extract --out`` and ``synth-traces --out`` (with hostile settings and
+scene keys; the simulation replaced by a stand-in that checks the settings as it does) are
+drawn from folders, links, devices, the inputs themselves, empty and overlong names: exit
+0, 1 or 2, no traceback, no temporary left, no input or bystander file changed.
 """
 import contextlib
 import io
@@ -10,11 +15,15 @@ import math
 import tempfile
 from pathlib import Path
 
+import numpy as np
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from monofit.cli import main
+from monofit.formats.benchmarks import SCENES_DIR
 from monofit.formats.parameters import MODEL_NAMES
+from monofit.formats.traces import Trace, write_trace
+from monofit.studies import synth_traces
 
 #: Values no per-key check is tuned for: the edges of floating point and of sense.
 EXTREMES = [0.0, -1.0, 5e-324, 1e-308, 1e-300, 1e-30, 1e30, 1e300, 1e308, math.inf,
@@ -199,3 +208,125 @@ def test_the_command_line_never_shows_a_traceback(run):
 @example(run=(SOFT_SUBSTRATE, ["synth", "--out", "{out}/peaks.csv"]))
 def test_the_command_line_never_shows_a_traceback_with_any_model(run):
     check(run)
+
+
+# --------------------------------------------------------------------------- output paths
+
+#: Output targets of the fuzz below: inside the run's folder, folders, links, devices,
+#: the inputs themselves, empty, too long, legal but long.
+OUT_TARGETS = ["{out}/result", "{out}/result/", "", "/", ".", "/dev/null", "{out}/file.txt",
+               "{out}/link", "{out}/stale", "{out}/missing/deeper", "{out}/t.csv",
+               "{out}/traces", "{out}/traces/a.csv", "{out}/" + "n" * 236 + ".csv",
+               "{out}/" + "n" * 300]
+
+
+def _output_folder(folder: Path) -> None:
+    """The fixtures every target may point at: a file, a link, stale traces, input
+    traces (a file and a folder of one)."""
+    (folder / "file.txt").write_text("keep\n")
+    (folder / "elsewhere").mkdir()
+    (folder / "link").symlink_to(folder / "elsewhere")
+    (folder / "stale").mkdir()
+    (folder / "stale" / "old_07.csv").write_text("keep\n")
+    (folder / "traces").mkdir()
+    time = 1e-10 * np.arange(300)
+    line = np.exp(-time / 10e-9) * np.cos(2 * math.pi * 300e6 * time)
+    noise = 0.01 * np.random.default_rng(3).standard_normal(time.size)
+    for path in (folder / "t.csv", folder / "traces" / "a.csv"):
+        write_trace(path, Trace(time_s=time, signal=line + noise,
+                                k_rad_per_m=2 * math.pi / 3e-6))
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.rglob("*")
+            if p.is_file() and not p.is_symlink()}
+
+
+def _run(argv):
+    err, out = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        try:
+            status = main(argv)
+        except SystemExit as exc:
+            status = exc.code
+    return status, err.getvalue()
+
+
+def _checked(argv, folder, before):
+    status, message = _run(argv)
+    assert status in (0, 1, 2), (argv, message)
+    assert "Traceback" not in message and ".tmp" not in message, (argv, message)
+    after = _snapshot(folder)
+    assert not [name for name in after if name.endswith(".tmp")], (argv, after.keys())
+    for name in ("file.txt", "stale/old_07.csv", "t.csv", "traces/a.csv"):
+        assert after[name] == before[name], (argv, name)  # inputs and bystanders intact
+    assert (folder / "link").is_symlink()
+    if status:
+        assert message.strip(), argv
+    return status, after
+
+
+_FAST = settings(max_examples=30, deadline=None, derandomize=True,
+                 suppress_health_check=[HealthCheck.too_slow,
+                                        HealthCheck.function_scoped_fixture])
+
+
+@settings(_FAST, max_examples=15)  # a successful extraction takes about a second
+@given(target=st.sampled_from(OUT_TARGETS), start=st.sampled_from([None, "0", "1e-9", "1"]))
+def test_extract_out_never_destroys_an_input(target, start):
+    with tempfile.TemporaryDirectory() as name:
+        folder = Path(name)
+        _output_folder(folder)
+        before = _snapshot(folder)
+        out = target.format(out=folder)
+        argv = ["extract", str(folder / "t.csv"), str(folder / "traces"), "--out", out]
+        argv += ["--start", start] if start else []
+        status, after = _checked(argv, folder, before)
+        if status == 0:
+            written = Path(out)
+            assert written.is_file() and not written.is_symlink()
+            assert written.read_text().count("\n") >= 2
+
+
+def _tiny_traces(scene, settings_, seed=None):
+    """Stand-in for the simulation (seconds a trace): the settings are checked as the real
+    one checks them, then one short trace per period."""
+    synth_traces.check_settings(scene, settings_)
+    time = settings_.sampling_interval_s * np.arange(64)
+    return [Trace(time_s=time, signal=np.cos(np.arange(64.0)), k_rad_per_m=float(k))
+            for k in scene.measurement.k_rad_per_m]
+
+
+OPTION_VALUES = ["1", "0", "-1", "1e-300", "1e300", "nan", "inf", "1e-16", "1e-9", "1e-10",
+                 "5e-8", "3e9", "0.5"]
+
+
+@_FAST
+@given(target=st.sampled_from(OUT_TARGETS),
+       options=st.dictionaries(st.sampled_from(["--snr", "--sampling-interval", "--record",
+                                                "--bandwidth", "--sphere-weight"]),
+                               st.sampled_from(OPTION_VALUES), max_size=3),
+       key=st.sampled_from([None, "trace_record_s", "trace_sampling_interval_s",
+                            "trace_bandwidth_Hz", "trace_snr"]),
+       value=st.sampled_from(EXTREMES + [1e-9, 1e-7]))
+def test_synth_traces_outputs_and_settings(target, options, key, value):
+    with tempfile.TemporaryDirectory() as name:
+        folder = Path(name)
+        _output_folder(folder)
+        source = (SCENES_DIR / "silica-isolated.toml").read_text(encoding="utf-8")
+        scene = folder / "scene.toml"
+        scene.write_text(source + (f"{key} = {toml_value(value)}\n" if key else ""))
+        before = _snapshot(folder)
+        out = target.format(out=folder)
+        argv = ["synth-traces", str(scene), "--out", out]
+        for option, text in options.items():
+            argv += [f"{option}={text}"]
+        real = synth_traces.synthesize_traces
+        synth_traces.synthesize_traces = _tiny_traces
+        try:
+            status, after = _checked(argv, folder, before)
+        finally:
+            synth_traces.synthesize_traces = real
+        if status == 0:
+            written = sorted(p.name for p in Path(out).glob("*.csv"))
+            assert written == [f"silica-isolated_{i:02d}.csv" for i in range(14)]

@@ -263,7 +263,8 @@ def _n_samples(scene: Scene, k: float, settings: TraceSettings) -> tuple[float, 
     """The record length (s) of the trace at `k` and its number of samples (also the
     number of standard normals :func:`simulate_trace` draws for each of its two noises)."""
     record = _record(scene, k, settings)
-    return record, int(round(record / settings.sampling_interval_s))
+    ratio = record / settings.sampling_interval_s  # inf for a subnormal interval
+    return record, int(round(ratio)) if ratio < 2.0**62 else 2**62
 
 
 def _period(measurement, index: int) -> tuple[float, float | None]:
