@@ -91,7 +91,7 @@ Thick films: a film with k h > MAX_FILM_KH = 1000 (160 wavelengths) is refused w
 ValueError naming it. To waves of that wavenumber such a film is a half-space of its own
 material: the surface waves below its shear speed decay into it long before its bottom,
 and those above form of order k h guided modes between its shear speed and the half-space's;
-both the sublayer count (k h max(1, |b|) / 2) and the root count grow with k h, so the solve
+both the sublayer count (k h max(1, ``|b|``) / 2) and the root count grow with k h, so the solve
 would run for hours. Give the film's material as the substrate instead.
 
 Contact: the springs of the spheres see the top layer's elastic constants
@@ -127,7 +127,7 @@ _H_SUB_MAX = 2.0
 #: material to the waves of that wavenumber, and the sublayer count and the number of its
 #: guided modes (both of order k h) would make every solve hang. Refused (ValueError).
 MAX_FILM_KH = 1000.0
-#: Largest number of sublayers of one film (a very slow film, |b| >> 1, needs many).
+#: Largest number of sublayers of one film (a very slow film, ``|b|`` >> 1, needs many).
 MAX_SUBLAYERS = 10_000
 #: k h below which a film is the half-space to double precision (its effect on the
 #: stiffness is of order k h times the moduli's contrast) and is left out, as one of zero

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from .errors import InputError
+from .errors import FitError, InputError
 from .extraction import ExtractedPeaks, extract_peaks
 from .formats.peaks import Peaks
 from .formats.scene import Scene
@@ -107,15 +107,19 @@ def peaks_from_traces(sources, **options) -> tuple[Peaks, ExtractedPeaks]:
     monofit.InputError
         Bad trace files or options; no line found in any trace.
     monofit.FitError
-        The least squares of a trace failed.
+        The least squares of a trace failed, or gave a line no peaks file may hold (a width
+        above 2 f, or negative beyond 10 of its uncertainty).
     """
     traces = read_traces(sources)
     extracted = extract_peaks(traces, **options)
     if extracted.table.empty:
         raise InputError("no line was extracted from the traces (no peaks to write)")
     scenes = {trace.scene for trace in traces}
-    peaks = Peaks(**extracted.peak_columns(), notes=extracted.notes,
-                  scene=scenes.pop() if len(scenes) == 1 else None)
+    try:
+        peaks = Peaks(**extracted.peak_columns(), notes=extracted.notes,
+                      scene=scenes.pop() if len(scenes) == 1 else None)
+    except ValueError as exc:  # a line no peaks file may hold (a width beyond its bounds)
+        raise FitError(f"the extraction gave a line that is no peak: {exc}") from None
     return peaks, extracted
 
 

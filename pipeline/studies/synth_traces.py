@@ -146,7 +146,7 @@ class TraceSettings:
             raise InputError(f"{self.label('record_s')} = {self.record_s!r} s: must be "
                              f"finite and longer than 16 sampling intervals "
                              f"({self.label('sampling_interval_s')} = "
-                             f"{self.sampling_interval_s:.6g} s)")
+                             f"{_shown(self.sampling_interval_s)} s)")
         if self.sphere_weight is not None and not 0 <= self.sphere_weight <= 1:
             raise InputError(f"{self.label('sphere_weight')} = {self.sphere_weight!r}: must "
                              f"be in [0, 1]")
@@ -156,7 +156,7 @@ class TraceSettings:
 
     def label(self, name: str) -> str:
         """How a message names the setting `name`: the option or scene key it came from,
-        else `` `name` ``."""
+        else the field's name in backquotes."""
         return dict(self.origins).get(name, f"`{name}`")
 
 
@@ -203,6 +203,12 @@ def default_settings(scene: Scene, *, option_names: dict[str, str] | None = None
     return settings
 
 
+def _shown(value: float) -> str:
+    """`value` in a message: the shortest repr of it to 12 digits (``5e-08``, not
+    ``5.0000000000000004e-08``; ``5e-324`` stays)."""
+    return repr(float(f"{value:.12g}"))
+
+
 def check_settings(scene: Scene, settings: TraceSettings) -> None:
     """Refuse settings that would make a trace of `scene` that is no measurement.
 
@@ -224,15 +230,15 @@ def check_settings(scene: Scene, settings: TraceSettings) -> None:
         record, n = _n_samples(scene, k, settings)
         if not MIN_TRACE_SAMPLES <= n <= MAX_TRACE_SAMPLES:
             raise InputError(
-                f"{settings.label('record_s')} = {record:.6g} s over "
-                f"{settings.label('sampling_interval_s')} = {dt:.6g} s gives {n} samples "
+                f"{settings.label('record_s')} = {_shown(record)} s over "
+                f"{settings.label('sampling_interval_s')} = {_shown(dt)} s gives {n} samples "
                 f"{at}: a simulated trace has from {MIN_TRACE_SAMPLES} to "
                 f"{MAX_TRACE_SAMPLES} samples")
         if settings.bandwidth_Hz * record < MIN_BANDWIDTH_RECORDS:
             raise InputError(
                 f"{settings.label('bandwidth_Hz')} = {settings.bandwidth_Hz!r} Hz: the "
                 f"detector is still rising at the end of the record "
-                f"({settings.label('record_s')} = {record:.6g} s) {at}; it must be at least "
+                f"({settings.label('record_s')} = {_shown(record)} s) {at}; it must be at least "
                 f"{MIN_BANDWIDTH_RECORDS:g} / record = {MIN_BANDWIDTH_RECORDS / record:.3g} Hz")
 
 
@@ -518,8 +524,12 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
     notes = (f"peaks of scene file {scene.path.name} {THROUGH_TRACES_NOTE} (monofit "
              f"synth-all: synth-traces, then extract)", *traces[0].notes[:1],
              *extracted.notes)
-    peaks = Peaks(**extracted.peak_columns(), truth=true_parameters(scene), scene=scene.name,
-                  model=trace_model(scene), seed=used_seed, notes=notes)
+    try:
+        peaks = Peaks(**extracted.peak_columns(), truth=true_parameters(scene),
+                      scene=scene.name, model=trace_model(scene), seed=used_seed, notes=notes)
+    except ValueError as exc:  # a line no peaks file may hold (a width beyond its bounds)
+        raise FitError(f"{scene.path}: the extraction of its simulated traces gave a line "
+                       f"that is no peak: {exc}") from None
     return peaks, extracted
 
 

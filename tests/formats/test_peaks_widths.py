@@ -92,3 +92,37 @@ def test_in_memory_peaks_refuse_what_a_file_may_not_hold(name, value):
 def test_in_memory_widths_are_checked_as_in_a_file(width, reason):
     with pytest.raises(ValueError, match=rf"`fwhm_Hz\[0\]` = .*{reason}"):
         Peaks(k_rad_per_m=[K], f_Hz=[F], fwhm_Hz=[width], fwhm_sigma_Hz=[0.99e5])
+
+
+def test_an_extracted_line_beyond_the_width_bounds_is_a_method_failure(tmp_path, capsys,
+                                                                       monkeypatch):
+    # An extraction that returned a width of 10 f (a line no peaks file may hold): exit 1,
+    # one line naming the column and the value, never a traceback or a written file.
+    import pandas as pd
+
+    import monofit.api
+    from monofit.extraction import ExtractedPeaks
+
+    table = pd.DataFrame({"k_rad_per_m": [K], "f_Hz": [F], "sigma_Hz": [1e5],
+                          "fwhm_Hz": [10 * F], "fwhm_sigma_Hz": [1e5]})
+
+    class Extracted:
+        notes = ("test",)
+        fits = ()
+        n_rejected = 0
+
+        def __init__(self):
+            self.table = table
+
+        peak_columns = ExtractedPeaks.peak_columns
+
+    monkeypatch.setattr(monofit.api, "read_traces", lambda sources: ())
+    monkeypatch.setattr(monofit.api, "extract_peaks", lambda traces, **options: Extracted())
+    trace = tmp_path / "t.csv"
+    trace.write_text("time_s,signal\n")
+    out = tmp_path / "p.csv"
+    assert main(["extract", str(trace), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.count("\n") == 1
+    assert "`fwhm_Hz[0]` = 2000000000.0: wider than 2 f_Hz" in err
+    assert not out.exists()

@@ -49,8 +49,8 @@ def _one_line(capsys, *pieces):
 
 
 @pytest.mark.parametrize(("options", "pieces"), [
-    (["--record", "1"], ["--record = 1 s", "8211583915 samples", f"{MAX_TRACE_SAMPLES}"]),
-    (["--sampling-interval", "1"], ["--sampling-interval = 1 s", "gives 0 samples",
+    (["--record", "1"], ["--record = 1.0 s", "8211583915 samples", f"{MAX_TRACE_SAMPLES}"]),
+    (["--sampling-interval", "1"], ["--sampling-interval = 1.0 s", "gives 0 samples",
                                     f"from {MIN_TRACE_SAMPLES}"]),
     (["--sampling-interval", "1e-16"], ["--sampling-interval = 1e-16 s"]),
     (["--bandwidth", "1e-300"], ["--bandwidth = 1e-300 Hz", "still rising"]),
@@ -71,6 +71,9 @@ def test_synth_traces_options_out_of_bounds_exit_2(tmp_path, capsys, options, pi
     ("trace_bandwidth_Hz = 1e-300", ["measurement.trace_bandwidth_Hz = 1e-300 Hz"]),
     ("trace_record_s = 1e-300", ["measurement.trace_record_s = 1e-300 s"]),
     ("trace_snr = 1e-320", ["measurement.trace_snr = 1e-320"]),
+    # Found by the CLI fuzz: record / 5e-324 is inf, whose round() overflowed.
+    ("trace_sampling_interval_s = 5e-324", ["measurement.trace_sampling_interval_s = 5e-324",
+                                            "4611686018427387904 samples"]),
 ])
 def test_synth_traces_scene_keys_out_of_bounds_exit_2(tmp_path, capsys, extra, pieces):
     path = _scene_with(tmp_path, extra)
