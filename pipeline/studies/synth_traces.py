@@ -354,7 +354,9 @@ def _check_detector(settings: TraceSettings, f_Hz: float, k: float) -> None:
 def _warn_above_nyquist(scene: Scene, k: float, settings: TraceSettings) -> None:
     """Warn where a line the vertical probe sees lies above the Nyquist frequency 1 / (2 dt)
     at `k`: the simulated trace has no such line (its spectrum stops there), where a
-    measurement would alias it.
+    measurement would alias it; or where the detector passes less than
+    :data:`MIN_DETECTOR_GAIN` of it (the strongest line left is checked, and refused, by
+    :func:`_check_detector`).
 
     The lines are located by the closed forms of :func:`monofit.models.resonances` (no
     dispersion solve): the vertical contact resonance f_N, near which the sphere-dominated
@@ -374,6 +376,16 @@ def _warn_above_nyquist(scene: Scene, k: float, settings: TraceSettings) -> None
             + " and ".join(f"{name} ({f:.4g} Hz)" for name, f in above.items())
             + f" at k = {k!r} rad/m: the trace shows no line there; give a sampling "
             f"interval below {0.5 / highest:.3g} s to see it", stacklevel=3)
+    cut = {name: f for name, f in lines.items() if f <= nyquist
+           and 1.0 / (1.0 + (f / settings.bandwidth_Hz) ** 2) < MIN_DETECTOR_GAIN}
+    if cut:
+        warnings.warn(
+            f"{settings.label('bandwidth_Hz')} = {settings.bandwidth_Hz!r} Hz: the detector "
+            f"passes less than {MIN_DETECTOR_GAIN:g} of "
+            + " and ".join(f"{name} ({f:.4g} Hz)" for name, f in cut.items())
+            + f" at k = {k!r} rad/m: the trace shows hardly a trace of it; give a bandwidth "
+            f"of at least {max(cut.values()) / math.sqrt(1 / MIN_DETECTOR_GAIN - 1):.3g} Hz",
+            stacklevel=3)
 
 
 def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,

@@ -151,3 +151,21 @@ def test_sampling_below_a_lines_nyquist_warns_with_the_option(scene):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         synth_traces._warn_above_nyquist(scene, k, fine)
+
+
+def test_a_detector_that_cuts_a_line_warns_with_the_option(scene):
+    k = 2 * math.pi / 3e-6
+    f_R = resonances(scene.monolayer)["c_R_m_per_s"] * k / (2 * math.pi)
+    options = {"option_names": {"bandwidth_Hz": "--bandwidth"}, "record_s": 1e-6}
+    # Gain 1 / (1 + (f / f_c)^2) below 1e-3 for f > 31.6 f_c: the Rayleigh-like line
+    # (1.14 GHz) is cut by a 30 MHz detector, the contact resonance (132 MHz) is not.
+    slow = default_settings(scene, bandwidth_Hz=f_R / 40, **options)
+    with pytest.warns(UserWarning, match=r"--bandwidth = .* Hz: the detector passes less "
+                                         r"than 0\.001 of the Rayleigh wave") as caught:
+        synth_traces._warn_above_nyquist(scene, k, slow)
+    assert "contact resonance" not in str(caught[0].message)
+    import warnings
+    fast = default_settings(scene, bandwidth_Hz=f_R / 30, **options)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        synth_traces._warn_above_nyquist(scene, k, fast)
