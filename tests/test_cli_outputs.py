@@ -82,8 +82,12 @@ def test_extract_refuses_an_output_that_is_a_file_of_its_input_folder(tmp_path, 
     trace = _trace(folder / "a.csv")
     before = trace.read_bytes()
     assert main(["extract", str(folder), "--out", str(trace)]) == 2
-    _error(capsys, "is a file of the input folder")
+    _error(capsys, "a *.csv file in the input folder")
     assert trace.read_bytes() == before
+    # A new peaks file there would be read as a trace by the next extract of the folder.
+    assert main(["extract", str(folder), "--out", str(folder / "peaks.csv")]) == 2
+    _error(capsys, "a *.csv file in the input folder")
+    assert sorted(p.name for p in folder.iterdir()) == ["a.csv"]
 
 
 def test_extract_refuses_the_same_file_through_another_name(tmp_path, capsys, no_extraction):

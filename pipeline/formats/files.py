@@ -110,8 +110,9 @@ def check_output_file(path, what: str = "--out", inputs=()) -> Path:
     written with a trailing separator, ``newdir/``: an output file needs a file name); a
     symbolic link (replacing it would write a regular file in its place, and following it
     would write outside the folder asked for) or anything but a regular file (a device, a
-    FIFO); the same file as one of `inputs` (the measured data it was made from), or one
-    inside an input folder; a file name longer than the file system takes; a folder that
+    FIFO); the same file as one of `inputs` (the measured data it was made from), or a
+    ``*.csv`` inside an input folder (it would replace a trace, or be read as one by the
+    next run on the folder); a file name longer than the file system takes; a folder that
     does not exist. An existing regular file is replaced (atomically, as every output).
 
     Parameters
@@ -155,19 +156,21 @@ def check_output_file(path, what: str = "--out", inputs=()) -> Path:
             raise InputError(f"{what} {path}: is {_kind(info.st_mode)}, not a regular file; "
                              f"refused")
         for source in inputs:
-            source = Path(source)
             try:
                 same = os.path.samefile(source, path)
-                inside = source.is_dir() and path.resolve().parent == source.resolve()
             except OSError:
                 continue
             if same:
                 also = "" if os.fspath(source) == text else f" ({source})"
                 raise InputError(f"{what} {path}: is also an input of this command{also}; "
                                  f"refused (it would be replaced)")
-            if inside and path.suffix.lower() == ".csv":
-                raise InputError(f"{what} {path}: is a file of the input folder {source}; "
-                                 f"refused (it would be replaced)")
+    for source in inputs:
+        source = Path(source)
+        if (path.suffix.lower() == ".csv" and source.is_dir()
+                and path.resolve().parent == source.resolve()):
+            raise InputError(f"{what} {path}: a *.csv file in the input folder {source}; "
+                             f"refused (it would replace a trace, or be read as one by the "
+                             f"next run on the folder)")
     parent = path.parent
     if not parent.exists():  # as atomic_path says it
         raise FileNotFoundError(errno.ENOENT, f"{os.strerror(errno.ENOENT)} (no folder "
