@@ -275,3 +275,23 @@ def test_scene_readers_refuse_a_fifo(fifo, capsys, tmp_path, monkeypatch, comman
     monkeypatch.chdir(tmp_path)
     assert main([command[0], str(fifo), *command[1:]]) == 2
     _error(capsys, str(fifo), "FIFO")
+
+
+@pytest.mark.parametrize("kind", ["link", "fifo", "folder"])
+def test_the_atomic_writer_itself_never_replaces_a_special_file(tmp_path, kind):
+    # The library's writers too (not only the command line): os.replace would put a regular
+    # file in place of the link, the FIFO or (as root) a device node.
+    target = tmp_path / "target"
+    if kind == "link":
+        (tmp_path / "elsewhere").write_text("keep\n")
+        target.symlink_to(tmp_path / "elsewhere")
+    elif kind == "fifo":
+        os.mkfifo(target)
+    else:
+        target.mkdir()
+    with pytest.raises(InputError, match=f"{target}: is "):
+        write_text(target, "new\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["target"] + (["elsewhere"] if kind == "link" else []))
+    if kind == "link":
+        assert target.is_symlink() and (tmp_path / "elsewhere").read_text() == "keep\n"

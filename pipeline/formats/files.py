@@ -30,8 +30,12 @@ def atomic_path(path):
 
     An OSError about the temporary file (a folder that does not exist, no permission) is
     raised about `path` instead: the message names the file asked for, not a hidden one.
+    A `path` that exists as anything but a regular file (a symbolic link, a device, a
+    FIFO, a folder) is refused before anything is written (InputError): os.replace would
+    put a regular file in its place.
     """
     path = Path(path)
+    _refuse_special(path)
     temporary = path.with_name(_temporary_name(path.name))
     try:
         yield temporary
@@ -46,6 +50,20 @@ def atomic_path(path):
         raise
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def _refuse_special(path: Path) -> None:
+    try:
+        info = os.lstat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        return
+    except OSError:
+        return  # (too long a name, no permission: the write itself says so, about `path`)
+    if stat.S_ISLNK(info.st_mode):
+        raise InputError(f"{path}: is a symbolic link; refused (an output is never written "
+                         "through or in place of a link)")
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"{path}: is {_kind(info.st_mode)}, not a regular file; refused")
 
 
 #: Longest file name in bytes of common file systems (NAME_MAX of ext4, XFS, APFS, NTFS).
