@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import FitError, InputError
 from .extraction import ExtractedPeaks, extract_peaks, settling_start
 from .formats.peaks import Peaks, format_peaks
 from .formats.scene import Scene
@@ -129,7 +129,8 @@ def peaks_from_traces(sources, *, reading: TraceReading | None = None, start_s="
         Bad trace files or options; no line found in any trace; extracted peaks that no
         peaks file could hold (times in ns read as s, say).
     monofit.FitError
-        The least squares of a trace failed.
+        The least squares of a trace failed, or gave a line no peaks file may hold (a width
+        above 2 f, or negative beyond 10 of its uncertainty).
     """
     traces = read_traces(sources, reading)
     starts = trace_starts(traces, start_s)
@@ -142,6 +143,9 @@ def peaks_from_traces(sources, *, reading: TraceReading | None = None, start_s="
     try:
         peaks = Peaks(**extracted.peak_columns(), notes=extracted.notes + _reading_notes(traces),
                       scene=scenes.pop() if len(scenes) == 1 else None)
+    except ValueError as exc:  # a line no peaks file may hold (a width beyond its bounds)
+        raise FitError(f"the extraction gave a line that is no peak: {exc}") from None
+    try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             format_peaks(peaks)  # the checks of a peaks file, on what was extracted

@@ -67,7 +67,9 @@ import tomllib
 
 from ..errors import InputError
 from ..models import Layer, Material, Monolayer, contact_stiffness, packing_area
+from ..models.layered import MAX_FILM_KH
 from ..models.system import PACKINGS, SPREAD_LIMITS
+from .files import check_input_file
 from .parameters import (
     MODEL_NAMES,
     NUISANCE_PARAMETERS,
@@ -84,7 +86,9 @@ from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
 
 __all__ = [
     "AREA_LIMITS", "DATASET_PATHS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY",
-    "KD_LIMITS", "Measurement", "Scene", "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
+    "KD_LIMITS", "MAX_TRACE_SAMPLES", "MIN_FILM_THICKNESS_M", "MIN_TRACE_SAMPLES",
+    "Measurement", "Scene",
+    "VISIBILITY_RULES", "check_wavenumbers", "load_scene",
 ]
 
 #: Names ``measurement.visibility`` may take (what each means:
@@ -123,6 +127,14 @@ _MEASUREMENT_KEYS = (
     *(f"trace_{name}" for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz",
                                     "sphere_weight")),
 )
+#: Fewest and most samples a simulated trace may have (record over sampling interval, at
+#: every grating period): below the minimum no line can be fitted; the maximum bounds the
+#: memory of the simulation and of the extraction (:mod:`monofit.studies.synth_traces`
+#: checks the settings it forms against the same bounds).
+MIN_TRACE_SAMPLES = 64
+MAX_TRACE_SAMPLES = 2**17
+#: Thinnest film a scene takes (m): one atomic layer.
+MIN_FILM_THICKNESS_M = 1e-10
 _FIT_KEYS = ("parameterisation", "jitter", "n_walkers", "max_steps", "seed", "n_starts")
 _FIT_PARAMETER_KEYS = ("fixed", "value", "min", "max", "prior")
 
@@ -270,7 +282,7 @@ def load_scene(path: str | Path) -> Scene:
     OSError
         The file cannot be read.
     """
-    path = Path(path)
+    path = check_input_file(path)  # a FIFO or a device would block read_bytes
     source = str(path)
     raw = path.read_bytes()
     if raw.startswith(codecs.BOM_UTF8):  # as the CSV readers (utf-8-sig) do
@@ -350,6 +362,8 @@ def load_scene(path: str | Path) -> Scene:
     measurement_table = top.table("measurement", required=False)
     measurement = (None if measurement_table is None
                    else _measurement(measurement_table, diameter))
+    if measurement is not None:
+        _check_film_thickness(substrate_table, layers, measurement)
 
     fit_table = top.table("fit", required=False)
     fit = None if fit_table is None else _fit(fit_table, interacting)
@@ -419,7 +433,10 @@ def _layers(table: _Table) -> tuple[Layer, ...]:
     for i, item in enumerate(value):
         layer = _Table(table.source, f"{table.dotted('layers')}[{i}]", item)
         layer.require_known(("thickness_m", *_MATERIAL_KEYS))
-        thickness = layer.real("thickness_m", _positive, "must be positive")
+        thickness = layer.real("thickness_m", lambda h: h >= MIN_FILM_THICKNESS_M,
+                               f"must be at least {MIN_FILM_THICKNESS_M:g} m (one atomic layer: "
+                               "continuum elasticity describes nothing thinner; leave the "
+                               "layer out for the bare substrate)")
         layers.append(Layer(thickness, _material(layer)))
     return tuple(layers)
 
@@ -444,6 +461,24 @@ def _spreads(sphere_table: _Table, contact_table: _Table,
                 "effective-medium average that monofit does not have")
         spreads[key] = value
     return spreads
+
+
+def _check_film_thickness(table: _Table, layers: tuple[Layer, ...],
+                          measurement: Measurement) -> None:
+    """Refuse a film thicker than :data:`monofit.models.layered.MAX_FILM_KH` / k at the
+    scene's largest wavenumber (about 160 wavelengths): to the waves it is a half-space of
+    its own material, and its guided modes and sublayers (of order k h) would make every
+    solve hang."""
+    k_max = float(np.max(measurement.k_rad_per_m))
+    for index, layer in enumerate(layers):
+        if k_max * layer.thickness > MAX_FILM_KH:
+            raise table.error(
+                f"layers[{index}].thickness_m", layer.thickness,
+                f"the film is {k_max * layer.thickness / (2 * math.pi):.3g} wavelengths "
+                f"thick at the shortest grating period ({2 * math.pi / k_max:.3g} m); at "
+                f"most {MAX_FILM_KH:g} / k = {MAX_FILM_KH / k_max:.3g} m: a film this much "
+                "thicker than the wavelength is a half-space of its own material to the "
+                "waves; give its material as [substrate] instead")
 
 
 def _contact(table: _Table, interacting: bool) -> dict[str, float | None]:
@@ -636,6 +671,10 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
         "drop_fraction", lambda value: 0.0 <= value < 1.0,
         "must lie in [0, 1) (1 would drop every peak)", required=False,
     )
+    trace = {f"trace_{name}": table.real(f"trace_{name}", _positive, "must be positive",
+                                         required=False)
+             for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz")}
+    _check_trace_keys(table, trace)
     return Measurement(
         k_rad_per_m=k,
         sigma_Hz=table.real("sigma_Hz", _positive, "must be positive"),
@@ -649,14 +688,37 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
         drop_fraction=drop_fraction or 0.0,
         write_branch_labels=bool(table.boolean("write_branch_labels", required=False)),
         model=table.choice("model", MODEL_NAMES, required=False),
-        **{f"trace_{name}": table.real(f"trace_{name}", _positive, "must be positive",
-                                       required=False)
-           for name in ("snr", "sampling_interval_s", "record_s", "bandwidth_Hz")},
+        **trace,
         trace_sphere_weight=table.real("trace_sphere_weight", _fraction, "must lie in [0, 1]",
                                        required=False),
         leaky_lines=bool(table.boolean("leaky_lines", required=False)),
         dataset=table.choice("dataset", DATASET_PATHS, required=False) or DATASET_PATHS[0],
     )
+
+
+def _check_trace_keys(table: _Table, trace: dict[str, float | None]) -> None:
+    """The ``trace_*`` keys that bound each other: a record of :data:`MIN_TRACE_SAMPLES` to
+    :data:`MAX_TRACE_SAMPLES` sampling intervals, a finite noise level 1 / snr, and a
+    detector (corner frequency f_c) that settles within the record, f_c T >= 1. Keys left
+    out take defaults that depend on the grating period; ``monofit synth-traces`` checks
+    those combinations when it forms its settings."""
+    snr = trace["trace_snr"]
+    if snr is not None and not math.isfinite(1.0 / snr):
+        raise table.error("trace_snr", snr, "too small (the noise level 1 / snr overflows)")
+    record, dt = trace["trace_record_s"], trace["trace_sampling_interval_s"]
+    bandwidth = trace["trace_bandwidth_Hz"]
+    if record is not None and dt is not None:
+        n = record / dt
+        if not MIN_TRACE_SAMPLES <= n <= MAX_TRACE_SAMPLES:
+            raise InputError(
+                f"{table.source}: {table.dotted('trace_record_s')} = {record!r} over "
+                f"{table.dotted('trace_sampling_interval_s')} = {dt!r} gives {n:.4g} samples: "
+                f"a simulated trace has from {MIN_TRACE_SAMPLES} to {MAX_TRACE_SAMPLES}")
+    if record is not None and bandwidth is not None and bandwidth * record < 1.0:
+        raise table.error("trace_bandwidth_Hz", bandwidth,
+                          f"the detector is still rising at the end of the record "
+                          f"({table.dotted('trace_record_s')} = {record!r}): it must be at "
+                          f"least 1 / record = {1.0 / record:.3g} Hz")
 
 
 def _fit(table: _Table, interacting: bool) -> FitConfig:
