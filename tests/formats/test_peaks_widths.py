@@ -116,7 +116,7 @@ def test_an_extracted_line_beyond_the_width_bounds_is_a_method_failure(tmp_path,
 
         peak_columns = ExtractedPeaks.peak_columns
 
-    monkeypatch.setattr(monofit.api, "read_traces", lambda sources: ())
+    monkeypatch.setattr(monofit.api, "read_traces", lambda sources, reading=None: ())
     monkeypatch.setattr(monofit.api, "extract_peaks", lambda traces, **options: Extracted())
     trace = tmp_path / "t.csv"
     trace.write_text("time_s,signal\n")
