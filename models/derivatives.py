@@ -1,0 +1,324 @@
+"""Derivatives of the real branch frequencies with respect to the contact springs and the
+works of adhesion, by implicit differentiation of the secular equation at each root.
+
+Units are SI: omega in rad/s, springs in N/m, works of adhesion in J/m^2.
+
+The method
+----------
+Every rung of the ladder solves det D(omega; theta) = 0 for a real symmetric dynamic
+stiffness D (`models.elastic.dynamic_stiffness`: the elastic substrate's A S(omega) coupled
+to the spheres; on a rigid base D = K_p - omega^2 M, `models.rigid`). Implicitly,
+
+    d omega^2 / d theta = -(d det D / d theta) / (d det D / d omega^2).
+
+By Jacobi's formula d det D = tr(adj D dD), and at a simple root (D has a one-dimensional
+null space spanned by v) adj D = c v v^T with c = the product of the other eigenvalues of D,
+non-zero. The common factor c cancels, which leaves the exact Rayleigh-quotient form
+
+    d omega^2 / d theta = -(v^T D_theta v) / (v^T D_w v),    D_w = dD / d omega^2,   (1)
+
+and d omega / d theta = (d omega^2 / d theta) / (2 omega). Form (1) is used rather than the
+determinant itself: it needs no derivative of a determinant whose entries span tens of
+decades, and its denominator is never small. D is a dynamic stiffness, D_w is negative
+definite (the half-space's dS / d omega^2 is, `models.halfspace`, and the spheres give -M),
+so v^T D_w v < 0 for every v: where det D has a small slope in omega (an avoided crossing),
+it is the factor c that is small, not (1).
+
+The pieces of (1):
+
+- D_theta, theta in (K_N, K_S, G_N, G_S): every sphere matrix is linear in the springs (the
+  contact block Kc in K_N and K_S, the lattice K_L(k) in G_N and G_S, `models.spheres`), and
+  the substrate does not depend on them, so D_theta is D assembled from the sphere block of
+  the unit spring theta = 1 N/m (all others 0) with neither substrate nor mass. This is
+  exact: no step, no truncation error.
+- D_w: -M in the sphere block and mu k A (dS/dx) / (c_T k)^2 in the surface block, with
+  x = (omega / c_T k)^2. S(x) (`models.halfspace.surface_stiffness`) is analytic in x for
+  x < 1 (square roots of 1 - x and 1 - kappa x away from their branch points), so dS/dx is
+  taken by complex step, Im S(x + i h) / h with h = 1e-30 x: exact to rounding (no
+  subtraction), relative error about 1e-16 (checked against the closed-form derivative in
+  the tests).
+- v: the eigenvector of the smallest eigenvalue in magnitude of the diagonally scaled
+  S D S (a congruence: v = S u, S_ii = (abs(D_ii) + omega^2 abs(D_w,ii))^(-1/2)), from a symmetric eigensolver, independent of the solver's
+  own mode shapes. Its error is about (eps norm(S D S) + abs(mu_1)) / abs(mu_2), mu_1 the residual
+  eigenvalue at the computed root and mu_2 the next one in magnitude.
+
+Near-degenerate roots
+---------------------
+Two roots that nearly coincide (an avoided crossing narrower than the precision of the
+eigenvectors, or a decoupled sphere mode that crosses a branch) make mu_2 small: the
+null vector, and with it the derivative, is then undetermined (at an exact degeneracy the
+frequencies are not differentiable at all). The error bound above is propagated through
+(1) into an absolute error of each derivative; where it exceeds `rtol` times the derivative's
+scale omega / (2 theta_ref) (theta_ref the largest spring), `branch_derivatives` raises
+DispersionError naming the wavenumber and branch, rather than returning a wrong number. The
+bounds are returned too (`BranchDerivatives.error`).
+
+Works of adhesion
+-----------------
+Every DMT/Mindlin spring is proportional to its contact radius a ~ w^(1/3)
+(`models.contact`): K_N, K_S ~ w^(1/3) of the sphere-substrate work w, G_N, G_S ~ w_ss^(1/3)
+of the sphere-sphere one, so dK/dw = K / (3 w) exactly, and by the chain rule
+
+    d omega / d w = (K_N d omega / d K_N + K_S d omega / d K_S) / (3 w),
+
+likewise for w_ss with G_N, G_S (`adhesion_derivatives`).
+
+Models covered
+--------------
+Every rung of the ladder (`models.names.LADDER`) on the bare half-space or a rigid base.
+Refused with ValueError: ``stitched`` (its branches switch between two models at a
+crossover chosen from the branches themselves: the derivative is not that of one secular
+equation) and monolayers with films (`Monolayer.layers`: the stack's surface stiffness is
+compiled and real-only, no complex step through it).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .elastic import dynamic_stiffness
+from .errors import DispersionError
+from .halfspace import surface_stiffness
+from .names import LADDER, MODELS
+from .rungs import check_wavenumbers, solve_rung
+from .spheres import SphereBlock, sphere_block
+from .system import Monolayer
+
+__all__ = ["SPRINGS", "BranchDerivatives", "branch_derivatives", "adhesion_derivatives"]
+
+#: The contact springs a branch frequency is differentiated by, in this order.
+SPRINGS = ("K_N", "K_S", "G_N", "G_S")
+#: Default largest error bound of a derivative, relative to omega / (2 theta_ref).
+DEFAULT_RTOL = 1e-6
+_EPS = np.finfo(float).eps
+#: Relative step of the complex-step derivative of the surface stiffness.
+_COMPLEX_STEP = 1e-30
+
+
+@dataclass(frozen=True)
+class BranchDerivatives:
+    """Real branches of one model and their derivatives with respect to the springs.
+
+    Attributes
+    ----------
+    k : ndarray, shape (n_k,)
+        Wavenumbers (rad/m).
+    omega : ndarray, shape (n_k, n_max)
+        Angular frequencies (rad/s), ascending, NaN-padded: those of `models.solve`.
+    d_omega : ndarray, shape (n_k, n_max, 4)
+        d omega / d (K_N, K_S, G_N, G_S) (rad/s per N/m), NaN where `omega` is.
+    error : ndarray, shape (n_k, n_max, 4)
+        Bound on the absolute error of each entry of `d_omega` from the precision of the
+        null vector (same units).
+    model : str
+    """
+
+    k: np.ndarray
+    omega: np.ndarray
+    d_omega: np.ndarray
+    error: np.ndarray
+    model: str
+
+    def of(self, name: str) -> np.ndarray:
+        """d omega / d `name`, shape (n_k, n_max), `name` one of `SPRINGS`."""
+        if name not in SPRINGS:
+            raise ValueError(f"`name` must be one of {SPRINGS}, got {name!r}")
+        return self.d_omega[..., SPRINGS.index(name)]
+
+
+def _check_model(monolayer: Monolayer, model: str) -> None:
+    if model not in MODELS:
+        raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
+    if model not in LADDER:
+        raise ValueError(
+            f"branch derivatives cover the models {tuple(LADDER)}; {model!r} switches between "
+            "two models at a crossover chosen from the branches, so its branches are not the "
+            "roots of one secular equation")
+    if LADDER[model][0] == "elastic" and any(la.thickness > 0 for la in monolayer.layers):
+        raise ValueError(
+            "branch derivatives on the elastic half-space need the bare substrate: "
+            f"`monolayer.layers` has {len(monolayer.layers)} film(s), whose surface "
+            "stiffness is not differentiated")
+
+
+def _unit_blocks(monolayer: Monolayer, k: np.ndarray, lattice: str) -> list[SphereBlock]:
+    """The sphere block of each unit spring (1 N/m, the others 0): d(block)/d theta."""
+    blocks = []
+    for name in SPRINGS:
+        unit = {other: np.zeros(k.size) for other in SPRINGS}
+        unit[name] = np.ones(k.size)
+        blocks.append(sphere_block(monolayer, k, lattice, unit))
+    return blocks
+
+
+def _sphere_part(block: SphereBlock, with_surface_coupling: bool) -> np.ndarray:
+    """D of a sphere block with no substrate and no mass: its derivative in a spring."""
+    Kp = block.stiffness
+    if not with_surface_coupling:
+        return Kp
+    E, Kc = block.follow, block.springs
+    n_p = Kp.shape[-1]
+    D = np.zeros((Kp.shape[0], 2 + n_p, 2 + n_p))
+    D[:, :2, :2] = E.T @ Kc @ E
+    D[:, :2, 2:] = -(E.T @ Kc)
+    D[:, 2:, :2] = -(Kc @ E)
+    D[:, 2:, 2:] = Kp
+    return D
+
+
+def _surface_slope(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """A dS/d omega^2 (N/m per rad^2/s^2), shape (n, 2, 2), by complex step in x."""
+    sub = monolayer.substrate
+    scale2 = (sub.c_T * k) ** 2
+    x = omega**2 / scale2
+    h = _COMPLEX_STEP * np.maximum(x, np.finfo(float).tiny)
+    s = surface_stiffness(x + 1j * h, (sub.c_T / sub.c_L) ** 2)
+    su, suw, sw = (np.imag(part) / h for part in s)
+    S = np.stack([np.stack([su, suw], -1), np.stack([suw, sw], -1)], -2)
+    muA = sub.shear_modulus * k * monolayer.area_per_sphere
+    return S * (muA / scale2)[:, None, None]
+
+
+def branch_derivatives(monolayer: Monolayer, k, model: str = "elastic-full", *,
+                       rtol: float = DEFAULT_RTOL) -> BranchDerivatives:
+    """Every real branch of `model` at `k` and its derivatives in K_N, K_S, G_N, G_S.
+
+    Parameters
+    ----------
+    monolayer : Monolayer
+    k : array_like, shape (n_k,)
+        Wavenumbers (rad/m), positive.
+    model : str
+        A rung of the ladder (`models.names.LADDER`); see the module docstring for the
+        models refused.
+    rtol : float
+        Largest accepted error bound of a derivative, relative to omega / (2 theta_ref),
+        theta_ref the largest of the four springs.
+
+    Returns
+    -------
+    BranchDerivatives
+
+    Raises
+    ------
+    ValueError
+        For a bad argument or a model not covered.
+    DispersionError
+        Where the forward solve cannot answer, or where two roots nearly coincide so that a
+        derivative is not determined to `rtol`.
+    """
+    _check_model(monolayer, model)
+    if not (0 < rtol < 1):
+        raise ValueError(f"`rtol` must lie in (0, 1), got {rtol!r}")
+    k = check_wavenumbers(k)
+    disp = solve_rung(monolayer, k, model)
+    substrate, lattice = LADDER[model]
+    elastic = substrate == "elastic"
+    n_k, n_max = disp.omega.shape
+    d_omega = np.full((n_k, n_max, len(SPRINGS)), np.nan)
+    error = np.full_like(d_omega, np.nan)
+    rows, cols = np.nonzero(np.isfinite(disp.omega))
+    if rows.size == 0:
+        return BranchDerivatives(k=k, omega=disp.omega, d_omega=d_omega, error=error,
+                                 model=model)
+    kr, omega = k[rows], disp.omega[rows, cols]
+    block = sphere_block(monolayer, kr, lattice)
+    if elastic:
+        D = dynamic_stiffness(monolayer, kr, omega, block)
+        D_w = np.zeros_like(D)
+        D_w[:, :2, :2] = _surface_slope(monolayer, kr, omega)
+        D_w[:, 2:, 2:] = -np.diag(block.mass)
+    else:
+        D = block.stiffness - (omega**2)[:, None, None] * np.diag(block.mass)
+        D_w = np.broadcast_to(-np.diag(block.mass), D.shape)
+    D_theta = np.stack([_sphere_part(b, elastic) for b in _unit_blocks(monolayer, kr, lattice)],
+                       axis=1)                                    # (n, 4, m, m)
+
+    # Null vector of the scaled D (a congruence), and the bound on its error.
+    # Scaled by |D_ii| + omega^2 |D_w,ii| (> 0: D_w is negative definite), not by |D_ii|
+    # alone, which vanishes for a coordinate whose own resonance is the root.
+    scale = 1.0 / np.sqrt(np.abs(np.diagonal(D, axis1=1, axis2=2))
+                          + (omega**2)[:, None] * np.abs(np.diagonal(D_w, axis1=1, axis2=2)))
+    Ds = scale[:, :, None] * D * scale[:, None, :]
+    mu, U = np.linalg.eigh(Ds)
+    order = np.argsort(np.abs(mu), axis=1)
+    mu1 = np.take_along_axis(mu, order[:, :1], axis=1)[:, 0]
+    mu2 = np.take_along_axis(mu, order[:, 1:2], axis=1)[:, 0]
+    u = np.take_along_axis(U, order[:, None, :1], axis=2)[..., 0]   # unit vectors
+    with np.errstate(divide="ignore"):
+        delta = (_EPS * D.shape[-1] * np.max(np.abs(mu), axis=1) + np.abs(mu1)) / np.abs(mu2)
+    v = scale * u
+
+    num = np.einsum("ni,ntij,nj->nt", v, D_theta, v)
+    den = np.einsum("ni,nij,nj->n", v, D_w, v)
+    if not np.all(den < 0):
+        i = int(np.flatnonzero(~(den < 0))[0])
+        raise DispersionError(
+            f"branch derivatives: at k = {kr[i]:.6g} rad/m, branch {cols[i]} "
+            f"(omega = {omega[i]:.6g} rad/s) the slope v^T dD/d omega^2 v = {den[i]:.3g} is "
+            "not negative: the root is not a simple root of a dynamic stiffness")
+    d_omega2 = -num / den[:, None]
+    # Error of (1) from a null-vector error delta |v| in the scaled coordinates:
+    # numerator and denominator each change by at most 2 delta times their norms.
+    Dts = scale[:, None, :, None] * D_theta * scale[:, None, None, :]
+    Dws = scale[:, :, None] * D_w * scale[:, None, :]
+    n_theta = np.linalg.norm(Dts, ord=2, axis=(2, 3))
+    n_w = np.linalg.norm(Dws, ord=2, axis=(1, 2))
+    err2 = 2.0 * delta[:, None] * (n_theta + np.abs(d_omega2) * n_w[:, None]) / np.abs(den)[:, None]
+    deriv = d_omega2 / (2.0 * omega[:, None])
+    err = err2 / (2.0 * omega[:, None])
+
+    theta_ref = max(getattr(monolayer, name) for name in SPRINGS)
+    limit = rtol * omega / (2.0 * theta_ref)
+    bad = ~(np.isfinite(deriv) & (err <= limit[:, None])).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise DispersionError(
+            f"branch derivatives: at k = {kr[i]:.6g} rad/m, branch {cols[i]} "
+            f"(omega = {omega[i]:.6g} rad/s) nearly coincides with another root (next "
+            f"eigenvalue of the scaled dynamic stiffness {mu2[i]:.3g}): its derivatives are "
+            f"determined only to {np.max(err[i]) / limit[i] * rtol:.2g} of omega / (2 K), "
+            f"worse than rtol = {rtol:g}")
+    d_omega[rows, cols] = deriv
+    error[rows, cols] = err
+    return BranchDerivatives(k=k, omega=disp.omega, d_omega=d_omega, error=error, model=model)
+
+
+def adhesion_derivatives(derivatives: BranchDerivatives, monolayer: Monolayer,
+                         work_of_adhesion: float,
+                         sphere_work_of_adhesion: float | None = None) -> np.ndarray:
+    """d omega / d (w, w_ss) of a monolayer made by `Monolayer.from_adhesion`.
+
+    Parameters
+    ----------
+    derivatives : BranchDerivatives
+        Of `monolayer` (`branch_derivatives`).
+    monolayer : Monolayer
+        Whose springs are the DMT/Mindlin springs of the works of adhesion below.
+    work_of_adhesion : float
+        Sphere-substrate work of adhesion w (J/m^2), positive.
+    sphere_work_of_adhesion : float, optional
+        Sphere-sphere work w_ss (J/m^2); default `work_of_adhesion` (one shared work: then
+        the second column is zero and the first carries all four springs).
+
+    Returns
+    -------
+    ndarray, shape (n_k, n_max, 2)
+        d omega / d w and d omega / d w_ss (rad/s per J/m^2), NaN where omega is.
+    """
+    shared = sphere_work_of_adhesion is None
+    w_ss = work_of_adhesion if shared else sphere_work_of_adhesion
+    for name, value in (("work_of_adhesion", work_of_adhesion),
+                        ("sphere_work_of_adhesion", w_ss)):
+        if not (value > 0 and np.isfinite(value)):
+            raise ValueError(f"`{name}` must be positive and finite (J/m^2) for a derivative "
+                             f"(the springs go as w^(1/3)), got {value!r}")
+    d = derivatives
+    substrate_part = (monolayer.K_N * d.of("K_N") + monolayer.K_S * d.of("K_S")) / (
+        3.0 * work_of_adhesion)
+    sphere_part = (monolayer.G_N * d.of("G_N") + monolayer.G_S * d.of("G_S")) / (3.0 * w_ss)
+    if shared:
+        return np.stack([substrate_part + sphere_part, np.where(np.isnan(sphere_part),
+                                                                np.nan, 0.0)], axis=-1)
+    return np.stack([substrate_part, sphere_part], axis=-1)
