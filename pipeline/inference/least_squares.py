@@ -37,6 +37,15 @@ is an outlier". A local optimiser started away from the right valley cannot find
    ln L; if it drops by more than 0.01, the Nelder-Mead optimum is kept and the
    covariance is taken from the residuals' Jacobian there (``message`` says so).
 
+The refinement's Jacobian is lmfit's forward differences by default; with
+``jacobian="analytic"`` it is d r_i / d u_j = -(d f_b(i) / d spring) (d spring / d u_j) / s_i,
+the first factor by implicit differentiation at each root (`monofit.models.branch_derivatives`,
+exact to about 1e-12), the second by central differences of the cheap map from the sampling
+space to the springs (`FitProblem.springs`: exp and cube roots, no solve). It needs real
+branches of one secular equation: a rung of the ladder (not ``stitched``), no films, no
+leaky wavenumbers; otherwise ValueError. ``python tests/helpers/bench_jacobian.py`` compares
+the two in one process.
+
 A parameter the data cannot see leaves the covariance singular: its standard error is
 None, and the posterior (:mod:`monofit.inference.posterior`) reports it unconstrained.
 """
@@ -55,10 +64,13 @@ from scipy.stats import qmc
 
 from ..errors import FitError
 from ..formats.parameters import NUISANCE_PARAMETERS
+from ..models import branch_derivatives
+from ..models.derivatives import SPRINGS
+from ..models.names import LADDER
 from .likelihood import PeakLikelihood
 from .params import FitProblem
 
-__all__ = ["LeastSquaresResult", "SMOOTHING_SCHEDULE", "least_squares"]
+__all__ = ["JACOBIANS", "LeastSquaresResult", "SMOOTHING_SCHEDULE", "least_squares"]
 
 logger = logging.getLogger(__name__)
 
@@ -70,6 +82,10 @@ _BIG = 1e150  # the objective outside the bounds (or where ln L = -inf)
 _MISSING_BRANCH_RESIDUAL = 1e3  # refinement: the assigned branch vanished at this point
 #: The refinement's end point replaces the Nelder-Mead optimum unless ln L drops more.
 _REFINE_LOSS = 0.01
+#: How the refinement's Jacobian is taken (module docstring).
+JACOBIANS = ("numeric", "analytic")
+#: Step in the sampling space of the central differences of the map u -> springs.
+_SPRING_STEP = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,6 +152,7 @@ def least_squares(
     start_u: np.ndarray | None = None,
     population: int | None = None,
     rounds: int | None = None,
+    jacobian: str = "numeric",
 ) -> LeastSquaresResult:
     """Fit the peaks by least squares (module docstring).
 
@@ -157,6 +174,9 @@ def least_squares(
         Members of the population search (default 32).
     rounds : int, optional
         Rounds of its evolution strategy per smoothing stage (default 25).
+    jacobian : {"numeric", "analytic"}
+        The refinement's Jacobian: lmfit's forward differences, or the branch derivatives
+        (module docstring).
 
     Returns
     -------
@@ -180,6 +200,7 @@ def least_squares(
         raise ValueError(
             f"`schedule` must have at least 2 stages and end with 0, got {schedule!r}")
     problem = likelihood.problem
+    _check_jacobian(likelihood, jacobian)
     clock = time.perf_counter()
     calls_before = likelihood.n_calls
     guess = problem.start_u if start_u is None else np.asarray(start_u, dtype=float)
@@ -208,7 +229,7 @@ def least_squares(
     logger.info("least squares: %d of %d starts reach the best ln L = %.6g",
                 n_agreeing, len(runs), log_like[best])
 
-    refined, report, covar_u, success, message = _refine(likelihood, u_best)
+    refined, report, covar_u, success, message = _refine(likelihood, u_best, jacobian)
     terms = likelihood.terms(refined[None, :])
     log_likelihood = float(terms.log_likelihood[0])
     if not np.isfinite(log_likelihood):
@@ -453,7 +474,7 @@ def _assignment(terms) -> np.ndarray:
     return np.where(q > OUTLIER_THRESHOLD, -1, best)
 
 
-def _refine(likelihood, u_best):
+def _refine(likelihood, u_best, jacobian="numeric"):
     """leastsq with the branch assignment held: (u, report, covariance, success, message)."""
     problem = likelihood.problem
     terms = likelihood.terms(u_best[None, :])
@@ -500,9 +521,18 @@ def _refine(likelihood, u_best):
             f"least squares failed: {int(used.sum())} peaks lie on a branch at the optimum, "
             f"fewer than the {int(vary.sum())} free contact parameters"
         )
+    options = {}
+    if jacobian == "analytic":
+        n_rows = len(f) * (1 if fwhm is None else 2)
+
+        def analytic(params):
+            return _residual_jacobian(likelihood, _u_of(problem, params), rows, slots, width,
+                                      vary, normal_priors, n_rows)
+
+        options["Dfun"] = analytic
     minimizer = lmfit.Minimizer(residual, _parameters(problem, u_best, vary, bounds=True),
                                 scale_covar=False, nan_policy="raise")
-    result = minimizer.minimize(method="leastsq", max_nfev=200 * (problem.ndim + 1))
+    result = minimizer.minimize(method="leastsq", max_nfev=200 * (problem.ndim + 1), **options)
     if not result.success:
         raise FitError(f"least squares did not converge: {result.message}")
     u = _u_of(problem, result.params)
@@ -588,3 +618,71 @@ def _nuisance_stderr(likelihood, u, stderr_u):
         curvature = -(fp - 2.0 * f0 + fm) / (h * h)
         stderr_u[i] = 1.0 / math.sqrt(curvature) if curvature > 0 else np.nan
     return stderr_u
+
+
+# --------------------------------------------------------------------------- analytic Jacobian
+
+
+def _check_jacobian(likelihood, jacobian) -> None:
+    """ValueError unless the refinement can take `jacobian` for this likelihood."""
+    if jacobian not in JACOBIANS:
+        raise ValueError(f"`jacobian` must be one of {JACOBIANS}, got {jacobian!r}")
+    if jacobian == "numeric":
+        return
+    problem = likelihood.problem
+    if problem.model not in LADDER:
+        raise ValueError(f"`jacobian='analytic'` needs a rung of the ladder {tuple(LADDER)}; "
+                         f"the model is {problem.model!r}")
+    if any(layer.thickness > 0 for layer in problem.monolayer.layers):
+        raise ValueError("`jacobian='analytic'` needs the bare substrate: the monolayer has "
+                         "films")
+    if np.any(likelihood.leaky_k):
+        raise ValueError("`jacobian='analytic'` differentiates real branches only: "
+                         f"{int(np.sum(likelihood.leaky_k))} wavenumbers are solved with "
+                         "their leaky branches")
+
+
+def _spring_slopes(problem: FitProblem, u: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """d spring / d u_j (N/m per unit of u_j), shape (4, len(columns)), springs in
+    `SPRINGS` order, by central differences of the map u -> springs (no solve)."""
+    points = np.tile(u, (2 * len(columns), 1))
+    for c, j in enumerate(columns):
+        points[2 * c, j] += _SPRING_STEP
+        points[2 * c + 1, j] -= _SPRING_STEP
+    springs = problem.springs(problem.values(points))
+    slopes = np.zeros((len(SPRINGS), len(columns)))
+    for s_index, name in enumerate(SPRINGS):
+        if name in springs:
+            value = np.broadcast_to(np.asarray(springs[name], float), (len(points),))
+            slopes[s_index] = (value[0::2] - value[1::2]) / (2.0 * _SPRING_STEP)
+    return slopes
+
+
+def _residual_jacobian(likelihood, u, rows, slots, width, vary, normal_priors, n_rows):
+    """Jacobian of the refinement's residuals over the varying parameters, shape
+    (n_residuals, n_vary), columns in lmfit's order (the free parameters that vary)."""
+    problem = likelihood.problem
+    columns = np.flatnonzero(vary)
+    springs = {name: float(np.asarray(v, float).reshape(-1)[0])
+               for name, v in problem.springs(problem.values(u[None, :])).items()}
+    monolayer = problem.monolayer.with_stiffness(**springs)
+    d = branch_derivatives(monolayer, likelihood.k_unique, problem.model)
+    d_omega = d.d_omega                                         # (n_k, n_max, 4)
+    if d_omega.shape[1] <= slots.max():                         # fewer branches here
+        d_omega = np.pad(d_omega, ((0, 0), (0, slots.max() + 1 - d_omega.shape[1]), (0, 0)),
+                         constant_values=np.nan)
+    per_peak = d_omega[likelihood.k_index[rows], slots]         # (n_used, 4)
+    # A vanished branch has the constant residual _MISSING_BRANCH_RESIDUAL: zero slope.
+    per_peak = np.nan_to_num(per_peak, nan=0.0)
+    jac = np.zeros((n_rows + len(normal_priors), len(columns)))
+    jac[:len(rows)] = -(per_peak @ _spring_slopes(problem, u, columns)) / (
+        2.0 * math.pi * width[:, None])
+    # (The width residuals of real branches, (Gamma_i - 0) / t_i, do not depend on u.)
+    for row, (i, p) in enumerate(normal_priors, start=n_rows):
+        c = int(np.flatnonzero(columns == i)[0])
+        up, down = float(p.to_x(u[i] + _SPRING_STEP)), float(p.to_x(u[i] - _SPRING_STEP))
+        if p.prior.kind == "normal":
+            jac[row, c] = (up - down) / (2.0 * _SPRING_STEP * p.prior.scale)
+        else:
+            jac[row, c] = math.log(up / down) / (2.0 * _SPRING_STEP * p.prior.scale)
+    return jac

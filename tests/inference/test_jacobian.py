@@ -1,0 +1,80 @@
+"""The refinement's analytic Jacobian (branch derivatives): against central differences of
+the residuals, the same optimum as lmfit's differences, and the cases it refuses."""
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from fitcases import leaky_case, longwave_case, make_peaks, scene_file
+from monofit import load_scene
+from monofit.inference import least_squares as lsq_module
+from monofit.inference.least_squares import least_squares
+from monofit.inference.likelihood import PeakLikelihood
+from monofit.inference.params import build_problem
+
+ADHESION_FIT = '[fit]\nparameterisation = "adhesion"'
+
+
+def adhesion_case(tmp_path, rng):
+    """Interacting silica under elastic-full, fitted by its two works of adhesion."""
+    scene = load_scene(scene_file(tmp_path, interacting=True, model="elastic-full",
+                                  fit=ADHESION_FIT, name="adhesion"))
+    k = np.linspace(2.5e5, 1.2e6, 6)
+    return scene, make_peaks(scene.monolayer, k, "elastic-full", 0.5e6, rng)
+
+
+def residuals_and_jacobian(like, u):
+    """The refinement's residuals (f_i - f_b(i)) / s_i with the assignment at `u` held, by
+    central differences (step 1e-6 in u), and the analytic Jacobian."""
+    terms = like.terms(u[None, :])
+    slots = np.argmax(terms.branch_probability[0], axis=-1)
+    rows = np.arange(like.n_peaks)
+    width = terms.width_Hz[0]
+
+    def residual(point):
+        return (like.f - like.terms(point[None, :]).f_model_Hz[0][rows, slots]) / width
+
+    vary = np.ones(like.problem.ndim, bool)
+    h = 1e-6
+    numeric = np.column_stack([(residual(u + h * e) - residual(u - h * e)) / (2 * h)
+                               for e in np.eye(len(u))])
+    analytic = lsq_module._residual_jacobian(like, u, rows, slots, width, vary, [],
+                                             like.n_peaks)
+    return numeric, analytic
+
+
+@pytest.mark.parametrize("case", [longwave_case, adhesion_case])
+def test_analytic_jacobian_matches_central_differences(case, tmp_path):
+    scene, peaks = case(tmp_path, np.random.default_rng(5))
+    like = PeakLikelihood(build_problem(scene, peaks, scene.model), peaks)
+    u = like.problem.start_u + 0.05 * np.arange(1, like.problem.ndim + 1)
+    numeric, analytic = residuals_and_jacobian(like, u)
+    assert analytic.shape == numeric.shape
+    # Central differences in u: truncation ~ 1e-12, rounding ~ 1e-16 / 1e-6 of the
+    # residual (~1e2): agreement to 1e-6 of each column's norm.
+    for j in range(numeric.shape[1]):
+        scale = np.linalg.norm(numeric[:, j])
+        assert scale > 0
+        assert_allclose(analytic[:, j], numeric[:, j], rtol=0, atol=1e-6 * scale)
+
+
+def test_same_optimum_as_lmfit_differences(tmp_path):
+    scene, peaks = longwave_case(tmp_path, np.random.default_rng(3))
+    like = PeakLikelihood(build_problem(scene, peaks, scene.model), peaks)
+    runs = {jac: least_squares(like, np.random.default_rng(0), n_candidates=16, n_starts=1,
+                               jacobian=jac) for jac in ("numeric", "analytic")}
+    a, n = runs["analytic"], runs["numeric"]
+    assert_allclose(a.u, n.u, rtol=0, atol=1e-4 * n.stderr_u.min())
+    assert_allclose(a.stderr_u, n.stderr_u, rtol=1e-4)
+    assert abs(a.log_likelihood - n.log_likelihood) <= 1e-8
+
+
+def test_refuses_what_it_cannot_differentiate(tmp_path):
+    scene, peaks = longwave_case(tmp_path, np.random.default_rng(3))
+    like = PeakLikelihood(build_problem(scene, peaks, scene.model), peaks)
+    with pytest.raises(ValueError, match="jacobian"):
+        least_squares(like, np.random.default_rng(0), jacobian="exact")
+    scene, peaks = leaky_case(tmp_path, np.random.default_rng(3))
+    like = PeakLikelihood(build_problem(scene, peaks, scene.model), peaks)
+    assert like.leaky_k.any()
+    with pytest.raises(ValueError, match="leaky"):
+        least_squares(like, np.random.default_rng(0), jacobian="analytic")
