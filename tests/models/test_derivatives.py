@@ -3,6 +3,7 @@ branches, closed forms on a rigid base, Euler's relation, the rigid limit of the
 substrate, and implicit differentiation of the paper's determinants written out
 independently (tests/helpers/reference.py)."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -218,3 +219,48 @@ def test_an_avoided_crossing_gives_finite_correct_derivatives(interacting):
     found = np.isfinite(d.omega)
     scale = d.omega / (2 * interacting.K_N)
     assert np.all(np.abs(d.of("K_N") - fd)[found] <= FD_TOL * scale[found])
+
+
+def test_narrow_avoided_crossing_shares_the_resonance_derivative():
+    # Sparse isolated spheres (A = 1e6 D^2): the vertical resonance omega_N crosses the
+    # Rayleigh line with a relative gap of 2e-4. The two branches there are mixtures of
+    # the two levels; only omega_N depends on K_N, so their derivatives (each in units of
+    # its own omega / (2 K_N)) add up to 1 (the weak coupling's remainder ~1e-7) and split
+    # half and half at the centre. Central differences need a step below the gap: at
+    # 1e-7 they agree, at 1e-5 they already carry the curvature (~4e-5).
+    mono = replace(silica(False), area_per_sphere=1e6 * DIAMETER**2)
+    k = k_crossing(mono, "f_N_Hz") * np.array([0.9999, 1.0, 1.0001])
+    d = branch_derivatives(mono, k, "elastic-full")
+    assert d.omega.shape[1] == 2 and np.all(np.isfinite(d.omega))
+    share = d.of("K_N") / (d.omega / (2 * mono.K_N))
+    assert_allclose(share.sum(axis=1), 1.0, rtol=0, atol=1e-5)
+    assert_allclose(share[1], 0.5, atol=1e-3)
+    assert share[0, 0] < 0.35 and share[2, 1] < 0.35        # the mixing turns through
+    h = 1e-7 * mono.K_N
+    fd = (solve(mono.with_stiffness(K_N=mono.K_N + h), k, "elastic-full").omega
+          - solve(mono.with_stiffness(K_N=mono.K_N - h), k, "elastic-full").omega) / (2 * h)
+    assert np.all(np.abs(d.of("K_N") - fd) <= 1e-7 * d.omega / (2 * mono.K_N))
+
+
+@pytest.mark.parametrize("model", ["vertical", "elastic-longwave", "elastic-full",
+                                   "elastic-discrete"])
+def test_isolated_spheres_on_the_elastic_substrate(model):
+    mono = silica(False)
+    k = k_crossing(mono) * np.array([0.5, 1.0, 2.0])
+    d = branch_derivatives(mono, k, model)
+    found = np.isfinite(d.omega)
+    for name in ("K_N", "K_S"):
+        fd = central_difference(mono, k, model, name)
+        scale = d.omega / (2 * getattr(mono, name))
+        assert np.all(np.abs(d.of(name) - fd)[found] <= FD_TOL * scale[found])
+
+
+def test_hexagonal_lattice_matches_central_differences():
+    mono = silica(True, packing="hexagonal")
+    k = k_crossing(mono) * np.array([0.7, 1.5])
+    d = branch_derivatives(mono, k, "elastic-discrete")
+    found = np.isfinite(d.omega)
+    for t, name in enumerate(SPRINGS):
+        fd = central_difference(mono, k, "elastic-discrete", name)
+        scale = d.omega / (2 * getattr(mono, name))
+        assert np.all(np.abs(d.d_omega[..., t] - fd)[found] <= FD_TOL * scale[found])
