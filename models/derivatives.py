@@ -53,6 +53,20 @@ scale omega / (2 theta_ref) (theta_ref the largest spring), `branch_derivatives`
 DispersionError naming the wavenumber and branch, rather than returning a wrong number. The
 bounds are returned too (`BranchDerivatives.error`).
 
+Leaky branches (``leaky=True``)
+-------------------------------
+The poles of `models.solve(..., leaky=True)` are roots of the same D continued to complex
+omega, on the sheet of the half-space the pole lies on (`models.leaky`: proper below c_T k,
+beta leaky up to c_L k, both leaky above), with every spring K (1 + i eta) for a contact loss
+factor eta. D is then complex symmetric, not Hermitian: its left null vector is the
+transpose of its right one, adj D = c v v^T still holds (no conjugate), and (1) holds with
+v^T unconjugated, for Re and Im omega at once. The slope D_w is analytic:
+d alpha / dx = -kappa / (2 alpha), d beta / dx = -1 / (2 beta) on every sheet, carried through
+S / (mu k) = [[alpha x, 2 - x - 2 alpha beta], [., beta x]] / (1 - alpha beta). v is the
+right singular vector of the smallest singular value of the scaled D, with the same error
+bound (singular values in place of eigenvalues). v^T D_w v is no longer sign-definite; it
+vanishes only at a multiple root, which the bound then refuses.
+
 Works of adhesion
 -----------------
 Every DMT/Mindlin spring is proportional to its contact radius a ~ w^(1/3)
@@ -65,7 +79,8 @@ likewise for w_ss with G_N, G_S (`adhesion_derivatives`).
 
 Models covered
 --------------
-Every rung of the ladder (`models.names.LADDER`) on the bare half-space or a rigid base.
+Every rung of the ladder (`models.names.LADDER`) on the bare half-space or a rigid base;
+with ``leaky=True`` the elastic rungs (`models.names.LEAKY_MODELS` without ``stitched``).
 Refused with ValueError: ``stitched`` (its branches switch between two models at a
 crossover chosen from the branches themselves: the derivative is not that of one secular
 equation) and monolayers with films (`Monolayer.layers`: the stack's surface stiffness is
@@ -79,7 +94,9 @@ import numpy as np
 
 from .elastic import dynamic_stiffness
 from .errors import DispersionError
+from .dispersion import solve
 from .halfspace import surface_stiffness
+from .leaky import sheet_alpha_beta
 from .names import LADDER, MODELS
 from .rungs import check_wavenumbers, solve_rung
 from .spheres import SphereBlock, sphere_block
@@ -105,9 +122,11 @@ class BranchDerivatives:
     k : ndarray, shape (n_k,)
         Wavenumbers (rad/m).
     omega : ndarray, shape (n_k, n_max)
-        Angular frequencies (rad/s), ascending, NaN-padded: those of `models.solve`.
+        Angular frequencies (rad/s), ascending, NaN-padded: those of `models.solve`
+        (complex with ``leaky=True``: Re the line, Im its decay rate).
     d_omega : ndarray, shape (n_k, n_max, 4)
-        d omega / d (K_N, K_S, G_N, G_S) (rad/s per N/m), NaN where `omega` is.
+        d omega / d (K_N, K_S, G_N, G_S) (rad/s per N/m), NaN where `omega` is (complex
+        with ``leaky=True``).
     error : ndarray, shape (n_k, n_max, 4)
         Bound on the absolute error of each entry of `d_omega` from the precision of the
         null vector (same units).
@@ -181,7 +200,7 @@ def _surface_slope(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray) -> np
 
 
 def branch_derivatives(monolayer: Monolayer, k, model: str = "elastic-full", *,
-                       rtol: float = DEFAULT_RTOL) -> BranchDerivatives:
+                       leaky: bool = False, rtol: float = DEFAULT_RTOL) -> BranchDerivatives:
     """Every real branch of `model` at `k` and its derivatives in K_N, K_S, G_N, G_S.
 
     Parameters
@@ -192,8 +211,11 @@ def branch_derivatives(monolayer: Monolayer, k, model: str = "elastic-full", *,
     model : str
         A rung of the ladder (`models.names.LADDER`); see the module docstring for the
         models refused.
+    leaky : bool
+        Also the leaky poles (`models.solve` with ``leaky=True``, default search region):
+        complex omega and derivatives (module docstring). Elastic rungs only.
     rtol : float
-        Largest accepted error bound of a derivative, relative to omega / (2 theta_ref),
+        Largest accepted error bound of a derivative, relative to abs(omega) / (2 theta_ref),
         theta_ref the largest of the four springs.
 
     Returns
@@ -212,6 +234,8 @@ def branch_derivatives(monolayer: Monolayer, k, model: str = "elastic-full", *,
     if not (0 < rtol < 1):
         raise ValueError(f"`rtol` must lie in (0, 1), got {rtol!r}")
     k = check_wavenumbers(k)
+    if leaky:
+        return _leaky_derivatives(monolayer, k, model, rtol)
     disp = solve_rung(monolayer, k, model)
     substrate, lattice = LADDER[model]
     elastic = substrate == "elastic"
@@ -322,3 +346,103 @@ def adhesion_derivatives(derivatives: BranchDerivatives, monolayer: Monolayer,
         return np.stack([substrate_part + sphere_part, np.where(np.isnan(sphere_part),
                                                                 np.nan, 0.0)], axis=-1)
     return np.stack([substrate_part, sphere_part], axis=-1)
+
+
+def _sheet_slope(x, kappa, sheet):
+    """d(S / (mu k)) / dx on a sheet, entries (uu, uw, ww), analytic (module docstring)."""
+    alpha, beta = sheet_alpha_beta(x, kappa, sheet)
+    d_alpha, d_beta = -kappa / (2.0 * alpha), -1.0 / (2.0 * beta)
+    product = alpha * beta
+    d_product = d_alpha * beta + alpha * d_beta
+    g = 1.0 / (1.0 - product)
+    d_g = d_product * g * g
+    uu = (d_alpha * x + alpha) * g + alpha * x * d_g
+    uw = (-1.0 - 2.0 * d_product) * g + (2.0 - x - 2.0 * product) * d_g
+    ww = (d_beta * x + beta) * g + beta * x * d_g
+    return uu, uw, ww
+
+
+def _sheet_stiffness(x, kappa, sheet):
+    alpha, beta = sheet_alpha_beta(x, kappa, sheet)
+    g = 1.0 / (1.0 - alpha * beta)
+    return alpha * x * g, (2.0 - x - 2.0 * alpha * beta) * g, beta * x * g
+
+
+def _leaky_derivatives(monolayer: Monolayer, k: np.ndarray, model: str,
+                       rtol: float) -> BranchDerivatives:
+    """`branch_derivatives` with ``leaky=True``: every pole of the leaky solve."""
+    substrate, lattice = LADDER[model]
+    if substrate != "elastic":
+        raise ValueError(f"`leaky=True` needs an elastic substrate; {model!r} has a rigid one")
+    disp = solve(monolayer, k, model, leaky=True)
+    n_k, n_max = disp.omega.shape
+    d_omega = np.full((n_k, n_max, len(SPRINGS)), np.nan + 0j)
+    error = np.full((n_k, n_max, len(SPRINGS)), np.nan)
+    rows, cols = np.nonzero(np.isfinite(disp.omega))
+    if rows.size == 0:
+        return BranchDerivatives(k=k, omega=disp.omega, d_omega=d_omega, error=error,
+                                 model=model)
+    sub = monolayer.substrate
+    kr, omega = k[rows], disp.omega[rows, cols]
+    loss = 1.0 + 1j * monolayer.loss_factor
+    block = sphere_block(monolayer, kr, lattice)
+    scale2 = (sub.c_T * kr) ** 2
+    x = omega**2 / scale2
+    kappa = (sub.c_T / sub.c_L) ** 2
+    s_re = np.sqrt(x).real
+    s_L = sub.c_L / sub.c_T
+    muA = sub.shear_modulus * kr * monolayer.area_per_sphere
+    n_p = block.mass.size
+    size = 2 + n_p
+    D = np.zeros((rows.size, size, size), complex)
+    D_w = np.zeros_like(D)
+    D[:, :, :] = loss * _sphere_part(block, True)
+    D[:, 2:, 2:] -= (omega**2)[:, None, None] * np.diag(block.mass)
+    D_w[:, 2:, 2:] = -np.diag(block.mass)
+    for sheet, sel in (("proper", s_re < 1.0), ("shear-leaky", (s_re >= 1.0) & (s_re < s_L)),
+                       ("leaky", s_re >= s_L)):
+        if not sel.any():
+            continue
+        for (a, b), part, slope in zip(((0, 0), (0, 1), (1, 1)),
+                                       _sheet_stiffness(x[sel], kappa, sheet),
+                                       _sheet_slope(x[sel], kappa, sheet)):
+            D[sel, a, b] += muA[sel] * part
+            D_w[sel, a, b] = muA[sel] * slope / scale2[sel]
+            if a != b:
+                D[sel, b, a] += muA[sel] * part
+                D_w[sel, b, a] = muA[sel] * slope / scale2[sel]
+    D_theta = loss * np.stack([_sphere_part(b, True)
+                               for b in _unit_blocks(monolayer, kr, lattice)], axis=1)
+    absw2 = np.abs(omega) ** 2
+    scale = 1.0 / np.sqrt(np.abs(np.diagonal(D, axis1=1, axis2=2))
+                          + absw2[:, None] * np.abs(np.diagonal(D_w, axis1=1, axis2=2)))
+    Ds = scale[:, :, None] * D * scale[:, None, :]
+    _, sigma, Vh = np.linalg.svd(Ds)
+    u = np.conj(Vh[:, -1, :])                      # right singular vector of sigma_min
+    with np.errstate(divide="ignore"):
+        delta = (_EPS * size * sigma[:, 0] + sigma[:, -1]) / sigma[:, -2]
+    v = scale * u
+    num = np.einsum("ni,ntij,nj->nt", v, D_theta, v)
+    den = np.einsum("ni,nij,nj->n", v, D_w, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d_omega2 = -num / den[:, None]
+        Dts = scale[:, None, :, None] * D_theta * scale[:, None, None, :]
+        Dws = scale[:, :, None] * D_w * scale[:, None, :]
+        n_theta = np.linalg.norm(Dts, ord=2, axis=(2, 3))
+        n_w = np.linalg.norm(Dws, ord=2, axis=(1, 2))
+        err = (2.0 * delta[:, None] * (n_theta + np.abs(d_omega2) * n_w[:, None])
+               / np.abs(den)[:, None]) / (2.0 * np.abs(omega)[:, None])
+        deriv = d_omega2 / (2.0 * omega[:, None])
+    theta_ref = max(getattr(monolayer, name) for name in SPRINGS)
+    limit = rtol * np.abs(omega) / (2.0 * theta_ref)
+    bad = ~(np.isfinite(deriv) & (err <= limit[:, None])).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise DispersionError(
+            f"branch derivatives: at k = {kr[i]:.6g} rad/m, pole {cols[i]} (omega = "
+            f"{omega[i]:.6g} rad/s) nearly coincides with another root (next singular value "
+            f"of the scaled dynamic stiffness {sigma[i, -2]:.3g}): its derivatives are not "
+            f"determined to rtol = {rtol:g}")
+    d_omega[rows, cols] = deriv
+    error[rows, cols] = err
+    return BranchDerivatives(k=k, omega=disp.omega, d_omega=d_omega, error=error, model=model)

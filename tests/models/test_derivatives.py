@@ -264,3 +264,48 @@ def test_hexagonal_lattice_matches_central_differences():
         fd = central_difference(mono, k, "elastic-discrete", name)
         scale = d.omega / (2 * getattr(mono, name))
         assert np.all(np.abs(d.d_omega[..., t] - fd)[found] <= FD_TOL * scale[found])
+
+
+@pytest.mark.parametrize("model", ["vertical", "elastic-longwave", "elastic-full",
+                                   "elastic-discrete"])
+@pytest.mark.parametrize("interacting_spheres, loss", [(False, 0.0), (True, 0.0),
+                                                       (False, 0.05)])
+def test_leaky_poles_match_central_differences(model, interacting_spheres, loss):
+    # Long grating periods: the vertical resonance above c_T k, a leaky pole (Im omega up to
+    # 7 % of Re omega); with a loss factor every pole is complex. Re and Im at once.
+    mono = replace(silica(interacting_spheres), loss_factor=loss)
+    k = 2 * np.pi / np.array([20e-6, 40e-6, 70e-6, 100e-6])
+    d = branch_derivatives(mono, k, model, leaky=True)
+    found = np.isfinite(d.omega)
+    assert np.any(found & (d.omega.real > SILICA.c_T * k[:, None]))   # a leaky pole
+    assert_allclose(d.omega, solve(mono, k, model, leaky=True).omega, rtol=0, atol=0)
+    for t, name in enumerate(SPRINGS):
+        theta = getattr(mono, name)
+        if theta == 0:
+            continue
+        h = 1e-6 * theta
+        fd = (solve(mono.with_stiffness(**{name: theta + h}), k, model, leaky=True).omega
+              - solve(mono.with_stiffness(**{name: theta - h}), k, model, leaky=True).omega
+              ) / (2 * h)
+        scale = np.abs(d.omega) / (2 * theta)
+        assert np.all(np.abs(d.d_omega[..., t] - fd)[found] <= FD_TOL * scale[found])
+
+
+def test_leaky_derivatives_of_bound_branches_equal_the_real_ones(interacting, wavenumbers):
+    # Below c_T k and without loss the complex route (analytic slope on the proper sheet,
+    # singular vectors) must give the real route's numbers.
+    real = branch_derivatives(interacting, wavenumbers, "elastic-full")
+    both = branch_derivatives(interacting, wavenumbers, "elastic-full", leaky=True)
+    for i in range(wavenumbers.size):
+        bound = np.flatnonzero(np.isfinite(both.omega[i]) & (both.omega[i].imag == 0))
+        n = np.isfinite(real.omega[i]).sum()
+        assert bound.size == n
+        assert_allclose(both.omega[i, bound].real, real.omega[i, :n], rtol=1e-15)
+        assert_allclose(both.d_omega[i, bound].real, real.d_omega[i, :n], rtol=1e-9)
+        assert np.all(np.abs(both.d_omega[i, bound].imag)
+                      <= 1e-12 * np.abs(real.omega[i, :n, None]) / interacting.K_N)
+
+
+def test_leaky_refuses_a_rigid_base(interacting):
+    with pytest.raises(ValueError, match="elastic"):
+        branch_derivatives(interacting, [1e6], "rigid-discrete", leaky=True)
