@@ -41,9 +41,10 @@ The refinement's Jacobian is lmfit's forward differences by default; with
 ``jacobian="analytic"`` it is d r_i / d u_j = -(d f_b(i) / d spring) (d spring / d u_j) / s_i,
 the first factor by implicit differentiation at each root (`monofit.models.branch_derivatives`,
 exact to about 1e-12), the second by central differences of the cheap map from the sampling
-space to the springs (`FitProblem.springs`: exp and cube roots, no solve). It needs real
-branches of one secular equation: a rung of the ladder (not ``stitched``), no films, no
-leaky wavenumbers; otherwise ValueError. ``python tests/helpers/bench_jacobian.py`` compares
+space to the springs (`FitProblem.springs`: exp and cube roots, no solve). It needs the
+branches of one secular equation: a rung of the ladder (not ``stitched``) and no films,
+otherwise ValueError; at the wavenumbers solved leaky the poles' complex derivatives give
+the frequency (Re) and, with measured widths, the width (Im) residuals' rows. ``python tests/helpers/bench_jacobian.py`` compares
 the two in one process.
 
 A parameter the data cannot see leaves the covariance singular: its standard error is
@@ -527,7 +528,7 @@ def _refine(likelihood, u_best, jacobian="numeric"):
 
         def analytic(params):
             return _residual_jacobian(likelihood, _u_of(problem, params), rows, slots, width,
-                                      vary, normal_priors, n_rows)
+                                      vary, normal_priors, n_rows, fwhm_width)
 
         options["Dfun"] = analytic
     minimizer = lmfit.Minimizer(residual, _parameters(problem, u_best, vary, bounds=True),
@@ -636,10 +637,6 @@ def _check_jacobian(likelihood, jacobian) -> None:
     if any(layer.thickness > 0 for layer in problem.monolayer.layers):
         raise ValueError("`jacobian='analytic'` needs the bare substrate: the monolayer has "
                          "films")
-    if np.any(likelihood.leaky_k):
-        raise ValueError("`jacobian='analytic'` differentiates real branches only: "
-                         f"{int(np.sum(likelihood.leaky_k))} wavenumbers are solved with "
-                         "their leaky branches")
 
 
 def _spring_slopes(problem: FitProblem, u: np.ndarray, columns: np.ndarray) -> np.ndarray:
@@ -658,26 +655,42 @@ def _spring_slopes(problem: FitProblem, u: np.ndarray, columns: np.ndarray) -> n
     return slopes
 
 
-def _residual_jacobian(likelihood, u, rows, slots, width, vary, normal_priors, n_rows):
+def _branch_slopes(likelihood, monolayer):
+    """d omega / d (K_N, K_S, G_N, G_S) of every branch the likelihood sees, laid out as
+    its forward call lays them out (leaky solve at `leaky_k`, bound elsewhere, each row
+    NaN-padded), shape (n_k_unique, n_max, 4), complex."""
+    model, k, mask = likelihood.problem.model, likelihood.k_unique, likelihood.leaky_k
+    parts = [(m, branch_derivatives(monolayer, k[m], model, leaky=flag))
+             for m, flag in ((~mask, False), (mask, True)) if m.any()]
+    n_max = max(part.d_omega.shape[1] for _, part in parts)
+    out = np.full((k.size, n_max, len(SPRINGS)), np.nan + 0j)
+    for m, part in parts:
+        out[m, :part.d_omega.shape[1]] = part.d_omega
+    return out
+
+
+def _residual_jacobian(likelihood, u, rows, slots, width, vary, normal_priors, n_rows,
+                       fwhm_width=None):
     """Jacobian of the refinement's residuals over the varying parameters, shape
-    (n_residuals, n_vary), columns in lmfit's order (the free parameters that vary)."""
+    (n_residuals, n_vary), columns in lmfit's order (the free parameters that vary): the
+    frequency residuals -Re(d f_b) / s_i, then (with measured widths) -2 Im(d f_b) / t_i."""
     problem = likelihood.problem
     columns = np.flatnonzero(vary)
     springs = {name: float(np.asarray(v, float).reshape(-1)[0])
                for name, v in problem.springs(problem.values(u[None, :])).items()}
     monolayer = problem.monolayer.with_stiffness(**springs)
-    d = branch_derivatives(monolayer, likelihood.k_unique, problem.model)
-    d_omega = d.d_omega                                         # (n_k, n_max, 4)
+    d_omega = _branch_slopes(likelihood, monolayer)             # (n_k, n_max, 4)
     if d_omega.shape[1] <= slots.max():                         # fewer branches here
         d_omega = np.pad(d_omega, ((0, 0), (0, slots.max() + 1 - d_omega.shape[1]), (0, 0)),
                          constant_values=np.nan)
     per_peak = d_omega[likelihood.k_index[rows], slots]         # (n_used, 4)
     # A vanished branch has the constant residual _MISSING_BRANCH_RESIDUAL: zero slope.
-    per_peak = np.nan_to_num(per_peak, nan=0.0)
+    per_peak = np.where(np.isnan(per_peak), 0.0, per_peak)
+    slopes_u = per_peak @ _spring_slopes(problem, u, columns) / (2.0 * math.pi)   # d f_b
     jac = np.zeros((n_rows + len(normal_priors), len(columns)))
-    jac[:len(rows)] = -(per_peak @ _spring_slopes(problem, u, columns)) / (
-        2.0 * math.pi * width[:, None])
-    # (The width residuals of real branches, (Gamma_i - 0) / t_i, do not depend on u.)
+    jac[:len(rows)] = -slopes_u.real / width[:, None]
+    if fwhm_width is not None:
+        jac[len(rows):2 * len(rows)] = -2.0 * slopes_u.imag / fwhm_width[:, None]
     for row, (i, p) in enumerate(normal_priors, start=n_rows):
         c = int(np.flatnonzero(columns == i)[0])
         up, down = float(p.to_x(u[i] + _SPRING_STEP)), float(p.to_x(u[i] - _SPRING_STEP))

@@ -6,10 +6,9 @@ its parameterisation, its visibility rule) it times the whole least squares
 (`monofit.inference.least_squares.least_squares`, same seed) and, from the same optimum,
 the refinement alone, once with ``jacobian="numeric"`` and once with ``"analytic"``, and
 prints the wall times, their ratio, the likelihood calls and the difference of the optima
-in standard errors. The likelihood is built with ``leaky=False`` (every peak compared with
-the real branches: the benchmark scenes all have a few peaks above c_T k, which the
-analytic Jacobian does not differentiate), the same problem for both Jacobians. A scene it
-cannot take (films, the stitched model) is listed with the reason. Numbers only: nothing here asserts a timing.
+in standard errors (the leaky poles where the scene's peaks lie above c_T k, as in a fit). A
+scene the analytic Jacobian cannot take (films, the stitched model) is listed with the
+reason. Numbers only: nothing here asserts a timing.
 """
 from __future__ import annotations
 
@@ -37,9 +36,7 @@ def _likelihood(name):
     if dropped:
         raise ValueError("the model choice drops the substrate's films")
     problem = build_problem(scene, peaks, model)
-    # Real branches only (the analytic Jacobian's domain): peaks above c_T k are compared
-    # with the real branches, the same problem for both Jacobians.
-    return scene, PeakLikelihood(problem, peaks, visibility=scene.visibility, leaky=False)
+    return scene, PeakLikelihood(problem, peaks, visibility=scene.visibility)
 
 
 def _timed(call, repeat):

@@ -23,44 +23,58 @@ def adhesion_case(tmp_path, rng):
 
 
 def residuals_and_jacobian(like, u):
-    """The refinement's residuals (f_i - f_b(i)) / s_i with the assignment at `u` held, by
-    central differences (step 1e-6 in u), and the analytic Jacobian."""
+    """The refinement's residuals (f_i - Re f_b(i)) / s_i (and, with measured widths,
+    (Gamma_i - 2 Im f_b(i)) / t_i) with the assignment at `u` held, differentiated by central
+    differences (step 1e-6 in u), and the analytic Jacobian."""
     terms = like.terms(u[None, :])
     slots = np.argmax(terms.branch_probability[0], axis=-1)
     rows = np.arange(like.n_peaks)
     width = terms.width_Hz[0]
+    fwhm_width = None if like.fwhm is None else terms.fwhm_width_Hz[0]
 
     def residual(point):
-        return (like.f - like.terms(point[None, :]).f_model_Hz[0][rows, slots]) / width
+        at = like.terms(point[None, :])
+        r = (like.f - at.f_model_Hz[0][rows, slots]) / width
+        if fwhm_width is None:
+            return r
+        return np.concatenate([r, (like.fwhm - 2 * at.halfwidth_model_Hz[0][rows, slots])
+                               / fwhm_width])
 
     vary = np.ones(like.problem.ndim, bool)
     h = 1e-6
     numeric = np.column_stack([(residual(u + h * e) - residual(u - h * e)) / (2 * h)
                                for e in np.eye(len(u))])
-    analytic = lsq_module._residual_jacobian(like, u, rows, slots, width, vary, [],
-                                             like.n_peaks)
+    n_rows = like.n_peaks * (1 if fwhm_width is None else 2)
+    analytic = lsq_module._residual_jacobian(like, u, rows, slots, width, vary, [], n_rows,
+                                             fwhm_width)
     return numeric, analytic
 
 
-@pytest.mark.parametrize("case", [longwave_case, adhesion_case])
+@pytest.mark.parametrize("case", [longwave_case, adhesion_case, leaky_case])
 def test_analytic_jacobian_matches_central_differences(case, tmp_path):
     scene, peaks = case(tmp_path, np.random.default_rng(5))
     like = PeakLikelihood(build_problem(scene, peaks, scene.model), peaks)
+    if case is leaky_case:      # leaky poles and measured widths: Re and Im rows
+        assert like.leaky_k.any() and like.fwhm is not None
     u = like.problem.start_u + 0.05 * np.arange(1, like.problem.ndim + 1)
     numeric, analytic = residuals_and_jacobian(like, u)
     assert analytic.shape == numeric.shape
     # Central differences in u: truncation ~ 1e-12, rounding ~ 1e-16 / 1e-6 of the
-    # residual (~1e2): agreement to 1e-6 of each column's norm.
+    # residual (~1e2): agreement to 1e-6 of each column's norm (each block's, with widths).
+    blocks = [slice(0, like.n_peaks), slice(like.n_peaks, numeric.shape[0])]
     for j in range(numeric.shape[1]):
-        scale = np.linalg.norm(numeric[:, j])
-        assert scale > 0
-        assert_allclose(analytic[:, j], numeric[:, j], rtol=0, atol=1e-6 * scale)
+        for block in blocks:
+            if block.start == block.stop:
+                continue
+            scale = np.linalg.norm(numeric[block, j])
+            assert scale > 0
+            assert_allclose(analytic[block, j], numeric[block, j], rtol=0, atol=1e-6 * scale)
 
 
 def test_same_optimum_as_lmfit_differences(tmp_path):
     scene, peaks = longwave_case(tmp_path, np.random.default_rng(3))
     like = PeakLikelihood(build_problem(scene, peaks, scene.model), peaks)
-    runs = {jac: least_squares(like, np.random.default_rng(0), n_candidates=16, n_starts=1,
+    runs = {jac: least_squares(like, np.random.default_rng(0), n_candidates=0, n_starts=1,
                                jacobian=jac) for jac in ("numeric", "analytic")}
     a, n = runs["analytic"], runs["numeric"]
     assert_allclose(a.u, n.u, rtol=0, atol=1e-4 * n.stderr_u.min())
@@ -73,8 +87,19 @@ def test_refuses_what_it_cannot_differentiate(tmp_path):
     like = PeakLikelihood(build_problem(scene, peaks, scene.model), peaks)
     with pytest.raises(ValueError, match="jacobian"):
         least_squares(like, np.random.default_rng(0), jacobian="exact")
+    scene = load_scene(scene_file(tmp_path, model="stitched", name="stitched"))
+    peaks = make_peaks(scene.monolayer, np.linspace(2.5e5, 1.5e6, 4), "stitched", 0.5e6,
+                       np.random.default_rng(3))
+    like = PeakLikelihood(build_problem(scene, peaks, "stitched"), peaks)
+    with pytest.raises(ValueError, match="ladder"):
+        least_squares(like, np.random.default_rng(0), jacobian="analytic")
+
+
+def test_same_optimum_on_leaky_poles_with_widths(tmp_path):
     scene, peaks = leaky_case(tmp_path, np.random.default_rng(3))
     like = PeakLikelihood(build_problem(scene, peaks, scene.model), peaks)
-    assert like.leaky_k.any()
-    with pytest.raises(ValueError, match="leaky"):
-        least_squares(like, np.random.default_rng(0), jacobian="analytic")
+    runs = {jac: least_squares(like, np.random.default_rng(0), n_candidates=0, n_starts=1,
+                               jacobian=jac) for jac in ("numeric", "analytic")}
+    a, n = runs["analytic"], runs["numeric"]
+    assert_allclose(a.u, n.u, rtol=0, atol=1e-3 * np.nanmin(n.stderr_u))
+    assert abs(a.log_likelihood - n.log_likelihood) <= 1e-6
