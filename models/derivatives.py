@@ -96,7 +96,7 @@ from .elastic import dynamic_stiffness
 from .errors import DispersionError
 from .dispersion import solve
 from .halfspace import surface_stiffness
-from .leaky import sheet_alpha_beta
+from .leaky import sheet_alpha_beta, surface_stiffness_sheet
 from .names import LADDER, MODELS
 from .rungs import check_wavenumbers, solve_rung
 from .spheres import SphereBlock, sphere_block
@@ -349,11 +349,25 @@ def adhesion_derivatives(derivatives: BranchDerivatives, monolayer: Monolayer,
 
 
 def _sheet_slope(x, kappa, sheet):
-    """d(S / (mu k)) / dx on a sheet, entries (uu, uw, ww), analytic (module docstring)."""
+    """d(S / (mu k)) / dx on a sheet, entries (uu, uw, ww), analytic (module docstring).
+
+    On the proper sheet the derivative of the form free of 0/0 at x -> 0
+    (`models.halfspace`): S / (mu k) = c [[alpha, t], [t, beta]],
+    c = (1 + alpha beta) / (1 + kappa - kappa x), t = kappa + x (1 - kappa)^2 / (alpha + beta)^2.
+    """
     alpha, beta = sheet_alpha_beta(x, kappa, sheet)
     d_alpha, d_beta = -kappa / (2.0 * alpha), -1.0 / (2.0 * beta)
     product = alpha * beta
     d_product = d_alpha * beta + alpha * d_beta
+    if sheet == "proper":
+        denominator = 1.0 + kappa - kappa * x
+        c = (1.0 + product) / denominator
+        d_c = d_product / denominator + (1.0 + product) * kappa / denominator**2
+        total = alpha + beta
+        t = kappa + x * (1.0 - kappa) ** 2 / total**2
+        d_t = ((1.0 - kappa) ** 2 / total**2
+               - 2.0 * x * (1.0 - kappa) ** 2 * (d_alpha + d_beta) / total**3)
+        return d_alpha * c + alpha * d_c, d_t * c + t * d_c, d_beta * c + beta * d_c
     g = 1.0 / (1.0 - product)
     d_g = d_product * g * g
     uu = (d_alpha * x + alpha) * g + alpha * x * d_g
@@ -363,9 +377,8 @@ def _sheet_slope(x, kappa, sheet):
 
 
 def _sheet_stiffness(x, kappa, sheet):
-    alpha, beta = sheet_alpha_beta(x, kappa, sheet)
-    g = 1.0 / (1.0 - alpha * beta)
-    return alpha * x * g, (2.0 - x - 2.0 * alpha * beta) * g, beta * x * g
+    """S / (mu k) on a sheet (`models.leaky.surface_stiffness_sheet`)."""
+    return surface_stiffness_sheet(x, kappa, sheet)
 
 
 def _leaky_derivatives(monolayer: Monolayer, k: np.ndarray, model: str,

@@ -309,3 +309,31 @@ def test_leaky_derivatives_of_bound_branches_equal_the_real_ones(interacting, wa
 def test_leaky_refuses_a_rigid_base(interacting):
     with pytest.raises(ValueError, match="elastic"):
         branch_derivatives(interacting, [1e6], "rigid-discrete", leaky=True)
+
+
+@pytest.mark.parametrize("sheet, x", [
+    ("proper", np.array([1e-10, 1e-4, 0.5, 0.95]) + 0j),
+    ("proper", np.array([0.3 + 0.05j, 0.8 + 0.1j])),
+    ("shear-leaky", np.array([1.2 + 0.01j, 1.8 + 0.3j])),
+    ("leaky", np.array([4.0 + 0.1j, 9.0 + 2.0j])),
+])
+def test_sheet_slope_of_the_surface_stiffness(sheet, x):
+    # The analytic d(S / mu k)/dx against a holomorphic central difference on the sheet
+    # (step 1e-6 |x|: truncation ~1e-12), and on the real proper axis against the complex
+    # step of models.halfspace (exact to rounding, also at x = 1e-10, where the form with
+    # 1 / (1 - alpha beta) would lose 10 digits).
+    from monofit.models.derivatives import _sheet_slope
+    from monofit.models.halfspace import surface_stiffness
+    from monofit.models.leaky import surface_stiffness_sheet
+    kappa = (SILICA.c_T / SILICA.c_L) ** 2
+    slope = np.array(_sheet_slope(x, kappa, sheet))
+    wide = np.abs(x) > 1e-3          # central differences drown in rounding below
+    h = 1e-6 * np.abs(x[wide])
+    diff = (np.array(surface_stiffness_sheet(x[wide] + h, kappa, sheet))
+            - np.array(surface_stiffness_sheet(x[wide] - h, kappa, sheet))) / (2 * h)
+    assert_allclose(slope[:, wide], diff, rtol=1e-8)
+    if sheet == "proper" and np.all(x.imag == 0):
+        step = 1e-30 * x.real
+        exact = np.imag(np.array(surface_stiffness(x.real + 1j * step, kappa))) / step
+        assert_allclose(slope.real, exact, rtol=1e-12)
+        assert np.all(slope.imag == 0)
