@@ -62,7 +62,8 @@ factor eta. D is then complex symmetric, not Hermitian: its left null vector is 
 transpose of its right one, adj D = c v v^T still holds (no conjugate), and (1) holds with
 v^T unconjugated, for Re and Im omega at once. The slope D_w is analytic:
 d alpha / dx = -kappa / (2 alpha), d beta / dx = -1 / (2 beta) on every sheet, carried through
-S / (mu k) = [[alpha x, 2 - x - 2 alpha beta], [., beta x]] / (1 - alpha beta). v is the
+S / (mu k) = [[alpha x, 2 - x - 2 alpha beta], [., beta x]] / (1 - alpha beta) on the leaky
+sheets and through the form free of 0/0 at omega -> 0 (`models.halfspace`) on the proper one. v is the
 right singular vector of the smallest singular value of the scaled D, with the same error
 bound (singular values in place of eigenvalues). v^T D_w v is no longer sign-definite; it
 vanishes only at a multiple root, which the bound then refuses.
@@ -284,11 +285,12 @@ def branch_derivatives(monolayer: Monolayer, k, model: str = "elastic-full", *,
             "not negative: the root is not a simple root of a dynamic stiffness")
     d_omega2 = -num / den[:, None]
     # Error of (1) from a null-vector error delta |v| in the scaled coordinates:
-    # numerator and denominator each change by at most 2 delta times their norms.
+    # numerator and denominator each change by at most 2 delta times their norms (the
+    # Frobenius norm, an upper bound of the spectral one and cheaper).
     Dts = scale[:, None, :, None] * D_theta * scale[:, None, None, :]
     Dws = scale[:, :, None] * D_w * scale[:, None, :]
-    n_theta = np.linalg.norm(Dts, ord=2, axis=(2, 3))
-    n_w = np.linalg.norm(Dws, ord=2, axis=(1, 2))
+    n_theta = np.sqrt(np.sum(np.abs(Dts) ** 2, axis=(2, 3)))
+    n_w = np.sqrt(np.sum(np.abs(Dws) ** 2, axis=(1, 2)))
     err2 = 2.0 * delta[:, None] * (n_theta + np.abs(d_omega2) * n_w[:, None]) / np.abs(den)[:, None]
     deriv = d_omega2 / (2.0 * omega[:, None])
     err = err2 / (2.0 * omega[:, None])
@@ -441,8 +443,8 @@ def _leaky_derivatives(monolayer: Monolayer, k: np.ndarray, model: str,
         d_omega2 = -num / den[:, None]
         Dts = scale[:, None, :, None] * D_theta * scale[:, None, None, :]
         Dws = scale[:, :, None] * D_w * scale[:, None, :]
-        n_theta = np.linalg.norm(Dts, ord=2, axis=(2, 3))
-        n_w = np.linalg.norm(Dws, ord=2, axis=(1, 2))
+        n_theta = np.sqrt(np.sum(np.abs(Dts) ** 2, axis=(2, 3)))
+        n_w = np.sqrt(np.sum(np.abs(Dws) ** 2, axis=(1, 2)))
         err = (2.0 * delta[:, None] * (n_theta + np.abs(d_omega2) * n_w[:, None])
                / np.abs(den)[:, None]) / (2.0 * np.abs(omega)[:, None])
         deriv = d_omega2 / (2.0 * omega[:, None])
