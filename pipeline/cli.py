@@ -722,7 +722,7 @@ def _run_demo(args: argparse.Namespace) -> None:
           "free parameters, else emcee), then the report, into "
           f"{out}/")
     failures = generate_reports([scene], reports_dir=out, seed=args.seed, refit=True,
-                                echo=_echo, peaks_dir=peaks.parent)
+                                echo=_echo, peaks_dir=peaks.parent, command="monofit demo")
     _report_failures(failures)
     _echo(f"demo: done in {time.perf_counter() - clock:.0f} s: open "
           f"{out / 'silica-interacting' / PAGE_HTML} (or README.md beside it)")

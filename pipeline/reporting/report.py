@@ -730,7 +730,8 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
         length_scale, length_unit = axis_length_unit(2.0 * math.pi / float(k.max()))
         crossover = (f"{crossover_k * length_scale:.3g} rad/{length_unit}",
                      f"{2.0 * math.pi / crossover_k / length_scale:.3g} {length_unit}")
-    leaky_peaks = _leaky_document(peaks, above, residuals.halfwidth_Hz)
+    leaky_peaks = _leaky_document(peaks, above, residuals.halfwidth_Hz,
+                                  peak_status(len(peaks), flagged, residuals.halfwidth_Hz))
     bare_path = job.fit_dir / BARE_FIT_FILE
     bare = (json.loads(bare_path.read_text(encoding="utf-8"))
             if has_layers(scene.monolayer) and bare_path.is_file() else None)
@@ -750,21 +751,52 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
 LEAKY_PEAKS_FILE = "leaky_peaks.json"
 
 
-def _leaky_document(peaks: Peaks, above: np.ndarray, halfwidth_Hz: np.ndarray) -> dict:
-    """The peaks above the shear line, with the measured FWHM (None where the peaks file has
-    none) and the model's 2 Im f at the posterior median: the source of the page's table."""
+#: A peak's one status on the page, from the likelihood's assignment (docs/reports.md).
+OUTLIER, LEAKY_BRANCH, BOUND_BRANCH = "outlier", "leaky branch", "bound branch"
+
+
+def peak_status(n_peaks: int, flagged: Sequence[int], halfwidth_Hz: np.ndarray) -> list[str]:
+    """Each peak's one status: :data:`OUTLIER` where the fit flags it (posterior outlier
+    probability above 0.5: the likelihood's outlier term, not a branch, explains it), else
+    the kind of its most probable branch at the posterior median: :data:`LEAKY_BRANCH` where
+    that branch has Im f > 0, :data:`BOUND_BRANCH` where Im f = 0 (or the branch is missing).
+
+    Parameters
+    ----------
+    n_peaks : int
+    flagged : sequence of int
+        0-based indices of the flagged peaks.
+    halfwidth_Hz : ndarray, shape (n_peaks,)
+        Im f (Hz) of each peak's most probable branch (NaN where there is none).
+    """
+    halfwidth_Hz = np.asarray(halfwidth_Hz, dtype=float)
+    out = set(int(i) for i in flagged)
+    return [OUTLIER if i in out else
+            LEAKY_BRANCH if np.isfinite(halfwidth_Hz[i]) and halfwidth_Hz[i] > 0 else
+            BOUND_BRANCH for i in range(n_peaks)]
+
+
+def _leaky_document(peaks: Peaks, above: np.ndarray, halfwidth_Hz: np.ndarray,
+                    status: Sequence[str]) -> dict:
+    """The peaks above the shear line, with their status (:func:`peak_status`), the measured
+    FWHM (None where the peaks file has none) and the model's 2 Im f of the most probable
+    branch at the posterior median (None for an outlier: no branch explains it): the source
+    of the page's table."""
     def optional(column, i):
         return None if column is None or not math.isfinite(column[i]) else float(column[i])
 
     rows = []
     for i in np.flatnonzero(above):
         model = float(2.0 * halfwidth_Hz[i])
+        explained = status[i] != OUTLIER and math.isfinite(model)
         rows.append({"row": int(i) + 1, "k_rad_per_m": float(peaks.k_rad_per_m[i]),
                      "f_Hz": float(peaks.f_Hz[i]), "sigma_Hz": optional(peaks.sigma_Hz, i),
                      "fwhm_Hz": optional(peaks.fwhm_Hz, i),
                      "fwhm_sigma_Hz": optional(peaks.fwhm_sigma_Hz, i),
-                     "model_fwhm_Hz": model if math.isfinite(model) else None})
-    return {"what": "peaks above the shear line c_T k (leaky), with measured and model FWHM",
+                     "status": status[i],
+                     "model_fwhm_Hz": model if explained else None})
+    return {"what": "peaks above the shear line c_T k, each with its status (outlier, leaky "
+                    "branch or bound branch) and the measured and model FWHM",
             "peaks": rows}
 
 
@@ -1099,13 +1131,28 @@ def _provenance_blocks(result: dict) -> list:
     source = f"{FIT_DIR}/result.json"
     blocks = []
     blocks.append(Heading("Timings, versions and seed"))
-    blocks.append(Table(["timing", "seconds"],
-                        [[key, _number(result, "timing_s", key, source=source,
-                                       digits=TIME_DIGITS)]
-                         for key in result["timing_s"]], name="timing",
-                        caption="lsq: least squares; posterior: sampling (resumed steps "
-                                "excluded); forward_call / likelihood_batch_call: one "
-                                "likelihood call of one parameter set / of half the walkers."))
+    timing = result["timing_s"]
+    stages = [key for key in _TIMING_STAGES if key in timing]
+    calls = [key for key in timing if key not in stages and key != "total"]
+
+    def seconds(key):
+        return _number(result, "timing_s", key, source=source, digits=TIME_DIGITS)
+
+    rows = [[_TIMING_NAMES.get(key, key), seconds(key)] for key in stages]
+    if "total" in timing:
+        rows.append(["total (wall clock of the whole fit)", seconds("total")])
+    blocks.append(Table(["timing", "seconds"], rows, name="timing", caption=(
+        "The stages of the fit. The least squares (lsq) is the chosen parameterisation's, "
+        "one of the fits the parameterisation comparison makes, so it is part of that "
+        "stage, not added to it; posterior: sampling (resumed steps excluded). The total "
+        "is the comparison plus the posterior plus what neither holds (reading and "
+        "checking the inputs, the model choice, building the result).")))
+    if calls:
+        blocks.append(Table(["one call", "seconds"],
+                            [[_TIMING_NAMES.get(key, key), seconds(key)] for key in calls],
+                            name="call_timing", caption=(
+            "Single-call times, not parts of the total: forward_call, one likelihood call "
+            "of one parameter set; likelihood_batch_call, of half the walkers.")))
     blocks.append(Table(["", "value"],
                         [["seed", _number(result, "seed", source=source)]]
                         + [[name, _number(result, "versions", name, source=source)]
@@ -1114,10 +1161,18 @@ def _provenance_blocks(result: dict) -> list:
     return blocks
 
 
+#: The timing keys of result.json that are stages of the fit (the others, but the total, are
+#: single-call times), in the order the page lists them, and their names there.
+_TIMING_STAGES = ("parameterisation_comparison", "lsq", "posterior")
+_TIMING_NAMES = {"parameterisation_comparison": "parameterisation comparison",
+                 "lsq": "of which: least squares (lsq) of the chosen parameterisation",
+                 "posterior": "posterior",
+                 "forward_call": "forward_call", "likelihood_batch_call": "likelihood_batch_call"}
+
+
 def _leaky_table(document: dict) -> Table:
-    """The peaks above the shear line c_T k: explained by leaky branches (the fit's
-    likelihood, docs/fit.md), with the measured and the model's line widths (read from
-    :data:`LEAKY_PEAKS_FILE`)."""
+    """The peaks above the shear line c_T k, each with its one status (:func:`peak_status`)
+    and the measured and the model's line widths (read from :data:`LEAKY_PEAKS_FILE`)."""
     def cell(i, key, **rounding):
         return _number(document, "peaks", i, key, source=LEAKY_PEAKS_FILE, **rounding)
 
@@ -1128,21 +1183,34 @@ def _leaky_table(document: dict) -> Table:
         rows.append([cell(i, "row"), cell(i, "k_rad_per_m", digits=6),
                      cell(i, "f_Hz", **({"uncertainty": peak["sigma_Hz"]} if peak["sigma_Hz"]
                                         else {"digits": 6})),
+                     peak.get("status", "\u2014"),
                      cell(i, "fwhm_Hz", **fwhm_rounding), cell(i, "model_fwhm_Hz", digits=3)])
+    counts = {name: sum(peak.get("status") == name for peak in document["peaks"])
+              for name in (LEAKY_BRANCH, BOUND_BRANCH, OUTLIER)}
     return Table(
-        ["data row", "k (rad/m)", "f (Hz)", "measured FWHM (Hz)", "model FWHM 2 Im f (Hz)"],
+        ["data row", "k (rad/m)", "f (Hz)", "status", "measured FWHM (Hz)",
+         "model FWHM 2 Im f (Hz)"],
         rows, name="leaky",
-        caption=(f"Leaky peaks: {len(rows)} peaks lie above the shear line c_T k, where the "
-                 "modes radiate into the substrate; they are explained by the leaky branches "
-                 "(purple bands in the dispersion figure: Re f +- Im f). Frequencies rounded "
-                 "by their sigma, measured widths by theirs; model FWHM at the posterior "
-                 "median, of each peak's most probable branch (0: a bound branch)."))
+        caption=(f"Peaks above the shear line: {len(rows)} peaks lie above c_T k, where the "
+                 "modes radiate into the substrate. Each has one status, the likelihood's "
+                 f"assignment at the posterior median: {counts[LEAKY_BRANCH]} on a leaky "
+                 "branch (purple bands in the dispersion figure: Re f \u00b1 Im f), "
+                 f"{counts[BOUND_BRANCH]} on a bound branch (model FWHM 0 on loss-free "
+                 f"contacts), {counts[OUTLIER]} outliers (flagged above: no branch explains "
+                 "them, so no model FWHM). Frequencies rounded by their sigma, measured "
+                 "widths by theirs; model FWHM of each peak's most probable branch."))
 
 
-def write_scene_report(job: SceneJob) -> dict:
-    """Write ``job.out_dir``'s page (HTML, Markdown, figures); returns its result.json."""
+#: The command a page says made it, unless told otherwise.
+REPORT_COMMAND = "monofit report"
+
+
+def write_scene_report(job: SceneJob, *, command: str = REPORT_COMMAND) -> dict:
+    """Write ``job.out_dir``'s page (HTML, Markdown, figures); returns its result.json.
+    `command`: the command the page says made it."""
     result = json.loads((job.fit_dir / "result.json").read_text(encoding="utf-8"))
     figures, blocks, documents = scene_page(job, result)
+    blocks.append(Paragraph(("Made by ", Code(command), ".")))
     for name, figure in figures.items():
         save_figure(figure, _target(job.out_dir, name, job), dpi=110)
     for name, document in documents.items():
@@ -1159,9 +1227,11 @@ def write_scene_report(job: SceneJob) -> dict:
 # --------------------------------------------------------------------------- the index
 
 
-def write_index(reports_dir: str | Path = REPORTS_DIR) -> list[str]:
+def write_index(reports_dir: str | Path = REPORTS_DIR, *,
+                command: str = REPORT_COMMAND) -> list[str]:
     """Write ``reports/index.html`` and ``README.md``: every scene report (a folder with
-    ``fit/result.json``) and every calibration study (``calibration/*/summary.json``).
+    ``fit/result.json``) and every calibration study (``calibration/*/summary.json``);
+    `command`: the command the index says made it (``monofit report`` or ``monofit demo``).
 
     Returns the scene names listed.
     """
@@ -1199,9 +1269,9 @@ def write_index(reports_dir: str | Path = REPORTS_DIR) -> list[str]:
             _number(result, "timing_s", "total", source=source, digits=TIME_DIGITS),
         ])
     blocks = [Paragraph((
-        "Generated by ", Code("monofit report"), " (every benchmark scene; ",
-        Code("monofit report SCENE.toml"), (
-            " for some). Each scene's page shows the dispersion with the fitted branches and "
+        "Generated by ", Code(command), *((" (every benchmark scene; ",
+        Code("monofit report SCENE.toml"), " for some)") if command == REPORT_COMMAND else ()),
+        (". Each scene's page shows the dispersion with the fitted branches and "
             "a posterior-predictive band, the branch character, the corner plot, the "
             "parameter table, diagnostics and residuals; its fit ("), Code("result.json"),
         ", ", Code("chain.h5"), ") is in its ", Code("fit/"), " folder.")),
@@ -1247,8 +1317,10 @@ def generate_reports(scene_paths: Sequence[str | Path] | None = None, *,
                      seed: int | None = None,
                      max_steps: int | None = None, refit: bool = False,
                      scheduler: str | None = None, n_workers: int = 2, client=None,
-                     echo: Echo = _quiet) -> list[tuple[SceneJob, str, str]]:
-    """``monofit report``: fit (or reuse), write every scene's page and the index.
+                     echo: Echo = _quiet,
+                     command: str = REPORT_COMMAND) -> list[tuple[SceneJob, str, str]]:
+    """``monofit report``: fit (or reuse), write every scene's page and the index;
+    `command` is the command the pages say made them (``monofit demo`` for the demo).
 
     Returns the failed fits, as :func:`fit_scenes` (their pages are not written).
     """
@@ -1261,10 +1333,10 @@ def generate_reports(scene_paths: Sequence[str | Path] | None = None, *,
         if job.name in failed:
             continue
         clock = time.perf_counter()
-        write_scene_report(job)
+        write_scene_report(job, command=command)
         echo(f"{job.name}: report written to {job.out_dir / PAGE_HTML} and {PAGE_MARKDOWN} "
              f"({time.perf_counter() - clock:.1f} s)")
-    write_index(reports_dir)
+    write_index(reports_dir, command=command)
     echo(f"index: {Path(reports_dir) / PAGE_HTML}")
     return failures
 
