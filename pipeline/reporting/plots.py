@@ -25,8 +25,8 @@ __all__ = ["axis_frequency_unit", "axis_length_unit", "axis_time_unit", "plain_t
 
 _FREQUENCY_UNITS = ((1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz"), (1.0, "Hz"))
 #: (metres per unit, unit) for wavelengths; wavenumbers are shown in rad per that unit.
-_LENGTH_UNITS = ((1e-6, "um"), (1e-3, "mm"), (1.0, "m"))
-_TIME_UNITS = ((1.0, "s"), (1e-3, "ms"), (1e-6, "us"), (1e-9, "ns"), (1e-12, "ps"))
+_LENGTH_UNITS = ((1e-6, "\u00b5m"), (1e-3, "mm"), (1.0, "m"))
+_TIME_UNITS = ((1.0, "s"), (1e-3, "ms"), (1e-6, "\u00b5s"), (1e-9, "ns"), (1e-12, "ps"))
 _NICE_MANTISSAS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0)
 _RESONANCES = (("f_N_Hz", "f_N"), ("f_RH_Hz", "f_RH"), ("f_HR_Hz", "f_HR"))
 _CMAP = "viridis"
@@ -53,8 +53,8 @@ def plot_peaks(
     not. Peaks are points with their 1-sigma error bars. With `resonances` the substrate's
     Rayleigh and transverse lines f = c k / 2 pi are drawn, and the contact resonances
     f_N, f_RH and f_HR (when non-zero) as dashed horizontal lines. Frequency in GHz, MHz,
-    kHz or Hz and wavenumber in rad/um, rad/mm or rad/m, whichever suits the data; the top
-    axis shows the wavelength 2 pi / k in the matching length unit.
+    kHz or Hz and wavenumber in rad/µm, rad/mm or rad/m, whichever suits the data; the top
+    axis shows the wavelength 2π/k in the matching length unit.
 
     Parameters
     ----------
@@ -162,7 +162,7 @@ def plot_peaks(
                                     gap=max(_TICK_GAP, _TICK_GAP_INCHES / width_inches))
     top.set_xticks([2.0 * math.pi / value for value in wavelengths],
                    labels=[f"{value:g}" for value in wavelengths])
-    top.set_xlabel(f"wavelength 2 pi / k ({length_unit})")
+    top.set_xlabel(f"wavelength 2\u03c0/k ({length_unit})")
     if title is not None:
         ax.set_title(plain_text(title))
     if ax.get_legend_handles_labels()[0]:

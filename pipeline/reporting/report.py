@@ -900,7 +900,7 @@ def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None) -> list:
         "peaks' noise; at this scale often narrower than the lines: the residuals below show "
         "it); dashed red: the contact resonances at the posterior median; grey "
         "lines: the substrate's Rayleigh (c_R k) and shear (c_T k) lines. Top axis: the "
-        "wavelength 2 pi / k."
+        "wavelength 2\u03c0/k."
         + (" Dashed vertical line: the stitched model's crossover k_c (see the branch "
            "character below)." if crossover is not None and zoomed else ""))))
     blocks.append(Heading("Branch character"))
@@ -989,7 +989,7 @@ def _parameter_blocks(result: dict) -> list:
             return _number(result, "parameters", name, key, source=source, **rounding)
 
         cells = [name + (" (derived)" if entry.get("derived") else ""), info.description,
-                 info.unit or "1"]
+                 _unit_text(info.unit)]
         cells.append(cell("truth", uncertainty=spread) if "truth" in entry else "\u2014")
         cells += [cell("lsq", **lsq_rounding), cell("lsq_stderr", digits=2)]
         cells += [cell(key, uncertainty=spread)
@@ -1168,6 +1168,12 @@ _TIMING_NAMES = {"parameterisation_comparison": "parameterisation comparison",
                  "lsq": "of which: least squares (lsq) of the chosen parameterisation",
                  "posterior": "posterior",
                  "forward_call": "forward_call", "likelihood_batch_call": "likelihood_batch_call"}
+
+
+def _unit_text(unit: str) -> str:
+    """A unit of the parameter table as a page shows it: powers as superscripts (J/m²),
+    ``1`` for a dimensionless parameter."""
+    return (unit or "1").replace("^2", "\u00b2").replace("^3", "\u00b3")
 
 
 def _leaky_table(document: dict) -> Table:

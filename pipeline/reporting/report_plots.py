@@ -23,6 +23,7 @@ from matplotlib.patches import Rectangle
 from ..formats.peaks import Peaks
 from ..formats.scene import DEFAULT_VISIBILITY
 from ..models import AMPLITUDES, Dispersion
+from ..models.character import branch_name
 from .plots import (
     axis_frequency_unit,
     axis_length_unit,
@@ -33,7 +34,7 @@ from .plots import (
 
 __all__ = ["Band", "plot_branch_character", "plot_fit_dispersion", "plot_residuals"]
 
-_AMPLITUDE_LABELS = {"u0": "$u_0$", "w0": "$w_0$ (x i)", "Q": "$Q$", "Z": "$Z$ (x i)",
+_AMPLITUDE_LABELS = {"u0": "$u_0$", "w0": "$w_0$ (\u00d7 i)", "Q": "$Q$", "Z": "$Z$ (\u00d7 i)",
                      "Rtheta": r"$R\theta$"}
 _AMPLITUDE_COLOURS = {"u0": "tab:blue", "w0": "tab:orange", "Q": "tab:green", "Z": "tab:red",
                       "Rtheta": "tab:purple"}
@@ -240,7 +241,10 @@ def plot_branch_character(
 ) -> Figure:
     """The mode amplitudes (u0, w0, Q, Z, R theta) along each branch, one panel a branch.
 
-    Branch b is the b-th lowest root at each k (the numbering of ``monofit branches``).
+    Branch b is the b-th lowest root at each k (the numbering of ``monofit branches``). Each
+    panel's title names the branch by its character at both ends, from the amplitudes
+    (:func:`monofit.models.character.branch_name`: Rayleigh-like, N, HR or RH, after the
+    dominant motion), with its number and frequency range.
     Amplitudes are normalised (sum of squares 1); the vertical ones are i times the value
     shown. Each mode's overall sign is arbitrary; along a branch it is kept continuous.
 
@@ -292,8 +296,9 @@ def plot_branch_character(
                             zorder=0)
         f = dispersion.f_Hz[:, b]
         finite = f[np.isfinite(f)]
-        ax.set_title(f"branch {b}: {finite.min() / f_scale:.4g} to "
-                     f"{finite.max() / f_scale:.4g} {f_unit}", fontsize="medium")
+        ax.set_title(f"{branch_name(modes[:, b, :])} (branch {b}): "
+                     f"{finite.min() / f_scale:.4g} to {finite.max() / f_scale:.4g} {f_unit}",
+                     fontsize="medium")
         ax.set_ylim(-1.05, 1.05)
         ax.axhline(0.0, color="0.6", linewidth=0.6)
         if crossover_k is not None:

@@ -202,7 +202,7 @@ def test_branch_character_marks_the_stitched_crossover(interacting):
     for ax in panels:
         assert any(np.allclose(line.get_xdata(), k_c * 1e-6) for line in ax.lines)
     labels = [text.get_text() for text in figure.legends[0].get_texts()]
-    assert labels[-1] == f"stitched crossover $k_c$ = {k_c * 1e-6:.2f} rad/um"
+    assert labels[-1] == f"stitched crossover $k_c$ = {k_c * 1e-6:.2f} rad/\u00b5m"
     assert figure.get_suptitle() == r"modes \$x\$ <y>"  # a $ in a name is not mathtext
     assert_legible(figure)
 
