@@ -14,13 +14,15 @@ from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 
 from ..formats.peaks import Peaks
 from ..formats.scene import DEFAULT_VISIBILITY
 from ..inference.visibility import visibility_weight
 from ..models import Dispersion
 
-__all__ = ["axis_frequency_unit", "axis_length_unit", "axis_time_unit", "plain_text",
+__all__ = ["axis_frequency_unit", "axis_length_unit", "axis_time_unit", "legend_outside",
+           "plain_text",
            "plot_peaks", "plot_trace_spectrum", "top_frequency"]
 
 _FREQUENCY_UNITS = ((1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz"), (1.0, "Hz"))
@@ -85,6 +87,7 @@ def plot_peaks(
     matplotlib.figure.Figure
         The figure of `ax` (or the new one).
     """
+    own_figure = ax is None
     if ax is None:
         figure = Figure(figsize=(7.0, 5.0), layout="constrained")
         ax = figure.add_subplot()
@@ -165,8 +168,8 @@ def plot_peaks(
     top.set_xlabel(f"wavelength 2\u03c0/k ({length_unit})")
     if title is not None:
         ax.set_title(plain_text(title))
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper left", fontsize="small")
+    if own_figure:
+        legend_outside(ax)
     return figure
 
 
@@ -235,11 +238,10 @@ def plot_trace_spectrum(
                  fontsize="small", rotation=90 if narrow else 0)
     low, high = float(values.min()), float(values.max())
     span = (high - low) or 1.0
-    top.set_ylim(low - 0.05 * span, high + 0.35 * span)  # room for the legend
+    top.set_ylim(low - 0.05 * span, high + 0.05 * span)
     top.set_xlim(time[0] / t_scale, time[-1] / t_scale)
     top.set_xlabel(f"time after the pump ({t_unit})")
     top.set_ylabel("signal")
-    top.legend(loc="upper right", fontsize="small", ncols=2)
 
     frequency = np.asarray(frequency_Hz, dtype=float)
     lines = np.asarray(lines_Hz, dtype=float)
@@ -268,10 +270,32 @@ def plot_trace_spectrum(
     bottom.set_xlim(0.0, f_end / f_scale)
     bottom.set_xlabel(f"frequency ({f_unit})")
     bottom.set_ylabel("power (signal units$^2$)")
-    bottom.legend(loc="upper right", fontsize="small", ncols=2)
+    handles, labels = top.get_legend_handles_labels()
+    more = bottom.get_legend_handles_labels()
+    legend_outside(bottom, handles=handles + more[0], labels=labels + more[1])
     if title is not None:
         figure.suptitle(plain_text(title))
     return figure
+
+
+def legend_outside(ax: Axes, *, handles=None, labels=None, ncols: int = 3):
+    """The legend of `ax` (or of `handles` and `labels`) outside the data: below the axes of
+    a constrained-layout figure (a figure legend, the figure's only one), else to the right
+    of `ax`. Returns the legend (None without entries)."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+    if not handles:
+        return None
+    figure = ax.figure
+    if isinstance(figure.get_layout_engine(), ConstrainedLayoutEngine):
+        for old in list(figure.legends):
+            old.remove()
+        return figure.legend(handles, labels, loc="outside lower center",
+                             ncols=min(ncols, len(handles)), fontsize="small")
+    return ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                     borderaxespad=0.0, fontsize="small")
 
 
 def plain_text(text: str) -> str:

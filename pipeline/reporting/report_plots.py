@@ -27,6 +27,7 @@ from ..models.character import branch_name
 from .plots import (
     axis_frequency_unit,
     axis_length_unit,
+    legend_outside,
     plain_text,
     plot_peaks,
     top_frequency,
@@ -172,7 +173,7 @@ def plot_fit_dispersion(
     if window is None:
         if title:
             panels[0].set_title(plain_text(title))
-        panels[0].legend(loc="upper left", fontsize="small")
+        legend_outside(panels[0])
         return figure
 
     overview, zoomed = panels
@@ -195,10 +196,7 @@ def plot_fit_dispersion(
                         xycoords=("data", "axes fraction"), xytext=(0, 3),
                         textcoords="offset points", ha="left", va="bottom",
                         fontsize="small", color="0.25")
-    overview.legend(loc="upper left", fontsize="small")
-    legend = zoomed.get_legend()
-    if legend is not None:
-        legend.remove()
+    legend_outside(overview)
     if title:
         figure.suptitle(plain_text(title), fontsize="large")
     return figure
@@ -394,10 +392,15 @@ def plot_residuals(
                              300, 1000) if low <= t <= high]
         ax.set_yticks(ticks, labels=[f"{t:g}" for t in ticks])
         ax.minorticks_off()
+        for sign in (-1.0, 1.0):  # where the axis turns logarithmic
+            ax.axhspan(sign * 3.0, sign * (high if sign > 0 else -low), color="0.93",
+                       linewidth=0, zorder=0)
+        ax.set_ylim(low, high)
     ax.set_xlabel(f"wavenumber k (rad/{length_unit})")
-    ax.set_ylabel("residual / width")
+    ax.set_ylabel("residual / width" + ("\n(linear within \u00b13, log beyond: shaded)"
+                                        if ax.get_yscale() == "symlog" else ""))
     ax.set_xlim(0.0, 1.05 * float(x.max()))
     if title:
         ax.set_title(plain_text(title), fontsize="medium")
-    ax.legend(loc="best", fontsize="small")
+    legend_outside(ax)
     return figure

@@ -1,12 +1,18 @@
 """Figures fit for a paper: units and Greek in the labels (µm, 2π/k), branch panels named by
-their character from the mode amplitudes."""
+their character from the mode amplitudes, legends outside the data (their boxes overlap no
+axes and no data point), a marked symlog residual axis."""
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from monofit import load_scene, synthesize
 from monofit.models import resonances, solve
 from monofit.models.character import branch_name
-from monofit.reporting.plots import plot_peaks
-from monofit.reporting.report_plots import plot_branch_character
+from monofit.reporting.plots import plot_peaks, plot_trace_spectrum
+from monofit.reporting.report_plots import (
+    plot_branch_character,
+    plot_fit_dispersion,
+    plot_residuals,
+)
 from paths import ROOT
 
 SCENES = ROOT / "data_synthetic" / "scenes"
@@ -37,3 +43,64 @@ def test_branch_panels_are_named_by_their_character():
                      "RH \u2192 Rayleigh-like"]
     assert [t.split(" (branch")[0] for t in titles] == names
     assert [t.split("(branch ")[1].split(")")[0] for t in titles] == ["0", "1", "2", "3"]
+
+
+def _data_points_px(ax):
+    """Display coordinates of every drawn data marker and line vertex of `ax`."""
+    points = []
+    for line in ax.get_lines():
+        xy = np.column_stack(line.get_data()).astype(float)
+        if len(xy) and line.get_transform() == ax.transData:
+            points.append(ax.transData.transform(xy[np.all(np.isfinite(xy), axis=1)]))
+    return np.concatenate(points) if points else np.empty((0, 2))
+
+
+def _assert_legends_outside(figure):
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    legends = list(figure.legends) + [ax.get_legend() for ax in figure.axes
+                                      if ax.get_legend() is not None]
+    assert legends, "the figure has no legend"
+    for legend in legends:
+        box = legend.get_window_extent(renderer)
+        for ax in figure.axes:
+            if not ax.get_visible() or ax.get_label() == "<colorbar>":
+                continue
+            assert not box.overlaps(ax.get_window_extent(renderer)), (legend, ax)
+            points = _data_points_px(ax)
+            inside = ((points[:, 0] >= box.x0) & (points[:, 0] <= box.x1)
+                      & (points[:, 1] >= box.y0) & (points[:, 1] <= box.y1))
+            assert not inside.any()
+
+
+def test_legends_lie_outside_every_axes_and_cover_no_data_point():
+    scene, dispersion = _interacting()
+    peaks = synthesize(scene)
+    marks = resonances(scene.monolayer)
+    _assert_legends_outside(plot_peaks(dispersion, peaks, resonances=marks))
+    _assert_legends_outside(plot_fit_dispersion(dispersion, peaks, resonances=marks))
+    _assert_legends_outside(plot_fit_dispersion(dispersion, peaks, resonances=marks,
+                                                zoom=False))
+    rng = np.random.default_rng(4)
+    z = rng.standard_normal(len(peaks))
+    z[[2, 7]] = (40.0, -25.0)
+    figure = plot_residuals(peaks.k_rad_per_m, z, band_low=z - 2, band_high=z + 2,
+                            flagged=[2, 7])
+    _assert_legends_outside(figure)
+    assert figure.axes[0].get_yscale() == "symlog"
+    assert "linear within \u00b13, log beyond" in figure.axes[0].get_ylabel()
+    time = np.arange(2000) * 1e-10
+    signal = np.exp(-time / 5e-8) * np.cos(2 * np.pi * 1e8 * time)
+    frequency = np.linspace(0, 5e8, 400)
+    _assert_legends_outside(plot_trace_spectrum(
+        time, signal, start_s=2e-8, fitted_time_s=time[200:], fitted_signal=signal[200:],
+        frequency_Hz=frequency, power=1.0 / (1.0 + ((frequency - 1e8) / 5e6) ** 2),
+        threshold=1e-2, lines_Hz=[1e8], branches_Hz=[1.01e8]))
+
+
+def test_residual_axis_stays_linear_and_unmarked_without_far_residuals():
+    z = np.linspace(-2.5, 2.5, 12)
+    figure = plot_residuals(np.linspace(1e5, 1e6, 12), z)
+    assert figure.axes[0].get_yscale() == "linear"
+    assert figure.axes[0].get_ylabel() == "residual / width"
