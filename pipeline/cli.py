@@ -216,6 +216,7 @@ def _parser() -> argparse.ArgumentParser:
                       help="peaks file (default: the scene's synthetic peaks)")
     plot.add_argument("--out", required=True, metavar="FIG.png",
                       help="output figure (format from the suffix)")
+    _add_figure_options(plot)
     plot.set_defaults(run=_run_plot_peaks)
 
     synth_all = commands.add_parser(
@@ -539,8 +540,44 @@ def _run_plot_peaks(args: argparse.Namespace) -> None:
     scene = load_scene(args.scene)
     with _model_input(args.scene):
         peaks = synthesize(scene) if args.peaks is None else read_peaks(args.peaks)
-        figure = _peaks_figure(scene, peaks)
-    _save_figure(figure, Path(args.out))
+        figure = _peaks_figure(scene, peaks, zoom=not args.no_zoom)
+    _write_figures(figure, Path(args.out), args.format, args.dpi)
+
+
+def _add_figure_options(parser: argparse.ArgumentParser) -> None:
+    """``--dpi``, ``--format`` and ``--no-zoom`` of a command that writes a peaks figure."""
+    from .reporting.figure_files import FIGURE_DPI
+
+    parser.add_argument("--dpi", type=_positive_dpi, default=FIGURE_DPI, metavar="N",
+                        help=f"resolution of a PNG (dots per inch, default {FIGURE_DPI})")
+    parser.add_argument("--format", default=None, metavar="FORMATS",
+                        help="comma-separated formats to write, each beside --out with its "
+                        "suffix: png, svg, pdf (default: the suffix of --out)")
+    parser.add_argument("--no-zoom", action="store_true",
+                        help="one panel: no enlarged resonance region beside it")
+
+
+def _positive_dpi(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--dpi must be a whole number, got {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"--dpi must be positive, got {text!r}")
+    return value
+
+
+def _write_figures(figure, out: Path, formats: str | None, dpi: int) -> None:
+    """Write `figure` to `out` or, with `formats`, beside it in each (bad input: exit 2)."""
+    from .reporting.figure_files import write_figure
+
+    try:
+        paths = write_figure(figure, out, dpi=dpi,
+                             formats=None if formats is None else formats.split(","))
+    except ValueError as error:
+        raise InputError(f"--format {formats!r}: {error}" if formats else str(error)) from None
+    if len(paths) > 1 or paths[0] != out:
+        print(", ".join(str(path) for path in paths))
 
 
 _DATASET_WORDS = {"traces": "through simulated traces", "direct": "direct from the branches"}
@@ -591,10 +628,12 @@ def _run_synth_all(args: argparse.Namespace) -> None:
               f"{', '.join(written)}")
 
 
-def _peaks_figure(scene: Scene, peaks: Peaks):
-    """Peaks over the true branches of `scene` (the synthesis model), resonances marked."""
+def _peaks_figure(scene: Scene, peaks: Peaks, zoom: bool = False):
+    """Peaks over the true branches of `scene` (the synthesis model), resonances marked;
+    with `zoom`, the resonance region enlarged beside them as on a report page."""
     from .models import resonances
     from .reporting.plots import plot_peaks
+    from .reporting.report_plots import plot_fit_dispersion
     from .studies.synth import synthesis_model, true_branches
 
     measurement = scene.measurement
@@ -604,7 +643,7 @@ def _peaks_figure(scene: Scene, peaks: Peaks):
     dispersion = true_branches(scene, 1.1 * k_top)
     leaky = (true_branches(scene, 1.1 * k_top, leaky=True)
              if measurement is not None and measurement.leaky_lines else None)
-    return plot_peaks(
+    return (plot_fit_dispersion if zoom else plot_peaks)(
         dispersion,
         peaks,
         leaky=leaky,

@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import FitError, InputError, Interrupted
 from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_files
-from ..formats.files import display_path, save_figure, write_bytes, write_json, write_text
+from ..formats.files import display_path, write_bytes, write_json, write_text
 from ..formats.parameters import PARAMETER_TABLE, FitConfig
 from ..formats.paths import output_path
 from ..formats.peaks import Peaks, read_peaks
@@ -73,6 +73,7 @@ from .document import (
     to_html,
     to_markdown,
 )
+from .figure_files import FIGURE_DPI, write_figure
 from .trace_panel import TRACE_FIGURE, TRACE_FILE, TracePanel, trace_panel
 
 __all__ = [
@@ -1209,16 +1210,35 @@ def _leaky_table(document: dict) -> Table:
 
 #: The command a page says made it, unless told otherwise.
 REPORT_COMMAND = "monofit report"
+#: The vector copy written beside each PNG of a page (and linked under the figure).
+PAGE_VECTOR_FORMAT = "svg"
 
 
-def write_scene_report(job: SceneJob, *, command: str = REPORT_COMMAND) -> dict:
+def _with_vector_links(blocks: list, figures: dict, vector: str) -> list:
+    """`blocks` with, after each figure of `figures`, a line linking its vector copy."""
+    out = []
+    for block in blocks:
+        out.append(block)
+        if isinstance(block, Figure) and block.path in figures:
+            copy = str(Path(block.path).with_suffix(f".{vector}"))
+            out.append(Paragraph((f"Vector graphics ({vector.upper()}): ",
+                                  Link(copy, copy), ".")))
+    return out
+
+
+def write_scene_report(job: SceneJob, *, command: str = REPORT_COMMAND,
+                       dpi: int = FIGURE_DPI, vector: str | None = PAGE_VECTOR_FORMAT) -> dict:
     """Write ``job.out_dir``'s page (HTML, Markdown, figures); returns its result.json.
-    `command`: the command the page says made it."""
+    `command`: the command the page says made it; `dpi`: the PNGs' resolution; `vector`:
+    the format of the vector copy beside each PNG (``svg``, ``pdf``; None for none)."""
     result = json.loads((job.fit_dir / "result.json").read_text(encoding="utf-8"))
     figures, blocks, documents = scene_page(job, result)
+    if vector is not None:
+        blocks = _with_vector_links(blocks, figures, vector)
     blocks.append(Paragraph(("Made by ", Code(command), ".")))
     for name, figure in figures.items():
-        save_figure(figure, _target(job.out_dir, name, job), dpi=110)
+        write_figure(figure, _target(job.out_dir, name, job), dpi=dpi,
+                     formats=("png", vector) if vector else None)
     for name, document in documents.items():
         write_json(_target(job.out_dir, name, job), document)
     for name in (TRACE_FIGURE, TRACE_FILE):  # a trace panel the page no longer shows
@@ -1323,10 +1343,11 @@ def generate_reports(scene_paths: Sequence[str | Path] | None = None, *,
                      seed: int | None = None,
                      max_steps: int | None = None, refit: bool = False,
                      scheduler: str | None = None, n_workers: int = 2, client=None,
-                     echo: Echo = _quiet,
-                     command: str = REPORT_COMMAND) -> list[tuple[SceneJob, str, str]]:
+                     echo: Echo = _quiet, command: str = REPORT_COMMAND,
+                     dpi: int = FIGURE_DPI) -> list[tuple[SceneJob, str, str]]:
     """``monofit report``: fit (or reuse), write every scene's page and the index;
-    `command` is the command the pages say made them (``monofit demo`` for the demo).
+    `command` is the command the pages say made them (``monofit demo`` for the demo),
+    `dpi` the resolution of their PNGs (each has an SVG copy beside it).
 
     Returns the failed fits, as :func:`fit_scenes` (their pages are not written).
     """
@@ -1339,7 +1360,7 @@ def generate_reports(scene_paths: Sequence[str | Path] | None = None, *,
         if job.name in failed:
             continue
         clock = time.perf_counter()
-        write_scene_report(job, command=command)
+        write_scene_report(job, command=command, dpi=dpi)
         echo(f"{job.name}: report written to {job.out_dir / PAGE_HTML} and {PAGE_MARKDOWN} "
              f"({time.perf_counter() - clock:.1f} s)")
     write_index(reports_dir, command=command)
@@ -1393,7 +1414,7 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
                                       title=f"{title}: posterior against truth"),
     }
     for name, figure in figures.items():
-        save_figure(figure, out_dir / name, dpi=110)
+        write_figure(figure, out_dir / name, formats=("png", PAGE_VECTOR_FORMAT))
 
     source = "summary.json"
     settings = study["settings"]
