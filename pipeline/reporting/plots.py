@@ -355,6 +355,40 @@ def _draw_leaky(ax: Axes, leaky: Dispersion, k_scale: float, f_scale: float) -> 
                                      alpha=0.22, zorder=1.6,
                                      label="leaky branches: Re f ± Im f (HWHM)"))
     ax.add_collection(LineCollection(lines, colors="tab:purple", linewidths=1.3, zorder=2.1))
+    lost = leaky_pole_ends(centre, half)
+    if lost:
+        ax.plot([k[i] for i, _ in lost], [centre[i, j] for i, j in lost], "o",
+                markerfacecolor="white", markeredgecolor="tab:purple", markersize=5,
+                linestyle="none", zorder=2.2, gid="leaky-pole-end",
+                label="leaky pole not found beyond")
+
+
+def leaky_pole_ends(f: np.ndarray, half: np.ndarray) -> list[tuple[int, int]]:
+    """(i, j): roots of a broadened branch (``half[i, j] > 0``) where the pole's track
+    starts or stops inside the k range: no root at the neighbouring wavenumber continues it
+    (:func:`_segment_pairs`), so the solver does not find that pole beyond. A track that
+    crosses into a bound branch (Im f reaching 0) continues and has no end here; neither do
+    the ends of the k grid.
+
+    Parameters
+    ----------
+    f : ndarray, shape (n_k, n_max)
+        Re f of the roots, NaN-padded, on an ascending grid of k.
+    half : ndarray, shape (n_k, n_max)
+        Im f of the roots (0 for a bound one).
+    """
+    pairs = _segment_pairs(f)
+    has_next = {(i, j) for i, j, _ in pairs}
+    has_previous = {(i + 1, m) for i, _, m in pairs}
+    ends = []
+    for i in range(f.shape[0]):
+        for j in np.flatnonzero(np.isfinite(f[i]) & (half[i] > 0)):
+            root = (i, int(j))
+            starts = i > 0 and root not in has_previous and root in has_next
+            stops = i < f.shape[0] - 1 and root not in has_next and root in has_previous
+            if starts or stops:
+                ends.append(root)
+    return ends
 
 
 def top_frequency(f: np.ndarray, peaks: Peaks | None, resonances) -> float:

@@ -741,7 +741,7 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
         figures[TRACE_FIGURE] = panel.figure
     blocks = _scene_blocks(job, scene, result, rms, len(finite), zoomed=zoomed,
                            crossover=crossover, bare=bare, leaky_peaks=leaky_peaks,
-                           trace=panel)
+                           trace=panel, leaky=leaky is not None)
     documents = {LEAKY_PEAKS_FILE: leaky_peaks} if leaky_peaks["peaks"] else {}
     if panel.figure is not None:
         documents[TRACE_FILE] = panel.document
@@ -851,10 +851,10 @@ def _film_blocks(scene: Scene, result: dict, bare: dict) -> list:
 def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int, *,
                   zoomed: bool = False, crossover: tuple[str, str] | None = None,
                   bare: dict | None = None, leaky_peaks: dict | None = None,
-                  trace: TracePanel | None = None):
+                  trace: TracePanel | None = None, leaky: bool = False):
     """The scene page, section by section."""
     blocks = _summary_blocks(job, result)
-    blocks += _figure_blocks(zoomed, crossover)
+    blocks += _figure_blocks(zoomed, crossover, leaky=leaky)
     if trace is not None:
         blocks += _trace_blocks(trace)
     blocks += _parameter_blocks(result)
@@ -887,7 +887,8 @@ def _summary_blocks(job: SceneJob, result: dict) -> list:
     return blocks
 
 
-def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None) -> list:
+def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None, *,
+                   leaky: bool = False) -> list:
     """The dispersion and branch-character figures with their captions."""
     blocks = []
     blocks.append(Heading("Dispersion"))
@@ -903,7 +904,13 @@ def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None) -> list:
         "lines: the substrate's Rayleigh (c_R k) and shear (c_T k) lines. Top axis: the "
         "wavelength 2\u03c0/k."
         + (" Dashed vertical line: the stitched model's crossover k_c (see the branch "
-           "character below)." if crossover is not None and zoomed else ""))))
+           "character below)." if crossover is not None and zoomed else "")
+        + (" Purple: the leaky branches, a line at Re f in a band Re f \u00b1 Im f (the "
+           "half width at half maximum), drawn only between wavenumbers where the solver "
+           "finds the pole; an open purple circle marks where a pole's track starts or stops "
+           "inside the figure (the pole is not found beyond it: it leaves the sheet "
+           "searched, or merges into a bound branch at the shear line c_T k); a band "
+           "narrowing to a line is a pole turning into a bound branch." if leaky else ""))))
     blocks.append(Heading("Branch character"))
     blocks.append(Figure("modes.png", alt="branch character", caption=(
         "Mode amplitudes along each branch at the posterior median: substrate surface "

@@ -104,3 +104,33 @@ def test_residual_axis_stays_linear_and_unmarked_without_far_residuals():
     figure = plot_residuals(np.linspace(1e5, 1e6, 12), z)
     assert figure.axes[0].get_yscale() == "linear"
     assert figure.axes[0].get_ylabel() == "residual / width"
+
+
+def test_leaky_pole_ends_mark_tracks_that_start_or_stop_inside_the_grid():
+    from monofit.reporting.plots import leaky_pole_ends
+
+    nan = np.nan
+    # slot 0: bound all along; slot 1: a pole found at i = 2..5 only; slot 2: a pole over
+    # the whole grid that turns bound (Im f -> 0) at i = 4 and goes on
+    f = np.array([[10, nan, 300], [11, nan, 301], [12, 150, 302], [13, 151, 303],
+                  [14, 152, 304], [15, 153, 305], [16, nan, 306]], dtype=float)
+    half = np.array([[0, 0, 5], [0, 0, 4], [0, 2, 3], [0, 2, 2], [0, 2, 0], [0, 2, 0],
+                     [0, 0, 0]], dtype=float)
+    assert leaky_pole_ends(f, half) == [(2, 1), (5, 1)]
+
+
+def test_leaky_figure_marks_where_the_solver_loses_a_pole():
+    scene = load_scene(SCENES / "silica-leaky.toml")
+    k = 3.45e5 * np.arange(1, 201) / 200
+    leaky = solve(scene.monolayer, k, "elastic-longwave", leaky=True)
+    bound = solve(scene.monolayer, k, "elastic-longwave")
+    figure = plot_peaks(bound, synthesize(scene), leaky=leaky,
+                        resonances=resonances(scene.monolayer))
+    marks = [line for line in figure.axes[0].get_lines() if line.get_gid() == "leaky-pole-end"]
+    assert len(marks) == 1 and len(marks[0].get_xdata()) >= 1
+    # each mark sits on a broadened root of the solve (k in rad/µm, f in MHz)
+    for x, y in zip(marks[0].get_xdata(), marks[0].get_ydata()):
+        i = int(np.argmin(np.abs(k * 1e-6 - x)))
+        row = leaky.f_Hz[i]
+        j = int(np.nanargmin(np.abs(row.real / 1e6 - y)))
+        assert abs(row[j].real / 1e6 - y) < 1e-9 and row[j].imag > 0
