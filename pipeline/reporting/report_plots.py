@@ -380,9 +380,12 @@ def plot_residuals(
         ax.plot(x[outlier], residual[outlier], "x", color="tab:red", markersize=7,
                 markeredgewidth=1.6, zorder=4, label="flagged outliers")
         if labelled_rows:
+            right = 0.85 * 1.05 * float(x.max())  # labels there go left of the cross
             for i in np.flatnonzero(outlier):
-                ax.annotate(f"row {i + 1}", (x[i], residual[i]), xytext=(4, 4),
-                            textcoords="offset points", color="tab:red", fontsize="small")
+                left = x[i] > right
+                ax.annotate(f"row {i + 1}", (x[i], residual[i]), xytext=(-4 if left else 4, 4),
+                            textcoords="offset points", color="tab:red", fontsize="small",
+                            ha="right" if left else "left")
     finite = np.abs(residual[np.isfinite(residual)])
     if finite.size and finite.max() > 6.0:
         # linear within +-3 widths, logarithmic beyond: outliers stay on the axes

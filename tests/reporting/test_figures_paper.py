@@ -134,3 +134,18 @@ def test_leaky_figure_marks_where_the_solver_loses_a_pole():
         row = leaky.f_Hz[i]
         j = int(np.nanargmin(np.abs(row.real / 1e6 - y)))
         assert abs(row[j].real / 1e6 - y) < 1e-9 and row[j].imag > 0
+
+
+def test_flagged_row_labels_stay_inside_the_figure():
+    k = np.linspace(1e5, 2e6, 12)
+    z = np.linspace(-1.0, 1.0, 12)
+    z[[0, 11]] = (35.0, -20.0)  # flagged at both ends of the k axis
+    figure = plot_residuals(k, z, flagged=[0, 11])
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    frame = figure.bbox
+    labels = [text for text in figure.axes[0].texts if text.get_text().startswith("row ")]
+    assert [text.get_text() for text in labels] == ["row 1", "row 12"]
+    for text in labels:
+        box = text.get_window_extent(canvas.get_renderer())
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1, text.get_text()
