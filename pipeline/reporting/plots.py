@@ -272,7 +272,7 @@ def plot_trace_spectrum(
     bottom.set_ylabel("power (signal units$^2$)")
     handles, labels = top.get_legend_handles_labels()
     more = bottom.get_legend_handles_labels()
-    legend_outside(bottom, handles=handles + more[0], labels=labels + more[1])
+    legend_outside(bottom, handles=handles + more[0], labels=labels + more[1], ncols=2)
     if title is not None:
         figure.suptitle(plain_text(title))
     return figure

@@ -64,6 +64,8 @@ def _assert_legends_outside(figure):
     assert legends, "the figure has no legend"
     for legend in legends:
         box = legend.get_window_extent(renderer)
+        frame = figure.bbox
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0, legend
         for ax in figure.axes:
             if not ax.get_visible() or ax.get_label() == "<colorbar>":
                 continue
