@@ -43,6 +43,14 @@ def _wrapped(text: str, width_inches: float, fontsize_points: float) -> str:
                                    break_long_words=False)) or text
 
 
+def _no_offset(axis) -> None:
+    """Tick labels of a posterior axis as the values themselves: no offset added at the axis
+    end (``1e-6+6.3e-2``), which a reader would have to add to every tick."""
+    formatter = axis.get_major_formatter()
+    if isinstance(formatter, ScalarFormatter):
+        formatter.set_useOffset(False)
+
+
 def plot_corner(
     samples: np.ndarray,
     names: Sequence[str],
@@ -103,6 +111,7 @@ def plot_corner(
         ax.set_xlabel(label(names[0]))
         ax.set_yticks([])
         ax.xaxis.set_major_locator(MaxNLocator(5))
+        _no_offset(ax.xaxis)
         ax.set_title(summary_title(names[0], samples[:, 0]), fontsize="medium")
         if title:
             width = fig.get_figwidth()
@@ -129,6 +138,7 @@ def plot_corner(
                 if isinstance(formatter, ScalarFormatter):
                     formatter.set_powerlimits((-3, 4))
                     formatter.set_useMathText(True)
+                _no_offset(axis)
     for i, name in enumerate(names):
         axes[i, i].set_title(summary_title(name, samples[:, i]), fontsize="small")
         if lsq and name in lsq:

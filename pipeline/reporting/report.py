@@ -1023,9 +1023,12 @@ def _parameter_blocks(result: dict) -> list:
         blocks.append(Table(["held parameter", "value"],
                             [[name, _number(result, "fixed", name, source=source)]
                              for name in result["fixed"]], name="fixed"))
-    blocks.append(Figure(f"{FIT_DIR}/corner.png", alt="corner plot", caption=
-                         "Posterior (corner plot): 2.5%, 50% and 97.5% quantiles dashed, the "
-                         "truth in blue, the least-squares optimum in orange."))
+    has_truth = any(entry.get("truth") is not None for entry in parameters.values())
+    blocks.append(Figure(f"{FIT_DIR}/corner.png", alt="corner plot", caption=(
+        "Posterior (corner plot): 2.5%, 50% and 97.5% quantiles dashed, "
+        + ("the truth in blue, " if has_truth else "")
+        + "the least-squares optimum in orange. Tick labels are the values themselves (no "
+          "offset); panel titles: median and the distances to the 16% and 84% quantiles.")))
     return blocks
 
 

@@ -1,6 +1,8 @@
 """Figures fit for a paper: units and Greek in the labels (µm, 2π/k), branch panels named by
 their character from the mode amplitudes, legends outside the data (their boxes overlap no
 axes and no data point), a marked symlog residual axis."""
+import re
+
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
@@ -151,3 +153,42 @@ def test_flagged_row_labels_stay_inside_the_figure():
     for text in labels:
         box = text.get_window_extent(canvas.get_renderer())
         assert frame.x0 <= box.x0 and box.x1 <= frame.x1, text.get_text()
+
+
+def test_posterior_axes_carry_no_offset():
+    from monofit.reporting.posterior_plots import plot_corner
+
+    rng = np.random.default_rng(7)
+    narrow = 0.0630000 + 6e-7 * rng.standard_normal((4000, 1))  # a w known to 1e-5
+    for samples, names in ((narrow, ["work_of_adhesion_J_m2"]),
+                           (np.column_stack([narrow[:, 0], 992.7 + 0.8 * rng.standard_normal(
+                               4000)]), ["work_of_adhesion_J_m2", "K_N_N_per_m"])):
+        figure = plot_corner(samples, names)
+        FigureCanvasAgg(figure).draw()
+        for ax in figure.axes:
+            if not ax.get_visible():
+                continue
+            for axis in (ax.xaxis, ax.yaxis):
+                assert axis.get_offset_text().get_text() == "", axis.get_offset_text()
+        ticks = [float(re.sub(r"[^0-9.e-]", "", t.get_text().replace("\u2212", "-")
+                              .replace("mathdefault", "")))
+                 for t in figure.axes[len(names) * (len(names) - 1)].get_xticklabels()
+                 if t.get_text()]  # the bottom-left panel: w along x
+        assert ticks and all(abs(t - 0.063) < 1e-5 for t in ticks)  # the values themselves
+
+
+def test_corner_caption_names_a_truth_only_where_there_is_one():
+    from monofit.reporting.document import Figure as PageFigure
+    from monofit.reporting.report import _parameter_blocks
+
+    def caption(truth):
+        entry = {"median": 1.0, "q16": 0.9, "q84": 1.1, "q02.5": 0.8, "q97.5": 1.2,
+                 "lsq": 1.0, "lsq_stderr": 0.1, "unit": "N/m", "constrained": True}
+        if truth is not None:
+            entry["truth"] = truth
+        result = {"parameters": {"K_N_N_per_m": entry}}
+        blocks = _parameter_blocks(result)
+        return [b for b in blocks if isinstance(b, PageFigure)][0].caption
+
+    assert "truth in blue" in caption(1.0)
+    assert "truth" not in caption(None)
