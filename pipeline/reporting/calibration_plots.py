@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 from scipy import stats
 
 from ..formats.parameters import PARAMETER_TABLE, label
+from .plots import legend_outside
 
 __all__ = ["plot_coverage", "plot_pp", "plot_rank_histogram", "plot_recovery"]
 
@@ -53,7 +54,7 @@ def plot_pp(cdf: Mapping[str, np.ndarray], *, level: float = 0.95, title: str | 
     ax.set_ylim(0, 1)
     ax.set_xlabel("posterior quantile of the truth")
     ax.set_ylabel("fraction of fits below")
-    ax.legend(loc="upper left", fontsize="small")
+    legend_outside(ax)
     if title:
         ax.set_title(title, fontsize="medium")
     return figure
@@ -96,7 +97,7 @@ def plot_rank_histogram(ranks: Mapping[str, np.ndarray], edges: np.ndarray,
         ax.set_xlabel(f"rank of the truth among {int(edges[-1]) - 1} draws: "
                       f"{PARAMETER_TABLE[name].latex}")
         ax.set_ylabel("fits")
-    axes[0].legend(loc="lower center", fontsize="small", framealpha=0.9)
+    legend_outside(axes[0])
     if title:
         fig.suptitle(title, fontsize="medium")
     return fig
@@ -135,7 +136,7 @@ def plot_coverage(names: Sequence[str], levels: Sequence[float], fraction: np.nd
     ax.set_xticks(np.arange(len(levels)), [f"{level:.0%} interval" for level in levels])
     ax.set_ylabel("fraction of fits covering the truth")
     ax.set_xlim(-0.6, len(levels) - 0.4)
-    ax.legend(loc="lower right", fontsize="small")
+    legend_outside(ax)
     if title:
         ax.set_title(title, fontsize="medium")
     return figure

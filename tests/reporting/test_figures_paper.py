@@ -192,3 +192,14 @@ def test_corner_caption_names_a_truth_only_where_there_is_one():
 
     assert "truth in blue" in caption(1.0)
     assert "truth" not in caption(None)
+
+
+def test_calibration_legends_lie_outside_the_data():
+    from monofit.reporting.calibration_plots import plot_coverage, plot_pp
+
+    rng = np.random.default_rng(2)
+    _assert_legends_outside(plot_pp({"K_N_N_per_m": np.sort(rng.uniform(size=40))}))
+    levels = [0.5, 0.68, 0.95]
+    _assert_legends_outside(plot_coverage(
+        ["K_N_N_per_m"], levels, np.array([[0.48, 0.7, 0.93]]), np.full((1, 3), 0.05),
+        np.full((1, 3), 0.05)))
