@@ -126,7 +126,7 @@ def plot_coverage(names: Sequence[str], levels: Sequence[float], fraction: np.nd
     for m, level in enumerate(levels):
         sd = float(np.max(nominal_sd[:, m]))
         ax.fill_between([m - 0.4, m + 0.4], level - 2 * sd, level + 2 * sd, color="0.88",
-                        label="nominal +- 2 binomial sd" if m == 0 else None)
+                        label="nominal \u00b1 2 binomial sd" if m == 0 else None)
         ax.hlines(level, m - 0.4, m + 0.4, color="0.3", linestyle="--", linewidth=1.0,
                   label="nominal" if m == 0 else None)
     offsets = np.linspace(-0.2, 0.2, len(names)) if len(names) > 1 else np.zeros(1)

@@ -118,7 +118,7 @@ def plot_peaks(
         colourbar_source.set_array(np.array([]))
         figure.colorbar(
             colourbar_source, ax=ax,
-            label=f"{visibility} visibility weight (solid >= {threshold:g}, dotted below)",
+            label=f"{visibility} visibility weight (solid \u2265 {threshold:g}, dotted below)",
         )
 
     if leaky is not None:
