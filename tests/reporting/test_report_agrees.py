@@ -3,7 +3,9 @@ timing table's stages against its total, the command that made the page."""
 import json
 
 import numpy as np
+import pytest
 
+from monofit.formats.peaks import Peaks
 from monofit.reporting.report import (
     BOUND_BRANCH,
     LEAKY_BRANCH,
@@ -14,7 +16,6 @@ from monofit.reporting.report import (
     peak_status,
     write_index,
 )
-from monofit.formats.peaks import Peaks
 
 
 def test_one_status_per_peak_flagged_first_then_the_branch_kind():
@@ -78,3 +79,39 @@ def test_each_page_figure_links_its_vector_copy_and_only_those():
     links = [part for part in linked[1].parts if isinstance(part, Link)]
     assert [(link.text, link.href) for link in links] == [("dispersion.svg", "dispersion.svg")]
     assert "(dispersion.svg)" in to_markdown("t", linked)
+
+
+@pytest.mark.long
+def test_committed_leaky_fit_page_gives_each_peak_one_status(tmp_path):
+    """The silica-leaky fit (committed) on a fresh page: the flagged table and the table of
+    peaks above the shear line name the same peaks as outliers, and no peak an outlier
+    has a model width."""
+    import shutil
+
+    from monofit.reporting.report import scene_jobs, write_scene_report
+    from pages import named_tables
+    from paths import ROOT
+
+    shutil.copytree(ROOT / "reports" / "silica-leaky" / "fit",
+                    tmp_path / "silica-leaky" / "fit")
+    job = scene_jobs([ROOT / "data_synthetic" / "scenes" / "silica-leaky.toml"],
+                     reports_dir=tmp_path, peaks_dir=ROOT / "data_synthetic" / "peaks")[0]
+    result = write_scene_report(job)
+    document = json.loads((tmp_path / "silica-leaky" / "leaky_peaks.json").read_text(
+        encoding="utf-8"))
+    flagged = {peak["row"] for peak in result["peaks"]["flagged"]}
+    above = {peak["row"]: peak for peak in document["peaks"]}
+    assert above and {row for row in above if above[row]["status"] == OUTLIER} == \
+        flagged & set(above)
+    for peak in above.values():
+        assert (peak["model_fwhm_Hz"] is None) == (peak["status"] == OUTLIER)
+        assert peak["status"] in (OUTLIER, LEAKY_BRANCH, BOUND_BRANCH)
+    tables = named_tables(tmp_path / "silica-leaky" / "index.html")
+    statuses = {int(row[0]): row[3] for row in tables["leaky"][1:]}
+    assert statuses == {row: peak["status"] for row, peak in above.items()}
+    assert {int(row[0]) for row in tables["flagged"][1:]} == flagged
+    page = (tmp_path / "silica-leaky" / "README.md").read_text(encoding="utf-8")
+    assert "Made by `monofit report`." in page
+    for name in ("dispersion", "modes", "residuals"):
+        assert (tmp_path / "silica-leaky" / f"{name}.svg").is_file()
+        assert f"({name}.svg)" in page
