@@ -1,7 +1,7 @@
 """Branch character from mode amplitudes (monofit.models.character), checked against an
 independent route: a branch named by a resonance at one end runs into that resonance's
-frequency, nearer it than to any other (monofit.models.resonances, the paper's closed forms), a Rayleigh-like end lies on
-the Rayleigh line c_R k / 2 pi."""
+frequency, nearer it than to any other (monofit.models.resonances, the paper's closed
+forms), a Rayleigh-like end lies on the Rayleigh line c_R k / 2 pi."""
 import math
 
 import numpy as np
