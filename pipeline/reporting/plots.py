@@ -14,19 +14,21 @@ from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 
 from ..formats.peaks import Peaks
 from ..formats.scene import DEFAULT_VISIBILITY
 from ..inference.visibility import visibility_weight
 from ..models import Dispersion
 
-__all__ = ["axis_frequency_unit", "axis_length_unit", "axis_time_unit", "plain_text",
+__all__ = ["axis_frequency_unit", "axis_length_unit", "axis_time_unit", "legend_outside",
+           "plain_text",
            "plot_peaks", "plot_trace_spectrum", "top_frequency"]
 
 _FREQUENCY_UNITS = ((1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz"), (1.0, "Hz"))
 #: (metres per unit, unit) for wavelengths; wavenumbers are shown in rad per that unit.
-_LENGTH_UNITS = ((1e-6, "um"), (1e-3, "mm"), (1.0, "m"))
-_TIME_UNITS = ((1.0, "s"), (1e-3, "ms"), (1e-6, "us"), (1e-9, "ns"), (1e-12, "ps"))
+_LENGTH_UNITS = ((1e-6, "\u00b5m"), (1e-3, "mm"), (1.0, "m"))
+_TIME_UNITS = ((1.0, "s"), (1e-3, "ms"), (1e-6, "\u00b5s"), (1e-9, "ns"), (1e-12, "ps"))
 _NICE_MANTISSAS = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0)
 _RESONANCES = (("f_N_Hz", "f_N"), ("f_RH_Hz", "f_RH"), ("f_HR_Hz", "f_HR"))
 _CMAP = "viridis"
@@ -53,8 +55,8 @@ def plot_peaks(
     not. Peaks are points with their 1-sigma error bars. With `resonances` the substrate's
     Rayleigh and transverse lines f = c k / 2 pi are drawn, and the contact resonances
     f_N, f_RH and f_HR (when non-zero) as dashed horizontal lines. Frequency in GHz, MHz,
-    kHz or Hz and wavenumber in rad/um, rad/mm or rad/m, whichever suits the data; the top
-    axis shows the wavelength 2 pi / k in the matching length unit.
+    kHz or Hz and wavenumber in rad/µm, rad/mm or rad/m, whichever suits the data; the top
+    axis shows the wavelength 2π/k in the matching length unit.
 
     Parameters
     ----------
@@ -85,6 +87,7 @@ def plot_peaks(
     matplotlib.figure.Figure
         The figure of `ax` (or the new one).
     """
+    own_figure = ax is None
     if ax is None:
         figure = Figure(figsize=(7.0, 5.0), layout="constrained")
         ax = figure.add_subplot()
@@ -115,7 +118,7 @@ def plot_peaks(
         colourbar_source.set_array(np.array([]))
         figure.colorbar(
             colourbar_source, ax=ax,
-            label=f"{visibility} visibility weight (solid >= {threshold:g}, dotted below)",
+            label=f"{visibility} visibility weight (solid \u2265 {threshold:g}, dotted below)",
         )
 
     if leaky is not None:
@@ -162,11 +165,11 @@ def plot_peaks(
                                     gap=max(_TICK_GAP, _TICK_GAP_INCHES / width_inches))
     top.set_xticks([2.0 * math.pi / value for value in wavelengths],
                    labels=[f"{value:g}" for value in wavelengths])
-    top.set_xlabel(f"wavelength 2 pi / k ({length_unit})")
+    top.set_xlabel(f"wavelength 2\u03c0/k ({length_unit})")
     if title is not None:
         ax.set_title(plain_text(title))
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper left", fontsize="small")
+    if own_figure:
+        legend_outside(ax)
     return figure
 
 
@@ -235,11 +238,10 @@ def plot_trace_spectrum(
                  fontsize="small", rotation=90 if narrow else 0)
     low, high = float(values.min()), float(values.max())
     span = (high - low) or 1.0
-    top.set_ylim(low - 0.05 * span, high + 0.35 * span)  # room for the legend
+    top.set_ylim(low - 0.05 * span, high + 0.05 * span)
     top.set_xlim(time[0] / t_scale, time[-1] / t_scale)
     top.set_xlabel(f"time after the pump ({t_unit})")
     top.set_ylabel("signal")
-    top.legend(loc="upper right", fontsize="small", ncols=2)
 
     frequency = np.asarray(frequency_Hz, dtype=float)
     lines = np.asarray(lines_Hz, dtype=float)
@@ -268,10 +270,32 @@ def plot_trace_spectrum(
     bottom.set_xlim(0.0, f_end / f_scale)
     bottom.set_xlabel(f"frequency ({f_unit})")
     bottom.set_ylabel("power (signal units$^2$)")
-    bottom.legend(loc="upper right", fontsize="small", ncols=2)
+    handles, labels = top.get_legend_handles_labels()
+    more = bottom.get_legend_handles_labels()
+    legend_outside(bottom, handles=handles + more[0], labels=labels + more[1], ncols=2)
     if title is not None:
         figure.suptitle(plain_text(title))
     return figure
+
+
+def legend_outside(ax: Axes, *, handles=None, labels=None, ncols: int = 3):
+    """The legend of `ax` (or of `handles` and `labels`) outside the data: below the axes of
+    a constrained-layout figure (a figure legend, the figure's only one), else to the right
+    of `ax`. Returns the legend (None without entries)."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+    if not handles:
+        return None
+    figure = ax.figure
+    if isinstance(figure.get_layout_engine(), ConstrainedLayoutEngine):
+        for old in list(figure.legends):
+            old.remove()
+        return figure.legend(handles, labels, loc="outside lower center",
+                             ncols=min(ncols, len(handles)), fontsize="small")
+    return ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                     borderaxespad=0.0, fontsize="small")
 
 
 def plain_text(text: str) -> str:
@@ -331,6 +355,40 @@ def _draw_leaky(ax: Axes, leaky: Dispersion, k_scale: float, f_scale: float) -> 
                                      alpha=0.22, zorder=1.6,
                                      label="leaky branches: Re f ± Im f (HWHM)"))
     ax.add_collection(LineCollection(lines, colors="tab:purple", linewidths=1.3, zorder=2.1))
+    lost = leaky_pole_ends(centre, half)
+    if lost:
+        ax.plot([k[i] for i, _ in lost], [centre[i, j] for i, j in lost], "o",
+                markerfacecolor="white", markeredgecolor="tab:purple", markersize=5,
+                linestyle="none", zorder=2.2, gid="leaky-pole-end",
+                label="leaky pole not found beyond")
+
+
+def leaky_pole_ends(f: np.ndarray, half: np.ndarray) -> list[tuple[int, int]]:
+    """(i, j): roots of a broadened branch (``half[i, j] > 0``) where the pole's track
+    starts or stops inside the k range: no root at the neighbouring wavenumber continues it
+    (:func:`_segment_pairs`), so the solver does not find that pole beyond. A track that
+    crosses into a bound branch (Im f reaching 0) continues and has no end here; neither do
+    the ends of the k grid.
+
+    Parameters
+    ----------
+    f : ndarray, shape (n_k, n_max)
+        Re f of the roots, NaN-padded, on an ascending grid of k.
+    half : ndarray, shape (n_k, n_max)
+        Im f of the roots (0 for a bound one).
+    """
+    pairs = _segment_pairs(f)
+    has_next = {(i, j) for i, j, _ in pairs}
+    has_previous = {(i + 1, m) for i, _, m in pairs}
+    ends = []
+    for i in range(f.shape[0]):
+        for j in np.flatnonzero(np.isfinite(f[i]) & (half[i] > 0)):
+            root = (i, int(j))
+            starts = i > 0 and root not in has_previous and root in has_next
+            stops = i < f.shape[0] - 1 and root not in has_next and root in has_previous
+            if starts or stops:
+                ends.append(root)
+    return ends
 
 
 def top_frequency(f: np.ndarray, peaks: Peaks | None, resonances) -> float:

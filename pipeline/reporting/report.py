@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import FitError, InputError, Interrupted
 from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_files
-from ..formats.files import display_path, save_figure, write_bytes, write_json, write_text
+from ..formats.files import display_path, write_bytes, write_json, write_text
 from ..formats.parameters import PARAMETER_TABLE, FitConfig
 from ..formats.paths import output_path
 from ..formats.peaks import Peaks, read_peaks
@@ -73,6 +73,7 @@ from .document import (
     to_html,
     to_markdown,
 )
+from .figure_files import FIGURE_DPI, write_figure
 from .trace_panel import TRACE_FIGURE, TRACE_FILE, TracePanel, trace_panel
 
 __all__ = [
@@ -730,7 +731,8 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
         length_scale, length_unit = axis_length_unit(2.0 * math.pi / float(k.max()))
         crossover = (f"{crossover_k * length_scale:.3g} rad/{length_unit}",
                      f"{2.0 * math.pi / crossover_k / length_scale:.3g} {length_unit}")
-    leaky_peaks = _leaky_document(peaks, above, residuals.halfwidth_Hz)
+    leaky_peaks = _leaky_document(peaks, above, residuals.halfwidth_Hz,
+                                  peak_status(len(peaks), flagged, residuals.halfwidth_Hz))
     bare_path = job.fit_dir / BARE_FIT_FILE
     bare = (json.loads(bare_path.read_text(encoding="utf-8"))
             if has_layers(scene.monolayer) and bare_path.is_file() else None)
@@ -739,7 +741,7 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
         figures[TRACE_FIGURE] = panel.figure
     blocks = _scene_blocks(job, scene, result, rms, len(finite), zoomed=zoomed,
                            crossover=crossover, bare=bare, leaky_peaks=leaky_peaks,
-                           trace=panel)
+                           trace=panel, leaky=leaky is not None)
     documents = {LEAKY_PEAKS_FILE: leaky_peaks} if leaky_peaks["peaks"] else {}
     if panel.figure is not None:
         documents[TRACE_FILE] = panel.document
@@ -750,21 +752,52 @@ def scene_page(job: SceneJob, result: dict, *, rng_seed: int = 0):
 LEAKY_PEAKS_FILE = "leaky_peaks.json"
 
 
-def _leaky_document(peaks: Peaks, above: np.ndarray, halfwidth_Hz: np.ndarray) -> dict:
-    """The peaks above the shear line, with the measured FWHM (None where the peaks file has
-    none) and the model's 2 Im f at the posterior median: the source of the page's table."""
+#: A peak's one status on the page, from the likelihood's assignment (docs/reports.md).
+OUTLIER, LEAKY_BRANCH, BOUND_BRANCH = "outlier", "leaky branch", "bound branch"
+
+
+def peak_status(n_peaks: int, flagged: Sequence[int], halfwidth_Hz: np.ndarray) -> list[str]:
+    """Each peak's one status: :data:`OUTLIER` where the fit flags it (posterior outlier
+    probability above 0.5: the likelihood's outlier term, not a branch, explains it), else
+    the kind of its most probable branch at the posterior median: :data:`LEAKY_BRANCH` where
+    that branch has Im f > 0, :data:`BOUND_BRANCH` where Im f = 0 (or the branch is missing).
+
+    Parameters
+    ----------
+    n_peaks : int
+    flagged : sequence of int
+        0-based indices of the flagged peaks.
+    halfwidth_Hz : ndarray, shape (n_peaks,)
+        Im f (Hz) of each peak's most probable branch (NaN where there is none).
+    """
+    halfwidth_Hz = np.asarray(halfwidth_Hz, dtype=float)
+    out = set(int(i) for i in flagged)
+    return [OUTLIER if i in out else
+            LEAKY_BRANCH if np.isfinite(halfwidth_Hz[i]) and halfwidth_Hz[i] > 0 else
+            BOUND_BRANCH for i in range(n_peaks)]
+
+
+def _leaky_document(peaks: Peaks, above: np.ndarray, halfwidth_Hz: np.ndarray,
+                    status: Sequence[str]) -> dict:
+    """The peaks above the shear line, with their status (:func:`peak_status`), the measured
+    FWHM (None where the peaks file has none) and the model's 2 Im f of the most probable
+    branch at the posterior median (None for an outlier: no branch explains it): the source
+    of the page's table."""
     def optional(column, i):
         return None if column is None or not math.isfinite(column[i]) else float(column[i])
 
     rows = []
     for i in np.flatnonzero(above):
         model = float(2.0 * halfwidth_Hz[i])
+        explained = status[i] != OUTLIER and math.isfinite(model)
         rows.append({"row": int(i) + 1, "k_rad_per_m": float(peaks.k_rad_per_m[i]),
                      "f_Hz": float(peaks.f_Hz[i]), "sigma_Hz": optional(peaks.sigma_Hz, i),
                      "fwhm_Hz": optional(peaks.fwhm_Hz, i),
                      "fwhm_sigma_Hz": optional(peaks.fwhm_sigma_Hz, i),
-                     "model_fwhm_Hz": model if math.isfinite(model) else None})
-    return {"what": "peaks above the shear line c_T k (leaky), with measured and model FWHM",
+                     "status": status[i],
+                     "model_fwhm_Hz": model if explained else None})
+    return {"what": "peaks above the shear line c_T k, each with its status (outlier, leaky "
+                    "branch or bound branch) and the measured and model FWHM",
             "peaks": rows}
 
 
@@ -818,10 +851,10 @@ def _film_blocks(scene: Scene, result: dict, bare: dict) -> list:
 def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inliers: int, *,
                   zoomed: bool = False, crossover: tuple[str, str] | None = None,
                   bare: dict | None = None, leaky_peaks: dict | None = None,
-                  trace: TracePanel | None = None):
+                  trace: TracePanel | None = None, leaky: bool = False):
     """The scene page, section by section."""
     blocks = _summary_blocks(job, result)
-    blocks += _figure_blocks(zoomed, crossover)
+    blocks += _figure_blocks(zoomed, crossover, leaky=leaky)
     if trace is not None:
         blocks += _trace_blocks(trace)
     blocks += _parameter_blocks(result)
@@ -854,7 +887,8 @@ def _summary_blocks(job: SceneJob, result: dict) -> list:
     return blocks
 
 
-def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None) -> list:
+def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None, *,
+                   leaky: bool = False) -> list:
     """The dispersion and branch-character figures with their captions."""
     blocks = []
     blocks.append(Heading("Dispersion"))
@@ -868,9 +902,15 @@ def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None) -> list:
         "peaks' noise; at this scale often narrower than the lines: the residuals below show "
         "it); dashed red: the contact resonances at the posterior median; grey "
         "lines: the substrate's Rayleigh (c_R k) and shear (c_T k) lines. Top axis: the "
-        "wavelength 2 pi / k."
+        "wavelength 2\u03c0/k."
         + (" Dashed vertical line: the stitched model's crossover k_c (see the branch "
-           "character below)." if crossover is not None and zoomed else ""))))
+           "character below)." if crossover is not None and zoomed else "")
+        + (" Purple: the leaky branches, a line at Re f in a band Re f \u00b1 Im f (the "
+           "half width at half maximum), drawn only between wavenumbers where the solver "
+           "finds the pole; an open purple circle marks where a pole's track starts or stops "
+           "inside the figure (the pole is not found beyond it: it leaves the sheet "
+           "searched, or merges into a bound branch at the shear line c_T k); a band "
+           "narrowing to a line is a pole turning into a bound branch." if leaky else ""))))
     blocks.append(Heading("Branch character"))
     blocks.append(Figure("modes.png", alt="branch character", caption=(
         "Mode amplitudes along each branch at the posterior median: substrate surface "
@@ -957,7 +997,7 @@ def _parameter_blocks(result: dict) -> list:
             return _number(result, "parameters", name, key, source=source, **rounding)
 
         cells = [name + (" (derived)" if entry.get("derived") else ""), info.description,
-                 info.unit or "1"]
+                 _unit_text(info.unit)]
         cells.append(cell("truth", uncertainty=spread) if "truth" in entry else "\u2014")
         cells += [cell("lsq", **lsq_rounding), cell("lsq_stderr", digits=2)]
         cells += [cell(key, uncertainty=spread)
@@ -983,9 +1023,12 @@ def _parameter_blocks(result: dict) -> list:
         blocks.append(Table(["held parameter", "value"],
                             [[name, _number(result, "fixed", name, source=source)]
                              for name in result["fixed"]], name="fixed"))
-    blocks.append(Figure(f"{FIT_DIR}/corner.png", alt="corner plot", caption=
-                         "Posterior (corner plot): 2.5%, 50% and 97.5% quantiles dashed, the "
-                         "truth in blue, the least-squares optimum in orange."))
+    has_truth = any(entry.get("truth") is not None for entry in parameters.values())
+    blocks.append(Figure(f"{FIT_DIR}/corner.png", alt="corner plot", caption=(
+        "Posterior (corner plot): 2.5%, 50% and 97.5% quantiles dashed, "
+        + ("the truth in blue, " if has_truth else "")
+        + "the least-squares optimum in orange. Tick labels are the values themselves (no "
+          "offset); panel titles: median and the distances to the 16% and 84% quantiles.")))
     return blocks
 
 
@@ -1099,13 +1142,28 @@ def _provenance_blocks(result: dict) -> list:
     source = f"{FIT_DIR}/result.json"
     blocks = []
     blocks.append(Heading("Timings, versions and seed"))
-    blocks.append(Table(["timing", "seconds"],
-                        [[key, _number(result, "timing_s", key, source=source,
-                                       digits=TIME_DIGITS)]
-                         for key in result["timing_s"]], name="timing",
-                        caption="lsq: least squares; posterior: sampling (resumed steps "
-                                "excluded); forward_call / likelihood_batch_call: one "
-                                "likelihood call of one parameter set / of half the walkers."))
+    timing = result["timing_s"]
+    stages = [key for key in _TIMING_STAGES if key in timing]
+    calls = [key for key in timing if key not in stages and key != "total"]
+
+    def seconds(key):
+        return _number(result, "timing_s", key, source=source, digits=TIME_DIGITS)
+
+    rows = [[_TIMING_NAMES.get(key, key), seconds(key)] for key in stages]
+    if "total" in timing:
+        rows.append(["total (wall clock of the whole fit)", seconds("total")])
+    blocks.append(Table(["timing", "seconds"], rows, name="timing", caption=(
+        "The stages of the fit. The least squares (lsq) is the chosen parameterisation's, "
+        "one of the fits the parameterisation comparison makes, so it is part of that "
+        "stage, not added to it; posterior: sampling (resumed steps excluded). The total "
+        "is the comparison plus the posterior plus what neither holds (reading and "
+        "checking the inputs, the model choice, building the result).")))
+    if calls:
+        blocks.append(Table(["one call", "seconds"],
+                            [[_TIMING_NAMES.get(key, key), seconds(key)] for key in calls],
+                            name="call_timing", caption=(
+            "Single-call times, not parts of the total: forward_call, one likelihood call "
+            "of one parameter set; likelihood_batch_call, of half the walkers.")))
     blocks.append(Table(["", "value"],
                         [["seed", _number(result, "seed", source=source)]]
                         + [[name, _number(result, "versions", name, source=source)]
@@ -1114,10 +1172,24 @@ def _provenance_blocks(result: dict) -> list:
     return blocks
 
 
+#: The timing keys of result.json that are stages of the fit (the others, but the total, are
+#: single-call times), in the order the page lists them, and their names there.
+_TIMING_STAGES = ("parameterisation_comparison", "lsq", "posterior")
+_TIMING_NAMES = {"parameterisation_comparison": "parameterisation comparison",
+                 "lsq": "of which: least squares (lsq) of the chosen parameterisation",
+                 "posterior": "posterior",
+                 "forward_call": "forward_call", "likelihood_batch_call": "likelihood_batch_call"}
+
+
+def _unit_text(unit: str) -> str:
+    """A unit of the parameter table as a page shows it: powers as superscripts (J/m²),
+    ``1`` for a dimensionless parameter."""
+    return (unit or "1").replace("^2", "\u00b2").replace("^3", "\u00b3")
+
+
 def _leaky_table(document: dict) -> Table:
-    """The peaks above the shear line c_T k: explained by leaky branches (the fit's
-    likelihood, docs/fit.md), with the measured and the model's line widths (read from
-    :data:`LEAKY_PEAKS_FILE`)."""
+    """The peaks above the shear line c_T k, each with its one status (:func:`peak_status`)
+    and the measured and the model's line widths (read from :data:`LEAKY_PEAKS_FILE`)."""
     def cell(i, key, **rounding):
         return _number(document, "peaks", i, key, source=LEAKY_PEAKS_FILE, **rounding)
 
@@ -1128,23 +1200,55 @@ def _leaky_table(document: dict) -> Table:
         rows.append([cell(i, "row"), cell(i, "k_rad_per_m", digits=6),
                      cell(i, "f_Hz", **({"uncertainty": peak["sigma_Hz"]} if peak["sigma_Hz"]
                                         else {"digits": 6})),
+                     peak.get("status", "\u2014"),
                      cell(i, "fwhm_Hz", **fwhm_rounding), cell(i, "model_fwhm_Hz", digits=3)])
+    counts = {name: sum(peak.get("status") == name for peak in document["peaks"])
+              for name in (LEAKY_BRANCH, BOUND_BRANCH, OUTLIER)}
     return Table(
-        ["data row", "k (rad/m)", "f (Hz)", "measured FWHM (Hz)", "model FWHM 2 Im f (Hz)"],
+        ["data row", "k (rad/m)", "f (Hz)", "status", "measured FWHM (Hz)",
+         "model FWHM 2 Im f (Hz)"],
         rows, name="leaky",
-        caption=(f"Leaky peaks: {len(rows)} peaks lie above the shear line c_T k, where the "
-                 "modes radiate into the substrate; they are explained by the leaky branches "
-                 "(purple bands in the dispersion figure: Re f +- Im f). Frequencies rounded "
-                 "by their sigma, measured widths by theirs; model FWHM at the posterior "
-                 "median, of each peak's most probable branch (0: a bound branch)."))
+        caption=(f"Peaks above the shear line: {len(rows)} peaks lie above c_T k, where the "
+                 "modes radiate into the substrate. Each has one status, the likelihood's "
+                 f"assignment at the posterior median: {counts[LEAKY_BRANCH]} on a leaky "
+                 "branch (purple bands in the dispersion figure: Re f \u00b1 Im f), "
+                 f"{counts[BOUND_BRANCH]} on a bound branch (model FWHM 0 on loss-free "
+                 f"contacts), {counts[OUTLIER]} outliers (flagged above: no branch explains "
+                 "them, so no model FWHM). Frequencies rounded by their sigma, measured "
+                 "widths by theirs; model FWHM of each peak's most probable branch."))
 
 
-def write_scene_report(job: SceneJob) -> dict:
-    """Write ``job.out_dir``'s page (HTML, Markdown, figures); returns its result.json."""
+#: The command a page says made it, unless told otherwise.
+REPORT_COMMAND = "monofit report"
+#: The vector copy written beside each PNG of a page (and linked under the figure).
+PAGE_VECTOR_FORMAT = "svg"
+
+
+def _with_vector_links(blocks: list, figures: dict, vector: str) -> list:
+    """`blocks` with, after each figure of `figures`, a line linking its vector copy."""
+    out = []
+    for block in blocks:
+        out.append(block)
+        if isinstance(block, Figure) and block.path in figures:
+            copy = str(Path(block.path).with_suffix(f".{vector}"))
+            out.append(Paragraph((f"Vector graphics ({vector.upper()}): ",
+                                  Link(copy, copy), ".")))
+    return out
+
+
+def write_scene_report(job: SceneJob, *, command: str = REPORT_COMMAND,
+                       dpi: int = FIGURE_DPI, vector: str | None = PAGE_VECTOR_FORMAT) -> dict:
+    """Write ``job.out_dir``'s page (HTML, Markdown, figures); returns its result.json.
+    `command`: the command the page says made it; `dpi`: the PNGs' resolution; `vector`:
+    the format of the vector copy beside each PNG (``svg``, ``pdf``; None for none)."""
     result = json.loads((job.fit_dir / "result.json").read_text(encoding="utf-8"))
     figures, blocks, documents = scene_page(job, result)
+    if vector is not None:
+        blocks = _with_vector_links(blocks, figures, vector)
+    blocks.append(Paragraph(("Made by ", Code(command), ".")))
     for name, figure in figures.items():
-        save_figure(figure, _target(job.out_dir, name, job), dpi=110)
+        write_figure(figure, _target(job.out_dir, name, job), dpi=dpi,
+                     formats=("png", vector) if vector else None)
     for name, document in documents.items():
         write_json(_target(job.out_dir, name, job), document)
     for name in (TRACE_FIGURE, TRACE_FILE):  # a trace panel the page no longer shows
@@ -1159,9 +1263,11 @@ def write_scene_report(job: SceneJob) -> dict:
 # --------------------------------------------------------------------------- the index
 
 
-def write_index(reports_dir: str | Path = REPORTS_DIR) -> list[str]:
+def write_index(reports_dir: str | Path = REPORTS_DIR, *,
+                command: str = REPORT_COMMAND) -> list[str]:
     """Write ``reports/index.html`` and ``README.md``: every scene report (a folder with
-    ``fit/result.json``) and every calibration study (``calibration/*/summary.json``).
+    ``fit/result.json``) and every calibration study (``calibration/*/summary.json``);
+    `command`: the command the index says made it (``monofit report`` or ``monofit demo``).
 
     Returns the scene names listed.
     """
@@ -1199,9 +1305,9 @@ def write_index(reports_dir: str | Path = REPORTS_DIR) -> list[str]:
             _number(result, "timing_s", "total", source=source, digits=TIME_DIGITS),
         ])
     blocks = [Paragraph((
-        "Generated by ", Code("monofit report"), " (every benchmark scene; ",
-        Code("monofit report SCENE.toml"), (
-            " for some). Each scene's page shows the dispersion with the fitted branches and "
+        "Generated by ", Code(command), *((" (every benchmark scene; ",
+        Code("monofit report SCENE.toml"), " for some)") if command == REPORT_COMMAND else ()),
+        (". Each scene's page shows the dispersion with the fitted branches and "
             "a posterior-predictive band, the branch character, the corner plot, the "
             "parameter table, diagnostics and residuals; its fit ("), Code("result.json"),
         ", ", Code("chain.h5"), ") is in its ", Code("fit/"), " folder.")),
@@ -1247,8 +1353,11 @@ def generate_reports(scene_paths: Sequence[str | Path] | None = None, *,
                      seed: int | None = None,
                      max_steps: int | None = None, refit: bool = False,
                      scheduler: str | None = None, n_workers: int = 2, client=None,
-                     echo: Echo = _quiet) -> list[tuple[SceneJob, str, str]]:
-    """``monofit report``: fit (or reuse), write every scene's page and the index.
+                     echo: Echo = _quiet, command: str = REPORT_COMMAND,
+                     dpi: int = FIGURE_DPI) -> list[tuple[SceneJob, str, str]]:
+    """``monofit report``: fit (or reuse), write every scene's page and the index;
+    `command` is the command the pages say made them (``monofit demo`` for the demo),
+    `dpi` the resolution of their PNGs (each has an SVG copy beside it).
 
     Returns the failed fits, as :func:`fit_scenes` (their pages are not written).
     """
@@ -1261,10 +1370,10 @@ def generate_reports(scene_paths: Sequence[str | Path] | None = None, *,
         if job.name in failed:
             continue
         clock = time.perf_counter()
-        write_scene_report(job)
+        write_scene_report(job, command=command, dpi=dpi)
         echo(f"{job.name}: report written to {job.out_dir / PAGE_HTML} and {PAGE_MARKDOWN} "
              f"({time.perf_counter() - clock:.1f} s)")
-    write_index(reports_dir)
+    write_index(reports_dir, command=command)
     echo(f"index: {Path(reports_dir) / PAGE_HTML}")
     return failures
 
@@ -1315,7 +1424,7 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
                                       title=f"{title}: posterior against truth"),
     }
     for name, figure in figures.items():
-        save_figure(figure, out_dir / name, dpi=110)
+        write_figure(figure, out_dir / name, formats=("png", PAGE_VECTOR_FORMAT))
 
     source = "summary.json"
     settings = study["settings"]

@@ -23,9 +23,11 @@ from matplotlib.patches import Rectangle
 from ..formats.peaks import Peaks
 from ..formats.scene import DEFAULT_VISIBILITY
 from ..models import AMPLITUDES, Dispersion
+from ..models.character import branch_name
 from .plots import (
     axis_frequency_unit,
     axis_length_unit,
+    legend_outside,
     plain_text,
     plot_peaks,
     top_frequency,
@@ -33,7 +35,7 @@ from .plots import (
 
 __all__ = ["Band", "plot_branch_character", "plot_fit_dispersion", "plot_residuals"]
 
-_AMPLITUDE_LABELS = {"u0": "$u_0$", "w0": "$w_0$ (x i)", "Q": "$Q$", "Z": "$Z$ (x i)",
+_AMPLITUDE_LABELS = {"u0": "$u_0$", "w0": "$w_0$ (\u00d7 i)", "Q": "$Q$", "Z": "$Z$ (\u00d7 i)",
                      "Rtheta": r"$R\theta$"}
 _AMPLITUDE_COLOURS = {"u0": "tab:blue", "w0": "tab:orange", "Q": "tab:green", "Z": "tab:red",
                       "Rtheta": "tab:purple"}
@@ -171,7 +173,7 @@ def plot_fit_dispersion(
     if window is None:
         if title:
             panels[0].set_title(plain_text(title))
-        panels[0].legend(loc="upper left", fontsize="small")
+        legend_outside(panels[0])
         return figure
 
     overview, zoomed = panels
@@ -194,10 +196,7 @@ def plot_fit_dispersion(
                         xycoords=("data", "axes fraction"), xytext=(0, 3),
                         textcoords="offset points", ha="left", va="bottom",
                         fontsize="small", color="0.25")
-    overview.legend(loc="upper left", fontsize="small")
-    legend = zoomed.get_legend()
-    if legend is not None:
-        legend.remove()
+    legend_outside(overview)
     if title:
         figure.suptitle(plain_text(title), fontsize="large")
     return figure
@@ -240,7 +239,10 @@ def plot_branch_character(
 ) -> Figure:
     """The mode amplitudes (u0, w0, Q, Z, R theta) along each branch, one panel a branch.
 
-    Branch b is the b-th lowest root at each k (the numbering of ``monofit branches``).
+    Branch b is the b-th lowest root at each k (the numbering of ``monofit branches``). Each
+    panel's title names the branch by its character at both ends, from the amplitudes
+    (:func:`monofit.models.character.branch_name`: Rayleigh-like, N, HR or RH, after the
+    dominant motion), with its number and frequency range.
     Amplitudes are normalised (sum of squares 1); the vertical ones are i times the value
     shown. Each mode's overall sign is arbitrary; along a branch it is kept continuous.
 
@@ -292,8 +294,9 @@ def plot_branch_character(
                             zorder=0)
         f = dispersion.f_Hz[:, b]
         finite = f[np.isfinite(f)]
-        ax.set_title(f"branch {b}: {finite.min() / f_scale:.4g} to "
-                     f"{finite.max() / f_scale:.4g} {f_unit}", fontsize="medium")
+        ax.set_title(f"{branch_name(modes[:, b, :])} (branch {b}): "
+                     f"{finite.min() / f_scale:.4g} to {finite.max() / f_scale:.4g} {f_unit}",
+                     fontsize="medium")
         ax.set_ylim(-1.05, 1.05)
         ax.axhline(0.0, color="0.6", linewidth=0.6)
         if crossover_k is not None:
@@ -377,9 +380,12 @@ def plot_residuals(
         ax.plot(x[outlier], residual[outlier], "x", color="tab:red", markersize=7,
                 markeredgewidth=1.6, zorder=4, label="flagged outliers")
         if labelled_rows:
+            right = 0.85 * 1.05 * float(x.max())  # labels there go left of the cross
             for i in np.flatnonzero(outlier):
-                ax.annotate(f"row {i + 1}", (x[i], residual[i]), xytext=(4, 4),
-                            textcoords="offset points", color="tab:red", fontsize="small")
+                left = x[i] > right
+                ax.annotate(f"row {i + 1}", (x[i], residual[i]), xytext=(-4 if left else 4, 4),
+                            textcoords="offset points", color="tab:red", fontsize="small",
+                            ha="right" if left else "left")
     finite = np.abs(residual[np.isfinite(residual)])
     if finite.size and finite.max() > 6.0:
         # linear within +-3 widths, logarithmic beyond: outliers stay on the axes
@@ -389,10 +395,15 @@ def plot_residuals(
                              300, 1000) if low <= t <= high]
         ax.set_yticks(ticks, labels=[f"{t:g}" for t in ticks])
         ax.minorticks_off()
+        for sign in (-1.0, 1.0):  # where the axis turns logarithmic
+            ax.axhspan(sign * 3.0, sign * (high if sign > 0 else -low), color="0.93",
+                       linewidth=0, zorder=0)
+        ax.set_ylim(low, high)
     ax.set_xlabel(f"wavenumber k (rad/{length_unit})")
-    ax.set_ylabel("residual / width")
+    ax.set_ylabel("residual / width" + ("\n(linear within \u00b13, log beyond: shaded)"
+                                        if ax.get_yscale() == "symlog" else ""))
     ax.set_xlim(0.0, 1.05 * float(x.max()))
     if title:
         ax.set_title(plain_text(title), fontsize="medium")
-    ax.legend(loc="best", fontsize="small")
+    legend_outside(ax)
     return figure
