@@ -102,7 +102,9 @@ def leaky_case(tmp_path, rng, *, sigma=0.5e6, fwhm_sigma=0.5e6, with_fwhm=True,
 
     Peaks on every branch of `model`'s leaky solve whose quality factor Re f / FWHM is at
     least 3 (bound and leaky), frequency noise `sigma`, and (with `with_fwhm`) measured
-    widths 2 Im f + N(0, fwhm_sigma), made directly with monofit.models.solve."""
+    widths 2 Im f + N(0, fwhm_sigma), made directly with monofit.models.solve. Without
+    `with_fwhm_sigma` the widths are folded to |.|: a peaks file keeps a negative width only
+    beside its uncertainty (monofit.formats.peaks.width_problem)."""
     scene = load_scene(scene_file(tmp_path, model=model, name="leaky"))
     k = 2.0 * np.pi / np.asarray(wavelengths)
     f = monofit.models.solve(scene.monolayer, k, model, leaky=True).f_Hz
@@ -110,6 +112,8 @@ def leaky_case(tmp_path, rng, *, sigma=0.5e6, fwhm_sigma=0.5e6, with_fwhm=True,
     line = f[rows, slots]
     n = len(rows)
     fwhm = 2.0 * line.imag + fwhm_sigma * rng.standard_normal(n) if with_fwhm else None
+    if fwhm is not None and not with_fwhm_sigma:
+        fwhm = np.abs(fwhm)
     peaks = Peaks(
         k_rad_per_m=k[rows],
         f_Hz=line.real + sigma * rng.standard_normal(n),
