@@ -67,6 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = _parser()
     args = parser.parse_args(argv)
+    _shipped_scene_names(args)
     handler = _progress_log(args.quiet)
     try:
         with warnings.catch_warnings():
@@ -112,6 +113,27 @@ def _missing_file_message(exc: Exception, args: argparse.Namespace,
         if any(isinstance(v, (str, Path)) and os.fspath(v) == missing for v in values):
             return f"{labels.get(name, name)} {missing}: no such file"
     return str(exc)
+
+
+def _shipped_scene_names(args: argparse.Namespace) -> None:
+    """A scene argument that names no file but a shipped benchmark scene (``monofit
+    examples`` lists them) stands for that scene's file, so that every command works from
+    any directory after a plain install (``monofit resonances silica-isolated``)."""
+    for name in ("scene", "scenes"):
+        value = getattr(args, name, None)
+        if isinstance(value, list):
+            setattr(args, name, [_shipped_scene(v) for v in value])
+        elif value is not None:
+            setattr(args, name, _shipped_scene(value))
+
+
+def _shipped_scene(value):
+    if (not isinstance(value, str) or not value or os.path.exists(value)
+            or os.sep in value or "/" in value or value.endswith(".toml")):
+        return value
+    from .formats.benchmarks import benchmark_files, benchmark_names
+
+    return str(benchmark_files(value)[0]) if value in benchmark_names() else value
 
 
 def _argument_labels(parser: argparse.ArgumentParser, command: str | None) -> dict:
@@ -161,6 +183,19 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no progress messages on stderr (warnings and errors only)")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    examples = commands.add_parser(
+        "examples",
+        help="list the shipped benchmark scenes (each command takes their names for "
+        "SCENE.toml), or copy them and their peaks",
+        description="Lists the benchmark scenes shipped with monofit, one line each: name, "
+        "peaks, description. With --copy DIR, writes DIR/scenes/<name>.toml and "
+        "DIR/peaks/<name>.csv (an existing file is not replaced), a start for a sample of "
+        "one's own.",
+    )
+    examples.add_argument("--copy", metavar="DIR",
+                          help="copy the scenes and their peaks files into DIR")
+    examples.set_defaults(run=_run_examples)
 
     resonances = commands.add_parser(
         "resonances", help="contact resonances, springs and wave speeds of a scene (JSON)"
@@ -255,7 +290,8 @@ def _parser() -> argparse.ArgumentParser:
 
     synth_all = commands.add_parser(
         "synth-all",
-        help="regenerate the synthetic peaks (and figures) of every benchmark scene",
+        help="(developer, in a checkout) regenerate the synthetic peaks (and figures) of "
+        "every benchmark scene",
         description="For every SCENES/*.toml write PEAKS_DIR/<name>.csv and "
         "FIGURES_DIR/<name>.png, the peaks made as the scene's measurement.dataset says: "
         "through simulated traces (synth-traces, then extract, seeded by the scene; the "
@@ -1092,14 +1128,42 @@ def _run_calibrate(args: argparse.Namespace) -> None:
     _echo(f"calibrate: report {out / PAGE_HTML}")
 
 
+def _run_examples(args: argparse.Namespace) -> None:
+    from .formats.benchmarks import benchmark_files, benchmark_names, scene_description
+    from .formats.files import write_text
+
+    if args.copy is None:
+        for name in benchmark_names():
+            scene_file, peaks_file = benchmark_files(name)
+            rows = sum(1 for line in peaks_file.read_text(encoding="utf-8").splitlines()
+                       if line.strip() and not line.lstrip().startswith("#")) - 1
+            print(f"{name}\t{rows} peaks\t{scene_description(scene_file)}")
+        return
+    out = Path(args.copy)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--copy {out}: is not a folder")
+    copied = skipped = 0
+    for name in benchmark_names():
+        for source in benchmark_files(name):
+            target = out / source.parent.name / source.name
+            if target.exists():
+                skipped += 1
+                continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            write_text(target, source.read_text(encoding="utf-8"))
+            copied += 1
+    _echo(f"examples: {copied} files copied into {out}/scenes and {out}/peaks"
+          + (f", {skipped} already there left as they were" if skipped else ""))
+
+
 # --------------------------------------------------------------------------- bench
 
 
 def _add_bench_command(commands) -> None:
     bench = commands.add_parser(
         "bench",
-        help="speed against error: forward model and end-to-end fits; prints the tables and "
-        "writes them under reports/bench/",
+        help="(developer, in a checkout) speed against error: forward model and end-to-end "
+        "fits; prints the tables and writes them under reports/bench/",
         description="Forward model: for each scene, each model of the ladder and each solver "
         "setting, the time of one forward call against the largest branch error at its peaks "
         "(OUT/forward.csv, .md, .png). End to end: the whole fit under a few settings (model, "

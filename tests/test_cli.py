@@ -258,3 +258,43 @@ def test_demo_message_names_the_posterior_method(tmp_path, monkeypatch, capsys):
     assert len(calls) == 1
     assert "posterior (emcee)" not in err
     assert "quadrature on a grid for one or two free parameters, else emcee" in err
+
+
+def test_examples_lists_every_shipped_scene_with_its_peaks(capsys, tmp_path):
+    from monofit import read_peaks
+    from monofit.formats.benchmarks import benchmark_files, benchmark_names
+
+    assert monofit.cli.main(["examples"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split("\t")[0] for line in lines] == list(benchmark_names())
+    for line in lines:
+        name, count, description = line.split("\t")
+        assert count == f"{len(read_peaks(benchmark_files(name)[1]))} peaks", name
+        assert description, name
+    # --copy writes the very files; a second copy replaces nothing
+    assert monofit.cli.main(["examples", "--copy", str(tmp_path / "ex")]) == 0
+    for name in benchmark_names():
+        for source in benchmark_files(name):
+            copied = tmp_path / "ex" / source.parent.name / source.name
+            assert copied.read_bytes() == source.read_bytes()
+    edited = tmp_path / "ex" / "scenes" / "silica-isolated.toml"
+    edited.write_text("# mine\n", encoding="utf-8")
+    assert monofit.cli.main(["examples", "--copy", str(tmp_path / "ex")]) == 0
+    assert edited.read_text(encoding="utf-8") == "# mine\n"
+    assert "already there left as they were" in capsys.readouterr().err
+
+
+def test_a_shipped_scene_name_stands_for_its_file(capsys, tmp_path, monkeypatch):
+    from monofit.formats.benchmarks import benchmark_files
+
+    monkeypatch.chdir(tmp_path)   # no checkout here
+    scene_file, _ = benchmark_files("silica-isolated")
+    assert monofit.cli.main(["resonances", str(scene_file)]) == 0
+    by_path = json.loads(capsys.readouterr().out)
+    assert monofit.cli.main(["resonances", "silica-isolated"]) == 0
+    assert json.loads(capsys.readouterr().out) == by_path
+    # a file of that name in the working directory wins; an unknown name is a missing file
+    (tmp_path / "silica-isolated").write_text("not toml [", encoding="utf-8")
+    assert monofit.cli.main(["resonances", "silica-isolated"]) == 2
+    assert monofit.cli.main(["resonances", "silica-isolate"]) == 2
+    assert "SCENE.toml silica-isolate: no such file" in capsys.readouterr().err

@@ -8,7 +8,7 @@ from pathlib import Path
 from ..errors import InputError
 
 __all__ = ["FIGURES_DIR", "PEAKS_DIR", "SCENES_DIR", "benchmark_files", "benchmark_names",
-           "scene_files"]
+           "scene_description", "scene_files"]
 
 #: The repository's benchmark folders, relative to a checkout's root (``monofit synth-all``,
 #: ``monofit report`` and ``monofit bench`` read and write them from there).
@@ -64,3 +64,12 @@ def scene_files(directory: str | Path = SCENES_DIR) -> list[Path]:
     if not files:
         raise InputError(f"{directory}: no scene files (*.toml)")
     return files
+
+
+def scene_description(scene_path: str | Path) -> str:
+    """The ``# description:`` comment of a scene file ('' when it has none)."""
+    for line in Path(scene_path).read_text(encoding="utf-8").splitlines():
+        stripped = line.strip()
+        if stripped.startswith("# description:"):
+            return stripped[len("# description:"):].strip()
+    return ""

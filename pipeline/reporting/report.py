@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FitError, InputError, Interrupted
-from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_files
+from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_description, scene_files
 from ..formats.files import display_path, write_bytes, write_json, write_text
 from ..formats.parameters import PARAMETER_TABLE, FitConfig
 from ..formats.paths import output_path
@@ -593,15 +593,6 @@ def _residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np.nda
                       halfwidth_Hz=centre.halfwidth_model_Hz[0, rows, branch])
 
 
-def _description(scene_path: Path) -> str:
-    """The ``# description:`` comment of a scene file ('' when it has none)."""
-    for line in scene_path.read_text(encoding="utf-8").splitlines():
-        stripped = line.strip()
-        if stripped.startswith("# description:"):
-            return stripped[len("# description:"):].strip()
-    return ""
-
-
 def _value(document: dict, key: str):
     from .document import split_key
 
@@ -871,7 +862,7 @@ def _summary_blocks(job: SceneJob, result: dict) -> list:
     """What the page was made from, and a warning when the posterior did not converge."""
     diagnostics = result["diagnostics"]
     blocks = []
-    description = _description(job.scene_path)
+    description = scene_description(job.scene_path)
     summary = ("Scene file ", Code(display_path(job.scene_path)), ", peaks ",
                Code(display_path(job.peaks_path)),
                (f" ({result['peaks']['n_peaks']} peaks, {result['peaks']['n_labelled']} with "
