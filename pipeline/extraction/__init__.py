@@ -17,6 +17,7 @@ Public: :func:`extract_lines` (one trace -> :class:`LineFit` of :class:`LineEsti
 from ._lines import (
     CRITERIA,
     DetectionSpectrum,
+    ExtractionWarning,
     LineEstimate,
     LineFit,
     detection_spectrum,
@@ -31,6 +32,7 @@ __all__ = [
     "CramerRao",
     "DetectionSpectrum",
     "ExtractedPeaks",
+    "ExtractionWarning",
     "LineEstimate",
     "LineFit",
     "cramer_rao_bound",

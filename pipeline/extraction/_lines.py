@@ -4,16 +4,19 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.signal import lfilter
+from scipy.stats import chi2
 
 from . import _model
 from ._pencil import detect_peaks, detection_threshold, pencil_basis, pencil_poles, spectrum
 
-__all__ = ["CRITERIA", "DetectionSpectrum", "LineEstimate", "LineFit", "detection_spectrum",
-           "extract_lines"]
+__all__ = ["CRITERIA", "DetectionSpectrum", "ExtractionWarning", "LineEstimate", "LineFit",
+           "detection_spectrum", "extract_lines"]
 
 logger = logging.getLogger(__name__)
 
@@ -25,6 +28,27 @@ CRITERIA = {
 }
 _SPACING_RTOL = 1e-6
 _MIN_SAMPLES = 16
+#: Most samples of one trace. Memory grows as about 650 bytes a sample (the least squares'
+#: Jacobian, N x P doubles with P up to 27, and its copies; the detection spectrum
+#: zero-padded to 8 N; the pencil's Gram matrix is O(N + L^2)): 10^6 samples peak at
+#: 0.67 GB, this bound at about 1.4 GB (tests/helpers/bench_extraction_memory.py).
+MAX_SAMPLES = 2_000_000
+#: Highest order of the autoregressive noise model, and the level of the test that the
+#: residual is white (:func:`_noise_model`).
+MAX_NOISE_ORDER = 2
+WHITENESS_LEVEL = 1e-6
+#: A line whose width lies more than this many sigmas below zero is said to grow (warning).
+GROWING_SIGMAS = 3.0
+#: Fraction of the samples at the trace's extreme value that says it is clipped (warning).
+CLIPPED_FRACTION = 0.01
+#: A line parameter within this many samples' worth (1e-3 of an FFT bin for a frequency,
+#: of 1 / N for a decay rate) of its bound is taken as pinned there.
+_PINNED = 1e-3
+
+
+class ExtractionWarning(UserWarning):
+    """A trace the extraction answered for, with a doubt: a growing line, a clipped signal,
+    a better-scoring model left out for a line at a bound."""
 _MAX_DECAY_PER_SAMPLE = 1.0
 
 
@@ -36,7 +60,7 @@ class LineEstimate:
     decay rate, so the power spectrum of the line is a Lorentzian of full width at half
     maximum ``fwhm_Hz = gamma / pi`` (Hz). Every ``*_sigma*`` is a 1-sigma uncertainty from
     the Fisher information at the least-squares optimum, the noise variance estimated from
-    the residual (white Gaussian noise).
+    the residual (white Gaussian noise, or autoregressive: :attr:`LineFit.noise_ar`).
 
     Attributes
     ----------
@@ -108,6 +132,10 @@ class LineFit:
     message : str
     time_origin_s, sampling_interval_s : float
         t0 and dt (s).
+    noise_ar : tuple of float
+        Coefficients (phi_1 ... phi_p) of the autoregressive noise model the lines were
+        fitted under (generalised least squares on the whitened samples; ``noise_sigma`` is
+        then the innovation's standard deviation), empty for white noise.
     """
 
     lines: tuple[LineEstimate, ...]
@@ -127,6 +155,7 @@ class LineFit:
     _theta: np.ndarray = field(repr=False)
     _scale: float = field(repr=False)
     _offset: float = field(repr=False)
+    noise_ar: tuple = ()
 
     @property
     def f_Hz(self) -> np.ndarray:
@@ -162,6 +191,10 @@ def _validate(time_s, signal):
                          f"shapes {time.shape} and {values.shape}")
     if len(time) < _MIN_SAMPLES:
         raise ValueError(f"`time_s` must have at least {_MIN_SAMPLES} samples, got {len(time)}")
+    if len(time) > MAX_SAMPLES:
+        raise ValueError(f"the trace has {len(time)} samples, more than the {MAX_SAMPLES} the "
+                         f"extraction handles (about 1.4 GB of memory): leave out the samples "
+                         f"after the lines have decayed, or average neighbouring samples")
     for name, array in (("time_s", time), ("signal", values)):
         if not np.all(np.isfinite(array)):
             raise ValueError(f"`{name}` must be finite")
@@ -198,9 +231,15 @@ def extract_lines(
     (4) K is the one of lowest `criterion` score (BIC: N ln(RSS/N) + P ln N, P the number of
     parameters; the search stops at the first K that does not lower the score) among the
     models whose every line has an amplitude at least `min_significance` times its
-    uncertainty (BIC alone lets a growing or short-lived line fit a noise burst); (5)
-    uncertainties are the inverse Fisher information at the optimum, the noise variance
-    RSS / (N - P).
+    uncertainty (BIC alone lets a growing or short-lived line fit a noise burst) and that
+    have no line parameter at a bound (a frequency at a band edge, a decay rate at -1 / N
+    per sample); (5) when the residual is not white (an AR(p) model, p <= 2, beats white
+    noise by BIC and a likelihood-ratio test at level 1e-6), steps 3 and 4 are repeated on
+    the samples whitened by that model (generalised least squares); (6) uncertainties are
+    the inverse Fisher information at the optimum (of the whitened samples), the noise
+    variance RSS / (N - p - P). The trace is divided by its largest magnitude before its
+    mean and spread are taken (no overflow at 1e200, no underflow at 1e-300). Warnings
+    (:class:`ExtractionWarning`): a growing line, a clipped trace.
 
     Parameters
     ----------
@@ -242,7 +281,8 @@ def extract_lines(
     Raises
     ------
     ValueError
-        An argument is malformed (the message names it).
+        An argument is malformed (the message names it), or the trace has more than
+        MAX_SAMPLES samples.
     """
     if criterion not in CRITERIA:
         raise ValueError(f"`criterion` must be one of {sorted(CRITERIA)}, got {criterion!r}")
@@ -261,13 +301,57 @@ def extract_lines(
     basis = pencil_basis(residual, 2 * k_max + 2) if k_max else None
 
     score = CRITERIA[criterion]
+    fits, scores = _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor)
+    best, refused = _choose(fits, scores, setting, min_significance)
+    n_candidates = max(k for k, _ in scores)
+    # Correlated noise: the white-noise criterion and significance take its slow (or
+    # narrow-band) wandering for lines. When the residual of the chosen model is not white
+    # (an autoregressive model of it beats white noise by BIC and a test at level
+    # WHITENESS_LEVEL), the search is repeated on the samples whitened by that model's
+    # filter (generalised least squares), and once more with the noise model of that result.
+    noise = ()
+    for _ in range(2):
+        coefficients = _noise_model(setting.y - _model.model(setting.n, fits[best].theta, best,
+                                                             setting.kind))
+        if coefficients is None or (noise and len(coefficients) == len(noise)
+                                    and np.max(np.abs(np.subtract(coefficients, noise))) < 0.01):
+            break
+        noise = tuple(float(c) for c in coefficients)
+        setting = replace(setting, whiten=np.concatenate(([1.0], -np.asarray(noise))))
+        fits, scores = _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor,
+                               previous=fits)
+        best, refused = _choose(fits, scores, setting, min_significance)
+        n_candidates = max(n_candidates, max(k for k, _ in scores))
+    for message in refused:
+        warnings.warn(message, ExtractionWarning, stacklevel=2)
+    chosen = fits[best]
+    logger.debug("scores %s: %d lines of %d candidates", scores, best, n_candidates)
+    result = _line_fit(chosen, setting, best, dt, time[0], scale, offset, n_detected,
+                       n_candidates, criterion, tuple(scores), noise)
+    for line in result.lines:
+        if line.fwhm_Hz + GROWING_SIGMAS * line.fwhm_sigma_Hz < 0:
+            warnings.warn(f"the line at {line.f_Hz:.6g} Hz grows (fwhm_Hz = {line.fwhm_Hz:.3g} "
+                          f"+- {line.fwhm_sigma_Hz:.2g} Hz): the lines of a passive surface "
+                          f"decay; check the trace", ExtractionWarning, stacklevel=2)
+    clipped = _clipped(detection.values)
+    if clipped:
+        warnings.warn(clipped, ExtractionWarning, stacklevel=2)
+    return result
+
+
+def _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor, previous=None):
+    """Fits of K = 0, 1, ... lines (step 3 of :func:`extract_lines`) until one more line
+    does not lower the score; `previous` (fits of another noise model) adds its K-line
+    optimum as a start. Returns (fits by K, [(K, score)])."""
+    n_samples = setting.n_eff
     fits: dict[int, _Fit] = {0: setting.refine([], [], rate0)}
     scores = [(0, score(fits[0].rss, n_samples, fits[0].size))]
     best = 0
     for k in range(1, k_max + 1):
         starts = [_pencil_start(setting, basis, residual, k, peaks, rate0)]
-        previous = fits[k - 1]
-        starts.append(_residual_start(setting, previous, pad_factor))
+        starts.append(_residual_start(setting, fits[k - 1], pad_factor))
+        if previous is not None and k in previous:
+            starts.append(_fit_start(setting, previous[k]))
         candidates = [setting.refine(f, g, rate) for f, g, rate in starts if f is not None]
         fits[k] = min(candidates, key=lambda fit: fit.rss)
         scores.append((k, score(fits[k].rss, n_samples, fits[k].size)))
@@ -275,15 +359,89 @@ def extract_lines(
             best = k
         else:
             break  # one more line did not pay: stop
-    # The model of lowest score among those whose every line is significant.
-    best = min((k for k, _ in scores if k == 0
-                or _weakest(fits[k], n_samples) >= min_significance),
-               key=lambda k: scores[k][1])
-    chosen = fits[best]
-    n_candidates = max(k for k, _ in scores)
-    logger.debug("scores %s: %d lines of %d candidates", scores, best, n_candidates)
-    return _line_fit(chosen, setting, best, dt, time[0], scale, offset, n_detected,
-                     n_candidates, criterion, tuple(scores))
+    return fits, scores
+
+
+def _choose(fits, scores, setting, min_significance):
+    """The K of lowest score among the models whose every line is significant and has no
+    parameter at a bound (step 4), and a message for each better-scoring significant model
+    refused for a growing line."""
+    admissible, refused = [], []
+    for k, value in sorted(scores, key=lambda item: item[1]):
+        if k and _weakest(fits[k], setting.n_eff) < min_significance:
+            continue
+        pinned = setting.pinned(fits[k].theta, k)
+        if not pinned:
+            admissible.append(k)
+            break
+        growing = [text for kind, text in pinned if kind == "growing"]
+        if growing:  # a line at the band's edges or decaying at once is no line: silent
+            refused.append(f"a model of {k} line{'s' if k > 1 else ''} with a lower score "
+                           f"left out for {'; '.join(growing)}")
+    best = admissible[0] if admissible else 0
+    return best, refused
+
+
+def _fit_start(setting, fit: _Fit):
+    """The start (f, g, rate) of the optimum `fit`."""
+    k = fit.n_lines
+    theta = fit.theta
+    rate = theta[-1] if setting.kind == "decay" else None
+    return [theta[4 * j] for j in range(k)], [theta[4 * j + 1] for j in range(k)], rate
+
+
+def _noise_model(residual: np.ndarray):
+    """Autoregressive coefficients (phi_1 ... phi_p) of `residual`, or None when it is white.
+
+    Yule-Walker equations solved by the Levinson-Durbin recursion for orders p up to
+    MAX_NOISE_ORDER, the order of lowest BIC (N ln s2_p + p ln N, s2_p the innovation
+    variance); white unless that order is above 0 and the likelihood ratio
+    N ln(s2_0 / s2_p) exceeds the chi-square quantile of p degrees of freedom at
+    1 - WHITENESS_LEVEL (for white noise the recursion then picks an order above 0 in about
+    one trace in a million).
+    """
+    n = len(residual)
+    r = residual - residual.mean()
+    order_max = min(MAX_NOISE_ORDER, n // 8)
+    acov = np.array([float(r[: n - lag] @ r[lag:]) for lag in range(order_max + 1)]) / n
+    if not acov[0] > 0:
+        return None
+    variances, models = [acov[0]], [np.empty(0)]
+    phi = np.empty(0)
+    variance = acov[0]
+    for p in range(1, order_max + 1):
+        reflection = (acov[p] - phi @ acov[p - 1:0:-1]) / variance
+        if not abs(reflection) < 1:
+            break
+        phi = np.concatenate((phi - reflection * phi[::-1], [reflection]))
+        variance *= 1.0 - reflection**2
+        variances.append(variance)
+        models.append(phi)
+    bic = [n * math.log(v) + p * math.log(n) for p, v in enumerate(variances)]
+    order = int(np.argmin(bic))
+    if order == 0:
+        return None
+    ratio = n * math.log(variances[0] / variances[order])
+    if ratio <= chi2.ppf(1.0 - WHITENESS_LEVEL, order):
+        return None
+    return models[order]
+
+
+def _clipped(values: np.ndarray) -> str:
+    """A message when the trace sits at its largest or smallest value for at least
+    CLIPPED_FRACTION of its samples (and 3): flat tops of a saturated detector or scope
+    range, whose harmonics are no lines of the surface; else ''."""
+    n = len(values)
+    least = max(3, int(math.ceil(CLIPPED_FRACTION * n)))
+    if values.max() == values.min():  # a constant trace is silent, not clipped
+        return ""
+    for name, extreme in (("largest", values.max()), ("smallest", values.min())):
+        count = int(np.count_nonzero(values == extreme))
+        if count >= least:
+            return (f"the signal sits at its {name} value {float(extreme)!r} in {count} of {n} "
+                    f"samples: clipped (a saturated detector or scope range)? The harmonics "
+                    f"of a clipped line come out as lines")
+    return ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -321,7 +479,8 @@ class DetectionSpectrum:
         Mean noise power per bin, median(power in the band) / ln 2 (signal units squared).
     threshold : float
         Power above which a local maximum in the band is a detected line (the false-alarm
-        threshold, signal units squared).
+        threshold, signal units squared) where the noise is white; raised where the local
+        noise level is more than 3 times the band's (step 2 of the extraction).
     band_Hz : tuple of float
         (f_min, f_max) searched (Hz).
     peaks_Hz : ndarray, shape (D,)
@@ -404,11 +563,9 @@ def _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
                          f"must satisfy 0 < f_min < f_max <= Nyquist ({0.5 / dt!r} Hz)")
 
     n = np.arange(n_samples, dtype=float)
-    offset = float(np.mean(values)) if background != "none" else 0.0
-    scale = float(np.std(values)) or 1.0
-    y = (values - offset) / scale
+    offset, scale, y = _normalise(values, background != "none")
     setting = _Setting(n, y, _model.FIT_FORM[background], (f_lo, f_hi),
-                       rate_max=2.0 * np.pi * f_lo)
+                       rate_max=2.0 * np.pi * f_lo, dt=dt)
 
     rate0, bg_model = _initial_background(setting)
     residual = y - bg_model
@@ -417,6 +574,22 @@ def _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
                                       false_alarm)
     return _Detection(time, values, dt, setting, rate0, residual, frequency, power,
                       window_energy, peaks, noise_power, scale, offset)
+
+
+def _normalise(values: np.ndarray, centre: bool):
+    """(offset, scale, y): y = (values - offset) / scale of unit standard deviation, offset
+    the mean (0 without `centre`). Mean and spread are taken of the values divided by their
+    largest magnitude first: a trace of order 1e200 (whose squares overflow) or 1e-300
+    (whose squares underflow to zero) gives the same y as one of order 1, to rounding."""
+    peak = float(np.max(np.abs(values)))
+    if peak == 0.0:
+        return 0.0, 1.0, values.copy()
+    unit = values / peak
+    mean = float(np.mean(unit)) if centre else 0.0
+    spread = float(np.std(unit - mean))
+    if spread == 0.0:  # a constant trace: nothing but its offset
+        return mean * peak, 1.0, np.zeros_like(values)
+    return mean * peak, spread * peak, (unit - mean) / spread
 
 
 @dataclass
@@ -440,6 +613,47 @@ class _Setting:
     kind: str
     band: tuple
     rate_max: float
+    #: Whitening filter ``[1, -phi_1, ..., -phi_p]`` of an autoregressive noise model, or
+    #: None (white noise): residuals and Jacobian are filtered by it and its first p
+    #: samples (whose filter lacks their past) left out.
+    whiten: np.ndarray | None = None
+    #: Sampling interval (s), for messages only.
+    dt: float = 1.0
+
+    @property
+    def n_eff(self) -> int:
+        """Samples in the residual: N less the noise model's order."""
+        return len(self.n) - (0 if self.whiten is None else len(self.whiten) - 1)
+
+    def filtered(self, x: np.ndarray) -> np.ndarray:
+        """`x` (shape (N,) or (N, P)) through the whitening filter, shape (n_eff, ...)."""
+        if self.whiten is None:
+            return x
+        return lfilter(self.whiten, [1.0], x, axis=0)[len(self.whiten) - 1:]
+
+    def pinned(self, theta, k) -> list[tuple[str, str]]:
+        """(kind, description) of each of the `k` lines of `theta` that sits at a bound of
+        :meth:`refine` (kind ``"edge"``, ``"growing"`` or ``"fast"``; within
+        _PINNED / N): a frequency at an edge of the band (a step or the background's
+        misfit, not a line) or a decay rate at -1 / N per sample (a line growing faster than
+        the record allows, its width and sigma meaningless) or at its upper bound."""
+        size = len(self.n)
+        tolerance = _PINNED / size
+        found = []
+        for j in range(k):
+            f, g = theta[4 * j], theta[4 * j + 1]
+            if f - self.band[0] < tolerance or self.band[1] - f < tolerance:
+                found.append(("edge", f"a line at the edge of the band searched "
+                                      f"({f / self.dt:.6g} Hz)"))
+            elif g + 1.0 / size < tolerance:
+                found.append(("growing", f"a line at {f / self.dt:.6g} Hz growing faster than "
+                                         f"the record allows (fwhm_Hz at the bound "
+                                         f"-1/(pi N dt) = "
+                                         f"{-1.0 / (math.pi * size * self.dt):.3g} Hz)"))
+            elif _MAX_DECAY_PER_SAMPLE - g < tolerance:
+                found.append(("fast", f"a line at {f / self.dt:.6g} Hz decaying within a "
+                                      f"sample"))
+        return found
 
     def refine(self, f, g, rate) -> _Fit:
         """Least squares of K lines (start f, g) plus the background (start rate)."""
@@ -448,10 +662,12 @@ class _Setting:
         g = np.clip(np.asarray(g, dtype=float), 0.0, _MAX_DECAY_PER_SAMPLE * (1 - 1e-9))
         rate = float(np.clip(rate, 0.0, self.rate_max * (1 - 1e-9))) if rate is not None else None
         design = _model.linear_design(self.n, f, g, self.kind, rate)
-        linear = np.linalg.lstsq(design, self.y, rcond=None)[0] if design.shape[1] else []
+        target = self.filtered(self.y)
+        linear = (np.linalg.lstsq(self.filtered(design), target, rcond=None)[0]
+                  if design.shape[1] else [])
         theta0 = _model.pack(f, g, linear, self.kind, rate)
         if theta0.size == 0:
-            return _Fit(theta0, 0, float(self.y @ self.y), np.empty((len(self.n), 0)), True,
+            return _Fit(theta0, 0, float(target @ target), np.empty((self.n_eff, 0)), True,
                         "no parameters")
         lower = np.full(theta0.size, -np.inf)
         upper = np.full(theta0.size, np.inf)
@@ -470,10 +686,10 @@ class _Setting:
             return cache[key]
 
         def residual(theta):
-            return evaluate(theta)[0] - self.y
+            return self.filtered(evaluate(theta)[0] - self.y)
 
         def jacobian(theta):
-            return evaluate(theta)[1]
+            return self.filtered(evaluate(theta)[1])
 
         # Levenberg-Marquardt (MINPACK) without bounds first: fast, and at an interior
         # optimum the bounds do not matter. If a line lands out of the band or grows
@@ -496,7 +712,7 @@ class _Setting:
         rss = float(result.fun @ result.fun)
         if not np.all(np.isfinite(result.x)):
             raise RuntimeError("least squares diverged")
-        jacobian = evaluate(result.x)[1]
+        jacobian = self.filtered(evaluate(result.x)[1])
         return _Fit(result.x, k, rss, jacobian, bool(result.success), str(result.message))
 
     def acceptable(self, theta, k) -> bool:
@@ -579,17 +795,24 @@ def _residual_start(setting, previous: _Fit, pad_factor):
 
 
 def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candidates,
-              criterion, scores) -> LineFit:
+              criterion, scores, noise=()) -> LineFit:
     n_samples = len(setting.n)
-    dof = max(n_samples - fit.size, 1)
+    dof = max(setting.n_eff - fit.size, 1)
     variance = fit.rss / dof
     if fit.size:
         covariance = _model.covariance_from_jacobian(fit.jacobian, variance)
     else:
         covariance = np.empty((0, 0))
     theta = fit.theta
-    values, line_covariance = _model.physical_lines(theta, covariance, k, dt, scale)
-    sigma = np.sqrt(np.maximum(np.diag(line_covariance), 0.0)).reshape(k, 4)
+    # Amplitudes carry the signal's scale, applied after the propagation: a trace of order
+    # 1e200 has finite amplitudes and sigmas although the amplitude variances (1e400)
+    # overflow to inf in `covariance`.
+    values, line_covariance = _model.physical_lines(theta, covariance, k, dt)
+    units = np.tile([1.0, 1.0, scale, 1.0], k)
+    sigma = (np.sqrt(np.maximum(np.diag(line_covariance), 0.0)) * units).reshape(k, 4)
+    values[:, 2] *= scale
+    with np.errstate(over="ignore"):
+        line_covariance = line_covariance * np.outer(units, units)
     estimates = [
         LineEstimate(
             f_Hz=float(v[0]), sigma_Hz=float(e[0]), fwhm_Hz=float(v[1]),
@@ -634,4 +857,5 @@ def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candid
         _theta=theta,
         _scale=scale,
         _offset=offset,
+        noise_ar=tuple(noise),
     )

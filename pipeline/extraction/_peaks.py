@@ -3,13 +3,14 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from ..errors import FitError, InputError
-from ._lines import LineFit, extract_lines
+from ._lines import ExtractionWarning, LineFit, extract_lines
 
 __all__ = ["PEAK_TABLE_COLUMNS", "ExtractedPeaks", "extract_peaks"]
 
@@ -102,7 +103,15 @@ def extract_peaks(traces, *, start_s=None, **options) -> ExtractedPeaks:
         name = str(getattr(trace, "source", None) or f"trace {index}")
         try:
             start = None if starts[index] is None else float(starts[index])
-            fit = extract_lines(trace.time_s, trace.signal, start_s=start, **options)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", ExtractionWarning)
+                fit = extract_lines(trace.time_s, trace.signal, start_s=start, **options)
+            for warning in caught:  # named after the trace they are about
+                if issubclass(warning.category, ExtractionWarning):
+                    warnings.warn(f"{name}: {warning.message}", ExtractionWarning, stacklevel=2)
+                else:
+                    warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                           warning.lineno)
         except ValueError as exc:
             raise InputError(f"{name}: {exc}") from None
         except RuntimeError as exc:
@@ -117,9 +126,12 @@ def extract_peaks(traces, *, start_s=None, **options) -> ExtractedPeaks:
         where = (f"wavelength_m = {trace.wavelength_m!r}" if trace.wavelength_m is not None
                  else f"k_rad_per_m = {trace.k_rad_per_m!r}")
         from_where = "" if starts[index] is None else f" (from t = {float(starts[index])!r} s)"
+        noise = ("" if not fit.noise_ar else
+                 f"; noise AR({len(fit.noise_ar)}) "
+                 f"[{', '.join(f'{c:.4g}' for c in fit.noise_ar)}], fitted whitened")
         notes.append(f"extraction: {where}{from_where}: {len(fit.lines)} lines kept, "
                      f"{fit.n_rejected} candidate lines below the criterion "
-                     f"({fit.criterion.upper()}) left out")
+                     f"({fit.criterion.upper()}) left out{noise}")
         logger.info("%s: %d lines, %d rejected", name, len(fit.lines), fit.n_rejected)
     criterion = fits[0].criterion.upper()
     notes.insert(0, "extraction: matrix pencil + least squares of damped sinusoids and "

@@ -6,14 +6,18 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PencilBasis", "detect_peaks", "detection_threshold", "pencil_basis", "pencil_poles",
-           "spectrum"]
+__all__ = ["PencilBasis", "detect_peaks", "detection_threshold", "hankel_gram", "local_excess",
+           "pencil_basis", "pencil_poles", "spectrum"]
 
 #: Largest pencil parameter L: the Hankel matrix is (N - L) x (L + 1); beyond this the SVD
 #: costs more than it gains (the nonlinear refinement recovers the rest).
 MAX_PENCIL = 400
 #: Power ratio below which a peak next to a stronger one is taken for its side lobe.
 LEAKAGE = 2e-3
+#: Width of the blocks of the local noise level (independent bins), and the excess over the
+#: band's level from which detection follows it (:func:`local_excess`).
+LOCAL_BLOCK = 16
+LOCAL_EXCESS = 3.0
 
 
 class PencilBasis:
@@ -24,16 +28,42 @@ class PencilBasis:
         self.singular_values = singular_values
 
 
+def hankel_gram(y: np.ndarray, pencil: int) -> np.ndarray:
+    """The (L + 1) x (L + 1) Gram matrix ``H^T H`` of the (N - L) x (L + 1) Hankel matrix
+    ``H[i, j] = y[i + j]`` of `y`, L = `pencil`, in O(N L) time and O(N + L^2) memory.
+
+    ``G[j, j + d] = sum_{i < N - L} y[i + j] y[i + j + d]`` is constant along a diagonal but
+    for the ends of the window: moving one step down diagonal d drops the product
+    ``y[j] y[j + d]`` at the head and adds ``y[N - L + j] y[N - L + j + d]`` at the tail, so
+    ``G[j, j + d] = c_d - sum_{m < j} y[m] y[m + d] + sum_{m < j} y[N - L + m] y[N - L + m + d]``,
+    ``c_d = G[0, d]`` one dot product of length N - L per lag. The dense product of the
+    strided Hankel view costs a copy of N x (L + 1) doubles (6.5 GB for 10^6 samples); this
+    costs the same flops as the first row only, and its rounding error (each partial sum of
+    L products of size ``y^2``) stays below ``L eps max(y^2)``, far below ``eps G[0, 0]``.
+    """
+    n = len(y)
+    rows = n - pencil
+    size = pencil + 1
+    gram = np.empty((size, size))
+    head, tail = y[:pencil], y[rows:]
+    index = np.arange(size)
+    for lag in range(size):
+        first = float(np.dot(y[:rows], y[lag: lag + rows]))
+        change = tail[: pencil - lag] * tail[lag:] - head[: pencil - lag] * head[lag:]
+        diagonal = first + np.concatenate(([0.0], np.cumsum(change)))
+        gram[index[: size - lag], index[lag:]] = diagonal
+        gram[index[lag:], index[: size - lag]] = diagonal
+    return gram
+
+
 def pencil_basis(y: np.ndarray, max_order: int) -> PencilBasis:
     """Leading `max_order` right singular vectors of the (N - L) x (L + 1) Hankel matrix of
-    `y`, L = min(N // 3, MAX_PENCIL)."""
+    `y`, L = min(N // 3, MAX_PENCIL), as eigenvectors of its Gram matrix
+    (:func:`hankel_gram`, memory O(N + L^2)): the signal subspace only needs the leading
+    ones, at a fraction of the cost of the SVD."""
     n = len(y)
     pencil = int(min(max(n // 3, max_order + 1), MAX_PENCIL, n - max_order - 1))
-    rows = n - pencil
-    hankel = np.lib.stride_tricks.sliding_window_view(y, pencil + 1)[:rows]
-    # Right singular vectors as eigenvectors of the (L + 1) x (L + 1) Gram matrix: the
-    # signal subspace only needs the leading ones, at a fraction of the cost of the SVD.
-    eigenvalues, vectors = np.linalg.eigh(hankel.T @ hankel)
+    eigenvalues, vectors = np.linalg.eigh(hankel_gram(y, pencil))
     order = np.argsort(eigenvalues)[::-1]
     singular = np.sqrt(np.maximum(eigenvalues[order], 0.0))
     return PencilBasis(vectors[:, order[:max_order]].T, singular)
@@ -76,6 +106,33 @@ def detection_threshold(noise_power, band, n, false_alarm) -> float:
     return float(noise_power * np.log(independent / false_alarm))
 
 
+def local_excess(frequency, power, inside, n, noise_power) -> np.ndarray:
+    """Factor (>= 1, shape of `power`) by which the local noise level exceeds the band's.
+
+    The band is cut into blocks of LOCAL_BLOCK / n cycles per sample (LOCAL_BLOCK
+    independent bins); a block's level is its lower quartile / ln(4/3) (for exponentially
+    distributed white-noise powers the mean; a line filling up to three quarters of the
+    block leaves it unchanged), interpolated between block centres. Where that level is
+    more than LOCAL_EXCESS times the band's (the slope of a red spectrum: AR(1) noise of
+    lag-1 correlation 0.9 is 5 to 19 times its mean below 0.05 cycles per sample) the
+    factor is their ratio, else 1. The quartile of a block of white noise exceeds 3 times
+    its expectation with probability about 1e-3 (binomial: at most 3 of 16 exponentials
+    below 0.86 times their mean), so that white noise keeps the band's threshold.
+    """
+    factor = np.ones_like(power)
+    index = np.flatnonzero(inside)
+    per_block = int(round(LOCAL_BLOCK * (len(frequency) - 1) * 2 / n))
+    blocks = len(index) // max(per_block, 1)
+    if blocks < 2 or noise_power <= 0:
+        return factor
+    used = index[: blocks * per_block].reshape(blocks, per_block)
+    level = np.quantile(power[used], 0.25, axis=1) / np.log(4.0 / 3.0)
+    centres = frequency[used].mean(axis=1)
+    ratio = np.interp(frequency[index], centres, level) / noise_power
+    factor[index] = np.where(ratio > LOCAL_EXCESS, ratio, 1.0)
+    return factor
+
+
 def detect_peaks(frequency, power, window_energy, band, n, false_alarm):
     """Local maxima of `power` within `band` (cycles per sample) above the noise threshold.
 
@@ -84,6 +141,8 @@ def detect_peaks(frequency, power, window_energy, band, n, false_alarm):
     mean). A peak is detected when its power exceeds ln(n_independent / false_alarm) times
     that mean, n_independent = n * (band width) the independent bins in the band: the
     probability that noise alone gives a detection anywhere in the band is `false_alarm`.
+    Where the noise is not white the threshold follows its local level
+    (:func:`local_excess`).
 
     Returns
     -------
@@ -94,7 +153,8 @@ def detect_peaks(frequency, power, window_energy, band, n, false_alarm):
     """
     inside = (frequency >= band[0]) & (frequency <= band[1])
     noise_power = float(np.median(power[inside]) / np.log(2.0))
-    threshold = detection_threshold(noise_power, band, n, false_alarm)
+    threshold = detection_threshold(noise_power, band, n, false_alarm) * local_excess(
+        frequency, power, inside, n, noise_power)
     local = np.zeros_like(inside)
     local[1:-1] = (power[1:-1] > power[:-2]) & (power[1:-1] >= power[2:])
     hits = np.flatnonzero(local & inside & (power > threshold))

@@ -216,3 +216,20 @@ def test_aic_also_recovers_three_lines():
     fit = extract_lines(TIME, clean(THREE) + np.random.default_rng(31).normal(0, sigma, N),
                         criterion="aic")
     assert_recovered(fit, THREE, bound(THREE, sigma))
+
+
+@pytest.mark.parametrize("factor", [1e200, 1e300, 1e-300])
+def test_a_trace_of_extreme_scale_gives_the_same_lines(factor):
+    # Mean and spread are taken of the trace divided by its largest magnitude: squares of
+    # 1e200 overflow and of 1e-300 underflow, which gave "no line" before.
+    signal = clean(SINGLE) + np.random.default_rng(3).normal(0, 0.01, N)
+    base = extract_lines(TIME, signal)
+    scaled = extract_lines(TIME, factor * signal)
+    assert len(base.lines) == len(scaled.lines) == 1
+    assert_allclose(scaled.f_Hz, base.f_Hz, rtol=1e-9)
+    assert_allclose(scaled.fwhm_Hz, base.fwhm_Hz, rtol=1e-9)
+    assert_allclose(scaled.sigma_Hz, base.sigma_Hz, rtol=1e-9)
+    for ours, theirs in zip(scaled.lines, base.lines):
+        assert_allclose([ours.amplitude, ours.amplitude_sigma],
+                        [factor * theirs.amplitude, factor * theirs.amplitude_sigma], rtol=1e-9)
+    assert_allclose(scaled.noise_sigma, factor * base.noise_sigma, rtol=1e-9)

@@ -1,6 +1,7 @@
 """Peaks from several traces: the peaks-file columns, sorted, with the rejected lines
 counted; bad options reported as input errors."""
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from extraction_cases import SINGLE, THREE, TIME, N, bound, clean
 from monofit.errors import InputError
-from monofit.extraction import PEAK_TABLE_COLUMNS, extract_peaks
+from monofit.extraction import PEAK_TABLE_COLUMNS, ExtractionWarning, extract_peaks
 from monofit.formats.traces import Trace
 
 SIGMA = 0.01
@@ -52,3 +53,12 @@ def test_errors_are_input_errors_naming_the_trace():
         extract_peaks([])
     with pytest.raises(InputError, match=r"trace 0: `background` must be one of"):
         extract_peaks(traces(np.random.default_rng(3)), background="cubic")
+
+
+def test_warnings_name_the_trace():
+    time = np.arange(400) * 0.5e-9
+    clipped = np.clip(np.sin(2 * np.pi * 60e6 * time), -0.7, 0.7)
+    trace = SimpleNamespace(time_s=time, signal=clipped, k_rad_per_m=1e6, wavelength_m=None,
+                            source="clipped.csv")
+    with pytest.warns(ExtractionWarning, match=r"^clipped\.csv: the signal sits at its largest"):
+        extract_peaks([trace], background="none")

@@ -1,0 +1,122 @@
+"""Noise that is not white, and traces that are no sum of damped sinusoids: no false lines,
+stated sigmas that hold under correlated noise, warnings for growing and clipped lines."""
+import warnings
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from extraction_cases import RECORD, SINGLE, TIME, N, clean, lines
+from monofit.extraction import ExtractionWarning, extract_lines
+from monofit.extraction._lines import _noise_model
+
+RHO = 0.9  # lag-1 correlation of the AR(1) noise
+
+
+def ar1(rng, n, innovation_sigma, rho=RHO):
+    """AR(1) noise x[i] = rho x[i-1] + e[i], started in its stationary distribution."""
+    e = rng.normal(0.0, innovation_sigma, n)
+    x = np.empty(n)
+    x[0] = e[0] / np.sqrt(1.0 - rho**2)
+    for i in range(1, n):
+        x[i] = rho * x[i - 1] + e[i]
+    return x
+
+
+def lag_one_correlation(phi):
+    """Lag-1 autocorrelation of an AR(1) or AR(2) process (Yule-Walker): phi_1 / (1 - phi_2)."""
+    return phi[0] / (1.0 - (phi[1] if len(phi) > 1 else 0.0))
+
+
+@pytest.mark.parametrize("first", range(0, 20, 2))
+def test_correlated_noise_alone_gives_no_line(first):
+    # 20 traces (2 per case) of AR(1) noise, lag-1 correlation 0.9, no signal: its slow
+    # wandering was taken for lines (sigma 0.2-1 MHz) by the white-noise criterion.
+    for seed in range(first, first + 2):
+        fit = extract_lines(TIME, ar1(np.random.default_rng(300 + seed), N, 0.01))
+        assert fit.lines == (), (seed, fit.f_Hz)
+        assert 1 <= len(fit.noise_ar) <= 2
+        # Yule-Walker on the residual, the slow part partly taken by the background: low.
+        assert abs(lag_one_correlation(fit.noise_ar) - RHO) < 0.12, fit.noise_ar
+
+
+def test_the_noise_model_is_estimated_and_white_noise_is_white():
+    rng = np.random.default_rng(12)
+    assert_allclose(_noise_model(ar1(rng, 4000, 1.0)), [RHO], atol=0.02)
+    # The whiteness test has level 1e-6: 30 white draws give no noise model.
+    assert all(_noise_model(rng.normal(size=N)) is None for _ in range(30))
+
+
+def test_a_step_gives_no_line():
+    # A step is no damped sinusoid: its misfit by the background put a line at the lowest
+    # frequency searched, 2 / T, pinned at the edge of the band.
+    rng = np.random.default_rng(7)
+    for seed in range(3):
+        step = np.where(TIME > (0.3 + 0.2 * seed) * RECORD, 1.0, 0.0)
+        fit = extract_lines(TIME, step + rng.normal(0, 0.01, N))
+        assert fit.lines == (), fit.f_Hz
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_slightly_drifting_line_gets_no_companion(seed):
+    # 200 MHz, FWHM 3 MHz, its frequency drifting by 0.5 MHz over the record, SNR 100.
+    drift = 0.5e6 / RECORD
+    phase = 2 * np.pi * (200e6 * TIME + 0.5 * drift * TIME**2)
+    signal = np.exp(-np.pi * 3e6 * TIME) * np.cos(phase)
+    fit = extract_lines(TIME, signal + np.random.default_rng(60 + seed).normal(0, 0.01, N))
+    assert len(fit.lines) == 1, fit.f_Hz
+    # Its frequency is the drifting one's, near the start of the record where it is strong.
+    assert 200e6 <= fit.f_Hz[0] <= 200.5e6
+
+
+def _pulls_in_correlated_noise(reps, seed):
+    truth = lines([120e6], [4e6], [1.0], [0.7])
+    rng = np.random.default_rng(seed)
+    pulls = []
+    for _ in range(reps):
+        fit = extract_lines(TIME, clean(truth) + ar1(rng, N, 0.02))
+        assert len(fit.lines) == 1, fit.f_Hz
+        pulls.append([(fit.f_Hz[0] - 120e6) / fit.sigma_Hz[0],
+                      (fit.fwhm_Hz[0] - 4e6) / fit.lines[0].fwhm_sigma_Hz])
+    return np.abs(np.array(pulls))
+
+
+@pytest.mark.slow
+def test_a_line_in_correlated_noise_has_sane_intervals():
+    # 30 draws: the stated 95 % intervals cover at least 80 % (the binomial standard error
+    # is 0.04; with the white-noise sigma, too small by about 2.3 at 120 MHz, about 60 %).
+    pulls = _pulls_in_correlated_noise(30, seed=5)
+    assert np.all((pulls < 1.959964).mean(axis=0) >= 0.8), pulls
+    assert np.all((pulls < 1.0).mean(axis=0) >= 0.45), pulls
+
+
+def test_a_growing_line_is_refused_with_a_warning():
+    # Its width beyond the bound -1 / (pi N dt): fitted there with a meaningless sigma.
+    growing = lines([150e6], [-8e6], [0.3], [0.2])
+    signal = clean(growing) + np.random.default_rng(4).normal(0, 0.01, N)
+    with pytest.warns(ExtractionWarning, match="growing faster than the record allows"):
+        fit = extract_lines(TIME, signal)
+    assert all(abs(line.f_Hz - 150e6) > 5e6 for line in fit.lines)
+
+
+def test_a_line_that_grows_within_the_bound_is_kept_with_a_warning():
+    growing = lines([150e6], [-1e6], [0.3], [0.2])
+    signal = clean(growing) + np.random.default_rng(4).normal(0, 0.003, N)
+    with pytest.warns(ExtractionWarning, match=r"the line at 1\.5\d*e\+08 Hz grows"):
+        fit = extract_lines(TIME, signal)
+    assert len(fit.lines) == 1
+    assert abs(fit.fwhm_Hz[0] + 1e6) <= 4 * fit.lines[0].fwhm_sigma_Hz
+
+
+def test_a_clipped_line_is_flagged():
+    clipped = np.clip(np.sin(2 * np.pi * 60e6 * TIME), -0.7, 0.7)
+    with pytest.warns(ExtractionWarning, match="largest value 0.7 in 100 of 400 samples"):
+        extract_lines(TIME, clipped, background="none")
+
+
+def test_an_ordinary_trace_gives_no_warning():
+    signal = clean(SINGLE) + np.random.default_rng(9).normal(0, 0.01, N)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ExtractionWarning)
+        fit = extract_lines(TIME, signal)
+    assert len(fit.lines) == 1 and fit.noise_ar == ()
