@@ -31,7 +31,7 @@ _MIN_SAMPLES = 16
 #: Most samples of one trace. Memory grows as about 650 bytes a sample (the least squares'
 #: Jacobian, N x P doubles with P up to 27, and its copies; the detection spectrum
 #: zero-padded to 8 N; the pencil's Gram matrix is O(N + L^2)): 10^6 samples peak at
-#: 0.67 GB, this bound at about 1.4 GB (tests/helpers/bench_extraction_memory.py).
+#: 0.69 GB, this bound at 1.25 GB (tests/helpers/bench_extraction_memory.py).
 MAX_SAMPLES = 2_000_000
 #: Highest order of the autoregressive noise model, and the level of the test that the
 #: residual is white (:func:`_noise_model`).
@@ -193,7 +193,7 @@ def _validate(time_s, signal):
         raise ValueError(f"`time_s` must have at least {_MIN_SAMPLES} samples, got {len(time)}")
     if len(time) > MAX_SAMPLES:
         raise ValueError(f"the trace has {len(time)} samples, more than the {MAX_SAMPLES} the "
-                         f"extraction handles (about 1.4 GB of memory): leave out the samples "
+                         f"extraction handles (about 1.3 GB of memory): leave out the samples "
                          f"after the lines have decayed, or average neighbouring samples")
     for name, array in (("time_s", time), ("signal", values)):
         if not np.all(np.isfinite(array)):

@@ -32,3 +32,17 @@ def test_a_trace_beyond_the_bound_is_refused_before_any_work():
     with pytest.raises(ValueError, match=f"the trace has {n} samples, more than the "
                                          f"{MAX_SAMPLES}"):
         extract_lines(np.arange(n) * 1e-9, np.zeros(n))
+
+
+def test_extract_peaks_names_the_trace_beyond_the_bound():
+    # InputError: exit status 2 from the command line, one line naming the trace.
+    from types import SimpleNamespace
+
+    from monofit.errors import InputError
+    from monofit.extraction import extract_peaks
+
+    n = MAX_SAMPLES + 1
+    trace = SimpleNamespace(time_s=np.arange(n) * 1e-9, signal=np.zeros(n), k_rad_per_m=1e6,
+                            wavelength_m=None, source="long.csv")
+    with pytest.raises(InputError, match=r"^long\.csv: the trace has 2000001 samples"):
+        extract_peaks([trace])

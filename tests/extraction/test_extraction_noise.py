@@ -83,8 +83,9 @@ def _pulls_in_correlated_noise(reps, seed):
 
 @pytest.mark.slow
 def test_a_line_in_correlated_noise_has_sane_intervals():
-    # 30 draws: the stated 95 % intervals cover at least 80 % (the binomial standard error
-    # is 0.04; with the white-noise sigma, too small by about 2.3 at 120 MHz, about 60 %).
+    # 30 draws: the stated 95 % intervals cover at least 80 % (binomial standard error
+    # 0.04; measured 0.87 for f, 1.00 for the width; 68 %: 0.63, 0.73). With the white
+    # noise model the same draws give false companions (the line count fails).
     pulls = _pulls_in_correlated_noise(30, seed=5)
     assert np.all((pulls < 1.959964).mean(axis=0) >= 0.8), pulls
     assert np.all((pulls < 1.0).mean(axis=0) >= 0.45), pulls
