@@ -115,9 +115,13 @@ def local_excess(frequency, power, inside, n, noise_power) -> np.ndarray:
     block leaves it unchanged), interpolated between block centres. Where that level is
     more than LOCAL_EXCESS times the band's (the slope of a red spectrum: AR(1) noise of
     lag-1 correlation 0.9 is 5 to 19 times its mean below 0.05 cycles per sample) the
-    factor is their ratio, else 1. The quartile of a block of white noise exceeds 3 times
-    its expectation with probability about 1e-3 (binomial: at most 3 of 16 exponentials
-    below 0.86 times their mean), so that white noise keeps the band's threshold.
+    factor is their ratio, else 1. The quartile of a block of pure white noise exceeds 3
+    times its expectation with probability about 1e-3 (binomial: at most 3 of 16
+    exponentials below 0.86 times their mean). The Lorentzian wings of a strong line are
+    such a level too (there the cross term of line and noise makes peaks far above the
+    noise power): the threshold is raised in the blocks around it (in about half of white
+    traces with lines at SNR 50), so that a line much weaker than a neighbour within 16 / n
+    may go undetected (it can still be fitted: K goes up to twice the detected peaks).
     """
     factor = np.ones_like(power)
     index = np.flatnonzero(inside)
