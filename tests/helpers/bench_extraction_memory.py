@@ -1,10 +1,11 @@
 """Peak memory and time of `extract_lines` on long traces (prints, no test).
 
-    python tests/helpers/bench_extraction_memory.py [N ...]      (default 1e5 1e6 1e7)
+    python tests/helpers/bench_extraction_memory.py [--ar1] [N ...]   (default 1e5 1e6 1e7)
 
 Each size runs in its own process (its peak resident memory, ``ru_maxrss``, is its own):
 one line of 20 / T FWHM at 0.1 cycles per sample on an exponential background, white noise
-(SNR 20), sampled at 1 ns. Printed: samples, lines found, wall time, the time of one
+(SNR 20), or with ``--ar1`` AR(1) noise of lag-1 correlation 0.9 (the whitened path),
+sampled at 1 ns. Printed: samples, lines found, wall time, the time of one
 ``numpy.fft.rfft`` of the same length in the same process (the baseline) and their ratio,
 peak RSS (MB); or the refusal's message when the trace is beyond the bound.
 """
@@ -16,7 +17,7 @@ import time
 import numpy as np
 
 
-def one(n: int) -> None:
+def one(n: int, ar1: bool = False) -> None:
     from monofit.extraction import damped_sinusoids, extract_lines
 
     dt = 1e-9
@@ -26,7 +27,12 @@ def one(n: int) -> None:
                               background="exponential",
                               background_parameters={"offset": 0.1, "amplitude": 2.0,
                                                      "rate_per_s": 3.0 / record})
-    signal += np.random.default_rng(1).normal(0.0, 0.05, n)
+    noise = np.random.default_rng(1).normal(0.0, 0.05, n)
+    if ar1:
+        from scipy.signal import lfilter
+
+        noise = lfilter([1.0], [1.0, -0.9], noise * np.sqrt(1 - 0.81))
+    signal += noise
     start = time.perf_counter()
     np.fft.rfft(signal)
     baseline = time.perf_counter() - start
@@ -43,8 +49,12 @@ def one(n: int) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) > 2 and sys.argv[1] == "--one":
-        one(int(float(sys.argv[2])))
+    arguments = sys.argv[1:]
+    correlated = "--ar1" in arguments
+    arguments = [a for a in arguments if a != "--ar1"]
+    if arguments and arguments[0] == "--one":
+        one(int(float(arguments[1])), correlated)
     else:
-        for size in sys.argv[1:] or ["1e5", "1e6", "1e7"]:
-            subprocess.run([sys.executable, __file__, "--one", size], check=False)
+        for size in arguments or ["1e5", "1e6", "1e7"]:
+            subprocess.run([sys.executable, __file__, "--one", size]
+                           + (["--ar1"] if correlated else []), check=False)
