@@ -18,6 +18,7 @@ trace is fitted from by default: after the pump and the settling), :func:`cramer
 from ._lines import (
     CRITERIA,
     DetectionSpectrum,
+    ExtractionWarning,
     LineEstimate,
     LineFit,
     detection_spectrum,
@@ -33,6 +34,7 @@ __all__ = [
     "CramerRao",
     "DetectionSpectrum",
     "ExtractedPeaks",
+    "ExtractionWarning",
     "LineEstimate",
     "LineFit",
     "cramer_rao_bound",
