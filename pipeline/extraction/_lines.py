@@ -295,7 +295,6 @@ def extract_lines(
     time, dt, setting = detection.time, detection.dt, detection.setting
     rate0, residual, peaks = detection.rate0, detection.residual, detection.peaks
     scale, offset = detection.scale, detection.offset
-    n_samples = len(time)
     n_detected = len(peaks)
     k_max = min(max_lines, max(1, 2 * n_detected)) if max_lines else 0
     basis = pencil_basis(residual, 2 * k_max + 2) if k_max else None
