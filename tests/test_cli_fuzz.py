@@ -12,6 +12,7 @@ import contextlib
 import io
 import json
 import math
+import re
 import tempfile
 from pathlib import Path
 
@@ -20,6 +21,8 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from monofit.cli import main
+from monofit.errors import FitError
+from monofit.formats.files import LOCK_FILE
 from monofit.formats.benchmarks import SCENES_DIR
 from monofit.formats.parameters import MODEL_NAMES
 from monofit.formats.traces import Trace, write_trace
@@ -330,3 +333,78 @@ def test_synth_traces_outputs_and_settings(target, options, key, value):
         if status == 0:
             written = sorted(p.name for p in Path(out).glob("*.csv"))
             assert written == [f"silica-isolated_{i:02d}.csv" for i in range(14)]
+
+
+#: Ways a trace file given to `monofit fit` goes wrong: hostile metadata, times in another
+#: unit or uneven, missing or non-finite samples, a byte-order mark, other delimiters.
+TRACE_MUTATIONS = {
+    "as written": lambda text: text,
+    "zero period": lambda text: text.replace("# k_rad_per_m: 2094395.1023931953",
+                                             "# k_rad_per_m: 0"),
+    "negative period": lambda text: text.replace("# k_rad_per_m: 2094395.1023931953",
+                                                 "# wavelength_m: -3e-6"),
+    "tiny period": lambda text: text.replace("# k_rad_per_m: 2094395.1023931953",
+                                             "# wavelength_m: 1e-320"),
+    "huge period": lambda text: text.replace("# k_rad_per_m: 2094395.1023931953",
+                                             "# k_rad_per_m: 1e300"),
+    "nan period": lambda text: text.replace("# k_rad_per_m: 2094395.1023931953",
+                                            "# k_rad_per_m: nan"),
+    "no period": lambda text: text.split("\n", 1)[1],
+    "two periods": lambda text: "# wavelength_m: 3e-6\n" + text,
+    "times in ns": lambda text: "\n".join(_scaled_time(line, 1e9) for line in text.split("\n")),
+    "uneven time": lambda text: text.replace("\n5e-10,", "\n5.3e-10,", 1),
+    "nan sample": lambda text: re.sub(r"\n5e-10,[^\n]*", "\n5e-10,nan", text, count=1),
+    "inf sample": lambda text: re.sub(r"\n5e-10,[^\n]*", "\n5e-10,inf", text, count=1),
+    "empty cell": lambda text: re.sub(r"\n5e-10,[^\n]*", "\n5e-10,", text, count=1),
+    "three rows": lambda text: "\n".join(text.split("\n")[:5]) + "\n",
+    "header only": lambda text: "\n".join(text.split("\n")[:2]) + "\n",
+    "byte-order mark": lambda text: "\ufeff" + text,
+    "crlf": lambda text: text.replace("\n", "\r\n"),
+    "semicolons": lambda text: text.replace(",", ";"),
+    "duplicate row": lambda text: text.replace("\n5e-10,", "\n4e-10,0.7\n5e-10,", 1),
+    "peaks header": lambda text: text.replace("time_s,signal", "wavelength_m,f_Hz"),
+}
+
+
+def _scaled_time(line: str, factor: float) -> str:
+    if line and line[0].isdigit():
+        time, rest = line.split(",", 1)
+        return f"{float(time) * factor!r},{rest}"
+    return line
+
+
+def _stand_in_fit(*args, **kwargs):
+    raise FitError("stand-in: the trace was read and extracted; the fit itself is not run "
+                   "in the fuzz")
+
+
+@settings(_FAST, max_examples=25)
+@given(first=st.sampled_from(sorted(TRACE_MUTATIONS)),
+       second=st.sampled_from(sorted(TRACE_MUTATIONS)),
+       extra=st.sampled_from([[], ["--start", "1e-9"], ["--start", "-1"], ["--time-unit", "ns"],
+                              ["--wavelength", "3e-6"], ["--wavelength", "0"], ["--k", "nan"]]))
+def test_fit_on_a_hostile_trace_never_shows_a_traceback(first, second, extra):
+    """`monofit fit TRACE` on broken trace files: exit 0, 1 or 2 with one message, no
+    traceback, the inputs intact and the fit folder's lock released (the fit itself is a
+    stand-in that fails as a method failure: the trace path is what is fuzzed)."""
+    import monofit.api
+
+    with tempfile.TemporaryDirectory() as name:
+        folder = Path(name)
+        _output_folder(folder)
+        hostile = folder / "hostile.csv"
+        text = (folder / "t.csv").read_text(encoding="utf-8")
+        hostile.write_text(TRACE_MUTATIONS[second](TRACE_MUTATIONS[first](text)),
+                           encoding="utf-8", newline="")
+        before = _snapshot(folder)
+        argv = ["fit", str(hostile), "--scene", str(SCENES_DIR / "silica-isolated.toml"),
+                "--out", str(folder / "fit"), *extra]
+        real = monofit.api.fit
+        monofit.api.fit = _stand_in_fit
+        try:
+            status, after = _checked(argv, folder, before)
+        finally:
+            monofit.api.fit = real
+        assert after["hostile.csv"] == before["hostile.csv"]
+        assert status in (1, 2)
+        assert not (folder / "fit" / LOCK_FILE).exists()
