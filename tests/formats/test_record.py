@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import pytest
 from scipy import stats
@@ -43,8 +44,17 @@ def test_every_committed_result_loads_and_round_trips(path):
     assert record.verdict.n_explained == document["peaks"]["n_peaks"] - flagged
 
 
-def test_an_old_record_takes_the_held_values_from_its_scene():
-    record = load_record(ROOT / "reports" / "silica-isolated" / "fit")
+def test_an_old_record_takes_the_held_values_from_its_scene(tmp_path):
+    """A result.json written before the verdict and the held-fixed quantities (the committed
+    one with those keys taken out): the held values come from the scene its inputs.json
+    names, the verdict from the flagged peaks and the constrained flags."""
+    committed = ROOT / "reports" / "silica-isolated" / "fit"
+    document = json.loads((committed / "result.json").read_text(encoding="utf-8"))
+    for key in ("verdict", "held_fixed"):
+        document.pop(key, None)
+    (tmp_path / "result.json").write_text(json.dumps(document), encoding="utf-8")
+    shutil.copyfile(committed / "inputs.json", tmp_path / "inputs.json")
+    record = load_record(tmp_path)
     assert record.held_fixed["sphere"]["diameter_m"] == pytest.approx(1.08e-6, rel=1e-15)
     assert record.held_fixed["films"] == []
     assert record.verdict.goodness is None       # not recorded before the verdict
