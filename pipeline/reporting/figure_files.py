@@ -9,8 +9,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
-
 from ..formats.files import atomic_path, save_figure
 
 __all__ = ["FIGURE_DPI", "FIGURE_FORMATS", "VECTOR_FORMATS", "figure_paths", "write_figure"]
@@ -60,6 +58,8 @@ def write_figure(figure, path: str | Path, *, dpi: int = FIGURE_DPI,
     ValueError
         For a `dpi` that is not a positive whole number, or an unsupported format.
     """
+    import matplotlib  # here, not at import: the command line reads FIGURE_DPI at start-up
+
     if isinstance(dpi, bool) or not isinstance(dpi, int) or dpi <= 0:
         raise ValueError(f"dpi must be a positive whole number, got {dpi!r}")
     paths = figure_paths(path, formats)

@@ -58,7 +58,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FitError, InputError
-from ..extraction import ExtractedPeaks, extract_lines, extract_peaks
+from ..extraction import ExtractedPeaks, ExtractionWarning, extract_lines, extract_peaks
 from ..formats.files import atomic_path, check_output_file, check_output_folder
 from ..formats.paths import output_path, slug
 from ..formats.peaks import Peaks
@@ -315,12 +315,18 @@ def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.rand
     # The strongest line's amplitude at t0 (as the extraction benchmark defines SNR).
     scale = float(np.max(np.abs(acoustic - acoustic.mean())))
     quiet = acoustic / scale + 1e-7 * rng.standard_normal(n)
-    lines = extract_lines(time, quiet, max_lines=6, background="constant").lines
-    if not lines:
-        # The quasi-static settling of the surface after the step (a drop over the first
-        # few ns, the bulk and surface arrivals) is no constant: where it hides every line
-        # from the constant background (silica-hexagonal at 4 um), fit it as exponential.
-        lines = extract_lines(time, quiet, max_lines=6, background="exponential").lines
+    with warnings.catch_warnings():
+        # This extraction only sets the scale (the strongest line's amplitude): its remarks
+        # on lines of a nearly noiseless record (a width 3 sigma below zero) are not the
+        # dataset's, whose own extraction reports them.
+        warnings.simplefilter("ignore", ExtractionWarning)
+        lines = extract_lines(time, quiet, max_lines=6, background="constant").lines
+        if not lines:
+            # The quasi-static settling of the surface after the step (a drop over the first
+            # few ns, the bulk and surface arrivals) is no constant: where it hides every
+            # line from the constant background (silica-hexagonal at 4 um), fit it as
+            # exponential.
+            lines = extract_lines(time, quiet, max_lines=6, background="exponential").lines
     if not lines:
         raise InputError(f"k = {k!r} rad/m: the simulated signal shows no line")
     strongest = max(lines, key=lambda line: line.amplitude)
