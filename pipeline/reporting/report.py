@@ -845,6 +845,7 @@ def _scene_blocks(job: SceneJob, scene: Scene, result: dict, rms: float, n_inlie
                   trace: TracePanel | None = None, leaky: bool = False):
     """The scene page, section by section."""
     blocks = _summary_blocks(job, result)
+    blocks += _verdict_blocks(result)
     blocks += _figure_blocks(zoomed, crossover, leaky=leaky)
     if trace is not None:
         blocks += _trace_blocks(trace)
@@ -875,6 +876,38 @@ def _summary_blocks(job: SceneJob, result: dict) -> list:
         blocks.append(Paragraph(f"WARNING: the posterior did not converge: "
                                 f"{diagnostics['message']}. The intervals below are those of "
                                 "a chain too short to trust."))
+    return blocks
+
+
+#: The held-fixed groups of result.json's ``held_fixed``, as the page names them.
+_HELD_GROUPS = (("sphere", "sphere"), ("substrate", "substrate (half-space)"),
+                ("monolayer", "monolayer"))
+
+
+def _verdict_blocks(result: dict) -> list:
+    """The fit's verdict (result.json's ``verdict``: peaks explained and flagged, parameters
+    constrained, the goodness of fit) and the quantities held fixed beside the intervals
+    (``held_fixed``: the intervals below hold only as far as these are exact)."""
+    source = f"{FIT_DIR}/result.json"
+    blocks = []
+    verdict = result.get("verdict")
+    if verdict is not None:
+        blocks.append(Heading("Verdict"))
+        blocks.append(Paragraph(f"The fit's verdict is {verdict['status']}: "
+                                f"{verdict['message'].split(': ', 1)[-1]}."))
+    held = result.get("held_fixed")
+    if held:
+        rows = [[f"{label}: {key}", _number(result, "held_fixed", group, key, source=source)]
+                for group, label in _HELD_GROUPS
+                for key, value in held.get(group, {}).items()
+                if isinstance(value, (int, float)) and not isinstance(value, bool)]
+        rows += [[f"film {i + 1} (from the top): {key}",
+                  _number(result, "held_fixed", "films", i, key, source=source)]
+                 for i, film in enumerate(held.get("films", ())) for key in film]
+        blocks.append(Table(["held fixed", "value"], rows, name="held_fixed"))
+        blocks.append(Paragraph(
+            "Held fixed: the sphere, substrate and film properties above are taken as exact; "
+            "the intervals below do not include their uncertainty."))
     return blocks
 
 

@@ -16,6 +16,8 @@ from monofit.reporting.report import (
     peak_status,
     write_index,
 )
+from pages import named_tables
+from paths import ROOT
 
 
 def test_one_status_per_peak_flagged_first_then_the_branch_kind():
@@ -115,3 +117,24 @@ def test_committed_leaky_fit_page_gives_each_peak_one_status(tmp_path):
     for name in ("dispersion", "modes", "residuals"):
         assert (tmp_path / "silica-leaky" / f"{name}.svg").is_file()
         assert f"({name}.svg)" in page
+
+
+@pytest.mark.parametrize("page", sorted((ROOT / "reports").glob("*/fit/result.json")),
+                         ids=lambda p: p.parent.parent.name)
+def test_committed_page_states_its_verdict_and_what_was_held_fixed(page):
+    """Every committed scene page says the fit's verdict and lists every held-fixed number
+    of result.json (its values are checked against result.json with the page's other
+    numbers, tests/reporting/test_report.py)."""
+    result = json.loads(page.read_text(encoding="utf-8"))
+    html = page.parent.parent / "index.html"
+    text = html.read_text(encoding="utf-8")
+    assert f"The fit&#x27;s verdict is {result['verdict']['status']}" in text or \
+        f"The fit's verdict is {result['verdict']['status']}" in text
+    held = result["held_fixed"]
+    expected = [f"{label}: {key}" for group, label in (("sphere", "sphere"),
+                ("substrate", "substrate (half-space)"), ("monolayer", "monolayer"))
+                for key, value in held[group].items() if not isinstance(value, str)]
+    expected += [f"film {i + 1} (from the top): {key}" for i, film in enumerate(held["films"])
+                 for key in film]
+    rows = named_tables(html)["held_fixed"]
+    assert [row[0].replace("\\_", "_") for row in rows[1:]] == expected
