@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cases import silica
+from helpers.cases import silica
 
 TESTS = Path(__file__).resolve().parent
 

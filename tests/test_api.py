@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from numpy.testing import assert_allclose, assert_array_equal
 
 import monofit
-from fitcases import vertical_case
+from helpers.fitcases import vertical_case
 from monofit.formats.result import CONTRACT_KEYS
 from monofit.reporting.answer import decimals_for
 

@@ -12,9 +12,9 @@ import pytest
 
 import monofit.cli
 import monofit.models
+from helpers.paths import ROOT
 from monofit import load_scene
 from monofit.cli import main
-from paths import ROOT
 
 SCENES = ROOT / "data_synthetic" / "scenes"
 INTERACTING = str(SCENES / "silica-interacting.toml")

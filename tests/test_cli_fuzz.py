@@ -22,8 +22,8 @@ from hypothesis import strategies as st
 
 from monofit.cli import main
 from monofit.errors import FitError
-from monofit.formats.files import LOCK_FILE
 from monofit.formats.benchmarks import SCENES_DIR
+from monofit.formats.files import LOCK_FILE
 from monofit.formats.parameters import MODEL_NAMES
 from monofit.formats.traces import Trace, write_trace
 from monofit.studies import synth_traces

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import monofit.models
-from fitcases import vertical_case
+from helpers.fitcases import vertical_case
 from monofit.cli import main
 from monofit.formats.files import folder_lock
 from monofit.formats.peaks import write_peaks

@@ -7,11 +7,11 @@ import shutil
 import numpy as np
 import pytest
 
+from helpers.paths import ROOT
 from monofit.api import is_trace_source, peaks_from_traces, trace_starts
 from monofit.cli import main
 from monofit.formats.peaks import read_peaks
 from monofit.formats.traces import Trace, read_trace, write_trace
-from paths import ROOT
 
 PYTGS = ROOT / "tests" / "data" / "pytgs"
 SCENE = ROOT / "data_synthetic" / "scenes" / "silica-isolated.toml"

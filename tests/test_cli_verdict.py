@@ -12,10 +12,10 @@ import time
 import numpy as np
 import pytest
 
-from fitcases import scene_file, vertical_case
+from helpers.fitcases import scene_file, vertical_case
+from helpers.paths import ROOT
 from monofit.cli import main
 from monofit.formats.peaks import write_peaks
-from paths import ROOT
 
 FAST = '[fit]\nn_walkers = 8\nn_starts = 2\nseed = 3\nparameterisation = "stiffness"\n'
 PEAKS = ROOT / "data_synthetic" / "peaks" / "silica-isolated.csv"

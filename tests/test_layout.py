@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from paths import ROOT
+from helpers.paths import ROOT
 
 #: Folder -> import name (pyproject.toml's package-dir).
 FOLDERS = {"pipeline": "monofit", "models": "monofit.models"}

@@ -7,7 +7,7 @@ import re
 import matplotlib
 import pytest
 
-from paths import ROOT
+from helpers.paths import ROOT
 
 
 def _session() -> str:

@@ -1,7 +1,7 @@
 """The FFT-Lorentzian baseline finds an isolated line and merges two within 1 / T."""
 import numpy as np
 
-from extraction_cases import RECORD, SINGLE, TIME, N, clean, pair
+from helpers.extraction_cases import RECORD, SINGLE, TIME, N, clean, pair
 from monofit.extraction.baseline import fft_lorentzian, lorentzian
 
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from extraction_cases import BACKGROUND, DT, THREE, TIME, N
+from helpers.extraction_cases import BACKGROUND, DT, THREE, TIME, N
 from monofit.extraction import _model, cramer_rao_bound, damped_sinusoids
 
 

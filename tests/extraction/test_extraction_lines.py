@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from extraction_cases import (
+from helpers.extraction_cases import (
     BACKGROUND,
     RECORD,
     SINGLE,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from extraction_cases import RECORD, SINGLE, TIME, N, clean, lines
+from helpers.extraction_cases import RECORD, SINGLE, TIME, N, clean, lines
 from monofit.extraction import ExtractionWarning, extract_lines
 from monofit.extraction._lines import _noise_model
 

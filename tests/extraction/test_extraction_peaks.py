@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from extraction_cases import SINGLE, THREE, TIME, N, bound, clean
+from helpers.extraction_cases import SINGLE, THREE, TIME, N, bound, clean
 from monofit.errors import InputError
 from monofit.extraction import PEAK_TABLE_COLUMNS, ExtractionWarning, extract_peaks
 from monofit.formats.traces import Trace

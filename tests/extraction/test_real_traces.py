@@ -26,9 +26,9 @@ noise), hence slow-marked.
 """
 import numpy as np
 import pytest
-from paths import ROOT
-from tungsten import tungsten_rayleigh_speed
 
+from helpers.paths import ROOT
+from helpers.tungsten import tungsten_rayleigh_speed
 from monofit.cli import main
 from monofit.formats.peaks import read_peaks
 

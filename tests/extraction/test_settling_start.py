@@ -63,8 +63,7 @@ def test_malformed_input_names_the_arguments():
 def test_tungsten_record_starts_after_its_spike():
     """The laboratory record (PyTGS, tungsten at 4 um): a 25 ns pre-trigger, the spike at
     25.5 ns, then the SAW at c_R / lambda: the start is the spike plus 4 SAW periods."""
-    from paths import ROOT
-
+    from helpers.paths import ROOT
     from monofit.formats.traces import read_traces
 
     (trace,) = read_traces(
@@ -72,7 +71,7 @@ def test_tungsten_record_starts_after_its_spike():
     signal = trace.signal
     pump = trace.time_s[int(np.argmax(np.abs(signal - np.median(signal))))]
     assert pump == pytest.approx(25.5e-9, abs=0.05e-9)
-    from tungsten import tungsten_rayleigh_speed
+    from helpers.tungsten import tungsten_rayleigh_speed
 
     f_saw = tungsten_rayleigh_speed() / 4e-6
     # the strongest line is the SAW to 1 % (nominal grating period, walk-off): 4 periods

@@ -9,6 +9,7 @@ import shutil
 import pytest
 from scipy import stats
 
+from helpers.paths import ROOT
 from monofit.errors import InputError
 from monofit.formats.record import (
     FLAGGED_FAILURE_FRACTION,
@@ -18,7 +19,6 @@ from monofit.formats.record import (
     load_record,
     log_text,
 )
-from paths import ROOT
 
 COMMITTED = sorted((ROOT / "reports").glob("*/fit/result.json"))
 

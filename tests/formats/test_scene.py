@@ -9,11 +9,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
+from helpers.paths import ROOT
 from monofit import InputError, Scene, load_scene
 from monofit.formats.parameters import MODEL_NAMES
 from monofit.models import Material, Monolayer, resonances
 from monofit.models.contact import effective_modulus, effective_shear_modulus
-from paths import ROOT
 
 SCENES = ROOT / "data_synthetic" / "scenes"
 

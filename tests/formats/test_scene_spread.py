@@ -6,10 +6,10 @@ import sys
 import numpy as np
 import pytest
 
+from helpers.paths import ROOT
 from monofit import InputError, load_scene
 from monofit.inference.params import build_problem
 from monofit.models import response
-from paths import ROOT
 
 ISOLATED = (ROOT / "data_synthetic" / "scenes" / "silica-isolated.toml").read_text("utf-8")
 INTERACTING = (ROOT / "data_synthetic" / "scenes" / "silica-interacting.toml").read_text("utf-8")

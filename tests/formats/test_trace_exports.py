@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
+from helpers.paths import ROOT
 from monofit.errors import InputError
 from monofit.formats.traces import TraceReading, read_trace, read_traces
-
-from paths import ROOT
 
 PYTGS = ROOT / "tests" / "data" / "pytgs"
 W_SPOT01 = PYTGS / "Tungsten_Calibration-2025-04-28-04.00um-spot01-POS-1.txt"

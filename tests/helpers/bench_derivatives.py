@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from cases import k_crossing, silica
+from helpers.cases import k_crossing, silica
 from monofit.models import branch_derivatives, solve
 from monofit.models.derivatives import SPRINGS
 

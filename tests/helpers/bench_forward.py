@@ -18,10 +18,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 
-import reference
+if __package__ in (None, ""):  # run as a script (python tests/helpers/NAME.py)
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from helpers import reference
 from monofit.inference.timing import call_times
 from monofit.models import Layer, Material, Monolayer, resonances, solve
 from monofit.models.elastic import dynamic_stiffness

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -24,7 +25,10 @@ from monofit.inference import least_squares as lsq_module
 from monofit.inference.likelihood import PeakLikelihood
 from monofit.inference.params import build_problem
 from monofit.inference.scene_fit import fit_choice
-from paths import ROOT
+
+if __package__ in (None, ""):  # run as a script (python tests/helpers/NAME.py)
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from helpers.paths import ROOT
 
 SCENES = ("silica-isolated", "silica-interacting", "silica-vertical", "weak-coupling")
 

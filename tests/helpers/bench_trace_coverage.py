@@ -19,6 +19,7 @@ damped sinusoid.
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -31,7 +32,10 @@ from monofit.studies.synth_traces import (
     simulate_trace,
     trace_model,
 )
-from paths import ROOT
+
+if __package__ in (None, ""):  # run as a script (python tests/helpers/NAME.py)
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from helpers.paths import ROOT
 
 
 def noise_draws(scene, wavelength: float, reps: int, snr: float = 100.0):

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 
 import monofit.inference.likelihood as likelihood_module
 import monofit.models
-from fitcases import longwave_case, vertical_case
+from helpers.fitcases import longwave_case, vertical_case
 from monofit.errors import FitError
 from monofit.inference.least_squares import least_squares
 from monofit.inference.likelihood import PeakLikelihood

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from fitcases import leaky_case
+from helpers.fitcases import leaky_case
 from monofit.inference.least_squares import least_squares
 from monofit.inference.likelihood import PeakLikelihood
 from monofit.inference.params import build_problem

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from fitcases import leaky_case, longwave_case, make_peaks, scene_file
+from helpers.fitcases import leaky_case, longwave_case, make_peaks, scene_file
 from monofit import load_scene
 from monofit.inference import least_squares as lsq_module
 from monofit.inference.least_squares import least_squares

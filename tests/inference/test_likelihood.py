@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 
 import monofit.inference.likelihood as likelihood_module
 import monofit.models
-from fitcases import longwave_case, vertical_case
+from helpers.fitcases import longwave_case, vertical_case
 from monofit.formats.peaks import Peaks
 from monofit.inference.likelihood import LogPosterior, PeakLikelihood
 from monofit.inference.params import build_problem

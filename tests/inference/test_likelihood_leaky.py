@@ -8,7 +8,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 import monofit.models
-from fitcases import leaky_case, longwave_case
+from helpers.fitcases import leaky_case, longwave_case
 from monofit.formats.peaks import Peaks
 from monofit.inference.likelihood import PeakLikelihood
 from monofit.inference.params import build_problem

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cases import k_crossing, silica
+from helpers.cases import k_crossing, silica
+from helpers.paths import ROOT
 from monofit import load_scene, read_peaks, synthesize
 from monofit.inference.model_choice import (
     choose_model,
@@ -18,7 +19,6 @@ from monofit.inference.model_choice import (
 from monofit.inference.scene_fit import fit_choice, fit_least_squares
 from monofit.models import Layer, Material, solve
 from monofit.models.stitched import crossover
-from paths import ROOT
 
 DATA = ROOT / "data_synthetic"
 

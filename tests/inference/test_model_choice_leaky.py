@@ -5,7 +5,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 
-from fitcases import leaky_case, longwave_case
+from helpers.fitcases import leaky_case, longwave_case
 from monofit.inference.model_choice import choose_model, parameter_cloud, peak_discrepancy
 from monofit.models import solve_batch
 

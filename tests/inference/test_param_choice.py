@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from fitcases import longwave_case, scene_file, vertical_case
+from helpers.fitcases import longwave_case, scene_file, vertical_case
+from helpers.paths import ROOT
 from monofit import load_scene, read_peaks
 from monofit.errors import InputError
 from monofit.inference.param_choice import (
@@ -25,7 +26,6 @@ from monofit.inference.params import build_problem
 from monofit.inference.scene_fit import fit_least_squares
 from monofit.inference.workflow import run_fit
 from monofit.models import contact_stiffness
-from paths import ROOT
 
 DATA = ROOT / "data_synthetic"
 SMALL = {"seed": 3, "n_starts": 1, "n_candidates": 32}

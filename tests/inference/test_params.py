@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 from scipy import integrate
 
 import monofit.models
-from fitcases import scene_file, vertical_case
+from helpers.fitcases import scene_file, vertical_case
 from monofit import InputError, load_scene
 from monofit.formats.parameters import PARAMETER_TABLE, label
 from monofit.inference.params import (

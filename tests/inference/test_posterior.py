@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from fitcases import longwave_case, vertical_case
+from helpers.fitcases import longwave_case, vertical_case
 from monofit.inference.least_squares import least_squares
 from monofit.inference.likelihood import LogPosterior, PeakLikelihood
 from monofit.inference.params import build_problem

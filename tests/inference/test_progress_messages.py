@@ -7,7 +7,7 @@ import logging
 import numpy as np
 import pytest
 
-from fitcases import vertical_case
+from helpers.fitcases import vertical_case
 from monofit.inference import posterior as posterior_module
 from monofit.inference.likelihood import LogPosterior, PeakLikelihood
 from monofit.inference.model_choice import _cost_comparison

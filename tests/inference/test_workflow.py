@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from fitcases import vertical_case
+from helpers.fitcases import vertical_case
 from monofit.cli import main
 from monofit.formats.peaks import write_peaks
 from monofit.formats.result import (

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from helpers.paths import ROOT
 from monofit import load_scene
 from monofit.models import resonances, solve
 from monofit.models.character import CHARACTERS, branch_name, mode_character
-from paths import ROOT
 
 SCENES = ROOT / "data_synthetic" / "scenes"
 _RESONANCE_KEY = {"N": "f_N_Hz", "HR": "f_HR_Hz", "RH": "f_RH_Hz"}

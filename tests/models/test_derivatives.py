@@ -9,10 +9,16 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-import reference as ref
-from cases import ADHESION, DIAMETER, SILICA, k_crossing, silica
-from monofit.models import (DispersionError, Layer, Monolayer, adhesion_derivatives,
-                            branch_derivatives, solve)
+from helpers import reference as ref
+from helpers.cases import ADHESION, DIAMETER, SILICA, k_crossing, silica
+from monofit.models import (
+    DispersionError,
+    Layer,
+    Monolayer,
+    adhesion_derivatives,
+    branch_derivatives,
+    solve,
+)
 from monofit.models.derivatives import SPRINGS
 from monofit.models.names import LADDER
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cases import DIAMETER, SILICA, k_crossing, silica
+from helpers.cases import DIAMETER, SILICA, k_crossing, silica
 from monofit.models import DispersionError, Material, Monolayer, resonances, solve
 from monofit.models.contact_resonances import horizontal_rotational_resonances
 from monofit.models.elastic import dynamic_stiffness, mode_count

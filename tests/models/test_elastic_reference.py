@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-import reference as ref
-from cases import DIAMETER, SILICA, k_crossing, silica
+from helpers import reference as ref
+from helpers.cases import DIAMETER, SILICA, k_crossing, silica
 from monofit.models import Material, Monolayer, solve
 
 RTOL = 1e-10

@@ -14,7 +14,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.special import wofz
 
-from cases import k_crossing
+from helpers.cases import k_crossing
 from monofit.models import response, solve
 from monofit.models.ensemble import isolated_average
 from monofit.models.surface_response import isolated_response

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from cases import ADHESION, DIAMETER, SILICA
+from helpers.cases import ADHESION, DIAMETER, SILICA
 from monofit.models import Layer, Material, Monolayer, solve
 from monofit.models.elastic import dynamic_stiffness, mode_count
 from monofit.models.halfspace import surface_stiffness

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from cases import SILICA
+from helpers.cases import SILICA
 from monofit.models import Layer, Material, Monolayer, solve
 from monofit.models.layered import (
     MAX_FILM_KH,

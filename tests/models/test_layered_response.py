@@ -12,7 +12,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from cases import SILICA
+from helpers.cases import SILICA
 from monofit.models import DispersionError, Layer, Material, Monolayer, response, solve
 from monofit.models.layered import layered_surface_stiffness, thin_film_coefficient
 from monofit.models.layered_outgoing import condense_layers, layer_matrix, propagator

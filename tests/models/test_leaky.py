@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-import reference as ref
-from cases import DIAMETER, SILICA, k_crossing, silica
+from helpers import reference as ref
+from helpers.cases import DIAMETER, SILICA, k_crossing, silica
 from monofit.models import DispersionError, Material, Monolayer, branches, solve
 from monofit.models.halfspace import surface_stiffness
 from monofit.models.leaky import leaky_poles, sheet_alpha_beta, surface_stiffness_sheet

@@ -15,7 +15,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from cases import SILICA, silica
+from helpers.cases import SILICA, silica
 from monofit.models import (
     MODELS,
     DispersionError,

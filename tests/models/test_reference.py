@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-import reference as ref
+from helpers import reference as ref
 from monofit.models.contact_resonances import omega_hr_rh_paper, resonances
 from monofit.models.materials import Material
 from monofit.models.rayleigh import rayleigh_speed

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cases import DIAMETER, silica
+from helpers.cases import DIAMETER, silica
 from monofit.models import resonances, solve
 from monofit.models.contact_resonances import horizontal_rotational_resonances
 

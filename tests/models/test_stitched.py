@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cases import SILICA, k_crossing, silica
+from helpers.cases import SILICA, k_crossing, silica
 from monofit.models import Material, Monolayer, resonances, solve
 from monofit.models.elastic import dynamic_stiffness, mode_count
 from monofit.models.spheres import sphere_block

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-import reference as ref
-from cases import k_crossing, silica
+from helpers import reference as ref
+from helpers.cases import k_crossing, silica
 from monofit.models import response, solve
 
 

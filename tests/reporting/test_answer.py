@@ -10,11 +10,11 @@ import re
 import pandas as pd
 import pytest
 
+from helpers.paths import ROOT
 from monofit.cli import main
 from monofit.formats.record import ParameterEstimate, load_record
 from monofit.reporting.answer import decimals_for, format_answer, rounded_row
 from monofit.reporting.fit_result import FitResult, load_result
-from paths import ROOT
 
 FOLDER = ROOT / "reports" / "silica-isolated" / "fit"
 

@@ -6,6 +6,7 @@ import re
 
 import pytest
 
+from helpers.pages import html_page, markdown_tables, shown_agrees
 from monofit.reporting.document import (
     Code,
     Figure,
@@ -24,7 +25,6 @@ from monofit.reporting.document import (
     to_html,
     to_markdown,
 )
-from pages import html_page, markdown_tables, shown_agrees
 
 
 def test_format_value():

@@ -6,9 +6,9 @@ import xml.etree.ElementTree as ElementTree
 import pytest
 from matplotlib.figure import Figure
 
+from helpers.paths import ROOT
 from monofit.cli import main
 from monofit.reporting.figure_files import FIGURE_DPI, figure_paths, write_figure
-from paths import ROOT
 
 SCENE = ROOT / "data_synthetic" / "scenes" / "silica-interacting.toml"
 SVG = "{http://www.w3.org/2000/svg}"

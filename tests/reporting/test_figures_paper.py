@@ -6,6 +6,7 @@ import re
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+from helpers.paths import ROOT
 from monofit import load_scene, synthesize
 from monofit.models import resonances, solve
 from monofit.models.character import branch_name
@@ -15,7 +16,6 @@ from monofit.reporting.report_plots import (
     plot_fit_dispersion,
     plot_residuals,
 )
-from paths import ROOT
 
 SCENES = ROOT / "data_synthetic" / "scenes"
 

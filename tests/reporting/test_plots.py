@@ -12,6 +12,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from numpy.testing import assert_allclose
 
+from helpers.paths import ROOT
 from monofit import load_scene, synthesize
 from monofit.cli import main
 from monofit.models import Dispersion, resonances, solve
@@ -26,7 +27,6 @@ from monofit.reporting.report_plots import (
     resonance_window,
 )
 from monofit.studies.synth import true_branches
-from paths import ROOT
 
 SCENES = ROOT / "data_synthetic" / "scenes"
 PNG = b"\x89PNG\r\n\x1a\n"

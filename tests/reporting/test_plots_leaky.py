@@ -4,11 +4,11 @@ import math
 import numpy as np
 from matplotlib.collections import LineCollection, PolyCollection
 
+from helpers.paths import ROOT
 from monofit import load_scene, synthesize
 from monofit.models import resonances, solve
 from monofit.reporting.plots import plot_peaks
 from monofit.reporting.report_plots import plot_fit_dispersion
-from paths import ROOT
 
 SCENE = ROOT / "data_synthetic" / "scenes" / "silica-leaky.toml"
 

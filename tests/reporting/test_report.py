@@ -13,7 +13,18 @@ from pathlib import Path
 
 import pytest
 
-from fitcases import SILICA
+from helpers.fitcases import SILICA
+from helpers.pages import (
+    check_numbers,
+    check_page,
+    chromium,
+    html_page,
+    markdown_tables,
+    measure_layout,
+    named_tables,
+    run_chromium,
+)
+from helpers.paths import ROOT
 from monofit import load_scene, synthesize, write_peaks
 from monofit.cli import main
 from monofit.formats.paths import slug
@@ -33,17 +44,6 @@ from monofit.reporting.report import (
     write_index,
     write_scene_report,
 )
-from pages import (
-    check_numbers,
-    check_page,
-    chromium,
-    html_page,
-    markdown_tables,
-    measure_layout,
-    named_tables,
-    run_chromium,
-)
-from paths import ROOT
 
 REPORTS = ROOT / "reports"
 

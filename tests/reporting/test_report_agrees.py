@@ -5,6 +5,8 @@ import json
 import numpy as np
 import pytest
 
+from helpers.pages import named_tables
+from helpers.paths import ROOT
 from monofit.formats.peaks import Peaks
 from monofit.reporting.report import (
     BOUND_BRANCH,
@@ -16,8 +18,6 @@ from monofit.reporting.report import (
     peak_status,
     write_index,
 )
-from pages import named_tables
-from paths import ROOT
 
 
 def test_one_status_per_peak_flagged_first_then_the_branch_kind():
@@ -90,9 +90,9 @@ def test_committed_leaky_fit_page_gives_each_peak_one_status(tmp_path):
     has a model width."""
     import shutil
 
+    from helpers.pages import named_tables
+    from helpers.paths import ROOT
     from monofit.reporting.report import scene_jobs, write_scene_report
-    from pages import named_tables
-    from paths import ROOT
 
     shutil.copytree(ROOT / "reports" / "silica-leaky" / "fit",
                     tmp_path / "silica-leaky" / "fit")

@@ -5,10 +5,10 @@ import json
 
 import pytest
 
-from fitcases import SILICA
+from helpers.fitcases import SILICA
+from helpers.pages import check_page, named_tables
 from monofit import load_scene, synthesize, write_peaks
 from monofit.reporting.report import BARE_FIT_FILE, film_bias, generate_reports
-from pages import check_page, named_tables
 
 SCENE = """# description: a small isolated silica scene under 200 nm of aluminium
 name = "tiny-coated"

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from fitcases import SILICA
+from helpers.fitcases import SILICA
+from helpers.pages import check_page, html_page, markdown_images, named_tables
 from monofit import load_scene, write_peaks
 from monofit.extraction import extract_lines
 from monofit.formats.peaks import Peaks, read_peaks
@@ -30,7 +31,6 @@ from monofit.studies.synth_traces import (
     settling_time,
     trace_at,
 )
-from pages import check_page, html_page, markdown_images, named_tables
 
 SCENE = """# description: a small isolated silica scene, its peaks through simulated traces
 name = "tiny-traces"

@@ -2,8 +2,8 @@
 with films; a benchmark that prints numbers, so only its bookkeeping is tested here."""
 import math
 
+from helpers.paths import ROOT
 from monofit.studies.bench import film_cost_table
-from paths import ROOT
 
 DATA = ROOT / "data_synthetic"
 

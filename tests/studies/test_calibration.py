@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from fitcases import SILICA
+from helpers.fitcases import SILICA
+from helpers.pages import check_page
 from monofit import load_scene
 from monofit.errors import InputError
 from monofit.reporting.report import write_calibration_report
@@ -24,7 +25,6 @@ from monofit.studies.calibration import (
     study_problem,
     summarise,
 )
-from pages import check_page
 
 SCENE = """name = "tiny-study"
 """ + SILICA + """

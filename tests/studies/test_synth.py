@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
+from helpers.paths import ROOT
 from monofit import InputError, load_scene, read_peaks, synthesize
 from monofit.cli import main
 from monofit.formats.peaks import UNKNOWN_BRANCH, format_peaks
@@ -19,7 +20,6 @@ from monofit.studies.synth import (
     true_branches,
     true_parameters,
 )
-from paths import ROOT
 
 SCENES = ROOT / "data_synthetic" / "scenes"
 PEAKS = ROOT / "data_synthetic" / "peaks"

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
+from helpers.paths import ROOT
 from monofit import InputError, load_scene
 from monofit.models import solve
 from monofit.studies.synth import (
@@ -16,7 +17,6 @@ from monofit.studies.synth import (
     synthesis_model,
     synthesize,
 )
-from paths import ROOT
 
 LEAKY = ROOT / "data_synthetic" / "scenes" / "silica-leaky.toml"
 

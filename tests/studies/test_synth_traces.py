@@ -157,7 +157,7 @@ def test_stated_intervals_cover_on_a_simulated_trace(scene):
     # 3 um (1141.6 MHz, beside the surface's settling after the step) over 200 noise draws
     # at SNR 100, fitted from settling_time on. From t = 0 its stated 68 / 95 % intervals
     # covered 0.575 / 0.920 (3.3 and 2.3 binomial standard errors short).
-    from bench_trace_coverage import noise_draws
+    from helpers.bench_trace_coverage import noise_draws
 
     reps = 200
     true, pulls, counts = noise_draws(scene, 3e-6, reps)

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
+from helpers.paths import ROOT
 from monofit import load_scene
 from monofit.extraction import extract_lines
 from monofit.studies.synth_traces import default_settings, simulate_trace
-from paths import ROOT
 
 
 @pytest.mark.slow
