@@ -120,6 +120,8 @@ def _shipped_scene_names(args: argparse.Namespace) -> None:
     examples`` lists them) stands for that scene's file, so that every command works from
     any directory after a plain install (``monofit resonances silica-isolated``)."""
     for name in ("scene", "scenes"):
+        if name == "scenes" and getattr(args, "command", None) != "report":
+            continue   # bench's --scenes are names already, synth-all's a folder
         value = getattr(args, name, None)
         if isinstance(value, list):
             setattr(args, name, [_shipped_scene(v) for v in value])
