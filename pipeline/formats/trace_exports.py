@@ -147,9 +147,10 @@ def rounding_quanta(text: pd.Series) -> np.ndarray:
     return quanta
 
 
-def spacing_problem_written(time: np.ndarray, quanta: np.ndarray,
+def spacing_problem_written(time: np.ndarray, quanta: np.ndarray | None,
                             rtol: float) -> tuple[int, str] | None:
-    """The first sample breaking ascending even spacing to the precision written, and why.
+    """The first sample breaking ascending even spacing to the precision written, and why
+    (`quanta` None: times taken as exact, every interval within `rtol` of the mean one).
 
     An interval may differ from the mean interval by the rounding of its two times
     (`quanta`, half a unit in the last digit each), plus that of the mean interval (the
@@ -163,15 +164,20 @@ def spacing_problem_written(time: np.ndarray, quanta: np.ndarray,
         i = int(bad[0]) + 1
         return i, f"times must be ascending (previous time {float(time[i - 1])!r})"
     interval = (time[-1] - time[0]) / (len(time) - 1)
-    mean_rounding = (quanta[0] + quanta[-1]) / (len(time) - 1)
-    allowed = (quanta[1:] + quanta[:-1] + mean_rounding) * (1 + 1e-9) + rtol * interval
+    if quanta is None:
+        allowed = np.full(len(steps), rtol * interval)
+    else:
+        mean_rounding = (quanta[0] + quanta[-1]) / (len(time) - 1)
+        allowed = (quanta[1:] + quanta[:-1] + mean_rounding) * (1 + 1e-9) + rtol * interval
     off = np.flatnonzero(np.abs(steps - interval) > allowed)
     if off.size:
         i = int(off[0]) + 1
+        tolerance = (f"relative tolerance {rtol:g}" if quanta is None else
+                     "allowed: the rounding of the two times as written, "
+                     f"{float(allowed[i - 1]):.3g} s")
         return i, (
             f"times must be evenly spaced: interval {float(steps[i - 1])!r} s from the previous "
-            f"sample, mean interval {float(interval)!r} s (allowed: the rounding of the two "
-            f"times as written, {float(allowed[i - 1]):.3g} s)"
+            f"sample, mean interval {float(interval)!r} s ({tolerance})"
         )
     return None
 

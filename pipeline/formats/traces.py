@@ -209,21 +209,9 @@ def _positive(name: str, value) -> float:
 
 
 def _spacing_problem(time: np.ndarray) -> tuple[int, str] | None:
-    """The first sample (index) whose time breaks ascending even spacing, and why."""
-    steps = np.diff(time)
-    bad = np.flatnonzero(steps <= 0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        return i, f"times must be ascending (previous time {float(time[i - 1])!r})"
-    interval = (time[-1] - time[0]) / (len(time) - 1)
-    off = np.flatnonzero(np.abs(steps - interval) > SPACING_RTOL * interval)
-    if off.size:
-        i = int(off[0]) + 1
-        return i, (
-            f"times must be evenly spaced: interval {float(steps[i - 1])!r} s from the previous "
-            f"sample, mean interval {float(interval)!r} s (relative tolerance {SPACING_RTOL:g})"
-        )
-    return None
+    """The first sample (index) whose time breaks ascending even spacing, and why (times
+    taken as exact: :func:`trace_exports.spacing_problem_written` without rounding)."""
+    return exports.spacing_problem_written(time, None, SPACING_RTOL)
 
 
 # --------------------------------------------------------------------------- reading
