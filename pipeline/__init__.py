@@ -29,6 +29,7 @@ _EXPORTS = {
     "resonances": "monofit.models",
     "DispersionError": "monofit.models",
     "fit": "monofit.api",
+    "FitOptions": "monofit.inference.workflow",
     "report": "monofit.api",
     "FitResult": "monofit.reporting.fit_result",
     "load_result": "monofit.reporting.fit_result",

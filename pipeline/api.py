@@ -22,7 +22,8 @@ from .reporting.report import REPORTS_DIR, generate_reports
 __all__ = ["fit", "is_trace_source", "peaks_from_traces", "report", "trace_starts"]
 
 
-def fit(peaks: str | Path | Peaks, scene: str | Path | Scene, **options) -> FitResult:
+def fit(peaks: str | Path | Peaks, scene: str | Path | Scene,
+        options: workflow.FitOptions | None = None, **overrides) -> FitResult:
     """Fit a scene's contact parameters to measured (or synthetic) dispersion peaks.
 
     The model and the parameterisation are chosen from the peaks (unless the scene or the
@@ -37,13 +38,16 @@ def fit(peaks: str | Path | Peaks, scene: str | Path | Scene, **options) -> FitR
         A peaks file (:func:`monofit.read_peaks`) or the loaded peaks.
     scene : str, Path or Scene
         A scene file (:func:`monofit.load_scene`) or the loaded scene.
-    **options
-        Of :func:`monofit.inference.workflow.fit`: ``chain_file`` (HDF5, resumable),
-        ``seed``, ``max_steps``, ``progress``, ``model``, ``parameterisation``,
-        ``settings``, ``n_candidates``, ``pool``, ``verify``, ``posterior`` (``"auto"``,
-        ``"grid"``, ``"emcee"``), ``comparison`` (``"fast"``, ``"full"``).
+    options : FitOptions, optional
+        How the fit runs (:class:`monofit.FitOptions`): ``seed``, ``max_steps``,
+        ``progress``, ``model``, ``parameterisation``, ``settings``, ``n_candidates``,
+        ``pool``, ``verify``, ``posterior`` (``"auto"``, ``"grid"``, ``"importance"``,
+        ``"emcee"``), ``comparison`` (``"fast"``, ``"full"``), ``drop_layers``.
         ``progress=True`` shows the fit's progress on stderr (the ``monofit`` logger's
         INFO messages and the posterior's progress), without configuring logging yourself.
+    **overrides
+        ``chain_file`` (HDF5, resumable), and any field of :class:`monofit.FitOptions` by
+        name, replacing that of `options` (``monofit.fit(peaks, scene, seed=1)``).
 
     Returns
     -------
@@ -64,10 +68,12 @@ def fit(peaks: str | Path | Peaks, scene: str | Path | Scene, **options) -> FitR
     --------
     >>> scene_file, peaks_file = monofit.benchmark_files("silica-isolated")  # doctest: +SKIP
     >>> result = monofit.fit(peaks_file, scene_file, seed=1)                  # doctest: +SKIP
+    >>> options = monofit.FitOptions(seed=1, posterior="emcee")              # doctest: +SKIP
+    >>> result = monofit.fit(peaks_file, scene_file, options)                 # doctest: +SKIP
     >>> result.summary()                                                      # doctest: +SKIP
     >>> print(result.table())                       # value +- sd [95 %], verdict  # doctest: +SKIP
     """
-    return FitResult(workflow.fit(peaks, scene, **options))
+    return FitResult(workflow.fit(peaks, scene, options, **overrides))
 
 
 def report(scenes: Sequence[str | Path] | None = None, *, out: str | Path = REPORTS_DIR,

@@ -943,7 +943,7 @@ def _run_fit(args: argparse.Namespace) -> None:
     with folder_lock(out, "fit"):  # a second fit into `out` exits 2 at once: lock, then import
         from .api import fit, is_trace_source
         from .inference.posterior import stored_steps
-        from .inference.workflow import CHAIN_FILE, RESULT_FILE
+        from .inference.workflow import CHAIN_FILE, RESULT_FILE, FitOptions
         from .reporting.fit_result import CORNER_FILE
 
         peaks = args.peaks
@@ -955,9 +955,10 @@ def _run_fit(args: argparse.Namespace) -> None:
         chain, path, _ = (output_path(out, name, what=f"--out {out}: {name}")
                           for name in (CHAIN_FILE, RESULT_FILE, CORNER_FILE))
         try:
-            result = fit(peaks, scene, chain_file=chain, seed=args.seed,
-                         max_steps=args.max_steps, model=args.model,
-                         parameterisation=args.parameterisation, posterior=args.posterior)
+            options = FitOptions(seed=args.seed, max_steps=args.max_steps, model=args.model,
+                                 parameterisation=args.parameterisation,
+                                 posterior=args.posterior)
+            result = fit(peaks, scene, options, chain_file=chain)
         except KeyboardInterrupt:
             steps = stored_steps(chain)
             raise Interrupted(

@@ -22,7 +22,7 @@ import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -56,12 +56,12 @@ from .posterior import (
 from .timing import call_times
 from .verdict import fit_verdict, goodness_of_fit
 
-__all__ = ["COMPARISON_MODES", "POSTERIOR_METHODS", "FitOutcome", "fit", "run_fit"]
+__all__ = ["COMPARISON_MODES", "POSTERIOR_METHODS", "FitOptions", "FitOutcome", "fit",
+           "fit_options", "run_fit"]
 
 logger = logging.getLogger(__name__)
 
-#: Choices of :func:`fit`'s ``posterior`` option.
-#: Choices of :func:`fit`'s ``comparison`` option.
+#: Choices of :class:`FitOptions`' ``comparison``.
 COMPARISON_MODES = ("fast", "full")
 
 #: Posterior draws the per-peak outlier probabilities are averaged over.
@@ -102,51 +102,37 @@ class FitOutcome:
         return _physical_samples(self.problem, self.posterior.samples_u)
 
 
-def fit(
-    peaks: str | Path | Peaks,
-    scene: str | Path | Scene,
-    *,
-    chain_file: str | Path | None = None,
-    seed: int | None = None,
-    max_steps: int | None = None,
-    progress: bool | None = None,
-    settings: SamplerSettings | None = None,
-    n_candidates: int = 256,
-    model: str | None = None,
-    pool=None,
-    parameterisation: str | None = None,
-    verify: bool = True,
-    posterior: str = "auto",
-    comparison: str = "fast",
-    drop_layers: bool = False,
-) -> FitOutcome:
-    """Fit `peaks` with the model of `scene`, in memory.
+@dataclass(frozen=True)
+class FitOptions:
+    """How :func:`fit` runs: every choice but the data and where the chain is kept.
 
-    Parameters
+    Frozen: build one (``FitOptions(seed=1, posterior="emcee")``) and pass it to
+    :func:`fit`, :func:`run_fit` or :func:`monofit.fit`; ``dataclasses.replace`` (or keyword
+    arguments of :func:`fit` beside it) changes a copy. The choices are checked when it is
+    made.
+
+    Attributes
     ----------
-    peaks : path or Peaks
-    scene : path or Scene
-    chain_file : path, optional
-        Keep the chain in this HDF5 file (emcee's layout); a chain of the same fit there is
-        resumed. Default: in memory only.
-    seed : int, optional
+    seed : int or None
         Overrides the scene's ``fit.seed`` (module docstring).
-    max_steps : int, optional
-        Overrides the scene's ``fit.max_steps``.
-    progress : bool, optional
+    max_steps : int or None
+        Overrides the scene's ``fit.max_steps``; positive.
+    progress : bool or None
         True: the fit's progress on stderr (the ``monofit`` logger's INFO messages: its
         stages, the least squares, the posterior; and emcee's progress bar). Default: the
         bar when stderr is a terminal; off a terminal the sampler logs a line every
         :data:`~monofit.inference.posterior.PROGRESS_INTERVAL_S` seconds instead.
-    settings : SamplerSettings, optional
-        Sampler settings; ``n_walkers`` and ``max_steps`` default to the scene's.
+    settings : SamplerSettings or None
+        Sampler settings; ``n_walkers`` and ``max_steps`` default to the scene's (the
+        emcee settings below).
     n_candidates : int
-        Latin-hypercube candidates of the least-squares search.
-    model : str, optional
-        Fit with this model instead of the scene's (see :func:`monofit.inference.scene_fit.fit_model`).
-    pool : object with ``map``, optional
+        Latin-hypercube candidates of the least-squares search (default 256).
+    model : str or None
+        Fit with this model instead of the scene's (see
+        :func:`monofit.inference.scene_fit.fit_model`).
+    pool : object with ``map``, or None
         Evaluate walkers over it instead of vectorised (:mod:`monofit.inference.posterior`).
-    parameterisation : str, optional
+    parameterisation : str or None
         Overrides the scene's ``fit.parameterisation``: ``auto`` compares the candidates
         by least squares (:func:`monofit.inference.param_choice.compare_parameterisations`)
         and samples the chosen one; a name fits that one.
@@ -177,6 +163,93 @@ def fit(
     dimension (:func:`monofit.inference.posterior.settings_for_dimension`), else the
     scene's ``n_walkers`` is kept; ``diagnostics.emcee_settings`` says which.
 
+    Raises
+    ------
+    InputError
+        `posterior` or `comparison` not one of their choices, `max_steps` below 1.
+    """
+
+    seed: int | None = None
+    max_steps: int | None = None
+    progress: bool | None = None
+    settings: SamplerSettings | None = None
+    n_candidates: int = 256
+    model: str | None = None
+    pool: object = None
+    parameterisation: str | None = None
+    verify: bool = True
+    posterior: str = "auto"
+    comparison: str = "fast"
+    drop_layers: bool = False
+
+    def __post_init__(self) -> None:
+        if self.posterior not in POSTERIOR_METHODS:
+            raise InputError(f"posterior {self.posterior!r} is not one of "
+                             f"{', '.join(POSTERIOR_METHODS)}")
+        if self.comparison not in COMPARISON_MODES:
+            raise InputError(f"comparison {self.comparison!r} is not one of "
+                             f"{', '.join(COMPARISON_MODES)}")
+        if self.max_steps is not None and self.max_steps < 1:
+            raise InputError(f"--max-steps must be positive, got {self.max_steps!r}")
+
+
+#: The names :func:`fit` accepts as keyword arguments beside (or instead of) `options`.
+_OPTION_NAMES = frozenset(field.name for field in fields(FitOptions))
+
+
+def fit_options(options: FitOptions | None = None, **overrides) -> FitOptions:
+    """`options` (default :class:`FitOptions`) with the fields named in `overrides` replaced.
+
+    Raises
+    ------
+    TypeError
+        A keyword that is no field of :class:`FitOptions`, or `options` of another type.
+    InputError
+        A choice :class:`FitOptions` refuses.
+    """
+    unknown = sorted(set(overrides) - _OPTION_NAMES)
+    if unknown:
+        raise TypeError(f"fit() got unexpected keyword argument{'s' if len(unknown) > 1 else ''} "
+                        f"{', '.join(map(repr, unknown))} (the options are "
+                        f"{', '.join(sorted(_OPTION_NAMES))})")
+    if options is None:
+        return FitOptions(**overrides)
+    if not isinstance(options, FitOptions):
+        raise TypeError(f"`options` must be a FitOptions, got {type(options).__name__}")
+    return replace(options, **overrides) if overrides else options
+
+
+def fit(
+    peaks: str | Path | Peaks,
+    scene: str | Path | Scene,
+    options: FitOptions | None = None,
+    *,
+    chain_file: str | Path | None = None,
+    **overrides,
+) -> FitOutcome:
+    """Fit `peaks` with the model of `scene`, in memory.
+
+    The steps, each a function of what it needs: the inputs read and checked against each
+    other; the model and parameterisation chosen by least squares; the posterior's method
+    planned (the grid or the importance draws where they answer, else emcee) and the
+    posterior computed; the result assembled and typed (:class:`FitOutcome`).
+
+    Parameters
+    ----------
+    peaks : path or Peaks
+    scene : path or Scene
+    options : FitOptions, optional
+        How the fit runs (its attributes: seed, max_steps, progress, settings,
+        n_candidates, model, pool, parameterisation, verify, posterior, comparison,
+        drop_layers). Default: ``FitOptions()``.
+    chain_file : path, optional
+        Keep the chain in this HDF5 file (emcee's layout); a chain of the same fit there is
+        resumed. Default: in memory only.
+    **overrides
+        Fields of :class:`FitOptions` by name (``seed=1, posterior="emcee"``), replacing
+        those of `options`: ``fit(peaks, scene, seed=1)`` is
+        ``fit(peaks, scene, FitOptions(seed=1))``.
+
     Returns
     -------
     FitOutcome
@@ -185,16 +258,16 @@ def fit(
     ------
     InputError
         Bad scene, peaks or options.
+    TypeError
+        A keyword argument that is no field of :class:`FitOptions`.
     monofit.errors.FitError
         Least squares failed.
     monofit.models.DispersionError
         The forward model fails at the starting parameters.
     """
-    with _progress_shown(progress):
-        return _fit(peaks, scene, chain_file=chain_file, seed=seed, max_steps=max_steps,
-                    progress=progress, settings=settings, n_candidates=n_candidates,
-                    model=model, pool=pool, parameterisation=parameterisation, verify=verify,
-                    posterior=posterior, comparison=comparison, drop_layers=drop_layers)
+    options = fit_options(options, **overrides)
+    with _progress_shown(options.progress):
+        return _fit(peaks, scene, options, chain_file)
 
 
 @contextmanager
@@ -220,133 +293,72 @@ def _progress_shown(progress: bool | None) -> Iterator[None]:
         package_logger.setLevel(level)
 
 
-def _fit(peaks, scene, *, chain_file, seed, max_steps, progress, settings, n_candidates,
-         model, pool, parameterisation, verify, posterior, comparison,
-         drop_layers) -> FitOutcome:
+@dataclass(frozen=True, eq=False)
+class _PosteriorPlan:
+    """How the posterior is computed (:func:`_plan_posterior`).
+
+    Attributes
+    ----------
+    method : {"grid", "importance", "emcee"}
+    reason : str
+        ``diagnostics.method_reason``.
+    settings : SamplerSettings
+    rule : str
+        How `settings` were chosen (``diagnostics.emcee_settings.rule``).
+    grid : GridPosterior or None
+        The quadrature grid: the posterior for ``grid``; for emcee after a grid that did
+        not converge, that grid (reported).
+    importance : ImportanceResult or None
+        The importance draws, likewise.
+    emcee_start : tuple of ndarray
+        Centre and widths (sampling space) of emcee's initial ball.
+    """
+
+    method: str
+    reason: str
+    settings: SamplerSettings
+    rule: str
+    grid: object = None
+    importance: object = None
+    emcee_start: tuple = ()
+
+
+def _fit(peaks, scene, options: FitOptions, chain_file) -> FitOutcome:
     """:func:`fit` without the progress handler."""
     clock = time.perf_counter()
-    if posterior not in POSTERIOR_METHODS:
-        raise InputError(f"posterior {posterior!r} is not one of {', '.join(POSTERIOR_METHODS)}")
-    if comparison not in COMPARISON_MODES:
-        raise InputError(f"comparison {comparison!r} is not one of "
-                         f"{', '.join(COMPARISON_MODES)}")
-    scene = scene if isinstance(scene, Scene) else load_scene(scene)
-    peaks = peaks if isinstance(peaks, Peaks) else read_peaks(peaks)
-    check_peaks_against_scene(peaks, scene)
+    scene, peaks = _inputs(peaks, scene)
     logger.info("fit: %d peaks, scene %r: choosing the model and parameterisation by least "
                 "squares", len(peaks), scene.name)
-    seed = _seed(scene, seed)
-    given_settings = settings
-    settings = _settings(scene, settings, max_steps, progress)
-
+    seed = _seed(scene, options.seed)
+    settings = _settings(scene, options.settings, options.max_steps, options.progress)
     lsq_seed, posterior_seed = np.random.SeedSequence(seed).spawn(2)
-    compared = compare_parameterisations(
-        scene, peaks, parameterisation=parameterisation, model=model, seed=lsq_seed,
-        n_candidates=n_candidates, verify=verify, fast=comparison == "fast",
-        drop_layers=drop_layers)
+
+    compared = _least_squares(scene, peaks, options, lsq_seed)
     scene, fitted = compared.chosen_scene, compared.chosen_fit
-    model, model_choice = fitted.model, fitted.model_choice
     problem, likelihood, lsq = fitted.problem, fitted.likelihood, fitted.lsq
     logger.info("fit: parameterisation %r chosen (%s), model %r; %d free parameters",
-                compared.chosen_candidate.name, compared.decided_by, model, problem.ndim)
-    method, method_reason = _method(posterior, problem.ndim)
-    settings, settings_rule = _emcee_settings(scene, settings, given_settings, problem.ndim)
-    if method == "emcee" and settings.n_walkers < 2 * problem.ndim:
-        raise InputError(
-            f"{scene.path}: fit.n_walkers = {settings.n_walkers} must be at least twice the "
-            f"{problem.ndim} free parameters"
-        )
-    forward_call, batch_call = _call_times(likelihood, lsq.u, settings.n_walkers // 2)
+                compared.chosen_candidate.name, compared.decided_by, fitted.model, problem.ndim)
 
+    method, reason = _method(options.posterior, problem.ndim)
+    settings, rule = _emcee_settings(scene, settings, options.settings, problem.ndim)
+    if method == "emcee":
+        _check_walkers(scene, settings, problem.ndim)
+    forward_call, batch_call = _call_times(likelihood, lsq.u, settings.n_walkers // 2)
     failures_before = likelihood.n_failures
     fingerprint = _fingerprint(problem, peaks, settings, seed, lsq)
-    grid = None
-    if method == "grid":
-        grid = compared.fits[compared.chosen].grid
-        if grid is None:
-            sd = _grid_sd(compared.fits[compared.chosen], lsq)
-            grid = grid_posterior(LogPosterior(likelihood), problem.names, lsq.u, sd,
-                                  problem.u_lower, problem.u_upper)
-        if not grid.converged and posterior == "auto":
-            # the grid cannot resolve this posterior within its node cap (a second mode,
-            # a width far from the least squares'): the sampler instead
-            method = "emcee"
-            method_reason = (f"{method_reason}, but {grid.message}: emcee instead "
-                             f"({grid.n_evaluations} grid evaluations spent)")
-            logger.warning("%s", method_reason)
-    importance, emcee_start = None, (lsq.u, lsq.stderr_u)
-    if method == "importance":
-        importance = compared.fits[compared.chosen].importance   # the comparison's draws
-    if method == "importance" and importance is None:
-        importance = importance_posterior(
-            LogPosterior(likelihood), problem.names, lsq.u, problem.u_lower, problem.u_upper,
-            np.random.default_rng(posterior_seed), stderr_u=lsq.stderr_u)
-        if importance is None and posterior == "importance":
-            raise FitError("posterior = 'importance' has no proposal: the Hessian of "
-                           "ln L + ln pi at the least-squares optimum is not usable (a "
-                           "parameter the data do not constrain, or an optimum at a prior "
-                           "bound); use posterior = 'emcee'")
-        if importance is None or (not importance.accepted and posterior == "auto"):
-            # a poor Laplace proposal (k-hat too large, too few effective draws) or none:
-            # the sampler, its walkers started from the proposal where there is one
-            why = ("no Laplace proposal (the Hessian of ln L + ln pi is not negative "
-                   "definite, or the optimum lies at a prior bound)" if importance is None
-                   else importance.message)
-            method = "emcee"
-            method_reason = f"{method_reason}, but {why}: emcee instead"
-            logger.warning("%s", method_reason)
-            if importance is not None:
-                emcee_start = (importance.proposal.mode_u, importance.proposal.sd_u)
-    logger.info("fit: posterior by %s", {
-        "grid": "quadrature on a grid",
-        "importance": "importance sampling from the Laplace proposal"}.get(
-            method, f"emcee ({settings.n_walkers} walkers, at most {settings.max_steps} steps)"))
-    if method == "grid":
-        posterior_result = grid_posterior_result(
-            grid, np.random.default_rng(posterior_seed))
-        if chain_file is not None:
-            write_draws(chain_file, posterior_result, fingerprint)
-    elif method == "importance":
-        posterior_result = importance_posterior_result(
-            importance, np.random.default_rng(posterior_seed.spawn(1)[0]))
-        if chain_file is not None:
-            write_draws(chain_file, posterior_result, fingerprint)
-    else:
-        if settings.n_walkers < 2 * problem.ndim:
-            raise InputError(
-                f"{scene.path}: fit.n_walkers = {settings.n_walkers} must be at least twice "
-                f"the {problem.ndim} free parameters"
-            )
-        posterior_result = sample_posterior(
-            LogPosterior(likelihood), *emcee_start,
-            None if chain_file is None else Path(chain_file), settings,
-            int(posterior_seed.generate_state(1)[0]), fingerprint=fingerprint, pool=pool,
-        )
-    posterior = posterior_result
+    plan = _plan_posterior(compared, options.posterior, method, reason, settings, rule,
+                           posterior_seed)
+    posterior = _posterior(plan, scene, likelihood, chain_file, fingerprint, posterior_seed,
+                           options.pool)
     n_failures = likelihood.n_failures - failures_before
     if n_failures:
         logger.warning("the forward model failed at %d parameter sets during sampling "
                        "(ln L = -inf there): %s", n_failures, likelihood.first_failure)
 
-    result = _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posterior,
-                     settings, seed, n_failures)
-    result["diagnostics"].update(_method_diagnostics(posterior, method_reason, settings,
-                                                     settings_rule, grid, importance))
-    result["parameterisation_comparison"] = compared.to_dict()
-    if has_layers(scene.monolayer):
-        result["substrate_layers"] = {
-            "n_layers": sum(layer.thickness > 0 for layer in scene.monolayer.layers),
-            "in_fit": not fitted.layers_dropped,
-        }
-    result["timing_s"] = {
-        "lsq": lsq.wall_s,
-        "parameterisation_comparison": compared.wall_s,
-        "posterior": posterior.wall_s,
-        "forward_call": forward_call,
-        "likelihood_batch_call": batch_call,
-        "total": time.perf_counter() - clock,
-    }
-    record = FitRecord.from_json(result)
+    timing = {"lsq": lsq.wall_s, "parameterisation_comparison": compared.wall_s,
+              "posterior": posterior.wall_s, "forward_call": forward_call,
+              "likelihood_batch_call": batch_call}
+    record = _assemble(scene, peaks, compared, posterior, plan, seed, n_failures, timing, clock)
     result = record.to_json()
     verdict = record.verdict
     logger.info("fit: done in %.0f s; verdict %s (%d of %d peaks explained, constrained: %s)",
@@ -358,13 +370,147 @@ def _fit(peaks, scene, *, chain_file, seed, max_steps, progress, settings, n_can
                       record=record)
 
 
+def _inputs(peaks: str | Path | Peaks, scene: str | Path | Scene) -> tuple[Scene, Peaks]:
+    """The scene and the peaks, read where paths are given, checked against each other."""
+    scene = scene if isinstance(scene, Scene) else load_scene(scene)
+    peaks = peaks if isinstance(peaks, Peaks) else read_peaks(peaks)
+    check_peaks_against_scene(peaks, scene)
+    return scene, peaks
+
+
+def _least_squares(scene: Scene, peaks: Peaks, options: FitOptions,
+                   seed: np.random.SeedSequence):
+    """The model and parameterisation chosen, each candidate fitted by least squares
+    (:func:`monofit.inference.param_choice.compare_parameterisations`); the chosen one is
+    the comparison's ``chosen_fit``."""
+    return compare_parameterisations(
+        scene, peaks, parameterisation=options.parameterisation, model=options.model,
+        seed=seed, n_candidates=options.n_candidates, verify=options.verify,
+        fast=options.comparison == "fast", drop_layers=options.drop_layers)
+
+
+def _check_walkers(scene: Scene, settings: SamplerSettings, ndim: int) -> None:
+    """Emcee's affine-invariant moves need at least two walkers a dimension."""
+    if settings.n_walkers < 2 * ndim:
+        raise InputError(
+            f"{scene.path}: fit.n_walkers = {settings.n_walkers} must be at least twice the "
+            f"{ndim} free parameters"
+        )
+
+
+def _plan_posterior(compared, requested: str, method: str, reason: str,
+                    settings: SamplerSettings, rule: str,
+                    seed: np.random.SeedSequence) -> _PosteriorPlan:
+    """The posterior's method, with the grid or the importance draws it uses.
+
+    For ``grid`` the comparison's grid (else one computed here); a grid that does not
+    converge within its node cap hands over to emcee under ``auto``. For ``importance``
+    the comparison's draws (else drawn here with `seed`); none, or draws not accepted
+    under ``auto``, hand over to emcee started from the Laplace proposal where there is one.
+    """
+    chosen = compared.fits[compared.chosen]
+    problem, likelihood, lsq = chosen.fit.problem, chosen.fit.likelihood, chosen.fit.lsq
+    grid = None
+    if method == "grid":
+        grid = chosen.grid
+        if grid is None:
+            grid = grid_posterior(LogPosterior(likelihood), problem.names, lsq.u,
+                                  _grid_sd(chosen, lsq), problem.u_lower, problem.u_upper)
+        if not grid.converged and requested == "auto":
+            # the grid cannot resolve this posterior within its node cap (a second mode,
+            # a width far from the least squares'): the sampler instead
+            method = "emcee"
+            reason = (f"{reason}, but {grid.message}: emcee instead "
+                      f"({grid.n_evaluations} grid evaluations spent)")
+            logger.warning("%s", reason)
+    importance, emcee_start = None, (lsq.u, lsq.stderr_u)
+    if method == "importance":
+        importance = chosen.importance   # the comparison's draws
+    if method == "importance" and importance is None:
+        importance = importance_posterior(
+            LogPosterior(likelihood), problem.names, lsq.u, problem.u_lower, problem.u_upper,
+            np.random.default_rng(seed), stderr_u=lsq.stderr_u)
+        if importance is None and requested == "importance":
+            raise FitError("posterior = 'importance' has no proposal: the Hessian of "
+                           "ln L + ln pi at the least-squares optimum is not usable (a "
+                           "parameter the data do not constrain, or an optimum at a prior "
+                           "bound); use posterior = 'emcee'")
+        if importance is None or (not importance.accepted and requested == "auto"):
+            # a poor Laplace proposal (k-hat too large, too few effective draws) or none:
+            # the sampler, its walkers started from the proposal where there is one
+            why = ("no Laplace proposal (the Hessian of ln L + ln pi is not negative "
+                   "definite, or the optimum lies at a prior bound)" if importance is None
+                   else importance.message)
+            method = "emcee"
+            reason = f"{reason}, but {why}: emcee instead"
+            logger.warning("%s", reason)
+            if importance is not None:
+                emcee_start = (importance.proposal.mode_u, importance.proposal.sd_u)
+    return _PosteriorPlan(method=method, reason=reason, settings=settings, rule=rule,
+                          grid=grid, importance=importance, emcee_start=emcee_start)
+
+
+def _posterior(plan: _PosteriorPlan, scene: Scene, likelihood: PeakLikelihood, chain_file,
+               fingerprint: str, seed: np.random.SeedSequence, pool) -> PosteriorResult:
+    """The posterior by `plan`'s method: draws from the grid or resampled importance draws
+    (stored in `chain_file` in the chain's layout where one is given), or emcee's chain
+    (resumed from `chain_file` when it holds this fit's, `fingerprint`)."""
+    settings = plan.settings
+    logger.info("fit: posterior by %s", {
+        "grid": "quadrature on a grid",
+        "importance": "importance sampling from the Laplace proposal"}.get(
+            plan.method,
+            f"emcee ({settings.n_walkers} walkers, at most {settings.max_steps} steps)"))
+    if plan.method == "grid":
+        posterior = grid_posterior_result(plan.grid, np.random.default_rng(seed))
+        if chain_file is not None:
+            write_draws(chain_file, posterior, fingerprint)
+        return posterior
+    if plan.method == "importance":
+        posterior = importance_posterior_result(
+            plan.importance, np.random.default_rng(seed.spawn(1)[0]))
+        if chain_file is not None:
+            write_draws(chain_file, posterior, fingerprint)
+        return posterior
+    _check_walkers(scene, settings, likelihood.problem.ndim)
+    return sample_posterior(
+        LogPosterior(likelihood), *plan.emcee_start,
+        None if chain_file is None else Path(chain_file), settings,
+        int(seed.generate_state(1)[0]), fingerprint=fingerprint, pool=pool,
+    )
+
+
+def _assemble(scene: Scene, peaks: Peaks, compared, posterior: PosteriorResult,
+              plan: _PosteriorPlan, seed: int, n_failures: int, timing: dict,
+              clock: float) -> FitRecord:
+    """The result (``result.json``'s content, typed): the parameters, diagnostics and
+    verdict of the chosen fit, the comparison, the films, the stages' times (`timing`, and
+    the total since `clock`, a ``time.perf_counter`` reading)."""
+    fitted = compared.chosen_fit
+    problem, likelihood, lsq = fitted.problem, fitted.likelihood, fitted.lsq
+    result = _result(scene, peaks, problem, fitted.model, fitted.model_choice, likelihood,
+                     lsq, posterior, plan.settings, seed, n_failures)
+    result["diagnostics"].update(_method_diagnostics(posterior, plan.reason, plan.settings,
+                                                     plan.rule, plan.grid, plan.importance))
+    result["parameterisation_comparison"] = compared.to_dict()
+    if has_layers(scene.monolayer):
+        result["substrate_layers"] = {
+            "n_layers": sum(layer.thickness > 0 for layer in scene.monolayer.layers),
+            "in_fit": not fitted.layers_dropped,
+        }
+    result["timing_s"] = {**timing, "total": time.perf_counter() - clock}
+    return FitRecord.from_json(result)
+
+
 def run_fit(peaks: str | Path | Peaks, scene: str | Path | Scene, out_dir: str | Path,
-            **options) -> FitOutcome:
+            options: FitOptions | None = None, **overrides) -> FitOutcome:
     """:func:`fit` with its chain in ``out_dir/chain.h5`` (resumed if it is of the same
-    fit), then ``out_dir/result.json`` written; `options` as for :func:`fit`."""
+    fit), then ``out_dir/result.json`` written; `options` and `overrides` as for
+    :func:`fit`."""
+    options = fit_options(options, **overrides)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    outcome = fit(peaks, scene, chain_file=out_dir / CHAIN_FILE, **options)
+    outcome = fit(peaks, scene, options, chain_file=out_dir / CHAIN_FILE)
     write_result(out_dir / RESULT_FILE, outcome.result)
     return outcome
 
@@ -479,8 +625,6 @@ def _settings(scene: Scene, settings: SamplerSettings | None, max_steps: int | N
               progress: bool | None) -> SamplerSettings:
     """The sampler settings: given, else the scene's ``n_walkers`` and ``max_steps``."""
     config = scene.fit or FitConfig()
-    if max_steps is not None and max_steps < 1:
-        raise InputError(f"--max-steps must be positive, got {max_steps!r}")
     walkers = {} if config.n_walkers is None else {"n_walkers": config.n_walkers}
     settings = settings or SamplerSettings(max_steps=config.max_steps, progress=progress,
                                            **walkers)
