@@ -968,9 +968,9 @@ def _run_fit(args: argparse.Namespace) -> None:
                 "the same command to start again") from None
         result.save(out)
     posterior = result.outcome.posterior
-    comparison = result.outcome.result["parameterisation_comparison"]
-    print(f"{_PROG}: parameterisation {comparison['chosen']!r} ({comparison['decided_by']}), "
-          f"model {result.outcome.result['model']!r}", file=sys.stderr)
+    comparison = result.record.comparison
+    print(f"{_PROG}: parameterisation {comparison.chosen!r} ({comparison.decided_by}), "
+          f"model {result.record.model!r}", file=sys.stderr)
     print(f"{path}: {posterior.message}")
     print(result.table(), end="")
     if not posterior.converged:

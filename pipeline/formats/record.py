@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from ..errors import InputError
@@ -142,6 +142,16 @@ class ParameterEstimate:
         """Posterior standard deviation as half the central 68 % width, (q84 - q16) / 2."""
         return 0.5 * (self.q84 - self.q16)
 
+    def value(self, key: str):
+        """The entry under its ``result.json`` key (``"q02.5"``, ``"median"``, ``"lsq"``,
+        ...; also ``"sd"``): the attribute of that name, the dot of a quantile's key
+        written as an underscore."""
+        attribute = key.replace(".", "_")
+        if attribute not in _ESTIMATE_VIEWS:
+            raise KeyError(f"{key!r} is no entry of a parameter estimate (the entries are "
+                           f"{', '.join(sorted(_ESTIMATE_VIEWS))})")
+        return getattr(self, attribute)
+
     @classmethod
     def from_json(cls, name: str, entry: dict) -> ParameterEstimate:
         try:
@@ -159,6 +169,11 @@ class ParameterEstimate:
         except (KeyError, TypeError, ValueError) as exc:
             raise InputError(f"parameters.{name}: {exc!r} is not a parameter estimate "
                              "(median, q02.5, q16, q84, q97.5)") from exc
+
+
+#: The attributes :meth:`ParameterEstimate.value` answers by key.
+_ESTIMATE_VIEWS = frozenset(
+    {f.name for f in fields(ParameterEstimate) if f.name != "name"} | {"sd"})
 
 
 @dataclass(frozen=True)
@@ -692,6 +707,12 @@ class FitRecord:
     def n_peaks(self) -> int:
         """Peaks of the fitted file."""
         return int(self.document.get("peaks", {}).get("n_peaks", self.verdict.n_peaks))
+
+    @property
+    def peaks_file(self) -> str | None:
+        """The fitted peaks file as the record names it (``peaks.file``); None where the
+        peaks came from memory."""
+        return self.document.get("peaks", {}).get("file")
 
     @property
     def n_labelled(self) -> int:

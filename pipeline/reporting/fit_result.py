@@ -1,5 +1,13 @@
 """The result of :func:`monofit.fit`: a fit held in memory that can summarise, plot and save
-itself; or one read back from a fit folder (:meth:`FitResult.load`)."""
+itself; or one read back from a fit folder (:meth:`FitResult.load`).
+
+Where it lives. The result itself is typed below the reporting layer: the record of
+``result.json`` in :mod:`monofit.formats.record` (read by attribute by the pages, the studies
+and this class) and what the fit computed in memory in
+:class:`monofit.inference.workflow.FitOutcome`. :class:`FitResult` is the face over both
+that formats the answer, plots the corner and writes the fit folder, so it needs this
+layer's tables and figures; a lower layer would have to import upward. It is
+``monofit.FitResult``; this module's path stays importable."""
 from __future__ import annotations
 
 import copy
@@ -167,12 +175,8 @@ class FitResult:
         whole (:class:`SummaryFrame`)."""
         rows = {}
         for estimate in self.record.parameters:
-            entry = self.record.document["parameters"][estimate.name]
             decimals = decimals_for(estimate.sd)
-            row = {key: entry.get(key) for key in _SUMMARY_COLUMNS}
-            row["sd"] = estimate.sd
-            row["derived"] = estimate.derived
-            row["constrained"] = estimate.constrained
+            row = {key: estimate.value(key) for key in _SUMMARY_COLUMNS}
             for key in _ROUNDED_COLUMNS:
                 value = row[key]
                 if value is None:
@@ -212,7 +216,7 @@ class FitResult:
         return plot_corner(
             np.column_stack([samples[name] for name in names]), names, quantiles=quantiles,
             truths=dict(outcome.peaks.truth), lsq=dict(outcome.least_squares.values),
-            title=f"{outcome.result['scene']}: {outcome.result['model']}, "
+            title=f"{self.record.scene}: {self.record.model}, "
                   f"{outcome.problem.parameterisation} parameterisation",
             fig=fig,
         )

@@ -218,30 +218,31 @@ def calibration_fit(scene_text: str, scene_file: str, index: int, seed: int,
                        wall_s=time.perf_counter() - clock)
             logger.warning("calibration fit %d failed: %s", index, exc)
             return row
-    result = outcome.result
-    diagnostics = result["diagnostics"]
+    record = outcome.record
+    chain = record.chain
     posterior = outcome.posterior
     samples_u = posterior.samples_u
     pick = np.unique(np.linspace(0, samples_u.shape[0] - 1, settings.n_draws).astype(int))
     for j, parameter in enumerate(outcome.problem.free):
         name = parameter.name
-        entry = result["parameters"][name]
+        estimate = record.parameter(name)
         truth_u = float(parameter.to_u(truth[name]))
         for stat in ("lsq", "lsq_stderr", "median", "q02.5", "q16", "q84", "q97.5"):
-            row[f"{name}.{stat}"] = entry[stat]
+            row[f"{name}.{stat}"] = estimate.value(stat)
         for _, low, high, key in LEVELS:
-            row[f"{name}.{key}"] = bool(entry[low] <= truth[name] <= entry[high])
+            row[f"{name}.{key}"] = bool(estimate.value(low) <= truth[name]
+                                        <= estimate.value(high))
         row[f"{name}.rank"] = int(np.count_nonzero(samples_u[pick, j] < truth_u))
         row[f"{name}.cdf"] = float(np.mean(samples_u[:, j] < truth_u))
     row.update(
-        status="ok", message=diagnostics["message"], model=result["model"],
-        n_peaks=result["peaks"]["n_peaks"], converged=bool(diagnostics["converged"]),
-        n_steps=int(diagnostics["n_steps"]),
-        tau_max=float(max(diagnostics["autocorr_time"].values())),
+        status="ok", message=chain.message, model=record.model,
+        n_peaks=record.n_peaks, converged=chain.converged,
+        n_steps=chain.n_steps,
+        tau_max=float(max(chain.autocorr_time.values())),
         # None for the grid posterior (no proposals): NaN in the table
-        acceptance_fraction=_float(diagnostics["acceptance_fraction"]),
-        r_hat_max=float(max(diagnostics["r_hat"].values())),
-        ess_min=float(min(diagnostics["ess"].values())),
+        acceptance_fraction=_float(chain.sampler.get("acceptance_fraction")),
+        r_hat_max=float(max(chain.r_hat.values())),
+        ess_min=float(min(chain.ess.values())),
         n_draws=len(pick), wall_s=time.perf_counter() - clock,
     )
     return row

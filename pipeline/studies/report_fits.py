@@ -210,7 +210,7 @@ def fit_folder_job(fit_dir: str | Path, *, scene_path: str | Path | None = None,
             stored = json.loads((fit_dir / INPUTS_FILE).read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
             raise InputError(f"{fit_dir / INPUTS_FILE}: not readable: {exc}") from exc
-    peaks_named = record.document.get("peaks", {}).get("file")
+    peaks_named = record.peaks_file
 
     def located(given, named, what, option):
         if given is not None:

@@ -202,3 +202,24 @@ def test_typed_tables_of_a_record_without_them():
     row, = FitRecord.from_json(document).comparison.rows
     assert (row.n_free, row.log_likelihood, row.aic) == (2, None, None)
     assert row.recorded == ("n_free", "log_likelihood")
+
+
+#: result.json's keys of a parameter estimate that ParameterEstimate.value answers.
+_ESTIMATE_KEYS = ("median", "q02.5", "q16", "q84", "q97.5", "lsq", "lsq_stderr", "truth",
+                  "prior", "prior_width_ratio", "constrained", "derived", "unit")
+
+
+@pytest.mark.parametrize("path", COMMITTED, ids=lambda p: p.parent.parent.name)
+def test_estimates_answer_by_the_keys_of_the_file(path):
+    """The views the pages and the studies read by attribute give the file's values."""
+    document = json.loads(path.read_text(encoding="utf-8"))
+    record = load_record(path.parent)
+    for estimate in record.parameters:
+        entry = document["parameters"][estimate.name]
+        for key in _ESTIMATE_KEYS:
+            expected = entry.get(key, {"constrained": True, "derived": False}.get(key))
+            assert estimate.value(key) == expected, (estimate.name, key)
+        assert estimate.value("sd") == estimate.sd
+    assert record.peaks_file == document["peaks"]["file"]
+    with pytest.raises(KeyError, match="'q50' is no entry of a parameter estimate"):
+        record.parameters[0].value("q50")
