@@ -42,9 +42,14 @@ The refinement's Jacobian is lmfit's forward differences by default; with
 the first factor by implicit differentiation at each root (`monofit.models.branch_derivatives`,
 exact to about 1e-12), the second by central differences of the cheap map from the sampling
 space to the springs (`FitProblem.springs`: exp and cube roots, no solve). It needs the
-branches of one secular equation: a rung of the ladder (not ``stitched``) and no films,
-otherwise ValueError; at the wavenumbers solved leaky the poles' complex derivatives give
-the frequency (Re) and, with measured widths, the width (Im) residuals' rows. ``python tests/helpers/bench_jacobian.py`` compares
+branches of one secular equation, a rung of the ladder (not ``stitched``), and free
+parameters that act through the springs only (the contact springs or works of adhesion and
+the nuisance parameters; not the substrate's speeds nor a stiffness spread), otherwise
+ValueError; at the wavenumbers solved leaky the poles' complex derivatives give the
+frequency (Re) and, with measured widths, the width (Im) residuals' rows. On a film-coated
+substrate the same holds: the springs enter D only through the sphere block, so D_theta is
+the bare substrate's, and the branch derivatives are taken at the layered half-space's
+bound roots and at its leaky poles (the outgoing sheet through the layers) alike. ``python tests/helpers/bench_jacobian.py`` compares
 the two in one process.
 
 A cheap local look. With ``local="levenberg-marquardt"`` stage 2 is the refinement itself
@@ -77,7 +82,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from ..errors import FitError
-from ..formats.parameters import NUISANCE_PARAMETERS
+from ..formats.parameters import ADHESION_PARAMETERS, NUISANCE_PARAMETERS, STIFFNESS_PARAMETERS
 from ..models import branch_derivatives
 from ..models.derivatives import SPRINGS
 from ..models.names import LADDER
@@ -699,9 +704,6 @@ def _check_jacobian(likelihood, jacobian) -> None:
     if problem.model not in LADDER:
         raise ValueError(f"`jacobian='analytic'` needs a rung of the ladder {tuple(LADDER)}; "
                          f"the model is {problem.model!r}")
-    if any(layer.thickness > 0 for layer in problem.monolayer.layers):
-        raise ValueError("`jacobian='analytic'` needs the bare substrate: the monolayer has "
-                         "films")
     if problem.substrate_names:
         raise ValueError("`jacobian='analytic'` differentiates by the springs only; with the "
                          "substrate's speeds as parameters use jacobian='numeric'")
@@ -709,6 +711,11 @@ def _check_jacobian(likelihood, jacobian) -> None:
         raise ValueError("`jacobian='analytic'` differentiates the mean sphere's branches; "
                          "with a stiffness spread the lines are the averaged response's "
                          "(use jacobian='numeric')")
+    others = [name for name in problem.names
+              if name not in (*STIFFNESS_PARAMETERS, *ADHESION_PARAMETERS, *NUISANCE_PARAMETERS)]
+    if others:
+        raise ValueError(f"`jacobian='analytic'` differentiates by the springs only; the free "
+                         f"parameters {others} are none (use jacobian='numeric')")
 
 
 def _spring_slopes(problem: FitProblem, u: np.ndarray, columns: np.ndarray) -> np.ndarray:

@@ -6,9 +6,10 @@ its parameterisation, its visibility rule) it times the whole least squares
 (`monofit.inference.least_squares.least_squares`, same seed) and, from the same optimum,
 the refinement alone, once with ``jacobian="numeric"`` and once with ``"analytic"``, and
 prints the wall times, their ratio, the likelihood calls and the difference of the optima
-in standard errors (the leaky poles where the scene's peaks lie above c_T k, as in a fit). A
-scene the analytic Jacobian cannot take (films, the stitched model) is listed with the
-reason. Numbers only: nothing here asserts a timing.
+in standard errors (the leaky poles where the scene's peaks lie above c_T k, as in a fit;
+on the film scene the layered half-space's bound roots and leaky poles). A scene the
+analytic Jacobian cannot take (the stitched model, films the model choice drops) is listed
+with the reason. Numbers only: nothing here asserts a timing.
 """
 from __future__ import annotations
 
@@ -30,7 +31,8 @@ if __package__ in (None, ""):  # run as a script (python tests/helpers/NAME.py)
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from helpers.paths import ROOT
 
-SCENES = ("silica-isolated", "silica-interacting", "silica-vertical", "weak-coupling")
+SCENES = ("silica-isolated", "silica-interacting", "silica-vertical", "weak-coupling",
+          "polystyrene-on-aluminium-glass")
 
 
 def _likelihood(name):

@@ -1,15 +1,18 @@
 """The refinement's analytic Jacobian (branch derivatives): against central differences of
 the residuals, the same optimum as lmfit's differences, and the cases it refuses."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 from helpers.fitcases import leaky_case, longwave_case, make_peaks, scene_file
-from monofit import load_scene
+from monofit import benchmark_files, load_scene, read_peaks
 from monofit.inference import least_squares as lsq_module
 from monofit.inference.least_squares import least_squares
 from monofit.inference.likelihood import PeakLikelihood
 from monofit.inference.params import build_problem
+from monofit.inference.scene_fit import fit_choice
 
 ADHESION_FIT = '[fit]\nparameterisation = "adhesion"'
 
@@ -103,3 +106,42 @@ def test_same_optimum_on_leaky_poles_with_widths(tmp_path):
     a, n = runs["analytic"], runs["numeric"]
     assert_allclose(a.u, n.u, rtol=0, atol=1e-3 * np.nanmin(n.stderr_u))
     assert abs(a.log_likelihood - n.log_likelihood) <= 1e-6
+
+
+def test_analytic_jacobian_on_a_film_coated_substrate():
+    """The shipped film scene (200 nm of aluminium on glass): bound roots of the layered
+    half-space below c_T k and its leaky poles above, the branch derivatives against central
+    differences of the residuals, each column to 1e-6 of its norm (as above)."""
+    scene_path, peaks_path = benchmark_files("polystyrene-on-aluminium-glass")
+    scene, peaks = load_scene(scene_path), read_peaks(peaks_path)
+    model, _, dropped = fit_choice(scene, peaks, None)
+    assert not dropped and any(layer.thickness > 0 for layer in scene.monolayer.layers)
+    like = PeakLikelihood(build_problem(scene, peaks, model), peaks,
+                          visibility=scene.visibility)
+    assert like.leaky_k.any() and not like.leaky_k.all()   # both kinds of root
+    u = like.problem.start_u + 0.05 * np.arange(1, like.problem.ndim + 1)
+    numeric, analytic = residuals_and_jacobian(like, u)
+    assert analytic.shape == numeric.shape
+    assert like.fwhm is not None and numeric.shape[0] == 2 * like.n_peaks
+    leaky_rows = np.flatnonzero(like.leaky_k[like.k_index])
+    bound_rows = np.flatnonzero(~like.leaky_k[like.k_index])
+    # frequency rows of the bound roots, of the leaky poles, and the leaky poles' width rows
+    # (2 Im f_b: zero at a bound root, on both sides)
+    blocks = (bound_rows, leaky_rows, like.n_peaks + leaky_rows)
+    assert_allclose(analytic[like.n_peaks + bound_rows], 0.0, rtol=0, atol=0)
+    assert_allclose(numeric[like.n_peaks + bound_rows], 0.0, rtol=0, atol=1e-9)
+    for j in range(numeric.shape[1]):
+        for rows in blocks:   # each block to its own scale
+            scale = np.linalg.norm(numeric[rows, j])
+            assert scale > 0
+            assert_allclose(analytic[rows, j], numeric[rows, j], rtol=0, atol=1e-6 * scale)
+
+
+def test_refuses_parameters_that_are_no_springs(tmp_path):
+    scene, peaks = longwave_case(tmp_path, np.random.default_rng(3))
+    problem = build_problem(scene, peaks, scene.model)
+    renamed = replace(problem.free[0], name="film1_thickness_m")
+    like = PeakLikelihood(replace(problem, free=(renamed, *problem.free[1:])), peaks)
+    with pytest.raises(ValueError, match=r"the free parameters \['film1_thickness_m'\] are "
+                                         "none"):
+        least_squares(like, np.random.default_rng(0), jacobian="analytic")
