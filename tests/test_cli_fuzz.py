@@ -1,5 +1,5 @@
 """Property: the command line answers every scene and option with exit 0, 1 or 2 and a
-message, never a traceback (issue 10). Scenes and options are drawn across and beyond the
+message, never a traceback. Scenes and options are drawn across and beyond the
 valid ranges: physical values, the edges of floating point, wrong signs and types; the
 commands are the cheap ones (resonances, branches at a few k, synth of a few wavelengths).
 
@@ -168,7 +168,7 @@ def check(run):
             assert message.strip(), (argv, text)  # a failure always says why
 
 
-#: Found by this test: the elastic solver's IndexError (issue 10, item 3, solver side).
+#: Found by this test: the elastic solver's IndexError (solver side).
 SOFT_SUBSTRATE = """name = "fuzz"
 [sphere]
 diameter_m = 1.08e-06

@@ -1,4 +1,4 @@
-"""The command line against hostile and careless input (issue 10): nothing written outside
+"""The command line against hostile and careless input: nothing written outside
 an output folder, one fit per folder, extreme values refused with the key and value, Ctrl-C
 in one line with exit 130, and the chain resumed after it."""
 import importlib
@@ -355,7 +355,7 @@ def test_ctrl_c_in_a_fit_is_one_line_and_the_chain_resumes(tmp_path, capsys, mon
 @pytest.mark.long
 def test_ctrl_c_in_a_report_saves_the_chain_and_the_rerun_resumes_it(tmp_path, capsys,
                                                                      monkeypatch, request):
-    """Also the name with a slash of issue 10: one folder, listed in the index."""
+    """Also a name with a slash: one folder, listed in the index."""
     scene, peaks = vertical_case(tmp_path, np.random.default_rng(2), fit=FAST)
     text = scene.path.read_text(encoding="utf-8").replace('name = "test-scene"',
                                                           'name = "runs/a b"')

@@ -41,7 +41,6 @@ from scipy.special import erfc
 __all__ = [
     "BACKGROUNDS",
     "FIT_FORM",
-    "background_size",
     "covariance_from_jacobian",
     "decay_basis",
     "decay_to_exponential",
@@ -98,11 +97,6 @@ def decay_to_exponential(d0: float, d1: float, rate: float, size: int):
         return (-c1 if d1 else d0), c1, 0.0
     c1 = -d1 / (rate * size)
     return d0 - c1, c1, rate
-
-
-def background_size(kind: str) -> int:
-    """Number of background parameters of `kind`."""
-    return BACKGROUNDS[kind]
 
 
 def model(n: np.ndarray, theta: np.ndarray, n_lines: int, kind: str, gauss=(),

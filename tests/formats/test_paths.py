@@ -1,5 +1,5 @@
 """Output names and places: the slug of a label, targets kept inside their folder, the lock
-of a fit folder, atomic writes that name the file asked for (issue 10, items 1, 2, 5)."""
+of a fit folder, atomic writes that name the file asked for."""
 import subprocess
 import sys
 import time

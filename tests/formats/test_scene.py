@@ -396,7 +396,7 @@ def test_input_error_is_a_value_error():
 
 
 # --------------------------------------------------------------------------- [measurement] keys
-# of the synthetic-peaks generator (issue 3)
+# of the synthetic-peaks generator
 
 
 def test_measurement_defaults(tmp_path):
@@ -682,7 +682,7 @@ def test_bad_layers_and_loss_factor_name_the_key(tmp_path, change, message):
 
 
 # --------------------------------------------------------------------------- derived quantities
-# (issue 10: extreme values that pass the per-key checks must not crash what follows)
+# (extreme values that pass the per-key checks must not crash what follows)
 
 
 @pytest.mark.parametrize(("key", "value", "says"), [

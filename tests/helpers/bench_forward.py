@@ -98,7 +98,7 @@ def main(argv=None) -> int:
           f"ratio {vec_best / fast_best:7.1f}x")
     print(f"  cost of monofit = {fast_best / unit:.1f} batched determinant evaluations at all "
           f"{args.n_k} k ({1e6 * unit:.1f} us each)")
-    # The same solve on a substrate coated with 100 nm of aluminium (issue 13), same springs.
+    # The same solve on a substrate coated with 100 nm of aluminium, same springs.
     coated = dataclasses.replace(mono, layers=(Layer(100e-9, Material(2700.0, 70e9, 0.35)),))
     solve(coated, k)
     layered_best, _, _ = _best_of(lambda: solve(coated, k), args.repeats)

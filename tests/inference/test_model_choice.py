@@ -115,7 +115,7 @@ def test_most_complete_model():
     assert most_complete_model(silica(True)) == "elastic-discrete"
 
 
-# --- films on the substrate (issue 13): only what the peaks can see ------------------------
+# --- films on the substrate: only what the peaks can see -----------------------------------
 
 ALUMINIUM = Material(2700.0, 70e9, 0.35)
 

@@ -1,4 +1,4 @@
-"""Film-coated substrates (issue 13): the layered surface stiffness, its poles and count,
+"""Film-coated substrates: the layered surface stiffness, its poles and count,
 the solver with films against disba (a peer code for layered media), the thin-film limit
 against first-order perturbation theory, and the zero-thickness limit.
 """
@@ -164,7 +164,7 @@ DISBA_RTOL = 1e-6
 
 
 @pytest.mark.parametrize("layers, mode", [
-    ((Layer(100e-9, ALUMINIUM),), 0),      # slow film on a fast substrate (the issue's case)
+    ((Layer(100e-9, ALUMINIUM),), 0),      # slow film on a fast substrate (the case below)
     ((Layer(200e-9, ALUMINIUM),), 0),
     ((Layer(1e-6, ALUMINIUM),), 0),        # thick enough for Sezawa modes and stack poles
     ((Layer(1e-6, ALUMINIUM),), 1),        # the first Sezawa mode
@@ -182,9 +182,10 @@ def test_branches_agree_with_disba(layers, mode):
 
 
 def test_the_film_slows_the_rayleigh_wave_as_disba_says():
-    """The issue's case: 100 nm of aluminium on fused silica at 2, 5, 10, 20 um. (The drops
-    quoted in the issue, 1.23 / 0.57 / 0.30 / 0.16 %, are about 15 % larger than disba
-    gives with the constants it states; checked here against disba run in the test.)"""
+    """100 nm of aluminium on fused silica at 2, 5, 10, 20 um. (The drops once quoted
+    for it, 1.23 / 0.57 / 0.30 / 0.16 %, are about 15 % larger than disba
+    gives with the constants quoted beside them; checked here against disba run in the
+    test.)"""
     layers = (Layer(100e-9, ALUMINIUM),)
     wavelength = np.array([2.0, 5.0, 10.0, 20.0]) * 1e-6
     c = substrate_branches(solve(sparse(layers), 2 * math.pi / wavelength))[:, 0]

@@ -1,4 +1,4 @@
-"""The surface response of a film-coated substrate (issue 12): the outgoing layered stiffness
+"""The surface response of a film-coated substrate: the outgoing layered stiffness
 at real and complex frequency (`models.layered_outgoing`) against the bare half-space, the
 real power-series kernel of `models.layered`, scipy's expm and a film thick enough to be a
 half-space of its own; the poles of the response against the layered branches of

@@ -1,5 +1,5 @@
 """Extreme and hostile input to the forward models: a valid answer or a clear error, never
-another exception, an overflow warning or a NaN in a reported root (issue 10, item 3).
+another exception, an overflow warning or a NaN in a reported root.
 
 Property-based (hypothesis, derandomised): materials, adhesions, springs and wavenumbers
 drawn log-uniformly across and far beyond the physical range, mixed with physical values

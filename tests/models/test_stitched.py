@@ -73,7 +73,7 @@ def test_batch_keeps_the_crossover_of_the_base_monolayer(interacting):
 
 
 # Strongly bonded spheres (sintered or necked particles): sphere-sphere springs from none to
-# ten times the sphere-substrate ones (issue 10, item 7).
+# ten times the sphere-substrate ones.
 RATIOS = (0.0, 0.1, 1.0, 3.0, 10.0)
 
 

@@ -42,7 +42,7 @@ def test_format_value():
 
 
 @pytest.mark.parametrize("value, uncertainty, shown", [
-    (992.504, 0.837067, ("992.50", "0.84")),  # the example
+    (992.504, 0.837067, ("992.50", "0.84")),  # an sd of 0.84: two decimals
     (0.0629536, 0.000159283, ("0.06295", "0.00016")),
     (625.392, 0.0996, ("625.39", "0.10")),  # 0.0996 rounds up to 0.10: two decimals
     (123456.0, 2345.0, ("123500", "2300")),

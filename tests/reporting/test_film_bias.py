@@ -1,4 +1,4 @@
-"""The bias of a fit that ignores the substrate's films (issue 13): the shift of each
+"""The bias of a fit that ignores the substrate's films: the shift of each
 posterior median from the truth in posterior spreads, with and without the films."""
 import math
 

@@ -1,4 +1,4 @@
-"""`monofit report` of a scene whose substrate carries a film (issue 13): the second fit on
+"""`monofit report` of a scene whose substrate carries a film: the second fit on
 the bare half-space, stored beside the first, and the page's table of each parameter's
 shift from the truth with and without the film, every number from its JSON document."""
 import json

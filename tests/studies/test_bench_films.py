@@ -1,4 +1,4 @@
-"""The forward bench's films table (issue 13): layered against bare call times, per scene
+"""The forward bench's films table: layered against bare call times, per scene
 with films; a benchmark that prints numbers, so only its bookkeeping is tested here."""
 import math
 

@@ -153,7 +153,7 @@ def test_peaks_through_traces_carry_the_truth_and_the_widths(scene, tmp_path):
 
 @pytest.mark.slow
 def test_stated_intervals_cover_on_a_simulated_trace(scene):
-    # The calibration of issue 12 item 2: the Rayleigh-like line of silica-isolated at
+    # The interval calibration of the extraction: the Rayleigh-like line of silica-isolated at
     # 3 um (1141.6 MHz, beside the surface's settling after the step) over 200 noise draws
     # at SNR 100, fitted from settling_time on. From t = 0 its stated 68 / 95 % intervals
     # covered 0.575 / 0.920 (3.3 and 2.3 binomial standard errors short).
