@@ -6,7 +6,9 @@ one per candidate, compared by :mod:`monofit.inference.param_choice`) -> posteri
 chosen one (:mod:`monofit.inference.posterior`) -> result (:mod:`monofit.formats.result`).
 :func:`fit` keeps everything in memory (the chain in emcee's in-memory backend unless a
 chain file is asked for); :func:`run_fit` fits with a resumable chain file in a folder and
-writes ``result.json`` beside it.
+writes ``result.json`` beside it. How either runs is one frozen :class:`FitOptions`, built by
+the caller (the command line, :func:`monofit.fit`) or from keyword arguments
+(:func:`fit_options`); the chain file is passed beside it, as storage.
 
 Seeds. The seed is ``--seed``, else the scene's ``fit.seed``, else drawn from the
 operating system's entropy and reported; it spawns one stream for the least-squares starts
