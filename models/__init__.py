@@ -30,6 +30,7 @@ _EXPORTS = {
     "resonances": "contact_resonances",
     "response": "surface_response",
     "Monolayer": "system",
+    "Sphere": "particle",
     "packing_area": "system",
 }
 

@@ -16,6 +16,7 @@ from ._checks import require_positive
 from .contact import ContactStiffness, contact_stiffness, effective_modulus
 from .layered import as_layers
 from .materials import Material
+from .particle import Sphere
 from .substrate import HalfSpace, half_space_of
 
 __all__ = ["Monolayer", "PACKINGS", "SPREAD_LIMITS", "packing_area"]
@@ -142,14 +143,8 @@ class Monolayer:
 
     def _check_derived(self) -> None:
         """Mass, rotational mass and the squared frequencies spring / mass, where formed."""
-        sizes = f"density = {self.sphere.density!r} kg/m^3, diameter = {self.diameter!r} m"
-        try:
-            mass = self.mass
-        except OverflowError:
-            mass = math.inf
-        require_positive("sphere mass m = rho pi D^3 / 6", mass, "kg", sizes)
-        rotational = require_positive("rotational mass I / R^2 = 2 m / 5",
-                                      self.moment_of_inertia / self.radius**2, "kg", sizes)
+        particle = self.particle  # checks m, I and I / R^2 where they are formed
+        mass, rotational = particle.mass, particle.rotational_mass
         for name in ("K_N", "K_S", "G_N", "G_S"):
             value = getattr(self, name)
             if value == 0:
@@ -231,20 +226,26 @@ class Monolayer:
         spring K_N = 2 E* a (Eq. springConst) with E* of the sphere and `contact_material`."""
         return self.K_N / (2.0 * effective_modulus(self.sphere, self.contact_material))
 
+    @cached_property
+    def particle(self) -> Sphere:
+        """The (mean) sphere as a rigid body (`models.particle`): its diameter and material,
+        mass and moment of inertia (made once per monolayer: the fields are frozen)."""
+        return Sphere(self.sphere, self.diameter)
+
     @property
     def radius(self) -> float:
         """Sphere radius R = D / 2 (m)."""
-        return 0.5 * self.diameter
+        return self.particle.radius
 
     @property
     def mass(self) -> float:
         """Sphere mass m = rho pi D^3 / 6 (kg)."""
-        return self.sphere.density * math.pi * self.diameter**3 / 6.0
+        return self.particle.mass
 
     @property
     def moment_of_inertia(self) -> float:
         """I = (2/5) m R^2 of a solid sphere (kg m^2)."""
-        return 0.4 * self.mass * self.radius**2
+        return self.particle.moment_of_inertia
 
     @property
     def has_spread(self) -> bool:

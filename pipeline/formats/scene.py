@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 import unicodedata
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -65,7 +65,9 @@ import numpy as np
 import tomllib
 
 from ..errors import InputError
-from ..models import Layer, Material, Monolayer, contact_stiffness, packing_area
+from ..models import (HalfSpace, Layer, Material, Monolayer, Sphere, contact_stiffness,
+                     packing_area)
+from ..models.substrate import half_space_of
 from ..models.layered import MAX_FILM_KH
 from ..models.system import PACKINGS, SPREAD_LIMITS
 from .csv_text import without_bom
@@ -368,7 +370,7 @@ def load_scene(path: str | Path) -> Scene:
     substrate_table.require_known((*_MATERIAL_KEYS, "layers"))
     substrate = _material(substrate_table)
     layers = _layers(substrate_table)
-    _check_inertia(sphere_table, sphere, diameter)
+    particle = _particle(sphere_table, sphere, diameter)
 
     layer_table = top.table("monolayer")
     layer_table.require_known(("packing", "interacting", "area_per_sphere_m2"))
@@ -404,10 +406,9 @@ def load_scene(path: str | Path) -> Scene:
     contact = _contact(contact_table, interacting)
     loss_factor = contact_table.real(
         "loss_factor", _non_negative, "must be non-negative", required=False) or 0.0
-    monolayer = _monolayer(contact_table, contact, sphere, substrate, diameter, area, packing,
-                           interacting, layers)
-    monolayer = replace(monolayer, loss_factor=loss_factor,
-                        **_spreads(sphere_table, contact_table, interacting))
+    monolayer = _monolayer(contact_table, contact, particle, half_space_of(substrate, layers),
+                           area, packing, interacting, loss_factor=loss_factor,
+                           **_spreads(sphere_table, contact_table, interacting))
 
     model_table = top.table("model", required=False)
     model = "auto"
@@ -443,25 +444,25 @@ def load_scene(path: str | Path) -> Scene:
 
 
 def _material(table: _Table) -> Material:
-    """A material whose bulk wave speeds lie within SPEED_LIMITS_M_PER_S."""
+    """The table's :class:`~monofit.models.Material`, whose bulk wave speeds (its ``c_T``
+    and ``c_L``) lie within SPEED_LIMITS_M_PER_S."""
     density = table.real("density_kg_m3", _positive, "must be positive")
     youngs_modulus = table.real("youngs_modulus_Pa", _positive, "must be positive")
     nu = table.real("poisson_ratio", lambda nu: -1.0 < nu < 0.5, "must lie in (-1, 0.5)")
-    c_T = math.sqrt(youngs_modulus / (2.0 * (1.0 + nu)) / density)
-    c_L = c_T * math.sqrt(2.0 * (1.0 - nu) / (1.0 - 2.0 * nu))
+    try:
+        material = Material(density=density, youngs_modulus=youngs_modulus, poisson_ratio=nu)
+    except ValueError as exc:  # a derived modulus or speed out of the float range
+        raise InputError(f"{table.source}: {_values(table, _MATERIAL_KEYS)}: {exc}") from exc
     low, high = SPEED_LIMITS_M_PER_S
-    for speed, formula in ((c_T, "c_T = sqrt(E / (2 (1 + nu) rho))"),
-                           (c_L, "c_L = c_T sqrt(2 (1 - nu) / (1 - 2 nu))")):
+    for speed, formula in ((material.c_T, "c_T = sqrt(E / (2 (1 + nu) rho))"),
+                           (material.c_L, "c_L = c_T sqrt(2 (1 - nu) / (1 - 2 nu))")):
         if not low <= speed <= high:
             raise InputError(
                 f"{table.source}: {_values(table, _MATERIAL_KEYS)}: the bulk wave speed "
                 f"{formula} = {speed:.3g} m/s lies outside the [{low:g}, {high:g}] m/s of "
                 "any solid (a unit mistake?)"
             )
-    try:
-        return Material(density=density, youngs_modulus=youngs_modulus, poisson_ratio=nu)
-    except ValueError as exc:  # a derived modulus out of the float range
-        raise InputError(f"{table.source}: {_values(table, _MATERIAL_KEYS)}: {exc}") from exc
+    return material
 
 
 def _values(table: _Table, keys) -> str:
@@ -470,17 +471,15 @@ def _values(table: _Table, keys) -> str:
                      if key in table.data)
 
 
-def _check_inertia(table: _Table, sphere: Material, diameter: float) -> None:
-    """The sphere's mass and moment of inertia: finite and positive (no underflow)."""
-    mass = sphere.density * math.pi * (diameter * diameter * diameter) / 6.0  # ** overflows
-    inertia = 0.1 * mass * (diameter * diameter)
-    for value, what in ((mass, "mass m = rho pi D^3 / 6"),
-                        (inertia, "moment of inertia I = m D^2 / 10")):
-        if not (0.0 < value < math.inf):
-            raise InputError(
-                f"{table.source}: {_values(table, ('diameter_m', 'density_kg_m3'))}: the "
-                f"sphere's {what} = {value:.3g} is not a positive finite number"
-            )
+def _particle(table: _Table, sphere: Material, diameter: float) -> Sphere:
+    """The :class:`~monofit.models.Sphere` of the ``[sphere]`` table: its mass and moment of
+    inertia finite and positive (no underflow), else an InputError naming the diameter and
+    density."""
+    try:
+        return Sphere(sphere, diameter)
+    except ValueError as exc:
+        raise InputError(f"{table.source}: {_values(table, ('diameter_m', 'density_kg_m3'))}: "
+                         f"the sphere's {exc}") from exc
 
 
 def _layers(table: _Table) -> tuple[Layer, ...]:
@@ -603,27 +602,28 @@ def _contact(table: _Table, interacting: bool) -> dict[str, float | None]:
 def _monolayer(
     table: _Table,
     contact: dict[str, float | None],
-    sphere: Material,
-    substrate: Material,
-    diameter: float,
+    particle: Sphere,
+    half_space: HalfSpace,
     area: float,
     packing: str,
     interacting: bool,
-    layers: tuple[Layer, ...] = (),
+    **ensemble: float,
 ) -> Monolayer:
-    """The monolayer of a validated scene: springs from adhesion (against the top layer's
-    material where the substrate is coated), then the overrides; each spring finite (K_N
-    positive) and each contact resonance sqrt(K / m) finite and positive, else an InputError
-    naming the ``[contact]`` values it came from."""
+    """The monolayer of a validated scene: springs from adhesion (against the substrate
+    type's contact material, the top film where the substrate is coated), then the
+    overrides; each spring finite (K_N positive) and each contact resonance sqrt(K / m) / 2 pi
+    of the sphere (:meth:`~monofit.models.Sphere.spring_frequency`) finite and positive,
+    else an InputError naming the ``[contact]`` values it came from. `ensemble`: the
+    monolayer's ``loss_factor`` and spreads."""
     overrides = {
         attribute: contact[key] for key, attribute in _STIFFNESS_KEYS.items() if key in contact
     }
     work = contact["work_of_adhesion_J_m2"]
     springs = {"G_N": 0.0, "G_S": 0.0}  # _contact made sure the others are given
-    contact_with = layers[0].material if layers else substrate  # the spheres touch the top
     if work is not None:
         try:
-            derived = contact_stiffness(sphere, contact_with, diameter, work,
+            derived = contact_stiffness(particle.material, half_space.contact_material,
+                                        particle.diameter, work,
                                         contact["sphere_work_of_adhesion_J_m2"],
                                         interacting=interacting)
         except (ArithmeticError, ValueError) as exc:  # overflow or underflow in DMT/Mindlin
@@ -631,7 +631,6 @@ def _monolayer(
                              f"springs cannot be derived ({exc})") from exc
         springs = {name: getattr(derived, name) for name in ("K_N", "K_S", "G_N", "G_S")}
     springs.update(overrides)
-    mass = sphere.density * math.pi * (diameter * diameter * diameter) / 6.0
     for name, value in springs.items():
         key = next(k for k, attribute in _STIFFNESS_KEYS.items() if attribute == name)
         if name in overrides:
@@ -641,7 +640,7 @@ def _monolayer(
                     else "sphere_work_of_adhesion_J_m2",)
             origin = (_values(table, keys) or _values(table, _ADHESION_KEYS)) + \
                 " (with the materials and the diameter)"
-        resonance = math.sqrt(value / mass) / (2.0 * math.pi) if value >= 0 else math.nan
+        resonance = particle.spring_frequency(value)
         positive = value > 0 if name == "K_N" else value >= 0
         if not (positive and math.isfinite(value) and math.isfinite(resonance)
                 and (resonance > 0 or value == 0)):
@@ -651,8 +650,8 @@ def _monolayer(
                 f"{'positive' if name == 'K_N' else 'non-negative'} and finite"
             )
     try:
-        return Monolayer(sphere, substrate, diameter, area, packing=packing, layers=layers,
-                         **springs)
+        return Monolayer(particle.material, half_space, particle.diameter, area,
+                         packing=packing, **springs, **ensemble)
     except ValueError as exc:  # a quantity the forward model derives, out of range
         raise InputError(f"{table.source}: {_values(table, (*_ADHESION_KEYS, *_STIFFNESS_KEYS))}"
                          f": {exc}") from exc

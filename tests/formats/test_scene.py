@@ -687,9 +687,12 @@ def test_bad_layers_and_loss_factor_name_the_key(tmp_path, change, message):
 
 @pytest.mark.parametrize(("key", "value", "says"), [
     ("sphere.youngs_modulus_Pa", 1e308, "c_T = sqrt(E / (2 (1 + nu) rho)) = 1.39e+152 m/s"),
-    ("sphere.youngs_modulus_Pa", 1e-308, "c_T = sqrt(E / (2 (1 + nu) rho)) = 1.39e-156 m/s"),
-    ("substrate.youngs_modulus_Pa", 1e-308, "lies outside the [1, 100000] m/s"),
-    ("sphere.density_kg_m3", 1e-300, "c_T = sqrt(E / (2 (1 + nu) rho)) = inf m/s"),
+    ("sphere.youngs_modulus_Pa", 1e-308, "shear modulus mu = 4.27350427350427e-309 Pa, formed "
+     "from youngs_modulus = 1e-308 Pa, poisson_ratio = 0.17, underflows below the smallest "
+     "normal float"),
+    ("substrate.youngs_modulus_Pa", 1e-308, "shear modulus mu = "),
+    ("substrate.youngs_modulus_Pa", 1e-3, "lies outside the [1, 100000] m/s"),
+    ("sphere.density_kg_m3", 1e-300, "shear wave speed c_T = inf m/s"),
     ("substrate.density_kg_m3", 1e300, "c_T = sqrt(E / (2 (1 + nu) rho)) = 1.77e-145 m/s"),
     ("sphere.poisson_ratio", 0.4999999999999, "c_L = c_T sqrt(2 (1 - nu) / (1 - 2 nu))"),
     ("contact.work_of_adhesion_J_m2", 1e308, "F_DMT = 2 pi w R_c = inf N"),
