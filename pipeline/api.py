@@ -120,7 +120,9 @@ def peaks_from_traces(sources, *, reading: TraceReading | None = None, start_s="
     peaks : Peaks
         ``wavelength_m`` when every trace gives its grating period, ``f_Hz`` and
         ``sigma_Hz``, ``fwhm_Hz`` and ``fwhm_sigma_Hz`` (Hz); the extraction's notes; the
-        scene name when every trace names the same scene. They pass the checks of a peaks
+        scene name when every trace names the same scene, and the origin (``# origin:``,
+        ``"simulated"`` for traces of ``monofit synth-traces``) when every trace states the
+        same one. They pass the checks of a peaks
         file (:func:`monofit.read_peaks`), their messages naming the trace files.
     extracted : ExtractedPeaks
         The full extraction (table with the widths, fits, rejected-line count).
@@ -142,9 +144,11 @@ def peaks_from_traces(sources, *, reading: TraceReading | None = None, start_s="
         raise InputError(f"{names}: no line was extracted from the traces (no peaks to write)")
     _same_lines(traces, extracted.fits)
     scenes = {trace.scene for trace in traces}
+    origins = {trace.origin for trace in traces}  # one origin only when every trace says it
     try:
         peaks = Peaks(**extracted.peak_columns(), notes=extracted.notes + _reading_notes(traces),
-                      scene=scenes.pop() if len(scenes) == 1 else None)
+                      scene=scenes.pop() if len(scenes) == 1 else None,
+                      origin=origins.pop() if len(origins) == 1 else None)
     except ValueError as exc:  # a line no peaks file may hold (a width beyond its bounds)
         raise FitError(f"the extraction gave a line that is no peak: {exc}") from None
     try:

@@ -15,11 +15,14 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["BOM", "bom_length", "cell_error", "decode", "line_cells", "multiline",
+__all__ = ["BOM", "ORIGINS", "bom_length", "cell_error", "decode", "line_cells", "multiline",
            "read_only_vector", "without_bom"]
 
 #: The UTF-8 byte-order mark.
 BOM = codecs.BOM_UTF8
+#: What a ``# origin:`` comment of a peaks or trace file may say: the data come from a
+#: measurement, or were simulated (by monofit's forward model or otherwise).
+ORIGINS = ("measured", "simulated")
 
 
 def bom_length(data: bytes) -> int:

@@ -202,8 +202,8 @@ class FitConfig:
         The ``[fit.NAME]`` tables.
     data : str
         Where the peaks come from: ``"measured"``, ``"simulated"`` or ``"auto"`` (default:
-        simulated when the peaks file names its true parameters, ``# truth:`` lines, else
-        measured). Measured peaks get the jitter and a free outlier fraction by default
+        the peaks file's ``# origin:`` line; without one, simulated when the file names its
+        true parameters, ``# truth:`` lines, else measured). Measured peaks get the jitter and a free outlier fraction by default
         (:mod:`monofit.inference.params`).
     """
 

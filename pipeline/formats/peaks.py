@@ -21,7 +21,9 @@ the header, every later line one peak. Columns:
     1-sigma uncertainty of ``fwhm_Hz`` (Hz), positive.
 
 Comments of these exact forms carry metadata (synthetic data): ``# scene: NAME``,
-``# model: NAME``, ``# seed: N`` (N from 0 to 10**18 - 1) and one ``# truth: KEY = VALUE``
+``# model: NAME``, ``# seed: N`` (N from 0 to 10**18 - 1), ``# origin: ORIGIN`` (one of
+:data:`ORIGINS`: ``measured`` or ``simulated``, where the peaks come from; what a fit's
+``[fit] data = "auto"`` reads) and one ``# truth: KEY = VALUE``
 line per true parameter, for example ``# truth: K_N_N_per_m = 992.7479589312313``. Any other comment is a free note.
 
 Validation is strict: a missing, unknown or repeated column, an empty, NaN, infinite or
@@ -44,13 +46,14 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import InputError
-from .csv_text import cell_error, decode, line_cells, multiline, read_only_vector
+from .csv_text import ORIGINS, cell_error, decode, line_cells, multiline, read_only_vector
 from .files import check_input_file, write_text
 
 __all__ = [
     "MAX_SEED",
     "MAX_WIDTH_OVER_FREQUENCY",
     "NEGATIVE_WIDTH_SIGMAS",
+    "ORIGINS",
     "PEAK_COLUMNS",
     "SPEED_LIMITS_M_PER_S",
     "UNKNOWN_BRANCH",
@@ -82,7 +85,7 @@ _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 _INTEGER = re.compile(r"[+-]?\d{1,18}")
 _NAN = {"nan", "+nan", "-nan"}
 _INF = {"inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
-_METADATA = re.compile(r"#\s*(truth|scene|seed|model)\s*:(.*)")
+_METADATA = re.compile(r"#\s*(truth|scene|seed|model|origin)\s*:(.*)")
 _TRUTH = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(\S+)")
 _KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 #: Unit a column is probably in when its number is `factor` times too large (length) or
@@ -128,6 +131,9 @@ class Peaks:
         Full width at half maximum of each measured line (Hz); None when not known.
     fwhm_sigma_Hz : array_like, shape (n,), or None
         1-sigma uncertainty of `fwhm_Hz` (Hz); needs `fwhm_Hz`.
+    origin : str or None
+        Where the peaks come from, one of :data:`ORIGINS` (``"measured"`` or
+        ``"simulated"``); None when not stated (a file without a ``# origin:`` line).
 
     Arrays are copied and read-only. Two ``Peaks`` are equal when every field but
     `source` is equal, arrays element by element and exactly. The values obey the rules of
@@ -149,8 +155,12 @@ class Peaks:
     source: Path | None = None
     fwhm_Hz: np.ndarray | None = None
     fwhm_sigma_Hz: np.ndarray | None = None
+    origin: str | None = None
 
     def __post_init__(self) -> None:
+        if self.origin is not None and self.origin not in ORIGINS:
+            raise ValueError(f"`origin` must be one of {', '.join(ORIGINS)} or None, got "
+                             f"{self.origin!r}")
         k = _vector("k_rad_per_m", self.k_rad_per_m)
         n = len(k)
         _set(self, "k_rad_per_m", k)
@@ -246,8 +256,8 @@ class Peaks:
             a, b = getattr(self, name), getattr(other, name)
             if (a is None) != (b is None) or (a is not None and not np.array_equal(a, b)):
                 return False
-        return (self.truth, self.scene, self.model, self.seed, self.notes) == (
-            other.truth, other.scene, other.model, other.seed, other.notes)
+        return (self.truth, self.scene, self.model, self.seed, self.notes, self.origin) == (
+            other.truth, other.scene, other.model, other.seed, other.notes, other.origin)
 
     __hash__ = None  # mutable-looking arrays inside: not hashable
 
@@ -406,6 +416,7 @@ def _parse(text: str, source: str, path: Path | None = None) -> Peaks:
         scene=metadata.get("scene"),
         model=metadata.get("model"),
         seed=metadata.get("seed"),
+        origin=metadata.get("origin"),
         notes=tuple(notes),
         source=path,
         fwhm_Hz=np.array(columns["fwhm_Hz"]) if "fwhm_Hz" in columns else None,
@@ -425,7 +436,8 @@ def _comment(
     truth: dict[str, float],
     notes: list[str],
 ) -> None:
-    """Record one comment line: metadata (scene, model, seed, truth) or a free note."""
+    """Record one comment line: metadata (scene, model, seed, origin, truth) or a free
+    note."""
     match = _METADATA.fullmatch(stripped)
     if match is None:
         notes.append(stripped[1:].strip())
@@ -454,6 +466,10 @@ def _comment(
         if not (_INTEGER.fullmatch(content) and int(content) >= 0):
             raise InputError(f"{where} {content!r}: not a non-negative integer")
         metadata[kind] = int(content)
+    elif kind == "origin":
+        if content not in ORIGINS:
+            raise InputError(f"{where} {content!r}: must be one of {', '.join(ORIGINS)}")
+        metadata[kind] = content
     else:
         metadata[kind] = content
 
@@ -631,6 +647,8 @@ def format_peaks(peaks: Peaks) -> str:
         lines.append(f"# model: {peaks.model}")
     if peaks.seed is not None:
         lines.append(f"# seed: {int(peaks.seed)}")
+    if peaks.origin is not None:
+        lines.append(f"# origin: {peaks.origin}")
     lines += [f"# truth: {key} = {value!r}" for key, value in peaks.truth.items()]
 
     if peaks.wavelength_m is not None:

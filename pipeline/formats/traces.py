@@ -6,7 +6,12 @@ come first; blank lines among them are skipped. Comments of these exact forms ca
 ``# wavelength_m: X`` or ``# k_rad_per_m: X`` (exactly one of them)
     the grating period (m), or the wavenumber (rad/m) k = 2 pi / wavelength;
 ``# scene: NAME`` (optional)
-    the scene the trace belongs to.
+    the scene the trace belongs to;
+``# origin: ORIGIN`` (optional)
+    where the trace comes from, ``measured`` or ``simulated``
+    (:data:`~monofit.formats.csv_text.ORIGINS`): ``monofit synth-traces`` writes
+    ``# origin: simulated``, and the peaks extracted from traces that all say one origin say
+    it too.
 
 Any other comment is a free note. Then comes the header ``time_s,signal`` and one sample a
 row: the time (s) and the probe signal (arbitrary units), both finite; the times ascending
@@ -43,7 +48,8 @@ import pandas as pd
 
 from ..errors import InputError
 from . import trace_exports as exports
-from .csv_text import bom_length, cell_error, decode, line_cells, multiline, read_only_vector
+from .csv_text import (ORIGINS, bom_length, cell_error, decode, line_cells, multiline,
+                       read_only_vector)
 from .files import write_text
 
 logger = logging.getLogger(__name__)
@@ -79,8 +85,8 @@ TIME_UNITS = {unit: factor for unit, factor in exports.TIME_UNITS.items() if uni
 DT_RTOL = 1e-3
 
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
-_METADATA = re.compile(r"#\s*(wavelength_m|k_rad_per_m|scene)\s*:(.*)")
-_LOOKS_LIKE_METADATA = re.compile(r"#\s*(wavelength_m|k_rad_per_m|scene)\s*(=|:|\Z)")
+_METADATA = re.compile(r"#\s*(wavelength_m|k_rad_per_m|scene|origin)\s*:(.*)")
+_LOOKS_LIKE_METADATA = re.compile(r"#\s*(wavelength_m|k_rad_per_m|scene|origin)\s*(=|:|\Z)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,6 +112,9 @@ class Trace:
         Free one-line comments.
     source : Path or None
         File the trace was read from; not part of equality.
+    origin : str or None
+        ``"measured"`` or ``"simulated"`` (:data:`~monofit.formats.csv_text.ORIGINS`); None
+        when the file does not say.
 
     Arrays are copied and read-only. Two traces are equal when every field but `source`
     is equal, arrays element by element and exactly.
@@ -118,8 +127,12 @@ class Trace:
     scene: str | None = None
     notes: tuple[str, ...] = ()
     source: Path | None = None
+    origin: str | None = None
 
     def __post_init__(self) -> None:
+        if self.origin is not None and self.origin not in ORIGINS:
+            raise ValueError(f"`origin` must be one of {', '.join(ORIGINS)} or None, got "
+                             f"{self.origin!r}")
         time = _vector("time_s", self.time_s)
         signal = _vector("signal", self.signal, len(time))
         if len(time) < MIN_SAMPLES:
@@ -169,8 +182,8 @@ class Trace:
         return (
             np.array_equal(self.time_s, other.time_s)
             and np.array_equal(self.signal, other.signal)
-            and (self.k_rad_per_m, self.wavelength_m, self.scene, self.notes)
-            == (other.k_rad_per_m, other.wavelength_m, other.scene, other.notes)
+            and (self.k_rad_per_m, self.wavelength_m, self.scene, self.notes, self.origin)
+            == (other.k_rad_per_m, other.wavelength_m, other.scene, other.notes, other.origin)
         )
 
     __hash__ = None
@@ -460,7 +473,8 @@ def _combine(paths: list[Path], explicit, reading) -> tuple[Trace, ...]:
 
 def _replace(trace: Trace, signal, time, notes) -> Trace:
     return Trace(time, signal, trace.k_rad_per_m, wavelength_m=trace.wavelength_m,
-                 scene=trace.scene, notes=tuple(notes), source=trace.source)
+                 scene=trace.scene, notes=tuple(notes), source=trace.source,
+                 origin=trace.origin)
 
 
 def _pair(pos_path: Path, pos: Trace, neg_path: Path, neg: Trace) -> Trace:
@@ -492,7 +506,8 @@ def _pair(pos_path: Path, pos: Trace, neg_path: Path, neg: Trace) -> Trace:
     time = pos.time_s[first_pos:first_pos + n]
     signal = pos.signal[first_pos:first_pos + n] - neg.signal[first_neg:first_neg + n]
     return Trace(time, signal, pos.k_rad_per_m, wavelength_m=pos.wavelength_m,
-                 scene=pos.scene, notes=tuple(notes), source=pos_path)
+                 scene=pos.scene, notes=tuple(notes), source=pos_path,
+                 origin=pos.origin if pos.origin == neg.origin else None)
 
 
 def _decode(data: bytes, source: str) -> str:
@@ -597,7 +612,8 @@ def _parse(data: bytes, source: str, path: Path | None = None,
                           _raw_cell(raw, row, "time_s"), problem[1])
     _plausible(time, length_key, length_value, source, where_length)
     scene = metadata["scene"][0] if "scene" in metadata else None
-    common = {"scene": scene, "notes": tuple(notes), "source": path}
+    common = {"scene": scene, "notes": tuple(notes), "source": path,
+              "origin": _origin(metadata, source)}
     if length_key == "wavelength_m":
         return Trace.from_wavelength(time, signal, length_value, **common)
     return Trace(time, signal, length_value, **common)
@@ -687,7 +703,8 @@ def _parse_export_file(text: str, source: str, path: Path,
                          f"the file name says {from_name}")
     sign = sign or from_name
     scene = metadata["scene"][0] if "scene" in metadata else None
-    common = {"scene": scene, "notes": tuple(notes), "source": path}
+    common = {"scene": scene, "notes": tuple(notes), "source": path,
+              "origin": _origin(metadata, source)}
     if length_key == "wavelength_m":
         return Trace.from_wavelength(time, signal, length_value, **common), sign
     return Trace(time, signal, length_value, **common), sign
@@ -714,7 +731,8 @@ _cells = line_cells
 
 
 def _comment(stripped, source, number, metadata, notes) -> None:
-    """Record one comment line: metadata (wavelength_m, k_rad_per_m, scene) or a free note."""
+    """Record one comment line: metadata (wavelength_m, k_rad_per_m, scene, origin) or a free
+    note."""
     match = _METADATA.fullmatch(stripped)
     if match is None:
         near = _LOOKS_LIKE_METADATA.match(stripped)
@@ -732,6 +750,17 @@ def _comment(stripped, source, number, metadata, notes) -> None:
     if not content:
         raise InputError(f"{where}: empty")
     metadata[kind] = (content, number)
+
+
+def _origin(metadata, source: str) -> str | None:
+    """The ``# origin:`` comment's value (one of ORIGINS), None where the file has none."""
+    if "origin" not in metadata:
+        return None
+    content, number = metadata["origin"]
+    if content not in ORIGINS:
+        raise InputError(f"{source}: line {number}: '# origin:' comment {content!r}: must be "
+                         f"one of {', '.join(ORIGINS)}")
+    return content
 
 
 def _length(entry: tuple[str, int], key: str, source: str) -> float:
@@ -829,6 +858,8 @@ def format_trace(trace: Trace) -> str:
     lines = [f"# {note}".rstrip() for note in trace.notes]
     if trace.scene is not None:
         lines.append(f"# scene: {trace.scene}")
+    if trace.origin is not None:
+        lines.append(f"# origin: {trace.origin}")
     if trace.wavelength_m is not None:
         lines.append(f"# wavelength_m: {trace.wavelength_m!r}")
     else:

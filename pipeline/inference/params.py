@@ -515,8 +515,9 @@ def _nuisance_defaults(config: FitConfig, peaks: "Peaks", source: str) -> _Defau
 
 
 def is_measured(config: FitConfig, peaks: "Peaks") -> bool:
-    """Whether the peaks are measured (``[fit] data``; ``"auto"``: the peaks file names no
-    true parameter, no ``# truth:`` line).
+    """Whether the peaks are measured (``[fit] data``; ``"auto"``: what the peaks file's
+    ``# origin:`` line says, and for a file without one, which monofit wrote before it had
+    the line, whether it names no true parameter, no ``# truth:`` line).
 
     Why it matters. Simulated peaks made by monofit's own forward model have no model error:
     their ``sigma_Hz`` is all their scatter, and the committed calibrations show calibrated
@@ -530,6 +531,8 @@ def is_measured(config: FitConfig, peaks: "Peaks") -> bool:
     and fits of trace-made peaks flag 7 to 37 % of them)."""
     if config.data != "auto":
         return config.data == "measured"
+    if peaks.origin is not None:
+        return peaks.origin == "measured"
     return not peaks.truth
 
 

@@ -435,7 +435,8 @@ def simulate_lab_trace(scene: Scene, k: float, settings, lab: LabSettings,
              f"{lab.reflectivity_ratio!r}, phase {lab.heterodyne_phase_rad!r} rad), spike "
              f"{lab.spike_amplitude!r}")
     trace = Trace(time_s=time, signal=signal + first - second, k_rad_per_m=k,
-                  wavelength_m=wavelength_m, scene=scene.name, notes=notes)
+                  wavelength_m=wavelength_m, scene=scene.name, notes=notes,
+                  origin="simulated")
     return LabRecord(trace=trace, common=lab.pair_offset + 0.5 * (first + second))
 
 

@@ -370,6 +370,7 @@ def synthesize_detail(
         model=model,
         seed=used_seed,
         notes=notes,
+        origin="simulated",
     )
     return Synthesis(
         peaks=peaks,

@@ -360,7 +360,7 @@ def simulate_trace(scene: Scene, k: float, settings: TraceSettings, rng: np.rand
              f"{settings.bandwidth_Hz!r} Hz, SNR = {settings.snr!r}, thermal amplitude "
              f"{settings.thermal_amplitude!r}, rate {rate!r} 1/s")
     return Trace(time_s=time, signal=signal, k_rad_per_m=k, wavelength_m=wavelength_m,
-                 scene=scene.name, notes=notes)
+                 scene=scene.name, notes=notes, origin="simulated")
 
 
 def _check_detector(settings: TraceSettings, f_Hz: float, k: float) -> None:
@@ -612,7 +612,8 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
              *extracted.notes)
     try:
         peaks = Peaks(**extracted.peak_columns(), truth=true_parameters(scene),
-                      scene=scene.name, model=trace_model(scene), seed=used_seed, notes=notes)
+                      scene=scene.name, model=trace_model(scene), seed=used_seed, notes=notes,
+                      origin="simulated")
     except ValueError as exc:  # a line no peaks file may hold (a width beyond its bounds)
         raise FitError(f"{scene.path}: the extraction of its simulated traces gave a line "
                        f"that is no peak: {exc}") from None

@@ -139,6 +139,7 @@ def test_peaks_through_traces_carry_the_truth_and_the_widths(scene, tmp_path):
     peaks, extracted = peaks_through_traces(one)
     assert (peaks.scene, peaks.model, peaks.seed) == (scene.name, "elastic-full", 1)
     assert dict(peaks.truth) == true_parameters(scene)
+    assert peaks.origin == "simulated"
     table = extracted.table
     np.testing.assert_array_equal(peaks.f_Hz, table.f_Hz)
     np.testing.assert_array_equal(peaks.fwhm_sigma_Hz, table.fwhm_sigma_Hz)
