@@ -87,11 +87,12 @@ from .parameters import (
 )
 from .paths import slug
 from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
+from .spreads import SPREAD_KEYS, nonzero_spreads, refuse_spreads
 
 __all__ = [
     "AREA_LIMITS", "DATASET_PATHS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY",
     "KD_LIMITS", "LAB_MEASUREMENT_KEYS", "PROBE_KEYS", "MAX_TRACE_SAMPLES", "MIN_HETERODYNE_SINE",
-    "REALISMS", "MIN_FILM_THICKNESS_M", "MIN_TRACE_SAMPLES",
+    "REALISMS", "MIN_FILM_THICKNESS_M", "MIN_TRACE_SAMPLES", "SPREAD_KEYS",
     "Measurement", "Scene",
     "VISIBILITY_RULES", "check_wavenumbers", "load_scene", "nonzero_spreads",
 ]
@@ -408,7 +409,8 @@ def load_scene(path: str | Path) -> Scene:
         "loss_factor", _non_negative, "must be non-negative", required=False) or 0.0
     monolayer = _monolayer(contact_table, contact, particle, half_space_of(substrate, layers),
                            area, packing, interacting, loss_factor=loss_factor,
-                           **_spreads(sphere_table, contact_table, interacting))
+                           **_spreads(sphere_table, contact_table))
+    refuse_spreads("scene", monolayer, source, isolated=not interacting)
 
     model_table = top.table("model", required=False)
     model = "auto"
@@ -500,26 +502,18 @@ def _layers(table: _Table) -> tuple[Layer, ...]:
     return tuple(layers)
 
 
-def _spreads(sphere_table: _Table, contact_table: _Table,
-             interacting: bool) -> dict[str, float]:
+def _spreads(sphere_table: _Table, contact_table: _Table) -> dict[str, float]:
     """``contact.stiffness_spread`` and ``sphere.diameter_spread`` (default 0): the
-    monolayer's lognormal ensemble (:mod:`monofit.models.ensemble`), for isolated spheres."""
+    monolayer's lognormal ensemble (:mod:`monofit.models.ensemble`); which spreads a scene
+    takes is the ``"scene"`` row of :data:`monofit.formats.spreads.SPREAD_SUPPORT`."""
     spreads = {}
     for table, key in ((contact_table, "stiffness_spread"), (sphere_table, "diameter_spread")):
         limit = SPREAD_LIMITS[key]
         value = table.real(key, lambda v, limit=limit: 0.0 <= v < limit,
                            f"must lie in [0, {limit:g}) (a standard deviation of a logarithm)",
                            required=False)
-        if not value:
-            continue
-        if interacting:
-            raise table.error(
-                key, table.data[key],
-                "scenes take a spread for isolated spheres only (monolayer.interacting = "
-                "false): the coherent-potential average of touching spheres "
-                "(monofit.models.response, elastic-discrete) is not yet fast enough for "
-                "simulated traces")
-        spreads[key] = value
+        if value:
+            spreads[key] = value
     return spreads
 
 
@@ -1097,16 +1091,3 @@ class _Table:
         for index, item in enumerate(value):
             self._checked_real(f"{key}[{index}]", item, _positive, "must be positive")
         return np.array(value, dtype=float)
-
-
-#: The scene keys of a monolayer's spreads and the :class:`~monofit.models.Monolayer`
-#: attribute each sets.
-SPREAD_KEYS = (("contact.stiffness_spread", "stiffness_spread"),
-               ("sphere.diameter_spread", "diameter_spread"))
-
-
-def nonzero_spreads(monolayer) -> list[tuple[str, float]]:
-    """The spreads of `monolayer` that are not zero, as (dotted scene key, value), in the
-    order of :data:`SPREAD_KEYS`: what a caller that models identical spheres refuses."""
-    return [(key, value) for key, attribute in SPREAD_KEYS
-            if (value := getattr(monolayer, attribute)) > 0]

@@ -80,6 +80,7 @@ from ..formats.parameters import (
     PriorConfig,
     contact_parameters,
 )
+from ..formats.spreads import refuse_spreads
 from ..models import Material, Monolayer, contact_stiffness
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -609,30 +610,14 @@ def _substrate_defaults(scene: "Scene", config: FitConfig,
 
 
 def _refuse_spread(scene: "Scene", config: FitConfig, source: str) -> None:
-    """A spread the fit cannot model: a diameter spread, or a stiffness spread of interacting
-    spheres or on a coated substrate (the broadened lines are those of isolated spheres on a
-    bare half-space, :func:`monofit.models.broadening.broadened_lines`); the fit would
-    otherwise ignore it silently."""
-    monolayer = scene.monolayer
-    if monolayer.diameter_spread > 0:
-        raise InputError(
-            f"{source}: sphere.diameter_spread = {monolayer.diameter_spread!r}: the fit takes a "
-            "contact stiffness spread (contact.stiffness_spread) but not a diameter spread; "
-            "remove the key (its lines are close to a stiffness spread of 7/3 of it)")
-    spread = monolayer.stiffness_spread
-    if spread == 0 and "stiffness_spread" not in config.parameters:
-        return
-    key = ("contact.stiffness_spread = %r" % spread if spread > 0
-           else "[fit.stiffness_spread]")
-    if not monolayer.is_isolated:
-        raise InputError(
-            f"{source}: {key}: the fit models a stiffness spread for isolated spheres only "
-            "(interacting disordered spheres need an effective-medium average); remove it to "
-            "fit a homogeneous monolayer")
-    if monolayer.layers:
-        raise InputError(
-            f"{source}: {key}: the fit models a stiffness spread on a bare half-space only "
-            "(no [[layer]] films); remove it to fit a homogeneous monolayer")
+    """A spread the fit cannot model (the ``"fit"`` row of
+    :data:`monofit.formats.spreads.SPREAD_SUPPORT`: a stiffness spread of isolated spheres
+    on a bare half-space, whose broadened lines are
+    :func:`monofit.models.broadening.broadened_lines`), in the scene or asked for by a
+    ``[fit.stiffness_spread]`` table; the fit would otherwise ignore it silently."""
+    asked = ({"stiffness_spread": "[fit.stiffness_spread]"}
+             if "stiffness_spread" in config.parameters else None)
+    refuse_spreads("fit", scene.monolayer, source, asked=asked)
 
 
 #: Default prior of a free ``stiffness_spread``: log-uniform on this range, started at the

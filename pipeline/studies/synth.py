@@ -77,7 +77,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..formats.peaks import UNKNOWN_BRANCH, Peaks
-from ..formats.scene import Scene, nonzero_spreads
+from ..formats.scene import Scene
+from ..formats.spreads import refuse_spreads
 from ..inference.likelihood import has_leaky_branches
 from ..inference.model_choice import most_complete_model
 from ..inference.visibility import MIN_QUALITY_FACTOR, visibility_weight
@@ -384,12 +385,9 @@ def synthesize_detail(
 
 def _refuse_spread(scene: Scene) -> None:
     """Synthetic peaks are the branches of identical spheres: a scene with a spread is
-    simulated by its traces instead (``monofit synth-traces``, the averaged response)."""
-    for key, value in nonzero_spreads(scene.monolayer):
-        raise InputError(
-            f"{scene.path}: {key} = {value!r}: synthetic peaks are the branches of "
-            "identical spheres and would ignore the spread; simulate the scene's traces "
-            "(monofit synth-traces), whose lines are the ensemble's")
+    simulated by its traces instead (``monofit synth-traces``, the averaged response; the
+    ``"synth"`` row of :data:`monofit.formats.spreads.SPREAD_SUPPORT`)."""
+    refuse_spreads("synth", scene.monolayer, str(scene.path))
 
 
 def true_branches(scene: Scene, k_max: float, n: int = 600, *, leaky: bool = False) -> Dispersion:
