@@ -903,8 +903,8 @@ def _peaks_figure(scene: Scene, peaks: Peaks, zoom: bool = False):
         peaks,
         leaky=leaky,
         resonances=resonances(scene.monolayer),
-        visibility="vertical" if measurement is None else measurement.visibility,
-        threshold=0.1 if measurement is None else measurement.detection_threshold,
+        visibility=scene.probe.visibility,
+        threshold=scene.probe.detection_threshold,
         title=f"{scene.name}: {len(peaks)} peaks over the {synthesis_model(scene)} branches",
     )
 

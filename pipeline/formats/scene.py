@@ -25,9 +25,12 @@ isolated spheres ``stiffness_spread`` (sd of ln K among the contacts; with ``[sp
 ``diameter_spread``, the sd of ln D, a lognormal ensemble whose means are the scene's
 springs and diameter, averaged by :func:`monofit.models.response`). ``[model]`` and ``[measurement]`` are
 optional. ``[measurement]`` needs ``wavelengths_m`` or ``k_rad_per_m`` and ``sigma_Hz``;
-its other keys (``seed``, ``detection_threshold``, ``visibility``, ``outlier_fraction``,
-``outlier_scale_Hz``, ``drop_fraction``, ``write_branch_labels``, ``model``) tell the
-synthetic-peaks generator (:mod:`monofit.studies.synth`) how to imitate a measurement; see
+``visibility`` and ``detection_threshold`` say what the probe sees, read by the fit and the
+generator alike (:attr:`Scene.probe`, a :class:`Probe`; a table of these keys only is a
+measured sample's, with nothing to simulate); the other keys (``seed``,
+``outlier_fraction``, ``outlier_scale_Hz``, ``drop_fraction``, ``write_branch_labels``,
+``model``, the ``trace_*`` and lab keys) tell the generators (:mod:`monofit.studies.synth`,
+:mod:`monofit.studies.synth_traces`) how to imitate a measurement; see
 :class:`Measurement`. ``[fit]`` is optional too: how ``monofit fit`` fits the scene
 (parameterisation, jitter, sampler settings, and one ``[fit.NAME]`` table per parameter to
 fix it or give its bounds and prior); see :class:`monofit.formats.parameters.FitConfig`.
@@ -59,7 +62,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import tomllib
@@ -93,7 +96,7 @@ __all__ = [
     "AREA_LIMITS", "DATASET_PATHS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY",
     "KD_LIMITS", "LAB_MEASUREMENT_KEYS", "PROBE_KEYS", "MAX_TRACE_SAMPLES", "MIN_HETERODYNE_SINE",
     "REALISMS", "MIN_FILM_THICKNESS_M", "MIN_TRACE_SAMPLES", "SPREAD_KEYS",
-    "Measurement", "Scene",
+    "Measurement", "Probe", "Scene",
     "VISIBILITY_RULES", "check_wavenumbers", "load_scene", "nonzero_spreads",
 ]
 
@@ -159,9 +162,33 @@ DATA_KINDS = ("auto", "measured", "simulated")
 _FIT_PARAMETER_KEYS = ("fixed", "value", "min", "max", "prior")
 
 
+class Probe(NamedTuple):
+    """What the probe sees: the ``[measurement]`` keys a fit reads (:data:`PROBE_KEYS`).
+
+    A tuple ``(visibility, detection_threshold)``, as :attr:`Scene.visibility` has always
+    been, with the two names as attributes.
+
+    Parameters
+    ----------
+    visibility : str
+        Visibility rule, one of :data:`VISIBILITY_RULES` (default ``"vertical"``: weight
+        sqrt(w0^2 + Z^2) of the normalised amplitudes; :mod:`monofit.inference.visibility`).
+    detection_threshold : float
+        A branch is detected at a wavenumber when its visibility weight is at least this,
+        in [0, 1] (default 0.1).
+    """
+
+    visibility: str = DEFAULT_VISIBILITY
+    detection_threshold: float = DEFAULT_DETECTION_THRESHOLD
+
+
 @dataclass(frozen=True, eq=False)
 class Measurement:
-    """How a scene is (or was) measured: what ``monofit synth`` simulates.
+    """How a scene's measurement is simulated: the generator's knobs of ``[measurement]``
+    (``monofit synth``, ``synth-traces``, ``synth-all``, ``calibrate``).
+
+    What the probe sees (``visibility``, ``detection_threshold``), which the fit reads as
+    well as the generator, is not here but in :attr:`Scene.probe` (a :class:`Probe`).
 
     Parameters
     ----------
@@ -175,12 +202,6 @@ class Measurement:
     wavelengths_m : ndarray, shape (n,), or None
         The grating periods (m) when the file gives ``wavelengths_m``, None when it gives
         ``k_rad_per_m``. Read-only.
-    detection_threshold : float
-        A branch is detected at a wavenumber when its visibility weight is at least this,
-        in [0, 1] (default 0.1).
-    visibility : str
-        Visibility rule, one of :data:`monofit.inference.visibility.VISIBILITY_RULES` (default
-        ``"vertical"``: weight sqrt(w0^2 + Z^2) of the normalised amplitudes).
     outlier_fraction : float
         Fraction of the kept peaks replaced by outliers, in [0, 1] (default 0).
     outlier_scale_Hz : float or None
@@ -223,8 +244,6 @@ class Measurement:
     sigma_Hz: float
     seed: int | None = None
     wavelengths_m: np.ndarray | None = None
-    detection_threshold: float = DEFAULT_DETECTION_THRESHOLD
-    visibility: str = DEFAULT_VISIBILITY
     outlier_fraction: float = 0.0
     outlier_scale_Hz: float | None = None
     drop_fraction: float = 0.0
@@ -254,6 +273,13 @@ class Measurement:
         """The keys of :data:`LAB_MEASUREMENT_KEYS` the scene gives (none: the ideal trace)."""
         return tuple(key for key in LAB_MEASUREMENT_KEYS if getattr(self, key) is not None)
 
+    def __getattr__(self, name: str):
+        if name in PROBE_KEYS:  # read before the probe's settings moved to Scene.probe
+            raise AttributeError(
+                f"`Measurement.{name}` is the probe's setting: read `Scene.probe.{name}` "
+                "(the generator's knobs and what the probe sees are apart)")
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -270,7 +296,8 @@ class Scene:
     model : str
         Model name from ``[model]``, one of :data:`MODEL_NAMES`; ``"auto"`` by default.
     measurement : Measurement or None
-        The ``[measurement]`` table; None when the file has none.
+        The generator's keys of the ``[measurement]`` table (how to simulate it); None when
+        the file has no such table, or one of the probe's settings only.
     contact : Mapping
         The validated ``[contact]`` table: ``work_of_adhesion_J_m2`` and
         ``sphere_work_of_adhesion_J_m2`` (J/m^2, None when not given; the sphere-sphere
@@ -278,10 +305,13 @@ class Scene:
         stiffness override the file gives (``K_N_N_per_m`` ..., N/m). Read-only.
     fit : monofit.formats.parameters.FitConfig or None
         The ``[fit]`` table; None when the file has none (every default applies).
-    probe : tuple (str, float) or None
-        The visibility rule and detection threshold of a ``[measurement]`` table that gives
-        only the probe's settings (:data:`PROBE_KEYS`: a measured sample's scene, nothing to
-        simulate); then `measurement` is None. None otherwise.
+    probe : Probe
+        What the probe sees, as the fit (and the generator) read it: the ``[measurement]``
+        table's visibility rule and detection threshold (:data:`PROBE_KEYS`), their defaults
+        where it gives none or there is no table.
+    probe_only : bool
+        The ``[measurement]`` table gives only the probe's settings (a measured sample's
+        scene: nothing to simulate, `measurement` is None).
     """
 
     name: str
@@ -293,12 +323,13 @@ class Scene:
         default_factory=lambda: MappingProxyType({})
     )
     fit: FitConfig | None = None
-    probe: tuple[str, float] | None = None
+    probe: Probe = Probe()
+    probe_only: bool = False
 
     def nothing_to_simulate(self, what: str) -> str:
         """The message (naming the file) of a command that needs ``[measurement]``'s grating
         periods on a scene without them; `what` ends it ("nothing to synthesize")."""
-        if self.probe is not None:
+        if self.probe_only:
             return (f"{self.path}: its [measurement] gives only the probe's settings "
                     f"({', '.join(PROBE_KEYS)}), no measurement.wavelengths_m (or "
                     f"k_rad_per_m) and sigma_Hz: {what}")
@@ -311,15 +342,9 @@ class Scene:
         return slug(self.name)
 
     @property
-    def visibility(self) -> tuple[str, float]:
-        """The probe's visibility rule and detection threshold: the scene's
-        ``[measurement]`` ones, else :data:`DEFAULT_VISIBILITY` and
-        :data:`DEFAULT_DETECTION_THRESHOLD`."""
-        if self.measurement is not None:
-            return self.measurement.visibility, self.measurement.detection_threshold
-        if self.probe is not None:
-            return self.probe
-        return DEFAULT_VISIBILITY, DEFAULT_DETECTION_THRESHOLD
+    def visibility(self) -> Probe:
+        """The probe's visibility rule and detection threshold (:attr:`probe`, a tuple)."""
+        return self.probe
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -419,12 +444,13 @@ def load_scene(path: str | Path) -> Scene:
         model = model_table.choice("name", MODEL_NAMES, required=False) or "auto"
 
     measurement_table = top.table("measurement", required=False)
-    probe = None
-    if measurement_table is not None and set(measurement_table.data) <= set(PROBE_KEYS):
+    probe_only = (measurement_table is not None
+                  and set(measurement_table.data) <= set(PROBE_KEYS))
+    measurement, probe = None, Probe()
+    if probe_only:
         probe = _probe(measurement_table)
-    measurement = (None if measurement_table is None or probe is not None
-                   else _measurement(measurement_table, diameter))
-    if measurement is not None:
+    elif measurement_table is not None:
+        measurement, probe = _measurement(measurement_table, diameter)
         _check_film_thickness(substrate_table, layers, measurement)
 
     fit_table = top.table("fit", required=False)
@@ -439,6 +465,7 @@ def load_scene(path: str | Path) -> Scene:
         contact=MappingProxyType(contact),
         fit=fit,
         probe=probe,
+        probe_only=probe_only,
     )
 
 
@@ -685,7 +712,7 @@ def check_wavenumbers(k: np.ndarray, diameter: float, what: str) -> None:
 PROBE_KEYS = ("visibility", "detection_threshold")
 
 
-def _probe(table: _Table) -> tuple[str, float]:
+def _probe(table: _Table) -> Probe:
     """The probe's visibility rule and detection threshold of a ``[measurement]`` table
     (:data:`PROBE_KEYS`), checked, with their defaults where not given: all of a table that
     gives nothing else, and a part of :func:`_measurement`."""
@@ -694,11 +721,13 @@ def _probe(table: _Table) -> tuple[str, float]:
         "must lie in [0, 1] (visibility weights of normalised amplitudes do)", required=False,
     )
     visibility = table.choice("visibility", VISIBILITY_RULES, required=False)
-    return (visibility or DEFAULT_VISIBILITY,
-            DEFAULT_DETECTION_THRESHOLD if threshold is None else threshold)
+    return Probe(visibility or DEFAULT_VISIBILITY,
+                 DEFAULT_DETECTION_THRESHOLD if threshold is None else threshold)
 
 
-def _measurement(table: _Table, diameter: float) -> Measurement:
+def _measurement(table: _Table, diameter: float) -> tuple[Measurement, Probe]:
+    """A full ``[measurement]`` table: the generator's knobs and the probe's settings, each
+    key checked in the order of the file format's table (docs: scene-file.md)."""
     table.require_known(_MEASUREMENT_KEYS)
     given = [key for key in ("wavelengths_m", "k_rad_per_m") if key in table.data]
     if len(given) == 2:
@@ -735,7 +764,7 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
             outlier_scale,
             f"has no effect unless {table.dotted('outlier_fraction')} > 0",
         )
-    visibility, threshold = _probe(table)
+    probe = _probe(table)
     drop_fraction = table.real(
         "drop_fraction", lambda value: 0.0 <= value < 1.0,
         "must lie in [0, 1) (1 would drop every peak)", required=False,
@@ -749,8 +778,6 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
         sigma_Hz=table.real("sigma_Hz", _positive, "must be positive"),
         seed=table.integer("seed", _seed_range, _SEED_REASON, required=False),
         wavelengths_m=wavelengths,
-        detection_threshold=threshold,
-        visibility=visibility,
         outlier_fraction=outlier_fraction or 0.0,
         outlier_scale_Hz=outlier_scale,
         drop_fraction=drop_fraction or 0.0,
@@ -762,7 +789,7 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
         leaky_lines=bool(table.boolean("leaky_lines", required=False)),
         dataset=table.choice("dataset", DATASET_PATHS, required=False) or DATASET_PATHS[0],
         **_lab_measurement(table),
-    )
+    ), probe
 
 
 #: Smallest sine of ``measurement.heterodyne_phase_rad``: the acoustic (displacement) grating

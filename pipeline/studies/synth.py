@@ -280,9 +280,10 @@ def synthesize_detail(
                          "has none here")
     dispersion = solve(scene.monolayer, measurement.k_rad_per_m, model=model, leaky=leaky)
 
-    weight = visibility_weight(dispersion.modes, measurement.visibility)
+    probe = scene.probe
+    weight = visibility_weight(dispersion.modes, probe.visibility)
     with np.errstate(invalid="ignore"):
-        visible = weight >= measurement.detection_threshold  # NaN (no root): False
+        visible = weight >= probe.detection_threshold  # NaN (no root): False
         if leaky:
             f_line = dispersion.f_Hz
             visible &= f_line.real >= MIN_QUALITY_FACTOR * 2.0 * f_line.imag
@@ -290,8 +291,8 @@ def synthesize_detail(
     n = len(rows)
     if n == 0:
         raise InputError(
-            f"{scene.path}: no branch has {measurement.visibility!r} visibility weight >= "
-            f"measurement.detection_threshold = {measurement.detection_threshold!r} at any "
+            f"{scene.path}: no branch has {probe.visibility!r} visibility weight >= "
+            f"measurement.detection_threshold = {probe.detection_threshold!r} at any "
             "measured wavenumber: no peaks"
         )
     f_true = dispersion.f_Hz[rows, branches]
@@ -343,8 +344,8 @@ def synthesize_detail(
     wavelengths = measurement.wavelengths_m
     notes = (
         f"synthetic peaks of scene file {scene.path.name} (monofit synth)",
-        f"detected: {measurement.visibility!r} visibility weight >= "
-        f"{measurement.detection_threshold!r}: {n} of the "
+        f"detected: {probe.visibility!r} visibility weight >= "
+        f"{probe.detection_threshold!r}: {n} of the "
         f"{int(np.count_nonzero(~np.isnan(dispersion.omega)))} branch frequencies at "
         f"{len(dispersion.k)} wavenumbers",
         f"noise: Gaussian, sigma_Hz = {sigma!r}; f_Hz rounded to {10.0 ** -decimals:g} Hz",

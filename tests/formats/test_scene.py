@@ -12,6 +12,7 @@ from numpy.testing import assert_allclose
 from helpers.paths import ROOT
 from monofit import InputError, Scene, load_scene
 from monofit.formats.parameters import MODEL_NAMES
+from monofit.formats.scene import Probe
 from monofit.models import Material, Monolayer, resonances
 from monofit.models.contact import effective_modulus, effective_shear_modulus
 
@@ -400,9 +401,11 @@ def test_input_error_is_a_value_error():
 
 
 def test_measurement_defaults(tmp_path):
-    measurement = load_scene(write_scene(tmp_path, BASE)).measurement
-    assert measurement.detection_threshold == 0.1
-    assert measurement.visibility == "vertical"
+    scene = load_scene(write_scene(tmp_path, BASE))
+    measurement = scene.measurement
+    assert scene.probe == Probe("vertical", 0.1) == ("vertical", 0.1)
+    assert (scene.probe.detection_threshold, scene.probe.visibility) == (0.1, "vertical")
+    assert scene.probe_only is False
     assert measurement.outlier_fraction == 0.0
     assert measurement.outlier_scale_Hz is None
     assert measurement.drop_fraction == 0.0
@@ -422,7 +425,11 @@ def test_measurement_generator_keys(tmp_path):
         ("measurement.k_rad_per_m", [1e6]), ("measurement.dataset", "direct"))))
     measurement = scene.measurement
     assert measurement.dataset == "direct"
-    assert (measurement.detection_threshold, measurement.visibility) == (0.25, "substrate")
+    assert (scene.probe.detection_threshold, scene.probe.visibility) == (0.25, "substrate")
+    assert scene.visibility == scene.probe
+    # the generator's knobs and the probe's settings are apart; the old read says where
+    with pytest.raises(AttributeError, match=r"read `Scene.probe.visibility`"):
+        measurement.visibility  # noqa: B018
     assert (measurement.outlier_fraction, measurement.outlier_scale_Hz) == (0.1, 3e7)
     assert (measurement.drop_fraction, measurement.write_branch_labels) == (0.2, True)
     assert measurement.model == "vertical"
@@ -849,8 +856,8 @@ def _probe_only(tmp_path, probe_lines):
 def test_a_measurement_of_the_probe_settings_only_is_a_measured_sample(tmp_path):
     scene = load_scene(_probe_only(tmp_path, 'visibility = "substrate"\n'
                                              "detection_threshold = 0.05\n"))
-    assert scene.measurement is None
-    assert scene.visibility == ("substrate", 0.05)
+    assert scene.measurement is None and scene.probe_only
+    assert scene.visibility == ("substrate", 0.05) == scene.probe
     assert load_scene(_probe_only(tmp_path, "")).visibility == ("vertical", 0.1)
     from monofit.studies.synth import synthesize
     with pytest.raises(InputError, match=r"gives only the probe's settings \(visibility, "

@@ -29,8 +29,12 @@ INTERACTING = SCENES / "silica-interacting.toml"
 
 
 def measured(scene, **changes):
-    """`scene` with some [measurement] fields replaced."""
-    return replace(scene, measurement=replace(scene.measurement, **changes))
+    """`scene` with some [measurement] keys replaced: the probe's (visibility,
+    detection_threshold) in `Scene.probe`, the others in `Scene.measurement`."""
+    probe = {key: changes.pop(key) for key in ("visibility", "detection_threshold")
+             if key in changes}
+    return replace(scene, measurement=replace(scene.measurement, **changes),
+                   probe=scene.probe._replace(**probe))
 
 
 @pytest.fixture(scope="module")
