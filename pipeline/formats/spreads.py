@@ -13,7 +13,7 @@ consumer  models                                   isolated    bare
 ========  =======================================  ==========  ============
 scene     stiffness_spread, diameter_spread        required    --
 fit       stiffness_spread                         required    required
-synth     (none: the branches of identical spheres)
+synth     none (branches of identical spheres)     --          --
 ========  =======================================  ==========  ============
 
 Why. The loader (``scene``) takes spreads of isolated spheres only: the coherent-potential
