@@ -54,7 +54,7 @@ def files_under(folder):
     ("youngs_modulus_Pa = 73e9", "youngs_modulus_Pa = 1e308",
      ["sphere.youngs_modulus_Pa = 1e+308", "c_T"]),
     ("youngs_modulus_Pa = 73e9", "youngs_modulus_Pa = 1e-308",
-     ["sphere.youngs_modulus_Pa = 1e-308", "c_T"]),
+     ["sphere.youngs_modulus_Pa = 1e-308", "shear modulus mu", "underflows"]),
     ("density_kg_m3 = 2200.0", "density_kg_m3 = 1e-300",
      ["sphere.density_kg_m3 = 1e-300", "= inf m/s"]),
     ("work_of_adhesion_J_m2 = 0.063", "work_of_adhesion_J_m2 = 1e308",
