@@ -25,9 +25,12 @@ isolated spheres ``stiffness_spread`` (sd of ln K among the contacts; with ``[sp
 ``diameter_spread``, the sd of ln D, a lognormal ensemble whose means are the scene's
 springs and diameter, averaged by :func:`monofit.models.response`). ``[model]`` and ``[measurement]`` are
 optional. ``[measurement]`` needs ``wavelengths_m`` or ``k_rad_per_m`` and ``sigma_Hz``;
-its other keys (``seed``, ``detection_threshold``, ``visibility``, ``outlier_fraction``,
-``outlier_scale_Hz``, ``drop_fraction``, ``write_branch_labels``, ``model``) tell the
-synthetic-peaks generator (:mod:`monofit.studies.synth`) how to imitate a measurement; see
+``visibility`` and ``detection_threshold`` say what the probe sees, read by the fit and the
+generator alike (:attr:`Scene.probe`, a :class:`Probe`; a table of these keys only is a
+measured sample's, with nothing to simulate); the other keys (``seed``,
+``outlier_fraction``, ``outlier_scale_Hz``, ``drop_fraction``, ``write_branch_labels``,
+``model``, the ``trace_*`` and lab keys) tell the generators (:mod:`monofit.studies.synth`,
+:mod:`monofit.studies.synth_traces`) how to imitate a measurement; see
 :class:`Measurement`. ``[fit]`` is optional too: how ``monofit fit`` fits the scene
 (parameterisation, jitter, sampler settings, and one ``[fit.NAME]`` table per parameter to
 fix it or give its bounds and prior); see :class:`monofit.formats.parameters.FitConfig`.
@@ -56,16 +59,18 @@ from __future__ import annotations
 import math
 import unicodedata
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import tomllib
 
 from ..errors import InputError
-from ..models import Layer, Material, Monolayer, contact_stiffness, packing_area
+from ..models import (HalfSpace, Layer, Material, Monolayer, Sphere, contact_stiffness,
+                     packing_area)
+from ..models.substrate import half_space_of
 from ..models.layered import MAX_FILM_KH
 from ..models.system import PACKINGS, SPREAD_LIMITS
 from .csv_text import without_bom
@@ -85,12 +90,13 @@ from .parameters import (
 )
 from .paths import slug
 from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
+from .spreads import SPREAD_KEYS, nonzero_spreads, refuse_spreads
 
 __all__ = [
     "AREA_LIMITS", "DATASET_PATHS", "DEFAULT_DETECTION_THRESHOLD", "DEFAULT_VISIBILITY",
     "KD_LIMITS", "LAB_MEASUREMENT_KEYS", "PROBE_KEYS", "MAX_TRACE_SAMPLES", "MIN_HETERODYNE_SINE",
-    "REALISMS", "MIN_FILM_THICKNESS_M", "MIN_TRACE_SAMPLES",
-    "Measurement", "Scene",
+    "REALISMS", "MIN_FILM_THICKNESS_M", "MIN_TRACE_SAMPLES", "SPREAD_KEYS",
+    "Measurement", "Probe", "Scene",
     "VISIBILITY_RULES", "check_wavenumbers", "load_scene", "nonzero_spreads",
 ]
 
@@ -156,9 +162,33 @@ DATA_KINDS = ("auto", "measured", "simulated")
 _FIT_PARAMETER_KEYS = ("fixed", "value", "min", "max", "prior")
 
 
+class Probe(NamedTuple):
+    """What the probe sees: the ``[measurement]`` keys a fit reads (:data:`PROBE_KEYS`).
+
+    A tuple ``(visibility, detection_threshold)``, as :attr:`Scene.visibility` has always
+    been, with the two names as attributes.
+
+    Parameters
+    ----------
+    visibility : str
+        Visibility rule, one of :data:`VISIBILITY_RULES` (default ``"vertical"``: weight
+        sqrt(w0^2 + Z^2) of the normalised amplitudes; :mod:`monofit.inference.visibility`).
+    detection_threshold : float
+        A branch is detected at a wavenumber when its visibility weight is at least this,
+        in [0, 1] (default 0.1).
+    """
+
+    visibility: str = DEFAULT_VISIBILITY
+    detection_threshold: float = DEFAULT_DETECTION_THRESHOLD
+
+
 @dataclass(frozen=True, eq=False)
 class Measurement:
-    """How a scene is (or was) measured: what ``monofit synth`` simulates.
+    """How a scene's measurement is simulated: the generator's knobs of ``[measurement]``
+    (``monofit synth``, ``synth-traces``, ``synth-all``, ``calibrate``).
+
+    What the probe sees (``visibility``, ``detection_threshold``), which the fit reads as
+    well as the generator, is not here but in :attr:`Scene.probe` (a :class:`Probe`).
 
     Parameters
     ----------
@@ -172,12 +202,6 @@ class Measurement:
     wavelengths_m : ndarray, shape (n,), or None
         The grating periods (m) when the file gives ``wavelengths_m``, None when it gives
         ``k_rad_per_m``. Read-only.
-    detection_threshold : float
-        A branch is detected at a wavenumber when its visibility weight is at least this,
-        in [0, 1] (default 0.1).
-    visibility : str
-        Visibility rule, one of :data:`monofit.inference.visibility.VISIBILITY_RULES` (default
-        ``"vertical"``: weight sqrt(w0^2 + Z^2) of the normalised amplitudes).
     outlier_fraction : float
         Fraction of the kept peaks replaced by outliers, in [0, 1] (default 0).
     outlier_scale_Hz : float or None
@@ -220,8 +244,6 @@ class Measurement:
     sigma_Hz: float
     seed: int | None = None
     wavelengths_m: np.ndarray | None = None
-    detection_threshold: float = DEFAULT_DETECTION_THRESHOLD
-    visibility: str = DEFAULT_VISIBILITY
     outlier_fraction: float = 0.0
     outlier_scale_Hz: float | None = None
     drop_fraction: float = 0.0
@@ -251,6 +273,13 @@ class Measurement:
         """The keys of :data:`LAB_MEASUREMENT_KEYS` the scene gives (none: the ideal trace)."""
         return tuple(key for key in LAB_MEASUREMENT_KEYS if getattr(self, key) is not None)
 
+    def __getattr__(self, name: str):
+        if name in PROBE_KEYS:  # read before the probe's settings moved to Scene.probe
+            raise AttributeError(
+                f"`Measurement.{name}` is the probe's setting: read `Scene.probe.{name}` "
+                "(the generator's knobs and what the probe sees are apart)")
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -267,7 +296,8 @@ class Scene:
     model : str
         Model name from ``[model]``, one of :data:`MODEL_NAMES`; ``"auto"`` by default.
     measurement : Measurement or None
-        The ``[measurement]`` table; None when the file has none.
+        The generator's keys of the ``[measurement]`` table (how to simulate it); None when
+        the file has no such table, or one of the probe's settings only.
     contact : Mapping
         The validated ``[contact]`` table: ``work_of_adhesion_J_m2`` and
         ``sphere_work_of_adhesion_J_m2`` (J/m^2, None when not given; the sphere-sphere
@@ -275,10 +305,13 @@ class Scene:
         stiffness override the file gives (``K_N_N_per_m`` ..., N/m). Read-only.
     fit : monofit.formats.parameters.FitConfig or None
         The ``[fit]`` table; None when the file has none (every default applies).
-    probe : tuple (str, float) or None
-        The visibility rule and detection threshold of a ``[measurement]`` table that gives
-        only the probe's settings (:data:`PROBE_KEYS`: a measured sample's scene, nothing to
-        simulate); then `measurement` is None. None otherwise.
+    probe : Probe
+        What the probe sees, as the fit (and the generator) read it: the ``[measurement]``
+        table's visibility rule and detection threshold (:data:`PROBE_KEYS`), their defaults
+        where it gives none or there is no table.
+    probe_only : bool
+        The ``[measurement]`` table gives only the probe's settings (a measured sample's
+        scene: nothing to simulate, `measurement` is None).
     """
 
     name: str
@@ -290,12 +323,13 @@ class Scene:
         default_factory=lambda: MappingProxyType({})
     )
     fit: FitConfig | None = None
-    probe: tuple[str, float] | None = None
+    probe: Probe = Probe()
+    probe_only: bool = False
 
     def nothing_to_simulate(self, what: str) -> str:
         """The message (naming the file) of a command that needs ``[measurement]``'s grating
         periods on a scene without them; `what` ends it ("nothing to synthesize")."""
-        if self.probe is not None:
+        if self.probe_only:
             return (f"{self.path}: its [measurement] gives only the probe's settings "
                     f"({', '.join(PROBE_KEYS)}), no measurement.wavelengths_m (or "
                     f"k_rad_per_m) and sigma_Hz: {what}")
@@ -308,15 +342,9 @@ class Scene:
         return slug(self.name)
 
     @property
-    def visibility(self) -> tuple[str, float]:
-        """The probe's visibility rule and detection threshold: the scene's
-        ``[measurement]`` ones, else :data:`DEFAULT_VISIBILITY` and
-        :data:`DEFAULT_DETECTION_THRESHOLD`."""
-        if self.measurement is not None:
-            return self.measurement.visibility, self.measurement.detection_threshold
-        if self.probe is not None:
-            return self.probe
-        return DEFAULT_VISIBILITY, DEFAULT_DETECTION_THRESHOLD
+    def visibility(self) -> Probe:
+        """The probe's visibility rule and detection threshold (:attr:`probe`, a tuple)."""
+        return self.probe
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -368,7 +396,7 @@ def load_scene(path: str | Path) -> Scene:
     substrate_table.require_known((*_MATERIAL_KEYS, "layers"))
     substrate = _material(substrate_table)
     layers = _layers(substrate_table)
-    _check_inertia(sphere_table, sphere, diameter)
+    particle = _particle(sphere_table, sphere, diameter)
 
     layer_table = top.table("monolayer")
     layer_table.require_known(("packing", "interacting", "area_per_sphere_m2"))
@@ -404,10 +432,10 @@ def load_scene(path: str | Path) -> Scene:
     contact = _contact(contact_table, interacting)
     loss_factor = contact_table.real(
         "loss_factor", _non_negative, "must be non-negative", required=False) or 0.0
-    monolayer = _monolayer(contact_table, contact, sphere, substrate, diameter, area, packing,
-                           interacting, layers)
-    monolayer = replace(monolayer, loss_factor=loss_factor,
-                        **_spreads(sphere_table, contact_table, interacting))
+    monolayer = _monolayer(contact_table, contact, particle, half_space_of(substrate, layers),
+                           area, packing, interacting, loss_factor=loss_factor,
+                           **_spreads(sphere_table, contact_table))
+    refuse_spreads("scene", monolayer, source, isolated=not interacting)
 
     model_table = top.table("model", required=False)
     model = "auto"
@@ -416,12 +444,13 @@ def load_scene(path: str | Path) -> Scene:
         model = model_table.choice("name", MODEL_NAMES, required=False) or "auto"
 
     measurement_table = top.table("measurement", required=False)
-    probe = None
-    if measurement_table is not None and set(measurement_table.data) <= set(PROBE_KEYS):
+    probe_only = (measurement_table is not None
+                  and set(measurement_table.data) <= set(PROBE_KEYS))
+    measurement, probe = None, Probe()
+    if probe_only:
         probe = _probe(measurement_table)
-    measurement = (None if measurement_table is None or probe is not None
-                   else _measurement(measurement_table, diameter))
-    if measurement is not None:
+    elif measurement_table is not None:
+        measurement, probe = _measurement(measurement_table, diameter)
         _check_film_thickness(substrate_table, layers, measurement)
 
     fit_table = top.table("fit", required=False)
@@ -436,6 +465,7 @@ def load_scene(path: str | Path) -> Scene:
         contact=MappingProxyType(contact),
         fit=fit,
         probe=probe,
+        probe_only=probe_only,
     )
 
 
@@ -443,25 +473,25 @@ def load_scene(path: str | Path) -> Scene:
 
 
 def _material(table: _Table) -> Material:
-    """A material whose bulk wave speeds lie within SPEED_LIMITS_M_PER_S."""
+    """The table's :class:`~monofit.models.Material`, whose bulk wave speeds (its ``c_T``
+    and ``c_L``) lie within SPEED_LIMITS_M_PER_S."""
     density = table.real("density_kg_m3", _positive, "must be positive")
     youngs_modulus = table.real("youngs_modulus_Pa", _positive, "must be positive")
     nu = table.real("poisson_ratio", lambda nu: -1.0 < nu < 0.5, "must lie in (-1, 0.5)")
-    c_T = math.sqrt(youngs_modulus / (2.0 * (1.0 + nu)) / density)
-    c_L = c_T * math.sqrt(2.0 * (1.0 - nu) / (1.0 - 2.0 * nu))
+    try:
+        material = Material(density=density, youngs_modulus=youngs_modulus, poisson_ratio=nu)
+    except ValueError as exc:  # a derived modulus or speed out of the float range
+        raise InputError(f"{table.source}: {_values(table, _MATERIAL_KEYS)}: {exc}") from exc
     low, high = SPEED_LIMITS_M_PER_S
-    for speed, formula in ((c_T, "c_T = sqrt(E / (2 (1 + nu) rho))"),
-                           (c_L, "c_L = c_T sqrt(2 (1 - nu) / (1 - 2 nu))")):
+    for speed, formula in ((material.c_T, "c_T = sqrt(E / (2 (1 + nu) rho))"),
+                           (material.c_L, "c_L = c_T sqrt(2 (1 - nu) / (1 - 2 nu))")):
         if not low <= speed <= high:
             raise InputError(
                 f"{table.source}: {_values(table, _MATERIAL_KEYS)}: the bulk wave speed "
                 f"{formula} = {speed:.3g} m/s lies outside the [{low:g}, {high:g}] m/s of "
                 "any solid (a unit mistake?)"
             )
-    try:
-        return Material(density=density, youngs_modulus=youngs_modulus, poisson_ratio=nu)
-    except ValueError as exc:  # a derived modulus out of the float range
-        raise InputError(f"{table.source}: {_values(table, _MATERIAL_KEYS)}: {exc}") from exc
+    return material
 
 
 def _values(table: _Table, keys) -> str:
@@ -470,17 +500,15 @@ def _values(table: _Table, keys) -> str:
                      if key in table.data)
 
 
-def _check_inertia(table: _Table, sphere: Material, diameter: float) -> None:
-    """The sphere's mass and moment of inertia: finite and positive (no underflow)."""
-    mass = sphere.density * math.pi * (diameter * diameter * diameter) / 6.0  # ** overflows
-    inertia = 0.1 * mass * (diameter * diameter)
-    for value, what in ((mass, "mass m = rho pi D^3 / 6"),
-                        (inertia, "moment of inertia I = m D^2 / 10")):
-        if not (0.0 < value < math.inf):
-            raise InputError(
-                f"{table.source}: {_values(table, ('diameter_m', 'density_kg_m3'))}: the "
-                f"sphere's {what} = {value:.3g} is not a positive finite number"
-            )
+def _particle(table: _Table, sphere: Material, diameter: float) -> Sphere:
+    """The :class:`~monofit.models.Sphere` of the ``[sphere]`` table: its mass and moment of
+    inertia finite and positive (no underflow), else an InputError naming the diameter and
+    density."""
+    try:
+        return Sphere(sphere, diameter)
+    except ValueError as exc:
+        raise InputError(f"{table.source}: {_values(table, ('diameter_m', 'density_kg_m3'))}: "
+                         f"the sphere's {exc}") from exc
 
 
 def _layers(table: _Table) -> tuple[Layer, ...]:
@@ -501,26 +529,18 @@ def _layers(table: _Table) -> tuple[Layer, ...]:
     return tuple(layers)
 
 
-def _spreads(sphere_table: _Table, contact_table: _Table,
-             interacting: bool) -> dict[str, float]:
+def _spreads(sphere_table: _Table, contact_table: _Table) -> dict[str, float]:
     """``contact.stiffness_spread`` and ``sphere.diameter_spread`` (default 0): the
-    monolayer's lognormal ensemble (:mod:`monofit.models.ensemble`), for isolated spheres."""
+    monolayer's lognormal ensemble (:mod:`monofit.models.ensemble`); which spreads a scene
+    takes is the ``"scene"`` row of :data:`monofit.formats.spreads.SPREAD_SUPPORT`."""
     spreads = {}
     for table, key in ((contact_table, "stiffness_spread"), (sphere_table, "diameter_spread")):
         limit = SPREAD_LIMITS[key]
         value = table.real(key, lambda v, limit=limit: 0.0 <= v < limit,
                            f"must lie in [0, {limit:g}) (a standard deviation of a logarithm)",
                            required=False)
-        if not value:
-            continue
-        if interacting:
-            raise table.error(
-                key, table.data[key],
-                "scenes take a spread for isolated spheres only (monolayer.interacting = "
-                "false): the coherent-potential average of touching spheres "
-                "(monofit.models.response, elastic-discrete) is not yet fast enough for "
-                "simulated traces")
-        spreads[key] = value
+        if value:
+            spreads[key] = value
     return spreads
 
 
@@ -603,27 +623,28 @@ def _contact(table: _Table, interacting: bool) -> dict[str, float | None]:
 def _monolayer(
     table: _Table,
     contact: dict[str, float | None],
-    sphere: Material,
-    substrate: Material,
-    diameter: float,
+    particle: Sphere,
+    half_space: HalfSpace,
     area: float,
     packing: str,
     interacting: bool,
-    layers: tuple[Layer, ...] = (),
+    **ensemble: float,
 ) -> Monolayer:
-    """The monolayer of a validated scene: springs from adhesion (against the top layer's
-    material where the substrate is coated), then the overrides; each spring finite (K_N
-    positive) and each contact resonance sqrt(K / m) finite and positive, else an InputError
-    naming the ``[contact]`` values it came from."""
+    """The monolayer of a validated scene: springs from adhesion (against the substrate
+    type's contact material, the top film where the substrate is coated), then the
+    overrides; each spring finite (K_N positive) and each contact resonance sqrt(K / m) / 2 pi
+    of the sphere (:meth:`~monofit.models.Sphere.spring_frequency`) finite and positive,
+    else an InputError naming the ``[contact]`` values it came from. `ensemble`: the
+    monolayer's ``loss_factor`` and spreads."""
     overrides = {
         attribute: contact[key] for key, attribute in _STIFFNESS_KEYS.items() if key in contact
     }
     work = contact["work_of_adhesion_J_m2"]
     springs = {"G_N": 0.0, "G_S": 0.0}  # _contact made sure the others are given
-    contact_with = layers[0].material if layers else substrate  # the spheres touch the top
     if work is not None:
         try:
-            derived = contact_stiffness(sphere, contact_with, diameter, work,
+            derived = contact_stiffness(particle.material, half_space.contact_material,
+                                        particle.diameter, work,
                                         contact["sphere_work_of_adhesion_J_m2"],
                                         interacting=interacting)
         except (ArithmeticError, ValueError) as exc:  # overflow or underflow in DMT/Mindlin
@@ -631,7 +652,6 @@ def _monolayer(
                              f"springs cannot be derived ({exc})") from exc
         springs = {name: getattr(derived, name) for name in ("K_N", "K_S", "G_N", "G_S")}
     springs.update(overrides)
-    mass = sphere.density * math.pi * (diameter * diameter * diameter) / 6.0
     for name, value in springs.items():
         key = next(k for k, attribute in _STIFFNESS_KEYS.items() if attribute == name)
         if name in overrides:
@@ -641,7 +661,7 @@ def _monolayer(
                     else "sphere_work_of_adhesion_J_m2",)
             origin = (_values(table, keys) or _values(table, _ADHESION_KEYS)) + \
                 " (with the materials and the diameter)"
-        resonance = math.sqrt(value / mass) / (2.0 * math.pi) if value >= 0 else math.nan
+        resonance = particle.spring_frequency(value)
         positive = value > 0 if name == "K_N" else value >= 0
         if not (positive and math.isfinite(value) and math.isfinite(resonance)
                 and (resonance > 0 or value == 0)):
@@ -651,8 +671,8 @@ def _monolayer(
                 f"{'positive' if name == 'K_N' else 'non-negative'} and finite"
             )
     try:
-        return Monolayer(sphere, substrate, diameter, area, packing=packing, layers=layers,
-                         **springs)
+        return Monolayer(particle.material, half_space, particle.diameter, area,
+                         packing=packing, **springs, **ensemble)
     except ValueError as exc:  # a quantity the forward model derives, out of range
         raise InputError(f"{table.source}: {_values(table, (*_ADHESION_KEYS, *_STIFFNESS_KEYS))}"
                          f": {exc}") from exc
@@ -692,7 +712,7 @@ def check_wavenumbers(k: np.ndarray, diameter: float, what: str) -> None:
 PROBE_KEYS = ("visibility", "detection_threshold")
 
 
-def _probe(table: _Table) -> tuple[str, float]:
+def _probe(table: _Table) -> Probe:
     """The probe's visibility rule and detection threshold of a ``[measurement]`` table
     (:data:`PROBE_KEYS`), checked, with their defaults where not given: all of a table that
     gives nothing else, and a part of :func:`_measurement`."""
@@ -701,11 +721,13 @@ def _probe(table: _Table) -> tuple[str, float]:
         "must lie in [0, 1] (visibility weights of normalised amplitudes do)", required=False,
     )
     visibility = table.choice("visibility", VISIBILITY_RULES, required=False)
-    return (visibility or DEFAULT_VISIBILITY,
-            DEFAULT_DETECTION_THRESHOLD if threshold is None else threshold)
+    return Probe(visibility or DEFAULT_VISIBILITY,
+                 DEFAULT_DETECTION_THRESHOLD if threshold is None else threshold)
 
 
-def _measurement(table: _Table, diameter: float) -> Measurement:
+def _measurement(table: _Table, diameter: float) -> tuple[Measurement, Probe]:
+    """A full ``[measurement]`` table: the generator's knobs and the probe's settings, each
+    key checked in the order of the file format's table (docs: scene-file.md)."""
     table.require_known(_MEASUREMENT_KEYS)
     given = [key for key in ("wavelengths_m", "k_rad_per_m") if key in table.data]
     if len(given) == 2:
@@ -742,7 +764,7 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
             outlier_scale,
             f"has no effect unless {table.dotted('outlier_fraction')} > 0",
         )
-    visibility, threshold = _probe(table)
+    probe = _probe(table)
     drop_fraction = table.real(
         "drop_fraction", lambda value: 0.0 <= value < 1.0,
         "must lie in [0, 1) (1 would drop every peak)", required=False,
@@ -756,8 +778,6 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
         sigma_Hz=table.real("sigma_Hz", _positive, "must be positive"),
         seed=table.integer("seed", _seed_range, _SEED_REASON, required=False),
         wavelengths_m=wavelengths,
-        detection_threshold=threshold,
-        visibility=visibility,
         outlier_fraction=outlier_fraction or 0.0,
         outlier_scale_Hz=outlier_scale,
         drop_fraction=drop_fraction or 0.0,
@@ -769,7 +789,7 @@ def _measurement(table: _Table, diameter: float) -> Measurement:
         leaky_lines=bool(table.boolean("leaky_lines", required=False)),
         dataset=table.choice("dataset", DATASET_PATHS, required=False) or DATASET_PATHS[0],
         **_lab_measurement(table),
-    )
+    ), probe
 
 
 #: Smallest sine of ``measurement.heterodyne_phase_rad``: the acoustic (displacement) grating
@@ -1098,16 +1118,3 @@ class _Table:
         for index, item in enumerate(value):
             self._checked_real(f"{key}[{index}]", item, _positive, "must be positive")
         return np.array(value, dtype=float)
-
-
-#: The scene keys of a monolayer's spreads and the :class:`~monofit.models.Monolayer`
-#: attribute each sets.
-SPREAD_KEYS = (("contact.stiffness_spread", "stiffness_spread"),
-               ("sphere.diameter_spread", "diameter_spread"))
-
-
-def nonzero_spreads(monolayer) -> list[tuple[str, float]]:
-    """The spreads of `monolayer` that are not zero, as (dotted scene key, value), in the
-    order of :data:`SPREAD_KEYS`: what a caller that models identical spheres refuses."""
-    return [(key, value) for key, attribute in SPREAD_KEYS
-            if (value := getattr(monolayer, attribute)) > 0]

@@ -77,7 +77,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..formats.peaks import UNKNOWN_BRANCH, Peaks
-from ..formats.scene import Scene, nonzero_spreads
+from ..formats.scene import Scene
+from ..formats.spreads import refuse_spreads
 from ..inference.likelihood import has_leaky_branches
 from ..inference.model_choice import most_complete_model
 from ..inference.visibility import MIN_QUALITY_FACTOR, visibility_weight
@@ -279,9 +280,10 @@ def synthesize_detail(
                          "has none here")
     dispersion = solve(scene.monolayer, measurement.k_rad_per_m, model=model, leaky=leaky)
 
-    weight = visibility_weight(dispersion.modes, measurement.visibility)
+    probe = scene.probe
+    weight = visibility_weight(dispersion.modes, probe.visibility)
     with np.errstate(invalid="ignore"):
-        visible = weight >= measurement.detection_threshold  # NaN (no root): False
+        visible = weight >= probe.detection_threshold  # NaN (no root): False
         if leaky:
             f_line = dispersion.f_Hz
             visible &= f_line.real >= MIN_QUALITY_FACTOR * 2.0 * f_line.imag
@@ -289,8 +291,8 @@ def synthesize_detail(
     n = len(rows)
     if n == 0:
         raise InputError(
-            f"{scene.path}: no branch has {measurement.visibility!r} visibility weight >= "
-            f"measurement.detection_threshold = {measurement.detection_threshold!r} at any "
+            f"{scene.path}: no branch has {probe.visibility!r} visibility weight >= "
+            f"measurement.detection_threshold = {probe.detection_threshold!r} at any "
             "measured wavenumber: no peaks"
         )
     f_true = dispersion.f_Hz[rows, branches]
@@ -342,8 +344,8 @@ def synthesize_detail(
     wavelengths = measurement.wavelengths_m
     notes = (
         f"synthetic peaks of scene file {scene.path.name} (monofit synth)",
-        f"detected: {measurement.visibility!r} visibility weight >= "
-        f"{measurement.detection_threshold!r}: {n} of the "
+        f"detected: {probe.visibility!r} visibility weight >= "
+        f"{probe.detection_threshold!r}: {n} of the "
         f"{int(np.count_nonzero(~np.isnan(dispersion.omega)))} branch frequencies at "
         f"{len(dispersion.k)} wavenumbers",
         f"noise: Gaussian, sigma_Hz = {sigma!r}; f_Hz rounded to {10.0 ** -decimals:g} Hz",
@@ -370,6 +372,7 @@ def synthesize_detail(
         model=model,
         seed=used_seed,
         notes=notes,
+        origin="simulated",
     )
     return Synthesis(
         peaks=peaks,
@@ -383,12 +386,9 @@ def synthesize_detail(
 
 def _refuse_spread(scene: Scene) -> None:
     """Synthetic peaks are the branches of identical spheres: a scene with a spread is
-    simulated by its traces instead (``monofit synth-traces``, the averaged response)."""
-    for key, value in nonzero_spreads(scene.monolayer):
-        raise InputError(
-            f"{scene.path}: {key} = {value!r}: synthetic peaks are the branches of "
-            "identical spheres and would ignore the spread; simulate the scene's traces "
-            "(monofit synth-traces), whose lines are the ensemble's")
+    simulated by its traces instead (``monofit synth-traces``, the averaged response; the
+    ``"synth"`` row of :data:`monofit.formats.spreads.SPREAD_SUPPORT`)."""
+    refuse_spreads("synth", scene.monolayer, str(scene.path))
 
 
 def true_branches(scene: Scene, k_max: float, n: int = 600, *, leaky: bool = False) -> Dispersion:
