@@ -25,7 +25,7 @@ from ._numba_cache import ensure_cache_location
 from .halfspace import bound_terms
 from .layered import stack_terms
 
-__all__ = ["secular_eigenvalues", "refine_roots"]
+__all__ = ["secular_eigenvalues", "refine_roots", "refine_roots_warm"]
 
 ensure_cache_location()  # before the first cached kernel is decorated
 
@@ -114,6 +114,40 @@ def _value(x, i, sign, at_right, at_left, x_l, x_r, data, s, h0, h1):
 
 
 @njit(cache=True)
+def _chandrupatla(a, fa, b, fb, t, i, sg, ar, al, xl, xr, data, rtol, maxiter, s, h0, h1):
+    """Chandrupatla's iteration on the bracket [a, b] (f(a) f(b) < 0) from the first step
+    x = b + t (a - b); returns (root, converged, evaluations)."""
+    x1, f1, x2, f2 = b, fb, a, fa
+    x3, f3 = x2, f2
+    for n in range(maxiter):
+        xt = x1 + t * (x2 - x1)
+        ft = _value(xt, i, sg, ar, al, xl, xr, data, s, h0, h1)
+        if (ft > 0) == (f1 > 0):
+            x3, f3 = x1, f1
+        else:
+            x3, f3 = x2, f2
+            x2, f2 = x1, f1
+        x1, f1 = xt, ft
+        if abs(f1) < abs(f2):
+            xm, fm = x1, f1
+        else:
+            xm, fm = x2, f2
+        width = abs(x2 - x1)
+        tlim = 2.0 * rtol * abs(xm) / width if width > 0 else 1.0
+        if fm == 0.0 or tlim > 0.5:
+            return xm, True, n + 1
+        xi = (x1 - x2) / (x3 - x2)
+        phi = (f1 - f2) / (f3 - f2)
+        if phi * phi < xi and (1.0 - phi) * (1.0 - phi) < 1.0 - xi:
+            t = (f1 / (f2 - f1) * f3 / (f2 - f3)
+                 + (x3 - x1) / (x2 - x1) * f1 / (f3 - f1) * f2 / (f3 - f2))
+        else:
+            t = 0.5
+        t = min(max(t, tlim), 1.0 - tlim)
+    return 0.0, False, maxiter
+
+
+@njit(cache=True)
 def refine_roots(rows, lo, hi, sign, at_right, at_left, x_l, x_r, data, rtol, maxiter):
     """Root of mu_sigma in each bracket [lo, hi] (opposite signs at the ends).
 
@@ -132,34 +166,95 @@ def refine_roots(rows, lo, hi, sign, at_right, at_left, x_l, x_r, data, rtol, ma
             root[c] = a if fa == 0.0 else b
             ok[c] = True
             continue
-        x1, f1, x2, f2 = b, fb, a, fa
-        x3, f3 = x2, f2
-        t = min(max(f1 / (f1 - f2), 0.05), 0.95)    # open with a regula-falsi step
-        for _ in range(maxiter):
-            xt = x1 + t * (x2 - x1)
-            ft = _value(xt, i, sg, ar, al, xl, xr, data, s, h0, h1)
-            if (ft > 0) == (f1 > 0):
-                x3, f3 = x1, f1
-            else:
-                x3, f3 = x2, f2
-                x2, f2 = x1, f1
-            x1, f1 = xt, ft
-            if abs(f1) < abs(f2):
-                xm, fm = x1, f1
-            else:
-                xm, fm = x2, f2
-            width = abs(x2 - x1)
-            tlim = 2.0 * rtol * abs(xm) / width if width > 0 else 1.0
-            if fm == 0.0 or tlim > 0.5:
-                root[c] = xm
-                ok[c] = True
-                break
-            xi = (x1 - x2) / (x3 - x2)
-            phi = (f1 - f2) / (f3 - f2)
-            if phi * phi < xi and (1.0 - phi) * (1.0 - phi) < 1.0 - xi:
-                t = (f1 / (f2 - f1) * f3 / (f2 - f3)
-                     + (x3 - x1) / (x2 - x1) * f1 / (f3 - f1) * f2 / (f3 - f2))
-            else:
-                t = 0.5
-            t = min(max(t, tlim), 1.0 - tlim)
+        t = min(max(fb / (fb - fa), 0.05), 0.95)    # open with a regula-falsi step
+        root[c], ok[c], _ = _chandrupatla(a, fa, b, fb, t, i, sg, ar, al, xl, xr, data,
+                                          rtol, maxiter, s, h0, h1)
     return root, ok
+
+
+@njit(cache=True)
+def refine_roots_warm(rows, lo, hi, guess, sign, at_right, at_left, x_l, x_r, data, rtol,
+                      maxiter, step, n_steps):
+    """`refine_roots` started from a guess of each root (a warm start).
+
+    In each bracket [lo, hi] the function is positive at `lo` and negative at `hi` (the
+    signs that made it a bracket, `models.elastic`) and has exactly one root. A guess g
+    strictly inside is evaluated first: its sign says on which side of g the root lies, so
+    [g, hi] or [lo, g] is again a bracket. Up to `n_steps` probes at g +- d look for the
+    sign change next to g: the first at d = `step` g, each next one half as far again as
+    the secant's root through g and the last probe (at least twice as far as that probe),
+    each probe that does not change sign narrowing the bracket further; the bracket left is refined by Chandrupatla's method
+    with an unclipped first regula-falsi step (the guess may sit within rounding of the
+    root). Without a guess inside, the whole bracket is refined as by `refine_roots`. Either
+    way the root is the unique zero of the same function in the same bracket, to `rtol`.
+
+    Returns (roots, converged, evaluations), evaluations of the secular function per root.
+    """
+    n_p = data[9].shape[0]
+    s, h0, h1 = np.empty(n_p), np.empty(n_p), np.empty(n_p)
+    root = np.empty(lo.size)
+    ok = np.zeros(lo.size, dtype=np.bool_)
+    count = np.zeros(lo.size, dtype=np.int64)
+    for c in range(lo.size):
+        i, sg, ar, al, xl, xr = rows[c], sign[c], at_right[c], at_left[c], x_l[c], x_r[c]
+        a, b, g = lo[c], hi[c], guess[c]
+        fa = fb = math.nan
+        if not (a < g < b):         # no usable guess: the cold refinement
+            fa = _value(a, i, sg, ar, al, xl, xr, data, s, h0, h1)
+            fb = _value(b, i, sg, ar, al, xl, xr, data, s, h0, h1)
+            count[c] = 2
+            if fa == 0.0 or fb == 0.0:
+                root[c], ok[c] = (a if fa == 0.0 else b), True
+                continue
+            t = min(max(fb / (fb - fa), 0.05), 0.95)
+        else:
+            fg = _value(g, i, sg, ar, al, xl, xr, data, s, h0, h1)
+            count[c] = 1
+            if fg == 0.0:
+                root[c], ok[c] = g, True
+                continue
+            up = fg > 0                 # the root lies above g
+            if up:
+                a, fa = g, fg
+            else:
+                b, fb = g, fg
+            d = step * g
+            for _ in range(n_steps):
+                x = g + d if up else g - d
+                if not (a < x < b):
+                    break
+                fx = _value(x, i, sg, ar, al, xl, xr, data, s, h0, h1)
+                count[c] += 1
+                if (fx > 0) == up:      # no sign change yet: the bracket narrows
+                    if up:
+                        a, fa = x, fx
+                    else:
+                        b, fb = x, fx
+                    # The next probe: past the secant's root through (g, fg), (x, fx), by
+                    # half its distance; at least twice as far as this one.
+                    secant = abs(fg) * d / abs(fg - fx) if fg != fx else math.inf
+                    d = max(2.0 * d, 1.5 * secant)
+                else:
+                    if up:
+                        b, fb = x, fx
+                    else:
+                        a, fa = x, fx
+                    break
+            if math.isnan(fa):
+                fa = _value(a, i, sg, ar, al, xl, xr, data, s, h0, h1)
+                count[c] += 1
+            if math.isnan(fb):
+                fb = _value(b, i, sg, ar, al, xl, xr, data, s, h0, h1)
+                count[c] += 1
+            if fa == 0.0 or fb == 0.0:
+                root[c], ok[c] = (a if fa == 0.0 else b), True
+                continue
+            tlim = 2.0 * rtol * max(abs(a), abs(b)) / (b - a)
+            if tlim > 0.5:          # the bracket is already within the tolerance
+                root[c], ok[c] = (a if abs(fa) < abs(fb) else b), True
+                continue
+            t = min(max(fb / (fb - fa), tlim), 1.0 - tlim)
+        root[c], ok[c], n = _chandrupatla(a, fa, b, fb, t, i, sg, ar, al, xl, xr, data, rtol,
+                                          maxiter, s, h0, h1)
+        count[c] += n
+    return root, ok, count

@@ -17,7 +17,8 @@ __all__ = ["MODELS", "Dispersion", "solve", "solve_batch", "branches", "AMPLITUD
 
 def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool = True,
           springs: dict | None = None, rtol: float | None = None, leaky: bool = False,
-          max_frequency_Hz=None, max_width: float = DEFAULT_WIDTH) -> Dispersion:
+          max_frequency_Hz=None, max_width: float = DEFAULT_WIDTH,
+          warm_start=None) -> Dispersion:
     """Every real branch of `model` at wavenumbers `k` (with `leaky`: and every leaky one).
 
     Parameters
@@ -51,6 +52,15 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
         rigid-base sphere resonance (`models.leaky.default_max_frequency`).
     max_width : float
         Largest half width over frequency of a leaky line searched, in (0, 1].
+    warm_start : array_like, shape (n_k, m), optional
+        Angular frequencies (rad/s) of the real branches of a nearby problem at the same
+        wavenumbers (the `omega` of an earlier call, NaN-padded; for example the previous
+        parameter set of a fit): elastic rungs refine each root from the guess next to it,
+        a few evaluations of the secular function instead of a whole bracket's. The roots
+        are the same to the refinement's tolerance `rtol` (`models.elastic.solve_elastic`),
+        whatever the guesses; which branches exist is decided as without it. The stitched
+        model passes it to its elastic solve; the rigid-base rungs and the leaky solve
+        ignore it.
 
     Raises
     ------
@@ -63,14 +73,32 @@ def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool 
     if model not in MODELS:
         raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
     k = check_wavenumbers(k)
+    warm_start = _check_warm_start(warm_start, k.size)
     if leaky:
         return _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz,
                             max_width)
     if model == "stitched":
         options = {"verify": verify} if rtol is None else {"verify": verify, "rtol": rtol}
+        if warm_start is not None:      # for its elastic solve (any guess is only a guess)
+            options["warm_start"] = warm_start
         omega, amp, info = stitch(monolayer, k, springs, **options)
         return Dispersion(k=k, omega=omega, modes=amp, model=model, info=info)
-    return solve_rung(monolayer, k, model, verify=verify, springs=springs, rtol=rtol)
+    return solve_rung(monolayer, k, model, verify=verify, springs=springs, rtol=rtol,
+                      warm_start=warm_start)
+
+
+def _check_warm_start(warm_start, n_k: int):
+    """`warm_start` as a float array of shape (n_k, m), or None; else ValueError."""
+    if warm_start is None:
+        return None
+    guess = np.asarray(warm_start)
+    if np.iscomplexobj(guess):
+        guess = np.where(guess.imag == 0, guess.real, np.nan)   # leaky poles: no guess
+    guess = np.asarray(guess, dtype=float)
+    if guess.ndim != 2 or guess.shape[0] != n_k:
+        raise ValueError(f"`warm_start` must have shape ({n_k}, m), one row per wavenumber, "
+                         f"got {guess.shape}")
+    return guess
 
 
 def _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz, max_width):
@@ -103,7 +131,7 @@ def _solve_leaky(monolayer, k, model, verify, springs, rtol, max_frequency_Hz, m
 
 
 def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: bool = True,
-                return_modes: bool = False, leaky: bool = False):
+                return_modes: bool = False, leaky: bool = False, warm_start=None):
     """Branches for many parameter sets at the same wavenumbers, in one vectorised solve.
 
     Parameters
@@ -123,6 +151,10 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
         and `modes` are then complex. A mask solves leaky only at the wavenumbers it marks
         (the costlier solve where it is needed) and bound at the others (imaginary part 0),
         in one complex array; an all-False mask is ``leaky=False`` (real arrays).
+    warm_start : array_like, shape (n_sets, n_k, m) or (n_k, m), optional
+        Branches (rad/s) of nearby parameter sets, per set or one for all (the `omega` of an
+        earlier call): the bound roots of the elastic rungs are refined from them (`solve`).
+        Where a leaky mask is given, only the bound solve at every wavenumber uses them.
 
     Returns
     -------
@@ -139,6 +171,7 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
             raise ValueError(f"`springs[{name!r}]` must have shape ({n_sets},), got {v.shape}")
         if not np.all(np.isfinite(v) & (v >= 0)):
             raise ValueError(f"`springs[{name!r}]` must be non-negative and finite, got {v}")
+    guess = _batch_warm_start(warm_start, n_sets, k.size)
     mask = np.asarray(leaky)
     if mask.ndim == 0:
         mask = np.full(k.size, bool(leaky))
@@ -147,7 +180,7 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
                          f"{leaky!r}")
     if mask.any() and not mask.all() and _bound_once(monolayer, model):
         return _solve_batch_bound_once(monolayer, k, model, springs, arrays, n_sets, mask,
-                                       verify, return_modes)
+                                       verify, return_modes, guess)
     if mask.any() and not mask.all():
         parts = [(m, solve_batch(monolayer, k[m], model, springs, verify=verify,
                                  return_modes=True, leaky=flag))
@@ -161,11 +194,27 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
         return (omega, modes) if return_modes else omega
     rows = {name: np.repeat(np.broadcast_to(v, (n_sets,)), k.size) for name, v in arrays.items()}
     d = solve(monolayer, np.tile(k, n_sets), model, verify=verify, springs=rows,
-              leaky=bool(mask.all()) and k.size > 0)
+              leaky=bool(mask.all()) and k.size > 0,
+              warm_start=None if guess is None else guess.reshape(n_sets * k.size, -1))
     omega = d.omega.reshape(n_sets, k.size, -1)
     if return_modes:
         return omega, d.modes.reshape(n_sets, k.size, -1, 5)
     return omega
+
+
+def _batch_warm_start(warm_start, n_sets: int, n_k: int):
+    """`warm_start` of `solve_batch` as a float array (n_sets, n_k, m), or None."""
+    if warm_start is None:
+        return None
+    guess = np.asarray(warm_start)
+    if guess.ndim == 2:
+        guess = np.broadcast_to(guess, (n_sets,) + guess.shape)
+    if guess.ndim != 3 or guess.shape[:2] != (n_sets, n_k):
+        raise ValueError(f"`warm_start` must have shape ({n_sets}, {n_k}, m) or ({n_k}, m), "
+                         f"got {np.shape(warm_start)}")
+    if np.iscomplexobj(guess):
+        guess = np.where(guess.imag == 0, guess.real, np.nan)   # leaky poles: no guess
+    return np.asarray(guess, dtype=float)
 
 
 def _bound_once(monolayer: Monolayer, model: str) -> bool:
@@ -177,13 +226,13 @@ def _bound_once(monolayer: Monolayer, model: str) -> bool:
 
 
 def _solve_batch_bound_once(monolayer, k, model, springs, arrays, n_sets, mask, verify,
-                            return_modes):
+                            return_modes, guess=None):
     """`solve_batch` with a leaky mask: the bound branches at every wavenumber in one
     solve, the leaky poles at the masked ones merged in (`models.leaky.leaky_branches` with
     `bound`): the branches of the two solves `solve_batch` would otherwise make (leaky where
     masked, bound elsewhere), with one bound solve's fixed cost instead of two."""
     omega_b, modes_b = solve_batch(monolayer, k, model, springs, verify=verify,
-                                   return_modes=True, leaky=False)
+                                   return_modes=True, leaky=False, warm_start=guess)
     n_b = omega_b.shape[-1]
     n_m = int(mask.sum())
     rows = {name: np.repeat(np.broadcast_to(v, (n_sets,)), n_m) for name, v in arrays.items()}

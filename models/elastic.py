@@ -62,7 +62,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import refine_roots, secular_eigenvalues
+from ._kernels import refine_roots, refine_roots_warm, secular_eigenvalues
 from .errors import DispersionError
 from .halfspace import surface_stiffness
 from .layered import (
@@ -87,6 +87,10 @@ _X_FLOOR = 1e-24
 #: Relative margin kept from a pole of a film stack's surface stiffness, which is located to
 #: the rounding of its determinant (a few ulps, `models.layered.stack_poles`) only.
 _STACK_MARGIN = 1e-12
+#: Warm starts: the first probe beside a guessed root, relative to it, and the most probes
+#: (each ten times farther) before the rest of the bracket is refined cold.
+_WARM_STEP = 1e-5
+_WARM_PROBES = 5
 
 
 @dataclass(frozen=True)
@@ -327,8 +331,12 @@ def _candidates(sec: _Secular):
     return kk, left[valid], right[valid], left_pole[valid], right_pole[valid]
 
 
-def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_pole, rtol):
+def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_pole, rtol,
+                        guess=None):
     """Every zero of mu_- and mu_+ in each interval.
+
+    `guess`, shape (n_k, m), NaN-padded: roots x of a nearby problem (a warm start,
+    `solve_elastic`).
 
     Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
     that pole than 4 ulps (1e-12 for a pole of a film stack; NaN otherwise).
@@ -365,8 +373,14 @@ def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_p
     minus = signs < 0
     at_right = right_pole[sel] & minus      # mu_- times (x_r - x): no pole at the right
     at_left = left_pole[sel] & ~minus       # mu_+ times (x - x_l): no pole at the left
-    roots, ok = refine_roots(kk[sel], x_a[sel], x_b[sel], signs, at_right, at_left,
-                             left[sel], right[sel], data, rtol, 100)
+    if guess is None:
+        roots, ok = refine_roots(kk[sel], x_a[sel], x_b[sel], signs, at_right, at_left,
+                                 left[sel], right[sel], data, rtol, 100)
+    else:
+        start = _warm_guesses(guess[kk[sel]], x_a[sel], x_b[sel], minus)
+        roots, ok, _ = refine_roots_warm(kk[sel], x_a[sel], x_b[sel], start, signs, at_right,
+                                         at_left, left[sel], right[sel], data, rtol, 100,
+                                         _WARM_STEP, _WARM_PROBES)
     if not ok.all():
         bad = np.flatnonzero(~ok)[0]
         raise DispersionError(
@@ -378,6 +392,22 @@ def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_p
     found_x.append(roots)
     found_pole.append(np.full(sel.size, np.nan))
     return np.concatenate(found_k), np.concatenate(found_x), np.concatenate(found_pole)
+
+
+def _warm_guesses(guess, lo, hi, minus):
+    """The guess of each bracket's root: of the guesses strictly inside [lo, hi], the lowest
+    for a zero of mu_-, the highest for one of mu_+ (NaN if none).
+
+    Both eigenvalues of C decrease with x (dC/d omega^2 is negative definite), and
+    mu_- <= mu_+: where mu_+ vanishes mu_- is already negative, so in one interval between
+    poles the zero of mu_- lies below that of mu_+. A wrong pick costs evaluations, never the
+    root: `models._kernels.refine_roots_warm` keeps a bracket of the one zero throughout.
+    """
+    inside = (guess > lo[:, None]) & (guess < hi[:, None])
+    lowest = np.min(np.where(inside, guess, np.inf), axis=1, initial=np.inf)
+    highest = np.max(np.where(inside, guess, -np.inf), axis=1, initial=-np.inf)
+    start = np.where(minus, lowest, highest)
+    return np.where(np.isfinite(start), start, np.nan)
 
 
 def _surface_mode(sec: _Secular, x, idx, pole):
@@ -425,7 +455,7 @@ def _surface_mode(sec: _Secular, x, idx, pole):
 
 
 def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
-                  *, verify: bool = True, rtol: float = 4 * _EPS):
+                  *, verify: bool = True, rtol: float = 4 * _EPS, warm_start=None):
     """All real branches 0 < omega < c_T k of a monolayer on an elastic half-space.
 
     Parameters
@@ -439,6 +469,13 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
         Re-count the modes (Wittrick-Williams) from the assembled D between the roots.
     rtol : float
         Relative tolerance on x = (omega / c_T k)^2 of the root refinement (default: 4 ulps).
+    warm_start : ndarray, shape (n_k, m), optional
+        Angular frequencies (rad/s, NaN-padded) of the branches of a nearby problem at the
+        same wavenumbers, such as the previous parameter set of a fit: each root is refined
+        from the guess next to it instead of from its whole bracket (`_warm_guesses`,
+        `models._kernels.refine_roots_warm`). Which roots exist is decided as without it
+        (the signs at the ends of the intervals between poles), so no branch is missed or
+        added; each root is the same zero to the tolerance `rtol`.
 
     Returns
     -------
@@ -457,7 +494,12 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     _check_scales(sec)
     data = _Rows(sec, np.arange(k.size)).kernel_data
     kk, left, right, left_pole, right_pole = _candidates(sec)
-    rk, rx, rpole = _roots_of_intervals(sec, data, kk, left, right, left_pole, right_pole, rtol)
+    guess = None
+    if warm_start is not None:
+        with np.errstate(invalid="ignore"):
+            guess = np.asarray(warm_start, float) ** 2 / sec.scale2[:, None]
+    rk, rx, rpole = _roots_of_intervals(sec, data, kk, left, right, left_pole, right_pole, rtol,
+                                        guess)
 
     n_k, n_p = sec.lam.shape
     xj = sec.x_modes

@@ -69,9 +69,11 @@ def check_wavenumbers(k) -> np.ndarray:
 
 
 def solve_rung(monolayer: Monolayer, k: np.ndarray, model: str, *, verify: bool = True,
-               springs: dict | None = None, rtol: float | None = None) -> Dispersion:
+               springs: dict | None = None, rtol: float | None = None,
+               warm_start=None) -> Dispersion:
     """Every real branch of one rung of the ladder (a model of `LADDER`; arguments as for
-    :func:`monofit.models.solve`, `k` already checked)."""
+    :func:`monofit.models.solve`, `k` and `warm_start` already checked; the rigid-base rungs,
+    an eigenvalue problem, have no use for a warm start)."""
     substrate, lattice = LADDER[model]
     block = sphere_block(monolayer, k, lattice, springs)
     if substrate == "rigid":
@@ -80,7 +82,8 @@ def solve_rung(monolayer: Monolayer, k: np.ndarray, model: str, *, verify: bool 
         amp[np.isnan(omega)] = np.nan
     else:
         options = {} if rtol is None else {"rtol": float(rtol)}
-        omega, amp = solve_elastic(monolayer, k, block, verify=verify, **options)
+        omega, amp = solve_elastic(monolayer, k, block, verify=verify, warm_start=warm_start,
+                                   **options)
         if block.dofs == ("Z",):
             full = np.zeros(amp.shape[:2] + (5,))
             full[..., [0, 1, 3]] = amp

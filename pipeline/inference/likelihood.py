@@ -297,10 +297,12 @@ class PeakLikelihood:
 
         leaky_k = self.leaky_k
 
-        def one_batch(sp):
+        guess = self._warm_guess(u)
+
+        def one_batch(sp, warm=guess):
             # Leaky solve only where needed (`leaky_k`); the bound one (cheaper) elsewhere.
             out = solve_batch(monolayer, k, model, sp, verify=self.verify, return_modes=want,
-                              leaky=leaky_k)
+                              leaky=leaky_k, warm_start=warm)
             return out if want else (out, None)
 
         try:
@@ -310,7 +312,8 @@ class PeakLikelihood:
             rows = []
             for i in range(u.shape[0]):
                 try:
-                    rows.append(one_batch({name: v[i:i + 1] for name, v in springs.items()}))
+                    rows.append(one_batch({name: v[i:i + 1] for name, v in springs.items()},
+                                          None if guess is None else guess[i:i + 1]))
                 except DispersionError as exc:
                     self.n_failures += 1
                     if self.first_failure is None:
@@ -329,6 +332,7 @@ class PeakLikelihood:
                     omega[i, :, :n] = row[0][0]
                     if want:
                         modes[i, :, :n] = row[1][0]
+        self._remember(u, omega)
         if not want:
             if not leaky_k.any():
                 return omega, None
@@ -339,6 +343,33 @@ class PeakLikelihood:
         if leaky_k.any():
             detect = detect * line_detectability(omega)
         return omega, np.nan_to_num(detect, nan=0.0)
+
+    #: Warm starts (`monofit.models.solve_batch`): each call's roots are refined from those
+    #: of the nearest parameter set (in the sampling space) of the previous call, the same
+    #: branches to the refinement's tolerance (4 ulps on (omega / c_T k)^2), in fewer
+    #: evaluations. False: every call solved cold.
+    warm_start: bool = True
+    _previous: tuple | None = None
+    #: Most (new set, previous set, dimension) distances computed to pair them up.
+    _WARM_PAIRS = 4_000_000
+
+    def _warm_guess(self, u: np.ndarray):
+        """The previous call's omega at the nearest of its sets to each row of `u`, shape
+        (n_sets, n_k_unique, n_max), or None (no previous call, or warm starts off)."""
+        if not self.warm_start or self._previous is None:
+            return None
+        u_prev, omega_prev = self._previous
+        if u_prev.shape[1] != u.shape[1] or omega_prev.shape[1] != len(self.k_unique):
+            return None
+        stride = max(1, math.ceil(u_prev.shape[0] * u.size / self._WARM_PAIRS))
+        u_prev, omega_prev = u_prev[::stride], omega_prev[::stride]
+        nearest = np.argmin(np.sum((u[:, None, :] - u_prev[None, :, :]) ** 2, axis=-1), axis=1)
+        return omega_prev[nearest]
+
+    def _remember(self, u: np.ndarray, omega: np.ndarray) -> None:
+        """Keep this call's parameter sets and branches for the next call's warm start."""
+        if self.warm_start:
+            self._previous = (np.array(u, dtype=float), omega)
 
     def _solve_each(self, u: np.ndarray):
         """`_solve` one parameter set at a time: each set has its own substrate."""
