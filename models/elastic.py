@@ -62,7 +62,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import refine_roots, refine_roots_warm, secular_eigenvalues
+from ._kernels import interval_roots, secular_eigenvalues
 from .errors import DispersionError
 from .halfspace import surface_stiffness
 from .layered import (
@@ -333,7 +333,8 @@ def _candidates(sec: _Secular):
 
 def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_pole, rtol,
                         guess=None):
-    """Every zero of mu_- and mu_+ in each interval.
+    """Every zero of mu_- and mu_+ in each interval (compiled:
+    `models._kernels.interval_roots`).
 
     `guess`, shape (n_k, m), NaN-padded: roots x of a nearby problem (a warm start,
     `solve_elastic`).
@@ -341,73 +342,24 @@ def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_p
     Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
     that pole than 4 ulps (1e-12 for a pole of a film stack; NaN otherwise).
     """
-    margin_a = margin_b = 4 * _EPS
+    margin_a = margin_b = np.full(kk.size, 4 * _EPS)
     if sec.stack_poles.shape[1]:
         # A pole of a film stack is known to the rounding of its determinant only.
         sp = sec.stack_poles[kk]
         margin_a = np.where(np.any(sp == left[:, None], axis=1), _STACK_MARGIN, 4 * _EPS)
         margin_b = np.where(np.any(sp == right[:, None], axis=1), _STACK_MARGIN, 4 * _EPS)
-    x_a = np.where(left_pole, np.maximum(left * (1 + margin_a), _X_FLOOR), left)
-    x_b = np.where(right_pole, right * (1 - margin_b), right)
-    mm_a, mp_a = secular_eigenvalues(kk, x_a, data)
-    mm_b, mp_b = secular_eigenvalues(kk, x_b, data)
-    found_k, found_x, found_pole = [], [], []
-    refine, refine_sign = [], []
-    no_pole = np.zeros_like(left_pole)
-    for sign, val_a, val_b, inf_a, inf_b in (
-        (-1, mm_a, mm_b, no_pole, right_pole),   # mu_- -> -inf at a right pole
-        (+1, mp_a, mp_b, left_pole, no_pole),    # mu_+ -> +inf at a left pole
-    ):
-        has = np.where(inf_a, True, val_a > 0) & np.where(inf_b, True, val_b < 0)
-        # A root closer to a pole than the 4-ulp margin: the inner end has already changed sign.
-        sliver_b = has & inf_b & (val_b >= 0)
-        sliver_a = has & inf_a & (val_a <= 0)
-        for mask, xs, pole in ((sliver_b, x_b, right), (sliver_a, x_a, left)):
-            found_k.append(kk[mask])
-            found_x.append(xs[mask])
-            found_pole.append(pole[mask])
-        sel = np.flatnonzero(has & ~sliver_b & ~sliver_a)
-        refine.append(sel)
-        refine_sign.append(np.full(sel.size, sign, dtype=np.int64))
-    sel, signs = np.concatenate(refine), np.concatenate(refine_sign)
-    minus = signs < 0
-    at_right = right_pole[sel] & minus      # mu_- times (x_r - x): no pole at the right
-    at_left = left_pole[sel] & ~minus       # mu_+ times (x - x_l): no pole at the left
     if guess is None:
-        roots, ok = refine_roots(kk[sel], x_a[sel], x_b[sel], signs, at_right, at_left,
-                                 left[sel], right[sel], data, rtol, 100)
-    else:
-        start = _warm_guesses(guess[kk[sel]], x_a[sel], x_b[sel], minus)
-        roots, ok, _ = refine_roots_warm(kk[sel], x_a[sel], x_b[sel], start, signs, at_right,
-                                         at_left, left[sel], right[sel], data, rtol, 100,
-                                         _WARM_STEP, _WARM_PROBES)
+        guess = np.empty((sec.k.size, 0))
+    rk, rx, rpole, ok, _, lo, hi = interval_roots(
+        kk, left, right, left_pole, right_pole, margin_a, margin_b, _X_FLOOR,
+        np.ascontiguousarray(guess, dtype=float), data, rtol, 100, _WARM_STEP, _WARM_PROBES)
     if not ok.all():
         bad = np.flatnonzero(~ok)[0]
         raise DispersionError(
-            f"root refinement did not converge at k = {sec.k[kk[sel][bad]]:.6g} rad/m "
-            f"for omega/(c_T k) in [{np.sqrt(x_a[sel][bad]):.6g}, "
-            f"{np.sqrt(x_b[sel][bad]):.6g}]"
+            f"root refinement did not converge at k = {sec.k[rk[bad]]:.6g} rad/m "
+            f"for omega/(c_T k) in [{np.sqrt(lo[bad]):.6g}, {np.sqrt(hi[bad]):.6g}]"
         )
-    found_k.append(kk[sel])
-    found_x.append(roots)
-    found_pole.append(np.full(sel.size, np.nan))
-    return np.concatenate(found_k), np.concatenate(found_x), np.concatenate(found_pole)
-
-
-def _warm_guesses(guess, lo, hi, minus):
-    """The guess of each bracket's root: of the guesses strictly inside [lo, hi], the lowest
-    for a zero of mu_-, the highest for one of mu_+ (NaN if none).
-
-    Both eigenvalues of C decrease with x (dC/d omega^2 is negative definite), and
-    mu_- <= mu_+: where mu_+ vanishes mu_- is already negative, so in one interval between
-    poles the zero of mu_- lies below that of mu_+. A wrong pick costs evaluations, never the
-    root: `models._kernels.refine_roots_warm` keeps a bracket of the one zero throughout.
-    """
-    inside = (guess > lo[:, None]) & (guess < hi[:, None])
-    lowest = np.min(np.where(inside, guess, np.inf), axis=1, initial=np.inf)
-    highest = np.max(np.where(inside, guess, -np.inf), axis=1, initial=-np.inf)
-    start = np.where(minus, lowest, highest)
-    return np.where(np.isfinite(start), start, np.nan)
+    return rk, rx, rpole
 
 
 def _surface_mode(sec: _Secular, x, idx, pole):
@@ -472,8 +424,8 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     warm_start : ndarray, shape (n_k, m), optional
         Angular frequencies (rad/s, NaN-padded) of the branches of a nearby problem at the
         same wavenumbers, such as the previous parameter set of a fit: each root is refined
-        from the guess next to it instead of from its whole bracket (`_warm_guesses`,
-        `models._kernels.refine_roots_warm`). Which roots exist is decided as without it
+        from the guess next to it instead of from its whole bracket
+        (`models._kernels.interval_roots`). Which roots exist is decided as without it
         (the signs at the ends of the intervals between poles), so no branch is missed or
         added; each root is the same zero to the tolerance `rtol`.
 

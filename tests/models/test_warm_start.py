@@ -1,7 +1,7 @@
 """Warm starts of the elastic solver: the warm answer is the cold one.
 
 A warm start only changes where the refinement of each root begins (`models.elastic`,
-`models._kernels.refine_roots_warm`); which roots exist is decided as without it. So along
+`models._kernels.interval_roots`); which roots exist is decided as without it. So along
 parameter walks, each call warm-started from the previous one must return the same branches
 as a cold call: the same number at every wavenumber (compared exactly) and the same
 frequencies to the refinement's tolerance (4 ulps on x = (omega / c_T k)^2: 1e-13 relative
@@ -139,19 +139,20 @@ def test_warm_refinement_needs_fewer_evaluations(monkeypatch):
     import monofit.models.elastic as elastic
 
     counts = []
-    kernel = elastic.refine_roots_warm
+    kernel = elastic.interval_roots
 
     def spy(*args):
         out = kernel(*args)
-        counts.append(out[2])
+        counts.append(out[4])
         return out
 
-    monkeypatch.setattr(elastic, "refine_roots_warm", spy)
+    monkeypatch.setattr(elastic, "interval_roots", spy)
     mono = silica(interacting=True)
     k = np.geomspace(2e5, 2e7, 12)
     cold = solve(mono, k, "elastic-full").omega
     springs = {"K_N": np.full(k.size, mono.K_N * (1 + 1e-6))}
-    solve(mono, k, "elastic-full", springs=springs, warm_start=np.full_like(cold, np.nan))
+    counts.clear()
+    solve(mono, k, "elastic-full", springs=springs)
     solve(mono, k, "elastic-full", springs=springs, warm_start=cold)
     n_cold, n_warm = (float(np.mean(c)) for c in counts)
     assert n_warm < 0.7 * n_cold
