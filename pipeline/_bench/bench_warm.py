@@ -14,12 +14,14 @@ difference of the warm branches from the cold ones is printed beside (the refine
 tolerance, 4 ulps on (omega / c_T k)^2, bounds it).
 
 Whole least squares: :func:`monofit.inference.least_squares.least_squares` (its defaults,
-the same seed) on a scene's committed peaks with the likelihood's warm starts off and on,
-in the same process, alternately; the best CPU time of each, their ratio, the likelihood
-calls each made, and the largest difference of the two optima (sampling space) and of
-their ln L (the search is deterministic, but differences at the solver's tolerance may
-steer Nelder-Mead into a few other calls, so the two optima agree to the least squares'
-own tolerance).
+the same seed) on a scene's committed peaks, in the same process, alternately: *before*
+(every forward call cold and checked), *unchecked* (the search's trial points without the
+count check, still cold) and *after* (the defaults, `PeakLikelihood.search`: the search's
+trial points warm-started and unchecked); the best CPU time of each, the ratios, the
+likelihood calls each made, and the largest difference of the optima (sampling space) and
+of their ln L from *before*'s (the search is deterministic, but differences at the solver's
+tolerance may steer Nelder-Mead into a few other calls, so the optima agree to the least
+squares' own tolerance).
 
 Numbers only: nothing here asserts a timing.
 """
@@ -41,7 +43,8 @@ from ..inference.params import build_problem
 from ..models import solve_batch
 from .bench_floor import N_SETS, TARGET_US, floor_table
 
-__all__ = ["SCENES", "STEPS", "forward_warm_table", "least_squares_warm_table", "main"]
+__all__ = ["LEAST_SQUARES_SETTINGS", "SCENES", "STEPS", "forward_warm_table",
+           "least_squares_warm_table", "main"]
 
 #: The benchmark scenes timed: isolated, interacting, and one on a film.
 SCENES = ("silica-isolated", "silica-interacting", "polystyrene-on-aluminium-glass")
@@ -121,36 +124,54 @@ def forward_warm_table(scenes=SCENES, model: str = "elastic-full", *, steps=STEP
     return pd.DataFrame(rows)
 
 
+#: The least squares timed: (label, warm starts in the search, search mode on).
+LEAST_SQUARES_SETTINGS = (("before", False, False), ("unchecked", False, True),
+                          ("after", True, True))
+
+
+def _plain(function, *args, **kwargs):
+    """A search as before: every call cold and checked."""
+    return function(*args, **kwargs)
+
+
 def least_squares_warm_table(scenes=("silica-isolated", "silica-interacting"),
                              model: str = "elastic-full", *, repeats: int = 2,
                              seed: int = 0) -> pd.DataFrame:
-    """One row per scene: one whole least-squares fit with the likelihood's warm starts off
-    and on (best of `repeats` each, alternately), their ratio and the optima's agreement."""
+    """One row per scene: one whole least-squares fit *before* (every forward call cold and
+    checked), *unchecked* (the search's trial points without the count check, cold) and
+    *after* (the defaults: the search's trial points warm-started and unchecked), best CPU
+    time of `repeats` each, alternately; the ratios, the likelihood calls and how far the
+    optima of the others are from *before*'s."""
     rows = []
     for name in scenes:
         _, _, scene, peaks = _scene(name)
         problem = build_problem(scene, peaks, model)
-        best = {False: math.inf, True: math.inf}
-        result = {}
-        calls = {}
+        best = {label: math.inf for label, _, _ in LEAST_SQUARES_SETTINGS}
+        result, calls = {}, {}
         for _ in range(repeats):
-            for warm in (False, True):
+            for label, warm, search in LEAST_SQUARES_SETTINGS:
                 likelihood = PeakLikelihood(problem, peaks, visibility=scene.visibility)
                 likelihood.warm_start = warm
+                if not search:
+                    likelihood.search = _plain
                 clock = time.process_time()
-                result[warm] = least_squares(likelihood, np.random.default_rng(seed))
-                best[warm] = min(best[warm], time.process_time() - clock)
-                calls[warm] = likelihood.n_calls
-        rows.append({
-            "scene": name, "model": model, "n_peaks": len(peaks),
-            "n_free": int(problem.start_u.size),
-            "cold_s": best[False], "warm_s": best[True],
-            "cold_over_warm": best[False] / best[True],
-            "calls_cold": calls[False], "calls_warm": calls[True],
-            "max_u_difference": float(np.max(np.abs(result[True].u - result[False].u))),
-            "log_likelihood_difference": float(result[True].log_likelihood
-                                               - result[False].log_likelihood),
-        })
+                result[label] = least_squares(likelihood, np.random.default_rng(seed))
+                best[label] = min(best[label], time.process_time() - clock)
+                calls[label] = likelihood.n_calls
+        row = {"scene": name, "model": model, "n_peaks": len(peaks),
+               "n_free": int(problem.start_u.size)}
+        for label, _, _ in LEAST_SQUARES_SETTINGS:
+            row[f"{label}_s"] = best[label]
+        for label in ("unchecked", "after"):
+            row[f"before_over_{label}"] = best["before"] / best[label]
+        for label, _, _ in LEAST_SQUARES_SETTINGS:
+            row[f"calls_{label}"] = calls[label]
+        for label in ("unchecked", "after"):
+            row[f"max_u_difference_{label}"] = float(
+                np.max(np.abs(result[label].u - result["before"].u)))
+            row[f"log_likelihood_difference_{label}"] = float(
+                result[label].log_likelihood - result["before"].log_likelihood)
+        rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -172,7 +193,7 @@ def main(argv=None) -> int:
     print("# Forward call: cost per (k, parameter set), cold against warm (us)\n")
     print(_markdown(forward_warm_table(repeats=args.repeats)))
     if not args.forward_only:
-        print("\n# One whole least-squares fit, warm starts off against on (s)\n")
+        print("\n# One whole least-squares fit: before, warm, after (CPU s)\n")
         print(_markdown(least_squares_warm_table()))
     return 0
 

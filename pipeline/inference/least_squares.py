@@ -62,6 +62,12 @@ start's values (the refinement holds them).
 
 A parameter the data cannot see leaves the covariance singular: its standard error is
 None, and the posterior (:mod:`monofit.inference.posterior`) reports it unconstrained.
+
+The forward calls of stages 1 and 2 (trial points of the search, `PeakLikelihood.search`)
+are warm-started from the previous call's branches and skip the Wittrick-Williams count
+check: the roots are complete by the signs at the ends of the intervals between poles
+alone. The end points of the starts, the refinement and the optimum are solved cold and
+checked (when the likelihood's ``verify`` is on), as every call outside a search.
 """
 from __future__ import annotations
 
@@ -229,12 +235,13 @@ def least_squares(
     if not problem.in_bounds(guess)[0]:
         raise ValueError(f"`start_u` = {guess} lies outside the bounds")
 
-    starts = _population_search(likelihood, guess, rng, n_starts, n_candidates,
-                                schedule[:-2], population, rounds)
+    starts = likelihood.search(_population_search, likelihood, guess, rng, n_starts,
+                               n_candidates, schedule[:-2], population, rounds)
     runs = []
     for start in starts:
         if local == "nelder-mead":
-            end, nfev = _annealed_nelder(likelihood, start, schedule[-2:])
+            end, nfev = likelihood.search(_annealed_nelder, likelihood, start,
+                                          schedule[-2:])
         else:
             end, nfev = _reassigned_refinement(likelihood, start, jacobian)
             if end is None:

@@ -344,19 +344,41 @@ class PeakLikelihood:
             detect = detect * line_detectability(omega)
         return omega, np.nan_to_num(detect, nan=0.0)
 
-    #: Warm starts (`monofit.models.solve_batch`): each call's roots are refined from those
-    #: of the nearest parameter set (in the sampling space) of the previous call, the same
-    #: branches to the refinement's tolerance (4 ulps on (omega / c_T k)^2), in fewer
-    #: evaluations. False: every call solved cold.
+    #: Warm starts (`monofit.models.solve_batch`) inside `search`: each call's roots are
+    #: refined from those of the nearest parameter set (in the sampling space) of the previous
+    #: call, the same branches to the refinement's tolerance (4 ulps on (omega / c_T k)^2),
+    #: in fewer evaluations. False: every call solved cold.
     warm_start: bool = True
     _previous: tuple | None = None
+    _searching: bool = False
     #: Most (new set, previous set, dimension) distances computed to pair them up.
     _WARM_PAIRS = 4_000_000
 
+    def search(self, function, *args, **kwargs):
+        """``function(*args, **kwargs)`` as a search over trial points: this likelihood's
+        forward calls warm-started (`warm_start`) and without the count check (`verify`),
+        both restored after, also on an error.
+
+        The roots are complete by the signs at the ends of the intervals between poles alone
+        (`monofit.models.elastic`); the Wittrick-Williams count proves it once more where a
+        result is reported. Outside a search every call is solved cold and checked, exactly
+        as without warm starts: the reported values (the optimum, its Jacobian, the
+        posterior) do not depend on the order of the calls, and a parameter that changes no
+        branch changes ln L by exactly nothing (a warm root differs from the cold one by up
+        to the refinement's tolerance, noise a finite difference would see).
+        """
+        verify, searching = self.verify, self._searching
+        self.verify, self._searching = False, True
+        try:
+            return function(*args, **kwargs)
+        finally:
+            self.verify, self._searching = verify, searching
+
     def _warm_guess(self, u: np.ndarray):
         """The previous call's omega at the nearest of its sets to each row of `u`, shape
-        (n_sets, n_k_unique, n_max), or None (no previous call, or warm starts off)."""
-        if not self.warm_start or self._previous is None:
+        (n_sets, n_k_unique, n_max), or None (outside a search, no previous call, or warm
+        starts off)."""
+        if not (self.warm_start and self._searching) or self._previous is None:
             return None
         u_prev, omega_prev = self._previous
         if u_prev.shape[1] != u.shape[1] or omega_prev.shape[1] != len(self.k_unique):
