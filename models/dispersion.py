@@ -145,7 +145,8 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
         Any of "K_N", "K_S", "G_N", "G_S": arrays of shape (n_sets,) (N/m).
 
     return_modes : bool
-        Also return the mode amplitudes.
+        Also return the mode amplitudes (without, a rung of the ladder solved bound skips
+        computing them).
     leaky : bool or array_like of bool, shape (n_k,)
         Also the leaky branches (`solve` with ``leaky=True``, default search region): `omega`
         and `modes` are then complex. A mask solves leaky only at the wavenumbers it marks
@@ -193,9 +194,14 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
             modes[:, m, :om.shape[-1]] = md
         return (omega, modes) if return_modes else omega
     rows = {name: np.repeat(np.broadcast_to(v, (n_sets,)), k.size) for name, v in arrays.items()}
+    flat_guess = None if guess is None else guess.reshape(n_sets * k.size, -1)
+    if not return_modes and not mask.any() and model in LADDER and k.size:
+        # A rung without the mode shapes, which nobody asked for.
+        d = solve_rung(monolayer, np.tile(k, n_sets), model, verify=verify, springs=rows,
+                       warm_start=flat_guess, mode_shapes=False)
+        return d.omega.reshape(n_sets, k.size, -1)
     d = solve(monolayer, np.tile(k, n_sets), model, verify=verify, springs=rows,
-              leaky=bool(mask.all()) and k.size > 0,
-              warm_start=None if guess is None else guess.reshape(n_sets * k.size, -1))
+              leaky=bool(mask.all()) and k.size > 0, warm_start=flat_guess)
     omega = d.omega.reshape(n_sets, k.size, -1)
     if return_modes:
         return omega, d.modes.reshape(n_sets, k.size, -1, 5)

@@ -407,7 +407,8 @@ def _surface_mode(sec: _Secular, x, idx, pole):
 
 
 def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
-                  *, verify: bool = True, rtol: float = 4 * _EPS, warm_start=None):
+                  *, verify: bool = True, rtol: float = 4 * _EPS, warm_start=None,
+                  mode_shapes: bool = True):
     """All real branches 0 < omega < c_T k of a monolayer on an elastic half-space.
 
     Parameters
@@ -428,13 +429,16 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
         (`models._kernels.interval_roots`). Which roots exist is decided as without it
         (the signs at the ends of the intervals between poles), so no branch is missed or
         added; each root is the same zero to the tolerance `rtol`.
+    mode_shapes : bool
+        Compute the mode shapes (False: `modes` is None, the roots alone).
 
     Returns
     -------
     omega : ndarray, shape (n_k, n_max)
         Angular frequencies (rad/s), ascending, NaN-padded.
-    modes : ndarray, shape (n_k, n_max, 2 + n_p)
-        Amplitudes ``(u0, w0', *block.dofs)``, unit sum of squares, NaN-padded.
+    modes : ndarray, shape (n_k, n_max, 2 + n_p), or None
+        Amplitudes ``(u0, w0', *block.dofs)``, unit sum of squares, NaN-padded (None without
+        `mode_shapes`).
 
     Raises
     ------
@@ -457,31 +461,27 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     xj = sec.x_modes
     dk, dj = np.nonzero(~sec.coupled & (xj > 0) & (xj < 1))   # decoupled sphere modes
 
-    # Amplitudes of the coupled roots.
-    xs, coef = _surface_mode(sec, rx, rk, rpole)
-    sphere = np.einsum("pc,nc->np", block.follow, xs) + np.einsum("npj,nj->np", sec.vecs[rk], coef)
-    amp = np.concatenate([xs, sphere], axis=1)
-    # Decoupled roots: the surface stays at rest.
-    amp_d = np.concatenate([np.zeros((dk.size, 2)), sec.vecs[dk, :, dj]], axis=1)
     all_k = np.concatenate([rk, dk])
     all_x = np.concatenate([rx, xj[dk, dj]])
-    amp = np.concatenate([amp, amp_d], axis=0)
-    amp /= np.linalg.norm(amp, axis=1, keepdims=True)
-    big = np.argmax(np.abs(amp), axis=1)
-    amp *= np.sign(amp[np.arange(amp.shape[0]), big])[:, None]
+    amp = _amplitudes(sec, block, rk, rx, rpole, dk, dj) if mode_shapes else None
 
     order = np.lexsort((all_x, all_k))
-    all_k, all_x, amp = all_k[order], all_x[order], amp[order]
+    all_k, all_x = all_k[order], all_x[order]
     counts = np.bincount(all_k, minlength=n_k)
     n_max = int(counts.max()) if counts.size else 0
     slot = np.arange(all_k.size) - np.concatenate([[0], np.cumsum(counts)])[all_k]
     x_out = np.full((n_k, n_max), np.nan)
     x_out[all_k, slot] = all_x
-    modes = np.full((n_k, n_max, 2 + n_p), np.nan)
-    modes[all_k, slot] = amp
+    modes = None
+    if amp is not None:
+        modes = np.full((n_k, n_max, 2 + n_p), np.nan)
+        modes[all_k, slot] = amp[order]
     omega = np.sqrt(x_out * sec.scale2[:, None])
     found = ~np.isnan(x_out)
-    broken = found & ~(np.isfinite(omega) & np.all(np.isfinite(modes), axis=2))
+    finite = np.isfinite(omega)
+    if modes is not None:
+        finite &= np.all(np.isfinite(modes), axis=2)
+    broken = found & ~finite
     if broken.any():
         i = np.flatnonzero(broken.any(axis=1))[0]
         raise DispersionError(f"elastic solver: a root at k = {k[i]:.6g} rad/m has a "
@@ -490,6 +490,21 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     if verify:
         _verify_counts(sec, data, x_out, counts)
     return omega, modes
+
+
+def _amplitudes(sec: _Secular, block: SphereBlock, rk, rx, rpole, dk, dj):
+    """Mode shapes (u0, w0', *block.dofs), unit norm, largest component positive: of the
+    coupled roots (rk, rx, on pole rpole) and then of the decoupled sphere modes (dk, dj),
+    whose surface stays at rest; shape (n_roots, 2 + n_p)."""
+    xs, coef = _surface_mode(sec, rx, rk, rpole)
+    sphere = np.einsum("pc,nc->np", block.follow, xs) + np.einsum("npj,nj->np", sec.vecs[rk], coef)
+    amp = np.concatenate([xs, sphere], axis=1)
+    amp_d = np.concatenate([np.zeros((dk.size, 2)), sec.vecs[dk, :, dj]], axis=1)
+    amp = np.concatenate([amp, amp_d], axis=0)
+    amp /= np.linalg.norm(amp, axis=1, keepdims=True)
+    big = np.argmax(np.abs(amp), axis=1)
+    amp *= np.sign(amp[np.arange(amp.shape[0]), big])[:, None]
+    return amp
 
 
 def _check_scales(sec: _Secular) -> None:

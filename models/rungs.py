@@ -70,10 +70,12 @@ def check_wavenumbers(k) -> np.ndarray:
 
 def solve_rung(monolayer: Monolayer, k: np.ndarray, model: str, *, verify: bool = True,
                springs: dict | None = None, rtol: float | None = None,
-               warm_start=None) -> Dispersion:
+               warm_start=None, mode_shapes: bool = True) -> Dispersion:
     """Every real branch of one rung of the ladder (a model of `LADDER`; arguments as for
     :func:`monofit.models.solve`, `k` and `warm_start` already checked; the rigid-base rungs,
-    an eigenvalue problem, have no use for a warm start)."""
+    an eigenvalue problem, have no use for a warm start). Without `mode_shapes` an elastic
+    rung skips the mode shapes: `modes` is then None (for `solve_batch` without
+    ``return_modes``)."""
     substrate, lattice = LADDER[model]
     block = sphere_block(monolayer, k, lattice, springs)
     if substrate == "rigid":
@@ -83,8 +85,8 @@ def solve_rung(monolayer: Monolayer, k: np.ndarray, model: str, *, verify: bool 
     else:
         options = {} if rtol is None else {"rtol": float(rtol)}
         omega, amp = solve_elastic(monolayer, k, block, verify=verify, warm_start=warm_start,
-                                   **options)
-        if block.dofs == ("Z",):
+                                   mode_shapes=mode_shapes, **options)
+        if amp is not None and block.dofs == ("Z",):
             full = np.zeros(amp.shape[:2] + (5,))
             full[..., [0, 1, 3]] = amp
             full[np.isnan(omega)] = np.nan

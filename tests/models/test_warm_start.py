@@ -166,3 +166,15 @@ def test_stitched_walk():
     crossover = solve(mono, k, "stitched").info["crossover_k_rad_per_m"]
     assert k[0] < crossover < k[-1]
     _walk(mono, k, np.geomspace(0.5, 2.0, 9), "stitched")
+
+
+@pytest.mark.parametrize("model", ["elastic-full", "vertical", "rigid-discrete"])
+def test_batch_without_modes_has_the_same_branches(model):
+    """`solve_batch` without `return_modes` skips the mode shapes of a rung: the same
+    branches, bit for bit, as with them."""
+    rng = np.random.default_rng(5)
+    mono = silica(interacting=True)
+    k = np.geomspace(3e5, 1e7, 6)
+    springs = {"K_N": mono.K_N * np.exp(0.1 * rng.standard_normal(4))}
+    with_modes, _ = solve_batch(mono, k, model, springs, return_modes=True)
+    assert_array_equal(solve_batch(mono, k, model, springs), with_modes)
