@@ -62,7 +62,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import refine_roots, secular_eigenvalues
+from ._kernels import interval_roots, secular_eigenvalues
 from .errors import DispersionError
 from .halfspace import surface_stiffness
 from .layered import (
@@ -87,6 +87,10 @@ _X_FLOOR = 1e-24
 #: Relative margin kept from a pole of a film stack's surface stiffness, which is located to
 #: the rounding of its determinant (a few ulps, `models.layered.stack_poles`) only.
 _STACK_MARGIN = 1e-12
+#: Warm starts: the first probe beside a guessed root, relative to it, and the most probes
+#: (each ten times farther) before the rest of the bracket is refined cold.
+_WARM_STEP = 1e-5
+_WARM_PROBES = 5
 
 
 @dataclass(frozen=True)
@@ -327,57 +331,35 @@ def _candidates(sec: _Secular):
     return kk, left[valid], right[valid], left_pole[valid], right_pole[valid]
 
 
-def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_pole, rtol):
-    """Every zero of mu_- and mu_+ in each interval.
+def _roots_of_intervals(sec: _Secular, data, kk, left, right, left_pole, right_pole, rtol,
+                        guess=None):
+    """Every zero of mu_- and mu_+ in each interval (compiled:
+    `models._kernels.interval_roots`).
+
+    `guess`, shape (n_k, m), NaN-padded: roots x of a nearby problem (a warm start,
+    `solve_elastic`).
 
     Returns the k index and x of each root, and the pole x_j it sits on when it is closer to
     that pole than 4 ulps (1e-12 for a pole of a film stack; NaN otherwise).
     """
-    margin_a = margin_b = 4 * _EPS
+    margin_a = margin_b = np.full(kk.size, 4 * _EPS)
     if sec.stack_poles.shape[1]:
         # A pole of a film stack is known to the rounding of its determinant only.
         sp = sec.stack_poles[kk]
         margin_a = np.where(np.any(sp == left[:, None], axis=1), _STACK_MARGIN, 4 * _EPS)
         margin_b = np.where(np.any(sp == right[:, None], axis=1), _STACK_MARGIN, 4 * _EPS)
-    x_a = np.where(left_pole, np.maximum(left * (1 + margin_a), _X_FLOOR), left)
-    x_b = np.where(right_pole, right * (1 - margin_b), right)
-    mm_a, mp_a = secular_eigenvalues(kk, x_a, data)
-    mm_b, mp_b = secular_eigenvalues(kk, x_b, data)
-    found_k, found_x, found_pole = [], [], []
-    refine, refine_sign = [], []
-    no_pole = np.zeros_like(left_pole)
-    for sign, val_a, val_b, inf_a, inf_b in (
-        (-1, mm_a, mm_b, no_pole, right_pole),   # mu_- -> -inf at a right pole
-        (+1, mp_a, mp_b, left_pole, no_pole),    # mu_+ -> +inf at a left pole
-    ):
-        has = np.where(inf_a, True, val_a > 0) & np.where(inf_b, True, val_b < 0)
-        # A root closer to a pole than the 4-ulp margin: the inner end has already changed sign.
-        sliver_b = has & inf_b & (val_b >= 0)
-        sliver_a = has & inf_a & (val_a <= 0)
-        for mask, xs, pole in ((sliver_b, x_b, right), (sliver_a, x_a, left)):
-            found_k.append(kk[mask])
-            found_x.append(xs[mask])
-            found_pole.append(pole[mask])
-        sel = np.flatnonzero(has & ~sliver_b & ~sliver_a)
-        refine.append(sel)
-        refine_sign.append(np.full(sel.size, sign, dtype=np.int64))
-    sel, signs = np.concatenate(refine), np.concatenate(refine_sign)
-    minus = signs < 0
-    at_right = right_pole[sel] & minus      # mu_- times (x_r - x): no pole at the right
-    at_left = left_pole[sel] & ~minus       # mu_+ times (x - x_l): no pole at the left
-    roots, ok = refine_roots(kk[sel], x_a[sel], x_b[sel], signs, at_right, at_left,
-                             left[sel], right[sel], data, rtol, 100)
+    if guess is None:
+        guess = np.empty((sec.k.size, 0))
+    rk, rx, rpole, ok, _, lo, hi = interval_roots(
+        kk, left, right, left_pole, right_pole, margin_a, margin_b, _X_FLOOR,
+        np.ascontiguousarray(guess, dtype=float), data, rtol, 100, _WARM_STEP, _WARM_PROBES)
     if not ok.all():
         bad = np.flatnonzero(~ok)[0]
         raise DispersionError(
-            f"root refinement did not converge at k = {sec.k[kk[sel][bad]]:.6g} rad/m "
-            f"for omega/(c_T k) in [{np.sqrt(x_a[sel][bad]):.6g}, "
-            f"{np.sqrt(x_b[sel][bad]):.6g}]"
+            f"root refinement did not converge at k = {sec.k[rk[bad]]:.6g} rad/m "
+            f"for omega/(c_T k) in [{np.sqrt(lo[bad]):.6g}, {np.sqrt(hi[bad]):.6g}]"
         )
-    found_k.append(kk[sel])
-    found_x.append(roots)
-    found_pole.append(np.full(sel.size, np.nan))
-    return np.concatenate(found_k), np.concatenate(found_x), np.concatenate(found_pole)
+    return rk, rx, rpole
 
 
 def _surface_mode(sec: _Secular, x, idx, pole):
@@ -425,7 +407,8 @@ def _surface_mode(sec: _Secular, x, idx, pole):
 
 
 def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
-                  *, verify: bool = True, rtol: float = 4 * _EPS):
+                  *, verify: bool = True, rtol: float = 4 * _EPS, warm_start=None,
+                  mode_shapes: bool = True):
     """All real branches 0 < omega < c_T k of a monolayer on an elastic half-space.
 
     Parameters
@@ -439,13 +422,23 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
         Re-count the modes (Wittrick-Williams) from the assembled D between the roots.
     rtol : float
         Relative tolerance on x = (omega / c_T k)^2 of the root refinement (default: 4 ulps).
+    warm_start : ndarray, shape (n_k, m), optional
+        Angular frequencies (rad/s, NaN-padded) of the branches of a nearby problem at the
+        same wavenumbers, such as the previous parameter set of a fit: each root is refined
+        from the guess next to it instead of from its whole bracket
+        (`models._kernels.interval_roots`). Which roots exist is decided as without it
+        (the signs at the ends of the intervals between poles), so no branch is missed or
+        added; each root is the same zero to the tolerance `rtol`.
+    mode_shapes : bool
+        Compute the mode shapes (False: `modes` is None, the roots alone).
 
     Returns
     -------
     omega : ndarray, shape (n_k, n_max)
         Angular frequencies (rad/s), ascending, NaN-padded.
-    modes : ndarray, shape (n_k, n_max, 2 + n_p)
-        Amplitudes ``(u0, w0', *block.dofs)``, unit sum of squares, NaN-padded.
+    modes : ndarray, shape (n_k, n_max, 2 + n_p), or None
+        Amplitudes ``(u0, w0', *block.dofs)``, unit sum of squares, NaN-padded (None without
+        `mode_shapes`).
 
     Raises
     ------
@@ -457,37 +450,38 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     _check_scales(sec)
     data = _Rows(sec, np.arange(k.size)).kernel_data
     kk, left, right, left_pole, right_pole = _candidates(sec)
-    rk, rx, rpole = _roots_of_intervals(sec, data, kk, left, right, left_pole, right_pole, rtol)
+    guess = None
+    if warm_start is not None:
+        with np.errstate(invalid="ignore"):
+            guess = np.asarray(warm_start, float) ** 2 / sec.scale2[:, None]
+    rk, rx, rpole = _roots_of_intervals(sec, data, kk, left, right, left_pole, right_pole, rtol,
+                                        guess)
 
     n_k, n_p = sec.lam.shape
     xj = sec.x_modes
     dk, dj = np.nonzero(~sec.coupled & (xj > 0) & (xj < 1))   # decoupled sphere modes
 
-    # Amplitudes of the coupled roots.
-    xs, coef = _surface_mode(sec, rx, rk, rpole)
-    sphere = np.einsum("pc,nc->np", block.follow, xs) + np.einsum("npj,nj->np", sec.vecs[rk], coef)
-    amp = np.concatenate([xs, sphere], axis=1)
-    # Decoupled roots: the surface stays at rest.
-    amp_d = np.concatenate([np.zeros((dk.size, 2)), sec.vecs[dk, :, dj]], axis=1)
     all_k = np.concatenate([rk, dk])
     all_x = np.concatenate([rx, xj[dk, dj]])
-    amp = np.concatenate([amp, amp_d], axis=0)
-    amp /= np.linalg.norm(amp, axis=1, keepdims=True)
-    big = np.argmax(np.abs(amp), axis=1)
-    amp *= np.sign(amp[np.arange(amp.shape[0]), big])[:, None]
+    amp = _amplitudes(sec, block, rk, rx, rpole, dk, dj) if mode_shapes else None
 
     order = np.lexsort((all_x, all_k))
-    all_k, all_x, amp = all_k[order], all_x[order], amp[order]
+    all_k, all_x = all_k[order], all_x[order]
     counts = np.bincount(all_k, minlength=n_k)
     n_max = int(counts.max()) if counts.size else 0
     slot = np.arange(all_k.size) - np.concatenate([[0], np.cumsum(counts)])[all_k]
     x_out = np.full((n_k, n_max), np.nan)
     x_out[all_k, slot] = all_x
-    modes = np.full((n_k, n_max, 2 + n_p), np.nan)
-    modes[all_k, slot] = amp
+    modes = None
+    if amp is not None:
+        modes = np.full((n_k, n_max, 2 + n_p), np.nan)
+        modes[all_k, slot] = amp[order]
     omega = np.sqrt(x_out * sec.scale2[:, None])
     found = ~np.isnan(x_out)
-    broken = found & ~(np.isfinite(omega) & np.all(np.isfinite(modes), axis=2))
+    finite = np.isfinite(omega)
+    if modes is not None:
+        finite &= np.all(np.isfinite(modes), axis=2)
+    broken = found & ~finite
     if broken.any():
         i = np.flatnonzero(broken.any(axis=1))[0]
         raise DispersionError(f"elastic solver: a root at k = {k[i]:.6g} rad/m has a "
@@ -496,6 +490,21 @@ def solve_elastic(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
     if verify:
         _verify_counts(sec, data, x_out, counts)
     return omega, modes
+
+
+def _amplitudes(sec: _Secular, block: SphereBlock, rk, rx, rpole, dk, dj):
+    """Mode shapes (u0, w0', *block.dofs), unit norm, largest component positive: of the
+    coupled roots (rk, rx, on pole rpole) and then of the decoupled sphere modes (dk, dj),
+    whose surface stays at rest; shape (n_roots, 2 + n_p)."""
+    xs, coef = _surface_mode(sec, rx, rk, rpole)
+    sphere = np.einsum("pc,nc->np", block.follow, xs) + np.einsum("npj,nj->np", sec.vecs[rk], coef)
+    amp = np.concatenate([xs, sphere], axis=1)
+    amp_d = np.concatenate([np.zeros((dk.size, 2)), sec.vecs[dk, :, dj]], axis=1)
+    amp = np.concatenate([amp, amp_d], axis=0)
+    amp /= np.linalg.norm(amp, axis=1, keepdims=True)
+    big = np.argmax(np.abs(amp), axis=1)
+    amp *= np.sign(amp[np.arange(amp.shape[0]), big])[:, None]
+    return amp
 
 
 def _check_scales(sec: _Secular) -> None:
