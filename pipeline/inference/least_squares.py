@@ -51,8 +51,9 @@ A cheap local look. With ``local="levenberg-marquardt"`` stage 2 is the refineme
 instead of Nelder-Mead: from each start (with no Latin-hypercube candidates: the given
 start), with the branch assignment recomputed at its end point and the refinement repeated
 until the assignment holds (at most 5 rounds; a round that lowers the exact ln L ends it;
-where the first refinement fails, too few peaks on a branch at the start, a ``FitError``
-says so: the comparison then decides whether a Nelder-Mead look is worth it). It is the parameterisation comparison's look at a candidate nested in a fitted
+where a refinement fails, too few peaks on a branch at its start or no convergence within
+its budget of ``refine_budget (ndim + 1)`` evaluations, a ``FitError`` says so: the
+comparison then decides whether a Nelder-Mead look is worth it). It is the parameterisation comparison's look at a candidate nested in a fitted
 one, from that one's optimum (:mod:`monofit.inference.param_choice`): there the branch
 assignment is already the right one, the refinement's Levenberg-Marquardt steps reach the
 optimum of that valley in a few Jacobians where Nelder-Mead needs hundreds of likelihood
@@ -170,6 +171,7 @@ def least_squares(
     rounds: int | None = None,
     jacobian: str = "numeric",
     local: str = "nelder-mead",
+    refine_budget: int = 200,
 ) -> LeastSquaresResult:
     """Fit the peaks by least squares (module docstring).
 
@@ -197,6 +199,10 @@ def least_squares(
     local : {"nelder-mead", "levenberg-marquardt"}
         Stage 2: Nelder-Mead from each start, or none (the best start goes straight to the
         Levenberg-Marquardt refinement: the cheap local look, module docstring).
+    refine_budget : int
+        Each Levenberg-Marquardt refinement stops as not converged after
+        ``refine_budget * (ndim + 1)`` residual evaluations (default 200; the comparison's
+        local look passes a smaller budget, :data:`monofit.inference.param_choice.LOOK_BUDGET`).
 
     Returns
     -------
@@ -211,6 +217,8 @@ def least_squares(
         raise ValueError(f"`local` must be one of {', '.join(LOCAL_METHODS)}, got {local!r}")
     if n_starts < 1:
         raise ValueError(f"`n_starts` must be positive, got {n_starts!r}")
+    if refine_budget < 1:
+        raise ValueError(f"`refine_budget` must be positive, got {refine_budget!r}")
     if n_candidates < 0:
         raise ValueError(f"`n_candidates` must be non-negative, got {n_candidates!r}")
     population = _POPULATION if population is None else population
@@ -236,7 +244,7 @@ def least_squares(
         if local == "nelder-mead":
             end, nfev = _annealed_nelder(likelihood, start, schedule[-2:])
         else:
-            end, nfev = _reassigned_refinement(likelihood, start, jacobian)
+            end, nfev = _reassigned_refinement(likelihood, start, jacobian, refine_budget)
             if end is None:
                 raise FitError("least squares: the local look cannot start: the "
                                "refinement fails at the start (too few peaks on a branch "
@@ -258,7 +266,8 @@ def least_squares(
     logger.info("least squares: %d of %d starts reach the best ln L = %.2f",
                 n_agreeing, len(runs), log_like[best])
 
-    refined, report, covar_u, success, message = _refine(likelihood, u_best, jacobian)
+    refined, report, covar_u, success, message = _refine(likelihood, u_best, jacobian,
+                                                          refine_budget)
     terms = likelihood.terms(refined[None, :])
     log_likelihood = float(terms.log_likelihood[0])
     if not np.isfinite(log_likelihood):
@@ -483,12 +492,19 @@ def _annealed_nelder(likelihood, start, schedule):
 _REASSIGN_ROUNDS = 5
 
 
-def _reassigned_refinement(likelihood, start, jacobian):
+def _reassigned_refinement(likelihood, start, jacobian, refine_budget=200):
     """The local look (module docstring): the refinement from `start`, its branch
     assignment recomputed at the end point and the refinement repeated until the
     assignment holds (at most :data:`_REASSIGN_ROUNDS` rounds); a round that lowers the
-    exact ln L, or a refinement that fails, ends the look at the point before it. The end
-    point (None when the first refinement fails) and the likelihood calls."""
+    exact ln L ends the look at the point before it. The end point (None when the first
+    refinement fails) and the likelihood calls.
+
+    Raises
+    ------
+    FitError
+        A later round's refinement fails (the final refinement from the point before it
+        would repeat it exactly).
+    """
     problem = likelihood.problem
     calls = likelihood.n_calls
     u = np.array(start, dtype=float)
@@ -497,11 +513,14 @@ def _reassigned_refinement(likelihood, start, jacobian):
     moved = False
     for _ in range(_REASSIGN_ROUNDS):
         try:
-            refined = _refine(likelihood, u, jacobian)[0]
+            refined = _refine(likelihood, u, jacobian, refine_budget)[0]
         except FitError as exc:   # too few peaks on a branch here, or no convergence
             logger.info("least squares: the local look stops: %s", exc)
             if moved:
-                break
+                # the final refinement would start where this one did, with the same
+                # assignment, and fail the same way: fail now, not twice
+                raise FitError(f"least squares: the local look does not converge: {exc}") \
+                    from exc
             return None, likelihood.n_calls - calls
         moved = True
         new_value = (likelihood(refined[None, :])
@@ -540,8 +559,9 @@ def _assignment(terms) -> np.ndarray:
     return np.where(q > OUTLIER_THRESHOLD, -1, best)
 
 
-def _refine(likelihood, u_best, jacobian="numeric"):
-    """leastsq with the branch assignment held: (u, report, covariance, success, message)."""
+def _refine(likelihood, u_best, jacobian="numeric", refine_budget=200):
+    """leastsq with the branch assignment held, at most ``refine_budget * (ndim + 1)``
+    residual evaluations: (u, report, covariance, success, message)."""
     problem = likelihood.problem
     terms = likelihood.terms(u_best[None, :])
     assignment = _assignment(terms)
@@ -598,7 +618,8 @@ def _refine(likelihood, u_best, jacobian="numeric"):
         options["Dfun"] = analytic
     minimizer = lmfit.Minimizer(residual, _parameters(problem, u_best, vary, bounds=True),
                                 scale_covar=False, nan_policy="raise")
-    result = minimizer.minimize(method="leastsq", max_nfev=200 * (problem.ndim + 1), **options)
+    result = minimizer.minimize(method="leastsq", max_nfev=refine_budget * (problem.ndim + 1),
+                                **options)
     if not result.success:
         raise FitError(f"least squares did not converge: {result.message}")
     u = _u_of(problem, result.params)

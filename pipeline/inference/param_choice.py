@@ -97,6 +97,7 @@ __all__ = [
     "DECISIVE_BIC",
     "FAST_SEARCH",
     "EVIDENCE_MARGIN",
+    "LOOK_BUDGET",
     "GRID_MAX_PARAMETERS",
     "Candidate",
     "CandidateFit",
@@ -137,6 +138,13 @@ DECISIVE_BIC = 6.0
 #: the scene's), against 256, 32, 25 and 4 in full.
 FAST_SEARCH = {1: {"n_candidates": 32, "population": 8, "rounds": 12, "n_starts": 2},
                2: {"n_candidates": 64, "population": 12, "rounds": 15, "n_starts": 2}}
+#: Fast comparison: each Levenberg-Marquardt refinement of a local look from the nested
+#: optimum stops as not converged after LOOK_BUDGET (k + 1) residual evaluations (k free
+#: parameters; the refinement's own cap is 200 (k + 1)). One forward-difference iteration
+#: costs k + 1, and the looks that converge on the benchmark scenes take 10-25 iterations;
+#: a look that has not converged by 30 circles about a kink of the held branch assignment
+#: (a peak whose branch leaves the spectrum) and fails as a look that cannot start does.
+LOOK_BUDGET = 30
 
 @dataclass(frozen=True)
 class Candidate:
@@ -599,7 +607,9 @@ def compare_parameterisations(
         two free contact parameters is searched with the smaller global search of
         :data:`FAST_SEARCH` (Latin-hypercube points, population, rounds, starts); a candidate nested in a fitted one is first
         fitted locally from the nested optimum (the Levenberg-Marquardt refinement with the
-        branch assignment recomputed: ``least_squares(local="levenberg-marquardt")``), and
+        branch assignment recomputed: ``least_squares(local="levenberg-marquardt")``, each
+        refinement capped at :data:`LOOK_BUDGET` (k + 1) evaluations; from the candidate
+        nested in the nested one where that could not be fitted), and
         not searched globally when its BIC then lies more than :data:`DECISIVE_BIC` above
         the best so far, or more than :data:`BIC_MARGIN` above that of the candidate nested
         in it when that one is the best so far (the extra parameters do not pay for
@@ -729,14 +739,27 @@ _NESTED_IN = {
 }
 
 
-def _nested_start(candidate: Candidate, fits) -> dict | None:
-    """The optimum of the simpler candidate nested in `candidate`, as a second start, so
-    that the richer fit cannot end below where the simpler one ended."""
+def _nested_fit(candidate: Candidate, fits):
+    """The fitted simpler candidate nested in `candidate`: the one nested directly, or,
+    when that one could not be fitted, the one nested in it (nesting is transitive: a
+    single work of adhesion is two equal ones, which are four springs at their DMT/Mindlin
+    ratios); None without one."""
     parent = _NESTED_IN.get(candidate)
-    done = [f for f in fits if f.candidate == parent and f.ok]
-    if not done:
+    while parent is not None:
+        done = [f for f in fits if f.candidate == parent and f.ok]
+        if done:
+            return done[0]
+        parent = _NESTED_IN.get(parent)
+    return None
+
+
+def _nested_start(candidate: Candidate, fits) -> dict | None:
+    """The optimum of the simpler candidate nested in `candidate` (:func:`_nested_fit`), as
+    a second start, so that the richer fit cannot end below where the simpler one ended."""
+    done = _nested_fit(candidate, fits)
+    if done is None:
         return None
-    values = dict(done[0].fit.lsq.values)
+    values = dict(done.fit.lsq.values)
     values.setdefault("sphere_work_of_adhesion_J_m2", values.get("work_of_adhesion_J_m2"))
     return values
 
@@ -746,8 +769,9 @@ def _local_look(scene, peaks, candidate: Candidate, fits, local_look: str, **opt
     Levenberg-Marquardt look cannot start (too few peaks on a branch there), Nelder-Mead
     looks instead, unless the nested candidate lies more than DECISIVE_BIC above the best
     (then neither could make this one the choice: the FitError stands, the row says why)."""
+    budget = {"refine_budget": LOOK_BUDGET} if local_look == "levenberg-marquardt" else {}
     try:
-        return fit_least_squares(scene, peaks, local=local_look, **options)
+        return fit_least_squares(scene, peaks, local=local_look, **budget, **options)
     except FitError:
         best = min((f.bic for f in fits if f.ok), default=math.inf)
         if local_look == "nelder-mead" or _nested_bic(candidate, fits) - best > DECISIVE_BIC:
@@ -758,9 +782,10 @@ def _local_look(scene, peaks, candidate: Candidate, fits, local_look: str, **opt
 
 
 def _nested_bic(candidate: Candidate, fits) -> float:
-    """BIC of the fitted simpler candidate nested in `candidate` (inf without one)."""
-    parent = _NESTED_IN.get(candidate)
-    return min((f.bic for f in fits if f.candidate == parent and f.ok), default=math.inf)
+    """BIC of the fitted simpler candidate nested in `candidate` (:func:`_nested_fit`; inf
+    without one)."""
+    done = _nested_fit(candidate, fits)
+    return math.inf if done is None else done.bic
 
 
 def _near(fits) -> list[int]:

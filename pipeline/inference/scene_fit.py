@@ -150,7 +150,7 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                       verify: bool = True, start=None,
                       global_search: bool = True, population: int | None = None,
                       rounds: int | None = None, drop_layers: bool = False,
-                      local: str = "nelder-mead") -> LeastSquaresFit:
+                      local: str = "nelder-mead", refine_budget: int = 200) -> LeastSquaresFit:
     """Choose the model and fit `scene`'s parameterisation to `peaks` by least squares.
 
     With ``auto`` the model is chosen from the peaks at the starting values, then
@@ -194,6 +194,10 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         (:func:`monofit.inference.least_squares.least_squares`): Nelder-Mead on the exact
         likelihood, or only the Levenberg-Marquardt refinement (the comparison's cheap
         look at a nested candidate).
+    refine_budget : int
+        The local search's Levenberg-Marquardt evaluations are capped at
+        ``refine_budget * (ndim + 1)`` per refinement
+        (:func:`monofit.inference.least_squares.least_squares`; default 200).
 
     Raises
     ------
@@ -228,7 +232,7 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                                          *parameter.u_bounds)
             local_fit = least_squares(likelihood, np.random.default_rng(seed), n_starts=1,
                                       n_candidates=0, schedule=(0.0, 0.0), start_u=start_u,
-                                      local=local)
+                                      local=local, refine_budget=refine_budget)
             if lsq is None:
                 lsq = local_fit
             elif local_fit.log_likelihood > lsq.log_likelihood:
