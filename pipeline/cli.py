@@ -1158,7 +1158,9 @@ def _add_bench_command(commands) -> None:
         "(OUT/forward.csv, .md, .png). End to end: the whole fit under a few settings (model, "
         "sampler, count check, parameterisation), wall time against parameter error "
         "|median - truth| / sd (OUT/end_to_end.csv, .md, .png). The automatic choice is "
-        "marked, and whether it sits on the lower-left (Pareto) edge is reported. The full "
+        "marked, and whether it sits on the lower-left (Pareto) edge is reported. Posterior: "
+        "each method (grid, importance, emcee) forced on each scene's chosen "
+        "parameterisation against a long emcee reference (OUT/posterior.csv, .md). The full "
         "run takes tens of minutes; --quick a few. Paths are relative to the working "
         "directory: run it from the repository root.",
     )
@@ -1168,7 +1170,8 @@ def _add_bench_command(commands) -> None:
                        "silica-isolated,silica-interacting)")
     bench.add_argument("--quick", action="store_true",
                        help="end to end: fewer settings and scenes, chains capped at 3000 "
-                       "steps (a few minutes)")
+                       "steps; posterior: silica-interacting only, reference to 100 tau "
+                       "(a smoke check)")
     bench.add_argument("--forward-only", action="store_true",
                        help="only the forward-model part (seconds)")
     bench.add_argument("--out", default=None, metavar="DIR",
@@ -1274,3 +1277,22 @@ def _run_bench(args: argparse.Namespace) -> None:
     print()
     print("The full path against the defaults, in the same process")
     print(write_before_after(out, args.seed), end="")
+    _bench_posterior(args, out)
+
+
+def _bench_posterior(args: argparse.Namespace, out: Path) -> None:
+    """`monofit bench`'s posterior part: the posterior methods against a long emcee
+    reference (OUT/posterior.csv, .md)."""
+    from ._bench.bench_posterior import POSTERIOR_FILES, STIFFNESS_SCENES, run_posterior_bench
+
+    names = args.scenes if args.scenes is not None else (
+        ["silica-interacting"] if args.quick else [path.stem for path in _bench_scenes(args, None)])
+    stiffness = () if args.quick else STIFFNESS_SCENES
+    _echo(f"bench: posterior methods against the emcee reference, {len(names)} scene(s)"
+          f"{' (quick: reference to 100 tau, no stiffness case)' if args.quick else ''} -> "
+          f"{out}/{POSTERIOR_FILES[1]}")
+    _, text = run_posterior_bench(names, out, args.seed, stiffness_scenes=stiffness,
+                                  tau_factor=100.0 if args.quick else 200.0,
+                                  mode="quick" if args.quick else "full", echo=_echo)
+    print()
+    print(text, end="")

@@ -10,11 +10,14 @@ For each benchmark scene asked for (its committed peaks, seed 1, one process):
    refitted with each posterior method forced, ``grid`` (at most two free parameters),
    ``importance`` and ``emcee`` (settings from the dimension), against a long emcee
    reference run in the same process (walkers from the dimension, stopping rule 200 tau
-   instead of 50, tau stable within 1 %). For each: the posterior's wall time, the
-   parameter sets it evaluated, and the error: the largest abs(q - q_ref) over the reported
-   quantiles (2.5, 16, 50, 84, 97.5 %) and the free parameters, in units of the
-   reference's posterior sd ((q84 - q16) / 2). The target: at most 0.1 sd (the
-   reference's own Monte Carlo error, about 0.02-0.04 sd at its ESS, is part of it);
+   instead of 50, tau stable within 1 %, from an independent seed: with the same one
+   emcee's chain is the first part of the reference's). For each: the posterior's wall
+   time, the parameter sets it evaluated, and the error: the largest abs(q - q_ref) over
+   the reported quantiles (2.5, 16, 50, 84, 97.5 %) and the free parameters, in units of
+   the reference's posterior sd ((q84 - q16) / 2), beside the combined Monte Carlo error
+   of the outer quantiles (:func:`quantile_mc_error`). The target: at most 0.1 sd; the
+   reference's own error, about 0.05 sd at its outer quantiles at an ESS of 3000, is
+   part of it, and the largest of 5 k such errors is about twice that;
 3. the parameterisation comparison three ways in the same process: ``full``, ``fast`` as it
    was (Nelder-Mead local looks, no early stop) and ``fast`` now (the Levenberg-Marquardt
    look, the early stop, importance evidence): wall time, the chosen candidate, and the
@@ -36,13 +39,24 @@ import time
 
 import numpy as np
 
-__all__ = ["COMPARISONS", "QUANTILE_KEYS", "TARGET_ERROR_SD", "banana_case", "comparison_rows",
-           "main", "posterior_rows", "quantile_error", "warm_up"]
+__all__ = ["COMPARISONS", "POSTERIOR_FILES", "QUANTILE_KEYS", "QUANTILE_LEVELS",
+           "REFERENCE_SEED_OFFSET", "REFERENCE_TAU_FACTOR", "STIFFNESS_SCENES",
+           "TARGET_ERROR_SD", "banana_case", "comparison_rows", "main", "posterior_markdown",
+           "posterior_rows", "posterior_table", "quantile_error", "quantile_mc_error",
+           "run_posterior_bench", "warm_up"]
 
 #: The quantiles compared (result.json keys).
 QUANTILE_KEYS = ("q02.5", "q16", "median", "q84", "q97.5")
+#: Their levels.
+QUANTILE_LEVELS = (0.025, 0.16, 0.5, 0.84, 0.975)
 #: Largest acceptable quantile error against the reference, in reference posterior sd.
 TARGET_ERROR_SD = 0.1
+#: The reference chain's seed is the methods' plus this: an independent stream. With the
+#: same seed emcee's own chain is the first part of the reference's (the same walkers'
+#: start, the same moves), and its error against it is understated.
+REFERENCE_SEED_OFFSET = 1_000_003
+#: The reference's stopping rule (emcee's default is 50 tau).
+REFERENCE_TAU_FACTOR = 200.0
 
 
 def quantile_error(result: dict, reference: dict, names) -> float:
@@ -58,19 +72,23 @@ def quantile_error(result: dict, reference: dict, names) -> float:
     return worst
 
 
-def _reference_settings(ndim: int):
+def _reference_settings(ndim: int, tau_factor: float = 200.0):
     from dataclasses import replace
 
     from ..inference.posterior import settings_for_dimension
 
     settings, _ = settings_for_dimension(ndim, max_steps=100000, progress=False)
-    return replace(settings, tau_factor=200.0, tau_rtol=0.01)
+    return replace(settings, tau_factor=tau_factor, tau_rtol=0.01)
 
 
-def posterior_rows(scene, peaks, parameterisation: str, seed: int = 1) -> list[dict]:
+def posterior_rows(scene, peaks, parameterisation: str, seed: int = 1,
+                   tau_factor: float = REFERENCE_TAU_FACTOR) -> list[dict]:
     """One row per posterior method on `scene` fitted with `parameterisation` (module
     docstring, item 2), the reference last: method, ndim, posterior_s, fit_s,
-    n_evaluations, converged, pareto_k, error_sd (against the reference), log_evidence."""
+    n_evaluations, converged, pareto_k, ess (the method's own: None for the grid, whose
+    quantiles are quadrature), error_sd (against the reference), noise_sd (the combined
+    Monte Carlo error of the outer quantiles, :func:`quantile_mc_error`), log_evidence.
+    The reference runs from seed + :data:`REFERENCE_SEED_OFFSET`, `tau_factor` tau."""
     from ..errors import FitError, InputError
     from ..inference.workflow import fit
     from ..models import DispersionError
@@ -87,13 +105,18 @@ def posterior_rows(scene, peaks, parameterisation: str, seed: int = 1) -> list[d
         runs.append((method, outcome, time.perf_counter() - start))
     ndim = len(runs[0][1].problem.names)
     start = time.perf_counter()
-    reference = fit(peaks, scene, seed=seed, parameterisation=parameterisation,
-                    posterior="emcee", settings=_reference_settings(ndim), progress=False)
+    reference = fit(peaks, scene, seed=seed + REFERENCE_SEED_OFFSET,
+                    parameterisation=parameterisation, posterior="emcee",
+                    settings=_reference_settings(ndim, tau_factor), progress=False)
     runs.append(("emcee reference (200 tau)", reference, time.perf_counter() - start))
+    reference_ess = _own_ess(reference.result["diagnostics"])
     rows = []
     for label, outcome, wall in runs:
         result = outcome.result
         diagnostics = result["diagnostics"]
+        ess = _own_ess(diagnostics)
+        noise = float(np.hypot(quantile_mc_error(ess, QUANTILE_LEVELS[0]),
+                               quantile_mc_error(reference_ess, QUANTILE_LEVELS[0])))
         rows.append({
             "scene": scene.name, "parameterisation": parameterisation, "method": label,
             "ran": diagnostics["method"], "ndim": len(outcome.problem.names),
@@ -101,11 +124,37 @@ def posterior_rows(scene, peaks, parameterisation: str, seed: int = 1) -> list[d
             "n_evaluations": diagnostics["n_likelihood_evaluations"],
             "converged": diagnostics["converged"],
             "pareto_k": (diagnostics.get("importance") or {}).get("pareto_k"),
+            "ess": ess,
             "error_sd": quantile_error(result["parameters"], reference.result["parameters"],
                                        outcome.problem.names),
+            "noise_sd": noise if outcome is not reference else math.nan,
             "log_evidence": _log_evidence(diagnostics),
         })
     return rows
+
+
+def quantile_mc_error(ess, level: float) -> float:
+    """Monte Carlo standard error of the `level` quantile of `ess` effective draws, in
+    posterior sd, for a Gaussian posterior: sqrt(q (1 - q) / ESS) / phi(Phi^-1(q))
+    (the quantile's asymptotic variance q (1 - q) / (ESS p(x_q)^2)); 0 for ``None`` (a
+    quadrature, no draws). At ESS 3000 it is 0.023 sd at the median and 0.049 sd at the
+    2.5 % and 97.5 % quantiles: the largest of 5 k such errors is about twice that."""
+    from scipy import stats
+
+    if ess is None:
+        return 0.0
+    z = stats.norm.ppf(level)
+    return float(math.sqrt(level * (1.0 - level) / ess) / stats.norm.pdf(z))
+
+
+def _own_ess(diagnostics: dict):
+    """The effective draws behind a fit's quantiles: PSIS's for importance draws, the
+    smallest emcee ESS for a chain, None for the grid (its quantiles are quadrature)."""
+    if diagnostics["method"] == "grid":
+        return None
+    if diagnostics["method"] == "importance":
+        return float(diagnostics["importance"]["ess"])
+    return float(min(diagnostics["ess"].values()))
 
 
 def _timed_fit(peaks, scene, seed: int, before: bool):
@@ -196,6 +245,100 @@ def banana_case(seed: int = 4):
                                 np.random.default_rng(seed), stderr_u=np.array([0.3, 0.05, 1.0]))
 
 
+#: Scenes whose ``stiffness`` parameterisation (four free springs) is benchmarked too in
+#: ``monofit bench`` besides the chosen one: beyond the grid, the importance posterior's case.
+STIFFNESS_SCENES = ("silica-interacting",)
+#: The posterior table's file names in ``monofit bench``'s folder.
+POSTERIOR_FILES = ("posterior.csv", "posterior.md")
+
+
+def posterior_table(names, seed: int = 1, stiffness_scenes=STIFFNESS_SCENES,
+                    tau_factor: float = REFERENCE_TAU_FACTOR, echo=None):
+    """The rows of :func:`posterior_rows` for each benchmark scene of `names` (its committed
+    peaks), fitted with the parameterisation the fast comparison chooses, and for the
+    scenes of `stiffness_scenes` also with ``stiffness``; a DataFrame."""
+    import pandas as pd
+
+    from ..formats.benchmarks import benchmark_files
+    from ..formats.peaks import read_peaks
+    from ..formats.scene import load_scene
+    from ..inference.param_choice import compare_parameterisations
+
+    rows = []
+    for name in names:
+        scene_path, peaks_path = benchmark_files(name)
+        scene, peaks = load_scene(scene_path), read_peaks(peaks_path)
+        compared = compare_parameterisations(scene, peaks, seed=seed, fast=True)
+        chosen = compared.chosen_candidate.parameterisation
+        cases = [chosen] + (["stiffness"] if name in stiffness_scenes and chosen != "stiffness"
+                            else [])
+        for parameterisation in cases:
+            if echo is not None:
+                echo(f"bench: posterior methods against the emcee reference: {name}, "
+                     f"{parameterisation}")
+            rows += posterior_rows(compared.chosen_scene, peaks, parameterisation, seed,
+                                   tau_factor)
+    return pd.DataFrame(rows)
+
+
+def posterior_markdown(table) -> str:
+    """The posterior table as Markdown (one row per scene, parameterisation and method)."""
+    def number(value, spec):
+        return "" if value is None or (isinstance(value, float) and math.isnan(value)) \
+            else format(value, spec)
+
+    lines = ["| scene | parameterisation | method | ran | k | posterior (s) | evaluations | "
+             "ESS | error (sd) | MC noise (sd) | k-hat | ln Z |",
+             "| --- | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for _, r in table.iterrows():
+        lines.append(
+            f"| {r['scene']} | {r['parameterisation']} | {r['method']} | {r['ran']} | "
+            f"{r['ndim']} | {r['posterior_s']:.2f} | {r['n_evaluations']} | "
+            f"{number(r['ess'], '.0f')} | {number(r['error_sd'], '.3f')} | "
+            f"{number(r['noise_sd'], '.3f')} | {number(r['pareto_k'], '.2f')} | "
+            f"{number(r['log_evidence'], '.2f')} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_posterior_bench(names, out_dir, seed: int = 1, stiffness_scenes=STIFFNESS_SCENES,
+                        tau_factor: float = REFERENCE_TAU_FACTOR, mode: str = "full",
+                        echo=None):
+    """Write out_dir/posterior.csv and posterior.md (:func:`posterior_table`, and the
+    poor-proposal case); return the table and the Markdown."""
+    from pathlib import Path
+
+    from ..formats.files import write_text
+
+    warm_up(names)
+    table = posterior_table(names, seed, stiffness_scenes, tau_factor, echo)
+    banana = banana_case()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_text(out_dir / POSTERIOR_FILES[0], table.to_csv(index=False))
+    text = (
+        "# The posterior methods against a long emcee reference\n\n"
+        f"`monofit bench` ({mode} run, seed {seed}): each scene's committed peaks, fitted "
+        "with the parameterisation the fast comparison chooses (and `stiffness`, four free "
+        f"springs, for {', '.join(stiffness_scenes) or 'no scene'}), each posterior method "
+        "forced, against an emcee run to "
+        f"{tau_factor:g} tau (tau stable within 1 %) from an independent seed (the "
+        f"methods' + {REFERENCE_SEED_OFFSET}). *error*: the largest |q - q_ref| over the "
+        "2.5, 16, 50, 84 and 97.5 % quantiles and the free parameters, in the reference's "
+        "posterior sd ((q84 - q16) / 2); target at most "
+        f"{TARGET_ERROR_SD:g}. *MC noise*: the combined Monte Carlo standard error of the "
+        "2.5 and 97.5 % quantiles of the method and of the reference, "
+        "sqrt(q (1 - q) / ESS) / phi(Phi^-1(q)) each (Gaussian posterior; 0 for the grid's "
+        "quadrature): the largest of 5 k errors of pure noise is about twice it, so an "
+        "error below about 2.5 times the noise is the draws' own. The reference's own row "
+        "compares it with itself.\n\n"
+        + posterior_markdown(table)
+        + f"\nPoor proposal (a curved 3-D valley whose Laplace proposal misses the arms): "
+          f"{banana.message}; accepted: {banana.accepted} (when not, the fit falls back to "
+          "emcee started from the proposal).\n")
+    write_text(out_dir / POSTERIOR_FILES[1], text)
+    return table, text
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m monofit._bench.bench_posterior",
                                      description=__doc__,
@@ -230,8 +373,8 @@ def main(argv=None) -> int:
     if args.no_posterior:
         return 0
     print(f"{'scene':28s} {'parameterisation':30s} {'method':26s} {'ran':10s} k "
-          f"{'post. s':>8s} {'fit s':>7s} {'evals':>7s} {'err/sd':>7s} {'k-hat':>6s} "
-          f"{'ln Z':>10s}", flush=True)
+          f"{'post. s':>8s} {'fit s':>7s} {'evals':>7s} {'err/sd':>7s} {'noise':>6s} "
+          f"{'k-hat':>6s} {'ln Z':>10s}", flush=True)
     for name in names:
         scene_path, peaks_path = benchmark_files(name)
         scene, peaks = load_scene(scene_path), read_peaks(peaks_path)
@@ -266,7 +409,7 @@ def main(argv=None) -> int:
                 print(f"{row['scene']:28s} {row['parameterisation']:30s} {row['method']:26s} "
                       f"{row['ran']:10s} {row['ndim']} {row['posterior_s']:8.2f} "
                       f"{row['fit_s']:7.2f} {row['n_evaluations']:7d} "
-                      f"{row['error_sd']:7.3f} "
+                      f"{row['error_sd']:7.3f} {row['noise_sd']:6.3f} "
                       f"{'' if row['pareto_k'] is None else format(row['pareto_k'], '.2f'):>6s} "
                       f"{'' if row['log_evidence'] is None else format(row['log_evidence'], '.2f'):>10s}",
                       flush=True)
