@@ -61,6 +61,7 @@ def test_markdown_leaves_unknown_cells_empty():
          "ess": 3000.0, "error_sd": 0.0, "noise_sd": math.nan, "pareto_k": None,
          "log_evidence": None}])
     lines = posterior_markdown(table).splitlines()
-    assert lines[2] == "| s | adhesion | grid | grid | 1 | 0.50 | 49 |  | 0.010 | 0.050 |  | -12.50 |"
+    assert lines[2] == ("| s | adhesion | grid | grid | 1 | 0.50 | 49 |  | 0.010 | 0.050 |  | "
+                        "-12.50 |")
     assert lines[3] == ("| s | adhesion | emcee reference | emcee | 1 | 30.00 | 90000 | 3000 | "
                         "0.000 |  |  |  |")
