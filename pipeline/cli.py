@@ -1161,8 +1161,8 @@ def _add_bench_command(commands) -> None:
         "marked, and whether it sits on the lower-left (Pareto) edge is reported. Posterior: "
         "each method (grid, importance, emcee) forced on each scene's chosen "
         "parameterisation against a long emcee reference (OUT/posterior.csv, .md). The full "
-        "run takes tens of minutes; --quick a few. Paths are relative to the working "
-        "directory: run it from the repository root.",
+        "run takes one to two hours; --quick 10 to 20 minutes. Paths are relative to the "
+        "working directory: run it from the repository root.",
     )
     bench.add_argument("--scenes", type=_name_list, metavar="NAME,...",
                        help="benchmark scenes by name (default: every scene of --scene-dir; "

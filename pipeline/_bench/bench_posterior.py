@@ -108,7 +108,8 @@ def posterior_rows(scene, peaks, parameterisation: str, seed: int = 1,
     reference = fit(peaks, scene, seed=seed + REFERENCE_SEED_OFFSET,
                     parameterisation=parameterisation, posterior="emcee",
                     settings=_reference_settings(ndim, tau_factor), progress=False)
-    runs.append(("emcee reference (200 tau)", reference, time.perf_counter() - start))
+    runs.append((f"emcee reference ({tau_factor:g} tau)", reference,
+                 time.perf_counter() - start))
     reference_ess = _own_ess(reference.result["diagnostics"])
     rows = []
     for label, outcome, wall in runs:
