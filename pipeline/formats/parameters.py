@@ -98,12 +98,15 @@ PARAMETER_TABLE: Mapping[str, ParameterInfo] = MappingProxyType({
                       "extra frequency scatter, added in quadrature to sigma_Hz"),
         ParameterInfo("outlier_fraction", r"$\epsilon$", "", "",
                       "prior probability that a peak lies on no branch", positive=False),
+        ParameterInfo("bulk_line_fraction", r"$\lambda$", "", "",
+                      "prior probability that a peak is a bulk-wave line (c_T k, c_L k)",
+                      positive=False),
     )
 })
 
 STIFFNESS_PARAMETERS = ("K_N_N_per_m", "K_S_N_per_m", "G_N_N_per_m", "G_S_N_per_m")
 ADHESION_PARAMETERS = ("work_of_adhesion_J_m2", "sphere_work_of_adhesion_J_m2")
-NUISANCE_PARAMETERS = ("jitter_Hz", "outlier_fraction")
+NUISANCE_PARAMETERS = ("jitter_Hz", "outlier_fraction", "bulk_line_fraction")
 #: Parameters of a disordered monolayer (isolated spheres; :mod:`monofit.inference.params`).
 SPREAD_PARAMETERS = ("stiffness_spread",)
 #: The substrate half-space's wave speeds as nuisance parameters (a ``[fit.NAME]`` table

@@ -79,7 +79,7 @@ GOODNESS_P_LIMIT = 1e-3
 
 #: Free parameters that describe the data's noise, not the sample: the verdict's
 #: "constrained" counts the others (all of them when only these are free).
-NUISANCE_PARAMETERS = ("jitter_Hz", "outlier_fraction")
+NUISANCE_PARAMETERS = ("jitter_Hz", "outlier_fraction", "bulk_line_fraction")
 #: Verdict statuses, best first: ``failed`` exits the command line with status 1.
 STATUSES = ("ok", "doubtful", "failed")
 

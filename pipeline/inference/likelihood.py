@@ -86,6 +86,31 @@ separate peak for (a loss-free bound line, a line merged with a neighbour near a
 crossing) keeps the mean sphere's pole. The width enters as any modelled width, the Gaussian
 N(Gamma_i; 2 Im f_b, t_i) above; the detectability keeps the pole's quality factor.
 
+Bulk-wave lines
+---------------
+On an elastic substrate (``bulk_line_fraction`` among the parameters,
+:mod:`monofit.inference.params`) a peak may also be one of the arrivals at the half-space's
+shear and longitudinal speeds, f_T = c_T k / 2 pi and f_L = c_L k / 2 pi (the branch points
+of the response, :mod:`monofit.models.bulk_lines`; films make none). They are a third term of
+the mixture,
+
+    p(f_i | theta) = (1 - eps - lambda) p_branch(f_i) + lambda p_bulk(f_i) + eps / W,
+    p_bulk(f_i) = 1/2 sum_{j = T, L} N(f_i; f_j (1 + delta_j), sqrt(s_i^2 + (r_j f_j)^2)),
+
+lambda the ``bulk_line_fraction``, c_T and c_L the substrate's (its nuisance parameters where
+they are free, so that the lines constrain them). The arrival's phase is exactly that of
+f_j; its fitted frequency moves by the interference with the lines nearby inside its short
+effective record, measured on noiseless traces of the benchmark scenes made from the
+response: the offset delta_j and the scatter r_j are :data:`BULK_LINE_OFFSET` and
+:data:`BULK_LINE_SCATTER`. Its amplitude falls as t^(-3/2), so the width a damped sinusoid
+finds is the record's, not the sample's: with measured widths the bulk term's width
+density is the outlier's, uniform on [0, 2 h f_i]. The two lines are the last two columns
+of :attr:`PeakTerms.f_model_Hz` (after the branches, padded to the same number of
+columns for every parameter set), with the peak's own measured half width as their model
+width (so a width residual of a bulk line is zero); a labelled peak is on its branch, not
+on a bulk line. Without the parameter (a rigid substrate, or ``bulk_line_fraction`` held at
+0) the likelihood is the one above, bit for bit.
+
 The per-peak posterior probability of the outlier term, q_i = (eps / W) / p(f_i | theta),
 and of each branch, tell which peaks no branch explains (q_i > 0.5: flagged in the result)
 and fix the branch assignment for the least-squares refinement (:mod:`monofit.inference.least_squares`).
@@ -103,13 +128,14 @@ import numpy as np
 from ..formats.scene import DEFAULT_DETECTION_THRESHOLD, DEFAULT_VISIBILITY
 from ..models import DispersionError, solve_batch
 from ..models.broadening import broadened_lines
+from ..models.bulk_lines import BULK_LINES
 from ..models.leaky import DEFAULT_WIDTH
 from ..models.names import LEAKY_MODELS
 from .params import FitProblem
 from .visibility import line_detectability, visibility_weight
 
-__all__ = ["LogPosterior", "PeakLikelihood", "PeakTerms", "WINDOW_MARGIN", "has_leaky_branches",
-           "peaks_above_shear_line"]
+__all__ = ["BULK_LINE_OFFSET", "BULK_LINE_SCATTER", "LogPosterior", "PeakLikelihood",
+           "PeakTerms", "WINDOW_MARGIN", "has_leaky_branches", "peaks_above_shear_line"]
 
 logger = logging.getLogger(__name__)
 
@@ -119,6 +145,16 @@ WINDOW_MARGIN = 0.1
 _LN_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 #: An outlier's FWHM is uniform on [0, OUTLIER_FWHM_RANGE f_i] (module docstring).
 OUTLIER_FWHM_RANGE = 2.0 * DEFAULT_WIDTH
+#: delta_j of each bulk line (:data:`monofit.models.bulk_lines.BULK_LINES` order: shear,
+#: longitudinal): the relative offset of the extracted line from c_j k / 2 pi. A damped
+#: sinusoid fitted to the t^(-3/2) arrival lands between the two exponentials that a
+#: noiseless record splits it into: measured on noiseless traces of silica-leaky (SNR 1e6,
+#: 12 periods, 20-100 um), +0.05 % (narrow) and +0.5 % (broad) about c_T k, -0.1 % and
+#: -0.4 % about c_L k (docs/fit.md, "Bulk-wave lines").
+BULK_LINE_OFFSET = (0.003, -0.0025)
+#: r_j: the relative scatter of the extracted line about c_j k / 2 pi (1 + delta_j): the
+#: half range of the two exponentials above.
+BULK_LINE_SCATTER = (0.0025, 0.0015)
 
 
 def has_leaky_branches(model: str, monolayer=None) -> bool:
@@ -160,6 +196,9 @@ class PeakTerms:
         t_i (Hz), the width each measured FWHM is compared with; None without ``fwhm_Hz``.
     ok : ndarray of bool, shape (n_sets,)
         False where the forward solve failed.
+    bulk_line_probability : ndarray, shape (n_sets, n_peaks), or None
+        Posterior probability that peak i is a bulk-wave line (the last two columns of
+        `branch_probability`); None without the bulk-line term.
     """
 
     log_likelihood: np.ndarray
@@ -171,6 +210,7 @@ class PeakTerms:
     ok: np.ndarray
     halfwidth_model_Hz: np.ndarray | None = None
     fwhm_width_Hz: np.ndarray | None = None
+    bulk_line_probability: np.ndarray | None = None
 
 
 class PeakLikelihood:
@@ -238,7 +278,10 @@ class PeakLikelihood:
         self.n_failures = 0
         self.first_failure: str | None = None
         self.time_s = 0.0
+        self.bulk_lines = _has_bulk_line_term(problem)
         omega = self._solve(problem.start_u[None, :])[0][0]
+        #: Columns of the branches in f_model_Hz before the bulk lines (grows if needed).
+        self.n_branch_columns = omega.shape[-1]
         if not np.isfinite(omega).any():
             raise DispersionError(
                 "the forward model failed (or has no branch at any measured wavenumber) "
@@ -440,14 +483,30 @@ class PeakLikelihood:
                     self.labelled[None, :, None], np.where(own, log_normal, -np.inf),
                     ln_branch,
                 )
-            ln_inlier = np.log1p(-eps) + _logsumexp(ln_branch, axis=-1)
+            ln_keep = np.log1p(-eps)
+            bulk = None
+            if self.bulk_lines:
+                lam = values["bulk_line_fraction"][:, None]
+                ln_keep = np.log(np.clip(1.0 - eps - lam, 0.0, None))
+                bulk = self._bulk_line_terms(values, width, fwhm_width)
+            ln_inlier = ln_keep + _logsumexp(ln_branch, axis=-1)
+            if bulk is not None:
+                ln_inlier = np.logaddexp(ln_inlier, _logsumexp(bulk[1], axis=-1))
             ln_outlier = np.broadcast_to(np.log(eps) - self.ln_window, ln_inlier.shape)
             if fwhm_width is not None:
                 ln_outlier = ln_outlier - np.log(OUTLIER_FWHM_RANGE * self.f)[None, :]
             log_density = np.logaddexp(ln_inlier, ln_outlier)
             outlier_probability = np.exp(ln_outlier - log_density)
             branch_probability = np.exp(
-                np.log1p(-eps)[:, :, None] + ln_branch - log_density[:, :, None])
+                np.broadcast_to(ln_keep, ln_inlier.shape)[:, :, None] + ln_branch
+                - log_density[:, :, None])
+            bulk_probability = None
+            if bulk is not None:
+                f_model, halfwidth, branch_probability = self._with_bulk_columns(
+                    f_model, halfwidth, branch_probability, bulk[0],
+                    np.exp(bulk[1] - log_density[:, :, None]))
+                bulk_probability = np.nan_to_num(
+                    branch_probability[..., -len(BULK_LINES):], nan=0.0).sum(axis=-1)
         log_density = np.where(ok[:, None], log_density, -np.inf)
         outlier_probability = np.where(np.isnan(outlier_probability), 1.0, outlier_probability)
         branch_probability = np.nan_to_num(branch_probability, nan=0.0)
@@ -467,7 +526,55 @@ class PeakLikelihood:
             ok=ok,
             halfwidth_model_Hz=halfwidth,
             fwhm_width_Hz=fwhm_width,
+            bulk_line_probability=bulk_probability,
         )
+
+    # ------------------------------------------------------------------ bulk-wave lines
+
+    def _bulk_line_terms(self, values, width, fwhm_width):
+        """The bulk lines at each peak (module docstring, "Bulk-wave lines"): their
+        frequencies f_j (1 + delta_j), shape (n_sets, n_peaks, 2) (Hz), and
+        ln(lambda / 2 N(f_i; ...)) (times the outlier's width density with measured widths),
+        same shape; -inf for a labelled peak."""
+        substrate = self.problem.monolayer.substrate
+        n_sets = width.shape[0]
+        speeds = np.stack([
+            np.asarray(values.get("substrate_c_T_m_per_s", np.full(n_sets, substrate.c_T)),
+                       float),
+            np.asarray(values.get("substrate_c_L_m_per_s", np.full(n_sets, substrate.c_L)),
+                       float)], axis=-1)                                     # (S, 2)
+        k = np.asarray(self.peaks.k_rad_per_m, float)
+        f_line = (speeds[:, None, :] * k[None, :, None] / (2.0 * math.pi)
+                  * (1.0 + np.asarray(BULK_LINE_OFFSET))[None, None, :])
+        scale = np.sqrt(width[:, :, None] ** 2
+                        + (np.asarray(BULK_LINE_SCATTER)[None, None, :] * f_line) ** 2)
+        z = (self.f[None, :, None] - f_line) / scale
+        lam = values["bulk_line_fraction"][:, None, None]
+        with np.errstate(divide="ignore"):
+            ln = (-0.5 * z * z - np.log(scale) - _LN_SQRT_2PI
+                  + np.log(lam / len(BULK_LINES)))
+        if fwhm_width is not None:
+            ln = ln - np.log(OUTLIER_FWHM_RANGE * self.f)[None, :, None]
+        if self.labelled.any():
+            ln = np.where(self.labelled[None, :, None], -np.inf, ln)
+        return f_line, ln
+
+    def _with_bulk_columns(self, f_model, halfwidth, branch_probability, f_line,
+                           line_probability):
+        """The branches' columns padded to :attr:`n_branch_columns` (so that the bulk lines
+        keep their columns from one parameter set to the next), then the bulk lines'."""
+        n = f_model.shape[-1]
+        if n > self.n_branch_columns:
+            self.n_branch_columns = n
+        pad = ((0, 0), (0, 0), (0, self.n_branch_columns - n))
+        f_model = np.pad(f_model, pad, constant_values=np.nan)
+        halfwidth = np.pad(halfwidth, pad, constant_values=np.nan)
+        branch_probability = np.pad(branch_probability, pad, constant_values=0.0)
+        line_half = (np.broadcast_to(0.5 * self.fwhm[None, :, None], f_line.shape)
+                     if self.fwhm is not None else np.zeros(f_line.shape))
+        return (np.concatenate([f_model, f_line], axis=-1),
+                np.concatenate([halfwidth, line_half], axis=-1),
+                np.concatenate([branch_probability, line_probability], axis=-1))
 
     def __call__(self, u, width_floor: float = 0.0) -> np.ndarray:
         """ln L at sampling-space points `u`, shape (n_sets, ndim) -> (n_sets,)."""
@@ -498,6 +605,13 @@ class LogPosterior:
             self.n_nan += int(nan.sum())
             out[nan] = -np.inf
         return out
+
+
+def _has_bulk_line_term(problem: FitProblem) -> bool:
+    """Whether the likelihood has the bulk-line term: ``bulk_line_fraction`` free, or held
+    at a positive value."""
+    return ("bulk_line_fraction" in problem.names
+            or problem.fixed.get("bulk_line_fraction", 0.0) > 0.0)
 
 
 def _logsumexp(x: np.ndarray, axis: int) -> np.ndarray:

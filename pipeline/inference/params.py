@@ -28,7 +28,13 @@ Parameterisations (``[fit] parameterisation``):
 Two nuisance parameters belong to the likelihood (:mod:`monofit.inference.likelihood`):
 ``jitter_Hz``, an unknown extra scatter added in quadrature to the peaks' ``sigma_Hz`` (present
 when the peaks have no ``sigma_Hz``, or when ``[fit] jitter = true``), and
-``outlier_fraction``, the prior probability that a peak lies on no branch.
+``outlier_fraction``, the prior probability that a peak lies on no branch. On an elastic
+substrate a third, ``bulk_line_fraction``, is the prior probability that a peak is one of the
+bulk-wave lines at c_T k and c_L k (:mod:`monofit.models.bulk_lines`), for peaks that can
+hold them (measured, or extracted from simulated traces; peaks on the solver's branches have
+none): fixed at :data:`DEFAULT_BULK_LINE_FRACTION` for simulated peaks, free (uniform on
+[0, 0.5]) for measured ones, as the outlier fraction; ``[fit.bulk_line_fraction] fixed = true, value = 0``
+takes the term out (the likelihood without it, bit for bit).
 
 For isolated spheres on a bare half-space the contact stiffness spread ``stiffness_spread``
 (sd of ln K, :mod:`monofit.models.ensemble`) is a parameter when the scene has one
@@ -81,22 +87,28 @@ from ..formats.parameters import (
     contact_parameters,
 )
 from ..models import Material, Monolayer, contact_stiffness
+from ..models.names import LADDER
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..formats.peaks import Peaks
     from ..formats.scene import Scene
 
 __all__ = [
+    "DEFAULT_BULK_LINE_FRACTION",
     "DEFAULT_OUTLIER_FRACTION",
     "FitParameter",
     "FitProblem",
     "Prior",
     "adhesion_unit_springs",
     "build_problem",
+    "has_bulk_lines",
+    "made_from_a_response",
     "is_measured",
 ]
 
 
+#: The mixture fractions: sampled in linear space, bounds inside [0, 1).
+_FRACTIONS = ("outlier_fraction", "bulk_line_fraction")
 #: Default ``outlier_fraction``, held fixed: a peak further than about 5 sigma from every
 #: branch is then more likely an outlier than a member of a branch.
 DEFAULT_OUTLIER_FRACTION = 0.01
@@ -434,6 +446,7 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     substrate, config = _substrate_defaults(scene, config, source)
     defaults.update(substrate)
     defaults.update(_nuisance_defaults(config, peaks, source))
+    defaults.update(_bulk_line_defaults(scene, config, peaks, model, source))
     for name in table_names:
         if name not in defaults:
             why = ("jitter is off (fit.jitter, or the peaks have sigma_Hz)"
@@ -557,7 +570,7 @@ def _free_and_fixed(config: FitConfig, defaults: _Defaults,
                 f"{where}: start value {value!r} ({origin}) lies outside the bounds "
                 f"[{prior.lower!r}, {prior.upper!r}]; give fit.{name}.value inside them"
             )
-        if name == "outlier_fraction" and value == 0.0 and prior.lower == 0.0:
+        if name in _FRACTIONS and value == 0.0 and prior.lower == 0.0:
             value = min(0.01, 0.5 * prior.upper)  # a start strictly inside: never at a bound
         free.append(FitParameter(name, prior, float(value), log=info.positive))
     return free, fixed
@@ -713,6 +726,55 @@ def _prior(spec: ParameterConfig, info: ParameterInfo, value: float, lower: floa
             f"{where}.min = {lower!r}: must be positive ({info.name} is fitted as its "
             "logarithm" + (")" if info.positive else f"; a {config.kind} prior needs x > 0)")
         )
-    if info.name == "outlier_fraction" and not (0.0 <= lower and upper < 1.0):
+    if info.name in _FRACTIONS and not (0.0 <= lower and upper < 1.0):
         raise InputError(f"{where}: bounds [{lower!r}, {upper!r}] must lie in [0, 1)")
     return Prior(config.kind, float(lower), float(upper), config.loc, config.scale)
+
+
+#: Default ``bulk_line_fraction``: held at this value for simulated peaks. The committed
+#: datasets made through traces carry 6 to 33 % of their peaks on c_T k or c_L k; any value
+#: of that order assigns a peak within a few widths of a bulk line to it (the outlier term's
+#: density eps / W is far below lambda N(f; f_b, s) there) while it costs a peak on a branch
+#: only ln(1 - eps - lambda) - ln(1 - eps) ~ -0.1, the same for every parameter set.
+DEFAULT_BULK_LINE_FRACTION = 0.1
+
+
+def has_bulk_lines(model: str) -> bool:
+    """Whether `model` has an elastic half-space, whose response makes the bulk-wave lines
+    at c_T k and c_L k (:mod:`monofit.models.bulk_lines`); a rigid substrate has none."""
+    return model == "stitched" or (model in LADDER and LADDER[model][0] == "elastic")
+
+
+def _bulk_line_defaults(scene: "Scene", config: FitConfig, peaks: "Peaks", model: str,
+                        source: str) -> _Defaults:
+    """``bulk_line_fraction``: a parameter on an elastic substrate for peaks that can hold
+    bulk-wave lines (measured ones, :func:`is_measured`, and those extracted from simulated
+    traces, :func:`made_from_a_response`) or when a ``[fit.bulk_line_fraction]`` table asks
+    for it; held at :data:`DEFAULT_BULK_LINE_FRACTION` unless measured, then free on
+    [0, 0.5]. A model with a rigid substrate has no bulk lines (the table is then
+    refused)."""
+    asked = "bulk_line_fraction" in config.parameters
+    if not has_bulk_lines(model):
+        if asked:
+            raise InputError(
+                f"{source}: [fit.bulk_line_fraction]: the model {model!r} has a rigid "
+                "substrate, which makes no bulk-wave lines (remove the table)")
+        return {}
+    measured = is_measured(config, peaks)
+    if not (asked or measured or made_from_a_response(peaks)):
+        return {}
+    return {"bulk_line_fraction": (DEFAULT_BULK_LINE_FRACTION, 0.0, 0.5, not measured)}
+
+
+#: The note :func:`monofit.studies.synth_traces.peaks_through_traces` writes into a peaks
+#: file (its ``THROUGH_TRACES_NOTE``; a test keeps the two the same).
+_THROUGH_TRACES = " through simulated traces ("
+
+
+def made_from_a_response(peaks: "Peaks") -> bool:
+    """Whether `peaks` were extracted from traces simulated from the surface response (a
+    note ``peaks of scene file X through simulated traces (...)``), which carry the
+    bulk-wave lines as a measurement does; peaks made on the solver's branches (the direct
+    path) have none."""
+    return any(note.startswith("peaks of scene file ") and _THROUGH_TRACES in note
+               for note in peaks.notes)

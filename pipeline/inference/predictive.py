@@ -29,6 +29,7 @@ from ..formats.peaks import Peaks
 from ..formats.record import CHAIN_FILE, RESULT_FILE, FitRecord
 from ..formats.scene import Scene
 from ..models import DispersionError, solve_batch
+from ..models.bulk_lines import BULK_LINES
 from .model_choice import without_layers
 from .params import FitProblem, build_problem
 from .posterior import stored_samples
@@ -195,6 +196,9 @@ class Residuals:
         The most probable branch of each peak.
     halfwidth_Hz : ndarray, shape (n_peaks,)
         Im f (Hz) of that branch at the median (0: a bound branch).
+    bulk_line : ndarray of bool, shape (n_peaks,), or None
+        The most probable "branch" is a bulk-wave line (c_T k or c_L k,
+        :mod:`monofit.inference.likelihood`); None without the bulk-line term.
     """
 
     z: np.ndarray
@@ -202,6 +206,7 @@ class Residuals:
     high: np.ndarray
     branch: np.ndarray
     halfwidth_Hz: np.ndarray
+    bulk_line: np.ndarray | None = None
 
 
 def peak_residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np.ndarray,
@@ -223,5 +228,9 @@ def peak_residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np
         * spread.width_Hz / width
     with np.errstate(invalid="ignore"):
         low, high = np.nanquantile(predicted, [0.025, 0.975], axis=0)
+    bulk_line = None
+    if centre.bulk_line_probability is not None:
+        bulk_line = branch >= centre.f_model_Hz.shape[-1] - len(BULK_LINES)
     return Residuals(z=z, low=low, high=high, branch=branch,
-                     halfwidth_Hz=centre.halfwidth_model_Hz[0, rows, branch])
+                     halfwidth_Hz=centre.halfwidth_model_Hz[0, rows, branch],
+                     bulk_line=bulk_line)

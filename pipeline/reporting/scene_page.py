@@ -78,6 +78,7 @@ from .trace_panel import TRACE_FIGURE, TRACE_FILE, TracePanel, trace_panel
 
 __all__ = [
     "BOUND_BRANCH",
+    "BULK_LINE",
     "LEAKY_BRANCH",
     "LEAKY_PEAKS_FILE",
     "N_BAND_DRAWS",
@@ -195,7 +196,8 @@ def scene_page(job: SceneJob, record: FitRecord, *, rng_seed: int = 0):
         crossover = (f"{crossover_k * length_scale:.3g} rad/{length_unit}",
                      f"{2.0 * math.pi / crossover_k / length_scale:.3g} {length_unit}")
     leaky_peaks = _leaky_document(peaks, above, residuals.halfwidth_Hz,
-                                  peak_status(len(peaks), flagged, residuals.halfwidth_Hz))
+                                  peak_status(len(peaks), flagged, residuals.halfwidth_Hz,
+                                              residuals.bulk_line))
     bare_path = job.fit_dir / BARE_FIT_FILE
     bare = (load_record(bare_path)
             if has_layers(scene.monolayer) and bare_path.is_file() else None)
@@ -217,9 +219,12 @@ LEAKY_PEAKS_FILE = "leaky_peaks.json"
 
 #: A peak's one status on the page, from the likelihood's assignment (docs/reports.md).
 OUTLIER, LEAKY_BRANCH, BOUND_BRANCH = "outlier", "leaky branch", "bound branch"
+#: The status of a peak the likelihood's bulk-line term explains (c_T k or c_L k).
+BULK_LINE = "bulk line"
 
 
-def peak_status(n_peaks: int, flagged: Sequence[int], halfwidth_Hz: np.ndarray) -> list[str]:
+def peak_status(n_peaks: int, flagged: Sequence[int], halfwidth_Hz: np.ndarray,
+                bulk_line: np.ndarray | None = None) -> list[str]:
     """Each peak's one status: :data:`OUTLIER` where the fit flags it (posterior outlier
     probability above 0.5: the likelihood's outlier term, not a branch, explains it), else
     the kind of its most probable branch at the posterior median: :data:`LEAKY_BRANCH` where
@@ -232,10 +237,15 @@ def peak_status(n_peaks: int, flagged: Sequence[int], halfwidth_Hz: np.ndarray) 
         0-based indices of the flagged peaks.
     halfwidth_Hz : ndarray, shape (n_peaks,)
         Im f (Hz) of each peak's most probable branch (NaN where there is none).
+    bulk_line : ndarray of bool, shape (n_peaks,), optional
+        Peaks whose most probable term is a bulk-wave line: :data:`BULK_LINE` (unless
+        flagged).
     """
     halfwidth_Hz = np.asarray(halfwidth_Hz, dtype=float)
     out = set(int(i) for i in flagged)
+    bulk = np.zeros(n_peaks, bool) if bulk_line is None else np.asarray(bulk_line, bool)
     return [OUTLIER if i in out else
+            BULK_LINE if bulk[i] else
             LEAKY_BRANCH if np.isfinite(halfwidth_Hz[i]) and halfwidth_Hz[i] > 0 else
             BOUND_BRANCH for i in range(n_peaks)]
 
@@ -244,23 +254,23 @@ def _leaky_document(peaks: Peaks, above: np.ndarray, halfwidth_Hz: np.ndarray,
                     status: Sequence[str]) -> dict:
     """The peaks above the shear line, with their status (:func:`peak_status`), the measured
     FWHM (None where the peaks file has none) and the model's 2 Im f of the most probable
-    branch at the posterior median (None for an outlier: no branch explains it): the source
-    of the page's table."""
+    branch at the posterior median (None for an outlier, no branch explains it, and for a
+    bulk line, whose width is the record's): the source of the page's table."""
     def optional(column, i):
         return None if column is None or not math.isfinite(column[i]) else float(column[i])
 
     rows = []
     for i in np.flatnonzero(above):
         model = float(2.0 * halfwidth_Hz[i])
-        explained = status[i] != OUTLIER and math.isfinite(model)
+        explained = status[i] not in (OUTLIER, BULK_LINE) and math.isfinite(model)
         rows.append({"row": int(i) + 1, "k_rad_per_m": float(peaks.k_rad_per_m[i]),
                      "f_Hz": float(peaks.f_Hz[i]), "sigma_Hz": optional(peaks.sigma_Hz, i),
                      "fwhm_Hz": optional(peaks.fwhm_Hz, i),
                      "fwhm_sigma_Hz": optional(peaks.fwhm_sigma_Hz, i),
                      "status": status[i],
                      "model_fwhm_Hz": model if explained else None})
-    return {"what": "peaks above the shear line c_T k, each with its status (outlier, leaky "
-                    "branch or bound branch) and the measured and model FWHM",
+    return {"what": "peaks above the shear line c_T k, each with its status (outlier, bulk "
+                    "line, leaky branch or bound branch) and the measured and model FWHM",
             "peaks": rows}
 
 
@@ -706,7 +716,10 @@ def _leaky_table(document: dict) -> Table:
                      peak.get("status", "\u2014"),
                      cell(i, "fwhm_Hz", **fwhm_rounding), cell(i, "model_fwhm_Hz", digits=3)])
     counts = {name: sum(peak.get("status") == name for peak in document["peaks"])
-              for name in (LEAKY_BRANCH, BOUND_BRANCH, OUTLIER)}
+              for name in (LEAKY_BRANCH, BOUND_BRANCH, OUTLIER, BULK_LINE)}
+    bulk = (f"{counts[BULK_LINE]} bulk-wave lines (at c_T k or c_L k, the half-space's "
+            "arrivals; their width is the record's, so no model FWHM), "
+            if counts[BULK_LINE] else "")
     return Table(
         ["data row", "k (rad/m)", "f (Hz)", "status", "measured FWHM (Hz)",
          "model FWHM 2 Im f (Hz)"],
@@ -716,7 +729,7 @@ def _leaky_table(document: dict) -> Table:
                  f"assignment at the posterior median: {counts[LEAKY_BRANCH]} on a leaky "
                  "branch (purple bands in the dispersion figure: Re f \u00b1 Im f), "
                  f"{counts[BOUND_BRANCH]} on a bound branch (model FWHM 0 on loss-free "
-                 f"contacts), {counts[OUTLIER]} outliers (flagged above: no branch explains "
+                 f"contacts), {bulk}{counts[OUTLIER]} outliers (flagged above: no branch explains "
                  "them, so no model FWHM). Frequencies rounded by their sigma, measured "
                  "widths by theirs; model FWHM of each peak's most probable branch."))
 

@@ -22,7 +22,7 @@ def test_table_has_label_and_unit_for_every_parameter():
     for name, info in PARAMETER_TABLE.items():
         assert info.name == name
         assert info.latex.startswith("$") and info.latex.endswith("$")
-        if name in ("outlier_fraction", "stiffness_spread"):
+        if name in ("outlier_fraction", "bulk_line_fraction", "stiffness_spread"):
             # pure numbers: the label is the symbol alone
             assert info.unit == "" and label(name) == info.latex
         else:

@@ -12,6 +12,7 @@ from monofit.formats.record import FitRecord, Verdict
 from monofit.reporting.index_page import write_index
 from monofit.reporting.scene_page import (
     BOUND_BRANCH,
+    BULK_LINE,
     LEAKY_BRANCH,
     OUTLIER,
     _leaky_document,
@@ -42,6 +43,19 @@ def test_leaky_table_gives_an_outlier_no_model_width_and_counts_each_status_once
     assert "1 on a leaky branch" in table.caption and "1 outliers" in table.caption
     assert "1 on a bound branch" in table.caption
     assert "explained by the leaky branches" not in table.caption
+    assert "bulk-wave" not in table.caption
+
+
+def test_a_bulk_line_has_its_own_status_and_no_model_width():
+    k = np.array([1e5, 2e5, 3e5])
+    peaks = Peaks(k_rad_per_m=k, f_Hz=np.array([50e6, 90e6, 130e6]),
+                  sigma_Hz=np.full(3, 1e5))
+    halfwidth = np.array([0.0, 1e6, 1e6])
+    status = peak_status(3, [2], halfwidth, np.array([False, True, True]))
+    assert status == [BOUND_BRANCH, BULK_LINE, OUTLIER]        # flagged wins
+    rows = _leaky_document(peaks, np.array([True, True, True]), halfwidth, status)["peaks"]
+    assert [row["model_fwhm_Hz"] for row in rows] == [0.0, None, None]
+    assert "1 bulk-wave lines" in _leaky_table({"peaks": rows}).caption
 
 
 def test_timing_table_lists_stages_that_add_up_and_single_calls_apart():
@@ -109,8 +123,8 @@ def test_committed_leaky_fit_page_gives_each_peak_one_status(tmp_path):
     assert above and {row for row in above if above[row]["status"] == OUTLIER} == \
         flagged & set(above)
     for peak in above.values():
-        assert (peak["model_fwhm_Hz"] is None) == (peak["status"] == OUTLIER)
-        assert peak["status"] in (OUTLIER, LEAKY_BRANCH, BOUND_BRANCH)
+        assert (peak["model_fwhm_Hz"] is None) == (peak["status"] in (OUTLIER, BULK_LINE))
+        assert peak["status"] in (OUTLIER, BULK_LINE, LEAKY_BRANCH, BOUND_BRANCH)
     tables = named_tables(tmp_path / "silica-leaky" / "index.html")
     statuses = {int(row[0]): row[3] for row in tables["leaky"][1:]}
     assert statuses == {row: peak["status"] for row, peak in above.items()}
