@@ -43,7 +43,8 @@ default, started at the scene's value, log-uniform on :data:`SPREAD_RANGE`, and 
 by the measured line widths only, so that a free spread needs the peaks' ``fwhm_Hz``. The
 problem's monolayer is then the mean sphere's (spread 0); the likelihood broadens its lines.
 
-The bare half-space's wave speeds ``substrate_c_L_m_per_s``, ``substrate_c_T_m_per_s`` are
+The half-space's wave speeds ``substrate_c_L_m_per_s``, ``substrate_c_T_m_per_s`` (under any
+films, which keep the scene's properties) are
 nuisance parameters only where a ``[fit.NAME]`` table asks for them (off by default), with a
 normal prior about the scene's value of relative sd :data:`SUBSTRATE_RELATIVE_SD` unless the
 table gives one; :meth:`FitProblem.monolayer_at` is each parameter set's monolayer.
@@ -602,10 +603,6 @@ def _substrate_defaults(scene: "Scene", config: FitConfig,
     if not names:
         return {}, config
     monolayer = scene.monolayer
-    if monolayer.layers:
-        raise InputError(
-            f"{source}: [fit.{names[0]}]: the substrate's speeds are fit parameters of a bare "
-            "half-space only (the scene has [[substrate.layers]] films)")
     defaults: _Defaults = {}
     tables = dict(config.parameters)
     for name in names:

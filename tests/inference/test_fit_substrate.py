@@ -6,7 +6,6 @@ from numpy.testing import assert_allclose
 
 from helpers.fitcases import scene_file, substrate_case
 from monofit import load_scene
-from monofit.errors import InputError
 from monofit.inference.least_squares import least_squares
 from monofit.inference.likelihood import PeakLikelihood
 from monofit.inference.params import build_problem, material_from_speeds
@@ -44,7 +43,7 @@ def test_the_speeds_are_off_by_default_and_normal_about_the_scene_when_asked(tmp
                     [1.01005017 * sub.c_L, 1.01005017 * sub.c_T, sub.density], rtol=1e-8)
 
 
-def test_the_speeds_of_a_coated_substrate_are_refused(tmp_path):
+def test_the_speeds_of_a_coated_substrate_are_the_half_space_s(tmp_path):
     path = scene_file(tmp_path, model="elastic-longwave", fit=FREE_SPEEDS)
     text = path.read_text().replace("[monolayer]", "[[substrate.layers]]\nthickness_m = 1e-7\n"
                                     "density_kg_m3 = 2700.0\nyoungs_modulus_Pa = 70e9\n"
@@ -52,8 +51,13 @@ def test_the_speeds_of_a_coated_substrate_are_refused(tmp_path):
     path.write_text(text)
     scene = load_scene(path)
     _, peaks = substrate_case(tmp_path, np.random.default_rng(4), wavelengths=(2e-6,))
-    with pytest.raises(InputError, match="bare half-space only"):
-        build_problem(scene, peaks, "elastic-longwave")
+    problem = build_problem(scene, peaks, "elastic-longwave")
+    values = problem.values(problem.start_u[None, :] + 0.01)   # speeds 1 % up (u = ln c)
+    moved = problem.monolayer_at(values, 0)
+    sub = scene.monolayer.substrate
+    assert moved.layers == scene.monolayer.layers                # the film stays the scene's
+    assert_allclose([moved.substrate.c_L, moved.substrate.c_T],
+                    [1.01005017 * sub.c_L, 1.01005017 * sub.c_T], rtol=1e-8)
 
 
 @pytest.mark.slow

@@ -28,19 +28,21 @@ SIGMA = 0.5e6
 
 def _with_bulk_peaks(peaks, substrate, rng, rows=(0, 2, 4, 6), label=None):
     """`peaks` plus one peak at c_T k (1 + delta_T) and one at c_L k (1 + delta_L) at each
-    of the wavenumbers of `rows`, noise SIGMA; `label` gives the first added peak a branch
-    label."""
+    of the wavenumbers of `rows`, noise the peaks' own sigma; `label` gives the first added
+    peak a branch label."""
     k = np.unique(peaks.k_rad_per_m)[list(rows)]
     lines = [c * k / (2 * math.pi) * (1 + d)
              for c, d in zip((substrate.c_T, substrate.c_L), BULK_LINE_OFFSET)]
+    sigma = float(peaks.sigma_Hz[0])
     added_k = np.concatenate([k, k])
-    added_f = np.concatenate(lines) + SIGMA * rng.standard_normal(2 * len(k))
+    added_f = np.concatenate(lines) + sigma * rng.standard_normal(2 * len(k))
     branch = np.full(len(peaks) + len(added_k), -1)
     if label is not None:
         branch[len(peaks)] = label
     return Peaks(k_rad_per_m=np.concatenate([peaks.k_rad_per_m, added_k]),
                  f_Hz=np.concatenate([peaks.f_Hz, added_f]),
-                 sigma_Hz=np.full(len(branch), SIGMA), branch=branch, truth=peaks.truth)
+                 sigma_Hz=np.concatenate([peaks.sigma_Hz, np.full(len(added_k), sigma)]),
+                 branch=branch, truth=peaks.truth)
 
 
 def _case(tmp_path, fraction, label=None):
@@ -95,7 +97,6 @@ def test_bulk_peaks_are_lines_not_outliers(tmp_path):
     for j, (c, d) in enumerate(zip((sub.c_T, sub.c_L), BULK_LINE_OFFSET)):
         assert_allclose(terms.f_model_Hz[0, :, -2 + j],
                         c * peaks.k_rad_per_m / (2 * math.pi) * (1 + d), rtol=1e-14)
-    rows = np.arange(len(peaks))
     best = np.argmax(terms.branch_probability[0], axis=-1)
     assert np.all(best[added] >= terms.f_model_Hz.shape[-1] - 2)
 
@@ -180,3 +181,46 @@ def test_the_committed_film_dataset_has_its_bulk_lines_explained():
     assert np.all(terms.bulk_line_probability[0][far] < 0.01)
     flagged_after = terms.outlier_probability[0] > 0.5
     assert flagged_after.sum() <= flagged.sum() - (flagged & lines).sum()
+
+
+def _laplace_sd(problem, like, u, step=1e-4):
+    """Relative sds of the Laplace approximation at `u` (central differences of ln prior +
+    ln L, step smaller than every sd)."""
+    def value(x):
+        return float((like(x[None, :]) + problem.log_prior(x[None, :]))[0])
+
+    n = len(u)
+    hessian = np.zeros((n, n))
+    for a in range(n):
+        for b in range(a, n):
+            da, db = step * np.eye(n)[a], step * np.eye(n)[b]
+            hessian[a, b] = hessian[b, a] = (
+                value(u + da + db) - value(u + da - db) - value(u - da + db)
+                + value(u - da - db)) / (4 * step * step)
+    return dict(zip(problem.names, np.sqrt(np.diag(np.linalg.inv(-hessian)))))
+
+
+def test_the_bulk_lines_constrain_the_substrate_speeds(tmp_path):
+    """Peaks on the branches of a substrate 0.5 % faster than the scene's, plus bulk lines
+    at its c_T k and c_L k (2-5 um): c_L, otherwise its prior's (0.3 %), is fixed by the
+    lines to under 0.1 %, c_T improves threefold, the springs do not move."""
+    from helpers.fitcases import substrate_case
+
+    fit = ('[fit]\nparameterisation = "stiffness"\n[fit.substrate_c_L_m_per_s]\n'
+           "[fit.substrate_c_T_m_per_s]\n" + HELD.format(0.1))
+    rng = np.random.default_rng(23)
+    scene, peaks = substrate_case(tmp_path, rng, fit=fit)
+    true = dataclasses.make_dataclass("Speeds", ["c_T", "c_L"])(
+        peaks.truth["substrate_c_T_m_per_s"], peaks.truth["substrate_c_L_m_per_s"])
+    sds = []
+    for data in (peaks, _with_bulk_peaks(peaks, true, rng, rows=(4, 5, 6, 7))):
+        problem = build_problem(scene, data, "elastic-longwave")
+        like = PeakLikelihood(problem, data, visibility=None)
+        u = np.array([math.log(peaks.truth[p.name]) for p in problem.free])
+        sds.append(_laplace_sd(problem, like, u))
+    without, with_lines = sds
+    assert_allclose(without["substrate_c_L_m_per_s"], 0.003, rtol=0.05)    # the prior
+    assert with_lines["substrate_c_L_m_per_s"] < 0.001
+    assert with_lines["substrate_c_T_m_per_s"] < 0.4 * without["substrate_c_T_m_per_s"]
+    for name in ("K_N_N_per_m", "K_S_N_per_m"):
+        assert_allclose(with_lines[name], without[name], rtol=0.05)
