@@ -111,8 +111,8 @@ import numpy as np
 from .errors import DispersionError
 from .system import Monolayer
 
-__all__ = ["N_NODES", "IsolatedAverage", "ensemble_nodes",
-           "isolated_average", "sphere_stiffness"]
+__all__ = ["N_NODES", "IsolatedAverage", "ensemble_nodes", "equivalent_stiffness_factor",
+           "equivalent_stiffness_spread", "isolated_average", "sphere_stiffness"]
 
 #: Gauss-Hermite nodes of the zeta_1 average.
 N_NODES = 96
@@ -181,6 +181,44 @@ def ensemble_nodes(monolayer: Monolayer, n_nodes: int = N_NODES):
     stiffness_scale = np.exp(ln_K0 + a_K * zeta + 0.5 * b * b)
     mass = monolayer.mass * np.exp(ln_m0 + a_m * zeta + 0.5 * b * b)
     return weights, stiffness_scale, mass
+
+
+def equivalent_stiffness_spread(stiffness_spread: float, diameter_spread: float) -> float:
+    """The stiffness spread alone whose lines a stiffness and a diameter spread make:
+    s = sqrt(s_K^2 + (7/3)^2 s_D^2), the sd of ln lambda = ln (K / m omega^2).
+
+    Why. A sphere's resonance is omega_0^2 = K / m. Under DMT at a fixed work of adhesion
+    the contact radius is a = (3 pi w R^2 / 2 E*)^(1/3) ~ R^(2/3) and every spring K ~ a, so
+    K ~ D^(2/3); the mass m ~ D^3. Hence omega_0^2 ~ D^(2/3 - 3) = D^(-7/3): a spread s_D of
+    ln D spreads ln omega_0^2 by (7/3) s_D, on top of the contact disorder s_K
+    (independent), and the resonance frequency by half of it. To first order in the spread
+    the line (its centre and width) depends on this s only: the two spreads are degenerate.
+    What tells them apart is of second order: along the spread of resonances the mass
+    varies too (heavier spheres, lower lines, couple more strongly: Delta ~ m omega^2), and
+    E[m] = m exp(3 s_D^2) at E[D] = D. Measured with `models.broadening.broadened_lines`
+    (isolated silica, loss 0.02, elastic-full, 2-14 um): a diameter spread 3 s / 7 in place
+    of a stiffness spread s moves Re f by under 0.05 half widths and Im f by 1-2.5 % at
+    s = 0.05 (Q 13-23), 1.5-5 % at s = 0.1 (Q 7-9), 3-10 % at s = 0.2, differences of the
+    order the width's own uncertainty, and largely taken up by s and K themselves.
+    The fit therefore takes this one spread (``stiffness_spread``); its springs are then
+    those of the equivalent stiffness ensemble, :func:`equivalent_stiffness_factor` times
+    the diameter ensemble's mean springs.
+    """
+    return math.hypot(stiffness_spread, 7.0 * diameter_spread / 3.0)
+
+
+def equivalent_stiffness_factor(diameter_spread: float) -> float:
+    """K_equivalent / K = exp(4 s_D^2): the mean springs of the stiffness-only ensemble
+    (spread :func:`equivalent_stiffness_spread`, the mean sphere's mass) whose median
+    resonance is that of an ensemble with a diameter spread s_D and mean springs K.
+
+    Median resonances (module docstring, means from medians): the stiffness-only ensemble
+    has ln (K_0 / m) = ln K_eq - s^2 / 2 - ln m, s^2 = s_K^2 + (49/9) s_D^2; the diameter
+    ensemble ln (K_0 / m_0) = ln K - (s_K^2 + (4/9) s_D^2) / 2 - ln m + (3/2) s_D^2. Equal
+    when ln (K_eq / K) = (49/18 - 4/18 + 27/18) s_D^2 = 4 s_D^2, whatever s_K: +0.74 % at
+    s_D = 0.043. A fit of a diameter spread's lines states these springs.
+    """
+    return math.exp(4.0 * diameter_spread * diameter_spread)
 
 
 def sphere_stiffness(K_N, K_S, mass, omega2):

@@ -38,7 +38,10 @@ takes the term out (the likelihood without it, bit for bit).
 
 For isolated spheres on a bare half-space the contact stiffness spread ``stiffness_spread``
 (sd of ln K, :mod:`monofit.models.ensemble`) is a parameter when the scene has one
-(``[contact] stiffness_spread``) or a ``[fit.stiffness_spread]`` table asks for it: free by
+(``[contact] stiffness_spread``, or ``[sphere] diameter_spread``: the lines of a diameter
+spread s_D are those of a stiffness spread (7/3) s_D to first order, so the one fitted
+spread is the equivalent sqrt(s_K^2 + (7/3)^2 s_D^2)) or a ``[fit.stiffness_spread]``
+table asks for it: free by
 default, started at the scene's value, log-uniform on :data:`SPREAD_RANGE`, and constrained
 by the measured line widths only, so that a free spread needs the peaks' ``fwhm_Hz``. The
 problem's monolayer is then the mean sphere's (spread 0); the likelihood broadens its lines.
@@ -88,6 +91,7 @@ from ..formats.parameters import (
     contact_parameters,
 )
 from ..models import Material, Monolayer, contact_stiffness
+from ..models.ensemble import equivalent_stiffness_spread
 from ..models.names import LADDER
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -465,7 +469,8 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
         free=tuple(free),
         fixed=MappingProxyType(fixed),
         # The mean sphere: a spread is a parameter of the problem (``stiffness_spread``).
-        monolayer=dataclasses.replace(scene.monolayer, stiffness_spread=0.0),
+        monolayer=dataclasses.replace(scene.monolayer, stiffness_spread=0.0,
+                                      diameter_spread=0.0),
         model=model,
         interacting=interacting,
         unit_springs=MappingProxyType(unit_springs),
@@ -616,21 +621,19 @@ def _substrate_defaults(scene: "Scene", config: FitConfig,
 
 
 def _refuse_spread(scene: "Scene", config: FitConfig, source: str) -> None:
-    """A spread the fit cannot model: a diameter spread, or a stiffness spread of interacting
-    spheres or on a coated substrate (the broadened lines are those of isolated spheres on a
-    bare half-space, :func:`monofit.models.broadening.broadened_lines`); the fit would
-    otherwise ignore it silently."""
+    """A spread the fit cannot model: a stiffness or diameter spread of interacting spheres
+    or on a coated substrate (the broadened lines are those of isolated spheres on a bare
+    half-space, :func:`monofit.models.broadening.broadened_lines`); the fit would otherwise
+    ignore it silently. A diameter spread of isolated spheres is fitted as the stiffness
+    spread that makes the same lines (:func:`_spread_defaults`)."""
     monolayer = scene.monolayer
-    if monolayer.diameter_spread > 0:
-        raise InputError(
-            f"{source}: sphere.diameter_spread = {monolayer.diameter_spread!r}: the fit takes a "
-            "contact stiffness spread (contact.stiffness_spread) but not a diameter spread; "
-            "remove the key (its lines are close to a stiffness spread of 7/3 of it)")
     spread = monolayer.stiffness_spread
-    if spread == 0 and "stiffness_spread" not in config.parameters:
+    if spread == 0 and monolayer.diameter_spread == 0 and \
+            "stiffness_spread" not in config.parameters:
         return
-    key = ("contact.stiffness_spread = %r" % spread if spread > 0
-           else "[fit.stiffness_spread]")
+    key = ("contact.stiffness_spread = %r" % spread if spread > 0 else
+           "sphere.diameter_spread = %r" % monolayer.diameter_spread
+           if monolayer.diameter_spread > 0 else "[fit.stiffness_spread]")
     if not monolayer.is_isolated:
         raise InputError(
             f"{source}: {key}: the fit models a stiffness spread for isolated spheres only "
@@ -650,18 +653,24 @@ DEFAULT_SPREAD_START = 0.05
 
 def _spread_defaults(scene: "Scene", config: FitConfig, peaks: "Peaks",
                      source: str) -> _Defaults:
-    """``stiffness_spread``: a parameter when the scene has one or a [fit.stiffness_spread]
-    table asks for it; free by default, constrained by the measured widths only (a spread
+    """``stiffness_spread``: a parameter when the scene has a stiffness or a diameter spread
+    (started at the equivalent stiffness spread sqrt(s_K^2 + (7/3)^2 s_D^2)) or a
+    [fit.stiffness_spread] table asks for it; free by default, constrained by the measured widths only (a spread
     moves the lines by a fraction of their width but broadens them by all of it), so a
     free spread needs the peaks' ``fwhm_Hz``."""
-    spread = scene.monolayer.stiffness_spread
+    monolayer = scene.monolayer
+    # One spread: a diameter spread s_D makes the lines of a stiffness spread (7/3) s_D
+    # (degenerate to first order, :func:`monofit.models.ensemble.equivalent_stiffness_spread`).
+    spread = equivalent_stiffness_spread(monolayer.stiffness_spread, monolayer.diameter_spread)
     spec = config.parameters.get("stiffness_spread")
     if spread == 0 and spec is None:
         return {}
     start = spread if spread > 0 else DEFAULT_SPREAD_START
     fixed = spec is not None and spec.fixed is True
     if not fixed and peaks.fwhm_Hz is None:
-        key = (f"contact.stiffness_spread = {spread!r}" if spread > 0
+        key = (f"contact.stiffness_spread = {monolayer.stiffness_spread!r}"
+               if monolayer.stiffness_spread > 0 else
+               f"sphere.diameter_spread = {monolayer.diameter_spread!r}" if spread > 0
                else "[fit.stiffness_spread]")
         raise InputError(
             f"{source}: {key}: the stiffness spread is a free parameter, but the peaks file "

@@ -62,11 +62,17 @@ def test_interacting_spheres_with_a_spread_are_refused(tmp_path):
     assert load_scene(_spread_scene(tmp_path, INTERACTING, stiffness=0.0)).monolayer.G_N > 0
 
 
-def test_the_fit_refuses_a_spread(tmp_path):
+def test_the_fit_takes_a_diameter_spread_only_with_widths(tmp_path):
+    """A diameter spread is fitted as its equivalent stiffness spread (fit.md), which only
+    measured widths constrain: without fwhm_Hz the fit refuses it, naming the key."""
+    from monofit.formats.peaks import Peaks
+
     scene = load_scene(_spread_scene(tmp_path, diameter=0.05))
-    with pytest.raises(InputError, match=r"sphere.diameter_spread = 0.05: the fit takes a "
-                                         r"contact stiffness spread .* but not a diameter"):
-        build_problem(scene, None, "elastic-full")
+    peaks = Peaks(k_rad_per_m=np.array([1e6]), f_Hz=np.array([1.3e8]),
+                  sigma_Hz=np.array([1e6]))
+    with pytest.raises(InputError, match=r"sphere.diameter_spread = 0.05: the stiffness "
+                                         r"spread is a free parameter, .* no fwhm_Hz"):
+        build_problem(scene, peaks, "elastic-full")
 
 
 def test_cli_fit_of_a_spread_scene_exits_2(tmp_path):

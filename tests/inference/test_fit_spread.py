@@ -13,6 +13,7 @@ from monofit.errors import InputError
 from monofit.inference.least_squares import least_squares
 from monofit.inference.likelihood import PeakLikelihood
 from monofit.inference.params import build_problem
+from monofit.models.ensemble import equivalent_stiffness_factor
 
 
 @pytest.mark.slow
@@ -99,3 +100,87 @@ def test_spreads_the_fit_cannot_model_are_refused(tmp_path, contact, extra, matc
     _, peaks = vertical_case(tmp_path, np.random.default_rng(3))
     with pytest.raises(InputError, match=match):
         build_problem(scene, peaks, "elastic-full")
+
+
+def _diameter_case(tmp_path, rng, diameter_spread, wavelengths=(2e-6, 3e-6, 4e-6, 6e-6, 8e-6)):
+    """Isolated silica with a lognormal *diameter* spread (no contact disorder), loss 0.02,
+    `elastic-full`: the lines of `monofit.models.response` found by the slow route
+    (`broadened_line`) at the mean sphere's poles, noise 0.2 MHz on Re f and 0.4 MHz on the
+    FWHM. The scene states the diameter spread."""
+    from monofit.models import DispersionError, solve
+    from monofit.models.broadening import broadened_line
+
+    path = scene_file(tmp_path, model="elastic-full", name="diameters",
+                      contact="work_of_adhesion_J_m2 = 0.063\nloss_factor = 0.02")
+    path.write_text(path.read_text().replace(
+        "poisson_ratio = 0.17\n", f"poisson_ratio = 0.17\ndiameter_spread = {diameter_spread!r}\n",
+        1))
+    scene = load_scene(path)
+    mean = dataclasses.replace(scene.monolayer, diameter_spread=0.0)
+    k_rows, lines = [], []
+    for k in 2.0 * np.pi / np.asarray(wavelengths):
+        poles = solve(mean, [k], "elastic-full", leaky=True).f_Hz[0]
+        for pole in poles[np.isfinite(poles)]:
+            try:
+                lines.append(broadened_line(scene.monolayer, k, pole.real, "elastic-full"))
+            except DispersionError:
+                continue
+            k_rows.append(k)
+    lines = np.array(lines)
+    n = len(lines)
+    from monofit.formats.peaks import Peaks
+
+    peaks = Peaks(k_rad_per_m=np.array(k_rows), f_Hz=lines.real + 0.2e6 * rng.standard_normal(n),
+                  sigma_Hz=np.full(n, 0.2e6),
+                  fwhm_Hz=2.0 * lines.imag + 0.4e6 * rng.standard_normal(n),
+                  fwhm_sigma_Hz=np.full(n, 0.4e6),
+                  truth={"K_N_N_per_m": mean.K_N, "K_S_N_per_m": mean.K_S})
+    return scene, peaks
+
+
+def test_a_diameter_spread_is_fitted_as_its_equivalent_stiffness_spread(tmp_path):
+    """sphere.diameter_spread s_D of isolated spheres: the fit's one spread, started at
+    (7/3) s_D (the equivalent stiffness spread), on the mean sphere; interacting spheres
+    with it are refused."""
+    scene, peaks = spread_case(tmp_path, np.random.default_rng(2), wavelengths=(2e-6,))
+    path = scene_file(tmp_path, model="elastic-full", name="d",
+                      contact="work_of_adhesion_J_m2 = 0.063\nloss_factor = 0.02")
+    path.write_text(path.read_text().replace(
+        "poisson_ratio = 0.17\n", "poisson_ratio = 0.17\ndiameter_spread = 0.03\n", 1))
+    problem = build_problem(load_scene(path), peaks, "elastic-full")
+    spread = problem.free[problem.names.index("stiffness_spread")]
+    assert abs(spread.start - 0.07) < 1e-12
+    assert problem.monolayer.diameter_spread == 0.0 == problem.monolayer.stiffness_spread
+    interacting = scene_file(tmp_path, model="elastic-full", name="di", interacting=True)
+    interacting.write_text(interacting.read_text().replace(
+        "poisson_ratio = 0.17\n", "poisson_ratio = 0.17\ndiameter_spread = 0.03\n", 1))
+    try:
+        refused = load_scene(interacting)
+    except InputError as exc:       # the loader may refuse it first, naming the key
+        assert "spread" in str(exc)
+        return
+    with pytest.raises(InputError, match="isolated spheres only"):
+        build_problem(refused, peaks, "elastic-full")
+
+
+@pytest.mark.slow
+def test_lines_of_a_diameter_spread_give_the_equivalent_stiffness_spread(tmp_path):
+    """Lines of a diameter spread 0.043 (made through models.response, no contact
+    disorder), fitted with the one spread free: it comes out at (7/3) 0.043 = 0.1 within
+    3 standard errors plus the second-order difference of the two ensembles (3 %), and the
+    springs at exp(4 s_D^2) = 1.0074 times the ensemble's mean springs (the equivalent
+    stiffness ensemble's) inside 3 standard errors; not at the mean springs themselves."""
+    scene, peaks = _diameter_case(tmp_path, np.random.default_rng(5), 0.043)
+    problem = build_problem(scene, peaks, "elastic-full")
+    assert problem.names == ("K_N_N_per_m", "K_S_N_per_m", "stiffness_spread")
+    result = least_squares(PeakLikelihood(problem, peaks), np.random.default_rng(0),
+                           n_candidates=16, n_starts=1)
+    assert result.success
+    s = result.values["stiffness_spread"]
+    assert abs(s - 7 / 3 * 0.043) < 3 * result.stderr["stiffness_spread"] + 0.03 * s
+    factor = equivalent_stiffness_factor(0.043)
+    for name in ("K_N_N_per_m", "K_S_N_per_m"):
+        expected = factor * peaks.truth[name]
+        assert abs(result.values[name] - expected) < 3 * result.stderr[name], name
+    assert result.values["K_N_N_per_m"] - peaks.truth["K_N_N_per_m"] > \
+        2 * result.stderr["K_N_N_per_m"]
