@@ -18,7 +18,9 @@ from ..models.names import MODELS
 __all__ = [
     "MODEL_NAMES",
     "ADHESION_PARAMETERS",
+    "FILM_PARAMETERS",
     "FitConfig",
+    "MAX_FIT_FILMS",
     "NUISANCE_PARAMETERS",
     "PARAMETERISATIONS",
     "PARAMETERISATION_CHOICES",
@@ -69,6 +71,26 @@ class ParameterInfo:
         return f"{self.latex} (${self.unit_latex}$)" if self.unit else self.latex
 
 
+#: Films (``[[substrate.layers]]``, top first) whose thickness and speeds can be fit
+#: parameters (``[fit.film_N_...]``, N = 1 the top film).
+MAX_FIT_FILMS = 4
+
+
+def _film_rows() -> tuple[ParameterInfo, ...]:
+    """The rows of each film's nuisance parameters: thickness, longitudinal and shear speed."""
+    rows = []
+    for n in range(1, MAX_FIT_FILMS + 1):
+        rows += [
+            ParameterInfo(f"film_{n}_thickness_m", f"$h_{n}$", "m", r"\mathrm{m}",
+                          f"thickness of film {n} (top first)"),
+            ParameterInfo(f"film_{n}_c_L_m_per_s", f"$c_{{L,{n}}}$", "m/s", r"\mathrm{m/s}",
+                          f"longitudinal wave speed of film {n}"),
+            ParameterInfo(f"film_{n}_c_T_m_per_s", f"$c_{{T,{n}}}$", "m/s", r"\mathrm{m/s}",
+                          f"shear wave speed of film {n}"),
+        ]
+    return tuple(rows)
+
+
 #: name -> (LaTeX label, unit, description): the one table plots and reports use.
 PARAMETER_TABLE: Mapping[str, ParameterInfo] = MappingProxyType({
     info.name: info
@@ -101,6 +123,7 @@ PARAMETER_TABLE: Mapping[str, ParameterInfo] = MappingProxyType({
         ParameterInfo("bulk_line_fraction", r"$\lambda$", "", "",
                       "prior probability that a peak is a bulk-wave line (c_T k, c_L k)",
                       positive=False),
+        *_film_rows(),
     )
 })
 
@@ -112,6 +135,9 @@ SPREAD_PARAMETERS = ("stiffness_spread",)
 #: The substrate half-space's wave speeds as nuisance parameters (a ``[fit.NAME]`` table
 #: frees one; :mod:`monofit.inference.params`).
 SUBSTRATE_PARAMETERS = ("substrate_c_L_m_per_s", "substrate_c_T_m_per_s")
+#: Each film's thickness and wave speeds as nuisance parameters (a ``[fit.NAME]`` table frees
+#: one; :mod:`monofit.inference.params`), films 1 to MAX_FIT_FILMS, top first.
+FILM_PARAMETERS = tuple(row.name for row in _film_rows())
 PARAMETERISATIONS = ("stiffness", "adhesion", "single-adhesion")
 #: Names a scene's ``[model] name`` (and ``monofit --model``) may take. ``auto`` is not a
 #: model: it asks the pipeline to choose one.

@@ -71,6 +71,7 @@ from ..models.system import PACKINGS, SPREAD_LIMITS
 from .csv_text import without_bom
 from .files import check_input_file
 from .parameters import (
+    FILM_PARAMETERS,
     MODEL_NAMES,
     NUISANCE_PARAMETERS,
     PARAMETER_TABLE,
@@ -852,7 +853,7 @@ def _fit(table: _Table, interacting: bool) -> FitConfig:
     )
     # "auto" compares the parameterisations: the tables of either may be given
     names = (*contact_parameters(parameterisation, interacting), *NUISANCE_PARAMETERS,
-             *_fit_spread_names(interacting), *SUBSTRATE_PARAMETERS)
+             *_fit_spread_names(interacting), *SUBSTRATE_PARAMETERS, *FILM_PARAMETERS)
     for key, value in table.data.items():
         if key in _FIT_KEYS or key in names:
             continue

@@ -330,7 +330,7 @@ class PeakLikelihood:
     def _solve(self, u: np.ndarray):
         """omega (rad/s), shape (n_sets, n_k_unique, n_max), NaN rows where the solve failed,
         and the detectability w_b of each branch (same shape; None without visibility)."""
-        if self.problem.substrate_names and u.shape[0] > 1:
+        if self.problem.per_set_monolayer and u.shape[0] > 1:
             return self._solve_each(u)
         values = self.problem.values(u)
         springs = self.problem.springs(values)

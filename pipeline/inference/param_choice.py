@@ -76,6 +76,7 @@ import pandas as pd
 
 from ..errors import FitError, InputError
 from ..formats.parameters import (
+    FILM_PARAMETERS,
     NUISANCE_PARAMETERS,
     PARAMETERISATION_CHOICES,
     SPREAD_PARAMETERS,
@@ -557,7 +558,7 @@ def candidate_scene(scene, candidate: Candidate):
             contact.pop(key, None)
     config = scene.fit or FitConfig()
     keep = (*contact_parameters(candidate.parameterisation, candidate.interacting),
-            *NUISANCE_PARAMETERS, *SUBSTRATE_PARAMETERS,
+            *NUISANCE_PARAMETERS, *SUBSTRATE_PARAMETERS, *FILM_PARAMETERS,
             *(() if candidate.interacting else SPREAD_PARAMETERS))
     tables = {name: spec for name, spec in config.parameters.items() if name in keep}
     fit = replace(config, parameterisation=candidate.parameterisation,

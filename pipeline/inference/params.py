@@ -79,6 +79,7 @@ from scipy import stats
 from ..errors import InputError
 from ..formats.parameters import (
     ADHESION_PARAMETERS,
+    FILM_PARAMETERS,
     NUISANCE_PARAMETERS,
     PARAMETER_TABLE,
     SPREAD_PARAMETERS,
@@ -90,7 +91,7 @@ from ..formats.parameters import (
     PriorConfig,
     contact_parameters,
 )
-from ..models import Material, Monolayer, contact_stiffness
+from ..models import Layer, Material, Monolayer, contact_stiffness
 from ..models.ensemble import equivalent_stiffness_spread
 from ..models.names import LADDER
 
@@ -366,16 +367,42 @@ class FitProblem:
         """The substrate's wave speeds among the parameters (free or fixed)."""
         return tuple(n for n in SUBSTRATE_PARAMETERS if n in self.names or n in self.fixed)
 
+    @property
+    def film_names(self) -> tuple[str, ...]:
+        """The films' thicknesses and wave speeds among the parameters (free or fixed)."""
+        return tuple(n for n in FILM_PARAMETERS if n in self.names or n in self.fixed)
+
+    @property
+    def per_set_monolayer(self) -> bool:
+        """Each parameter set has its own substrate (speeds or films among the parameters)."""
+        return bool(self.substrate_names or self.film_names)
+
     def monolayer_at(self, values: Mapping[str, np.ndarray], i: int) -> Monolayer:
         """The monolayer of parameter set `i`: :attr:`monolayer` with the substrate's wave
-        speeds of `values` (at its density), if they are parameters."""
-        if not self.substrate_names:
+        speeds of `values` (at its density) and each film's thickness and wave speeds (at
+        its density), where they are parameters."""
+        if not self.per_set_monolayer:
             return self.monolayer
-        sub = self.monolayer.substrate
-        c_L = float(values.get("substrate_c_L_m_per_s", np.full(i + 1, sub.c_L))[i])
-        c_T = float(values.get("substrate_c_T_m_per_s", np.full(i + 1, sub.c_T))[i])
-        return dataclasses.replace(self.monolayer,
-                                   substrate=material_from_speeds(sub.density, c_L, c_T))
+        monolayer = self.monolayer
+
+        def value(name, default):
+            return float(values[name][i]) if name in values else float(default)
+
+        if self.substrate_names:
+            sub = monolayer.substrate
+            monolayer = dataclasses.replace(monolayer, substrate=material_from_speeds(
+                sub.density, value("substrate_c_L_m_per_s", sub.c_L),
+                value("substrate_c_T_m_per_s", sub.c_T)))
+        if self.film_names:
+            layers = []
+            for n, layer in enumerate(monolayer.layers, start=1):
+                film = layer.material
+                layers.append(Layer(
+                    value(f"film_{n}_thickness_m", layer.thickness),
+                    material_from_speeds(film.density, value(f"film_{n}_c_L_m_per_s", film.c_L),
+                                         value(f"film_{n}_c_T_m_per_s", film.c_T))))
+            monolayer = dataclasses.replace(monolayer, layers=tuple(layers))
+        return monolayer
 
     def springs(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Contact springs (N/m) for :func:`monofit.models.solve_batch`, keyed ``K_N`` ... ``G_S``."""
@@ -450,6 +477,8 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     defaults.update(_spread_defaults(scene, config, peaks, source))
     substrate, config = _substrate_defaults(scene, config, source)
     defaults.update(substrate)
+    films, config = _film_defaults(scene, config, source)
+    defaults.update(films)
     defaults.update(_nuisance_defaults(config, peaks, source))
     defaults.update(_bulk_line_defaults(scene, config, peaks, model, source))
     for name in table_names:
@@ -461,7 +490,7 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
             raise InputError(f"{source}: [fit.{name}]: {why}")
     free, fixed = _free_and_fixed(config, defaults, source)
     if not any(p.name in defaults and p.name not in (*NUISANCE_PARAMETERS, *SPREAD_PARAMETERS,
-                                                     *SUBSTRATE_PARAMETERS)
+                                                     *SUBSTRATE_PARAMETERS, *FILM_PARAMETERS)
                for p in free):
         raise InputError(f"{source}: [fit]: every contact parameter is fixed: nothing to fit")
     return FitProblem(
@@ -616,6 +645,47 @@ def _substrate_defaults(scene: "Scene", config: FitConfig,
         if spec.prior is None:
             tables[name] = dataclasses.replace(
                 spec, prior=PriorConfig("normal", centre, SUBSTRATE_RELATIVE_SD * centre))
+        defaults[name] = (centre, 0.5 * centre, 2.0 * centre, False)
+    return defaults, dataclasses.replace(config, parameters=MappingProxyType(tables))
+
+
+#: Default priors of a freed film parameter: normal about the scene's value with these
+#: relative standard deviations (a film's thickness is known to a few percent, its moduli,
+#: unlike a bulk material's, to about a percent).
+FILM_THICKNESS_RELATIVE_SD = 0.05
+FILM_SPEED_RELATIVE_SD = 0.01
+
+
+def _film_defaults(scene: "Scene", config: FitConfig,
+                   source: str) -> tuple[_Defaults, FitConfig]:
+    """Each film's thickness and wave speeds (``film_N_thickness_m``, ``film_N_c_L_m_per_s``,
+    ``film_N_c_T_m_per_s``, N = 1 the top film of ``[[substrate.layers]]``): parameters only
+    where a ``[fit.NAME]`` table asks for them, centred on the scene's value with a normal
+    prior of relative sd :data:`FILM_THICKNESS_RELATIVE_SD` or
+    :data:`FILM_SPEED_RELATIVE_SD` unless the table gives its own; a film the scene does
+    not have is refused."""
+    names = [name for name in FILM_PARAMETERS if name in config.parameters]
+    if not names:
+        return {}, config
+    layers = scene.monolayer.layers
+    defaults: _Defaults = {}
+    tables = dict(config.parameters)
+    for name in names:
+        n = int(name.split("_")[1])
+        if n > len(layers):
+            raise InputError(
+                f"{source}: [fit.{name}]: the scene has {len(layers)} film(s) in "
+                f"[[substrate.layers]], no film {n}")
+        layer = layers[n - 1]
+        if name.endswith("thickness_m"):
+            centre, sd = float(layer.thickness), FILM_THICKNESS_RELATIVE_SD
+        else:
+            speed = layer.material.c_L if "_c_L_" in name else layer.material.c_T
+            centre, sd = float(speed), FILM_SPEED_RELATIVE_SD
+        spec = tables[name]
+        if spec.prior is None:
+            tables[name] = dataclasses.replace(spec, prior=PriorConfig("normal", centre,
+                                                                       sd * centre))
         defaults[name] = (centre, 0.5 * centre, 2.0 * centre, False)
     return defaults, dataclasses.replace(config, parameters=MappingProxyType(tables))
 
