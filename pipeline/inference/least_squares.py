@@ -547,7 +547,7 @@ def _refine(likelihood, u_best, jacobian="numeric"):
     assignment = _assignment(terms)
     used = assignment >= 0
     vary = np.array([p.name not in NUISANCE_PARAMETERS for p in problem.free])
-    width = terms.width_Hz[0][used]
+    width = terms.assigned_width_Hz(assignment)[used]   # a bulk line's on a bulk line
     f = likelihood.f[used]
     rows = np.nonzero(used)[0]
     slots = assignment[used]

@@ -199,6 +199,9 @@ class PeakTerms:
     bulk_line_probability : ndarray, shape (n_sets, n_peaks), or None
         Posterior probability that peak i is a bulk-wave line (the last two columns of
         `branch_probability`); None without the bulk-line term.
+    bulk_line_width_Hz : ndarray, shape (n_sets, n_peaks, 2), or None
+        The frequency width sqrt(s_i^2 + (r_j f_j)^2) (Hz) each peak is compared with on
+        each bulk line; None without the bulk-line term.
     """
 
     log_likelihood: np.ndarray
@@ -211,6 +214,20 @@ class PeakTerms:
     halfwidth_model_Hz: np.ndarray | None = None
     fwhm_width_Hz: np.ndarray | None = None
     bulk_line_probability: np.ndarray | None = None
+    bulk_line_width_Hz: np.ndarray | None = None
+
+    def assigned_width_Hz(self, column: np.ndarray, index: int = 0) -> np.ndarray:
+        """The frequency width (Hz), shape (n_peaks,), of each peak on its `column` of
+        `f_model_Hz` in parameter set `index`: :attr:`width_Hz`, or on a bulk line its
+        :attr:`bulk_line_width_Hz`."""
+        width = self.width_Hz[index]
+        if self.bulk_line_width_Hz is None:
+            return width
+        bulk = np.asarray(column) - (self.f_model_Hz.shape[-1] - len(BULK_LINES))
+        on_line = bulk >= 0
+        rows = np.arange(width.shape[0])
+        return np.where(on_line, self.bulk_line_width_Hz[index, rows, np.clip(bulk, 0, None)],
+                        width)
 
 
 class PeakLikelihood:
@@ -500,8 +517,9 @@ class PeakLikelihood:
             branch_probability = np.exp(
                 np.broadcast_to(ln_keep, ln_inlier.shape)[:, :, None] + ln_branch
                 - log_density[:, :, None])
-            bulk_probability = None
+            bulk_probability = bulk_width = None
             if bulk is not None:
+                bulk_width = bulk[2]
                 f_model, halfwidth, branch_probability = self._with_bulk_columns(
                     f_model, halfwidth, branch_probability, bulk[0],
                     np.exp(bulk[1] - log_density[:, :, None]))
@@ -527,6 +545,7 @@ class PeakLikelihood:
             halfwidth_model_Hz=halfwidth,
             fwhm_width_Hz=fwhm_width,
             bulk_line_probability=bulk_probability,
+            bulk_line_width_Hz=bulk_width,
         )
 
     # ------------------------------------------------------------------ bulk-wave lines
@@ -535,7 +554,8 @@ class PeakLikelihood:
         """The bulk lines at each peak (module docstring, "Bulk-wave lines"): their
         frequencies f_j (1 + delta_j), shape (n_sets, n_peaks, 2) (Hz), and
         ln(lambda / 2 N(f_i; ...)) (times the outlier's width density with measured widths),
-        same shape; -inf for a labelled peak."""
+        same shape; -inf for a labelled peak; and the widths sqrt(s_i^2 + (r_j f_j)^2) (Hz),
+        same shape."""
         substrate = self.problem.monolayer.substrate
         n_sets = width.shape[0]
         speeds = np.stack([
@@ -557,7 +577,7 @@ class PeakLikelihood:
             ln = ln - np.log(OUTLIER_FWHM_RANGE * self.f)[None, :, None]
         if self.labelled.any():
             ln = np.where(self.labelled[None, :, None], -np.inf, ln)
-        return f_line, ln
+        return f_line, ln, scale
 
     def _with_bulk_columns(self, f_model, halfwidth, branch_probability, f_line,
                            line_probability):

@@ -220,17 +220,22 @@ def peak_residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np
     branch = np.argmax(centre.branch_probability[0], axis=1)
     rows = np.arange(len(peaks))
     f_centre = centre.f_model_Hz[0, rows, branch]
-    width = centre.width_Hz[0]
+    width = centre.assigned_width_Hz(branch)
     z = (peaks.f_Hz - f_centre) / width
     spread = likelihood.terms(draws_u)
-    f_draws = spread.f_model_Hz[:, rows, branch]
-    predicted = (f_draws - f_centre) / width + rng.standard_normal(f_draws.shape) \
-        * spread.width_Hz / width
-    with np.errstate(invalid="ignore"):
-        low, high = np.nanquantile(predicted, [0.025, 0.975], axis=0)
     bulk_line = None
+    drawn = branch
     if centre.bulk_line_probability is not None:
         bulk_line = branch >= centre.f_model_Hz.shape[-1] - len(BULK_LINES)
+        # the bulk lines are the last columns, also where the draws have more branches
+        drawn = np.where(bulk_line, branch + spread.f_model_Hz.shape[-1]
+                         - centre.f_model_Hz.shape[-1], branch)
+    f_draws = spread.f_model_Hz[:, rows, drawn]
+    noise = np.stack([spread.assigned_width_Hz(drawn, i) for i in range(f_draws.shape[0])])
+    predicted = (f_draws - f_centre) / width + rng.standard_normal(f_draws.shape) \
+        * noise / width
+    with np.errstate(invalid="ignore"):
+        low, high = np.nanquantile(predicted, [0.025, 0.975], axis=0)
     return Residuals(z=z, low=low, high=high, branch=branch,
                      halfwidth_Hz=centre.halfwidth_model_Hz[0, rows, branch],
                      bulk_line=bulk_line)

@@ -49,7 +49,7 @@ def goodness_of_fit(likelihood: PeakLikelihood, u: np.ndarray, outlier: np.ndarr
     branch = np.argmax(terms.branch_probability[0], axis=-1)          # (n_peaks,)
     rows = np.arange(likelihood.n_peaks)
     f_model = terms.f_model_Hz[0, rows, branch]
-    z = (likelihood.f - f_model) / terms.width_Hz[0]
+    z = (likelihood.f - f_model) / terms.assigned_width_Hz(branch)
     squares = [z[explained] ** 2]
     if likelihood.fwhm is not None and terms.fwhm_width_Hz is not None:
         width_model = 2.0 * terms.halfwidth_model_Hz[0, rows, branch]

@@ -224,3 +224,19 @@ def test_the_bulk_lines_constrain_the_substrate_speeds(tmp_path):
     assert with_lines["substrate_c_T_m_per_s"] < 0.4 * without["substrate_c_T_m_per_s"]
     for name in ("K_N_N_per_m", "K_S_N_per_m"):
         assert_allclose(with_lines[name], without[name], rtol=0.05)
+
+
+def test_a_peak_on_a_bulk_line_is_compared_with_the_line_s_width(tmp_path):
+    """assigned_width_Hz: the noise width s_i on a branch, sqrt(s_i^2 + (r_j f_j)^2) on a
+    bulk line (what the verdict's chi^2 and the residuals use)."""
+    _, peaks, problem, like = _case(tmp_path, 0.1)
+    terms = like.terms(problem.start_u[None, :])
+    best = np.argmax(terms.branch_probability[0], axis=-1)
+    width = terms.assigned_width_Hz(best)
+    added = np.arange(len(peaks)) >= len(peaks) - 8
+    assert_allclose(width[~added], SIGMA, rtol=1e-14)
+    sub = problem.monolayer.substrate
+    for j, (c, d, r) in enumerate(zip((sub.c_T, sub.c_L), BULK_LINE_OFFSET, BULK_LINE_SCATTER)):
+        rows = np.flatnonzero(added)[4 * j:4 * j + 4]
+        f_line = c * peaks.k_rad_per_m[rows] / (2 * math.pi) * (1 + d)
+        assert_allclose(width[rows], np.hypot(SIGMA, r * f_line), rtol=1e-12)
