@@ -88,7 +88,7 @@ N(Gamma_i; 2 Im f_b, t_i) above; the detectability keeps the pole's quality fact
 
 Bulk-wave lines
 ---------------
-On an elastic substrate (``bulk_line_fraction`` among the parameters,
+With ``bulk_line_fraction`` among the parameters (measured or trace-made peaks,
 :mod:`monofit.inference.params`) a peak may also be one of the arrivals at the half-space's
 shear and longitudinal speeds, f_T = c_T k / 2 pi and f_L = c_L k / 2 pi (the branch points
 of the response, :mod:`monofit.models.bulk_lines`; films make none). They are a third term of
@@ -108,8 +108,8 @@ density is the outlier's, uniform on [0, 2 h f_i]. The two lines are the last tw
 of :attr:`PeakTerms.f_model_Hz` (after the branches, padded to the same number of
 columns for every parameter set), with the peak's own measured half width as their model
 width (so a width residual of a bulk line is zero); a labelled peak is on its branch, not
-on a bulk line. Without the parameter (a rigid substrate, or ``bulk_line_fraction`` held at
-0) the likelihood is the one above, bit for bit.
+on a bulk line. Without the parameter (peaks on the solver's branches, or
+``bulk_line_fraction`` held at 0) the likelihood is the one above, bit for bit.
 
 The per-peak posterior probability of the outlier term, q_i = (eps / W) / p(f_i | theta),
 and of each branch, tell which peaks no branch explains (q_i > 0.5: flagged in the result)

@@ -28,13 +28,14 @@ Parameterisations (``[fit] parameterisation``):
 Two nuisance parameters belong to the likelihood (:mod:`monofit.inference.likelihood`):
 ``jitter_Hz``, an unknown extra scatter added in quadrature to the peaks' ``sigma_Hz`` (present
 when the peaks have no ``sigma_Hz``, or when ``[fit] jitter = true``), and
-``outlier_fraction``, the prior probability that a peak lies on no branch. On an elastic
-substrate a third, ``bulk_line_fraction``, is the prior probability that a peak is one of the
+``outlier_fraction``, the prior probability that a peak lies on no branch. A third,
+``bulk_line_fraction``, is the prior probability that a peak is one of the
 bulk-wave lines at c_T k and c_L k (:mod:`monofit.models.bulk_lines`), for peaks that can
 hold them (measured, or extracted from simulated traces; peaks on the solver's branches have
 none): fixed at :data:`DEFAULT_BULK_LINE_FRACTION` for simulated peaks, free (uniform on
-[0, 0.5]) for measured ones, as the outlier fraction; ``[fit.bulk_line_fraction] fixed = true, value = 0``
-takes the term out (the likelihood without it, bit for bit).
+[0, 0.5]) for measured ones, as the outlier fraction;
+``[fit.bulk_line_fraction] fixed = true, value = 0`` takes the term out (the likelihood
+without it, bit for bit).
 
 For isolated spheres on a bare half-space the contact stiffness spread ``stiffness_spread``
 (sd of ln K, :mod:`monofit.models.ensemble`) is a parameter when the scene has one
@@ -93,7 +94,6 @@ from ..formats.parameters import (
 )
 from ..models import Layer, Material, Monolayer, contact_stiffness
 from ..models.ensemble import equivalent_stiffness_spread
-from ..models.names import LADDER
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..formats.peaks import Peaks
@@ -107,7 +107,6 @@ __all__ = [
     "Prior",
     "adhesion_unit_springs",
     "build_problem",
-    "has_bulk_lines",
     "made_from_a_response",
     "is_measured",
 ]
@@ -480,7 +479,7 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     films, config = _film_defaults(scene, config, source)
     defaults.update(films)
     defaults.update(_nuisance_defaults(config, peaks, source))
-    defaults.update(_bulk_line_defaults(scene, config, peaks, model, source))
+    defaults.update(_bulk_line_defaults(config, peaks))
     for name in table_names:
         if name not in defaults:
             why = ("jitter is off (fit.jitter, or the peaks have sigma_Hz)"
@@ -815,27 +814,15 @@ def _prior(spec: ParameterConfig, info: ParameterInfo, value: float, lower: floa
 DEFAULT_BULK_LINE_FRACTION = 0.1
 
 
-def has_bulk_lines(model: str) -> bool:
-    """Whether `model` has an elastic half-space, whose response makes the bulk-wave lines
-    at c_T k and c_L k (:mod:`monofit.models.bulk_lines`); a rigid substrate has none."""
-    return model == "stitched" or (model in LADDER and LADDER[model][0] == "elastic")
-
-
-def _bulk_line_defaults(scene: "Scene", config: FitConfig, peaks: "Peaks", model: str,
-                        source: str) -> _Defaults:
-    """``bulk_line_fraction``: a parameter on an elastic substrate for peaks that can hold
-    bulk-wave lines (measured ones, :func:`is_measured`, and those extracted from simulated
-    traces, :func:`made_from_a_response`) or when a ``[fit.bulk_line_fraction]`` table asks
-    for it; held at :data:`DEFAULT_BULK_LINE_FRACTION` unless measured, then free on
-    [0, 0.5]. A model with a rigid substrate has no bulk lines (the table is then
-    refused)."""
+def _bulk_line_defaults(config: FitConfig, peaks: "Peaks") -> _Defaults:
+    """``bulk_line_fraction``: a parameter for peaks that can hold bulk-wave lines (measured
+    ones, :func:`is_measured`, and those extracted from simulated traces,
+    :func:`made_from_a_response`) or when a ``[fit.bulk_line_fraction]`` table asks for it;
+    held at :data:`DEFAULT_BULK_LINE_FRACTION` unless measured, then free on [0, 0.5]. The
+    lines are the sample's (its substrate is elastic, whatever model approximates its
+    branches): a rigid-base model's fit has the term as well, so that models compared on
+    the same peaks explain the same lines."""
     asked = "bulk_line_fraction" in config.parameters
-    if not has_bulk_lines(model):
-        if asked:
-            raise InputError(
-                f"{source}: [fit.bulk_line_fraction]: the model {model!r} has a rigid "
-                "substrate, which makes no bulk-wave lines (remove the table)")
-        return {}
     measured = is_measured(config, peaks)
     if not (asked or measured or made_from_a_response(peaks)):
         return {}

@@ -5,14 +5,12 @@ import dataclasses
 import math
 
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose
 from scipy import stats
 
 from helpers.fitcases import longwave_case
 from helpers.paths import ROOT as REPO
 from monofit import load_scene
-from monofit.errors import InputError
 from monofit.formats.peaks import Peaks, read_peaks
 from monofit.inference.likelihood import BULK_LINE_OFFSET, BULK_LINE_SCATTER, PeakLikelihood
 from monofit.inference.params import (
@@ -138,13 +136,13 @@ def test_the_defaults_follow_where_the_peaks_come_from(tmp_path):
     free = build_problem(scene, measured, "elastic-longwave").free
     prior = {p.name: p.prior for p in free}["bulk_line_fraction"]
     assert (prior.kind, prior.lower, prior.upper) == ("uniform", 0.0, 0.5)
-    # a rigid substrate makes no bulk lines
-    assert "bulk_line_fraction" not in build_problem(scene, traced, "rigid-effective").fixed
-    scene = load_scene(tmp_path / "test-scene.toml")
+    # the lines are the sample's: a rigid-base model's fit of the same peaks has them too
+    rigid = build_problem(scene, traced, "rigid-effective")
+    assert rigid.fixed["bulk_line_fraction"] == DEFAULT_BULK_LINE_FRACTION
     path = tmp_path / "held.toml"
     path.write_text((tmp_path / "test-scene.toml").read_text() + HELD.format(0.2))
-    with pytest.raises(InputError, match=r"bulk_line_fraction.*rigid substrate"):
-        build_problem(load_scene(path), direct, "rigid-effective")
+    assert build_problem(load_scene(path), direct, "elastic-longwave").fixed[
+        "bulk_line_fraction"] == 0.2
 
 
 def test_the_committed_film_dataset_has_its_bulk_lines_explained():
