@@ -12,7 +12,7 @@ half-space), with the reason a scene is refused; :func:`refuse_spreads` applies 
 consumer  models                                   isolated    bare
 ========  =======================================  ==========  ============
 scene     stiffness_spread, diameter_spread        required    --
-fit       stiffness_spread                         required    required
+fit       stiffness_spread, diameter_spread        required    required
 synth     none (branches of identical spheres)     --          --
 ========  =======================================  ==========  ============
 
@@ -21,7 +21,9 @@ average of touching spheres (:mod:`monofit.models.cpa`) costs about a second a f
 slow for the frequency grid of a simulated trace; for isolated spheres the exact dilute
 average (:mod:`monofit.models.ensemble`) is what ``monofit synth-traces`` simulates. The fit
 broadens the lines of isolated spheres on a bare half-space
-(:func:`monofit.models.broadening.broadened_lines`), by a stiffness spread only. Synthetic
+(:func:`monofit.models.broadening.broadened_lines`), by a stiffness spread; a diameter spread
+is fitted as the stiffness spread that makes the same lines to first order,
+s = sqrt(s_K^2 + (7/3)^2 s_D^2) (:func:`monofit.models.ensemble.equivalent_stiffness_spread`). Synthetic
 peaks (``monofit synth``) are the branches of identical spheres.
 """
 from __future__ import annotations
@@ -83,11 +85,7 @@ SPREAD_SUPPORT: Mapping[str, SpreadSupport] = MappingProxyType({
                      "(monofit.models.response, elastic-discrete) is not yet fast enough for "
                      "simulated traces")),
     "fit": SpreadSupport(
-        "fit", ("stiffness_spread",), isolated_only=True, bare_only=True,
-        unsupported=MappingProxyType({"diameter_spread": (
-            "the fit takes a contact stiffness spread (contact.stiffness_spread) but not a "
-            "diameter spread; remove the key (its lines are close to a stiffness spread of "
-            "7/3 of it)")}),
+        "fit", ("stiffness_spread", "diameter_spread"), isolated_only=True, bare_only=True,
         interacting=("the fit models a {spread} for isolated spheres only (interacting "
                      "disordered spheres need an effective-medium average); remove it to fit "
                      "a homogeneous monolayer"),

@@ -28,16 +28,27 @@ Parameterisations (``[fit] parameterisation``):
 Two nuisance parameters belong to the likelihood (:mod:`monofit.inference.likelihood`):
 ``jitter_Hz``, an unknown extra scatter added in quadrature to the peaks' ``sigma_Hz`` (present
 when the peaks have no ``sigma_Hz``, or when ``[fit] jitter = true``), and
-``outlier_fraction``, the prior probability that a peak lies on no branch.
+``outlier_fraction``, the prior probability that a peak lies on no branch. A third,
+``bulk_line_fraction``, is the prior probability that a peak is one of the
+bulk-wave lines at c_T k and c_L k (:mod:`monofit.models.bulk_lines`), for peaks that can
+hold them (measured, or extracted from simulated traces; peaks on the solver's branches have
+none): fixed at :data:`DEFAULT_BULK_LINE_FRACTION` for simulated peaks, free (uniform on
+[0, 0.5]) for measured ones, as the outlier fraction;
+``[fit.bulk_line_fraction] fixed = true, value = 0`` takes the term out (the likelihood
+without it, bit for bit).
 
 For isolated spheres on a bare half-space the contact stiffness spread ``stiffness_spread``
 (sd of ln K, :mod:`monofit.models.ensemble`) is a parameter when the scene has one
-(``[contact] stiffness_spread``) or a ``[fit.stiffness_spread]`` table asks for it: free by
+(``[contact] stiffness_spread``, or ``[sphere] diameter_spread``: the lines of a diameter
+spread s_D are those of a stiffness spread (7/3) s_D to first order, so the one fitted
+spread is the equivalent sqrt(s_K^2 + (7/3)^2 s_D^2)) or a ``[fit.stiffness_spread]``
+table asks for it: free by
 default, started at the scene's value, log-uniform on :data:`SPREAD_RANGE`, and constrained
 by the measured line widths only, so that a free spread needs the peaks' ``fwhm_Hz``. The
 problem's monolayer is then the mean sphere's (spread 0); the likelihood broadens its lines.
 
-The bare half-space's wave speeds ``substrate_c_L_m_per_s``, ``substrate_c_T_m_per_s`` are
+The half-space's wave speeds ``substrate_c_L_m_per_s``, ``substrate_c_T_m_per_s`` (under any
+films, which keep the scene's properties) are
 nuisance parameters only where a ``[fit.NAME]`` table asks for them (off by default), with a
 normal prior about the scene's value of relative sd :data:`SUBSTRATE_RELATIVE_SD` unless the
 table gives one; :meth:`FitProblem.monolayer_at` is each parameter set's monolayer.
@@ -69,6 +80,7 @@ from scipy import stats
 from ..errors import InputError
 from ..formats.parameters import (
     ADHESION_PARAMETERS,
+    FILM_PARAMETERS,
     NUISANCE_PARAMETERS,
     PARAMETER_TABLE,
     SPREAD_PARAMETERS,
@@ -81,23 +93,28 @@ from ..formats.parameters import (
     contact_parameters,
 )
 from ..formats.spreads import refuse_spreads
-from ..models import Material, Monolayer, contact_stiffness
+from ..models import Layer, Material, Monolayer, contact_stiffness
+from ..models.ensemble import equivalent_stiffness_spread
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..formats.peaks import Peaks
     from ..formats.scene import Scene
 
 __all__ = [
+    "DEFAULT_BULK_LINE_FRACTION",
     "DEFAULT_OUTLIER_FRACTION",
     "FitParameter",
     "FitProblem",
     "Prior",
     "adhesion_unit_springs",
     "build_problem",
+    "made_from_a_response",
     "is_measured",
 ]
 
 
+#: The mixture fractions: sampled in linear space, bounds inside [0, 1).
+_FRACTIONS = ("outlier_fraction", "bulk_line_fraction")
 #: Default ``outlier_fraction``, held fixed: a peak further than about 5 sigma from every
 #: branch is then more likely an outlier than a member of a branch.
 DEFAULT_OUTLIER_FRACTION = 0.01
@@ -350,16 +367,42 @@ class FitProblem:
         """The substrate's wave speeds among the parameters (free or fixed)."""
         return tuple(n for n in SUBSTRATE_PARAMETERS if n in self.names or n in self.fixed)
 
+    @property
+    def film_names(self) -> tuple[str, ...]:
+        """The films' thicknesses and wave speeds among the parameters (free or fixed)."""
+        return tuple(n for n in FILM_PARAMETERS if n in self.names or n in self.fixed)
+
+    @property
+    def per_set_monolayer(self) -> bool:
+        """Each parameter set has its own substrate (speeds or films among the parameters)."""
+        return bool(self.substrate_names or self.film_names)
+
     def monolayer_at(self, values: Mapping[str, np.ndarray], i: int) -> Monolayer:
         """The monolayer of parameter set `i`: :attr:`monolayer` with the substrate's wave
-        speeds of `values` (at its density), if they are parameters."""
-        if not self.substrate_names:
+        speeds of `values` (at its density) and each film's thickness and wave speeds (at
+        its density), where they are parameters."""
+        if not self.per_set_monolayer:
             return self.monolayer
-        sub = self.monolayer.substrate
-        c_L = float(values.get("substrate_c_L_m_per_s", np.full(i + 1, sub.c_L))[i])
-        c_T = float(values.get("substrate_c_T_m_per_s", np.full(i + 1, sub.c_T))[i])
-        return dataclasses.replace(self.monolayer,
-                                   substrate=material_from_speeds(sub.density, c_L, c_T))
+        monolayer = self.monolayer
+
+        def value(name, default):
+            return float(values[name][i]) if name in values else float(default)
+
+        if self.substrate_names:
+            sub = monolayer.substrate
+            monolayer = dataclasses.replace(monolayer, substrate=material_from_speeds(
+                sub.density, value("substrate_c_L_m_per_s", sub.c_L),
+                value("substrate_c_T_m_per_s", sub.c_T)))
+        if self.film_names:
+            layers = []
+            for n, layer in enumerate(monolayer.layers, start=1):
+                film = layer.material
+                layers.append(Layer(
+                    value(f"film_{n}_thickness_m", layer.thickness),
+                    material_from_speeds(film.density, value(f"film_{n}_c_L_m_per_s", film.c_L),
+                                         value(f"film_{n}_c_T_m_per_s", film.c_T))))
+            monolayer = dataclasses.replace(monolayer, layers=tuple(layers))
+        return monolayer
 
     def springs(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Contact springs (N/m) for :func:`monofit.models.solve_batch`, keyed ``K_N`` ... ``G_S``."""
@@ -434,7 +477,10 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
     defaults.update(_spread_defaults(scene, config, peaks, source))
     substrate, config = _substrate_defaults(scene, config, source)
     defaults.update(substrate)
+    films, config = _film_defaults(scene, config, source)
+    defaults.update(films)
     defaults.update(_nuisance_defaults(config, peaks, source))
+    defaults.update(_bulk_line_defaults(config, peaks))
     for name in table_names:
         if name not in defaults:
             why = ("jitter is off (fit.jitter, or the peaks have sigma_Hz)"
@@ -444,7 +490,7 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
             raise InputError(f"{source}: [fit.{name}]: {why}")
     free, fixed = _free_and_fixed(config, defaults, source)
     if not any(p.name in defaults and p.name not in (*NUISANCE_PARAMETERS, *SPREAD_PARAMETERS,
-                                                     *SUBSTRATE_PARAMETERS)
+                                                     *SUBSTRATE_PARAMETERS, *FILM_PARAMETERS)
                for p in free):
         raise InputError(f"{source}: [fit]: every contact parameter is fixed: nothing to fit")
     return FitProblem(
@@ -452,7 +498,8 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
         free=tuple(free),
         fixed=MappingProxyType(fixed),
         # The mean sphere: a spread is a parameter of the problem (``stiffness_spread``).
-        monolayer=dataclasses.replace(scene.monolayer, stiffness_spread=0.0),
+        monolayer=dataclasses.replace(scene.monolayer, stiffness_spread=0.0,
+                                      diameter_spread=0.0),
         model=model,
         interacting=interacting,
         unit_springs=MappingProxyType(unit_springs),
@@ -561,7 +608,7 @@ def _free_and_fixed(config: FitConfig, defaults: _Defaults,
                 f"{where}: start value {value!r} ({origin}) lies outside the bounds "
                 f"[{prior.lower!r}, {prior.upper!r}]; give fit.{name}.value inside them"
             )
-        if name == "outlier_fraction" and value == 0.0 and prior.lower == 0.0:
+        if name in _FRACTIONS and value == 0.0 and prior.lower == 0.0:
             value = min(0.01, 0.5 * prior.upper)  # a start strictly inside: never at a bound
         free.append(FitParameter(name, prior, float(value), log=info.positive))
     return free, fixed
@@ -593,10 +640,6 @@ def _substrate_defaults(scene: "Scene", config: FitConfig,
     if not names:
         return {}, config
     monolayer = scene.monolayer
-    if monolayer.layers:
-        raise InputError(
-            f"{source}: [fit.{names[0]}]: the substrate's speeds are fit parameters of a bare "
-            "half-space only (the scene has [[substrate.layers]] films)")
     defaults: _Defaults = {}
     tables = dict(config.parameters)
     for name in names:
@@ -609,12 +652,55 @@ def _substrate_defaults(scene: "Scene", config: FitConfig,
     return defaults, dataclasses.replace(config, parameters=MappingProxyType(tables))
 
 
+#: Default priors of a freed film parameter: normal about the scene's value with these
+#: relative standard deviations (a film's thickness is known to a few percent, its moduli,
+#: unlike a bulk material's, to about a percent).
+FILM_THICKNESS_RELATIVE_SD = 0.05
+FILM_SPEED_RELATIVE_SD = 0.01
+
+
+def _film_defaults(scene: "Scene", config: FitConfig,
+                   source: str) -> tuple[_Defaults, FitConfig]:
+    """Each film's thickness and wave speeds (``film_N_thickness_m``, ``film_N_c_L_m_per_s``,
+    ``film_N_c_T_m_per_s``, N = 1 the top film of ``[[substrate.layers]]``): parameters only
+    where a ``[fit.NAME]`` table asks for them, centred on the scene's value with a normal
+    prior of relative sd :data:`FILM_THICKNESS_RELATIVE_SD` or
+    :data:`FILM_SPEED_RELATIVE_SD` unless the table gives its own; a film the scene does
+    not have is refused."""
+    names = [name for name in FILM_PARAMETERS if name in config.parameters]
+    if not names:
+        return {}, config
+    layers = scene.monolayer.layers
+    defaults: _Defaults = {}
+    tables = dict(config.parameters)
+    for name in names:
+        n = int(name.split("_")[1])
+        if n > len(layers):
+            raise InputError(
+                f"{source}: [fit.{name}]: the scene has {len(layers)} film(s) in "
+                f"[[substrate.layers]], no film {n}")
+        layer = layers[n - 1]
+        if name.endswith("thickness_m"):
+            centre, sd = float(layer.thickness), FILM_THICKNESS_RELATIVE_SD
+        else:
+            speed = layer.material.c_L if "_c_L_" in name else layer.material.c_T
+            centre, sd = float(speed), FILM_SPEED_RELATIVE_SD
+        spec = tables[name]
+        if spec.prior is None:
+            tables[name] = dataclasses.replace(spec, prior=PriorConfig("normal", centre,
+                                                                       sd * centre))
+        defaults[name] = (centre, 0.5 * centre, 2.0 * centre, False)
+    return defaults, dataclasses.replace(config, parameters=MappingProxyType(tables))
+
+
 def _refuse_spread(scene: "Scene", config: FitConfig, source: str) -> None:
     """A spread the fit cannot model (the ``"fit"`` row of
     :data:`monofit.formats.spreads.SPREAD_SUPPORT`: a stiffness spread of isolated spheres
     on a bare half-space, whose broadened lines are
     :func:`monofit.models.broadening.broadened_lines`), in the scene or asked for by a
-    ``[fit.stiffness_spread]`` table; the fit would otherwise ignore it silently."""
+    ``[fit.stiffness_spread]`` table; the fit would otherwise ignore it silently. A diameter
+    spread of isolated spheres is fitted as the stiffness spread that makes the same lines
+    (:func:`_spread_defaults`)."""
     asked = ({"stiffness_spread": "[fit.stiffness_spread]"}
              if "stiffness_spread" in config.parameters else None)
     refuse_spreads("fit", scene.monolayer, source, asked=asked)
@@ -628,18 +714,24 @@ DEFAULT_SPREAD_START = 0.05
 
 def _spread_defaults(scene: "Scene", config: FitConfig, peaks: "Peaks",
                      source: str) -> _Defaults:
-    """``stiffness_spread``: a parameter when the scene has one or a [fit.stiffness_spread]
-    table asks for it; free by default, constrained by the measured widths only (a spread
+    """``stiffness_spread``: a parameter when the scene has a stiffness or a diameter spread
+    (started at the equivalent stiffness spread sqrt(s_K^2 + (7/3)^2 s_D^2)) or a
+    [fit.stiffness_spread] table asks for it; free by default, constrained by the measured widths only (a spread
     moves the lines by a fraction of their width but broadens them by all of it), so a
     free spread needs the peaks' ``fwhm_Hz``."""
-    spread = scene.monolayer.stiffness_spread
+    monolayer = scene.monolayer
+    # One spread: a diameter spread s_D makes the lines of a stiffness spread (7/3) s_D
+    # (degenerate to first order, :func:`monofit.models.ensemble.equivalent_stiffness_spread`).
+    spread = equivalent_stiffness_spread(monolayer.stiffness_spread, monolayer.diameter_spread)
     spec = config.parameters.get("stiffness_spread")
     if spread == 0 and spec is None:
         return {}
     start = spread if spread > 0 else DEFAULT_SPREAD_START
     fixed = spec is not None and spec.fixed is True
     if not fixed and peaks.fwhm_Hz is None:
-        key = (f"contact.stiffness_spread = {spread!r}" if spread > 0
+        key = (f"contact.stiffness_spread = {monolayer.stiffness_spread!r}"
+               if monolayer.stiffness_spread > 0 else
+               f"sphere.diameter_spread = {monolayer.diameter_spread!r}" if spread > 0
                else "[fit.stiffness_spread]")
         raise InputError(
             f"{source}: {key}: the stiffness spread is a free parameter, but the peaks file "
@@ -701,6 +793,43 @@ def _prior(spec: ParameterConfig, info: ParameterInfo, value: float, lower: floa
             f"{where}.min = {lower!r}: must be positive ({info.name} is fitted as its "
             "logarithm" + (")" if info.positive else f"; a {config.kind} prior needs x > 0)")
         )
-    if info.name == "outlier_fraction" and not (0.0 <= lower and upper < 1.0):
+    if info.name in _FRACTIONS and not (0.0 <= lower and upper < 1.0):
         raise InputError(f"{where}: bounds [{lower!r}, {upper!r}] must lie in [0, 1)")
     return Prior(config.kind, float(lower), float(upper), config.loc, config.scale)
+
+
+#: Default ``bulk_line_fraction``: held at this value for simulated peaks. The committed
+#: datasets made through traces carry 6 to 33 % of their peaks on c_T k or c_L k; any value
+#: of that order assigns a peak within a few widths of a bulk line to it (the outlier term's
+#: density eps / W is far below lambda N(f; f_b, s) there) while it costs a peak on a branch
+#: only ln(1 - eps - lambda) - ln(1 - eps) ~ -0.1, the same for every parameter set.
+DEFAULT_BULK_LINE_FRACTION = 0.1
+
+
+def _bulk_line_defaults(config: FitConfig, peaks: "Peaks") -> _Defaults:
+    """``bulk_line_fraction``: a parameter for peaks that can hold bulk-wave lines (measured
+    ones, :func:`is_measured`, and those extracted from simulated traces,
+    :func:`made_from_a_response`) or when a ``[fit.bulk_line_fraction]`` table asks for it;
+    held at :data:`DEFAULT_BULK_LINE_FRACTION` unless measured, then free on [0, 0.5]. The
+    lines are the sample's (its substrate is elastic, whatever model approximates its
+    branches): a rigid-base model's fit has the term as well, so that models compared on
+    the same peaks explain the same lines."""
+    asked = "bulk_line_fraction" in config.parameters
+    measured = is_measured(config, peaks)
+    if not (asked or measured or made_from_a_response(peaks)):
+        return {}
+    return {"bulk_line_fraction": (DEFAULT_BULK_LINE_FRACTION, 0.0, 0.5, not measured)}
+
+
+#: The note :func:`monofit.studies.synth_traces.peaks_through_traces` writes into a peaks
+#: file (its ``THROUGH_TRACES_NOTE``; a test keeps the two the same).
+_THROUGH_TRACES = " through simulated traces ("
+
+
+def made_from_a_response(peaks: "Peaks") -> bool:
+    """Whether `peaks` were extracted from traces simulated from the surface response (a
+    note ``peaks of scene file X through simulated traces (...)``), which carry the
+    bulk-wave lines as a measurement does; peaks made on the solver's branches (the direct
+    path) have none."""
+    return any(note.startswith("peaks of scene file ") and _THROUGH_TRACES in note
+               for note in peaks.notes)

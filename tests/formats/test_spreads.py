@@ -17,13 +17,14 @@ ALUMINIUM = Material(2700.0, 70e9, 0.35)
 SCENES = ROOT / "data_synthetic" / "scenes"
 
 #: The rule, written out: (consumer, spread, interacting, coated) -> refused. The loader
-#: takes either spread of isolated spheres on any substrate; the fit a stiffness spread of
-#: isolated spheres on a bare half-space; synthetic peaks none.
+#: takes either spread of isolated spheres on any substrate; the fit either spread of
+#: isolated spheres on a bare half-space (a diameter spread as its equivalent stiffness
+#: spread); synthetic peaks none.
 def _refused(consumer, spread, interacting, coated):
     if consumer == "scene":
         return interacting
     if consumer == "fit":
-        return spread == "diameter_spread" or interacting or coated
+        return interacting or coated
     return True  # synth
 
 
