@@ -1,5 +1,18 @@
 """The benchmark scenes shipped with monofit (package data ``monofit.data``, whose source is
-the repository's ``data_synthetic/``)."""
+the repository's ``data_synthetic/``).
+
+The scenes come in groups (:data:`BENCHMARK_GROUPS`), each a folder of ``data_synthetic/``
+with its ``scenes/*.toml`` and their ``peaks/*.csv``:
+
+``ideal``
+    ``data_synthetic/scenes``: perfect samples (identical spheres, loss-free contacts, the
+    substrate known exactly, ideal traces), for the model checks.
+``realistic``
+    ``data_synthetic/realistic/scenes``: samples as they are measured (stiffness spreads and
+    contact loss, lab traces, a substrate off its nominal speeds, contacts that are not DMT's).
+
+A scene's name is unique across the groups, so :func:`benchmark_files` finds it by name.
+"""
 from __future__ import annotations
 
 from importlib import resources
@@ -7,8 +20,9 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["FIGURES_DIR", "PEAKS_DIR", "SCENES_DIR", "benchmark_files", "benchmark_names",
-           "scene_description", "scene_files"]
+__all__ = ["BENCHMARK_GROUPS", "FIGURES_DIR", "PEAKS_DIR", "SCENES_DIR", "benchmark_files",
+           "benchmark_group", "benchmark_names", "group_dirs", "scene_description",
+           "scene_files"]
 
 #: The repository's benchmark folders, relative to a checkout's root (``monofit synth-all``,
 #: ``monofit report`` and ``monofit bench`` read and write them from there).
@@ -16,14 +30,61 @@ SCENES_DIR = Path("data_synthetic") / "scenes"
 PEAKS_DIR = Path("data_synthetic") / "peaks"
 FIGURES_DIR = Path("reports") / "peaks"
 
+#: The groups of benchmark scenes and the folder of each inside ``data_synthetic/`` (the
+#: package data ``monofit.data``), which holds its ``scenes/`` and ``peaks/``.
+BENCHMARK_GROUPS = {"ideal": Path("."), "realistic": Path("realistic")}
+
 
 def _data() -> Path:
     return Path(str(resources.files("monofit.data")))
 
 
-def benchmark_names() -> tuple[str, ...]:
-    """Names of the shipped benchmark scenes, sorted."""
-    return tuple(sorted(path.stem for path in (_data() / "scenes").glob("*.toml")))
+def _group_folder(group: str) -> Path:
+    if group not in BENCHMARK_GROUPS:
+        raise ValueError(f"`group` must be one of {tuple(BENCHMARK_GROUPS)}, got {group!r}")
+    return BENCHMARK_GROUPS[group]
+
+
+def group_dirs(group: str) -> tuple[Path, Path]:
+    """The repository's scene and peaks folders of a benchmark group, relative to a
+    checkout's root, as :data:`SCENES_DIR` and :data:`PEAKS_DIR` are for ``"ideal"``
+    (``monofit synth-all --scenes DIR --peaks-dir DIR`` makes a group's datasets).
+
+    Raises
+    ------
+    ValueError
+        `group` is not one of :data:`BENCHMARK_GROUPS`.
+    """
+    folder = Path("data_synthetic") / _group_folder(group)
+    return folder / "scenes", folder / "peaks"
+
+
+def benchmark_names(group: str | None = "ideal") -> tuple[str, ...]:
+    """Names of the shipped benchmark scenes of `group` (every group with None), sorted.
+
+    Raises
+    ------
+    ValueError
+        `group` is not None nor one of :data:`BENCHMARK_GROUPS`.
+    """
+    groups = tuple(BENCHMARK_GROUPS) if group is None else (group,)
+    return tuple(sorted(path.stem for name in groups
+                        for path in (_data() / _group_folder(name) / "scenes").glob("*.toml")))
+
+
+def benchmark_group(name: str) -> str:
+    """The group (one of :data:`BENCHMARK_GROUPS`) of the shipped benchmark scene `name`.
+
+    Raises
+    ------
+    InputError
+        No benchmark scene has that name.
+    """
+    for group in BENCHMARK_GROUPS:
+        if name in benchmark_names(group):
+            return group
+    raise InputError(f"no benchmark scene named {name!r} (available: "
+                     f"{', '.join(benchmark_names(None))})")
 
 
 def benchmark_files(name: str) -> tuple[Path, Path]:
@@ -32,7 +93,8 @@ def benchmark_files(name: str) -> tuple[Path, Path]:
     Parameters
     ----------
     name : str
-        One of :func:`benchmark_names` (``"silica-isolated"``, ...).
+        A scene of any group, one of ``benchmark_names(None)`` (``"silica-isolated"``,
+        ``"silica-isolated-spread"``, ...).
 
     Returns
     -------
@@ -43,10 +105,8 @@ def benchmark_files(name: str) -> tuple[Path, Path]:
     InputError
         No benchmark scene has that name.
     """
-    names = benchmark_names()
-    if name not in names:
-        raise InputError(f"no benchmark scene named {name!r} (available: {', '.join(names)})")
-    return _data() / "scenes" / f"{name}.toml", _data() / "peaks" / f"{name}.csv"
+    folder = _data() / BENCHMARK_GROUPS[benchmark_group(name)]
+    return folder / "scenes" / f"{name}.toml", folder / "peaks" / f"{name}.csv"
 
 
 def scene_files(directory: str | Path = SCENES_DIR) -> list[Path]:

@@ -5,7 +5,9 @@ Each scene's dataset is made as its ``measurement.dataset`` says (or as `dataset
 ``direct`` from the branches (:func:`monofit.studies.synth.synthesize`), ``traces`` through
 simulated traces and the extraction (:func:`monofit.studies.synth_traces.
 peaks_through_traces`). Every scene is loaded and every output path checked (one file name a
-scene, inside its folder) before anything is written.
+scene, inside its folder) before anything is written. A group of benchmark scenes
+(:data:`monofit.formats.benchmarks.BENCHMARK_GROUPS`: ``ideal``, ``realistic``) is made by
+:func:`synthesize_group`, into its own folders.
 """
 from __future__ import annotations
 
@@ -15,13 +17,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError, model_input
-from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, scene_files
+from ..formats.benchmarks import PEAKS_DIR, SCENES_DIR, group_dirs, scene_files
 from ..formats.files import save_figure
 from ..formats.paths import output_path, refuse_shared_slugs
 from ..formats.peaks import Peaks, write_peaks
 from ..formats.scene import Scene, load_scene
 
-__all__ = ["DATASETS", "DATASET_WORDS", "DatasetTarget", "dataset_targets", "synthesize_all"]
+__all__ = ["DATASETS", "DATASET_WORDS", "DatasetTarget", "dataset_targets", "synthesize_all",
+           "synthesize_group"]
 
 logger = logging.getLogger(__name__)
 
@@ -129,3 +132,22 @@ def synthesize_all(scenes: str | Path | Sequence[str | Path] = SCENES_DIR, *,
         echo(f"{scene.name}: {len(peaks)} peaks ({DATASET_WORDS[way]}) -> {', '.join(written)}")
         made.append((scene, peaks))
     return made
+
+
+def synthesize_group(group: str, *, root: str | Path = ".", figures_dir: str | Path | None = None,
+                     figure: DrawFigure | None = None,
+                     echo: Callable[[str], None] = logger.info) -> list[tuple[Scene, Peaks]]:
+    """:func:`synthesize_all` of the benchmark group `group` (``"ideal"``, ``"realistic"``):
+    the scenes of its folder under `root` (a checkout's root), the datasets into its
+    ``peaks/`` (:func:`monofit.formats.benchmarks.group_dirs`), each as its scene says.
+
+    Raises
+    ------
+    ValueError
+        `group` is not a benchmark group.
+    InputError
+        As :func:`synthesize_all`.
+    """
+    scenes, peaks = group_dirs(group)
+    return synthesize_all(Path(root) / scenes, peaks_dir=Path(root) / peaks,
+                          figures_dir=figures_dir, figure=figure, echo=echo)

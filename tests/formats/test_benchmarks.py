@@ -1,0 +1,108 @@
+"""The shipped benchmark scenes in their groups (``ideal``: data_synthetic/scenes,
+``realistic``: data_synthetic/realistic/scenes), each with its dataset, and the physics each
+realistic scene states, checked against closed forms written out here."""
+import math
+
+import pytest
+from numpy.testing import assert_allclose
+
+from helpers.paths import ROOT
+from monofit import InputError, load_scene, read_peaks
+from monofit.formats.benchmarks import (
+    BENCHMARK_GROUPS,
+    PEAKS_DIR,
+    SCENES_DIR,
+    benchmark_files,
+    benchmark_group,
+    benchmark_names,
+    group_dirs,
+)
+from monofit.studies.lab_traces import lab_settings, walkoff_width
+
+REALISTIC = ROOT / "data_synthetic" / "realistic"
+REALISTIC_SCENES = sorted((REALISTIC / "scenes").glob("*.toml"))
+EXPECTED_REALISTIC = {"silica-isolated-spread"}
+
+
+def _speeds(material):
+    """(c_L, c_T) in m/s of an isotropic solid from E, nu, rho (closed form)."""
+    E, nu, rho = material.youngs_modulus, material.poisson_ratio, material.density
+    return (math.sqrt(E * (1 - nu) / (rho * (1 + nu) * (1 - 2 * nu))),
+            math.sqrt(E / (2 * rho * (1 + nu))))
+
+
+def test_groups_are_their_folders_and_the_names_are_unique():
+    assert tuple(BENCHMARK_GROUPS) == ("ideal", "realistic")
+    assert group_dirs("ideal") == (SCENES_DIR, PEAKS_DIR)
+    assert group_dirs("realistic") == (REALISTIC.relative_to(ROOT) / "scenes",
+                                       REALISTIC.relative_to(ROOT) / "peaks")
+    ideal, realistic = benchmark_names("ideal"), benchmark_names("realistic")
+    assert benchmark_names() == ideal            # the default: the ideal group, as before
+    assert ideal == tuple(sorted(p.stem for p in (ROOT / SCENES_DIR).glob("*.toml")))
+    assert set(realistic) == EXPECTED_REALISTIC
+    assert not set(ideal) & set(realistic)
+    assert benchmark_names(None) == tuple(sorted(ideal + realistic))
+    with pytest.raises(ValueError, match="`group` must be one of"):
+        benchmark_names("real")
+    with pytest.raises(ValueError, match="`group` must be one of"):
+        group_dirs("lab")
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED_REALISTIC) + ["silica-isolated"])
+def test_a_scene_of_either_group_is_found_by_name_with_its_dataset(name):
+    scene_file, peaks_file = benchmark_files(name)
+    group = "ideal" if name == "silica-isolated" else "realistic"
+    assert benchmark_group(name) == group
+    folder = ROOT / "data_synthetic" / BENCHMARK_GROUPS[group]
+    assert (scene_file, peaks_file) == (folder / "scenes" / f"{name}.toml",
+                                        folder / "peaks" / f"{name}.csv")
+    assert peaks_file.is_file(), f"{name}: no dataset (monofit synth-all --scenes ...)"
+    peaks = read_peaks(peaks_file)
+    assert peaks.scene == load_scene(scene_file).name == name
+    assert len(peaks) >= 8
+
+
+def test_an_unknown_name_is_an_input_error_naming_both_groups():
+    with pytest.raises(InputError, match="no benchmark scene named 'silica' .*"
+                                         "silica-isolated-spread.*silica-vertical"):
+        benchmark_files("silica")
+
+
+def test_every_realistic_scene_has_its_dataset_and_nothing_else_is_there():
+    assert {p.stem for p in REALISTIC_SCENES} == EXPECTED_REALISTIC
+    assert {p.stem for p in (REALISTIC / "peaks").glob("*.csv")} == EXPECTED_REALISTIC
+
+
+@pytest.mark.parametrize("path", REALISTIC_SCENES, ids=[p.stem for p in REALISTIC_SCENES])
+def test_a_realistic_scene_is_measured_as_a_lab_measures_and_its_dataset_through_traces(path):
+    from monofit.studies.synth_traces import made_through_traces
+
+    scene = load_scene(path)
+    first = path.read_text(encoding="utf-8").splitlines()[0]
+    assert first.startswith("# description: ") and len(first) > 40
+    assert scene.measurement.realism == "lab" and scene.measurement.dataset == "traces"
+    lab = lab_settings(scene)
+    assert lab is not None
+    # every grating period inside the walk-off bound of the lab spots (q w >= 24)
+    w = walkoff_width(lab.pump_radius_m, lab.probe_radius_m)
+    assert min(scene.measurement.k_rad_per_m) * w >= 24
+    # the loss or the spread that gives the lines their widths
+    assert scene.monolayer.loss_factor > 0
+    peaks = read_peaks(path.parent.parent / "peaks" / f"{scene.name}.csv")
+    assert made_through_traces(peaks) and peaks.fwhm_Hz is not None
+    assert peaks.seed == scene.measurement.seed
+
+
+def test_the_spread_scene_gives_sphere_lines_of_q_about_10():
+    """A lognormal spread s_K of K gives a Gaussian line of sd s_K / 2 in ln f (f ~ K^1/2),
+    FWHM 2 sqrt(2 ln 2) s_K / 2 of f; the loss factor eta a Lorentzian of FWHM eta f
+    (omega^2 ~ K (1 + i eta)). Their Voigt FWHM (Olivero and Longbothum, 0.02 %)."""
+    spread = [scene for scene in map(load_scene, REALISTIC_SCENES)
+              if scene.monolayer.stiffness_spread > 0]
+    assert "silica-isolated-spread" in [scene.name for scene in spread]
+    for scene in spread:
+        name = scene.name
+        s_K, eta = scene.monolayer.stiffness_spread, scene.monolayer.loss_factor
+        gauss = 2 * math.sqrt(2 * math.log(2)) * s_K / 2
+        voigt = 0.5346 * eta + math.sqrt(0.2166 * eta**2 + gauss**2)
+        assert 8 <= 1 / voigt <= 12, (name, 1 / voigt)
