@@ -21,7 +21,7 @@ from monofit.studies.lab_traces import lab_settings, walkoff_width
 
 REALISTIC = ROOT / "data_synthetic" / "realistic"
 REALISTIC_SCENES = sorted((REALISTIC / "scenes").glob("*.toml"))
-EXPECTED_REALISTIC = {"silica-isolated-spread"}
+EXPECTED_REALISTIC = {"silica-isolated-spread", "silica-weak-sphere-springs"}
 
 
 def _speeds(material):
@@ -106,3 +106,18 @@ def test_the_spread_scene_gives_sphere_lines_of_q_about_10():
         gauss = 2 * math.sqrt(2 * math.log(2)) * s_K / 2
         voigt = 0.5346 * eta + math.sqrt(0.2166 * eta**2 + gauss**2)
         assert 8 <= 1 / voigt <= 12, (name, 1 / voigt)
+
+
+def test_the_weak_sphere_springs_are_not_dmt():
+    """G/K = 0.1 and K_S/K_N = G_S/G_N = 0.6, against Mindlin's no-slip ratio
+    4 G*/E* = 2 (1 - nu) / (2 - nu) for two bodies of one material."""
+    scene = load_scene(benchmark_files("silica-weak-sphere-springs")[0])
+    m = scene.monolayer
+    nu = m.sphere.poisson_ratio
+    assert not m.is_isolated
+    mindlin = 2 * (1 - nu) / (2 - nu)
+    assert_allclose(mindlin, 0.9071038251366119, rtol=1e-12)   # silica, nu = 0.17
+    assert_allclose([m.G_N / m.K_N, m.G_S / m.K_S], [0.1, 0.1], rtol=1e-3)
+    assert_allclose([m.K_S / m.K_N, m.G_S / m.G_N], [0.6, 0.6], rtol=1e-3)
+    assert m.stiffness_spread == 0 and m.loss_factor > 0   # touching spheres: loss only
+    assert scene.fit is None                         # "auto": the comparison must find them
