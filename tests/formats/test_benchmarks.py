@@ -21,7 +21,8 @@ from monofit.studies.lab_traces import lab_settings, walkoff_width
 
 REALISTIC = ROOT / "data_synthetic" / "realistic"
 REALISTIC_SCENES = sorted((REALISTIC / "scenes").glob("*.toml"))
-EXPECTED_REALISTIC = {"silica-isolated-spread", "silica-weak-sphere-springs"}
+EXPECTED_REALISTIC = {"silica-isolated-spread", "silica-weak-sphere-springs",
+                      "polystyrene-on-aluminium-glass-240MHz"}
 
 
 def _speeds(material):
@@ -121,3 +122,25 @@ def test_the_weak_sphere_springs_are_not_dmt():
     assert_allclose([m.K_S / m.K_N, m.G_S / m.G_N], [0.6, 0.6], rtol=1e-3)
     assert m.stiffness_spread == 0 and m.loss_factor > 0   # touching spheres: loss only
     assert scene.fit is None                         # "auto": the comparison must find them
+
+
+def test_the_aluminium_glass_variant_resonates_near_240_mhz():
+    """f_N = sqrt(K_N / m) / 2 pi, m = rho pi D^3 / 6 (the sphere on a rigid base); K_S/K_N
+    Mindlin's 4 G*/E* for polystyrene on aluminium, 1/E* = sum (1 - nu^2)/E,
+    1/G* = sum (2 - nu)/G."""
+    from monofit.models import resonances
+
+    scene = load_scene(benchmark_files("polystyrene-on-aluminium-glass-240MHz")[0])
+    m = scene.monolayer
+    mass = m.sphere.density * math.pi * m.diameter**3 / 6
+    f_N = math.sqrt(m.K_N / mass) / (2 * math.pi)
+    assert abs(f_N - 240e6) < 0.5e6
+    assert_allclose(resonances(m)["f_N_Hz"], f_N, rtol=1e-9)
+    sphere, film = m.sphere, m.layers[0].material
+    e_star = 1 / sum((1 - b.poisson_ratio**2) / b.youngs_modulus for b in (sphere, film))
+    g_star = 1 / sum((2 - b.poisson_ratio) * 2 * (1 + b.poisson_ratio) / b.youngs_modulus
+                     for b in (sphere, film))
+    assert_allclose(m.K_S / m.K_N, 4 * g_star / e_star, rtol=1e-4)
+    assert scene.contact["work_of_adhesion_J_m2"] is None   # the springs given directly
+    assert scene.fit.parameterisation == "stiffness"
+    assert scene.measurement.visibility == "substrate"
