@@ -21,8 +21,8 @@ from monofit.studies.lab_traces import lab_settings, walkoff_width
 
 REALISTIC = ROOT / "data_synthetic" / "realistic"
 REALISTIC_SCENES = sorted((REALISTIC / "scenes").glob("*.toml"))
-EXPECTED_REALISTIC = {"silica-isolated-spread", "silica-weak-sphere-springs",
-                      "polystyrene-on-aluminium-glass-240MHz"}
+EXPECTED_REALISTIC = {"silica-isolated-spread", "silica-substrate-off-nominal",
+                      "silica-weak-sphere-springs", "polystyrene-on-aluminium-glass-240MHz"}
 
 
 def _speeds(material):
@@ -107,6 +107,27 @@ def test_the_spread_scene_gives_sphere_lines_of_q_about_10():
         gauss = 2 * math.sqrt(2 * math.log(2)) * s_K / 2
         voigt = 0.5346 * eta + math.sqrt(0.2166 * eta**2 + gauss**2)
         assert 8 <= 1 / voigt <= 12, (name, 1 / voigt)
+
+
+def test_the_off_nominal_scene_is_the_spread_scene_on_a_substrate_half_a_percent_fast():
+    truth = load_scene(benchmark_files("silica-substrate-off-nominal")[0])
+    reference = load_scene(benchmark_files("silica-isolated-spread")[0])
+    nominal = _speeds(reference.monolayer.substrate)   # the handbook's fused silica
+    true = _speeds(truth.monolayer.substrate)
+    assert_allclose(true, [1.005 * c for c in nominal], rtol=1e-9)
+    assert truth.monolayer.substrate.poisson_ratio == reference.monolayer.substrate.poisson_ratio
+    for key, c in zip(("substrate_c_L_m_per_s", "substrate_c_T_m_per_s"), nominal):
+        config = truth.fit.parameters[key]
+        assert config.prior.kind == "normal" and not config.fixed
+        assert_allclose([config.value, config.prior.loc], [c, c], rtol=2e-6, err_msg=key)
+        assert_allclose(config.prior.scale, 0.003 * c, rtol=1e-3, err_msg=key)
+    # the same sample otherwise: spheres, contacts (one work of adhesion: on the stiffer
+    # substrate DMT's springs are 0.33 % stiffer) and measurement
+    assert truth.contact == reference.contact
+    assert_allclose(truth.monolayer.K_N / reference.monolayer.K_N, 1.0033, atol=1e-4)
+    for field in ("sphere", "stiffness_spread", "loss_factor", "area_per_sphere"):
+        assert getattr(truth.monolayer, field) == getattr(reference.monolayer, field), field
+    assert_allclose(truth.measurement.k_rad_per_m, reference.measurement.k_rad_per_m, rtol=0)
 
 
 def test_the_weak_sphere_springs_are_not_dmt():
