@@ -165,3 +165,13 @@ def test_the_aluminium_glass_variant_resonates_near_240_mhz():
     assert scene.contact["work_of_adhesion_J_m2"] is None   # the springs given directly
     assert scene.fit.parameterisation == "stiffness"
     assert scene.measurement.visibility == "substrate"
+
+
+def test_the_docs_table_lists_every_realistic_scene_with_its_peak_count():
+    rows = {}
+    for line in (ROOT / "docs" / "benchmarks-realistic.md").read_text(encoding="utf-8").splitlines():
+        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+        if len(cells) == 3 and cells[0].startswith("`") and cells[1].isdigit():
+            rows[cells[0].strip("`")] = int(cells[1])
+    assert rows == {name: len(read_peaks(benchmark_files(name)[1]))
+                    for name in EXPECTED_REALISTIC}
