@@ -164,7 +164,7 @@ def test_the_aluminium_glass_variant_resonates_near_240_mhz():
     assert_allclose(m.K_S / m.K_N, 4 * g_star / e_star, rtol=1e-4)
     assert scene.contact["work_of_adhesion_J_m2"] is None   # the springs given directly
     assert scene.fit.parameterisation == "stiffness"
-    assert scene.measurement.visibility == "substrate"
+    assert scene.probe.visibility == "substrate"
 
 
 def test_the_docs_table_lists_every_realistic_scene_with_its_peak_count():
