@@ -2,6 +2,7 @@
 chosen by an information criterion, uncertainties from the Fisher information."""
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import warnings
@@ -11,6 +12,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
 from scipy.stats import chi2
+from threadpoolctl import threadpool_limits
 
 from . import _model
 from ._pencil import detect_peaks, detection_threshold, pencil_basis, pencil_poles, spectrum
@@ -50,6 +52,9 @@ class ExtractionWarning(UserWarning):
     """A trace the extraction answered for, with a doubt: a growing line, a clipped signal,
     a better-scoring model left out for a line at a bound."""
 _MAX_DECAY_PER_SAMPLE = 1.0
+#: BLAS threads of one extraction (:func:`_one_blas_thread`); None leaves the library's own
+#: setting (for the benchmark's before/after).
+BLAS_THREADS: int | None = 1
 #: The backgrounds ``background="auto"`` chooses between, by the criterion.
 BACKGROUND_CHOICES = ("exponential", "thermal")
 #: Line envelope settings of :func:`extract_lines`.
@@ -321,6 +326,29 @@ def extract_lines(
     """
     if envelope not in ENVELOPES:
         raise ValueError(f"`envelope` must be one of {list(ENVELOPES)}, got {envelope!r}")
+    with _one_blas_thread():
+        return _extract_lines(time_s, signal, max_lines, background, criterion, start_s,
+                              f_min_Hz, f_max_Hz, pad_factor, false_alarm, min_significance,
+                              envelope)
+
+
+def _one_blas_thread():
+    """A context in which BLAS and LAPACK run on one thread (:data:`BLAS_THREADS`).
+
+    The extraction's matrices are small (N x P, P <= 27; the pencil's L x L with L <= 2K + 2
+    of N): a 2002 x 17 SVD takes 2.7 ms on one thread. A multithreaded OpenBLAS spins its
+    threads on every call, and on a machine whose cores are busy (parallel fits, dask
+    workers, other users) the same SVD took 139 ms and a 2002 x 17 J^T J 2.4 ms against
+    0.10 ms, measured on a loaded 2-core machine: the work is too small to share, so
+    threads only add their waiting."""
+    if BLAS_THREADS is None:
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=BLAS_THREADS, user_api="blas")
+
+
+def _extract_lines(time_s, signal, max_lines, background, criterion, start_s, f_min_Hz,
+                   f_max_Hz, pad_factor, false_alarm, min_significance, envelope) -> LineFit:
+    """:func:`extract_lines` after its first checks (which see)."""
     if criterion not in CRITERIA:
         raise ValueError(f"`criterion` must be one of {sorted(CRITERIA)}, got {criterion!r}")
     if isinstance(max_lines, bool) or not isinstance(max_lines, (int, np.integer)) or max_lines < 0:
@@ -339,15 +367,15 @@ def extract_lines(
     # noise model's coefficients counted as parameters.
     result, refused, _ = min(results, key=lambda item: item[2])
     for message in refused:
-        warnings.warn(message, ExtractionWarning, stacklevel=2)
+        warnings.warn(message, ExtractionWarning, stacklevel=3)
     for line in result.lines:
         if line.fwhm_Hz + GROWING_SIGMAS * line.fwhm_sigma_Hz < 0:
             warnings.warn(f"the line at {line.f_Hz:.6g} Hz grows (fwhm_Hz = {line.fwhm_Hz:.3g} "
                           f"+- {line.fwhm_sigma_Hz:.2g} Hz): the lines of a passive surface "
-                          f"decay; check the trace", ExtractionWarning, stacklevel=2)
+                          f"decay; check the trace", ExtractionWarning, stacklevel=3)
     clipped = _clipped(detection.values)
     if clipped:
-        warnings.warn(clipped, ExtractionWarning, stacklevel=2)
+        warnings.warn(clipped, ExtractionWarning, stacklevel=3)
     return result
 
 
