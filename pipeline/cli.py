@@ -263,8 +263,8 @@ def _parser() -> argparse.ArgumentParser:
 
     extract = commands.add_parser(
         "extract",
-        help="peaks from trace files (matrix pencil + least squares; sigma_Hz from the Fisher "
-        "information)",
+        help="peaks from trace files (matrix pencil + least squares; sigma_Hz from the "
+        "sandwich with the residual's autocorrelation)",
         description="Reads trace files and folders of them, extracts the lines of each "
         "(monofit.extraction.extract_peaks) and writes a peaks file with sigma_Hz; the "
         "widths (fwhm_Hz, fwhm_sigma_Hz), the method and the count of candidate lines left "
@@ -275,6 +275,7 @@ def _parser() -> argparse.ArgumentParser:
                          "(POS/NEG pairs combined), scope tables (--columns, --time-unit)")
     extract.add_argument("--out", required=True, metavar="PEAKS.csv", help="output peaks file")
     _add_trace_options(extract)
+    _add_extraction_options(extract)
     extract.set_defaults(run=_run_extract)
 
     plot = commands.add_parser(
@@ -731,6 +732,30 @@ def _add_trace_options(parser, prefix: str = "") -> None:
                         "also found by file name); may be repeated")
 
 
+def _add_extraction_options(parser) -> None:
+    """The options of the extraction's signal model and sigmas (extract)."""
+    from .extraction import UNCERTAINTIES
+
+    parser.add_argument("--uncertainty", choices=UNCERTAINTIES,
+                        help="how sigma_Hz is stated: 'hac' (default: the least squares' "
+                        "sandwich with the residual's autocorrelation), 'white' (Fisher "
+                        "information of white noise), 'whittle' (of the residual's spectrum), "
+                        "'bootstrap' (linearised block bootstrap)")
+    parser.add_argument("--envelope", choices=("exponential", "auto"),
+                        help="line envelopes: 'exponential' (default) or 'auto' (per line "
+                        "exponential or Gaussian x exponential, by BIC)")
+    parser.add_argument("--background", choices=("exponential", "thermal", "auto", "constant",
+                                                 "none"),
+                        help="background model (default 'exponential'; 'auto' chooses "
+                        "exponential or thermal by BIC)")
+
+
+def _extraction_options(args: argparse.Namespace) -> dict:
+    """The extraction keywords given on the command line (absent ones keep the defaults)."""
+    return {name: getattr(args, name) for name in ("uncertainty", "envelope", "background")
+            if getattr(args, name, None) is not None}
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -802,7 +827,8 @@ def _traces_to_peaks(sources, args: argparse.Namespace):
     """The peaks of trace files, read and started as the trace options say."""
     from .api import peaks_from_traces
 
-    return peaks_from_traces(sources, reading=_trace_reading(args), start_s=args.start)
+    return peaks_from_traces(sources, reading=_trace_reading(args), start_s=args.start,
+                             **_extraction_options(args))
 
 
 def _run_extract(args: argparse.Namespace) -> None:

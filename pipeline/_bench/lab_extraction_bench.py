@@ -90,7 +90,7 @@ from ..studies.synth_traces import default_settings, trace_at, trace_model
 
 __all__ = ["FEATURES", "LabBenchResult", "PERIODS_M", "SCENES", "coverage", "lab_noise",
            "lab_extraction_bench", "line_table", "match_lines", "resolution_table",
-           "truth_lines"]
+           "speed_table", "truth_lines"]
 
 #: The lab features of each case: ``[measurement]`` keys (the lab defaults where a key is on)
 #: and ``[contact]`` keys. ``pretrigger_s = 0`` alone turns the lab path on with every feature
@@ -237,18 +237,24 @@ def match_lines(true_Hz, found_Hz, record_s: float) -> tuple[np.ndarray, np.ndar
     return owner, spurious
 
 
-def _estimates(time_s, signal):
+def _estimates(time_s, signal, options=None, uncertainties=()):
     """The extraction's and the baseline's (f, sigma, fwhm) on the samples from the
-    settling start on, and the record they fit (s)."""
+    settling start on, and the record they fit (s). `options` are passed to
+    :func:`~monofit.extraction.extract_lines`; each of `uncertainties` adds the same lines
+    with their sigmas by that method as ``"extraction:<method>"``."""
     start = settling_start(time_s, signal)
     kept = time_s >= start
     t, s = time_s[kept], signal[kept]
     record = len(t) * (t[1] - t[0])
-    fit = extract_lines(t, s, start_s=None)
-    return record, {
+    fit = extract_lines(t, s, start_s=None, **(options or {}))
+    found = {
         "extraction": [(line.f_Hz, line.sigma_Hz, line.fwhm_Hz) for line in fit.lines],
         "baseline": [(peak.f_Hz, peak.sigma_Hz, peak.fwhm_Hz) for peak in fft_lorentzian(t, s)],
     }
+    for method in uncertainties:
+        found[f"extraction:{method}"] = [(line.f_Hz, line.sigma_Hz, line.fwhm_Hz)
+                                         for line in fit.with_uncertainty(method).lines]
+    return record, found
 
 
 def _summary(errors, sigmas, fwhm_errors, draws):
@@ -322,7 +328,7 @@ def line_table(draws, truth: pd.DataFrame, widths_defined: bool,
 
 
 def _run_case(scene: Scene, wavelength_m: float, feature: str, reps: int,
-              rng: np.random.Generator) -> list[dict]:
+              rng: np.random.Generator, options=None, uncertainties=()) -> list[dict]:
     case = case_scene(scene, wavelength_m, feature)
     k = 2 * math.pi / wavelength_m
     settings = default_settings(case)
@@ -336,7 +342,7 @@ def _run_case(scene: Scene, wavelength_m: float, feature: str, reps: int,
     for _ in range(reps):
         signal = clean.signal + lab_noise(rng, len(clean.signal), dt, settings.bandwidth_Hz,
                                           settings.snr)
-        fitted, estimates = _estimates(clean.time_s, signal)
+        fitted, estimates = _estimates(clean.time_s, signal, options, uncertainties)
         draws.append((fitted, estimates, bulk))
     spots = case.measurement.pump_radius_m is not None or case.measurement.realism == "lab"
     width = walkoff_width(LAB_DEFAULTS["pump_radius_m"], LAB_DEFAULTS["probe_radius_m"])
@@ -407,7 +413,8 @@ def resolution_table(reps: int, rng: np.random.Generator, snrs=(100.0, 1000.0)) 
 def lab_extraction_bench(*, reps: int = 50, seed: int = 20261217, scenes=SCENES,
                          periods_m=PERIODS_M, features=tuple(FEATURES),
                          resolution_reps: int | None = None,
-                         verbose: bool = True) -> LabBenchResult:
+                         verbose: bool = True, options=None,
+                         uncertainties=()) -> LabBenchResult:
     """Run the benchmark (module docstring).
 
     Parameters
@@ -426,6 +433,13 @@ def lab_extraction_bench(*, reps: int = 50, seed: int = 20261217, scenes=SCENES,
         Draws of the resolution table (default `reps`; 0 skips it).
     verbose : bool
         Print the tables and the time taken.
+    options : dict, optional
+        Keywords of :func:`~monofit.extraction.extract_lines` (``background``,
+        ``envelope``, ``uncertainty``, ...): the extraction measured (default: its
+        defaults).
+    uncertainties : sequence of str
+        Covariance methods (:data:`monofit.extraction.UNCERTAINTIES`) whose sigmas of the
+        same lines are scored beside, as methods ``"extraction:<method>"`` (no refit).
 
     Raises
     ------
@@ -445,7 +459,7 @@ def lab_extraction_bench(*, reps: int = 50, seed: int = 20261217, scenes=SCENES,
     streams = np.random.default_rng(seed).spawn(len(cases) + 1)
     rows = []
     for rng, (scene, wavelength, feature) in zip(streams, cases):
-        rows += _run_case(scene, wavelength, feature, reps, rng)
+        rows += _run_case(scene, wavelength, feature, reps, rng, options, uncertainties)
     lines = pd.DataFrame(rows)
     n_resolution = reps if resolution_reps is None else resolution_reps
     resolution = (resolution_table(n_resolution, streams[-1]) if n_resolution
@@ -464,3 +478,49 @@ def lab_extraction_bench(*, reps: int = 50, seed: int = 20261217, scenes=SCENES,
 def _interacting(scene: Scene) -> bool:
     """Whether the spheres are coupled to each other (sphere-sphere springs)."""
     return scene.monolayer.G_N > 0 or scene.monolayer.G_S > 0
+
+
+def speed_table(traces, options=None, settings=(None, 1)) -> pd.DataFrame:
+    """CPU and wall seconds of :func:`~monofit.extraction.extract_lines` per trace under each
+    BLAS thread setting (:data:`monofit.extraction._lines.BLAS_THREADS`: None leaves the
+    library's own threads, an integer limits them), in one process, from each trace's
+    settling start; the least squares' calls and function evaluations, and the lines found.
+
+    Parameters
+    ----------
+    traces : sequence of (str, ndarray, ndarray)
+        (label, time_s, signal) of each trace.
+    options : dict, optional
+        Keywords of :func:`~monofit.extraction.extract_lines`.
+    settings : sequence of int or None
+        The thread settings compared, in turn for each trace.
+    """
+    from ..extraction import _lines
+
+    rows = []
+    saved = _lines.BLAS_THREADS, _lines.least_squares
+    counts = []
+
+    def counted(*args, **kwargs):
+        result = saved[1](*args, **kwargs)
+        counts.append(result.nfev)
+        return result
+
+    try:
+        _lines.least_squares = counted
+        for label, time_s, signal in traces:
+            start = settling_start(time_s, signal)
+            for threads in settings:
+                _lines.BLAS_THREADS = threads
+                counts.clear()
+                cpu, wall = time.process_time(), time.perf_counter()
+                fit = extract_lines(time_s, signal, start_s=start, **(options or {}))
+                rows.append({"trace": label, "blas_threads": threads or "library",
+                             "cpu_s": time.process_time() - cpu,
+                             "wall_s": time.perf_counter() - wall,
+                             "least_squares_calls": len(counts),
+                             "evaluations": int(sum(counts)),
+                             "lines_MHz": " ".join(f"{f / 1e6:.3f}" for f in fit.f_Hz)})
+    finally:
+        _lines.BLAS_THREADS, _lines.least_squares = saved
+    return pd.DataFrame(rows)

@@ -1,6 +1,6 @@
 """Extraction: from transient-grating traces to dispersion peaks.
 
-Pure numpy/scipy (pandas for the peaks table).
+Pure numpy/scipy (pandas for the peaks table; threadpoolctl keeps BLAS on one thread).
 
 May import: :mod:`monofit.errors`, :mod:`monofit.formats` (its benchmark,
 :mod:`monofit._bench.extraction_bench`, reads trace files and draws figures). Units: times in s, frequencies in Hz.
@@ -19,6 +19,7 @@ trace is fitted from by default: after the pump and the settling), :func:`cramer
 """
 from ._lines import (
     CRITERIA,
+    UNCERTAINTIES,
     DetectionSpectrum,
     ExtractionWarning,
     LineEstimate,
@@ -32,6 +33,7 @@ from .crb import CramerRao, cramer_rao_bound, damped_sinusoids
 
 __all__ = [
     "CRITERIA",
+    "UNCERTAINTIES",
     "PEAK_TABLE_COLUMNS",
     "CramerRao",
     "DetectionSpectrum",

@@ -10,14 +10,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.signal import lfilter
 from scipy.stats import chi2
 from threadpoolctl import threadpool_limits
 
 from . import _model
+from ._uncertainty import METHODS as UNCERTAINTIES
+from ._uncertainty import parameter_covariance
 from ._pencil import detect_peaks, detection_threshold, pencil_basis, pencil_poles, spectrum
 
-__all__ = ["CRITERIA", "DetectionSpectrum", "ExtractionWarning", "LineEstimate", "LineFit",
+__all__ = ["CRITERIA", "UNCERTAINTIES", "DetectionSpectrum", "ExtractionWarning", "LineEstimate", "LineFit",
            "detection_spectrum", "extract_lines"]
 
 logger = logging.getLogger(__name__)
@@ -67,9 +68,12 @@ class LineEstimate:
 
     Conventions: t0 is the time of the trace's first sample; gamma (1/s) is the amplitude
     decay rate, so the power spectrum of the line is a Lorentzian of full width at half
-    maximum ``fwhm_Hz = gamma / pi`` (Hz). Every ``*_sigma*`` is a 1-sigma uncertainty from
-    the Fisher information at the least-squares optimum, the noise variance estimated from
-    the residual (white Gaussian noise, or autoregressive: :attr:`LineFit.noise_ar`).
+    maximum ``fwhm_Hz = gamma / pi`` (Hz). Every ``*_sigma*`` is a 1-sigma uncertainty at
+    the least-squares optimum (of the whitened samples when an autoregressive noise model
+    was fitted, :attr:`LineFit.noise_ar`) by the method of :attr:`LineFit.uncertainty`:
+    by default the sandwich of the residual's autocorrelation, which holds where the
+    residual is not white (band-limited noise, a misfit envelope or background); ``"white"``
+    is the Fisher information of white noise.
 
     Attributes
     ----------
@@ -160,6 +164,10 @@ class LineFit:
         Coefficients (phi_1 ... phi_p) of the autoregressive noise model the lines were
         fitted under (generalised least squares on the whitened samples; ``noise_sigma`` is
         then the innovation's standard deviation), empty for white noise.
+    uncertainty : str
+        How the sigmas and ``covariance`` are stated, one of :data:`UNCERTAINTIES`
+        (:mod:`monofit.extraction._uncertainty`); :meth:`with_uncertainty` states them by
+        another.
     """
 
     lines: tuple[LineEstimate, ...]
@@ -182,6 +190,23 @@ class LineFit:
     noise_ar: tuple = ()
     _gauss: tuple = field(default=(), repr=False)
     _pump: float = field(default=1.0, repr=False)
+    uncertainty: str = "white"
+    _restate: object = field(default=None, repr=False)
+
+    def with_uncertainty(self, method: str) -> "LineFit":
+        """The same lines with their sigmas and covariance stated by `method` (one of
+        :data:`UNCERTAINTIES`, :mod:`monofit.extraction._uncertainty`): no refit, the
+        Jacobian and residual at the optimum are kept.
+
+        Raises
+        ------
+        ValueError
+            `method` is not one of them.
+        """
+        if method not in UNCERTAINTIES:
+            raise ValueError(f"`uncertainty` must be one of {list(UNCERTAINTIES)}, got "
+                             f"{method!r}")
+        return self._restate(method)
 
     @property
     def f_Hz(self) -> np.ndarray:
@@ -247,6 +272,7 @@ def extract_lines(
     false_alarm: float = 0.01,
     min_significance: float = 4.0,
     envelope: str = "exponential",
+    uncertainty: str = "hac",
 ) -> LineFit:
     """Extract the damped sinusoids (lines) of one transient-grating trace.
 
@@ -265,8 +291,9 @@ def extract_lines(
     per sample); (5) when the residual is not white (an AR(p) model, p <= 2, beats white
     noise by BIC and a likelihood-ratio test at level 1e-6), steps 3 and 4 are repeated on
     the samples whitened by that model (generalised least squares); (6) uncertainties are
-    the inverse Fisher information at the optimum (of the whitened samples), the noise
-    variance RSS / (N - p - P). The trace is divided by its largest magnitude before its
+    the sandwich covariance of the least squares at the optimum (of the whitened samples)
+    with the residual's autocorrelation as its middle (`uncertainty`), or the inverse
+    Fisher information with the noise variance RSS / (N - p - P). The trace is divided by its largest magnitude before its
     mean and spread are taken (no overflow at 1e200, no underflow at 1e-300). Warnings
     (:class:`ExtractionWarning`): a growing line, a clipped trace.
 
@@ -311,6 +338,14 @@ def extract_lines(
         exp(-beta tau) / sqrt(tau), tau the time from the pump (the largest excursion of the
         samples before `start_s`; one sample before t0 when none are left out);
         ``"auto"``: ``"exponential"`` or ``"thermal"``, whichever scores lower.
+    uncertainty : {"hac", "white", "whittle", "bootstrap"}
+        How the sigmas are stated (:mod:`monofit.extraction._uncertainty`): ``"hac"``
+        (default) the least squares' sandwich covariance with the residual's
+        autocorrelation (Newey-West, Andrews' bandwidth); ``"white"`` the inverse Fisher
+        information of white noise; ``"whittle"`` that of the residual's smoothed
+        spectrum; ``"bootstrap"`` a linearised moving-block bootstrap of the residual. The
+        lines themselves do not depend on it (nor does the choice of their number, made
+        with white-noise significances of the whitened samples).
 
     Returns
     -------
@@ -326,10 +361,14 @@ def extract_lines(
     """
     if envelope not in ENVELOPES:
         raise ValueError(f"`envelope` must be one of {list(ENVELOPES)}, got {envelope!r}")
+    if uncertainty not in UNCERTAINTIES:
+        raise ValueError(f"`uncertainty` must be one of {list(UNCERTAINTIES)}, got "
+                         f"{uncertainty!r}")
     with _one_blas_thread():
-        return _extract_lines(time_s, signal, max_lines, background, criterion, start_s,
-                              f_min_Hz, f_max_Hz, pad_factor, false_alarm, min_significance,
-                              envelope)
+        result = _extract_lines(time_s, signal, max_lines, background, criterion, start_s,
+                                f_min_Hz, f_max_Hz, pad_factor, false_alarm,
+                                min_significance, envelope)
+        return result if uncertainty == "white" else result.with_uncertainty(uncertainty)
 
 
 def _one_blas_thread():
@@ -788,7 +827,15 @@ class _Setting:
         """`x` (shape (N,) or (N, P)) through the whitening filter, shape (n_eff, ...)."""
         if self.whiten is None:
             return x
-        return lfilter(self.whiten, [1.0], x, axis=0)[len(self.whiten) - 1:]
+        # The FIR filter written out, out_i = sum_l w_l x_(i+p-l) for i = 0 ... N - p - 1
+        # (lfilter's valid part; lfilter along axis 0 of a Jacobian loops over its columns
+        # in Python, 0.29 ms against 0.07 ms for 2000 x 21).
+        order = len(self.whiten) - 1
+        size = len(x)
+        out = self.whiten[0] * x[order:]
+        for lag in range(1, order + 1):
+            out = out + self.whiten[lag] * x[order - lag: size - lag]
+        return out
 
     def pinned(self, theta, k) -> list[tuple[str, str]]:
         """(kind, description) of each of the `k` lines of `theta` that sits at a bound of
@@ -965,14 +1012,11 @@ def _residual_start(setting, previous: _Fit, pad_factor):
 
 
 def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candidates,
-              criterion, scores, noise=()) -> LineFit:
+              criterion, scores, noise=(), uncertainty="white") -> LineFit:
     n_samples = len(setting.n)
     dof = max(setting.n_eff - fit.size, 1)
     variance = fit.rss / dof
-    if fit.size:
-        covariance = _model.covariance_from_jacobian(fit.jacobian, variance)
-    else:
-        covariance = np.empty((0, 0))
+    covariance = parameter_covariance(fit.jacobian, fit.residual, dof, uncertainty)
     theta = fit.theta
     # Amplitudes carry the signal's scale, applied after the propagation: a trace of order
     # 1e200 has finite amplitudes and sigmas although the amplitude variances (1e400)
@@ -1038,6 +1082,9 @@ def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candid
         noise_ar=tuple(noise),
         _gauss=tuple(fit.gauss),
         _pump=setting.pump,
+        uncertainty=uncertainty,
+        _restate=lambda method: _line_fit(fit, setting, k, dt, t0, scale, offset, n_detected,
+                                          n_candidates, criterion, scores, noise, method),
     )
 
 

@@ -11,6 +11,7 @@ import pandas as pd
 
 from ..errors import FitError, InputError
 from ._lines import ExtractionWarning, LineFit, extract_lines
+from ._uncertainty import DESCRIPTIONS
 
 __all__ = ["PEAK_TABLE_COLUMNS", "ExtractedPeaks", "extract_peaks"]
 
@@ -135,8 +136,8 @@ def extract_peaks(traces, *, start_s=None, **options) -> ExtractedPeaks:
         logger.info("%s: %d lines, %d rejected", name, len(fit.lines), fit.n_rejected)
     criterion = fits[0].criterion.upper()
     notes.insert(0, "extraction: matrix pencil + least squares of damped sinusoids and "
-                    f"background; number of lines by {criterion}; sigma from the Fisher "
-                    "information; fwhm_Hz = decay rate / pi")
+                    f"background; number of lines by {criterion}; sigma from "
+                    f"{DESCRIPTIONS[fits[0].uncertainty]}; fwhm_Hz = decay rate / pi")
     notes.insert(1, f"extraction: {total_rejected} candidate lines below the criterion left "
                     f"out in {len(traces)} traces")
     length_column = "wavelength_m" if use_wavelength else "k_rad_per_m"

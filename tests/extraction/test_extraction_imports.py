@@ -5,9 +5,9 @@ from pathlib import Path
 import monofit.extraction
 
 PACKAGE = Path(monofit.extraction.__file__).parent
-STANDARD = {"__future__", "argparse", "dataclasses", "logging", "math", "time", "warnings",
-            "pathlib"}
-THIRD_PARTY = {"numpy", "scipy", "pandas"}
+STANDARD = {"__future__", "argparse", "contextlib", "dataclasses", "logging", "math", "time",
+            "warnings", "pathlib"}
+THIRD_PARTY = {"numpy", "scipy", "pandas", "threadpoolctl"}
 PIPELINE = {"errors"}
 BENCH_ONLY = {"matplotlib", "formats.files", "formats.traces", "formats"}
 

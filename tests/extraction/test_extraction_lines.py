@@ -38,8 +38,13 @@ def test_three_lines_on_a_background(seed):
     fit = extract_lines(TIME, clean(THREE) + rng.normal(0, sigma, N))
     crb = bound(THREE, sigma)
     assert_recovered(fit, THREE, crb)
-    # The stated sigmas are the bound at the estimate, the noise estimated: within 15 %.
-    assert_allclose(fit.sigma_Hz, crb.sigma_Hz, rtol=0.15)
+    # The white-noise Fisher sigmas are the bound at the estimate, the noise estimated:
+    # within 15 %. The default sandwich estimates the same from the residual's
+    # autocorrelation, a noisier estimate: over seeds 1-15 its sigma / bound was 0.95 on
+    # average, 0.64 to 1.2 per line (the white one 0.91 to 1.06).
+    assert_allclose(fit.with_uncertainty("white").sigma_Hz, crb.sigma_Hz, rtol=0.15)
+    assert fit.uncertainty == "hac"
+    assert_allclose(fit.sigma_Hz, crb.sigma_Hz, rtol=0.4)
     assert_allclose(fit.noise_sigma, sigma, rtol=0.15)
     assert fit.n_rejected == fit.n_candidates - 3 >= 0
     assert fit.success
