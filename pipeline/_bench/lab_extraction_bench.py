@@ -379,16 +379,22 @@ def _lab_pair(rng, time_s, truth, snr):
     return dt * np.arange(-n_before, n_after), signal
 
 
-def resolution_table(reps: int, rng: np.random.Generator, snrs=(100.0, 1000.0)) -> pd.DataFrame:
+def resolution_table(reps: int, rng: np.random.Generator, snrs=(100.0, 1000.0),
+                     options=None, ideal: bool = True) -> pd.DataFrame:
     """Fraction of draws resolving two lines 0.5 / T apart (module docstring), ideal and lab,
     extraction and baseline: the right number of lines, each within a quarter of the
-    separation of its own."""
+    separation of its own. `options` are the lab traces' extraction keywords
+    (:func:`~monofit.extraction.extract_lines`); without `ideal` the ideal rows are left
+    out."""
     from .extraction_bench import DT_S, FWHM_HZ, N_SAMPLES, extraction_bench
 
-    ideal = extraction_bench(reps=reps, seed=int(rng.integers(2**31)), snrs=(),
-                             separations=(0.5,), pair_snrs=tuple(snrs), verbose=False).table
-    rows = [{"trace": "ideal", "snr": row.snr, "method": row.method,
-             "resolved": row.resolved} for row in ideal.itertuples()]
+    seed = int(rng.integers(2**31))
+    rows = []
+    if ideal:
+        table = extraction_bench(reps=reps, seed=seed, snrs=(), separations=(0.5,),
+                                 pair_snrs=tuple(snrs), verbose=False).table
+        rows = [{"trace": "ideal", "snr": row.snr, "method": row.method,
+                 "resolved": row.resolved} for row in table.itertuples()]
     time_s = np.arange(N_SAMPLES) * DT_S
     record = N_SAMPLES * DT_S
     half = 0.25 / record
@@ -399,7 +405,7 @@ def resolution_table(reps: int, rng: np.random.Generator, snrs=(100.0, 1000.0)) 
         hits = {"extraction": 0, "baseline": 0}
         for _ in range(reps):
             t, signal = _lab_pair(rng, time_s, truth, snr)
-            _, estimates = _estimates(t, signal)
+            _, estimates = _estimates(t, signal, options)
             for method, found in estimates.items():
                 found = sorted(f for f, _, _ in found)
                 near = [f for f in found if abs(f - 200e6) < 2.0 / record]
@@ -462,7 +468,7 @@ def lab_extraction_bench(*, reps: int = 50, seed: int = 20261217, scenes=SCENES,
         rows += _run_case(scene, wavelength, feature, reps, rng, options, uncertainties)
     lines = pd.DataFrame(rows)
     n_resolution = reps if resolution_reps is None else resolution_reps
-    resolution = (resolution_table(n_resolution, streams[-1]) if n_resolution
+    resolution = (resolution_table(n_resolution, streams[-1], options=options) if n_resolution
                   else pd.DataFrame(columns=["trace", "snr", "method", "resolved"]))
     seconds = time.perf_counter() - start
     if verbose:

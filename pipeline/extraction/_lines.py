@@ -331,8 +331,9 @@ def extract_lines(
         Line envelopes: every line exponential (a Lorentzian), or per line exponential or
         Gaussian x exponential (a Voigt line, ``exp(-g t - (t / tau_g)^2)``: the walk-off
         of a wave packet out of the probe spot), chosen by the criterion (:func:`_envelopes`).
-        A Gaussian envelope also fits the beat of two unresolved lines, so ``"auto"`` is
-        for lines known to be apart by more than 1 / T.
+        A Gaussian envelope also fits the beat of two lines less than 1 / T apart: the
+        exponential lines' own fits compete beside the enveloped ones at every K
+        (:func:`_search`).
     background : {"exponential", "thermal", "auto", "constant", "none"}
         (Besides those above.) ``"thermal"``: offset + c1 erfc(sqrt(beta tau)) + c2
         exp(-beta tau) / sqrt(tau), tau the time from the pump (the largest excursion of the
@@ -429,9 +430,9 @@ def _extract_with(detection, max_lines, score, criterion, pad_factor, min_signif
     k_max = min(max_lines, max(1, 2 * n_detected)) if max_lines else 0
     basis = pencil_basis(residual, 2 * k_max + 2) if k_max else None
 
-    fits, scores = _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor,
-                           gaussian=gaussian)
-    chosen, refused = _choose(fits, scores, setting, min_significance, score)
+    fits, scores, plain = _search(setting, basis, residual, peaks, rate0, k_max, score,
+                                  pad_factor, gaussian=gaussian)
+    chosen, refused = _choose(fits, scores, setting, min_significance, score, plain)
     n_candidates = max(k for k, _ in scores)
     # Correlated noise: the white-noise criterion and significance take its slow (or
     # narrow-band) wandering for lines. When the residual of the chosen model is not white
@@ -446,9 +447,9 @@ def _extract_with(detection, max_lines, score, criterion, pad_factor, min_signif
             break
         noise = tuple(float(c) for c in coefficients)
         setting = replace(setting, whiten=np.concatenate(([1.0], -np.asarray(noise))))
-        fits, scores = _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor,
-                               previous=fits, gaussian=gaussian)
-        chosen, refused = _choose(fits, scores, setting, min_significance, score)
+        fits, scores, plain = _search(setting, basis, residual, peaks, rate0, k_max, score,
+                                      pad_factor, previous=fits, gaussian=gaussian)
+        chosen, refused = _choose(fits, scores, setting, min_significance, score, plain)
         n_candidates = max(n_candidates, max(k for k, _ in scores))
     best = chosen.n_lines
     logger.debug("scores %s: %d lines of %d candidates", scores, best, n_candidates)
@@ -462,26 +463,44 @@ def _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor, pr
             gaussian=False):
     """Fits of K = 0, 1, ... lines (step 3 of :func:`extract_lines`) until one more line
     does not lower the score; `previous` (fits of another noise model) adds its K-line
-    optimum as a start. Returns (fits by K, [(K, score)])."""
+    optimum as a start. Returns (fits by K, [(K, score)], exponential fits by K).
+
+    With `gaussian` each K's best fit has its envelopes tried (:func:`_envelopes`), and the
+    best fit of exponential lines only is kept beside it and grows its own ladder (its
+    residual's strongest peak is a start of the next K): a Gaussian envelope fits the beat
+    of two lines less than 1 / T apart, and a ladder grown from that Gaussian line alone
+    never reached the two lines (0.5 / T apart at SNR 100, 6 of 10 draws merged)."""
     n_samples = setting.n_eff
     fits: dict[int, _Fit] = {0: setting.refine([], [], rate0)}
+    plain: dict[int, _Fit] = {0: fits[0]} if gaussian else {}
     scores = [(0, score(fits[0].rss, n_samples, fits[0].size))]
-    best = 0
+    best, best_score = 0, scores[0][1]
     for k in range(1, k_max + 1):
         starts = [_pencil_start(setting, basis, residual, k, peaks, rate0)]
         starts.append(_residual_start(setting, fits[k - 1], pad_factor))
+        if gaussian and plain[k - 1] is not fits[k - 1]:
+            starts.append(_residual_start(setting, plain[k - 1], pad_factor))
         if previous is not None and k in previous:
             starts.append(_fit_start(setting, previous[k]))
         candidates = [setting.refine(*start) for start in starts if start[0] is not None]
         fits[k] = min(candidates, key=lambda fit: fit.rss)
+        ladder = score(fits[k].rss, n_samples, fits[k].size)
         if gaussian:
+            exponential = [fit for fit in candidates if not fit.gauss]
+            if exponential:
+                plain[k] = min(exponential, key=lambda fit: fit.rss)
             fits[k] = _envelopes(setting, fits[k], score)
+            ladder = score(fits[k].rss, n_samples, fits[k].size)
+            if k in plain:
+                ladder = min(ladder, score(plain[k].rss, n_samples, plain[k].size))
+            else:
+                plain[k] = fits[k]
         scores.append((k, score(fits[k].rss, n_samples, fits[k].size)))
-        if scores[-1][1] < scores[best][1]:
-            best = k
+        if ladder < best_score:
+            best, best_score = k, ladder
         else:
             break  # one more line did not pay: stop
-    return fits, scores
+    return fits, scores, plain
 
 
 def _envelopes(setting, fit: _Fit, score) -> _Fit:
@@ -511,7 +530,7 @@ def _envelopes(setting, fit: _Fit, score) -> _Fit:
     return best
 
 
-def _choose(fits, scores, setting, min_significance, score):
+def _choose(fits, scores, setting, min_significance, score, plain=None):
     """The fit of lowest score among the models whose every line is significant and has no
     parameter at a bound (step 4), and a message for each better-scoring significant model
     refused for a growing line.
@@ -519,10 +538,16 @@ def _choose(fits, scores, setting, min_significance, score):
     A model with lines that fail (below `min_significance`, or at a bound) is not thrown
     away whole: those lines are dropped and the rest refitted from where they were, and that
     smaller model competes by its own score. One badly determined line (the misfit of a
-    background pinned at the band's edge) thus never vetoes a line at 60 sigma."""
+    background pinned at the band's edge) thus never vetoes a line at 60 sigma. `plain`
+    (exponential-envelope fits by K, :func:`_search`) competes beside `fits` where it
+    differs."""
     candidates, refused = [], []
+    models = []
     for k, value in scores:
-        fit = fits[k]
+        models.append((k, value, fits[k]))
+        if plain and k in plain and plain[k] is not fits[k]:
+            models.append((k, score(plain[k].rss, setting.n_eff, plain[k].size), plain[k]))
+    for k, value, fit in models:
         bad = _failing(fit, setting, min_significance)
         pinned = setting.pinned(fit.theta, k)
         growing = [text for kind, text in pinned if kind == "growing"]

@@ -105,3 +105,31 @@ def test_walkoff_coverage_within_binomial_error():
     error = math.sqrt(0.95 * 0.05 / draws)
     assert abs(coverage["f"] - 0.95) < 3 * error, coverage
     assert abs(coverage["fwhm"] - 0.95) < 3 * error, coverage
+
+
+def test_two_lines_half_a_bin_apart_are_not_merged_into_one_gaussian_line():
+    # Two exponential lines 0.5 / T apart beat as cos(pi df t) over the record: half a beat
+    # period, which one line with a Gaussian envelope also fits. Grown from that Gaussian
+    # line alone the ladder never reached the two lines (6 of these 10 draws merged, 3
+    # resolved); with the exponential fits' own ladder beside it, 9 of 10 are resolved
+    # (each line within a quarter of the separation) and none merged. The lines are
+    # written out from their closed form; white noise, SNR 100 per line.
+    size, dt = 400, 0.5e-9
+    record = size * dt
+    half = 0.25 / record
+    time = np.arange(size) * dt
+    truth = np.array([200e6 - half, 200e6 + half])
+    rate = math.pi * 3e6  # FWHM 3 MHz
+    clean = sum(np.exp(-rate * time) * np.cos(2 * math.pi * f * time + phase)
+                for f, phase in zip(truth, (0.4, -1.9)))
+    resolved = merged = 0
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        fit = extract_lines(time, clean + rng.normal(0, 0.01, size), envelope="auto",
+                            background="constant")
+        near = sorted(line.f_Hz for line in fit.lines if abs(line.f_Hz - 200e6) < 2 / record)
+        resolved += len(near) == 2 and all(abs(f - t) < 0.5 * half
+                                           for f, t in zip(near, truth))
+        merged += len(near) == 1 and any(line.envelope == "gaussian" for line in fit.lines)
+    assert resolved >= 8
+    assert merged <= 1
