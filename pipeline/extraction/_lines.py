@@ -1,5 +1,6 @@
 """Lines of one trace: detection, matrix-pencil estimate, least-squares refinement, count
-chosen by an information criterion, uncertainties from the Fisher information."""
+chosen by an information criterion, uncertainties from the residual's autocorrelation
+(:mod:`._uncertainty`) or the Fisher information."""
 from __future__ import annotations
 
 import contextlib
@@ -18,8 +19,8 @@ from ._uncertainty import METHODS as UNCERTAINTIES
 from ._uncertainty import parameter_covariance
 from ._pencil import detect_peaks, detection_threshold, pencil_basis, pencil_poles, spectrum
 
-__all__ = ["CRITERIA", "UNCERTAINTIES", "DetectionSpectrum", "ExtractionWarning", "LineEstimate", "LineFit",
-           "detection_spectrum", "extract_lines"]
+__all__ = ["CRITERIA", "UNCERTAINTIES", "DetectionSpectrum", "ExtractionWarning",
+           "LineEstimate", "LineFit", "detection_spectrum", "extract_lines"]
 
 logger = logging.getLogger(__name__)
 
@@ -293,9 +294,10 @@ def extract_lines(
     the samples whitened by that model (generalised least squares); (6) uncertainties are
     the sandwich covariance of the least squares at the optimum (of the whitened samples)
     with the residual's autocorrelation as its middle (`uncertainty`), or the inverse
-    Fisher information with the noise variance RSS / (N - p - P). The trace is divided by its largest magnitude before its
-    mean and spread are taken (no overflow at 1e200, no underflow at 1e-300). Warnings
-    (:class:`ExtractionWarning`): a growing line, a clipped trace.
+    Fisher information with the noise variance RSS / (N - p - P). The trace is divided by
+    its largest magnitude before its mean and spread are taken (no overflow at 1e200, no
+    underflow at 1e-300). Warnings (:class:`ExtractionWarning`): a growing line, a clipped
+    trace.
 
     Parameters
     ----------
