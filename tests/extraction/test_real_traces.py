@@ -76,8 +76,8 @@ def test_tungsten_walkoff_saw_is_one_gaussian_line():
     # spot is one Gaussian line (tau_g 43-47 ns, the walk-off out of the probe spot):
     # 668.08 +- 0.06, 606.73 +- 0.09, 545.76 +- 0.04 MHz, that is 2672.3, 2669.6, 2674.2 m/s
     # (0.2-0.4 % above c_R with the nominal periods). Their scatter, 2.3 m/s, is half that of
-    # the split exponential lines, and still 7.3 times the mean stated sigma (0.32 m/s, the
-    # default sandwich; 8.6 times the white Fisher sigma, 0.27 m/s): the
+    # the split exponential lines, and still 7.0 times the mean stated sigma (0.33 m/s, the
+    # default sandwich; 8.1 times the white Fisher sigma, 0.29 m/s): the
     # nominal periods differ from the calibrated ones by 0.1-0.5 %, more than this scatter,
     # so the test asserts the scatter against 0.5 % of c_R. (On spots 01 and 03 one or two
     # lines at 34-43 MHz, 7-12 sigma, the misfit of the background, are returned beside it.)
