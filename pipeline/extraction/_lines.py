@@ -1,7 +1,9 @@
 """Lines of one trace: detection, matrix-pencil estimate, least-squares refinement, count
-chosen by an information criterion, uncertainties from the Fisher information."""
+chosen by an information criterion, uncertainties from the residual's autocorrelation
+(:mod:`._uncertainty`) or the Fisher information."""
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import warnings
@@ -9,14 +11,16 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.signal import lfilter
 from scipy.stats import chi2
+from threadpoolctl import threadpool_limits
 
 from . import _model
+from ._uncertainty import METHODS as UNCERTAINTIES
+from ._uncertainty import parameter_covariance
 from ._pencil import detect_peaks, detection_threshold, pencil_basis, pencil_poles, spectrum
 
-__all__ = ["CRITERIA", "DetectionSpectrum", "ExtractionWarning", "LineEstimate", "LineFit",
-           "detection_spectrum", "extract_lines"]
+__all__ = ["CRITERIA", "UNCERTAINTIES", "DetectionSpectrum", "ExtractionWarning",
+           "LineEstimate", "LineFit", "detection_spectrum", "extract_lines"]
 
 logger = logging.getLogger(__name__)
 
@@ -50,6 +54,9 @@ class ExtractionWarning(UserWarning):
     """A trace the extraction answered for, with a doubt: a growing line, a clipped signal,
     a better-scoring model left out for a line at a bound."""
 _MAX_DECAY_PER_SAMPLE = 1.0
+#: BLAS threads of one extraction (:func:`_one_blas_thread`); None leaves the library's own
+#: setting (for the benchmark's before/after).
+BLAS_THREADS: int | None = 1
 #: The backgrounds ``background="auto"`` chooses between, by the criterion.
 BACKGROUND_CHOICES = ("exponential", "thermal")
 #: Line envelope settings of :func:`extract_lines`.
@@ -62,9 +69,12 @@ class LineEstimate:
 
     Conventions: t0 is the time of the trace's first sample; gamma (1/s) is the amplitude
     decay rate, so the power spectrum of the line is a Lorentzian of full width at half
-    maximum ``fwhm_Hz = gamma / pi`` (Hz). Every ``*_sigma*`` is a 1-sigma uncertainty from
-    the Fisher information at the least-squares optimum, the noise variance estimated from
-    the residual (white Gaussian noise, or autoregressive: :attr:`LineFit.noise_ar`).
+    maximum ``fwhm_Hz = gamma / pi`` (Hz). Every ``*_sigma*`` is a 1-sigma uncertainty at
+    the least-squares optimum (of the whitened samples when an autoregressive noise model
+    was fitted, :attr:`LineFit.noise_ar`) by the method of :attr:`LineFit.uncertainty`:
+    by default the sandwich of the residual's autocorrelation, which holds where the
+    residual is not white (band-limited noise, a misfit envelope or background); ``"white"``
+    is the Fisher information of white noise.
 
     Attributes
     ----------
@@ -155,6 +165,10 @@ class LineFit:
         Coefficients (phi_1 ... phi_p) of the autoregressive noise model the lines were
         fitted under (generalised least squares on the whitened samples; ``noise_sigma`` is
         then the innovation's standard deviation), empty for white noise.
+    uncertainty : str
+        How the sigmas and ``covariance`` are stated, one of :data:`UNCERTAINTIES`
+        (:mod:`monofit.extraction._uncertainty`); :meth:`with_uncertainty` states them by
+        another.
     """
 
     lines: tuple[LineEstimate, ...]
@@ -177,6 +191,23 @@ class LineFit:
     noise_ar: tuple = ()
     _gauss: tuple = field(default=(), repr=False)
     _pump: float = field(default=1.0, repr=False)
+    uncertainty: str = "white"
+    _restate: object = field(default=None, repr=False)
+
+    def with_uncertainty(self, method: str) -> "LineFit":
+        """The same lines with their sigmas and covariance stated by `method` (one of
+        :data:`UNCERTAINTIES`, :mod:`monofit.extraction._uncertainty`): no refit, the
+        Jacobian and residual at the optimum are kept.
+
+        Raises
+        ------
+        ValueError
+            `method` is not one of them.
+        """
+        if method not in UNCERTAINTIES:
+            raise ValueError(f"`uncertainty` must be one of {list(UNCERTAINTIES)}, got "
+                             f"{method!r}")
+        return self._restate(method)
 
     @property
     def f_Hz(self) -> np.ndarray:
@@ -242,6 +273,7 @@ def extract_lines(
     false_alarm: float = 0.01,
     min_significance: float = 4.0,
     envelope: str = "exponential",
+    uncertainty: str = "hac",
 ) -> LineFit:
     """Extract the damped sinusoids (lines) of one transient-grating trace.
 
@@ -260,10 +292,12 @@ def extract_lines(
     per sample); (5) when the residual is not white (an AR(p) model, p <= 2, beats white
     noise by BIC and a likelihood-ratio test at level 1e-6), steps 3 and 4 are repeated on
     the samples whitened by that model (generalised least squares); (6) uncertainties are
-    the inverse Fisher information at the optimum (of the whitened samples), the noise
-    variance RSS / (N - p - P). The trace is divided by its largest magnitude before its
-    mean and spread are taken (no overflow at 1e200, no underflow at 1e-300). Warnings
-    (:class:`ExtractionWarning`): a growing line, a clipped trace.
+    the sandwich covariance of the least squares at the optimum (of the whitened samples)
+    with the residual's autocorrelation as its middle (`uncertainty`), or the inverse
+    Fisher information with the noise variance RSS / (N - p - P). The trace is divided by
+    its largest magnitude before its mean and spread are taken (no overflow at 1e200, no
+    underflow at 1e-300). Warnings (:class:`ExtractionWarning`): a growing line, a clipped
+    trace.
 
     Parameters
     ----------
@@ -299,13 +333,22 @@ def extract_lines(
         Line envelopes: every line exponential (a Lorentzian), or per line exponential or
         Gaussian x exponential (a Voigt line, ``exp(-g t - (t / tau_g)^2)``: the walk-off
         of a wave packet out of the probe spot), chosen by the criterion (:func:`_envelopes`).
-        A Gaussian envelope also fits the beat of two unresolved lines, so ``"auto"`` is
-        for lines known to be apart by more than 1 / T.
+        A Gaussian envelope also fits the beat of two lines less than 1 / T apart: the
+        exponential lines' own fits compete beside the enveloped ones at every K
+        (:func:`_search`).
     background : {"exponential", "thermal", "auto", "constant", "none"}
         (Besides those above.) ``"thermal"``: offset + c1 erfc(sqrt(beta tau)) + c2
         exp(-beta tau) / sqrt(tau), tau the time from the pump (the largest excursion of the
         samples before `start_s`; one sample before t0 when none are left out);
         ``"auto"``: ``"exponential"`` or ``"thermal"``, whichever scores lower.
+    uncertainty : {"hac", "white", "whittle", "bootstrap"}
+        How the sigmas are stated (:mod:`monofit.extraction._uncertainty`): ``"hac"``
+        (default) the least squares' sandwich covariance with the residual's
+        autocorrelation (Newey-West, Andrews' bandwidth); ``"white"`` the inverse Fisher
+        information of white noise; ``"whittle"`` that of the residual's smoothed
+        spectrum; ``"bootstrap"`` a linearised moving-block bootstrap of the residual. The
+        lines themselves do not depend on it (nor does the choice of their number, made
+        with white-noise significances of the whitened samples).
 
     Returns
     -------
@@ -321,6 +364,33 @@ def extract_lines(
     """
     if envelope not in ENVELOPES:
         raise ValueError(f"`envelope` must be one of {list(ENVELOPES)}, got {envelope!r}")
+    if uncertainty not in UNCERTAINTIES:
+        raise ValueError(f"`uncertainty` must be one of {list(UNCERTAINTIES)}, got "
+                         f"{uncertainty!r}")
+    with _one_blas_thread():
+        result = _extract_lines(time_s, signal, max_lines, background, criterion, start_s,
+                                f_min_Hz, f_max_Hz, pad_factor, false_alarm,
+                                min_significance, envelope)
+        return result if uncertainty == "white" else result.with_uncertainty(uncertainty)
+
+
+def _one_blas_thread():
+    """A context in which BLAS and LAPACK run on one thread (:data:`BLAS_THREADS`).
+
+    The extraction's matrices are small (N x P, P <= 27; the pencil's L x L with L <= 2K + 2
+    of N): a 2002 x 17 SVD takes 2.7 ms on one thread. A multithreaded OpenBLAS spins its
+    threads on every call, and on a machine whose cores are busy (parallel fits, dask
+    workers, other users) the same SVD took 139 ms and a 2002 x 17 J^T J 2.4 ms against
+    0.10 ms, measured on a loaded 2-core machine: the work is too small to share, so
+    threads only add their waiting."""
+    if BLAS_THREADS is None:
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=BLAS_THREADS, user_api="blas")
+
+
+def _extract_lines(time_s, signal, max_lines, background, criterion, start_s, f_min_Hz,
+                   f_max_Hz, pad_factor, false_alarm, min_significance, envelope) -> LineFit:
+    """:func:`extract_lines` after its first checks (which see)."""
     if criterion not in CRITERIA:
         raise ValueError(f"`criterion` must be one of {sorted(CRITERIA)}, got {criterion!r}")
     if isinstance(max_lines, bool) or not isinstance(max_lines, (int, np.integer)) or max_lines < 0:
@@ -339,15 +409,15 @@ def extract_lines(
     # noise model's coefficients counted as parameters.
     result, refused, _ = min(results, key=lambda item: item[2])
     for message in refused:
-        warnings.warn(message, ExtractionWarning, stacklevel=2)
+        warnings.warn(message, ExtractionWarning, stacklevel=3)
     for line in result.lines:
         if line.fwhm_Hz + GROWING_SIGMAS * line.fwhm_sigma_Hz < 0:
             warnings.warn(f"the line at {line.f_Hz:.6g} Hz grows (fwhm_Hz = {line.fwhm_Hz:.3g} "
                           f"+- {line.fwhm_sigma_Hz:.2g} Hz): the lines of a passive surface "
-                          f"decay; check the trace", ExtractionWarning, stacklevel=2)
+                          f"decay; check the trace", ExtractionWarning, stacklevel=3)
     clipped = _clipped(detection.values)
     if clipped:
-        warnings.warn(clipped, ExtractionWarning, stacklevel=2)
+        warnings.warn(clipped, ExtractionWarning, stacklevel=3)
     return result
 
 
@@ -362,9 +432,9 @@ def _extract_with(detection, max_lines, score, criterion, pad_factor, min_signif
     k_max = min(max_lines, max(1, 2 * n_detected)) if max_lines else 0
     basis = pencil_basis(residual, 2 * k_max + 2) if k_max else None
 
-    fits, scores = _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor,
-                           gaussian=gaussian)
-    chosen, refused = _choose(fits, scores, setting, min_significance, score)
+    fits, scores, plain = _search(setting, basis, residual, peaks, rate0, k_max, score,
+                                  pad_factor, gaussian=gaussian)
+    chosen, refused = _choose(fits, scores, setting, min_significance, score, plain)
     n_candidates = max(k for k, _ in scores)
     # Correlated noise: the white-noise criterion and significance take its slow (or
     # narrow-band) wandering for lines. When the residual of the chosen model is not white
@@ -379,9 +449,9 @@ def _extract_with(detection, max_lines, score, criterion, pad_factor, min_signif
             break
         noise = tuple(float(c) for c in coefficients)
         setting = replace(setting, whiten=np.concatenate(([1.0], -np.asarray(noise))))
-        fits, scores = _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor,
-                               previous=fits, gaussian=gaussian)
-        chosen, refused = _choose(fits, scores, setting, min_significance, score)
+        fits, scores, plain = _search(setting, basis, residual, peaks, rate0, k_max, score,
+                                      pad_factor, previous=fits, gaussian=gaussian)
+        chosen, refused = _choose(fits, scores, setting, min_significance, score, plain)
         n_candidates = max(n_candidates, max(k for k, _ in scores))
     best = chosen.n_lines
     logger.debug("scores %s: %d lines of %d candidates", scores, best, n_candidates)
@@ -395,26 +465,44 @@ def _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor, pr
             gaussian=False):
     """Fits of K = 0, 1, ... lines (step 3 of :func:`extract_lines`) until one more line
     does not lower the score; `previous` (fits of another noise model) adds its K-line
-    optimum as a start. Returns (fits by K, [(K, score)])."""
+    optimum as a start. Returns (fits by K, [(K, score)], exponential fits by K).
+
+    With `gaussian` each K's best fit has its envelopes tried (:func:`_envelopes`), and the
+    best fit of exponential lines only is kept beside it and grows its own ladder (its
+    residual's strongest peak is a start of the next K): a Gaussian envelope fits the beat
+    of two lines less than 1 / T apart, and a ladder grown from that Gaussian line alone
+    never reached the two lines (0.5 / T apart at SNR 100, 6 of 10 draws merged)."""
     n_samples = setting.n_eff
     fits: dict[int, _Fit] = {0: setting.refine([], [], rate0)}
+    plain: dict[int, _Fit] = {0: fits[0]} if gaussian else {}
     scores = [(0, score(fits[0].rss, n_samples, fits[0].size))]
-    best = 0
+    best, best_score = 0, scores[0][1]
     for k in range(1, k_max + 1):
         starts = [_pencil_start(setting, basis, residual, k, peaks, rate0)]
         starts.append(_residual_start(setting, fits[k - 1], pad_factor))
+        if gaussian and plain[k - 1] is not fits[k - 1]:
+            starts.append(_residual_start(setting, plain[k - 1], pad_factor))
         if previous is not None and k in previous:
             starts.append(_fit_start(setting, previous[k]))
         candidates = [setting.refine(*start) for start in starts if start[0] is not None]
         fits[k] = min(candidates, key=lambda fit: fit.rss)
+        ladder = score(fits[k].rss, n_samples, fits[k].size)
         if gaussian:
+            exponential = [fit for fit in candidates if not fit.gauss]
+            if exponential:
+                plain[k] = min(exponential, key=lambda fit: fit.rss)
             fits[k] = _envelopes(setting, fits[k], score)
+            ladder = score(fits[k].rss, n_samples, fits[k].size)
+            if k in plain:
+                ladder = min(ladder, score(plain[k].rss, n_samples, plain[k].size))
+            else:
+                plain[k] = fits[k]
         scores.append((k, score(fits[k].rss, n_samples, fits[k].size)))
-        if scores[-1][1] < scores[best][1]:
-            best = k
+        if ladder < best_score:
+            best, best_score = k, ladder
         else:
             break  # one more line did not pay: stop
-    return fits, scores
+    return fits, scores, plain
 
 
 def _envelopes(setting, fit: _Fit, score) -> _Fit:
@@ -444,7 +532,7 @@ def _envelopes(setting, fit: _Fit, score) -> _Fit:
     return best
 
 
-def _choose(fits, scores, setting, min_significance, score):
+def _choose(fits, scores, setting, min_significance, score, plain=None):
     """The fit of lowest score among the models whose every line is significant and has no
     parameter at a bound (step 4), and a message for each better-scoring significant model
     refused for a growing line.
@@ -452,10 +540,16 @@ def _choose(fits, scores, setting, min_significance, score):
     A model with lines that fail (below `min_significance`, or at a bound) is not thrown
     away whole: those lines are dropped and the rest refitted from where they were, and that
     smaller model competes by its own score. One badly determined line (the misfit of a
-    background pinned at the band's edge) thus never vetoes a line at 60 sigma."""
+    background pinned at the band's edge) thus never vetoes a line at 60 sigma. `plain`
+    (exponential-envelope fits by K, :func:`_search`) competes beside `fits` where it
+    differs."""
     candidates, refused = [], []
+    models = []
     for k, value in scores:
-        fit = fits[k]
+        models.append((k, value, fits[k]))
+        if plain and k in plain and plain[k] is not fits[k]:
+            models.append((k, score(plain[k].rss, setting.n_eff, plain[k].size), plain[k]))
+    for k, value, fit in models:
         bad = _failing(fit, setting, min_significance)
         pinned = setting.pinned(fit.theta, k)
         growing = [text for kind, text in pinned if kind == "growing"]
@@ -760,7 +854,15 @@ class _Setting:
         """`x` (shape (N,) or (N, P)) through the whitening filter, shape (n_eff, ...)."""
         if self.whiten is None:
             return x
-        return lfilter(self.whiten, [1.0], x, axis=0)[len(self.whiten) - 1:]
+        # The FIR filter written out, out_i = sum_l w_l x_(i+p-l) for i = 0 ... N - p - 1
+        # (lfilter's valid part; lfilter along axis 0 of a Jacobian loops over its columns
+        # in Python, 0.29 ms against 0.07 ms for 2000 x 21).
+        order = len(self.whiten) - 1
+        size = len(x)
+        out = self.whiten[0] * x[order:]
+        for lag in range(1, order + 1):
+            out = out + self.whiten[lag] * x[order - lag: size - lag]
+        return out
 
     def pinned(self, theta, k) -> list[tuple[str, str]]:
         """(kind, description) of each of the `k` lines of `theta` that sits at a bound of
@@ -937,14 +1039,11 @@ def _residual_start(setting, previous: _Fit, pad_factor):
 
 
 def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candidates,
-              criterion, scores, noise=()) -> LineFit:
+              criterion, scores, noise=(), uncertainty="white") -> LineFit:
     n_samples = len(setting.n)
     dof = max(setting.n_eff - fit.size, 1)
     variance = fit.rss / dof
-    if fit.size:
-        covariance = _model.covariance_from_jacobian(fit.jacobian, variance)
-    else:
-        covariance = np.empty((0, 0))
+    covariance = parameter_covariance(fit.jacobian, fit.residual, dof, uncertainty)
     theta = fit.theta
     # Amplitudes carry the signal's scale, applied after the propagation: a trace of order
     # 1e200 has finite amplitudes and sigmas although the amplitude variances (1e400)
@@ -1010,6 +1109,9 @@ def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candid
         noise_ar=tuple(noise),
         _gauss=tuple(fit.gauss),
         _pump=setting.pump,
+        uncertainty=uncertainty,
+        _restate=lambda method: _line_fit(fit, setting, k, dt, t0, scale, offset, n_detected,
+                                          n_candidates, criterion, scores, noise, method),
     )
 
 
