@@ -29,7 +29,8 @@ import math
 
 import numpy as np
 
-from .ensemble import isolated_average
+from ._ensemble_kernels import isolated_mean_stiffness
+from .ensemble import ensemble_nodes, isolated_average
 from .errors import DispersionError
 from .names import LADDER
 from .surface_response import outgoing_surface_stiffness, response
@@ -40,6 +41,12 @@ __all__ = ["broadened_line", "broadened_lines"]
 #: averaged stiffness agrees to 5e-9 relative for spreads up to 0.6 near the line, loss-free
 #: on the real axis (the hardest case of `models.ensemble`), far below a line width.
 FAST_NODES = 24
+
+#: `broadened_lines` averages over the ensemble with the compiled kernel
+#: (`models._ensemble_kernels`, one pass over frequency and node); False: the NumPy route of
+#: `models.ensemble.isolated_average` (the same sums to rounding; kept for the benchmark's
+#: before/after, `monofit._bench.bench_realistic`).
+COMPILED_AVERAGE = True
 
 _COLUMNS = {"u0": 0, "w0": 1, "Q": 2, "Z": 3, "Rtheta": 4}
 
@@ -246,18 +253,44 @@ def _isolated_Z(monolayer, k, f, vertical_only):
     """<Z> per unit vertical stress (m/Pa) at (k_i, f_ij): `isolated_response`'s 2 x 2 system
     on the bare half-space, each row its own wavenumber and frequencies."""
     omega = 2.0 * math.pi * f
-    average = isolated_average(monolayer, omega.ravel(), vertical_only, n_nodes=FAST_NODES)
+    shape = f.shape
+    if COMPILED_AVERAGE:
+        vertical, horizontal, Z = _compiled_average(monolayer, omega.ravel(), vertical_only)
+    else:
+        average = isolated_average(monolayer, omega.ravel(), vertical_only, n_nodes=FAST_NODES)
+        vertical, horizontal, Z = average.vertical, average.horizontal, average.Z
     sub = monolayer.substrate
     kappa = (sub.c_T / sub.c_L) ** 2
     su, suw, sw = outgoing_surface_stiffness((omega / (sub.c_T * k[:, None])) ** 2, kappa)
     area = monolayer.area_per_sphere
     muA = (sub.shear_modulus * k * area)[:, None]
-    shape = f.shape
-    d_uu = muA * su + average.horizontal.reshape(shape)
+    d_uu = muA * su + horizontal.reshape(shape)
     d_uw = muA * suw
-    d_ww = muA * sw + average.vertical.reshape(shape)
+    d_ww = muA * sw + vertical.reshape(shape)
     w0 = area * d_uu / (d_uu * d_ww - d_uw * d_uw)
-    return average.Z.reshape(shape) * w0
+    return Z.reshape(shape) * w0
+
+
+def _compiled_average(monolayer, omega, vertical_only):
+    """(<Delta_w>, <Delta_u>, <Z / w0>) at real `omega` (rad/s), shape (n_f,), by the
+    compiled kernel on `FAST_NODES` nodes: `models.ensemble.isolated_average`'s sums."""
+    if not monolayer.is_isolated:
+        raise ValueError("`isolated_average` needs isolated spheres (G_N = G_S = 0)")
+    weights, scale, mass = ensemble_nodes(monolayer, FAST_NODES)
+    loss = 1.0 + 1j * monolayer.loss_factor
+    omega = np.ascontiguousarray(omega, dtype=float)
+    vertical, horizontal, Z = isolated_mean_stiffness(
+        omega, complex(loss * monolayer.K_N), complex(loss * monolayer.K_S),
+        np.ascontiguousarray(scale, dtype=complex), np.ascontiguousarray(mass, dtype=complex),
+        np.ascontiguousarray(weights, dtype=complex), bool(vertical_only))
+    finite = np.isfinite(vertical) & np.isfinite(horizontal) & np.isfinite(Z)
+    if not finite.all():
+        j = int(np.flatnonzero(~finite)[0])
+        raise DispersionError(
+            f"the spheres' dynamic stiffness is infinite at omega = {omega[j]!r} rad/s: a "
+            "contact resonance of identical loss-free spheres, on the real axis (evaluate "
+            "beside it, or at decay_per_s > 0)")
+    return vertical, horizontal, Z
 
 
 def _peaks_of_rows(f, p2):

@@ -1,0 +1,82 @@
+"""Compiled inner loop of the isolated spheres' ensemble average (numba): the mean vertical
+and horizontal dynamic stiffness and the mean vertical amplitude, one pass over
+(frequency, node) without temporaries.
+
+Same mathematics as `models.ensemble.sphere_stiffness` averaged by
+`models.ensemble.isolated_average` (tests compare the two element by element): at node n
+with conditional mean springs K_N s_n, K_S s_n and mass m_n,
+
+    Delta_w = -m_n omega^2 K_N s_n / (K_N s_n - m_n omega^2),
+    Delta_u = -mu_n omega^2 K_S s_n / (K_S s_n - mu_n omega^2),   mu_n = 2 m_n / 7,
+    Z / w0  = K_N s_n / (K_N s_n - m_n omega^2) = 1 / (1 - c_n omega^2),  c_n = m_n / (K_N s_n),
+
+each summed with the node's complex weight. A shear spring of zero drives nothing
+(Delta_u = 0). A division by zero (a contact resonance of identical loss-free spheres on
+the real axis) gives inf or NaN, as NumPy's, and the caller raises.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ._numba_cache import ensure_cache_location
+
+__all__ = ["isolated_mean_stiffness"]
+
+ensure_cache_location()  # before the first cached kernel is decorated
+
+_REDUCED = 2.0 / 7.0
+
+
+@njit(cache=True, error_model="numpy")
+def isolated_mean_stiffness(omega, K_N, K_S, scale, mass, weights, vertical_only):
+    """(<Delta_w>, <Delta_u>, <Z / w0>) at each omega (module docstring).
+
+    Parameters
+    ----------
+    omega : ndarray, shape (n_f,), float
+        Angular frequencies (rad/s), real (the real frequency axis of a spectrum).
+    K_N, K_S : complex
+        Mean springs with their loss, K (1 + i eta) (N/m).
+    scale, mass, weights : ndarray, shape (n,), complex
+        `models.ensemble.ensemble_nodes`: stiffness scale, mass (kg) and weight per node.
+    vertical_only : bool
+        No horizontal contact (<Delta_u> = 0).
+
+    Returns
+    -------
+    tuple of ndarray, shape (n_f,), complex
+    """
+    n_f = omega.shape[0]
+    n = weights.shape[0]
+    vertical = np.empty(n_f, np.complex128)
+    horizontal = np.zeros(n_f, np.complex128)
+    Z = np.empty(n_f, np.complex128)
+    # K s / (K s - m omega^2) = 1 / (1 - c omega^2), c = m / (K s): one real division per
+    # term at real omega; the weights times the masses carry Delta's m omega^2.
+    c_n = mass / (K_N * scale)
+    weighted_mass = weights * mass
+    shear = (not vertical_only) and K_S != 0
+    c_s = _REDUCED * mass / (K_S * scale) if shear else c_n
+    for j in range(n_f):
+        w2 = omega[j] * omega[j]
+        sum_z = 0j
+        sum_w = 0j
+        sum_u = 0j
+        for i in range(n):
+            re = 1.0 - c_n[i].real * w2
+            im = -c_n[i].imag * w2
+            inv = 1.0 / (re * re + im * im)
+            ratio = complex(re * inv, -im * inv)
+            sum_z += weights[i] * ratio
+            sum_w += weighted_mass[i] * ratio
+            if shear:
+                re = 1.0 - c_s[i].real * w2
+                im = -c_s[i].imag * w2
+                inv = 1.0 / (re * re + im * im)
+                sum_u += weighted_mass[i] * complex(re * inv, -im * inv)
+        vertical[j] = -w2 * sum_w
+        Z[j] = sum_z
+        if shear:
+            horizontal[j] = -_REDUCED * w2 * sum_u
+    return vertical, horizontal, Z

@@ -1,0 +1,76 @@
+"""The compiled ensemble average of `broadened_lines` (models/_ensemble_kernels.py) against
+the NumPy route of `models.ensemble.isolated_average`, element by element: another
+algebraic form of the same sums (1 / (1 - c omega^2) by one real division against
+K / (K - m omega^2) by NumPy's complex division, a loop against einsum), so agreement to
+rounding checks the kernel's algebra term by term; and the broadened lines of either route."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from monofit.models import DispersionError, broadening, solve
+from monofit.models.broadening import FAST_NODES, broadened_lines
+from monofit.models.ensemble import isolated_average
+
+
+@pytest.mark.parametrize("spread,diameter_spread,eta", [
+    (0.07, 0.0, 0.03), (0.3, 0.0, 0.0), (0.05, 0.04, 0.01), (0.0, 0.0, 0.02)])
+@pytest.mark.parametrize("vertical_only", [False, True])
+def test_kernel_matches_the_numpy_average(isolated, spread, diameter_spread, eta,
+                                          vertical_only):
+    mono = dataclasses.replace(isolated, stiffness_spread=spread,
+                               diameter_spread=diameter_spread, loss_factor=eta)
+    f_N = math.sqrt(mono.K_N / mono.mass) / (2 * math.pi)
+    # Across both contact resonances (f_N and the horizontal-rotational one above it).
+    omega = 2 * math.pi * f_N * np.linspace(0.2, 3.0, 1201)
+    if spread == 0.0 and eta == 0.0:
+        omega = omega[np.abs(omega - 2 * math.pi * f_N) > 1e-3]
+    reference = isolated_average(mono, omega, vertical_only, n_nodes=FAST_NODES)
+    vertical, horizontal, Z = broadening._compiled_average(mono, omega, vertical_only)
+    scale = np.max(np.abs(reference.vertical))
+    assert_allclose(vertical, reference.vertical, rtol=1e-11, atol=1e-13 * scale)
+    assert_allclose(Z, reference.Z, rtol=1e-11, atol=1e-13 * np.max(np.abs(reference.Z)))
+    if vertical_only:
+        assert np.array_equal(horizontal, np.zeros_like(horizontal))
+    else:
+        assert_allclose(horizontal, reference.horizontal, rtol=1e-11,
+                        atol=1e-13 * np.max(np.abs(reference.horizontal)))
+
+
+def test_kernel_without_a_shear_spring(isolated):
+    mono = dataclasses.replace(isolated, K_S=0.0, stiffness_spread=0.1, loss_factor=0.02)
+    omega = np.linspace(1e8, 2e9, 101)
+    reference = isolated_average(mono, omega, n_nodes=FAST_NODES)
+    vertical, horizontal, Z = broadening._compiled_average(mono, omega, False)
+    assert np.array_equal(horizontal, np.zeros_like(horizontal))
+    assert_allclose(vertical, reference.vertical, rtol=1e-11)
+    assert_allclose(Z, reference.Z, rtol=1e-11)
+
+
+def test_kernel_raises_on_a_resonance_of_identical_lossless_spheres(isolated):
+    mono = dataclasses.replace(isolated, stiffness_spread=0.0, loss_factor=0.0)
+    f_N = math.sqrt(mono.K_N / mono.mass) / (2 * math.pi)
+    with pytest.raises(DispersionError, match="infinite"):
+        broadening._compiled_average(mono, np.array([1e8, 2 * math.pi * f_N]), True)
+
+
+def test_broadened_lines_agree_between_the_routes(isolated, monkeypatch):
+    mono = dataclasses.replace(isolated, stiffness_spread=0.07, loss_factor=0.03)
+    mean = dataclasses.replace(mono, stiffness_spread=0.0)
+    k = 2 * math.pi / np.array([2e-6, 8e-6, 14e-6, 24e-6])
+    poles = solve(mean, k, "elastic-longwave", leaky=True).f_Hz
+    have = np.isfinite(poles) & (poles.real > 0)
+    k_rows = np.broadcast_to(k[:, None], poles.shape)[have]
+    compiled = broadened_lines(mono, k_rows, poles.real[have], "elastic-longwave",
+                               width_Hz=poles.imag[have])
+    monkeypatch.setattr(broadening, "COMPILED_AVERAGE", False)
+    numpy_route = broadened_lines(mono, k_rows, poles.real[have], "elastic-longwave",
+                                  width_Hz=poles.imag[have])
+    assert np.array_equal(np.isnan(compiled), np.isnan(numpy_route))
+    assert np.isfinite(compiled).sum() >= 4
+    good = np.isfinite(compiled)
+    # The windows are the same samples; the peak and half width agree to rounding.
+    assert_allclose(compiled[good].real, numpy_route[good].real, rtol=1e-12)
+    assert_allclose(compiled[good].imag, numpy_route[good].imag, rtol=1e-9)
