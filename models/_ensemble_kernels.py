@@ -1,6 +1,8 @@
 """Compiled inner loop of the isolated spheres' ensemble average (numba): the mean vertical
 and horizontal dynamic stiffness and the mean vertical amplitude, one pass over
-(frequency, node) without temporaries.
+(frequency, node) without temporaries; for one monolayer (`isolated_mean_stiffness`) or
+for rows of frequencies each of its own monolayer (`isolated_mean_stiffness_rows`: many
+parameter sets in one call).
 
 Same mathematics as `models.ensemble.sphere_stiffness` averaged by
 `models.ensemble.isolated_average` (tests compare the two element by element): at node n
@@ -21,7 +23,7 @@ from numba import njit
 
 from ._numba_cache import ensure_cache_location
 
-__all__ = ["isolated_mean_stiffness"]
+__all__ = ["isolated_mean_stiffness", "isolated_mean_stiffness_rows"]
 
 ensure_cache_location()  # before the first cached kernel is decorated
 
@@ -79,4 +81,58 @@ def isolated_mean_stiffness(omega, K_N, K_S, scale, mass, weights, vertical_only
         Z[j] = sum_z
         if shear:
             horizontal[j] = -_REDUCED * w2 * sum_u
+    return vertical, horizontal, Z
+
+
+@njit(cache=True, error_model="numpy")
+def isolated_mean_stiffness_rows(omega, set_of_row, c_n, c_s, weights, weighted_mass, shear):
+    """`isolated_mean_stiffness` for rows of frequencies, each of its own parameter set.
+
+    Parameters
+    ----------
+    omega : ndarray, shape (n_rows, n_f), float
+        Angular frequencies (rad/s) of each row.
+    set_of_row : ndarray, shape (n_rows,), int
+        The parameter set of each row.
+    c_n, c_s : ndarray, shape (n_sets, n), complex
+        m_n / (K_N s_n) and (2/7) m_n / (K_S s_n) per set and node (s^2/(rad^2)); `c_s` is
+        not read where `shear` is False.
+    weights, weighted_mass : ndarray, shape (n_sets, n), complex
+        The nodes' weights, and the weights times the nodes' masses (kg).
+    shear : ndarray, shape (n_sets,), bool
+        The set has a horizontal contact (K_S != 0, not the vertical model).
+
+    Returns
+    -------
+    tuple of ndarray, shape (n_rows, n_f), complex
+        <Delta_w>, <Delta_u>, <Z / w0>.
+    """
+    n_rows, n_f = omega.shape
+    n = weights.shape[1]
+    vertical = np.empty((n_rows, n_f), np.complex128)
+    horizontal = np.zeros((n_rows, n_f), np.complex128)
+    Z = np.empty((n_rows, n_f), np.complex128)
+    for r in range(n_rows):
+        p = set_of_row[r]
+        for j in range(n_f):
+            w2 = omega[r, j] * omega[r, j]
+            sum_z = 0j
+            sum_w = 0j
+            sum_u = 0j
+            for i in range(n):
+                re = 1.0 - c_n[p, i].real * w2
+                im = -c_n[p, i].imag * w2
+                inv = 1.0 / (re * re + im * im)
+                ratio = complex(re * inv, -im * inv)
+                sum_z += weights[p, i] * ratio
+                sum_w += weighted_mass[p, i] * ratio
+                if shear[p]:
+                    re = 1.0 - c_s[p, i].real * w2
+                    im = -c_s[p, i].imag * w2
+                    inv = 1.0 / (re * re + im * im)
+                    sum_u += weighted_mass[p, i] * complex(re * inv, -im * inv)
+            vertical[r, j] = -w2 * sum_w
+            Z[r, j] = sum_z
+            if shear[p]:
+                horizontal[r, j] = -_REDUCED * w2 * sum_u
     return vertical, horizontal, Z

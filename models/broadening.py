@@ -29,13 +29,13 @@ import math
 
 import numpy as np
 
-from ._ensemble_kernels import isolated_mean_stiffness
+from ._ensemble_kernels import isolated_mean_stiffness, isolated_mean_stiffness_rows
 from .ensemble import ensemble_nodes, isolated_average
 from .errors import DispersionError
 from .names import LADDER
 from .surface_response import outgoing_surface_stiffness, response
 
-__all__ = ["broadened_line", "broadened_lines"]
+__all__ = ["broadened_line", "broadened_lines", "broadened_lines_of_sets"]
 
 #: Gauss-Hermite nodes of the ensemble average in `broadened_lines`: against 200 nodes the
 #: averaged stiffness agrees to 5e-9 relative for spreads up to 0.6 near the line, loss-free
@@ -47,6 +47,9 @@ FAST_NODES = 24
 #: `models.ensemble.isolated_average` (the same sums to rounding; kept for the benchmark's
 #: before/after, `monofit._bench.bench_realistic`).
 COMPILED_AVERAGE = True
+
+#: The horizontal-rotational reduced mass over the mass (`models.ensemble`).
+_REDUCED = 2.0 / 7.0
 
 _COLUMNS = {"u0": 0, "w0": 1, "Q": 2, "Z": 3, "Rtheta": 4}
 
@@ -214,8 +217,79 @@ def broadened_lines(monolayer, k, f_Hz, model: str = "elastic-full", *, width_Hz
         np.asarray(width_Hz, float), f0.shape)
     vertical_only = model == "vertical"
     s = math.hypot(monolayer.stiffness_spread, 7.0 * monolayer.diameter_spread / 3.0)
-    width = np.maximum.reduce([np.nan_to_num(guess), math.sqrt(2 * math.log(2)) * 0.5 * s * f0,
-                               1e-4 * f0])
+    return _line_search(lambda rows, f: _isolated_Z(monolayer, k[rows], f, vertical_only),
+                        f0, guess, np.full(f0.shape, s), n, max_passes)
+
+
+def broadened_lines_of_sets(monolayers, set_index, k, f_Hz, model: str = "elastic-full", *,
+                            width_Hz=None, n: int = 41, max_passes: int = 12) -> np.ndarray:
+    """`broadened_lines` of many parameter sets in one call: line i is that of
+    ``monolayers[set_index[i]]``. The windows of every set are evaluated together (one
+    compiled ensemble average, one surface stiffness per pass), so a batch of parameter
+    sets costs about what one set's Python passes cost, not that times the sets; each
+    line's windows, and so its result, are those `broadened_lines` gives it alone.
+
+    Parameters
+    ----------
+    monolayers : sequence of Monolayer, length n_sets
+        Isolated spheres on a bare half-space, each with its springs, loss, spreads and
+        substrate.
+    set_index : array_like of int, shape (n_lines,)
+        The set of each line, in [0, n_sets).
+    k, f_Hz, model, width_Hz, n, max_passes
+        As `broadened_lines`.
+
+    Returns
+    -------
+    ndarray, shape (n_lines,), complex
+        As `broadened_lines`.
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, interacting spheres or films.
+    """
+    monolayers = tuple(monolayers)
+    if not monolayers:
+        raise ValueError("`monolayers` must hold at least one monolayer")
+    for j, monolayer in enumerate(monolayers):
+        if not monolayer.is_isolated:
+            raise ValueError(f"`broadened_lines_of_sets` needs isolated spheres (G_N = G_S = "
+                             f"0): monolayers[{j}] has G_N = {monolayer.G_N!r}, "
+                             f"G_S = {monolayer.G_S!r}")
+        if monolayer.layers:
+            raise ValueError(f"`broadened_lines_of_sets` needs a bare half-space (no films): "
+                             f"monolayers[{j}] has {len(monolayer.layers)}")
+    if model not in LADDER and model != "stitched":
+        raise ValueError(f"unknown `model` {model!r}")
+    if not (isinstance(n, int) and n >= 9 and n % 2 == 1):
+        raise ValueError(f"`n` must be an odd integer >= 9, got {n!r}")
+    k = np.atleast_1d(np.asarray(k, float))
+    f0 = np.atleast_1d(np.asarray(f_Hz, float))
+    set_index = np.atleast_1d(np.asarray(set_index))
+    if not (k.shape == f0.shape == set_index.shape and k.ndim == 1):
+        raise ValueError(f"`k`, `f_Hz` and `set_index` must be one-dimensional of one shape, "
+                         f"got {k.shape}, {f0.shape} and {set_index.shape}")
+    if not (np.all(np.isfinite(k) & (k > 0)) and np.all(np.isfinite(f0) & (f0 > 0))):
+        raise ValueError("`k` and `f_Hz` must be positive and finite")
+    if set_index.size and not (np.issubdtype(set_index.dtype, np.integer)
+                               and set_index.min() >= 0 and set_index.max() < len(monolayers)):
+        raise ValueError(f"`set_index` must hold integers in [0, {len(monolayers)}), got "
+                         f"{set_index.min()!r} to {set_index.max()!r}")
+    set_index = set_index.astype(np.int64)
+    guess = np.zeros_like(f0) if width_Hz is None else np.broadcast_to(
+        np.asarray(width_Hz, float), f0.shape)
+    sets = _SetConstants(monolayers, model == "vertical")
+    return _line_search(lambda rows, f: sets.Z(set_index[rows], k[rows], f),
+                        f0, guess, sets.spread[set_index], n, max_passes)
+
+
+def _line_search(z_of_rows, f0, guess, spread, n, max_passes):
+    """The windowed search of `broadened_lines`: ``z_of_rows(rows, f)`` is <Z> of the lines
+    `rows` at frequencies f (Hz), shape (len(rows), n); `spread` the equivalent spread of
+    each line's monolayer (its first window)."""
+    width = np.maximum.reduce([np.nan_to_num(guess),
+                               math.sqrt(2 * math.log(2)) * 0.5 * spread * f0, 1e-4 * f0])
     centre = f0.copy()
     out = np.full(f0.shape, np.nan + 0j)
     todo = np.ones(f0.shape, bool)
@@ -228,7 +302,7 @@ def broadened_lines(monolayer, k, f_Hz, model: str = "elastic-full", *, width_Hz
         rows = np.flatnonzero(todo)
         f = centre[rows, None] + (span[rows] * width[rows])[:, None] * grid[None, :]
         f = np.maximum(f, 1e-3 * f0[rows, None])
-        p2 = np.abs(_isolated_Z(monolayer, k[rows], f, vertical_only)) ** 2
+        p2 = np.abs(z_of_rows(rows, f)) ** 2
         peak, half_width, ok = _peaks_of_rows(f, p2)
         # A line at the window's edge, or with no half maximum inside it: a wider window.
         widen = ~ok
@@ -247,6 +321,77 @@ def broadened_lines(monolayer, k, f_Hz, model: str = "elastic-full", *, width_Hz
     far = np.abs(out.real - f0) > 2.0 * out.imag
     out[far] = np.nan + 0j
     return out
+
+
+class _SetConstants:
+    """Per parameter set: the ensemble nodes (padded to `FAST_NODES` with zero weights where
+    a set has no spread, one node) and the substrate, for `broadened_lines_of_sets`."""
+
+    def __init__(self, monolayers, vertical_only):
+        n_sets = len(monolayers)
+        self.monolayers = monolayers
+        self.vertical_only = vertical_only
+        self.c_n = np.zeros((n_sets, FAST_NODES), complex)
+        self.c_s = np.zeros((n_sets, FAST_NODES), complex)
+        self.weights = np.zeros((n_sets, FAST_NODES), complex)
+        self.weighted_mass = np.zeros((n_sets, FAST_NODES), complex)
+        self.shear = np.zeros(n_sets, bool)
+        self.spread = np.empty(n_sets)
+        self.kappa, self.c_T, self.mu_area, self.area = (np.empty(n_sets) for _ in range(4))
+        for j, monolayer in enumerate(monolayers):
+            weights, scale, mass = ensemble_nodes(monolayer, FAST_NODES)
+            loss = 1.0 + 1j * monolayer.loss_factor
+            m = len(weights)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                c_n = mass / (loss * monolayer.K_N * scale)
+            self.c_n[j] = c_n[np.minimum(np.arange(FAST_NODES), m - 1)]
+            self.weights[j, :m] = weights
+            self.weighted_mass[j, :m] = weights * mass
+            self.shear[j] = not vertical_only and monolayer.K_S != 0
+            if self.shear[j]:
+                c_s = _REDUCED * mass / (loss * monolayer.K_S * scale)
+                self.c_s[j] = c_s[np.minimum(np.arange(FAST_NODES), m - 1)]
+            self.spread[j] = math.hypot(monolayer.stiffness_spread,
+                                        7.0 * monolayer.diameter_spread / 3.0)
+            sub = monolayer.substrate
+            self.kappa[j] = (sub.c_T / sub.c_L) ** 2
+            self.c_T[j] = sub.c_T
+            self.area[j] = monolayer.area_per_sphere
+            self.mu_area[j] = sub.shear_modulus * monolayer.area_per_sphere
+
+    def Z(self, set_of_row, k, f):
+        """<Z> per unit vertical stress (m/Pa) at (k_i, f_ij), row i of set
+        ``set_of_row[i]``: `_isolated_Z` of each row's monolayer."""
+        omega = 2.0 * math.pi * f
+        if COMPILED_AVERAGE:
+            vertical, horizontal, Z = isolated_mean_stiffness_rows(
+                np.ascontiguousarray(omega), set_of_row, self.c_n, self.c_s, self.weights,
+                self.weighted_mass, self.shear)
+            finite = np.isfinite(vertical) & np.isfinite(horizontal) & np.isfinite(Z)
+            if not finite.all():
+                r, j = np.argwhere(~finite)[0]
+                raise DispersionError(
+                    f"the spheres' dynamic stiffness is infinite at omega = {omega[r, j]!r} "
+                    "rad/s: a contact resonance of identical loss-free spheres, on the real "
+                    "axis (evaluate beside it, or at decay_per_s > 0)")
+        else:
+            vertical, horizontal, Z = (np.empty(f.shape, complex) for _ in range(3))
+            for j in np.unique(set_of_row):
+                rows = set_of_row == j
+                average = isolated_average(self.monolayers[j], omega[rows].ravel(),
+                                           self.vertical_only, n_nodes=FAST_NODES)
+                vertical[rows] = average.vertical.reshape(-1, f.shape[1])
+                horizontal[rows] = average.horizontal.reshape(-1, f.shape[1])
+                Z[rows] = average.Z.reshape(-1, f.shape[1])
+        kappa = self.kappa[set_of_row][:, None]
+        su, suw, sw = outgoing_surface_stiffness(
+            (omega / (self.c_T[set_of_row] * k)[:, None]) ** 2, kappa)
+        muA = (self.mu_area[set_of_row] * k)[:, None]
+        d_uu = muA * su + horizontal
+        d_uw = muA * suw
+        d_ww = muA * sw + vertical
+        w0 = self.area[set_of_row][:, None] * d_uu / (d_uu * d_ww - d_uw * d_uw)
+        return Z * w0
 
 
 def _isolated_Z(monolayer, k, f, vertical_only):

@@ -127,7 +127,7 @@ import numpy as np
 
 from ..formats.scene import DEFAULT_DETECTION_THRESHOLD, DEFAULT_VISIBILITY
 from ..models import DispersionError, solve_batch
-from ..models.broadening import broadened_lines
+from ..models.broadening import broadened_lines_of_sets
 from ..models.bulk_lines import BULK_LINES
 from ..models.leaky import DEFAULT_WIDTH
 from ..models.names import LEAKY_MODELS
@@ -472,22 +472,26 @@ class PeakLikelihood:
         found from the mean sphere's pole `omega` (module docstring, "A stiffness spread"),
         the pole itself where the averaged response shows no separate peak for it."""
         springs = self.problem.springs(values)
-        spread = np.asarray(values["stiffness_spread"], float)
+        spread = np.broadcast_to(np.asarray(values["stiffness_spread"], float), omega.shape[:1])
         out = omega.astype(complex)
-        k = np.broadcast_to(self.k_unique[:, None], omega.shape[1:])
-        for i in range(omega.shape[0]):
-            f_pole = out[i] / (2.0 * math.pi)
-            have = np.isfinite(f_pole) & (f_pole.real > 0)
-            if spread[i] == 0 or not have.any():
-                continue
-            mono = dataclasses.replace(
-                self.problem.monolayer_at(values, i), stiffness_spread=float(spread[i]),
-                **{name: float(value[i]) for name, value in springs.items()})
-            lines = broadened_lines(mono, k[have], f_pole.real[have], self.problem.model,
-                                    width_Hz=f_pole.imag[have])
-            found = np.isfinite(lines)
-            rows = tuple(index[found] for index in np.nonzero(have))
-            out[i][rows] = 2.0 * math.pi * lines[found]
+        k = np.broadcast_to(self.k_unique[None, :, None], omega.shape)
+        f_pole = out / (2.0 * math.pi)
+        have = np.isfinite(f_pole) & (f_pole.real > 0) & (spread != 0)[:, None, None]
+        sets = np.flatnonzero(have.any(axis=(1, 2)))
+        if sets.size == 0:
+            return out
+        # Every set's lines in one call (their windows evaluated together).
+        monolayers = [dataclasses.replace(
+            self.problem.monolayer_at(values, i), stiffness_spread=float(spread[i]),
+            **{name: float(value[i]) for name, value in springs.items()}) for i in sets]
+        position = np.zeros(omega.shape[0], np.int64)
+        position[sets] = np.arange(sets.size)
+        where = np.nonzero(have)
+        lines = broadened_lines_of_sets(monolayers, position[where[0]], k[have],
+                                        f_pole.real[have], self.problem.model,
+                                        width_Hz=f_pole.imag[have])
+        found = np.isfinite(lines)
+        out[tuple(index[found] for index in where)] = 2.0 * math.pi * lines[found]
         return out
 
     # ------------------------------------------------------------------ the likelihood

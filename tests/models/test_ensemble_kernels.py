@@ -74,3 +74,55 @@ def test_broadened_lines_agree_between_the_routes(isolated, monkeypatch):
     # The windows are the same samples; the peak and half width agree to rounding.
     assert_allclose(compiled[good].real, numpy_route[good].real, rtol=1e-12)
     assert_allclose(compiled[good].imag, numpy_route[good].imag, rtol=1e-9)
+
+
+def test_lines_of_sets_are_each_sets_own_lines(isolated):
+    """Sets of other springs, spreads, losses and substrate speeds in one call: each line
+    as `broadened_lines` finds it for its own monolayer alone (the same windows: to
+    rounding), and a zero spread (one node, padded) as well."""
+    from monofit.models.broadening import broadened_lines_of_sets
+    from monofit.models import Material
+
+    sub = isolated.substrate
+    sets = [
+        dataclasses.replace(isolated, stiffness_spread=0.07, loss_factor=0.03),
+        dataclasses.replace(isolated, stiffness_spread=0.12, loss_factor=0.01,
+                            K_N=1.1 * isolated.K_N, K_S=0.3 * isolated.K_S),
+        dataclasses.replace(isolated, stiffness_spread=0.04, loss_factor=0.05,
+                            substrate=Material(sub.density, 1.01 * sub.youngs_modulus,
+                                               0.2)),
+        dataclasses.replace(isolated, stiffness_spread=0.0, loss_factor=0.04),
+    ]
+    k_all, f_all, w_all, index, alone = [], [], [], [], []
+    k = 2 * math.pi / np.array([2e-6, 6e-6, 14e-6, 24e-6])
+    for j, mono in enumerate(sets):
+        poles = solve(dataclasses.replace(mono, stiffness_spread=0.0), k, "elastic-longwave",
+                      leaky=True).f_Hz
+        have = np.isfinite(poles) & (poles.real > 0)
+        rows = np.broadcast_to(k[:, None], poles.shape)[have]
+        k_all.append(rows)
+        f_all.append(poles.real[have])
+        w_all.append(poles.imag[have])
+        index.append(np.full(rows.size, j))
+        alone.append(broadened_lines(mono, rows, poles.real[have], "elastic-longwave",
+                                     width_Hz=poles.imag[have]))
+    together = broadened_lines_of_sets(sets, np.concatenate(index), np.concatenate(k_all),
+                                       np.concatenate(f_all), "elastic-longwave",
+                                       width_Hz=np.concatenate(w_all))
+    alone = np.concatenate(alone)
+    assert np.array_equal(np.isnan(together), np.isnan(alone))
+    good = np.isfinite(alone)
+    assert good.sum() >= 12
+    assert_allclose(together[good].real, alone[good].real, rtol=1e-12)
+    assert_allclose(together[good].imag, alone[good].imag, rtol=1e-9)
+
+
+def test_lines_of_sets_refuse_bad_input(isolated):
+    from monofit.models.broadening import broadened_lines_of_sets
+
+    mono = dataclasses.replace(isolated, stiffness_spread=0.07, loss_factor=0.03)
+    with pytest.raises(ValueError, match="set_index"):
+        broadened_lines_of_sets([mono], [1], [1e6], [1.3e8])
+    with pytest.raises(ValueError, match=r"monolayers\[1\]"):
+        broadened_lines_of_sets([mono, dataclasses.replace(mono, G_N=10.0)], [0], [1e6],
+                                [1.3e8])
