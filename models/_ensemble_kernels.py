@@ -2,7 +2,9 @@
 and horizontal dynamic stiffness and the mean vertical amplitude, one pass over
 (frequency, node) without temporaries; for one monolayer (`isolated_mean_stiffness`) or
 for rows of frequencies each of its own monolayer (`isolated_mean_stiffness_rows`: many
-parameter sets in one call).
+parameter sets in one call), and with the bare half-space's outgoing stiffness the mean
+vertical amplitude per unit stress (`isolated_vertical_response_rows`: the whole of
+`models.broadening`'s window evaluation).
 
 Same mathematics as `models.ensemble.sphere_stiffness` averaged by
 `models.ensemble.isolated_average` (tests compare the two element by element): at node n
@@ -22,8 +24,9 @@ import numpy as np
 from numba import njit
 
 from ._numba_cache import ensure_cache_location
+from .halfspace import sheet_terms
 
-__all__ = ["isolated_mean_stiffness", "isolated_mean_stiffness_rows"]
+__all__ = ["isolated_mean_stiffness", "isolated_mean_stiffness_rows", "isolated_vertical_response_rows"]
 
 ensure_cache_location()  # before the first cached kernel is decorated
 
@@ -136,3 +139,63 @@ def isolated_mean_stiffness_rows(omega, set_of_row, c_n, c_s, weights, weighted_
             if shear[p]:
                 horizontal[r, j] = -_REDUCED * w2 * sum_u
     return vertical, horizontal, Z
+
+
+@njit(cache=True, error_model="numpy")
+def isolated_vertical_response_rows(omega, set_of_row, k, c_n, c_s, weights, weighted_mass,
+                                    shear, kappa, c_T, mu_area, area):
+    """<Z> per unit vertical stress (m/Pa) of isolated spheres on a bare half-space at
+    (k_r, omega_rj), row r of set ``set_of_row[r]``: the 2 x 2 surface system
+
+        D = mu k A S(x) + diag(<Delta_u>, <Delta_w>),   x = (omega / c_T k)^2,
+        w0 = A D_uu / det D,   <Z> = <Z / w0> w0,
+
+    S / (mu k) the outgoing stiffness on the real axis (`models.halfspace.outgoing_stiffness`:
+    the proper sheet below x = 1, the shear-leaky one below x = 1 / kappa, the leaky one
+    above; the same compiled forms as `models.halfspace.sheet_terms`).
+
+    Parameters
+    ----------
+    omega : ndarray, shape (n_rows, n_f), float
+        Angular frequencies (rad/s).
+    set_of_row : ndarray, shape (n_rows,), int
+    k : ndarray, shape (n_rows,)
+        Wavenumber of each row (rad/m).
+    c_n, c_s, weights, weighted_mass, shear
+        As `isolated_mean_stiffness_rows`.
+    kappa, c_T, mu_area, area : ndarray, shape (n_sets,)
+        Per set: c_T^2 / c_L^2, c_T (m/s), shear modulus times area per sphere (N m) and
+        the area per sphere (m^2).
+
+    Returns
+    -------
+    Z : ndarray, shape (n_rows, n_f), complex
+    first_bad : int
+        Flat index of the first (row, frequency) whose mean stiffness is not finite, or -1.
+    """
+    n_rows, n_f = omega.shape
+    vertical, horizontal, ratio_z = isolated_mean_stiffness_rows(
+        omega, set_of_row, c_n, c_s, weights, weighted_mass, shear)
+    out = np.empty((n_rows, n_f), np.complex128)
+    first_bad = -1
+    for r in range(n_rows):
+        p = set_of_row[r]
+        muA = mu_area[p] * k[r]
+        scale = 1.0 / (c_T[p] * k[r])
+        for j in range(n_f):
+            v, h, z = vertical[r, j], horizontal[r, j], ratio_z[r, j]
+            if first_bad < 0 and not (np.isfinite(v) and np.isfinite(h) and np.isfinite(z)):
+                first_bad = r * n_f + j
+            x = (omega[r, j] * scale) ** 2
+            if x < 1.0:
+                sheet = 0
+            elif kappa[p] * x < 1.0:
+                sheet = 1
+            else:
+                sheet = 2
+            su, suw, sw = sheet_terms(complex(x, 0.0), kappa[p], sheet)
+            d_uu = muA * su + h
+            d_uw = muA * suw
+            d_ww = muA * sw + v
+            out[r, j] = z * (area[p] * d_uu / (d_uu * d_ww - d_uw * d_uw))
+    return out, first_bad

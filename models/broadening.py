@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from ._ensemble_kernels import isolated_mean_stiffness, isolated_mean_stiffness_rows
+from ._ensemble_kernels import isolated_mean_stiffness, isolated_vertical_response_rows
 from .ensemble import ensemble_nodes, isolated_average
 from .errors import DispersionError
 from .names import LADDER
@@ -42,10 +42,11 @@ __all__ = ["broadened_line", "broadened_lines", "broadened_lines_of_sets"]
 #: on the real axis (the hardest case of `models.ensemble`), far below a line width.
 FAST_NODES = 24
 
-#: `broadened_lines` averages over the ensemble with the compiled kernel
-#: (`models._ensemble_kernels`, one pass over frequency and node); False: the NumPy route of
-#: `models.ensemble.isolated_average` (the same sums to rounding; kept for the benchmark's
-#: before/after, `monofit._bench.bench_realistic`).
+#: `broadened_lines` averages over the ensemble with the compiled kernels
+#: (`models._ensemble_kernels`, one pass over frequency and node; `broadened_lines_of_sets`
+#: also the surface system); False: the NumPy route of `models.ensemble.isolated_average`
+#: and `models.halfspace.outgoing_stiffness` (the same sums to rounding; kept for the
+#: benchmark's before/after, `monofit._bench.bench_realistic`).
 COMPILED_AVERAGE = True
 
 #: The horizontal-rotational reduced mass over the mass (`models.ensemble`).
@@ -364,25 +365,25 @@ class _SetConstants:
         ``set_of_row[i]``: `_isolated_Z` of each row's monolayer."""
         omega = 2.0 * math.pi * f
         if COMPILED_AVERAGE:
-            vertical, horizontal, Z = isolated_mean_stiffness_rows(
-                np.ascontiguousarray(omega), set_of_row, self.c_n, self.c_s, self.weights,
-                self.weighted_mass, self.shear)
-            finite = np.isfinite(vertical) & np.isfinite(horizontal) & np.isfinite(Z)
-            if not finite.all():
-                r, j = np.argwhere(~finite)[0]
+            Z, first_bad = isolated_vertical_response_rows(
+                np.ascontiguousarray(omega), set_of_row, np.ascontiguousarray(k), self.c_n,
+                self.c_s, self.weights, self.weighted_mass, self.shear, self.kappa,
+                self.c_T, self.mu_area, self.area)
+            if first_bad >= 0:
                 raise DispersionError(
-                    f"the spheres' dynamic stiffness is infinite at omega = {omega[r, j]!r} "
-                    "rad/s: a contact resonance of identical loss-free spheres, on the real "
-                    "axis (evaluate beside it, or at decay_per_s > 0)")
-        else:
-            vertical, horizontal, Z = (np.empty(f.shape, complex) for _ in range(3))
-            for j in np.unique(set_of_row):
-                rows = set_of_row == j
-                average = isolated_average(self.monolayers[j], omega[rows].ravel(),
-                                           self.vertical_only, n_nodes=FAST_NODES)
-                vertical[rows] = average.vertical.reshape(-1, f.shape[1])
-                horizontal[rows] = average.horizontal.reshape(-1, f.shape[1])
-                Z[rows] = average.Z.reshape(-1, f.shape[1])
+                    f"the spheres' dynamic stiffness is infinite at omega = "
+                    f"{omega.flat[first_bad]!r} rad/s: a contact resonance of identical "
+                    "loss-free spheres, on the real axis (evaluate beside it, or at "
+                    "decay_per_s > 0)")
+            return Z
+        vertical, horizontal, Z = (np.empty(f.shape, complex) for _ in range(3))
+        for j in np.unique(set_of_row):
+            rows = set_of_row == j
+            average = isolated_average(self.monolayers[j], omega[rows].ravel(),
+                                       self.vertical_only, n_nodes=FAST_NODES)
+            vertical[rows] = average.vertical.reshape(-1, f.shape[1])
+            horizontal[rows] = average.horizontal.reshape(-1, f.shape[1])
+            Z[rows] = average.Z.reshape(-1, f.shape[1])
         kappa = self.kappa[set_of_row][:, None]
         su, suw, sw = outgoing_surface_stiffness(
             (omega / (self.c_T[set_of_row] * k)[:, None]) ** 2, kappa)

@@ -126,3 +126,22 @@ def test_lines_of_sets_refuse_bad_input(isolated):
     with pytest.raises(ValueError, match=r"monolayers\[1\]"):
         broadened_lines_of_sets([mono, dataclasses.replace(mono, G_N=10.0)], [0], [1e6],
                                 [1.3e8])
+
+
+@pytest.mark.parametrize("vertical_only", [False, True])
+def test_compiled_surface_system_on_every_sheet(isolated, monkeypatch, vertical_only):
+    """The compiled window evaluation (average and outgoing surface stiffness) against the
+    NumPy route at real frequencies below c_R k, between c_T k and c_L k (shear-leaky) and
+    above c_L k (leaky), element by element."""
+    from monofit.models.broadening import _isolated_Z, _SetConstants
+
+    mono = dataclasses.replace(isolated, stiffness_spread=0.07, loss_factor=0.03)
+    sub = mono.substrate
+    k = 2 * math.pi / np.array([3e-6, 24e-6])
+    x = np.linspace(0.01, 2.5 / (sub.c_T / sub.c_L) ** 2, 2001)
+    f = np.sqrt(x)[None, :] * sub.c_T * k[:, None] / (2 * math.pi)
+    monkeypatch.setattr(broadening, "COMPILED_AVERAGE", False)
+    reference = _isolated_Z(mono, k, f, vertical_only)
+    monkeypatch.setattr(broadening, "COMPILED_AVERAGE", True)
+    compiled = _SetConstants([mono], vertical_only).Z(np.zeros(2, np.int64), k, f)
+    assert_allclose(compiled, reference, rtol=1e-10, atol=1e-12 * np.max(np.abs(reference)))
