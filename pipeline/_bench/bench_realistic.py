@@ -17,7 +17,7 @@ load (CPU time: on a shared machine what other work disturbs least):
 * lines: the likelihood of a scene's committed peaks at a batch of :data:`N_SETS`
   parameter sets about its least-squares start (single sets too: a Nelder-Mead step), the
   best of :data:`REPEATS` calls each; the largest difference of ln L between the two.
-* fit: the whole automatic fit (:func:`monofit.fit`, seed 1), once each, its stage times
+* fit: the whole automatic fit (:func:`monofit.inference.workflow.run_fit`, seed 1), once each, its stage times
   and every free parameter's median and 95 % interval, before and after, and the
   difference of the medians in units of the posterior's Monte Carlo error of a median,
   sqrt(pi / 2) sd / sqrt(ESS).
@@ -30,6 +30,7 @@ import argparse
 import contextlib
 import dataclasses
 import math
+import tempfile
 import time
 
 import numpy as np
@@ -126,11 +127,12 @@ def lines_table(scenes=SCENES, n_sets: int = N_SETS, repeats: int = REPEATS) -> 
 
 
 def _fit(name, seed):
-    from ..api import fit
+    from ..inference.workflow import run_fit
 
     scene_file, peaks_file = benchmark_files(name)
     cpu = time.process_time()
-    result = fit(peaks_file, scene_file, seed=seed).to_dict()
+    with tempfile.TemporaryDirectory(prefix="monofit-bench-") as out:
+        result = dict(run_fit(peaks_file, scene_file, out, seed=seed).result)
     result["cpu_s"] = time.process_time() - cpu
     return result
 
