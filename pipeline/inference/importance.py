@@ -32,9 +32,23 @@ size is ESS = 1 / sum w~_i^2 of the normalised smoothed weights w~.
 Acceptance. The draws are accepted when k-hat < :data:`KHAT_MAX` (0.7) and ESS >=
 ``min_ess``; when k-hat passes but the ESS is short, a second batch of three times the
 first is drawn and the weights of both pooled, once. Otherwise the proposal is poor (a
-second mode, a banana-shaped valley, an avoided crossing that makes ln L lumpy) and the
-caller falls back to emcee started from the proposal
+second mode, a banana-shaped valley, an avoided crossing that makes ln L lumpy, a Hessian
+whose finite differences see the noise of the broadened lines' window search or a
+curvature that changes across the posterior) and is adapted once, below; where the adapted
+draws are rejected too the caller falls back to emcee started from the Laplace proposal
 (:func:`monofit.inference.workflow.fit`).
+
+Adaptation. A Laplace proposal that is merely misplaced or mis-scaled (its draws rejected
+with k-hat a little above 0.7, ESS near the 1000 needed) has still told where the posterior
+lies: the weighted mean and covariance of its draws (smoothed weights) estimate the
+posterior's own. The draws are then made afresh, as above, from the Student t about that
+mean with that covariance as its scale (one step of adaptive importance sampling, Cappe,
+Guillin, Marin & Robert 2004; Cornuet et al. 2012), and judged by the same PSIS test; the
+first draws are not pooled (their proposal differs), so the weights stay p / q of one
+proposal. The adaptation needs an ESS of at least 20 per free parameter from the first
+draws (a covariance estimated from fewer is noise) and a positive definite covariance;
+it costs one more batch, a tenth of what emcee costs. Draws accepted from the Laplace
+proposal are never adapted: there nothing changes.
 
 Results. The posterior quantiles of each parameter are the weighted quantiles of the draws
 (the smoothed weights; the weighted empirical CDF, each draw's step centred on it); the
@@ -87,12 +101,16 @@ class ImportanceSettings:
         Largest accepted Pareto k-hat.
     df : float
         Degrees of freedom of the Student-t proposal (> 2).
+    adapt : bool
+        Where the Laplace proposal's draws are rejected, draw once more from the proposal
+        adapted to them (module docstring, "Adaptation"); False: reject at once.
     """
 
     n_draws: int = 4000
     min_ess: float = 1000.0
     khat_max: float = KHAT_MAX
     df: float = PROPOSAL_DF
+    adapt: bool = True
 
     def __post_init__(self) -> None:
         if self.n_draws < 100:
@@ -176,6 +194,10 @@ class ImportancePosterior:
         Draws outside the prior bounds (weight zero).
     wall_s : float
     message : str
+    adapted : bool
+        The draws are those of the adapted proposal (module docstring, "Adaptation"):
+        centred on the weighted mean of the Laplace proposal's draws, scale their weighted
+        covariance.
     """
 
     names: tuple
@@ -197,6 +219,7 @@ class ImportancePosterior:
     n_outside: int
     wall_s: float
     message: str
+    adapted: bool = False
 
     @property
     def ndim(self) -> int:
@@ -238,6 +261,7 @@ class ImportancePosterior:
             "log_evidence": _finite_or_none(self.log_evidence),
             "log_evidence_se": _finite_or_none(self.log_evidence_se),
             "n_evaluations": int(self.n_evaluations),
+            "adapted": bool(self.adapted),
             "accepted": bool(self.accepted),
             "message": self.message,
         }
@@ -377,11 +401,82 @@ def importance_posterior(log_density, names, center_u, lower, upper, rng: np.ran
     if not proposal.ok:
         logger.info("importance sampling: no proposal: %s", proposal.note)
         return None
-    mode, cholesky = proposal.mode_u, np.linalg.cholesky(proposal.covariance_u)
-    density = stats.multivariate_t(loc=mode, shape=proposal.covariance_u, df=settings.df)
     n_evaluations, n_calls = proposal.n_evaluations, 1
+    run = _sample(log_density, rng, proposal.mode_u, proposal.covariance_u, lower, upper,
+                  settings)
+    adapted, first = False, None
+    if not _passes(run, settings) and settings.adapt:
+        moments = _weighted_moments(run)
+        if moments is not None:
+            first = run
+            n_evaluations, n_calls = n_evaluations + run.n_evaluations, n_calls + run.n_calls
+            logger.info("importance sampling: Pareto k-hat %.2f, ESS %.0f from the Laplace "
+                        "proposal: once more from the proposal adapted to its draws",
+                        run.khat, run.ess)
+            run = _sample(log_density, rng, *moments, lower, upper, settings)
+            adapted = True
+    n_evaluations, n_calls = n_evaluations + run.n_evaluations, n_calls + run.n_calls
+    draws, log_p, log_w, smoothed, khat, ess = (run.draws, run.log_p, run.log_w, run.smoothed,
+                                                run.khat, run.ess)
+    n = len(log_w)
+    if not np.isfinite(log_w).any():
+        return _failed(names, draws, log_p, proposal, settings, n_evaluations, n_calls, clock,
+                       "ln p is -inf at every draw")
+    top = float(np.max(log_w))
+    log_z = float(special.logsumexp(log_w) - math.log(n))
+    w = np.exp(log_w - top)
+    relative_se = float(np.std(w) / (np.mean(w) * math.sqrt(n)))
+    smoothed = smoothed - special.logsumexp(smoothed)
+    weights = np.exp(smoothed)
+    mean = weights @ draws
+    sd = np.sqrt(np.clip(weights @ (draws - mean) ** 2, 0.0, None))
+    quantiles = np.array([weighted_quantiles(draws[:, j], weights, QUANTILES)
+                          for j in range(draws.shape[1])])
+    accepted = _passes(run, settings)
+    verdict = "accepted" if accepted else "rejected"
+    message = (f"importance sampling {verdict}: Pareto k-hat {khat:.2f} (accepted below "
+               f"{settings.khat_max:g}), ESS {ess:.0f} of {n} draws (needed {settings.min_ess:g})")
+    if adapted:
+        message += (f", from the proposal adapted to the Laplace proposal's draws (theirs: "
+                    f"k-hat {first.khat:.2f}, ESS {first.ess:.0f})")
+    logger.info("%s; ln Z = %.2f +- %.2f", message, log_z, relative_se)
+    return ImportancePosterior(
+        names=tuple(names), draws_u=draws, log_weights=smoothed, log_density=log_p, proposal=proposal,
+        khat=khat, ess=ess, log_evidence=log_z, log_evidence_se=relative_se,
+        quantiles_u=quantiles, mean_u=mean, sd_u=sd, accepted=accepted, settings=settings,
+        n_evaluations=n_evaluations, n_calls=n_calls,
+        n_outside=int(np.count_nonzero(~np.all((draws > lower) & (draws < upper), axis=1))),
+        wall_s=time.perf_counter() - clock, message=message, adapted=adapted)
+
+
+@dataclass(frozen=True, eq=False)
+class _Run:
+    """The draws of one proposal and their weights (`_sample`)."""
+
+    draws: np.ndarray
+    log_p: np.ndarray
+    log_w: np.ndarray
+    smoothed: np.ndarray
+    khat: float
+    ess: float
+    n_evaluations: int
+    n_calls: int
+
+
+def _passes(run: _Run, settings: ImportanceSettings) -> bool:
+    return bool(run.khat < settings.khat_max and run.ess >= settings.min_ess)
+
+
+def _sample(log_density, rng, mode, covariance, lower, upper, settings) -> _Run:
+    """Draws of the Student t about `mode` with scale `covariance`, weighted (module
+    docstring, "Weights"; a second batch of three times the first where k-hat passes but
+    the ESS is short)."""
+    cholesky = np.linalg.cholesky(covariance)
+    density = stats.multivariate_t(loc=mode, shape=covariance, df=settings.df)
+    n_evaluations, n_calls = 0, 0
     draws = np.empty((0, mode.size))
     log_w, log_p = np.empty(0), np.empty(0)
+    smoothed, khat, ess = np.full(0, -np.inf), math.inf, 0.0
     for batch in (settings.n_draws, 3 * settings.n_draws):
         new = _draw_t(rng, mode, cholesky, settings.df, batch)
         inside = np.all((new > lower) & (new < upper), axis=1)
@@ -402,32 +497,30 @@ def importance_posterior(log_density, names, center_u, lower, upper, rng: np.ran
             break
         logger.info("importance sampling: k-hat %.2f but ESS %.0f < %g: a second batch",
                     khat, ess, settings.min_ess)
-    n = len(log_w)
-    if not np.isfinite(log_w).any():
-        return _failed(names, draws, log_p, proposal, settings, n_evaluations, n_calls, clock,
-                       "ln p is -inf at every draw")
-    top = float(np.max(log_w))
-    log_z = float(special.logsumexp(log_w) - math.log(n))
-    w = np.exp(log_w - top)
-    relative_se = float(np.std(w) / (np.mean(w) * math.sqrt(n)))
-    smoothed = smoothed - special.logsumexp(smoothed)
-    weights = np.exp(smoothed)
-    mean = weights @ draws
-    sd = np.sqrt(np.clip(weights @ (draws - mean) ** 2, 0.0, None))
-    quantiles = np.array([weighted_quantiles(draws[:, j], weights, QUANTILES)
-                          for j in range(draws.shape[1])])
-    accepted = bool(khat < settings.khat_max and ess >= settings.min_ess)
-    verdict = "accepted" if accepted else "rejected"
-    message = (f"importance sampling {verdict}: Pareto k-hat {khat:.2f} (accepted below "
-               f"{settings.khat_max:g}), ESS {ess:.0f} of {n} draws (needed {settings.min_ess:g})")
-    logger.info("%s; ln Z = %.2f +- %.2f", message, log_z, relative_se)
-    return ImportancePosterior(
-        names=tuple(names), draws_u=draws, log_weights=smoothed, log_density=log_p, proposal=proposal,
-        khat=khat, ess=ess, log_evidence=log_z, log_evidence_se=relative_se,
-        quantiles_u=quantiles, mean_u=mean, sd_u=sd, accepted=accepted, settings=settings,
-        n_evaluations=n_evaluations, n_calls=n_calls,
-        n_outside=int(np.count_nonzero(~np.all((draws > lower) & (draws < upper), axis=1))),
-        wall_s=time.perf_counter() - clock, message=message)
+    return _Run(draws, log_p, log_w, smoothed, khat, ess, n_evaluations, n_calls)
+
+
+#: Adaptation needs at least this many effective draws per free parameter.
+_ADAPT_ESS_PER_DIMENSION = 20
+
+
+def _weighted_moments(run: _Run):
+    """(mean, covariance) of the draws under their normalised smoothed weights, or None
+    where they are too few (ESS below 20 per free parameter) or the covariance is not
+    positive definite."""
+    k = run.draws.shape[1]
+    if not (np.isfinite(run.khat) and run.ess >= _ADAPT_ESS_PER_DIMENSION * k):
+        return None
+    weights = np.exp(run.smoothed - special.logsumexp(run.smoothed))
+    mean = weights @ run.draws
+    centred = run.draws - mean
+    covariance = (weights[:, None] * centred).T @ centred
+    covariance = 0.5 * (covariance + covariance.T)
+    try:
+        np.linalg.cholesky(covariance)
+    except np.linalg.LinAlgError:
+        return None
+    return mean, covariance
 
 
 def _failed(names, draws, log_p, proposal, settings, n_evaluations, n_calls, clock,

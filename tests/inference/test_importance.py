@@ -170,3 +170,37 @@ def test_auto_falls_back_to_emcee_started_from_the_proposal(tmp_path, monkeypatc
     first = outcome.posterior.chain_u[0]
     sd = np.array(list(diagnostics["importance"]["laplace_sd_u"].values()))
     assert np.all(np.abs(first - mode) < 5 * sd)
+
+
+def test_a_misscaled_proposal_is_adapted_to_its_draws():
+    """A proposal a third of the Gaussian target's width (sd), off its mode by half an sd:
+    its draws are rejected (ESS about 600 of 16000 after the second batch); adapted to
+    their weighted mean and covariance the fresh draws are accepted, with the closed
+    form's quantiles within 0.15 sd and ln Z within 4 standard errors of ln 3. Without
+    adaptation the same draws stay rejected."""
+    from monofit.inference.importance import LaplaceProposal
+
+    proposal = LaplaceProposal(M + 0.5 * SD, C / 9.0, None, 0)
+    plain = importance_posterior(_gaussian, "abc", M, *BOX, np.random.default_rng(1),
+                                 settings=ImportanceSettings(adapt=False), proposal=proposal)
+    assert not plain.accepted and not plain.adapted and plain.ess < 1000
+    result = importance_posterior(_gaussian, "abc", M, *BOX, np.random.default_rng(1),
+                                  proposal=proposal)
+    assert result.adapted and result.accepted and result.khat < 0.5
+    assert "adapted" in result.message and result.to_dict()["adapted"] is True
+    exact = M[:, None] + SD[:, None] * stats.norm.ppf(P)[None, :]
+    assert_allclose(result.quantiles_u, exact, rtol=0, atol=0.15 * SD.min())
+    assert abs(result.log_evidence - math.log(3.0)) < 4 * result.log_evidence_se
+    # Both proposals' evaluations are counted.
+    assert result.n_evaluations == plain.n_evaluations + 4000
+
+
+def test_too_few_effective_draws_are_not_adapted():
+    """A proposal a fifth of the target's width: ESS below 20 per parameter, no
+    adaptation (a covariance of so few draws is noise), rejected."""
+    from monofit.inference.importance import LaplaceProposal
+
+    proposal = LaplaceProposal(M + 0.5 * SD, C / 25.0, None, 0)
+    result = importance_posterior(_gaussian, "abc", M, *BOX, np.random.default_rng(1),
+                                  proposal=proposal)
+    assert not result.adapted and not result.accepted
