@@ -26,7 +26,8 @@ from numba import njit
 from ._numba_cache import ensure_cache_location
 from .halfspace import sheet_terms
 
-__all__ = ["isolated_mean_stiffness", "isolated_mean_stiffness_rows", "isolated_vertical_response_rows"]
+__all__ = ["isolated_mean_stiffness", "isolated_mean_stiffness_rows",
+           "isolated_vertical_response_rows"]
 
 ensure_cache_location()  # before the first cached kernel is decorated
 

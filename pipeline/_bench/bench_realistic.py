@@ -11,16 +11,16 @@ set of a batch in one `broadened_lines_of_sets` call, so that a batch of the imp
 sampler or a Jacobian pays the Python passes once. The same windows, the same lines to
 rounding.
 
-Two tables, each before and after in one process, interleaved so that both see the same
-load (CPU time: on a shared machine what other work disturbs least):
+Two tables, each before and after in one process (CPU time: on a shared machine what other
+work disturbs least; the likelihood calls interleaved so that both see the same load):
 
 * lines: the likelihood of a scene's committed peaks at a batch of :data:`N_SETS`
   parameter sets about its least-squares start (single sets too: a Nelder-Mead step), the
   best of :data:`REPEATS` calls each; the largest difference of ln L between the two.
-* fit: the whole automatic fit (:func:`monofit.inference.workflow.run_fit`, seed 1), once each, its stage times
-  and every free parameter's median and 95 % interval, before and after, and the
-  difference of the medians in units of the posterior's Monte Carlo error of a median,
-  sqrt(pi / 2) sd / sqrt(ESS).
+* fit: the whole automatic fit (:func:`monofit.inference.workflow.run_fit`, seed 1), once
+  each, its stage times and every free parameter's median and 95 % interval, before and
+  after, and the difference of the medians in units of the posterior's Monte Carlo error
+  of a median, sqrt(pi / 2) sd / sqrt(ESS).
 
 Numbers only: nothing here asserts a timing.
 """
