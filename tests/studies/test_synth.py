@@ -270,11 +270,6 @@ def test_committed_direct_dataset_is_reproduced_byte_for_byte(scene_file):
     made = synthesize(scene)
     assert made.origin == "simulated"
     text = format_peaks(made)
-    if not read_peaks(committed).origin:
-        # A dataset written before peaks files stated their origin: every other byte agrees
-        # (`monofit synth-all` adds the line).
-        text = text.replace("# origin: simulated\n", "", 1)
-        made = replace(made, origin=None)
     assert text.encode("utf-8") == committed.read_bytes(), (
         f"{committed} is stale: run `monofit synth-all` from the repository root")
     assert read_peaks(committed) == made
