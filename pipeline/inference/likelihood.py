@@ -75,6 +75,24 @@ half width over frequency the leaky solve searches (`monofit.models.leaky.DEFAUL
 the broadest line still a peak. Both densities carry 1/Hz^2, so that q_i below does not
 depend on units. Without the column the factor is absent (the likelihood above).
 
+Widths of a finite-spot record
+------------------------------
+With finite pump and probe spots (``walkoff_width_m`` w, from the scene's ``[measurement]``,
+:func:`monofit.inference.walkoff.record_walkoff_width_m`) the record averages the plane-wave
+signal over the spots' Gaussian spectrum of wavenumbers, so that each line also decays as
+exp(-(v_g t / w)^2), v_g = d Re omega_b / d k its group velocity (walk-off out of the probe;
+:mod:`monofit.inference.walkoff` derives it). The modelled FWHM of branch b is then not
+2 Im f_b but the Voigt width
+
+    Gamma_b = 0.5346 f_L + sqrt(0.2166 f_L^2 + f_G^2),   f_L = 2 Im f_b,
+    f_G = 2 sqrt(ln 2) abs(v_g) / (pi w),
+
+in N(Gamma_i; Gamma_b, t_i). v_g is a forward difference of the roots over a relative step
+:data:`GROUP_VELOCITY_STEP` in k (a second solve, warm-started from the first), each branch
+paired with the nearest root at k (1 + h). The line's frequency is unchanged: Re f_b (the
+envelope is real, centred on t = 0). The sample's own width 2 Im f_b is what the spread and
+the loss make; the walk-off is the measurement's, known from the spots.
+
 A stiffness spread
 ------------------
 With ``stiffness_spread`` among the parameters (isolated spheres on a bare half-space,
@@ -133,6 +151,7 @@ from ..models.leaky import DEFAULT_WIDTH
 from ..models.names import LEAKY_MODELS
 from .params import FitProblem
 from .visibility import line_detectability, visibility_weight
+from .walkoff import voigt_fwhm, walkoff_fwhm
 
 __all__ = ["BULK_LINE_OFFSET", "BULK_LINE_SCATTER", "LogPosterior", "PeakLikelihood",
            "PeakTerms", "WINDOW_MARGIN", "has_leaky_branches", "peaks_above_shear_line"]
@@ -152,6 +171,11 @@ OUTLIER_FWHM_RANGE = 2.0 * DEFAULT_WIDTH
 #: 12 periods, 20-100 um), +0.05 % (narrow) and +0.5 % (broad) about c_T k, -0.1 % and
 #: -0.4 % about c_L k (docs/fit.md, "Bulk-wave lines").
 BULK_LINE_OFFSET = (0.003, -0.0025)
+#: Relative step in k of the forward difference that gives each branch's group velocity
+#: d Re omega / d k for the walk-off width (its truncation error, omega'' k h / 2 relative to
+#: v_g, and its rounding, 1e-15 / h of the solver's roots, both below 1e-9 of v_g away from
+#: an avoided crossing).
+GROUP_VELOCITY_STEP = 1e-5
 #: r_j: the relative scatter of the extracted line about c_j k / 2 pi (1 + delta_j): the
 #: half range of the two exponentials above.
 BULK_LINE_SCATTER = (0.0025, 0.0015)
@@ -190,8 +214,9 @@ class PeakTerms:
     width_Hz : ndarray, shape (n_sets, n_peaks)
         s_i (Hz), the noise width each peak is compared with.
     halfwidth_model_Hz : ndarray, shape (n_sets, n_peaks, n_max)
-        Im f_b (Hz): half width at half maximum of each branch, 0 for a bound one (on
-        lossless contacts), NaN-padded like `f_model_Hz`.
+        Half the FWHM the record is predicted to show for each branch (Hz): Im f_b (0 for a
+        bound one on lossless contacts), or with a walk-off width half the Voigt FWHM of
+        2 Im f_b and the walk-off Gaussian (module docstring); NaN-padded like `f_model_Hz`.
     fwhm_width_Hz : ndarray, shape (n_sets, n_peaks), or None
         t_i (Hz), the width each measured FWHM is compared with; None without ``fwhm_Hz``.
     ok : ndarray of bool, shape (n_sets,)
@@ -247,8 +272,15 @@ class PeakLikelihood:
     leaky : bool or None
         Where the forward call includes the leaky branches: None (default) at the
         wavenumbers with a peak above c_T k (and, with measured widths on lossy contacts,
-        everywhere), if the model has leaky branches; True at every wavenumber (ValueError
-        if the model has none); False nowhere (today's bound branches only).
+        everywhere), if the model has leaky branches, c_T each parameter set's (its
+        ``substrate_c_T_m_per_s`` where that is a parameter); True at every wavenumber
+        (ValueError if the model has none); False nowhere (today's bound branches only).
+    walkoff_width_m : float or None
+        w (m) of the record's walk-off envelope exp(-(v_g t / w)^2)
+        (:func:`monofit.inference.walkoff.record_walkoff_width_m`): with measured widths,
+        each branch's modelled FWHM is then the Voigt width of its Lorentzian 2 Im f_b and
+        its walk-off Gaussian (module docstring, "Widths of a finite-spot record"). None
+        (default): infinite spots, the modelled FWHM is 2 Im f_b.
 
     Attributes
     ----------
@@ -263,13 +295,21 @@ class PeakLikelihood:
     leaky_k : ndarray of bool, shape (n_k_unique,)
         Wavenumbers (of :attr:`k_unique`) solved with the leaky branches.
     above_shear_line : ndarray of bool, shape (n_peaks,)
-        Peaks with f_i > c_T k_i / 2 pi.
+        Peaks with f_i > c_T k_i / 2 pi, c_T the problem's monolayer's (the nominal one
+        where the substrate's speeds are parameters; each set's own decides its solve).
+    n_velocity_gaps : int
+        Branches whose group velocity could not be paired at k (1 + h) (no branch there):
+        given no walk-off width.
     """
 
     def __init__(self, problem: FitProblem, peaks, *, verify: bool = True,
                  visibility: tuple[str, float] | None = (DEFAULT_VISIBILITY,
                                                           DEFAULT_DETECTION_THRESHOLD),
-                 leaky: bool | None = None) -> None:
+                 leaky: bool | None = None, walkoff_width_m: float | None = None) -> None:
+        if walkoff_width_m is not None and not (math.isfinite(walkoff_width_m)
+                                                and walkoff_width_m > 0):
+            raise ValueError(f"`walkoff_width_m` must be positive and finite, got "
+                             f"{walkoff_width_m!r}")
         self.problem = problem
         self.peaks = peaks
         self.verify = verify
@@ -282,7 +322,11 @@ class PeakLikelihood:
                            else np.asarray(peaks.fwhm_sigma_Hz, float))
         self.above_shear_line = peaks_above_shear_line(peaks.k_rad_per_m, peaks.f_Hz,
                                                        problem.monolayer)
+        self._leaky_option = leaky
         self.leaky_k = self._leaky_wavenumbers(leaky)
+        #: w (m) of the walk-off widths, None without measured widths or finite spots.
+        self.walkoff_width_m = None if self.fwhm is None else walkoff_width_m
+        self.n_velocity_gaps = 0
         self.label = np.asarray(peaks.branch, dtype=np.int64)
         self.labelled = self.label >= 0
         f_min, f_max = float(self.f.min()), float(self.f.max())
@@ -306,8 +350,12 @@ class PeakLikelihood:
             )
         self.reset_counters()
 
-    def _leaky_wavenumbers(self, leaky: bool | None) -> np.ndarray:
-        monolayer, model = self.problem.monolayer, self.problem.model
+    def _leaky_wavenumbers(self, leaky: bool | None, monolayer=None) -> np.ndarray:
+        """Which of :attr:`k_unique` are solved leaky (the class's `leaky`), the shear line
+        that of `monolayer` (default the problem's)."""
+        model = self.problem.model
+        if monolayer is None:
+            monolayer = self.problem.monolayer
         n_k = len(self.k_unique)
         if leaky is False:
             return np.zeros(n_k, bool)
@@ -329,9 +377,19 @@ class PeakLikelihood:
             return np.zeros(n_k, bool)
         if self.fwhm is not None and monolayer.loss_factor > 0:
             return np.ones(n_k, bool)
+        above = peaks_above_shear_line(self.peaks.k_rad_per_m, self.f, monolayer)
         mask = np.zeros(n_k, bool)
-        np.logical_or.at(mask, self.k_index, self.above_shear_line)
+        np.logical_or.at(mask, self.k_index, above)
         return mask
+
+    def _leaky_mask(self, monolayer) -> np.ndarray:
+        """:attr:`leaky_k`, or where the substrate's speeds are parameters and the mask
+        follows the shear line (``leaky=None``), that of the parameter set's `monolayer`:
+        a peak is above the line of the substrate the branches are solved on."""
+        if (self._leaky_option is not None or not self.problem.substrate_names
+                or self.leaky_k.all()):
+            return self.leaky_k
+        return self._leaky_wavenumbers(None, monolayer)
 
     @property
     def n_peaks(self) -> int:
@@ -344,20 +402,26 @@ class PeakLikelihood:
 
     # ------------------------------------------------------------------ forward model
 
-    def _solve(self, u: np.ndarray):
+    def _solve(self, u: np.ndarray, shift: float = 0.0, guess=None):
         """omega (rad/s), shape (n_sets, n_k_unique, n_max), NaN rows where the solve failed,
-        and the detectability w_b of each branch (same shape; None without visibility)."""
+        and the detectability w_b of each branch (same shape; None without visibility).
+
+        `shift` h > 0 solves at k (1 + h) instead (the group velocity's forward difference),
+        with the roots `guess` at k as the warm start, and leaves the warm starts of the
+        next call alone.
+        """
         if self.problem.per_set_monolayer and u.shape[0] > 1:
-            return self._solve_each(u)
+            return self._solve_each(u, shift, guess)
         values = self.problem.values(u)
         springs = self.problem.springs(values)
         monolayer = self.problem.monolayer_at(values, 0)
-        model, k = self.problem.model, self.k_unique
+        model, k = self.problem.model, self.k_unique * (1.0 + shift)
         want = self.visibility is not None
 
-        leaky_k = self.leaky_k
+        leaky_k = self._leaky_mask(monolayer)
 
-        guess = self._warm_guess(u)
+        if not shift:
+            guess = self._warm_guess(u)
 
         def one_batch(sp, warm=guess):
             # Leaky solve only where needed (`leaky_k`); the bound one (cheaper) elsewhere.
@@ -392,7 +456,8 @@ class PeakLikelihood:
                     omega[i, :, :n] = row[0][0]
                     if want:
                         modes[i, :, :n] = row[1][0]
-        self._remember(u, omega)
+        if not shift:
+            self._remember(u, omega)
         if not want:
             if not leaky_k.any():
                 return omega, None
@@ -453,9 +518,10 @@ class PeakLikelihood:
         if self.warm_start:
             self._previous = (np.array(u, dtype=float), omega)
 
-    def _solve_each(self, u: np.ndarray):
+    def _solve_each(self, u: np.ndarray, shift: float = 0.0, guess=None):
         """`_solve` one parameter set at a time: each set has its own substrate."""
-        parts = [self._solve(u[i:i + 1]) for i in range(u.shape[0])]
+        parts = [self._solve(u[i:i + 1], shift, None if guess is None else guess[i:i + 1])
+                 for i in range(u.shape[0])]
         n_max = max(part[0].shape[-1] for part in parts)
         dtype = complex if any(np.iscomplexobj(part[0]) for part in parts) else float
         omega = np.full((u.shape[0], len(self.k_unique), n_max), np.nan, dtype=dtype)
@@ -465,6 +531,31 @@ class PeakLikelihood:
             if detect is not None:
                 detect[i, :, :om.shape[-1]] = de[0]
         return omega, detect
+
+    def _group_velocity(self, u: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        """v_g = d Re omega / d k (m/s) of each branch of `omega` (the roots at
+        :attr:`k_unique` of the sets `u`), same shape: a forward difference over
+        k h, h = :data:`GROUP_VELOCITY_STEP`, each branch paired with the root at k (1 + h)
+        nearest in Re omega (the step moves a root by about h omega, far less than the
+        distance to the next one); NaN where there is no branch (or none to pair with)."""
+        h = GROUP_VELOCITY_STEP
+        shifted = self._solve(u, shift=h, guess=omega)[0]
+        here = np.real(omega)
+        there = np.real(shifted)
+        with np.errstate(invalid="ignore"):
+            gap = np.abs(here[..., :, None] - there[..., None, :])
+        gap = np.where(np.isnan(gap), np.inf, gap)
+        nearest = np.argmin(gap, axis=-1)
+        paired = np.take_along_axis(there, nearest, axis=-1)
+        paired = np.where(np.isfinite(np.take_along_axis(gap, nearest[..., None],
+                                                         axis=-1)[..., 0]), paired, np.nan)
+        velocity = (paired - here) / (h * self.k_unique[None, :, None])
+        gaps = np.isfinite(here) & np.isnan(velocity)
+        if gaps.any():
+            self.n_velocity_gaps += int(gaps.sum())
+            logger.debug("%d branches without a root at k (1 + %g) to pair with: no "
+                         "walk-off width", int(gaps.sum()), h)
+        return velocity
 
     def _broadened(self, values, omega):
         """The lines of a disordered monolayer, as complex omega = 2 pi (Re f + i Im f), shape
@@ -506,6 +597,9 @@ class PeakLikelihood:
         omega, detect = self._solve(u)
         ok = np.isfinite(omega).any(axis=(1, 2))
         values = self.problem.values(u)
+        velocity = None
+        if self.walkoff_width_m is not None:
+            velocity = self._group_velocity(u, omega)[:, self.k_index, :]
         if "stiffness_spread" in values:
             omega = self._broadened(values, omega)
         f_complex = omega[:, self.k_index, :] / (2.0 * math.pi)  # (S, n, n_max)
@@ -514,6 +608,10 @@ class PeakLikelihood:
                      else np.where(np.isnan(f_model), np.nan, 0.0))
         if np.iscomplexobj(f_complex):
             f_model = np.where(np.isnan(f_complex.imag), np.nan, f_model)
+        if velocity is not None:
+            # the record's width: the sample's Lorentzian and the walk-off Gaussian
+            gauss = np.nan_to_num(walkoff_fwhm(velocity, self.walkoff_width_m), nan=0.0)
+            halfwidth = 0.5 * voigt_fwhm(2.0 * halfwidth, gauss)
 
         width2 = np.zeros((n_sets, self.n_peaks))
         if self.sigma is not None:

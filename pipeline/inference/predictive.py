@@ -215,7 +215,10 @@ def peak_residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np
     of its width, and the 95 % predictive interval of that residual over the draws."""
     from .likelihood import PeakLikelihood
 
-    likelihood = PeakLikelihood(problem, peaks, visibility=scene.visibility)
+    from .walkoff import record_walkoff_width_m
+
+    likelihood = PeakLikelihood(problem, peaks, visibility=scene.visibility,
+                                walkoff_width_m=record_walkoff_width_m(scene.measurement))
     centre = likelihood.terms(median_u[None, :])
     branch = np.argmax(centre.branch_probability[0], axis=1)
     rows = np.arange(len(peaks))

@@ -20,6 +20,7 @@ from .least_squares import LeastSquaresResult, least_squares
 from .likelihood import PeakLikelihood
 from .model_choice import choose_model, model_label, most_complete_model, without_layers
 from .params import FitProblem, build_problem
+from .walkoff import record_walkoff_width_m
 
 __all__ = ["FitModel", "LeastSquaresFit", "fit_choice", "fit_least_squares", "fit_model"]
 
@@ -218,7 +219,8 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         problem = build_problem(scene, peaks, name)
         if drop:   # the same parameters and contact (the top layer's), the bare substrate
             problem = replace(problem, monolayer=without_layers(problem.monolayer))
-        likelihood = PeakLikelihood(problem, peaks, verify=verify, visibility=scene.visibility)
+        likelihood = PeakLikelihood(problem, peaks, verify=verify, visibility=scene.visibility,
+                                    walkoff_width_m=record_walkoff_width_m(scene.measurement))
         lsq = None
         if global_search:
             lsq = least_squares(likelihood, np.random.default_rng(seed), n_starts=n_starts,
