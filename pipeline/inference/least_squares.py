@@ -735,6 +735,9 @@ def _check_jacobian(likelihood, jacobian) -> None:
     if problem.substrate_names:
         raise ValueError("`jacobian='analytic'` differentiates by the springs only; with the "
                          "substrate's speeds as parameters use jacobian='numeric'")
+    if getattr(likelihood, "walkoff_width_m", None) is not None:
+        raise ValueError("`jacobian='analytic'` differentiates the sample's widths 2 Im f, not "
+                         "the Voigt widths of a finite-spot record (use jacobian='numeric')")
     if "stiffness_spread" in problem.names or "stiffness_spread" in problem.fixed:
         raise ValueError("`jacobian='analytic'` differentiates the mean sphere's branches; "
                          "with a stiffness spread the lines are the averaged response's "

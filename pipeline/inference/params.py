@@ -107,6 +107,7 @@ __all__ = [
     "FitProblem",
     "Prior",
     "adhesion_unit_springs",
+    "contact_varies",
     "build_problem",
     "made_from_a_response",
     "is_measured",
@@ -284,8 +285,15 @@ class FitProblem:
         Forward model name (``monofit.models.MODELS``).
     interacting : bool
     unit_springs : Mapping of str to float
-        Adhesion parameterisation: the springs at w = w_ss = 1 J/m^2 (N/m); the springs
-        at w are these times w^(1/3) (exact for DMT/Mindlin). Empty otherwise.
+        Adhesion parameterisation: the springs at w = w_ss = 1 J/m^2 (N/m) against the
+        problem's monolayer's contact material; the springs at w are these times w^(1/3)
+        (exact for DMT/Mindlin). Where that material's properties are parameters (the
+        half-space's speeds without films, the top film's speeds), each parameter set's
+        own unit springs are used instead (:meth:`unit_springs_at`). Empty otherwise.
+    contact_from_parameters : bool
+        Whether the contact material's properties are parameters (:func:`contact_varies`),
+        so that :meth:`unit_springs_at` follows them; False where the layers are dropped
+        (the contact stays the top layer's, whose properties are then the scene's).
     """
 
     parameterisation: str
@@ -295,6 +303,7 @@ class FitProblem:
     model: str
     interacting: bool
     unit_springs: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    contact_from_parameters: bool = False
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -411,17 +420,36 @@ class FitProblem:
                     for name in STIFFNESS_PARAMETERS if name in values}
         return {_SPRING[name]: value for name, value in self.derived(values).items()}
 
+    def unit_springs_at(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The springs of unit works of adhesion (N/m), each shape (n_sets,): those of each
+        parameter set's contact material (DMT and Mindlin against E*, G* of the sphere and
+        the material it touches, :func:`adhesion_unit_springs`) where that material's
+        speeds are parameters, else :attr:`unit_springs` for every set.
+
+        The springs scale as K_N = 2 E* a, K_S = 8 G* a with the DMT contact radius
+        a = (2 pi w R^2 / E*)^(1/3): a substrate 0.5 % faster in both speeds (E up 1 %, nu
+        the same) makes K_N, K_S about 0.33 % stiffer at the same w on silica (E* ~ E^(2/3)
+        for equal sphere and substrate), a shift of w by 1 % if the nominal were used."""
+        n_sets = len(next(iter(values.values())))
+        if not self.contact_from_parameters:
+            return {name: np.full(n_sets, value) for name, value in self.unit_springs.items()}
+        rows = [adhesion_unit_springs(self.monolayer_at(values, i), self.interacting)
+                for i in range(n_sets)]
+        return {name: np.array([row[name] for row in rows]) for name in self.unit_springs}
+
     def derived(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Adhesion parameterisations: the four (two) stiffnesses (N/m) at `values`."""
+        """Adhesion parameterisations: the four (two) stiffnesses (N/m) at `values`, from
+        each set's unit springs (:meth:`unit_springs_at`)."""
         if not self.is_adhesion:
             return {}
+        unit = self.unit_springs_at(values)
         cube_w = np.cbrt(np.asarray(values["work_of_adhesion_J_m2"], float))
-        out = {"K_N_N_per_m": self.unit_springs["K_N"] * cube_w,
-               "K_S_N_per_m": self.unit_springs["K_S"] * cube_w}
+        out = {"K_N_N_per_m": unit["K_N"] * cube_w,
+               "K_S_N_per_m": unit["K_S"] * cube_w}
         if self.interacting:
             cube_ss = np.cbrt(np.asarray(values[self.derived_source("G_N_N_per_m")], float))
-            out["G_N_N_per_m"] = self.unit_springs["G_N"] * cube_ss
-            out["G_S_N_per_m"] = self.unit_springs["G_S"] * cube_ss
+            out["G_N_N_per_m"] = unit["G_N"] * cube_ss
+            out["G_S_N_per_m"] = unit["G_S"] * cube_ss
         return out
 
     def log_prior(self, u) -> np.ndarray:
@@ -503,6 +531,8 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
         model=model,
         interacting=interacting,
         unit_springs=MappingProxyType(unit_springs),
+        contact_from_parameters=bool(unit_springs) and contact_varies(
+            scene.monolayer, (*(p.name for p in free), *fixed)),
     )
 
 
@@ -528,6 +558,18 @@ def _contact_defaults(scene: "Scene", parameterisation: str, interacting: bool,
     defaults = {name: (guesses[name], guesses[name] / range_factor,
                        guesses[name] * range_factor, False) for name in names}
     return defaults, springs
+
+
+def contact_varies(monolayer, names) -> bool:
+    """Whether parameters `names` (free or fixed) change the material the spheres of
+    `monolayer` touch: the half-space's speeds on a bare half-space, or the top film's
+    speeds (``film_N_c_L_m_per_s``, ``film_N_c_T_m_per_s``, N that film's number; a film's
+    thickness does not change it)."""
+    names = set(names)
+    films = [n for n, layer in enumerate(monolayer.layers, start=1) if layer.thickness > 0]
+    if not films:
+        return bool(names & set(SUBSTRATE_PARAMETERS))
+    return bool(names & {f"film_{films[0]}_c_L_m_per_s", f"film_{films[0]}_c_T_m_per_s"})
 
 
 def adhesion_unit_springs(monolayer, interacting: bool = True) -> dict[str, float]:

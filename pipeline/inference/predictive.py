@@ -87,7 +87,8 @@ def fit_problem(scene: Scene, peaks: Peaks, record: FitRecord) -> FitProblem:
     """
     problem = build_problem(fitted_scene(scene, record), peaks, record.model)
     if not record.films_in_fit:
-        problem = replace(problem, monolayer=without_layers(problem.monolayer))
+        problem = replace(problem, monolayer=without_layers(problem.monolayer),
+                          contact_from_parameters=False)
     expected = record.chain.names
     if problem.names != expected:
         raise InputError(f"{scene.path}: the scene's free parameters {problem.names} are not "

@@ -218,7 +218,8 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
     def run(name, drop):
         problem = build_problem(scene, peaks, name)
         if drop:   # the same parameters and contact (the top layer's), the bare substrate
-            problem = replace(problem, monolayer=without_layers(problem.monolayer))
+            problem = replace(problem, monolayer=without_layers(problem.monolayer),
+                              contact_from_parameters=False)
         likelihood = PeakLikelihood(problem, peaks, verify=verify, visibility=scene.visibility,
                                     walkoff_width_m=record_walkoff_width_m(scene.measurement))
         lsq = None
