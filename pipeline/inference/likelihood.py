@@ -359,9 +359,7 @@ class PeakLikelihood:
         n_k = len(self.k_unique)
         if leaky is False:
             return np.zeros(n_k, bool)
-        possible = has_leaky_branches(model, monolayer)
-        if model == "stitched" and monolayer.loss_factor > 0:
-            possible = False  # the stitched leaky solve has no lossy rigid-base part
+        possible = self._has_leaky(monolayer)
         if leaky is True:
             if not possible:
                 raise ValueError(f"`leaky=True`: the model {model!r} (on this substrate) has "
@@ -382,12 +380,19 @@ class PeakLikelihood:
         np.logical_or.at(mask, self.k_index, above)
         return mask
 
+    def _has_leaky(self, monolayer) -> bool:
+        """Whether the model on `monolayer` has leaky branches to solve for."""
+        model = self.problem.model
+        if model == "stitched" and monolayer.loss_factor > 0:
+            return False  # the stitched leaky solve has no lossy rigid-base part
+        return has_leaky_branches(model, monolayer)
+
     def _leaky_mask(self, monolayer) -> np.ndarray:
         """:attr:`leaky_k`, or where the substrate's speeds are parameters and the mask
         follows the shear line (``leaky=None``), that of the parameter set's `monolayer`:
         a peak is above the line of the substrate the branches are solved on."""
         if (self._leaky_option is not None or not self.problem.substrate_names
-                or self.leaky_k.all()):
+                or self.leaky_k.all() or not self._has_leaky(monolayer)):
             return self.leaky_k
         return self._leaky_wavenumbers(None, monolayer)
 
