@@ -87,7 +87,8 @@ def fit_problem(scene: Scene, peaks: Peaks, record: FitRecord) -> FitProblem:
     """
     problem = build_problem(fitted_scene(scene, record), peaks, record.model)
     if not record.films_in_fit:
-        problem = replace(problem, monolayer=without_layers(problem.monolayer))
+        problem = replace(problem, monolayer=without_layers(problem.monolayer),
+                          contact_from_parameters=False)
     expected = record.chain.names
     if problem.names != expected:
         raise InputError(f"{scene.path}: the scene's free parameters {problem.names} are not "
@@ -215,7 +216,10 @@ def peak_residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np
     of its width, and the 95 % predictive interval of that residual over the draws."""
     from .likelihood import PeakLikelihood
 
-    likelihood = PeakLikelihood(problem, peaks, visibility=scene.visibility)
+    from .walkoff import record_walkoff_width_m
+
+    likelihood = PeakLikelihood(problem, peaks, visibility=scene.visibility,
+                                walkoff_width_m=record_walkoff_width_m(scene.measurement))
     centre = likelihood.terms(median_u[None, :])
     branch = np.argmax(centre.branch_probability[0], axis=1)
     rows = np.arange(len(peaks))
