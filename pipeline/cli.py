@@ -732,11 +732,15 @@ def _add_trace_options(parser, prefix: str = "") -> None:
                         "also found by file name); may be repeated")
 
 
+#: ``--uncertainty``'s choices: :data:`monofit.extraction.UNCERTAINTIES`, written out so that
+#: building the parser imports no scipy (a scene typo answers before the numerical stack;
+#: tests/test_cli.py checks that the two agree).
+EXTRACTION_UNCERTAINTIES = ("white", "hac", "whittle", "bootstrap")
+
+
 def _add_extraction_options(parser) -> None:
     """The options of the extraction's signal model and sigmas (extract)."""
-    from .extraction import UNCERTAINTIES
-
-    parser.add_argument("--uncertainty", choices=UNCERTAINTIES,
+    parser.add_argument("--uncertainty", choices=EXTRACTION_UNCERTAINTIES,
                         help="how sigma_Hz is stated: 'hac' (default: the least squares' "
                         "sandwich with the residual's autocorrelation), 'white' (Fisher "
                         "information of white noise), 'whittle' (of the residual's spectrum), "

@@ -298,3 +298,12 @@ def test_a_shipped_scene_name_stands_for_its_file(capsys, tmp_path, monkeypatch)
     assert monofit.cli.main(["resonances", "silica-isolated"]) == 2
     assert monofit.cli.main(["resonances", "silica-isolate"]) == 2
     assert "SCENE.toml silica-isolate: no such file" in capsys.readouterr().err
+
+
+def test_the_uncertainty_choices_are_the_extractions():
+    """The parser writes the extraction's methods out (it must not import the extraction);
+    both lists are the same, in the same order."""
+    from monofit.cli import EXTRACTION_UNCERTAINTIES
+    from monofit.extraction import UNCERTAINTIES
+
+    assert EXTRACTION_UNCERTAINTIES == tuple(UNCERTAINTIES)

@@ -58,13 +58,15 @@ def test_show_text_on_a_committed_fit(capsys):
     out = capsys.readouterr().out
     document = json.loads((FOLDER / "result.json").read_text(encoding="utf-8"))
     k_n = document["parameters"]["K_N_N_per_m"]
-    # 992.75175..., sd (q84 - q16) / 2 = 0.00452: four decimals
+    # 992.7515..., sd (q84 - q16) / 2 = 0.0045: four decimals
     expected = (rf"K_N_N_per_m \(derived\)\s+{k_n['median']:.4f} \+- "
                 rf"{0.5 * (k_n['q84'] - k_n['q16']):.4f}\s+"
                 rf"\[{k_n['q02.5']:.4f}, {k_n['q97.5']:.4f}\]\s+N/m")
     assert re.search(expected, out), out
     assert "N/m" in out and "J/m^2" in out
-    assert "verdict: ok: 32 of 34 peaks explained, 2 flagged" in out
+    verdict = document["verdict"]
+    assert (f"verdict: ok: {verdict['n_explained']} of {verdict['n_peaks']} peaks explained, "
+            f"{verdict['n_flagged']} flagged") in out
     assert "diameter_m = 1.08e-06" in out and "films: none" in out
     assert "outlier_fraction = 0.01" in out
 
@@ -87,7 +89,9 @@ def test_show_csv_json_latex(capsys):
     assert shown["verdict"]["status"] == "ok"
     assert main(["show", str(FOLDER), "--format", "latex"]) == 0
     latex = capsys.readouterr().out
-    assert r"$K_N$ & $992.7518 \pm 0.0045\,\mathrm{N/m}$" in latex
+    k_n = document["parameters"]["K_N_N_per_m"]
+    assert (rf"$K_N$ & ${k_n['median']:.4f} \pm {0.5 * (k_n['q84'] - k_n['q16']):.4f}"
+            rf"\,\mathrm{{N/m}}$") in latex
     assert latex.count(r"\\") == 4     # header and three parameters
 
 
@@ -117,7 +121,8 @@ def test_load_result_summary_prints_whole_and_rounded():
     with pd.option_context("display.max_columns", 3, "display.width", 40):
         text = repr(table)
     assert "..." not in text and "rows x" not in text
-    assert "992.7518" in text and "0.0045" in text and "truth" in text
+    assert f"{entry['median']:.4f}" in text and f"{0.5 * (entry['q84'] - entry['q16']):.4f}" \
+        in text and "truth" in text
     assert str(result) == format_answer(load_record(FOLDER))
     with pytest.raises(Exception, match="needs the fit in memory"):
         result.samples()

@@ -128,7 +128,10 @@ def test_committed_leaky_fit_page_gives_each_peak_one_status(tmp_path):
     tables = named_tables(tmp_path / "silica-leaky" / "index.html")
     statuses = {int(row[0]): row[3] for row in tables["leaky"][1:]}
     assert statuses == {row: peak["status"] for row, peak in above.items()}
-    assert {int(row[0]) for row in tables["flagged"][1:]} == flagged
+    if flagged:
+        assert {int(row[0]) for row in tables["flagged"][1:]} == flagged
+    else:               # every peak explained: the page has no table of flagged peaks
+        assert "flagged" not in tables
     page = (tmp_path / "silica-leaky" / "README.md").read_text(encoding="utf-8")
     assert "Made by `monofit report`." in page
     for name in ("dispersion", "modes", "residuals"):
