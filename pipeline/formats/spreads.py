@@ -23,8 +23,9 @@ average (:mod:`monofit.models.ensemble`) is what ``monofit synth-traces`` simula
 broadens the lines of isolated spheres on a bare half-space
 (:func:`monofit.models.broadening.broadened_lines`), by a stiffness spread; a diameter spread
 is fitted as the stiffness spread that makes the same lines to first order,
-s = sqrt(s_K^2 + (7/3)^2 s_D^2) (:func:`monofit.models.ensemble.equivalent_stiffness_spread`). Synthetic
-peaks (``monofit synth``) are the branches of identical spheres.
+s = sqrt(s_K^2 + (7/3)^2 s_D^2)
+(:func:`monofit.models.ensemble.equivalent_stiffness_spread`). Synthetic peaks
+(``monofit synth``) are the branches of identical spheres.
 """
 from __future__ import annotations
 
