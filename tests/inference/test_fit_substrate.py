@@ -43,12 +43,16 @@ def test_the_speeds_are_off_by_default_and_normal_about_the_scene_when_asked(tmp
                     [1.01005017 * sub.c_L, 1.01005017 * sub.c_T, sub.density], rtol=1e-8)
 
 
+def _coat_with_aluminium(path):
+    """Put a 100 nm aluminium film under the spheres of the scene file at `path`."""
+    path.write_text(path.read_text().replace(
+        "[monolayer]", "[[substrate.layers]]\nthickness_m = 1e-7\ndensity_kg_m3 = 2700.0\n"
+        "youngs_modulus_Pa = 70e9\npoisson_ratio = 0.35\n\n[monolayer]", 1))
+
+
 def test_the_speeds_of_a_coated_substrate_are_the_half_space_s(tmp_path):
     path = scene_file(tmp_path, model="elastic-longwave", fit=FREE_SPEEDS)
-    text = path.read_text().replace("[monolayer]", "[[substrate.layers]]\nthickness_m = 1e-7\n"
-                                    "density_kg_m3 = 2700.0\nyoungs_modulus_Pa = 70e9\n"
-                                    "poisson_ratio = 0.35\n\n[monolayer]", 1)
-    path.write_text(text)
+    _coat_with_aluminium(path)
     scene = load_scene(path)
     _, peaks = substrate_case(tmp_path, np.random.default_rng(4), wavelengths=(2e-6,))
     problem = build_problem(scene, peaks, "elastic-longwave")
@@ -133,10 +137,7 @@ def test_the_adhesion_springs_are_those_of_each_set_s_substrate(tmp_path):
 
 def test_the_adhesion_springs_of_a_coated_substrate_stay_the_film_s(tmp_path):
     path = scene_file(tmp_path, model="elastic-longwave", fit=FREE_SPEEDS_ADHESION)
-    text = path.read_text().replace("[monolayer]", "[[substrate.layers]]\nthickness_m = 1e-7\n"
-                                    "density_kg_m3 = 2700.0\nyoungs_modulus_Pa = 70e9\n"
-                                    "poisson_ratio = 0.35\n\n[monolayer]", 1)
-    path.write_text(text)
+    _coat_with_aluminium(path)
     scene = load_scene(path)
     _, peaks = substrate_case(tmp_path, np.random.default_rng(4), wavelengths=(2e-6,))
     problem = build_problem(scene, peaks, "elastic-longwave")
