@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ._ensemble_kernels import isolated_mean_stiffness, isolated_vertical_response_rows
-from .ensemble import ensemble_nodes, isolated_average
+from .ensemble import ensemble_nodes, infinite_stiffness_error, isolated_average
 from .errors import DispersionError
 from .names import LADDER
 from .surface_response import outgoing_surface_stiffness, response
@@ -199,23 +199,8 @@ def broadened_lines(monolayer, k, f_Hz, model: str = "elastic-full", *, width_Hz
     ValueError
         Bad arguments, interacting spheres or films.
     """
-    if not monolayer.is_isolated:
-        raise ValueError("`broadened_lines` needs isolated spheres (G_N = G_S = 0)")
-    if monolayer.layers:
-        raise ValueError("`broadened_lines` needs a bare half-space (no films)")
-    if model not in LADDER and model != "stitched":
-        raise ValueError(f"unknown `model` {model!r}")
-    if not (isinstance(n, int) and n >= 9 and n % 2 == 1):
-        raise ValueError(f"`n` must be an odd integer >= 9, got {n!r}")
-    k = np.atleast_1d(np.asarray(k, float))
-    f0 = np.atleast_1d(np.asarray(f_Hz, float))
-    if k.shape != f0.shape or k.ndim != 1:
-        raise ValueError(f"`k` and `f_Hz` must be one-dimensional of one shape, got "
-                         f"{k.shape} and {f0.shape}")
-    if not (np.all(np.isfinite(k) & (k > 0)) and np.all(np.isfinite(f0) & (f0 > 0))):
-        raise ValueError("`k` and `f_Hz` must be positive and finite")
-    guess = np.zeros_like(f0) if width_Hz is None else np.broadcast_to(
-        np.asarray(width_Hz, float), f0.shape)
+    k, f0, _, guess = _check_lines_arguments("broadened_lines", {"monolayer": monolayer},
+                                             model, n, k, f_Hz, width_Hz)
     vertical_only = model == "vertical"
     s = math.hypot(monolayer.stiffness_spread, 7.0 * monolayer.diameter_spread / 3.0)
     return _line_search(lambda rows, f: _isolated_Z(monolayer, k[rows], f, vertical_only),
@@ -253,36 +238,61 @@ def broadened_lines_of_sets(monolayers, set_index, k, f_Hz, model: str = "elasti
     monolayers = tuple(monolayers)
     if not monolayers:
         raise ValueError("`monolayers` must hold at least one monolayer")
-    for j, monolayer in enumerate(monolayers):
+    k, f0, set_index, guess = _check_lines_arguments(
+        "broadened_lines_of_sets",
+        {f"monolayers[{j}]": monolayer for j, monolayer in enumerate(monolayers)},
+        model, n, k, f_Hz, width_Hz, set_index)
+    sets = _SetConstants(monolayers, model == "vertical")
+    return _line_search(lambda rows, f: sets.Z(set_index[rows], k[rows], f),
+                        f0, guess, sets.spread[set_index], n, max_passes)
+
+
+def _check_lines_arguments(caller, monolayers, model, n, k, f_Hz, width_Hz, set_index=None):
+    """The arguments of `broadened_lines` (``set_index`` None) and `broadened_lines_of_sets`,
+    checked and converted: ``(k, f0, set_index, guess)``, the first three one-dimensional of
+    one shape (``set_index`` int64, or None), ``guess`` the first half widths (Hz).
+
+    `monolayers` maps the name an error gives each monolayer (``monolayers[j]``) to it.
+
+    Raises
+    ------
+    ValueError
+        Interacting spheres or films, an unknown `model`, a bad `n`, shapes that differ,
+        non-positive or non-finite `k` or `f_Hz`, a `set_index` outside the monolayers.
+    """
+    for name, monolayer in monolayers.items():
         if not monolayer.is_isolated:
-            raise ValueError(f"`broadened_lines_of_sets` needs isolated spheres (G_N = G_S = "
-                             f"0): monolayers[{j}] has G_N = {monolayer.G_N!r}, "
-                             f"G_S = {monolayer.G_S!r}")
+            raise ValueError(f"`{caller}` needs isolated spheres (G_N = G_S = 0): {name} has "
+                             f"G_N = {monolayer.G_N!r}, G_S = {monolayer.G_S!r}")
         if monolayer.layers:
-            raise ValueError(f"`broadened_lines_of_sets` needs a bare half-space (no films): "
-                             f"monolayers[{j}] has {len(monolayer.layers)}")
+            raise ValueError(f"`{caller}` needs a bare half-space (no films): {name} has "
+                             f"{len(monolayer.layers)} films")
     if model not in LADDER and model != "stitched":
         raise ValueError(f"unknown `model` {model!r}")
     if not (isinstance(n, int) and n >= 9 and n % 2 == 1):
         raise ValueError(f"`n` must be an odd integer >= 9, got {n!r}")
     k = np.atleast_1d(np.asarray(k, float))
     f0 = np.atleast_1d(np.asarray(f_Hz, float))
-    set_index = np.atleast_1d(np.asarray(set_index))
-    if not (k.shape == f0.shape == set_index.shape and k.ndim == 1):
-        raise ValueError(f"`k`, `f_Hz` and `set_index` must be one-dimensional of one shape, "
-                         f"got {k.shape}, {f0.shape} and {set_index.shape}")
+    if set_index is None and (k.shape != f0.shape or k.ndim != 1):
+        raise ValueError(f"`k` and `f_Hz` must be one-dimensional of one shape, got "
+                         f"{k.shape} and {f0.shape}")
+    if set_index is not None:
+        set_index = np.atleast_1d(np.asarray(set_index))
+        if not (k.shape == f0.shape == set_index.shape and k.ndim == 1):
+            raise ValueError(f"`k`, `f_Hz` and `set_index` must be one-dimensional of one "
+                             f"shape, got {k.shape}, {f0.shape} and {set_index.shape}")
     if not (np.all(np.isfinite(k) & (k > 0)) and np.all(np.isfinite(f0) & (f0 > 0))):
         raise ValueError("`k` and `f_Hz` must be positive and finite")
-    if set_index.size and not (np.issubdtype(set_index.dtype, np.integer)
-                               and set_index.min() >= 0 and set_index.max() < len(monolayers)):
-        raise ValueError(f"`set_index` must hold integers in [0, {len(monolayers)}), got "
-                         f"{set_index.min()!r} to {set_index.max()!r}")
-    set_index = set_index.astype(np.int64)
+    if set_index is not None:
+        n_sets = len(monolayers)
+        if set_index.size and not (np.issubdtype(set_index.dtype, np.integer)
+                                   and set_index.min() >= 0 and set_index.max() < n_sets):
+            raise ValueError(f"`set_index` must hold integers in [0, {n_sets}), got "
+                             f"{set_index.min().item()!r} to {set_index.max().item()!r}")
+        set_index = set_index.astype(np.int64)
     guess = np.zeros_like(f0) if width_Hz is None else np.broadcast_to(
         np.asarray(width_Hz, float), f0.shape)
-    sets = _SetConstants(monolayers, model == "vertical")
-    return _line_search(lambda rows, f: sets.Z(set_index[rows], k[rows], f),
-                        f0, guess, sets.spread[set_index], n, max_passes)
+    return k, f0, set_index, guess
 
 
 def _line_search(z_of_rows, f0, guess, spread, n, max_passes):
@@ -370,11 +380,7 @@ class _SetConstants:
                 self.c_s, self.weights, self.weighted_mass, self.shear, self.kappa,
                 self.c_T, self.mu_area, self.area)
             if first_bad >= 0:
-                raise DispersionError(
-                    f"the spheres' dynamic stiffness is infinite at omega = "
-                    f"{omega.flat[first_bad]!r} rad/s: a contact resonance of identical "
-                    "loss-free spheres, on the real axis (evaluate beside it, or at "
-                    "decay_per_s > 0)")
+                raise infinite_stiffness_error(omega.flat[first_bad])
             return Z
         vertical, horizontal, Z = (np.empty(f.shape, complex) for _ in range(3))
         for j in np.unique(set_of_row):
@@ -432,10 +438,7 @@ def _compiled_average(monolayer, omega, vertical_only):
     finite = np.isfinite(vertical) & np.isfinite(horizontal) & np.isfinite(Z)
     if not finite.all():
         j = int(np.flatnonzero(~finite)[0])
-        raise DispersionError(
-            f"the spheres' dynamic stiffness is infinite at omega = {omega[j]!r} rad/s: a "
-            "contact resonance of identical loss-free spheres, on the real axis (evaluate "
-            "beside it, or at decay_per_s > 0)")
+        raise infinite_stiffness_error(omega[j])
     return vertical, horizontal, Z
 
 

@@ -112,7 +112,8 @@ from .errors import DispersionError
 from .system import Monolayer
 
 __all__ = ["N_NODES", "IsolatedAverage", "ensemble_nodes", "equivalent_stiffness_factor",
-           "equivalent_stiffness_spread", "isolated_average", "sphere_stiffness"]
+           "equivalent_stiffness_spread", "infinite_stiffness_error", "isolated_average",
+           "sphere_stiffness"]
 
 #: Gauss-Hermite nodes of the zeta_1 average.
 N_NODES = 96
@@ -251,6 +252,17 @@ def sphere_stiffness(K_N, K_S, mass, omega2):
             2.5 * _REDUCED * shear)
 
 
+def infinite_stiffness_error(omega) -> DispersionError:
+    """The error of an ensemble average that is infinite at `omega` (rad/s, real or complex):
+    a contact resonance of identical loss-free spheres on the real axis, where
+    ``K / (K - m omega^2)`` has its pole. Every route to the average (`isolated_average`,
+    the compiled kernels of `models.broadening`) raises this one."""
+    return DispersionError(
+        f"the spheres' dynamic stiffness is infinite at omega = {np.asarray(omega).item()!r} "
+        "rad/s: a contact resonance of identical loss-free spheres, on the real axis "
+        "(evaluate beside it, or at decay_per_s > 0)")
+
+
 def isolated_average(monolayer: Monolayer, omega: np.ndarray, vertical_only: bool = False,
                      n_nodes: int = N_NODES) -> IsolatedAverage:
     """The ensemble average of the isolated spheres' dynamic stiffness and amplitudes.
@@ -288,8 +300,5 @@ def isolated_average(monolayer: Monolayer, omega: np.ndarray, vertical_only: boo
     finite = np.isfinite(vertical) & np.isfinite(horizontal) & np.isfinite(Z) & np.isfinite(Q)
     if not finite.all():
         j = int(np.flatnonzero(~finite)[0])
-        raise DispersionError(
-            f"the spheres' dynamic stiffness is infinite at omega = {omega[j]!r} rad/s: a "
-            "contact resonance of identical loss-free spheres, on the real axis (evaluate "
-            "beside it, or at decay_per_s > 0)")
+        raise infinite_stiffness_error(omega[j])
     return IsolatedAverage(vertical, horizontal, Z, Q, Rtheta)

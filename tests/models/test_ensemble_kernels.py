@@ -145,3 +145,64 @@ def test_compiled_surface_system_on_every_sheet(isolated, monkeypatch, vertical_
     monkeypatch.setattr(broadening, "COMPILED_AVERAGE", True)
     compiled = _SetConstants([mono], vertical_only).Z(np.zeros(2, np.int64), k, f)
     assert_allclose(compiled, reference, rtol=1e-10, atol=1e-12 * np.max(np.abs(reference)))
+
+
+@pytest.mark.parametrize("bad", [
+    dict(k=[1e6], f_Hz=[-1e8]), dict(k=[1e6, 2e6], f_Hz=[1e8]), dict(k=[np.inf], f_Hz=[1e8]),
+    dict(model="nope"), dict(n=64), dict(n=7), dict(interacting=True), dict(film=True)])
+def test_one_monolayer_and_many_refuse_alike(isolated, interacting, bad):
+    """`broadened_lines` and `broadened_lines_of_sets` share their argument checks: the same
+    refusal, in the same words but for the function's name and the monolayer's."""
+    from monofit.models import Layer, Material
+    from monofit.models.broadening import broadened_lines_of_sets
+
+    bad = dict(bad)
+    mono = dataclasses.replace(isolated, stiffness_spread=0.07, loss_factor=0.03)
+    if bad.pop("interacting", False):
+        mono = dataclasses.replace(interacting, stiffness_spread=0.07)
+    if bad.pop("film", False):
+        mono = dataclasses.replace(mono, layers=(Layer(2e-7, Material(2700.0, 70e9, 0.33)),))
+    arguments = dict(k=[1e6], f_Hz=[1.3e8], model="elastic-full", n=41) | bad
+    with pytest.raises(ValueError) as one:
+        broadened_lines(mono, arguments["k"], arguments["f_Hz"], arguments["model"],
+                        n=arguments["n"])
+    set_index = np.zeros(len(arguments["k"]), int)
+    if len(arguments["k"]) != len(arguments["f_Hz"]):
+        set_index = np.zeros(len(arguments["f_Hz"]), int)
+    with pytest.raises(ValueError) as many:
+        broadened_lines_of_sets([mono], set_index, arguments["k"], arguments["f_Hz"],
+                                arguments["model"], n=arguments["n"])
+    one_words = str(one.value).replace("`broadened_lines`", "`F`").replace(
+        "monolayer has", "M has")
+    many_words = str(many.value).replace("`broadened_lines_of_sets`", "`F`").replace(
+        "monolayers[0] has", "M has").replace(", `f_Hz` and `set_index`", " and `f_Hz`")
+    if "shape" in one_words:   # the sets' shape message names set_index and its shape too
+        assert "`k` and `f_Hz` must be one-dimensional of one shape" in many_words
+    else:
+        assert one_words == many_words
+
+
+def test_every_route_to_the_average_raises_one_infinite_stiffness(isolated, monkeypatch):
+    """At the contact resonance of identical loss-free spheres every route to <Delta> (the
+    NumPy average, the compiled average, the compiled rows of many sets, with and without
+    the compiled kernels) raises the one DispersionError of `models.ensemble`, at the same
+    omega."""
+    from monofit.models.broadening import broadened_lines_of_sets
+    from monofit.models.ensemble import infinite_stiffness_error
+
+    mono = dataclasses.replace(isolated, stiffness_spread=0.0, loss_factor=0.0)
+    f_N = math.sqrt(mono.K_N / mono.mass) / (2 * math.pi)
+    omega = 2 * math.pi * f_N
+    expected = str(infinite_stiffness_error(omega))
+    assert f"{omega!r} rad/s" in expected and "np." not in expected
+    calls = [lambda: isolated_average(mono, np.array([1e8, omega])),
+             lambda: broadening._compiled_average(mono, np.array([1e8, omega]), False),
+             lambda: broadened_lines(mono, [1e5], [f_N], "vertical", n=9, max_passes=1),
+             lambda: broadened_lines_of_sets([mono], [0], [1e5], [f_N], "vertical", n=9,
+                                             max_passes=1)]
+    for compiled in (True, False):
+        monkeypatch.setattr(broadening, "COMPILED_AVERAGE", compiled)
+        for call in calls:
+            with pytest.raises(DispersionError) as error:
+                call()
+            assert str(error.value) == expected
