@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from ..models.names import MODELS
+from .pickling import PicklesReadOnlyFields
 
 __all__ = [
     "MODEL_NAMES",
@@ -205,7 +206,7 @@ class ParameterConfig:
 
 
 @dataclass(frozen=True)
-class FitConfig:
+class FitConfig(PicklesReadOnlyFields):
     """The validated ``[fit]`` table of a scene (all keys optional).
 
     Attributes

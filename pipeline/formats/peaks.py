@@ -48,6 +48,7 @@ import numpy as np
 from ..errors import InputError
 from .csv_text import ORIGINS, cell_error, decode, line_cells, multiline, read_only_vector
 from .files import check_input_file, write_text
+from .pickling import PicklesReadOnlyFields
 
 __all__ = [
     "MAX_SEED",
@@ -99,7 +100,7 @@ _UNIT_GUESSES = {
 
 
 @dataclass(frozen=True, eq=False)
-class Peaks:
+class Peaks(PicklesReadOnlyFields):
     """Dispersion peaks: one frequency at one wavenumber each.
 
     Parameters

@@ -59,7 +59,7 @@ from __future__ import annotations
 import math
 import unicodedata
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, NamedTuple
@@ -90,6 +90,7 @@ from .parameters import (
     contact_parameters,
 )
 from .paths import slug
+from .pickling import PicklesReadOnlyFields
 from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
 from .spreads import SPREAD_KEYS, nonzero_spreads, refuse_spreads
 
@@ -184,7 +185,7 @@ class Probe(NamedTuple):
 
 
 @dataclass(frozen=True, eq=False)
-class Measurement:
+class Measurement(PicklesReadOnlyFields):
     """How a scene's measurement is simulated: the generator's knobs of ``[measurement]``
     (``monofit synth``, ``synth-traces``, ``synth-all``, ``calibrate``).
 
@@ -269,6 +270,22 @@ class Measurement:
     pretrigger_s: float | None = None
     pair_offset: float | None = None
 
+    def __eq__(self, other: object) -> bool:
+        """Field by field, the arrays element by element (a pickled copy equals its
+        original)."""
+        if not isinstance(other, Measurement):
+            return NotImplemented
+        for item in fields(self):
+            a, b = getattr(self, item.name), getattr(other, item.name)
+            if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+                if a is None or b is None or not np.array_equal(a, b):
+                    return False
+            elif a != b:
+                return False
+        return True
+
+    __hash__ = None  # arrays inside: not hashable
+
     @property
     def lab_keys(self) -> tuple[str, ...]:
         """The keys of :data:`LAB_MEASUREMENT_KEYS` the scene gives (none: the ideal trace)."""
@@ -283,7 +300,7 @@ class Measurement:
 
 
 @dataclass(frozen=True)
-class Scene:
+class Scene(PicklesReadOnlyFields):
     """One physical sample plus how it is measured, as read from a scene file.
 
     Parameters
