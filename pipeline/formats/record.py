@@ -432,6 +432,10 @@ class LeastSquaresSummary:
         Starts made, starts that reached the optimum, likelihood calls.
     message, fit_report : str
         The optimiser's message and lmfit's report.
+    refined_from : dict or None
+        Where the search's optimum was left for a better one (``start``,
+        ``start_log_likelihood``, ``search_log_likelihood``:
+        :func:`monofit.inference.verdict.best_least_squares`); None when it was kept.
 
     None marks a key the file does not carry.
     """
@@ -443,6 +447,7 @@ class LeastSquaresSummary:
     n_calls: int | None = None
     message: str = ""
     fit_report: str = ""
+    refined_from: dict | None = None
 
     @classmethod
     def from_json(cls, entry: dict | None) -> LeastSquaresSummary:
@@ -454,7 +459,8 @@ class LeastSquaresSummary:
                    n_agreeing=_integer(entry.get("n_agreeing")),
                    n_calls=_integer(entry.get("n_calls")),
                    message=str(entry.get("message", "")),
-                   fit_report=str(entry.get("fit_report", "")))
+                   fit_report=str(entry.get("fit_report", "")),
+                   refined_from=entry.get("refined_from"))
 
 
 #: The stages of a fit in ``result.json`` ``timing_s`` (besides ``total``); its other keys

@@ -13,16 +13,41 @@ freedom (the linearised least-squares result; exact for a model linear in theta)
 n - p and variance 2 (n - p). The p value is its upper tail. A fitted noise width
 (``jitter_Hz`` free) makes chi^2 close to n by construction: the test is then marked not
 informative and never makes a fit doubtful.
+
+The point it is taken at. The least squares' search can end in a side valley (another
+branch assignment, a lower mode) that the posterior then leaves: its grid re-centres on the
+mode and its sampler walks there. chi^2 at the search's end would then judge a point the
+posterior does not hold. So the point is the best one found (:func:`best_least_squares`):
+where ln L at the posterior median beats the search's optimum by more than
+:data:`BETTER_BY`, the local least squares (Nelder-Mead on the exact likelihood, then the
+refinement) is run again from the median, and its optimum, with its standard errors, is the
+fit's least-squares result (``least_squares.refined_from`` in ``result.json`` says so). The
+margin is the one by which the starts are said to agree (``least_squares.n_agreeing``). In
+the search's own valley the median cannot beat the optimum by that much: the optimum
+maximises ln L + ln pi, so ln L there falls short of the valley's maximum only by the pull of
+the informative priors (a fraction of a unit where the data dominate them), and the median,
+a fraction of a standard error from the mode, is lower still in a near-Gaussian posterior.
+A fit whose search found the mode is left as it was, bit for bit.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy import stats
 
+import logging
+from dataclasses import replace
+
 from ..formats.record import NUISANCE_PARAMETERS, GoodnessOfFit, Verdict
+from .least_squares import LeastSquaresResult, least_squares
 from .likelihood import PeakLikelihood
 
-__all__ = ["fit_verdict", "goodness_of_fit"]
+__all__ = ["BETTER_BY", "best_least_squares", "fit_verdict", "goodness_of_fit"]
+
+logger = logging.getLogger(__name__)
+
+#: ln L by which the posterior median must beat the search's optimum for the least squares
+#: to be run again from the median (module docstring).
+BETTER_BY = 1.0
 
 
 def goodness_of_fit(likelihood: PeakLikelihood, u: np.ndarray, outlier: np.ndarray,
@@ -74,3 +99,51 @@ def fit_verdict(parameters: dict, free: tuple[str, ...], n_peaks: int, n_flagged
     constrained = [name for name in physical if parameters[name]["constrained"]]
     unconstrained = [name for name in physical if not parameters[name]["constrained"]]
     return Verdict.judge(n_peaks, n_flagged, constrained, unconstrained, goodness)
+
+
+def best_least_squares(likelihood: PeakLikelihood, lsq: LeastSquaresResult,
+                       samples_u: np.ndarray, seed: int
+                       ) -> tuple[LeastSquaresResult, dict | None]:
+    """The least-squares optimum a fit reports and judges (module docstring): `lsq`, or the
+    local least squares from the posterior median where that is better by more than
+    :data:`BETTER_BY` in ln L.
+
+    Parameters
+    ----------
+    likelihood : PeakLikelihood
+        The chosen fit's.
+    lsq : LeastSquaresResult
+        The search's optimum.
+    samples_u : ndarray, shape (n_samples, ndim)
+        Posterior draws (sampling space).
+    seed : int
+        Seed of the local search's generator.
+
+    Returns
+    -------
+    lsq : LeastSquaresResult
+        `lsq` itself, or the optimum from the median (its ``message`` says so).
+    refined_from : dict or None
+        None for `lsq` itself; else ``result.json``'s ``least_squares.refined_from``:
+        ``start`` ("posterior median"), ``start_log_likelihood`` (ln L there) and
+        ``search_log_likelihood`` (ln L at the search's optimum).
+    """
+    median_u = np.median(np.asarray(samples_u, dtype=float), axis=0)
+    median_log_likelihood = float(likelihood(median_u[None, :])[0])
+    if not median_log_likelihood > lsq.log_likelihood + BETTER_BY:
+        return lsq, None
+    logger.warning("least squares: ln L at the posterior median (%.2f) is above the search's "
+                   "optimum (%.2f): the local least squares again from the median",
+                   median_log_likelihood, lsq.log_likelihood)
+    local = least_squares(likelihood, np.random.default_rng(seed), n_starts=1,
+                          n_candidates=0, schedule=(0.0, 0.0), start_u=median_u)
+    if not local.log_likelihood > lsq.log_likelihood:
+        logger.warning("least squares: the search from the posterior median ends at ln L = "
+                       "%.2f, no higher: the search's optimum kept", local.log_likelihood)
+        return lsq, None
+    message = (f"{local.message}; refined from the posterior median (ln L = "
+               f"{median_log_likelihood:.2f}): the search had ended at ln L = "
+               f"{lsq.log_likelihood:.2f}, in a lower mode")
+    refined_from = {"start": "posterior median", "start_log_likelihood": median_log_likelihood,
+                    "search_log_likelihood": lsq.log_likelihood}
+    return replace(local, message=message), refined_from

@@ -56,7 +56,7 @@ from .posterior import (
     write_draws,
 )
 from .timing import call_times
-from .verdict import fit_verdict, goodness_of_fit
+from .verdict import best_least_squares, fit_verdict, goodness_of_fit
 
 __all__ = ["COMPARISON_MODES", "POSTERIOR_METHODS", "FitOptions", "FitOutcome", "fit",
            "fit_options", "run_fit"]
@@ -360,7 +360,9 @@ def _fit(peaks, scene, options: FitOptions, chain_file) -> FitOutcome:
     timing = {"lsq": lsq.wall_s, "parameterisation_comparison": compared.wall_s,
               "posterior": posterior.wall_s, "forward_call": forward_call,
               "likelihood_batch_call": batch_call}
-    record = _assemble(scene, peaks, compared, posterior, plan, seed, n_failures, timing, clock)
+    lsq, refined_from = best_least_squares(likelihood, lsq, posterior.samples_u, seed)
+    record = _assemble(scene, peaks, compared, posterior, plan, seed, n_failures, timing, clock,
+                       lsq, refined_from)
     result = record.to_json()
     verdict = record.verdict
     logger.info("fit: done in %.0f s; verdict %s (%d of %d peaks explained, constrained: %s)",
@@ -484,14 +486,17 @@ def _posterior(plan: _PosteriorPlan, scene: Scene, likelihood: PeakLikelihood, c
 
 def _assemble(scene: Scene, peaks: Peaks, compared, posterior: PosteriorResult,
               plan: _PosteriorPlan, seed: int, n_failures: int, timing: dict,
-              clock: float) -> FitRecord:
+              clock: float, lsq: LeastSquaresResult, refined_from: dict | None) -> FitRecord:
     """The result (``result.json``'s content, typed): the parameters, diagnostics and
-    verdict of the chosen fit, the comparison, the films, the stages' times (`timing`, and
-    the total since `clock`, a ``time.perf_counter`` reading)."""
+    verdict of the chosen fit at its least-squares optimum `lsq` (the search's, or the one
+    from the posterior median, `refined_from`: :func:`~monofit.inference.verdict.
+    best_least_squares`), the comparison, the films, the stages' times (`timing`, and the
+    total since `clock`, a ``time.perf_counter`` reading)."""
     fitted = compared.chosen_fit
-    problem, likelihood, lsq = fitted.problem, fitted.likelihood, fitted.lsq
+    problem, likelihood = fitted.problem, fitted.likelihood
     result = _result(scene, peaks, problem, fitted.model, fitted.model_choice, likelihood,
                      lsq, posterior, plan.settings, seed, n_failures)
+    result["least_squares"]["refined_from"] = refined_from
     result["diagnostics"].update(_method_diagnostics(posterior, plan.reason, plan.settings,
                                                      plan.rule, plan.grid, plan.importance))
     result["parameterisation_comparison"] = compared.to_dict()

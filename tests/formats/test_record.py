@@ -143,6 +143,7 @@ def test_typed_tables_hold_the_committed_values(path):
     for key in ("log_likelihood", "success", "n_starts", "n_agreeing", "n_calls",
                 "message", "fit_report"):
         assert getattr(typed, key) == least[key], key
+    assert typed.refined_from == least.get("refined_from")   # absent before it was written
     timing = record.timing
     assert dict(timing.stages) == {key: document["timing_s"][key] for key in TIMING_STAGES}
     assert timing.total == document["timing_s"]["total"]

@@ -103,6 +103,8 @@ def test_result_layout_is_the_contract(fitted):
     assert set(VERSION_KEYS) <= set(result["versions"])
     assert result["seed"] == 11
     assert "[[Variables]]" in result["least_squares"]["fit_report"]
+    # the search found the mode: its optimum is the fit's, not one from the posterior median
+    assert result["least_squares"]["refined_from"] is None
 
 
 def test_emcee_result_layout(fitted_emcee):
