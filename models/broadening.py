@@ -93,7 +93,8 @@ def broadened_line(monolayer, k: float, f_Hz: float, model: str = "elastic-full"
         Bad arguments.
     DispersionError
         The line at `f_Hz` is not a peak of the column: the nearest peak is more than two
-        of its half widths away (another line's). Or no isolated peak near `f_Hz`: the maximum stays at the window's edge or a half
+        of its half widths away (another line's). Or no isolated peak near `f_Hz`: the maximum stays
+        at the window's edge or a half
         maximum is not reached on both sides (a neighbouring line, or a line narrower than
         the window's resolution, such as a loss-free bound line, which is a real pole).
     """

@@ -129,7 +129,8 @@ def _lognormal_rule(n_nodes: int, spread: float):
 
 
 def _substrate(monolayer: Monolayer, q: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """A S(q) in physical coordinates (u, w), shape q.shape[0:1] + (n_f, 2, 2), for q of any sign."""
+    """A S(q) in physical coordinates (u, w), shape q.shape[0:1] + (n_f, 2, 2), for q of any
+    sign."""
     sub = monolayer.substrate
     kappa = (sub.c_T / sub.c_L) ** 2
     aq = np.abs(q)

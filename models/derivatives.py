@@ -40,7 +40,8 @@ The pieces of (1):
   subtraction), relative error about 1e-16 (checked against the closed-form derivative in
   the tests).
 - v: the eigenvector of the smallest eigenvalue in magnitude of the diagonally scaled
-  S D S (a congruence: v = S u, S_ii = (abs(D_ii) + omega^2 abs(D_w,ii))^(-1/2)), from a symmetric eigensolver, independent of the solver's
+  S D S (a congruence: v = S u, S_ii = (abs(D_ii) + omega^2 abs(D_w,ii))^(-1/2)), from a symmetric
+  eigensolver, independent of the solver's
   own mode shapes. Its error is about (eps norm(S D S) + abs(mu_1)) / abs(mu_2), mu_1 the residual
   eigenvalue at the computed root and mu_2 the next one in magnitude.
 
@@ -65,8 +66,8 @@ transpose of its right one, adj D = c v v^T still holds (no conjugate), and (1) 
 v^T unconjugated, for Re and Im omega at once. The slope D_w is analytic:
 d alpha / dx = -kappa / (2 alpha), d beta / dx = -1 / (2 beta) on every sheet, carried through
 S / (mu k) = [[alpha x, 2 - x - 2 alpha beta], [., beta x]] / (1 - alpha beta) on the leaky
-sheets and through the form free of 0/0 at omega -> 0 (`models.halfspace`) on the proper one. v is the
-right singular vector of the smallest singular value of the scaled D, with the same error
+sheets and through the form free of 0/0 at omega -> 0 (`models.halfspace`) on the proper one. v is
+the right singular vector of the smallest singular value of the scaled D, with the same error
 bound (singular values in place of eigenvalues). v^T D_w v is no longer sign-definite; it
 vanishes only at a multiple root, which the bound then refuses.
 

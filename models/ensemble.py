@@ -37,7 +37,8 @@ Horizontal: the shear spring carries F = K_S (Q + R theta - u0) and drives both 
 R theta (mass J = I / R^2): m omega^2 Q = J omega^2 R theta = F. Eliminating Q and R theta,
 
     Delta_u = K_S mu omega^2 / (mu omega^2 - K_S),   mu = m J / (m + J) = 2 m / 7,
-    Q / u0 = (mu / m) K_S / (K_S - mu omega^2),      R theta / u0 = (mu / J) K_S / (K_S - mu omega^2),
+    Q / u0 = (mu / m) K_S / (K_S - mu omega^2),
+    R theta / u0 = (mu / J) K_S / (K_S - mu omega^2),
 
 the horizontal-rotational resonance omega^2 = K_S (1/m + 1/J) = 7 K_S / (2 m); rolling
 (Q = -R theta) strains no spring and is not driven. The contact loss factor eta enters as
@@ -93,8 +94,8 @@ spread.
 Small spread, first order. For s_D = 0 and s_K = s << 1 the resonance omega_0^2 = K / m is
 Gaussian to first order, K = K_0 (1 + s xi), and
 
-    <1 / (m omega^2 - K (1 + i eta))> = -i sqrt(pi / 2) / sigma * w((m omega^2 - K_0 (1 + i eta)) / (sqrt(2) sigma)),
-    sigma = s K_0,
+    <1 / (m omega^2 - K (1 + i eta))> = -i sqrt(pi / 2) / sigma * w(z),
+    z = (m omega^2 - K_0 (1 + i eta)) / (sqrt(2) sigma),   sigma = s K_0,
 
 w the Faddeeva function: the line is a Voigt profile whose Gaussian part, for eta << s, has
 the half width at half maximum sqrt(2 ln 2) s f_0 / 2 in frequency (the sd of f_0 is s f_0 / 2,

@@ -36,8 +36,8 @@ omega = 0 (a = b = 1), through the layer's own shear and longitudinal lines (b =
 on both sides of them (evanescent or propagating in the layer).
 
 Stability for thick layers: each layer is cut into n equal sublayers with
-H_sub max(1, ``|a|``, ``|b|``) <= 2 for every x in [0, 1], so that ``|u|``, ``|v|`` <= 4, the series converge
-in a dozen terms with no cancellation, and no sublayer is ill conditioned. The exponential
+H_sub max(1, ``|a|``, ``|b|``) <= 2 for every x in [0, 1], so that ``|u|``, ``|v|`` <= 4, the series
+converge in a dozen terms with no cancellation, and no sublayer is ill conditioned. The exponential
 growth never appears: it is what the condensation below divides out, one sublayer at a time.
 
 Stiffness of a sublayer and condensation

@@ -196,7 +196,8 @@ def condense_layers(x, half_space, substrate: Material, layers, k):
     Returns
     -------
     s_uu, s_uw, s_ww : ndarray, shape (n_k, n_f), complex
-        In the coordinates (u0, w0') of `half_space`, which they are with no layers. Infinite (or of size 1 / rounding) exactly on a real pole of S
+        In the coordinates (u0, w0') of `half_space`, which they are with no layers. Infinite (or of
+        size 1 / rounding) exactly on a real pole of S
         (a clamped-top mode of a slow film, below c_T k).
     """
     layers = as_layers(layers)

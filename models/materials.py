@@ -39,7 +39,8 @@ class Material:
             )
         if not (-1.0 < self.poisson_ratio < 0.5):
             raise ValueError(f"`poisson_ratio` must lie in (-1, 0.5), got {self.poisson_ratio!r}")
-        elastic = f"youngs_modulus = {self.youngs_modulus!r} Pa, poisson_ratio = {self.poisson_ratio!r}"
+        elastic = (f"youngs_modulus = {self.youngs_modulus!r} Pa, "
+                   f"poisson_ratio = {self.poisson_ratio!r}")
         require_positive("shear modulus mu", self.shear_modulus, "Pa", elastic)
         with_density = f"{elastic}, density = {self.density!r} kg/m^3"
         require_positive("shear wave speed c_T", self.c_T, "m/s", with_density)

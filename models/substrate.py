@@ -264,8 +264,8 @@ class HalfSpace:
 @dataclass(frozen=True)
 class LayeredHalfSpace(HalfSpace):
     """Films on the half-space, top layer first (`models.layered.Layer` objects or
-    (thickness in m, Material) pairs). Layers of zero thickness are kept in `layers` and ignored in the
-    mechanics, as everywhere in `models`.
+    (thickness in m, Material) pairs). Layers of zero thickness are kept in `layers` and ignored in
+    the mechanics, as everywhere in `models`.
 
     Parameters
     ----------

@@ -24,8 +24,8 @@ The substrate's stiffness is the substrate type's (`Monolayer.half_space.outgoin
 bare or with films). Films (`Monolayer.layers`): the half-space's outgoing stiffness is
 condensed through the layers up to the top surface (`models.layered_outgoing.condense_layers`:
 the propagators of `models.layered` in complex arithmetic, at any x, real or at
-Im omega < 0); the load acts on the top surface, the springs touch the top layer (as in the dispersion solver), and
-S / (mu k) stays scaled by the half-space's mu. Checked (tests/models/
+Im omega < 0); the load acts on the top surface, the springs touch the top layer (as in the
+dispersion solver), and S / (mu k) stays scaled by the half-space's mu. Checked (tests/models/
 test_layered_response.py): films of zero thickness or of the substrate's own material give
 the bare response (rtol 1e-10); below c_T k the stiffness is the real kernel's; the poles of
 the response are the layered branches of `models.solve`; the radiated power is positive

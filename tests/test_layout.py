@@ -12,8 +12,9 @@ from helpers.paths import ROOT
 #: Folder -> import name (pyproject.toml's package-dir).
 FOLDERS = {"pipeline": "monofit", "models": "monofit.models"}
 #: Layers, lowest first: a module may import its own layer and those below it.
-LAYERS = ("monofit.version", "monofit.models", "monofit.errors", "monofit.formats", "monofit.extraction",
-          "monofit.inference", "monofit.studies", "monofit.reporting", "monofit._bench")
+LAYERS = ("monofit.version", "monofit.models", "monofit.errors", "monofit.formats",
+          "monofit.extraction", "monofit.inference", "monofit.studies", "monofit.reporting",
+          "monofit._bench")
 #: Modules on top of every layer (may import anything of the package).
 TOP = ("monofit", "monofit.api", "monofit.cli", "monofit.__main__")
 

@@ -13,8 +13,8 @@ prints:
   vectorised call (target <= 2: no cost beyond the forward model).
 
 With ``--before-after`` it instead times the whole automatic fit (comparison, least squares,
-posterior) on the full path and with the defaults, in the same process, for the isolated polystyrene on
-aluminium and the interacting silica scenes (their committed peaks); ``monofit demo`` (the
+posterior) on the full path and with the defaults, in the same process, for the isolated polystyrene
+on aluminium and the interacting silica scenes (their committed peaks); ``monofit demo`` (the
 interacting silica fit and its report page, which studies/ may not import) is timed the
 same way by ``python tests/bench_fit_demo.py``:
 
@@ -121,7 +121,8 @@ def main(argv=None) -> int:
           f"({posterior.n_calls} calls, {posterior.n_steps} steps, "
           f"converged: {posterior.converged})")
     print(f"  total                            {total:9.2f} s")
-    ratio = timing["posterior"] / (posterior.n_calls * t_batch) if posterior.n_calls else float("nan")
+    ratio = (timing["posterior"] / (posterior.n_calls * t_batch) if posterior.n_calls
+             else float("nan"))
     print(f"  overhead ratio posterior_wall / (n_calls * t_call) = {ratio:.2f} (target <= 2)")
     print("  parameter            tau     ESS    ESS/s   R-hat  median        truth")
     for i, name in enumerate(names):

@@ -407,12 +407,14 @@ def main(argv=None) -> int:
             cases.append((chosen_scene, "stiffness"))
         for case_scene, parameterisation in cases:
             for row in posterior_rows(case_scene, peaks, parameterisation, args.seed):
+                evidence = ("" if row['log_evidence'] is None
+                            else format(row['log_evidence'], '.2f'))
                 print(f"{row['scene']:28s} {row['parameterisation']:30s} {row['method']:26s} "
                       f"{row['ran']:10s} {row['ndim']} {row['posterior_s']:8.2f} "
                       f"{row['fit_s']:7.2f} {row['n_evaluations']:7d} "
                       f"{row['error_sd']:7.3f} {row['noise_sd']:6.3f} "
                       f"{'' if row['pareto_k'] is None else format(row['pareto_k'], '.2f'):>6s} "
-                      f"{'' if row['log_evidence'] is None else format(row['log_evidence'], '.2f'):>10s}",
+                      f"{evidence:>10s}",
                       flush=True)
     banana = banana_case()
     print(f"poor proposal (3-D banana): {banana.message}; accepted: {banana.accepted} "

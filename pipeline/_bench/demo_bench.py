@@ -1,5 +1,5 @@
-"""``monofit demo`` timed on the full path and with the defaults, in the same process (``monofit bench``
-and ``tests/helpers/bench_fit_demo.py``).
+"""``monofit demo`` timed on the full path and with the defaults, in the same process
+(``monofit bench`` and ``tests/helpers/bench_fit_demo.py``).
 
 What the demo does (the interacting silica fit from its committed peaks and its report
 page, into a temporary folder), timed twice: *before* with the fit's options of the full

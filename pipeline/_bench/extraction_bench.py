@@ -240,7 +240,8 @@ def trace_read_bench(folder, *, n_traces: int = 100, n_samples: int = 100_000,
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description="extraction benchmark: errors and sigmas against the Cramer-Rao bound")
+    parser = argparse.ArgumentParser(
+        description="extraction benchmark: errors and sigmas against the Cramer-Rao bound")
     parser.add_argument("--reps", type=int, default=100)
     parser.add_argument("--seed", type=int, default=20261216)
     parser.add_argument("--out", help="figure file (PNG, SVG, ...)")

@@ -3,7 +3,8 @@
 Pure numpy/scipy (pandas for the peaks table; threadpoolctl keeps BLAS on one thread).
 
 May import: :mod:`monofit.errors`, :mod:`monofit.formats` (its benchmark,
-:mod:`monofit._bench.extraction_bench`, reads trace files and draws figures). Units: times in s, frequencies in Hz.
+:mod:`monofit._bench.extraction_bench`, reads trace files and draws figures). Units: times in s,
+frequencies in Hz.
 Convention: a line is ``a exp(-gamma (t - t0)) cos(2 pi f (t - t0) + phi)`` with t0 the
 first sample; its power spectrum is a Lorentzian of full width at half maximum
 ``fwhm_Hz = gamma / pi``. With ``envelope="auto"`` a line may carry a Gaussian factor

@@ -3,8 +3,8 @@
 What those codes do (and what the extraction benchmark compares against): differentiate
 the trace (which suppresses the slowly decaying thermal-grating background), zero-pad it,
 take the power spectrum, smooth it with a moving average, pick its peaks, fit a Lorentzian
-to each (within 1.5 / T of it) with ``scipy.optimize.curve_fit`` and quote the square root of the covariance's
-diagonal as the uncertainty. Padded and smoothed spectral bins are not independent, so
+to each (within 1.5 / T of it) with ``scipy.optimize.curve_fit`` and quote the square root of the
+covariance's diagonal as the uncertainty. Padded and smoothed spectral bins are not independent, so
 that covariance is not a valid uncertainty; and two lines closer than about 1 / T merge into
 one peak.
 """

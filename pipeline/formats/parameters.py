@@ -233,8 +233,8 @@ class FitConfig(PicklesReadOnlyFields):
     data : str
         Where the peaks come from: ``"measured"``, ``"simulated"`` or ``"auto"`` (default:
         the peaks file's ``# origin:`` line; without one, simulated when the file names its
-        true parameters, ``# truth:`` lines, else measured). Measured peaks get the jitter and a free outlier fraction by default
-        (:mod:`monofit.inference.params`).
+        true parameters, ``# truth:`` lines, else measured). Measured peaks get the jitter and a
+        free outlier fraction by default (:mod:`monofit.inference.params`).
     """
 
     parameterisation: str = "auto"

@@ -24,7 +24,8 @@ Comments of these exact forms carry metadata (synthetic data): ``# scene: NAME``
 ``# model: NAME``, ``# seed: N`` (N from 0 to 10**18 - 1), ``# origin: ORIGIN`` (one of
 :data:`ORIGINS`: ``measured`` or ``simulated``, where the peaks come from; what a fit's
 ``[fit] data = "auto"`` reads) and one ``# truth: KEY = VALUE``
-line per true parameter, for example ``# truth: K_N_N_per_m = 992.7479589312313``. Any other comment is a free note.
+line per true parameter, for example ``# truth: K_N_N_per_m = 992.7479589312313``. Any other comment
+is a free note.
 
 Validation is strict: a missing, unknown or repeated column, an empty, NaN, infinite or
 non-numeric cell, a non-positive frequency, wavenumber or wavelength, a non-positive sigma,
@@ -540,7 +541,8 @@ def _number_cell(text: str, column: str, source: str, row: int, line: int) -> fl
     if not text:
         raise _cell_error(source, row, line, column, text, "empty cell")
     if text.lower() in _NAN:
-        raise _cell_error(source, row, line, column, text, "NaN is not allowed (leave a missing peak out)")
+        raise _cell_error(source, row, line, column, text,
+                          "NaN is not allowed (leave a missing peak out)")
     if text.lower() in _INF or (_NUMBER.fullmatch(text) and not math.isfinite(float(text))):
         raise _cell_error(source, row, line, column, text, "must be finite")
     if not _NUMBER.fullmatch(text):
@@ -596,7 +598,8 @@ def _check_speed(
     # Too fast: the length number is too large (wavelength) or too small (k), unless the
     # frequency is beyond any acoustic one. Too slow: the frequency number is too small.
     column = length_column if speed > high and f <= _MAX_ACOUSTIC_F_HZ else "f_Hz"
-    formula = "f_Hz * wavelength_m" if length_column == "wavelength_m" else "2 pi f_Hz / k_rad_per_m"
+    formula = ("f_Hz * wavelength_m" if length_column == "wavelength_m"
+               else "2 pi f_Hz / k_rad_per_m")
     message = (
         f"implied phase velocity {formula} = {speed:.3g} m/s lies outside "
         f"[{low:g}, {high:g}] m/s (a physical sample gives 10 to 20000 m/s)"

@@ -14,7 +14,8 @@ added to them (never replacing one):
 * ``timing_s``: ``likelihood_batch_call`` (one vectorised call of half the walkers),
   ``parameterisation_comparison`` (every candidate's least squares), ``total``.
 * ``parameterisation``; ``fixed`` (held parameters and their values).
-* ``peaks``: ``file``, ``n_peaks``, ``n_labelled``, ``window_Hz``, ``visibility`` (rule, detection threshold of the branch weights),
+* ``peaks``: ``file``, ``n_peaks``, ``n_labelled``, ``window_Hz``, ``visibility`` (rule, detection
+  threshold of the branch weights),
   ``outlier_probability`` (posterior mean, one per peak in file order) and ``flagged``:
   the peaks that no branch explains (outlier probability > 0.5), each with ``row``
   (1-based data row), ``k_rad_per_m``, ``f_Hz``, ``outlier_probability``.

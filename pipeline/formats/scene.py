@@ -23,7 +23,8 @@ stiffnesses directly (``K_N_N_per_m`` and ``K_S_N_per_m``, plus ``G_N_N_per_m`` 
 loss factor eta >= 0: springs K (1 + i eta) in the response and the leaky solve), and for
 isolated spheres ``stiffness_spread`` (sd of ln K among the contacts; with ``[sphere]``
 ``diameter_spread``, the sd of ln D, a lognormal ensemble whose means are the scene's
-springs and diameter, averaged by :func:`monofit.models.response`). ``[model]`` and ``[measurement]`` are
+springs and diameter, averaged by :func:`monofit.models.response`). ``[model]`` and
+``[measurement]`` are
 optional. ``[measurement]`` needs ``wavelengths_m`` or ``k_rad_per_m`` and ``sigma_Hz``;
 ``visibility`` and ``detection_threshold`` say what the probe sees, read by the fit and the
 generator alike (:attr:`Scene.probe`, a :class:`Probe`; a table of these keys only is a
@@ -957,7 +958,8 @@ def _fit_parameter(table: _Table, name: str) -> ParameterConfig:
         raise table.error("max", high, f"must be above {table.dotted('min')} = {low!r}")
     if value is not None and not fixed:
         if (low is not None and value < low) or (high is not None and value > high):
-            raise table.error("value", value, f"start value outside [min, max] = [{low!r}, {high!r}]")
+            raise table.error("value", value,
+                              f"start value outside [min, max] = [{low!r}, {high!r}]")
     return ParameterConfig(name=name, fixed=fixed, value=value, min=low, max=high, prior=prior)
 
 
@@ -975,7 +977,8 @@ def _prior_config(table: _Table) -> PriorConfig:
             )
         if value == "log-uniform" and not PARAMETER_TABLE[table.prefix.split(".")[-1]].positive:
             if "min" not in table.data:
-                raise table.error("prior", value, "needs a positive min (log-uniform from 0 is improper)")
+                raise table.error("prior", value,
+                                  "needs a positive min (log-uniform from 0 is improper)")
         return PriorConfig(value)
     sub = table.table("prior")
     kind = sub.choice("distribution", tuple(k for k in PRIOR_KINDS if "normal" in k))

@@ -18,8 +18,8 @@ row: the time (s) and the probe signal (arbitrary units), both finite; the times
 and evenly spaced (every interval within a relative 1e-6 of the mean interval, or within the
 rounding of its two times as written, half a unit in the last printed digit of each, and of
 the mean interval; rounded times are then replaced by the evenly spaced grid fitted to them,
-and a note says so), at least :data:`MIN_SAMPLES` of them. Trailing blank lines are allowed; nothing else may follow the
-header but samples.
+and a note says so), at least :data:`MIN_SAMPLES` of them. Trailing blank lines are allowed; nothing
+else may follow the header but samples.
 
 Lab exports (a tab-separated header of keys and values, ``Time`` and ``Amplitude`` columns;
 POS/NEG pairs combined as POS - NEG) and scope tables are read too
@@ -140,7 +140,8 @@ class Trace:
         for name, values in (("time_s", time), ("signal", signal)):
             bad = np.flatnonzero(~np.isfinite(values))
             if bad.size:
-                raise ValueError(f"`{name}[{bad[0]}]` must be finite, got {float(values[bad[0]])!r}")
+                raise ValueError(f"`{name}[{bad[0]}]` must be finite, got "
+                                 f"{float(values[bad[0]])!r}")
         problem = _spacing_problem(time)
         if problem is not None:
             raise ValueError(f"`time_s[{problem[0]}]` = {float(time[problem[0]])!r}: {problem[1]}")
@@ -820,7 +821,8 @@ def _scan(body: str, source: str, header_line: int) -> None:
         number = header_line + row
         line = line.removesuffix("\r")
         if "\r" in line:
-            raise InputError(f"{source}: row {row} (line {number}): a carriage return inside the line")
+            raise InputError(f"{source}: row {row} (line {number}): a carriage return inside "
+                             "the line")
         stripped = line.strip()
         if not stripped:
             raise InputError(f"{source}: row {row} (line {number}): a blank line among the samples")

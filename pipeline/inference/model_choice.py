@@ -52,8 +52,9 @@ from .timing import call_times
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["LADDER", "ModelChoice", "best_time", "choose_model", "has_layers", "most_complete_model",
-           "model_label", "parameter_cloud", "peak_discrepancy", "without_layers"]
+__all__ = ["LADDER", "ModelChoice", "best_time", "choose_model", "has_layers",
+           "most_complete_model", "model_label", "parameter_cloud", "peak_discrepancy",
+           "without_layers"]
 
 #: Models the choice considers, cheapest first.
 LADDER = ("vertical", "elastic-longwave", "elastic-full", "elastic-discrete")

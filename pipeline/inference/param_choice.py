@@ -606,7 +606,8 @@ def compare_parameterisations(
     fast : bool
         Compare without refitting every candidate from scratch: a candidate with one or
         two free contact parameters is searched with the smaller global search of
-        :data:`FAST_SEARCH` (Latin-hypercube points, population, rounds, starts); a candidate nested in a fitted one is first
+        :data:`FAST_SEARCH` (Latin-hypercube points, population, rounds, starts); a candidate nested
+        in a fitted one is first
         fitted locally from the nested optimum (the Levenberg-Marquardt refinement with the
         branch assignment recomputed: ``least_squares(local="levenberg-marquardt")``, each
         refinement capped at :data:`LOOK_BUDGET` (k + 1) evaluations; from the candidate

@@ -5,7 +5,8 @@ Rounding. The sd is the posterior's half central 68 % width, (q84 - q16) / 2 (th
 deviation of a normal posterior). It is written to two significant digits, and the value
 and the interval's ends to the same decimal place: 0.06300072 +- 0.00000086, 992.7518 +-
 0.0045, 1200 +- 4500. A parameter the data do not constrain (its posterior as wide as its
-prior) has each number to two significant digits instead: 900 +- 4500 [36, 23000]. Values whose decimal place lies beyond 1e-8, or that reach 1e7, are
+prior) has each number to two significant digits instead: 900 +- 4500 [36, 23000]. Values whose
+decimal place lies beyond 1e-8, or that reach 1e7, are
 written as (mantissa +- sd)e<exponent> with the same rule on the mantissa. A sd of zero (or
 not finite) writes the value to six significant digits.
 

@@ -1,6 +1,6 @@
 """Figures of a calibration study. Each takes data plus an optional ``ax`` / ``fig`` and
-returns the figure; none saves it (:mod:`monofit.reporting.calibration_page` writes the files). Labels come
-from the parameter table (:data:`monofit.inference.params.PARAMETER_TABLE`).
+returns the figure; none saves it (:mod:`monofit.reporting.calibration_page` writes the files).
+Labels come from the parameter table (:data:`monofit.inference.params.PARAMETER_TABLE`).
 """
 from __future__ import annotations
 

@@ -122,8 +122,8 @@ def generate_reports(scene_paths: Sequence[str | Path] | None = None, *,
     for job, directory in adopted:
         adopt_fit(job, directory)
         echo(f"{job.name}: the fit in {directory} is shown as it is (not refitted)")
-    failures = fit_scenes(jobs, save=save_fit, refit=refit, scheduler=scheduler, n_workers=n_workers,
-                          client=client, echo=echo)
+    failures = fit_scenes(jobs, save=save_fit, refit=refit, scheduler=scheduler,
+                          n_workers=n_workers, client=client, echo=echo)
     failed = {job.name for job, _, _ in failures}
     for job in [*jobs, *(job for job, _ in adopted)]:
         if job.name in failed:

@@ -101,7 +101,8 @@ from ..models import response
 
 __all__ = ["LAB_BANDWIDTH_HZ", "LAB_DEFAULTS", "MIN_QW", "LabRecord", "LabSettings",
            "detector_spectrum", "format_export", "invert_spectrum", "lab_settings",
-           "pair_paths", "pretrigger_samples", "pump_spectrum", "simulate_lab_trace", "spot_quadrature",
+           "pair_paths", "pretrigger_samples", "pump_spectrum", "simulate_lab_trace",
+           "spot_quadrature",
            "thermal_displacement", "thermal_reflectivity", "thermal_spectra",
            "walkoff_width", "write_pairs"]
 

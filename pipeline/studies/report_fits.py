@@ -5,7 +5,8 @@ For each scene (default: every benchmark scene, ``data_synthetic/scenes/*.toml``
 committed peaks (``data_synthetic/peaks/<name>.csv``) the fit lives in
 ``reports/<name>/fit/``: ``result.json``, ``chain.h5``, ``corner.png`` and ``corner.svg``
 (the file names of :mod:`monofit.formats.record`) and ``inputs.json``, the digests of the
-scene and peaks files and of the code, the seed, the chain cap and the monofit version the fit was made from. A
+scene and peaks files and of the code, the seed, the chain cap and the monofit version the fit was
+made from. A
 fit whose ``inputs.json`` matches is reused as it is (regenerating the pages costs seconds);
 any other is refitted, and its chain resumes where the same chain stopped (same
 fingerprint, :mod:`monofit.inference.posterior`). The seed is ``--seed``, else the scene's
@@ -300,8 +301,8 @@ def report_fit(scene_text: str, scene_file: str, peaks_text: str, peaks_file: st
     -------
     dict
         ``ok``; with it ``files`` (name -> bytes of ``result.json``, ``chain.h5``,
-        ``corner.png``, ``corner.svg``, and for a scene with films ``without-layers.json``: the fit of
-        :func:`fit_without_layers`), ``message`` and ``wall_s``; without it ``error`` and
+        ``corner.png``, ``corner.svg``, and for a scene with films ``without-layers.json``: the fit
+        of :func:`fit_without_layers`), ``message`` and ``wall_s``; without it ``error`` and
         ``kind`` (``"input"`` or ``"method"``).
     """
     from ..inference.workflow import fit

@@ -577,7 +577,8 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
     :func:`settling_time` on: the fit never sees a
     number of the root finder it uses. The peaks carry, as the direct path's
     (:func:`monofit.studies.synth.synthesize`) do, the scene, the model
-    (:func:`trace_model`), the seed and the true parameters, plus the widths (``fwhm_Hz``, ``fwhm_sigma_Hz``) and the notes
+    (:func:`trace_model`), the seed and the true parameters, plus the widths (``fwhm_Hz``,
+    ``fwhm_sigma_Hz``) and the notes
     of both steps. No branch labels (an extracted line is on no known branch).
 
     Returns

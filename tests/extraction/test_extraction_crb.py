@@ -9,7 +9,8 @@ from monofit.extraction import _model, cramer_rao_bound, damped_sinusoids
 
 def test_damped_sinusoids_is_the_closed_form():
     t = TIME - TIME[0]
-    expected = BACKGROUND["offset"] + BACKGROUND["amplitude"] * np.exp(-BACKGROUND["rate_per_s"] * t)
+    expected = (BACKGROUND["offset"]
+                + BACKGROUND["amplitude"] * np.exp(-BACKGROUND["rate_per_s"] * t))
     for f, w, a, phi in zip(*THREE.values()):
         expected = expected + a * np.exp(-np.pi * w * t) * np.cos(2 * np.pi * f * t + phi)
     got = damped_sinusoids(TIME, **THREE, background="exponential",

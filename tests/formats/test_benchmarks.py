@@ -169,7 +169,8 @@ def test_the_aluminium_glass_variant_resonates_near_240_mhz():
 
 def test_the_docs_table_lists_every_realistic_scene_with_its_peak_count():
     rows = {}
-    for line in (ROOT / "docs" / "benchmarks-realistic.md").read_text(encoding="utf-8").splitlines():
+    page = (ROOT / "docs" / "benchmarks-realistic.md").read_text(encoding="utf-8")
+    for line in page.splitlines():
         cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
         if len(cells) == 3 and cells[0].startswith("`") and cells[1].isdigit():
             rows[cells[0].strip("`")] = int(cells[1])

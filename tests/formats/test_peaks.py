@@ -60,7 +60,8 @@ def test_minimal_file_and_optional_columns(tmp_path):
 
 
 def test_column_order_blank_lines_whitespace_crlf_and_bom(tmp_path):
-    text = "\ufeff# note\r\n\r\n f_Hz , k_rad_per_m \r\n 1.5e8 , 1e6 \r\n\r\n  # later\r\n2e8,1e6\r\n"
+    text = ("\ufeff# note\r\n\r\n f_Hz , k_rad_per_m \r\n 1.5e8 , 1e6 \r\n\r\n"
+            "  # later\r\n2e8,1e6\r\n")
     peaks = read_peaks(write(tmp_path, text))
     assert_array_equal(peaks.k_rad_per_m, [1e6, 1e6])
     assert_array_equal(peaks.f_Hz, [1.5e8, 2e8])

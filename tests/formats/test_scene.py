@@ -663,9 +663,9 @@ def test_layers_and_loss_factor(tmp_path):
                                        1.0e-6, 0.05, interacting=False,
                                        layers=((100e-9, aluminium),))
     assert scene.monolayer.K_N == pytest.approx(expected.K_N, rel=1e-15)
-    bare = load_scene(_write(tmp_path, LAYERED.replace("[[substrate.layers]]\nthickness_m = 100e-9\n"
-                                                       "density_kg_m3 = 2700.0\nyoungs_modulus_Pa = 70e9\n"
-                                                       "poisson_ratio = 0.35\n", "")))
+    film = ("[[substrate.layers]]\nthickness_m = 100e-9\n"
+            "density_kg_m3 = 2700.0\nyoungs_modulus_Pa = 70e9\npoisson_ratio = 0.35\n")
+    bare = load_scene(_write(tmp_path, LAYERED.replace(film, "")))
     assert bare.monolayer.layers == ()
     assert bare.monolayer.K_N != pytest.approx(scene.monolayer.K_N, rel=1e-3)
 
@@ -820,7 +820,8 @@ def test_a_film_thinner_than_the_contact_radius_warns_on_loading(tmp_path):
     a = thick.monolayer.K_N / (2.0 * e_star)
     assert 5e-9 < a < 100e-9                      # tens of nm: between the two films
     assert thick.monolayer.contact_radius == pytest.approx(a, rel=1e-12)
-    with pytest.warns(UserWarning, match="thinner than the sphere-substrate contact radius") as caught:
+    with pytest.warns(UserWarning,
+                      match="thinner than the sphere-substrate contact radius") as caught:
         thin = load_scene(_write(tmp_path, LAYERED.replace("thickness_m = 100e-9",
                                                            "thickness_m = 5e-9")))
     message = str(caught[0].message)

@@ -1,7 +1,8 @@
 """The parameterisation comparison, fast against full, on every benchmark scene:
 ``python tests/helpers/bench_comparison.py [--scenes a,b]``.
 
-For each scene (its committed peaks), :func:`monofit.inference.param_choice.compare_parameterisations`
+For each scene (its committed peaks),
+:func:`monofit.inference.param_choice.compare_parameterisations`
 with ``fast=False`` (every candidate searched in full: the path before the fast comparison) and
 ``fast=True`` (nested optima reused, fewer Latin-hypercube points for one and two free
 parameters, decided candidates not searched globally), in the same process, same seed.

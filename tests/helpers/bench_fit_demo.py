@@ -1,4 +1,5 @@
-"""``monofit demo`` before and after the fast comparison: ``python tests/helpers/bench_fit_demo.py [--seed N]``.
+"""``monofit demo`` before and after the fast comparison:
+``python tests/helpers/bench_fit_demo.py [--seed N]``.
 
 The timing itself is :func:`monofit._bench.demo_bench.demo_before_after` (``monofit
 bench`` prints the same line); warmed up first. Numbers only: nothing here asserts a timing.

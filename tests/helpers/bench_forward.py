@@ -55,7 +55,8 @@ def _match(found, reference):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python tests/helpers/bench_forward.py", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python tests/helpers/bench_forward.py",
+                                     description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n-k", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=20, help="repeats of the fast solve")

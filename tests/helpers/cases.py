@@ -9,7 +9,8 @@ ADHESION = 0.063
 
 
 def silica(interacting=True, **kw) -> Monolayer:
-    return Monolayer.from_adhesion(SILICA, SILICA, DIAMETER, ADHESION, interacting=interacting, **kw)
+    return Monolayer.from_adhesion(SILICA, SILICA, DIAMETER, ADHESION, interacting=interacting,
+                                   **kw)
 
 
 def k_crossing(mono: Monolayer, key="f_RH_Hz") -> float:

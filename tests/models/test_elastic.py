@@ -66,7 +66,8 @@ def test_roots_are_roots_and_complete(model, interacting_spheres, rng):
     steps = np.diff(d.omega, axis=1)
     assert np.all(steps[finite[:, 1:]] > 0)                                 # ascending, distinct
     assert np.all(finite[:, :-1] | ~finite[:, 1:])                          # NaN only as padding
-    assert np.all(d.omega[finite] < (mono.substrate.c_T * k[:, None] * np.ones_like(d.omega))[finite])
+    shear_line = mono.substrate.c_T * k[:, None] * np.ones_like(d.omega)
+    assert np.all(d.omega[finite] < shear_line[finite])
     assert_allclose(np.sum(d.modes[finite] ** 2, axis=1), 1, rtol=1e-13)
 
 

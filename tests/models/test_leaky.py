@@ -157,7 +157,8 @@ def paper_det_mp(p, k, model, omega, sheet):
     M = mp.matrix([
         [1j * k * wS2, k * beta * wS2, cN2k2 + wS2 - w2, 0, R * wS2],
         [-k * alpha * wN2, 1j * k * wN2, 0, cS2k2 + wN2 - w2, -ikcS2],
-        [1j * k * R * wS2, k * R * beta * wS2, R * wS2, ikcS2, I_m * (cT2k2 + mp.mpf(p.omega_theta2) - w2)],
+        [1j * k * R * wS2, k * R * beta * wS2, R * wS2, ikcS2,
+         I_m * (cT2k2 + mp.mpf(p.omega_theta2) - w2)],
         [b2, -2j * beta, 0, mu * (cS2k2 - w2), -mu * ikcS2],
         [-2j * alpha, -b2, mu * (cN2k2 - w2), 0, 0],
     ])

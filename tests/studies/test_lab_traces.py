@@ -64,7 +64,8 @@ def test_spot_average_of_a_non_dispersive_wave_is_the_gaussian_walk_off(pump, pr
 
 def test_spot_average_of_a_dispersive_branch_has_its_group_velocity_envelope():
     # omega = omega_q + v dk + beta dk^2 / 2 over the Gaussian of variance sigma^2 = 2 / w^2:
-    # exp(i omega_q t) (1 - i beta sigma^2 t)^(-1/2) exp(-v^2 sigma^2 t^2 / (2 (1 - i beta sigma^2 t))).
+    # exp(i omega_q t) (1 - i beta sigma^2 t)^(-1/2)
+    #     x exp(-v^2 sigma^2 t^2 / (2 (1 - i beta sigma^2 t))).
     q, w, v, beta, record = 2 * math.pi / 4e-6, 110e-6, 1200.0, 2.0e-4, 300e-9
     omega_q = 3400.0 * q
     k, weights = spot_quadrature(q, w, 6000.0, record)

@@ -388,7 +388,8 @@ def test_synth_all_refuses_two_scenes_of_one_name(tmp_path, capsys):
     shutil.copy(INTERACTING, scenes / "b.toml")
     assert main(["synth-all", "--scenes", str(scenes), "--peaks-dir", str(tmp_path / "p"),
                  "--no-figures"]) == 2
-    assert "b.toml: name = 'silica-interacting' gives the file name 'silica-interacting' of" in capsys.readouterr().err
+    assert ("b.toml: name = 'silica-interacting' gives the file name 'silica-interacting' of"
+            in capsys.readouterr().err)
 
 
 def test_synth_all_without_scenes_exits_2(tmp_path, capsys):
