@@ -38,6 +38,22 @@ compared on their leaky solve (the real parts, the line frequencies; every model
 ladder has leaky branches, `monofit.models.names.LEAKY_MODELS`, the rigid-base models none),
 and the reason says how many peaks lie there, on a bare or a layered substrate alike (the
 leaky solve takes films, `monofit.models.leaky`).
+
+Where the substrate's speeds are nuisance parameters of the fit, the shear line moves with
+them, and the likelihood solves leaky where a peak lies above the line of each parameter
+set's own substrate (:class:`monofit.inference.likelihood.PeakLikelihood`). The choice then
+takes the slowest shear speed the fit allows (`shear_speeds`): the leaky solve returns the
+bound branches with the leaky ones, so comparing a wavenumber on it where the fit's
+substrate may not need it compares more branches, never fewer, and a wavenumber that some
+allowed substrate solves leaky is compared there. The discrepancies themselves are
+computed on the scene's (nominal) substrate. That is right to first order in the speeds'
+offset: a change dc_T / c_T = eps moves every branch of every model, but the models share
+the half-space's stiffness and differ only in the spheres' part, so the discrepancy
+Delta = f_model - f_reference changes by eps d Delta / d ln c_T = eps Delta d ln Delta / d ln
+c_T, with d ln Delta / d ln c_T of a few (measured: Delta moves by 3-8 % for eps = 0.9 %,
+three prior sd, on the realistic scenes), which moves a choice only where Delta lies within
+a few percent of the tolerance. Only across the shear
+line does a branch change its nature (bound to leaky), and that the leaky split covers.
 """
 from __future__ import annotations
 
@@ -221,7 +237,7 @@ def best_time(fn, repeats: int = 3) -> float:
 
 def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
                  parameters: dict[str, np.ndarray] | None = None,
-                 tolerance: float = 0.1) -> ModelChoice:
+                 tolerance: float = 0.1, shear_speeds=None) -> ModelChoice:
     """The cheapest model of `LADDER` good enough for these peaks.
 
     Parameters
@@ -234,6 +250,11 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         G_S (N/m). Default: `parameter_cloud` around the monolayer's own springs.
     tolerance : float
         Largest allowed discrepancy, as a fraction of sigma.
+    shear_speeds : array_like, optional
+        The substrate shear speeds c_T (m/s) the fit may take, where they are nuisance
+        parameters: a peak counts as above the shear line (and its wavenumber is compared
+        on the leaky solve) when it lies above that of the slowest (module docstring).
+        Default: the monolayer's own c_T.
     """
     k_peak = np.asarray(k_peak, float)
     f_peak = np.asarray(f_peak, float)
@@ -254,19 +275,19 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         reference, ladder = "elastic-discrete", LADDER
         proof = None
 
-    above = peaks_above_shear_line(k_peak, f_peak, monolayer)
+    above, line = _above_slowest_shear_line(k_peak, f_peak, monolayer, shear_speeds)
     leaky_k = np.zeros(k_unique.size, bool)
     np.logical_or.at(leaky_k, k_index, above)
     n_above = int(above.sum())
     leaky_note = ""
     if n_above:
         if all(has_leaky_branches(m, monolayer) for m in LADDER):
-            leaky_note = (f"; {n_above} peaks lie above the shear line c_T k, where only a "
+            leaky_note = (f"; {n_above} peaks lie above the shear line {line}, where only a "
                           "model with leaky branches explains them: compared on the leaky "
                           "branches there")
         else:
             leaky_k[:] = False
-            leaky_note = (f"; {n_above} peaks lie above the shear line c_T k, but not every "
+            leaky_note = (f"; {n_above} peaks lie above the shear line {line}, but not every "
                           "model of the ladder has leaky branches: compared with the real "
                           "branches only")
 
@@ -323,6 +344,23 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
                                       "of it at every peak")
     return ModelChoice(reference, reference, reason + leaky_note, discrepancy, timing,
                        tolerance, dropped, film_shift, n_above)
+
+
+def _above_slowest_shear_line(k_peak, f_peak, monolayer: Monolayer, shear_speeds):
+    """(above, words): the peaks above the shear line c_T k / 2 pi of the monolayer's
+    substrate, or of the slowest of `shear_speeds` (m/s) where they are given and reach
+    below it; `words` names the line ("c_T k", or with the speed where it is not the
+    monolayer's)."""
+    if shear_speeds is None:
+        return peaks_above_shear_line(k_peak, f_peak, monolayer), "c_T k"
+    speeds = np.atleast_1d(np.asarray(shear_speeds, float))
+    if speeds.size == 0 or not np.all(np.isfinite(speeds) & (speeds > 0)):
+        raise ValueError(f"`shear_speeds` must be positive and finite (m/s), got {speeds!r}")
+    slowest = float(speeds.min())
+    if slowest >= monolayer.substrate.c_T:
+        return peaks_above_shear_line(k_peak, f_peak, monolayer), "c_T k"
+    above = f_peak > slowest * k_peak / (2.0 * np.pi)
+    return above, f"c_T k of the slowest substrate the fit allows (c_T = {slowest:.6g} m/s)"
 
 
 def _cost_comparison(reference_s: float, own_s: float) -> str:

@@ -22,7 +22,8 @@ from .model_choice import choose_model, model_label, most_complete_model, withou
 from .params import FitProblem, build_problem
 from .walkoff import record_walkoff_width_m
 
-__all__ = ["FitModel", "LeastSquaresFit", "fit_choice", "fit_least_squares", "fit_model"]
+__all__ = ["SHEAR_PRIOR_TAIL", "FitModel", "LeastSquaresFit", "fit_choice", "fit_least_squares",
+           "fit_model", "fit_shear_speeds"]
 
 logger = logging.getLogger(__name__)
 
@@ -56,7 +57,7 @@ class FitModel(NamedTuple):
 
 
 def fit_choice(scene: Scene, peaks: Peaks | None = None, requested: str | None = None,
-               parameters: dict | None = None) -> FitModel:
+               parameters: dict | None = None, shear_speeds=None) -> FitModel:
     """The model a scene is fitted with, whether it keeps the substrate's films, and why.
 
     Parameters
@@ -74,6 +75,9 @@ def fit_choice(scene: Scene, peaks: Peaks | None = None, requested: str | None =
     parameters : dict, optional
         Parameter sets the data allow (springs, arrays), for the choice; default: a cloud
         around the scene's starting values.
+    shear_speeds : array_like, optional
+        The substrate shear speeds (m/s) the fit may take where they are nuisance
+        parameters (:func:`fit_shear_speeds`); default the scene's.
 
     Raises
     ------
@@ -88,7 +92,8 @@ def fit_choice(scene: Scene, peaks: Peaks | None = None, requested: str | None =
             return FitModel(model, f"{where} = 'auto' without peaks: the most complete model, "
                                    f"{model!r}")
         choice = choose_model(scene.monolayer, peaks.k_rad_per_m, peaks.f_Hz,
-                              _choice_sigma(scene, peaks), parameters=parameters)
+                              _choice_sigma(scene, peaks), parameters=parameters,
+                              shear_speeds=shear_speeds)
         return FitModel(choice.model, f"{where} = 'auto': {choice.summary()}",
                         choice.layers_dropped)
     if name not in MODELS:
@@ -105,6 +110,40 @@ def fit_model(scene: Scene, peaks: Peaks | None = None, requested: str | None = 
     without the decision about the substrate's films."""
     choice = fit_choice(scene, peaks, requested, parameters)
     return choice.model, choice.reason
+
+
+#: Prior tail left out of the shear speeds the fit may take (each side): the span the
+#: least squares' search draws its candidates from (the prior's central 99.8 %).
+SHEAR_PRIOR_TAIL = 0.001
+
+
+def fit_shear_speeds(problem: FitProblem, lsq: LeastSquaresResult | None = None):
+    """The substrate shear speeds c_T (m/s) a fit may take, for the model choice's leaky
+    split (:func:`monofit.inference.model_choice.choose_model`): None where c_T is no
+    parameter; the held value where it is fixed; where it is free, its prior's quantiles
+    :data:`SHEAR_PRIOR_TAIL` and 1 - that, and with a least-squares optimum also the
+    optimum's value +- 2 standard errors (a substrate the data pull beyond its prior)."""
+    name = "substrate_c_T_m_per_s"
+    if name in problem.fixed:
+        return np.array([float(problem.fixed[name])])
+    if name not in problem.names:
+        return None
+    prior = problem.free[problem.names.index(name)].prior
+    speeds = [float(prior.ppf(SHEAR_PRIOR_TAIL)), float(prior.ppf(1.0 - SHEAR_PRIOR_TAIL))]
+    if lsq is not None:
+        value, stderr = lsq.values[name], lsq.stderr.get(name) or 0.0
+        speeds += [value - 2.0 * stderr, value, value + 2.0 * stderr]
+    return np.array(speeds)
+
+
+def _prior_shear_speeds(scene: Scene, peaks: Peaks):
+    """:func:`fit_shear_speeds` before any fit, where the scene's ``[fit]`` names the
+    substrate's shear speed (its problem built with the most complete model: the priors
+    are the model's own); None otherwise."""
+    config = scene.fit or FitConfig()
+    if "substrate_c_T_m_per_s" not in config.parameters:
+        return None
+    return fit_shear_speeds(build_problem(scene, peaks, most_complete_model(scene.monolayer)))
 
 
 def _springs_cloud(problem, lsq, n: int = 8) -> dict:
@@ -209,7 +248,8 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
     config = scene.fit or FitConfig()
     n_starts = config.n_starts if n_starts is None else n_starts
     auto = (model or scene.model) == "auto"
-    model, model_choice, dropped = fit_choice(scene, peaks, model)
+    model, model_choice, dropped = fit_choice(
+        scene, peaks, model, shear_speeds=None if not auto else _prior_shear_speeds(scene, peaks))
     forced = drop_layers and any(layer.thickness > 0 for layer in scene.monolayer.layers)
     if forced and not dropped:
         dropped = True
@@ -252,7 +292,8 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         # the decision that stands is the one at the optimum); if another model is needed
         # there, fit again with it.
         checked, why, checked_drop = fit_choice(scene, peaks, None,
-                                                _springs_cloud(problem, lsq))
+                                                _springs_cloud(problem, lsq),
+                                                fit_shear_speeds(problem, lsq))
         checked_drop = checked_drop or forced
         if (checked, checked_drop) != (model, dropped):
             before = model_label(model, dropped)
