@@ -61,7 +61,9 @@ Branch labels (the model's branch index, 0 = lowest at that k) are written only 
 ``measurement.write_branch_labels`` is true. The peaks carry the scene name, the model, the
 seed and the true stiffnesses ``K_N_N_per_m``, ``K_S_N_per_m``, ``G_N_N_per_m``,
 ``G_S_N_per_m`` (N/m), plus ``work_of_adhesion_J_m2`` and ``sphere_work_of_adhesion_J_m2``
-(J/m^2) when the scene gives them, so a fit can report truth beside its estimate.
+(J/m^2) when the scene gives them, ``stiffness_spread`` when it has a spread, and the
+substrate's (and films') speeds and thicknesses when its ``[fit]`` makes any of them a
+nuisance parameter, so a fit can report truth beside its estimate.
 
 The only randomness is a :class:`numpy.random.Generator` (``default_rng(seed)``); the same
 scene and seed give the same peaks, bit for bit. ``monofit synth-all`` (or
@@ -76,6 +78,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..formats.parameters import FILM_PARAMETERS, SUBSTRATE_PARAMETERS
 from ..formats.peaks import UNKNOWN_BRANCH, Peaks
 from ..formats.scene import Scene
 from ..formats.spreads import refuse_spreads
@@ -83,6 +86,7 @@ from ..inference.likelihood import has_leaky_branches
 from ..inference.model_choice import most_complete_model
 from ..inference.visibility import MIN_QUALITY_FACTOR, visibility_weight
 from ..models import MODELS, Dispersion, resonances, solve
+from ..models.ensemble import equivalent_stiffness_spread
 
 __all__ = [
     "Synthesis",
@@ -90,6 +94,8 @@ __all__ = [
     "record_length_s",
     "synthesis_model",
     "synthesize",
+    "spread_truth",
+    "substrate_truth",
     "synthesize_detail",
     "true_branches",
     "true_parameters",
@@ -210,7 +216,11 @@ def true_parameters(scene: Scene) -> dict[str, float]:
     -------
     dict
         ``K_N_N_per_m``, ``K_S_N_per_m``, ``G_N_N_per_m``, ``G_S_N_per_m`` (N/m), and
-        ``work_of_adhesion_J_m2``, ``sphere_work_of_adhesion_J_m2`` (J/m^2) where given.
+        ``work_of_adhesion_J_m2``, ``sphere_work_of_adhesion_J_m2`` (J/m^2) where given;
+        ``stiffness_spread`` when the scene has a spread (:func:`spread_truth`); the
+        substrate's and films' speeds and thicknesses when the scene's ``[fit]`` frees any of
+        them (:func:`substrate_truth`). Each key is the name of the fit parameter it is the
+        truth of, so a fit reports it beside its estimate.
     """
     monolayer = scene.monolayer
     truth = {
@@ -223,6 +233,46 @@ def true_parameters(scene: Scene) -> dict[str, float]:
         value = scene.contact.get(key)
         if value is not None:
             truth[key] = value
+    truth.update(spread_truth(scene))
+    truth.update(substrate_truth(scene))
+    return truth
+
+
+def spread_truth(scene: Scene) -> dict[str, float]:
+    """``stiffness_spread``: the sd of ln K the fit reads, when the scene has a spread.
+
+    A diameter spread s_D makes, to first order, the lines of a stiffness spread
+    (7/3) s_D (:func:`monofit.models.ensemble.equivalent_stiffness_spread`), so the truth of
+    the fit's one spread parameter is the equivalent sqrt(s_K^2 + (7/3)^2 s_D^2). Empty
+    without a spread (the ideal scenes' truth lines stay as they were).
+    """
+    monolayer = scene.monolayer
+    spread = equivalent_stiffness_spread(monolayer.stiffness_spread, monolayer.diameter_spread)
+    return {"stiffness_spread": float(spread)} if spread > 0 else {}
+
+
+def substrate_truth(scene: Scene) -> dict[str, float]:
+    """The substrate's and the films' true values, under the names of their fit parameters.
+
+    ``substrate_c_L_m_per_s``, ``substrate_c_T_m_per_s`` (m/s) of the half-space and, per
+    film N of ``[[substrate.layers]]`` (1 the top one), ``film_N_thickness_m`` (m),
+    ``film_N_c_L_m_per_s``, ``film_N_c_T_m_per_s`` (m/s): the scene's ``[substrate]``, of
+    which the traces are made. Recorded when the scene's ``[fit]`` makes any of them a
+    nuisance parameter (then the fit's priors carry the nominal values and the scene the
+    truth); empty otherwise, so that the datasets of scenes without such tables keep their
+    truth lines.
+    """
+    config = scene.fit
+    names = set(config.parameters) if config is not None else set()
+    if not names & set(SUBSTRATE_PARAMETERS + FILM_PARAMETERS):
+        return {}
+    monolayer = scene.monolayer
+    truth = {"substrate_c_L_m_per_s": float(monolayer.substrate.c_L),
+             "substrate_c_T_m_per_s": float(monolayer.substrate.c_T)}
+    for n, layer in enumerate(monolayer.layers, start=1):
+        truth[f"film_{n}_thickness_m"] = float(layer.thickness)
+        truth[f"film_{n}_c_L_m_per_s"] = float(layer.material.c_L)
+        truth[f"film_{n}_c_T_m_per_s"] = float(layer.material.c_T)
     return truth
 
 

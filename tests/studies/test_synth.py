@@ -394,3 +394,67 @@ def test_synth_all_refuses_two_scenes_of_one_name(tmp_path, capsys):
 def test_synth_all_without_scenes_exits_2(tmp_path, capsys):
     assert main(["synth-all", "--scenes", str(tmp_path / "none"), "--no-figures"]) == 2
     assert "no such directory" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- truth lines
+
+REALISTIC = ROOT / "data_synthetic" / "realistic" / "scenes"
+
+
+def test_truth_records_the_spread_and_the_substrate_of_an_off_nominal_scene():
+    """The off-nominal scene's truths: its [substrate] (E x 1.005^2 of the handbook's silica,
+    so both speeds 0.5 % up) against the speeds written out from E, nu, rho, and the spread
+    of [contact]."""
+    scene = load_scene(REALISTIC / "silica-substrate-off-nominal.toml")
+    truth = true_parameters(scene)
+    E, nu, rho = 73.731825e9, 0.17, 2200.0
+    c_T = math.sqrt(E / (2 * (1 + nu) * rho))
+    c_L = math.sqrt(E * (1 - nu) / ((1 + nu) * (1 - 2 * nu) * rho))
+    assert_allclose([truth["substrate_c_L_m_per_s"], truth["substrate_c_T_m_per_s"]],
+                    [c_L, c_T], rtol=1e-12)
+    assert_allclose([c_L, c_T], [1.005 * 5972.06, 1.005 * 3765.67], rtol=2e-6)  # the nominal
+    assert truth["stiffness_spread"] == 0.07
+    assert not any(key.startswith("film_") for key in truth)            # a bare half-space
+
+
+def test_truth_of_a_diameter_spread_is_the_equivalent_stiffness_spread_and_films_are_listed(
+        tmp_path):
+    text = (REALISTIC / "silica-isolated-spread.toml").read_text()
+    text = text.replace("stiffness_spread = 0.07", "stiffness_spread = 0.03")
+    text = text.replace("poisson_ratio = 0.17\n\n[substrate]",
+                        "poisson_ratio = 0.17\ndiameter_spread = 0.02\n\n[substrate]", 1)
+    path = tmp_path / "spread.toml"
+    path.write_text(text)
+    truth = true_parameters(load_scene(path))
+    assert_allclose(truth["stiffness_spread"], math.hypot(0.03, 7 / 3 * 0.02), rtol=1e-12)
+    assert "substrate_c_T_m_per_s" not in truth                # no [fit] nuisance table
+
+    # A film, and one film table: every substrate and film truth is written.
+    film = ("[[substrate.layers]]\nthickness_m = 2e-7\ndensity_kg_m3 = 2700.0\n"
+            "youngs_modulus_Pa = 70e9\npoisson_ratio = 0.35\n\n[monolayer]")
+    text = (SCENES / "silica-isolated.toml").read_text().replace("[monolayer]", film, 1)
+    path.write_text(text + "\n[fit.film_1_thickness_m]\n")
+    truth = true_parameters(load_scene(path))
+    mu = 70e9 / (2 * 1.35)
+    assert_allclose([truth["film_1_thickness_m"], truth["film_1_c_T_m_per_s"]],
+                    [2e-7, math.sqrt(mu / 2700.0)], rtol=1e-12)
+    assert_allclose(truth["substrate_c_T_m_per_s"], math.sqrt(73e9 / (2 * 1.17 * 2200.0)),
+                    rtol=1e-12)
+    assert "stiffness_spread" not in truth
+
+
+def test_new_truth_keys_round_trip_and_old_files_read(tmp_path):
+    scene = load_scene(REALISTIC / "silica-substrate-off-nominal.toml")
+    peaks = synthesize(measured(load_scene(SCENES / "silica-isolated.toml")))
+    peaks = replace(peaks, truth=true_parameters(scene))
+    text = format_peaks(peaks)
+    assert "# truth: substrate_c_T_m_per_s = " in text and "# truth: stiffness_spread = 0.07\n" in text
+    path = tmp_path / "p.csv"
+    path.write_text(text)
+    assert dict(read_peaks(path).truth) == true_parameters(scene)
+    # A file of the older truth lines (the springs only) reads as it did.
+    old = "\n".join(line for line in text.splitlines()
+                    if not line.startswith(("# truth: substrate", "# truth: stiffness_spread")))
+    path.write_text(old + "\n")
+    assert set(read_peaks(path).truth) == {"K_N_N_per_m", "K_S_N_per_m", "G_N_N_per_m",
+                                           "G_S_N_per_m", "work_of_adhesion_J_m2"}
