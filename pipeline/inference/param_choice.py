@@ -85,7 +85,7 @@ from ..formats.parameters import (
     FitConfig,
     contact_parameters,
 )
-from ..formats.record import log_text
+from ..formats.record import FLAGGED_FAILURE_FRACTION, log_text
 from ..models import DispersionError, packing_area
 from .grid import grid_posterior
 from .importance import importance_posterior
@@ -614,7 +614,9 @@ def compare_parameterisations(
         not searched globally when its BIC then lies more than :data:`DECISIVE_BIC` above
         the best so far, or more than :data:`BIC_MARGIN` above that of the candidate nested
         in it when that one is the best so far (the extra parameters do not pay for
-        themselves at the best optimum: the early stop); the evidence
+        themselves at the best optimum: the early stop); where that local fit cannot start
+        and the best candidate so far leaves most peaks unexplained, it is searched
+        globally (:func:`_best_unexplained`); the evidence
         grids are the adaptive ones of :mod:`monofit.inference.grid`, kept for the
         posterior. False (default): every candidate searched in full, fixed grids.
     local_look : {"levenberg-marquardt", "nelder-mead"}
@@ -660,10 +662,21 @@ def compare_parameterisations(
             fitted = None
             if fast and nested is not None:
                 search, used = "local", None   # what an error row reports
-                fitted = _local_look(fitted_scene, peaks, candidate, fits, local_look,
-                                     model=model, seed=seed, n_starts=n_starts, verify=verify,
-                                     start=nested, global_search=False,
-                                     drop_layers=drop_layers)
+                try:
+                    fitted = _local_look(fitted_scene, peaks, candidate, fits, local_look,
+                                         model=model, seed=seed, n_starts=n_starts,
+                                         verify=verify, start=nested, global_search=False,
+                                         drop_layers=drop_layers)
+                except FitError as exc:
+                    unexplained = _best_unexplained(fits)
+                    if unexplained is None:
+                        raise
+                    logger.info("candidate %s: the local fit from the nested optimum failed "
+                                "(%s), and the best candidate so far explains only %d of the "
+                                "%d peaks: global search", candidate.name, exc,
+                                len(peaks) - unexplained, len(peaks))
+                    search, used = "global", n_candidates
+            if fitted is not None:
                 bic = information_criteria(fitted.lsq.log_likelihood, fitted.problem.ndim,
                                            len(peaks))[1]
                 best = min((f.bic for f in fits if f.ok), default=math.inf)
@@ -780,6 +793,30 @@ def _local_look(scene, peaks, candidate: Candidate, fits, local_look: str, **opt
         logger.info("candidate %s: the Levenberg-Marquardt look cannot start: Nelder-Mead",
                     candidate.name)
         return fit_least_squares(scene, peaks, local="nelder-mead", **options)
+
+
+def _best_unexplained(fits) -> int | None:
+    """The number of peaks the best fitted candidate so far (smallest BIC) leaves to the
+    outlier term at its optimum (posterior outlier probability above 1/2), when that is more
+    than :data:`~monofit.formats.record.FLAGGED_FAILURE_FRACTION` of them (the fit would
+    fail); None otherwise, or without a fitted candidate.
+
+    The fast comparison skips a richer candidate whose local fit cannot start from its nested
+    optimum when the nested one lies far above the best (:func:`_local_look`): the extra
+    parameters are taken not to pay for themselves. That holds where the best candidate
+    explains the peaks, for then a richer one can gain only within their noise. Where the
+    best leaves most peaks unexplained (a branch bent by a spring it does not have: the
+    touching spheres' G_N seen as isolated spheres), a richer candidate can gain without
+    bound, and its nested optimum, of other ratios, is no guide: it is searched globally.
+    """
+    ok = [f for f in fits if f.ok]
+    if not ok:
+        return None
+    best = min(ok, key=lambda f: f.bic)
+    terms = best.fit.likelihood.terms(np.asarray(best.fit.lsq.u, float)[None, :])
+    unexplained = int(np.sum(terms.outlier_probability[0] > 0.5))
+    n_peaks = terms.outlier_probability.shape[1]
+    return unexplained if unexplained > FLAGGED_FAILURE_FRACTION * n_peaks else None
 
 
 def _nested_bic(candidate: Candidate, fits) -> float:
