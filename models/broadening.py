@@ -22,6 +22,9 @@ proportional to w((f - f_0 + i L) / (sqrt(2) sigma_f)), w the Faddeeva function;
 |w(i y)|^2 / 2`` and y = L / (sqrt(2) sigma_f). Loss-free (y = 0) this is 1.0062 sqrt(2)
 sigma_f = 1.423 sigma_f, not the 1.1774 sigma_f of the Gaussian absorption (Im of the
 amplitude): ``|w|^2`` keeps the dispersive part of the line. For large y it tends to L.
+A record's line, the transform of its real envelope, is the absorptive part alone (a Voigt
+profile for this line): the fit maps Im f to that narrower width (docs: fit.md, "The
+record's width of a spread line").
 """
 from __future__ import annotations
 

@@ -101,8 +101,16 @@ each branch's (Re f_b, Im f_b) is then replaced by its line in the ensemble-aver
 response: the peak of ``|Z|^2`` and its half width found from that pole
 (:func:`monofit.models.broadening.broadened_lines`). A branch the averaged response shows no
 separate peak for (a loss-free bound line, a line merged with a neighbour near an avoided
-crossing) keeps the mean sphere's pole. The width enters as any modelled width, the Gaussian
-N(Gamma_i; 2 Im f_b, t_i) above; the detectability keeps the pole's quality factor.
+crossing) keeps the mean sphere's pole. The width a record shows is not the ``|Z|^2``
+width, which keeps the dispersive part of the averaged amplitude (15 % wider at s_K = 0.07,
+loss factor 0.03; 21 % loss-free): the record's line is the transform of its real envelope
+exp(-2 pi L t - 2 pi^2 sigma^2 t^2), a Voigt profile, as for the walk-off. So the broadened
+half width h and the mean pole's L give the spread's Gaussian, sigma from h = sqrt(2) sigma
+x_h(L / (sqrt(2) sigma)) (:mod:`monofit.inference.spread_widths`), and the modelled FWHM is
+the Voigt width of f_L = 2 L and f_G = 2 sqrt(2 ln 2) sigma, with the walk-off's Gaussian
+added in quadrature where the record has spots (a line no wider than its pole, h <= L, keeps
+2 h). It enters as any modelled width, the Gaussian N(Gamma_i; Gamma_b, t_i) above; the
+detectability keeps the pole's quality factor.
 
 Bulk-wave lines
 ---------------
@@ -150,6 +158,7 @@ from ..models.bulk_lines import BULK_LINES
 from ..models.leaky import DEFAULT_WIDTH
 from ..models.names import LEAKY_MODELS
 from .params import FitProblem
+from .spread_widths import spread_gaussian_fwhm
 from .visibility import line_detectability, visibility_weight
 from .walkoff import voigt_fwhm, walkoff_fwhm
 
@@ -609,7 +618,10 @@ class PeakLikelihood:
         velocity = None
         if self.walkoff_width_m is not None:
             velocity = self._group_velocity(u, omega)[:, self.k_index, :]
+        pole_halfwidth = None
         if "stiffness_spread" in values:
+            pole = omega[:, self.k_index, :] / (2.0 * math.pi)
+            pole_halfwidth = pole.imag if np.iscomplexobj(pole) else np.zeros(pole.shape)
             omega = self._broadened(values, omega)
         f_complex = omega[:, self.k_index, :] / (2.0 * math.pi)  # (S, n, n_max)
         f_model = f_complex.real if np.iscomplexobj(f_complex) else f_complex
@@ -617,10 +629,20 @@ class PeakLikelihood:
                      else np.where(np.isnan(f_model), np.nan, 0.0))
         if np.iscomplexobj(f_complex):
             f_model = np.where(np.isnan(f_complex.imag), np.nan, f_model)
+        gauss = None
+        if pole_halfwidth is not None:
+            # the record's width of a spread line: the Voigt of the mean pole's Lorentzian
+            # and the spread's Gaussian, not the |<H>|^2 width (module docstring)
+            gauss = spread_gaussian_fwhm(halfwidth, pole_halfwidth)
+            halfwidth = np.where(gauss > 0, np.clip(pole_halfwidth, 0.0, None), halfwidth)
+            gauss = np.nan_to_num(gauss, nan=0.0)
         if velocity is not None:
             # the record's width: the sample's Lorentzian and the walk-off Gaussian
-            gauss = np.nan_to_num(walkoff_fwhm(velocity, self.walkoff_width_m), nan=0.0)
+            walkoff = np.nan_to_num(walkoff_fwhm(velocity, self.walkoff_width_m), nan=0.0)
+            gauss = walkoff if gauss is None else np.hypot(gauss, walkoff)
             halfwidth = 0.5 * voigt_fwhm(2.0 * halfwidth, gauss)
+        elif gauss is not None:
+            halfwidth = np.where(gauss > 0, 0.5 * voigt_fwhm(2.0 * halfwidth, gauss), halfwidth)
 
         width2 = np.zeros((n_sets, self.n_peaks))
         if self.sigma is not None:

@@ -131,10 +131,15 @@ def spread_case(tmp_path, rng, *, spread=0.1, loss_factor=0.02, guess_spread=0.0
     """Isolated silica with a lognormal stiffness spread, `elastic-full`: every line of the
     ensemble-averaged response that `monofit.models.broadening.broadened_line` (the slow
     route through `monofit.models.response`) finds at the mean sphere's poles, with noise
-    `sigma` on Re f and `fwhm_sigma` on the FWHM 2 Im f. The scene says the springs through
+    `sigma` on Re f and `fwhm_sigma` on the FWHM a record shows: the Voigt width of the mean
+    pole's Lorentzian and the line's Gaussian part (from its |<Z>|^2 half width Im f,
+    `monofit.inference.spread_widths`, checked against the averaged response's absorptive
+    profile in tests/inference/test_spread_widths.py). The scene says the springs through
     w = 0.063 J/m^2, the loss factor, and a spread `guess_spread` (a guess)."""
     import dataclasses
 
+    from monofit.inference.spread_widths import spread_gaussian_fwhm
+    from monofit.inference.walkoff import voigt_fwhm
     from monofit.models import DispersionError
     from monofit.models.broadening import broadened_line
 
@@ -144,7 +149,7 @@ def spread_case(tmp_path, rng, *, spread=0.1, loss_factor=0.02, guess_spread=0.0
                                   name="spread"))
     mean = dataclasses.replace(scene.monolayer, stiffness_spread=0.0)
     truth = dataclasses.replace(scene.monolayer, stiffness_spread=spread)
-    k_rows, lines = [], []
+    k_rows, lines, pole_half = [], [], []
     for k in 2.0 * np.pi / np.asarray(wavelengths):
         poles = monofit.models.solve(mean, [k], "elastic-full", leaky=True).f_Hz[0]
         for pole in poles[np.isfinite(poles)]:
@@ -153,13 +158,16 @@ def spread_case(tmp_path, rng, *, spread=0.1, loss_factor=0.02, guess_spread=0.0
             except DispersionError:
                 continue
             k_rows.append(k)
-    lines = np.array(lines)
+            pole_half.append(pole.imag)
+    lines, pole_half = np.array(lines), np.array(pole_half)
+    gauss = spread_gaussian_fwhm(lines.imag, pole_half)
+    record = np.where(gauss > 0, voigt_fwhm(2.0 * pole_half, gauss), 2.0 * lines.imag)
     n = len(lines)
     peaks = Peaks(
         k_rad_per_m=np.array(k_rows),
         f_Hz=lines.real + sigma * rng.standard_normal(n),
         sigma_Hz=np.full(n, sigma),
-        fwhm_Hz=2.0 * lines.imag + fwhm_sigma * rng.standard_normal(n),
+        fwhm_Hz=record + fwhm_sigma * rng.standard_normal(n),
         fwhm_sigma_Hz=np.full(n, fwhm_sigma),
         truth={"K_N_N_per_m": mean.K_N, "K_S_N_per_m": mean.K_S, "stiffness_spread": spread},
     )

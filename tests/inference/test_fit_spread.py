@@ -106,7 +106,7 @@ def _diameter_case(tmp_path, rng, diameter_spread, wavelengths=(2e-6, 3e-6, 4e-6
     """Isolated silica with a lognormal *diameter* spread (no contact disorder), loss 0.02,
     `elastic-full`: the lines of `monofit.models.response` found by the slow route
     (`broadened_line`) at the mean sphere's poles, noise 0.2 MHz on Re f and 0.4 MHz on the
-    FWHM. The scene states the diameter spread."""
+    FWHM a record shows (as `spread_case`). The scene states the diameter spread."""
     from monofit.models import DispersionError, solve
     from monofit.models.broadening import broadened_line
 
@@ -117,7 +117,10 @@ def _diameter_case(tmp_path, rng, diameter_spread, wavelengths=(2e-6, 3e-6, 4e-6
         1))
     scene = load_scene(path)
     mean = dataclasses.replace(scene.monolayer, diameter_spread=0.0)
-    k_rows, lines = [], []
+    from monofit.inference.spread_widths import spread_gaussian_fwhm
+    from monofit.inference.walkoff import voigt_fwhm
+
+    k_rows, lines, pole_half = [], [], []
     for k in 2.0 * np.pi / np.asarray(wavelengths):
         poles = solve(mean, [k], "elastic-full", leaky=True).f_Hz[0]
         for pole in poles[np.isfinite(poles)]:
@@ -126,13 +129,17 @@ def _diameter_case(tmp_path, rng, diameter_spread, wavelengths=(2e-6, 3e-6, 4e-6
             except DispersionError:
                 continue
             k_rows.append(k)
-    lines = np.array(lines)
+            pole_half.append(pole.imag)
+    lines, pole_half = np.array(lines), np.array(pole_half)
+    # the record's width: the Voigt of the pole's Lorentzian and the line's Gaussian part
+    gauss = spread_gaussian_fwhm(lines.imag, pole_half)
+    record = np.where(gauss > 0, voigt_fwhm(2.0 * pole_half, gauss), 2.0 * lines.imag)
     n = len(lines)
     from monofit.formats.peaks import Peaks
 
     peaks = Peaks(k_rad_per_m=np.array(k_rows), f_Hz=lines.real + 0.2e6 * rng.standard_normal(n),
                   sigma_Hz=np.full(n, 0.2e6),
-                  fwhm_Hz=2.0 * lines.imag + 0.4e6 * rng.standard_normal(n),
+                  fwhm_Hz=record + 0.4e6 * rng.standard_normal(n),
                   fwhm_sigma_Hz=np.full(n, 0.4e6),
                   truth={"K_N_N_per_m": mean.K_N, "K_S_N_per_m": mean.K_S})
     return scene, peaks
