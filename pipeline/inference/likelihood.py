@@ -225,7 +225,9 @@ class PeakTerms:
     halfwidth_model_Hz : ndarray, shape (n_sets, n_peaks, n_max)
         Half the FWHM the record is predicted to show for each branch (Hz): Im f_b (0 for a
         bound one on lossless contacts), or with a walk-off width half the Voigt FWHM of
-        2 Im f_b and the walk-off Gaussian (module docstring); NaN-padded like `f_model_Hz`.
+        2 Im f_b and the walk-off Gaussian, and with a spread half the Voigt FWHM of the
+        mean pole's Lorentzian and the spread's (and walk-off's) Gaussian (module
+        docstring); NaN-padded like `f_model_Hz`.
     fwhm_width_Hz : ndarray, shape (n_sets, n_peaks), or None
         t_i (Hz), the width each measured FWHM is compared with; None without ``fwhm_Hz``.
     ok : ndarray of bool, shape (n_sets,)

@@ -16,8 +16,8 @@ exp(i 2 pi f_0 t) exp(-2 pi L t - 2 pi^2 sigma^2 t^2): a real envelope, so the r
 (the transform of that envelope, as for the walk-off, :mod:`monofit.inference.walkoff`) is
 Re w, the Voigt profile of FWHM V(2 L, 2 sqrt(2 ln 2) sigma). The broadened line of
 :func:`monofit.models.broadening.broadened_lines` is the peak of ``|<H>|^2``, whose half
-width h = sqrt(2) sigma x_h(y), y = L / (sqrt(2) sigma), with |w(x_h + i y)|^2 =
-|w(i y)|^2 / 2, keeps the dispersive part Im w as well: loss-free, h = 1.423 sigma against
+width h = sqrt(2) sigma x_h(y), y = L / (sqrt(2) sigma), with ``|w(x_h + i y)|^2 =
+|w(i y)|^2 / 2``, keeps the dispersive part Im w as well: loss-free, h = 1.423 sigma against
 the Voigt (Gaussian) half width 1.177 sigma, 21 % wider; at the realistic scenes' s = 0.07,
 loss factor 0.03 (y = 0.30), 15 % wider. A likelihood that compared the measured widths
 with 2 h would read the spread that much too low.
@@ -44,7 +44,7 @@ GAUSS_FWHM_PER_SD = 2.0 * math.sqrt(2.0 * math.log(2.0))
 
 
 def faddeeva_power_half_width(y) -> np.ndarray:
-    """x_h(y) >= 0 with |w(x_h + i y)|^2 = |w(i y)|^2 / 2 (module docstring), element-wise,
+    """x_h(y) >= 0 with ``|w(x_h + i y)|^2 = |w(i y)|^2 / 2`` (module docstring), element-wise,
     y >= 0; by bisection to 1e-13 relative. x_h(0) = 1.0062, x_h -> y for y >> 1."""
     y = np.atleast_1d(np.asarray(y, float))
     half = 0.5 * np.abs(wofz(1j * y)) ** 2

@@ -1,0 +1,65 @@
+"""The realistic benchmark scenes' fits of their committed peaks recover every truth inside its
+95 % interval (docs/benchmarks-realistic.md, "Fits of the realistic scenes").
+
+Each test fits one scene's committed dataset as ``monofit fit --seed 1`` does and compares
+every parameter that has a truth in the peaks' ``# truth:`` lines (the springs, the spread,
+the substrate's speeds) with its central 95 % posterior interval. A scene whose fit is known
+not to recover its truths is marked ``xfail(strict=True)`` with the measured reason, so that
+the test fails the day it starts to pass (and the mark must go) as well as the day a passing
+scene stops passing.
+"""
+import pytest
+
+import monofit
+from monofit.formats.benchmarks import benchmark_files, benchmark_names
+
+#: Scenes whose fit misses a truth on the committed code and datasets, and why (measured:
+#: docs/benchmarks-realistic.md).
+KNOWN_MISSES = {
+    "silica-isolated-spread": (
+        "the spread is recovered (0.0724 [0.0686, 0.0750]), but w and the springs sit 2.4 sd "
+        "high: the extracted sphere lines lie 0.4-0.7 % above the broadened lines at 3-10 um"),
+    "silica-substrate-off-nominal": (
+        "the sphere lines' frequencies as on silica-isolated-spread: with the speeds free the "
+        "stiffness candidate takes the offset up by K_S 2.6 times the truth and speeds 0.9 % "
+        "low"),
+    "silica-weak-sphere-springs": (
+        "the vertical probe extracts the vertical branch only: K_S and G_S are not seen, and "
+        "the parameterisation chosen ties them to K_N and G_N by Mindlin's ratio (0.91, the "
+        "truth's 0.6)"),
+}
+
+
+def _cases():
+    for name in benchmark_names("realistic"):
+        marks = [pytest.mark.slow]
+        if name in KNOWN_MISSES:
+            marks.append(pytest.mark.xfail(reason=KNOWN_MISSES[name], strict=True))
+        yield pytest.param(name, id=name, marks=marks)
+
+
+def truths_outside(parameters: dict) -> dict[str, tuple[float, float, float]]:
+    """name -> (truth, q02.5, q97.5) of each reported parameter whose truth lies outside its
+    central 95 % interval."""
+    return {name: (entry["truth"], entry["q02.5"], entry["q97.5"])
+            for name, entry in parameters.items()
+            if entry.get("truth") is not None
+            and not entry["q02.5"] <= entry["truth"] <= entry["q97.5"]}
+
+
+def test_truths_outside_names_only_the_misses():
+    parameters = {"a": {"truth": 1.0, "q02.5": 0.9, "q97.5": 1.1},
+                  "b": {"truth": 2.0, "q02.5": 0.9, "q97.5": 1.1},
+                  "c": {"truth": None, "q02.5": 0.9, "q97.5": 1.1},
+                  "d": {"q02.5": 0.9, "q97.5": 1.1}}
+    assert truths_outside(parameters) == {"b": (2.0, 0.9, 1.1)}
+
+
+@pytest.mark.parametrize("name", _cases())
+def test_realistic_fit_recovers_every_truth(name):
+    scene_file, peaks_file = benchmark_files(name)
+    result = monofit.fit(peaks_file, scene_file, seed=1)
+    parameters = result.to_dict()["parameters"]
+    with_truth = [n for n, entry in parameters.items() if entry.get("truth") is not None]
+    assert with_truth, f"{name}: no reported parameter has a truth"
+    assert not truths_outside(parameters), (name, truths_outside(parameters))
