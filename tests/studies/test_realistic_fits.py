@@ -55,7 +55,7 @@ def test_truths_outside_names_only_the_misses():
     assert truths_outside(parameters) == {"b": (2.0, 0.9, 1.1)}
 
 
-@pytest.mark.parametrize("name", _cases())
+@pytest.mark.parametrize("name", list(_cases()))
 def test_realistic_fit_recovers_every_truth(name):
     scene_file, peaks_file = benchmark_files(name)
     result = monofit.fit(peaks_file, scene_file, seed=1)
