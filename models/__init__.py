@@ -19,6 +19,8 @@ _EXPORTS = {
     "broadened_line": "broadening",
     "solve": "dispersion",
     "solve_batch": "dispersion",
+    "solve_batch_substrates": "dispersion",
+    "follow_batch": "dispersion",
     "MODELS": "names",
     "ContactStiffness": "contact",
     "contact_stiffness": "contact",

@@ -3,7 +3,8 @@
 
 Same mathematics as `models.leaky._Data.secular` (the NumPy reference; tests compare them).
 `data` is the tuple (kappa, e, m, lam, a, b, coupled, layers) of
-`models.leaky._Data.kernel_data`: e (n_k, 2, 2) complex, m (n_k, 2, 2), lam (n_k, n_p)
+`models.leaky._Data.kernel_data`: kappa (n_k,) = (c_T / c_L)^2 of each row's substrate (rows
+of one batch may stand on different half-spaces), e (n_k, 2, 2) complex, m (n_k, 2, 2), lam (n_k, n_p)
 complex, a (n_k, n_p, 2) complex, b (n_k, n_p, 2), coupled (n_k, n_p) bool, all
 dimensionless, and the film stack (`models.layered_outgoing.layer_data_to`, n_layers 0 for
 the bare half-space). Sheets (of the half-space, `models.halfspace.sheet_terms`): 0 proper,
@@ -34,7 +35,7 @@ ensure_cache_location()  # before the first cached kernel is decorated
 @njit(cache=True)
 def _secular_work(s, i, sheet, kappa, e, m, lam, a, b, coupled, layers, d, h0, h1):
     x = s * s
-    su, suw, sw = sheet_terms(x, kappa, sheet)
+    su, suw, sw = sheet_terms(x, kappa[i], sheet)
     layered = layers[0].shape[0] > 0
     delta = 1.0 + 0j
     below = 1.0 + 0j
@@ -92,14 +93,14 @@ def _secular_work(s, i, sheet, kappa, e, m, lam, a, b, coupled, layers, d, h0, h
 @njit(cache=True)
 def surface_values(s, rows, sheets, kappa, layers):
     """S / (mu k) of the substrate (bare, or the stack's N / delta) at each (s[n], rows[n],
-    sheets[n]): (s_uu, s_uw, s_ww), complex arrays."""
+    sheets[n]): (s_uu, s_uw, s_ww), complex arrays; `kappa` (n_rows,) per row."""
     su = np.empty(s.size, dtype=np.complex128)
     suw = np.empty(s.size, dtype=np.complex128)
     sw = np.empty(s.size, dtype=np.complex128)
     layered = layers[0].shape[0] > 0
     for n in range(s.size):
         x = s[n] * s[n]
-        a, b, c = sheet_terms(x, kappa, sheets[n])
+        a, b, c = sheet_terms(x, kappa[rows[n]], sheets[n])
         if layered:
             n00, n01, n11, delta, _, _ = outgoing_stack_terms(x, rows[n], a, b, c, layers)
             a, b, c = n00 / delta, n01 / delta, n11 / delta

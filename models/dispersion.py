@@ -3,17 +3,26 @@ ladder, :mod:`monofit.models.rungs`; the stitched model; the leaky branches)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
-from .leaky import DEFAULT_WIDTH, leaky_branches, leaky_stitched, monolayer_loss
+from .leaky import (
+    DEFAULT_WIDTH,
+    RowSubstrates,
+    followed_poles,
+    leaky_branches,
+    leaky_stitched,
+    monolayer_loss,
+)
 from .names import LADDER, MODELS
 from .rungs import AMPLITUDES, Dispersion, check_wavenumbers, solve_rung
 from .spheres import sphere_block
 from .stitched import stitch
 from .system import Monolayer
 
-__all__ = ["MODELS", "Dispersion", "solve", "solve_batch", "branches", "AMPLITUDES"]
+__all__ = ["MODELS", "Dispersion", "solve", "solve_batch", "solve_batch_substrates",
+           "follow_batch", "branches", "AMPLITUDES"]
 
 def solve(monolayer: Monolayer, k, model: str = "elastic-full", *, verify: bool = True,
           springs: dict | None = None, rtol: float | None = None, leaky: bool = False,
@@ -206,6 +215,137 @@ def solve_batch(monolayer: Monolayer, k, model: str, springs: dict, *, verify: b
     if return_modes:
         return omega, d.modes.reshape(n_sets, k.size, -1, 5)
     return omega
+
+
+def solve_batch_substrates(monolayers, k, model: str, springs: dict, *, verify: bool = True,
+                           return_modes: bool = False, leaky=False):
+    """`solve_batch` for parameter sets that each have their own substrate: set i on
+    ``monolayers[i]``, which differ from one another in the substrate's material only.
+
+    Where every branch is a pole of the leaky solve (an elastic rung, lossy contacts, no
+    spread, `leaky` at every wavenumber, bare half-spaces) the sets are solved in one
+    vectorised leaky solve, each row on its own half-space (`models.leaky.RowSubstrates`):
+    the substrate enters only through c_T k, mu k A and (c_T / c_L)^2, so every row's
+    contour, count and poles are those of its set solved alone, to the last bit. Otherwise
+    one `solve_batch` per set.
+
+    Parameters
+    ----------
+    monolayers : sequence of Monolayer, length n_sets
+    k : array_like, shape (n_k,)
+        Wavenumbers (rad/m).
+    model : str
+    springs : dict
+        As for `solve_batch`: arrays of shape (n_sets,) (N/m).
+    verify, return_modes, leaky
+        As for `solve_batch`.
+
+    Returns
+    -------
+    As `solve_batch`: omega, shape (n_sets, n_k, n_max) (and modes, shape
+    (n_sets, n_k, n_max, 5)), NaN-padded.
+
+    Raises
+    ------
+    ValueError
+        No monolayer, or monolayers that differ in more than the substrate's material.
+    DispersionError
+        As `solve_batch`, for any set.
+    """
+    monolayers = list(monolayers)
+    if not monolayers:
+        raise ValueError("`monolayers` must hold at least one monolayer")
+    first = monolayers[0]
+    if any(replace(m, substrate=first.substrate) != first for m in monolayers[1:]):
+        raise ValueError("`monolayers` must differ in the substrate's material only")
+    k = check_wavenumbers(k)
+    n_sets = len(monolayers)
+    arrays = {name: np.broadcast_to(np.atleast_1d(np.asarray(v, float)), (n_sets,))
+              for name, v in springs.items()}
+    mask = np.asarray(leaky)
+    everywhere = bool(mask.all()) if mask.ndim else bool(leaky)
+    if everywhere and k.size and _poles_only(first, model):
+        for name, v in arrays.items():
+            if not np.all(np.isfinite(v) & (v >= 0)):
+                raise ValueError(f"`springs[{name!r}]` must be non-negative and finite, got {v}")
+        rows = {name: np.repeat(v, k.size) for name, v in arrays.items()}
+        k_rows = np.tile(k, n_sets)
+        block = sphere_block(first, k_rows, LADDER[model][1], rows)
+        omega, modes = leaky_branches(first, k_rows, block, verify=verify,
+                                      substrates=RowSubstrates.of(
+                                          [m.substrate for m in monolayers], k.size))
+        omega = omega.reshape(n_sets, k.size, -1)
+        if return_modes:
+            return omega, modes.reshape(n_sets, k.size, -1, 5)
+        return omega
+    parts = [solve_batch(m, k, model, {name: v[i:i + 1] for name, v in arrays.items()},
+                         verify=verify, return_modes=True, leaky=leaky)
+             for i, m in enumerate(monolayers)]
+    n_max = max(part[0].shape[-1] for part in parts)
+    dtype = complex if any(np.iscomplexobj(part[0]) for part in parts) else float
+    omega = np.full((n_sets, k.size, n_max), np.nan, dtype=dtype)
+    modes = np.full((n_sets, k.size, n_max, 5), np.nan, dtype=dtype)
+    for i, (om, md) in enumerate(parts):
+        omega[i, :, :om.shape[-1]] = om[0]
+        modes[i, :, :om.shape[-1]] = md[0]
+    return (omega, modes) if return_modes else omega
+
+
+def _poles_only(monolayer: Monolayer, model: str) -> bool:
+    """Whether every branch of `model` on `monolayer` is a pole of the leaky solve on the
+    bare half-space: an elastic rung, lossy contacts (the bound modes are then poles of the
+    proper sheet), no spread, no films."""
+    return (model in LADDER and LADDER[model][0] == "elastic" and monolayer_loss(monolayer) > 0
+            and not monolayer.has_spread and not monolayer.layers)
+
+
+def follow_batch(monolayers, k, model: str, springs: dict, guess):
+    """The branches `guess` of parameter sets at nearby wavenumbers followed to `k`, with
+    no contour: `models.leaky.followed_poles` for every set at once (set i on
+    ``monolayers[i]``, which may differ in the substrate's material).
+
+    For a branch's continuation under a small step (the group velocity's forward
+    difference): each pole refined from its guess, none proved complete. None where it
+    does not answer: not every branch a pole of the leaky solve (an elastic rung on lossy
+    contacts, bare half-space, no spread), or any pole in doubt (`followed_poles`); the
+    caller then solves (`solve_batch`, `solve_batch_substrates`), whose count proves the
+    roots.
+
+    Parameters
+    ----------
+    monolayers : sequence of Monolayer, length n_sets
+    k : array_like, shape (n_k,)
+        Wavenumbers (rad/m).
+    model : str
+    springs : dict
+        Arrays of shape (n_sets,) (N/m), as for `solve_batch`.
+    guess : ndarray, shape (n_sets, n_k, m), complex
+        The branches (rad/s) near those sought, NaN-padded.
+
+    Returns
+    -------
+    omega : ndarray, shape (n_sets, n_k, m), complex, or None
+    """
+    monolayers = list(monolayers)
+    first = monolayers[0]
+    if not _poles_only(first, model):
+        return None
+    if any(replace(m, substrate=first.substrate) != first for m in monolayers[1:]):
+        raise ValueError("`monolayers` must differ in the substrate's material only")
+    k = check_wavenumbers(k)
+    n_sets = len(monolayers)
+    guess = np.asarray(guess)
+    if guess.shape[:2] != (n_sets, k.size):
+        raise ValueError(f"`guess` must have shape ({n_sets}, {k.size}, m), got {guess.shape}")
+    rows = {name: np.repeat(np.broadcast_to(np.atleast_1d(np.asarray(v, float)), (n_sets,)),
+                            k.size) for name, v in springs.items()}
+    k_rows = np.tile(k, n_sets)
+    block = sphere_block(first, k_rows, LADDER[model][1], rows)
+    same = all(m.substrate == first.substrate for m in monolayers[1:])
+    substrates = None if same else RowSubstrates.of([m.substrate for m in monolayers], k.size)
+    omega = followed_poles(first, k_rows, block, guess.reshape(n_sets * k.size, -1),
+                           substrates=substrates)
+    return None if omega is None else omega.reshape(guess.shape)
 
 
 def _batch_warm_start(warm_start, n_sets: int, n_k: int):

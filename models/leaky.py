@@ -129,6 +129,8 @@ from .system import Monolayer
 __all__ = [
     "DEFAULT_WIDTH",
     "SHEETS",
+    "RowSubstrates",
+    "followed_poles",
     "default_max_frequency",
     "leaky_poles",
     "sheet_alpha_beta",
@@ -187,7 +189,7 @@ class _Data:
 
     k: np.ndarray
     scale2: np.ndarray     # (n_k,) (c_T k)^2
-    kappa: float
+    kappa: np.ndarray      # (n_k,) (c_T / c_L)^2 of each row's substrate
     e: np.ndarray          # (n_k, 2, 2) complex: (1 + i eta) E^T K_L E / (mu k A)
     m: np.ndarray          # (n_k, 2, 2): E^T M E (c_T k)^2 / (mu k A)
     lam: np.ndarray        # (n_k, n_p) complex: (1 + i eta) lambda_j / (c_T k)^2
@@ -214,7 +216,7 @@ class _Data:
         one, or with films the stack condensed on it (`models.layered.outgoing_stack_terms`)."""
         x = s * s
         if not self.layered:
-            return surface_stiffness_sheet(x, self.kappa, sheet)
+            return surface_stiffness_sheet(x, self.kappa[idx], sheet)
         code = np.full(np.shape(s), _SHEET_NAMES.index(sheet), dtype=np.int64)
         return surface_values(np.ascontiguousarray(s, dtype=complex),
                               np.asarray(idx, np.int64), code, self.kappa, self.layers)
@@ -288,16 +290,56 @@ class _Data:
 
 
 
+@dataclass(frozen=True)
+class RowSubstrates:
+    """Bare half-spaces, one per row of a batch of wavenumbers (parameter sets that differ
+    in their substrate's wave speeds, solved together).
+
+    The substrate enters the leaky solve only through c_T k (the scale of omega), mu k A
+    (the scale of the stiffness) and kappa = (c_T / c_L)^2 (the sheets' alpha); the sphere
+    block and its rigid-base modes do not depend on it. So a batch of rows, each with its
+    own half-space, is the same per-row problem as the rows solved one substrate at a time:
+    every row's contour walk, count and roots are its own.
+
+    Attributes
+    ----------
+    c_L, c_T : ndarray, shape (n_rows,)
+        Wave speeds (m/s) of each row's substrate.
+    shear_modulus : ndarray, shape (n_rows,)
+        Its shear modulus (Pa).
+    """
+
+    c_L: np.ndarray
+    c_T: np.ndarray
+    shear_modulus: np.ndarray
+
+    @classmethod
+    def of(cls, materials, n_k: int) -> "RowSubstrates":
+        """The rows of `n_k` wavenumbers of each material in `materials` in turn (the
+        layout of ``np.tile(k, len(materials))``)."""
+        def rows(name):
+            return np.repeat(np.array([float(getattr(m, name)) for m in materials]), n_k)
+        return cls(rows("c_L"), rows("c_T"), rows("shear_modulus"))
+
+
 def _data(monolayer: Monolayer, k: np.ndarray, block: SphereBlock,
-          with_layers: bool = True) -> _Data:
+          with_layers: bool = True, substrates: RowSubstrates | None = None) -> _Data:
     """The kernels' data at `k`, the films' sublayers for x = 0 (`layers` None without
-    `with_layers`: the caller sets them for its own search region)."""
+    `with_layers`: the caller sets them for its own search region); with `substrates`,
+    each row on its own bare half-space (the monolayer's substrate is then not used)."""
     sec = secular_data(monolayer, k, block)
+    kappa = np.full(k.size, sec.kappa)
+    if substrates is not None:
+        # The substrate's only entries (`models.elastic.secular_data`), row by row, in the
+        # same arithmetic as for one substrate.
+        kappa = (substrates.c_T / substrates.c_L) ** 2
+        sec = replace(sec, scale2=(substrates.c_T * k) ** 2,
+                      muA=substrates.shear_modulus * k * monolayer.area_per_sphere)
     loss = 1.0 + 1j * monolayer_loss(monolayer)
     c0 = sec.muA
     root = np.sqrt(c0 * sec.scale2)
     data = _Data(
-        k=k, scale2=sec.scale2, kappa=sec.kappa,
+        k=k, scale2=sec.scale2, kappa=kappa,
         e=loss * sec.etkle / c0[:, None, None],
         m=sec.etme[None, :, :] * (sec.scale2 / c0)[:, None, None],
         lam=loss * sec.lam / sec.scale2[:, None],
@@ -562,7 +604,8 @@ _S_FLOOR = 1e-4
 
 
 def leaky_poles(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
-                max_frequency=None, width: float = DEFAULT_WIDTH, proper: bool = False):
+                max_frequency=None, width: float = DEFAULT_WIDTH, proper: bool = False,
+                substrates: RowSubstrates | None = None):
     """Every pole with c_T k <= Re omega <= max_frequency and Im omega <= width Re omega.
 
     Parameters
@@ -581,6 +624,10 @@ def leaky_poles(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
     proper : bool
         Also search the proper sheet from Re omega = 1e-4 c_T k up to c_T k (the bound
         modes made complex by a contact loss factor).
+    substrates : RowSubstrates, optional
+        Each row of `k` on its own bare half-space (in place of the monolayer's substrate,
+        which must then have no films): the poles of each row are those of its monolayer
+        solved alone.
 
     Returns
     -------
@@ -599,16 +646,20 @@ def leaky_poles(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
         Where the argument-principle count and the roots found disagree, or the count
         cannot be resolved.
     """
-    data = _data(monolayer, k, block, with_layers=False)       # the layers set below
+    if substrates is not None and monolayer.layers:
+        raise ValueError("`substrates` are bare half-spaces: the monolayer has films")
+    data = _data(monolayer, k, block, with_layers=False,       # the layers set below
+                 substrates=substrates)
     n_k = k.size
     scale = np.sqrt(data.scale2)
     if max_frequency is None:
         # default_max_frequency, from the rigid-base modes already at hand.
         # (Re of the lossy lambda_j is the lossless one.)
         top = np.sqrt(np.maximum(data.lam.real.max(axis=1), 0.0) * data.scale2)
-        max_frequency = 2.0 * np.maximum(top, monolayer.substrate.c_L * k)
+        c_L = monolayer.substrate.c_L if substrates is None else substrates.c_L
+        max_frequency = 2.0 * np.maximum(top, c_L * k)
     s_max = np.broadcast_to(np.asarray(max_frequency, float), (n_k,)) / scale
-    s_L = 1.0 / math.sqrt(data.kappa)
+    s_L = 1.0 / np.sqrt(data.kappa)                             # (n_k,)
     # Films: the stack condensed on the half-space's sheet, cut into sublayers for every x
     # of the search regions (|s| <= s_max sqrt(1 + max(width, _BELOW)^2)); none when bare.
     x_max = s_max**2 * (1.0 + max(float(width), _BELOW) ** 2)
@@ -638,7 +689,7 @@ def leaky_poles(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
     in_window = (sd.real <= s_max[dk]) & (sd.imag <= width * sd.real) & (
         sd.real >= (_S_FLOOR if proper else 1.0))
     dk, dj, sd = dk[in_window], dj[in_window], sd[in_window]
-    sheet_d = np.where(sd.real < 1.0, 0, np.where(sd.real < s_L, 1, 2))
+    sheet_d = np.where(sd.real < 1.0, 0, np.where(sd.real < s_L[dk], 1, 2))
 
     # Amplitudes.
     n_p = data.lam.shape[1]
@@ -679,6 +730,77 @@ def leaky_poles(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
     return omega, modes, sheet
 
 
+#: Largest relative move |s - s_guess| / |s_guess| of a followed pole (`followed_poles`).
+_FOLLOW_MOVE = 1e-3
+
+
+def followed_poles(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, guess, *,
+                   width: float = DEFAULT_WIDTH, substrates: RowSubstrates | None = None):
+    """The poles `guess` of nearby wavenumbers (or parameters) followed to `k`: each refined
+    by the secant iteration on G from its guess, on the sheet of the search region the
+    guess lies in (`leaky_poles`; the proper sheet below c_T k), with no contour.
+
+    What it is for: a branch's continuation under a small step, e.g. the group velocity's
+    forward difference over k (1 + 1e-5), where each branch at the step is the root nearest
+    its pole before it. It is not a solve: no count proves the roots complete (a pole that
+    enters the region between the guess and `k` is not found), so it answers only for the
+    continuation of the poles given, and refuses (returns None) wherever a continuation is
+    in doubt. Then the caller solves with `leaky_poles`, whose count proves the roots: a bad
+    guess costs that solve, never a pole.
+
+    Parameters
+    ----------
+    monolayer, k, block, width, substrates
+        As for `leaky_poles`, on the bare half-space (with a contact loss every branch is a
+        pole, the bound ones on the proper sheet from Re omega = 1e-4 c_T k).
+    guess : ndarray, shape (n_k, m), complex
+        Poles (rad/s) near those at `k`, NaN-padded.
+
+    Returns
+    -------
+    omega : ndarray, shape (n_k, m), complex, or None
+        The followed poles (rad/s), NaN where `guess` is; None where any pole's iteration
+        does not converge to 1e-11, ends outside its guess's region (on the other side of
+        c_T k or c_L k, or below the real axis), moves by more than `_FOLLOW_MOVE` of itself,
+        or meets another pole of its row.
+    """
+    guess = np.asarray(guess, dtype=complex)
+    if monolayer.layers:
+        raise ValueError("`followed_poles` takes the bare half-space: the monolayer has films")
+    data = _data(monolayer, k, block, substrates=substrates)
+    have = np.isfinite(guess)
+    row, col = np.nonzero(have)
+    s0 = guess[row, col] / np.sqrt(data.scale2)[row]
+    s_L = 1.0 / np.sqrt(data.kappa[row])
+    sheet = np.where(s0.real < 1.0, 0, np.where(s0.real < s_L, 1, 2))
+    lo = np.where(sheet == 0, _S_FLOOR, np.where(sheet == 1, 1.0, s_L))
+    hi = np.where(sheet == 0, 1.0, np.where(sheet == 1, s_L, np.inf))
+    regions = _Regions(row=row, sheet=sheet, lo=lo, hi=hi, width=np.full(row.size, float(width)))
+    index = np.arange(row.size)
+    roots, ok = _newton(data, regions, index, s0)
+    if not ok.all():
+        # beside a branch point: in tau, s = b + tau^2 (as `leaky_poles`)
+        retry = np.flatnonzero(~ok)
+        b = np.where(np.abs(s0[retry] - lo[retry]) <= np.abs(s0[retry] - hi[retry]),
+                     lo[retry], hi[retry])
+        r2, ok2 = newton_roots_branch(np.ascontiguousarray(s0[retry]), row[retry],
+                                      sheet[retry], b.astype(float), *data.kernel_data,
+                                      _NEWTON_RTOL, _NEWTON_ITER)
+        roots[retry], ok[retry] = r2, ok2
+    ok &= regions.inside(index, roots)
+    ok &= np.abs(roots - s0) <= _FOLLOW_MOVE * np.abs(s0)
+    if not ok.all():
+        return None
+    omega = np.full(guess.shape, np.nan + 0j)
+    omega[row, col] = roots * np.sqrt(data.scale2)[row]
+    for i in np.unique(row):
+        r = omega[i][np.isfinite(omega[i])]
+        gap = np.abs(r[:, None] - r[None, :]) + np.diag(np.full(r.size, np.inf))
+        if np.any(gap <= 1e-9 * np.abs(r)[:, None]):
+            return None
+    return np.where(np.isfinite(omega.real) & (omega.imag < 0), omega.real + 0j, omega)
+
+
 def _five(amp: np.ndarray, dofs) -> np.ndarray:
     """Amplitudes (u0, w0', ``*dofs``) spread on the five columns (u0, w0, Q, Z, R theta)."""
     cols = {"Q": 2, "Z": 3, "Rtheta": 4}
@@ -704,7 +826,7 @@ def _merge(parts):
 
 def leaky_branches(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
                    max_frequency=None, width: float = DEFAULT_WIDTH, verify: bool = True,
-                   rtol=None, bound=None):
+                   rtol=None, bound=None, substrates: RowSubstrates | None = None):
     """Bound and leaky branches of an elastic model: (omega, modes), complex.
 
     Bound branches (0 < omega < c_T k) from `models.elastic.solve_elastic` with imaginary
@@ -716,6 +838,10 @@ def leaky_branches(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
     contacts only; complex, modes in the five columns of the result), merged in rather than
     solved again (`models.solve_batch` with a leaky mask solves them once at every
     wavenumber).
+
+    `substrates`, optional: each row of `k` on its own bare half-space (`leaky_poles`);
+    lossy contacts only (then every branch is a pole of the leaky solve; the bound solver
+    takes one substrate), or with `bound` given.
 
     Returns
     -------
@@ -729,6 +855,9 @@ def leaky_branches(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
     if bound is not None and lossy:
         raise ValueError("`bound` branches are merged for lossless contacts only; with a "
                          "loss factor they are sought on the proper sheet")
+    if substrates is not None and bound is None and not lossy:
+        raise ValueError("`substrates` with lossless contacts need their `bound` branches: "
+                         "the bound solver takes one substrate")
     parts = []
     if bound is not None:
         parts.append(bound)
@@ -737,7 +866,7 @@ def leaky_branches(monolayer: Monolayer, k: np.ndarray, block: SphereBlock, *,
         omega_b, amp_b = solve_elastic(monolayer, k, block, verify=verify, **options)
         parts.append((omega_b, _five(amp_b, block.dofs)))
     omega_l, amp_l, _ = leaky_poles(monolayer, k, block, max_frequency=max_frequency,
-                                    width=width, proper=lossy)
+                                    width=width, proper=lossy, substrates=substrates)
     parts.append((omega_l, _five(amp_l, block.dofs)))
     return _merge(parts)
 

@@ -335,7 +335,7 @@ class LayeredHalfSpace(HalfSpace):
                              np.abs(x) if x_max is None else x_max)
         code = np.full(x.size, list(SHEETS).index(sheet), dtype=np.int64)
         return surface_values(np.ascontiguousarray(np.sqrt(x + 0j)), np.arange(k.size),
-                              code, self.kappa, data)
+                              code, np.full(k.size, self.kappa), data)
 
     def _bound_step(self, x, k):
         bare = outgoing_stiffness(x, self.kappa)       # principal roots: proper, analytic

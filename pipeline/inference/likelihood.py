@@ -144,7 +144,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..formats.scene import DEFAULT_DETECTION_THRESHOLD, DEFAULT_VISIBILITY
-from ..models import DispersionError, solve_batch
+from ..models import DispersionError, follow_batch, solve_batch, solve_batch_substrates
 from ..models.broadening import broadened_lines_of_sets
 from ..models.bulk_lines import BULK_LINES
 from ..models.leaky import DEFAULT_WIDTH
@@ -416,6 +416,9 @@ class PeakLikelihood:
         next call alone.
         """
         if self.problem.per_set_monolayer and u.shape[0] > 1:
+            batched = self._solve_substrates(u, shift)
+            if batched is not None:
+                return batched
             return self._solve_each(u, shift, guess)
         values = self.problem.values(u)
         springs = self.problem.springs(values)
@@ -463,16 +466,22 @@ class PeakLikelihood:
                         modes[i, :, :n] = row[1][0]
         if not shift:
             self._remember(u, omega)
-        if not want:
+        return omega, self._detectability(omega, modes, leaky_k)
+
+    def _detectability(self, omega, modes, leaky_k):
+        """The detectability w_b of each branch of `omega` from its `modes` (None without
+        visibility), the line detectability where `leaky_k` solved leaky (module
+        docstring); None without visibility and leaky wavenumbers."""
+        if self.visibility is None:
             if not leaky_k.any():
-                return omega, None
-            return omega, np.nan_to_num(line_detectability(omega), nan=0.0)
+                return None
+            return np.nan_to_num(line_detectability(omega), nan=0.0)
         rule, threshold = self.visibility
         v = visibility_weight(modes.reshape(-1, *modes.shape[2:]), rule).reshape(omega.shape)
         detect = (1 + threshold**2) * v**2 / (v**2 + threshold**2)
         if leaky_k.any():
             detect = detect * line_detectability(omega)
-        return omega, np.nan_to_num(detect, nan=0.0)
+        return np.nan_to_num(detect, nan=0.0)
 
     #: Warm starts (`monofit.models.solve_batch`) inside `search`: each call's roots are
     #: refined from those of the nearest parameter set (in the sampling space) of the previous
@@ -523,6 +532,32 @@ class PeakLikelihood:
         if self.warm_start:
             self._previous = (np.array(u, dtype=float), omega)
 
+    def _solve_substrates(self, u: np.ndarray, shift: float = 0.0):
+        """`_solve` of sets that differ in their substrate's wave speeds, in one vectorised
+        solve (`monofit.models.solve_batch_substrates`): the same branches, set by set, as
+        `_solve_each`. None where the sets cannot be solved together (films among the
+        parameters, a leaky mask that differs between sets) or the solve fails (then
+        `_solve_each` finds which set fails)."""
+        if self.problem.film_names:
+            return None
+        values = self.problem.values(u)
+        monolayers = [self.problem.monolayer_at(values, i) for i in range(u.shape[0])]
+        masks = [self._leaky_mask(monolayer) for monolayer in monolayers]
+        if any(not np.array_equal(mask, masks[0]) for mask in masks[1:]):
+            return None
+        want = self.visibility is not None
+        try:
+            out = solve_batch_substrates(
+                monolayers, self.k_unique * (1.0 + shift), self.problem.model,
+                self.problem.springs(values), verify=self.verify, return_modes=want,
+                leaky=masks[0])
+        except DispersionError:
+            return None
+        omega, modes = out if want else (out, None)
+        if not shift:
+            self._remember(u, omega)
+        return omega, self._detectability(omega, modes, masks[0])
+
     def _solve_each(self, u: np.ndarray, shift: float = 0.0, guess=None):
         """`_solve` one parameter set at a time: each set has its own substrate."""
         parts = [self._solve(u[i:i + 1], shift, None if guess is None else guess[i:i + 1])
@@ -544,7 +579,9 @@ class PeakLikelihood:
         nearest in Re omega (the step moves a root by about h omega, far less than the
         distance to the next one); NaN where there is no branch (or none to pair with)."""
         h = GROUP_VELOCITY_STEP
-        shifted = self._solve(u, shift=h, guess=omega)[0]
+        shifted = self._followed(u, omega, h)
+        if shifted is None:
+            shifted = self._solve(u, shift=h, guess=omega)[0]
         here = np.real(omega)
         there = np.real(shifted)
         with np.errstate(invalid="ignore"):
@@ -561,6 +598,21 @@ class PeakLikelihood:
             logger.debug("%d branches without a root at k (1 + %g) to pair with: no "
                          "walk-off width", int(gaps.sum()), h)
         return velocity
+
+    def _followed(self, u: np.ndarray, omega: np.ndarray, h: float):
+        """The branches `omega` at :attr:`k_unique` followed to k (1 + h) without a count
+        (`monofit.models.follow_batch`), where every branch is a pole of the leaky solve
+        at every wavenumber; None elsewhere, or where a pole is in doubt (then `_solve`).
+        The pairing of `_group_velocity` takes each branch's nearest root at k (1 + h): its
+        own continuation, which is what a pole followed from it is."""
+        if not np.iscomplexobj(omega) or not self.leaky_k.all():
+            return None
+        values = self.problem.values(u)
+        monolayers = [self.problem.monolayer_at(values, i) for i in range(u.shape[0])]
+        if not all(self._leaky_mask(monolayer).all() for monolayer in monolayers):
+            return None
+        return follow_batch(monolayers, self.k_unique * (1.0 + h), self.problem.model,
+                            self.problem.springs(values), omega)
 
     def _broadened(self, values, omega):
         """The lines of a disordered monolayer, as complex omega = 2 pi (Re f + i Im f), shape
