@@ -541,7 +541,7 @@ class PeakLikelihood:
         if self.problem.film_names:
             return None
         values = self.problem.values(u)
-        monolayers = [self.problem.monolayer_at(values, i) for i in range(u.shape[0])]
+        monolayers = self._monolayers(values, u.shape[0])
         masks = [self._leaky_mask(monolayer) for monolayer in monolayers]
         if any(not np.array_equal(mask, masks[0]) for mask in masks[1:]):
             return None
@@ -557,6 +557,21 @@ class PeakLikelihood:
         if not shift:
             self._remember(u, omega)
         return omega, self._detectability(omega, modes, masks[0])
+
+    _monolayers_of: tuple = (None, None)
+
+    def _monolayers(self, values, n_sets: int) -> list:
+        """The monolayer of each of the `n_sets` sets of `values`
+        (`FitProblem.monolayer_at`), kept for the next request of the same substrate and
+        film values (the only ones a set's monolayer depends on): one likelihood call asks
+        for them up to three times (the solve, the followed poles, the broadened lines)."""
+        names = (*self.problem.substrate_names, *self.problem.film_names)
+        key = (n_sets, tuple((name, np.asarray(values[name], float).tobytes())
+                             for name in names if name in values))
+        if self._monolayers_of[0] != key:
+            self._monolayers_of = (key, [self.problem.monolayer_at(values, i)
+                                         for i in range(n_sets)])
+        return self._monolayers_of[1]
 
     def _solve_each(self, u: np.ndarray, shift: float = 0.0, guess=None):
         """`_solve` one parameter set at a time: each set has its own substrate."""
@@ -608,7 +623,7 @@ class PeakLikelihood:
         if not np.iscomplexobj(omega) or not self.leaky_k.all():
             return None
         values = self.problem.values(u)
-        monolayers = [self.problem.monolayer_at(values, i) for i in range(u.shape[0])]
+        monolayers = self._monolayers(values, u.shape[0])
         if not all(self._leaky_mask(monolayer).all() for monolayer in monolayers):
             return None
         return follow_batch(monolayers, self.k_unique * (1.0 + h), self.problem.model,
@@ -629,8 +644,9 @@ class PeakLikelihood:
         if sets.size == 0:
             return out
         # Every set's lines in one call (their windows evaluated together).
+        at = self._monolayers(values, omega.shape[0])
         monolayers = [dataclasses.replace(
-            self.problem.monolayer_at(values, i), stiffness_spread=float(spread[i]),
+            at[i], stiffness_spread=float(spread[i]),
             **{name: float(value[i]) for name, value in springs.items()}) for i in sets]
         position = np.zeros(omega.shape[0], np.int64)
         position[sets] = np.arange(sets.size)
