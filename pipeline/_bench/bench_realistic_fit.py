@@ -18,14 +18,16 @@ solved leaky and every branch is a pole of the leaky solve (`monofit.models.leak
   the importance draws) was solved one set at a time, paying the leaky solve's Python
   passes per set. Now one `monofit.models.solve_batch_substrates` call solves the batch,
   each row on its own half-space (the same arrays bit for bit).
-* Followed poles: the walk-off width needs each branch's group velocity, a forward
-  difference over k (1 + 1e-5), which was a second leaky solve (contours, count, modes).
-  Now each pole is followed from its root at k by the secant iteration alone
+* Followed poles (``--follow``; off by default, `PeakLikelihood.follow_poles`): the
+  walk-off width needs each branch's group velocity, a forward difference over
+  k (1 + 1e-5), which is a second leaky solve (contours, count, modes). With it each pole
+  is followed from its root at k by the secant iteration alone
   (`monofit.models.follow_batch`), the second solve made only where a continuation is in
-  doubt (ln L equal to 1e-10 relative).
+  doubt (ln L equal to 1e-10 relative, not bit for bit: the whole fit moves with it).
 
 *Before* is the same process with both switched off (`before`); the compiled kernels take
-each row's (c_T / c_L)^2 in both.
+each row's (c_T / c_L)^2 in both. ``--max-steps N`` caps emcee where the fit falls back to
+it (the 5-parameter posterior does): the cost per step, not a converged chain.
 
 Two tables, each before and after in one process (CPU time of this process: on a shared
 machine what other work disturbs least; wall time beside it):
@@ -56,7 +58,7 @@ from ..inference import likelihood as likelihood_module
 from ..inference import param_choice, scene_fit, workflow
 from ..models import dispersion, leaky
 
-__all__ = ["CASES", "SCENE", "STEPS", "before", "fit_profile", "main", "profiled"]
+__all__ = ["CASES", "SCENE", "STEPS", "before", "fit_profile", "following", "main", "profiled"]
 
 #: The benchmark scene of the case.
 SCENE = "silica-substrate-off-nominal"
@@ -97,6 +99,19 @@ def before():
 
 
 @contextlib.contextmanager
+def following():
+    """Inside: the walk-off's second solve followed from the first's poles
+    (`PeakLikelihood.follow_poles`, off by default)."""
+    cls = likelihood_module.PeakLikelihood
+    follow = cls.follow_poles
+    cls.follow_poles = True
+    try:
+        yield
+    finally:
+        cls.follow_poles = follow
+
+
+@contextlib.contextmanager
 def profiled(totals: dict):
     """Inside: the CPU seconds of every call of each of :data:`STEPS` added to `totals`
     (outermost calls only, so that a recursive step is not counted twice), and its calls."""
@@ -131,12 +146,16 @@ def _timed(function, total: list, method: bool):
     return timed
 
 
-def fit_profile(case: str = "auto", seed: int = 1) -> tuple[dict, dict]:
+def fit_profile(case: str = "auto", seed: int = 1,
+                max_steps: int | None = None) -> tuple[dict, dict]:
     """The whole fit of :data:`SCENE` in `case` (:data:`CASES`), profiled: (result.json's
-    content with ``cpu_s`` and ``wall_s`` added, step -> [CPU s, calls])."""
+    content with ``cpu_s`` and ``wall_s`` added, step -> [CPU s, calls]). `max_steps` caps
+    emcee where the fit falls back to it (the cost per step, not a converged chain)."""
     scene_file, peaks_file = benchmark_files(SCENE)
     totals: dict = {}
     options = {} if CASES[case] is None else {"parameterisation": CASES[case]}
+    if max_steps is not None:
+        options["max_steps"] = max_steps
     with profiled(totals), tempfile.TemporaryDirectory(prefix="monofit-bench-") as out:
         cpu, wall = time.process_time(), time.perf_counter()
         result = dict(workflow.run_fit(peaks_file, scene_file, out, seed=seed,
@@ -187,9 +206,11 @@ def _summary(label: str, result: dict) -> str:
     free = [name for name, entry in result["parameters"].items() if not entry.get("derived")]
     chosen = result.get("parameterisation")
     method = result["diagnostics"].get("method")
+    steps = result["diagnostics"].get("n_steps")
+    evaluations = result["diagnostics"].get("n_likelihood_evaluations")
     return (f"{label}: {len(free)} free parameters ({', '.join(free)}), parameterisation "
-            f"{chosen}, posterior {method}; CPU {result['cpu_s']:.1f} s, wall "
-            f"{result['wall_s']:.1f} s (target {TARGET_S:g} s)")
+            f"{chosen}, posterior {method} ({evaluations} evaluations, {steps} steps); CPU "
+            f"{result['cpu_s']:.1f} s, wall {result['wall_s']:.1f} s (target {TARGET_S:g} s)")
 
 
 def main(argv=None) -> None:
@@ -198,12 +219,17 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--after-only", action="store_true",
                         help="only the fit of the committed code, no baseline")
+    parser.add_argument("--follow", action="store_true",
+                        help="after: also the followed poles (PeakLikelihood.follow_poles)")
+    parser.add_argument("--max-steps", type=int, default=None,
+                        help="cap emcee's steps where the fit falls back to it")
     args = parser.parse_args(argv)
     runs = {}
     if not args.after_only:
         with before():
-            runs["before"] = fit_profile(args.case, args.seed)
-    runs["after"] = fit_profile(args.case, args.seed)
+            runs["before"] = fit_profile(args.case, args.seed, args.max_steps)
+    with following() if args.follow else contextlib.nullcontext():
+        runs["after"] = fit_profile(args.case, args.seed, args.max_steps)
     with pd.option_context("display.width", 200, "display.max_columns", 30,
                            "display.float_format", "{:.4g}".format):
         for label, (result, _) in runs.items():

@@ -614,13 +614,21 @@ class PeakLikelihood:
                          "walk-off width", int(gaps.sum()), h)
         return velocity
 
+    #: The walk-off's second solve followed from the first's poles (`_followed`) instead of
+    #: solved. Off by default: the followed poles are the solved ones to 1e-12, not bit for
+    #: bit, and a whole fit's Nelder-Mead path, and with it the importance draws, moves
+    #: with such a difference (docs/benchmarks.md, "A realistic fit with five free
+    #: parameters").
+    follow_poles: bool = False
+
     def _followed(self, u: np.ndarray, omega: np.ndarray, h: float):
-        """The branches `omega` at :attr:`k_unique` followed to k (1 + h) without a count
-        (`monofit.models.follow_batch`), where every branch is a pole of the leaky solve
-        at every wavenumber; None elsewhere, or where a pole is in doubt (then `_solve`).
-        The pairing of `_group_velocity` takes each branch's nearest root at k (1 + h): its
-        own continuation, which is what a pole followed from it is."""
-        if not np.iscomplexobj(omega) or not self.leaky_k.all():
+        """With :attr:`follow_poles`, the branches `omega` at :attr:`k_unique` followed to
+        k (1 + h) without a count (`monofit.models.follow_batch`), where every branch is a
+        pole of the leaky solve at every wavenumber; None elsewhere, without
+        :attr:`follow_poles`, or where a pole is in doubt (then `_solve`). The pairing of
+        `_group_velocity` takes each branch's nearest root at k (1 + h): its own
+        continuation, which is what a pole followed from it is."""
+        if not self.follow_poles or not np.iscomplexobj(omega) or not self.leaky_k.all():
             return None
         values = self.problem.values(u)
         monolayers = self._monolayers(values, u.shape[0])

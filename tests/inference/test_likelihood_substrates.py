@@ -41,8 +41,15 @@ def test_sets_on_their_own_substrates_solved_together_as_one_by_one(likelihood, 
     assert_array_equal(detect, each_detect)
 
 
+def test_the_group_velocities_are_solved_unless_asked_to_follow(likelihood):
+    u = _points(likelihood.problem, 2, seed=8)
+    assert not likelihood.follow_poles
+    assert likelihood._followed(u, likelihood._solve(u)[0], 1e-5) is None
+
+
 def test_followed_group_velocities_give_the_solved_widths(likelihood, monkeypatch):
     u = _points(likelihood.problem, 6, seed=8)
+    monkeypatch.setattr(likelihood, "follow_poles", True)
     assert likelihood._followed(u, likelihood._solve(u)[0], 1e-5) is not None   # taken
     followed = likelihood.terms(u)
     monkeypatch.setattr(PeakLikelihood, "_followed", lambda self, u, omega, h: None)

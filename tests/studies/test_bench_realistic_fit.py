@@ -24,8 +24,9 @@ def _likelihood_and_points(n=3):
     return like, u
 
 
-def test_the_step_timers_count_the_calls_they_name_and_are_removed():
+def test_the_step_timers_count_the_calls_they_name_and_are_removed(monkeypatch):
     like, u = _likelihood_and_points()
+    monkeypatch.setattr(PeakLikelihood, "follow_poles", True)     # the bench's --follow
     originals = {step: getattr(owner, name) for step, (owner, name) in STEPS.items()}
     totals = {}
     with profiled(totals):
