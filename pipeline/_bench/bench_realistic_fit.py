@@ -1,6 +1,7 @@
 """A realistic fit with four to five free parameters, profiled by step, before against after
-the batched substrates and the followed poles:
-``python -m monofit._bench.bench_realistic_fit [--case auto|stiffness] [--after-only]``.
+the batched substrates (with ``--follow`` also the followed poles):
+``python -m monofit._bench.bench_realistic_fit [--case auto|stiffness] [--after-only]
+[--follow] [--max-steps N]``.
 
 The case. `silica-substrate-off-nominal` (16 lab-trace peaks with measured widths; lossy
 contacts, loss factor 0.03, stiffness spread 0.07; a substrate 0.5 % faster than the
@@ -219,6 +220,8 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--after-only", action="store_true",
                         help="only the fit of the committed code, no baseline")
+    parser.add_argument("--before-only", action="store_true",
+                        help="only the baseline (to run beside --after-only)")
     parser.add_argument("--follow", action="store_true",
                         help="after: also the followed poles (PeakLikelihood.follow_poles)")
     parser.add_argument("--max-steps", type=int, default=None,
@@ -228,15 +231,20 @@ def main(argv=None) -> None:
     if not args.after_only:
         with before():
             runs["before"] = fit_profile(args.case, args.seed, args.max_steps)
-    with following() if args.follow else contextlib.nullcontext():
-        runs["after"] = fit_profile(args.case, args.seed, args.max_steps)
+    if not args.before_only:
+        with following() if args.follow else contextlib.nullcontext():
+            runs["after"] = fit_profile(args.case, args.seed, args.max_steps)
     with pd.option_context("display.width", 200, "display.max_columns", 30,
                            "display.float_format", "{:.4g}".format):
         for label, (result, _) in runs.items():
             print(_summary(label, result))
         print(_profile_table(runs).to_string(index=False))
-        if "before" in runs:
+        if "before" in runs and "after" in runs:
             print(_results_table(runs["before"][0], runs["after"][0]).to_string(index=False))
+        for label, (result, _) in runs.items():   # every digit, to compare runs
+            for name, entry in result["parameters"].items():
+                print(label, name, *(f"{key} {entry[key]!r}" for key in
+                                     ("lsq", "median", "q02.5", "q16", "q84", "q97.5")))
 
 
 if __name__ == "__main__":
