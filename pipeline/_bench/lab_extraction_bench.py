@@ -246,7 +246,9 @@ def _estimates(time_s, signal, options=None, uncertainties=()):
     kept = time_s >= start
     t, s = time_s[kept], signal[kept]
     record = len(t) * (t[1] - t[0])
-    fit = extract_lines(t, s, start_s=None, **(options or {}))
+    # The whole record with its start, as `monofit extract` fits it: the samples before the
+    # start give the pump (the Gaussian envelopes' centre, the thermal background's origin).
+    fit = extract_lines(time_s, signal, start_s=start, **(options or {}))
     found = {
         "extraction": [(line.f_Hz, line.sigma_Hz, line.fwhm_Hz) for line in fit.lines],
         "baseline": [(peak.f_Hz, peak.sigma_Hz, peak.fwhm_Hz) for peak in fft_lorentzian(t, s)],

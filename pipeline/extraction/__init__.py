@@ -7,7 +7,8 @@ May import: :mod:`monofit.errors`, :mod:`monofit.formats` (its benchmark,
 Convention: a line is ``a exp(-gamma (t - t0)) cos(2 pi f (t - t0) + phi)`` with t0 the
 first sample; its power spectrum is a Lorentzian of full width at half maximum
 ``fwhm_Hz = gamma / pi``. With ``envelope="auto"`` a line may carry a Gaussian factor
-``exp(-((t - t0) / tau_g)^2)`` too (a Voigt line; ``fwhm_Hz`` is the Voigt width), and
+``exp(-((t - t_p) / tau_g)^2)`` too, centred on the pump t_p (a Voigt line; ``fwhm_Hz`` is
+the Voigt width), and
 ``background="thermal"`` is the erfc and exp / sqrt(t) decay of an impulsive thermal grating.
 
 Public: :func:`extract_lines` (one trace -> :class:`LineFit` of :class:`LineEstimate`),

@@ -90,8 +90,10 @@ class LineEstimate:
         Phase at t0 (rad, in (-pi, pi]) and its uncertainty (rad).
     envelope : str
         ``"exponential"``, or ``"gaussian"`` for a line
-        ``amplitude exp(-gamma (t - t0) - ((t - t0) / gaussian_time_s)^2) cos(...)``
-        (a wave packet walking out of the probe spot): its spectrum is a Voigt profile and
+        ``amplitude exp(-gamma (t - t0) - ((t - t_p)^2 - (t0 - t_p)^2) / gaussian_time_s^2)
+        cos(...)``, t_p the pump (:attr:`LineFit.pump_time_s`): a wave packet walking out of
+        the probe spot from the pump on, exp(-((t - t_p) / tau_g)^2), with its amplitude
+        stated at t0. Its spectrum is a Voigt profile and
         ``fwhm_Hz`` the full width at half maximum of that profile, the Fourier transform of
         the symmetric envelope exp(-gamma |t| - (t / tau_g)^2) (Lorentzian gamma / pi and
         Gaussian 2 sqrt(ln 2) / (pi tau_g) combined, within 0.02 %).
@@ -193,6 +195,14 @@ class LineFit:
     _pump: float = field(default=1.0, repr=False)
     uncertainty: str = "white"
     _restate: object = field(default=None, repr=False)
+
+    @property
+    def pump_time_s(self) -> float:
+        """The pump's time t_p (s, the trace's clock): the centre of the Gaussian (walk-off)
+        envelopes and the origin of the ``"thermal"`` background's diffusion. The largest
+        excursion from the median among the samples before the fit's start, one sample
+        before t0 when none is left out."""
+        return self.time_origin_s - self._pump * self.sampling_interval_s
 
     def with_uncertainty(self, method: str) -> "LineFit":
         """The same lines with their sigmas and covariance stated by `method` (one of
@@ -331,8 +341,9 @@ def extract_lines(
         Least amplitude / amplitude uncertainty of a line kept, >= 0.
     envelope : {"exponential", "auto"}
         Line envelopes: every line exponential (a Lorentzian), or per line exponential or
-        Gaussian x exponential (a Voigt line, ``exp(-g t - (t / tau_g)^2)``: the walk-off
-        of a wave packet out of the probe spot), chosen by the criterion (:func:`_envelopes`).
+        Gaussian x exponential (a Voigt line, ``exp(-g t - ((t - t_p) / tau_g)^2)``, t_p
+        the pump: the walk-off of a wave packet out of the probe spot), chosen by the
+        criterion (:func:`_envelopes`).
         A Gaussian envelope also fits the beat of two lines less than 1 / T apart: the
         exponential lines' own fits compete beside the enveloped ones at every K
         (:func:`_search`).
@@ -509,8 +520,9 @@ def _envelopes(setting, fit: _Fit, score) -> _Fit:
     """`fit` with a Gaussian envelope factor on each line where it lowers the score.
 
     The lines are tried in turn (strongest first; a line already Gaussian is kept so):
-    line j becomes ``exp(-g n - s^2 n^2)``, started from half its decay rate as g and as s
-    (the same 1/e time), all parameters refined together; the change is kept when the
+    line j becomes ``exp(-g n - s^2 n (n + 2 m))`` (the Gaussian centred on the pump, m
+    samples before t0), started from half its decay rate as g and s as below, all
+    parameters refined together; the change is kept when the
     criterion (one parameter more) falls. A wave packet walking out of the probe spot
     decays as a Gaussian, which exponential lines fit only as two or more lines; an
     exponential line gains nothing (its s goes to zero, the criterion rises by ln N)."""
@@ -524,7 +536,11 @@ def _envelopes(setting, fit: _Fit, score) -> _Fit:
         f, g, rate, gauss, spread = _fit_start(setting, best)
         rate_j = max(g[j], 1.0 / len(setting.n))
         g[j] = 0.5 * rate_j
-        gauss, spread = gauss + (int(j),), list(spread) + [0.5 * rate_j]
+        # s^2 n (n + 2 m) at the line's 1/e time n = 1 / rate_j is (s / rate_j)^2 (1 + 2 m
+        # rate_j): s = rate_j / 2 / sqrt(1 + 2 m rate_j) keeps the start's 1/e time as it is
+        # for a Gaussian centred on t0 (m = 0).
+        start_spread = 0.5 * rate_j / math.sqrt(1.0 + 2.0 * setting.pump * rate_j)
+        gauss, spread = gauss + (int(j),), list(spread) + [start_spread]
         trial = setting.refine(f, g, rate, gauss, spread)
         trial_score = score(trial.rss, n_samples, trial.size)
         if trial_score < best_score:

@@ -15,9 +15,17 @@ The background is one of
                    displacement part and its reflectivity part), beta = rho^2 = alpha q^2 dt
                    per sample, m > 0 the samples from the pump to t0 (given, not fitted).
 
-A line may carry a Gaussian envelope too: ``exp(-g_j n - s_j^2 n^2)`` (the walk-off of a
-wave packet out of a finite probe spot), its ``s_j`` (per sample) appended after the
-background parameters in the order of the lines given as Gaussian (`gauss`).
+A line may carry a Gaussian envelope too: ``exp(-g_j n - s_j^2 n (n + 2 m))`` (the walk-off
+of a wave packet out of a finite probe spot), its ``s_j`` (per sample) appended after the
+background parameters in the order of the lines given as Gaussian (`gauss`). The Gaussian
+is centred on the pump, m samples before t0 (`pump`, the same m as the ``"thermal"``
+background's): the walk-off packet exp(-((t - t_p) / tau_g)^2) =
+exp(-s^2 (n + m)^2) = exp(-s^2 m^2) exp(-s^2 n (n + 2 m)), s = dt / tau_g, whose first
+factor is a constant (the amplitude stays the one at t0). Referred to t0 instead,
+exp(-s^2 n^2), the same family would fold the Gaussian's slope at t0, 2 m s^2 per sample,
+into g: a Lorentzian width too large by 2 m s^2 / pi per sample, and a Voigt width too large
+with it (on silica-isolated behind 150 / 50 um spots, fitted from 26 ns after the pump,
+11-14 %).
 
 The least squares fits the exponential background in another form of the same function,
 ``"decay"``: ``d0 + d1 h(n; b)`` with ``h(n; b) = (1 - exp(-b n)) / (b N)`` (N = len(n)),
@@ -133,7 +141,7 @@ def model_jacobian(n, theta, n_lines, kind, jacobian=True, gauss=(), pump=1.0):
 
     Analytic derivatives: for a line, d/df = 2 pi n exp(-g n) (B cos - A sin),
     d/dg = -n * line, d/dA = exp(-g n) cos, d/dB = exp(-g n) sin (and for a Gaussian one
-    d/ds = -2 s n^2 * line); for the background d/dc0 = 1, d/dc1 = exp(-b n),
+    d/ds = -2 s n (n + 2 m) * line, m = `pump`); for the background d/dc0 = 1, d/dc1 = exp(-b n),
     d/db = -n c1 exp(-b n); for ``"decay"`` d/dd0 = 1, d/dd1 = h, d/db = d1 dh/db; for
     ``"thermal"`` d/dc1 = u, d/dc2 = v, d/drho = c1 du/drho + c2 dv/drho.
     """
@@ -146,7 +154,8 @@ def model_jacobian(n, theta, n_lines, kind, jacobian=True, gauss=(), pump=1.0):
         f, g, a, b = theta[_LINE * j: _LINE * j + _LINE]
         if j in gauss:
             spread = theta[extra + gauss.index(j)]
-            envelope = np.exp(-g * n - (spread * n) ** 2)
+            walk = n * (n + 2.0 * pump)
+            envelope = np.exp(-g * n - spread * spread * walk)
         else:
             envelope = np.exp(-g * n)
         phase = 2.0 * np.pi * f * n
@@ -160,7 +169,7 @@ def model_jacobian(n, theta, n_lines, kind, jacobian=True, gauss=(), pump=1.0):
             jac[:, col + 2] = cos
             jac[:, col + 3] = sin
             if j in gauss:
-                jac[:, extra + gauss.index(j)] = -2.0 * spread * n * n * line
+                jac[:, extra + gauss.index(j)] = -2.0 * spread * walk * line
     start = _LINE * n_lines
     if kind == "constant":
         value += theta[start]
@@ -202,7 +211,7 @@ def linear_design(n, f, g, kind, rate=None, spread=None, pump=1.0):
     columns = []
     spread = np.zeros(len(f)) if spread is None else spread
     for fj, gj, sj in zip(f, g, spread):
-        envelope = np.exp(-gj * n - (sj * n) ** 2)
+        envelope = np.exp(-gj * n - sj * sj * n * (n + 2.0 * pump))
         phase = 2.0 * np.pi * fj * n
         columns += [envelope * np.cos(phase), envelope * np.sin(phase)]
     if kind in ("constant", "exponential", "decay", "thermal"):

@@ -35,8 +35,9 @@ Neglected, each small behind the spots these scenes use: the second order of the
 which multiplies the envelope by (1 - i omega'' sigma_k^2 t)^(-1/2) (a relative correction
 2 omega'' / (w v_g) at the envelope's 1/e time); the variation of the line's amplitude over
 dk (a phase of order t sigma_k^2 d ln A / dk); the transverse direction (relative 1 / (q w)^2,
-:mod:`monofit.studies.lab_traces`); and that a record fitted from a start t_0 > 0 sees the
-Gaussian envelope continued from t_0. The extraction fits damped sinusoids, not Voigt
+:mod:`monofit.studies.lab_traces`). The extraction's Gaussian envelope is centred on the
+pump, so that a record fitted from a start t_0 > 0 states this width. It fits damped
+sinusoids, not Voigt
 profiles, so its FWHM of a Gaussian-like line is this width only roughly (docs: fit.md,
 "Widths of a finite-spot record", gives the agreement measured on lab traces).
 

@@ -39,11 +39,10 @@ def walkoff_trace(rng, noise=NOISE):
     return time, signal
 
 
-def true_fwhm_at(start):
-    """FWHM (Hz) of the line as the extraction states it: its envelope from t0 = start is
-    exp(-(g + 2 start / tau_g^2) tau - (tau / tau_g)^2) times a constant, the Fourier
-    transform of the symmetric envelope found here by brute force on a fine grid."""
-    rate = GAMMA + 2 * start / TAU_G**2
+def true_fwhm(rate=GAMMA):
+    """FWHM (Hz) of the line as the extraction states it: the Fourier transform of its
+    envelope about the pump made symmetric, exp(-rate abs(tau) - (tau / tau_g)^2), found
+    here by brute force on a fine grid."""
     tau = np.linspace(-40 * TAU_G, 40 * TAU_G, 2**18)
     envelope = np.exp(-rate * np.abs(tau) - (tau / TAU_G) ** 2)
     spectrum = np.abs(np.fft.rfft(envelope))
@@ -57,7 +56,8 @@ def test_voigt_width_against_brute_force_transform():
     # Olivero-Longbothum within 0.02 % of the transform computed here; s = 0 gives g / pi
     # to 3e-6 (0.5346 + sqrt(0.2166) = 1.000003).
     rate, spread = (GAMMA + 2 * START / TAU_G**2) * DT, DT / TAU_G
-    assert voigt_fwhm(rate, spread) / DT == pytest.approx(true_fwhm_at(START), rel=5e-4)
+    assert voigt_fwhm(rate, spread) / DT == pytest.approx(true_fwhm(rate / DT), rel=5e-4)
+    assert voigt_fwhm(GAMMA * DT, spread) / DT == pytest.approx(true_fwhm(), rel=5e-4)
     assert voigt_fwhm(0.01, 0.0) == pytest.approx(0.01 / math.pi, rel=1e-5)
     width, d_g, d_s = voigt_fwhm(rate, spread, derivative=True)
     step = 1e-7
@@ -82,7 +82,12 @@ def test_walkoff_line_is_one_gaussian_line_on_the_thermal_background():
     assert line.envelope == "gaussian"
     assert abs(line.f_Hz - F_LINE) < 4 * line.sigma_Hz
     assert line.gaussian_time_s == pytest.approx(TAU_G, rel=0.1)
-    assert abs(line.fwhm_Hz - true_fwhm_at(fit.time_origin_s)) < 4 * line.fwhm_sigma_Hz
+    # The Gaussian is centred on the pump (t = 0 here, found as the step's first sample):
+    # the stated width is the line's own (91.8 MHz), not that of its envelope continued from
+    # t0 (149.7 MHz, what a Gaussian referred to t0 gave).
+    assert abs(line.fwhm_Hz - true_fwhm(GAMMA + 2 * START / TAU_G**2)) > 20 * line.fwhm_sigma_Hz
+    assert fit.pump_time_s == pytest.approx(0.5 * DT, abs=1e-15)
+    assert abs(line.fwhm_Hz - true_fwhm()) < 4 * line.fwhm_sigma_Hz
 
 
 def _coverage(draws):
@@ -93,7 +98,7 @@ def _coverage(draws):
         assert len(near) == 1, f"seed {100 + seed}: {len(near)} lines near the walk-off line"
         line = near[0]
         inside["f"] += abs(line.f_Hz - F_LINE) < 1.96 * line.sigma_Hz
-        inside["fwhm"] += (abs(line.fwhm_Hz - true_fwhm_at(fit.time_origin_s))
+        inside["fwhm"] += (abs(line.fwhm_Hz - true_fwhm())
                            < 1.96 * line.fwhm_sigma_Hz)
     return {key: value / draws for key, value in inside.items()}
 
@@ -133,3 +138,36 @@ def test_two_lines_half_a_bin_apart_are_not_merged_into_one_gaussian_line():
         merged += len(near) == 1 and any(line.envelope == "gaussian" for line in fit.lines)
     assert resolved >= 8
     assert merged <= 1
+
+
+def test_spot_average_of_a_non_dispersive_wave_gives_its_walkoff_time():
+    """The lab simulator's spot average (its own wavenumber quadrature) of cos(c k t) is
+    cos(c q t) exp(-(c t / w)^2) (a Gaussian centred on the pump, no exponential part):
+    fitted from 10 ns after the pump, the extraction's Gaussian time is w / c and its FWHM
+    the Gaussian's 2 sqrt(ln 2) c / (pi w). Referred to t0 instead of the pump, the envelope's
+    slope at t0, 2 t0 / tau_g^2, became an exponential part and the FWHM came out 16.8
+    against 14.2 MHz."""
+    from monofit.studies.lab_traces import spot_quadrature, walkoff_width
+
+    speed, wavelength = 3000.0, 4e-6
+    width = walkoff_width(150e-6, 50e-6)
+    tau_g = width / speed                                    # 37.3 ns
+    dt = 0.1e-9
+    time = dt * np.arange(-50, 1000)
+    wavenumbers, weights = spot_quadrature(2 * math.pi / wavelength, width, speed, time[-1])
+    after = np.maximum(time, 0.0)
+    wave = np.cos(speed * np.outer(after, wavenumbers)) @ weights
+    closed = np.cos(speed * 2 * math.pi / wavelength * after) * np.exp(-(after / tau_g) ** 2)
+    np.testing.assert_allclose(wave, closed, rtol=0, atol=1e-10)
+    signal = np.where(time >= 0, wave, 0.0) + 0.01 * np.random.default_rng(5).standard_normal(
+        time.size)
+    fit = extract_lines(time, signal, start_s=10e-9, envelope="auto", background="constant")
+    assert len(fit.lines) == 1
+    line = fit.lines[0]
+    assert fit.pump_time_s == 0.0
+    assert line.envelope == "gaussian"
+    assert line.f_Hz == pytest.approx(speed / wavelength, rel=1e-4)
+    assert line.gaussian_time_s == pytest.approx(tau_g, rel=0.02)
+    f_gauss = 2 * math.sqrt(math.log(2)) * speed / (math.pi * width)
+    assert abs(line.fwhm_Hz - f_gauss) < 3 * line.fwhm_sigma_Hz
+    assert abs(line.fwhm_Hz - f_gauss) < 0.02 * f_gauss

@@ -83,15 +83,12 @@ def test_lab_trace_line_has_the_modelled_width(tmp_path, wavelength_m):
     assert direct == pytest.approx(expected, rel=0.01)
     assert fit.x[4] == pytest.approx(f_line, rel=5e-4)
 
-    # the extraction's Voigt line: its Gaussian time is w / v_g; its FWHM is that of the
-    # envelope continued from its own start t_0, exp(-(v (t_0 + tau) / w)^2), whose
-    # exponential part gains 2 v^2 t_0 / w^2 (docs: fit.md, "Widths of a finite-spot record")
+    # the extraction's Voigt line: its Gaussian time is w / v_g and, the Gaussian centred on
+    # the pump (t = 0, the step's first sample), its FWHM the record's Voigt width; referred
+    # to its own start t_0 the exponential part gained 2 v^2 t_0 / w^2 and the FWHM came out
+    # 11-14 % above (docs: fit.md, "Widths of a finite-spot record")
     lines = extract_lines(trace.time_s, trace.signal, start_s=start, envelope="auto").lines
     line = min(lines, key=lambda item: abs(item.f_Hz - f_line))
     assert line.f_Hz == pytest.approx(f_line, rel=5e-4)
     assert w / line.gaussian_time_s == pytest.approx(abs(velocity), rel=0.03)
-    t0 = t[0]
-    from_start = float(voigt_fwhm(f_lorentz + 2 * velocity**2 * t0 / (math.pi * w * w),
-                                  walkoff_fwhm(velocity, w)))
-    assert line.fwhm_Hz == pytest.approx(from_start, rel=0.01)
-    assert line.fwhm_Hz > 1.05 * expected
+    assert line.fwhm_Hz == pytest.approx(expected, rel=0.02)
