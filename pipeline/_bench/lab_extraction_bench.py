@@ -89,6 +89,7 @@ from ..studies.lab_traces import (
 from ..studies.synth_traces import default_settings, trace_at, trace_model
 
 __all__ = ["FEATURES", "LabBenchResult", "PERIODS_M", "SCENES", "coverage", "lab_noise",
+           "lab_noise_autocovariance",
            "lab_extraction_bench", "line_table", "match_lines", "resolution_table",
            "speed_table", "truth_lines"]
 
@@ -157,6 +158,20 @@ def lab_noise(rng: np.random.Generator, count: int, dt: float, bandwidth_Hz: flo
     records = [np.fft.ifft(np.fft.fft(rng.standard_normal(count)) * gain).real / norm
                for _ in range(2)]
     return sigma * (records[0] - records[1])
+
+
+def lab_noise_autocovariance(count: int, dt: float, bandwidth_Hz: float,
+                             snr: float) -> np.ndarray:
+    """The autocovariance c_0 ... c_(count-1) of :func:`lab_noise` (signal units squared).
+
+    The noise is circular: two independent records of white normals, each multiplied by
+    the detector's gain G_k on the FFT's frequencies and divided by sqrt(mean abs(G)^2),
+    of variance 1 / (2 snr^2) each. Its covariance is the circulant whose first column is
+    the inverse FFT of the spectrum S_k = abs(G_k)^2 / (mean abs(G)^2 snr^2); c_0 =
+    1 / snr^2. Any run of samples of it has the Toeplitz covariance c_abs(i-j)."""
+    f = np.fft.fftfreq(count, dt)
+    power = np.abs(detector_spectrum(2j * math.pi * f, bandwidth_Hz)) ** 2
+    return np.fft.ifft(power / (np.mean(power) * snr**2)).real
 
 
 def case_scene(scene: Scene, wavelength_m: float, feature: str) -> Scene:

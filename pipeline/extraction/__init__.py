@@ -15,7 +15,8 @@ Public: :func:`extract_lines` (one trace -> :class:`LineFit` of :class:`LineEsti
 :func:`detection_spectrum` (the spectrum it detects lines in, :class:`DetectionSpectrum`),
 :func:`extract_peaks` (several traces -> a peaks table), :func:`settling_start` (where a
 trace is fitted from by default: after the pump and the settling), :func:`cramer_rao_bound` and
-:func:`damped_sinusoids` (the bound and the signal of the same model), and
+:func:`damped_sinusoids` (the bound and the signal of the same model),
+:func:`fit_cramer_rao` (the bound of a fit's own model in coloured noise), and
 :func:`fft_lorentzian` (the baseline of the open transient-grating codes).
 """
 from ._lines import (
@@ -30,7 +31,7 @@ from ._lines import (
 )
 from ._peaks import PEAK_TABLE_COLUMNS, ExtractedPeaks, extract_peaks
 from ._start import settling_start
-from .crb import CramerRao, cramer_rao_bound, damped_sinusoids
+from .crb import CramerRao, cramer_rao_bound, damped_sinusoids, fit_cramer_rao
 
 __all__ = [
     "CRITERIA",
@@ -43,6 +44,7 @@ __all__ = [
     "LineEstimate",
     "LineFit",
     "cramer_rao_bound",
+    "fit_cramer_rao",
     "damped_sinusoids",
     "detection_spectrum",
     "extract_lines",

@@ -4,7 +4,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from helpers.extraction_cases import BACKGROUND, DT, THREE, TIME, N
-from monofit.extraction import _model, cramer_rao_bound, damped_sinusoids
+from monofit.extraction import (_model, cramer_rao_bound, damped_sinusoids, extract_lines,
+                                fit_cramer_rao)
 
 
 def test_damped_sinusoids_is_the_closed_form():
@@ -63,3 +64,64 @@ def test_unknown_background_raises_the_bound_of_a_low_line():
                                        background="exponential",
                                        background_parameters=BACKGROUND)
     assert np.all(with_background.sigma_Hz >= free.sigma_Hz * (1 - 1e-9))
+
+
+def test_coloured_bound_of_a_fit_is_the_white_bound_in_the_white_limit():
+    """fit_cramer_rao of the noiseless trace's own fit (the extraction's "decay" form of
+    the background) in white noise, c = [sigma^2], against cramer_rao_bound of the true
+    lines (the "exponential" form): the same function family, so the same line bounds."""
+    truth_signal = damped_sinusoids(TIME, **THREE, background="exponential",
+                                    background_parameters=BACKGROUND)
+    fit = extract_lines(TIME, truth_signal, uncertainty="white")
+    assert len(fit.lines) == 3
+    sigma = 0.01
+    coloured = fit_cramer_rao(fit, TIME, [sigma**2])
+    white = cramer_rao_bound(TIME, **THREE, noise_sigma=sigma, background="exponential",
+                             background_parameters=BACKGROUND)
+    assert_allclose(coloured.sigma_Hz, white.sigma_Hz, rtol=1e-4)
+    assert_allclose(coloured.fwhm_sigma_Hz, white.fwhm_sigma_Hz, rtol=1e-4)
+    assert_allclose(coloured.amplitude_sigma, white.amplitude_sigma, rtol=1e-4)
+    assert_allclose(coloured.phase_sigma_rad, white.phase_sigma_rad, rtol=1e-4)
+    # Trailing zeros of the autocovariance are white noise too.
+    padded = fit_cramer_rao(fit, TIME, [sigma**2, 0.0, 0.0])
+    assert_allclose(padded.sigma_Hz, coloured.sigma_Hz, rtol=1e-12)
+
+
+def test_coloured_bound_is_attained_by_generalised_least_squares():
+    """One damped line on an offset in AR(1) noise of lag-1 correlation 0.9 (c_l = s^2 0.9^l):
+    the frequency errors of generalised least squares (the residual whitened by the exact
+    Cholesky factor of the noise covariance, the model written out here, numerical
+    Jacobian) over 300 seeded draws have an RMS within 12 % (3 standard errors of an RMS of
+    300 draws) of the coloured bound, which here is 1.21 times the white-noise bound of
+    the same noise variance (the noise spectrum at the line, 0.06 cycles per sample, is
+    (1 - rho^2) / abs(1 - rho exp(-i omega))^2 = 1.39 times its mean): the test can fail."""
+    from scipy.linalg import cholesky, solve_triangular, toeplitz
+    from scipy.optimize import least_squares
+
+    size, dt, rho, sd = 200, 0.5e-9, 0.9, 0.05
+    time = np.arange(size) * dt
+    f0, rate0, amp0, phase0, offset0 = 120e6, 2e7, 1.0, 0.7, 0.3
+
+    def signal(p):
+        f, rate, amplitude, phase, offset = p
+        return offset + amplitude * np.exp(-rate * time) * np.cos(2 * np.pi * f * time + phase)
+
+    truth = np.array([f0, rate0, amp0, phase0, offset0])
+    acov = sd**2 * rho ** np.arange(size)
+    lower = cholesky(toeplitz(acov), lower=True)
+    fit = extract_lines(time, signal(truth), background="constant", uncertainty="white")
+    assert len(fit.lines) == 1
+    bound = fit_cramer_rao(fit, time, acov).sigma_Hz[0]
+    white = fit_cramer_rao(fit, time, [sd**2]).sigma_Hz[0]
+    assert bound == pytest.approx(1.21 * white, rel=0.02)
+    rng = np.random.default_rng(2026)
+    errors = []
+    scale = np.array([1e6, 1e6, 0.1, 0.1, 0.1])
+    for _ in range(300):
+        data = signal(truth) + lower @ rng.standard_normal(size)
+        result = least_squares(
+            lambda q: solve_triangular(lower, signal(truth + q * scale) - data, lower=True),
+            np.zeros(5), xtol=1e-12, ftol=1e-12)
+        errors.append(result.x[0] * scale[0])
+    rms = float(np.sqrt(np.mean(np.square(errors))))
+    assert rms == pytest.approx(bound, rel=0.12)

@@ -14,6 +14,7 @@ from monofit._bench.lab_extraction_bench import (
     coverage,
     lab_extraction_bench,
     lab_noise,
+    lab_noise_autocovariance,
     line_table,
     match_lines,
 )
@@ -93,6 +94,22 @@ def test_lab_noise_is_the_simulators_noise():
                       settings.snr)
     assert np.std(noise) == pytest.approx(1 / settings.snr, rel=0.1)
     np.testing.assert_allclose(noisy.signal - clean.signal, noise, rtol=0, atol=1e-9)
+
+
+def test_lab_noise_autocovariance_is_that_of_the_draws():
+    """The circulant autocovariance of the benchmark's noise against 4000 seeded draws of
+    64 samples (every sample and its lag-l neighbour, circularly): within 5 standard
+    errors, and c_0 = 1 / snr^2 exactly."""
+    count, dt, snr = 64, 0.2e-9, 50.0
+    acov = lab_noise_autocovariance(count, dt, 1e9, snr)
+    assert acov[0] == pytest.approx(1 / snr**2, rel=1e-12)
+    assert acov[1] > 0.5 * acov[0]          # band-limited: strongly correlated neighbours
+    rng = np.random.default_rng(12)
+    draws = np.array([lab_noise(rng, count, dt, 1e9, snr) for _ in range(4000)])
+    for lag in range(6):
+        products = draws * np.roll(draws, -lag, axis=1)
+        error = products.mean(axis=1).std() / math.sqrt(len(draws))
+        assert abs(products.mean() - acov[lag]) < 5 * error, lag
 
 
 def test_every_feature_is_a_lab_scene_with_its_keys():
