@@ -10,7 +10,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize
 from scipy.stats import chi2
 from threadpoolctl import threadpool_limits
 
@@ -464,6 +464,19 @@ def _extract_with(detection, max_lines, score, criterion, pad_factor, min_signif
                                       pad_factor, previous=fits, gaussian=gaussian)
         chosen, refused = _choose(fits, scores, setting, min_significance, score, plain)
         n_candidates = max(n_candidates, max(k for k, _ in scores))
+    if noise:
+        # The noise model the sigmas are stated under: Yule-Walker's of the residual is too
+        # low at the lines' own frequencies (the fit took the noise there); the restricted
+        # likelihood accounts for it (:func:`_restricted_noise_model`). The chosen lines are
+        # refitted under it from where they are; the search and the line count stay those
+        # of the Yule-Walker noise model.
+        restricted = _restricted_noise_model(setting, chosen, noise)
+        if np.max(np.abs(restricted - np.asarray(noise))) >= 0.01:
+            trial_setting = replace(setting, whiten=np.concatenate(([1.0], -restricted)))
+            trial = trial_setting.refine(*_fit_start(trial_setting, chosen))
+            if not _failing(trial, trial_setting, min_significance):
+                chosen, setting = trial, trial_setting
+                noise = tuple(float(c) for c in restricted)
     best = chosen.n_lines
     logger.debug("scores %s: %d lines of %d candidates", scores, best, n_candidates)
     result = _line_fit(chosen, setting, best, dt, time[0], scale, offset, n_detected,
@@ -652,6 +665,68 @@ def _noise_model(residual: np.ndarray):
     if ratio <= chi2.ppf(1.0 - WHITENESS_LEVEL, order):
         return None
     return models[order]
+
+
+def _restricted_noise_model(setting, fit: _Fit, start) -> np.ndarray:
+    """The autoregressive coefficients of the noise under the model of `fit`, by restricted
+    (residual) maximum likelihood, from the Yule-Walker estimate `start` (same order).
+
+    The residual of a least-squares fit, r = (I - H) e to first order (H the hat matrix of
+    the Jacobian J), has lost the noise along the model's columns: the lines' own
+    frequencies and the background's low end. A noise spectrum estimated from r, as
+    Yule-Walker's, is too low exactly where the lines are, and so are the sigmas of the
+    lines fitted under it: on simulated lab traces of silica-isolated at 3 um (145 samples
+    fitted, a 1 GHz detector) its AR(2) spectrum at the 131 MHz line was 0.54-0.95 of the
+    noise's, and the stated sigmas 0.70-0.76 of the Cramer-Rao bound of that noise while
+    the errors scattered at the bound. The restricted likelihood (Harville 1977, JASA 72,
+    320; Cooper & Thompson 1977, Biometrika 64, 625, for time series) of the noise
+    parameters is the likelihood of the residual's contrasts, which integrates the
+    linearised model y = J b + e out: for the AR(p) filter a(q) = 1 - sum_i phi_i q^-i,
+    conditional on the first p samples, the innovation variance profiled out,
+
+        l_R(phi) = -(N - p - P) / 2 ln RSS_a(phi) - 1/2 ln det(J_a^T J_a),
+
+    J_a and r_a the columns and the residual through the filter (first p samples left
+    out), RSS_a the least squares of r_a on J_a. It is maximised over the stationary region
+    (Nelder-Mead, the roots of z^p - sum phi_i z^(p-i) inside the unit circle): the
+    ln det term is what accounts for the noise the fitted columns took. A start outside
+    the stationary region is returned as it is.
+    """
+    start = np.asarray(start, dtype=float)
+    _, jac = _model.model_jacobian(setting.n, fit.theta, fit.n_lines, setting.kind,
+                                   gauss=fit.gauss, pump=setting.pump)
+    residual = setting.y - setting.model(fit)
+    norms = np.linalg.norm(jac, axis=0)
+    norms[norms == 0] = 1.0
+    columns = jac / norms
+    order, size = len(start), len(residual)
+    dof = size - order - columns.shape[1]
+    if dof < 1:
+        return start
+
+    def stationary(phi):
+        return bool(np.all(np.abs(np.roots(np.concatenate(([1.0], -phi)))) < 1.0))
+
+    def objective(phi):
+        if not stationary(phi):
+            return math.inf
+        whiten = np.concatenate(([1.0], -phi))
+        filtered = replace(setting, whiten=whiten).filtered
+        q, r = np.linalg.qr(filtered(columns))
+        target = filtered(residual)
+        left = target - q @ (q.T @ target)
+        rss = float(left @ left)
+        diagonal = np.abs(np.diag(r))
+        if not (rss > 0 and np.all(diagonal > 0)):
+            return math.inf
+        return 0.5 * dof * math.log(rss) + float(np.sum(np.log(diagonal)))
+
+    if not math.isfinite(objective(start)):
+        return start
+    result = minimize(objective, start, method="Nelder-Mead",
+                      options={"xatol": 1e-4, "fatol": 1e-8, "maxiter": 400})
+    best = np.asarray(result.x, dtype=float)
+    return best if objective(best) <= objective(start) else start
 
 
 def _clipped(values: np.ndarray) -> str:

@@ -121,3 +121,33 @@ def test_an_ordinary_trace_gives_no_warning():
         warnings.simplefilter("error", ExtractionWarning)
         fit = extract_lines(TIME, signal)
     assert len(fit.lines) == 1 and fit.noise_ar == ()
+
+
+def test_restricted_noise_model_recovers_the_correlation_the_fit_took():
+    """AR(1) noise of lag-1 correlation 0.8 under one line and an offset, 120 samples, 200
+    seeded draws: the lag-1 correlation of the fit's residual (Yule-Walker) is low by
+    0.048 (10 standard errors: the fitted columns took the noise along them, at the line's
+    frequency and at zero), the restricted likelihood's estimate is within 0.02 (what is
+    left, about 2 rho / N, is the conditional likelihood's own small-sample bias)."""
+    from scipy.signal import lfilter
+
+    from monofit.extraction import _lines
+
+    size, rho = 120, 0.8
+    n = np.arange(size, dtype=float)
+    truth = 0.3 + np.exp(-0.01 * n) * np.cos(2 * np.pi * 0.06 * n + 0.4)
+    rng = np.random.default_rng(8)
+    residual_based, restricted = [], []
+    for _ in range(200):
+        noise = 0.05 * lfilter([1.0], [1.0, -rho], rng.standard_normal(size + 200))[200:]
+        setting = _lines._Setting(n, truth + noise, "constant", (2 / size, 0.5 - 2 / size),
+                                  rate_max=1.0)
+        fit = setting.refine([0.06], [0.01], None)
+        r = setting.y - setting.model(fit)
+        start = np.array([(r[:-1] @ r[1:]) / (r @ r)])
+        residual_based.append(start[0])
+        restricted.append(_lines._restricted_noise_model(setting, fit, start)[0])
+    error = np.std(restricted) / np.sqrt(len(restricted))
+    assert np.mean(residual_based) < rho - 0.035
+    assert abs(np.mean(restricted) - rho) < 0.02
+    assert error < 0.006
