@@ -72,7 +72,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from ..extraction import damped_sinusoids, extract_lines, settling_start
+from ..extraction import damped_sinusoids, extract_lines, fit_cramer_rao, settling_start
 from ..extraction.baseline import fft_lorentzian
 from ..formats.benchmarks import SCENES_DIR
 from ..formats.scene import Scene, load_scene
@@ -89,7 +89,7 @@ from ..studies.lab_traces import (
 from ..studies.synth_traces import default_settings, trace_at, trace_model
 
 __all__ = ["FEATURES", "LabBenchResult", "PERIODS_M", "SCENES", "coverage", "lab_noise",
-           "lab_noise_autocovariance",
+           "lab_noise_autocovariance", "main", "markdown_tables", "plot_lab_bench",
            "lab_extraction_bench", "line_table", "match_lines", "resolution_table",
            "speed_table", "truth_lines"]
 
@@ -355,6 +355,7 @@ def _run_case(scene: Scene, wavelength_m: float, feature: str, reps: int,
     truth = truth_lines(case, k, (2.0 / record, 0.5 / dt - 2.0 / record))
     speeds = resonances(case.monolayer)
     bulk = np.array([speeds["c_T_m_per_s"], speeds["c_L_m_per_s"]]) * k / (2 * math.pi)
+    bound = _bound_per_line(clean, truth, settings, options)
     draws = []
     for _ in range(reps):
         signal = clean.signal + lab_noise(rng, len(clean.signal), dt, settings.bandwidth_Hz,
@@ -365,7 +366,28 @@ def _run_case(scene: Scene, wavelength_m: float, feature: str, reps: int,
     width = walkoff_width(LAB_DEFAULTS["pump_radius_m"], LAB_DEFAULTS["probe_radius_m"])
     labels = {"scene": scene.name, "period_um": wavelength_m * 1e6, "case": feature,
               "snr": settings.snr, "_width_m": width if spots else None}
-    return line_table(draws, truth, not spots, labels)
+    rows = line_table(draws, truth, not spots, labels)
+    for row in rows:
+        row["crb_kHz"] = bound[row["line"]] / 1e3
+        row["rms_over_crb"] = row["rms_MHz"] * 1e6 / bound[row["line"]]
+    return rows
+
+
+def _bound_per_line(clean, truth, settings, options) -> np.ndarray:
+    """The frequency Cramer-Rao bound (Hz) of each true line: that of the extraction's
+    own signal model fitted to the noiseless trace (its lines, envelopes and background,
+    from the settling start), in the lab noise (:func:`lab_noise_autocovariance`,
+    :func:`monofit.extraction.fit_cramer_rao`); NaN where the noiseless fit has no line of
+    that true line (:func:`match_lines`)."""
+    time_s = clean.time_s
+    dt = time_s[1] - time_s[0]
+    start = settling_start(time_s, clean.signal)
+    fit = extract_lines(time_s, clean.signal, start_s=start, **(options or {}))
+    acov = lab_noise_autocovariance(len(time_s), dt, settings.bandwidth_Hz, settings.snr)
+    crb = fit_cramer_rao(fit, time_s, acov)
+    record = float(np.count_nonzero(time_s >= start)) * dt
+    owner, _ = match_lines(truth["f_Hz"], fit.f_Hz, record)
+    return np.array([crb.sigma_Hz[i] if i >= 0 else math.nan for i in owner])
 
 
 def _lab_pair(rng, time_s, truth, snr):
@@ -547,3 +569,107 @@ def speed_table(traces, options=None, settings=(None, 1)) -> pd.DataFrame:
     finally:
         _lines.BLAS_THREADS, _lines.least_squares = saved
     return pd.DataFrame(rows)
+
+
+#: Columns of the Markdown table, per case, true line and method.
+_MARKDOWN_COLUMNS = ("detected", "bias_MHz", "rms_MHz", "crb_kHz", "rms_over_crb",
+                     "rms_over_sigma", "cover68", "cover95", "spurious_per_trace")
+
+
+def markdown_tables(result: LabBenchResult) -> str:
+    """The benchmark's tables as Markdown: per case and true line, the extraction and the
+    baseline in turn (the columns of :data:`_MARKDOWN_COLUMNS`, coverages with their
+    binomial standard errors), then the resolution of two lines 0.5 / T apart."""
+    lines = result.lines
+    head = ["scene", "period (um)", "case", "f true (MHz)", "method", *(
+        name.replace("_", " ") for name in _MARKDOWN_COLUMNS)]
+    out = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for row in lines.sort_values(["scene", "period_um", "case", "line", "method"],
+                                 ascending=[True, True, True, True, False]).itertuples():
+        cells = [row.scene, f"{row.period_um:g}", row.case, f"{row.f_true_MHz:.2f}",
+                 row.method]
+        for name in _MARKDOWN_COLUMNS:
+            value = getattr(row, name)
+            if name in ("cover68", "cover95") and np.isfinite(value):
+                error = getattr(row, f"{name}_se")
+                cells.append(f"{value:.2f} ± {error:.2f}")
+            elif isinstance(value, float) and not np.isfinite(value):
+                cells.append("—")
+            else:
+                cells.append(f"{value:.3g}")
+        out.append("| " + " | ".join(cells) + " |")
+    out += ["", "| trace | SNR | method | resolved |", "| --- | --- | --- | --- |"]
+    out += [f"| {row.trace} | {row.snr:g} | {row.method} | {row.resolved:.2f} |"
+            for row in result.resolution.itertuples()]
+    return "\n".join(out) + "\n"
+
+
+def plot_lab_bench(result: LabBenchResult, figure=None):
+    """Figure of the per-line table: RMS error over the Cramer-Rao bound, RMS error over
+    the mean stated sigma, and the 95 % coverage (with 2 binomial standard errors about
+    0.95), extraction and baseline side by side, one mark per case and detected line."""
+    from matplotlib.figure import Figure
+
+    figure = figure if figure is not None else Figure(figsize=(13, 4.5), layout="constrained")
+    axes = figure.subplots(1, 3)
+    table = result.lines[result.lines["detected"] > 0]
+    keys = table[["scene", "period_um", "case", "line"]].drop_duplicates()
+    labels = [f"{row.case} {row.period_um:g} um {row.line}" for row in keys.itertuples()]
+    styles = {"extraction": ("C0", "o", -0.15), "baseline": ("C3", "s", 0.15)}
+    for method, (color, marker, shift) in styles.items():
+        rows = keys.merge(table[table["method"] == method], how="left")
+        x = np.arange(len(rows)) + shift
+        axes[0].plot(x, rows["rms_over_crb"], marker, color=color, label=method)
+        axes[1].plot(x, rows["rms_over_sigma"], marker, color=color, label=method)
+        axes[2].errorbar(x, rows["cover95"], yerr=2 * rows["cover95_se"], fmt=marker,
+                         color=color, ms=4, label=method)
+    for ax, level, title in ((axes[0], 1.2, "RMS error / Cramer-Rao bound"),
+                             (axes[1], 1.0, "RMS error / mean stated sigma"),
+                             (axes[2], 0.95, "95 % coverage")):
+        ax.axhline(level, color="k", lw=0.8, ls=":")
+        ax.set_xticks(np.arange(len(labels)), labels, rotation=70, fontsize=6)
+        ax.set_title(title)
+        ax.legend(fontsize=7)
+    axes[0].set_yscale("log")
+    axes[1].set_yscale("log")
+    return figure
+
+
+def main(argv=None) -> None:
+    """``python -m monofit._bench.lab_extraction_bench --out FOLDER --name NAME ...``: run
+    the benchmark and write NAME_lines.csv, NAME_resolution.csv, NAME.md and NAME.png."""
+    import argparse
+    from pathlib import Path
+
+    from ..formats.files import save_figure, write_text
+
+    parser = argparse.ArgumentParser(description="extraction benchmark on lab traces")
+    parser.add_argument("--reps", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=20261217)
+    parser.add_argument("--scenes", default=",".join(SCENES))
+    parser.add_argument("--periods-um", default=",".join(f"{p * 1e6:g}" for p in PERIODS_M))
+    parser.add_argument("--features", default=",".join(FEATURES))
+    parser.add_argument("--resolution-reps", type=int, default=None)
+    parser.add_argument("--envelope", default=None)
+    parser.add_argument("--background", default=None)
+    parser.add_argument("--out", required=True, help="folder of the tables and the figure")
+    parser.add_argument("--name", default="lab_extraction")
+    args = parser.parse_args(argv)
+    options = {key: value for key, value in (("envelope", args.envelope),
+                                             ("background", args.background)) if value}
+    result = lab_extraction_bench(
+        reps=args.reps, seed=args.seed, scenes=tuple(args.scenes.split(",")),
+        periods_m=tuple(float(p) * 1e-6 for p in args.periods_um.split(",")),
+        features=tuple(args.features.split(",")), resolution_reps=args.resolution_reps,
+        options=options or None)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text(out / f"{args.name}_lines.csv", result.lines.to_csv(index=False))
+    write_text(out / f"{args.name}_resolution.csv", result.resolution.to_csv(index=False))
+    write_text(out / f"{args.name}.md", markdown_tables(result))
+    if len(result.lines):
+        save_figure(plot_lab_bench(result), out / f"{args.name}.png")
+
+
+if __name__ == "__main__":
+    main()
