@@ -581,6 +581,8 @@ def markdown_tables(result: LabBenchResult) -> str:
     baseline in turn (the columns of :data:`_MARKDOWN_COLUMNS`, coverages with their
     binomial standard errors), then the resolution of two lines 0.5 / T apart."""
     lines = result.lines
+    if not len(lines):
+        lines = pd.DataFrame(columns=["scene", "period_um", "case", "line", "method"])
     head = ["scene", "period (um)", "case", "f true (MHz)", "method", *(
         name.replace("_", " ") for name in _MARKDOWN_COLUMNS)]
     out = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
@@ -660,7 +662,8 @@ def main(argv=None) -> None:
     result = lab_extraction_bench(
         reps=args.reps, seed=args.seed, scenes=tuple(args.scenes.split(",")),
         periods_m=tuple(float(p) * 1e-6 for p in args.periods_um.split(",")),
-        features=tuple(args.features.split(",")), resolution_reps=args.resolution_reps,
+        features=tuple(name for name in args.features.split(",") if name),
+        resolution_reps=args.resolution_reps,
         options=options or None)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -147,3 +147,29 @@ def test_the_full_run():
                   & (found["cover95"] <= 1))
     assert set(result.resolution["trace"]) == {"ideal", "lab"}
     assert np.all((result.resolution["resolved"] >= 0) & (result.resolution["resolved"] <= 1))
+
+
+def test_markdown_and_figure_of_a_known_table():
+    from monofit._bench.lab_extraction_bench import (LabBenchResult, markdown_tables,
+                                                     plot_lab_bench)
+
+    rows = []
+    for method, rms in (("extraction", 0.05), ("baseline", 0.3)):
+        rows.append({"scene": "s", "period_um": 3.0, "case": "control", "method": method,
+                     "line": 0, "kind": "bound", "f_true_MHz": 130.93, "detected": 1.0,
+                     "bias_MHz": 0.01, "rms_MHz": rms, "crb_kHz": 50.0,
+                     "rms_over_crb": rms * 1e3 / 50.0, "rms_over_sigma": 1.1, "cover68": 0.66,
+                     "cover95": 0.94, "cover68_se": 0.047, "cover95_se": 0.022,
+                     "spurious_per_trace": 0.0})
+    resolution = pd.DataFrame({"trace": ["lab"], "snr": [100.0], "method": ["extraction"],
+                               "resolved": [0.9]})
+    result = LabBenchResult(lines=pd.DataFrame(rows), resolution=resolution, seconds=1.0)
+    text = markdown_tables(result)
+    table = [line for line in text.splitlines() if line.startswith("| s |")]
+    assert [line.split(" | ")[4] for line in table] == ["extraction", "baseline"]
+    assert "| 1 | 0.01 | 0.05 | 50 | 1 | 1.1 | 0.66 ± 0.05 | 0.94 ± 0.02 | 0 |" in table[0]
+    assert "| lab | 100 | extraction | 0.90 |" in text
+    figure = plot_lab_bench(result)
+    assert len(figure.axes) == 3
+    np.testing.assert_allclose(figure.axes[0].lines[0].get_ydata(), [1.0])
+    np.testing.assert_allclose(figure.axes[0].lines[1].get_ydata(), [6.0])
