@@ -14,6 +14,7 @@ from monofit._bench.lab_extraction_bench import (
     coverage,
     lab_extraction_bench,
     lab_noise,
+    lab_noise_autocovariance,
     line_table,
     match_lines,
 )
@@ -95,6 +96,22 @@ def test_lab_noise_is_the_simulators_noise():
     np.testing.assert_allclose(noisy.signal - clean.signal, noise, rtol=0, atol=1e-9)
 
 
+def test_lab_noise_autocovariance_is_that_of_the_draws():
+    """The circulant autocovariance of the benchmark's noise against 4000 seeded draws of
+    64 samples (every sample and its lag-l neighbour, circularly): within 5 standard
+    errors, and c_0 = 1 / snr^2 exactly."""
+    count, dt, snr = 64, 0.2e-9, 50.0
+    acov = lab_noise_autocovariance(count, dt, 1e9, snr)
+    assert acov[0] == pytest.approx(1 / snr**2, rel=1e-12)
+    assert acov[1] > 0.5 * acov[0]          # band-limited: strongly correlated neighbours
+    rng = np.random.default_rng(12)
+    draws = np.array([lab_noise(rng, count, dt, 1e9, snr) for _ in range(4000)])
+    for lag in range(6):
+        products = draws * np.roll(draws, -lag, axis=1)
+        error = products.mean(axis=1).std() / math.sqrt(len(draws))
+        assert abs(products.mean() - acov[lag]) < 5 * error, lag
+
+
 def test_every_feature_is_a_lab_scene_with_its_keys():
     base = load_scene(SCENES_DIR / "silica-isolated.toml")
     for name in FEATURES:
@@ -130,3 +147,29 @@ def test_the_full_run():
                   & (found["cover95"] <= 1))
     assert set(result.resolution["trace"]) == {"ideal", "lab"}
     assert np.all((result.resolution["resolved"] >= 0) & (result.resolution["resolved"] <= 1))
+
+
+def test_markdown_and_figure_of_a_known_table():
+    from monofit._bench.lab_extraction_bench import (LabBenchResult, markdown_tables,
+                                                     plot_lab_bench)
+
+    rows = []
+    for method, rms in (("extraction", 0.05), ("baseline", 0.3)):
+        rows.append({"scene": "s", "period_um": 3.0, "case": "control", "method": method,
+                     "line": 0, "kind": "bound", "f_true_MHz": 130.93, "detected": 1.0,
+                     "bias_MHz": 0.01, "rms_MHz": rms, "crb_kHz": 50.0,
+                     "rms_over_crb": rms * 1e3 / 50.0, "rms_over_sigma": 1.1, "cover68": 0.66,
+                     "cover95": 0.94, "cover68_se": 0.047, "cover95_se": 0.022,
+                     "spurious_per_trace": 0.0})
+    resolution = pd.DataFrame({"trace": ["lab"], "snr": [100.0], "method": ["extraction"],
+                               "resolved": [0.9]})
+    result = LabBenchResult(lines=pd.DataFrame(rows), resolution=resolution, seconds=1.0)
+    text = markdown_tables(result)
+    table = [line for line in text.splitlines() if line.startswith("| s |")]
+    assert [line.split(" | ")[4] for line in table] == ["extraction", "baseline"]
+    assert "| 1 | 0.01 | 0.05 | 50 | 1 | 1.1 | 0.66 ± 0.05 | 0.94 ± 0.02 | 0 |" in table[0]
+    assert "| lab | 100 | extraction | 0.90 |" in text
+    figure = plot_lab_bench(result)
+    assert len(figure.axes) == 3
+    np.testing.assert_allclose(figure.axes[0].lines[0].get_ydata(), [1.0])
+    np.testing.assert_allclose(figure.axes[0].lines[1].get_ydata(), [6.0])
