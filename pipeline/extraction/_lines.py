@@ -934,26 +934,45 @@ class _Setting:
         # optimum the bounds do not matter. If a line lands out of the band or grows
         # (decay below -1/N per sample), or the background rate leaves [-rate_max,
         # rate_max], the bounded trust-region method starts from the clipped point. A
-        # slightly negative decay (an undamped line) is kept: the estimate stays unbiased
-        # and its uncertainty covers zero.
-        with np.errstate(over="ignore", invalid="ignore"):
-            result = least_squares(residual, theta0, jac=jacobian, method="lm",
-                                   x_scale="jac", ftol=1e-10, xtol=1e-10, gtol=1e-10,
-                                   max_nfev=50 * (k + 2 + len(gauss)))
-        finite = bool(np.all(np.isfinite(result.x)) and np.isfinite(result.cost))
-        if not (finite and self.acceptable(result.x, k)):
-            start = np.clip(result.x if finite else theta0, lower, upper)
+        # start whose background rate is already at rate_max (the warm start of a fit
+        # whose rate was pinned there) goes to the bounded method at once: the unbounded
+        # one would only carry the rate out again, spending its budget (on the tungsten
+        # traces of PyTGS, 60-70 % of the evaluations), and its end point is a worse start
+        # than the warm one. A slightly negative decay (an undamped line) is kept: the
+        # estimate stays unbiased and its uncertainty covers zero.
+        budget = 50 * (k + 2 + len(gauss))
+        result = None
+        if not self.at_rate_bound(theta0, k):
+            with np.errstate(over="ignore", invalid="ignore"):
+                result = least_squares(residual, theta0, jac=jacobian, method="lm",
+                                       x_scale="jac", ftol=1e-10, xtol=1e-10, gtol=1e-10,
+                                       max_nfev=budget)
+            finite = bool(np.all(np.isfinite(result.x)) and np.isfinite(result.cost))
+        if result is None or not (finite and self.acceptable(result.x, k)):
+            start = np.clip(result.x if result is not None and finite else theta0, lower,
+                            upper)
             inside = np.where(np.isfinite(upper - lower), 1e-9 * (upper - lower), 0.0)
             start = np.clip(start, lower + inside, upper - inside)
+            # The trust region's subproblem solved exactly (SVD of the N x P Jacobian, P <=
+            # 27): the iterative LSMR solves it only approximately, and its steps stalled
+            # (the evaluation budget spent, the optimum not reached) on the fits whose
+            # background rate or a line's frequency sits at its bound.
             result = least_squares(residual, start, jac=jacobian, bounds=(lower, upper),
-                                   method="trf", x_scale="jac", tr_solver="lsmr", ftol=1e-10, xtol=1e-10,
-                                   gtol=1e-10, max_nfev=50 * (k + 2 + len(gauss)))
+                                   method="trf", x_scale="jac", tr_solver="exact",
+                                   ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=budget)
         rss = float(result.fun @ result.fun)
         if not np.all(np.isfinite(result.x)):
             raise RuntimeError("least squares diverged")
         jacobian = self.filtered(evaluate(result.x)[1])
         return _Fit(result.x, k, rss, jacobian, bool(result.success), str(result.message),
                     gauss, np.array(result.fun))
+
+    def at_rate_bound(self, theta, k) -> bool:
+        """Whether the exponential background's rate of `theta` (`k` lines) starts at its
+        bound rate_max (a warm start from a fit whose rate was pinned there)."""
+        if self.kind != "decay":
+            return False
+        return abs(theta[4 * k + 2]) >= self.rate_max * (1 - 1e-6)
 
     def model(self, fit: _Fit) -> np.ndarray:
         """The model signal of `fit` at every sample (unfiltered)."""
