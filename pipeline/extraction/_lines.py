@@ -14,6 +14,7 @@ from scipy.optimize import least_squares
 from scipy.stats import chi2
 from threadpoolctl import threadpool_limits
 
+from ..formats.peaks import MAX_WIDTH_OVER_FREQUENCY
 from . import _model
 from ._uncertainty import METHODS as UNCERTAINTIES
 from ._uncertainty import parameter_covariance
@@ -576,17 +577,22 @@ def _choose(fits, scores, setting, min_significance, score, plain=None):
 
 
 def _failing(fit: _Fit, setting, min_significance) -> list[int]:
-    """Indices of the lines of `fit` below `min_significance` or with a parameter at a
-    bound (:meth:`_Setting.pinned`)."""
+    """Indices of the lines of `fit` below `min_significance`, with a parameter at a
+    bound (:meth:`_Setting.pinned`) or overdamped (fwhm above MAX_WIDTH_OVER_FREQUENCY
+    times f)."""
     k = fit.n_lines
     if not k:
         return []
     variance = fit.rss / max(setting.n_eff - fit.size, 1)
     covariance = _model.covariance_from_jacobian(fit.jacobian, variance)
-    values, line_covariance = _model.physical_lines(fit.theta, covariance, k, 1.0)
+    values, line_covariance = _model.physical_lines(fit.theta, covariance, k, 1.0,
+                                                    gauss=fit.gauss)
     sigma = np.sqrt(np.maximum(np.diag(line_covariance)[2::4], 1e-300))
     bad = {j for j in range(k) if values[j, 2] / sigma[j] < min_significance}
     bad |= {j for j in range(k) if setting.pinned(fit.theta[4 * j: 4 * j + 4], 1)}
+    # Overdamped (fwhm above 2 f, a quality factor below 1/2): a response that does not
+    # oscillate is no line but the background's misfit, and no peaks file holds it.
+    bad |= {j for j in range(k) if values[j, 1] > MAX_WIDTH_OVER_FREQUENCY * values[j, 0]}
     return sorted(bad)
 
 

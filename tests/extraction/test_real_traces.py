@@ -11,18 +11,20 @@ What holds, measured on the three shipped spots (4.0, 4.4, 4.9 um):
 
 - the fit starts by default after the pump's spike and the settling (31.5-32.5 ns, the spike
   at 25.5 ns), not at the first sample;
-- the SAW packet decays as a Gaussian (walk-off out of the probe spot) and the extraction's
-  exponential lines split it in two lines about 9 MHz apart (664.1 and 672.7 MHz at 4 um),
-  each with a stated sigma of 0.2-0.3 MHz; their mean gives SAW speeds of 2673.7, 2667.1
-  and 2675.8 m/s, 0.1-0.45 % above c_R (the 1 % tolerance holds on every spot; the other
-  four spots of the original folder give 2669-2682 m/s from their strongest line);
-- the SAW speed scatters from spot to spot by 4.6 m/s (0.17 %), 6.7 times the stated sigma
-  of the mean of the two lines (0.69 m/s): the stated sigmas do NOT cover the spot-to-spot
-  scatter, since the periods are nominal and the split lines are a model mismatch (the
-  stated sigma is the Fisher information of a model that is wrong here). The test asserts
-  the scatter against 0.5 % of c_R, not against the stated sigmas.
-Run time: 30-60 s of CPU per trace (the extraction's BIC ladder on band-limited scope
-noise), hence slow-marked.
+- the SAW packet decays as a Gaussian (walk-off out of the probe spot); the extraction's
+  exponential lines give one line on spots 01 and 05 (668.10 +- 0.06 and 545.82 +- 0.05 MHz)
+  and split it in two lines 9.3 MHz apart on spot 03 (601.94 and 611.24 MHz, sigma 0.4
+  MHz); the SAW speeds (the mean of the lines near c_R / period) are 2672.4, 2669.0 and
+  2674.5 m/s, 0.2-0.4 % above c_R (the 1 % tolerance holds on every spot; the other four
+  spots of the original folder give 2669-2682 m/s from their strongest line);
+- the SAW speed scatters from spot to spot by 2.8 m/s (0.1 %), 5.0 times the mean stated
+  sigma (0.56 m/s): the stated sigmas do NOT cover the spot-to-spot scatter, since the
+  periods are nominal (0.1-0.5 % off the calibrated ones, more than this scatter) and an
+  exponential line is a model mismatch for a Gaussian packet. The test asserts the scatter
+  against 0.5 % of c_R, not against the stated sigmas.
+Run time: 3-4 s of CPU per trace at the defaults (on a loaded 2-core machine;
+``python -m monofit._bench.extraction_speed_bench``), 70-90 s with ``envelope="auto"`` and
+``background="auto"``, hence slow-marked.
 """
 import numpy as np
 import pytest
