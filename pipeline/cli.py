@@ -470,7 +470,17 @@ def _add_report_commands(commands) -> None:
                            help="walkers of each posterior (default 16)")
     calibrate.add_argument("--max-steps", type=_positive_int, default=4000, metavar="N",
                            help="cap on each chain (default 4000)")
+    _calibrate_chain_option(calibrate)
     calibrate.set_defaults(run=_run_calibrate)
+
+
+def _calibrate_chain_option(calibrate) -> None:
+    """``monofit calibrate --chain`` (monofit.studies.chain_calibration)."""
+    calibrate.add_argument("--chain", action="store_true",
+                           help="calibrate through the whole chain: each fit's data are the "
+                           "scene's lab traces, simulated from the drawn truth and extracted "
+                           "as synth-all makes a dataset (default folder: "
+                           "reports/calibration/<scene name>-chain)")
 
 
 def _report_options(parser) -> None:
@@ -1116,9 +1126,12 @@ def _run_calibrate(args: argparse.Namespace) -> None:
     from .studies.calibration import CalibrationSettings, run_calibration
 
     scene = load_scene(args.scene)
+    folder = _calibration_folder(scene, args.chain)
     out = Path(args.out) if args.out else output_path(
-        REPORTS_DIR / CALIBRATION_DIR, scene.slug,
-        what=f"{args.scene}: name = {scene.name!r} (folder {scene.slug!r})")
+        REPORTS_DIR / CALIBRATION_DIR, folder,
+        what=f"{args.scene}: name = {scene.name!r} (folder {folder!r})")
+    if args.chain:
+        from .studies.chain_calibration import run_chain_calibration as run_calibration
     settings = CalibrationSettings(n_walkers=args.walkers, max_steps=args.max_steps)
     finished = [0, args.n]
 
@@ -1129,7 +1142,8 @@ def _run_calibrate(args: argparse.Namespace) -> None:
         _echo(f"calibrate: [{done}/{total}] fit {row['index']} ({state}) in "
               f"{float(row.get('wall_s') or 0):.1f} s on {row.get('worker', '?')}")
 
-    _echo(f"calibrate: {args.n} fits of {scene.name} into {out} "
+    _echo(f"calibrate: {args.n} {'whole-chain ' if args.chain else ''}fits of {scene.name} "
+          f"into {out} "
           f"({args.scheduler or f'a local cluster of {args.workers} workers'})")
     try:
         summary, batch, study = run_calibration(
@@ -1146,6 +1160,12 @@ def _run_calibrate(args: argparse.Namespace) -> None:
     _echo(f"calibrate: {batch.n_done} fits done, {batch.n_skipped} already there, "
           f"{batch.n_lost} lost; {summary.verdict()}")
     _echo(f"calibrate: report {out / PAGE_HTML}")
+
+
+def _calibration_folder(scene, chain: bool) -> str:
+    """The default folder name of a calibration study of `scene`: its slug, with ``-chain``
+    for a study through the whole chain."""
+    return f"{scene.slug}-chain" if chain else scene.slug
 
 
 def _run_examples(args: argparse.Namespace) -> None:

@@ -21,6 +21,28 @@ _CALIBRATION_ROUNDING = {"stderr": {"digits": 2}, "nominal_sd": {"digits": 2},
                          "p_value": {"digits": PROBABILITY_DIGITS}}
 
 
+def _data_words(study: dict) -> tuple:
+    """How the page says the fits' data were made: through lab traces and the extraction
+    for a whole-chain study (``study.json``'s ``kind = "chain"``), else as peaks."""
+    if study.get("kind") == "chain":
+        return ("the scene's lab traces are simulated from them at its grating periods and "
+                "the data went through the extraction: the peaks, widths and sigmas the fit "
+                "sees are those the default extraction finds in the traces from each "
+                "trace's settling time on, as ", Code("monofit synth-all"),
+                " makes a trace-made dataset (the whole chain), ")
+    return ("peaks are simulated from them as ", Code("monofit synth"),
+            " does for the scene (its wavenumbers, noise, detection threshold, drops and "
+            "outliers), ")
+
+
+def _posterior_words(study: dict) -> str:
+    """The posterior of the fits: a chain study's fits take the scene's own method."""
+    if study.get("kind") == "chain":
+        return ("the posterior method the scene's fit chooses: a grid for one or two free "
+                "parameters, else importance sampling or emcee with ")
+    return "emcee with "
+
+
 def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=None) -> None:
     """Write a calibration study's page: ``summary.json``, figures, ``index.html``,
     ``README.md`` (:mod:`monofit.studies.calibration`)."""
@@ -68,12 +90,10 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
             f"Simulation-based calibration of the posterior for scene {study['scene']} (",
             Code(study["scene_file"]), (
                 "). For each fit i the true parameters are drawn from the fit's own prior "
-                f"({study['parameterisation']} parameterisation), peaks are simulated from "
-                "them as "), Code("monofit synth"), (
-            " does for the scene (its wavenumbers, "
-            "noise, detection threshold, drops and outliers), and the peaks are fitted "
-            f"(least squares, then emcee with {settings['n_walkers']} walkers, at most "
-            f"{settings['max_steps']} steps). The truth is covered by a calibrated "
+                f"({study['parameterisation']} parameterisation), "), *_data_words(study), (
+            "and the peaks are fitted "
+            f"(least squares, then {_posterior_words(study)}{settings['n_walkers']} walkers, "
+            f"at most {settings['max_steps']} steps). The truth is covered by a calibrated "
             "posterior's 68% (95%) central interval in 68% (95%) of the fits, and its rank "
             f"among {settings['n_draws']} posterior draws is uniform. Fit i's seed is "
             f"SeedSequence([{study['study_seed']}, i]); the table "), Code(TABLE_FILE),

@@ -61,11 +61,15 @@ __all__ = [
     "CalibrationSettings",
     "CalibrationSummary",
     "Coverage",
+    "PEAKS_STUDY",
+    "StudyKind",
     "calibration_fit",
     "draw_truth",
     "fit_seed",
     "prepare_scene",
+    "posterior_row",
     "run_calibration",
+    "run_study",
     "study_columns",
     "study_problem",
     "summarise",
@@ -218,6 +222,24 @@ def calibration_fit(scene_text: str, scene_file: str, index: int, seed: int,
                        wall_s=time.perf_counter() - clock)
             logger.warning("calibration fit %d failed: %s", index, exc)
             return row
+    row.update(posterior_row(outcome, truth, settings))
+    row["wall_s"] = time.perf_counter() - clock
+    return row
+
+
+def posterior_row(outcome, truth: Mapping[str, float], settings: CalibrationSettings) -> dict:
+    """The cells of a study's row that a finished fit gives: per free parameter the least
+    squares, the posterior's quantiles, coverage, rank and CDF at the truth; the fit's
+    diagnostics (``status = "ok"``).
+
+    Parameters
+    ----------
+    outcome : monofit.inference.workflow.FitOutcome
+    truth : mapping of str to float
+        The true value of every free parameter (its unit).
+    settings : CalibrationSettings
+    """
+    row: dict = {}
     record = outcome.record
     chain = record.chain
     posterior = outcome.posterior
@@ -243,7 +265,7 @@ def calibration_fit(scene_text: str, scene_file: str, index: int, seed: int,
         acceptance_fraction=_float(chain.sampler.get("acceptance_fraction")),
         r_hat_max=float(max(chain.r_hat.values())),
         ess_min=float(min(chain.ess.values())),
-        n_draws=len(pick), wall_s=time.perf_counter() - clock,
+        n_draws=len(pick),
     )
     return row
 
@@ -538,6 +560,64 @@ def run_calibration(
     InputError
         Bad scene or options, or ``out_dir`` holds another study.
     """
+    return run_study(PEAKS_STUDY, scene_path, n, out_dir, study_seed=study_seed,
+                     settings=settings, scheduler=scheduler, n_workers=n_workers,
+                     processes=processes, client=client, progress=progress)
+
+
+@dataclass(frozen=True)
+class StudyKind:
+    """What makes the data of a study's fits: the rest (seeds, the table, dask, the
+    summary) is the same for every kind.
+
+    Attributes
+    ----------
+    name : str
+        ``"peaks"`` or ``"chain"`` (``study.json``'s ``kind``; dask task names).
+    task : callable
+        The dask task ``task(scene_text, scene_file, index, seed, settings) -> row``, a
+        module-level function.
+    problem : callable
+        ``problem(scene) -> FitProblem``: the prior the truths are drawn from (the scene
+        pinned by :func:`prepare_scene`).
+    columns : callable
+        ``columns(names) -> tuple of str``: the table's columns.
+    describe : callable
+        ``describe(scene) -> dict``: what ``study.json`` says of how the data are made.
+    """
+
+    name: str
+    task: Callable[..., dict]
+    problem: Callable[[Scene], FitProblem]
+    columns: Callable[[Sequence[str]], tuple[str, ...]]
+    describe: Callable[[Scene], dict]
+
+
+def _peaks_description(scene: Scene) -> dict:
+    return {"data": "peaks simulated from the drawn parameters as monofit synth does "
+                    "(monofit.studies.synth.synthesize)"}
+
+
+#: The peaks-level study: peaks simulated directly from the branches.
+PEAKS_STUDY = StudyKind("peaks", calibration_fit, study_problem, study_columns,
+                        _peaks_description)
+
+
+def run_study(
+    kind: StudyKind,
+    scene_path: str | Path,
+    n: int,
+    out_dir: str | Path,
+    *,
+    study_seed: int = 1,
+    settings: CalibrationSettings | None = None,
+    scheduler: str | None = None,
+    n_workers: int = 2,
+    processes: bool = True,
+    client=None,
+    progress: Callable[[int, int, dict], None] | None = None,
+):
+    """:func:`run_calibration` for a study of kind `kind` (:class:`StudyKind`)."""
     from ..formats.files import write_json
 
     if n < 1:
@@ -546,17 +626,20 @@ def run_calibration(
     scene_path = Path(scene_path)
     scene_text = scene_path.read_text(encoding="utf-8")
     scene = prepare_scene(load_scene(scene_path))
-    problem = study_problem(scene)
+    problem = kind.problem(scene)
     if settings.n_walkers < 2 * problem.ndim:
         raise InputError(f"--walkers {settings.n_walkers} must be at least twice the "
                          f"{problem.ndim} free parameters")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     study = study_description(scene_path, scene_text, scene, problem, study_seed, settings)
+    if kind is not PEAKS_STUDY:  # (a peaks-level study.json stays as it was)
+        study["kind"] = kind.name
+        study.update(kind.describe(scene))
     study_file = out_dir / STUDY_FILE
     if study_file.exists():
         stored = json.loads(study_file.read_text(encoding="utf-8"))
-        keys = ("scene_sha256", "study_seed", "parameters", "fixed", "settings")
+        keys = ("kind", "scene_sha256", "study_seed", "parameters", "fixed", "settings")
         differ = [key for key in keys if stored.get(key) != study.get(key)]
         if differ:
             raise InputError(
@@ -565,18 +648,19 @@ def run_calibration(
             )
     else:
         write_json(study_file, study)
-    table = ResultTable(out_dir / TABLE_FILE, study_columns(problem.names))
+    table = ResultTable(out_dir / TABLE_FILE, kind.columns(problem.names))
     tasks = [Task({"index": i, "seed": fit_seed(study_seed, i)},
                   (scene_text, scene_path.name, i, fit_seed(study_seed, i), settings))
              for i in range(n)]
+    name = f"calibrate-{kind.name}-{scene.slug}"
     if client is not None:
-        batch = run_batch(calibration_fit, tasks, table, client=client,
-                          name=f"calibrate-{scene.slug}", progress=progress)
+        batch = run_batch(kind.task, tasks, table, client=client, name=name,
+                          progress=progress)
     elif all(table.key(t.key) in table.done() for t in tasks):
-        batch = run_batch(calibration_fit, tasks, table, client=None, progress=progress)
+        batch = run_batch(kind.task, tasks, table, client=None, progress=progress)
     else:
         with dask_client(scheduler, n_workers=n_workers, processes=processes) as own:
-            batch = run_batch(calibration_fit, tasks, table, client=own,
-                              name=f"calibrate-{scene.slug}", progress=progress)
+            batch = run_batch(kind.task, tasks, table, client=own, name=name,
+                              progress=progress)
     summary = summarise(table.rows, problem.names, scene.name, n, settings.n_draws)
     return summary, batch, study
