@@ -43,6 +43,20 @@ def _posterior_words(study: dict) -> str:
     return "emcee with "
 
 
+def _command_blocks(summary, study: dict) -> list:
+    """The command that makes (and resumes) a whole-chain study's page, for its README; the
+    peaks-level page is left as it was."""
+    if study.get("kind") != "chain":
+        return []
+    n = summary.n_fits + summary.n_failed
+    settings = study["settings"]
+    command = (f"monofit calibrate {study['scene_file']} --chain --n {n} --seed "
+               f"{study['study_seed']} --walkers {settings['n_walkers']} --max-steps "
+               f"{settings['max_steps']}")
+    return [Paragraph(("Made by ", Code(command), " from the repository's root (rerun it to "
+                       "resume; a larger --n extends the study)."))]
+
+
 def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=None) -> None:
     """Write a calibration study's page: ``summary.json``, figures, ``index.html``,
     ``README.md`` (:mod:`monofit.studies.calibration`)."""
@@ -98,6 +112,7 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
             f"among {settings['n_draws']} posterior draws is uniform. Fit i's seed is "
             f"SeedSequence([{study['study_seed']}, i]); the table "), Code(TABLE_FILE),
             " has one row per fit, written as it finished (the study resumes from it).")),
+        *_command_blocks(summary, study),
         Heading("Verdict"),
         Paragraph(summary.verdict() + (
             " Criterion: |coverage - nominal| <= 2 sqrt(nominal (1 - nominal) / n); the "
