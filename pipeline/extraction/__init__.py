@@ -3,7 +3,9 @@
 Pure numpy/scipy (pandas for the peaks table; threadpoolctl keeps BLAS on one thread).
 
 May import: :mod:`monofit.errors`, :mod:`monofit.formats` (its benchmark,
-:mod:`monofit._bench.extraction_bench`, reads trace files and draws figures). Units: times in s,
+:mod:`monofit._bench.extraction_bench`, reads trace files and draws figures; the line search
+reads the peaks file's width limit from :mod:`monofit.formats.peaks`, so that it never returns
+a line the file refuses). Units: times in s,
 frequencies in Hz.
 Convention: a line is ``a exp(-gamma (t - t0)) cos(2 pi f (t - t0) + phi)`` with t0 the
 first sample; its power spectrum is a Lorentzian of full width at half maximum

@@ -30,4 +30,6 @@ def test_imports_follow_the_docstring():
         allowed = STANDARD | THIRD_PARTY | PIPELINE
         if path.name == "bench.py":
             allowed |= BENCH_ONLY
+        if path.name == "_lines.py":  # the peaks file's width limit, one constant
+            allowed |= {"formats.peaks"}
         assert imports(path) <= allowed, (path.name, imports(path) - allowed)
