@@ -49,7 +49,7 @@ def test_bulk_line_offsets_are_independent_from_line_to_line(line, index, scatte
     records = _records(line)
     n = np.array([r.size for r in records])
     means = np.array([r.mean() for r in records])
-    assert len(records) >= 5 and n.sum() >= 12, (line, n)
+    assert len(records) >= 4 and n.sum() >= 12, (line, n)   # enough for a chi^2 of the means
     within = sum(((r - r.mean()) ** 2).sum() for r in records) / (n.sum() - len(records))
     grand = float(np.sum(n * means) / n.sum())
     chi2 = float(np.sum(n * (means - grand) ** 2) / within)

@@ -23,7 +23,11 @@ def test_films_have_leaky_branches_and_the_likelihood_uses_them():
     assert not has_leaky_branches("rigid-effective", scene.monolayer)
     like = PeakLikelihood(build_problem(scene, peaks, "elastic-longwave"), peaks)
     above = like.above_shear_line
-    assert above.sum() == 15
+    # the half-space's shear line, written out (the film's slower c_T makes no branch point)
+    c_T = scene.monolayer.substrate.c_T
+    expected = peaks.f_Hz > c_T * peaks.k_rad_per_m / (2 * math.pi)
+    assert_array_equal(above, expected)
+    assert 10 <= above.sum() < peaks.f_Hz.size   # the dataset has peaks on both sides
     k_above = np.unique(peaks.k_rad_per_m[above])
     assert_array_equal(like.leaky_k, np.isin(like.k_unique, k_above))
 
