@@ -56,6 +56,7 @@ from ..models import DispersionError, resonances
 from .calibration import (
     CalibrationSettings,
     StudyKind,
+    draw_truth,
     posterior_row,
     prepare_scene,
     run_study,
@@ -163,8 +164,7 @@ def chain_fit(scene_text: str, scene_file: str, index: int, seed: int,
         try:
             scene = prepare_scene(load_scene(path))
             problem = chain_problem(scene)
-            rng = np.random.default_rng(draw_seed)
-            truth = {p.name: float(p.prior.ppf(rng.uniform())) for p in problem.free}
+            truth = draw_truth(problem, np.random.default_rng(draw_seed))
             for name, value in truth.items():
                 row[f"{name}.truth"] = value
             started = time.perf_counter()
