@@ -1223,12 +1223,16 @@ def _add_bench_command(commands) -> None:
                        help="end to end: fewer settings and scenes, chains capped at 3000 "
                        "steps; posterior: silica-interacting only, reference to 100 tau "
                        "(a smoke check)")
-    bench.add_argument("--forward-only", action="store_true",
-                       help="only the forward-model part (seconds)")
+    part = bench.add_mutually_exclusive_group()
+    part.add_argument("--forward-only", action="store_true",
+                      help="only the forward-model part (seconds)")
+    part.add_argument("--posterior-only", action="store_true",
+                      help="only the posterior part: each posterior method against a long "
+                      "emcee reference (OUT/posterior.csv, .md; about an hour in full)")
     bench.add_argument("--out", default=None, metavar="DIR",
                        help=f"output directory (default: {BENCH_DIR} for the full run, the one "
                        f"whose files are committed; {PARTIAL_BENCH_DIR} for a partial one: "
-                       "--quick, --forward-only or --scenes)")
+                       "--quick, --forward-only, --posterior-only or --scenes)")
     bench.add_argument("--scene-dir", default=str(SCENES_DIR), metavar="DIR",
                        help=f"scene directory (default: {SCENES_DIR})")
     bench.add_argument("--peaks-dir", default=str(PEAKS_DIR), metavar="DIR",
@@ -1272,8 +1276,12 @@ def _run_bench(args: argparse.Namespace) -> None:
     from ._bench.bench import markdown_table as forward_markdown
     from ._bench.bench import pareto_violations, run_forward_bench
 
-    partial = args.quick or args.forward_only or args.scenes is not None
+    partial = (args.quick or args.forward_only or args.posterior_only
+               or args.scenes is not None)
     out = Path(args.out) if args.out else PARTIAL_BENCH_DIR if partial else BENCH_DIR
+    if args.posterior_only:
+        _bench_posterior(args, out)
+        return
     forward_scenes = _bench_scenes(args, args.scenes)
     _echo(f"bench: forward model, {len(forward_scenes)} scene(s) -> {out}/forward.*")
     table = run_forward_bench(forward_scenes, args.peaks_dir, out,

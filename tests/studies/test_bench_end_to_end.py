@@ -144,3 +144,33 @@ def test_bench_unknown_scene_exits_2(tmp_path, capsys):
                    str(tmp_path), "--scene-dir", str(DATA / "scenes")])
     assert status == 2
     assert "no scene 'no-such-scene'" in capsys.readouterr().err
+
+
+def test_bench_posterior_only_cli(tmp_path, monkeypatch, capsys):
+    """--posterior-only runs the posterior part alone, on the named scenes, into --out."""
+    from monofit._bench import bench_posterior
+
+    calls = []
+
+    def fake_posterior_bench(names, out_dir, seed, **kwargs):
+        calls.append((list(names), str(out_dir), seed, kwargs))
+        return None, "posterior part\n"
+
+    monkeypatch.setattr(bench_posterior, "run_posterior_bench", fake_posterior_bench)
+    status = main(["bench", "--posterior-only", "--scenes", SCENE, "--out", str(tmp_path),
+                   "--scene-dir", str(DATA / "scenes"), "--peaks-dir", str(DATA / "peaks"),
+                   "--seed", "3"])
+    assert status == 0
+    assert len(calls) == 1
+    names, out_dir, seed, kwargs = calls[0]
+    assert (names, out_dir, seed) == ([SCENE], str(tmp_path), 3)
+    assert kwargs["tau_factor"] == 200.0 and kwargs["mode"] == "full"
+    assert "posterior part" in capsys.readouterr().out
+    assert not (tmp_path / "forward.csv").exists()
+
+
+def test_bench_forward_and_posterior_only_exclusive(tmp_path, capsys):
+    with pytest.raises(SystemExit) as raised:   # argparse's own exit, status 2
+        main(["bench", "--forward-only", "--posterior-only", "--out", str(tmp_path)])
+    assert raised.value.code == 2
+    assert "not allowed with argument" in capsys.readouterr().err
