@@ -36,11 +36,10 @@ def _data_words(study: dict) -> tuple:
 
 
 def _posterior_words(study: dict) -> str:
-    """The posterior of the fits: a chain study's fits take the scene's own method."""
-    if study.get("kind") == "chain":
-        return ("the posterior method the scene's fit chooses: a grid for one or two free "
-                "parameters, else importance sampling or emcee with ")
-    return "emcee with "
+    """The posterior of the fits: both studies' fits take the method the fit chooses
+    (``run_fit``'s default), whose emcee settings the study gives."""
+    return ("the posterior method the scene's fit chooses: a grid for one or two free "
+            "parameters, else importance sampling or emcee with ")
 
 
 def _command_blocks(summary, study: dict) -> list:

@@ -185,6 +185,10 @@ def test_study_on_a_local_cluster_resumes_after_an_interruption(scene_path, tmp_
         assert (out / f"{name}.svg").is_file() and f'href="{name}.svg"' in page, name
     stored = json.loads((out / "summary.json").read_text())
     assert stored["n_fits"] == summary.n_fits
+    # the page names the method its fits ran (the fit's own choice: the grid at two springs)
+    assert all(row["message"].startswith("grid ") for row in rows if row["status"] == "ok")
+    readme = (out / "README.md").read_text(encoding="utf-8")
+    assert "the posterior method the scene's fit chooses: a grid for one or two" in readme
     # a different study into the same directory is refused
     with pytest.raises(InputError, match="holds a study"):
         run_calibration(scene_path, 4, out, settings=TINY, study_seed=2, client=None)
