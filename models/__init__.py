@@ -36,7 +36,7 @@ _EXPORTS = {
     "packing_area": "system",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = sorted(_EXPORTS)  # noqa: PLE0605  (a list: the lazy exports' names)
 
 
 def __getattr__(name: str):

@@ -4,8 +4,8 @@
 Same mathematics as `models.leaky._Data.secular` (the NumPy reference; tests compare them).
 `data` is the tuple (kappa, e, m, lam, a, b, coupled, layers) of
 `models.leaky._Data.kernel_data`: kappa (n_k,) = (c_T / c_L)^2 of each row's substrate (rows
-of one batch may stand on different half-spaces), e (n_k, 2, 2) complex, m (n_k, 2, 2), lam (n_k, n_p)
-complex, a (n_k, n_p, 2) complex, b (n_k, n_p, 2), coupled (n_k, n_p) bool, all
+of one batch may stand on different half-spaces), e (n_k, 2, 2) complex, m (n_k, 2, 2),
+lam (n_k, n_p) complex, a (n_k, n_p, 2) complex, b (n_k, n_p, 2), coupled (n_k, n_p) bool, all
 dimensionless, and the film stack (`models.layered_outgoing.layer_data_to`, n_layers 0 for
 the bare half-space). Sheets (of the half-space, `models.halfspace.sheet_terms`): 0 proper,
 1 shear-leaky (beta = i sqrt(x - 1)), 2 leaky (also alpha = i sqrt(kappa x - 1)).
@@ -208,7 +208,8 @@ def contour_moments(rows, sheets, verts, centre, radius, degree, n_edge, n_mom, 
         c, rad = centre[r], radius[r]
         z0 = verts[r, 0]
         deg = degree[r]
-        G0 = _secular_work(z0, i, sh, kappa, e, m, lam, a, b, coupled, layers, d, h0, h1) / _ipow(z0, deg)
+        G0 = (_secular_work(z0, i, sh, kappa, e, m, lam, a, b, coupled, layers, d, h0, h1)
+              / _ipow(z0, deg))
         if G0 == 0 or not (np.isfinite(G0.real) and np.isfinite(G0.imag)):
             status[r] = 1
             where[r] = z0
@@ -266,9 +267,11 @@ def contour_moments(rows, sheets, verts, centre, radius, degree, n_edge, n_mom, 
                                        h1) / _ipow(sm, deg)
                     evals[r] += 1
                     # Replace the top by the right half, push the left half above it.
-                    st_za[top], st_zb[top], st_Ga[top], st_Gb[top], st_dp[top] = sm, sb, gm, gb, dp + 1
+                    st_za[top], st_zb[top], st_Ga[top], st_Gb[top] = sm, sb, gm, gb
+                    st_dp[top] = dp + 1
                     top += 1
-                    st_za[top], st_zb[top], st_Ga[top], st_Gb[top], st_dp[top] = sa, sm, ga, gm, dp + 1
+                    st_za[top], st_zb[top], st_Ga[top], st_Gb[top] = sa, sm, ga, gm
+                    st_dp[top] = dp + 1
                 if failed:
                     break
                 za, Ga = zb, Gb
@@ -306,14 +309,16 @@ def newton_roots_branch(s0, rows, sheets, branch, kappa, e, m, lam, a, b, couple
         step = 1.0
         for _ in range(max_iter):
             h = 1e-6 * max(abs(tau), 1e-12)
-            G = _secular_work(bp + tau * tau, i, sh, kappa, e, m, lam, a, b, coupled, layers, d, h0, h1)
+            G = _secular_work(bp + tau * tau, i, sh, kappa, e, m, lam, a, b, coupled, layers, d,
+                              h0, h1)
             if G == 0:
                 step = 0.0
                 break
             tp, tm = tau + h, tau - h
-            dG = (_secular_work(bp + tp * tp, i, sh, kappa, e, m, lam, a, b, coupled, layers, d, h0, h1)
-                  - _secular_work(bp + tm * tm, i, sh, kappa, e, m, lam, a, b, coupled, layers, d, h0,
-                                  h1)) / (2.0 * h)
+            dG = (_secular_work(bp + tp * tp, i, sh, kappa, e, m, lam, a, b, coupled, layers, d,
+                                h0, h1)
+                  - _secular_work(bp + tm * tm, i, sh, kappa, e, m, lam, a, b, coupled, layers, d,
+                                  h0, h1)) / (2.0 * h)
             if dG == 0:  # tau = 0 exactly (a start on the branch point): no slope there
                 tau = tau + 1e-3 * max(abs(tau), 1e-6)
                 continue

@@ -80,7 +80,6 @@ packed silica, frequencies through the lines at a bound k): see docs/forward-mod
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np

@@ -117,9 +117,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .dispersion import solve
 from .elastic import dynamic_stiffness
 from .errors import DispersionError
-from .dispersion import solve
 from .halfspace import sheet_slope as _sheet_slope  # noqa: F401  (the slope, tested here)
 from .names import LADDER, MODELS
 from .rungs import check_wavenumbers, solve_rung

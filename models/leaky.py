@@ -108,7 +108,6 @@ after the bound part ends (tests/test_leaky.py: test_branch_leaves_through_the_s
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -314,7 +313,7 @@ class RowSubstrates:
     shear_modulus: np.ndarray
 
     @classmethod
-    def of(cls, materials, n_k: int) -> "RowSubstrates":
+    def of(cls, materials, n_k: int) -> RowSubstrates:
         """The rows of `n_k` wavenumbers of each material in `materials` in turn (the
         layout of ``np.tile(k, len(materials))``)."""
         def rows(name):
@@ -558,7 +557,8 @@ def _find(data: _Data, regions: _Regions):
             r_sorted, g_sorted = roots[order], gi[order]
             for shift in range(1, int(count.max())):
                 pair = g_sorted[shift:] == g_sorted[:-shift]
-                close = np.abs(r_sorted[shift:] - r_sorted[:-shift]) <= 1e-9 * np.abs(r_sorted[shift:])
+                close = (np.abs(r_sorted[shift:] - r_sorted[:-shift])
+                         <= 1e-9 * np.abs(r_sorted[shift:]))
                 good[g_sorted[shift:][pair & close]] = False
         redo = np.flatnonzero(~good & (count > 0) & (count <= _N_MOMENTS))
         if redo.size and depth >= _MULTISTART_DEPTH:
@@ -581,7 +581,8 @@ def _find(data: _Data, regions: _Regions):
             raise DispersionError(
                 f"leaky roots: {count[j]} poles counted but not all found at k = "
                 f"{data.k[regions.row[j]]:.9g} rad/m, Re omega / (c_T k) in "
-                f"[{regions.lo[j]:.9g}, {regions.hi[j]:.9g}], sheet {_SHEET_NAMES[regions.sheet[j]]}"
+                f"[{regions.lo[j]:.9g}, {regions.hi[j]:.9g}], "
+                f"sheet {_SHEET_NAMES[regions.sheet[j]]}"
             )
         mid = 0.5 * (regions.lo[redo] + regions.hi[redo])
         regions = _Regions(

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._leaky_kernels import surface_values
 from .halfspace import (
     SHEETS,
     outgoing_stiffness,
@@ -36,7 +37,6 @@ from .halfspace import (
     sheet_stiffness,
     surface_stiffness,
 )
-from ._leaky_kernels import surface_values
 from .layered import (
     as_layers,
     film_indices,

@@ -173,7 +173,7 @@ class Monolayer:
         packing: str = "square",
         area_per_sphere: float | None = None,
         layers=(),
-    ) -> "Monolayer":
+    ) -> Monolayer:
         """A monolayer whose springs follow from DMT/Mindlin contact mechanics.
 
         With `layers` (top first) the sphere-substrate springs are those of a contact with
@@ -194,7 +194,7 @@ class Monolayer:
         return cls(sphere, substrate, diameter, area, springs.K_N, springs.K_S,
                    springs.G_N, springs.G_S, packing, layers)
 
-    def with_stiffness(self, **stiffness: float) -> "Monolayer":
+    def with_stiffness(self, **stiffness: float) -> Monolayer:
         """A copy with some of the springs K_N, K_S, G_N, G_S (N/m) replaced."""
         unknown = set(stiffness) - {"K_N", "K_S", "G_N", "G_S"}
         if unknown:

@@ -37,7 +37,7 @@ _EXPORTS = {
     "FitError": "monofit.errors",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = sorted(_EXPORTS)  # noqa: PLE0605  (a list: the lazy exports' names)
 _SUBPACKAGES = ("api", "cli", "errors", "extraction", "formats", "inference", "models", "reporting",
                 "studies")
 

@@ -176,7 +176,7 @@ def test_goodness_of_fit_against_an_independent_sum(fitted):
 
 
 def test_save_is_a_set_and_never_writes_through_a_link(fitted, tmp_path, monkeypatch):
-    import monofit.reporting.fit_result as fit_result
+    from monofit.reporting import fit_result
 
     result, _, _ = fitted
     out = tmp_path / "out"

@@ -248,7 +248,7 @@ def test_fit_tells_traces_from_peaks(tmp_path):
 def test_demo_message_names_the_posterior_method(tmp_path, monkeypatch, capsys):
     """The demo says which posterior runs (the grid for the demo's two free parameters),
     not emcee alone; the fit itself is replaced here (the reporting test runs it)."""
-    import monofit.reporting.report as report
+    from monofit.reporting import report
 
     calls = []
     monkeypatch.setattr(report, "generate_reports",

@@ -89,9 +89,9 @@ def scenes(draw, models):
     }
     if interacting or draw(st.booleans()):
         tables["monolayer"]["packing"] = draw(st.sampled_from(["square", "hexagonal"]))
-    if not interacting or draw(st.booleans()):
-        if draw(st.booleans()) or "packing" not in tables["monolayer"]:
-            tables["monolayer"]["area_per_sphere_m2"] = diameter ** 2 * draw(st.floats(1, 20))
+    if ((not interacting or draw(st.booleans()))
+            and (draw(st.booleans()) or "packing" not in tables["monolayer"])):
+        tables["monolayer"]["area_per_sphere_m2"] = diameter ** 2 * draw(st.floats(1, 20))
     if draw(st.booleans()):
         tables["contact"]["work_of_adhesion_J_m2"] = draw(physical(-3, 0, 0.063))
     else:

@@ -201,7 +201,7 @@ def test_calibrate_default_folder_of_a_traversing_name_and_its_ctrl_c(tmp_path, 
                                                                       monkeypatch):
     """The default study folder is reports/calibration/<slug>; Ctrl-C there is one line,
     exit 130 (the resume itself: tests/test_calibration.py)."""
-    import monofit.studies.calibration as calibration
+    from monofit.studies import calibration
 
     monkeypatch.chdir(tmp_path)
     seen = {}

@@ -264,7 +264,7 @@ def test_fit_refuses_a_fifo_at_once_and_leaves_no_lock(tmp_path, fifo, where):
     arguments = [str(fifo if where == "peaks" else PEAKS), "--scene",
                  str(fifo if where == "scene" else SCENE), "--out", str(out)]
     done = subprocess.run([sys.executable, "-m", "monofit", "fit", *arguments],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, check=False)
     assert done.returncode == 2, done.stderr
     assert "is a FIFO" in done.stderr and "Traceback" not in done.stderr
     assert not (out / LOCK_FILE).exists()

@@ -12,7 +12,7 @@ from helpers.paths import ROOT
 
 def _session() -> str:
     blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(encoding="utf-8"),
-                        flags=re.S)
+                        flags=re.DOTALL)
     assert blocks, "README.md shows no Python session"
     return blocks[0]
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import time
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -90,7 +91,7 @@ def _evaluations_per_root(monolayer, k, lattice, omega_rows, c_T) -> float:
 
         top = c_T * k[i] * (1 - 1e-9)
         edges = np.concatenate([[1e-6 * found[0]], 0.5 * (found[1:] + found[:-1]), [top]])
-        for a, b in zip(edges[:-1], edges[1:]):
+        for a, b in pairwise(edges):
             fa, fb = det(a), det(b)
             if not (np.isfinite(fa) and np.isfinite(fb)) or fa * fb > 0:
                 continue          # a double root or a root on the line: not a simple bracket

@@ -20,8 +20,8 @@ from ..formats.benchmarks import benchmark_files
 from ..formats.files import write_text
 from ..inference import workflow
 from ..inference.posterior import SamplerSettings
-from .bench_fit import BEFORE, TARGET_DEMO_S, before_after
 from ..reporting.report import generate_reports
+from .bench_fit import BEFORE, TARGET_DEMO_S, before_after
 
 __all__ = ["BEFORE_AFTER_FILE", "demo_before_after", "demo_time", "write_before_after"]
 

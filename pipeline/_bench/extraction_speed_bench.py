@@ -48,7 +48,6 @@ import numpy as np
 import pandas as pd
 
 from .. import extraction
-from ..extraction import _lines
 
 __all__ = ["STAGES", "compare_speed", "default_traces", "load_baseline", "main"]
 

@@ -251,20 +251,19 @@ def folder_lock(folder, what: str):
 
 def write_text(path, text: str) -> None:
     """Write `text` (UTF-8, newlines as given) to `path` atomically, synced to disk."""
-    with atomic_path(path) as temporary:
-        with open(temporary, "x", encoding="utf-8", newline="") as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
+    with atomic_path(path) as temporary, open(temporary, "x", encoding="utf-8",
+                                              newline="") as stream:
+        stream.write(text)
+        stream.flush()
+        os.fsync(stream.fileno())
 
 
 def write_bytes(path, data: bytes) -> None:
     """Write `data` to `path` atomically, synced to disk."""
-    with atomic_path(path) as temporary:
-        with open(temporary, "xb") as stream:
-            stream.write(data)
-            stream.flush()
-            os.fsync(stream.fileno())
+    with atomic_path(path) as temporary, open(temporary, "xb") as stream:
+        stream.write(data)
+        stream.flush()
+        os.fsync(stream.fileno())
 
 
 def append_text(path, text: str) -> None:

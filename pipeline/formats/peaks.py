@@ -324,7 +324,7 @@ def _parse(text: str, source: str, path: Path | None = None) -> Peaks:
     header_line = 0
     rows: list[tuple[int, list[str]]] = []
     for number, raw in enumerate(text.split("\n"), start=1):
-        line = raw[:-1] if raw.endswith("\r") else raw
+        line = raw.removesuffix("\r")
         if "\r" in line:
             raise InputError(f"{source}: line {number}: a carriage return inside the line")
         stripped = line.strip()

@@ -58,9 +58,9 @@ TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9, "ps": 1
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "nm": 1e-9}
 
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
-_LENGTH = re.compile(r"([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*([a-zµ]*)", re.I)
-_UNIT_IN_NAME = re.compile(r"(?:[\s_(\[]|^)(s|ms|us|µs|ns|ps)\)?\]?\s*$", re.I)
-_TIME_NAME = re.compile(r"\s*(time|t)(?![a-z])", re.I)
+_LENGTH = re.compile(r"([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*([a-zµ]*)", re.IGNORECASE)
+_UNIT_IN_NAME = re.compile(r"(?:[\s_(\[]|^)(s|ms|us|µs|ns|ps)\)?\]?\s*$", re.IGNORECASE)
+_TIME_NAME = re.compile(r"\s*(time|t)(?![a-z])", re.IGNORECASE)
 _SIGN = re.compile(r"(?<![A-Za-z])(POS|NEG)(?![A-Za-z])")
 #: Header keys with a meaning (lower case, single spaces).
 KEY_SIGN, KEY_DT, KEY_GRATING = "sign", "dt", "grating spacing"

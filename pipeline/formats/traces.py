@@ -48,8 +48,15 @@ import pandas as pd
 
 from ..errors import InputError
 from . import trace_exports as exports
-from .csv_text import (ORIGINS, bom_length, cell_error, decode, line_cells, multiline,
-                       read_only_vector)
+from .csv_text import (
+    ORIGINS,
+    bom_length,
+    cell_error,
+    decode,
+    line_cells,
+    multiline,
+    read_only_vector,
+)
 from .files import write_text
 
 logger = logging.getLogger(__name__)

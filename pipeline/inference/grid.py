@@ -525,7 +525,7 @@ class _Summary:
         index = np.unravel_index(np.argmax(self.log_density), self.log_density.shape)
         return np.array([axis[i] for axis, i in zip(self.axes, index)])
 
-    def change(self, other: "_Summary") -> tuple[float, np.ndarray]:
+    def change(self, other: _Summary) -> tuple[float, np.ndarray]:
         """|ln Z| and the largest |quantile| change of each marginal against `other`."""
         return (abs(self.log_z - other.log_z),
                 np.max(np.abs(self.quantiles - other.quantiles), axis=1))
@@ -635,9 +635,9 @@ def grid_posterior(log_density, names, center_u, sd_u, lower_u, upper_u, *,
             coarser[doubled] *= 2
             change_z, change_q = current.change(lattice.summary(coarser))
             error_z, error_q = max(error_z, change_z), np.maximum(error_q, change_q)
-            if change_z >= LOG_Z_TOL or np.any(change_q >= QUANTILE_TOL * scale):
-                if len(doubled) == 1 or not refine.any():
-                    refine[doubled] = True
+            if ((change_z >= LOG_Z_TOL or np.any(change_q >= QUANTILE_TOL * scale))
+                    and (len(doubled) == 1 or not refine.any())):
+                refine[doubled] = True
         if not refine.any():
             converged = True
             break

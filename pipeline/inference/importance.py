@@ -15,8 +15,8 @@ width where there is none): gradient g and Hessian -A. Where A is not positive d
 direction the data do not constrain) there is no proposal. Otherwise the proposal q is a
 multivariate Student t with nu = :data:`PROPOSAL_DF` (5) degrees of freedom about the Newton
 mode m = u0 + A^-1 g (u0 if m leaves the bounds), scale matrix A^-1 (its covariance
-nu / (nu - 2) A^-1: 1.67 times the Laplace one, tails falling as a power, exponent -(k + 5)): wider than the
-target wherever the target is close to Gaussian, which keeps the weights bounded.
+nu / (nu - 2) A^-1: 1.67 times the Laplace one, tails falling as a power, exponent -(k + 5)):
+wider than the target wherever the target is close to Gaussian, which keeps the weights bounded.
 
 Weights. For draws u_1 ... u_n of q, ln w_i = f(u_i) - ln q(u_i); a draw outside the prior
 bounds has w_i = 0 (the prior is zero there). The evidence Z = E_q[w] is estimated by
@@ -441,7 +441,8 @@ def importance_posterior(log_density, names, center_u, lower, upper, rng: np.ran
                     f"k-hat {first.khat:.2f}, ESS {first.ess:.0f})")
     logger.info("%s; ln Z = %.2f +- %.2f", message, log_z, relative_se)
     return ImportancePosterior(
-        names=tuple(names), draws_u=draws, log_weights=smoothed, log_density=log_p, proposal=proposal,
+        names=tuple(names), draws_u=draws, log_weights=smoothed, log_density=log_p,
+        proposal=proposal,
         khat=khat, ess=ess, log_evidence=log_z, log_evidence_se=relative_se,
         quantiles_u=quantiles, mean_u=mean, sd_u=sd, accepted=accepted, settings=settings,
         n_evaluations=n_evaluations, n_calls=n_calls,

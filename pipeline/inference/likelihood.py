@@ -45,8 +45,9 @@ elastic models have no bound branch: there the modes radiate into the substrate 
 poles at complex frequency (`monofit.models.solve` with ``leaky=True``). At every
 wavenumber with such a peak (:attr:`PeakLikelihood.leaky_k`; elastic models and
 ``stitched``, on the bare or film-coated half-space) the forward call is the leaky solve,
-which returns the bound branches and the leaky ones together, f_b = Re f_b + i Im f_b (Hz), Im f_b >= 0 the
-half width at half maximum (0 for a bound branch on lossless contacts). Re f_b is the line
+which returns the bound branches and the leaky ones together, f_b = Re f_b + i Im f_b (Hz),
+Im f_b >= 0 the half width at half maximum (0 for a bound branch on lossless contacts).
+Re f_b is the line
 frequency in N(f_i; Re f_b, s_i); the detectability is w_b = (as above, with v_b from the
 moduli of the complex amplitudes) x g_b, g_b = 1 / (1 + (Q_min / Q_b)^4) the line
 detectability of its quality factor Q_b = Re f_b / (2 Im f_b), Q_min = 3
@@ -139,7 +140,8 @@ on a bulk line. Without the parameter (peaks on the solver's branches, or
 
 The per-peak posterior probability of the outlier term, q_i = (eps / W) / p(f_i | theta),
 and of each branch, tell which peaks no branch explains (q_i > 0.5: flagged in the result)
-and fix the branch assignment for the least-squares refinement (:mod:`monofit.inference.least_squares`).
+and fix the branch assignment for the least-squares refinement
+(:mod:`monofit.inference.least_squares`).
 """
 from __future__ import annotations
 

@@ -414,7 +414,8 @@ class FitProblem:
         return monolayer
 
     def springs(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Contact springs (N/m) for :func:`monofit.models.solve_batch`, keyed ``K_N`` ... ``G_S``."""
+        """Contact springs (N/m) for :func:`monofit.models.solve_batch`, keyed ``K_N`` ...
+        ``G_S``."""
         if not self.is_adhesion:
             return {_SPRING[name]: np.asarray(values[name], float)
                     for name in STIFFNESS_PARAMETERS if name in values}
@@ -469,7 +470,7 @@ class FitProblem:
 # --------------------------------------------------------------------------- building
 
 
-def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
+def build_problem(scene: Scene, peaks: Peaks, model: str) -> FitProblem:
     """The fit problem of a scene and its peaks (defaults: module docstring).
 
     Parameters
@@ -540,7 +541,7 @@ def build_problem(scene: "Scene", peaks: "Peaks", model: str) -> FitProblem:
 _Defaults = dict[str, tuple[float, float, float, bool]]
 
 
-def _contact_defaults(scene: "Scene", parameterisation: str, interacting: bool,
+def _contact_defaults(scene: Scene, parameterisation: str, interacting: bool,
                       source: str) -> tuple[_Defaults, dict[str, float]]:
     """Start and range of each contact parameter of `parameterisation` (the scene's own
     springs, or works of adhesion, times and over the range factor), and the springs of a
@@ -582,7 +583,7 @@ def adhesion_unit_springs(monolayer, interacting: bool = True) -> dict[str, floa
     return {"K_N": unit.K_N, "K_S": unit.K_S, "G_N": unit.G_N, "G_S": unit.G_S}
 
 
-def _nuisance_defaults(config: FitConfig, peaks: "Peaks", source: str) -> _Defaults:
+def _nuisance_defaults(config: FitConfig, peaks: Peaks, source: str) -> _Defaults:
     """The jitter (free, when on) and the outlier fraction (fixed unless a table frees it)."""
     f_scale = float(np.median(peaks.f_Hz))
     measured = is_measured(config, peaks)
@@ -604,7 +605,7 @@ def _nuisance_defaults(config: FitConfig, peaks: "Peaks", source: str) -> _Defau
     return defaults
 
 
-def is_measured(config: FitConfig, peaks: "Peaks") -> bool:
+def is_measured(config: FitConfig, peaks: Peaks) -> bool:
     """Whether the peaks are measured (``[fit] data``; ``"auto"``: what the peaks file's
     ``# origin:`` line says, and for a file without one, which monofit wrote before it had
     the line, whether it names no true parameter, no ``# truth:`` line).
@@ -672,7 +673,7 @@ def material_from_speeds(density: float, c_L: float, c_T: float) -> Material:
     return Material(density, 2.0 * density * c_T * c_T * (1.0 + nu), nu)
 
 
-def _substrate_defaults(scene: "Scene", config: FitConfig,
+def _substrate_defaults(scene: Scene, config: FitConfig,
                         source: str) -> tuple[_Defaults, FitConfig]:
     """The substrate's wave speeds: parameters only where a ``[fit.NAME]`` table asks for
     them (off by default), centred on the scene's value with a normal prior of relative sd
@@ -701,7 +702,7 @@ FILM_THICKNESS_RELATIVE_SD = 0.05
 FILM_SPEED_RELATIVE_SD = 0.01
 
 
-def _film_defaults(scene: "Scene", config: FitConfig,
+def _film_defaults(scene: Scene, config: FitConfig,
                    source: str) -> tuple[_Defaults, FitConfig]:
     """Each film's thickness and wave speeds (``film_N_thickness_m``, ``film_N_c_L_m_per_s``,
     ``film_N_c_T_m_per_s``, N = 1 the top film of ``[[substrate.layers]]``): parameters only
@@ -735,7 +736,7 @@ def _film_defaults(scene: "Scene", config: FitConfig,
     return defaults, dataclasses.replace(config, parameters=MappingProxyType(tables))
 
 
-def _refuse_spread(scene: "Scene", config: FitConfig, source: str) -> None:
+def _refuse_spread(scene: Scene, config: FitConfig, source: str) -> None:
     """A spread the fit cannot model (the ``"fit"`` row of
     :data:`monofit.formats.spreads.SPREAD_SUPPORT`: a stiffness spread of isolated spheres
     on a bare half-space, whose broadened lines are
@@ -754,13 +755,13 @@ SPREAD_RANGE = (1e-3, 0.6)
 DEFAULT_SPREAD_START = 0.05
 
 
-def _spread_defaults(scene: "Scene", config: FitConfig, peaks: "Peaks",
+def _spread_defaults(scene: Scene, config: FitConfig, peaks: Peaks,
                      source: str) -> _Defaults:
     """``stiffness_spread``: a parameter when the scene has a stiffness or a diameter spread
     (started at the equivalent stiffness spread sqrt(s_K^2 + (7/3)^2 s_D^2)) or a
-    [fit.stiffness_spread] table asks for it; free by default, constrained by the measured widths only (a spread
-    moves the lines by a fraction of their width but broadens them by all of it), so a
-    free spread needs the peaks' ``fwhm_Hz``."""
+    [fit.stiffness_spread] table asks for it; free by default, constrained by the measured widths
+    only (a spread moves the lines by a fraction of their width but broadens them by all of it),
+    so a free spread needs the peaks' ``fwhm_Hz``."""
     monolayer = scene.monolayer
     # One spread: a diameter spread s_D makes the lines of a stiffness spread (7/3) s_D
     # (degenerate to first order, :func:`monofit.models.ensemble.equivalent_stiffness_spread`).
@@ -782,7 +783,7 @@ def _spread_defaults(scene: "Scene", config: FitConfig, peaks: "Peaks",
     return {"stiffness_spread": (start, SPREAD_RANGE[0], SPREAD_RANGE[1], False)}
 
 
-def _isolated(scene: "Scene") -> bool:
+def _isolated(scene: Scene) -> bool:
     """Isolated spheres: G_N = G_S = 0 (``interacting = false``)."""
     return scene.monolayer.is_isolated
 
@@ -848,7 +849,7 @@ def _prior(spec: ParameterConfig, info: ParameterInfo, value: float, lower: floa
 DEFAULT_BULK_LINE_FRACTION = 0.1
 
 
-def _bulk_line_defaults(config: FitConfig, peaks: "Peaks") -> _Defaults:
+def _bulk_line_defaults(config: FitConfig, peaks: Peaks) -> _Defaults:
     """``bulk_line_fraction``: a parameter for peaks that can hold bulk-wave lines (measured
     ones, :func:`is_measured`, and those extracted from simulated traces,
     :func:`made_from_a_response`) or when a ``[fit.bulk_line_fraction]`` table asks for it;
@@ -868,7 +869,7 @@ def _bulk_line_defaults(config: FitConfig, peaks: "Peaks") -> _Defaults:
 _THROUGH_TRACES = " through simulated traces ("
 
 
-def made_from_a_response(peaks: "Peaks") -> bool:
+def made_from_a_response(peaks: Peaks) -> bool:
     """Whether `peaks` were extracted from traces simulated from the surface response (a
     note ``peaks of scene file X through simulated traces (...)``), which carry the
     bulk-wave lines as a measurement does; peaks made on the solver's branches (the direct

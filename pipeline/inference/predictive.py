@@ -215,7 +215,6 @@ def peak_residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np
     """Each peak's residual from its most probable branch at the posterior median, in units
     of its width, and the 95 % predictive interval of that residual over the draws."""
     from .likelihood import PeakLikelihood
-
     from .walkoff import record_walkoff_width_m
 
     likelihood = PeakLikelihood(problem, peaks, visibility=scene.visibility,

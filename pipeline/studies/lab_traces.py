@@ -95,7 +95,7 @@ import numpy as np
 from ..errors import InputError
 from ..formats.files import atomic_path, check_output_file, check_output_folder
 from ..formats.paths import output_path, slug
-from ..formats.scene import LAB_MEASUREMENT_KEYS, Scene
+from ..formats.scene import Scene
 from ..formats.traces import Trace
 from ..models import response
 
@@ -209,7 +209,7 @@ def lab_settings(scene: Scene) -> LabSettings | None:
     lab = measurement.realism == "lab"
     values: dict = {}
     origins = {}
-    for feature, keys in _FEATURES.items():
+    for keys in _FEATURES.values():
         if not (lab or any(getattr(measurement, key) is not None for key in keys)):
             continue
         for key in keys:

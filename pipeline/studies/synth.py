@@ -50,8 +50,8 @@ gets
 simulated traces (``measurement.trace_record_s``, else :func:`record_length_s`: 60 Rayleigh
 periods at that k, in [50, 400] ns at micrometre periods). Each peak's ``sigma_Hz`` column is
 its own sigma_f, the measured width ``fwhm_Hz`` = 2 Im f + N(0, 2 sigma_f) (FWHM = gamma /
-pi, so its sigma is twice that of the frequency), ``fwhm_sigma_Hz`` = 2 sigma_f; widths are rounded like the
-frequencies. These noise draws come after all the others.
+pi, so its sigma is twice that of the frequency), ``fwhm_sigma_Hz`` = 2 sigma_f; widths are
+rounded like the frequencies. These noise draws come after all the others.
 
 The key is opt-in so that the committed benchmark datasets, made without it, stay
 reproducible bit for bit from their scenes and seeds: with it the detected branches, the

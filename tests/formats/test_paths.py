@@ -79,9 +79,9 @@ def test_atomic_write_into_a_missing_folder_names_the_file(tmp_path):
 def test_a_held_lock_refuses_a_second_holder_at_once(tmp_path):
     with folder_lock(tmp_path / "fit", "fit"):
         clock = time.perf_counter()
-        with pytest.raises(InputError, match="another fit holds it"):
-            with folder_lock(tmp_path / "fit", "fit"):
-                pass  # pragma: no cover
+        with (pytest.raises(InputError, match="another fit holds it"),
+              folder_lock(tmp_path / "fit", "fit")):
+            pass  # pragma: no cover
         assert time.perf_counter() - clock < 1.0
     with folder_lock(tmp_path / "fit", "fit"):  # released: free again
         pass
@@ -100,9 +100,8 @@ def test_a_lock_held_by_another_process(tmp_path):
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "held"
-        with pytest.raises(InputError, match="another fit holds it"):
-            with folder_lock(folder, "fit"):
-                pass  # pragma: no cover
+        with pytest.raises(InputError, match="another fit holds it"), folder_lock(folder, "fit"):
+            pass  # pragma: no cover
     finally:
         holder.communicate("\n", timeout=30)
     assert holder.returncode == 0

@@ -2,11 +2,11 @@
 speeds and contact resonances equal those that `monofit.models` forms from the file's raw
 numbers along its own public route (`Monolayer.from_adhesion`, `with_stiffness`), exactly."""
 import math
-import tomllib
 import warnings
 from dataclasses import replace
 
 import pytest
+import tomllib
 
 from helpers.paths import ROOT
 from monofit import InputError, load_scene

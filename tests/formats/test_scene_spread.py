@@ -81,7 +81,8 @@ def test_cli_fit_of_a_spread_scene_exits_2(tmp_path):
     peaks.write_text("wavelength_m,f_Hz,sigma_Hz\n6e-06,1.3e8,1e6\n1e-05,1.3e8,1e6\n",
                      encoding="utf-8")
     run = subprocess.run([sys.executable, "-m", "monofit", "fit", str(peaks), "--scene", str(scene),
-                          "--out", str(tmp_path / "fit")], capture_output=True, text=True)
+                          "--out", str(tmp_path / "fit")], capture_output=True, text=True,
+                         check=False)
     assert run.returncode == 2, run.stderr
     assert "contact.stiffness_spread = 0.2" in run.stderr and "fwhm_Hz" in run.stderr
     assert "Traceback" not in run.stderr

@@ -20,10 +20,10 @@ import numpy as np
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from helpers.paths import ROOT  # noqa: E402
-from monofit import load_scene  # noqa: E402
-from monofit.models import DispersionError, solve  # noqa: E402
-from monofit.models.broadening import broadened_line, broadened_lines  # noqa: E402
+from helpers.paths import ROOT
+from monofit import load_scene
+from monofit.models import DispersionError, solve
+from monofit.models.broadening import broadened_line, broadened_lines
 
 
 def main() -> None:

@@ -17,11 +17,11 @@ import time
 
 import numpy as np
 
+from monofit._bench.bench_fit import warm_up
 from monofit.formats.benchmarks import benchmark_files, scene_files
 from monofit.formats.peaks import read_peaks
 from monofit.formats.scene import load_scene
 from monofit.inference.param_choice import compare_parameterisations
-from monofit._bench.bench_fit import warm_up
 
 
 def main(argv=None) -> int:

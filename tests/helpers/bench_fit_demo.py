@@ -9,8 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from monofit._bench.demo_bench import demo_before_after
 from monofit._bench.bench_fit import warm_up
+from monofit._bench.demo_bench import demo_before_after
 
 
 def main(argv=None) -> int:

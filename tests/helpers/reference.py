@@ -65,6 +65,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 from scipy.optimize import brentq
@@ -651,7 +652,7 @@ def roots_from_scan(f, grid: np.ndarray, values: np.ndarray, noise: np.ndarray |
         noise = np.zeros_like(values)
     reliable = np.flatnonzero(np.abs(values) > noise)
     roots, rejected = [], []
-    for i, j in zip(reliable[:-1], reliable[1:]):
+    for i, j in pairwise(reliable):
         if np.sign(values[i]) == np.sign(values[j]):
             continue
         a, b = float(grid[i]), float(grid[j])

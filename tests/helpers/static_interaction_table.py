@@ -16,9 +16,9 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from helpers.paths import ROOT  # noqa: E402
-from monofit import load_scene  # noqa: E402
-from monofit.models.static_interaction import (  # noqa: E402
+from helpers.paths import ROOT
+from monofit import load_scene
+from monofit.models.static_interaction import (
     lattice_compliance_sum,
     lattice_vectors,
     static_stiffening,

@@ -12,9 +12,10 @@ from monofit.inference.grid import MAX_POINTS, QUANTILES, grid_posterior
 from monofit.inference.posterior import settings_for_dimension
 
 P = np.array(QUANTILES)
+LN2 = math.log(2.0)
 
 
-def _gaussian_1d(mu=0.3, sd=0.05, log_scale=math.log(2.0)):
+def _gaussian_1d(mu=0.3, sd=0.05, log_scale=LN2):
     return lambda u: stats.norm.logpdf(u[:, 0], mu, sd) + log_scale
 
 

@@ -16,8 +16,12 @@ from monofit.formats.peaks import read_peaks
 from monofit.formats.scene import load_scene
 from monofit.inference.model_choice import choose_model
 from monofit.inference.params import SUBSTRATE_RELATIVE_SD, build_problem, material_from_speeds
-from monofit.inference.scene_fit import (SHEAR_PRIOR_TAIL, _choice_sigma, fit_choice,
-                                         fit_shear_speeds)
+from monofit.inference.scene_fit import (
+    SHEAR_PRIOR_TAIL,
+    _choice_sigma,
+    fit_choice,
+    fit_shear_speeds,
+)
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,6 @@ springs on film-coated substrates: the stiffness's partial derivatives against c
 (bound region) and central differences (sheets), the branches' against central differences of
 the solver, and the homogeneity relation of the dynamic stiffness (an exact identity that
 ties the substrate's derivatives to the springs')."""
-import math
 from dataclasses import replace
 
 import numpy as np

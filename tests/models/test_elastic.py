@@ -233,7 +233,7 @@ def test_bad_wavenumbers_are_refused(interacting):
 
 def test_count_mismatch_raises(interacting, monkeypatch):
     """A solver that loses a root must not return quietly."""
-    import monofit.models.elastic as elastic
+    from monofit.models import elastic
 
     real = elastic._roots_of_intervals
 

@@ -80,8 +80,8 @@ def test_lines_of_sets_are_each_sets_own_lines(isolated):
     """Sets of other springs, spreads, losses and substrate speeds in one call: each line
     as `broadened_lines` finds it for its own monolayer alone (the same windows: to
     rounding), and a zero spread (one node, padded) as well."""
-    from monofit.models.broadening import broadened_lines_of_sets
     from monofit.models import Material
+    from monofit.models.broadening import broadened_lines_of_sets
 
     sub = isolated.substrate
     sets = [

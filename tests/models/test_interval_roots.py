@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-import monofit.models.elastic as elastic
 from helpers.cases import k_crossing, silica
 from monofit.formats.scene import load_scene
+from monofit.models import elastic
 from monofit.models._kernels import refine_roots, secular_eigenvalues
 from monofit.models.spheres import sphere_block
 

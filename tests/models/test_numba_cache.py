@@ -43,7 +43,7 @@ def _environment(tmp_path: Path) -> dict[str, str]:
 
 def _run(code: str, env: dict[str, str], **options) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                          text=True, timeout=120, cwd=REPO, **options)
+                          text=True, timeout=120, cwd=REPO, check=False, **options)
 
 
 def test_kernels_import_without_a_writable_tree_or_home(tmp_path):

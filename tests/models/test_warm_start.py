@@ -136,7 +136,7 @@ def test_bad_warm_start_shape():
 def test_warm_refinement_needs_fewer_evaluations(monkeypatch):
     """The guesses are used: a small parameter step (1e-6 relative) costs fewer evaluations
     of the secular function per root than the cold refinement (counted, not timed)."""
-    import monofit.models.elastic as elastic
+    from monofit.models import elastic
 
     counts = []
     kernel = elastic.interval_roots

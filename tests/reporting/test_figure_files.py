@@ -1,7 +1,7 @@
 """Figure files: the PNG at the chosen dpi with a vector copy (SVG parses, PDF starts as one,
 same bytes on a rerun); `monofit plot-peaks --dpi --format --no-zoom`, bad values exit 2."""
 import struct
-import xml.etree.ElementTree as ElementTree
+from xml.etree import ElementTree
 
 import pytest
 from matplotlib.figure import Figure

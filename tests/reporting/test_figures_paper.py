@@ -179,8 +179,8 @@ def test_posterior_axes_carry_no_offset():
 
 
 def test_corner_caption_names_a_truth_only_where_there_is_one():
-    from monofit.reporting.document import Figure as PageFigure
     from monofit.formats.record import FitRecord
+    from monofit.reporting.document import Figure as PageFigure
     from monofit.reporting.scene_page import _parameter_blocks
 
     def caption(truth):
@@ -190,7 +190,7 @@ def test_corner_caption_names_a_truth_only_where_there_is_one():
             entry["truth"] = truth
         result = {"scene": "s", "model": "m", "parameters": {"K_N_N_per_m": entry}}
         blocks = _parameter_blocks(FitRecord.from_json(result))
-        return [b for b in blocks if isinstance(b, PageFigure)][0].caption
+        return next(b for b in blocks if isinstance(b, PageFigure)).caption
 
     assert "truth in blue" in caption(1.0)
     assert "truth" not in caption(None)

@@ -7,12 +7,12 @@ import pytest
 from numpy.testing import assert_allclose
 
 from helpers.paths import ROOT
-from monofit.cli import main
 from monofit._bench.bench_end_to_end import (
     E2ESetting,
     pareto_front,
     run_end_to_end_bench,
 )
+from monofit.cli import main
 
 DATA = ROOT / "data_synthetic"
 SCENE = "weak-coupling"          # sparse spheres: two candidates, the cheapest comparison

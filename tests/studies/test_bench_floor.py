@@ -1,17 +1,19 @@
 """The forward cost against its floor (monofit._bench.bench_floor): what the table's
 numbers are made of, checked against independent computations (no timing is asserted)."""
+from itertools import pairwise
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from scipy.optimize import brentq
 
+from monofit._bench.bench_floor import N_SETS, floor_table
 from monofit.formats.benchmarks import PEAKS_DIR, benchmark_files
 from monofit.formats.peaks import read_peaks
 from monofit.formats.scene import load_scene
 from monofit.models import solve
 from monofit.models.elastic import dynamic_stiffness
 from monofit.models.spheres import sphere_block
-from monofit._bench.bench_floor import N_SETS, floor_table
 
 SCENE = "silica-isolated"
 
@@ -63,6 +65,6 @@ def test_the_determinant_vanishes_at_the_roots():
 
         edges = np.concatenate([[1e-6 * roots[0]], 0.5 * (roots[1:] + roots[:-1]),
                                 [mono.substrate.c_T * k[i] * (1 - 1e-9)]])
-        found = [brentq(det, a, b, rtol=1e-14) for a, b in zip(edges[:-1], edges[1:])
+        found = [brentq(det, a, b, rtol=1e-14) for a, b in pairwise(edges)
                  if det(a) * det(b) < 0]
         assert_allclose(found, roots, rtol=1e-10)

@@ -4,7 +4,6 @@ convolution, the detector's step response; the POS/NEG pair read back; the ideal
 a scene without lab keys untouched."""
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -302,7 +301,8 @@ def test_lab_noise_is_band_limited_with_the_stated_level(tmp_path):
 def test_the_lab_simulator_does_not_import_the_extraction():
     # It is what the extraction is calibrated on: it must not share its signal model.
     import ast
-    tree = ast.parse(open(lab_traces.__file__, encoding="utf-8").read())
+    from pathlib import Path
+    tree = ast.parse(Path(lab_traces.__file__).read_text(encoding="utf-8"))
     imported = [node.module or "" for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)]
     imported += [alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
                  for alias in node.names]

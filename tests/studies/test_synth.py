@@ -449,7 +449,8 @@ def test_new_truth_keys_round_trip_and_old_files_read(tmp_path):
     peaks = synthesize(measured(load_scene(SCENES / "silica-isolated.toml")))
     peaks = replace(peaks, truth=true_parameters(scene))
     text = format_peaks(peaks)
-    assert "# truth: substrate_c_T_m_per_s = " in text and "# truth: stiffness_spread = 0.07\n" in text
+    assert "# truth: substrate_c_T_m_per_s = " in text
+    assert "# truth: stiffness_spread = 0.07\n" in text
     path = tmp_path / "p.csv"
     path.write_text(text)
     assert dict(read_peaks(path).truth) == true_parameters(scene)
