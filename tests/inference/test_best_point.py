@@ -84,13 +84,17 @@ def test_a_median_better_by_less_than_the_margin_keeps_the_search(valleys):
     assert best is shifted and refined_from is None
 
 
-@pytest.mark.long
+@pytest.mark.slow
 def test_the_240MHz_scene_is_judged_at_its_mode():
     """polystyrene-on-aluminium-glass-240MHz with its committed peaks, where the search
     ended in a lower mode (K_S = 424 N/m against a truth of 3354): the fit's least squares,
     and the verdict's chi^2, are those of the mode the posterior holds (within a standard
     error of the posterior median; both least-squares springs inside the
-    posterior's 68 % intervals; chi^2 below 100 where the side valley's is 1160)."""
+    posterior's 68 % intervals; chi^2 below 100 where the side valley's is 1160).
+
+    A whole automatic fit of a benchmark scene (about a minute and a half): on demand
+    (`-m slow`). The tests above check the same step, a search in a side valley left for
+    the local least squares from the posterior median, on a two-parameter case in seconds."""
     import warnings
 
     from monofit.formats.benchmarks import benchmark_files

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from scipy import stats
+from scipy.optimize import brentq
 
 from monofit.inference.grid import MAX_POINTS, QUANTILES, grid_posterior
 from monofit.inference.posterior import settings_for_dimension
@@ -179,11 +180,11 @@ def test_strongly_correlated_gaussian_within_the_cap():
     assert grid.log_evidence == pytest.approx(0.0, abs=1e-3)
 
 
-@pytest.mark.long
 def test_banana():
-    """p(x, y) ~ exp(-x^2 / 2 - (y - b (x^2 - 1))^2 / (2 w^2)): x is N(0, 1), the
-    y marginal a dense quadrature of phi(x) N(y; b (x^2 - 1), w) over x; ln Z =
-    ln(2 pi w). Quantiles to 0.03 sd (the grid's tolerance), ln Z to 1e-3."""
+    """p(x, y) ~ exp(-x^2 / 2 - (y - b (x^2 - 1))^2 / (2 w^2)): x is N(0, 1); the y
+    marginal's quantiles solve F(y) = P, F(y) = int phi(x) Phi((y - b (x^2 - 1)) / w) dx
+    (y given x is normal), by a dense quadrature over x; ln Z = ln(2 pi w). Quantiles to
+    0.03 sd (the grid's tolerance), ln Z to 1e-3."""
     b, w = 0.5, 0.3
 
     def density(u):
@@ -193,14 +194,13 @@ def test_banana():
     assert grid.converged
     x = np.linspace(-10, 10, 4001)
 
-    def y_density(y):
-        return np.trapezoid(stats.norm.pdf(x) * stats.norm.pdf(y[:, None], b * (x**2 - 1), w),
-                            x, axis=1)
+    def y_cdf(y):
+        return np.trapezoid(stats.norm.pdf(x) * stats.norm.cdf((y - b * (x**2 - 1)) / w), x)
 
+    y_quantiles = [brentq(lambda y, p=p: y_cdf(y) - p, -4, 40, xtol=1e-10) for p in P]
     sd_y = math.sqrt(w**2 + 2 * b**2)
     assert_allclose(grid.quantiles_u[0], stats.norm.ppf(P), rtol=0, atol=0.03)
-    assert_allclose(grid.quantiles_u[1], _dense_quantiles(y_density, -4, 40, 20001), rtol=0,
-                    atol=0.03 * sd_y)
+    assert_allclose(grid.quantiles_u[1], y_quantiles, rtol=0, atol=0.03 * sd_y)
     assert grid.log_evidence == pytest.approx(math.log(2 * math.pi * w), abs=1e-3)
 
 

@@ -294,8 +294,11 @@ def assert_same_lines(made, committed, where, rows=slice(None)):
     assert dict(made.truth) == dict(committed.truth) and made.seed == committed.seed, where
 
 
-#: The weak-coupling scene's first trace is long (about 90 s to extract): in the CI run only.
-TRACE_CASES = [pytest.param(p, id=p.stem, marks=[pytest.mark.long] if p.stem == "weak-coupling"
+#: The weak-coupling scene's first trace is long (about 90 s to extract): with the whole
+#: regenerations below, on demand (`-m slow`). The path, a dataset's first period made again
+#: through a trace and its extraction, is that of the other scenes made through traces, each
+#: a few seconds, in the default run.
+TRACE_CASES = [pytest.param(p, id=p.stem, marks=[pytest.mark.slow] if p.stem == "weak-coupling"
                             else []) for p in TRACE_FILES]
 
 
