@@ -151,3 +151,43 @@ def test_restricted_noise_model_recovers_the_correlation_the_fit_took():
     assert np.mean(residual_based) < rho - 0.035
     assert abs(np.mean(restricted) - rho) < 0.02
     assert error < 0.006
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_noise_model_inflation_matches_the_ar1_closed_form(seed):
+    """One line at 0.02 cycles per sample and an offset in AR(1) noise of correlation 0.9,
+    4000 samples, under the AR(1) noise model phi of the restricted likelihood. The
+    autoregressive whitening of a column at angular frequency w divides its sd by
+    |1 - phi e^(-iw)|, the profiled innovation variance is stationary in phi at the
+    optimum, and var(phi) = (1 - phi^2) / N: var(ln sd) = g^2 (1 - phi^2) / N +
+    1 / (2 (N - p - P)) with g = (cos w - phi) / (1 - 2 phi cos w + phi^2), and the factor
+    is sqrt(nu / (nu - 2)), nu = 1 / (2 var). The line's four parameters share the line's
+    g; the offset's is g at w = 0, 1 / (1 - phi)."""
+    from scipy.signal import lfilter
+
+    from monofit.extraction import _lines
+
+    size, rho, f = 4000, 0.9, 0.02
+    n = np.arange(size, dtype=float)
+    truth = 0.3 + np.exp(-0.001 * n) * np.cos(2 * np.pi * f * n + 0.4)
+    rng = np.random.default_rng(seed)
+    noise = 0.05 * lfilter([1.0], [1.0, -rho], rng.standard_normal(size + 200))[200:]
+    setting = _lines._Setting(n, truth + noise, "constant", (2 / size, 0.5 - 2 / size),
+                              rate_max=1.0)
+    fit = setting.refine([f], [0.001], None)
+    r = setting.y - setting.model(fit)
+    phi = _lines._restricted_noise_model(setting, fit, np.array([(r[:-1] @ r[1:]) / (r @ r)]))
+    whitened = _lines.replace(setting, whiten=np.array([1.0, -phi[0]]))
+    fit = whitened.refine([fit.theta[0]], [fit.theta[1]], None)
+    factors = _lines._noise_model_inflation(whitened, fit)
+    nu = 2 * factors**2 / (factors**2 - 1)
+    dof = size - 1 - fit.size
+    w = 2 * np.pi * fit.theta[0]
+    p = phi[0]
+    g_line = (np.cos(w) - p) / (1 - 2 * p * np.cos(w) + p**2)
+    g_offset = 1.0 / (1.0 - p)
+    expected = [1.0 / (2 * (g**2 * (1 - p**2) / size + 1.0 / (2 * dof)))
+                for g in (g_line, g_offset)]
+    assert_allclose(nu[:4], expected[0], rtol=0.05)
+    assert_allclose(nu[4], expected[1], rtol=0.05)
+    assert np.all(factors >= 1.0)
