@@ -81,7 +81,8 @@ class LineEstimate:
     was fitted, :attr:`LineFit.noise_ar`) by the method of :attr:`LineFit.uncertainty`:
     by default the sandwich of the residual's autocorrelation, which holds where the
     residual is not white (band-limited noise, a misfit envelope or background); ``"white"``
-    is the Fisher information of white noise.
+    is the Fisher information of white noise. Under an autoregressive noise model each is
+    multiplied by the factor of that model's own uncertainty (:func:`_noise_model_inflation`).
 
     Attributes
     ----------
@@ -311,7 +312,9 @@ def extract_lines(
     the samples whitened by that model (generalised least squares); (6) uncertainties are
     the sandwich covariance of the least squares at the optimum (of the whitened samples)
     with the residual's autocorrelation as its middle (`uncertainty`), or the inverse
-    Fisher information with the noise variance RSS / (N - p - P). The trace is divided by
+    Fisher information with the noise variance RSS / (N - p - P); under a noise model (step 5)
+    both times the factor of that model's own uncertainty at each parameter,
+    sqrt(nu / (nu - 2)) (:func:`_noise_model_inflation`). The trace is divided by
     its largest magnitude before its mean and spread are taken (no overflow at 1e200, no
     underflow at 1e-300). Warnings (:class:`ExtractionWarning`): a growing line, a clipped
     trace.
