@@ -56,6 +56,7 @@ from .posterior import (
     write_draws,
 )
 from .timing import call_times
+from .identifiability import identifiability, with_identifiability
 from .verdict import best_least_squares, fit_verdict, goodness_of_fit
 
 __all__ = ["COMPARISON_MODES", "POSTERIOR_METHODS", "FitOptions", "FitOutcome", "fit",
@@ -718,6 +719,8 @@ def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posteri
     goodness = goodness_of_fit(likelihood, lsq.u, outlier, problem.ndim,
                                noise_fitted="jitter_Hz" in problem.names)
     verdict = fit_verdict(parameters, problem.names, len(peaks), len(flagged), goodness)
+    identified = identifiability(likelihood, lsq.u, outlier, parameters)
+    verdict = with_identifiability(verdict, identified)
     names = problem.names
     correlation = {
         a: {b: float(lsq.correlation[i, j]) for j, b in enumerate(names)}
@@ -755,6 +758,7 @@ def _result(scene, peaks, problem, model, model_choice, likelihood, lsq, posteri
         "parameterisation": problem.parameterisation,
         "fixed": dict(problem.fixed),
         "verdict": verdict.to_json(),
+        "identifiability": None if identified is None else identified.to_json(),
         "held_fixed": held_fixed_values(scene.monolayer),
         "peaks": {
             "file": None if peaks.source is None else display_path(peaks.source),

@@ -331,6 +331,7 @@ def _scene_blocks(job: SceneJob, scene: Scene, record: FitRecord, rms: float, n_
     """The scene page, section by section."""
     blocks = _summary_blocks(job, record)
     blocks += _verdict_blocks(record)
+    blocks += _identifiability_blocks(record)
     blocks += _figure_blocks(zoomed, crossover, leaky=leaky)
     if trace is not None:
         blocks += _trace_blocks(trace)
@@ -392,6 +393,30 @@ def _verdict_blocks(record: FitRecord) -> list:
             "Held fixed: the sphere, substrate and film properties above are taken as exact; "
             "the intervals below do not include their uncertainty."))
     return blocks
+
+
+def _identifiability_blocks(record: FitRecord) -> list:
+    """What the peaks identify with every spring free (result.json's ``identifiability``,
+    :mod:`monofit.inference.identifiability`): each untied parameter's posterior sd against
+    its prior's, and the springs whose intervals come from the parameterisation's ties;
+    nothing for a record without the check."""
+    check = record.document.get("identifiability")
+    if not check:
+        return []
+    source = RESULT_SOURCE
+    document = record.document
+    rows = [[name] + [number(document, "identifiability", "parameters", name, key,
+                             source=source, digits=2)
+                      for key in ("posterior_sd_u", "prior_sd_u", "ratio")]
+            for name in check["parameters"]]
+    named = check.get("not_identified") or []
+    text = (f"WARNING: {check['warning']}." if named else
+            "Every spring the fit states is constrained by the peaks themselves: with each "
+            "spring free (no tie of the parameterisation), the data alone leave the sds "
+            "below (sampling space: ln s).")
+    return [Heading("What the peaks identify"), Paragraph(text),
+            Table(["parameter (untied)", "posterior sd", "prior sd", "ratio"], rows,
+                  name="identifiability")]
 
 
 def _figure_blocks(zoomed: bool, crossover: tuple[str, str] | None, *,
