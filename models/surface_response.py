@@ -57,7 +57,8 @@ from .rungs import check_wavenumbers
 from .spheres import SphereBlock, sphere_block
 from .system import Monolayer
 
-__all__ = ["isolated_response", "outgoing_surface_stiffness", "response", "surface_response"]
+__all__ = ["isolated_response", "mixture_response", "outgoing_surface_stiffness", "response",
+           "surface_response"]
 
 
 def outgoing_surface_stiffness(x, kappa: float):
@@ -91,6 +92,78 @@ def _substrate_stiffness(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray)
     return S[..., 0, 0], S[..., 0, 1], S[..., 1, 1]
 
 
+def mixture_response(populations, fractions, k, f_Hz, model: str = "elastic-full", *,
+                     decay_per_s: float = 0.0) -> np.ndarray:
+    """The response of a mixture of populations of isolated spheres (`response`'s units).
+
+    Each population p is a monolayer of isolated spheres (its own springs, spread, loss and
+    sphere), present as the fraction c_p of the spheres (sum 1) at the one area per sphere
+    A of the first. In the dilute limit each sphere acts on the substrate through its own
+    dynamic stiffness (`models.ensemble`), so the surface sees the number-weighted mean
+
+        <Delta> = sum_p c_p <Delta>_p,
+
+    each <Delta>_p the population's own ensemble average, and the sphere columns are the
+    mean amplitudes sum_p c_p <Z>_p, ... (exact where `isolated_response` is: the average
+    is linear in the spheres' stiffness; the incoherent field between spheres of different
+    populations is left out as it is within one). For interacting spheres no such sum holds:
+    the sphere-sphere springs couple neighbours of different populations, whose mean
+    response is a coherent-potential problem (`models.cpa`), and this function refuses them.
+
+    Parameters
+    ----------
+    populations : sequence of Monolayer
+        Isolated (G_N = G_S = 0), on the same substrate and at the same area per sphere.
+    fractions : sequence of float
+        c_p >= 0, summing to 1 (to 1e-12).
+    k, f_Hz, model, decay_per_s
+        As `response` (``vertical`` keeps the spheres' Z only).
+
+    Returns
+    -------
+    ndarray, shape (n_k, n_f, 5), complex
+
+    Raises
+    ------
+    ValueError
+        Interacting spheres, populations on different substrates or areas, bad fractions,
+        or `response`'s bad arguments.
+    """
+    populations = tuple(populations)
+    fractions = np.asarray(fractions, dtype=float)
+    if not populations or fractions.shape != (len(populations),):
+        raise ValueError(f"`fractions` must have one entry per population ({len(populations)}), "
+                         f"got {fractions!r}")
+    if not (np.all(np.isfinite(fractions)) and np.all(fractions >= 0)
+            and abs(fractions.sum() - 1.0) <= 1e-12):
+        raise ValueError(f"`fractions` must be >= 0 and sum to 1, got {fractions!r}")
+    first = populations[0]
+    for p, monolayer in enumerate(populations):
+        if not monolayer.is_isolated:
+            raise ValueError(f"population {p}: a mixture of interacting spheres has no exact "
+                             "average (the sphere-sphere springs couple the populations)")
+        if (monolayer.substrate != first.substrate or monolayer.layers != first.layers
+                or monolayer.area_per_sphere != first.area_per_sphere):
+            raise ValueError(f"population {p}: not on the substrate, films and area per sphere "
+                             "of population 0")
+    if model not in MODELS:
+        raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
+    k = check_wavenumbers(k)
+    f = np.atleast_1d(np.asarray(f_Hz, dtype=float))
+    if f.ndim != 1 or not np.all(np.isfinite(f) & (f >= 0)):
+        raise ValueError(f"`f_Hz` must be a one-dimensional array of finite frequencies >= 0, "
+                         f"got {f_Hz!r}")
+    if not (math.isfinite(decay_per_s) and decay_per_s >= 0):
+        raise ValueError(f"`decay_per_s` must be finite and >= 0, got {decay_per_s!r}")
+    lattice = "effective" if model == "stitched" else LADDER[model][1]
+    omega = 2.0 * np.pi * f if decay_per_s == 0 else 2.0 * np.pi * f - 1j * decay_per_s
+    averages = [isolated_average(monolayer, omega, lattice == "vertical")
+                for monolayer in populations]
+    mean = type(averages[0])(*(sum(c * getattr(a, name) for c, a in zip(fractions, averages))
+                              for name in ("vertical", "horizontal", "Z", "Q", "Rtheta")))
+    return _isolated_from_average(first, k, omega, mean)
+
+
 def isolated_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
                       vertical_only: bool = False) -> np.ndarray:
     """The response of isolated spheres through their condensed dynamic stiffness.
@@ -117,7 +190,14 @@ def isolated_response(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
     ndarray, shape (n_k, n_f, 5), complex
         As `response`: physical (u0, w0, Q, Z, R theta) in m/Pa.
     """
-    average = isolated_average(monolayer, omega, vertical_only)
+    return _isolated_from_average(monolayer, k, omega,
+                                  isolated_average(monolayer, omega, vertical_only))
+
+
+def _isolated_from_average(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray,
+                           average) -> np.ndarray:
+    """`isolated_response` given the spheres' mean stiffness and amplitudes `average`
+    (`models.ensemble.IsolatedAverage`)."""
     area = monolayer.area_per_sphere
     a_uu, a_uw, a_ww = _substrate_stiffness(monolayer, k, omega)
     d_uu = a_uu + average.horizontal[None, :]

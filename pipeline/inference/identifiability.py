@@ -99,6 +99,8 @@ _TIES = {
     "adhesion": ("the ties of the chosen parameterisation (K_S/K_N and G_S/G_N held at "
                  "Mindlin's no-slip ratio 4 G*/E*, K and G each from a DMT work of "
                  "adhesion)"),
+    "adhesion, isolated": ("the tie of the chosen parameterisation (K_S/K_N held at "
+                           "Mindlin's no-slip ratio 4 G*/E*, K from a DMT work of adhesion)"),
     "single-adhesion": ("the ties of the chosen parameterisation (all four springs from one "
                         "DMT work of adhesion: Mindlin's ratio 4 G*/E* for K_S/K_N and "
                         "G_S/G_N, DMT's ratio for G/K)"),
@@ -289,9 +291,10 @@ def identifiability(likelihood: PeakLikelihood, u: np.ndarray, outlier: np.ndarr
     posterior_sd, ratio = untied_ratios(information, prior_sd)
     names = untied.names
     parameterisation = likelihood.problem.parameterisation
+    tie = parameterisation if likelihood.problem.interacting else f"{parameterisation}, isolated"
     flagged = tuple(name for name, sd in zip(names, posterior_sd)
                     if name in STIFFNESS_PARAMETERS and _set_by_tie(parameters.get(name), sd))
-    warning = _warning(flagged, dict(zip(names, posterior_sd)), parameterisation)
+    warning = _warning(flagged, dict(zip(names, posterior_sd)), tie)
     return Identifiability(names=names, prior_sd_u=tuple(map(float, prior_sd)),
                            posterior_sd_u=tuple(map(float, posterior_sd)),
                            ratio=tuple(map(float, ratio)), n_rows=n_rows,
@@ -317,7 +320,7 @@ def _set_by_tie(entry: dict | None, untied_sd: float) -> bool:
     return bool(stated_sd < untied_sd / NARROWER_BY)
 
 
-def _warning(flagged, untied_sd: dict, parameterisation: str) -> str | None:
+def _warning(flagged, untied_sd: dict, tie: str) -> str | None:
     if not flagged:
         return None
     symbols = [_SYMBOL[name] for name in flagged]
@@ -328,8 +331,8 @@ def _warning(flagged, untied_sd: dict, parameterisation: str) -> str | None:
         ("are", "their values and intervals come")
     return (f"{listed} {verb} not constrained by these peaks (with every spring free, the "
             f"data leave an sd of {widths}, too wide to test a tie): {their} from "
-            f"{_TIES.get(parameterisation, 'the chosen parameterisation')}, and hold only as "
-            "far as that tie holds for this sample")
+            f"{_TIES.get(tie, 'the chosen parameterisation')}, and hold only as "
+            "far as it holds for this sample")
 
 
 def _untied_problem(problem: FitProblem, u: np.ndarray

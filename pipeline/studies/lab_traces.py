@@ -356,7 +356,7 @@ def pretrigger_samples(lab: LabSettings, dt: float) -> int:
 
 def simulate_lab_trace(scene: Scene, k: float, settings, lab: LabSettings,
                        rng: np.random.Generator, model: str,
-                       wavelength_m: float | None = None) -> LabRecord:
+                       wavelength_m: float | None = None, sample=None) -> LabRecord:
     """One lab record of `scene` at `k` (rad/m) (the module's signal model).
 
     Parameters
@@ -368,6 +368,12 @@ def simulate_lab_trace(scene: Scene, k: float, settings, lab: LabSettings,
         Two arrays of N standard normals are drawn (N the samples, pre-trigger included).
     model : str
         The model of the surface response.
+    sample : callable, optional
+        ``sample(wavenumbers, f_Hz, model, decay_per_s)`` -> the sample's surface response
+        (:func:`monofit.models.response`'s shape and units) in place of
+        ``response(scene.monolayer, ...)``: a sample the scene's monolayer does not
+        describe (a mixture of populations, :func:`monofit.models.surface_response.
+        mixture_response`).
 
     Raises
     ------
@@ -394,7 +400,8 @@ def simulate_lab_trace(scene: Scene, k: float, settings, lab: LabSettings,
                 f"w = {width:.4g} m is {k * width:.3g} / q at k = {k!r} rad/m; finite spots "
                 f"need q w >= {MIN_QW:.3g} (spots of several grating periods)")
         wavenumbers, weights = spot_quadrature(k, width, _max_speed(scene), n_after * dt)
-    H = response(scene.monolayer, wavenumbers, f, model, decay_per_s=epsilon)
+    H = (response(scene.monolayer, wavenumbers, f, model, decay_per_s=epsilon)
+         if sample is None else sample(wavenumbers, f, model, epsilon))
     phi = settings.sphere_weight
     if phi is None:
         phi = min(1.0, math.pi * scene.monolayer.radius**2 / scene.monolayer.area_per_sphere)

@@ -414,7 +414,7 @@ def _warn_above_nyquist(scene: Scene, k: float, settings: TraceSettings) -> None
 
 
 def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
-                      seed: int | None = None) -> list[Trace]:
+                      seed: int | None = None, sample=None) -> list[Trace]:
     """A trace per grating period of ``scene.measurement``.
 
     Parameters
@@ -424,9 +424,15 @@ def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
         Default: :func:`default_settings`.
     seed : int, optional
         Seed of the noise; default the scene's ``measurement.seed``.
+    sample : callable, optional
+        Lab traces only: the sample's surface response in place of the scene's monolayer's
+        (:func:`monofit.studies.lab_traces.simulate_lab_trace`).
     """
     settings = settings or default_settings(scene)
     measurement = scene.measurement
+    if sample is not None and _lab(scene) is None:
+        raise InputError(f"{scene.path}: a sample other than the scene's monolayer needs lab "
+                         "traces (measurement.realism = \"lab\")")
     if measurement is None:
         raise InputError(scene.nothing_to_simulate("no grating periods to simulate"))
     check_settings(scene, settings)
@@ -435,7 +441,7 @@ def synthesize_traces(scene: Scene, settings: TraceSettings | None = None,
     for index in range(len(measurement.k_rad_per_m)):
         k, wavelength = _period(measurement, index)
         _warn_above_nyquist(scene, k, settings)
-        traces.append(_simulate(scene, k, settings, rng, wavelength))
+        traces.append(_simulate(scene, k, settings, rng, wavelength, sample))
         logger.info("synth-traces: %s: trace %d/%d", scene.name, index + 1,
                     len(measurement.k_rad_per_m))
     return [trace.trace if isinstance(trace, LabRecord) else trace for trace in traces]
@@ -473,14 +479,15 @@ def _lab(scene: Scene):
 
 
 def _simulate(scene: Scene, k: float, settings: TraceSettings, rng: np.random.Generator,
-              wavelength_m: float | None):
+              wavelength_m: float | None, sample=None):
     """:func:`simulate_trace` for a scene without lab keys (the ideal trace, as it always
     was), else the LabRecord of :func:`monofit.studies.lab_traces.simulate_lab_trace`."""
     lab = _lab(scene)
     if lab is None:
         return simulate_trace(scene, k, settings, rng, wavelength_m)
     resolved = replace(settings, record_s=_record(scene, k, settings))
-    return simulate_lab_trace(scene, k, resolved, lab, rng, trace_model(scene), wavelength_m)
+    return simulate_lab_trace(scene, k, resolved, lab, rng, trace_model(scene), wavelength_m,
+                              sample)
 
 
 def _draws(scene: Scene, k: float, settings: TraceSettings) -> int:
@@ -569,7 +576,7 @@ def settling_time(scene: Scene, k: float) -> float:
 
 
 def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
-                         seed: int | None = None) -> tuple[Peaks, ExtractedPeaks]:
+                         seed: int | None = None, sample=None) -> tuple[Peaks, ExtractedPeaks]:
     """A benchmark dataset made as a lab makes it: scene -> traces -> extraction -> peaks.
 
     The traces are :func:`synthesize_traces` (seeded, so the peaks are deterministic), the
@@ -580,6 +587,8 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
     (:func:`trace_model`), the seed and the true parameters, plus the widths (``fwhm_Hz``,
     ``fwhm_sigma_Hz``) and the notes
     of both steps. No branch labels (an extracted line is on no known branch).
+    `sample` (lab traces only) replaces the scene's monolayer as the sample the traces are
+    made of (:func:`synthesize_traces`); the peaks' truth lines are then the scene's.
 
     Returns
     -------
@@ -600,7 +609,7 @@ def peaks_through_traces(scene: Scene, settings: TraceSettings | None = None,
         raise InputError(scene.nothing_to_simulate("no grating periods to simulate"))
     used_seed = measurement.seed if seed is None else int(seed)
     settings = settings or default_settings(scene)
-    traces = synthesize_traces(scene, settings, seed=used_seed)
+    traces = synthesize_traces(scene, settings, seed=used_seed, sample=sample)
     try:
         extracted = extract_peaks(traces, start_s=[settling_time(scene, trace.k_rad_per_m)
                                                    for trace in traces])

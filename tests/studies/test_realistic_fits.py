@@ -8,6 +8,8 @@ not to recover its truths is marked ``xfail(strict=True)`` with the measured rea
 the test fails the day it starts to pass (and the mark must go) as well as the day a passing
 scene stops passing.
 """
+import functools
+
 import pytest
 
 import monofit
@@ -24,9 +26,10 @@ KNOWN_MISSES = {
         "stiffness candidate takes the offset up by K_S 2.6 times the truth and speeds 0.9 % "
         "low"),
     "silica-weak-sphere-springs": (
-        "the vertical probe extracts the vertical branch only: K_S and G_S are not seen, and "
-        "the parameterisation chosen ties them to K_N and G_N by Mindlin's ratio (0.91, the "
-        "truth's 0.6)"),
+        "the vertical probe extracts the vertical branch only: K_S (untied sd of ln K_S "
+        "0.19) and G_N (2.0) are not identified, and the parameterisation chosen ties K_S "
+        "to K_N and G_S to G_N by Mindlin's ratio (0.91, the truth's 0.6); the verdict "
+        "names them"),
 }
 
 
@@ -55,11 +58,35 @@ def test_truths_outside_names_only_the_misses():
     assert truths_outside(parameters) == {"b": (2.0, 0.9, 1.1)}
 
 
+#: The springs whose stated intervals come from a tie and not from the peaks
+#: (docs/benchmarks-realistic.md, "What the peaks identify"), per scene refitted.
+NOT_IDENTIFIED = {
+    "silica-weak-sphere-springs": ["K_S_N_per_m", "G_N_N_per_m"],
+    "silica-isolated-spread": ["K_S_N_per_m"],
+    "polystyrene-on-aluminium-glass-240MHz": [],
+}
+
+
+@functools.lru_cache(maxsize=None)
+def _fitted(name):
+    scene_file, peaks_file = benchmark_files(name)
+    return monofit.fit(peaks_file, scene_file, seed=1).to_dict()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(NOT_IDENTIFIED))
+def test_the_verdict_names_the_springs_the_peaks_do_not_identify(name):
+    document = _fitted(name)
+    named = document["identifiability"]["not_identified"]
+    assert named == NOT_IDENTIFIED[name]
+    if named:
+        assert document["verdict"]["status"] != "ok"
+        assert document["identifiability"]["warning"] in document["verdict"]["warnings"]
+
+
 @pytest.mark.parametrize("name", list(_cases()))
 def test_realistic_fit_recovers_every_truth(name):
-    scene_file, peaks_file = benchmark_files(name)
-    result = monofit.fit(peaks_file, scene_file, seed=1)
-    parameters = result.to_dict()["parameters"]
+    parameters = _fitted(name)["parameters"]
     with_truth = [n for n, entry in parameters.items() if entry.get("truth") is not None]
     assert with_truth, f"{name}: no reported parameter has a truth"
     assert not truths_outside(parameters), (name, truths_outside(parameters))
