@@ -61,7 +61,7 @@ CONTRACT_KEYS = ("scene", "model", "model_choice", "parameters", "diagnostics", 
                  "versions", "seed")
 #: Top-level keys added to the contract.
 EXTRA_KEYS = ("parameterisation", "fixed", "peaks", "least_squares",
-              "parameterisation_comparison", "verdict", "held_fixed")
+              "parameterisation_comparison", "verdict", "held_fixed", "identifiability")
 #: Keys of every parameter (``truth`` too where the peaks carry it).
 PARAMETER_KEYS = ("lsq", "lsq_stderr", "median", "q02.5", "q16", "q84", "q97.5")
 DIAGNOSTICS_KEYS = ("n_walkers", "n_steps", "autocorr_time", "acceptance_fraction",
