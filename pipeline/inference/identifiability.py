@@ -76,12 +76,11 @@ from ..formats.parameters import (
     STIFFNESS_PARAMETERS,
 )
 from ..formats.record import Verdict
-from ..formats.result import CONSTRAINED_RATIO
 from .likelihood import PeakLikelihood
 from .params import STIFFNESS_RANGE_FACTOR, FitParameter, FitProblem, Prior
 
-__all__ = ["NARROWER_BY", "STEP", "TESTED_SD", "Identifiability", "identifiability", "untied_information",
-           "untied_ratios", "with_identifiability"]
+__all__ = ["NARROWER_BY", "STEP", "TESTED_SD", "Identifiability", "identifiability",
+           "untied_information", "untied_ratios", "with_identifiability"]
 
 logger = logging.getLogger(__name__)
 

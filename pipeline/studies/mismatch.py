@@ -47,16 +47,15 @@ import socket
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import FitError, InputError
 from ..formats.scene import Scene, load_scene
+from ..inference.posterior import SamplerSettings
 from ..models import DispersionError
 from ..models.surface_response import mixture_response
-from ..inference.posterior import SamplerSettings
 from .calibration import (
     CalibrationSettings,
     StudyKind,
