@@ -27,7 +27,7 @@ errors about a branch that is locally linear in u), here by central differences 
 for m untied parameters. Its prior information is P = diag(1 / sd_j^2), sd_j half the
 central 68 % width of each parameter's prior in the sampling space: the fit's own prior for
 a parameter it frees, and for a spring the ``stiffness`` parameterisation's default, log-
-uniform from 1/30 to 30 times the spring at theta* (sd 2.31 in ln s). In the Gaussian
+uniform from 1/30 to 30 times the spring at theta* (sd 2.32 in ln s). In the Gaussian
 approximation the posterior of u is N(u*, (F + P)^-1), and
 
     rho_j = sqrt([(F + P)^-1]_jj) / sd_j
