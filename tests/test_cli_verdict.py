@@ -45,7 +45,7 @@ def test_peaks_in_micrometres_and_megahertz_are_refused(tmp_path, capsys):
     plausible (um x MHz = m/s), the k D does not."""
     lines = []
     for line in PEAKS.read_text(encoding="utf-8").splitlines():
-        if line.startswith("#") or line.startswith("wavelength_m"):
+        if line.startswith(("#", "wavelength_m")):
             lines.append(line)
             continue
         cells = line.split(",")
@@ -90,8 +90,7 @@ def test_missing_files_name_their_argument(tmp_path, capsys):
                  ["plot-peaks", str(scene), "nope.csv", "--out", str(tmp_path / "f.png")]):
         assert main(argv) == 2
         line = _one_line(capsys.readouterr().err)
-        assert line.endswith("nope.toml: no such file") or line.endswith(
-            "nope.csv: no such file"), line
+        assert line.endswith(("nope.toml: no such file", "nope.csv: no such file")), line
         assert "Errno" not in line and ("SCENE.toml nope" in line or "PEAKS.csv nope" in line)
 
 
@@ -123,7 +122,7 @@ def test_a_scene_key_typo_answers_before_the_numerical_stack(tmp_path):
     start = time.perf_counter()
     run = subprocess.run([sys.executable, "-c", code, "fit", str(PEAKS), "--scene",
                           str(scene), "--out", str(tmp_path / "o")], capture_output=True,
-                         text=True)
+                         text=True, check=False)
     wall = time.perf_counter() - start
     print(f"scene-key typo answered in {wall:.2f} s")
     assert run.returncode == 2

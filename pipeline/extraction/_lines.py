@@ -16,9 +16,9 @@ from threadpoolctl import threadpool_limits
 
 from ..formats.peaks import MAX_WIDTH_OVER_FREQUENCY
 from . import _model
+from ._pencil import detect_peaks, detection_threshold, pencil_basis, pencil_poles, spectrum
 from ._uncertainty import METHODS as UNCERTAINTIES
 from ._uncertainty import parameter_covariance
-from ._pencil import detect_peaks, detection_threshold, pencil_basis, pencil_poles, spectrum
 
 __all__ = ["CRITERIA", "UNCERTAINTIES", "DetectionSpectrum", "ExtractionWarning",
            "LineEstimate", "LineFit", "detection_spectrum", "extract_lines"]
@@ -212,7 +212,7 @@ class LineFit:
         before t0 when none is left out."""
         return self.time_origin_s - self._pump * self.sampling_interval_s
 
-    def with_uncertainty(self, method: str) -> "LineFit":
+    def with_uncertainty(self, method: str) -> LineFit:
         """The same lines with their sigmas and covariance stated by `method` (one of
         :data:`UNCERTAINTIES`, :mod:`monofit.extraction._uncertainty`): no refit, the
         Jacobian and residual at the optimum are kept.
@@ -533,7 +533,7 @@ def _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor, pr
                 plain[k] = fits[k]
         scores.append((k, score(fits[k].rss, n_samples, fits[k].size)))
         if ladder < best_score:
-            best, best_score = k, ladder
+            best_score = ladder
         else:
             break  # one more line did not pay: stop
     return fits, scores, plain
@@ -846,7 +846,7 @@ class _Detection:
     time: np.ndarray
     values: np.ndarray
     dt: float
-    setting: "_Setting"
+    setting: _Setting
     rate0: float | None
     residual: np.ndarray
     frequency: np.ndarray
@@ -952,11 +952,12 @@ def _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
             time_s, signal = time[kept], np.asarray(signal)[kept]
     time, values, dt = _validate(time_s, signal)
     if background not in _model.BACKGROUNDS:
-        raise ValueError(f"`background` must be one of {sorted([*_model.BACKGROUNDS, 'auto'])}, "
-                         f"got {background!r}")
+        backgrounds = sorted([*_model.BACKGROUNDS, "auto"])
+        raise ValueError(f"`background` must be one of {backgrounds}, got {background!r}")
     if not 0 < false_alarm < 1:
         raise ValueError(f"`false_alarm` must lie in (0, 1), got {false_alarm!r}")
-    if isinstance(pad_factor, bool) or not isinstance(pad_factor, (int, np.integer)) or pad_factor < 1:
+    if (isinstance(pad_factor, bool) or not isinstance(pad_factor, (int, np.integer))
+            or pad_factor < 1):
         raise ValueError(f"`pad_factor` must be a positive integer, got {pad_factor!r}")
     n_samples = len(time)
     record = n_samples * dt
@@ -1079,7 +1080,8 @@ class _Setting:
         Gaussian envelope factor, start `spread`) plus the background (start rate)."""
         k = len(f)
         gauss = tuple(int(j) for j in gauss)
-        f = np.clip(np.asarray(f, dtype=float), self.band[0] * (1 + 1e-9), self.band[1] * (1 - 1e-9))
+        f = np.clip(np.asarray(f, dtype=float), self.band[0] * (1 + 1e-9),
+                    self.band[1] * (1 - 1e-9))
         g = np.clip(np.asarray(g, dtype=float), 0.0, _MAX_DECAY_PER_SAMPLE * (1 - 1e-9))
         if rate is not None and self.kind == "decay":
             rate = float(np.clip(rate, 0.0, self.rate_max * (1 - 1e-9)))

@@ -69,10 +69,9 @@ import numpy as np
 import tomllib
 
 from ..errors import InputError
-from ..models import (HalfSpace, Layer, Material, Monolayer, Sphere, contact_stiffness,
-                     packing_area)
-from ..models.substrate import half_space_of
+from ..models import HalfSpace, Layer, Material, Monolayer, Sphere, contact_stiffness, packing_area
 from ..models.layered import MAX_FILM_KH
+from ..models.substrate import half_space_of
 from ..models.system import PACKINGS, SPREAD_LIMITS
 from .csv_text import without_bom
 from .files import check_input_file
@@ -91,8 +90,8 @@ from .parameters import (
     contact_parameters,
 )
 from .paths import slug
-from .pickling import PicklesReadOnlyFields
 from .peaks import MAX_SEED, SPEED_LIMITS_M_PER_S
+from .pickling import PicklesReadOnlyFields
 from .spreads import SPREAD_KEYS, nonzero_spreads, refuse_spreads
 
 __all__ = [
@@ -342,7 +341,7 @@ class Scene(PicklesReadOnlyFields):
         default_factory=lambda: MappingProxyType({})
     )
     fit: FitConfig | None = None
-    probe: Probe = Probe()
+    probe: Probe = field(default_factory=Probe)
     probe_only: bool = False
 
     def nothing_to_simulate(self, what: str) -> str:
@@ -956,10 +955,10 @@ def _fit_parameter(table: _Table, name: str) -> ParameterConfig:
                 raise table.error(key, table.data[key], "has no effect when fixed = true")
     if low is not None and high is not None and not low < high:
         raise table.error("max", high, f"must be above {table.dotted('min')} = {low!r}")
-    if value is not None and not fixed:
-        if (low is not None and value < low) or (high is not None and value > high):
-            raise table.error("value", value,
-                              f"start value outside [min, max] = [{low!r}, {high!r}]")
+    if value is not None and not fixed and (
+            (low is not None and value < low) or (high is not None and value > high)):
+        raise table.error("value", value,
+                          f"start value outside [min, max] = [{low!r}, {high!r}]")
     return ParameterConfig(name=name, fixed=fixed, value=value, min=low, max=high, prior=prior)
 
 
@@ -975,10 +974,10 @@ def _prior_config(table: _Table) -> PriorConfig:
                 '{distribution = "normal", mean = ..., sd = ...} or '
                 '{distribution = "log-normal", median = ..., sd_ln = ...}',
             )
-        if value == "log-uniform" and not PARAMETER_TABLE[table.prefix.split(".")[-1]].positive:
-            if "min" not in table.data:
-                raise table.error("prior", value,
-                                  "needs a positive min (log-uniform from 0 is improper)")
+        if (value == "log-uniform" and not PARAMETER_TABLE[table.prefix.split(".")[-1]].positive
+                and "min" not in table.data):
+            raise table.error("prior", value,
+                              "needs a positive min (log-uniform from 0 is improper)")
         return PriorConfig(value)
     sub = table.table("prior")
     kind = sub.choice("distribution", tuple(k for k in PRIOR_KINDS if "normal" in k))

@@ -31,11 +31,11 @@ A fit whose search found the mode is left as it was, bit for bit.
 """
 from __future__ import annotations
 
-import numpy as np
-from scipy import stats
-
 import logging
 from dataclasses import replace
+
+import numpy as np
+from scipy import stats
 
 from ..formats.record import NUISANCE_PARAMETERS, GoodnessOfFit, Verdict
 from .least_squares import LeastSquaresResult, least_squares

@@ -38,6 +38,7 @@ from ..formats.record import CHAIN_FILE, RESULT_FILE, FitRecord, held_fixed_valu
 from ..formats.result import CONSTRAINED_RATIO, interval_summary, versions, write_result
 from ..formats.scene import Scene, load_scene
 from .grid import GRID_MAX_DIM, grid_posterior
+from .identifiability import identifiability, with_identifiability
 from .importance import QUANTILES as _IMPORTANCE_QUANTILES
 from .importance import importance_posterior, weighted_quantiles
 from .least_squares import LeastSquaresResult
@@ -56,7 +57,6 @@ from .posterior import (
     write_draws,
 )
 from .timing import call_times
-from .identifiability import identifiability, with_identifiability
 from .verdict import best_least_squares, fit_verdict, goodness_of_fit
 
 __all__ = ["COMPARISON_MODES", "POSTERIOR_METHODS", "FitOptions", "FitOutcome", "fit",

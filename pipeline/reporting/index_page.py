@@ -7,8 +7,8 @@ import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from ..formats.record import RESULT_FILE, ParameterEstimate, load_record
 from ..formats.files import write_text
+from ..formats.record import RESULT_FILE, ParameterEstimate, load_record
 from ..studies.report_fits import FIT_DIR, REPORTS_DIR
 from .document import Code, Heading, Link, Paragraph, Table, to_html, to_markdown
 from .page_cells import R_HAT_DECIMALS, TIME_DIGITS, cell, number

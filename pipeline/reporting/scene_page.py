@@ -242,7 +242,7 @@ def peak_status(n_peaks: int, flagged: Sequence[int], halfwidth_Hz: np.ndarray,
         flagged).
     """
     halfwidth_Hz = np.asarray(halfwidth_Hz, dtype=float)
-    out = set(int(i) for i in flagged)
+    out = {int(i) for i in flagged}
     bulk = np.zeros(n_peaks, bool) if bulk_line is None else np.asarray(bulk_line, bool)
     return [OUTLIER if i in out else
             BULK_LINE if bulk[i] else

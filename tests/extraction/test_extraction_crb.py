@@ -4,8 +4,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from helpers.extraction_cases import BACKGROUND, DT, THREE, TIME, N
-from monofit.extraction import (_model, cramer_rao_bound, damped_sinusoids, extract_lines,
-                                fit_cramer_rao)
+from monofit.extraction import (
+    _model,
+    cramer_rao_bound,
+    damped_sinusoids,
+    extract_lines,
+    fit_cramer_rao,
+)
 
 
 def test_damped_sinusoids_is_the_closed_form():

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from helpers.paths import ROOT as REPO
 from monofit.formats.peaks import read_peaks
 from monofit.formats.record import Verdict
 from monofit.formats.scene import load_scene
@@ -24,7 +25,6 @@ from monofit.inference.identifiability import (
 from monofit.inference.likelihood import PeakLikelihood
 from monofit.inference.param_choice import Candidate, candidate_scene
 from monofit.inference.params import build_problem
-from helpers.paths import ROOT as REPO
 
 
 def test_a_parameter_without_information_keeps_its_prior():

@@ -74,7 +74,7 @@ def test_a_failed_local_look_is_searched_globally_only_when_the_best_explains_fe
                             path="s.toml")
     comparison = param_choice.compare_parameterisations(scene, list(range(N_PEAKS)),
                                                         parameterisation="auto", fast=True)
-    four = [f for f in comparison.fits if f.candidate == FOUR][0]
+    four = next(f for f in comparison.fits if f.candidate == FOUR)
     assert [c for c, _ in global_calls] == [ISOLATED, ADHESION] + ([FOUR] if searched else [])
     assert four.ok is searched
     if searched:

@@ -4,10 +4,9 @@ the slow test)."""
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
-from monofit.formats.benchmarks import SCENES_DIR
-from monofit.formats.scene import load_scene
 from monofit._bench.lab_extraction_bench import (
     FEATURES,
     case_scene,
@@ -18,9 +17,9 @@ from monofit._bench.lab_extraction_bench import (
     line_table,
     match_lines,
 )
+from monofit.formats.benchmarks import SCENES_DIR
+from monofit.formats.scene import load_scene
 from monofit.studies.synth_traces import default_settings, trace_at
-
-import pandas as pd
 
 
 def test_coverage_counts_the_pulls_below_z():
@@ -150,8 +149,7 @@ def test_the_full_run():
 
 
 def test_markdown_and_figure_of_a_known_table():
-    from monofit._bench.lab_extraction_bench import (LabBenchResult, markdown_tables,
-                                                     plot_lab_bench)
+    from monofit._bench.lab_extraction_bench import LabBenchResult, markdown_tables, plot_lab_bench
 
     rows = []
     for method, rms in (("extraction", 0.05), ("baseline", 0.3)):

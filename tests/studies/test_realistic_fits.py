@@ -67,7 +67,7 @@ NOT_IDENTIFIED = {
 }
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _fitted(name):
     scene_file, peaks_file = benchmark_files(name)
     return monofit.fit(peaks_file, scene_file, seed=1).to_dict()
