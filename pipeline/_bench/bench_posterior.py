@@ -180,7 +180,7 @@ def _timed_fit(peaks, scene, seed: int, before: bool):
 COMPARISONS = (
     ("full", {"fast": False}),
     ("fast, as before (Nelder-Mead looks)", {"fast": True, "local_look": "nelder-mead",
-                                             "early_stop": False}),
+                                             "early_stop": False, "share": False}),
     ("fast (defaults)", {"fast": True}),
 )
 

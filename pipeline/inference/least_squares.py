@@ -183,6 +183,7 @@ def least_squares(
     jacobian: str = "numeric",
     local: str = "nelder-mead",
     refine_budget: int = 200,
+    known_optimum: LeastSquaresResult | None = None,
 ) -> LeastSquaresResult:
     """Fit the peaks by least squares (module docstring).
 
@@ -214,6 +215,12 @@ def least_squares(
         Each Levenberg-Marquardt refinement stops as not converged after
         ``refine_budget * (ndim + 1)`` residual evaluations (default 200; the comparison's
         local look passes a smaller budget, :data:`monofit.inference.param_choice.LOOK_BUDGET`).
+    known_optimum : LeastSquaresResult, optional
+        An optimum of the same likelihood reached by another route (the parameterisation
+        comparison's local look from a nested candidate's optimum): the Nelder-Mead starts,
+        in their order, stop at the first whose end point is that optimum
+        (:func:`_same_optimum`) and the remaining starts are skipped: two independent
+        routes, one from the prior-wide population, one from the nested optimum, agree.
 
     Returns
     -------
@@ -255,6 +262,11 @@ def least_squares(
         if local == "nelder-mead":
             end, nfev = likelihood.search(_annealed_nelder, likelihood, start,
                                           schedule[-2:])
+            if known_optimum is not None and _same_optimum(problem, end, known_optimum):
+                runs.append({"start": start, "end": end, "nfev": nfev})
+                logger.info("least squares: start %d of %d ends at the known optimum: the "
+                            "other starts skipped", len(runs), len(starts))
+                break
         else:
             end, nfev = _reassigned_refinement(likelihood, start, jacobian, refine_budget)
             if end is None:
@@ -545,6 +557,26 @@ def _reassigned_refinement(likelihood, start, jacobian, refine_budget=200):
             break
         assignment = new_assignment
     return u, likelihood.n_calls - calls
+
+
+#: Where two end points are one optimum: within this fraction of a standard error.
+_SAME_OPTIMUM_SD = 0.1
+
+
+def _same_optimum(problem: FitProblem, end: np.ndarray, known: LeastSquaresResult) -> bool:
+    """Whether the Nelder-Mead end point `end` is the optimum `known` (sampling space):
+    every free parameter within :data:`_SAME_OPTIMUM_SD` of its standard error there, or,
+    where that is unknown, within 1e-3 of its bounds' span. The optimum of another branch
+    assignment lies a branch spacing over the peaks' sigmas away, many standard errors;
+    inside one valley Nelder-Mead stops within its tolerance (1e-5 in u) of the optimum."""
+    known_u = np.asarray(known.u, dtype=float)
+    if known_u.shape != np.shape(end):
+        return False
+    stderr = np.asarray(known.stderr_u, dtype=float)
+    span = problem.u_upper - problem.u_lower
+    limit = np.where(np.isfinite(stderr) & (stderr > 0), _SAME_OPTIMUM_SD * stderr,
+                     1e-3 * span)
+    return bool(np.all(np.abs(np.asarray(end, dtype=float) - known_u) <= limit))
 
 
 def _profile_nuisance(likelihood, u, nuisance, n_grid=64):

@@ -237,7 +237,8 @@ def best_time(fn, repeats: int = 3) -> float:
 
 def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
                  parameters: dict[str, np.ndarray] | None = None,
-                 tolerance: float = 0.1, shear_speeds=None) -> ModelChoice:
+                 tolerance: float = 0.1, shear_speeds=None,
+                 timings: dict | None = None) -> ModelChoice:
     """The cheapest model of `LADDER` good enough for these peaks.
 
     Parameters
@@ -255,6 +256,12 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
         parameters: a peak counts as above the shear line (and its wavenumber is compared
         on the leaky solve) when it lies above that of the slowest (module docstring).
         Default: the monolayer's own c_T.
+    timings : dict, optional
+        Forward-call times (s) measured by earlier choices on the same peaks (the
+        parameterisation comparison's candidates), filled in here and reused: a model's
+        call is timed once per (model, substrate with or without its films, isolated or
+        interacting spheres, leaky wavenumbers), not once per choice. Default: every model
+        timed here.
     """
     k_peak = np.asarray(k_peak, float)
     f_peak = np.asarray(f_peak, float)
@@ -297,8 +304,16 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
 
     f_ref = frequencies(monolayer, reference)
     single = {n: v[:1] for n, v in parameters.items()}
-    timing = {reference: best_time(lambda: solve_batch(monolayer, k_unique, reference, single,
-                                                       leaky=leaky_k))}
+    timings = {} if timings is None else timings
+
+    def timed(label, fn):
+        key = (label, monolayer.is_isolated, k_unique.tobytes(), leaky_k.tobytes())
+        if key not in timings:
+            timings[key] = best_time(fn)
+        return timings[key]
+
+    timing = {reference: timed(reference, lambda: solve_batch(monolayer, k_unique, reference,
+                                                              single, leaky=leaky_k))}
     discrepancy = {reference: 0.0}
     candidate, dropped, film_shift = monolayer, False, None
     if has_layers(monolayer):
@@ -315,7 +330,7 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
             candidate, dropped = bare, True
             label = model_label(reference, True)
             discrepancy[label] = film_shift
-            timing[label] = best_time(lambda: solve_batch(bare, k_unique, reference, single))
+            timing[label] = timed(label, lambda: solve_batch(bare, k_unique, reference, single))
     for model in ladder:
         if model == reference:
             break
@@ -329,8 +344,8 @@ def choose_model(monolayer: Monolayer, k_peak, f_peak, sigma, *,
             discrepancy[label] = float("inf")
             continue
         discrepancy[label] = peak_discrepancy(f_ref, f_model, k_index, f_peak, sigma)
-        timing[label] = best_time(lambda: solve_batch(candidate, k_unique, model, single,
-                                                      leaky=leaky_k))
+        timing[label] = timed(label, lambda: solve_batch(candidate, k_unique, model, single,
+                                                         leaky=leaky_k))
         if discrepancy[label] <= tolerance:
             return ModelChoice(model, reference,
                                f"the cheapest model within {tolerance:g} sigma of {reference} "

@@ -48,6 +48,17 @@ more free parameters comes from the posterior method beyond the grid, importance
 from the Laplace proposal (:mod:`monofit.inference.importance`), where its draws are
 accepted (Pareto k-hat < 0.7, ESS >= 1000); the chosen candidate's posterior reuses them.
 
+What the candidates share (the fast comparison, ``share``). Where a candidate nested in a
+fitted one is searched globally after its local look, the look is the global search's local
+route from the nested optimum: its optimum replaces the global one where it ends higher
+(the Nelder-Mead search from the nested optimum is not made), and the global search's
+Nelder-Mead starts stop at the first that ends at the look's optimum
+(:func:`monofit.inference.least_squares.least_squares`'s ``known_optimum``: the two routes
+agree). The model choice before the fit depends only on the monolayer, the model asked for
+and the shear speeds allowed, the same for all isolated and for all interacting candidates:
+it is made once for each, and every model's forward call is timed once
+(:func:`monofit.inference.scene_fit.fit_least_squares`'s ``choices``).
+
 The choice: the smallest BIC. Where other candidates lie within :data:`BIC_MARGIN` (2,
 "not worth more than a bare mention") of it, the BIC cannot decide between them, and the
 evidence does when it is known for all of them (grid, else reliable Laplace): the largest
@@ -334,6 +345,8 @@ class ParameterisationComparison:
         Wall time of the whole comparison (s).
     fast : bool
         Made the fast way (:func:`compare_parameterisations`).
+    shared : bool
+        The fast comparison shared work between its candidates (``share``).
     """
 
     fits: tuple[CandidateFit, ...]
@@ -342,6 +355,7 @@ class ParameterisationComparison:
     reason: str
     wall_s: float = 0.0
     fast: bool = False
+    shared: bool = False
 
     @property
     def chosen_candidate(self) -> Candidate:
@@ -401,7 +415,12 @@ class ParameterisationComparison:
                        f"{DECISIVE_BIC:g} above the best, or more than {BIC_MARGIN:g} above "
                        "that of the one it contains when that one is the best so far; "
                        "evidence grids adaptive (monofit.inference.grid), importance draws "
-                       "beyond two free parameters") if self.fast else
+                       "beyond two free parameters" + (
+                           "; a global search after a local look takes the look as its local "
+                           "route and stops its Nelder-Mead starts at the first that ends at "
+                           "the look's optimum; the model choice before the fit made once "
+                           "for the isolated and once for the interacting candidates"
+                           if self.shared else "")) if self.fast else
                       "full: every candidate searched globally with all Latin-hypercube "
                       "points; fixed evidence grids",
         }
@@ -591,6 +610,7 @@ def compare_parameterisations(
     drop_layers: bool = False,
     local_look: str = "levenberg-marquardt",
     early_stop: bool = True,
+    share: bool = True,
 ) -> ParameterisationComparison:
     """Fit each candidate by least squares and choose one (module docstring).
 
@@ -627,6 +647,13 @@ def compare_parameterisations(
     early_stop : bool
         Fast comparison: the early stop above (False: only the :data:`DECISIVE_BIC`
         rule, as before; for the benchmark).
+    share : bool
+        Fast comparison: share work between the candidates (module docstring, "What the
+        candidates share"): a global search after a local look takes the look as its local
+        route from the nested optimum and stops its Nelder-Mead starts at the first that
+        ends at the look's optimum, and the model choices before the fit and the forward
+        call times are made once. False: each candidate on its own, as before (for the
+        benchmark, :mod:`monofit._bench.comparison_bench`).
 
     Returns
     -------
@@ -654,11 +681,14 @@ def compare_parameterisations(
             logger.warning("%s: parameterisation %r: the tables [fit.%s] are not used",
                            scene.path, requested, "], [fit.".join(sorted(unused)))
     fits, first_error = [], None
+    # model choices and forward-call times shared by the candidates
+    choices = {} if fast and share else None
     for candidate in tried:
         start = time.perf_counter()
         fitted_scene = candidate_scene(scene, candidate)
         nested = _nested_start(candidate, fits)
         search, used = "global", n_candidates
+        look = None   # the local look's fit, where one was made and not kept alone
         try:
             fitted = None
             if fast and nested is not None:
@@ -667,7 +697,7 @@ def compare_parameterisations(
                     fitted = _local_look(fitted_scene, peaks, candidate, fits, local_look,
                                          model=model, seed=seed, n_starts=n_starts,
                                          verify=verify, start=nested, global_search=False,
-                                         drop_layers=drop_layers)
+                                         drop_layers=drop_layers, choices=choices)
                 except FitError as exc:
                     unexplained = _best_unexplained(fits)
                     if unexplained is None:
@@ -694,6 +724,7 @@ def compare_parameterisations(
                                 "do not pay for themselves there): no global search",
                                 candidate.name, over_parent)
                 else:
+                    look = fitted if share else None
                     fitted, search, used = None, "global", n_candidates
             if fitted is None:
                 options = {}
@@ -706,9 +737,10 @@ def compare_parameterisations(
                     options["n_starts"] = min(most, options["n_starts"])
                 else:
                     options["n_starts"] = n_starts
-                fitted = fit_least_squares(fitted_scene, peaks, model=model, seed=seed,
-                                           n_candidates=used, verify=verify, start=nested,
-                                           drop_layers=drop_layers, **options)
+                fitted = _global_fit(fitted_scene, peaks, candidate, nested, look,
+                                     model=model, seed=seed, n_candidates=used,
+                                     verify=verify, drop_layers=drop_layers,
+                                     choices=choices, **options)
         except (InputError, FitError, DispersionError) as exc:
             if len(tried) == 1:
                 raise
@@ -743,7 +775,8 @@ def compare_parameterisations(
                        "interacting" if fits[chosen].candidate.interacting else "isolated",
                        str(not scene.monolayer.is_isolated).lower())
     return ParameterisationComparison(tuple(fits), chosen, decided_by, reason,
-                                      time.perf_counter() - clock, fast)
+                                      time.perf_counter() - clock, fast,
+                                      shared=fast and share)
 
 
 #: The simpler candidate each one contains (same likelihood on a subset of its parameters).
@@ -794,6 +827,34 @@ def _local_look(scene, peaks, candidate: Candidate, fits, local_look: str, **opt
         logger.info("candidate %s: the Levenberg-Marquardt look cannot start: Nelder-Mead",
                     candidate.name)
         return fit_least_squares(scene, peaks, local="nelder-mead", **options)
+
+
+def _global_fit(scene, peaks, candidate: Candidate, nested, look, **options):
+    """The global search of `candidate` (:func:`fit_least_squares`), with the local route
+    from the nested optimum `nested` (None: none).
+
+    Without a `look` that route is a Nelder-Mead search from `nested` after the global one,
+    whose optimum it replaces where it ends higher. With the fast comparison's local look
+    from `nested` already made (its fit), the look is that route: it replaces the global
+    optimum where it ends higher, and the global search's Nelder-Mead starts stop at the
+    first that ends at the look's optimum (the routes agree; ``known_optimum``). Where the
+    global search settles on another model than the look's, the Nelder-Mead route from
+    `nested` is taken as without a look.
+    """
+    if look is None:
+        return fit_least_squares(scene, peaks, start=nested, **options)
+    fitted = fit_least_squares(scene, peaks, known_optimum=look, **options)
+    if (fitted.model, fitted.layers_dropped) != (look.model, look.layers_dropped):
+        logger.info("candidate %s: the global search's model %s is not the local look's %s: "
+                    "the Nelder-Mead route from the nested optimum instead", candidate.name,
+                    fitted.model, look.model)
+        return fit_least_squares(scene, peaks, start=nested, **options)
+    if look.lsq.log_likelihood > fitted.lsq.log_likelihood:
+        logger.info("candidate %s: the local look from the nested optimum ends higher than "
+                    "the global search, by %.3g in ln L", candidate.name,
+                    look.lsq.log_likelihood - fitted.lsq.log_likelihood)
+        return look
+    return fitted
 
 
 def _best_unexplained(fits) -> int | None:

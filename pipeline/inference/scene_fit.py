@@ -57,7 +57,8 @@ class FitModel(NamedTuple):
 
 
 def fit_choice(scene: Scene, peaks: Peaks | None = None, requested: str | None = None,
-               parameters: dict | None = None, shear_speeds=None) -> FitModel:
+               parameters: dict | None = None, shear_speeds=None,
+               timings: dict | None = None) -> FitModel:
     """The model a scene is fitted with, whether it keeps the substrate's films, and why.
 
     Parameters
@@ -78,6 +79,9 @@ def fit_choice(scene: Scene, peaks: Peaks | None = None, requested: str | None =
     shear_speeds : array_like, optional
         The substrate shear speeds (m/s) the fit may take where they are nuisance
         parameters (:func:`fit_shear_speeds`); default the scene's.
+    timings : dict, optional
+        Forward-call times shared by the model choices of one comparison
+        (:func:`monofit.inference.model_choice.choose_model`).
 
     Raises
     ------
@@ -93,7 +97,7 @@ def fit_choice(scene: Scene, peaks: Peaks | None = None, requested: str | None =
                                    f"{model!r}")
         choice = choose_model(scene.monolayer, peaks.k_rad_per_m, peaks.f_Hz,
                               _choice_sigma(scene, peaks), parameters=parameters,
-                              shear_speeds=shear_speeds)
+                              shear_speeds=shear_speeds, timings=timings)
         return FitModel(choice.model, f"{where} = 'auto': {choice.summary()}",
                         choice.layers_dropped)
     if name not in MODELS:
@@ -190,7 +194,9 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                       verify: bool = True, start=None,
                       global_search: bool = True, population: int | None = None,
                       rounds: int | None = None, drop_layers: bool = False,
-                      local: str = "nelder-mead", refine_budget: int = 200) -> LeastSquaresFit:
+                      local: str = "nelder-mead", refine_budget: int = 200,
+                      known_optimum: LeastSquaresFit | None = None,
+                      choices: dict | None = None) -> LeastSquaresFit:
     """Choose the model and fit `scene`'s parameterisation to `peaks` by least squares.
 
     With ``auto`` the model is chosen from the peaks at the starting values, then
@@ -238,6 +244,17 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         The local search's Levenberg-Marquardt evaluations are capped at
         ``refine_budget * (ndim + 1)`` per refinement
         (:func:`monofit.inference.least_squares.least_squares`; default 200).
+    known_optimum : LeastSquaresFit, optional
+        A fit of the same scene and peaks by another route (the comparison's local look
+        from a nested optimum): where its model is the one fitted, the global search's
+        Nelder-Mead starts stop at the first that ends at its optimum
+        (:func:`monofit.inference.least_squares.least_squares`'s ``known_optimum``).
+    choices : dict, optional
+        A memo shared by the fits of one comparison (the same scene but for its springs and
+        ``[fit]``, the same peaks): the model choice before the fit, which depends only on
+        the monolayer, the model asked for and the shear speeds allowed, is made once for
+        each of them, and every model's forward call is timed once
+        (:func:`fit_choice`'s ``timings``). Default: none.
 
     Raises
     ------
@@ -248,8 +265,17 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
     config = scene.fit or FitConfig()
     n_starts = config.n_starts if n_starts is None else n_starts
     auto = (model or scene.model) == "auto"
-    model, model_choice, dropped = fit_choice(
-        scene, peaks, model, shear_speeds=None if not auto else _prior_shear_speeds(scene, peaks))
+    timings = None if choices is None else choices.setdefault("timings", {})
+    speeds = None if not auto else _prior_shear_speeds(scene, peaks)
+    key = ("before the fit", scene.monolayer, model,
+           None if speeds is None else tuple(np.asarray(speeds, float).tolist()))
+    if choices is not None and key in choices:
+        model, model_choice, dropped = choices[key]
+    else:
+        model, model_choice, dropped = fit_choice(scene, peaks, model, shear_speeds=speeds,
+                                                  timings=timings)
+        if choices is not None:
+            choices[key] = FitModel(model, model_choice, dropped)
     forced = drop_layers and any(layer.thickness > 0 for layer in scene.monolayer.layers)
     if forced and not dropped:
         dropped = True
@@ -264,9 +290,13 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
                                     walkoff_width_m=record_walkoff_width_m(scene.measurement))
         lsq = None
         if global_search:
+            known = None
+            if (known_optimum is not None and known_optimum.model == name
+                    and known_optimum.layers_dropped == drop):
+                known = known_optimum.lsq
             lsq = least_squares(likelihood, np.random.default_rng(seed), n_starts=n_starts,
                                 n_candidates=n_candidates, population=population,
-                                rounds=rounds)
+                                rounds=rounds, known_optimum=known)
         if start:
             start_u = problem.start_u
             for i, parameter in enumerate(problem.free):
@@ -293,7 +323,7 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         # there, fit again with it.
         checked, why, checked_drop = fit_choice(scene, peaks, None,
                                                 _springs_cloud(problem, lsq),
-                                                fit_shear_speeds(problem, lsq))
+                                                fit_shear_speeds(problem, lsq), timings)
         checked_drop = checked_drop or forced
         if (checked, checked_drop) != (model, dropped):
             before = model_label(model, dropped)
