@@ -73,9 +73,13 @@ parameters take the defaults of :mod:`monofit.inference.params`.
 """
 from __future__ import annotations
 
+import copyreg
 import hashlib
+import io
 import logging
 import math
+import multiprocessing
+import pickle
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -611,6 +615,7 @@ def compare_parameterisations(
     local_look: str = "levenberg-marquardt",
     early_stop: bool = True,
     share: bool = True,
+    parallel: bool = True,
 ) -> ParameterisationComparison:
     """Fit each candidate by least squares and choose one (module docstring).
 
@@ -654,6 +659,12 @@ def compare_parameterisations(
         ends at the look's optimum, and the model choices before the fit and the forward
         call times are made once. False: each candidate on its own, as before (for the
         benchmark, :mod:`monofit._bench.comparison_bench`).
+    parallel : bool
+        Fast comparison with `share`: where the first two candidates are nested in nothing
+        (spheres that can touch: ``adhesion, isolated`` and ``single-adhesion,
+        interacting``), search the second in a forked second process while this one
+        searches the first (the same computation: the same result; where no process can
+        be forked, one after the other). False: one after the other.
 
     Returns
     -------
@@ -683,6 +694,21 @@ def compare_parameterisations(
     fits, first_error = [], None
     # model choices and forward-call times shared by the candidates
     choices = {} if fast and share else None
+    ahead = {}   # candidates searched in a second process meanwhile
+    if fast and share and parallel and len(tried) > 1 and not any(
+            _NESTED_IN.get(c) for c in tried[:2]):
+        # The first two candidates are nested in nothing: each is searched globally, and
+        # neither search depends on the other's. The second runs in a second process
+        # while this one searches the first: the same computation, bit for bit.
+        second = tried[1]
+        second_scene = candidate_scene(scene, second)
+        options, _ = _search_options(second, second_scene, fast, n_starts, n_candidates)
+        handle = _in_child(lambda: (
+            _global_fit(second_scene, peaks, second, None, None, model=model, seed=seed,
+                        verify=verify, drop_layers=drop_layers, choices=choices, **options),
+            choices))
+        if handle is not None:
+            ahead[second] = handle
     for candidate in tried:
         start = time.perf_counter()
         fitted_scene = candidate_scene(scene, candidate)
@@ -727,20 +753,15 @@ def compare_parameterisations(
                     look = fitted if share else None
                     fitted, search, used = None, "global", n_candidates
             if fitted is None:
-                options = {}
-                k = len(contact_parameters(candidate.parameterisation, candidate.interacting))
-                if fast and k in FAST_SEARCH:
-                    options = dict(FAST_SEARCH[k])
-                    used = min(n_candidates, options.pop("n_candidates"))
-                    most = (fitted_scene.fit or FitConfig()).n_starts \
-                        if n_starts is None else n_starts
-                    options["n_starts"] = min(most, options["n_starts"])
-                else:
-                    options["n_starts"] = n_starts
-                fitted = _global_fit(fitted_scene, peaks, candidate, nested, look,
-                                     model=model, seed=seed, n_candidates=used,
-                                     verify=verify, drop_layers=drop_layers,
-                                     choices=choices, **options)
+                options, used = _search_options(candidate, fitted_scene, fast, n_starts,
+                                                n_candidates)
+                if candidate in ahead:
+                    fitted = _merged(ahead.pop(candidate).result(), choices)
+                if fitted is None:
+                    fitted = _global_fit(fitted_scene, peaks, candidate, nested, look,
+                                         model=model, seed=seed, verify=verify,
+                                         drop_layers=drop_layers, choices=choices,
+                                         **options)
         except (InputError, FitError, DispersionError) as exc:
             if len(tried) == 1:
                 raise
@@ -827,6 +848,106 @@ def _local_look(scene, peaks, candidate: Candidate, fits, local_look: str, **opt
         logger.info("candidate %s: the Levenberg-Marquardt look cannot start: Nelder-Mead",
                     candidate.name)
         return fit_least_squares(scene, peaks, local="nelder-mead", **options)
+
+
+def _search_options(candidate: Candidate, scene, fast: bool, n_starts, n_candidates):
+    """The options of `candidate`'s global search (:func:`fit_least_squares`'s) and the
+    number of its Latin-hypercube points: the smaller search of :data:`FAST_SEARCH` in the
+    fast comparison, else the full one."""
+    k = len(contact_parameters(candidate.parameterisation, candidate.interacting))
+    if not (fast and k in FAST_SEARCH):
+        return {"n_starts": n_starts, "n_candidates": n_candidates}, n_candidates
+    options = dict(FAST_SEARCH[k])
+    used = min(n_candidates, options.pop("n_candidates"))
+    most = (scene.fit or FitConfig()).n_starts if n_starts is None else n_starts
+    options.update(n_starts=min(most, options["n_starts"]), n_candidates=used)
+    return options, used
+
+
+def _mapping_proxy(items: dict) -> MappingProxyType:
+    return MappingProxyType(items)
+
+
+def _reduce_mapping_proxy(proxy):
+    return _mapping_proxy, (dict(proxy),)
+
+
+class _Child:
+    """A function's result computed in a forked process (:func:`_in_child`)."""
+
+    def __init__(self, process, connection) -> None:
+        self._process, self._connection = process, connection
+
+    def result(self):
+        """The function's value; its InputError, FitError or DispersionError raised here;
+        None where the process failed otherwise (logged: the caller computes it itself)."""
+        try:
+            kind, value = pickle.loads(self._connection.recv_bytes())
+        except (EOFError, OSError, pickle.UnpicklingError) as exc:
+            kind, value = "failed", f"no result from it ({type(exc).__name__}: {exc})"
+        finally:
+            self._connection.close()
+            self._process.join()
+        if kind == "value":
+            return value
+        if kind == "error":
+            raise value
+        logger.warning("comparison: the second process failed (%s): the candidate is "
+                       "searched here instead", value)
+        return None
+
+
+def _in_child(function):
+    """Start ``function()`` in a forked process; a :class:`_Child` for its result, or None
+    where no process can be forked (no ``fork`` start method, a daemonic process)."""
+    try:
+        context = multiprocessing.get_context("fork")
+    except ValueError:
+        return None
+    receive, send = context.Pipe(duplex=False)
+
+    def run():
+        receive.close()
+        try:
+            payload = ("value", function())
+        except (InputError, FitError, DispersionError) as exc:
+            payload = ("error", exc)
+        except Exception as exc:   # reported to the parent, which says so
+            payload = ("failed", f"{type(exc).__name__}: {exc}")
+        buffer = io.BytesIO()
+        pickler = pickle.Pickler(buffer, protocol=pickle.HIGHEST_PROTOCOL)
+        pickler.dispatch_table = copyreg.dispatch_table.copy()
+        pickler.dispatch_table[MappingProxyType] = _reduce_mapping_proxy
+        pickler.dump(payload)
+        send.send_bytes(buffer.getvalue())
+        send.close()
+
+    process = context.Process(target=run, daemon=True)
+    try:
+        process.start()
+    except (AssertionError, OSError) as exc:   # a daemonic process may not have children
+        logger.info("comparison: no second process (%s): one candidate after the other", exc)
+        receive.close()
+        send.close()
+        return None
+    send.close()
+    return _Child(process, receive)
+
+
+def _merged(result, choices):
+    """The fit of a candidate searched in the second process, its model choices and
+    forward-call times added to `choices` where this process has none yet."""
+    if result is None:
+        return None
+    fitted, theirs = result
+    if choices is not None and theirs is not None:
+        for key, value in theirs.items():
+            if key == "timings":
+                for label, seconds in value.items():
+                    choices.setdefault("timings", {}).setdefault(label, seconds)
+            else:
+                choices.setdefault(key, value)
+    return fitted
 
 
 def _global_fit(scene, peaks, candidate: Candidate, nested, look, **options):

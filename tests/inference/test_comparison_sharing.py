@@ -2,13 +2,14 @@
 search's local route (its optimum kept where it ends higher, the Nelder-Mead starts stopped
 at the first that reaches it), and the model choices and forward-call times made once."""
 from dataclasses import replace
-from types import SimpleNamespace
+from types import MappingProxyType, SimpleNamespace
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 from helpers.fitcases import longwave_case
+from monofit.errors import FitError
 from monofit.inference import model_choice, param_choice, scene_fit
 from monofit.inference.least_squares import _SAME_OPTIMUM_SD, _same_optimum, least_squares
 from monofit.inference.likelihood import PeakLikelihood
@@ -166,3 +167,57 @@ def test_fits_sharing_a_memo_choose_the_model_before_the_fit_once(longwave, monk
     for fit in fits:
         assert fit.model == alone.model
         assert_allclose(fit.lsq.u, alone.lsq.u, rtol=0, atol=0)
+
+
+def _proxied(value):
+    return SimpleNamespace(values=MappingProxyType({"K_N": value}), u=np.array([value]))
+
+
+def _raise(error):
+    raise error
+
+
+def test_second_process_returns_what_this_one_would():
+    """A function run in the forked process gives its value (read-only mappings
+    included), its FitError raised here, and None, logged, for any other failure."""
+    handle = param_choice._in_child(lambda: _proxied(2.5))
+    if handle is None:
+        pytest.skip("no fork on this platform")
+    value = handle.result()
+    assert dict(value.values) == {"K_N": 2.5} and isinstance(value.values, MappingProxyType)
+    assert_allclose(value.u, [2.5], rtol=0, atol=0)
+    with pytest.raises(FitError, match="no optimum"):
+        param_choice._in_child(lambda: _raise(FitError("no optimum"))).result()
+    assert param_choice._in_child(lambda: _raise(RuntimeError("broken"))).result() is None
+
+
+def test_merged_choices_keep_this_process_s():
+    """The second process's model choices and timings fill in what this one lacks and
+    never replace what it has."""
+    ours = {"timings": {"a": 1.0}, "x": "ours"}
+    fitted = object()
+    assert param_choice._merged((fitted, {"timings": {"a": 2.0, "b": 3.0}, "x": "theirs",
+                                          "y": "theirs"}), ours) is fitted
+    assert ours == {"timings": {"a": 1.0, "b": 3.0}, "x": "ours", "y": "theirs"}
+    assert param_choice._merged(None, ours) is None
+
+
+@pytest.mark.long
+def test_parallel_comparison_is_the_sequential_one():
+    """On the interacting silica benchmark scene, the comparison with the second candidate
+    searched in a second process equals the one without, row by row, bit for bit."""
+    from helpers.paths import ROOT
+    from monofit import load_scene, read_peaks
+
+    data = ROOT / "data_synthetic"
+    scene = load_scene(data / "scenes" / "silica-interacting.toml")
+    peaks = read_peaks(data / "peaks" / "silica-interacting.csv")
+    runs = [param_choice.compare_parameterisations(scene, peaks, seed=3, fast=True,
+                                                   n_candidates=16, parallel=parallel)
+            for parallel in (True, False)]
+    assert runs[0].chosen == runs[1].chosen
+    for a, b in zip(runs[0].fits, runs[1].fits):
+        assert a.ok == b.ok and a.search == b.search
+        if a.ok:
+            assert a.log_likelihood == b.log_likelihood
+            assert_allclose(a.fit.lsq.u, b.fit.lsq.u, rtol=0, atol=0)
