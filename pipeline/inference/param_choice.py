@@ -57,7 +57,10 @@ Nelder-Mead starts stop at the first that ends at the look's optimum
 agree). The model choice before the fit depends only on the monolayer, the model asked for
 and the shear speeds allowed, the same for all isolated and for all interacting candidates:
 it is made once for each, and every model's forward call is timed once
-(:func:`monofit.inference.scene_fit.fit_least_squares`'s ``choices``).
+(:func:`monofit.inference.scene_fit.fit_least_squares`'s ``choices``). For spheres that can
+touch, the first two candidates are nested in nothing and neither search depends on the
+other: the second is searched in a forked second process meanwhile (``parallel``), the
+same computation, the same numbers.
 
 The choice: the smallest BIC. Where other candidates lie within :data:`BIC_MARGIN` (2,
 "not worth more than a bare mention") of it, the BIC cannot decide between them, and the
@@ -80,6 +83,7 @@ import logging
 import math
 import multiprocessing
 import pickle
+import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -899,7 +903,12 @@ class _Child:
 
 def _in_child(function):
     """Start ``function()`` in a forked process; a :class:`_Child` for its result, or None
-    where no process can be forked (no ``fork`` start method, a daemonic process)."""
+    where no process can be forked (no ``fork`` start method, a daemonic process) or should
+    be: where other threads run here (a threaded worker), for a fork copies only this one,
+    and a lock another thread held would never be released in the child."""
+    if threading.active_count() > 1:
+        logger.info("comparison: other threads run here: no second process")
+        return None
     try:
         context = multiprocessing.get_context("fork")
     except ValueError:

@@ -221,3 +221,17 @@ def test_parallel_comparison_is_the_sequential_one():
         if a.ok:
             assert a.log_likelihood == b.log_likelihood
             assert_allclose(a.fit.lsq.u, b.fit.lsq.u, rtol=0, atol=0)
+
+
+def test_no_second_process_while_other_threads_run():
+    """A fork copies only the calling thread: with another thread running, no child."""
+    import threading
+
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        assert param_choice._in_child(lambda: 1) is None
+    finally:
+        stop.set()
+        other.join()
