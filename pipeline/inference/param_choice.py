@@ -60,7 +60,8 @@ it is made once for each, and every model's forward call is timed once
 (:func:`monofit.inference.scene_fit.fit_least_squares`'s ``choices``). For spheres that can
 touch, the first two candidates are nested in nothing and neither search depends on the
 other: the second is searched in a forked second process meanwhile (``parallel``), the
-same computation, the same numbers.
+same computation (to the rounding of another memory layout: BLAS kernels can round an ulp
+otherwise, which a search carries on).
 
 The choice: the smallest BIC. Where other candidates lie within :data:`BIC_MARGIN` (2,
 "not worth more than a bare mention") of it, the BIC cannot decide between them, and the
@@ -667,8 +668,9 @@ def compare_parameterisations(
         Fast comparison with `share`: where the first two candidates are nested in nothing
         (spheres that can touch: ``adhesion, isolated`` and ``single-adhesion,
         interacting``), search the second in a forked second process while this one
-        searches the first (the same computation: the same result; where no process can
-        be forked, one after the other). False: one after the other.
+        searches the first (the same computation, to the rounding of another memory
+        layout; where no process can be forked, or other threads run here, one after the
+        other). False: one after the other.
 
     Returns
     -------
@@ -703,7 +705,8 @@ def compare_parameterisations(
             _NESTED_IN.get(c) for c in tried[:2]):
         # The first two candidates are nested in nothing: each is searched globally, and
         # neither search depends on the other's. The second runs in a second process
-        # while this one searches the first: the same computation, bit for bit.
+        # while this one searches the first: the same computation (to the rounding of
+        # another memory layout).
         second = tried[1]
         second_scene = candidate_scene(scene, second)
         options, _ = _search_options(second, second_scene, fast, n_starts, n_candidates)

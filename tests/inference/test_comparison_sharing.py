@@ -205,7 +205,9 @@ def test_merged_choices_keep_this_process_s():
 @pytest.mark.long
 def test_parallel_comparison_is_the_sequential_one():
     """On the interacting silica benchmark scene, the comparison with the second candidate
-    searched in a second process equals the one without, row by row, bit for bit."""
+    searched in a second process is the one without, row by row: the same choice and
+    searches, ln L to 1e-6 and the optima to 1e-3 standard errors (another process's
+    memory layout can round an ulp otherwise, and a search carries that on)."""
     from helpers.paths import ROOT
     from monofit import load_scene, read_peaks
 
@@ -219,8 +221,9 @@ def test_parallel_comparison_is_the_sequential_one():
     for a, b in zip(runs[0].fits, runs[1].fits):
         assert a.ok == b.ok and a.search == b.search
         if a.ok:
-            assert a.log_likelihood == b.log_likelihood
-            assert_allclose(a.fit.lsq.u, b.fit.lsq.u, rtol=0, atol=0)
+            assert a.log_likelihood == pytest.approx(b.log_likelihood, abs=1e-6)
+            assert_allclose(a.fit.lsq.u, b.fit.lsq.u, rtol=0,
+                            atol=1e-3 * np.nanmin(b.fit.lsq.stderr_u))
 
 
 def test_no_second_process_while_other_threads_run():
