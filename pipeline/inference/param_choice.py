@@ -710,10 +710,14 @@ def compare_parameterisations(
         second = tried[1]
         second_scene = candidate_scene(scene, second)
         options, _ = _search_options(second, second_scene, fast, n_starts, n_candidates)
-        handle = _in_child(lambda: (
-            _global_fit(second_scene, peaks, second, None, None, model=model, seed=seed,
-                        verify=verify, drop_layers=drop_layers, choices=choices, **options),
-            choices))
+        def search_second():
+            begun = time.perf_counter()
+            fitted = _global_fit(second_scene, peaks, second, None, None, model=model,
+                                 seed=seed, verify=verify, drop_layers=drop_layers,
+                                 choices=choices, **options)
+            return fitted, choices, time.perf_counter() - begun
+
+        handle = _in_child(search_second)
         if handle is not None:
             ahead[second] = handle
     for candidate in tried:
@@ -763,7 +767,8 @@ def compare_parameterisations(
                 options, used = _search_options(candidate, fitted_scene, fast, n_starts,
                                                 n_candidates)
                 if candidate in ahead:
-                    fitted = _merged(ahead.pop(candidate).result(), choices)
+                    fitted, seconds = _merged(ahead.pop(candidate).result(), choices)
+                    start = time.perf_counter() - seconds   # its row: its own search time
                 if fitted is None:
                     fitted = _global_fit(fitted_scene, peaks, candidate, nested, look,
                                          model=model, seed=seed, verify=verify,
@@ -947,19 +952,20 @@ def _in_child(function):
 
 
 def _merged(result, choices):
-    """The fit of a candidate searched in the second process, its model choices and
-    forward-call times added to `choices` where this process has none yet."""
+    """The fit of a candidate searched in the second process and the wall seconds of its
+    search there ((None, 0) where that process failed), its model choices and forward-call
+    times added to `choices` where this process has none yet."""
     if result is None:
-        return None
-    fitted, theirs = result
+        return None, 0.0
+    fitted, theirs, seconds = result
     if choices is not None and theirs is not None:
         for key, value in theirs.items():
             if key == "timings":
-                for label, seconds in value.items():
-                    choices.setdefault("timings", {}).setdefault(label, seconds)
+                for label, call_s in value.items():
+                    choices.setdefault("timings", {}).setdefault(label, call_s)
             else:
                 choices.setdefault(key, value)
-    return fitted
+    return fitted, seconds
 
 
 def _global_fit(scene, peaks, candidate: Candidate, nested, look, **options):

@@ -196,10 +196,10 @@ def test_merged_choices_keep_this_process_s():
     never replace what it has."""
     ours = {"timings": {"a": 1.0}, "x": "ours"}
     fitted = object()
-    assert param_choice._merged((fitted, {"timings": {"a": 2.0, "b": 3.0}, "x": "theirs",
-                                          "y": "theirs"}), ours) is fitted
+    theirs = {"timings": {"a": 2.0, "b": 3.0}, "x": "theirs", "y": "theirs"}
+    assert param_choice._merged((fitted, theirs, 4.5), ours) == (fitted, 4.5)
     assert ours == {"timings": {"a": 1.0, "b": 3.0}, "x": "ours", "y": "theirs"}
-    assert param_choice._merged(None, ours) is None
+    assert param_choice._merged(None, ours) == (None, 0.0)
 
 
 @pytest.mark.long
@@ -218,6 +218,8 @@ def test_parallel_comparison_is_the_sequential_one():
                                                    n_candidates=16, parallel=parallel)
             for parallel in (True, False)]
     assert runs[0].chosen == runs[1].chosen
+    # the second candidate's row: its own search time, not the wait for it
+    assert runs[0].fits[1].wall_s > 0.2 * runs[1].fits[1].wall_s
     for a, b in zip(runs[0].fits, runs[1].fits):
         assert a.ok == b.ok and a.search == b.search
         if a.ok:
