@@ -48,6 +48,21 @@ more free parameters comes from the posterior method beyond the grid, importance
 from the Laplace proposal (:mod:`monofit.inference.importance`), where its draws are
 accepted (Pareto k-hat < 0.7, ESS >= 1000); the chosen candidate's posterior reuses them.
 
+What the candidates share (the fast comparison, ``share``). Where a candidate nested in a
+fitted one is searched globally after its local look, the look is the global search's local
+route from the nested optimum: its optimum replaces the global one where it ends higher
+(the Nelder-Mead search from the nested optimum is not made), and the global search's
+Nelder-Mead starts stop at the first that ends at the look's optimum
+(:func:`monofit.inference.least_squares.least_squares`'s ``known_optimum``: the two routes
+agree). The model choice before the fit depends only on the monolayer, the model asked for
+and the shear speeds allowed, the same for all isolated and for all interacting candidates:
+it is made once for each, and every model's forward call is timed once
+(:func:`monofit.inference.scene_fit.fit_least_squares`'s ``choices``). For spheres that can
+touch, the first two candidates are nested in nothing and neither search depends on the
+other: the second is searched in a forked second process meanwhile (``parallel``), the
+same computation (to the rounding of another memory layout: BLAS kernels can round an ulp
+otherwise, which a search carries on).
+
 The choice: the smallest BIC. Where other candidates lie within :data:`BIC_MARGIN` (2,
 "not worth more than a bare mention") of it, the BIC cannot decide between them, and the
 evidence does when it is known for all of them (grid, else reliable Laplace): the largest
@@ -62,9 +77,14 @@ parameters take the defaults of :mod:`monofit.inference.params`.
 """
 from __future__ import annotations
 
+import copyreg
 import hashlib
+import io
 import logging
 import math
+import multiprocessing
+import pickle
+import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -334,6 +354,8 @@ class ParameterisationComparison:
         Wall time of the whole comparison (s).
     fast : bool
         Made the fast way (:func:`compare_parameterisations`).
+    shared : bool
+        The fast comparison shared work between its candidates (``share``).
     """
 
     fits: tuple[CandidateFit, ...]
@@ -342,6 +364,7 @@ class ParameterisationComparison:
     reason: str
     wall_s: float = 0.0
     fast: bool = False
+    shared: bool = False
 
     @property
     def chosen_candidate(self) -> Candidate:
@@ -401,7 +424,12 @@ class ParameterisationComparison:
                        f"{DECISIVE_BIC:g} above the best, or more than {BIC_MARGIN:g} above "
                        "that of the one it contains when that one is the best so far; "
                        "evidence grids adaptive (monofit.inference.grid), importance draws "
-                       "beyond two free parameters") if self.fast else
+                       "beyond two free parameters" + (
+                           "; a global search after a local look takes the look as its local "
+                           "route and stops its Nelder-Mead starts at the first that ends at "
+                           "the look's optimum; the model choice before the fit made once "
+                           "for the isolated and once for the interacting candidates"
+                           if self.shared else "")) if self.fast else
                       "full: every candidate searched globally with all Latin-hypercube "
                       "points; fixed evidence grids",
         }
@@ -591,6 +619,8 @@ def compare_parameterisations(
     drop_layers: bool = False,
     local_look: str = "levenberg-marquardt",
     early_stop: bool = True,
+    share: bool = True,
+    parallel: bool = True,
 ) -> ParameterisationComparison:
     """Fit each candidate by least squares and choose one (module docstring).
 
@@ -627,6 +657,20 @@ def compare_parameterisations(
     early_stop : bool
         Fast comparison: the early stop above (False: only the :data:`DECISIVE_BIC`
         rule, as before; for the benchmark).
+    share : bool
+        Fast comparison: share work between the candidates (module docstring, "What the
+        candidates share"): a global search after a local look takes the look as its local
+        route from the nested optimum and stops its Nelder-Mead starts at the first that
+        ends at the look's optimum, and the model choices before the fit and the forward
+        call times are made once. False: each candidate on its own, as before (for the
+        benchmark, :mod:`monofit._bench.comparison_bench`).
+    parallel : bool
+        Fast comparison with `share`: where the first two candidates are nested in nothing
+        (spheres that can touch: ``adhesion, isolated`` and ``single-adhesion,
+        interacting``), search the second in a forked second process while this one
+        searches the first (the same computation, to the rounding of another memory
+        layout; where no process can be forked, or other threads run here, one after the
+        other). False: one after the other.
 
     Returns
     -------
@@ -654,11 +698,34 @@ def compare_parameterisations(
             logger.warning("%s: parameterisation %r: the tables [fit.%s] are not used",
                            scene.path, requested, "], [fit.".join(sorted(unused)))
     fits, first_error = [], None
+    # model choices and forward-call times shared by the candidates
+    choices = {} if fast and share else None
+    ahead = {}   # candidates searched in a second process meanwhile
+    if fast and share and parallel and len(tried) > 1 and not any(
+            _NESTED_IN.get(c) for c in tried[:2]):
+        # The first two candidates are nested in nothing: each is searched globally, and
+        # neither search depends on the other's. The second runs in a second process
+        # while this one searches the first: the same computation (to the rounding of
+        # another memory layout).
+        second = tried[1]
+        second_scene = candidate_scene(scene, second)
+        options, _ = _search_options(second, second_scene, fast, n_starts, n_candidates)
+        def search_second():
+            begun = time.perf_counter()
+            fitted = _global_fit(second_scene, peaks, second, None, None, model=model,
+                                 seed=seed, verify=verify, drop_layers=drop_layers,
+                                 choices=choices, **options)
+            return fitted, choices, time.perf_counter() - begun
+
+        handle = _in_child(search_second)
+        if handle is not None:
+            ahead[second] = handle
     for candidate in tried:
         start = time.perf_counter()
         fitted_scene = candidate_scene(scene, candidate)
         nested = _nested_start(candidate, fits)
         search, used = "global", n_candidates
+        look = None   # the local look's fit, where one was made and not kept alone
         try:
             fitted = None
             if fast and nested is not None:
@@ -667,7 +734,7 @@ def compare_parameterisations(
                     fitted = _local_look(fitted_scene, peaks, candidate, fits, local_look,
                                          model=model, seed=seed, n_starts=n_starts,
                                          verify=verify, start=nested, global_search=False,
-                                         drop_layers=drop_layers)
+                                         drop_layers=drop_layers, choices=choices)
                 except FitError as exc:
                     unexplained = _best_unexplained(fits)
                     if unexplained is None:
@@ -694,21 +761,19 @@ def compare_parameterisations(
                                 "do not pay for themselves there): no global search",
                                 candidate.name, over_parent)
                 else:
+                    look = fitted if share else None
                     fitted, search, used = None, "global", n_candidates
             if fitted is None:
-                options = {}
-                k = len(contact_parameters(candidate.parameterisation, candidate.interacting))
-                if fast and k in FAST_SEARCH:
-                    options = dict(FAST_SEARCH[k])
-                    used = min(n_candidates, options.pop("n_candidates"))
-                    most = (fitted_scene.fit or FitConfig()).n_starts \
-                        if n_starts is None else n_starts
-                    options["n_starts"] = min(most, options["n_starts"])
-                else:
-                    options["n_starts"] = n_starts
-                fitted = fit_least_squares(fitted_scene, peaks, model=model, seed=seed,
-                                           n_candidates=used, verify=verify, start=nested,
-                                           drop_layers=drop_layers, **options)
+                options, used = _search_options(candidate, fitted_scene, fast, n_starts,
+                                                n_candidates)
+                if candidate in ahead:
+                    fitted, seconds = _merged(ahead.pop(candidate).result(), choices)
+                    start = time.perf_counter() - seconds   # its row: its own search time
+                if fitted is None:
+                    fitted = _global_fit(fitted_scene, peaks, candidate, nested, look,
+                                         model=model, seed=seed, verify=verify,
+                                         drop_layers=drop_layers, choices=choices,
+                                         **options)
         except (InputError, FitError, DispersionError) as exc:
             if len(tried) == 1:
                 raise
@@ -743,7 +808,8 @@ def compare_parameterisations(
                        "interacting" if fits[chosen].candidate.interacting else "isolated",
                        str(not scene.monolayer.is_isolated).lower())
     return ParameterisationComparison(tuple(fits), chosen, decided_by, reason,
-                                      time.perf_counter() - clock, fast)
+                                      time.perf_counter() - clock, fast,
+                                      shared=fast and share)
 
 
 #: The simpler candidate each one contains (same likelihood on a subset of its parameters).
@@ -794,6 +860,140 @@ def _local_look(scene, peaks, candidate: Candidate, fits, local_look: str, **opt
         logger.info("candidate %s: the Levenberg-Marquardt look cannot start: Nelder-Mead",
                     candidate.name)
         return fit_least_squares(scene, peaks, local="nelder-mead", **options)
+
+
+def _search_options(candidate: Candidate, scene, fast: bool, n_starts, n_candidates):
+    """The options of `candidate`'s global search (:func:`fit_least_squares`'s) and the
+    number of its Latin-hypercube points: the smaller search of :data:`FAST_SEARCH` in the
+    fast comparison, else the full one."""
+    k = len(contact_parameters(candidate.parameterisation, candidate.interacting))
+    if not (fast and k in FAST_SEARCH):
+        return {"n_starts": n_starts, "n_candidates": n_candidates}, n_candidates
+    options = dict(FAST_SEARCH[k])
+    used = min(n_candidates, options.pop("n_candidates"))
+    most = (scene.fit or FitConfig()).n_starts if n_starts is None else n_starts
+    options.update(n_starts=min(most, options["n_starts"]), n_candidates=used)
+    return options, used
+
+
+def _mapping_proxy(items: dict) -> MappingProxyType:
+    return MappingProxyType(items)
+
+
+def _reduce_mapping_proxy(proxy):
+    return _mapping_proxy, (dict(proxy),)
+
+
+class _Child:
+    """A function's result computed in a forked process (:func:`_in_child`)."""
+
+    def __init__(self, process, connection) -> None:
+        self._process, self._connection = process, connection
+
+    def result(self):
+        """The function's value; its InputError, FitError or DispersionError raised here;
+        None where the process failed otherwise (logged: the caller computes it itself)."""
+        try:
+            kind, value = pickle.loads(self._connection.recv_bytes())
+        except (EOFError, OSError, pickle.UnpicklingError) as exc:
+            kind, value = "failed", f"no result from it ({type(exc).__name__}: {exc})"
+        finally:
+            self._connection.close()
+            self._process.join()
+        if kind == "value":
+            return value
+        if kind == "error":
+            raise value
+        logger.warning("comparison: the second process failed (%s): the candidate is "
+                       "searched here instead", value)
+        return None
+
+
+def _in_child(function):
+    """Start ``function()`` in a forked process; a :class:`_Child` for its result, or None
+    where no process can be forked (no ``fork`` start method, a daemonic process) or should
+    be: where other threads run here (a threaded worker), for a fork copies only this one,
+    and a lock another thread held would never be released in the child."""
+    if threading.active_count() > 1:
+        logger.info("comparison: other threads run here: no second process")
+        return None
+    try:
+        context = multiprocessing.get_context("fork")
+    except ValueError:
+        return None
+    receive, send = context.Pipe(duplex=False)
+
+    def run():
+        receive.close()
+        try:
+            payload = ("value", function())
+        except (InputError, FitError, DispersionError) as exc:
+            payload = ("error", exc)
+        except Exception as exc:   # reported to the parent, which says so
+            payload = ("failed", f"{type(exc).__name__}: {exc}")
+        buffer = io.BytesIO()
+        pickler = pickle.Pickler(buffer, protocol=pickle.HIGHEST_PROTOCOL)
+        pickler.dispatch_table = copyreg.dispatch_table.copy()
+        pickler.dispatch_table[MappingProxyType] = _reduce_mapping_proxy
+        pickler.dump(payload)
+        send.send_bytes(buffer.getvalue())
+        send.close()
+
+    process = context.Process(target=run, daemon=True)
+    try:
+        process.start()
+    except (AssertionError, OSError) as exc:   # a daemonic process may not have children
+        logger.info("comparison: no second process (%s): one candidate after the other", exc)
+        receive.close()
+        send.close()
+        return None
+    send.close()
+    return _Child(process, receive)
+
+
+def _merged(result, choices):
+    """The fit of a candidate searched in the second process and the wall seconds of its
+    search there ((None, 0) where that process failed), its model choices and forward-call
+    times added to `choices` where this process has none yet."""
+    if result is None:
+        return None, 0.0
+    fitted, theirs, seconds = result
+    if choices is not None and theirs is not None:
+        for key, value in theirs.items():
+            if key == "timings":
+                for label, call_s in value.items():
+                    choices.setdefault("timings", {}).setdefault(label, call_s)
+            else:
+                choices.setdefault(key, value)
+    return fitted, seconds
+
+
+def _global_fit(scene, peaks, candidate: Candidate, nested, look, **options):
+    """The global search of `candidate` (:func:`fit_least_squares`), with the local route
+    from the nested optimum `nested` (None: none).
+
+    Without a `look` that route is a Nelder-Mead search from `nested` after the global one,
+    whose optimum it replaces where it ends higher. With the fast comparison's local look
+    from `nested` already made (its fit), the look is that route: it replaces the global
+    optimum where it ends higher, and the global search's Nelder-Mead starts stop at the
+    first that ends at the look's optimum (the routes agree; ``known_optimum``). Where the
+    global search settles on another model than the look's, the Nelder-Mead route from
+    `nested` is taken as without a look.
+    """
+    if look is None:
+        return fit_least_squares(scene, peaks, start=nested, **options)
+    fitted = fit_least_squares(scene, peaks, known_optimum=look, **options)
+    if (fitted.model, fitted.layers_dropped) != (look.model, look.layers_dropped):
+        logger.info("candidate %s: the global search's model %s is not the local look's %s: "
+                    "the Nelder-Mead route from the nested optimum instead", candidate.name,
+                    fitted.model, look.model)
+        return fit_least_squares(scene, peaks, start=nested, **options)
+    if look.lsq.log_likelihood > fitted.lsq.log_likelihood:
+        logger.info("candidate %s: the local look from the nested optimum ends higher than "
+                    "the global search, by %.3g in ln L", candidate.name,
+                    look.lsq.log_likelihood - fitted.lsq.log_likelihood)
+        return look
+    return fitted
 
 
 def _best_unexplained(fits) -> int | None:
