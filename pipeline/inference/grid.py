@@ -11,7 +11,8 @@ Grid. A lattice u_j = c_j + i h_j about the least-squares optimum c, spacing h_j
 (one parameter) or sd_j (two) to start (sd: the least-squares standard error, or the wider
 Laplace one), over the box c +- :data:`HALF_WIDTH` (6) sd clipped to the prior bounds; the
 whole prior range, on 33 nodes, along a parameter whose sd is unknown (the data do not
-constrain it). h_j is made a whole fraction of the prior range and c moved by at most h_j / 2
+constrain it, or the stated sd is below 1e-9 of the parameter's scale: no width the lattice
+could resolve). h_j is made a whole fraction of the prior range and c moved by at most h_j / 2
 so that both prior bounds are nodes at every spacing: a posterior against a bound keeps its
 mass there, and the trapezoid rule's error at the bound falls with h as everywhere else.
 
@@ -107,6 +108,13 @@ _RESCALE = 0.5
 _MAX_RESCALINGS = 6
 #: Initial spacing in sd (1-D, 2-D).
 _FIRST_SPACING = {1: 0.5, 2: 1.0}
+#: A first sd below this fraction of max(|c|, prior range) is taken as unknown (the whole
+#: prior range): the lattice's finest nodes, 2^-8 of a spacing apart, would not be distinct
+#: floating-point numbers near c. A least-squares optimum on a prior bound can state such
+#: an sd (1e-13 on the log of a spread at its bound, seen in the whole-chain calibration),
+#: which is no width; every fit a grid resolves has sd far above it (1e-6 relative on the
+#: ideal benchmarks).
+_MIN_RELATIVE_SD = 1e-9
 #: Parameter sets per vectorised likelihood call.
 _CHUNK = 512
 
@@ -545,7 +553,8 @@ def grid_posterior(log_density, names, center_u, sd_u, lower_u, upper_u, *,
     center_u : ndarray, shape (k,)
         Centre of the first box (the least-squares optimum).
     sd_u : ndarray, shape (k,)
-        Its standard deviations (NaN or 0: unknown; the whole prior range is used).
+        Its standard deviations (NaN, 0 or below 1e-9 of max(|c|, prior range): unknown;
+        the whole prior range is used).
     lower_u, upper_u : ndarray, shape (k,)
         Prior bounds in the sampling space (finite).
     max_points : int, optional
@@ -571,9 +580,13 @@ def grid_posterior(log_density, names, center_u, sd_u, lower_u, upper_u, *,
         raise ValueError(f"`lower_u` {lower} and `upper_u` {upper} must be finite, lower < upper")
     max_points = MAX_POINTS[k] if max_points is None else int(max_points)
     sd = np.asarray(sd_u, dtype=float)
-    known = np.isfinite(sd) & (sd > 0)
     center = np.clip(center, lower, upper)
     span = upper - lower
+    with np.errstate(invalid="ignore"):
+        known = np.isfinite(sd) & (sd > _MIN_RELATIVE_SD * np.maximum(np.abs(center), span))
+    if np.any(np.isfinite(sd) & (sd > 0) & ~known):
+        logger.info("grid: the sd %s is below %g of the scale of its parameter, no width: "
+                    "the whole prior range there", sd, _MIN_RELATIVE_SD)
     first = _FIRST_SPACING[k]
     spent_evaluations = spent_calls = 0
 

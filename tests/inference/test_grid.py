@@ -222,3 +222,20 @@ def test_a_tiny_cap_is_reported_not_converged():
     grid = grid_posterior(_gaussian_2d, ["a", "b"], [1.01, -0.45], [0.04, 0.1], [-5, -5],
                           [5, 5], max_points=50)
     assert not grid.converged and "exceeds the cap of 50" in grid.message
+
+
+def test_a_vanishing_sd_at_a_prior_bound_is_no_width():
+    """A least-squares sd of 1e-13 on a parameter at its prior bound (the whole-chain
+    calibration's stiffness spread at its lower bound) gave a lattice whose nodes were all
+    the same floating-point number (CubicSpline: x not increasing). Taken as unknown, the
+    grid starts on the whole prior range and gives the bounded posterior of
+    test_posterior_against_a_prior_bound, quantiles element-wise to 5e-3 sd."""
+    rho, bound = 0.3, -0.5
+    density = stats.multivariate_normal([0, 0], [[1, rho], [rho, 1]]).logpdf
+    grid = grid_posterior(density, ["x", "y"], [bound, 0.1], [1e-13, 0.9], [bound, -20],
+                          [20, 20])
+    assert grid.converged
+    assert np.all(np.diff(grid.axes[0]) > 0)
+    assert_allclose(grid.quantiles_u[0], stats.truncnorm.ppf(P, bound, np.inf), rtol=0,
+                    atol=5e-3)
+    assert grid.log_evidence == pytest.approx(math.log(stats.norm.sf(bound)), abs=1e-3)
