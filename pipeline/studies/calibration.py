@@ -71,6 +71,7 @@ __all__ = [
     "run_calibration",
     "run_study",
     "study_columns",
+    "study_fit",
     "study_problem",
     "summarise",
     "truth_scene",
@@ -179,7 +180,7 @@ def truth_scene(scene: Scene, problem: FitProblem, truth: Mapping[str, float]) -
 
 def calibration_fit(scene_text: str, scene_file: str, index: int, seed: int,
                     settings: CalibrationSettings) -> dict:
-    """One fit of a study (the dask task): draw, simulate, fit; the table row.
+    """One fit of a peaks-level study (the dask task): draw, simulate, fit; the table row.
 
     Runs in a temporary directory and keeps no file; a failure of the method (no visible
     branch, the forward model, the least squares) is a row with ``status = "failed"``.
@@ -194,33 +195,63 @@ def calibration_fit(scene_text: str, scene_file: str, index: int, seed: int,
         The fit's index in the study and its seed (:func:`fit_seed`).
     settings : CalibrationSettings
     """
+    return study_fit(PEAKS_STUDY, scene_text, scene_file, index, seed, settings)
+
+
+def _simulated_peaks(scene: Scene, problem: FitProblem, truth: Mapping[str, float],
+                     noise_seed: np.random.SeedSequence):
+    """The peaks of a peaks-level fit: :func:`monofit.studies.synth.synthesize` of the truth
+    scene with the fit's noise stream; no cells of its own."""
+    return synthesize(truth_scene(scene, problem, truth), np.random.default_rng(noise_seed)), {}
+
+
+def study_fit(kind: "StudyKind", scene_text: str, scene_file: str, index: int, seed: int,
+              settings: CalibrationSettings) -> dict:
+    """One fit of a study of kind `kind`: the row of its table.
+
+    The same for every kind: the row's first cells; the seeds (``SeedSequence(seed)``
+    spawns the truth draw, the noise of the data and the fit's seed); the scene file written
+    into a temporary directory and loaded there, pinned (:func:`prepare_scene`); the truth
+    drawn from ``kind.problem``'s prior; the peaks made by ``kind.make_peaks(scene, problem,
+    truth, noise_seed)``, which returns them and the row cells of their making; the fit
+    (:func:`monofit.inference.workflow.run_fit`, its seconds in ``fit_s`` where the kind's
+    table has that column); and the posterior's cells (:func:`posterior_row`). A failure of
+    the method (no line, no visible branch, the forward model, the least squares) is a row
+    with ``status = "failed"`` and the reason. Arguments as :func:`calibration_fit`.
+    """
     from ..inference.workflow import run_fit
 
     clock = time.perf_counter()
     row: dict = {"index": int(index), "seed": int(seed), "n_draws": settings.n_draws,
                  "worker": f"{socket.gethostname()}:{os.getpid()}"}
     draw_seed, noise_seed, fitting_seed = np.random.SeedSequence(int(seed)).spawn(3)
-    with tempfile.TemporaryDirectory(prefix="monofit-calibration-") as directory:
+    with tempfile.TemporaryDirectory(prefix=f"monofit-{kind.name}-") as directory:
         path = Path(directory) / Path(scene_file).name
         path.write_text(scene_text, encoding="utf-8")
         try:
             scene = prepare_scene(load_scene(path))
-            problem = study_problem(scene)
+            problem = kind.problem(scene)
             truth = draw_truth(problem, np.random.default_rng(draw_seed))
             for name, value in truth.items():
                 row[f"{name}.truth"] = value
-            peaks = synthesize(truth_scene(scene, problem, truth),
-                               np.random.default_rng(noise_seed))
+            peaks, cells = kind.make_peaks(scene, problem, truth, noise_seed)
+            row.update(cells)
             peaks = replace(peaks, truth=MappingProxyType(dict(truth)))
             sampler = SamplerSettings(n_walkers=settings.n_walkers,
                                       max_steps=settings.max_steps, progress=False)
+            started = time.perf_counter()
             outcome = run_fit(peaks, scene, Path(directory) / "fit",
                               seed=int(fitting_seed.generate_state(1)[0]), settings=sampler,
                               n_candidates=settings.n_candidates)
+            if kind.times_fit:
+                row["fit_s"] = time.perf_counter() - started
+            if outcome.problem.names != problem.names:
+                raise FitError(f"the fit's free parameters {list(outcome.problem.names)} are "
+                               f"not the study's {list(problem.names)}")
         except (InputError, FitError, DispersionError, ValueError, RuntimeError) as exc:
             row.update(status="failed", message=f"{type(exc).__name__}: {exc}",
                        wall_s=time.perf_counter() - clock)
-            logger.warning("calibration fit %d failed: %s", index, exc)
+            logger.warning("%s calibration fit %d failed: %s", kind.name, index, exc)
             return row
     row.update(posterior_row(outcome, truth, settings))
     row["wall_s"] = time.perf_counter() - clock
@@ -535,34 +566,10 @@ def study_description(scene_path: Path, scene_text: str, scene: Scene, problem: 
     }
 
 
-def run_calibration(
-    scene_path: str | Path,
-    n: int,
-    out_dir: str | Path,
-    *,
-    study_seed: int = 1,
-    settings: CalibrationSettings | None = None,
-    scheduler: str | None = None,
-    n_workers: int = 2,
-    processes: bool = True,
-    client=None,
-    progress: Callable[[int, int, dict], None] | None = None,
-):
-    """Run (or resume, or extend) the study of a scene; returns (summary, batch, study).
-
-    The fits not yet in ``out_dir/results.csv`` run through dask (a LocalCluster of
-    `n_workers` processes, the cluster at `scheduler`, or the given `client`), each row
-    appended as its fit finishes. Writes ``study.json`` and ``results.csv``; the report is
-    :func:`monofit.reporting.calibration_page.write_calibration_report`'s.
-
-    Raises
-    ------
-    InputError
-        Bad scene or options, or ``out_dir`` holds another study.
-    """
-    return run_study(PEAKS_STUDY, scene_path, n, out_dir, study_seed=study_seed,
-                     settings=settings, scheduler=scheduler, n_workers=n_workers,
-                     processes=processes, client=client, progress=progress)
+def run_calibration(scene_path: str | Path, n: int, out_dir: str | Path, **options):
+    """Run (or resume, or extend) the peaks-level study of a scene; returns (summary, batch,
+    study). Options as :func:`run_study`."""
+    return run_study(PEAKS_STUDY, scene_path, n, out_dir, **options)
 
 
 @dataclass(frozen=True)
@@ -576,21 +583,30 @@ class StudyKind:
         ``"peaks"`` or ``"chain"`` (``study.json``'s ``kind``; dask task names).
     task : callable
         The dask task ``task(scene_text, scene_file, index, seed, settings) -> row``, a
-        module-level function.
+        module-level function: :func:`study_fit` of this kind.
     problem : callable
         ``problem(scene) -> FitProblem``: the prior the truths are drawn from (the scene
         pinned by :func:`prepare_scene`).
+    make_peaks : callable
+        ``make_peaks(scene, problem, truth, noise_seed) -> (peaks, cells)``: the data of
+        one fit from its drawn `truth` (mapping of the free parameters) and its noise
+        stream (a ``numpy.random.SeedSequence``), and the row cells of their making (a
+        dict of the kind's own columns).
     columns : callable
         ``columns(names) -> tuple of str``: the table's columns.
     describe : callable
         ``describe(scene) -> dict``: what ``study.json`` says of how the data are made.
+    times_fit : bool
+        The table has a ``fit_s`` column: the seconds of each fit.
     """
 
     name: str
     task: Callable[..., dict]
     problem: Callable[[Scene], FitProblem]
+    make_peaks: Callable[..., tuple]
     columns: Callable[[Sequence[str]], tuple[str, ...]]
     describe: Callable[[Scene], dict]
+    times_fit: bool = False
 
 
 def _peaks_description(scene: Scene) -> dict:
@@ -599,8 +615,8 @@ def _peaks_description(scene: Scene) -> dict:
 
 
 #: The peaks-level study: peaks simulated directly from the branches.
-PEAKS_STUDY = StudyKind("peaks", calibration_fit, study_problem, study_columns,
-                        _peaks_description)
+PEAKS_STUDY = StudyKind("peaks", calibration_fit, study_problem, _simulated_peaks,
+                        study_columns, _peaks_description)
 
 
 def run_study(
@@ -617,7 +633,19 @@ def run_study(
     client=None,
     progress: Callable[[int, int, dict], None] | None = None,
 ):
-    """:func:`run_calibration` for a study of kind `kind` (:class:`StudyKind`)."""
+    """Run (or resume, or extend) the study of kind `kind` (:class:`StudyKind`) of a scene;
+    returns (summary, batch, study).
+
+    The fits not yet in ``out_dir/results.csv`` run through dask (a LocalCluster of
+    `n_workers` processes, the cluster at `scheduler`, or the given `client`), each row
+    appended as its fit finishes. Writes ``study.json`` and ``results.csv``; the report is
+    :func:`monofit.reporting.calibration_page.write_calibration_report`'s.
+
+    Raises
+    ------
+    InputError
+        Bad scene or options, or ``out_dir`` holds another study.
+    """
     from ..formats.files import write_json
 
     if n < 1:

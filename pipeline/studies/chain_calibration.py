@@ -34,10 +34,6 @@ a trace, so a chain scene takes few grating periods and short records (see
 """
 from __future__ import annotations
 
-import logging
-import os
-import socket
-import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
@@ -46,28 +42,23 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..errors import FitError, InputError
+from ..errors import InputError
 from ..formats.parameters import NUISANCE_PARAMETERS
 from ..formats.peaks import Peaks
-from ..formats.scene import Scene, load_scene
+from ..formats.scene import Scene
 from ..inference.params import FitProblem, build_problem
-from ..inference.posterior import SamplerSettings
-from ..models import DispersionError, resonances
+from ..models import resonances
 from .calibration import (
     CalibrationSettings,
     StudyKind,
-    draw_truth,
-    posterior_row,
-    prepare_scene,
     run_study,
     study_columns,
+    study_fit,
 )
 from .synth_traces import THROUGH_TRACES_NOTE, default_settings, peaks_through_traces
 
 __all__ = ["CHAIN_COLUMNS", "CHAIN_STUDY", "chain_fit", "chain_problem", "chain_truth_scene",
            "run_chain_calibration"]
-
-logger = logging.getLogger(__name__)
 
 #: Columns of a chain study's table after the peaks-level study's: the seconds of the traces
 #: (simulation and extraction, :func:`monofit.studies.synth_traces.peaks_through_traces`) and
@@ -148,50 +139,25 @@ def chain_fit(scene_text: str, scene_file: str, index: int, seed: int,
               settings: CalibrationSettings) -> dict:
     """One fit of a chain study (the dask task): draw, simulate traces, extract, fit.
 
-    Runs in a temporary directory and keeps no file; a failure of the method (no line
-    extracted, the forward model, the least squares) is a row with ``status = "failed"``.
-    Arguments as :func:`monofit.studies.calibration.calibration_fit`.
+    :func:`monofit.studies.calibration.study_fit` of :data:`CHAIN_STUDY`: a failure of the
+    method (no line extracted, the forward model, the least squares) is a row with
+    ``status = "failed"``. Arguments as :func:`monofit.studies.calibration.calibration_fit`.
     """
-    from ..inference.workflow import run_fit
+    return study_fit(CHAIN_STUDY, scene_text, scene_file, index, seed, settings)
 
-    clock = time.perf_counter()
-    row: dict = {"index": int(index), "seed": int(seed), "n_draws": settings.n_draws,
-                 "worker": f"{socket.gethostname()}:{os.getpid()}"}
-    draw_seed, noise_seed, fitting_seed = np.random.SeedSequence(int(seed)).spawn(3)
-    with tempfile.TemporaryDirectory(prefix="monofit-chain-") as directory:
-        path = Path(directory) / Path(scene_file).name
-        path.write_text(scene_text, encoding="utf-8")
-        try:
-            scene = prepare_scene(load_scene(path))
-            problem = chain_problem(scene)
-            truth = draw_truth(problem, np.random.default_rng(draw_seed))
-            for name, value in truth.items():
-                row[f"{name}.truth"] = value
-            started = time.perf_counter()
-            peaks, _ = peaks_through_traces(
-                chain_truth_scene(scene, problem, truth), seed=_noise_seed(noise_seed))
-            row["traces_s"] = time.perf_counter() - started
-            if peaks.fwhm_Hz is not None:
-                row["median_fwhm_over_f"] = float(np.median(peaks.fwhm_Hz / peaks.f_Hz))
-            peaks = replace(peaks, truth=MappingProxyType(dict(truth)))
-            sampler = SamplerSettings(n_walkers=settings.n_walkers,
-                                      max_steps=settings.max_steps, progress=False)
-            started = time.perf_counter()
-            outcome = run_fit(peaks, scene, Path(directory) / "fit",
-                              seed=_noise_seed(fitting_seed), settings=sampler,
-                              n_candidates=settings.n_candidates)
-            row["fit_s"] = time.perf_counter() - started
-            if outcome.problem.names != problem.names:
-                raise FitError(f"the fit's free parameters {list(outcome.problem.names)} are "
-                               f"not the study's {list(problem.names)}")
-        except (InputError, FitError, DispersionError, ValueError, RuntimeError) as exc:
-            row.update(status="failed", message=f"{type(exc).__name__}: {exc}",
-                       wall_s=time.perf_counter() - clock)
-            logger.warning("chain calibration fit %d failed: %s", index, exc)
-            return row
-    row.update(posterior_row(outcome, truth, settings))
-    row["wall_s"] = time.perf_counter() - clock
-    return row
+
+def _peaks_through_traces(scene: Scene, problem: FitProblem, truth: Mapping[str, float],
+                          noise_seed: np.random.SeedSequence):
+    """The peaks of a chain fit: the truth scene's lab traces, seeded by the fit's noise
+    stream, extracted (:func:`monofit.studies.synth_traces.peaks_through_traces`); the
+    cells ``traces_s`` and ``median_fwhm_over_f``."""
+    started = time.perf_counter()
+    peaks, _ = peaks_through_traces(chain_truth_scene(scene, problem, truth),
+                                    seed=_noise_seed(noise_seed))
+    cells = {"traces_s": time.perf_counter() - started}
+    if peaks.fwhm_Hz is not None:
+        cells["median_fwhm_over_f"] = float(np.median(peaks.fwhm_Hz / peaks.f_Hz))
+    return peaks, cells
 
 
 def _chain_description(scene: Scene) -> dict:
@@ -206,10 +172,11 @@ def _chain_description(scene: Scene) -> dict:
 
 
 #: The whole-chain study.
-CHAIN_STUDY = StudyKind("chain", chain_fit, chain_problem, chain_columns, _chain_description)
+CHAIN_STUDY = StudyKind("chain", chain_fit, chain_problem, _peaks_through_traces,
+                        chain_columns, _chain_description, times_fit=True)
 
 
 def run_chain_calibration(scene_path: str | Path, n: int, out_dir: str | Path, **options):
     """Run (or resume, or extend) the chain study of a scene; returns (summary, batch,
-    study). Options as :func:`monofit.studies.calibration.run_calibration`."""
+    study). Options as :func:`monofit.studies.calibration.run_study`."""
     return run_study(CHAIN_STUDY, scene_path, n, out_dir, **options)
