@@ -112,6 +112,18 @@ added in quadrature where the record has spots (a line no wider than its pole, h
 2 h). It enters as any modelled width, the Gaussian N(Gamma_i; Gamma_b, t_i) above; the
 detectability keeps the pole's quality factor.
 
+A record's damped-sinusoid fit of a spread line (not a pole) reports neither the ``|Z|^2``
+peak nor the Voigt width exactly: its centre and FWHM are the exponential nearest the
+record's line over the fitted window, and the probe mixes the substrate's and the sphere
+tops' displacements. Measured on noiseless lab traces, the misfit is up to 0.3 sigma_s in
+the centre and 0.7 sigma_s in the FWHM, sigma_s = s Re f / 2 the spheres' frequency sd
+(:mod:`monofit.inference.spread_widths`, "The shape misfit"). For peaks fitted to records
+(trace-made, :func:`monofit.inference.params.made_from_a_response`, or ``origin =
+measured``) each peak's s_i and t_i therefore gain, in quadrature, the misfit sds
+c_f sigma_s and c_w sigma_s (c_f = 0.17, c_w = 0.28, the measured RMS; tapered to 0 on
+lines the spread hardly broadens) of the branch nearest it in frequency. Peaks made on the
+solver's branches (the direct path) have no misfit and no such term.
+
 Bulk-wave lines
 ---------------
 With ``bulk_line_fraction`` among the parameters (measured or trace-made peaks,
@@ -157,8 +169,8 @@ from ..models.broadening import broadened_lines_of_sets
 from ..models.bulk_lines import BULK_LINES
 from ..models.leaky import DEFAULT_WIDTH
 from ..models.names import LEAKY_MODELS
-from .params import FitProblem
-from .spread_widths import spread_gaussian_fwhm
+from .params import FitProblem, made_from_a_response
+from .spread_widths import spread_gaussian_fwhm, spread_shape_misfit
 from .visibility import line_detectability, visibility_weight
 from .walkoff import voigt_fwhm, walkoff_fwhm
 
@@ -329,6 +341,11 @@ class PeakLikelihood:
         self.f = np.asarray(peaks.f_Hz, dtype=float)
         self.sigma = None if peaks.sigma_Hz is None else np.asarray(peaks.sigma_Hz, float)
         self.fwhm = None if peaks.fwhm_Hz is None else np.asarray(peaks.fwhm_Hz, float)
+        #: The peaks were fitted to records (trace-made or measured): a spread line's
+        #: centre and width then carry the shape misfit (module docstring, "A stiffness
+        #: spread").
+        self.from_records = (made_from_a_response(peaks)
+                             or getattr(peaks, "origin", None) == "measured")
         self.fwhm_sigma = (None if peaks.fwhm_sigma_Hz is None
                            else np.asarray(peaks.fwhm_sigma_Hz, float))
         self.above_shear_line = peaks_above_shear_line(peaks.k_rad_per_m, peaks.f_Hz,
@@ -677,6 +694,22 @@ class PeakLikelihood:
         out[tuple(index[found] for index in where)] = 2.0 * math.pi * lines[found]
         return out
 
+    def _shape_misfit(self, spread, pole_f_Hz, gauss_fwhm_Hz, f_model):
+        """The shape misfit's sds (Hz) of each peak's centre and FWHM, each shape
+        (n_sets, n_peaks) (module docstring, "A stiffness spread";
+        :func:`monofit.inference.spread_widths.spread_shape_misfit`): those of the branch
+        nearest the peak in frequency (0 where there is none)."""
+        spread = np.asarray(spread, float)[:, None, None]
+        centre, fwhm = spread_shape_misfit(spread, pole_f_Hz, gauss_fwhm_Hz)
+        with np.errstate(invalid="ignore"):
+            gap = np.abs(self.f[None, :, None] - f_model)
+        gap = np.where(np.isnan(gap), np.inf, gap)
+        nearest = np.argmin(gap, axis=-1)[..., None]
+        have = np.isfinite(np.take_along_axis(gap, nearest, axis=-1)[..., 0])
+        pick = [np.where(have, np.nan_to_num(np.take_along_axis(v, nearest, axis=-1)[..., 0]),
+                         0.0) for v in (centre, fwhm)]
+        return pick[0], pick[1]
+
     # ------------------------------------------------------------------ the likelihood
 
     def terms(self, u, width_floor: float = 0.0) -> PeakTerms:
@@ -708,12 +741,16 @@ class PeakLikelihood:
         if np.iscomplexobj(f_complex):
             f_model = np.where(np.isnan(f_complex.imag), np.nan, f_model)
         gauss = None
+        shape = None
         if pole_halfwidth is not None:
             # the record's width of a spread line: the Voigt of the mean pole's Lorentzian
             # and the spread's Gaussian, not the |<H>|^2 width (module docstring)
             gauss = spread_gaussian_fwhm(halfwidth, pole_halfwidth)
             halfwidth = np.where(gauss > 0, np.clip(pole_halfwidth, 0.0, None), halfwidth)
             gauss = np.nan_to_num(gauss, nan=0.0)
+            if self.from_records:
+                shape = self._shape_misfit(values["stiffness_spread"], pole.real, gauss,
+                                           f_model)
         if velocity is not None:
             # the record's width: the sample's Lorentzian and the walk-off Gaussian
             walkoff = np.nan_to_num(walkoff_fwhm(velocity, self.walkoff_width_m), nan=0.0)
@@ -740,6 +777,10 @@ class PeakLikelihood:
                 fwhm_width = np.sqrt(fwhm_width2)
             else:
                 fwhm_width = 2.0 * width  # Cramer-Rao: sigma(FWHM) = 2 sigma(f)
+        if shape is not None:
+            width = np.sqrt(width**2 + shape[0] ** 2)
+            if fwhm_width is not None:
+                fwhm_width = np.sqrt(fwhm_width**2 + shape[1] ** 2)
 
         with np.errstate(invalid="ignore", divide="ignore"):
             z = (self.f[None, :, None] - f_model) / width[:, :, None]

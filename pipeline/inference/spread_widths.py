@@ -29,6 +29,35 @@ Lorentzian, increasing) gives y, hence sigma = h / (sqrt(2) x_h(y)), and the rec
 line; for a line near an avoided crossing, which is not one, it maps the ``|H|^2`` width by
 the same rule. A line narrower than its mean pole (h <= L: a hybrid line near a crossing)
 has no Gaussian part: it keeps its half width h.
+
+The shape misfit
+----------------
+A record's line is fitted as a damped sinusoid a exp(-gamma t) cos(2 pi f t + phi) from the
+settling time t_0 to the record's end T. For a line that is not a pole (a spread line) the
+fit returns the pseudo-true values: the (f, gamma) of the exponential nearest the signal in
+the least-squares sense over [t_0, T], the maximum over z = -gamma + 2 pi i f of ``|<exp(z
+t), s>|^2 / ||exp(z t)||^2``. For an ensemble of damped sinusoids (a lognormal spread of
+poles F_j = F exp(b xi_j), xi ~ N(0, 1)) that is a two-variable maximisation with closed-
+form integrals; in the limit b -> 0 it returns the pole (the Lorentzian: f = Re F, FWHM = 2
+Im F), and for small b the centre moves by Re F (b^2 / 2 - the chirp of the envelope, -(2
+pi)^2 Re F Im F b^2 <t>, the spheres with higher f decaying faster), which depends on the
+window: at s = 0.07 an exponential fitted from 2 ns reads the FWHM 11.0 MHz, from 21 ns
+14.4 MHz (the envelope's log slope grows with t). The sample's record line is, however, no
+ensemble of independent poles: the probe sees (1 - phi) w_0 + phi Z of the collective
+response (the substrate's displacement interferes with the sphere tops'), whose line shape
+depends on the detuning from the Rayleigh-like branch. Against the extraction of noiseless
+lab traces of silica-spread-five-periods (29 sphere lines below) the ensemble-of-poles
+record line with b = s / 2 (the free sphere, f ~ K^(1/2)), from the mean pole and over the
+extraction's window, does better than the ``|<H>|^2`` peak and Voigt width at 2 to 8 um
+(RMS 0.13 against 0.19 sigma_s in the centre, 0.15 against 0.27 in the FWHM) but two to
+four times worse near the crossing at 14 and 20 um (0.39 and 1.1 against 0.12 and 0.31),
+and it needs the record's window, which a measured peaks file does not state. So the
+likelihood keeps the broadened line and states the misfit: per line an sd c_f sigma_s of
+its centre and c_w sigma_s of its FWHM (:func:`spread_shape_misfit`), added in quadrature
+to the peak's sigmas where the peaks come from records (trace-made or measured). The
+offsets are +0.07 to +0.32 sigma_s on the sphere lines at 2 to 8 um (the line below the
+Rayleigh-like branch) and -0.19 to +0.15 near the crossing (14, 20 um), so c_f is not a
+random error of each line alone; it is the measured RMS.
 """
 from __future__ import annotations
 
@@ -37,7 +66,22 @@ import math
 import numpy as np
 from scipy.special import wofz
 
-__all__ = ["GAUSS_FWHM_PER_SD", "faddeeva_power_half_width", "spread_gaussian_fwhm"]
+#: c_f: the sd of the misfit between the centre a damped-sinusoid fit reports for a spread
+#: line and the model's broadened line (the peak of ``|<H>|^2``), over the spheres'
+#: frequency sd sigma_s = s f / 2 (module docstring, "The shape misfit"): the RMS of
+#: (f_extracted - f_model) / sigma_s over noiseless lab traces of
+#: silica-spread-five-periods (29 lines: w 0.04 to 0.1 J/m^2, s 0.03 to 0.15, 2 to 20 um;
+#: mean +0.10, largest 0.32).
+SHAPE_CENTRE_MISFIT = 0.17
+#: c_w: the same for the FWHM against the Voigt width of :func:`spread_gaussian_fwhm`
+#: (RMS 0.28; mean +0.04, largest 0.66).
+SHAPE_WIDTH_MISFIT = 0.28
+#: The misfit tapers linearly to zero on lines whose spread Gaussian sd is below this
+#: fraction of sigma_s (Rayleigh-like lines the spread hardly broadens).
+SHAPE_TAPER = 0.1
+
+__all__ = ["GAUSS_FWHM_PER_SD", "SHAPE_CENTRE_MISFIT", "SHAPE_TAPER", "SHAPE_WIDTH_MISFIT",
+           "faddeeva_power_half_width", "spread_gaussian_fwhm", "spread_shape_misfit"]
 
 #: FWHM of a Gaussian over its standard deviation, 2 sqrt(2 ln 2).
 GAUSS_FWHM_PER_SD = 2.0 * math.sqrt(2.0 * math.log(2.0))
@@ -88,3 +132,33 @@ def spread_gaussian_fwhm(power_half_width_Hz, lorentz_half_width_Hz) -> np.ndarr
     x_h = np.interp(y, _Y, _X)
     sigma = h / (math.sqrt(2.0) * x_h)
     return np.where(np.isnan(h), np.nan, np.where(r < 1.0, GAUSS_FWHM_PER_SD * sigma, 0.0))
+
+
+def spread_shape_misfit(spread, pole_f_Hz, gaussian_fwhm_Hz):
+    """The sds (Hz) of the shape misfit of spread lines (module docstring, "The shape
+    misfit"), element-wise.
+
+    Parameters
+    ----------
+    spread : array_like
+        s, the sd of ln K (``stiffness_spread``).
+    pole_f_Hz : array_like
+        Re f of the mean sphere's pole (Hz).
+    gaussian_fwhm_Hz : array_like
+        The spread's Gaussian FWHM of the line (:func:`spread_gaussian_fwhm`; 0 for a line
+        without a Gaussian part), broadcast together.
+
+    Returns
+    -------
+    centre_sd, fwhm_sd : ndarray
+        c_f w sigma_s and c_w w sigma_s, sigma_s = s Re f / 2 the spheres' frequency sd and
+        w = min(1, sigma_G / (SHAPE_TAPER sigma_s)) the taper (sigma_G the Gaussian sd);
+        0 where there is no Gaussian part or no spread; NaN where the pole is NaN.
+    """
+    nominal = 0.5 * np.abs(np.asarray(spread, float)) * np.asarray(pole_f_Hz, float)
+    sigma_g = np.asarray(gaussian_fwhm_Hz, float) / GAUSS_FWHM_PER_SD
+    with np.errstate(invalid="ignore", divide="ignore"):
+        weight = np.where(nominal > 0, np.clip(sigma_g / (SHAPE_TAPER * nominal), 0.0, 1.0),
+                          0.0)
+    scale = np.where(np.isnan(nominal), np.nan, weight * np.nan_to_num(nominal))
+    return SHAPE_CENTRE_MISFIT * scale, SHAPE_WIDTH_MISFIT * scale
