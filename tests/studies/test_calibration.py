@@ -188,3 +188,24 @@ def test_study_on_a_local_cluster_resumes_after_an_interruption(scene_path, tmp_
     # a different study into the same directory is refused
     with pytest.raises(InputError, match="holds a study"):
         run_calibration(scene_path, 4, out, settings=TINY, study_seed=2, client=None)
+
+
+@pytest.mark.slow
+def test_a_committed_peaks_study_fit_is_reproduced_cell_for_cell():
+    """Fit 3 of the committed silica-isolated study, rerun from its seed through the
+    shared study_fit: every cell of its row but the timing and the worker is the table's
+    (the truth drawn, the least squares, the posterior's quantiles, coverage and rank)."""
+    from helpers.paths import ROOT
+    from monofit.studies.batch import format_cell
+    from monofit.studies.calibration import calibration_fit
+
+    folder = ROOT / "reports" / "calibration" / "silica-isolated"
+    with open(folder / "results.csv", newline="", encoding="utf-8") as handle:
+        stored = {row["index"]: row for row in csv.DictReader(handle)}["3"]
+    path = ROOT / "data_synthetic" / "scenes" / "silica-isolated.toml"
+    row = calibration_fit(path.read_text(encoding="utf-8"), path.name, 3, fit_seed(1, 3),
+                          CalibrationSettings())
+    cells = {key: format_cell(value) for key, value in row.items()
+             if key not in ("wall_s", "worker")}
+    assert cells == {key: stored[key] for key in cells}
+    assert "K_N_N_per_m.median" in cells and "K_S_N_per_m.rank" in cells
