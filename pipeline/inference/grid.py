@@ -108,7 +108,7 @@ _RESCALE = 0.5
 _MAX_RESCALINGS = 6
 #: Initial spacing in sd (1-D, 2-D).
 _FIRST_SPACING = {1: 0.5, 2: 1.0}
-#: A first sd below this fraction of max(|c|, prior range) is taken as unknown (the whole
+#: A first sd below this fraction of max(abs(c), prior range) is taken as unknown (the whole
 #: prior range): the lattice's finest nodes, 2^-8 of a spacing apart, would not be distinct
 #: floating-point numbers near c. A least-squares optimum on a prior bound can state such
 #: an sd (1e-13 on the log of a spread at its bound, seen in the whole-chain calibration),
@@ -553,8 +553,8 @@ def grid_posterior(log_density, names, center_u, sd_u, lower_u, upper_u, *,
     center_u : ndarray, shape (k,)
         Centre of the first box (the least-squares optimum).
     sd_u : ndarray, shape (k,)
-        Its standard deviations (NaN, 0 or below 1e-9 of max(|c|, prior range): unknown;
-        the whole prior range is used).
+        Its standard deviations (NaN, 0 or below 1e-9 of the larger of the centre's modulus
+        and the prior range: unknown; the whole prior range is used).
     lower_u, upper_u : ndarray, shape (k,)
         Prior bounds in the sampling space (finite).
     max_points : int, optional
