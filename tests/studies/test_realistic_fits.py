@@ -16,13 +16,6 @@ from monofit.formats.benchmarks import benchmark_files, benchmark_names
 #: Scenes whose fit misses a truth on the committed code and datasets, and why (measured:
 #: docs/benchmarks-realistic.md).
 KNOWN_MISSES = {
-    "silica-isolated-spread": (
-        "the spread is recovered (0.0724 [0.0686, 0.0750]), but w and the springs sit 2.4 sd "
-        "high: the extracted sphere lines lie 0.4-0.7 % above the broadened lines at 3-10 um"),
-    "silica-substrate-off-nominal": (
-        "the sphere lines' frequencies as on silica-isolated-spread: with the speeds free the "
-        "stiffness candidate takes the offset up by K_S 2.6 times the truth and speeds 0.9 % "
-        "low"),
     "silica-weak-sphere-springs": (
         "the vertical probe extracts the vertical branch only: K_S and G_S are not seen, and "
         "the parameterisation chosen ties them to K_N and G_N by Mindlin's ratio (0.91, the "
