@@ -510,7 +510,7 @@ def _search(setting, basis, residual, peaks, rate0, k_max, score, pad_factor, pr
     fits: dict[int, _Fit] = {0: setting.refine([], [], rate0)}
     plain: dict[int, _Fit] = {0: fits[0]} if gaussian else {}
     scores = [(0, score(fits[0].rss, n_samples, fits[0].size))]
-    best, best_score = 0, scores[0][1]
+    best_score = scores[0][1]
     for k in range(1, k_max + 1):
         starts = [_pencil_start(setting, basis, residual, k, peaks, rate0)]
         starts.append(_residual_start(setting, fits[k - 1], pad_factor))

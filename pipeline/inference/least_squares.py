@@ -49,8 +49,8 @@ ValueError; at the wavenumbers solved leaky the poles' complex derivatives give 
 frequency (Re) and, with measured widths, the width (Im) residuals' rows. On a film-coated
 substrate the same holds: the springs enter D only through the sphere block, so D_theta is
 the bare substrate's, and the branch derivatives are taken at the layered half-space's
-bound roots and at its leaky poles (the outgoing sheet through the layers) alike. ``python tests/helpers/bench_jacobian.py`` compares
-the two in one process.
+bound roots and at its leaky poles (the outgoing sheet through the layers) alike.
+``python tests/helpers/bench_jacobian.py`` compares the two in one process.
 
 A cheap local look. With ``local="levenberg-marquardt"`` stage 2 is the refinement itself
 instead of Nelder-Mead: from each start (with no Latin-hypercube candidates: the given
@@ -58,13 +58,13 @@ start), with the branch assignment recomputed at its end point and the refinemen
 until the assignment holds (at most 5 rounds; a round that lowers the exact ln L ends it;
 where a refinement fails, too few peaks on a branch at its start or no convergence within
 its budget of ``refine_budget (ndim + 1)`` evaluations, a ``FitError`` says so: the
-comparison then decides whether a Nelder-Mead look is worth it). It is the parameterisation comparison's look at a candidate nested in a fitted
-one, from that one's optimum (:mod:`monofit.inference.param_choice`): there the branch
-assignment is already the right one, the refinement's Levenberg-Marquardt steps reach the
-optimum of that valley in a few Jacobians where Nelder-Mead needs hundreds of likelihood
-calls, and, since the refinement never ends more than 0.01 below its start in ln L, the
-richer candidate cannot end below the simpler one. The nuisance parameters stay at the
-start's values (the refinement holds them).
+comparison then decides whether a Nelder-Mead look is worth it). It is the parameterisation
+comparison's look at a candidate nested in a fitted one, from that one's optimum
+(:mod:`monofit.inference.param_choice`): there the branch assignment is already the right
+one, the refinement's Levenberg-Marquardt steps reach the optimum of that valley in a few
+Jacobians where Nelder-Mead needs hundreds of likelihood calls, and, since the refinement
+never ends more than 0.01 below its start in ln L, the richer candidate cannot end below the
+simpler one. The nuisance parameters stay at the start's values (the refinement holds them).
 
 A parameter the data cannot see leaves the covariance singular: its standard error is
 None, and the posterior (:mod:`monofit.inference.posterior`) reports it unconstrained.
@@ -80,9 +80,9 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
 
 import lmfit
 import numpy as np
@@ -96,7 +96,8 @@ from ..models.names import LADDER
 from .likelihood import PeakLikelihood
 from .params import FitProblem
 
-__all__ = ["JACOBIANS", "LOCAL_METHODS", "LeastSquaresResult", "SMOOTHING_SCHEDULE", "least_squares"]
+__all__ = ["JACOBIANS", "LOCAL_METHODS", "LeastSquaresResult", "SMOOTHING_SCHEDULE",
+           "least_squares"]
 
 logger = logging.getLogger(__name__)
 
@@ -312,7 +313,8 @@ def least_squares(
     for i, parameter in enumerate(problem.free):
         s = stderr_u[i]
         stderr[parameter.name] = (
-            None if not np.isfinite(s) else float(values[parameter.name] * s if parameter.log else s)
+            None if not np.isfinite(s)
+            else float(values[parameter.name] * s if parameter.log else s)
         )
     for name, value in problem.derived({k: np.array([v]) for k, v in values.items()}).items():
         values[name] = float(value[0])

@@ -887,8 +887,7 @@ class PeakLikelihood:
         """The branches' columns padded to :attr:`n_branch_columns` (so that the bulk lines
         keep their columns from one parameter set to the next), then the bulk lines'."""
         n = f_model.shape[-1]
-        if n > self.n_branch_columns:
-            self.n_branch_columns = n
+        self.n_branch_columns = max(self.n_branch_columns, n)
         pad = ((0, 0), (0, 0), (0, self.n_branch_columns - n))
         f_model = np.pad(f_model, pad, constant_values=np.nan)
         halfwidth = np.pad(halfwidth, pad, constant_values=np.nan)

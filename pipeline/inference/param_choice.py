@@ -929,7 +929,7 @@ def _in_child(function):
             payload = ("value", function())
         except (InputError, FitError, DispersionError) as exc:
             payload = ("error", exc)
-        except Exception as exc:   # reported to the parent, which says so
+        except Exception as exc:  # noqa: BLE001 -- reported to the parent, which says so
             payload = ("failed", f"{type(exc).__name__}: {exc}")
         buffer = io.BytesIO()
         pickler = pickle.Pickler(buffer, protocol=pickle.HIGHEST_PROTOCOL)

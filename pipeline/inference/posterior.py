@@ -27,7 +27,8 @@ integrated autocorrelation time tau of every parameter is estimated from the who
 (emcee's ``integrated_time``); the run stops when, for every parameter, the chain is at
 least ``tau_factor`` (50) tau long and tau changed by less than ``tau_rtol`` (2 %) since the
 previous check (the estimate itself scatters by 1-3 % between checks 100 steps apart, so a
-1 % rule mostly waits for a lucky check). At ``max_steps`` it stops anyway and reports ``converged = False``.
+1 % rule mostly waits for a lucky check). At ``max_steps`` it stops anyway and reports
+``converged = False``.
 Then the first 2 max(tau) steps are discarded as burn-in and the rest thinned by
 min(tau) / 2 for the samples; arviz gives the bulk effective sample size and the
 rank-normalised split R-hat, treating each walker as a chain (approximate for an ensemble,
@@ -226,7 +227,7 @@ class BufferedHDFBackend(emcee.backends.HDFBackend):
             g["log_prob"][start:stop] = np.stack([step[1] for step in self._buffer])
             g["accepted"][:] += np.sum([step[2] for step in self._buffer], axis=0)
             for i, v in enumerate(self._buffer[-1][3]):
-                g.attrs["random_state_{0}".format(i)] = v
+                g.attrs[f"random_state_{i}"] = v
             g.attrs["iteration"] = stop
         self._buffer = []
 
@@ -311,7 +312,8 @@ def sample_posterior(
         logger.info("resuming the chain in %s at step %d", path, resumed_from)
     else:
         sampler.random_state = np.random.RandomState(np.random.MT19937(seeds[1])).get_state()
-        state = _initial_ball(log_posterior, u_start, stderr_u, settings, np.random.default_rng(seeds[0]))
+        state = _initial_ball(log_posterior, u_start, stderr_u, settings,
+                              np.random.default_rng(seeds[0]))
 
     likelihood = log_posterior.likelihood
     calls_before = likelihood.n_calls
@@ -373,8 +375,8 @@ def _run_until_converged(sampler, backend, state, settings: SamplerSettings,
         while not converged and step < settings.max_steps:
             target = min(settings.max_steps,
                          (step // settings.check_every + 1) * settings.check_every)
-            for i, state in enumerate(sampler.sample(state, iterations=target - step,
-                                                     store=True)):
+            steps = sampler.sample(state, iterations=target - step, store=True)
+            for i, state in enumerate(steps):  # noqa: PLR1704 (the next run starts from it)
                 if bar is not None:
                     bar.update(1)
                 elif time.perf_counter() - last_line >= PROGRESS_INTERVAL_S:
@@ -688,15 +690,14 @@ def write_draws(path: str | Path, posterior: PosteriorResult, fingerprint: str =
     (group ``mcmc``), atomically, replacing what was there."""
     chain = posterior.chain_u
     n_steps, n_walkers, ndim = chain.shape
-    with atomic_path(Path(path)) as temporary:
-        with h5py.File(temporary, "w") as stream:
-            stream.attrs[_FINGERPRINT_ATTR] = fingerprint
-            group = stream.create_group(CHAIN_GROUP)
-            group.attrs["version"] = f"monofit ({posterior.method} draws)"
-            group.attrs["nwalkers"] = n_walkers
-            group.attrs["ndim"] = ndim
-            group.attrs["has_blobs"] = False
-            group.attrs["iteration"] = n_steps
-            group.create_dataset("chain", data=chain)
-            group.create_dataset("log_prob", data=posterior.log_prob)
-            group.create_dataset("accepted", data=posterior.accepted)
+    with atomic_path(Path(path)) as temporary, h5py.File(temporary, "w") as stream:
+        stream.attrs[_FINGERPRINT_ATTR] = fingerprint
+        group = stream.create_group(CHAIN_GROUP)
+        group.attrs["version"] = f"monofit ({posterior.method} draws)"
+        group.attrs["nwalkers"] = n_walkers
+        group.attrs["ndim"] = ndim
+        group.attrs["has_blobs"] = False
+        group.attrs["iteration"] = n_steps
+        group.create_dataset("chain", data=chain)
+        group.create_dataset("log_prob", data=posterior.log_prob)
+        group.create_dataset("accepted", data=posterior.accepted)

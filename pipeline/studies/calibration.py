@@ -205,7 +205,7 @@ def _simulated_peaks(scene: Scene, problem: FitProblem, truth: Mapping[str, floa
     return synthesize(truth_scene(scene, problem, truth), np.random.default_rng(noise_seed)), {}
 
 
-def study_fit(kind: "StudyKind", scene_text: str, scene_file: str, index: int, seed: int,
+def study_fit(kind: StudyKind, scene_text: str, scene_file: str, index: int, seed: int,
               settings: CalibrationSettings) -> dict:
     """One fit of a study of kind `kind`: the row of its table.
 

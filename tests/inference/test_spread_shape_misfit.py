@@ -43,8 +43,8 @@ def test_misfit_closed_form_and_taper():
 
 
 def _peaks_and_problem(records: bool):
-    from monofit.studies.chain_calibration import _stand_in_peaks
     from monofit.studies.calibration import prepare_scene
+    from monofit.studies.chain_calibration import _stand_in_peaks
 
     scene = prepare_scene(load_scene(SCENE_FILE))
     peaks = _stand_in_peaks(scene)

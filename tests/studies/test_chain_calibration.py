@@ -65,7 +65,8 @@ def test_a_free_jitter_or_outlier_fraction_is_refused(tmp_path):
     with pytest.raises(InputError, match="jitter_Hz is free"):
         chain.chain_problem(prepare_scene(load_scene(jitter)))
     outliers = _scene(tmp_path, "[fit.stiffness_spread]",
-                      "[fit.outlier_fraction]\nfixed = false\nvalue = 0.05\nmin = 0.0\nmax = 0.5\n\n"
+                      "[fit.outlier_fraction]\nfixed = false\nvalue = 0.05\nmin = 0.0\n"
+                      "max = 0.5\n\n"
                       "[fit.stiffness_spread]", name="outliers.toml")
     with pytest.raises(InputError, match="outlier_fraction is free"):
         chain.chain_problem(prepare_scene(load_scene(outliers)))
