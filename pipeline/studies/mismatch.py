@@ -161,14 +161,8 @@ def mismatch_fit(scene_text: str, scene_file: str, index: int, seed: int,
                 row[f"{name}.truth"] = value
             w_ln = drawn[_W] * (MINOR_FACTOR ** (1.0 - MAJOR_FRACTION) / _mean_factor()) ** 3
             row["w_mean_ln_K.truth"] = w_ln
-            mean_scene = chain_truth_scene(scene, problem, drawn)
-            started = time.perf_counter()
-            peaks, _ = peaks_through_traces(mean_scene,
-                                            seed=int(noise_seed.generate_state(1)[0]),
-                                            sample=mixture_sample(mean_scene.monolayer))
-            row["traces_s"] = time.perf_counter() - started
-            if peaks.fwhm_Hz is not None:
-                row["median_fwhm_over_f"] = float(np.median(peaks.fwhm_Hz / peaks.f_Hz))
+            peaks, cells = _mixture_peaks(scene, problem, drawn, noise_seed)
+            row.update(cells)
             sampler = SamplerSettings(n_walkers=settings.n_walkers,
                                       max_steps=settings.max_steps, progress=False)
             started = time.perf_counter()
@@ -198,6 +192,21 @@ def mismatch_fit(scene_text: str, scene_file: str, index: int, seed: int,
     return row
 
 
+def _mixture_peaks(scene: Scene, problem, drawn: Mapping[str, float],
+                   noise_seed: np.random.SeedSequence):
+    """The peaks of a mismatch fit: lab traces of the mixture whose mean springs are the
+    drawn truth's, seeded by the fit's noise stream, extracted; the cells ``traces_s`` and
+    ``median_fwhm_over_f`` (as the chain study's)."""
+    mean_scene = chain_truth_scene(scene, problem, drawn)
+    started = time.perf_counter()
+    peaks, _ = peaks_through_traces(mean_scene, seed=int(noise_seed.generate_state(1)[0]),
+                                    sample=mixture_sample(mean_scene.monolayer))
+    cells = {"traces_s": time.perf_counter() - started}
+    if peaks.fwhm_Hz is not None:
+        cells["median_fwhm_over_f"] = float(np.median(peaks.fwhm_Hz / peaks.f_Hz))
+    return peaks, cells
+
+
 def _mismatch_description(scene: Scene) -> dict:
     measurement = scene.measurement
     return {
@@ -214,8 +223,8 @@ def _mismatch_description(scene: Scene) -> dict:
 
 
 #: The mismatch study.
-MISMATCH_STUDY = StudyKind("mismatch", mismatch_fit, _mismatch_problem, mismatch_columns,
-                           _mismatch_description)
+MISMATCH_STUDY = StudyKind("mismatch", mismatch_fit, _mismatch_problem, _mixture_peaks,
+                           mismatch_columns, _mismatch_description, times_fit=True)
 
 
 def run_mismatch_study(scene_path: str | Path, n: int, out_dir: str | Path, **options):
