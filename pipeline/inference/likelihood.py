@@ -47,10 +47,9 @@ wavenumber with such a peak (:attr:`PeakLikelihood.leaky_k`; elastic models and
 ``stitched``, on the bare or film-coated half-space) the forward call is the leaky solve,
 which returns the bound branches and the leaky ones together, f_b = Re f_b + i Im f_b (Hz),
 Im f_b >= 0 the half width at half maximum (0 for a bound branch on lossless contacts).
-Re f_b is the line
-frequency in N(f_i; Re f_b, s_i); the detectability is w_b = (as above, with v_b from the
-moduli of the complex amplitudes) x g_b, g_b = 1 / (1 + (Q_min / Q_b)^4) the line
-detectability of its quality factor Q_b = Re f_b / (2 Im f_b), Q_min = 3
+Re f_b is the line frequency in N(f_i; Re f_b, s_i); the detectability is w_b = (as above,
+with v_b from the moduli of the complex amplitudes) x g_b, g_b = 1 / (1 + (Q_min / Q_b)^4)
+the line detectability of its quality factor Q_b = Re f_b / (2 Im f_b), Q_min = 3
 (`monofit.inference.visibility.line_detectability`; g = 1 for a bound line). Wavenumbers
 without such a peak keep the bound solve, so that without peaks above c_T k the likelihood
 is the one above, bit for bit. ``leaky=True`` solves leaky at every wavenumber,
