@@ -92,6 +92,26 @@ def _substrate_stiffness(monolayer: Monolayer, k: np.ndarray, omega: np.ndarray)
     return S[..., 0, 0], S[..., 0, 1], S[..., 1, 1]
 
 
+def _response_arguments(k, f_Hz, model, decay_per_s):
+    """The checked arguments of :func:`response` and :func:`mixture_response`: (k, f,
+    omega, lattice), omega = 2 pi f - i decay_per_s; ValueError on bad arguments, and on a
+    model with a rigid substrate (the response is the elastic half-space's)."""
+    if model not in MODELS:
+        raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
+    k = check_wavenumbers(k)
+    f = np.atleast_1d(np.asarray(f_Hz, dtype=float))
+    if f.ndim != 1 or not np.all(np.isfinite(f) & (f >= 0)):
+        raise ValueError(f"`f_Hz` must be a one-dimensional array of finite frequencies >= 0, "
+                         f"got {f_Hz!r}")
+    if not (math.isfinite(decay_per_s) and decay_per_s >= 0):
+        raise ValueError(f"`decay_per_s` must be finite and >= 0, got {decay_per_s!r}")
+    if model != "stitched" and LADDER[model][0] != "elastic":
+        raise ValueError(f"`response` needs an elastic substrate; {model!r} has a rigid one")
+    lattice = "effective" if model == "stitched" else LADDER[model][1]
+    omega = 2.0 * np.pi * f if decay_per_s == 0 else 2.0 * np.pi * f - 1j * decay_per_s
+    return k, f, omega, lattice
+
+
 def mixture_response(populations, fractions, k, f_Hz, model: str = "elastic-full", *,
                      decay_per_s: float = 0.0) -> np.ndarray:
     """The response of a mixture of populations of isolated spheres (`response`'s units).
@@ -146,17 +166,7 @@ def mixture_response(populations, fractions, k, f_Hz, model: str = "elastic-full
                 or monolayer.area_per_sphere != first.area_per_sphere):
             raise ValueError(f"population {p}: not on the substrate, films and area per sphere "
                              "of population 0")
-    if model not in MODELS:
-        raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
-    k = check_wavenumbers(k)
-    f = np.atleast_1d(np.asarray(f_Hz, dtype=float))
-    if f.ndim != 1 or not np.all(np.isfinite(f) & (f >= 0)):
-        raise ValueError(f"`f_Hz` must be a one-dimensional array of finite frequencies >= 0, "
-                         f"got {f_Hz!r}")
-    if not (math.isfinite(decay_per_s) and decay_per_s >= 0):
-        raise ValueError(f"`decay_per_s` must be finite and >= 0, got {decay_per_s!r}")
-    lattice = "effective" if model == "stitched" else LADDER[model][1]
-    omega = 2.0 * np.pi * f if decay_per_s == 0 else 2.0 * np.pi * f - 1j * decay_per_s
+    k, _, omega, lattice = _response_arguments(k, f_Hz, model, decay_per_s)
     averages = [isolated_average(monolayer, omega, lattice == "vertical")
                 for monolayer in populations]
     mean = type(averages[0])(*(sum(c * getattr(a, name) for c, a in zip(fractions, averages))
@@ -329,19 +339,7 @@ def response(monolayer: Monolayer, k, f_Hz, model: str = "elastic-full", *,
     ValueError
         Bad arguments, or a spread on interacting spheres outside the cases above.
     """
-    if model not in MODELS:
-        raise ValueError(f"`model` must be one of {MODELS}, got {model!r}")
-    k = check_wavenumbers(k)
-    f = np.atleast_1d(np.asarray(f_Hz, dtype=float))
-    if f.ndim != 1 or not np.all(np.isfinite(f) & (f >= 0)):
-        raise ValueError(f"`f_Hz` must be a one-dimensional array of finite frequencies >= 0, "
-                         f"got {f_Hz!r}")
-    if not (math.isfinite(decay_per_s) and decay_per_s >= 0):
-        raise ValueError(f"`decay_per_s` must be finite and >= 0, got {decay_per_s!r}")
-    lattice = "effective" if model == "stitched" else LADDER[model][1]
-    if model != "stitched" and LADDER[model][0] != "elastic":
-        raise ValueError(f"`response` needs an elastic substrate; {model!r} has a rigid one")
-    omega = 2.0 * np.pi * f if decay_per_s == 0 else 2.0 * np.pi * f - 1j * decay_per_s
+    k, f, omega, lattice = _response_arguments(k, f_Hz, model, decay_per_s)
     if monolayer.has_spread:
         if not monolayer.is_isolated:
             return _interacting_ensemble(monolayer, k, omega, lattice)

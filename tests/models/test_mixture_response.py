@@ -69,3 +69,5 @@ def test_bad_mixtures_are_refused(isolated, interacting):
         mixture_response((isolated,), (0.5, 0.5), k, f)
     with pytest.raises(ValueError, match="interacting"):
         mixture_response((isolated, interacting), (0.5, 0.5), k, f)
+    with pytest.raises(ValueError, match="needs an elastic substrate"):
+        mixture_response((isolated, isolated), (0.5, 0.5), k, f, "rigid-effective")
