@@ -682,6 +682,27 @@ def _noise_model(residual: np.ndarray):
     return models[order]
 
 
+def _unit_columns(setting, fit: _Fit) -> tuple[np.ndarray, np.ndarray]:
+    """The columns of `fit`'s Jacobian, each scaled to unit norm (a zero column kept), and
+    its residual: what the restricted likelihood of a noise model is taken over."""
+    _, jac = _model.model_jacobian(setting.n, fit.theta, fit.n_lines, setting.kind,
+                                   gauss=fit.gauss, pump=setting.pump)
+    norms = np.linalg.norm(jac, axis=0)
+    norms[norms == 0] = 1.0
+    return jac / norms, setting.y - setting.model(fit)
+
+
+def _filtered_projection(setting, phi: np.ndarray, columns: np.ndarray,
+                         residual: np.ndarray) -> tuple[float, np.ndarray]:
+    """Under the autoregressive noise model `phi`: RSS_a, the least squares of the filtered
+    residual on the filtered columns, and the R factor of those columns (J_a = Q R)."""
+    filtered = replace(setting, whiten=np.concatenate(([1.0], -phi))).filtered
+    q, r = np.linalg.qr(filtered(columns))
+    target = filtered(residual)
+    left = target - q @ (q.T @ target)
+    return float(left @ left), r
+
+
 def _restricted_noise_model(setting, fit: _Fit, start) -> np.ndarray:
     """The autoregressive coefficients of the noise under the model of `fit`, by restricted
     (residual) maximum likelihood, from the Yule-Walker estimate `start` (same order).
@@ -708,12 +729,7 @@ def _restricted_noise_model(setting, fit: _Fit, start) -> np.ndarray:
     the stationary region is returned as it is.
     """
     start = np.asarray(start, dtype=float)
-    _, jac = _model.model_jacobian(setting.n, fit.theta, fit.n_lines, setting.kind,
-                                   gauss=fit.gauss, pump=setting.pump)
-    residual = setting.y - setting.model(fit)
-    norms = np.linalg.norm(jac, axis=0)
-    norms[norms == 0] = 1.0
-    columns = jac / norms
+    columns, residual = _unit_columns(setting, fit)
     order, size = len(start), len(residual)
     dof = size - order - columns.shape[1]
     if dof < 1:
@@ -725,12 +741,7 @@ def _restricted_noise_model(setting, fit: _Fit, start) -> np.ndarray:
     def objective(phi):
         if not stationary(phi):
             return math.inf
-        whiten = np.concatenate(([1.0], -phi))
-        filtered = replace(setting, whiten=whiten).filtered
-        q, r = np.linalg.qr(filtered(columns))
-        target = filtered(residual)
-        left = target - q @ (q.T @ target)
-        rss = float(left @ left)
+        rss, r = _filtered_projection(setting, phi, columns, residual)
         diagonal = np.abs(np.diag(r))
         if not (rss > 0 and np.all(diagonal > 0)):
             return math.inf
@@ -771,12 +782,7 @@ def _noise_model_inflation(setting, fit: _Fit) -> np.ndarray:
     NOISE_MODEL_MIN_DOF.
     """
     phi = -np.asarray(setting.whiten[1:], dtype=float)
-    _, jac = _model.model_jacobian(setting.n, fit.theta, fit.n_lines, setting.kind,
-                                   gauss=fit.gauss, pump=setting.pump)
-    residual = setting.y - setting.model(fit)
-    norms = np.linalg.norm(jac, axis=0)
-    norms[norms == 0] = 1.0
-    columns = jac / norms
+    columns, residual = _unit_columns(setting, fit)
     order, size = len(phi), columns.shape[1]
     dof = len(residual) - order - size
     ceiling = math.sqrt(NOISE_MODEL_MIN_DOF / (NOISE_MODEL_MIN_DOF - 2.0))
@@ -785,11 +791,7 @@ def _noise_model_inflation(setting, fit: _Fit) -> np.ndarray:
 
     def evaluate(coefficients):
         """(-l_R, ln sd of every parameter) under the noise model `coefficients`."""
-        filtered = replace(setting, whiten=np.concatenate(([1.0], -coefficients))).filtered
-        q, r = np.linalg.qr(filtered(columns))
-        target = filtered(residual)
-        left = target - q @ (q.T @ target)
-        rss = float(left @ left)
+        rss, r = _filtered_projection(setting, coefficients, columns, residual)
         diagonal = np.abs(np.diag(r))
         if not (rss > 0 and np.all(diagonal > _RCOND * np.max(diagonal))):
             return math.nan, np.full(size, math.nan)
