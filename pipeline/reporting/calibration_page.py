@@ -3,6 +3,7 @@ P-P, rank and recovery figures (each PNG with its SVG beside it, linked under th
 ``index.html`` and ``README.md`` (:mod:`monofit.studies.calibration` runs the study)."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +57,49 @@ def _command_blocks(summary, study: dict) -> list:
                        "resume; a larger --n extends the study)."))]
 
 
+def _ran(batch) -> bool:
+    """Whether the batch run fitted anything (or lost a fit): a run with every fit already
+    in the table only rewrites the page from ``results.csv``."""
+    return batch is not None and (batch.n_done > 0 or batch.n_lost > 0)
+
+
+def _last_run(batch, summary_file: Path) -> dict | None:
+    """``summary.json``'s ``last_run``: the counts and wall time of the last run that fitted
+    (this one, or, when this one only rewrote the page, the one the previous
+    ``summary.json`` records); None when no such run is known."""
+    if _ran(batch):
+        return {"n_done": int(batch.n_done), "n_skipped": int(batch.n_skipped),
+                "n_lost": int(batch.n_lost), "wall_s": float(batch.wall_s)}
+    if not summary_file.is_file():
+        return None
+    try:
+        previous = json.loads(summary_file.read_text(encoding="utf-8")).get("last_run")
+    except (OSError, ValueError, AttributeError):
+        return None
+    keys = ("n_done", "n_skipped", "n_lost", "wall_s")
+    if not isinstance(previous, dict) or any(
+            not isinstance(previous.get(key), (int, float)) for key in keys):
+        return None
+    return {key: previous[key] for key in keys}
+
+
+def _last_run_words(batch, last_run: dict | None, table_file: str) -> str:
+    """The page's line on the run behind it. A run that fitted says its counts and wall
+    time; a run with nothing to do says that the page was rewritten from the table, with
+    the last fitting run when ``summary.json`` recorded one (never "0 fits in 0 s")."""
+    if _ran(batch):
+        return (f"Last run: {batch.n_done} fits done, {batch.n_skipped} already in the "
+                f"table, {batch.n_lost} lost, in {batch.wall_s:.0f} s.")
+    rewritten = (f"Page rewritten from {table_file} (every one of the "
+                 f"{batch.n_skipped} fits already in the table, none fitted by this run)")
+    if last_run is None:
+        return (f"{rewritten}; the run that fitted them is not recorded here: their fit "
+                "wall time, total, is in the table above.")
+    return (f"{rewritten}. Last run that fitted: {last_run['n_done']:.0f} fits done, "
+            f"{last_run['n_skipped']:.0f} already in the table, {last_run['n_lost']:.0f} "
+            f"lost, in {last_run['wall_s']:.0f} s.")
+
+
 def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=None) -> None:
     """Write a calibration study's page: ``summary.json``, figures, ``index.html``,
     ``README.md`` (:mod:`monofit.studies.calibration`)."""
@@ -74,6 +118,9 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
 
     out_dir = Path(out_dir)
     document = summary.as_dict()
+    last_run = _last_run(batch, out_dir / "summary.json")
+    if last_run is not None:
+        document["last_run"] = last_run
     write_json(out_dir / "summary.json", document)
     names = summary.names
     levels = [level for level, _, _, _ in LEVELS]
@@ -161,9 +208,7 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
               [[name, prior] for name, prior in study["parameters"].items()], name="priors"),
     ]
     if batch is not None:
-        blocks.append(Paragraph(
-            f"Last run: {batch.n_done} fits done, {batch.n_skipped} already in the table, "
-            f"{batch.n_lost} lost, in {batch.wall_s:.0f} s."))
+        blocks.append(Paragraph(_last_run_words(batch, last_run, TABLE_FILE)))
     if summary.failures:
         blocks.append(Table(["fit", "why it failed"],
                             [[number(document, "failures", j, "index", source=source),
