@@ -110,10 +110,10 @@ _MAX_RESCALINGS = 6
 _FIRST_SPACING = {1: 0.5, 2: 1.0}
 #: A first sd below this fraction of max(abs(c), prior range) is taken as unknown (the whole
 #: prior range): the lattice's finest nodes, 2^-8 of a spacing apart, would not be distinct
-#: floating-point numbers near c. A least-squares optimum on a prior bound can state such
-#: an sd (1e-13 on the log of a spread at its bound, seen in the whole-chain calibration),
-#: which is no width; every fit a grid resolves has sd far above it (1e-6 relative on the
-#: ideal benchmarks).
+#: floating-point numbers near c. Such an sd is no width (lmfit's covariance through its
+#: bound transform states 1e-13 at a prior bound; the least squares take the residuals'
+#: curvature there instead, :mod:`monofit.inference.least_squares`); every fit a grid
+#: resolves has sd far above it (1e-6 relative on the ideal benchmarks).
 _MIN_RELATIVE_SD = 1e-9
 #: Parameter sets per vectorised likelihood call.
 _CHUNK = 512

@@ -35,7 +35,10 @@ is an outlier". A local optimiser started away from the right valley cannot find
    assignment misdescribes the likelihood (a peak between two branches at a narrow
    avoided crossing, as in the weak-coupling scene) the refinement can end at a lower
    ln L; if it drops by more than 0.01, the Nelder-Mead optimum is kept and the
-   covariance is taken from the residuals' Jacobian there (``message`` says so).
+   covariance is taken from the residuals' Jacobian there (``message`` says so). So is it
+   where a parameter ends at a prior bound (within 1e-4 in the sampling space), by the
+   one-sided difference into the bounds along it: lmfit's covariance passes through the
+   slope of its bound transform, which vanishes at a bound (:func:`_at_bound`).
 
 The refinement's Jacobian is lmfit's forward differences by default; with
 ``jacobian="analytic"`` it is d r_i / d u_j = -(d f_b(i) / d spring) (d spring / d u_j) / s_i,
@@ -676,10 +679,21 @@ def _refine(likelihood, u_best, jacobian="numeric", refine_budget=200):
         for a, name_a in enumerate(result.var_names):
             for b, name_b in enumerate(result.var_names):
                 covar_u[position[name_a], position[name_b]] = result.covar[a, b]
+    message = str(result.message)
+    at_bound = _at_bound(problem, u, vary)
+    if at_bound:
+        # lmfit's covariance is taken through its bound transform x = min + (sin t + 1)
+        # (max - min) / 2, whose slope cos t vanishes at a bound: it states an sd of about
+        # 1e-13 there. The sd from the residuals' own Jacobian in the sampling space instead.
+        covar_u = _subset_covariance(residual, result.params, problem, vary)
+        message += (f"; {', '.join(at_bound)} at a prior bound: standard errors from the "
+                    "residuals' Jacobian in the sampling space (one-sided there), the "
+                    "curvature without the bound")
+        logger.info("least squares: %s at a prior bound: standard errors from the "
+                    "residuals' Jacobian, one-sided at the bound", ", ".join(at_bound))
     if covar_u is None:
         covar_u = _subset_covariance(residual, result.params, problem, vary)
     report = lmfit.fit_report(result, show_correl=True, min_correl=0.1)
-    message = str(result.message)
     both = np.vstack([u_best, u])
     exact = likelihood(both) + _informative_log_prior(problem, both)
     if not exact[1] >= exact[0] - _REFINE_LOSS:
@@ -697,13 +711,37 @@ def _refine(likelihood, u_best, jacobian="numeric", refine_budget=200):
     return u, report, covar_u, bool(result.success), message
 
 
-def _subset_covariance(residual, params, problem, vary, step=1e-4):
+#: Step in the sampling space of the residuals' central differences (`_subset_covariance`);
+#: a varying parameter closer than this to a prior bound is at the bound (`_at_bound`).
+_COVARIANCE_STEP = 1e-4
+
+
+def _at_bound(problem: FitProblem, u: np.ndarray, vary: np.ndarray) -> list[str]:
+    """The varying parameters within :data:`_COVARIANCE_STEP` of a prior bound (sampling
+    space) at `u`.
+
+    lmfit's bounded parameter is x = min + (sin t + 1) (max - min) / 2 and its covariance
+    is that of t times (dx/dt)^2 = (cos t (max - min) / 2)^2. At a bound cos t is 0 up to
+    rounding, while the forward-difference column in t, of step 1e-5 t, sees a change of x
+    of second order in the step: their product is no curvature at all (an sd of about
+    1e-13 where the residuals' own curvature says 0.1). A distance d from the bound has
+    cos t ~ 2 sqrt(d / (max - min)); beyond d = 1e-4 the forward difference's relative
+    error, ~ 1e-5 t / cos t, is below 1e-3 for a span of a few units of u.
+    """
+    near = (u - problem.u_lower < _COVARIANCE_STEP) | (problem.u_upper - u < _COVARIANCE_STEP)
+    return [p.name for p, flag in zip(problem.free, vary & near) if flag]
+
+
+def _subset_covariance(residual, params, problem, vary, step=_COVARIANCE_STEP):
     """(J^T J)^-1 over the parameters the residuals depend on; NaN rows for the others.
 
     lmfit gives no covariance when the Jacobian has a zero column (a parameter the data
-    cannot see, e.g. K_S under the vertical model). The Jacobian is then taken by central
-    differences in the sampling space, the columns whose norm is below 1e-6 of the largest
-    dropped, and the rest inverted; if that too is singular every entry is NaN.
+    cannot see, e.g. K_S under the vertical model), and no honest one at a prior bound
+    (:func:`_at_bound`). The Jacobian is then taken in the sampling space, by central
+    differences, or by the one-sided difference into the bounds along a parameter within
+    `step` of a bound (lmfit's parameters clip a value beyond a bound to it: a central
+    difference there would halve the slope), the columns whose norm is below 1e-6 of the
+    largest dropped, and the rest inverted; if that too is singular every entry is NaN.
     """
     names = [p.u_name for p in problem.free]
     base = params.copy()
@@ -712,10 +750,18 @@ def _subset_covariance(residual, params, problem, vary, step=1e-4):
         if not vary[j]:
             columns.append(None)
             continue
+        value = base[name].value
         up, down = base.copy(), base.copy()
-        up[name].set(value=base[name].value + step)
-        down[name].set(value=base[name].value - step)
-        columns.append((residual(up) - residual(down)) / (2.0 * step))
+        if value + step > problem.u_upper[j]:      # at the upper bound: the step down
+            down[name].set(value=value - step)
+            columns.append((residual(up) - residual(down)) / step)
+        elif value - step < problem.u_lower[j]:    # at the lower bound: the step up
+            up[name].set(value=value + step)
+            columns.append((residual(up) - residual(down)) / step)
+        else:
+            up[name].set(value=value + step)
+            down[name].set(value=value - step)
+            columns.append((residual(up) - residual(down)) / (2.0 * step))
     covar = np.full((problem.ndim, problem.ndim), np.nan)
     norms = np.array([0.0 if c is None else float(np.linalg.norm(c)) for c in columns])
     if not norms.any():
