@@ -644,11 +644,19 @@ def _settings(scene: Scene, settings: SamplerSettings | None, max_steps: int | N
 # --------------------------------------------------------------------------- helpers
 
 
+#: Timed calls of each kind behind ``timing_s.forward_call`` and ``likelihood_batch_call``.
+#: The two times are reported, and no choice of the fit reads them; the median of 3 is
+#: robust to one call slowed by the machine, at 6 likelihood calls a fit instead of 14.
+_TIMED_CALLS = 3
+
+
 def _call_times(likelihood: PeakLikelihood, u: np.ndarray, batch: int) -> tuple[float, float]:
-    """Median wall time (s) of one single-set and one `batch`-set likelihood call."""
+    """Median wall time (s) of :data:`_TIMED_CALLS` single-set and as many `batch`-set
+    likelihood calls at `u` (every call solved cold, as outside a search: none warms the
+    next)."""
     points = np.tile(u, (batch, 1))
-    single = call_times(lambda: likelihood(u[None, :]), 7, warm_up=False)
-    many = call_times(lambda: likelihood(points), 7, warm_up=False)
+    single = call_times(lambda: likelihood(u[None, :]), _TIMED_CALLS, warm_up=False)
+    many = call_times(lambda: likelihood(points), _TIMED_CALLS, warm_up=False)
     return float(np.median(single)), float(np.median(many))
 
 
