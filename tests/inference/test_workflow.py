@@ -161,8 +161,16 @@ def test_grid_rerun_reproduces(fitted, tmp_path):
     assert again["diagnostics"]["grid"] == result["diagnostics"]["grid"]
 
 
-@pytest.mark.long
+@pytest.mark.slow
 def test_rerun_resumes_and_reproduces(fitted_emcee, tmp_path, monkeypatch):
+    """A rerun of a finished emcee fit resumes its chain at its last step, and a fresh fit
+    reproduces it. Run on demand (a resume and a whole second emcee fit): the same paths
+    run by default in test_cli_hardening.py::test_ctrl_c_in_a_fit_is_one_line_and_the_chain_resumes
+    (a CLI rerun resumes the chain, resumed_from_step), test_api.py::
+    test_fit_with_a_chain_file_resumes_it (the resumed chain keeps the stored steps) and
+    tests/inference/test_posterior.py::test_resume_continues_exactly (a resumed chain is the
+    uninterrupted one, step for step), and for a fresh fit's reproduction
+    test_grid_rerun_reproduces above."""
     _force_emcee(monkeypatch)
     _, result, out, scene, peaks_path = fitted_emcee
     again = main(["fit", str(peaks_path), "--scene", str(scene.path), "--out", str(out)])
