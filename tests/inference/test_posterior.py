@@ -15,9 +15,13 @@ from monofit.inference.posterior import SamplerSettings, sample_posterior
 NEVER = dict(tau_factor=1e9, check_every=50, progress=False)  # runs to max_steps
 
 
-@pytest.fixture
-def vertical(tmp_path, rng):
-    scene, peaks = vertical_case(tmp_path, rng)
+@pytest.fixture(scope="module")
+def vertical(tmp_path_factory):
+    """The vertical case's posterior and its least squares, made once for the module (every
+    test samples its own chain file from them; a likelihood call outside a search keeps no
+    state that a later call reads). The seed is that of the ``rng`` fixture."""
+    scene, peaks = vertical_case(tmp_path_factory.mktemp("vertical"),
+                                 np.random.default_rng(20151117))
     problem = build_problem(scene, peaks, scene.model)
     like = PeakLikelihood(problem, peaks)
     lsq = least_squares(like, np.random.default_rng(0), n_candidates=64, n_starts=2)
