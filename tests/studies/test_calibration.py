@@ -2,6 +2,7 @@
 study on a real two-worker LocalCluster, interrupted and resumed."""
 import csv
 import json
+import pickle
 
 import numpy as np
 import pytest
@@ -143,9 +144,18 @@ def test_rank_bins_cover_every_rank_once():
 
 
 @pytest.mark.long
-def test_study_on_a_local_cluster_resumes_after_an_interruption(scene_path, tmp_path):
-    """Two worker processes; the first run is stopped once 2 fits are in the table (the
-    others cancelled); the second finds them and does only the remaining 2."""
+@pytest.mark.parametrize("processes", [
+    # worker processes, as `monofit calibrate` starts them: on demand (their start-up, each
+    # importing the numerical stack, is 16 of this test's 28 s of CPU); what crossing a
+    # process adds, pickling the task's arguments, is asserted with threads too (below)
+    pytest.param(True, id="processes", marks=pytest.mark.slow),
+    # worker threads of this process: the same scheduler, keys, cancellation and resume
+    pytest.param(False, id="threads"),
+])
+def test_study_on_a_local_cluster_resumes_after_an_interruption(scene_path, tmp_path,
+                                                               processes):
+    """Two workers; the first run is stopped once 2 fits are in the table (the others
+    cancelled); the second finds them and does only the remaining 2."""
     from monofit.studies.batch import dask_client
 
     out = tmp_path / "study"
@@ -157,7 +167,10 @@ def test_study_on_a_local_cluster_resumes_after_an_interruption(scene_path, tmp_
         if done == 2:
             raise Stop
 
-    with dask_client(n_workers=2, threads_per_worker=1, processes=True) as client:
+    # a task's arguments (the scene's text, its file name, integers, the settings) and its
+    # row cross to a worker process and back by pickle
+    assert pickle.loads(pickle.dumps(TINY)) == TINY
+    with dask_client(n_workers=2, threads_per_worker=1, processes=processes) as client:
         assert len(client.scheduler_info()["workers"]) == 2
         with pytest.raises(Stop):
             run_calibration(scene_path, 4, out, settings=TINY, client=client,
@@ -177,6 +190,7 @@ def test_study_on_a_local_cluster_resumes_after_an_interruption(scene_path, tmp_
         [fit_seed(1, i) for i in range(4)]
     assert summary.n_fits + summary.n_failed == 4
     assert all(row["worker"] for row in rows)
+    assert pickle.loads(pickle.dumps(rows[0])) == rows[0]
     # the report of the study: every number from summary.json, figures present
     write_calibration_report(summary, study, out, batch)
     assert check_page(out / "index.html", "summary.json") > 20
