@@ -8,7 +8,8 @@ Three tiers, by marker (``pyproject.toml`` declares them):
 - the default run (``python -m pytest -q``): everything but ``long`` and ``slow``;
 - ``long``: single tests of ten seconds or more (a whole fit, a resumed chain, a README
   session); they run in CI with the default ones (``-m "not slow"``);
-- ``slow``: the long studies, run on demand (``-m slow``).
+- ``slow``: the long studies, and the longer twins of paths that the default run covers
+  faster (each says which tests do), run on demand (``-m slow``).
 """
 from pathlib import Path
 
