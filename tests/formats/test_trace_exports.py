@@ -242,5 +242,5 @@ def test_pytgs_copper_pair_crlf_50ps():
 def test_pytgs_folder_reads_pairs_and_skips_other_text():
     traces = read_traces(PYTGS)  # grating_guide.txt and LICENSE.txt are not exports
     assert sorted(t.source.name for t in traces) == sorted(
-        [CU_POS.name] + [f"Tungsten_Calibration-2025-04-28-04.00um-spot0{i}-POS-1.txt"
-                         for i in (1, 3, 5)])
+        [CU_POS.name, CU_POS.name.replace("POS-1", "POS-2")]
+        + [f"Tungsten_Calibration-2025-04-28-04.00um-spot0{i}-POS-1.txt" for i in (1, 3, 5)])
