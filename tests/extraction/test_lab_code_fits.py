@@ -1,6 +1,19 @@
-"""The copper example of PyTGS through `monofit extract`, against the lab code's own fit.
+"""Laboratory traces through monofit's extraction, against the open lab code's own fits of them:
+PyTGS (shortlab/PyTGS at ffd46f5, its functional fit: erfc thermal grating + damped
+sinusoid, from about 4 ns after the signal's maximum), run unchanged with the configuration
+committed beside its example (`config.yaml`, plots off; for the tungsten spots its `path`
+set to their folder and `study_names` to null). PyTGS is not a dependency of monofit: its
+numbers are recorded here with the command that made them (docs/extraction.md, "The copper
+example of PyTGS"). Its +- are curve_fit standard errors (white residuals).
 
-Two records of one Cu(110) spot (tests/data/pytgs/Cu-110-...-cooldown-{POS,NEG}-{1,2}.txt,
+Tungsten (tests/data/pytgs/Tungsten_Calibration-...-spot0{1,3,5}-{POS,NEG}-1.txt): PyTGS
+667.900 +- 0.084, 606.570 +- 0.065 and 545.506 +- 0.080 MHz. Compared in frequency, the
+gratings' nominal periods (0.1-0.5 % off the calibrated ones) drop out. Measured with the
+per-line envelopes and the background chosen by the data (one Gaussian line a spot, the
+walk-off out of the probe spot): 668.08, 606.73, 545.76 MHz, 0.027, 0.026 and 0.046 % above
+PyTGS's damped sinusoids (the two codes' envelopes differ: Gaussian against exponential).
+
+Copper: two records of one Cu(110) spot (tests/data/pytgs/Cu-110-...-cooldown-{POS,NEG}-{1,2}.txt,
 taken 62 s apart in one cool-down run: 3.40 um nominal grating, 50 ps sampling). The SAW of
 this sample lives only a few nanoseconds (amplitude decay time 2.8-3.1 ns: a line about
 100 MHz wide), so its frequency is set by five periods after the pump.
@@ -25,8 +38,11 @@ from monofit.cli import main
 from monofit.formats.peaks import read_peaks
 
 PYTGS = ROOT / "tests" / "data" / "pytgs"
-#: PyTGS's functional fit of each record: (f, its standard error) in Hz (module docstring).
+#: PyTGS's functional fit of each copper record: (f, its standard error) in Hz.
 PYTGS_FIT_HZ = {1: (542.52e6, 0.95e6), 2: (545.02e6, 0.75e6)}
+#: PyTGS's functional fit of each tungsten spot: (f, its standard error) in Hz.
+PYTGS_TUNGSTEN_FIT_HZ = {"spot01": (667.900e6, 0.084e6), "spot03": (606.570e6, 0.065e6),
+                         "spot05": (545.506e6, 0.080e6)}
 
 
 def copper_saw(tmp_path, record: int) -> tuple[float, float]:
@@ -56,3 +72,25 @@ def test_copper_saw_agrees_with_the_lab_codes_fit_and_between_repeats(tmp_path):
     (f1, s1), (f2, s2) = found[1], found[2]
     # Repeats of one spot: the stated sigmas cover their difference (at 3 combined sigma).
     assert abs(f1 - f2) < 3 * np.hypot(s1, s2)
+
+
+@pytest.mark.slow
+def test_tungsten_saw_within_0p1_percent_of_the_lab_codes_fit():
+    import warnings
+
+    from monofit.extraction import extract_lines, settling_start
+    from monofit.formats.traces import read_traces
+
+    for spot, (f_ref, _) in PYTGS_TUNGSTEN_FIT_HZ.items():
+        pos = PYTGS / f"Tungsten_Calibration-2025-04-28-04.00um-{spot}-POS-1.txt"
+        (trace,) = read_traces([pos])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fit = extract_lines(trace.time_s, trace.signal,
+                                start_s=settling_start(trace.time_s, trace.signal),
+                                background="auto", envelope="auto")
+        near = [line for line in fit.lines if abs(line.f_Hz / f_ref - 1) < 0.03]
+        assert len(near) == 1, spot
+        print(f"{spot}: {near[0].f_Hz / 1e6:.3f} +- {near[0].sigma_Hz / 1e6:.3f} MHz, "
+              f"PyTGS {f_ref / 1e6:.3f} MHz: {(near[0].f_Hz / f_ref - 1) * 100:+.3f} %")
+        assert near[0].f_Hz == pytest.approx(f_ref, rel=1e-3)
