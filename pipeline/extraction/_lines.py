@@ -15,10 +15,10 @@ from scipy.stats import chi2
 from threadpoolctl import threadpool_limits
 
 from ..formats.peaks import MAX_WIDTH_OVER_FREQUENCY
-from . import _model
+from . import _detector_noise, _model
 from ._pencil import detect_peaks, detection_threshold, pencil_basis, pencil_poles, spectrum
 from ._uncertainty import METHODS as UNCERTAINTIES
-from ._uncertainty import parameter_covariance
+from ._uncertainty import covariance_under, parameter_covariance
 
 __all__ = ["CRITERIA", "UNCERTAINTIES", "DetectionSpectrum", "ExtractionWarning",
            "LineEstimate", "LineFit", "detection_spectrum", "extract_lines"]
@@ -46,6 +46,10 @@ WHITENESS_LEVEL = 1e-6
 #: (:func:`_noise_model_inflation`): a sigma at most sqrt(3) times the one the noise model
 #: states.
 NOISE_MODEL_MIN_DOF = 3.0
+#: The covariance methods whose sigmas the detector's noise model states where it is chosen
+#: (:func:`_detector_choice`): the model's covariance is then the residual's
+#: autocorrelation, estimated with one shape parameter.
+DETECTOR_METHODS = ("hac", "white")
 #: Relative size below which a triangular factor's diagonal counts as singular.
 _RCOND = 1e-12
 #: A line whose width lies more than this many sigmas below zero is said to grow (warning).
@@ -179,6 +183,13 @@ class LineFit:
         How the sigmas and ``covariance`` are stated, one of :data:`UNCERTAINTIES`
         (:mod:`monofit.extraction._uncertainty`); :meth:`with_uncertainty` states them by
         another.
+    noise_cutoff_Hz : float or None
+        Where the detector's noise model states the sigmas (:func:`_detector_choice`): its
+        fitted corner frequency f_c (Hz) of the two-pole low pass; None otherwise (white
+        noise, or the autoregressive model ``noise_ar``).
+    noise_pretrigger_samples : int
+        Samples before the pump (the pre-trigger record) that model was fitted to beside
+        the residual (0: none).
     """
 
     lines: tuple[LineEstimate, ...]
@@ -203,6 +214,8 @@ class LineFit:
     _pump: float = field(default=1.0, repr=False)
     uncertainty: str = "white"
     _restate: object = field(default=None, repr=False)
+    noise_cutoff_Hz: float | None = None
+    noise_pretrigger_samples: int = 0
 
     @property
     def pump_time_s(self) -> float:
@@ -314,7 +327,13 @@ def extract_lines(
     with the residual's autocorrelation as its middle (`uncertainty`), or the inverse
     Fisher information with the noise variance RSS / (N - p - P); under a noise model (step 5)
     both times the factor of that model's own uncertainty at each parameter,
-    sqrt(nu / (nu - 2)) (:func:`_noise_model_inflation`). The trace is divided by
+    sqrt(nu / (nu - 2)) (:func:`_noise_model_inflation`). Under a noise model the ``"hac"``
+    and ``"white"`` sigmas are stated under the detector's noise model instead (white noise
+    through a two-pole low pass, band-limited at the Nyquist frequency, fitted by the
+    restricted likelihood to the residual and to the pre-trigger samples before the pump's
+    rise where the trace has them: :func:`_detector_choice`) unless an AR model beats it
+    by more than 10 in BIC or the fitted record is longer than 1024 samples; the lines
+    themselves are the same. The trace is divided by
     its largest magnitude before its mean and spread are taken (no overflow at 1e200, no
     underflow at 1e-300). Warnings (:class:`ExtractionWarning`): a growing line, a clipped
     trace.
@@ -489,8 +508,9 @@ def _extract_with(detection, max_lines, score, criterion, pad_factor, min_signif
                 noise = tuple(float(c) for c in restricted)
     best = chosen.n_lines
     logger.debug("scores %s: %d lines of %d candidates", scores, best, n_candidates)
+    detector = _detector_choice(setting, chosen, detection) if noise else None
     result = _line_fit(chosen, setting, best, dt, time[0], scale, offset, n_detected,
-                       n_candidates, criterion, tuple(scores), noise)
+                       n_candidates, criterion, tuple(scores), noise, detector=detector)
     comparison = score(chosen.rss, setting.n_eff, chosen.size + len(noise))
     return result, refused, comparison
 
@@ -826,6 +846,60 @@ def _noise_model_inflation(setting, fit: _Fit) -> np.ndarray:
     return np.sqrt(nu / (nu - 2.0))
 
 
+def _detector_choice(setting, fit: _Fit, detection):
+    """(choice, blocks, a cache) of the detector's noise model (a two-pole low pass of white
+    noise, :mod:`._detector_noise`) for the sigmas of `fit`, or None where the
+    autoregressive model of `setting` stays (it beats the detector's by more than
+    :data:`~monofit.extraction._detector_noise.AR_EVIDENCE` in the restricted likelihood's
+    BIC over the fit's residual and the pre-trigger record, or the record is too long).
+
+    Blocks: the fit's unit columns and residual (unfiltered), and where the trace has a
+    pre-trigger record (:func:`_pretrigger`) its samples (normalised as the fitted ones)
+    with a constant their only column: pure noise, whose offset is the only unknown."""
+    blocks = [_unit_columns(setting, fit)]
+    if detection.pretrigger is not None:
+        samples = (detection.pretrigger[-_detector_noise.DETECTOR_MAX_SAMPLES:]
+                   - detection.offset) / detection.scale
+        blocks.append((np.full((len(samples), 1), 1.0 / math.sqrt(len(samples))), samples))
+    phi = -np.asarray(setting.whiten[1:], dtype=float)
+    choice = _detector_noise.choose_noise_model(blocks, phi)
+    # The covariance is that of one fit under one model whichever method asks for it
+    # (DETECTOR_METHODS): kept once computed.
+    return None if choice is None else (choice, blocks, {})
+
+
+def _detector_covariance(detector, setting, fit: _Fit) -> np.ndarray:
+    """Covariance of the parameters of `fit` (the least squares through the filter of
+    `setting`) under the detector's noise model `detector` (:func:`_detector_choice`),
+    times the factor of that model's own uncertainty
+    (:func:`monofit.extraction._detector_noise.inflation`)."""
+    choice, blocks, kept = detector
+    if id(fit) not in kept:
+        covariance = covariance_under(fit.jacobian, setting.whiten, choice.autocovariance())
+        factors = _detector_noise.inflation(blocks, choice, fit.jacobian, setting.whiten,
+                                            NOISE_MODEL_MIN_DOF)
+        kept.clear()
+        kept[id(fit)] = (fit, covariance * np.outer(factors, factors))
+    return kept[id(fit)][1].copy()
+
+
+def _pretrigger(head: np.ndarray, pump: int) -> np.ndarray | None:
+    """The samples of `head` (the trace before the fit's start) before the pump's rise:
+    those more than 4 rise widths before the pump sample `pump` (the largest excursion
+    from the median), the rise width the samples from where the excursion first exceeds
+    half its peak to the peak; None when fewer than _MIN_SAMPLES remain. Four half-widths
+    before the peak of a Gaussian edge its excursion is 2^-16 of the peak."""
+    excursion = np.abs(head - np.median(head))
+    level = 0.5 * excursion[pump]
+    rise = pump
+    while rise > 0 and excursion[rise - 1] > level:
+        rise -= 1
+    end = pump - 4 * (pump - rise + 1)
+    if end < _MIN_SAMPLES or not np.all(np.isfinite(head[:end])):
+        return None
+    return np.array(head[:end], dtype=float)
+
+
 def _clipped(values: np.ndarray) -> str:
     """A message when the trace sits at its largest or smallest value for at least
     CLIPPED_FRACTION of its samples (and 3): flat tops of a saturated detector or scope
@@ -858,6 +932,8 @@ class _Detection:
     noise_power: float
     scale: float
     offset: float
+    #: Samples before the pump's rise (:func:`_pretrigger`), unnormalised, or None.
+    pretrigger: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -935,7 +1011,7 @@ def detection_spectrum(
 def _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
             false_alarm) -> _Detection:
     """Steps (1) and (2) of :func:`extract_lines` (which see for the arguments)."""
-    pump_s = None
+    pump_s, pretrigger = None, None
     if start_s is not None:
         if isinstance(start_s, bool) or not (
                 isinstance(start_s, (int, float, np.integer, np.floating))
@@ -950,7 +1026,9 @@ def _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
             before = np.flatnonzero(~kept)
             if before.size:  # the pump: the largest excursion before the start
                 head = np.asarray(signal, dtype=float)[: before[-1] + 2]
-                pump_s = float(time[int(np.argmax(np.abs(head - np.median(head))))])
+                pump_index = int(np.argmax(np.abs(head - np.median(head))))
+                pump_s = float(time[pump_index])
+                pretrigger = _pretrigger(head, pump_index)
             time_s, signal = time[kept], np.asarray(signal)[kept]
     time, values, dt = _validate(time_s, signal)
     if background not in _model.BACKGROUNDS:
@@ -981,7 +1059,7 @@ def _detect(time_s, signal, background, start_s, f_min_Hz, f_max_Hz, pad_factor,
     peaks, noise_power = detect_peaks(frequency, power, window_energy, (f_lo, f_hi), n_samples,
                                       false_alarm)
     return _Detection(time, values, dt, setting, rate0, residual, frequency, power,
-                      window_energy, peaks, noise_power, scale, offset)
+                      window_energy, peaks, noise_power, scale, offset, pretrigger)
 
 
 def _normalise(values: np.ndarray, centre: bool):
@@ -1248,12 +1326,16 @@ def _residual_start(setting, previous: _Fit, pad_factor):
 
 
 def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candidates,
-              criterion, scores, noise=(), uncertainty="white") -> LineFit:
+              criterion, scores, noise=(), uncertainty="white", detector=None) -> LineFit:
     n_samples = len(setting.n)
     dof = max(setting.n_eff - fit.size, 1)
     variance = fit.rss / dof
-    covariance = parameter_covariance(fit.jacobian, fit.residual, dof, uncertainty)
-    if noise:
+    under_detector = detector is not None and uncertainty in DETECTOR_METHODS
+    if under_detector:
+        covariance = _detector_covariance(detector, setting, fit)
+    else:
+        covariance = parameter_covariance(fit.jacobian, fit.residual, dof, uncertainty)
+    if noise and not under_detector:
         factors = _noise_model_inflation(setting, fit)
         covariance = covariance * np.outer(factors, factors)
     theta = fit.theta
@@ -1323,7 +1405,10 @@ def _line_fit(fit: _Fit, setting, k, dt, t0, scale, offset, n_detected, n_candid
         _pump=setting.pump,
         uncertainty=uncertainty,
         _restate=lambda method: _line_fit(fit, setting, k, dt, t0, scale, offset, n_detected,
-                                          n_candidates, criterion, scores, noise, method),
+                                          n_candidates, criterion, scores, noise, method,
+                                          detector),
+        noise_cutoff_Hz=(detector[0].cutoff / dt) if under_detector else None,
+        noise_pretrigger_samples=detector[0].pretrigger_samples if under_detector else 0,
     )
 
 

@@ -130,6 +130,10 @@ def extract_peaks(traces, *, start_s=None, **options) -> ExtractedPeaks:
         noise = ("" if not fit.noise_ar else
                  f"; noise AR({len(fit.noise_ar)}) "
                  f"[{', '.join(f'{c:.4g}' for c in fit.noise_ar)}], fitted whitened")
+        if fit.noise_cutoff_Hz is not None:
+            noise += (f"; sigma under the detector's two-pole noise (f_c = "
+                      f"{fit.noise_cutoff_Hz:.4g} Hz, {fit.noise_pretrigger_samples} "
+                      f"pre-trigger samples)")
         notes.append(f"extraction: {where}{from_where}: {len(fit.lines)} lines kept, "
                      f"{fit.n_rejected} candidate lines below the criterion "
                      f"({fit.criterion.upper()}) left out{noise}")

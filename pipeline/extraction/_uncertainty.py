@@ -47,9 +47,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.linalg import toeplitz
 
 __all__ = ["BOOTSTRAP_REPLICATES", "DESCRIPTIONS", "METHODS", "bandwidth",
-           "parameter_covariance"]
+           "covariance_under", "parameter_covariance"]
 
 #: Covariance methods (module docstring).
 METHODS = ("white", "hac", "whittle", "bootstrap")
@@ -157,3 +158,27 @@ def _whittle(jac: np.ndarray, residual: np.ndarray) -> np.ndarray:
     _, s, vt = np.linalg.svd(fisher, hermitian=True)
     keep = s > _RCOND**2 * s[0] if s.size else s.astype(bool)
     return (vt[keep].T / s[keep]) @ vt[keep]
+
+
+def covariance_under(jac: np.ndarray, whiten: np.ndarray, acov: np.ndarray) -> np.ndarray:
+    """Covariance (shape (P, P)) of the least squares of the samples through the FIR filter
+    `whiten` = [w_0, ..., w_p] (out_i = sum_l w_l x_(i+p-l)) whose Jacobian there is `jac`
+    (shape (N - p, P)), when the unfiltered noise has the autocovariance `acov` (c_0 ...
+    c_(N-1)):
+
+        Cov = (J_a^T J_a)^+ J_a^T W Sigma W^T J_a (J_a^T J_a)^+,   J_a = `jac`,
+
+    Sigma the Toeplitz matrix of `acov` (columns scaled to unit norm for the pseudo-inverse,
+    as :func:`monofit.extraction._uncertainty.parameter_covariance`)."""
+    size = jac.shape[1]
+    if size == 0:
+        return np.empty((0, 0))
+    order = len(whiten) - 1
+    count = jac.shape[0] + order
+    inverse, norms, _ = _bread(jac)
+    unit = jac / norms
+    adjoint = np.zeros((count, size))
+    for lag, tap in enumerate(whiten):
+        adjoint[order - lag: count - lag] += tap * unit
+    middle = adjoint.T @ (toeplitz(acov[:count]) @ adjoint)
+    return inverse @ middle @ inverse / np.outer(norms, norms)

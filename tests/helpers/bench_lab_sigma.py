@@ -1,6 +1,6 @@
 """Why the stated sigma of a line on a lab trace is what it is (prints numbers; no test).
 
-    python tests/helpers/bench_lab_sigma.py [REPS] [SEED] [CASE] [--no-inflation]
+    python tests/helpers/bench_lab_sigma.py [REPS] [SEED] [CASE] [--no-inflation] [--no-detector]
     python tests/helpers/bench_lab_sigma.py 300 7 control
 
 silica-isolated at 3 um, the lab benchmark's case CASE (``control``, ``lab``, ``spots``:
@@ -17,7 +17,8 @@ the exact Toeplitz covariance of the simulator's noise (``lab_noise_autocovarian
 which is what a stated sigma should be; and the spread of the stated (``white``) sigma over
 that sd from draw to draw. ``--no-inflation`` states the sigmas without the noise model's own
 uncertainty (:func:`monofit.extraction._lines._noise_model_inflation` set to 1), as they
-were before it. About 1 s of CPU a draw.
+were before it; ``--no-detector`` states them under the autoregressive noise model, without
+the detector's (:mod:`monofit.extraction._detector_noise`). About 1 s of CPU a draw.
 """
 import dataclasses
 import math
@@ -28,7 +29,7 @@ import numpy as np
 from scipy.linalg import toeplitz
 
 from monofit._bench import lab_extraction_bench as bench
-from monofit.extraction import _lines, _model, extract_lines, settling_start
+from monofit.extraction import _detector_noise, _lines, _model, extract_lines, settling_start
 from monofit.formats.benchmarks import SCENES_DIR
 from monofit.formats.scene import load_scene
 from monofit.studies.synth_traces import default_settings, trace_at
@@ -67,6 +68,8 @@ def main(argv):
     case_name = argv[2] if len(argv) > 2 else "control"
     if "--no-inflation" in flags:
         _lines._noise_model_inflation = lambda setting, fit: np.ones(len(fit.theta))
+    if "--no-detector" in flags:
+        _detector_noise.choose_noise_model = lambda blocks, phi: None
     scene = load_scene(SCENES_DIR / "silica-isolated.toml")
     case = bench.case_scene(scene, 3e-6, case_name)
     settings = default_settings(case)
