@@ -50,13 +50,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import cholesky, solve_triangular, toeplitz
 from scipy.optimize import minimize_scalar
+from scipy.stats import chi2
 from scipy.signal import lfilter, lfiltic
 
 from ._uncertainty import covariance_under
 
-__all__ = ["AR_EVIDENCE", "CUTOFF_BOUNDS", "DETECTOR_MAX_SAMPLES", "SPECTRUM_GRID",
-           "NoiseChoice", "ar_autocovariance", "choose_noise_model", "detector_autocovariance",
-           "detector_spectrum", "fit_detector", "inflation", "restricted_likelihood"]
+__all__ = ["AR_EVIDENCE", "CONSISTENCY_LEVEL", "CUTOFF_BOUNDS", "DETECTOR_MAX_SAMPLES",
+           "SPECTRUM_GRID", "NoiseChoice", "ar_autocovariance", "choose_noise_model",
+           "consistency_statistic", "detector_autocovariance", "detector_spectrum",
+           "fit_detector", "inflation", "restricted_likelihood"]
 
 #: Frequencies of the grid the band-limited autocovariance is integrated on (at least 8
 #: times the lags wanted).
@@ -68,6 +70,9 @@ DETECTOR_MAX_SAMPLES = 1024
 #: Bounds of nu_c = f_c dt searched: 1e-3 (a record 160 samples in a correlation time)
 #: to 4 (flat within 6 % up to the Nyquist frequency: white).
 CUTOFF_BOUNDS = (1e-3, 4.0)
+#: Level of the test that the residual and the pre-trigger record hold one noise
+#: (:func:`choose_noise_model`).
+CONSISTENCY_LEVEL = 1e-3
 #: BIC difference by which an autoregressive noise model must beat the detector's to
 #: replace it (:func:`choose_noise_model`).
 AR_EVIDENCE = 10.0
@@ -115,7 +120,9 @@ def restricted_likelihood(acov: np.ndarray, blocks) -> tuple[float, float, int]:
     """(-l_R, s^2, N - P) of the noise of autocovariance shape `acov` (c_0 first, at least
     as long as the longest block) over `blocks`, each (columns, residual) of shapes (N, P)
     and (N,) (module docstring); inf where R is not positive definite or the residual
-    lies in the columns."""
+    lies in the columns. -l_R is whole, (N - P) / 2 (ln(2 pi s^2) + 1) + ln det R / 2 +
+    ln det(J^T R^-1 J) / 2 with s^2 profiled, so that the values of different partitions
+    of the samples into blocks compare (:func:`consistency_statistic`)."""
     rss, dof, logdet = 0.0, 0, 0.0
     for columns, residual in blocks:
         n = len(residual)
@@ -136,12 +143,14 @@ def restricted_likelihood(acov: np.ndarray, blocks) -> tuple[float, float, int]:
             np.sum(np.log(diagonal)))
     if not (rss > 0 and dof > 0):
         return math.inf, math.nan, 0
-    return 0.5 * dof * math.log(rss) + 0.5 * logdet, rss / dof, dof
+    variance = rss / dof
+    return 0.5 * dof * (math.log(2.0 * math.pi * variance) + 1.0) + 0.5 * logdet, variance, dof
 
 
-def fit_detector(blocks) -> tuple[float, float, float]:
+def fit_detector(blocks, tolerance: float = 1e-3) -> tuple[float, float, float]:
     """(nu_c, s^2, -l_R) of the band-limited two-pole noise maximising the restricted
-    likelihood over `blocks` (bounded search in ln nu_c, :data:`CUTOFF_BOUNDS`)."""
+    likelihood over `blocks` (bounded search in ln nu_c, :data:`CUTOFF_BOUNDS`, to
+    `tolerance` in ln nu_c)."""
     count = max(len(residual) for _, residual in blocks)
 
     def objective(log_cutoff):
@@ -150,7 +159,7 @@ def fit_detector(blocks) -> tuple[float, float, float]:
 
     bounds = tuple(math.log(b) for b in CUTOFF_BOUNDS)
     result = minimize_scalar(objective, bounds=bounds, method="bounded",
-                             options={"xatol": 1e-3})
+                             options={"xatol": tolerance})
     cutoff = math.exp(float(result.x))
     value, variance, _ = restricted_likelihood(detector_autocovariance(cutoff, count), blocks)
     return cutoff, variance, value
@@ -201,15 +210,33 @@ class NoiseChoice:
             self.cutoff if cutoff is None else cutoff, self.count)
 
 
+def consistency_statistic(blocks, joint_value: float) -> float:
+    """2 (l_R of the fitted block and the pre-trigger block each with its own detector
+    model - l_R of one model for both, `joint_value` its -l_R): the likelihood-ratio
+    statistic of one noise for both against two (2 parameters more), chi-square of 2
+    degrees of freedom where the residual is the noise the pre-trigger record holds."""
+    # To 1 % in nu_c (its sd from a few hundred samples is about 10 %): near the optimum
+    # -l_R is off by H d^2 / 2, below 0.01 for the curvature H ~ N / 2 of such a record.
+    separate = sum(fit_detector([block], tolerance=1e-2)[2] for block in blocks[:2])
+    return 2.0 * (joint_value - separate)
+
+
 def choose_noise_model(blocks, phi) -> NoiseChoice | None:
     """The detector model unless the AR(p) model `phi` beats it by more than
-    :data:`AR_EVIDENCE` in BIC over the same `blocks` (both restricted likelihoods exact and
-    maximised, the shape parameters counted: 1 and p), else None (the AR model stays). The
-    first block is the fitted samples. The AR model is taken at `phi`, the maximum of its
-    restricted likelihood conditional on its first p samples (the extraction's
-    :func:`monofit.extraction._lines._restricted_noise_model`; the exact likelihood differs
-    from it by the first p samples' stationary marginal, a term of order one, against the
-    threshold of 10), the detector's maximised.
+    :data:`AR_EVIDENCE` in BIC over the same `blocks` (exact restricted likelihoods, the
+    shape parameters counted: 1 and p), else None (the AR model stays). The first block is
+    the fitted samples. The detector's model is maximised; the AR model is taken at `phi`,
+    the maximum of its restricted likelihood conditional on its first p samples (the
+    extraction's :func:`monofit.extraction._lines._restricted_noise_model`; the exact
+    likelihood differs from it by the first p samples' stationary marginal, a term of order
+    one against the threshold of 10). Where a pre-trigger block follows, the detector's
+    model is used only if the residual is consistent with the noise of the pre-trigger
+    record (:func:`consistency_statistic` below the chi-square quantile of 2 degrees of
+    freedom at 1 - :data:`CONSISTENCY_LEVEL`): a residual that holds more than that noise
+    (a misfit of the lines or the background, smooth in time) is no stationary noise of the
+    detector, and one model fitted to both would take the misfit for noise of a lower
+    corner (on a realistic spread scene: f_c 244 MHz for the 1 GHz detector, the sigmas 4.3
+    times the AR model's); the residual-based sigmas then stay.
 
     The detector's model is the physical one (the noise of a lab record has come through
     the detector's low pass), the AR(p) a generic stand-in: it replaces the detector's only
@@ -225,6 +252,9 @@ def choose_noise_model(blocks, phi) -> NoiseChoice | None:
     samples = sum(len(residual) for _, residual in blocks)
     cutoff, variance, value = fit_detector(blocks)
     if not (math.isfinite(value) and variance > 0):
+        return None
+    if len(blocks) > 1 and consistency_statistic(blocks, value) > chi2.ppf(
+            1.0 - CONSISTENCY_LEVEL, 2):
         return None
     ar_value = _ar_value(blocks, phi)
     penalty = math.log(samples)

@@ -332,11 +332,11 @@ def extract_lines(
     through a two-pole low pass, band-limited at the Nyquist frequency, fitted by the
     restricted likelihood to the residual and to the pre-trigger samples before the pump's
     rise where the trace has them: :func:`_detector_choice`) unless an AR model beats it
-    by more than 10 in BIC or the fitted record is longer than 1024 samples; the lines
-    themselves are the same. The trace is divided by
-    its largest magnitude before its mean and spread are taken (no overflow at 1e200, no
-    underflow at 1e-300). Warnings (:class:`ExtractionWarning`): a growing line, a clipped
-    trace.
+    by more than 10 in BIC, the residual holds more than the pre-trigger's noise, or the
+    fitted record is longer than 1024 samples; the lines themselves are the same. The
+    trace is divided by its largest magnitude before its mean and spread are taken (no
+    overflow at 1e200, no underflow at 1e-300). Warnings (:class:`ExtractionWarning`): a
+    growing line, a clipped trace.
 
     Parameters
     ----------
@@ -851,7 +851,9 @@ def _detector_choice(setting, fit: _Fit, detection):
     noise, :mod:`._detector_noise`) for the sigmas of `fit`, or None where the
     autoregressive model of `setting` stays (it beats the detector's by more than
     :data:`~monofit.extraction._detector_noise.AR_EVIDENCE` in the restricted likelihood's
-    BIC over the fit's residual and the pre-trigger record, or the record is too long).
+    BIC over the fit's residual and the pre-trigger record, the residual is not the noise
+    of the pre-trigger record, or the record is too long:
+    :func:`~monofit.extraction._detector_noise.choose_noise_model`).
 
     Blocks: the fit's unit columns and residual (unfiltered), and where the trace has a
     pre-trigger record (:func:`_pretrigger`) its samples (normalised as the fitted ones)

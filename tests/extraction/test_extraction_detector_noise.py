@@ -60,7 +60,8 @@ def test_restricted_likelihood_against_a_dense_computation():
     information = columns.T @ r_inv @ columns
     projector = r_inv - r_inv @ columns @ np.linalg.solve(information, columns.T @ r_inv)
     rss = residual @ projector @ residual
-    expected = (0.5 * (n - p) * math.log(rss) + 0.5 * np.linalg.slogdet(toeplitz(acov))[1]
+    expected = (0.5 * (n - p) * (math.log(2 * math.pi * rss / (n - p)) + 1)
+                + 0.5 * np.linalg.slogdet(toeplitz(acov))[1]
                 + 0.5 * np.linalg.slogdet(information)[1])
     assert dof == n - p
     assert_allclose(value, expected, rtol=1e-10)
@@ -74,8 +75,9 @@ def test_restricted_likelihood_against_a_dense_computation():
     rss_two = other @ inv_two @ other - (ones @ inv_two @ other) ** 2 / (ones @ inv_two @ ones)
     assert dof_two == n - p + 39
     assert_allclose(variance_two, (rss + rss_two) / dof_two, rtol=1e-10)
-    expected_two = (0.5 * dof_two * math.log(rss + rss_two) + expected
-                    - 0.5 * (n - p) * math.log(rss)
+    expected_two = (0.5 * dof_two * (math.log(2 * math.pi * variance_two) + 1)
+                    + 0.5 * np.linalg.slogdet(toeplitz(acov))[1]
+                    + 0.5 * np.linalg.slogdet(information)[1]
                     + 0.5 * np.linalg.slogdet(toeplitz(acov[:40]))[1]
                     + 0.5 * math.log(ones @ inv_two @ ones))
     assert_allclose(two, expected_two, rtol=1e-10)
@@ -157,6 +159,28 @@ def test_inflation_matches_the_closed_form_of_a_line_in_detector_noise():
     assert_allclose(nu[:2], expected(fit.theta[0]), rtol=0.1)
     assert_allclose(nu[4], expected(0.0), rtol=0.1)
     assert np.all(factors >= 1.0)
+
+
+def test_one_noise_for_the_residual_and_the_pretrigger_unless_the_residual_holds_more():
+    # The benchmark's noise in both blocks: the likelihood-ratio statistic of one detector
+    # model against two is chi-square of 2 degrees of freedom (mean 2; 40 draws: within
+    # 0.8 of it, its standard error 0.32), and the detector's model is chosen. A misfit in the
+    # residual block only, a 25 MHz cosine of 5 noise sd: statistic 31, refused (the test's
+    # power is limited: at 2 sd the statistic is 4, at 3 sd 13, below the 13.8 of 1e-3).
+    rng = np.random.default_rng(77)
+    statistics = []
+    for _ in range(40):
+        first = lab_noise(rng, 150, DT, 1e9, 100.0)
+        second = lab_noise(rng, 130, DT, 1e9, 100.0)
+        blocks = [(np.ones((150, 1)) / math.sqrt(150), first),
+                  (np.ones((130, 1)) / math.sqrt(130), second)]
+        _, _, joint = dn.fit_detector(blocks)
+        statistics.append(dn.consistency_statistic(blocks, joint))
+    assert abs(np.mean(statistics) - 2.0) < 0.8, np.mean(statistics)
+    assert dn.choose_noise_model(blocks, np.array([0.8, -0.2])) is not None
+    drift = 5e-2 * np.cos(2 * np.pi * 25e6 * DT * np.arange(150))
+    misfit = [(blocks[0][0], blocks[0][1] + drift), blocks[1]]
+    assert dn.choose_noise_model(misfit, np.array([0.8, -0.2])) is None
 
 
 def test_pretrigger_ends_four_rise_widths_before_the_pump():
