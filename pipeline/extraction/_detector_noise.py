@@ -50,8 +50,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import cholesky, solve_triangular, toeplitz
 from scipy.optimize import minimize_scalar
-from scipy.stats import chi2
 from scipy.signal import lfilter, lfiltic
+from scipy.stats import chi2
 
 from ._uncertainty import covariance_under
 
