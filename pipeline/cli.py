@@ -471,6 +471,7 @@ def _add_report_commands(commands) -> None:
     calibrate.add_argument("--max-steps", type=_positive_int, default=4000, metavar="N",
                            help="cap on each chain (default 4000)")
     _calibrate_chain_option(calibrate)
+    _calibrate_repeat_option(calibrate)
     calibrate.set_defaults(run=_run_calibrate)
 
 
@@ -481,6 +482,15 @@ def _calibrate_chain_option(calibrate) -> None:
                            "scene's lab traces, simulated from the drawn truth and extracted "
                            "as synth-all makes a dataset (default folder: "
                            "reports/calibration/<scene name>-chain)")
+
+
+def _calibrate_repeat_option(calibrate) -> None:
+    """``monofit calibrate --repeat`` (monofit.studies.repeats)."""
+    calibrate.add_argument("--repeat", action="store_true",
+                           help="repeated simulations: every fit has the scene's own truth, "
+                           "its lab traces a new seed, extracted and fitted as synth-all and "
+                           "fit do; the scatter of the medians against the stated sds "
+                           "(default folder: reports/repeats/<scene name>)")
 
 
 def _report_options(parser) -> None:
@@ -1114,6 +1124,9 @@ def _run_demo(args: argparse.Namespace) -> None:
 
 
 def _run_calibrate(args: argparse.Namespace) -> None:
+    if args.repeat:
+        _run_repeat(args)
+        return
     from .formats.paths import output_path
     from .formats.scene import load_scene
     from .reporting.report import (
@@ -1158,6 +1171,54 @@ def _run_calibrate(args: argparse.Namespace) -> None:
     if out.parent.name == CALIBRATION_DIR and (out.parent.parent / PAGE_HTML).is_file():
         write_index(out.parent.parent)
     _echo(f"calibrate: {batch.n_done} fits done, {batch.n_skipped} already there, "
+          f"{batch.n_lost} lost; {summary.verdict()}")
+    _echo(f"calibrate: report {out / PAGE_HTML}")
+
+
+#: Where ``monofit calibrate --repeat`` writes by default: REPORTS_DIR/REPEATS_DIR/<slug>.
+REPEATS_DIR = "repeats"
+
+
+def _run_repeat(args: argparse.Namespace) -> None:
+    """``monofit calibrate --repeat``: the repeated-simulation study of a scene and its page
+    (monofit.studies.repeats, monofit.reporting.repeats_page)."""
+    from .formats.paths import output_path
+    from .formats.scene import load_scene
+    from .reporting.report import PAGE_HTML, REPORTS_DIR
+    from .reporting.repeats_page import write_repeat_report
+    from .studies.calibration import CalibrationSettings
+    from .studies.repeats import run_repeats
+
+    if args.chain:
+        raise InputError("--repeat and --chain: a repeat study goes through the whole chain "
+                         "already; give one of them")
+    scene = load_scene(args.scene)
+    out = Path(args.out) if args.out else output_path(
+        REPORTS_DIR / REPEATS_DIR, scene.slug,
+        what=f"{args.scene}: name = {scene.name!r} (folder {scene.slug!r})")
+    settings = CalibrationSettings(n_walkers=args.walkers, max_steps=args.max_steps)
+    finished = [0, args.n]
+
+    def progress(done: int, total: int, row: dict) -> None:
+        finished[:] = [done, total]
+        state = row["status"] if row["status"] != "ok" else (
+            "ok" if row.get("converged") else "ok, not converged")
+        _echo(f"calibrate: [{done}/{total}] draw {row['index']} ({state}) in "
+              f"{float(row.get('wall_s') or 0):.1f} s on {row.get('worker', '?')}")
+
+    _echo(f"calibrate: {args.n} repeated simulations of {scene.name} into {out} "
+          f"({args.scheduler or f'a local cluster of {args.workers} workers'})")
+    try:
+        summary, batch, study = run_repeats(
+            args.scene, args.n, out, study_seed=args.seed, settings=settings,
+            scheduler=args.scheduler, n_workers=args.workers, progress=progress)
+    except KeyboardInterrupt:
+        raise Interrupted(
+            f"calibrate: interrupted after {finished[0]} of the {finished[1]} draws to do; "
+            f"the finished draws are saved in {out / 'results.csv'}; rerun the same command "
+            "to resume") from None
+    write_repeat_report(summary, study, out, batch)
+    _echo(f"calibrate: {batch.n_done} draws done, {batch.n_skipped} already there, "
           f"{batch.n_lost} lost; {summary.verdict()}")
     _echo(f"calibrate: report {out / PAGE_HTML}")
 

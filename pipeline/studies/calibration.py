@@ -68,6 +68,7 @@ __all__ = [
     "fit_seed",
     "prepare_scene",
     "posterior_row",
+    "prior_truth",
     "run_calibration",
     "run_study",
     "study_columns",
@@ -163,6 +164,12 @@ def draw_truth(problem: FitProblem, rng: np.random.Generator) -> dict[str, float
     return {p.name: float(p.prior.ppf(rng.uniform())) for p in problem.free}
 
 
+def prior_truth(scene: Scene, problem: FitProblem, rng: np.random.Generator) -> dict[str, float]:
+    """The truth of one fit of a calibration study: :func:`draw_truth` from the fit's prior
+    (the :class:`StudyKind` default; `scene` unused)."""
+    return draw_truth(problem, rng)
+
+
 def study_columns(names: Sequence[str]) -> tuple[str, ...]:
     """The columns of a study's table for free parameters `names`."""
     return BASE_COLUMNS + tuple(f"{name}.{stat}" for name in names for stat in STAT_COLUMNS)
@@ -229,9 +236,9 @@ def study_fit(kind: StudyKind, scene_text: str, scene_file: str, index: int, see
         path = Path(directory) / Path(scene_file).name
         path.write_text(scene_text, encoding="utf-8")
         try:
-            scene = prepare_scene(load_scene(path))
+            scene = kind.prepare(load_scene(path))
             problem = kind.problem(scene)
-            truth = draw_truth(problem, np.random.default_rng(draw_seed))
+            truth = kind.truth(scene, problem, np.random.default_rng(draw_seed))
             for name, value in truth.items():
                 row[f"{name}.truth"] = value
             peaks, cells = kind.make_peaks(scene, problem, truth, noise_seed)
@@ -598,6 +605,12 @@ class StudyKind:
         ``describe(scene) -> dict``: what ``study.json`` says of how the data are made.
     times_fit : bool
         The table has a ``fit_s`` column: the seconds of each fit.
+    prepare : callable
+        ``prepare(scene) -> Scene``: the scene every fit of the study fits (default
+        :func:`prepare_scene`: the parameterisation pinned to the free springs).
+    truth : callable
+        ``truth(scene, problem, rng) -> dict``: the true value of every free parameter of
+        one fit (default :func:`prior_truth`: a draw from the fit's prior).
     """
 
     name: str
@@ -607,6 +620,8 @@ class StudyKind:
     columns: Callable[[Sequence[str]], tuple[str, ...]]
     describe: Callable[[Scene], dict]
     times_fit: bool = False
+    prepare: Callable[[Scene], Scene] = prepare_scene
+    truth: Callable[..., dict] = prior_truth
 
 
 def _peaks_description(scene: Scene) -> dict:
@@ -653,7 +668,7 @@ def run_study(
     settings = settings or CalibrationSettings()
     scene_path = Path(scene_path)
     scene_text = scene_path.read_text(encoding="utf-8")
-    scene = prepare_scene(load_scene(scene_path))
+    scene = kind.prepare(load_scene(scene_path))
     problem = kind.problem(scene)
     if settings.n_walkers < 2 * problem.ndim:
         raise InputError(f"--walkers {settings.n_walkers} must be at least twice the "
