@@ -162,6 +162,20 @@ def write_repeat_report(summary, study: dict, out_dir: str | Path, batch=None) -
                                         ("mean_fwhm_sigma_Hz", 3), ("fwhm_ratio", 3))]
                    for j in range(len(summary.lines))], name="lines"),
         ]
+        pooled = document["lines_pooled"]
+        if pooled:
+            blocks.append(Table(
+                ["pooled over the lines", "scatter / sigma", "95% low", "95% high",
+                 "degrees of freedom"],
+                [[what, *(number(document, "lines_pooled", key, *part, source=source,
+                                 digits=3) for part in (("ratio",), ("ratio_ci95", 0),
+                                                         ("ratio_ci95", 1))),
+                  number(document, "lines_pooled", key, "dof", source=source)]
+                 for key, what in (("f", "frequency"), ("fwhm", "FWHM")) if key in pooled],
+                name="lines_pooled",
+                caption="sqrt(sum (n_i - 1) s_i^2 / sigma_i^2 / sum (n_i - 1)) over the lines "
+                        "above, with its chi-square interval on sum (n_i - 1) degrees of "
+                        "freedom: 1 for sigmas that are right on every line."))
     blocks += [
         Heading("The study"),
         Table(["", "value"], [

@@ -71,6 +71,7 @@ __all__ = [
     "line_scatter",
     "parameter_scatter",
     "peaks_cell",
+    "pooled_line_ratio",
     "read_peaks_cell",
     "repeat_fit",
     "repeat_parameterisation",
@@ -475,6 +476,36 @@ def line_scatter(draws: Sequence[np.ndarray], min_draws: int = 3,
     return lines
 
 
+def pooled_line_ratio(lines: Sequence[LineScatter], width: bool = False
+                      ) -> tuple[float, float, float, int]:
+    """The extraction's scatter / stated sigma pooled over `lines` (of the FWHM with `width`):
+    ``sqrt(sum (n_i - 1) s_i^2 / sigma_i^2 / sum (n_i - 1))``, the ratio a sigma that is
+    right on every line gives 1 for, and its chi-square interval with ``sum (n_i - 1)``
+    degrees of freedom (each s_i^2 / sigma_i^2 (n_i - 1) is chi-square with n_i - 1 when the
+    sigma is right; their sum with the sum of those).
+
+    Returns
+    -------
+    ratio, low, high : float
+    dof : int
+
+    Raises
+    ------
+    ValueError
+        No line (with widths, for `width`) to pool.
+    """
+    pairs = [((line.fwhm_scatter_Hz, line.mean_fwhm_sigma_Hz) if width
+              else (line.scatter_Hz, line.mean_sigma_Hz), line.n - 1) for line in lines]
+    pairs = [((scatter, sigma), dof) for (scatter, sigma), dof in pairs
+             if math.isfinite(scatter) and math.isfinite(sigma) and sigma > 0 and dof > 0]
+    if not pairs:
+        raise ValueError("no line to pool" + (" with widths" if width else ""))
+    dof = sum(d for _, d in pairs)
+    ratio = math.sqrt(sum(d * (scatter / sigma) ** 2 for (scatter, sigma), d in pairs) / dof)
+    low, high = sd_interval(ratio, dof + 1)
+    return ratio, low, high, dof
+
+
 @dataclass(frozen=True, eq=False)
 class RepeatSummary:
     """A repeat study's outcome (what its page shows).
@@ -536,6 +567,18 @@ class RepeatSummary:
                 f"medians for {', '.join(short)} (scatter/stated with its {CONFIDENCE:.0%} "
                 f"chi-square interval: {parts}).")
 
+    def pooled_lines(self) -> dict:
+        """The extraction's scatter / sigma pooled over the followed lines
+        (:func:`pooled_line_ratio`), of the frequencies and of the FWHMs (absent: no line)."""
+        pooled = {}
+        for key, width in (("f", False), ("fwhm", True)):
+            try:
+                ratio, low, high, dof = pooled_line_ratio(self.lines, width)
+            except ValueError:
+                continue
+            pooled[key] = {"ratio": ratio, "ratio_ci95": [low, high], "dof": dof}
+        return pooled
+
     def as_dict(self) -> dict:
         """JSON-ready numbers (``summary.json``; NaN -> None)."""
         return _finite({
@@ -554,6 +597,7 @@ class RepeatSummary:
                        "fwhm_scatter_Hz": line.fwhm_scatter_Hz,
                        "mean_fwhm_sigma_Hz": line.mean_fwhm_sigma_Hz,
                        "fwhm_ratio": line.fwhm_ratio} for line in self.lines],
+            "lines_pooled": self.pooled_lines(),
             "draw_wall_s_total": self.wall_s,
             "fit_s_total": self.fit_s,
             "traces_s_total": self.traces_s,

@@ -158,6 +158,28 @@ def test_lines_are_followed_over_the_draws():
     assert k2_line.n == 4 and math.isnan(k2_line.fwhm_ratio)
 
 
+def test_the_pooled_line_ratio_is_the_chi_square_pool():
+    """By hand: two lines with (n, s, sigma) = (5, 2, 1) and (3, 1, 1): (4 * 4 + 2 * 1) / 6
+    = 3; and over 300 Monte Carlo lines of 6 draws with right sigmas the pooled ratio is 1
+    within 3 of its sampling sds, 1 / sqrt(2 dof)."""
+    def line(n, scatter, sigma):
+        return repeats.LineScatter(1e6, 1e8, n, scatter, sigma, 2 * scatter, sigma)
+
+    ratio, low, high, dof = repeats.pooled_line_ratio([line(5, 2.0, 1.0), line(3, 1.0, 1.0)])
+    assert dof == 6
+    assert_allclose(ratio, math.sqrt(3.0), rtol=1e-12)
+    assert_allclose([low, high], repeats.sd_interval(math.sqrt(3.0), 7), rtol=1e-12)
+    width = repeats.pooled_line_ratio([line(5, 2.0, 1.0)], width=True)[0]
+    assert_allclose(width, 4.0, rtol=1e-12)
+    rng = np.random.default_rng(12)
+    sigmas = rng.uniform(0.1, 1.0, 300)
+    lines = [line(6, float(np.std(rng.normal(0, s, 6), ddof=1)), float(s)) for s in sigmas]
+    ratio, low, high, dof = repeats.pooled_line_ratio(lines)
+    assert dof == 1500 and abs(ratio - 1) < 3 / math.sqrt(2 * dof) and low < 1 < high
+    with pytest.raises(ValueError, match="no line"):
+        repeats.pooled_line_ratio([])
+
+
 def test_the_peaks_cell_round_trips():
     from monofit.formats.peaks import Peaks
 
