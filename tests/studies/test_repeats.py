@@ -394,3 +394,21 @@ def test_the_page_shows_the_summary_numbers(tmp_path):
     assert (tmp_path / "intervals.png").is_file() and (tmp_path / "intervals.svg").is_file()
     with open(tmp_path / "summary.json", encoding="utf-8") as handle:
         assert '"ratio_ci95"' in handle.read()
+
+
+@pytest.mark.slow
+def test_one_repeat_draw_end_to_end():
+    """One real draw of the five-period chain scene (about 20 s of CPU): the scene's truth in
+    the row, its extracted peaks in the peaks cell (as many as the fit had), intervals
+    consistent with the coverage flags."""
+    scene_file = ROOT / "data_synthetic" / "calibration" / "silica-spread-five-periods.toml"
+    row = repeats.repeat_fit(scene_file.read_text(encoding="utf-8"), scene_file.name, 0,
+                             fit_seed(1, 0), SETTINGS)
+    assert row["status"] == "ok", row["message"]
+    table = repeats.read_peaks_cell(row["peaks"])
+    assert table.shape == (row["n_peaks"], 5) and np.isfinite(table).all()
+    assert row["work_of_adhesion_J_m2.truth"] == 0.063 and row["stiffness_spread.truth"] == 0.07
+    for name in ("work_of_adhesion_J_m2", "stiffness_spread"):
+        truth, low, high = (row[f"{name}.{s}"] for s in ("truth", "q16", "q84"))
+        assert low < row[f"{name}.median"] < high
+        assert row[f"{name}.in68"] == (low <= truth <= high)
