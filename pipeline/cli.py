@@ -1184,8 +1184,8 @@ def _run_repeat(args: argparse.Namespace) -> None:
     (monofit.studies.repeats, monofit.reporting.repeats_page)."""
     from .formats.paths import output_path
     from .formats.scene import load_scene
-    from .reporting.report import PAGE_HTML, REPORTS_DIR
     from .reporting.repeats_page import write_repeat_report
+    from .reporting.report import PAGE_HTML, REPORTS_DIR
     from .studies.calibration import CalibrationSettings
     from .studies.repeats import run_repeats
 

@@ -10,11 +10,11 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy import stats
 
-import monofit.studies.repeats as repeats
 from helpers.paths import ROOT
 from monofit import load_scene
 from monofit.cli import main
 from monofit.errors import FitError, InputError
+from monofit.studies import repeats
 from monofit.studies.calibration import CalibrationSettings, fit_seed
 
 SPREAD_FILE = ROOT / "data_synthetic" / "realistic" / "scenes" / "silica-isolated-spread.toml"
@@ -154,7 +154,7 @@ def test_lines_are_followed_over_the_draws():
     assert_allclose(high.scatter_Hz, np.std(f_high, ddof=1), rtol=1e-12)
     # with the fourth draw's extra line gone, the k2 line is followed too (no widths: NaN)
     draws[3] = draws[3][:3]
-    k2_line = [line for line in repeats.line_scatter(draws) if line.k_rad_per_m == k2][0]
+    k2_line = next(line for line in repeats.line_scatter(draws) if line.k_rad_per_m == k2)
     assert k2_line.n == 4 and math.isnan(k2_line.fwhm_ratio)
 
 
