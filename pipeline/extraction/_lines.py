@@ -304,9 +304,11 @@ def extract_lines(
     analytic Jacobian; a second start adds the strongest residual peak to the K - 1 optimum);
     (4) K is the one of lowest `criterion` score (BIC: N ln(RSS/N) + P ln N, P the number of
     parameters; the search stops at the first K that does not lower the score) among the
-    models whose every line has an amplitude at least `min_significance` times its
-    uncertainty (BIC alone lets a growing or short-lived line fit a noise burst) and that
-    have no line parameter at a bound (a frequency at a band edge, a decay rate at -1 / N
+    models whose every line the data need at `min_significance` given the others (its
+    amplitude that many times its uncertainty, or the model without it, the others
+    refitted, worse by what a line alone at that significance costs:
+    :func:`_drop_significance`; BIC alone lets a growing or short-lived line fit a noise
+    burst) and that have no line parameter at a bound (a frequency at a band edge, a decay rate at -1 / N
     per sample); (5) when the residual is not white (an AR(p) model, p <= 2, beats white
     noise by BIC and a likelihood-ratio test at level 1e-6), steps 3 and 4 are repeated on
     the samples whitened by that model (generalised least squares); (6) uncertainties are
@@ -348,7 +350,8 @@ def extract_lines(
     false_alarm : float
         Probability that noise alone gives a detected spectral peak, in (0, 1).
     min_significance : float
-        Least amplitude / amplitude uncertainty of a line kept, >= 0.
+        Least significance of a line kept, >= 0: its amplitude / amplitude uncertainty, or
+        the same level of the test of the model without it (:func:`_drop_significance`).
     envelope : {"exponential", "auto"}
         Line envelopes: every line exponential (a Lorentzian), or per line exponential or
         Gaussian x exponential (a Voigt line, ``exp(-g t - ((t - t_p) / tau_g)^2)``, t_p
@@ -615,9 +618,17 @@ def _choose(fits, scores, setting, min_significance, score, plain=None):
 
 
 def _failing(fit: _Fit, setting, min_significance) -> list[int]:
-    """Indices of the lines of `fit` below `min_significance`, with a parameter at a
-    bound (:meth:`_Setting.pinned`) or overdamped (fwhm above MAX_WIDTH_OVER_FREQUENCY
-    times f)."""
+    """Indices of the lines of `fit` the data do not need at `min_significance`
+    (:func:`_drop_significance`), with a parameter at a bound (:meth:`_Setting.pinned`) or
+    overdamped (fwhm above MAX_WIDTH_OVER_FREQUENCY times f).
+
+    A line passes at once when its marginal amplitude significance a / sigma_a (the
+    inverse Fisher information of every parameter) reaches the level: that is the
+    linearisation of the drop test, equal to it for a line alone beside the background.
+    Otherwise the drop test itself decides: the marginal significance of a line next to a
+    close one is small however much the pair is needed, because the neighbour's frequency
+    and amplitude columns nearly span its own (two lines 0.5 / T apart in band-limited
+    noise: 2.3-2.9 each while the one-line model is worse by a BIC of 95-110)."""
     k = fit.n_lines
     if not k:
         return []
@@ -626,12 +637,75 @@ def _failing(fit: _Fit, setting, min_significance) -> list[int]:
     values, line_covariance = _model.physical_lines(fit.theta, covariance, k, 1.0,
                                                     gauss=fit.gauss)
     sigma = np.sqrt(np.maximum(np.diag(line_covariance)[2::4], 1e-300))
-    bad = {j for j in range(k) if values[j, 2] / sigma[j] < min_significance}
-    bad |= {j for j in range(k) if setting.pinned(fit.theta[4 * j: 4 * j + 4], 1)}
+    bad = {j for j in range(k) if setting.pinned(fit.theta[4 * j: 4 * j + 4], 1)}
     # Overdamped (fwhm above 2 f, a quality factor below 1/2): a response that does not
     # oscillate is no line but the background's misfit, and no peaks file holds it.
     bad |= {j for j in range(k) if values[j, 1] > MAX_WIDTH_OVER_FREQUENCY * values[j, 0]}
+    weak = [j for j in range(k) if j not in bad and values[j, 2] / sigma[j] < min_significance]
+    bad |= {j for j in weak if _drop_significance(fit, setting, j) < min_significance}
     return sorted(bad)
+
+
+def _drop_significance(fit: _Fit, setting, j: int) -> float:
+    """Significance of line `j` of `fit` given the other lines: the test of the model
+    without it, the others and the background refitted, in units of sigmas.
+
+    With s^2 = RSS / (N - P) the noise variance of `fit` (P parameters), the drop statistic
+    is D = (RSS_-j - RSS) / s^2, RSS_-j the residual sum of squares of the refit without
+    line j. D is no chi-square of a known number of degrees of freedom (under the null of
+    no line its frequency and decay are not identified), so its threshold is taken from the
+    marginal amplitude test, z = a / sigma_a, whose level (4 sigma, `min_significance`)
+    is calibrated on noise: for a line alone beside the background both tests are the same
+    one, linearised, and D = kappa z^2 with
+
+        kappa = ||P_B m||^2 var_own(a) / a^2 >= 1,
+
+    m the line's (whitened) signal, P_B the projection off the background's columns and
+    var_own(a) the amplitude's variance (unit noise) from the line's own and the
+    background's columns only. kappa is the share of the amplitude's information that the
+    line's own decay, frequency and phase take (2 for a line that dies within the record, 4
+    for one that does not decay: sigma_a doubles when the decay is free). The significance
+    returned is sqrt(D / kappa): the marginal significance the line would have if alone, times
+    the square root of the share of its signal that the other lines cannot take over when
+    it is dropped. It does not fall because a neighbour is correlated with the line, only
+    because the neighbour can replace it. A line whose signal the background spans (kappa
+    undefined) has significance 0."""
+    k = fit.n_lines
+    kappa = _self_information_ratio(fit, setting, j)
+    if not math.isfinite(kappa):
+        return 0.0
+    f, g, rate, gauss, spread = _fit_start(setting, fit)
+    keep = [i for i in range(k) if i != j]
+    reduced = setting.refine([f[i] for i in keep], [g[i] for i in keep], rate,
+                             tuple(keep.index(i) for i in gauss if i != j),
+                             [s for i, s in zip(gauss, spread) if i != j])
+    variance = fit.rss / max(setting.n_eff - fit.size, 1)
+    drop = max(reduced.rss - fit.rss, 0.0) / variance
+    return math.sqrt(drop / kappa)
+
+
+def _self_information_ratio(fit: _Fit, setting, j: int) -> float:
+    """kappa of :func:`_drop_significance` for line `j` of `fit`, or inf when its signal
+    lies in the span of the background's columns (or its amplitude is zero)."""
+    k = fit.n_lines
+    theta, jacobian = fit.theta, fit.jacobian
+    n_background = fit.size - 4 * k - len(fit.gauss)
+    background = jacobian[:, 4 * k: 4 * k + n_background]
+    signal = jacobian[:, 4 * j + 2] * theta[4 * j + 2] + jacobian[:, 4 * j + 3] * theta[4 * j + 3]
+    whole = float(signal @ signal)
+    if background.shape[1]:
+        signal = signal - background @ np.linalg.lstsq(background, signal, rcond=None)[0]
+    energy = float(signal @ signal)
+    amplitude = math.hypot(theta[4 * j + 2], theta[4 * j + 3])
+    own = list(range(4 * j, 4 * j + 4)) + list(range(4 * k, 4 * k + n_background))
+    if j in fit.gauss:
+        own.append(fit.size - len(fit.gauss) + fit.gauss.index(j))
+    covariance = _model.covariance_from_jacobian(jacobian[:, own], 1.0)
+    gradient = np.array([theta[4 * j + 2], theta[4 * j + 3]]) / max(amplitude, 1e-300)
+    amplitude_variance = float(gradient @ covariance[2:4, 2:4] @ gradient)
+    if not (amplitude > 0 and energy > _RCOND * whole and amplitude_variance > 0):
+        return math.inf
+    return energy * amplitude_variance / amplitude ** 2
 
 
 def _fit_start(setting, fit: _Fit):
