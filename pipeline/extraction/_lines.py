@@ -642,8 +642,31 @@ def _failing(fit: _Fit, setting, min_significance) -> list[int]:
     # oscillate is no line but the background's misfit, and no peaks file holds it.
     bad |= {j for j in range(k) if values[j, 1] > MAX_WIDTH_OVER_FREQUENCY * values[j, 0]}
     weak = [j for j in range(k) if j not in bad and values[j, 2] / sigma[j] < min_significance]
-    bad |= {j for j in weak if _drop_significance(fit, setting, j) < min_significance}
+    bad |= {j for j in weak if _separation_significance(fit.theta, covariance, k, j)
+            < min_significance or _drop_significance(fit, setting, j) < min_significance}
     return sorted(bad)
+
+
+def _separation_significance(theta, covariance, k: int, j: int) -> float:
+    """|f_j - f_i| / sd(f_j - f_i) for the line i nearest line `j` in frequency (inf when
+    it is alone), from the parameter `covariance` of `theta` (`k` lines).
+
+    A line the marginal test refuses is kept by the drop test only when it is also a line
+    of its own: a neighbour whose shape the model misfits (a frequency that drifts, an
+    envelope that is not exponential) is fitted better with a second line at nearly its
+    frequency, which the data need given that model, but whose frequency is not
+    distinguishable from the neighbour's (a line at 200 MHz drifting by 0.1 / T over the
+    record, SNR 100: companions 0.6-1.0 MHz away, 0.8-3.8 sd of the difference, in four
+    draws). The level is `min_significance` again."""
+    frequencies = theta[0: 4 * k: 4]
+    others = [i for i in range(k) if i != j]
+    if not others:
+        return math.inf
+    i = min(others, key=lambda other: abs(frequencies[other] - theta[4 * j]))
+    variance = covariance[4 * j, 4 * j] + covariance[4 * i, 4 * i] - 2 * covariance[4 * j, 4 * i]
+    if not variance > 0:
+        return 0.0
+    return abs(theta[4 * j] - theta[4 * i]) / math.sqrt(variance)
 
 
 def _drop_significance(fit: _Fit, setting, j: int) -> float:
