@@ -318,12 +318,12 @@ def extract_lines(
     (4) K is the one of lowest `criterion` score (BIC: N ln(RSS/N) + P ln N, P the number of
     parameters; the search stops at the first K that does not lower the score) among the
     models whose every line the data need at `min_significance` given the others (its
-    amplitude that many times its uncertainty, or the model without it, the others
-    refitted, worse by what a line alone at that significance costs, and its frequency as
-    many sd from its neighbour's: :func:`_drop_significance`,
+    amplitude that many times its uncertainty; under a noise model, step 5, also the model
+    without it, the others refitted, worse by what a line alone at that significance costs,
+    with its frequency as many sd from its neighbour's: :func:`_drop_significance`,
     :func:`_separation_significance`; BIC alone lets a growing or short-lived line fit a
-    noise burst) and that have no line parameter at a bound (a frequency at a band edge, a decay rate at -1 / N
-    per sample); (5) when the residual is not white (an AR(p) model, p <= 2, beats white
+    noise burst) and that have no line parameter at a bound (a frequency at a band edge, a
+    decay rate at -1 / N per sample); (5) when the residual is not white (an AR(p) model, p <= 2, beats white
     noise by BIC and a likelihood-ratio test at level 1e-6), steps 3 and 4 are repeated on
     the samples whitened by that model (generalised least squares); (6) uncertainties are
     the sandwich covariance of the least squares at the optimum (of the whitened samples)
@@ -371,8 +371,8 @@ def extract_lines(
         Probability that noise alone gives a detected spectral peak, in (0, 1).
     min_significance : float
         Least significance of a line kept, >= 0: its amplitude / amplitude uncertainty, or
-        the same level of the test of the model without it (:func:`_drop_significance`)
-        with its frequency as many sd from its neighbour's.
+        (under a noise model) the same level of the test of the model without it
+        (:func:`_drop_significance`) with its frequency as many sd from its neighbour's.
     envelope : {"exponential", "auto"}
         Line envelopes: every line exponential (a Lorentzian), or per line exponential or
         Gaussian x exponential (a Voigt line, ``exp(-g t - ((t - t_p) / tau_g)^2)``, t_p

@@ -12,7 +12,7 @@ import pytest
 from monofit._bench.lab_extraction_bench import _lab_pair, lab_noise
 from monofit.extraction import ExtractionWarning, _lines, extract_lines, settling_start
 from monofit.studies.lab_traces import LAB_BANDWIDTH_HZ
-from tests.helpers.extraction_cases import DT, N, RECORD, TIME, clean, lines, pair
+from tests.helpers.extraction_cases import DT, RECORD, TIME, N, clean, lines, pair
 
 
 def _setting(y):

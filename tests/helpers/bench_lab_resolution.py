@@ -16,17 +16,17 @@ stopped early is summed from those files with ``--assemble`` in place of REPS CH
 not forked (a forked worker of a process that has loaded the numerical libraries can hang
 on a lock held at the fork).
 """
+import multiprocessing
 import os
 import sys
 import time
-import multiprocessing
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import numpy as np
+import pandas as pd
 
 SEED = 20261217
 SNRS = (100.0, 1000.0)
