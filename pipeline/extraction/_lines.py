@@ -323,8 +323,9 @@ def extract_lines(
     with its frequency as many sd from its neighbour's: :func:`_drop_significance`,
     :func:`_separation_significance`; BIC alone lets a growing or short-lived line fit a
     noise burst) and that have no line parameter at a bound (a frequency at a band edge, a
-    decay rate at -1 / N per sample); (5) when the residual is not white (an AR(p) model, p <= 2, beats white
-    noise by BIC and a likelihood-ratio test at level 1e-6), steps 3 and 4 are repeated on
+    decay rate at -1 / N per sample); (5) when the residual is not white (an AR(p) model,
+    p <= 2, beats white noise by BIC and a likelihood-ratio test at level 1e-6), steps 3
+    and 4 are repeated on
     the samples whitened by that model (generalised least squares); (6) uncertainties are
     the sandwich covariance of the least squares at the optimum (of the whitened samples)
     with the residual's autocorrelation as its middle (`uncertainty`), or the inverse
