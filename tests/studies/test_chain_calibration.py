@@ -2,6 +2,8 @@
 included), the truth scene the traces are made of (against the scene loader's own springs),
 each fit's own noise stream, failures as rows, the CLI option and the page; one real chain
 fit in the slow run."""
+import csv
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -231,3 +233,38 @@ def test_one_chain_fit_end_to_end():
         assert row[f"{name}.in68"] == (low <= truth <= high)
         assert 0 <= row[f"{name}.rank"] <= SETTINGS.n_draws
     json.dumps(row)
+
+
+#: The committed whole-chain studies (reports/calibration/*-chain).
+_COMMITTED = sorted((ROOT / "reports" / "calibration").glob("*-chain/study.json"))
+
+
+@pytest.mark.skipif(not _COMMITTED, reason="no committed whole-chain study")
+@pytest.mark.parametrize("study_file", _COMMITTED, ids=lambda p: p.parent.name)
+def test_committed_chain_study_is_its_table_and_its_scene(study_file):
+    """A committed study is the summary of its own table (coverage counts, failures, rank
+    and P-P p-values recomputed from results.csv) and of the scene file shipped today (the
+    same text, the same prior): a scene edited without its study rerun fails here."""
+    folder = study_file.parent
+    study = json.loads(study_file.read_text(encoding="utf-8"))
+    stored = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    scene_path = ROOT / study["scene_file"]
+    assert study["kind"] == "chain"
+    assert hashlib.sha256(scene_path.read_text(encoding="utf-8").encode("utf-8")
+                          ).hexdigest() == study["scene_sha256"]
+    problem = chain.chain_problem(prepare_scene(load_scene(scene_path)))
+    assert {p.name: p.prior.describe() for p in problem.free} == study["parameters"]
+    with (folder / "results.csv").open(encoding="utf-8", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    n = stored["n_fits"] + stored["n_failed"]
+    assert sorted(int(row["index"]) for row in rows)[:n] == list(range(n))
+    summary = summarise(rows, problem.names, study["scene"], n, study["settings"]["n_draws"])
+    assert (summary.n_fits, summary.n_failed) == (stored["n_fits"], stored["n_failed"])
+    for c in summary.coverage:
+        cell = stored["coverage"][c.name][f"{c.level:.2f}"]
+        assert (c.n, c.k) == (cell["n"], cell["k"]), (c.name, c.level)
+    for name in problem.names:
+        assert_allclose(summary.rank_p_value[name], stored["rank_chi2_p_value"][name],
+                        rtol=1e-9)
+        assert_allclose(summary.ks_p_value[name], stored["pp_ks_p_value"][name], rtol=1e-9)
+    assert summary.verdict() == stored["verdict"]
