@@ -104,6 +104,36 @@ def test_the_truth_scene_has_the_drawn_springs_spread_and_substrate(tmp_path):
     assert_allclose(truth.monolayer.substrate.c_L, scene.monolayer.substrate.c_L, rtol=1e-12)
 
 
+
+def test_the_interacting_truth_scene_has_both_contacts_drawn(tmp_path):
+    """Touching spheres: the sphere-substrate springs of the drawn w and the sphere-sphere
+    springs of the drawn w_ss, against the scene loader's DMT springs of the scene written
+    with both works (an independent route); the loss factor stays the scene's."""
+    w, w_ss = 0.0412, 0.1187
+    scene = prepare_scene(load_scene(INTERACTING_FILE))
+    problem = chain.chain_problem(scene)
+    truth = chain.chain_truth_scene(scene, problem, {"work_of_adhesion_J_m2": w,
+                                                     "sphere_work_of_adhesion_J_m2": w_ss})
+    text = INTERACTING_FILE.read_text(encoding="utf-8")
+    old = "work_of_adhesion_J_m2 = 0.063          # the start"
+    assert old in text
+    path = tmp_path / "interacting.toml"
+    path.write_text(text.replace(old, f"work_of_adhesion_J_m2 = {w!r}\n"
+                                      f"sphere_work_of_adhesion_J_m2 = {w_ss!r} # the start", 1),
+                    encoding="utf-8")
+    written = load_scene(path).monolayer
+    springs = ("K_N", "K_S", "G_N", "G_S")
+    assert_allclose([getattr(truth.monolayer, key) for key in springs],
+                    [getattr(written, key) for key in springs], rtol=1e-12)
+    # DMT: each contact's springs scale as its radius, w^(1/3), independently of the other's
+    base = scene.monolayer
+    assert_allclose(truth.monolayer.K_N / base.K_N, (w / 0.063) ** (1 / 3), rtol=1e-12)
+    assert_allclose(truth.monolayer.G_N / base.G_N, (w_ss / 0.063) ** (1 / 3), rtol=1e-12)
+    assert truth.monolayer.loss_factor == base.loss_factor == 0.03
+    assert truth.monolayer.stiffness_spread == base.stiffness_spread
+    assert (truth.contact["work_of_adhesion_J_m2"],
+            truth.contact["sphere_work_of_adhesion_J_m2"]) == (w, w_ss)
+
 class _Stop(Exception):
     pass
 
