@@ -10,7 +10,7 @@ Tungsten (tests/data/pytgs/Tungsten_Calibration-...-spot0{1,3,5}-{POS,NEG}-1.txt
 667.900 +- 0.084, 606.570 +- 0.065 and 545.506 +- 0.080 MHz. Compared in frequency, the
 gratings' nominal periods (0.1-0.5 % off the calibrated ones) drop out. Measured with the
 per-line envelopes and the background chosen by the data (one Gaussian line a spot, the
-walk-off out of the probe spot): 668.08, 606.73, 545.76 MHz, 0.027, 0.026 and 0.046 % above
+walk-off out of the probe spot): 668.09, 606.73, 545.81 MHz, 0.028, 0.026 and 0.055 % above
 PyTGS's damped sinusoids (the two codes' envelopes differ: Gaussian against exponential).
 
 Copper: two records of one Cu(110) spot (tests/data/pytgs/Cu-110-...-cooldown-{POS,NEG}-{1,2}.txt,

@@ -14,11 +14,11 @@ What holds, measured on the three shipped spots (4.0, 4.4, 4.9 um):
 - the SAW packet decays as a Gaussian (walk-off out of the probe spot); the extraction's
   exponential lines give one line on spots 01 and 05 (668.10 +- 0.06 and 545.82 +- 0.05 MHz)
   and split it in two lines 9.3 MHz apart on spot 03 (601.94 and 611.24 MHz, sigma 0.4
-  MHz); the SAW speeds (the mean of the lines near c_R / period) are 2672.4, 2669.0 and
-  2674.5 m/s, 0.2-0.4 % above c_R (the 1 % tolerance holds on every spot; the other four
+  MHz); the SAW speeds (the mean of the lines near c_R / period) are 2672.3, 2669.0 and
+  2674.6 m/s, 0.2-0.4 % above c_R (the 1 % tolerance holds on every spot; the other four
   spots of the original folder give 2669-2682 m/s from their strongest line);
-- the SAW speed scatters from spot to spot by 2.8 m/s (0.1 %), 5.0 times the mean stated
-  sigma (0.56 m/s): the stated sigmas do NOT cover the spot-to-spot scatter, since the
+- the SAW speed scatters from spot to spot by 2.8 m/s (0.1 %), 4.6 times the mean stated
+  sigma (0.61 m/s): the stated sigmas do NOT cover the spot-to-spot scatter, since the
   periods are nominal (0.1-0.5 % off the calibrated ones, more than this scatter) and an
   exponential line is a model mismatch for a Gaussian packet. The test asserts the scatter
   against 0.5 % of c_R, not against the stated sigmas.
@@ -76,11 +76,10 @@ def test_tungsten_saw_speed_from_raw_pairs(tmp_path, capsys):
 def test_tungsten_walkoff_saw_is_one_gaussian_line():
     # With per-line envelopes and the thermal background chosen by the data, the SAW of each
     # spot is one Gaussian line (tau_g 43-47 ns, the walk-off out of the probe spot):
-    # 668.08 +- 0.06, 606.73 +- 0.09, 545.76 +- 0.04 MHz, that is 2672.3, 2669.6, 2674.2 m/s
-    # (0.2-0.4 % above c_R with the nominal periods). Their scatter, 2.3 m/s, is half that of
-    # the split exponential lines, and still 7.0 times the mean stated sigma (0.33 m/s, the
-    # default sandwich; 8.1 times the white Fisher sigma, 0.29 m/s): the
-    # nominal periods differ from the calibrated ones by 0.1-0.5 %, more than this scatter,
+    # 668.09 +- 0.08, 606.73 +- 0.09, 545.81 +- 0.10 MHz, that is 2672.4, 2669.6, 2674.4 m/s
+    # (0.2-0.4 % above c_R with the nominal periods). Their scatter, 2.4 m/s, is below that of
+    # the split exponential lines, and still 6.2 times the mean stated sigma (0.39 m/s, the
+    # default sandwich): the nominal periods differ from the calibrated ones by 0.1-0.5 %, more than this scatter,
     # so the test asserts the scatter against 0.5 % of c_R. (On spots 01 and 03 one or two
     # lines at 34-43 MHz, 7-12 sigma, the misfit of the background, are returned beside it.)
     import warnings
