@@ -79,8 +79,9 @@ def test_tungsten_walkoff_saw_is_one_gaussian_line():
     # 668.09 +- 0.08, 606.73 +- 0.09, 545.81 +- 0.10 MHz, that is 2672.4, 2669.6, 2674.4 m/s
     # (0.2-0.4 % above c_R with the nominal periods). Their scatter, 2.4 m/s, is below that of
     # the split exponential lines, and still 6.2 times the mean stated sigma (0.39 m/s, the
-    # default sandwich): the nominal periods differ from the calibrated ones by 0.1-0.5 %, more than this scatter,
-    # so the test asserts the scatter against 0.5 % of c_R. (On spots 01 and 03 one or two
+    # default sandwich): the nominal periods differ from the calibrated ones by 0.1-0.5 %,
+    # more than this scatter, so the test asserts the scatter against 0.5 % of c_R. (On
+    # spots 01 and 03 one or two
     # lines at 34-43 MHz, 7-12 sigma, the misfit of the background, are returned beside it.)
     import warnings
 
