@@ -81,8 +81,8 @@ def test_tungsten_walkoff_saw_is_one_gaussian_line():
     # the split exponential lines, and still 6.2 times the mean stated sigma (0.39 m/s, the
     # default sandwich): the nominal periods differ from the calibrated ones by 0.1-0.5 %,
     # more than this scatter, so the test asserts the scatter against 0.5 % of c_R. (On
-    # spots 01 and 03 one or two
-    # lines at 34-43 MHz, 7-12 sigma, the misfit of the background, are returned beside it.)
+    # spots 01 and 03 one or two lines at 34-43 MHz, 7-12 sigma, the misfit of the
+    # background, are returned beside it.)
     import warnings
 
     from monofit.extraction import extract_lines, settling_start
