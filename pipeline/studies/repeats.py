@@ -54,7 +54,6 @@ from .calibration import (
     CalibrationSettings,
     Coverage,
     StudyKind,
-    _finite,
     run_study,
     study_fit,
 )
@@ -604,6 +603,17 @@ class RepeatSummary:
             "traces_s_total": self.traces_s,
             "failures": [{"index": i, "message": m} for i, m in self.failures],
         })
+
+
+def _finite(value):
+    """`value` with every non-finite float replaced by None (strict JSON)."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def summarise_repeats(rows: Sequence[Mapping[str, str]], study: Mapping, n: int) -> RepeatSummary:
