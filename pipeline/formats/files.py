@@ -286,18 +286,19 @@ def write_json(path, document, *, nonfinite_as_null: bool = False) -> None:
     (ValueError), or written as ``null`` with ``nonfinite_as_null`` (``result.json``: a
     standard error the least squares cannot determine).
     """
-    text = json.dumps(_plain(document, nonfinite_as_null), indent=2, allow_nan=False)
+    text = json.dumps(json_ready(document, nonfinite_as_null), indent=2, allow_nan=False)
     write_text(path, text + "\n")
 
 
-def _plain(value, nonfinite_as_null: bool):
-    """JSON-ready: numpy scalars and arrays to Python; non-finite floats to None if asked."""
+def json_ready(value, nonfinite_as_null: bool = False):
+    """JSON-ready: numpy scalars and arrays to Python, tuples to lists, keys to str;
+    non-finite floats to None if asked (the summaries' ``summary.json``: strict JSON)."""
     if isinstance(value, dict):
-        return {str(k): _plain(v, nonfinite_as_null) for k, v in value.items()}
+        return {str(k): json_ready(v, nonfinite_as_null) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v, nonfinite_as_null) for v in value]
+        return [json_ready(v, nonfinite_as_null) for v in value]
     if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):  # numpy
-        return _plain(value.tolist(), nonfinite_as_null)
+        return json_ready(value.tolist(), nonfinite_as_null)
     if isinstance(value, float) and nonfinite_as_null and not math.isfinite(value):
         return None
     return value

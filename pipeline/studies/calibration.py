@@ -48,6 +48,7 @@ import numpy as np
 from scipy import stats
 
 from ..errors import FitError, InputError
+from ..formats.files import json_ready
 from ..formats.parameters import NUISANCE_PARAMETERS, FitConfig
 from ..formats.scene import Scene, load_scene
 from ..inference.params import FitProblem, build_problem
@@ -447,7 +448,7 @@ class CalibrationSummary:
                 "ci95_high": high, "p_value": c.p_value if c.n else math.nan,
                 "within_binomial_error": bool(c.nominal) if c.n else False,
             }
-        return _finite({
+        return json_ready({
             "scene": self.scene,
             "n_fits": self.n_fits,
             "n_failed": self.n_failed,
@@ -463,18 +464,7 @@ class CalibrationSummary:
             "rank_chi2_p_value": dict(self.rank_p_value),
             "pp_ks_p_value": dict(self.ks_p_value),
             "failures": [{"index": i, "message": m} for i, m in self.failures],
-        })
-
-
-def _finite(value):
-    """`value` with every non-finite float replaced by None (strict JSON)."""
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+        }, nonfinite_as_null=True)
 
 
 def summarise(rows: Sequence[Mapping[str, str]], names: Sequence[str], scene: str, n: int,

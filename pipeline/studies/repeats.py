@@ -46,6 +46,7 @@ import numpy as np
 from scipy import stats
 
 from ..errors import InputError
+from ..formats.files import json_ready
 from ..formats.parameters import FitConfig
 from ..formats.peaks import Peaks
 from ..formats.scene import Scene
@@ -581,7 +582,7 @@ class RepeatSummary:
 
     def as_dict(self) -> dict:
         """JSON-ready numbers (``summary.json``; NaN -> None)."""
-        return _finite({
+        return json_ready({
             "scene": self.scene,
             "n_draws": self.n_draws,
             "n_failed": self.n_failed,
@@ -602,18 +603,7 @@ class RepeatSummary:
             "fit_s_total": self.fit_s,
             "traces_s_total": self.traces_s,
             "failures": [{"index": i, "message": m} for i, m in self.failures],
-        })
-
-
-def _finite(value):
-    """`value` with every non-finite float replaced by None (strict JSON)."""
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+        }, nonfinite_as_null=True)
 
 
 def summarise_repeats(rows: Sequence[Mapping[str, str]], study: Mapping, n: int) -> RepeatSummary:
