@@ -5,7 +5,10 @@ Rounding. The sd is the posterior's half central 68 % width, (q84 - q16) / 2 (th
 deviation of a normal posterior). It is written to two significant digits, and the value
 and the interval's ends to the same decimal place: 0.06300072 +- 0.00000086, 992.7518 +-
 0.0045, 1200 +- 4500. A parameter the data do not constrain (its posterior as wide as its
-prior) has each number to two significant digits instead: 900 +- 4500 [36, 23000]. Values whose
+prior) is written the same way where that leaves each of its numbers two significant digits
+(a nuisance parameter with a narrow prior: 3785.8 +- 8.3 [3769.8, 3802.4], not 3800 +- 8.3
+[3800, 3800]); where it would not (a prior over decades) each number has two significant
+digits instead: 900 +- 4500 [36, 23000]. Values whose
 decimal place lies beyond 1e-8, or that reach 1e7, are
 written as (mantissa +- sd)e<exponent> with the same rule on the mantissa. A sd of zero (or
 not finite) writes the value to six significant digits.
@@ -24,7 +27,7 @@ from ..formats.parameters import PARAMETER_TABLE
 from ..formats.record import FitRecord, ParameterEstimate
 
 __all__ = ["FORMATS", "decimals_for", "format_answer", "round_to", "rounded_row",
-           "significant"]
+           "significant", "unconstrained_decimals"]
 
 #: ``monofit show --format`` choices.
 FORMATS = ("text", "csv", "latex", "json")
@@ -43,6 +46,23 @@ def decimals_for(sd: float) -> int | None:
     return decimals
 
 
+def unconstrained_decimals(sd: float, numbers) -> int | None:
+    """The decimal place of an unconstrained parameter's row: the sd's
+    (:func:`decimals_for`) where each of `numbers` (the value and the interval's ends) keeps
+    two significant digits there; None (each number to two significant digits,
+    :func:`significant`) where one would not (a sd wider than a value rounds it to 0) or
+    the sd is zero or not finite."""
+    decimals = decimals_for(sd)
+    if decimals is None:
+        return None
+    for value in numbers:
+        if not math.isfinite(value) or value == 0:
+            return None
+        if math.floor(math.log10(abs(value))) + decimals < 1:   # fewer than two digits
+            return None
+    return decimals
+
+
 def round_to(value: float, decimals: int) -> str:
     """`value` rounded to `decimals` places as text (no exponent; whole numbers for
     decimals <= 0)."""
@@ -56,12 +76,14 @@ def rounded_row(estimate: ParameterEstimate) -> dict[str, str]:
     and ``scale`` (``""``, or ``"e-12"`` for a row written with an exponent)."""
     sd = estimate.sd
     numbers = {"value": estimate.median, "low": estimate.q02_5, "high": estimate.q97_5}
-    if not estimate.constrained:
-        # the posterior is the prior's width: each number to two significant digits (a sd
-        # wider than the value would round the lower end of the interval to 0)
-        return {**{key: significant(value) for key, value in numbers.items()},
-                "sd": significant(sd), "scale": ""}
     decimals = decimals_for(sd)
+    if not estimate.constrained:
+        decimals = unconstrained_decimals(sd, numbers.values())
+        if decimals is None or 10.0 ** -decimals < _SCIENTIFIC_BELOW:
+            # a prior over decades: each number to two significant digits (the sd's place
+            # would round the lower end of the interval to 0)
+            return {**{key: significant(value) for key, value in numbers.items()},
+                    "sd": significant(sd), "scale": ""}
     if decimals is None:
         texts = {key: f"{value:.6g}" for key, value in numbers.items()}
         return {**texts, "sd": f"{sd:.2g}" if math.isfinite(sd) else "not known", "scale": ""}

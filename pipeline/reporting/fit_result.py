@@ -33,7 +33,7 @@ from ..formats.record import (
 from ..formats.result import write_result
 from ..inference.posterior import write_draws
 from ..inference.workflow import FitOutcome
-from .answer import decimals_for, format_answer, round_to, significant
+from .answer import decimals_for, format_answer, round_to, significant, unconstrained_decimals
 from .figure_files import write_figure
 from .posterior_plots import plot_corner
 
@@ -47,6 +47,9 @@ CORNER_DPI = 120
 _SUMMARY_COLUMNS = ("median", "sd", "q02.5", "q97.5", "unit", "truth", "q16", "q84", "lsq",
                     "lsq_stderr", "constrained", "derived")
 #: Columns rounded to the row's sd (:mod:`monofit.reporting.answer`).
+#: The columns whose digits decide an unconstrained row's rounding
+#: (:func:`~monofit.reporting.answer.unconstrained_decimals`).
+_INTERVAL_COLUMNS = ("median", "q02.5", "q97.5")
 _ROUNDED_COLUMNS = ("median", "sd", "q02.5", "q97.5", "truth", "q16", "q84", "lsq",
                     "lsq_stderr")
 
@@ -67,13 +70,17 @@ class SummaryFrame(pd.DataFrame):
             sd = self.at[name, "sd"]
             decimals = decimals_for(float(sd)) if sd is not None else None
             constrained = bool(self.at[name, "constrained"]) if "constrained" in self else True
+            if not constrained and decimals is not None:
+                decimals = unconstrained_decimals(float(sd), [
+                    float(self.at[name, column]) for column in _INTERVAL_COLUMNS
+                    if column in self and isinstance(self.at[name, column], (float, int))])
             for column in self.columns:
                 value = self.at[name, column]
                 number = column in _ROUNDED_COLUMNS and isinstance(value, (float, int)) \
                     and not isinstance(value, bool)
                 if number and not math.isfinite(value):
                     text = "not known"
-                elif number and not constrained:
+                elif number and not constrained and decimals is None:
                     text = significant(float(value))
                 elif number and decimals is not None and decimals <= 12:
                     text = round_to(float(value), decimals)
@@ -177,11 +184,14 @@ class FitResult:
         for estimate in self.record.parameters:
             decimals = decimals_for(estimate.sd)
             row = {key: estimate.value(key) for key in _SUMMARY_COLUMNS}
+            if not estimate.constrained:
+                decimals = unconstrained_decimals(estimate.sd, [
+                    float(row[key]) for key in _INTERVAL_COLUMNS if row.get(key) is not None])
             for key in _ROUNDED_COLUMNS:
                 value = row[key]
                 if value is None:
                     row[key] = math.nan
-                elif not estimate.constrained:
+                elif not estimate.constrained and decimals is None:
                     row[key] = float(significant(float(value)))
                 elif decimals is not None:
                     row[key] = float(round(float(value), decimals))

@@ -13,7 +13,12 @@ import pytest
 from helpers.paths import ROOT
 from monofit.cli import main
 from monofit.formats.record import ParameterEstimate, load_record
-from monofit.reporting.answer import decimals_for, format_answer, rounded_row
+from monofit.reporting.answer import (
+    decimals_for,
+    format_answer,
+    rounded_row,
+    unconstrained_decimals,
+)
 from monofit.reporting.fit_result import FitResult, load_result
 
 FOLDER = ROOT / "reports" / "silica-isolated" / "fit"
@@ -51,6 +56,36 @@ def test_an_unconstrained_parameter_takes_two_significant_digits():
     row = rounded_row(estimate)
     assert (row["value"], row["sd"], row["low"], row["high"]) == ("900", "4500", "36",
                                                                   "23000")
+
+
+def test_an_unconstrained_narrow_prior_keeps_the_sd_s_decimal_place():
+    """A nuisance speed whose posterior is its 0.3 % prior: the sd's place leaves every
+    number four or more digits, so the row is written as a constrained one (two significant
+    digits alone would write 3800 +- 8.3 [3800, 3800]); a sd of 18 rounds to whole m/s."""
+    estimate = ParameterEstimate(name="substrate_c_T_m_per_s", unit="m/s", median=3785.83,
+                                 q16=3777.5, q84=3794.1, q02_5=3769.80, q97_5=3802.40,
+                                 constrained=False)
+    row = rounded_row(estimate)
+    assert (row["value"], row["sd"], row["low"], row["high"]) == ("3785.8", "8.3", "3769.8",
+                                                                  "3802.4")
+    estimate = ParameterEstimate(name="substrate_c_L_m_per_s", unit="m/s", median=5979.07,
+                                 q16=5961.0, q84=5997.0, q02_5=5946.0, q97_5=6013.8,
+                                 constrained=False)
+    row = rounded_row(estimate)
+    assert (row["value"], row["sd"], row["low"], row["high"]) == ("5979", "18", "5946",
+                                                                  "6014")
+
+
+@pytest.mark.parametrize("sd, numbers, expected", [
+    (8.3, [3785.83, 3769.8, 3802.4], 1),
+    (4504.35, [900.5, 35.58, 22790.9], None),   # 36 at the hundreds: one digit short
+    (4.5, [15.0, 0.7, 24.0], None),              # 0.7 at one decimal: one digit
+    (0.045, [1.5, 0.11, 2.4], 3),
+    (0.0, [1.0, 1.0, 1.0], None),
+    (1.0, [0.0, 1.0, 3.0], None),
+])
+def test_unconstrained_decimals(sd, numbers, expected):
+    assert unconstrained_decimals(sd, numbers) == expected
 
 
 def test_show_text_on_a_committed_fit(capsys):
