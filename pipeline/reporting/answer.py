@@ -27,7 +27,7 @@ from ..formats.parameters import PARAMETER_TABLE
 from ..formats.record import FitRecord, ParameterEstimate
 
 __all__ = ["FORMATS", "decimals_for", "format_answer", "round_to", "rounded_row",
-           "significant", "unconstrained_decimals"]
+           "set_by_tie", "significant", "unconstrained_decimals"]
 
 #: ``monofit show --format`` choices.
 FORMATS = ("text", "csv", "latex", "json")
@@ -107,9 +107,19 @@ def significant(value: float, digits: int = 2) -> str:
     return f"{value:.{digits - 1}e}"
 
 
-def _label(estimate: ParameterEstimate) -> str:
-    return estimate.name + (" (derived)" if estimate.derived else "") + (
-        "" if estimate.constrained else " (not constrained)")
+def set_by_tie(record: FitRecord) -> frozenset[str]:
+    """The springs whose stated interval comes from the chosen parameterisation's tie, not
+    from the peaks (``result.json``'s ``identifiability.not_identified``,
+    :mod:`monofit.inference.identifiability`); empty where the check was not made."""
+    check = record.document.get("identifiability") or {}
+    return frozenset(check.get("not_identified") or ())
+
+
+def _label(estimate: ParameterEstimate, tied: frozenset[str] = frozenset()) -> str:
+    notes = [note for note, on in (("derived", estimate.derived),
+                                   ("set by the tie", estimate.name in tied),
+                                   ("not constrained", not estimate.constrained)) if on]
+    return estimate.name + (f" ({', '.join(notes)})" if notes else "")
 
 
 def _held_lines(record: FitRecord) -> list[str]:
@@ -141,10 +151,11 @@ def _plain(value) -> str:
 
 def _text(record: FitRecord) -> str:
     rows = [("parameter", "value +- sd", "95 % interval", "unit")]
+    tied = set_by_tie(record)
     for estimate in record.parameters:
         r = rounded_row(estimate)
         scale = f" ({r['scale']})" if r["scale"] else ""
-        rows.append((_label(estimate), f"{r['value']} +- {r['sd']}{scale}",
+        rows.append((_label(estimate, tied), f"{r['value']} +- {r['sd']}{scale}",
                      f"[{r['low']}, {r['high']}]{scale}", estimate.unit or "-"))
     widths = [max(len(row[i]) for row in rows) for i in range(4)]
     table = ["  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip()
@@ -161,19 +172,22 @@ def _csv(record: FitRecord) -> str:
     stream = io.StringIO()
     writer = csv.writer(stream, lineterminator="\n")
     writer.writerow(["parameter", "unit", "value", "sd", "q02.5", "q97.5", "constrained",
-                     "derived"])
+                     "derived", "set_by_tie"])
+    tied = set_by_tie(record)
     for estimate in record.parameters:
         r = rounded_row(estimate)
         scale = r["scale"]
         writer.writerow([estimate.name, estimate.unit, r["value"] + scale, r["sd"] + scale,
                          r["low"] + scale, r["high"] + scale,
-                         str(estimate.constrained).lower(), str(estimate.derived).lower()])
+                         str(estimate.constrained).lower(), str(estimate.derived).lower(),
+                         str(estimate.name in tied).lower()])
     return stream.getvalue()
 
 
 def _latex(record: FitRecord) -> str:
     lines = [r"\begin{tabular}{lll}", r"\hline",
              r"Parameter & Value & 95\,\% interval \\", r"\hline"]
+    tied = set_by_tie(record)
     for estimate in record.parameters:
         r = rounded_row(estimate)
         info = PARAMETER_TABLE.get(estimate.name)
@@ -187,8 +201,12 @@ def _latex(record: FitRecord) -> str:
         else:
             value = rf"${r['value']} \pm {r['sd']}{unit_text}$"
             interval = rf"$[{r['low']}, {r['high']}]{unit_text}$"
-        lines.append(rf"{label} & {value} & {interval} \\")
+        mark = r"\textsuperscript{\dag}" if estimate.name in tied else ""
+        lines.append(rf"{label}{mark} & {value} & {interval} \\")
     lines += [r"\hline", r"\end{tabular}"]
+    if tied:
+        lines.append(r"% \dag: set by the parameterisation's tie, not measured by the "
+                     "peaks (see the verdict)")
     held = "; ".join(_held_lines(record)).replace("_", r"\_")
     lines.append(f"% held fixed: {held}")
     lines.append(f"% verdict: {record.verdict.message}")
@@ -197,6 +215,7 @@ def _latex(record: FitRecord) -> str:
 
 def _json(record: FitRecord) -> str:
     parameters = []
+    tied = set_by_tie(record)
     for estimate in record.parameters:
         r = rounded_row(estimate)
         scale = r["scale"]
@@ -204,6 +223,7 @@ def _json(record: FitRecord) -> str:
             "name": estimate.name, "unit": estimate.unit, "median": estimate.median,
             "sd": estimate.sd, "q02.5": estimate.q02_5, "q97.5": estimate.q97_5,
             "constrained": estimate.constrained, "derived": estimate.derived,
+            "set_by_tie": estimate.name in tied,
             "text": f"{r['value']}{scale} +- {r['sd']}{scale} "
                     f"[{r['low']}{scale}, {r['high']}{scale}]",
         })

@@ -161,3 +161,31 @@ def test_load_result_summary_prints_whole_and_rounded():
     assert str(result) == format_answer(load_record(FOLDER))
     with pytest.raises(Exception, match="needs the fit in memory"):
         result.samples()
+
+
+def test_springs_set_by_the_tie_are_marked_in_every_format(tmp_path, capsys):
+    """A spring the identifiability check names (``identifiability.not_identified``) is
+    marked in the text label, the csv and json columns and the LaTeX table; the others are
+    not, and a result without the check marks none."""
+    document = json.loads((FOLDER / "result.json").read_text(encoding="utf-8"))
+    document["identifiability"] = {"not_identified": ["K_S_N_per_m"]}
+    (tmp_path / "result.json").write_text(json.dumps(document), encoding="utf-8")
+    assert main(["show", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert re.search(r"^K_S_N_per_m \(derived, set by the tie\)\s", text, re.M), text
+    assert re.search(r"^K_N_N_per_m \(derived\)\s", text, re.M), text
+    assert main(["show", str(tmp_path), "--format", "csv"]) == 0
+    rows = {row["parameter"]: row for row in csv.DictReader(io.StringIO(
+        capsys.readouterr().out))}
+    assert rows["K_S_N_per_m"]["set_by_tie"] == "true"
+    assert {row["set_by_tie"] for name, row in rows.items() if name != "K_S_N_per_m"} == {
+        "false"}
+    assert main(["show", str(tmp_path), "--format", "json"]) == 0
+    parameters = {p["name"]: p for p in json.loads(capsys.readouterr().out)["parameters"]}
+    assert parameters["K_S_N_per_m"]["set_by_tie"] is True
+    assert parameters["K_N_N_per_m"]["set_by_tie"] is False
+    assert main(["show", str(tmp_path), "--format", "latex"]) == 0
+    latex = capsys.readouterr().out
+    assert latex.count(r"\textsuperscript{\dag}") == 1 and r"% \dag: set by" in latex
+    assert main(["show", str(FOLDER), "--format", "latex"]) == 0
+    assert r"\dag" not in capsys.readouterr().out
