@@ -33,7 +33,14 @@ from ..formats.record import (
 from ..formats.result import write_result
 from ..inference.posterior import write_draws
 from ..inference.workflow import FitOutcome
-from .answer import decimals_for, format_answer, round_to, significant, unconstrained_decimals
+from .answer import (
+    decimals_for,
+    format_answer,
+    round_to,
+    set_by_tie,
+    significant,
+    unconstrained_decimals,
+)
 from .figure_files import write_figure
 from .posterior_plots import plot_corner
 
@@ -178,9 +185,12 @@ class FitResult:
         """The parameters as a table: one row a parameter (free ones first, then derived),
         the posterior ``median``, ``sd`` (half the central 68 % width), the 95 % interval
         and the other entries of ``result.json``'s ``parameters`` (values in the unit of the
-        ``unit`` column), rounded to two significant digits of the row's sd; it prints
-        whole (:class:`SummaryFrame`)."""
+        ``unit`` column), rounded to two significant digits of the row's sd, and
+        ``set_by_tie`` (the interval comes from the parameterisation's tie, not from the
+        peaks: :func:`~monofit.reporting.answer.set_by_tie`); it prints whole
+        (:class:`SummaryFrame`)."""
         rows = {}
+        tied = set_by_tie(self.record)
         for estimate in self.record.parameters:
             decimals = decimals_for(estimate.sd)
             row = {key: estimate.value(key) for key in _SUMMARY_COLUMNS}
@@ -195,8 +205,10 @@ class FitResult:
                     row[key] = float(significant(float(value)))
                 elif decimals is not None:
                     row[key] = float(round(float(value), decimals))
+            row["set_by_tie"] = estimate.name in tied
             rows[estimate.name] = row
-        frame = pd.DataFrame.from_dict(rows, orient="index", columns=list(_SUMMARY_COLUMNS))
+        frame = pd.DataFrame.from_dict(rows, orient="index",
+                                       columns=[*_SUMMARY_COLUMNS, "set_by_tie"])
         if frame["truth"].isna().all():
             frame = frame.drop(columns="truth")
         frame.index.name = "parameter"

@@ -172,8 +172,9 @@ def test_springs_set_by_the_tie_are_marked_in_every_format(tmp_path, capsys):
     (tmp_path / "result.json").write_text(json.dumps(document), encoding="utf-8")
     assert main(["show", str(tmp_path)]) == 0
     text = capsys.readouterr().out
-    assert re.search(r"^K_S_N_per_m \(derived, set by the tie\)\s", text, re.M), text
-    assert re.search(r"^K_N_N_per_m \(derived\)\s", text, re.M), text
+    multiline = re.MULTILINE
+    assert re.search(r"^K_S_N_per_m \(derived, set by the tie\)\s", text, multiline), text
+    assert re.search(r"^K_N_N_per_m \(derived\)\s", text, multiline), text
     assert main(["show", str(tmp_path), "--format", "csv"]) == 0
     rows = {row["parameter"]: row for row in csv.DictReader(io.StringIO(
         capsys.readouterr().out))}
@@ -189,3 +190,13 @@ def test_springs_set_by_the_tie_are_marked_in_every_format(tmp_path, capsys):
     assert latex.count(r"\textsuperscript{\dag}") == 1 and r"% \dag: set by" in latex
     assert main(["show", str(FOLDER), "--format", "latex"]) == 0
     assert r"\dag" not in capsys.readouterr().out
+
+
+def test_summary_marks_the_springs_set_by_the_tie(tmp_path):
+    """``FitResult.summary()``'s ``set_by_tie`` column follows ``not_identified``."""
+    document = json.loads((FOLDER / "result.json").read_text(encoding="utf-8"))
+    document["identifiability"] = {"not_identified": ["K_S_N_per_m"]}
+    (tmp_path / "result.json").write_text(json.dumps(document), encoding="utf-8")
+    tied = load_result(tmp_path).summary()["set_by_tie"]
+    assert tied.to_dict() == {name: name == "K_S_N_per_m" for name in tied.index}
+    assert not load_result(FOLDER).summary()["set_by_tie"].any()
