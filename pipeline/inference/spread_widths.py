@@ -58,6 +58,46 @@ to the peak's sigmas where the peaks come from records (trace-made or measured).
 offsets are +0.07 to +0.32 sigma_s on the sphere lines at 2 to 8 um (the line below the
 Rayleigh-like branch) and -0.19 to +0.15 near the crossing (14, 20 um), so c_f is not a
 random error of each line alone; it is the measured RMS.
+
+The centre at the chain's SNR
+-----------------------------
+What the whole-chain fits see is the extraction of noisy traces, not of noiseless ones.
+Measured with tests/helpers/spread_centre_offsets.py (silica-spread-five-periods, SNR 40, 15
+to 20 noise draws at each of (w, s) = (0.04, 0.10), (0.063, 0.07), (0.1, 0.045)), the sphere
+line lies above the ``|<H>|^2`` line by, in MHz (standard errors 0.02 to 0.15), +0.19 /
++0.23 / +0.39 at 2 um, +0.86 / +0.91 / +0.80 at 4 um, +0.77 / +0.80 / +0.72 at 8 um, -0.59 /
+-0.08 / +0.16 at 14 um and -0.52 / -0.45 / -0.47 at 20 um: +0.5 to +4.3 of the lines' stated
+sigmas at 2 to 8 um, the same sign at every w and s. A dataset of the likelihood's lines
+moved by these mean offsets (centre and FWHM, the mean stated sigmas) fits w +1.15 % and s
+-1.9 % from the truth, the bias of the committed chain study (w +1.15 % over its 100 fits):
+the offsets are that bias. (The scatter of the centre over the draws is 0.3 to 0.6 of the
+stated sigma at 2 to 8 um.)
+
+They are not the noiseless extraction's offsets (it splits the line in two at 4 to 20 um),
+but the pseudo-true line of the noiseless record under the noisy extraction's model: the
+line count of the draws and their whitening by the fitted AR(1) noise model, residual r_n -
+phi r_(n-1), phi 0.89 to 0.99. Refitted so, the noiseless record lies within 0.3 line sigma
+of the draws' mean in 12 of the 15 (period, truth) cells, at most 0.9 (14 um at the centre
+of the prior; -0.37 and +0.46 at 14 and 20 um, w 0.04). The metric matters: near phi = 0.9
+that pseudo-true centre moves by 6 to 15 MHz per unit of phi at 2 to 4 um. But not as a
+weight across the line: the whitening weights the residual's spectrum by ``|1 - phi exp(-i
+omega dt)|^2``, about f^1.6 to f^2 over a 130 MHz line at dt = 0.25 ns, which would move the
+centre by 1.6 to 2 sigma^2 / f (+0.25 MHz at 2 um, s = 0.07), growing with s^2; the measured
+offsets at 2 um fall from 0.39 to 0.19 MHz from (w, s) = (0.1, 0.045) to (0.04, 0.1), where
+1.6 sigma^2 / f rises from 0.11 to 0.48 MHz. The pseudo-true line of a lognormal ensemble of
+independent poles over the window lies 0.46, 0.17 and 0.84 MHz above the draws at 2, 4 and 8
+um (the centre of the prior), and whitened with the draws' phi 0.13 to 0.16 MHz higher
+still: it over-corrects. The pseudo-true line of the ensemble-averaged probe spectrum ((1 -
+phi_A) w_0 + phi_A Z, phi_A the covered area fraction, times the step's 1 / (i omega), the 1
+GHz detector and the pump; whitened; over the window, without a background) misses the draws
+by -1.05, +0.19, +0.15, -1.20 and -3.88 line sigmas at 2 to 20 um (the centre of the prior;
+the spectrum taken from 40 MHz up: from 10 MHz up the 2 um centre moves +0.35 MHz): the
+centre depends on what else the record holds (the settling and the thermal background under
+the fitted background, a second line at 20 um), which only the record gives. So the
+likelihood keeps the ``|<H>|^2`` line and the shape misfit; a centre good to 0.3 line sigma
+needs the record's own pseudo-true line (a noiseless record of the scene's measurement per
+parameter set and period, or a table of it over the prior), which a measured peaks file,
+stating neither the record's length nor its instrument, cannot give.
 """
 from __future__ import annotations
 
