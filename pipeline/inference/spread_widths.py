@@ -79,25 +79,30 @@ line count of the draws and their whitening by the fitted AR(1) noise model, res
 phi r_(n-1), phi 0.89 to 0.99. Refitted so, the noiseless record lies within 0.3 line sigma
 of the draws' mean in 12 of the 15 (period, truth) cells, at most 0.9 (14 um at the centre
 of the prior; -0.37 and +0.46 at 14 and 20 um, w 0.04). The metric matters: near phi = 0.9
-that pseudo-true centre moves by 6 to 15 MHz per unit of phi at 2 to 4 um. But not as a
-weight across the line: the whitening weights the residual's spectrum by ``|1 - phi exp(-i
-omega dt)|^2``, about f^1.6 to f^2 over a 130 MHz line at dt = 0.25 ns, which would move the
-centre by 1.6 to 2 sigma^2 / f (+0.25 MHz at 2 um, s = 0.07), growing with s^2; the measured
-offsets at 2 um fall from 0.39 to 0.19 MHz from (w, s) = (0.1, 0.045) to (0.04, 0.1), where
-1.6 sigma^2 / f rises from 0.11 to 0.48 MHz. The pseudo-true line of a lognormal ensemble of
-independent poles over the window lies 0.46, 0.17 and 0.84 MHz above the draws at 2, 4 and 8
-um (the centre of the prior), and whitened with the draws' phi 0.13 to 0.16 MHz higher
-still: it over-corrects. The pseudo-true line of the ensemble-averaged probe spectrum ((1 -
-phi_A) w_0 + phi_A Z, phi_A the covered area fraction, times the step's 1 / (i omega), the 1
-GHz detector and the pump; whitened; over the window, without a background) misses the draws
-by -1.05, +0.19, +0.15, -1.20 and -3.88 line sigmas at 2 to 20 um (the centre of the prior;
-the spectrum taken from 40 MHz up: from 10 MHz up the 2 um centre moves +0.35 MHz): the
-centre depends on what else the record holds (the settling and the thermal background under
-the fitted background, a second line at 20 um), which only the record gives. So the
-likelihood keeps the ``|<H>|^2`` line and the shape misfit; a centre good to 0.3 line sigma
-needs the record's own pseudo-true line (a noiseless record of the scene's measurement per
-parameter set and period, or a table of it over the prior), which a measured peaks file,
-stating neither the record's length nor its instrument, cannot give.
+that pseudo-true centre moves by 6 to 15 MHz per unit of phi at 2 to 4 um. So the offsets
+move with the SNR, through the noise model and the line count: at 2 um +0.19, +0.23 and
++0.33 MHz (standard errors 0.08, 0.02, 0.02) at SNR 20, 40 and 100, whose AR(1) coefficients
+0.880, 0.898 and 0.905 give the noiseless record's pseudo-true line +0.22, +0.29 and +0.34
+MHz; at 20 um +0.10 MHz with one line (SNR 20) and -0.45 with two (SNR 40 and 100); at 4 and
+8 um the line splits in some draws at SNR 100. But not as a weight across the line: the
+whitening weights the residual's spectrum by ``|1 - phi exp(-i omega dt)|^2``, about f^1.6
+to f^2 over a 130 MHz line at dt = 0.25 ns, which would move the centre by 1.6 to 2 sigma^2
+/ f (+0.25 MHz at 2 um, s = 0.07), growing with s^2; the measured offsets at 2 um fall from
+0.39 to 0.19 MHz from (w, s) = (0.1, 0.045) to (0.04, 0.1), where 1.6 sigma^2 / f rises from
+0.11 to 0.48 MHz. The pseudo-true line of a lognormal ensemble of independent poles over the
+window lies 0.46, 0.17 and 0.84 MHz above the draws at 2, 4 and 8 um (the centre of the
+prior), and whitened with the draws' phi 0.13 to 0.16 MHz higher still: it over-corrects.
+The pseudo-true line of the ensemble-averaged probe spectrum ((1 - phi_A) w_0 + phi_A Z,
+phi_A the covered area fraction, times the step's 1 / (i omega), the 1 GHz detector and the
+pump; whitened; over the window, without a background) misses the draws by -1.05, +0.19,
++0.15, -1.20 and -3.88 line sigmas at 2 to 20 um (the centre of the prior; the spectrum
+taken from 40 MHz up: from 10 MHz up the 2 um centre moves +0.35 MHz): the centre depends on
+what else the record holds (the settling and the thermal background under the fitted
+background, a second line at 20 um), which only the record gives. So the likelihood keeps
+the ``|<H>|^2`` line and the shape misfit; a centre good to 0.3 line sigma needs the
+record's own pseudo-true line (a noiseless record of the scene's measurement per parameter
+set and period, or a table of it over the prior), which a measured peaks file, stating
+neither the record's length nor its instrument, cannot give.
 """
 from __future__ import annotations
 
