@@ -1,5 +1,6 @@
 """Seconds and evaluations per trace of the extraction, against a baseline in the same process:
-``python -m monofit._bench.extraction_speed_bench [--baseline REV] [--reps N] [--auto]``.
+``python -m monofit._bench.extraction_speed_bench [--baseline REV] [--reps N] [--auto]
+[--records]``.
 
 Traces
     The three PyTGS tungsten spots shipped in ``tests/data/pytgs`` (POS - NEG of the raw
@@ -9,10 +10,14 @@ Traces
     fitted from :func:`~monofit.studies.synth_traces.settling_time` as ``synth-all`` fits
     it); one simulated lab trace (the same scene at 3 um with every lab feature at its default,
     :func:`monofit._bench.lab_extraction_bench.case_scene` ``"lab"``, fitted from the
-    settling start).
+    settling start). With ``--records`` also the two PyTGS copper records and the 13 lab
+    traces of the realistic scene ``silica-isolated-spread``
+    (:func:`lab_record_traces`).
 Baseline
-    The extraction package of another git revision (``--baseline``, default the branch
-    point of this work, ``4f6061d``), exported by ``git archive`` into a temporary folder
+    The extraction package of another git revision (``--baseline``, default ``045c7a9``,
+    the extraction before the least squares on P + 1 rows and the model on the sample grid
+    by block powers; ``4f6061d`` is the one before the exact trust-region steps), exported
+    by ``git archive`` into a temporary folder
     and imported there under another name beside the installed one: both run in this
     process, alternately per trace and repetition, so that each sees the same load (on a
     shared machine CPU time is what other work disturbs least; the best of ``--reps`` is
@@ -49,7 +54,8 @@ import pandas as pd
 
 from .. import extraction
 
-__all__ = ["STAGES", "compare_speed", "default_traces", "load_baseline", "main"]
+__all__ = ["STAGES", "compare_speed", "default_traces", "lab_record_traces", "load_baseline",
+           "main"]
 
 #: Stages of the extraction whose least-squares calls are counted apart.
 STAGES = ("ladder", "envelopes", "choose")
@@ -59,9 +65,9 @@ _SPOTS = ("spot01", "spot03", "spot05")
 
 
 def load_baseline(revision: str, root: Path = _ROOT) -> types.ModuleType:
-    """The extraction package (``pipeline/extraction`` and the ``pipeline/errors.py`` it
-    imports) of git `revision` of the repository at `root`, imported as
-    ``monofit_baseline.extraction``.
+    """The extraction package (``pipeline/extraction``, and the ``pipeline/errors.py`` and
+    ``pipeline/formats`` it imports) of git `revision` of the repository at `root`, imported
+    as ``monofit_baseline.extraction``.
 
     Raises
     ------
@@ -69,7 +75,7 @@ def load_baseline(revision: str, root: Path = _ROOT) -> types.ModuleType:
         ``git archive`` failed (no repository at `root`, or no such revision).
     """
     done = subprocess.run(["git", "-C", str(root), "archive", "--format=tar", revision,
-                           "pipeline/extraction", "pipeline/errors.py"],
+                           "pipeline/extraction", "pipeline/errors.py", "pipeline/formats"],
                           capture_output=True, check=False)
     if done.returncode:
         raise RuntimeError(f"git archive of revision {revision!r} at {root}: "
@@ -108,6 +114,31 @@ def default_traces():
     trace = trace_at(lab, 0, seed=scene.measurement.seed)
     traces.append(("silica-isolated #0 (lab)", trace.time_s, trace.signal,
                    extraction.settling_start(trace.time_s, trace.signal)))
+    return traces
+
+
+def lab_record_traces():
+    """(label, time_s, signal, start_s) of the PyTGS copper records (POS - NEG, the two
+    records of ``tests/data/pytgs``) and of the 13 lab traces of the realistic scene
+    ``silica-isolated-spread`` (``monofit synth-traces`` of its scene file: the same bits),
+    each fitted from its settling start as ``monofit extract`` fits it."""
+    from ..formats.benchmarks import group_dirs
+    from ..formats.scene import load_scene
+    from ..formats.traces import read_traces
+    from ..studies.synth_traces import synthesize_traces
+
+    traces = []
+    for record in (1, 2):
+        path = _PYTGS / f"Cu-110-2024-05-01-03.40um-cooldown-POS-{record}.txt"
+        if path.exists():
+            trace = read_traces([path])[0]
+            traces.append((f"copper record {record}", trace.time_s, trace.signal,
+                           extraction.settling_start(trace.time_s, trace.signal)))
+    scenes, _ = group_dirs("realistic")
+    scene = load_scene(_ROOT / scenes / "silica-isolated-spread.toml")
+    for index, trace in enumerate(synthesize_traces(scene)):
+        traces.append((f"silica-isolated-spread #{index:02d} (lab)", trace.time_s,
+                       trace.signal, extraction.settling_start(trace.time_s, trace.signal)))
     return traces
 
 
@@ -211,20 +242,27 @@ def compare_speed(traces, baseline, options=None, reps: int = 1) -> pd.DataFrame
 
 def main(argv=None) -> pd.DataFrame:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--baseline", default="4f6061d", help="git revision of the baseline")
+    parser.add_argument("--baseline", default="045c7a9", help="git revision of the baseline")
     parser.add_argument("--reps", type=int, default=1)
     parser.add_argument("--auto", action="store_true",
                         help='background="auto", envelope="auto" (else the defaults)')
     parser.add_argument("--only", default=None, help="traces whose label contains this")
+    parser.add_argument("--records", action="store_true",
+                        help="also the copper records and the silica-isolated-spread lab "
+                             "traces (lab_record_traces)")
     args = parser.parse_args(argv)
     baseline = load_baseline(args.baseline)
     options = {"background": "auto", "envelope": "auto"} if args.auto else {}
-    traces = [trace for trace in default_traces() if args.only is None or args.only in trace[0]]
+    candidates = default_traces() + (lab_record_traces() if args.records else [])
+    traces = [trace for trace in candidates if args.only is None or args.only in trace[0]]
     table = compare_speed(traces, baseline, options, args.reps)
     with pd.option_context("display.width", 250, "display.max_columns", 40,
                            "display.float_format", "{:.3g}".format):
         print(f"extraction {options or 'defaults'}; baseline {args.baseline}")
         print(table.to_string(index=False))
+        print(f"CPU seconds, all traces: baseline {table['base_cpu_s'].sum():.3g}, "
+              f"new {table['new_cpu_s'].sum():.3g}, ratio "
+              f"{table['base_cpu_s'].sum() / table['new_cpu_s'].sum():.3g}")
     return table
 
 

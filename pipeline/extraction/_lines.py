@@ -10,6 +10,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.optimize import least_squares, minimize
 from scipy.stats import chi2
 from threadpoolctl import threadpool_limits
@@ -1223,6 +1224,8 @@ class _Setting:
     dt: float = 1.0
     #: Samples from the pump to t0 (the ``"thermal"`` background's time origin), >= 1.
     pump: float = 1.0
+    #: The fits of the starts refined so far under this setting (:meth:`refine`).
+    _fits: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def n_eff(self) -> int:
@@ -1269,7 +1272,21 @@ class _Setting:
 
     def refine(self, f, g, rate, gauss=(), spread=()) -> _Fit:
         """Least squares of K lines (start f, g; the lines of index in `gauss` with a
-        Gaussian envelope factor, start `spread`) plus the background (start rate)."""
+        Gaussian envelope factor, start `spread`) plus the background (start rate).
+
+        A start refined before under this setting gives the fit it gave then: the least
+        squares is a deterministic function of its start, and the ladder, the choice of
+        the model and its drop tests ask for some starts more than once (the K - 1 optimum
+        less a line is often a fit of the ladder's)."""
+        key = (np.asarray(f, dtype=float).tobytes(), np.asarray(g, dtype=float).tobytes(),
+               None if rate is None else float(rate), tuple(int(j) for j in gauss),
+               np.asarray(spread, dtype=float).tobytes())
+        if key not in self._fits:
+            self._fits[key] = self._refine(f, g, rate, gauss, spread)
+        return self._fits[key]
+
+    def _refine(self, f, g, rate, gauss, spread) -> _Fit:
+        """:meth:`refine` of a start not refined before."""
         k = len(f)
         gauss = tuple(int(j) for j in gauss)
         f = np.clip(np.asarray(f, dtype=float), self.band[0] * (1 + 1e-9),
@@ -1300,15 +1317,16 @@ class _Setting:
             key = theta.tobytes()
             if key not in cache:
                 cache.clear()
-                cache[key] = _model.model_jacobian(self.n, theta, k, self.kind, gauss=gauss,
-                                                   pump=self.pump)
+                cache[key] = _model.grid_model_jacobian(len(self.n), theta, k, self.kind,
+                                                        gauss=gauss, pump=self.pump)
             return cache[key]
 
-        def residual(theta):
-            return self.filtered(evaluate(theta)[0] - self.y)
+        def point(theta):
+            value, jac = evaluate(theta)
+            return self.filtered(value - self.y), self.filtered(jac)
 
-        def jacobian(theta):
-            return self.filtered(evaluate(theta)[1])
+        problem = _Reduced(point) if self.n_eff > theta0.size + 1 else _Plain(point)
+        residual, jacobian = problem.residual, problem.jacobian
 
         # Levenberg-Marquardt (MINPACK) without bounds first: fast, and at an interior
         # optimum the bounds do not matter. If a line lands out of the band or grows
@@ -1340,12 +1358,12 @@ class _Setting:
             result = least_squares(residual, start, jac=jacobian, bounds=(lower, upper),
                                    method="trf", x_scale="jac", tr_solver="exact",
                                    ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=budget)
-        rss = float(result.fun @ result.fun)
         if not np.all(np.isfinite(result.x)):
             raise RuntimeError("least squares diverged")
-        jacobian = self.filtered(evaluate(result.x)[1])
+        fun, jacobian = point(result.x)
+        rss = float(fun @ fun)
         return _Fit(result.x, k, rss, jacobian, bool(result.success), str(result.message),
-                    gauss, np.array(result.fun))
+                    gauss, np.array(fun))
 
     def at_rate_bound(self, theta, k) -> bool:
         """Whether the exponential background's rate of `theta` (`k` lines) starts at its
@@ -1356,8 +1374,8 @@ class _Setting:
 
     def model(self, fit: _Fit) -> np.ndarray:
         """The model signal of `fit` at every sample (unfiltered)."""
-        return _model.model(self.n, fit.theta, fit.n_lines, self.kind, gauss=fit.gauss,
-                            pump=self.pump)
+        return _model.grid_model_jacobian(len(self.n), fit.theta, fit.n_lines, self.kind,
+                                          jacobian=False, gauss=fit.gauss, pump=self.pump)[0]
 
     def acceptable(self, theta, k) -> bool:
         """Whether an unbounded optimum may stand (see :meth:`refine`)."""
@@ -1367,6 +1385,70 @@ class _Setting:
         if self.kind == "decay":
             ok = ok and abs(theta[4 * k + 2]) <= self.rate_max
         return ok
+
+
+class _Plain:
+    """The least squares of residual r(theta), shape (M,), and Jacobian J(theta), shape
+    (M, P), as they are: `point` (theta -> (r, J))."""
+
+    def __init__(self, point):
+        self.point = point
+
+    def residual(self, theta):
+        return self.point(theta)[0]
+
+    def jacobian(self, theta):
+        return self.point(theta)[1]
+
+
+class _Reduced(_Plain):
+    """The same least squares in P + 1 rows: at each theta, with J = Q R (Householder QR,
+    Q of M x M, R of P x P upper triangular on top),
+
+        residual:  [ (Q^T r)_1 ... (Q^T r)_P,  ||(Q^T r)_(P+1 ... M)|| ],
+        Jacobian:  [ R ; 0 ].
+
+    What the solvers take from a point is unchanged: the sum of squares (Q orthogonal:
+    ||r||^2 = sum of the squares above), the gradient J^T r = R^T (Q^T r)_(1 ... P), the
+    column norms of J (those of R: ``x_scale="jac"``) and ||J p|| = ||R p|| of any step p,
+    hence the Gauss-Newton and trust-region steps, their predicted reductions and every
+    test of convergence. So MINPACK's Levenberg-Marquardt and scipy's trust-region
+    reflective method take the same steps, to rounding, as on the M rows: but each one
+    factors a (P + 1) x P matrix, not an M x P one (MINPACK's unblocked QR with pivoting,
+    an M x P SVD for ``tr_solver="exact"``), and the one QR of M x P per point is LAPACK's
+    blocked one (0.15 ms against 1.1 ms for the SVD at 1687 x 19 on one thread). Both the
+    residual and the Jacobian are of the point theta, so a solver may ask for them in any
+    order (the last point is kept). A point whose residual or Jacobian is not finite
+    gives a residual of NaN, which both solvers refuse as a step."""
+
+    def __init__(self, point):
+        super().__init__(point)
+        self._key, self._value = None, None
+
+    def _at(self, theta):
+        key = theta.tobytes()
+        if key != self._key:
+            r, jac = self.point(theta)
+            size = jac.shape[1]
+            if np.all(np.isfinite(r)) and np.all(np.isfinite(jac)):
+                factor, tau, _, _ = lapack.dgeqrf(jac)
+                rotated, _, _ = lapack.dormqr("L", "T", factor, tau, r[:, None],
+                                              lwork=64)
+                rotated = rotated[:, 0]
+                residual = np.append(rotated[:size], np.linalg.norm(rotated[size:]))
+                triangle = np.zeros((size + 1, size))
+                triangle[:size] = np.triu(factor[:size])
+            else:
+                residual = np.full(size + 1, np.nan)
+                triangle = np.zeros((size + 1, size))
+            self._key, self._value = key, (residual, triangle)
+        return self._value
+
+    def residual(self, theta):
+        return self._at(theta)[0]
+
+    def jacobian(self, theta):
+        return self._at(theta)[1]
 
 
 def _weakest(fit: _Fit, n_samples: int) -> float:

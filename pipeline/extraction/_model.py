@@ -52,6 +52,7 @@ __all__ = [
     "covariance_from_jacobian",
     "decay_basis",
     "decay_to_exponential",
+    "grid_model_jacobian",
     "model",
     "model_jacobian",
     "physical_lines",
@@ -93,6 +94,27 @@ def decay_basis(n: np.ndarray, rate: float, derivative: bool = False):
     dh[small] = n[small] ** 2 / size * (-0.5 + xs / 3 - xs**2 / 8 + xs**3 / 30 - xs**4 / 144)
     with np.errstate(divide="ignore", invalid="ignore"):
         dh[big] = (n[big] * np.exp(-x[big]) - h[big] * size) / (rate * size)
+    return h, dh
+
+
+def _grid_decay_basis(n: np.ndarray, rate: float, derivative: bool = False):
+    """:func:`decay_basis` at n = 0, 1, ..., N - 1: the same two evaluations, the series on
+    the leading samples where |b n| < _SERIES (a prefix, |b n| growing with n) and the
+    closed form after them, by slices instead of masks, the series by Horner's rule."""
+    size = len(n)
+    x = rate * n
+    split = int(np.searchsorted(np.abs(x), _SERIES)) if rate else size
+    h = np.empty(size)
+    xs, ns = x[:split], n[:split]
+    h[:split] = ns / size * (1 + xs * (-1 / 2 + xs * (1 / 6 + xs * (-1 / 24 + xs / 120))))
+    xb = x[split:]
+    h[split:] = np.expm1(-xb) / (-rate * size)
+    if not derivative:
+        return h
+    dh = np.empty(size)
+    dh[:split] = ns * ns / size * (-0.5 + xs * (1 / 3 + xs * (-1 / 8 + xs * (1 / 30
+                                                                           - xs / 144))))
+    dh[split:] = (n[split:] * np.exp(-xb) - h[split:] * size) / (rate * size)
     return h, dh
 
 
@@ -202,6 +224,103 @@ def model_jacobian(n, theta, n_lines, kind, jacobian=True, gauss=(), pump=1.0):
             jac[:, start + 2] = basis[1]
             jac[:, start + 3] = c1 * basis[2] + c2 * basis[3]
     return value, jac
+
+
+def line_powers(size: int, f, g) -> np.ndarray:
+    """``z_j^n = exp(-g_j n) (cos(2 pi f_j n) + i sin(2 pi f_j n))`` for n = 0 ... size - 1,
+    shape (K, size): the lines' complex exponentials on the sample grid.
+
+    Written n = B q + r (0 <= r < B, B = ceil(sqrt(size))), z^n = z^(B q) z^r: 2 sqrt(size)
+    complex exponentials per line and one complex product per sample, in place of a real
+    exponential, a cosine and a sine per sample. Each factor is the exponential of its own
+    rounded argument, as the direct evaluation is of its one, so both carry an error of a
+    few units of 2^-53 times |2 pi f n| (the phase) and |g n| (the decay): they agree to
+    about 1e-13 relative on 10^4 samples (tests/extraction/test_extraction_model.py).
+    """
+    f = np.asarray(f, dtype=float)
+    g = np.asarray(g, dtype=float)
+    block = max(int(math.ceil(math.sqrt(size))), 1)
+    blocks = -(-size // block)
+    exponent = (-g + 2j * np.pi * f)[:, None]
+    low = np.exp(exponent * np.arange(block, dtype=float))
+    high = np.exp(exponent * (block * np.arange(blocks, dtype=float)))
+    return (high[:, :, None] * low[:, None, :]).reshape(len(f), blocks * block)[:, :size]
+
+
+def grid_model_jacobian(size: int, theta, n_lines: int, kind: str, jacobian: bool = True,
+                        gauss=(), pump: float = 1.0):
+    """:func:`model_jacobian` at the samples n = 0, 1, ..., size - 1 (the least squares'
+    grid), the lines' exponentials from :func:`line_powers`, all lines at once.
+
+    The same function and derivatives (its docstring), evaluated another way: the model
+    to about 1e-13 relative of :func:`model_jacobian`'s (a test compares them element by
+    element). The Jacobian is built as its transpose (one parameter a contiguous row) and
+    returned as a Fortran-ordered (size, P) view.
+    """
+    theta = np.asarray(theta, dtype=float)
+    n = np.arange(size, dtype=float)
+    params = len(theta)
+    k = n_lines
+    columns = np.empty((params, size)) if jacobian else None
+    value = np.zeros(size)
+    if k:
+        lines = theta[: _LINE * k].reshape(k, _LINE)
+        powers = line_powers(size, lines[:, 0], lines[:, 1])
+        cos, sin = powers.real, powers.imag
+        if gauss:
+            extra = params - len(gauss)
+            walk = n * (n + 2.0 * pump)
+            spread = theta[extra:]
+            envelope = np.exp(-np.multiply.outer(spread * spread, walk))
+            cos, sin = cos.copy(), sin.copy()
+            cos[list(gauss)] *= envelope
+            sin[list(gauss)] *= envelope
+        # (A - i B) z^n: its real part is the line A cos + B sin, its imaginary part
+        # A sin - B cos, the frequency derivative over -2 pi n.
+        weighted = (lines[:, 2:3] - 1j * lines[:, 3:4]) * (powers if not gauss
+                                                           else cos + 1j * sin)
+        line = weighted.real
+        value = line.sum(axis=0) if k > 1 else line[0].copy()
+        if jacobian:
+            per_line = columns[: _LINE * k].reshape(k, _LINE, size)
+            np.multiply(-2.0 * np.pi * n, weighted.imag, out=per_line[:, 0])
+            np.multiply(-n, line, out=per_line[:, 1])
+            per_line[:, 2] = cos
+            per_line[:, 3] = sin
+            if gauss:
+                columns[extra:] = -2.0 * spread[:, None] * walk * line[list(gauss)]
+    start = _LINE * k
+    if kind == "constant":
+        value += theta[start]
+        if jacobian:
+            columns[start] = 1.0
+    elif kind == "exponential":
+        c0, c1, rate = theta[start: start + 3]
+        decay = np.exp(-rate * n)
+        value += c0 + c1 * decay
+        if jacobian:
+            columns[start] = 1.0
+            columns[start + 1] = decay
+            columns[start + 2] = -n * c1 * decay
+    elif kind == "decay":
+        d0, d1, rate = theta[start: start + 3]
+        basis = _grid_decay_basis(n, rate, derivative=jacobian)
+        h = basis[0] if jacobian else basis
+        value += d0 + d1 * h
+        if jacobian:
+            columns[start] = 1.0
+            columns[start + 1] = h
+            columns[start + 2] = d1 * basis[1]
+    elif kind == "thermal":
+        c0, c1, c2, rho = theta[start: start + 4]
+        basis = thermal_basis(n, rho, pump, derivative=jacobian)
+        value += c0 + c1 * basis[0] + c2 * basis[1]
+        if jacobian:
+            columns[start] = 1.0
+            columns[start + 1] = basis[0]
+            columns[start + 2] = basis[1]
+            columns[start + 3] = c1 * basis[2] + c2 * basis[3]
+    return value, (columns.T if jacobian else None)
 
 
 def linear_design(n, f, g, kind, rate=None, spread=None, pump=1.0):
