@@ -1434,8 +1434,9 @@ class _Reduced(_Plain):
                 factor, tau, _, _ = lapack.dgeqrf(jac)
                 rotated, _, _ = lapack.dormqr("L", "T", factor, tau, r[:, None],
                                               lwork=64)
-                rotated = rotated[:, 0]
-                residual = np.append(rotated[:size], np.linalg.norm(rotated[size:]))
+                residual = np.empty(size + 1)
+                residual[:size] = rotated[:size, 0]
+                residual[size] = np.linalg.norm(rotated[size:, 0])
                 triangle = np.zeros((size + 1, size))
                 triangle[:size] = np.triu(factor[:size])
             else:

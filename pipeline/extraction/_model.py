@@ -107,14 +107,21 @@ def _grid_decay_basis(n: np.ndarray, rate: float, derivative: bool = False):
     h = np.empty(size)
     xs, ns = x[:split], n[:split]
     h[:split] = ns / size * (1 + xs * (-1 / 2 + xs * (1 / 6 + xs * (-1 / 24 + xs / 120))))
-    xb = x[split:]
-    h[split:] = np.expm1(-xb) / (-rate * size)
+    # The closed form: with e1 = exp(-x) - 1 (expm1, exact near 0), h = -e1 / (b N) and
+    # dh/db = (n exp(-x) - h N) / (b N) = (n (e1 + 1) + e1 / b) / (b N).
+    e1 = np.expm1(-x[split:])
+    scale = 1.0 / (rate * size) if rate else 0.0
+    np.multiply(e1, -scale, out=h[split:])
     if not derivative:
         return h
     dh = np.empty(size)
     dh[:split] = ns * ns / size * (-0.5 + xs * (1 / 3 + xs * (-1 / 8 + xs * (1 / 30
                                                                            - xs / 144))))
-    dh[split:] = (n[split:] * np.exp(-xb) - h[split:] * size) / (rate * size)
+    tail = dh[split:]
+    np.add(e1, 1.0, out=tail)
+    tail *= n[split:]
+    tail += e1 * (1.0 / rate if rate else 0.0)
+    tail *= scale
     return h, dh
 
 
