@@ -1224,7 +1224,7 @@ class _Setting:
     dt: float = 1.0
     #: Samples from the pump to t0 (the ``"thermal"`` background's time origin), >= 1.
     pump: float = 1.0
-    #: The fits of the starts refined so far under this setting (:meth:`refine`).
+    #: The optima of the starts refined so far under this setting (:meth:`refine`).
     _fits: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
@@ -1277,13 +1277,29 @@ class _Setting:
         A start refined before under this setting gives the fit it gave then: the least
         squares is a deterministic function of its start, and the ladder, the choice of
         the model and its drop tests ask for some starts more than once (the K - 1 optimum
-        less a line is often a fit of the ladder's)."""
+        less a line is often a fit of the ladder's). Only the optimum is kept (a few
+        numbers: the N x P Jacobians of every fit of a long record would not fit in
+        memory); its residual and Jacobian are evaluated again, the same bits."""
+        gauss = tuple(int(j) for j in gauss)
         key = (np.asarray(f, dtype=float).tobytes(), np.asarray(g, dtype=float).tobytes(),
-               None if rate is None else float(rate), tuple(int(j) for j in gauss),
+               None if rate is None else float(rate), gauss,
                np.asarray(spread, dtype=float).tobytes())
-        if key not in self._fits:
-            self._fits[key] = self._refine(f, g, rate, gauss, spread)
-        return self._fits[key]
+        if key in self._fits:
+            theta, success, message = self._fits[key]
+            return self._fit_at(theta, len(f), gauss, success, message)
+        fit = self._refine(f, g, rate, gauss, spread)
+        if fit.size:
+            self._fits[key] = (fit.theta, fit.success, fit.message)
+        return fit
+
+    def _fit_at(self, theta, k, gauss, success, message) -> _Fit:
+        """The fit of `k` lines at the optimum `theta`: its residual and Jacobian (through
+        the whitening filter) evaluated there."""
+        value, jac = _model.grid_model_jacobian(len(self.n), theta, k, self.kind,
+                                                gauss=gauss, pump=self.pump)
+        fun = self.filtered(value - self.y)
+        return _Fit(theta, k, float(fun @ fun), self.filtered(jac), success, message, gauss,
+                    np.array(fun))
 
     def _refine(self, f, g, rate, gauss, spread) -> _Fit:
         """:meth:`refine` of a start not refined before."""
