@@ -34,10 +34,10 @@ CRITERIA = {
 }
 _SPACING_RTOL = 1e-6
 _MIN_SAMPLES = 16
-#: Most samples of one trace. Memory grows as about 650 bytes a sample (the least squares'
+#: Most samples of one trace. Memory grows as about 500 bytes a sample (the least squares'
 #: Jacobian, N x P doubles with P up to 27, and its copies; the detection spectrum
 #: zero-padded to 8 N; the pencil's Gram matrix is O(N + L^2)): 10^6 samples peak at
-#: 0.69 GB, this bound at 1.25 GB (tests/helpers/bench_extraction_memory.py).
+#: 0.61 GB, this bound at 1.0 GB (tests/helpers/bench_extraction_memory.py).
 MAX_SAMPLES = 2_000_000
 #: Highest order of the autoregressive noise model, and the level of the test that the
 #: residual is white (:func:`_noise_model`).
