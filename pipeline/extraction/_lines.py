@@ -1432,7 +1432,8 @@ class _Reduced(_Plain):
     reflective method take the same steps, to rounding, as on the M rows: but each one
     factors a (P + 1) x P matrix, not an M x P one (MINPACK's unblocked QR with pivoting,
     an M x P SVD for ``tr_solver="exact"``), and the one QR of M x P per point is LAPACK's
-    blocked one (0.15 ms against 1.1 ms for the SVD at 1687 x 19 on one thread). Both the
+    (dgeqrf, then dormqr for Q^T r: 0.15 ms against 1.1 ms for the SVD at 1687 x 19 on one
+    thread). Used where M > P + 1 (else there is nothing to reduce). Both the
     residual and the Jacobian are of the point theta, so a solver may ask for them in any
     order (the last point is kept). A point whose residual or Jacobian is not finite
     gives a residual of NaN, which both solvers refuse as a step."""

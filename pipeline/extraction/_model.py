@@ -242,7 +242,7 @@ def line_powers(size: int, f, g) -> np.ndarray:
     exponential, a cosine and a sine per sample. Each factor is the exponential of its own
     rounded argument, as the direct evaluation is of its one, so both carry an error of a
     few units of 2^-53 times |2 pi f n| (the phase) and |g n| (the decay): they agree to
-    about 1e-13 relative on 10^4 samples (tests/extraction/test_extraction_model.py).
+    within 1e-12 on 10^4 samples (tests/extraction/test_extraction_fast_paths.py).
     """
     f = np.asarray(f, dtype=float)
     g = np.asarray(g, dtype=float)

@@ -113,3 +113,35 @@ def test_reduced_least_squares_takes_the_same_steps(method):
     assert reduced.nfev == plain.nfev  # the same path, not only the same end
     assert_allclose(reduced.x, plain.x, rtol=1e-9, atol=0)
     assert_allclose(2 * reduced.cost, 2 * plain.cost, rtol=1e-12)
+
+
+def test_a_start_refined_twice_is_fitted_once(monkeypatch):
+    from monofit.extraction import _lines
+
+    rng = np.random.default_rng(7)
+    size, dt = 400, 1e-9
+    truth = np.array([0.05, 0.004, 1.0, 0.3, 0.2, 1.5, 0.01])
+    signal = _model.grid_model_jacobian(size, truth, 1, "decay", jacobian=False)[0]
+    signal = signal + 0.05 * rng.standard_normal(size)
+    detection = _lines._detect(np.arange(size) * dt, signal, "exponential", None, None, None,
+                               8, 0.01)
+    setting = detection.setting
+    calls = []
+    counted = _lines.least_squares
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return counted(*args, **kwargs)
+
+    monkeypatch.setattr(_lines, "least_squares", counting)
+    first = setting.refine([0.0502], [0.0045], detection.rate0)
+    made = len(calls)
+    again = setting.refine([0.0502], [0.0045], detection.rate0)
+    assert made >= 1 and len(calls) == made  # no least squares the second time
+    assert_allclose(again.theta, first.theta, rtol=0, atol=0)
+    assert again.rss == first.rss
+    assert_allclose(again.jacobian, first.jacobian, rtol=0, atol=0)
+    assert_allclose(again.residual, first.residual, rtol=0, atol=0)
+    assert abs(first.theta[0] - truth[0]) < 1e-3  # the fit itself found the line
+    other = setting.refine([0.0502], [0.0046], detection.rate0)  # another start: refitted
+    assert len(calls) > made and other is not first
