@@ -22,9 +22,9 @@ What holds, measured on the three shipped spots (4.0, 4.4, 4.9 um):
   periods are nominal (0.1-0.5 % off the calibrated ones, more than this scatter) and an
   exponential line is a model mismatch for a Gaussian packet. The test asserts the scatter
   against 0.5 % of c_R, not against the stated sigmas.
-Run time: 3-4 s of CPU per trace at the defaults (on a loaded 2-core machine;
-``python -m monofit._bench.extraction_speed_bench``), 70-90 s with ``envelope="auto"`` and
-``background="auto"``, hence slow-marked.
+Run time: 1.2-1.6 s of CPU per trace at the defaults (on a loaded 2-core machine;
+``python -m monofit._bench.extraction_speed_bench``), about 35 s with ``envelope="auto"``
+and ``background="auto"``, hence slow-marked.
 """
 import numpy as np
 import pytest
