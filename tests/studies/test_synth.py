@@ -276,20 +276,24 @@ def test_committed_direct_dataset_is_reproduced_byte_for_byte(scene_file):
 
 
 def assert_same_lines(made, committed, where, rows=slice(None)):
-    """`made` equals the `rows` of `committed` to well within their uncertainties: to 1 %
-    of the smallest stated sigma (the least squares of the extraction converge to ~1e-10
-    in their scaled parameters; other BLAS builds change the last bits of a trace's fit,
-    which must not fail the test, while a changed extraction moves lines by a fair part of
-    sigma)."""
+    """`made` equals the `rows` of `committed` to well within their uncertainties: each
+    line to 1 % of its own stated sigma (the least squares of the extraction converge to
+    ~1e-10 in their scaled parameters, so a broad line's centre stops within a larger
+    number of Hz than a narrow one's; other BLAS builds and a reordered but equivalent
+    least-squares step change the last bits of a trace's fit, measured at up to 5e-5 of a
+    broad line's sigma, which must not fail the test, while a changed extraction moves
+    lines by a fair part of sigma)."""
     def column(name):
         return getattr(committed, name)[rows]
 
+    def assert_within(name, sigma):
+        off = np.abs(getattr(made, name) - column(name)) / column(sigma)
+        assert np.all(off <= 1e-2), (where, name, np.flatnonzero(off > 1e-2), off.max())
+
     assert_array_equal(made.k_rad_per_m, column("k_rad_per_m"), err_msg=where)
-    assert_allclose(made.f_Hz, column("f_Hz"), rtol=0, atol=1e-2 * column("sigma_Hz").min(),
-                    err_msg=where)
+    assert_within("f_Hz", "sigma_Hz")
     assert_allclose(made.sigma_Hz, column("sigma_Hz"), rtol=1e-4, err_msg=where)
-    assert_allclose(made.fwhm_Hz, column("fwhm_Hz"), rtol=0,
-                    atol=1e-2 * column("fwhm_sigma_Hz").min(), err_msg=where)
+    assert_within("fwhm_Hz", "fwhm_sigma_Hz")
     assert_allclose(made.fwhm_sigma_Hz, column("fwhm_sigma_Hz"), rtol=1e-4, err_msg=where)
     assert dict(made.truth) == dict(committed.truth) and made.seed == committed.seed, where
 

@@ -32,8 +32,9 @@ def _first_period(scene):
 
 
 def assert_same_lines(made, committed, where, rows=slice(None)):
-    """`made` equals the `rows` of `committed` to 1 % of the smallest stated sigma (as the
-    ideal datasets are checked: other BLAS builds change the last bits of a trace's fit)."""
+    """`made` equals the `rows` of `committed` to 1 % of the smallest stated sigma (other
+    BLAS builds change the last bits of a trace's fit; stricter than the ideal datasets'
+    1 % of each line's own sigma, and it holds here)."""
     assert_array_equal(made.k_rad_per_m, committed.k_rad_per_m[rows], err_msg=where)
     for name, sigma in (("f_Hz", "sigma_Hz"), ("fwhm_Hz", "fwhm_sigma_Hz")):
         assert_allclose(getattr(made, name), getattr(committed, name)[rows], rtol=0,
