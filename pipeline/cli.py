@@ -1136,7 +1136,7 @@ def _run_calibrate(args: argparse.Namespace) -> None:
         write_calibration_report,
         write_index,
     )
-    from .studies.calibration import CalibrationSettings, run_calibration
+    from .studies.calibration import run_calibration
 
     scene = load_scene(args.scene)
     folder = _calibration_folder(scene, args.chain)
@@ -1145,34 +1145,13 @@ def _run_calibrate(args: argparse.Namespace) -> None:
         what=f"{args.scene}: name = {scene.name!r} (folder {folder!r})")
     if args.chain:
         from .studies.chain_calibration import run_chain_calibration as run_calibration
-    settings = CalibrationSettings(n_walkers=args.walkers, max_steps=args.max_steps)
-    finished = [0, args.n]
-
-    def progress(done: int, total: int, row: dict) -> None:
-        finished[:] = [done, total]
-        state = row["status"] if row["status"] != "ok" else (
-            "ok" if row.get("converged") else "ok, not converged")
-        _echo(f"calibrate: [{done}/{total}] fit {row['index']} ({state}) in "
-              f"{float(row.get('wall_s') or 0):.1f} s on {row.get('worker', '?')}")
-
-    _echo(f"calibrate: {args.n} {'whole-chain ' if args.chain else ''}fits of {scene.name} "
-          f"into {out} "
-          f"({args.scheduler or f'a local cluster of {args.workers} workers'})")
-    try:
-        summary, batch, study = run_calibration(
-            args.scene, args.n, out, study_seed=args.seed, settings=settings,
-            scheduler=args.scheduler, n_workers=args.workers, progress=progress)
-    except KeyboardInterrupt:
-        raise Interrupted(
-            f"calibrate: interrupted after {finished[0]} of the {finished[1]} fits to do; the "
-            f"finished fits are saved in {out / 'results.csv'}; rerun the same command to "
-            "resume") from None
+    fits = "whole-chain fits" if args.chain else "fits"
+    summary, batch, study = _run_study(args, run_calibration, out, f"{fits} of {scene.name}",
+                                       "fit")
     write_calibration_report(summary, study, out, batch)
     if out.parent.name == CALIBRATION_DIR and (out.parent.parent / PAGE_HTML).is_file():
         write_index(out.parent.parent)
-    _echo(f"calibrate: {batch.n_done} fits done, {batch.n_skipped} already there, "
-          f"{batch.n_lost} lost; {summary.verdict()}")
-    _echo(f"calibrate: report {out / PAGE_HTML}")
+    _study_done(batch, summary, out / PAGE_HTML, "fit")
 
 
 #: Where ``monofit calibrate --repeat`` writes by default: REPORTS_DIR/REPEATS_DIR/<slug>.
@@ -1186,7 +1165,6 @@ def _run_repeat(args: argparse.Namespace) -> None:
     from .formats.scene import load_scene
     from .reporting.repeats_page import write_repeat_report
     from .reporting.report import PAGE_HTML, REPORTS_DIR
-    from .studies.calibration import CalibrationSettings
     from .studies.repeats import run_repeats
 
     if args.chain:
@@ -1196,6 +1174,21 @@ def _run_repeat(args: argparse.Namespace) -> None:
     out = Path(args.out) if args.out else output_path(
         REPORTS_DIR / REPEATS_DIR, scene.slug,
         what=f"{args.scene}: name = {scene.name!r} (folder {scene.slug!r})")
+    summary, batch, study = _run_study(
+        args, run_repeats, out, f"repeated simulations of {scene.name}", "draw")
+    write_repeat_report(summary, study, out, batch)
+    _study_done(batch, summary, out / PAGE_HTML, "draw")
+
+
+def _run_study(args: argparse.Namespace, run, out: Path, what: str, task: str):
+    """Run the study of ``monofit calibrate`` (``run``: run_calibration, its chain twin or
+    run_repeats) with its lines on stderr; returns its (summary, batch, study).
+
+    The start line (``args.n`` `what` into `out`, on which cluster), a line per finished
+    `task` (its index, its state, its seconds and worker); Ctrl-C is :class:`Interrupted`
+    (exit status 130) with the count of the finished tasks and how to resume."""
+    from .studies.calibration import CalibrationSettings
+
     settings = CalibrationSettings(n_walkers=args.walkers, max_steps=args.max_steps)
     finished = [0, args.n]
 
@@ -1203,24 +1196,27 @@ def _run_repeat(args: argparse.Namespace) -> None:
         finished[:] = [done, total]
         state = row["status"] if row["status"] != "ok" else (
             "ok" if row.get("converged") else "ok, not converged")
-        _echo(f"calibrate: [{done}/{total}] draw {row['index']} ({state}) in "
+        _echo(f"calibrate: [{done}/{total}] {task} {row['index']} ({state}) in "
               f"{float(row.get('wall_s') or 0):.1f} s on {row.get('worker', '?')}")
 
-    _echo(f"calibrate: {args.n} repeated simulations of {scene.name} into {out} "
+    _echo(f"calibrate: {args.n} {what} into {out} "
           f"({args.scheduler or f'a local cluster of {args.workers} workers'})")
     try:
-        summary, batch, study = run_repeats(
-            args.scene, args.n, out, study_seed=args.seed, settings=settings,
-            scheduler=args.scheduler, n_workers=args.workers, progress=progress)
+        return run(args.scene, args.n, out, study_seed=args.seed, settings=settings,
+                   scheduler=args.scheduler, n_workers=args.workers, progress=progress)
     except KeyboardInterrupt:
         raise Interrupted(
-            f"calibrate: interrupted after {finished[0]} of the {finished[1]} draws to do; "
-            f"the finished draws are saved in {out / 'results.csv'}; rerun the same command "
-            "to resume") from None
-    write_repeat_report(summary, study, out, batch)
-    _echo(f"calibrate: {batch.n_done} draws done, {batch.n_skipped} already there, "
+            f"calibrate: interrupted after {finished[0]} of the {finished[1]} {task}s to do; "
+            f"the finished {task}s are saved in {out / 'results.csv'}; rerun the same "
+            "command to resume") from None
+
+
+def _study_done(batch, summary, page: Path, task: str) -> None:
+    """The closing lines of ``monofit calibrate``: the batch's counts of `task`, the
+    study's verdict, the report's page."""
+    _echo(f"calibrate: {batch.n_done} {task}s done, {batch.n_skipped} already there, "
           f"{batch.n_lost} lost; {summary.verdict()}")
-    _echo(f"calibrate: report {out / PAGE_HTML}")
+    _echo(f"calibrate: report {page}")
 
 
 def _calibration_folder(scene, chain: bool) -> str:
