@@ -66,7 +66,9 @@ __all__ = [
     "StudyKind",
     "calibration_fit",
     "draw_truth",
+    "drawn_truth",
     "fit_seed",
+    "no_cells",
     "prepare_scene",
     "posterior_row",
     "prior_truth",
@@ -171,6 +173,18 @@ def prior_truth(scene: Scene, problem: FitProblem, rng: np.random.Generator) -> 
     return draw_truth(problem, rng)
 
 
+def drawn_truth(drawn: Mapping[str, float]) -> tuple[dict[str, float], dict]:
+    """The truth a study's row records and scores the posterior against, from its `drawn`
+    truth, and the row cells that follow from the draw: the draw itself and no cells (the
+    :class:`StudyKind` default)."""
+    return dict(drawn), {}
+
+
+def no_cells(outcome, row: Mapping) -> dict:
+    """No row cells beyond :func:`posterior_row` (the :class:`StudyKind` default)."""
+    return {}
+
+
 def study_columns(names: Sequence[str]) -> tuple[str, ...]:
     """The columns of a study's table for free parameters `names`."""
     return BASE_COLUMNS + tuple(f"{name}.{stat}" for name in names for stat in STAT_COLUMNS)
@@ -219,13 +233,15 @@ def study_fit(kind: StudyKind, scene_text: str, scene_file: str, index: int, see
 
     The same for every kind: the row's first cells; the seeds (``SeedSequence(seed)``
     spawns the truth draw, the noise of the data and the fit's seed); the scene file written
-    into a temporary directory and loaded there, pinned (:func:`prepare_scene`); the truth
-    drawn from ``kind.problem``'s prior; the peaks made by ``kind.make_peaks(scene, problem,
-    truth, noise_seed)``, which returns them and the row cells of their making; the fit
-    (:func:`monofit.inference.workflow.run_fit`, its seconds in ``fit_s`` where the kind's
-    table has that column); and the posterior's cells (:func:`posterior_row`). A failure of
-    the method (no line, no visible branch, the forward model, the least squares) is a row
-    with ``status = "failed"`` and the reason. Arguments as :func:`calibration_fit`.
+    into a temporary directory and loaded there, pinned (``kind.prepare``); the truth drawn
+    (``kind.truth``) and the truth the row records (``kind.record_truth`` of the draw, with
+    its cells); the peaks made by ``kind.make_peaks(scene, problem, drawn, noise_seed)``,
+    which returns them and the row cells of their making (the peaks then carry the recorded
+    truth); the fit (:func:`monofit.inference.workflow.run_fit`, its seconds in ``fit_s``
+    where the kind's table has that column); the posterior's cells (:func:`posterior_row`
+    against the recorded truth) and the kind's own (``kind.finish``). A failure of the
+    method (no line, no visible branch, the forward model, the least squares) is a row with
+    ``status = "failed"`` and the reason. Arguments as :func:`calibration_fit`.
     """
     from ..inference.workflow import run_fit
 
@@ -239,10 +255,12 @@ def study_fit(kind: StudyKind, scene_text: str, scene_file: str, index: int, see
         try:
             scene = kind.prepare(load_scene(path))
             problem = kind.problem(scene)
-            truth = kind.truth(scene, problem, np.random.default_rng(draw_seed))
+            drawn = kind.truth(scene, problem, np.random.default_rng(draw_seed))
+            truth, cells = kind.record_truth(drawn)
             for name, value in truth.items():
                 row[f"{name}.truth"] = value
-            peaks, cells = kind.make_peaks(scene, problem, truth, noise_seed)
+            row.update(cells)
+            peaks, cells = kind.make_peaks(scene, problem, drawn, noise_seed)
             row.update(cells)
             peaks = replace(peaks, truth=MappingProxyType(dict(truth)))
             sampler = SamplerSettings(n_walkers=settings.n_walkers,
@@ -262,6 +280,7 @@ def study_fit(kind: StudyKind, scene_text: str, scene_file: str, index: int, see
             logger.warning("%s calibration fit %d failed: %s", kind.name, index, exc)
             return row
     row.update(posterior_row(outcome, truth, settings))
+    row.update(kind.finish(outcome, row))
     row["wall_s"] = time.perf_counter() - clock
     return row
 
@@ -600,7 +619,18 @@ class StudyKind:
         :func:`prepare_scene`: the parameterisation pinned to the free springs).
     truth : callable
         ``truth(scene, problem, rng) -> dict``: the true value of every free parameter of
-        one fit (default :func:`prior_truth`: a draw from the fit's prior).
+        one fit (default :func:`prior_truth`: a draw from the fit's prior), from which
+        ``make_peaks`` makes its data.
+    record_truth : callable
+        ``record_truth(drawn) -> (truth, cells)``: the truth the row records
+        (``NAME.truth``), attaches to the peaks and scores the posterior against, from the
+        drawn one, and the row cells that follow from the draw (default
+        :func:`drawn_truth`: the draw itself, no cells). A sample the fit does not model
+        may have no truth in the fit's family but a stand-in for it.
+    finish : callable
+        ``finish(outcome, row) -> dict``: the kind's own cells of a finished fit, from its
+        :class:`monofit.inference.workflow.FitOutcome` and the row so far (default
+        :func:`no_cells`).
     """
 
     name: str
@@ -612,6 +642,8 @@ class StudyKind:
     times_fit: bool = False
     prepare: Callable[[Scene], Scene] = prepare_scene
     truth: Callable[..., dict] = prior_truth
+    record_truth: Callable[[Mapping[str, float]], tuple[dict, dict]] = drawn_truth
+    finish: Callable[..., dict] = no_cells
 
 
 def _peaks_description(scene: Scene) -> dict:

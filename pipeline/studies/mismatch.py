@@ -40,29 +40,22 @@ study's answer: tight intervals around a biased value, said by nothing.
 """
 from __future__ import annotations
 
-import logging
 import math
-import os
-import socket
-import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import FitError, InputError
+from ..errors import InputError
 from ..formats.scene import Scene, load_scene
-from ..inference.posterior import SamplerSettings
-from ..models import DispersionError
 from ..models.surface_response import mixture_response
 from .calibration import (
     CalibrationSettings,
     StudyKind,
-    draw_truth,
-    posterior_row,
     prepare_scene,
     run_study,
+    study_fit,
 )
 from .chain_calibration import chain_columns, chain_problem, chain_truth_scene
 from .synth_traces import default_settings, peaks_through_traces
@@ -72,7 +65,6 @@ __all__ = ["MAJOR_FRACTION", "MINOR_FACTOR", "MISMATCH_COLUMNS", "MISMATCH_STUDY
            "mixture_spread",
            "run_mismatch_study"]
 
-logger = logging.getLogger(__name__)
 
 #: Fraction of the spheres in the major population (springs K_A).
 MAJOR_FRACTION = 0.7
@@ -139,57 +131,44 @@ def _mismatch_problem(scene: Scene):
 def mismatch_fit(scene_text: str, scene_file: str, index: int, seed: int,
                  settings: CalibrationSettings) -> dict:
     """One fit of a mismatch study (the dask task): draw, simulate the mixture's lab
-    traces, extract, fit; arguments as :func:`monofit.studies.calibration.calibration_fit`.
+    traces, extract, fit; :func:`monofit.studies.calibration.study_fit` of
+    :data:`MISMATCH_STUDY`, arguments as :func:`monofit.studies.calibration.calibration_fit`.
     A failure of the method is a row with ``status = "failed"``."""
-    from ..inference.workflow import run_fit
+    return study_fit(MISMATCH_STUDY, scene_text, scene_file, index, seed, settings)
 
-    clock = time.perf_counter()
-    row: dict = {"index": int(index), "seed": int(seed), "n_draws": settings.n_draws,
-                 "worker": f"{socket.gethostname()}:{os.getpid()}"}
-    draw_seed, noise_seed, fitting_seed = np.random.SeedSequence(int(seed)).spawn(3)
-    with tempfile.TemporaryDirectory(prefix="monofit-mismatch-") as directory:
-        path = Path(directory) / Path(scene_file).name
-        path.write_text(scene_text, encoding="utf-8")
-        try:
-            scene = prepare_scene(load_scene(path))
-            problem = _mismatch_problem(scene)
-            drawn = draw_truth(problem, np.random.default_rng(draw_seed))
-            truth = dict(drawn)
-            if "stiffness_spread" in truth:
-                truth["stiffness_spread"] = mixture_spread(drawn["stiffness_spread"])
-            for name, value in truth.items():
-                row[f"{name}.truth"] = value
-            w_ln = drawn[_W] * (MINOR_FACTOR ** (1.0 - MAJOR_FRACTION) / _mean_factor()) ** 3
-            row["w_mean_ln_K.truth"] = w_ln
-            peaks, cells = _mixture_peaks(scene, problem, drawn, noise_seed)
-            row.update(cells)
-            sampler = SamplerSettings(n_walkers=settings.n_walkers,
-                                      max_steps=settings.max_steps, progress=False)
-            started = time.perf_counter()
-            outcome = run_fit(peaks, scene, Path(directory) / "fit",
-                              seed=int(fitting_seed.generate_state(1)[0]), settings=sampler,
-                              n_candidates=settings.n_candidates)
-            row["fit_s"] = time.perf_counter() - started
-        except (InputError, FitError, DispersionError, ValueError, RuntimeError) as exc:
-            row.update(status="failed", message=f"{type(exc).__name__}: {exc}",
-                       wall_s=time.perf_counter() - clock)
-            logger.warning("mismatch fit %d failed: %s", index, exc)
-            return row
-    row.update(posterior_row(outcome, {name: truth[name] for name in outcome.problem.names},
-                             settings))
+
+def _mixture_truth(drawn: Mapping[str, float]) -> tuple[dict[str, float], dict]:
+    """The truth a mismatch row records, from the drawn one (the mixture's mean springs):
+    the spread replaced by the mixture's sd of ln K (:func:`mixture_spread`), and the cell
+    ``w_mean_ln_K.truth``, the work of adhesion of the mixture's mean ln K (module
+    docstring)."""
+    truth = dict(drawn)
+    if "stiffness_spread" in truth:
+        truth["stiffness_spread"] = mixture_spread(drawn["stiffness_spread"])
+    w_ln = drawn[_W] * (MINOR_FACTOR ** (1.0 - MAJOR_FRACTION) / _mean_factor()) ** 3
+    return truth, {"w_mean_ln_K.truth": w_ln}
+
+
+def _verdict_cells(outcome, row: Mapping) -> dict:
+    """A mismatch row's cells of the finished fit: ``w_mean_ln_K.in95``, the verdict, its
+    warnings, and the failures with and without the identifiability warning (module
+    docstring)."""
     estimate = outcome.record.parameter(_W)
-    row["w_mean_ln_K.in95"] = bool(estimate.value("q02.5") <= w_ln <= estimate.value("q97.5"))
+    w_ln = row["w_mean_ln_K.truth"]
     verdict = outcome.record.verdict
-    row["verdict"] = verdict.status
-    row["warnings"] = " | ".join(verdict.warnings)
-    row["warned"] = verdict.status != "ok"
     tie = outcome.record.document.get("identifiability") or {}
     others = [w for w in verdict.warnings if w != tie.get("warning")]
-    row["warned_beyond_ties"] = verdict.status == "failed" or bool(others)
-    row["failure"] = bool(not row[f"{_W}.in95"] and not row["warned"])
-    row["failure_beyond_ties"] = bool(not row[f"{_W}.in95"] and not row["warned_beyond_ties"])
-    row["wall_s"] = time.perf_counter() - clock
-    return row
+    warned = verdict.status != "ok"
+    warned_beyond_ties = verdict.status == "failed" or bool(others)
+    return {
+        "w_mean_ln_K.in95": bool(estimate.value("q02.5") <= w_ln <= estimate.value("q97.5")),
+        "verdict": verdict.status,
+        "warnings": " | ".join(verdict.warnings),
+        "warned": warned,
+        "warned_beyond_ties": warned_beyond_ties,
+        "failure": bool(not row[f"{_W}.in95"] and not warned),
+        "failure_beyond_ties": bool(not row[f"{_W}.in95"] and not warned_beyond_ties),
+    }
 
 
 def _mixture_peaks(scene: Scene, problem, drawn: Mapping[str, float],
@@ -224,7 +203,8 @@ def _mismatch_description(scene: Scene) -> dict:
 
 #: The mismatch study.
 MISMATCH_STUDY = StudyKind("mismatch", mismatch_fit, _mismatch_problem, _mixture_peaks,
-                           mismatch_columns, _mismatch_description, times_fit=True)
+                           mismatch_columns, _mismatch_description, times_fit=True,
+                           record_truth=_mixture_truth, finish=_verdict_cells)
 
 
 def run_mismatch_study(scene_path: str | Path, n: int, out_dir: str | Path, **options):
