@@ -21,6 +21,14 @@ def fit(scene, peaks, seed=0, **kw):
                                   **kw)
 
 
+#: The search of the tests of what the likelihood does with outliers, unlabelled peaks, an
+#: invisible parameter and the jitter: one Nelder-Mead start after the default population
+#: search (the same optima as the four default starts, at under half the CPU). The starts
+#: themselves are tested with the default search: test_two_starts_agree,
+#: test_recovers_truth_within_three_stderr.
+ONE_START = {"n_starts": 1}
+
+
 def test_two_starts_agree(tmp_path, rng):
     scene, peaks = longwave_case(tmp_path, rng)
     problem = build_problem(scene, peaks, scene.model)
@@ -55,7 +63,7 @@ def test_recovers_truth_within_three_stderr(tmp_path, seed):
 @pytest.mark.long
 def test_outlier_is_assigned_to_no_branch(tmp_path, rng):
     scene, peaks = longwave_case(tmp_path, rng, outliers=[(4, 4.0e8)])
-    problem, result = fit(scene, peaks)
+    problem, result = fit(scene, peaks, **ONE_START)
     assert result.assignment[4] == -1
     assert result.outlier_probability[4] > 0.5
     assert np.all(np.delete(result.assignment, 4) >= 0)
@@ -68,14 +76,14 @@ def test_unlabelled_peaks_find_their_branches(tmp_path, rng):
     scene, peaks = longwave_case(tmp_path, rng, labels=True)
     unlabelled = type(peaks)(peaks.k_rad_per_m, peaks.f_Hz, peaks.sigma_Hz, None,
                              truth=peaks.truth)
-    _, result = fit(scene, unlabelled)
+    _, result = fit(scene, unlabelled, **ONE_START)
     assert np.array_equal(result.assignment, peaks.branch)
 
 
 def test_invisible_parameter_has_no_stderr(tmp_path, rng):
     """Under the vertical model K_S changes no branch: no standard error, K_N's intact."""
     scene, peaks = vertical_case(tmp_path, rng)
-    problem, result = fit(scene, peaks)
+    problem, result = fit(scene, peaks, **ONE_START)
     assert result.stderr["K_S_N_per_m"] is None
     assert result.stderr["K_N_N_per_m"] is not None
     assert abs(result.values["K_N_N_per_m"] - peaks.truth["K_N_N_per_m"]) < \
@@ -86,7 +94,7 @@ def test_invisible_parameter_has_no_stderr(tmp_path, rng):
 def test_jitter_estimated_without_sigma(tmp_path):
     rng = np.random.default_rng(7)
     scene, peaks = longwave_case(tmp_path, rng, with_sigma=False, sigma=1e6, n_k=12)
-    problem, result = fit(scene, peaks)
+    problem, result = fit(scene, peaks, **ONE_START)
     jitter = result.values["jitter_Hz"]
     assert result.stderr["jitter_Hz"] is not None
     assert 0.6e6 < jitter < 1.5e6
