@@ -1,7 +1,5 @@
 """Scene keys of a disordered monolayer: [contact] stiffness_spread, [sphere] diameter_spread."""
 import dataclasses
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -75,17 +73,22 @@ def test_the_fit_takes_a_diameter_spread_only_with_widths(tmp_path):
         build_problem(scene, peaks, "elastic-full")
 
 
-def test_cli_fit_of_a_spread_scene_exits_2(tmp_path):
+def test_cli_fit_of_a_spread_scene_exits_2(tmp_path, capsys):
+    """The command line in this process (`python -m monofit` is the same entry point:
+    tests/test_cli.py::test_python_dash_m_monofit_is_the_cli): exit status 2, the error
+    line naming the key and the missing column, no traceback."""
+    from monofit.cli import main
+
     scene = _spread_scene(tmp_path, stiffness=0.2)
     peaks = tmp_path / "peaks.csv"
     peaks.write_text("wavelength_m,f_Hz,sigma_Hz\n6e-06,1.3e8,1e6\n1e-05,1.3e8,1e6\n",
                      encoding="utf-8")
-    run = subprocess.run([sys.executable, "-m", "monofit", "fit", str(peaks), "--scene", str(scene),
-                          "--out", str(tmp_path / "fit")], capture_output=True, text=True,
-                         check=False)
-    assert run.returncode == 2, run.stderr
-    assert "contact.stiffness_spread = 0.2" in run.stderr and "fwhm_Hz" in run.stderr
-    assert "Traceback" not in run.stderr
+    assert main(["fit", str(peaks), "--scene", str(scene), "--out", str(tmp_path / "fit")]) == 2
+    err = capsys.readouterr().err
+    last = err.splitlines()[-1]
+    assert last.startswith("monofit: error: "), err
+    assert "contact.stiffness_spread = 0.2" in last and "fwhm_Hz" in last
+    assert "Traceback" not in err
 
 
 def test_synthetic_peaks_refuse_a_spread(tmp_path):
