@@ -29,11 +29,21 @@ from monofit.models import contact_stiffness
 
 DATA = ROOT / "data_synthetic"
 SMALL = {"seed": 3, "n_starts": 1, "n_candidates": 32}
-#: The benchmark comparisons of the module fixture: the search from the scene's [contact]
-#: guess alone (no Latin-hypercube candidates; the same choices and criteria, 0.69 of the
-#: CPU time). The population search over candidates is the default of every fit
-#: (tests/inference/test_fit.py, test_workflow.py) and of SMALL here.
-GUESS_ONLY = {**SMALL, "n_candidates": 0}
+#: The benchmark comparisons of the module fixture, by kind: "full", every candidate
+#: searched from the scene's [contact] guess alone (no Latin-hypercube candidates; the same
+#: choices and criteria, 0.69 of the CPU time); "fast", the comparison of every fit (nested
+#: candidates fitted from the nested optimum first, the early stop, the second candidate
+#: in a second process) with SMALL's population search. The population search over
+#: candidates is the default of every fit (tests/inference/test_fit.py, test_workflow.py).
+OPTIONS = {"full": {**SMALL, "n_candidates": 0}, "fast": {**SMALL, "fast": True}}
+#: The comparisons the tests below check: the fast one on the isolated scene and the full
+#: one on the interacting scene by default; the full one on the isolated scene (its five
+#: candidates searched in full, about 20 s of CPU) on demand (`-m slow`).
+CASES = [
+    pytest.param("silica-isolated", "fast", id="isolated-fast"),
+    pytest.param("silica-isolated", "full", id="isolated-full", marks=pytest.mark.slow),
+    pytest.param("silica-interacting", "full", id="interacting-full"),
+]
 
 
 def benchmark(name):
@@ -43,17 +53,28 @@ def benchmark(name):
 
 @pytest.fixture(scope="module")
 def compared():
-    """The comparison on the isolated and the interacting silica scenes."""
-    out = {}
-    for name in ("silica-isolated", "silica-interacting"):
-        scene, peaks = benchmark(name)
-        out[name] = (scene, peaks, compare_parameterisations(scene, peaks, **GUESS_ONLY))
-    return out
+    """``compared(name, kind)``: the scene, its peaks and their comparison of `kind`
+    (:data:`OPTIONS`), each made once for the module."""
+    made = {}
+
+    def comparison(name, kind):
+        if (name, kind) not in made:
+            scene, peaks = benchmark(name)
+            made[name, kind] = (scene, peaks,
+                                compare_parameterisations(scene, peaks, **OPTIONS[kind]))
+        return made[name, kind]
+
+    return comparison
 
 
-@pytest.mark.long
-def test_isolated_scene_is_not_fitted_with_sphere_sphere_springs(compared):
-    _, _, comparison = compared["silica-isolated"]
+@pytest.mark.parametrize("kind", [
+    "fast", pytest.param("full", marks=pytest.mark.slow)])
+def test_isolated_scene_is_not_fitted_with_sphere_sphere_springs(compared, kind):
+    """The choice on the isolated scene, by the comparison of every fit (the full one, every
+    candidate searched from the guess, on demand; it runs by default on the interacting
+    scene: test_interacting_scene_keeps_them, test_criteria_recomputed,
+    test_nested_fits_never_end_below_the_simpler_one)."""
+    _, _, comparison = compared("silica-isolated", kind)
     assert not comparison.chosen_candidate.interacting
     assert comparison.chosen_candidate.name == "adhesion, isolated"   # the truth is DMT/Mindlin
     problem = comparison.chosen_fit.problem
@@ -70,7 +91,7 @@ def test_isolated_scene_is_not_fitted_with_sphere_sphere_springs(compared):
 
 
 def test_interacting_scene_keeps_them(compared):
-    _, peaks, comparison = compared["silica-interacting"]
+    _, peaks, comparison = compared("silica-interacting", "full")
     assert comparison.chosen_candidate.interacting
     values = comparison.chosen_fit.lsq.values
     for name in ("G_N_N_per_m", "G_S_N_per_m"):
@@ -79,11 +100,11 @@ def test_interacting_scene_keeps_them(compared):
     assert best_isolated - comparison.fits[comparison.chosen].bic > 10 * BIC_MARGIN
 
 
-@pytest.mark.parametrize("name", ["silica-isolated", "silica-interacting"])
-def test_criteria_recomputed(compared, name):
+@pytest.mark.parametrize(("name", "kind"), CASES)
+def test_criteria_recomputed(compared, name, kind):
     """AIC = 2k - 2 ln L and BIC = k ln n - 2 ln L from each fit's own likelihood and
     parameter count, and the choice is the documented rule applied to them."""
-    _, peaks, comparison = compared[name]
+    _, peaks, comparison = compared(name, kind)
     n = len(peaks.f_Hz)
     bic = {}
     for fit, row in zip(comparison.fits, comparison.rows()):
@@ -107,9 +128,9 @@ def test_criteria_recomputed(compared, name):
     assert_allclose(table["delta_bic"], table["bic"] - table["bic"].min(), atol=1e-9)
 
 
-@pytest.mark.parametrize("name", ["silica-isolated", "silica-interacting"])
-def test_nested_fits_never_end_below_the_simpler_one(compared, name):
-    _, _, comparison = compared[name]
+@pytest.mark.parametrize(("name", "kind"), CASES)
+def test_nested_fits_never_end_below_the_simpler_one(compared, name, kind):
+    _, _, comparison = compared(name, kind)
     ln_l = {fit.candidate.name: fit.log_likelihood for fit in comparison.fits if fit.ok}
     errors = {fit.candidate.name: fit.error for fit in comparison.fits if not fit.ok}
     for rich, simple in (("stiffness, isolated", "adhesion, isolated"),
