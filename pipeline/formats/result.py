@@ -32,6 +32,7 @@ added to them (never replacing one):
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import sys
 from importlib import metadata
@@ -93,12 +94,16 @@ def versions() -> dict[str, str]:
     return out
 
 
+@functools.cache
 def code_digest() -> str:
     """SHA-256 of the code of everything that shapes a fit's result (the forward model, the
     formats and the inference): a stored fit is reused only where this agrees.
 
     The code is each module's syntax tree without its docstrings (comments and layout are
     not in it either): a change of wording reuses the fits, a change of code does not.
+    Computed once a process (its ~70 syntax trees take about 0.6 s of CPU, and every report
+    job asks for it): the code a process runs is the code it imported, whatever is edited
+    on disk after.
     """
     digest = hashlib.sha256()
     package = Path(__file__).resolve().parents[1]

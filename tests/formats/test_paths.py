@@ -120,3 +120,24 @@ def test_code_digest_ignores_docstrings_and_comments(tmp_path, monkeypatch):
     assert result._code_without_docstrings(source) == before
     source.write_text('"""Two."""\nx = 2\n\ndef f():\n    return x\n')
     assert result._code_without_docstrings(source) != before
+
+
+def test_code_digest_is_made_once_a_process(monkeypatch):
+    """The digest of the code a process runs: read and parsed at its first call only (a
+    report job asks for it at every check of a stored fit)."""
+    from monofit.formats import result
+
+    result.code_digest.cache_clear()
+    first = result.code_digest()
+    assert len(first) == 64 and int(first, 16) >= 0
+
+    def no_second_reading(path):
+        raise AssertionError(f"{path} read again")
+
+    monkeypatch.setattr(result, "_code_without_docstrings", no_second_reading)
+    assert result.code_digest() == first
+    result.code_digest.cache_clear()
+    with pytest.raises(AssertionError, match="read again"):
+        result.code_digest()
+    monkeypatch.undo()
+    assert result.code_digest() == first
