@@ -28,6 +28,7 @@ from helpers.paths import ROOT
 from monofit import load_scene, synthesize, write_peaks
 from monofit.cli import main
 from monofit.formats.paths import slug
+from monofit.reporting import report as report_module
 from monofit.reporting.document import (
     PAGE_FORMAT,
     Number,
@@ -249,16 +250,23 @@ def test_index_escapes_names_in_markdown_and_shows_no_backticks(reported, tmp_pa
     assert check_page_index(reports) > 0
 
 
-def test_up_to_date_fit_is_reused(reported):
+def test_up_to_date_fit_is_reused(reported, monkeypatch):
+    """The rerun keeps the fit and writes the page again. Its drawing is recorded here, not
+    done (a page is drawn from the fit folder whoever made the fit:
+    test_report_writes_pages_figures_and_fit, and for a fit not made in this process
+    tests/studies/test_report_fits.py::test_the_page_of_a_committed_fit_folder_is_the_committed_page)."""
     root, scene_path, _, _ = reported
     job = scene_jobs([scene_path], reports_dir=root / "reports", peaks_dir=root / "peaks")[0]
     assert is_current(job)
     result = job.fit_dir / "result.json"
     before = result.read_bytes()
-    messages = []
+    messages, drawn = [], []
+    monkeypatch.setattr(report_module, "write_scene_report",
+                        lambda job, **options: drawn.append(job.name))
     assert generate_reports([scene_path], reports_dir=root / "reports",
                             peaks_dir=root / "peaks", echo=messages.append) == []
     assert any("up to date" in m for m in messages)
+    assert drawn == ["tiny-isolated"]
     assert result.read_bytes() == before
     # another seed is another fit
     other = scene_jobs([scene_path], reports_dir=root / "reports", peaks_dir=root / "peaks",
