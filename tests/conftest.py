@@ -47,6 +47,20 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.fast)
 
 
+@pytest.fixture(scope="session", autouse=True)
+def one_blas_thread():
+    """BLAS and LAPACK on one thread for the whole run, as the extraction runs them
+    (threadpoolctl; docs/extraction.md, Limits, Speed). The matrices of the tests are small
+    (a few hundred rows at most): a second OpenBLAS thread only spins, and on a loaded
+    2-core machine it costs many times the work (the detector-noise test of
+    tests/extraction/test_extraction_detector_noise.py: 13 s of CPU against 4.5 s). The
+    answers do not depend on it beyond rounding, which no test is closer to."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 @pytest.fixture
 def interacting():
     return silica(True)
