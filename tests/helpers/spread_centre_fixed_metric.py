@@ -119,8 +119,8 @@ def fixed_noise(detection, cutoff=None):
 def fixed_metric_fit(detection, cutoff, variance, start=None, min_significance=4.0):
     """The lines of `detection` under the fixed noise model (nu_c `cutoff`, variance
     `variance` of the normalised samples): (f Hz, sigma Hz) of every line, sorted by f, and
-    the fit. `start` (a LineFit of the same detection): refit its lines from where they
-    are instead of the search."""
+    the fit. `start` ((kernel parameters, line count) of a fit of a trace of the same
+    sampling): refit its lines from where they are instead of the search."""
     setting = replace(detection.setting, whiten=None)
     count = len(setting.n)
     acov = _detector_noise.detector_autocovariance(cutoff, count)
@@ -134,8 +134,7 @@ def fixed_metric_fit(detection, cutoff, variance, start=None, min_significance=4
                                              8)
         chosen, _ = _lines._choose(fits, scores, setting, min_significance, score, plain)
     else:
-        theta = start._theta
-        k = len(start.lines)
+        theta, k = start
         index = _model.background_rate_index(k, setting.kind)
         chosen = setting.refine([theta[4 * j] for j in range(k)],
                                 [theta[4 * j + 1] for j in range(k)],
@@ -193,7 +192,7 @@ def run(w, s, seeds, snr, out_path):
                                          ("true", TRUE_CUTOFF_HZ * detection.dt)):
                         nu, variance = fixed_noise(detection, cutoff)
                         row[f"{name}_cutoff_Hz"] = nu / detection.dt
-                        for suffix, begin in (("", None), ("_n", fit)):
+                        for suffix, begin in (("", None), ("_n", (fit._theta, len(fit.lines)))):
                             f, sigma, chosen = fixed_metric_fit(detection, nu, variance,
                                                                 begin)
                             line = sphere_line(f, sigma, centres[k])
@@ -225,11 +224,8 @@ def noiseless(w, s, snr):
                 nu, _ = fixed_noise(d_noisy, cutoff)
                 # the noisy draw's search and count: the noiseless record refitted from its
                 # lines (the detection of the noiseless trace finds every line, at any SNR)
-                f_n, _, chosen = fixed_metric_fit(d_noisy, nu, 1.0)
-                fake = _lines.LineFit.__new__(_lines.LineFit)
-                object.__setattr__(fake, "_theta", chosen.theta)
-                object.__setattr__(fake, "lines", (None,) * chosen.n_lines)
-                f, _, _ = fixed_metric_fit(d_clean, nu, 1.0, start=fake)
+                _, _, chosen = fixed_metric_fit(d_noisy, nu, 1.0)
+                f, _, _ = fixed_metric_fit(d_clean, nu, 1.0, start=(chosen.theta, chosen.n_lines))
                 rows[um][name] = [float(x) for x in f if x < SPHERE_BAND_HZ]
             print(um, rows[um], flush=True)
     return rows
