@@ -5,6 +5,7 @@ extraction's (prints numbers; no test).
     python tests/helpers/spread_centre_fixed_metric.py summary OUT [OUT ...]
     python tests/helpers/spread_centre_fixed_metric.py noiseless W S SNR
     python tests/helpers/spread_centre_fixed_metric.py ensemble W S [RECORD_LINE_MODULE]
+    python tests/helpers/spread_centre_fixed_metric.py linear W S INDEX DRAWS SNR [search]
 
 The default extraction whitens a lab trace by an AR model fitted to the fit's residual,
 which on a spread-broadened sphere line holds the line-shape misfit as well as the noise
@@ -45,7 +46,10 @@ metric (fitted to the pre-trigger samples of seed 1's draw at SNR, or the true o
 line count of that draw's search: what the draws' mean should be if the fixed metric makes
 the centre a function of the truth alone. ``ensemble W S [RECORD_LINE_MODULE]``: the
 pseudo-true line of the lognormal ensemble of the mean sphere's poles over the same window,
-white and through the fixed whitening (:func:`ensemble`).
+white and through the fixed whitening (:func:`ensemble`). ``linear``: the noiseless
+record of period INDEX plus DRAWS draws of the simulator's noise refitted under the true
+metric, the scatter against the Gauss-Newton sigma and the sigma with the misfit's
+curvature (:func:`linear`, :func:`full_hessian_covariance`; about 0.3 s a draw).
 """
 import json
 import math
@@ -57,7 +61,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.polynomial.hermite_e import hermegauss
-from scipy.linalg import solve_toeplitz
+from scipy.linalg import solve_toeplitz, toeplitz
 from scipy.optimize import least_squares
 
 from monofit import load_scene
@@ -73,6 +77,7 @@ from monofit.studies.synth_traces import (
     default_settings,
     settling_time,
     synthesize_traces,
+    trace_at,
     trace_model,
 )
 
@@ -327,6 +332,87 @@ closed form of the white case) also that."""
     return out
 
 
+def full_hessian_covariance(setting, fit, acov, variance):
+    """Covariance of the parameters of `fit` (through the filter of `setting`) under noise
+    of autocovariance `variance` * `acov`, to first order in the noise with the misfit's
+    curvature kept: H^-1 J^T W Sigma W^T J H^-1, H the derivative of the gradient
+    -J(theta)^T r(theta) (central differences of the analytic Jacobian), where the
+    Gauss-Newton sandwich puts J^T J for H."""
+    def gradient(theta):
+        model, jac = _model.model_jacobian(setting.n, theta, fit.n_lines, setting.kind,
+                                           gauss=fit.gauss, pump=setting.pump)
+        return -setting.filtered(jac).T @ setting.filtered(setting.y - model)
+
+    theta = fit.theta
+    size = len(theta)
+    hessian = np.empty((size, size))
+    for i in range(size):
+        step = np.zeros(size)
+        step[i] = 1e-5 * max(abs(theta[i]), 1e-3)
+        hessian[:, i] = (gradient(theta + step) - gradient(theta - step)) / (2 * step[i])
+    hessian = 0.5 * (hessian + hessian.T)
+    jac = fit.jacobian
+    whiten = setting.whiten
+    order = len(whiten) - 1
+    count = jac.shape[0] + order
+    adjoint = np.zeros((count, size))
+    for lag, tap in enumerate(whiten):
+        adjoint[order - lag: count - lag] += tap * jac
+    middle = adjoint.T @ (variance * toeplitz(acov[:count])) @ adjoint
+    inverse = np.linalg.inv(hessian)
+    return inverse @ middle @ inverse
+
+
+def linear(w, s, index, draws, snr, seed=7, search=False):
+    """The fixed (`true`) metric's sphere line on the noiseless record (SNR 1e8, seed 1) of
+    period `index` plus `draws` draws of the simulator's noise at `snr`
+    (:func:`monofit._bench.lab_extraction_bench.lab_noise`, generator seeded with `seed`),
+    each refitted from the noiseless record's optimum (its line count; with `search` by the
+    line search and count instead, the line nearest the noiseless one taken): the sd
+    of the centre over the draws against the mean Gauss-Newton sigma and the sigma with the
+    misfit's curvature (:func:`full_hessian_covariance`) at the noiseless optimum."""
+    from monofit._bench.lab_extraction_bench import lab_noise
+
+    scene = prepare_scene(load_scene(SCENE_FILE))
+    made = truth_scene(scene, w, s)
+    settings = default_settings(made, snr=1e8)
+    clean = trace_at(made, index, settings, seed=1)
+    start_s = settling_time(made, clean.k_rad_per_m)
+    detection = _lines._detect(clean.time_s, clean.signal, "exponential", start_s, None,
+                               None, 8, 0.01)
+    dt = detection.dt
+    nu = TRUE_CUTOFF_HZ * dt
+    sigma_noise = 1.0 / snr  # lab_noise's sd (c_0 = 1 / snr^2)
+    variance = (sigma_noise / detection.scale) ** 2
+    f0, _, fit0 = fixed_metric_fit(detection, nu, variance)
+    j = int(np.argmin(np.abs(f0 - 1.3e8)))
+    setting = replace(detection.setting,
+                      whiten=whitening(_detector_noise.detector_autocovariance(
+                          nu, len(detection.setting.n))))
+    acov = _detector_noise.detector_autocovariance(nu, len(setting.n))
+    full = full_hessian_covariance(setting, fit0, acov, variance)
+    _, lines = _model.physical_lines(fit0.theta, full, fit0.n_lines, dt, gauss=fit0.gauss)
+    order = np.argsort(fit0.theta[0: 4 * fit0.n_lines: 4])
+    sigma_full = math.sqrt(lines[4 * order[j], 4 * order[j]])
+    rng = np.random.default_rng(seed)
+    found = []
+    for _ in range(draws):
+        signal = clean.signal + lab_noise(rng, len(clean.time_s), dt, TRUE_CUTOFF_HZ, snr)
+        noisy = _lines._detect(clean.time_s, signal, "exponential", start_s, None, None, 8,
+                               0.01)
+        f, sigma, _ = fixed_metric_fit(noisy, nu, (sigma_noise / noisy.scale) ** 2,
+                                       start=None if search else (fit0.theta, fit0.n_lines))
+        i = int(np.argmin(np.abs(f - f0[j])))
+        found.append((f[i], sigma[i]))
+    f, sigma = np.array(found).T
+    print(f"w {w} s {s} index {index} SNR {snr:g}: {draws} draws, {fit0.n_lines} lines; "
+          f"centre {np.mean(f) / 1e6:.3f} MHz (noiseless {f0[j] / 1e6:.3f}), sd "
+          f"{np.std(f, ddof=1) / 1e6:.4f}, Gauss-Newton sigma {np.mean(sigma) / 1e6:.4f} "
+          f"(sd / sigma {np.std(f, ddof=1) / np.mean(sigma):.2f}), with the misfit's "
+          f"curvature {sigma_full / 1e6:.4f} (sd / sigma {np.std(f, ddof=1) / sigma_full:.2f})",
+          flush=True)
+
+
 def summary(paths):
     rows = []
     for path in paths:
@@ -368,6 +454,9 @@ if __name__ == "__main__":
     elif sys.argv[1] == "ensemble":
         ensemble(float(sys.argv[2]), float(sys.argv[3]),
                  sys.argv[4] if len(sys.argv) > 4 else None)
+    elif sys.argv[1] == "linear":
+        linear(float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]),
+               float(sys.argv[6]), search="search" in sys.argv[7:])
     elif sys.argv[1] == "noiseless":
         noiseless(float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]))
     else:
