@@ -200,37 +200,35 @@ def model_jacobian(n, theta, n_lines, kind, jacobian=True, gauss=(), pump=1.0):
             if j in gauss:
                 jac[:, extra + gauss.index(j)] = -2.0 * spread * walk * line
     start = _LINE * n_lines
-    if kind == "constant":
-        value += theta[start]
-        if jacobian:
-            jac[:, start] = 1.0
-    elif kind == "exponential":
-        c0, c1, rate = theta[start: start + 3]
-        decay = np.exp(-rate * n)
-        value += c0 + c1 * decay
-        if jacobian:
-            jac[:, start] = 1.0
-            jac[:, start + 1] = decay
-            jac[:, start + 2] = -n * c1 * decay
-    elif kind == "decay":
-        d0, d1, rate = theta[start: start + 3]
-        basis = decay_basis(n, rate, derivative=jacobian)
-        h = basis[0] if jacobian else basis
-        value += d0 + d1 * h
-        if jacobian:
-            jac[:, start] = 1.0
-            jac[:, start + 1] = h
-            jac[:, start + 2] = d1 * basis[1]
-    elif kind == "thermal":
-        c0, c1, c2, rho = theta[start: start + 4]
-        basis = thermal_basis(n, rho, pump, derivative=jacobian)
-        value += c0 + c1 * basis[0] + c2 * basis[1]
-        if jacobian:
-            jac[:, start] = 1.0
-            jac[:, start + 1] = basis[0]
-            jac[:, start + 2] = basis[1]
-            jac[:, start + 3] = c1 * basis[2] + c2 * basis[3]
+    part, columns = _background(n, theta[start:], kind, jacobian, pump, decay_basis)
+    value += part
+    for i, column in enumerate(columns):
+        jac[:, start + i] = column
     return value, jac
+
+
+def _background(n, theta, kind, jacobian, pump, decay):
+    """The background's value on `n` and its Jacobian columns (a list, in the order of its
+    parameters `theta`, empty without `jacobian`), for :func:`model_jacobian` and
+    :func:`grid_model_jacobian`; `decay` computes the ``"decay"`` basis."""
+    if kind == "constant":
+        return theta[0], [1.0] if jacobian else []
+    if kind == "exponential":
+        c0, c1, rate = theta[:3]
+        decay_n = np.exp(-rate * n)
+        return c0 + c1 * decay_n, ([1.0, decay_n, -n * c1 * decay_n] if jacobian else [])
+    if kind == "decay":
+        d0, d1, rate = theta[:3]
+        basis = decay(n, rate, derivative=jacobian)
+        h = basis[0] if jacobian else basis
+        return d0 + d1 * h, ([1.0, h, d1 * basis[1]] if jacobian else [])
+    if kind == "thermal":
+        c0, c1, c2, rho = theta[:4]
+        basis = thermal_basis(n, rho, pump, derivative=jacobian)
+        value = c0 + c1 * basis[0] + c2 * basis[1]
+        return value, ([1.0, basis[0], basis[1], c1 * basis[2] + c2 * basis[3]]
+                       if jacobian else [])
+    return 0.0, []
 
 
 def line_powers(size: int, f, g) -> np.ndarray:
@@ -297,36 +295,10 @@ def grid_model_jacobian(size: int, theta, n_lines: int, kind: str, jacobian: boo
             if gauss:
                 columns[extra:] = -2.0 * spread[:, None] * walk * line[list(gauss)]
     start = _LINE * k
-    if kind == "constant":
-        value += theta[start]
-        if jacobian:
-            columns[start] = 1.0
-    elif kind == "exponential":
-        c0, c1, rate = theta[start: start + 3]
-        decay = np.exp(-rate * n)
-        value += c0 + c1 * decay
-        if jacobian:
-            columns[start] = 1.0
-            columns[start + 1] = decay
-            columns[start + 2] = -n * c1 * decay
-    elif kind == "decay":
-        d0, d1, rate = theta[start: start + 3]
-        basis = _grid_decay_basis(n, rate, derivative=jacobian)
-        h = basis[0] if jacobian else basis
-        value += d0 + d1 * h
-        if jacobian:
-            columns[start] = 1.0
-            columns[start + 1] = h
-            columns[start + 2] = d1 * basis[1]
-    elif kind == "thermal":
-        c0, c1, c2, rho = theta[start: start + 4]
-        basis = thermal_basis(n, rho, pump, derivative=jacobian)
-        value += c0 + c1 * basis[0] + c2 * basis[1]
-        if jacobian:
-            columns[start] = 1.0
-            columns[start + 1] = basis[0]
-            columns[start + 2] = basis[1]
-            columns[start + 3] = c1 * basis[2] + c2 * basis[3]
+    part, background = _background(n, theta[start:], kind, jacobian, pump, _grid_decay_basis)
+    value += part
+    for i, column in enumerate(background):
+        columns[start + i] = column
     return value, (columns.T if jacobian else None)
 
 
