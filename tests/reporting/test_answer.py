@@ -58,22 +58,19 @@ def test_an_unconstrained_parameter_takes_two_significant_digits():
                                                                   "23000")
 
 
-def test_an_unconstrained_narrow_prior_keeps_the_sd_s_decimal_place():
+@pytest.mark.parametrize("quantiles, texts", [
+    ((3785.83, 3777.5, 3794.1, 3769.80, 3802.40), ("3785.8", "8.3", "3769.8", "3802.4")),
+    ((5979.07, 5961.0, 5997.0, 5946.0, 6013.8), ("5979", "18", "5946", "6014")),
+])
+def test_an_unconstrained_narrow_prior_keeps_the_sd_s_decimal_place(quantiles, texts):
     """A nuisance speed whose posterior is its 0.3 % prior: the sd's place leaves every
     number four or more digits, so the row is written as a constrained one (two significant
     digits alone would write 3800 +- 8.3 [3800, 3800]); a sd of 18 rounds to whole m/s."""
-    estimate = ParameterEstimate(name="substrate_c_T_m_per_s", unit="m/s", median=3785.83,
-                                 q16=3777.5, q84=3794.1, q02_5=3769.80, q97_5=3802.40,
-                                 constrained=False)
+    median, q16, q84, low, high = quantiles
+    estimate = ParameterEstimate(name="substrate_c_T_m_per_s", unit="m/s", median=median,
+                                 q16=q16, q84=q84, q02_5=low, q97_5=high, constrained=False)
     row = rounded_row(estimate)
-    assert (row["value"], row["sd"], row["low"], row["high"]) == ("3785.8", "8.3", "3769.8",
-                                                                  "3802.4")
-    estimate = ParameterEstimate(name="substrate_c_L_m_per_s", unit="m/s", median=5979.07,
-                                 q16=5961.0, q84=5997.0, q02_5=5946.0, q97_5=6013.8,
-                                 constrained=False)
-    row = rounded_row(estimate)
-    assert (row["value"], row["sd"], row["low"], row["high"]) == ("5979", "18", "5946",
-                                                                  "6014")
+    assert (row["value"], row["sd"], row["low"], row["high"]) == texts
 
 
 @pytest.mark.parametrize("sd, numbers, expected", [
