@@ -63,7 +63,7 @@ def _ran(batch) -> bool:
     return batch is not None and (batch.n_done > 0 or batch.n_lost > 0)
 
 
-def _last_run(batch, summary_file: Path) -> dict | None:
+def last_run_record(batch, summary_file: Path) -> dict | None:
     """``summary.json``'s ``last_run``: the counts and wall time of the last run that fitted
     (this one, or, when this one only rewrote the page, the one the previous
     ``summary.json`` records); None when no such run is known."""
@@ -83,19 +83,21 @@ def _last_run(batch, summary_file: Path) -> dict | None:
     return {key: previous[key] for key in keys}
 
 
-def _last_run_words(batch, last_run: dict | None, table_file: str) -> str:
-    """The page's line on the run behind it. A run that fitted says its counts and wall
-    time; a run with nothing to do says that the page was rewritten from the table, with
-    the last fitting run when ``summary.json`` recorded one (never "0 fits in 0 s")."""
+def last_run_words(batch, last_run: dict | None, table_file: str, task: str = "fit") -> str:
+    """The page's line on the run behind it (of a calibration's fits, or of a repeat
+    study's draws: `task`). A run that fitted says its counts and wall time; a run with
+    nothing to do says that the page was rewritten from the table, with the last fitting
+    run when ``summary.json`` recorded one (:func:`last_run_record`; never "0 fits in
+    0 s")."""
     if _ran(batch):
-        return (f"Last run: {batch.n_done} fits done, {batch.n_skipped} already in the "
+        return (f"Last run: {batch.n_done} {task}s done, {batch.n_skipped} already in the "
                 f"table, {batch.n_lost} lost, in {batch.wall_s:.0f} s.")
     rewritten = (f"Page rewritten from {table_file} (every one of the "
-                 f"{batch.n_skipped} fits already in the table, none fitted by this run)")
+                 f"{batch.n_skipped} {task}s already in the table, none fitted by this run)")
     if last_run is None:
-        return (f"{rewritten}; the run that fitted them is not recorded here: their fit "
-                "wall time, total, is in the table above.")
-    return (f"{rewritten}. Last run that fitted: {last_run['n_done']:.0f} fits done, "
+        return (f"{rewritten}; the run that fitted them is not recorded here: their "
+                f"{task} wall time, total, is in the table above.")
+    return (f"{rewritten}. Last run that fitted: {last_run['n_done']:.0f} {task}s done, "
             f"{last_run['n_skipped']:.0f} already in the table, {last_run['n_lost']:.0f} "
             f"lost, in {last_run['wall_s']:.0f} s.")
 
@@ -118,7 +120,7 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
 
     out_dir = Path(out_dir)
     document = summary.as_dict()
-    last_run = _last_run(batch, out_dir / "summary.json")
+    last_run = last_run_record(batch, out_dir / "summary.json")
     if last_run is not None:
         document["last_run"] = last_run
     write_json(out_dir / "summary.json", document)
@@ -208,7 +210,7 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
               [[name, prior] for name, prior in study["parameters"].items()], name="priors"),
     ]
     if batch is not None:
-        blocks.append(Paragraph(_last_run_words(batch, last_run, TABLE_FILE)))
+        blocks.append(Paragraph(last_run_words(batch, last_run, TABLE_FILE)))
     if summary.failures:
         blocks.append(Table(["fit", "why it failed"],
                             [[number(document, "failures", j, "index", source=source),

@@ -11,6 +11,7 @@ from matplotlib.figure import Figure as MplFigure
 
 from ..formats.files import write_json, write_text
 from ..formats.parameters import label
+from .calibration_page import last_run_record, last_run_words
 from .document import Code, Figure, Heading, Paragraph, Table, to_html, to_markdown
 from .figure_files import write_figure
 from .page_cells import TIME_DIGITS, number
@@ -65,8 +66,13 @@ def plot_repeat_intervals(truth: Mapping[str, float], median: Mapping[str, np.nd
 def write_repeat_report(summary, study: dict, out_dir: str | Path, batch=None) -> None:
     """Write a repeat study's page: ``summary.json``, the figure, ``index.html``,
     ``README.md`` (:class:`monofit.studies.repeats.RepeatSummary`)."""
+    from ..studies.calibration import TABLE_FILE
+
     out_dir = Path(out_dir)
     document = summary.as_dict()
+    last_run = last_run_record(batch, out_dir / "summary.json")
+    if last_run is not None:
+        document["last_run"] = last_run
     write_json(out_dir / "summary.json", document)
     source = "summary.json"
     names = summary.names
@@ -192,9 +198,7 @@ def write_repeat_report(summary, study: dict, out_dir: str | Path, batch=None) -
         Paragraph(f"Parameterisation: {study['parameterisation_rule']}."),
     ]
     if batch is not None:
-        blocks.append(Paragraph(
-            f"Last run: {batch.n_done} draws done, {batch.n_skipped} already in the table, "
-            f"{batch.n_lost} lost, in {batch.wall_s:.0f} s."))
+        blocks.append(Paragraph(last_run_words(batch, last_run, TABLE_FILE, "draw")))
     if summary.failures:
         blocks.append(Table(["draw", "why it failed"],
                             [[number(document, "failures", j, "index", source=source),

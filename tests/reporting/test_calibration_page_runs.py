@@ -73,3 +73,28 @@ def test_a_rewrite_without_a_recorded_run_says_so(study_inputs, tmp_path):
     assert line.startswith("Page rewritten from results.csv")
     assert "not recorded here" in line and "0 fits done" not in line and "in 0 s" not in line
     assert "last_run" not in json.loads((tmp_path / "summary.json").read_text())
+
+
+def test_the_repeat_page_says_the_same_of_its_draws(tmp_path, monkeypatch):
+    """The repeat study's page (the committed silica-substrate-off-nominal study, its
+    results.csv) has the same line, of draws: the counts of a run that drew, and a rewrite
+    from the table that keeps the last drawing run in ``summary.json``."""
+    import monofit.reporting.repeats_page as page
+    from monofit.studies.repeats import batch_rows, summarise_repeats
+
+    monkeypatch.setattr(page, "write_figure", lambda *args, **kwargs: None)
+    committed = ROOT / "reports" / "repeats" / "silica-substrate-off-nominal"
+    study = json.loads((committed / "study.json").read_text(encoding="utf-8"))
+    rows = batch_rows(committed)
+    summary = summarise_repeats(rows, study, len(rows))
+    n = len(rows)
+    ran = BatchSummary(n_tasks=n, n_skipped=0, n_done=n, n_failed=0, n_lost=0, wall_s=3470.2)
+    page.write_repeat_report(summary, study, tmp_path, ran)
+    assert _last_line(tmp_path) == [f"Last run: {n} draws done, 0 already in the table, "
+                                    "0 lost, in 3470 s."]
+    page.write_repeat_report(summary, study, tmp_path, _nothing_to_do(n))
+    (line,) = _last_line(tmp_path)
+    assert line.startswith(f"Page rewritten from results.csv (every one of the {n} draws")
+    assert line.endswith(f"Last run that fitted: {n} draws done, 0 already in the table, "
+                         "0 lost, in 3470 s.")
+    assert "in 0 s" not in line
