@@ -482,6 +482,19 @@ def _calibrate_chain_option(calibrate) -> None:
                            "scene's lab traces, simulated from the drawn truth and extracted "
                            "as synth-all makes a dataset (default folder: "
                            "reports/calibration/<scene name>-chain)")
+    calibrate.add_argument("--record-draws", type=_record_draws, default=0, metavar="M",
+                           help="with --chain: record-correct each fit's peaks with M >= 2 "
+                           "datasets simulated at its least-squares optimum and fit them "
+                           "again (default 0: off; default folder "
+                           "reports/calibration/<scene name>-chain-corrected)")
+
+
+def _record_draws(text: str) -> int:
+    """``--record-draws``: 0 (off) or an integer >= 2."""
+    value = _positive_int(text) if text.strip() != "0" else 0
+    if value == 1:
+        raise argparse.ArgumentTypeError("must be 0 (off) or at least 2, got 1")
+    return value
 
 
 def _calibrate_repeat_option(calibrate) -> None:
@@ -1124,6 +1137,9 @@ def _run_demo(args: argparse.Namespace) -> None:
 
 
 def _run_calibrate(args: argparse.Namespace) -> None:
+    if args.record_draws and not args.chain:
+        raise InputError("--record-draws corrects the peaks of a whole-chain study: give "
+                         "--chain too")
     if args.repeat:
         _run_repeat(args)
         return
@@ -1139,7 +1155,7 @@ def _run_calibrate(args: argparse.Namespace) -> None:
     from .studies.calibration import run_calibration
 
     scene = load_scene(args.scene)
-    folder = _calibration_folder(scene, args.chain)
+    folder = _calibration_folder(scene, args.chain, args.record_draws)
     out = Path(args.out) if args.out else output_path(
         REPORTS_DIR / CALIBRATION_DIR, folder,
         what=f"{args.scene}: name = {scene.name!r} (folder {folder!r})")
@@ -1189,7 +1205,8 @@ def _run_study(args: argparse.Namespace, run, out: Path, what: str, task: str):
     (exit status 130) with the count of the finished tasks and how to resume."""
     from .studies.calibration import CalibrationSettings
 
-    settings = CalibrationSettings(n_walkers=args.walkers, max_steps=args.max_steps)
+    settings = CalibrationSettings(n_walkers=args.walkers, max_steps=args.max_steps,
+                                   record_draws=getattr(args, "record_draws", 0))
     finished = [0, args.n]
 
     def progress(done: int, total: int, row: dict) -> None:
@@ -1219,10 +1236,13 @@ def _study_done(batch, summary, page: Path, task: str) -> None:
     _echo(f"calibrate: report {page}")
 
 
-def _calibration_folder(scene, chain: bool) -> str:
+def _calibration_folder(scene, chain: bool, record_draws: int = 0) -> str:
     """The default folder name of a calibration study of `scene`: its slug, with ``-chain``
-    for a study through the whole chain."""
-    return f"{scene.slug}-chain" if chain else scene.slug
+    for a study through the whole chain (``-chain-corrected`` with the record
+    correction)."""
+    if not chain:
+        return scene.slug
+    return f"{scene.slug}-chain-corrected" if record_draws else f"{scene.slug}-chain"
 
 
 def _run_examples(args: argparse.Namespace) -> None:

@@ -122,7 +122,9 @@ the centre and 0.7 sigma_s in the FWHM, sigma_s = s Re f / 2 the spheres' freque
 measured``) each peak's s_i and t_i therefore gain, in quadrature, the misfit sds
 c_f sigma_s and c_w sigma_s (c_f = 0.17, c_w = 0.28, the measured RMS; tapered to 0 on
 lines the spread hardly broadens) of the branch nearest it in frequency. Peaks made on the
-solver's branches (the direct path) have no misfit and no such term.
+solver's branches (the direct path) have no misfit and no such term, nor do record-corrected
+peaks (:mod:`monofit.studies.record_correction`: their lines were moved to the likelihood's
+lines by records simulated at the fit, which measures the misfit instead of widening for it).
 
 Bulk-wave lines
 ---------------
@@ -170,7 +172,7 @@ from ..models.broadening import broadened_lines_of_sets
 from ..models.bulk_lines import BULK_LINES
 from ..models.leaky import DEFAULT_WIDTH
 from ..models.names import LEAKY_MODELS
-from .params import FitProblem, made_from_a_response
+from .params import FitProblem, made_from_a_response, record_corrected
 from .spread_widths import spread_gaussian_fwhm, spread_shape_misfit
 from .visibility import line_detectability, visibility_weight
 from .walkoff import voigt_fwhm, walkoff_fwhm
@@ -344,9 +346,10 @@ class PeakLikelihood:
         self.fwhm = None if peaks.fwhm_Hz is None else np.asarray(peaks.fwhm_Hz, float)
         #: The peaks were fitted to records (trace-made or measured): a spread line's
         #: centre and width then carry the shape misfit (module docstring, "A stiffness
-        #: spread").
-        self.from_records = (made_from_a_response(peaks)
-                             or getattr(peaks, "origin", None) == "measured")
+        #: spread"), unless a record correction moved them to the likelihood's lines.
+        self.from_records = ((made_from_a_response(peaks)
+                              or getattr(peaks, "origin", None) == "measured")
+                             and not record_corrected(peaks))
         self.fwhm_sigma = (None if peaks.fwhm_sigma_Hz is None
                            else np.asarray(peaks.fwhm_sigma_Hz, float))
         self.above_shear_line = peaks_above_shear_line(peaks.k_rad_per_m, peaks.f_Hz,

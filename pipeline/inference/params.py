@@ -111,6 +111,8 @@ __all__ = [
     "build_problem",
     "made_from_a_response",
     "is_measured",
+    "RECORD_CORRECTED_NOTE",
+    "record_corrected",
 ]
 
 
@@ -867,6 +869,17 @@ def _bulk_line_defaults(config: FitConfig, peaks: Peaks) -> _Defaults:
 #: The note :func:`monofit.studies.synth_traces.peaks_through_traces` writes into a peaks
 #: file (its ``THROUGH_TRACES_NOTE``; a test keeps the two the same).
 _THROUGH_TRACES = " through simulated traces ("
+
+
+#: The note a record-corrected dataset carries (its first words; the rest says how):
+#: :func:`monofit.studies.record_correction.record_corrected_peaks`.
+RECORD_CORRECTED_NOTE = "record-corrected:"
+
+
+def record_corrected(peaks: Peaks) -> bool:
+    """Whether `peaks` were moved to the likelihood's lines by a record correction
+    (:func:`monofit.studies.record_correction.record_corrected_peaks`; a note says so)."""
+    return any(note.startswith(RECORD_CORRECTED_NOTE) for note in peaks.notes)
 
 
 def made_from_a_response(peaks: Peaks) -> bool:

@@ -30,10 +30,21 @@ def _data_words(study: dict) -> tuple:
                 "the data went through the extraction: the peaks, widths and sigmas the fit "
                 "sees are those the default extraction finds in the traces from each "
                 "trace's settling time on, as ", Code("monofit synth-all"),
-                " makes a trace-made dataset (the whole chain), ")
+                " makes a trace-made dataset (the whole chain), ", *_correction_words(study))
     return ("peaks are simulated from them as ", Code("monofit synth"),
             " does for the scene (its wavenumbers, noise, detection threshold, drops and "
             "outliers), ")
+
+
+def _correction_words(study: dict) -> tuple:
+    """What the page says of a record correction (``settings.record_draws``), if any."""
+    draws = study["settings"].get("record_draws")
+    if not draws:
+        return ()
+    return (f"the peaks are fitted once and record-corrected with {draws} datasets simulated "
+            "the same way at that fit's least-squares optimum (each line moved by the "
+            "simulated lines' mean offset from the likelihood's line, its sigmas scaled to "
+            "their scatter: ", Code("monofit.studies.record_correction"), "), ")
 
 
 def _posterior_words(study: dict) -> str:
@@ -53,6 +64,8 @@ def _command_blocks(summary, study: dict) -> list:
     command = (f"monofit calibrate {study['scene_file']} --chain --n {n} --seed "
                f"{study['study_seed']} --walkers {settings['n_walkers']} --max-steps "
                f"{settings['max_steps']}")
+    if settings.get("record_draws"):
+        command += f" --record-draws {settings['record_draws']}"
     return [Paragraph(("Made by ", Code(command), " from the repository's root (rerun it to "
                        "resume; a larger --n extends the study)."))]
 
@@ -153,8 +166,9 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
             Code(study["scene_file"]), (
                 "). For each fit i the true parameters are drawn from the fit's own prior "
                 f"({study['parameterisation']} parameterisation), "), *_data_words(study), (
-            "and the peaks are fitted "
-            f"(least squares, then {_posterior_words(study)}{settings['n_walkers']} walkers, "
+            ("and the moved peaks are fitted " if settings.get("record_draws") else
+             "and the peaks are fitted ")
+            + f"(least squares, then {_posterior_words(study)}{settings['n_walkers']} walkers, "
             f"at most {settings['max_steps']} steps). The truth is covered by a calibrated "
             "posterior's 68% (95%) central interval in 68% (95%) of the fits, and its rank "
             f"among {settings['n_draws']} posterior draws is uniform. Fit i's seed is "

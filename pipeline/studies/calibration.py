@@ -111,12 +111,22 @@ class CalibrationSettings:
         Posterior draws the rank of the truth is taken among (ranks 0 ... n_draws).
     n_candidates : int
         Latin-hypercube candidates of each least-squares search.
+    record_draws : int
+        0: each fit sees the peaks as made. M >= 2 (a whole-chain study only): each fit's
+        peaks are record-corrected with M datasets simulated at its least-squares optimum
+        and fitted again (:mod:`monofit.studies.record_correction`), corrected again at
+        each new optimum until it moves by less than :data:`RECORD_TOLERANCE_SD` of its
+        standard error; the row is the last fit's, its ``fit_s`` all fits and corrections.
+    record_iterations : int
+        At most this many corrections of one fit (with ``record_draws``).
     """
 
     n_walkers: int = 16
     max_steps: int = 4000
     n_draws: int = 99
     n_candidates: int = 256
+    record_draws: int = 0
+    record_iterations: int = 2
 
     def __post_init__(self) -> None:
         if self.n_walkers < 4 or self.n_walkers % 2:
@@ -125,6 +135,12 @@ class CalibrationSettings:
             raise InputError(f"--max-steps must be positive, got {self.max_steps!r}")
         if self.n_draws < 1:
             raise InputError(f"`n_draws` must be positive, got {self.n_draws!r}")
+        if self.record_draws == 1 or self.record_draws < 0:
+            raise InputError(f"--record-draws must be 0 (off) or at least 2, got "
+                             f"{self.record_draws!r}")
+        if self.record_iterations < 1:
+            raise InputError(f"`record_iterations` must be positive, got "
+                             f"{self.record_iterations!r}")
 
 
 def fit_seed(study_seed: int, index: int) -> int:
@@ -266,9 +282,14 @@ def study_fit(kind: StudyKind, scene_text: str, scene_file: str, index: int, see
             sampler = SamplerSettings(n_walkers=settings.n_walkers,
                                       max_steps=settings.max_steps, progress=False)
             started = time.perf_counter()
-            outcome = run_fit(peaks, scene, Path(directory) / "fit",
-                              seed=int(fitting_seed.generate_state(1)[0]), settings=sampler,
-                              n_candidates=settings.n_candidates)
+            fit_seed_value = int(fitting_seed.generate_state(1)[0])
+            outcome = run_fit(peaks, scene, Path(directory) / "fit", seed=fit_seed_value,
+                              settings=sampler, n_candidates=settings.n_candidates)
+            corrections = 0
+            if settings.record_draws:
+                outcome, corrections = _record_corrected_fit(
+                    kind, peaks, scene, outcome, settings, sampler, fit_seed_value,
+                    Path(directory))
             if kind.times_fit:
                 row["fit_s"] = time.perf_counter() - started
             if outcome.problem.names != problem.names:
@@ -280,9 +301,54 @@ def study_fit(kind: StudyKind, scene_text: str, scene_file: str, index: int, see
             logger.warning("%s calibration fit %d failed: %s", kind.name, index, exc)
             return row
     row.update(posterior_row(outcome, truth, settings))
+    if corrections:
+        row["message"] = f"{row['message']}; record-corrected {corrections} times"
     row.update(kind.finish(outcome, row))
     row["wall_s"] = time.perf_counter() - clock
     return row
+
+
+#: A record-corrected fit is corrected again at its new optimum (the same simulated noise
+#: streams) until no free parameter moves by more than this fraction of its least-squares
+#: standard error, at most ``CalibrationSettings.record_iterations`` times.
+RECORD_TOLERANCE_SD = 0.2
+
+
+def _record_corrected_fit(kind, peaks, scene, outcome, settings, sampler, seed: int,
+                          directory: Path):
+    """The fit of `peaks` record-corrected at the optimum of `outcome`, iterated to its
+    fixed point (returns the last outcome and the number of corrections).
+
+    One correction at the first fit's optimum theta_0 leaves (1 - G)(theta_0 - theta) of
+    the first fit's error, G the extraction's response to the parameters relative to the
+    likelihood's: measured on the spread chain scene 0.16-0.32 of it, as large as the
+    corrected sd. Each correction is made at the last fit's optimum with the same noise
+    seeds (common random numbers: the simulated lines a smooth function of theta), so the
+    iteration converges to the theta whose simulated extraction means match the data (the
+    error contracts by 1 - G each time)."""
+    from ..inference.workflow import run_fit
+    from .record_correction import record_corrected_peaks
+
+    corrections = 0
+    for corrections in range(1, settings.record_iterations + 1):
+        before = _free_optimum(outcome)
+        corrected = record_corrected_peaks(
+            peaks, scene, outcome.problem, before, outcome.least_squares.assignment,
+            kind.scene_at, draws=settings.record_draws, seed=seed)
+        outcome = run_fit(corrected.peaks, scene, directory / f"fit-corrected-{corrections}",
+                          seed=seed, settings=sampler, n_candidates=settings.n_candidates)
+        after = _free_optimum(outcome)
+        stderr = outcome.least_squares.stderr
+        moved = [abs(after[name] - before[name]) / stderr[name] for name in before
+                 if stderr.get(name) and math.isfinite(stderr[name])]
+        if moved and max(moved) <= RECORD_TOLERANCE_SD:
+            break
+    return outcome, corrections
+
+
+def _free_optimum(outcome) -> dict[str, float]:
+    """The least squares' optimum of a fit's free parameters (their units)."""
+    return {p.name: float(outcome.least_squares.values[p.name]) for p in outcome.problem.free}
 
 
 def posterior_row(outcome, truth: Mapping[str, float], settings: CalibrationSettings) -> dict:
@@ -576,7 +642,11 @@ def study_description(scene_path: Path, scene_text: str, scene: Scene, problem: 
         "fixed": dict(problem.fixed),
         "truth_drawn_from": "the fit prior (simulation-based calibration)",
         "settings": {"n_walkers": settings.n_walkers, "max_steps": settings.max_steps,
-                     "n_draws": settings.n_draws, "n_candidates": settings.n_candidates},
+                     "n_draws": settings.n_draws, "n_candidates": settings.n_candidates,
+                     # (only when on: a study.json of uncorrected fits stays as it was)
+                     **({"record_draws": settings.record_draws,
+                         "record_iterations": settings.record_iterations}
+                        if settings.record_draws else {})},
         "fit_seed": "numpy SeedSequence([study_seed, index]); it spawns the truth draw, the "
                     "noise and the fit's seed",
     }
@@ -631,6 +701,10 @@ class StudyKind:
         ``finish(outcome, row) -> dict``: the kind's own cells of a finished fit, from its
         :class:`monofit.inference.workflow.FitOutcome` and the row so far (default
         :func:`no_cells`).
+    scene_at : callable or None
+        ``scene_at(scene, problem, values) -> Scene``: the scene whose data the parameter
+        values make, for the record correction (``CalibrationSettings.record_draws``);
+        None: the kind's data cannot be record-corrected.
     """
 
     name: str
@@ -644,6 +718,7 @@ class StudyKind:
     truth: Callable[..., dict] = prior_truth
     record_truth: Callable[[Mapping[str, float]], tuple[dict, dict]] = drawn_truth
     finish: Callable[..., dict] = no_cells
+    scene_at: Callable[..., Scene] | None = None
 
 
 def _peaks_description(scene: Scene) -> dict:
@@ -688,6 +763,9 @@ def run_study(
     if n < 1:
         raise InputError(f"--n must be positive, got {n!r}")
     settings = settings or CalibrationSettings()
+    if settings.record_draws and kind.scene_at is None:
+        raise InputError(f"--record-draws: the {kind.name} study's data cannot be "
+                         "record-corrected (a whole-chain study's can: --chain)")
     scene_path = Path(scene_path)
     scene_text = scene_path.read_text(encoding="utf-8")
     scene = kind.prepare(load_scene(scene_path))

@@ -173,7 +173,8 @@ def _chain_description(scene: Scene) -> dict:
 
 #: The whole-chain study.
 CHAIN_STUDY = StudyKind("chain", chain_fit, chain_problem, _peaks_through_traces,
-                        chain_columns, _chain_description, times_fit=True)
+                        chain_columns, _chain_description, times_fit=True,
+                        scene_at=chain_truth_scene)
 
 
 def run_chain_calibration(scene_path: str | Path, n: int, out_dir: str | Path, **options):

@@ -265,8 +265,8 @@ def test_one_chain_fit_end_to_end():
     json.dumps(row)
 
 
-#: The committed whole-chain studies (reports/calibration/*-chain).
-_COMMITTED = sorted((ROOT / "reports" / "calibration").glob("*-chain/study.json"))
+#: The committed whole-chain studies (reports/calibration/*-chain, *-chain-corrected).
+_COMMITTED = sorted((ROOT / "reports" / "calibration").glob("*-chain*/study.json"))
 
 
 @pytest.mark.skipif(not _COMMITTED, reason="no committed whole-chain study")

@@ -1,0 +1,255 @@
+"""The record correction of trace-made peaks (monofit.studies.record_correction): each line
+moved by the simulated datasets' mean offset from the likelihood's line and its sigmas scaled
+to their scatter, checked by hand against simulated datasets whose lines are known (the
+trace simulation replaced by a recorder); the likelihood's shape misfit off for moved peaks;
+the study option and the CLI's refusals. A real correction runs in the slow tier
+(test_one_record_corrected_chain_fit)."""
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import monofit.studies.record_correction as rc
+from helpers.paths import ROOT
+from monofit import load_scene, read_peaks
+from monofit.cli import main
+from monofit.errors import InputError
+from monofit.inference.likelihood import PeakLikelihood
+from monofit.inference.params import build_problem, record_corrected
+from monofit.studies.calibration import CalibrationSettings, fit_seed, prepare_scene
+from monofit.studies.chain_calibration import CHAIN_STUDY, chain_fit, chain_truth_scene
+
+REALISTIC = ROOT / "data_synthetic" / "realistic"
+SPREAD_SCENE = REALISTIC / "scenes" / "silica-isolated-spread.toml"
+SPREAD_PEAKS = REALISTIC / "peaks" / "silica-isolated-spread.csv"
+CHAIN_SCENE = ROOT / "data_synthetic" / "calibration" / "silica-spread-five-periods.toml"
+
+
+@pytest.fixture(scope="module")
+def spread():
+    """The committed trace-made spread dataset, its scene pinned (the stiffness
+    parameterisation), the problem, the truth (its free parameters) and the likelihood's
+    lines and FWHMs there."""
+    scene = prepare_scene(load_scene(SPREAD_SCENE))
+    peaks = read_peaks(SPREAD_PEAKS)
+    problem = build_problem(scene, peaks, "elastic-longwave")
+    truth = {name: peaks.truth[name] for name in problem.names}
+    u = np.array([p.to_u(truth[p.name]) for p in problem.free])
+    f_model, fwhm_model = rc._model_lines(problem, peaks, scene, u)
+    # each peak's branch: the nearest line (as the least squares assigns it)
+    branch = np.nanargmin(np.abs(f_model - np.asarray(peaks.f_Hz)[:, None]), axis=1)
+    rows = np.arange(len(branch))
+    return scene, peaks, problem, truth, f_model[rows, branch], fwhm_model[rows, branch], branch
+
+
+def _fake_simulations(monkeypatch, datasets):
+    """Replace the trace simulation by `datasets` in turn; record the scenes and seeds."""
+    seen = []
+
+    def simulate(scene, seed=None):
+        seen.append((scene, seed))
+        return datasets[len(seen) - 1], None
+
+    monkeypatch.setattr(rc, "peaks_through_traces", simulate)
+    return seen
+
+
+def test_each_line_moves_by_the_mean_offset_and_its_sigmas_by_the_pooled_scatter(
+        monkeypatch, spread):
+    """Four simulated datasets whose every line sits at the likelihood's line plus a known
+    offset plus known deviations: the moved data are the data minus the mean offset, the
+    sigmas times the pooled ratio of scatter to stated sigma times sqrt(1 + 1/4), both
+    computed here by hand."""
+    scene, peaks, problem, truth, f_line, fwhm_line, branch = spread
+    n = len(peaks.f_Hz)
+    assert np.isfinite(f_line).all() and len(set(branch)) >= 2
+    rng = np.random.default_rng(3)
+    shift = rng.uniform(-2e5, 6e5, n)         # the offsets the "extraction" makes
+    wshift = rng.uniform(-1e6, 1e6, n)
+    deviations = rng.normal(size=(4, n, 2))
+    sigma_sim = np.asarray(peaks.sigma_Hz) * 1.3
+    fsig_sim = np.asarray(peaks.fwhm_sigma_Hz) * 0.7
+    datasets = []
+    for m in range(4):
+        datasets.append(replace(
+            peaks, f_Hz=f_line + shift + 0.3 * sigma_sim * deviations[m, :, 0],
+            fwhm_Hz=fwhm_line + wshift + 0.5 * fsig_sim * deviations[m, :, 1],
+            sigma_Hz=sigma_sim, fwhm_sigma_Hz=fsig_sim))
+    # the data lie within reach of those lines (half a FWHM or five sigmas)
+    data = replace(peaks, f_Hz=f_line + shift + 0.1 * peaks.sigma_Hz)
+    seen = _fake_simulations(monkeypatch, datasets)
+    out = rc.record_corrected_peaks(data, scene, problem, truth, branch, chain_truth_scene,
+                                    draws=4, seed=11)
+    assert len(seen) == 4 and len({s for _, s in seen}) == 4
+    made = seen[0][0]
+    assert made.monolayer.stiffness_spread == pytest.approx(0.07, rel=1e-12)
+    f_sims = np.array([d.f_Hz for d in datasets])
+    w_sims = np.array([d.fwhm_Hz for d in datasets])
+    offset = f_sims.mean(axis=0) - f_line
+    woffset = w_sims.mean(axis=0) - fwhm_line
+    assert_allclose(out.offset_Hz, offset, rtol=1e-12, atol=1e-6)
+    assert_allclose(out.fwhm_offset_Hz, woffset, rtol=1e-12, atol=1e-6)
+    assert_allclose(out.peaks.f_Hz, data.f_Hz - offset, rtol=1e-14)
+    assert_allclose(out.peaks.fwhm_Hz, data.fwhm_Hz - woffset, rtol=1e-14)
+    # each line's ratio of scatter to stated sigma (3 degrees of freedom), moderated
+    # towards the pooled one with 4 prior degrees of freedom
+    def moderated(sims, sigma):
+        squares = np.sum((sims - sims.mean(axis=0)) ** 2, axis=0)
+        pooled = squares.sum() / (3 * np.sum(sigma**2))
+        own = squares / (3 * sigma**2)
+        return np.sqrt((4 * pooled + 3 * own) / 7), math.sqrt(pooled)
+
+    ratio, overall = moderated(f_sims, sigma_sim)
+    wratio, woverall = moderated(w_sims, fsig_sim)
+    assert 0.15 < overall < 0.5 and 0.25 < woverall < 0.8  # (about 0.3 and 0.5 by design)
+    assert_allclose(out.peaks.sigma_Hz, peaks.sigma_Hz * ratio * math.sqrt(1.25), rtol=1e-12)
+    assert_allclose(out.peaks.fwhm_sigma_Hz, peaks.fwhm_sigma_Hz * wratio * math.sqrt(1.25),
+                    rtol=1e-12)
+    assert (out.matched == 4).all()
+    assert record_corrected(out.peaks) and not record_corrected(data)
+    assert out.peaks.notes[:-1] == data.notes
+    with pytest.raises(InputError, match="already record-corrected"):
+        rc.record_corrected_peaks(out.peaks, scene, problem, truth, branch, chain_truth_scene)
+
+
+def test_a_line_no_simulation_has_or_on_no_branch_stays_as_it_is(monkeypatch, spread):
+    """A line the simulated datasets do not have (beyond reach), one matched only once, and
+    one the least squares put on no branch keep their frequency, width and sigmas; the
+    others still move."""
+    scene, peaks, problem, truth, f_line, fwhm_line, branch = spread
+    n = len(peaks.f_Hz)
+    branch = branch.copy()
+    branch[2] = -1
+    datasets = []
+    for m in range(3):
+        f = f_line + 1e5 * (m + 1)
+        f[0] += 1e9        # line 0: in no simulated dataset
+        if m > 0:
+            f[1] += 1e9    # line 1: in one only
+        datasets.append(replace(peaks, f_Hz=f, fwhm_Hz=fwhm_line))
+    data = replace(peaks, f_Hz=f_line)
+    _fake_simulations(monkeypatch, datasets)
+    out = rc.record_corrected_peaks(data, scene, problem, truth, branch, chain_truth_scene,
+                                    draws=3, seed=2)
+    assert list(out.matched[:3]) == [0, 1, 3]
+    for i in (0, 1, 2):
+        assert out.peaks.f_Hz[i] == data.f_Hz[i]
+        assert out.peaks.sigma_Hz[i] == data.sigma_Hz[i]
+        assert out.peaks.fwhm_sigma_Hz[i] == data.fwhm_sigma_Hz[i]
+    assert_allclose(out.peaks.f_Hz[3:], data.f_Hz[3:] - 2e5, rtol=0, atol=1e-3)
+    assert "of 16 lines moved" in out.peaks.notes[-1]
+    assert out.peaks.notes[-1].startswith(f"record-corrected: {n - 3} of {n} lines")
+
+
+def test_one_simulated_line_serves_only_the_nearest_data_line():
+    """Two data lines within reach of one simulated line: only the nearer takes it."""
+    from monofit.formats.peaks import Peaks
+
+    k = np.full(2, 2 * np.pi / 4e-6)
+    data = Peaks(k_rad_per_m=k, f_Hz=np.array([100e6, 101e6]), sigma_Hz=np.full(2, 1e6),
+                 fwhm_Hz=np.full(2, 10e6), fwhm_sigma_Hz=np.full(2, 1e6))
+    other = Peaks(k_rad_per_m=k[:1], f_Hz=np.array([100.8e6]), sigma_Hz=np.array([2e5]),
+                  fwhm_Hz=np.array([9e6]), fwhm_sigma_Hz=np.array([3e5]))
+    far = Peaks(k_rad_per_m=np.array([2 * np.pi / 8e-6]), f_Hz=np.array([100e6]),
+                sigma_Hz=np.array([1e5]), fwhm_Hz=np.array([9e6]),
+                fwhm_sigma_Hz=np.array([1e5]))
+    copies = rc._copies(data, [other, far])
+    assert np.isnan(copies[0, 0]).all()
+    assert_allclose(copies[1, 0], [100.8e6, 9e6, 2e5, 3e5])
+    assert np.isnan(copies[:, 1]).all()  # another grating period: no copy
+
+
+def test_the_moderated_ratio_lies_between_the_lines_own_and_the_pooled_one():
+    squares = np.array([4.0, 1.0, 9.0])
+    variance = np.array([1.0, 1.0, 1.0])
+    dof = np.array([3.0, 3.0, 3.0])
+    out = rc._moderated_ratio(squares, variance, dof)
+    pooled = 14.0 / 9.0
+    assert_allclose(out**2, (4 * pooled + squares) / 7, rtol=1e-15)
+    own = squares / 3
+    assert np.all((out**2 - own) * (out**2 - pooled) <= 0)
+
+
+def test_only_datasets_with_the_datas_line_count_serve_a_line():
+    """At a wavenumber where the data kept one line, a dataset that kept two there serves
+    no copy while two datasets of one line do; where fewer than two share the count, all
+    serve."""
+    from monofit.formats.peaks import Peaks
+
+    def peaks(k_um, f_MHz):
+        n = len(f_MHz)
+        return Peaks(k_rad_per_m=2 * np.pi / (np.asarray(k_um) * 1e-6),
+                     f_Hz=np.asarray(f_MHz) * 1e6, sigma_Hz=np.full(n, 1e5),
+                     fwhm_Hz=np.full(n, 8e6), fwhm_sigma_Hz=np.full(n, 2e5))
+
+    data = peaks([4, 8], [120.0, 125.0])
+    one = peaks([4, 8, 8], [120.1, 125.1, 140.0])      # two lines at 8 um
+    two = peaks([4, 8], [120.2, 125.2])
+    three = peaks([4, 8], [120.3, 125.3])
+    copies = rc._copies(data, [one, two, three])
+    assert_allclose(copies[0, :, 0], [120.1e6, 120.2e6, 120.3e6])
+    assert np.isnan(copies[1, 0, 0])
+    assert_allclose(copies[1, 1:, 0], [125.2e6, 125.3e6])
+    copies = rc._copies(data, [one, two])               # one dataset of one line at 8 um
+    assert_allclose(copies[1, :, 0], [125.1e6, 125.2e6])
+
+
+def test_moved_peaks_carry_no_shape_misfit(spread):
+    """The likelihood widens a spread line of trace-made peaks by the shape misfit; the
+    same peaks record-corrected are compared with their sigmas alone."""
+    scene, peaks, problem, truth, *_ = spread
+    u = np.array([p.to_u(truth[p.name]) for p in problem.free])
+    moved = replace(peaks, notes=(*peaks.notes, "record-corrected: (a test)"))
+    plain = PeakLikelihood(problem, peaks, visibility=scene.visibility).terms(u[None, :])
+    corrected = PeakLikelihood(problem, moved, visibility=scene.visibility).terms(u[None, :])
+    assert_allclose(corrected.width_Hz[0], peaks.sigma_Hz, rtol=1e-14)
+    assert np.all(plain.width_Hz[0] >= peaks.sigma_Hz)
+    assert np.any(plain.width_Hz[0] > 1.5 * peaks.sigma_Hz)  # the sphere lines' misfit
+
+
+def test_peaks_made_on_the_branches_and_too_few_draws_are_refused(spread):
+    scene, peaks, problem, truth, *_ = spread
+    branch = np.zeros(len(peaks.f_Hz), dtype=int)
+    with pytest.raises(InputError, match="at least 2 simulated datasets"):
+        rc.record_corrected_peaks(peaks, scene, problem, truth, branch, chain_truth_scene,
+                                  draws=1)
+    direct = replace(peaks, notes=("peaks of scene file x.toml on the branches",),
+                     origin="simulated")
+    with pytest.raises(InputError, match="not to peaks made on the branches"):
+        rc.record_corrected_peaks(direct, scene, problem, truth, branch, chain_truth_scene)
+    with pytest.raises(InputError, match="fwhm_sigma_Hz"):
+        rc.record_corrected_peaks(replace(peaks, fwhm_sigma_Hz=None), scene, problem, truth,
+                                  branch, chain_truth_scene)
+
+
+def test_study_settings_and_cli_refuse_a_correction_they_cannot_make(tmp_path, capsys):
+    with pytest.raises(InputError, match="at least 2"):
+        CalibrationSettings(record_draws=1)
+    assert CHAIN_STUDY.scene_at is chain_truth_scene
+    assert main(["calibrate", str(CHAIN_SCENE), "--n", "2", "--record-draws", "4",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "give --chain too" in capsys.readouterr().err.splitlines()[-1]
+    with pytest.raises(SystemExit) as stop:
+        main(["calibrate", str(CHAIN_SCENE), "--chain", "--n", "2", "--record-draws", "1"])
+    assert stop.value.code == 2
+    assert "at least 2, got 1" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_one_record_corrected_chain_fit():
+    """One real realisation with the correction (about 60 s of CPU): two fits and four
+    simulated datasets; the row is consistent with its truth and its interval is narrower
+    than the uncorrected fit's (the spread line's sigmas are 2-3 times its scatter)."""
+    settings = CalibrationSettings(record_draws=4)
+    text = CHAIN_SCENE.read_text(encoding="utf-8")
+    row = chain_fit(text, CHAIN_SCENE.name, 0, fit_seed(1, 0), settings)
+    plain = chain_fit(text, CHAIN_SCENE.name, 0, fit_seed(1, 0), CalibrationSettings())
+    assert row["status"] == "ok", row["message"]
+    for name in ("work_of_adhesion_J_m2", "stiffness_spread"):
+        truth, low, high = (row[f"{name}.{s}"] for s in ("truth", "q02.5", "q97.5"))
+        assert truth == plain[f"{name}.truth"]
+        assert low < high
+        assert (high - low) < 0.8 * (plain[f"{name}.q97.5"] - plain[f"{name}.q02.5"])
+    assert row["work_of_adhesion_J_m2.in95"]
