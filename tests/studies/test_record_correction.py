@@ -253,3 +253,46 @@ def test_one_record_corrected_chain_fit():
         assert low < high
         assert (high - low) < 0.8 * (plain[f"{name}.q97.5"] - plain[f"{name}.q02.5"])
     assert row["work_of_adhesion_J_m2.in95"]
+
+
+def test_the_correction_is_repeated_until_the_optimum_stays(monkeypatch, tmp_path):
+    """`_record_corrected_fit` corrects at each new optimum with the same seed: it stops
+    once no parameter moves by more than 0.2 of its standard error, and after
+    `record_iterations` corrections whatever happens (the fits and corrections faked)."""
+    from types import SimpleNamespace
+
+    from monofit.inference import workflow
+    from monofit.studies import calibration
+
+    def outcome(value):
+        return SimpleNamespace(
+            problem=SimpleNamespace(free=(SimpleNamespace(name="w"),)),
+            least_squares=SimpleNamespace(values={"w": value}, stderr={"w": 1.0},
+                                          assignment=np.zeros(3, dtype=int)))
+
+    def run(optima):
+        calls = []
+
+        def correct(peaks, scene, problem, optimum, assignment, scene_at, draws, seed):
+            calls.append((dict(optimum), draws, seed))
+            return SimpleNamespace(peaks=f"moved at {optimum['w']}")
+
+        fits = iter(optima[1:])
+        monkeypatch.setattr(rc, "record_corrected_peaks", correct)
+        monkeypatch.setattr(workflow, "run_fit", lambda *a, **k: outcome(next(fits)))
+        settings = CalibrationSettings(record_draws=3, record_iterations=3)
+        last, count = calibration._record_corrected_fit(
+            CHAIN_STUDY, "peaks", "scene", outcome(optima[0]), settings, None, 7, tmp_path)
+        return last.least_squares.values["w"], count, calls
+
+    # moves 5, then 0.5, then 0.1 of its sd: three corrections, the last one kept
+    value, count, calls = run([0.0, 5.0, 5.5, 5.6])
+    assert (value, count) == (5.6, 3)
+    assert [c[0]["w"] for c in calls] == [0.0, 5.0, 5.5]
+    assert {(c[1], c[2]) for c in calls} == {(3, 7)}
+    # moves 5, then 0.15 of its sd: stops after two
+    value, count, calls = run([0.0, 5.0, 5.15, 99.0])
+    assert (value, count) == (5.15, 2)
+    # never settles: capped at three
+    value, count, calls = run([0.0, 5.0, 10.0, 15.0, 20.0])
+    assert (value, count) == (15.0, 3)
