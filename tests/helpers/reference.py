@@ -606,6 +606,11 @@ def det_noise(R: np.ndarray) -> np.ndarray:
     ndarray, shape (...)
     """
     B, e = _balance(R)
+    return np.ldexp(_first_order_noise(B), e)
+
+
+def _first_order_noise(B: np.ndarray) -> np.ndarray:
+    """``det_noise`` of balanced B (stacked or single), before the power-of-two rescaling."""
     n = B.shape[-1]
     U, s, Vh = np.linalg.svd(B)
     others = np.where(np.eye(n, dtype=bool), 1.0, s[..., None, :])
@@ -613,7 +618,33 @@ def det_noise(R: np.ndarray) -> np.ndarray:
     sign = np.linalg.det(U) * np.linalg.det(Vh)
     adj = sign[..., None, None] * np.einsum("...ji,...i,...ki->...jk", Vh, P, U)
     first_order = np.sum(np.abs(B) * np.abs(np.swapaxes(adj, -1, -2)), axis=(-2, -1))
-    return np.ldexp(4 * n * EPS * first_order, e)
+    return 4 * n * EPS * first_order
+
+
+def det_and_noise(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``real_det`` and a rounding scale of a stack of real matrices, shape (m, n, n), that
+    decides every sign as ``det_noise`` does, with one balancing and the SVD only where needed.
+
+    By Hadamard's inequality every minor of B deleting row i is at most prod_{r != i} |B_r|
+    (row norms), so sum_ij |B_ij| |adj(B)_ji| <= sum_i (sum_j |B_ij|) prod_{r != i} |B_r|:
+    ``det_noise`` is at most 4 n eps times that bound. Where |det| exceeds twice the bound (the
+    factor 2 covers the SVD's rounding of the adjugate) the sign is reliable whatever the exact
+    noise, and the bound is returned; elsewhere the exact ``det_noise``. The comparisons
+    |det| > noise, and so the roots and the unreliable stretches of a scan, are those of
+    ``det_noise`` (asserted on a whole scan in tests/models/test_reference.py).
+    """
+    B, e = _balance(R)
+    values = np.ldexp(np.linalg.det(B), e)
+    n = B.shape[-1]
+    rows = np.linalg.norm(B, axis=-1)
+    others = np.where(np.eye(n, dtype=bool), 1.0, rows[..., None, :])
+    bound = 2 * 4 * n * EPS * np.sum(np.abs(B).sum(axis=-1) * np.prod(others, axis=-1),
+                                     axis=-1)
+    noise = np.ldexp(bound, e)
+    near = np.flatnonzero(np.abs(values) <= noise)
+    if near.size:
+        noise[near] = np.ldexp(_first_order_noise(B[near]), e[near])
+    return values, noise
 
 
 def roots_from_scan(f, grid: np.ndarray, values: np.ndarray, noise: np.ndarray | None = None,
@@ -779,8 +810,7 @@ def reference_roots_elastic(mono: Monolayer, k: float, full: bool = True, n_scan
     t, beta = np.sin(theta), np.cos(theta)
     stack = matrix_elastic_stack(p, k, (ctk * t) ** 2, np.sqrt(1.0 - kappa * t * t), beta, full)
     stack = _rotate(stack, ELASTIC_ROW_PHASE, ELASTIC_COL_PHASE).real
-    values = real_det(stack)
-    noise = det_noise(stack)
+    values, noise = det_and_noise(stack)
     roots, rejected = roots_from_scan(f, theta, values, noise, noise_f)
     omega = ctk * np.sin(np.asarray(roots, dtype=float))
     scan = _finish(f"Eq. {'DRdet' if full else 'DRdet_reduced'} at k = {k!r} rad/m",
@@ -832,8 +862,7 @@ def reference_roots_rigid(mono: Monolayer, k: float, discrete: bool = True, n_sc
         np.logspace(math.log10(1e-16 * x_max), math.log10(1e-3 * x_max), n_log),
     ]))
     stack = _rotate(_rigid_stack(p, k, grid, discrete), RIGID_ROW_PHASE, RIGID_COL_PHASE).real
-    values = real_det(stack)
-    noise = det_noise(stack)
+    values, noise = det_and_noise(stack)
     roots, rejected = roots_from_scan(f, grid, values, noise, noise_f)
     omega = np.sqrt(np.asarray(roots, dtype=float))
     scan = _finish(f"Eq. {'DRdet_disc' if discrete else 'DRdet_cont_RB'} at k = {k!r} rad/m",

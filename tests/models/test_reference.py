@@ -301,6 +301,33 @@ def _check_against_mpmath(mp, silica, k_rh):
         assert error <= ref.det_noise(rotated)
 
 
+
+def test_scan_noise_decides_every_sign_as_det_noise(silica, weightless, k_rh):
+    """The scans' det_and_noise against real_det and det_noise on whole scans (6000 angles
+    down to omega = 1e-4 c_T k, both determinants): the same determinants bit for bit, never a
+    noise scale below det_noise's, and the same reliable points. Silica's scan is reliable
+    everywhere (the Hadamard bound decides it); the weightless spheres' rolling block cancels
+    at small omega, so their scan takes the exact branch as well: both branches compared."""
+    theta = ref._elastic_scan_angles(5000, 1000, 1e-4)
+    t, beta = np.sin(theta), np.cos(theta)
+    exact_points = bound_points = 0
+    for mono in (silica, weightless):
+        p = ref.parameters(mono)
+        kappa = (p.c_T / p.c_L) ** 2
+        for full in (True, False):
+            stack = ref.matrix_elastic_stack(p, k_rh, (p.c_T * k_rh * t) ** 2,
+                                             np.sqrt(1.0 - kappa * t * t), beta, full)
+            stack = ref._rotate(stack, ref.ELASTIC_ROW_PHASE, ref.ELASTIC_COL_PHASE).real
+            values, noise = ref.det_and_noise(stack)
+            exact = ref.det_noise(stack)
+            assert_array_equal(values, ref.real_det(stack))
+            assert np.all(noise >= exact)
+            assert_array_equal(np.abs(values) > noise, np.abs(values) > exact)
+            exact_points += int(np.sum(noise == exact))
+            bound_points += int(np.sum(noise > exact))
+    assert exact_points > 0 and bound_points > 0
+
+
 def test_baselines_agree_with_each_other_and_the_reference(silica, k_rh):
     k_values = k_rh * np.array([0.3, 1.0, 1.4])
     loop = ref.baseline_roots(silica, k_values)
