@@ -260,3 +260,73 @@ def measure_layout(page: Path, work: Path, width: int = 1280, height: int = 2000
         raise RuntimeError(f"{page}: Chromium exited {done.returncode} without the layout: "
                            f"{done.stderr[-2000:]}")
     return json.loads(html.unescape(match.group(1)))
+
+
+#: In a frame, the measuring script's result also goes to the parent page, tagged with the
+#: frame's index (its URL's fragment).
+_POST_SCRIPT = """<script>
+window.addEventListener("load", function () {
+  var report = document.getElementById("monofit-layout");
+  if (window.parent !== window && report) {
+    window.parent.postMessage({index: Number(location.hash.slice(1)),
+                               layout: JSON.parse(report.textContent)}, "*");
+  }
+});
+</script>"""
+#: The page of frames: collects every frame's layout, then writes them in frame order.
+_FRAMES_SCRIPT = """<script>
+var layouts = [], received = 0, expected = %d;
+window.addEventListener("message", function (event) {
+  layouts[event.data.index] = event.data.layout;
+  received += 1;
+  if (received === expected) {
+    var report = document.createElement("pre");
+    report.id = "monofit-layouts";
+    report.textContent = JSON.stringify(layouts);
+    document.body.appendChild(report);
+  }
+});
+</script>"""
+_LAYOUTS_RESULT = re.compile(r'<pre id="monofit-layouts">(.*?)</pre>', re.DOTALL)
+
+
+def measure_layouts(pages: list[Path], work: Path, width: int = 1280,
+                    height: int = 2000) -> list[dict]:
+    """:func:`measure_layout` of several pages in one Chromium: each page in its own
+    `width` x `height` frame (border 0) of one page, the frame being the page's viewport as
+    the window is in :func:`measure_layout` (its width, scroll bar, media queries; the same
+    measurements on every committed page, tests/reporting/test_report.py). One browser
+    start instead of one a page.
+
+    Returns
+    -------
+    list of dict
+        The layouts, in the order of `pages` (the keys of :func:`measure_layout`).
+
+    Raises
+    ------
+    RuntimeError
+        Chromium failed or a frame did not report its layout.
+    """
+    folder = Path(tempfile.mkdtemp(prefix="layouts-", dir=work))
+    frames = []
+    for index, page in enumerate(pages):
+        text = page.read_text(encoding="utf-8")
+        base = f'<base href="{page.resolve().parent.as_uri()}/">'
+        text = text.replace("<head>", "<head>" + base, 1).replace(
+            "</body>", _LAYOUT_SCRIPT + _POST_SCRIPT + "</body>", 1)
+        copy = folder / f"{index}-{page.name}"
+        copy.write_text(text, encoding="utf-8")
+        frames.append(f'<iframe src="{copy.as_uri()}#{index}" width="{width}" '
+                      f'height="{height}" style="border: 0; display: block"></iframe>')
+    outer = folder / "frames.html"
+    outer.write_text("<!DOCTYPE html><html><head>" + _FRAMES_SCRIPT % len(pages)
+                     + "</head><body style=\"margin: 0\">" + "".join(frames)
+                     + "</body></html>", encoding="utf-8")
+    done = run_chromium([f"--window-size={width + 100},{height}",
+                         "--virtual-time-budget=10000", "--dump-dom", outer.as_uri()], work)
+    match = _LAYOUTS_RESULT.search(done.stdout)
+    if done.returncode != 0 or match is None:
+        raise RuntimeError(f"{len(pages)} pages: Chromium exited {done.returncode} without "
+                           f"every frame's layout: {done.stderr[-2000:]}")
+    return json.loads(html.unescape(match.group(1)))

@@ -8,7 +8,6 @@ import os
 import re
 import shutil
 import subprocess
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -21,6 +20,7 @@ from helpers.pages import (
     html_page,
     markdown_tables,
     measure_layout,
+    measure_layouts,
     named_tables,
     run_chromium,
 )
@@ -357,9 +357,8 @@ def _fits(layout: dict, page: Path) -> None:
 
 def test_page_renders_in_headless_chromium(reported, browser, tmp_path):
     root, _, _, _ = reported
-    for page in (root / "reports" / "tiny-isolated" / "index.html",
-                 root / "reports" / "index.html"):
-        layout = measure_layout(page, browser, *WINDOW)
+    pages = [root / "reports" / "tiny-isolated" / "index.html", root / "reports" / "index.html"]
+    for page, layout in zip(pages, measure_layouts(pages, browser, *WINDOW), strict=True):
         assert layout["measured"] >= (5 if page.parent.name == "tiny-isolated" else 1)
         _fits(layout, page)
     page = root / "reports" / "tiny-isolated" / "index.html"
@@ -372,31 +371,31 @@ def test_page_renders_in_headless_chromium(reported, browser, tmp_path):
 
 def test_layout_check_finds_an_overflowing_table_and_a_missing_figure(browser, tmp_path):
     """The check can fail: a 3000 px table and a cell that cannot wrap overflow a 1280 px
-    window, and a figure that is not there is reported."""
+    window, and a figure that is not there is reported; the pages measured in frames of one
+    browser (as the committed pages are) measure as the first does alone in a window."""
     (tmp_path / "wide.html").write_text(
         '<!DOCTYPE html><html><head></head><body><table data-table="wide" '
         'style="width: 3000px"><tr><td>x</td></tr></table><img src="missing.png" alt="">'
         "</body></html>", encoding="utf-8")
-    layout = measure_layout(tmp_path / "wide.html", browser, *WINDOW)
+    # the renderer's own page: one word too long to wrap
+    blocks = [Table(["name", "value"], [["x" * 600, Number(1.0, key="a")]], name="long")]
+    (tmp_path / "long.html").write_text(to_html("long", blocks), encoding="utf-8")
+    layout, long_layout = measure_layouts([tmp_path / "wide.html", tmp_path / "long.html"],
+                                          browser, *WINDOW)
     assert [entry["name"] for entry in layout["overflowing"]] == ["wide"]
     assert layout["overflowing"][0]["right"] > 2900
     assert layout["broken_images"] == ["missing.png"]
     with pytest.raises(AssertionError, match="wider than a 1280 px window"):
         _fits(layout, tmp_path / "wide.html")
-    # the renderer's own page: one word too long to wrap
-    blocks = [Table(["name", "value"], [["x" * 600, Number(1.0, key="a")]], name="long")]
-    (tmp_path / "long.html").write_text(to_html("long", blocks), encoding="utf-8")
-    layout = measure_layout(tmp_path / "long.html", browser, *WINDOW)
-    assert [entry["name"] for entry in layout["overflowing"]] == ["long"]
+    assert [entry["name"] for entry in long_layout["overflowing"]] == ["long"]
+    assert measure_layout(tmp_path / "wide.html", browser, *WINDOW) == layout
 
 
 @pytest.fixture(scope="module")
 def committed_layouts(browser):
-    """The layout of every committed page, measured three at a time."""
-    with ThreadPoolExecutor(max_workers=3) as pool:
-        layouts = pool.map(lambda page: measure_layout(page, browser, *WINDOW),
-                           _COMMITTED_PAGES)
-        return dict(zip(_COMMITTED_PAGES, layouts))
+    """The layout of every committed page, each in its own frame of one browser."""
+    return dict(zip(_COMMITTED_PAGES, measure_layouts(_COMMITTED_PAGES, browser, *WINDOW),
+                    strict=True))
 
 
 @pytest.mark.skipif(not _COMMITTED_PAGES, reason="no committed reports under reports/")
