@@ -43,7 +43,6 @@ from monofit.reporting.report import (
     scene_jobs,
     truth_coverage,
     write_index,
-    write_scene_report,
 )
 
 REPORTS = ROOT / "reports"
@@ -77,15 +76,25 @@ seed = 5
 """
 
 
+#: The trace panel an earlier through-traces report left in the folder (figure and numbers).
+STALE_PANEL = {"trace.png": b"stale", "trace.json": b"{}"}
+
+
 @pytest.fixture(scope="module")
 def reported(tmp_path_factory):
-    """One report of a tiny scene (fit in this process), shared by the tests below."""
+    """One report of a tiny scene (fit in this process), shared by the tests below. Its
+    folder holds, before the report is written, the trace panel of an earlier dataset made
+    through traces (:data:`STALE_PANEL`): the page of this direct dataset must remove it."""
     root = tmp_path_factory.mktemp("report")
     (root / "scenes").mkdir()
     (root / "peaks").mkdir()
     scene_path = root / "scenes" / "tiny-isolated.toml"
     scene_path.write_text(SCENE, encoding="utf-8")
     write_peaks(root / "peaks" / "tiny-isolated.csv", synthesize(load_scene(scene_path)))
+    earlier = root / "reports" / "tiny-isolated"
+    earlier.mkdir(parents=True)
+    for name, content in STALE_PANEL.items():
+        (earlier / name).write_bytes(content)
     messages = []
     failures = generate_reports([scene_path], reports_dir=root / "reports",
                                 peaks_dir=root / "peaks", echo=messages.append)
@@ -109,18 +118,15 @@ def test_report_writes_pages_figures_and_fit(reported):
 
 
 def test_direct_dataset_has_no_trace_panel(reported):
-    root, scene_path, _, _ = reported
+    """No panel, a sentence; and the panel of an earlier through-traces dataset, in the
+    folder before the report was written (the fixture's STALE_PANEL), does not outlive it."""
+    root, _, _, _ = reported
     folder = root / "reports" / "tiny-isolated"
+    assert set(STALE_PANEL) == {"trace.png", "trace.json"}
     assert not (folder / "trace.png").exists() and not (folder / "trace.json").exists()
     assert "trace.png" not in html_page(folder / "index.html").images
     sentence = "No trace is shown: this dataset is the direct path's"
     assert sentence in (folder / "README.md").read_text(encoding="utf-8")
-    # the panel of an earlier through-traces dataset does not outlive it
-    (folder / "trace.png").write_bytes(b"stale")
-    (folder / "trace.json").write_text("{}", encoding="utf-8")
-    write_scene_report(scene_jobs([scene_path], reports_dir=root / "reports",
-                                  peaks_dir=root / "peaks")[0])
-    assert not (folder / "trace.png").exists() and not (folder / "trace.json").exists()
 
 
 def test_every_number_in_the_tables_is_the_result_json_one(reported):
