@@ -38,9 +38,20 @@ def _package(module: str) -> str:
     return module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
 
 
+#: The imports of each (module, file) already read: the tests below walk every module.
+_IMPORTS: dict[tuple[str, Path], list[tuple[str, tuple[str, ...], int]]] = {}
+
+
 def _imports(module: str) -> list[tuple[str, tuple[str, ...], int]]:
     """(imported module, names taken from it, line) for every import of `module`, the ones
-    inside functions included."""
+    inside functions included (read once a process for each module and file)."""
+    key = (module, MODULES[module])
+    if key not in _IMPORTS:
+        _IMPORTS[key] = _read_imports(module)
+    return _IMPORTS[key]
+
+
+def _read_imports(module: str) -> list[tuple[str, tuple[str, ...], int]]:
     tree = ast.parse(MODULES[module].read_text(encoding="utf-8"))
     found = []
     for node in ast.walk(tree):
