@@ -130,13 +130,29 @@ def test_long_periods_extract_although_the_background_hardly_decays(scene, wavel
         assert abs(nearest.f_Hz - f_true) < N_SIGMA * nearest.sigma_Hz, (f_true, nearest)
 
 
-def test_peaks_through_traces_carry_the_truth_and_the_widths(scene, tmp_path):
+@pytest.fixture(scope="module")
+def one_period(tmp_path_factory):
+    """silica-isolated at its 3 um period alone, as the scene file one.toml (its text and
+    where its wavelengths stand), and the peaks made from it through traces: made once for
+    the two tests below (the notes name the scene file by its name: a copy of one.toml in
+    another folder makes the same file)."""
+    from monofit.studies.synth_traces import peaks_through_traces
+
+    text = (SCENES_DIR / "silica-isolated.toml").read_text(encoding="utf-8")
+    start = text.index("wavelengths_m = [")
+    end = text.index("]", start) + 1
+    path = tmp_path_factory.mktemp("one") / "one.toml"
+    path.write_text(text[:start] + "wavelengths_m = [3e-6]" + text[end:], encoding="utf-8")
+    one = load_scene(path)
+    return (text, start, end), one, peaks_through_traces(one)
+
+
+def test_peaks_through_traces_carry_the_truth_and_the_widths(scene, one_period, tmp_path):
     from monofit.formats.peaks import format_peaks, read_peaks, write_peaks
     from monofit.studies.synth import true_parameters
     from monofit.studies.synth_traces import peaks_through_traces
 
-    one = _one_period(scene, 3e-6)
-    peaks, extracted = peaks_through_traces(one)
+    _, one, (peaks, extracted) = one_period
     assert (peaks.scene, peaks.model, peaks.seed) == (scene.name, "elastic-full", 1)
     assert dict(peaks.truth) == true_parameters(scene)
     assert peaks.origin == "simulated"
@@ -171,22 +187,19 @@ def test_stated_intervals_cover_on_a_simulated_trace(scene):
     assert len(set(counts)) == 1, np.bincount(counts)  # the line count no longer toggles
 
 
-def test_synth_all_through_traces(tmp_path, capsys):
+def test_synth_all_through_traces(one_period, tmp_path, capsys):
     from monofit.cli import main
     from monofit.formats.peaks import format_peaks
     from monofit.studies.synth import synthesize
-    from monofit.studies.synth_traces import peaks_through_traces
 
-    text = (SCENES_DIR / "silica-isolated.toml").read_text(encoding="utf-8")
-    start = text.index("wavelengths_m = [")
-    end = text.index("]", start) + 1
+    (text, start, end), _, (made, _) = one_period
     scenes = tmp_path / "scenes"
     scenes.mkdir()
     (scenes / "one.toml").write_text(text[:start] + "wavelengths_m = [3e-6]" + text[end:],
                                      encoding="utf-8")
     scene = load_scene(scenes / "one.toml")
     assert scene.measurement.dataset == "traces"  # the default
-    through, direct = format_peaks(peaks_through_traces(scene)[0]), format_peaks(synthesize(scene))
+    through, direct = format_peaks(made), format_peaks(synthesize(scene))
     assert "fwhm_sigma_Hz" in through and "fwhm_Hz" not in direct
     for flags, expected in ((["--through-traces"], through), ([], through),
                             (["--direct"], direct)):
