@@ -2,6 +2,7 @@
 and an existing fit folder shown without a refit (its scene and peaks found, its files
 copied byte for byte)."""
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -100,12 +101,22 @@ def test_report_of_a_fit_folder_without_a_scene_exits_2_in_one_line(tmp_path, mo
 
 @pytest.mark.long
 def test_the_page_of_a_committed_fit_folder_is_the_committed_page(tmp_path, monkeypatch):
-    """Shown without a refit, a committed fit gives its committed page, to the byte."""
+    """Shown without a refit, a committed fit gives its committed page, to the byte. Its
+    figures are made but not drawn to files (the page's text does not read them; pages'
+    figure files are checked in tests/reporting/test_report.py and test_figure_files.py):
+    each one asked for is a figure the committed page shows."""
+    from helpers.pages import html_page
+    from monofit.reporting import scene_page
     from monofit.reporting.report import generate_reports
 
     monkeypatch.chdir(ROOT)
+    asked = []
+    monkeypatch.setattr(scene_page, "write_figure",
+                        lambda figure, path, **options: asked.append(Path(path).name))
     folder = _fit_copy(tmp_path)
     assert generate_reports(reports_dir=tmp_path / "out", fit_dirs=[folder]) == []
     for name in ("index.html", "README.md"):
         written = (tmp_path / "out" / "silica-interacting" / name).read_text(encoding="utf-8")
         assert written == (FIT.parent / name).read_text(encoding="utf-8"), name
+    shown = html_page(FIT.parent / "index.html").images
+    assert asked and set(asked) <= set(shown), (asked, shown)
