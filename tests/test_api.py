@@ -88,12 +88,13 @@ def test_save_writes_todays_files_and_the_chain(fitted, tmp_path):
 @pytest.mark.long
 def test_fit_with_a_chain_file_resumes_it(tmp_path):
     scene, peaks = vertical_case(tmp_path, np.random.default_rng(4), fit=FAST)
-    first = monofit.fit(peaks, scene, chain_file=tmp_path / "chain.h5", max_steps=100,
+    first = monofit.fit(peaks, scene, chain_file=tmp_path / "chain.h5", max_steps=50,
                         progress=False, posterior="emcee")
-    again = monofit.fit(peaks, scene, chain_file=tmp_path / "chain.h5", max_steps=200,
+    again = monofit.fit(peaks, scene, chain_file=tmp_path / "chain.h5", max_steps=100,
                         progress=False, posterior="emcee")
-    assert again.outcome.posterior.resumed_from == 100
-    assert_allclose(again.outcome.posterior.chain_u[:100], first.outcome.posterior.chain_u,
+    assert again.outcome.posterior.resumed_from == 50
+    assert again.outcome.posterior.n_steps == 100
+    assert_allclose(again.outcome.posterior.chain_u[:50], first.outcome.posterior.chain_u,
                     rtol=0, atol=0)
 
 
