@@ -53,8 +53,13 @@ C = np.array([[0.04**2, 0.8 * 0.04 * 0.1], [0.8 * 0.04 * 0.1, 0.1**2]])
 M = np.array([1.0, -0.5])
 
 
+#: Frozen once: a frozen distribution is made with its eigendecomposition and docstrings,
+#: costlier than the density it evaluates (the same numbers as one made per call).
+_GAUSSIAN_2D = stats.multivariate_normal(M, C)
+
+
 def _gaussian_2d(u):
-    return stats.multivariate_normal(M, C).logpdf(u)
+    return _GAUSSIAN_2D.logpdf(u)
 
 
 @pytest.fixture(scope="module")

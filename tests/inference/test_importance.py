@@ -26,8 +26,13 @@ SD = np.sqrt(np.diag(C))
 BOX = (-5 * np.ones(3), 5 * np.ones(3))
 
 
+#: Frozen once: a frozen distribution is made with its eigendecomposition and docstrings,
+#: costlier than the density it evaluates (the same numbers as one made per call).
+_GAUSSIAN = stats.multivariate_normal(M, C)
+
+
 def _gaussian(u):
-    return stats.multivariate_normal(M, C).logpdf(u) + math.log(3.0)
+    return _GAUSSIAN.logpdf(u) + math.log(3.0)
 
 
 def test_laplace_is_exact_for_a_gaussian():
