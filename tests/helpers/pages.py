@@ -294,9 +294,10 @@ def measure_layouts(pages: list[Path], work: Path, width: int = 1280,
                     height: int = 2000) -> list[dict]:
     """:func:`measure_layout` of several pages in one Chromium: each page in its own
     `width` x `height` frame (border 0) of one page, the frame being the page's viewport as
-    the window is in :func:`measure_layout` (its width, scroll bar, media queries; the same
-    measurements on every committed page, tests/reporting/test_report.py). One browser
-    start instead of one a page.
+    the window is in :func:`measure_layout` (its width, scroll bar, media queries): the two
+    gave the same measurements on all 14 committed pages (Chromium 156), and a page that
+    fails the check measures the same in both (asserted in tests/reporting/test_report.py).
+    One browser start instead of one a page.
 
     Returns
     -------

@@ -304,27 +304,35 @@ def _check_against_mpmath(mp, silica, k_rh):
 
 def test_scan_noise_decides_every_sign_as_det_noise(silica, weightless, k_rh):
     """The scans' det_and_noise against real_det and det_noise on whole scans (6000 angles
-    down to omega = 1e-4 c_T k, both determinants): the same determinants bit for bit, never a
-    noise scale below det_noise's, and the same reliable points. Silica's scan is reliable
-    everywhere (the Hadamard bound decides it); the weightless spheres' rolling block cancels
-    at small omega, so their scan takes the exact branch as well: both branches compared."""
+    down to omega = 1e-4 c_T k, both elastic determinants; 6000 omega^2 up to 9 omega_RH^2,
+    both rigid-base ones): the same determinants bit for bit, never a noise scale below
+    det_noise's, and the same reliable points. Silica's elastic scan is reliable everywhere
+    (the Hadamard bound decides it); the weightless spheres' rolling block cancels at small
+    omega, so their scan takes the exact branch as well: both branches compared."""
     theta = ref._elastic_scan_angles(5000, 1000, 1e-4)
     t, beta = np.sin(theta), np.cos(theta)
-    exact_points = bound_points = 0
+    stacks = []
     for mono in (silica, weightless):
         p = ref.parameters(mono)
         kappa = (p.c_T / p.c_L) ** 2
         for full in (True, False):
             stack = ref.matrix_elastic_stack(p, k_rh, (p.c_T * k_rh * t) ** 2,
                                              np.sqrt(1.0 - kappa * t * t), beta, full)
-            stack = ref._rotate(stack, ref.ELASTIC_ROW_PHASE, ref.ELASTIC_COL_PHASE).real
-            values, noise = ref.det_and_noise(stack)
-            exact = ref.det_noise(stack)
-            assert_array_equal(values, ref.real_det(stack))
-            assert np.all(noise >= exact)
-            assert_array_equal(np.abs(values) > noise, np.abs(values) > exact)
-            exact_points += int(np.sum(noise == exact))
-            bound_points += int(np.sum(noise > exact))
+            stacks.append(ref._rotate(stack, ref.ELASTIC_ROW_PHASE, ref.ELASTIC_COL_PHASE).real)
+    p = ref.parameters(silica)
+    w2 = np.linspace(0.0, 1.0, 6001)[1:] * (3 * 2 * math.pi * resonances(silica)["f_RH_Hz"])**2
+    for discrete in (True, False):
+        stacks.append(ref._rotate(ref._rigid_stack(p, k_rh, w2, discrete), ref.RIGID_ROW_PHASE,
+                                  ref.RIGID_COL_PHASE).real)
+    exact_points = bound_points = 0
+    for stack in stacks:
+        values, noise = ref.det_and_noise(stack)
+        exact = ref.det_noise(stack)
+        assert_array_equal(values, ref.real_det(stack))
+        assert np.all(noise >= exact)
+        assert_array_equal(np.abs(values) > noise, np.abs(values) > exact)
+        exact_points += int(np.sum(noise == exact))
+        bound_points += int(np.sum(noise > exact))
     assert exact_points > 0 and bound_points > 0
 
 
