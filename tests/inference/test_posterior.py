@@ -30,26 +30,28 @@ def vertical(tmp_path_factory):
 
 def test_resume_continues_exactly(tmp_path, vertical):
     log_posterior, lsq = vertical
+    # stopped at 70, inside a chunk of check_every = 50 steps, and resumed to 110: across
+    # the check at 100
     full = sample_posterior(log_posterior, lsq.u, lsq.stderr_u, tmp_path / "full.h5",
-                            SamplerSettings(n_walkers=8, max_steps=200, **NEVER), seed=3,
+                            SamplerSettings(n_walkers=8, max_steps=110, **NEVER), seed=3,
                             fingerprint="a")
     path = tmp_path / "part.h5"
     first = sample_posterior(log_posterior, lsq.u, lsq.stderr_u, path,
-                             SamplerSettings(n_walkers=8, max_steps=120, **NEVER), seed=3,
+                             SamplerSettings(n_walkers=8, max_steps=70, **NEVER), seed=3,
                              fingerprint="a")
-    assert first.n_steps == 120 and not first.converged
+    assert first.n_steps == 70 and not first.converged
     reader = emcee.backends.HDFBackend(str(path), name="mcmc", read_only=True)
-    assert reader.iteration == 120  # an ordinary emcee chain file
+    assert reader.iteration == 70  # an ordinary emcee chain file
     second = sample_posterior(log_posterior, lsq.u, lsq.stderr_u, path,
-                              SamplerSettings(n_walkers=8, max_steps=200, **NEVER), seed=3,
+                              SamplerSettings(n_walkers=8, max_steps=110, **NEVER), seed=3,
                               fingerprint="a")
-    assert second.resumed_from == 120
+    assert second.resumed_from == 70 and second.n_steps == 110
     assert_array_equal(second.chain_u, full.chain_u)
 
 
 def test_interrupted_run_resumes_where_it_stopped(tmp_path, vertical):
     log_posterior, lsq = vertical
-    settings = SamplerSettings(n_walkers=8, max_steps=150, **NEVER)
+    settings = SamplerSettings(n_walkers=8, max_steps=100, **NEVER)
     full = sample_posterior(log_posterior, lsq.u, lsq.stderr_u, tmp_path / "full.h5",
                             settings, seed=4, fingerprint="b")
 
@@ -70,7 +72,7 @@ def test_interrupted_run_resumes_where_it_stopped(tmp_path, vertical):
                          settings, seed=4, fingerprint="b")
     with h5py.File(path, "r") as stream:
         stopped_at = int(stream["mcmc"].attrs["iteration"])
-    assert 0 < stopped_at < 150
+    assert 0 < stopped_at < 100
     resumed = sample_posterior(log_posterior, lsq.u, lsq.stderr_u, path, settings, seed=4,
                                fingerprint="b")
     assert resumed.resumed_from == stopped_at
