@@ -65,7 +65,6 @@ import logging
 import math
 import time
 from dataclasses import dataclass
-from itertools import pairwise
 
 import numpy as np
 from scipy.optimize import brentq
@@ -682,10 +681,10 @@ def roots_from_scan(f, grid: np.ndarray, values: np.ndarray, noise: np.ndarray |
     if noise is None:
         noise = np.zeros_like(values)
     reliable = np.flatnonzero(np.abs(values) > noise)
+    signs = np.sign(values[reliable])
+    changes = np.flatnonzero(signs[1:] != signs[:-1])   # consecutive reliable points
     roots, rejected = [], []
-    for i, j in pairwise(reliable):
-        if np.sign(values[i]) == np.sign(values[j]):
-            continue
+    for i, j in zip(reliable[changes], reliable[changes + 1]):
         a, b = float(grid[i]), float(grid[j])
         x0 = brentq(f, a, b, xtol=xtol, rtol=rtol)
         f0 = abs(f(x0))
