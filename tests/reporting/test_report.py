@@ -8,7 +8,6 @@ import os
 import re
 import shutil
 import subprocess
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -21,6 +20,7 @@ from helpers.pages import (
     html_page,
     markdown_tables,
     measure_layout,
+    measure_layouts,
     named_tables,
     run_chromium,
 )
@@ -43,7 +43,6 @@ from monofit.reporting.report import (
     scene_jobs,
     truth_coverage,
     write_index,
-    write_scene_report,
 )
 
 REPORTS = ROOT / "reports"
@@ -77,15 +76,25 @@ seed = 5
 """
 
 
+#: The trace panel an earlier through-traces report left in the folder (figure and numbers).
+STALE_PANEL = {"trace.png": b"stale", "trace.json": b"{}"}
+
+
 @pytest.fixture(scope="module")
 def reported(tmp_path_factory):
-    """One report of a tiny scene (fit in this process), shared by the tests below."""
+    """One report of a tiny scene (fit in this process), shared by the tests below. Its
+    folder holds, before the report is written, the trace panel of an earlier dataset made
+    through traces (:data:`STALE_PANEL`): the page of this direct dataset must remove it."""
     root = tmp_path_factory.mktemp("report")
     (root / "scenes").mkdir()
     (root / "peaks").mkdir()
     scene_path = root / "scenes" / "tiny-isolated.toml"
     scene_path.write_text(SCENE, encoding="utf-8")
     write_peaks(root / "peaks" / "tiny-isolated.csv", synthesize(load_scene(scene_path)))
+    earlier = root / "reports" / "tiny-isolated"
+    earlier.mkdir(parents=True)
+    for name, content in STALE_PANEL.items():
+        (earlier / name).write_bytes(content)
     messages = []
     failures = generate_reports([scene_path], reports_dir=root / "reports",
                                 peaks_dir=root / "peaks", echo=messages.append)
@@ -109,18 +118,15 @@ def test_report_writes_pages_figures_and_fit(reported):
 
 
 def test_direct_dataset_has_no_trace_panel(reported):
-    root, scene_path, _, _ = reported
+    """No panel, a sentence; and the panel of an earlier through-traces dataset, in the
+    folder before the report was written (the fixture's STALE_PANEL), does not outlive it."""
+    root, _, _, _ = reported
     folder = root / "reports" / "tiny-isolated"
+    assert set(STALE_PANEL) == {"trace.png", "trace.json"}
     assert not (folder / "trace.png").exists() and not (folder / "trace.json").exists()
     assert "trace.png" not in html_page(folder / "index.html").images
     sentence = "No trace is shown: this dataset is the direct path's"
     assert sentence in (folder / "README.md").read_text(encoding="utf-8")
-    # the panel of an earlier through-traces dataset does not outlive it
-    (folder / "trace.png").write_bytes(b"stale")
-    (folder / "trace.json").write_text("{}", encoding="utf-8")
-    write_scene_report(scene_jobs([scene_path], reports_dir=root / "reports",
-                                  peaks_dir=root / "peaks")[0])
-    assert not (folder / "trace.png").exists() and not (folder / "trace.json").exists()
 
 
 def test_every_number_in_the_tables_is_the_result_json_one(reported):
@@ -357,9 +363,8 @@ def _fits(layout: dict, page: Path) -> None:
 
 def test_page_renders_in_headless_chromium(reported, browser, tmp_path):
     root, _, _, _ = reported
-    for page in (root / "reports" / "tiny-isolated" / "index.html",
-                 root / "reports" / "index.html"):
-        layout = measure_layout(page, browser, *WINDOW)
+    pages = [root / "reports" / "tiny-isolated" / "index.html", root / "reports" / "index.html"]
+    for page, layout in zip(pages, measure_layouts(pages, browser, *WINDOW), strict=True):
         assert layout["measured"] >= (5 if page.parent.name == "tiny-isolated" else 1)
         _fits(layout, page)
     page = root / "reports" / "tiny-isolated" / "index.html"
@@ -372,31 +377,31 @@ def test_page_renders_in_headless_chromium(reported, browser, tmp_path):
 
 def test_layout_check_finds_an_overflowing_table_and_a_missing_figure(browser, tmp_path):
     """The check can fail: a 3000 px table and a cell that cannot wrap overflow a 1280 px
-    window, and a figure that is not there is reported."""
+    window, and a figure that is not there is reported; the pages measured in frames of one
+    browser (as the committed pages are) measure as the first does alone in a window."""
     (tmp_path / "wide.html").write_text(
         '<!DOCTYPE html><html><head></head><body><table data-table="wide" '
         'style="width: 3000px"><tr><td>x</td></tr></table><img src="missing.png" alt="">'
         "</body></html>", encoding="utf-8")
-    layout = measure_layout(tmp_path / "wide.html", browser, *WINDOW)
+    # the renderer's own page: one word too long to wrap
+    blocks = [Table(["name", "value"], [["x" * 600, Number(1.0, key="a")]], name="long")]
+    (tmp_path / "long.html").write_text(to_html("long", blocks), encoding="utf-8")
+    layout, long_layout = measure_layouts([tmp_path / "wide.html", tmp_path / "long.html"],
+                                          browser, *WINDOW)
     assert [entry["name"] for entry in layout["overflowing"]] == ["wide"]
     assert layout["overflowing"][0]["right"] > 2900
     assert layout["broken_images"] == ["missing.png"]
     with pytest.raises(AssertionError, match="wider than a 1280 px window"):
         _fits(layout, tmp_path / "wide.html")
-    # the renderer's own page: one word too long to wrap
-    blocks = [Table(["name", "value"], [["x" * 600, Number(1.0, key="a")]], name="long")]
-    (tmp_path / "long.html").write_text(to_html("long", blocks), encoding="utf-8")
-    layout = measure_layout(tmp_path / "long.html", browser, *WINDOW)
-    assert [entry["name"] for entry in layout["overflowing"]] == ["long"]
+    assert [entry["name"] for entry in long_layout["overflowing"]] == ["long"]
+    assert measure_layout(tmp_path / "wide.html", browser, *WINDOW) == layout
 
 
 @pytest.fixture(scope="module")
 def committed_layouts(browser):
-    """The layout of every committed page, measured three at a time."""
-    with ThreadPoolExecutor(max_workers=3) as pool:
-        layouts = pool.map(lambda page: measure_layout(page, browser, *WINDOW),
-                           _COMMITTED_PAGES)
-        return dict(zip(_COMMITTED_PAGES, layouts))
+    """The layout of every committed page, each in its own frame of one browser."""
+    return dict(zip(_COMMITTED_PAGES, measure_layouts(_COMMITTED_PAGES, browser, *WINDOW),
+                    strict=True))
 
 
 @pytest.mark.skipif(not _COMMITTED_PAGES, reason="no committed reports under reports/")
