@@ -47,13 +47,20 @@ sigmas: the likelihood's shape-misfit term (which widens spread lines for the sa
 it cannot predict) is off for them (:func:`record_corrected`).
 
 This is the bootstrap's bias correction (Efron and Tibshirani 1993, ch. 10) at the
-peaks: first order in theta - theta_0 (the offsets change by about 0.1 MHz over the
-spread scene's whole prior, its fits move theta by about 1 %). It holds as far as the
-trace simulator is the measurement: on measured traces the correction is only as good as
-the scene's ``[measurement]`` and lab settings describe the instrument.
+peaks. The offsets hardly depend on where they are taken (0.02 MHz in the centres between
+theta_0 and the truth on a realisation of the spread chain scene), but the extraction's
+lines respond less to the parameters than the likelihood's do, so one correction at
+theta_0 leaves a fraction of the first fit's error (16-32 % of it in w on two
+realisations): the whole-chain study corrects again at the new optimum with the same seeds
+(:func:`monofit.studies.calibration.study_fit`). It holds as far as the trace simulator is
+the measurement: on measured traces the correction is only as good as the scene's
+``[measurement]`` and lab settings describe the instrument. Measured on the spread chain
+(docs/reports.md, "With the record correction") it removes the bias of w but its intervals
+are too narrow: the extraction's errors of these lines are heteroscedastic and
+heavy-tailed, beyond what M copies a line resolve.
 
 Cost: M times the simulation and extraction of the scene's traces (about 1.5 s a trace),
-plus a second fit.
+plus a fit, per correction.
 """
 from __future__ import annotations
 
@@ -64,7 +71,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FitError, InputError
 from ..extraction import ExtractionWarning
 from ..formats.peaks import Peaks
 from ..formats.scene import Scene
@@ -209,6 +216,8 @@ def record_corrected_peaks(peaks: Peaks, scene: Scene, problem: FitProblem,
     InputError
         `draws` < 2; the peaks are not trace-made or have no sigmas or widths; already
         corrected.
+    FitError
+        No line of the data is found twice in the simulated datasets on a branch.
     """
     if isinstance(draws, bool) or not isinstance(draws, (int, np.integer)) or draws < 2:
         raise InputError(f"the record correction needs at least 2 simulated datasets, got "
@@ -248,6 +257,10 @@ def record_corrected_peaks(peaks: Peaks, scene: Scene, problem: FitProblem,
     offset = np.where(usable, mean[:, 0] - f_b, 0.0)
     fwhm_offset = np.where(usable, mean[:, 1] - w_b, 0.0)
     keep = usable
+    if not keep.any():
+        raise FitError(f"the record correction found none of the {n} lines of the data in "
+                       f"the {draws} datasets simulated at the optimum (twice or more, on a "
+                       "branch): nothing to correct")
     ratio = _moderated_ratio(squares[keep, 0], variance[keep, 0], dof[keep])
     fwhm_ratio = _moderated_ratio(squares[keep, 1], variance[keep, 1], dof[keep])
     sigma_ratio = np.ones(n)

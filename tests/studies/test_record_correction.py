@@ -296,3 +296,16 @@ def test_the_correction_is_repeated_until_the_optimum_stays(monkeypatch, tmp_pat
     # never settles: capped at three
     value, count, calls = run([0.0, 5.0, 10.0, 15.0, 20.0])
     assert (value, count) == (15.0, 3)
+
+
+def test_no_line_found_in_the_simulations_is_an_error_not_a_silent_pass(monkeypatch, spread):
+    """Moved peaks lose the shape misfit, so a correction that moved nothing must not
+    return peaks marked as corrected."""
+    from monofit.errors import FitError
+
+    scene, peaks, problem, truth, f_line, fwhm_line, branch = spread
+    far = replace(peaks, f_Hz=np.asarray(peaks.f_Hz) + 1e9)
+    _fake_simulations(monkeypatch, [far, far])
+    with pytest.raises(FitError, match="none of the 16 lines"):
+        rc.record_corrected_peaks(peaks, scene, problem, truth, branch, chain_truth_scene,
+                                  draws=2)
