@@ -41,10 +41,13 @@ def _correction_words(study: dict) -> tuple:
     draws = study["settings"].get("record_draws")
     if not draws:
         return ()
+    iterations = study["settings"].get("record_iterations", 1)
+    again = (f", corrected again at each new optimum with the same seeds, at most "
+             f"{iterations} times in all" if iterations > 1 else "")
     return (f"the peaks are fitted once and record-corrected with {draws} datasets simulated "
             "the same way at that fit's least-squares optimum (each line moved by the "
             "simulated lines' mean offset from the likelihood's line, its sigmas scaled to "
-            "their scatter: ", Code("monofit.studies.record_correction"), "), ")
+            "their scatter: ", Code("monofit.studies.record_correction"), f"){again}, ")
 
 
 def _posterior_words(study: dict) -> str:
