@@ -256,17 +256,16 @@ def record_corrected_peaks(peaks: Peaks, scene: Scene, problem: FitProblem,
     dof = np.where(usable, matched - 1, 0).astype(float)
     offset = np.where(usable, mean[:, 0] - f_b, 0.0)
     fwhm_offset = np.where(usable, mean[:, 1] - w_b, 0.0)
-    keep = usable
-    if not keep.any():
+    if not usable.any():
         raise FitError(f"the record correction found none of the {n} lines of the data in "
                        f"the {draws} datasets simulated at the optimum (twice or more, on a "
                        "branch): nothing to correct")
-    ratio = _moderated_ratio(squares[keep, 0], variance[keep, 0], dof[keep])
-    fwhm_ratio = _moderated_ratio(squares[keep, 1], variance[keep, 1], dof[keep])
+    ratio = _moderated_ratio(squares[usable, 0], variance[usable, 0], dof[usable])
+    fwhm_ratio = _moderated_ratio(squares[usable, 1], variance[usable, 1], dof[usable])
     sigma_ratio = np.ones(n)
     fwhm_sigma_ratio = np.ones(n)
-    sigma_ratio[keep] = ratio
-    fwhm_sigma_ratio[keep] = fwhm_ratio
+    sigma_ratio[usable] = ratio
+    fwhm_sigma_ratio[usable] = fwhm_ratio
     inflation = np.where(usable, np.sqrt(1.0 + 1.0 / np.maximum(matched, 1)), 1.0)
 
     f_new = np.asarray(peaks.f_Hz, float) - offset
