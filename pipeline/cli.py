@@ -487,6 +487,11 @@ def _calibrate_chain_option(calibrate) -> None:
                            "datasets simulated at its least-squares optimum and fit them "
                            "again (default 0: off; default folder "
                            "reports/calibration/<scene name>-chain-corrected)")
+    calibrate.add_argument("--record-slopes", action="store_true",
+                           help="with --record-draws: measure the extraction's response to "
+                           "each free parameter too (M more datasets per parameter) and "
+                           "move the lines with it in the likelihood (default folder "
+                           "reports/calibration/<scene name>-chain-sloped)")
 
 
 def _record_draws(text: str) -> int:
@@ -1140,6 +1145,9 @@ def _run_calibrate(args: argparse.Namespace) -> None:
     if args.record_draws and not args.chain:
         raise InputError("--record-draws corrects the peaks of a whole-chain study: give "
                          "--chain too")
+    if getattr(args, "record_slopes", False) and not args.record_draws:
+        raise InputError("--record-slopes measures the record correction's response: give "
+                         "--record-draws M too")
     if args.repeat:
         _run_repeat(args)
         return
@@ -1155,7 +1163,8 @@ def _run_calibrate(args: argparse.Namespace) -> None:
     from .studies.calibration import run_calibration
 
     scene = load_scene(args.scene)
-    folder = _calibration_folder(scene, args.chain, args.record_draws)
+    folder = _calibration_folder(scene, args.chain, args.record_draws,
+                                 getattr(args, "record_slopes", False))
     out = Path(args.out) if args.out else output_path(
         REPORTS_DIR / CALIBRATION_DIR, folder,
         what=f"{args.scene}: name = {scene.name!r} (folder {folder!r})")
@@ -1206,7 +1215,8 @@ def _run_study(args: argparse.Namespace, run, out: Path, what: str, task: str):
     from .studies.calibration import CalibrationSettings
 
     settings = CalibrationSettings(n_walkers=args.walkers, max_steps=args.max_steps,
-                                   record_draws=getattr(args, "record_draws", 0))
+                                   record_draws=getattr(args, "record_draws", 0),
+                                   record_slopes=getattr(args, "record_slopes", False))
     finished = [0, args.n]
 
     def progress(done: int, total: int, row: dict) -> None:
@@ -1236,13 +1246,16 @@ def _study_done(batch, summary, page: Path, task: str) -> None:
     _echo(f"calibrate: report {page}")
 
 
-def _calibration_folder(scene, chain: bool, record_draws: int = 0) -> str:
+def _calibration_folder(scene, chain: bool, record_draws: int = 0,
+                        record_slopes: bool = False) -> str:
     """The default folder name of a calibration study of `scene`: its slug, with ``-chain``
     for a study through the whole chain (``-chain-corrected`` with the record
-    correction)."""
+    correction, ``-chain-sloped`` with its slopes too)."""
     if not chain:
         return scene.slug
-    return f"{scene.slug}-chain-corrected" if record_draws else f"{scene.slug}-chain"
+    if record_draws:
+        return f"{scene.slug}-chain-sloped" if record_slopes else f"{scene.slug}-chain-corrected"
+    return f"{scene.slug}-chain"
 
 
 def _run_examples(args: argparse.Namespace) -> None:

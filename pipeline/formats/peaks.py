@@ -60,6 +60,7 @@ __all__ = [
     "SPEED_LIMITS_M_PER_S",
     "UNKNOWN_BRANCH",
     "Peaks",
+    "RecordModel",
     "format_peaks",
     "read_peaks",
     "width_problem",
@@ -101,6 +102,123 @@ _UNIT_GUESSES = {
 
 
 @dataclass(frozen=True, eq=False)
+class RecordModel(PicklesReadOnlyFields):
+    """How the likelihood compares a record-corrected dataset's lines
+    (:mod:`monofit.studies.record_correction`): their error law and, optionally, how they
+    move with the parameters beyond the likelihood's own lines.
+
+    Parameters
+    ----------
+    dof : array_like, shape (n_peaks,)
+        nu_i of each line: its centre and FWHM are Student-t distributed about the
+        likelihood's with nu_i degrees of freedom, their sigmas the t's scales (the
+        predictive of a line whose scatter was estimated from simulated copies with nu_i
+        degrees of freedom); ``inf`` for a normal law (a line the correction left alone).
+        Each >= 1 or ``inf``.
+    correlation : array_like, shape (n_peaks,), or None
+        r_i, the correlation of each line's centre and FWHM errors (inside (-1, 1)): the two are
+        then jointly (bivariate) Student-t or normal with these marginals; None (default):
+        independent.
+    reference : Mapping of str to float
+        theta_0, the value (its unit) of each parameter where the slopes were taken; empty
+        without slopes.
+    f_Hz_per_unit, fwhm_Hz_per_unit : Mapping of str to array_like, shape (n_peaks,)
+        D_ij per parameter (Hz per unit of the parameter), finite; the same names as
+        `reference`. The likelihood compares the data moved by
+        sum_j D_ij (theta_j - theta_0j) with its lines (centre i by `f_Hz_per_unit` [j][i],
+        its FWHM by `fwhm_Hz_per_unit` [j][i]; a parameter the fit does not sample stays at
+        `reference`).
+
+    In memory only: a peaks file has no column for it (:func:`format_peaks` refuses peaks
+    that carry one). ValueError on names that differ, degrees of freedom below 1 or NaN,
+    non-finite slopes, or vectors of different lengths (their length the peaks', checked by
+    :class:`Peaks`).
+    """
+
+    dof: np.ndarray
+    correlation: np.ndarray | None = None
+    reference: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    f_Hz_per_unit: Mapping[str, np.ndarray] = field(
+        default_factory=lambda: MappingProxyType({}))
+    fwhm_Hz_per_unit: Mapping[str, np.ndarray] = field(
+        default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        dof = np.array(self.dof, dtype=float)
+        if dof.ndim != 1 or np.isnan(dof).any() or (dof < 1).any():
+            raise ValueError("`dof` must be a vector of degrees of freedom >= 1 (or inf)")
+        dof.setflags(write=False)
+        _set(self, "dof", dof)
+        lengths = {len(dof)}
+        if self.correlation is not None:
+            correlation = np.array(self.correlation, dtype=float)
+            if correlation.ndim != 1 or not (np.abs(correlation) < 1).all():
+                raise ValueError("`correlation` must be a vector of correlations inside "
+                                 "(-1, 1)")
+            correlation.setflags(write=False)
+            _set(self, "correlation", correlation)
+            lengths.add(len(correlation))
+        names = tuple(self.reference)
+        if set(self.f_Hz_per_unit) != set(names) or set(self.fwhm_Hz_per_unit) != set(names):
+            raise ValueError(f"record slopes need the same parameters in `reference`, "
+                             f"`f_Hz_per_unit` and `fwhm_Hz_per_unit`, got {sorted(names)}, "
+                             f"{sorted(self.f_Hz_per_unit)}, {sorted(self.fwhm_Hz_per_unit)}")
+        reference = {}
+        for name in names:
+            value = float(self.reference[name])
+            if not math.isfinite(value):
+                raise ValueError(f"`reference[{name!r}]` must be finite, got {value!r}")
+            reference[name] = value
+        _set(self, "reference", MappingProxyType(reference))
+        for field_name in ("f_Hz_per_unit", "fwhm_Hz_per_unit"):
+            slopes = {}
+            for name in names:
+                vector = np.array(getattr(self, field_name)[name], dtype=float)
+                if vector.ndim != 1 or not np.isfinite(vector).all():
+                    raise ValueError(f"`{field_name}[{name!r}]` must be a finite vector")
+                vector.setflags(write=False)
+                slopes[name] = vector
+                lengths.add(len(vector))
+            _set(self, field_name, MappingProxyType(slopes))
+        if len(lengths) != 1:
+            raise ValueError(f"a record model's vectors of different lengths {sorted(lengths)}")
+
+    @property
+    def n_peaks(self) -> int:
+        return len(self.dof)
+
+    @property
+    def has_slopes(self) -> bool:
+        return bool(self.reference)
+
+    def offsets(self, values: Mapping[str, np.ndarray], n_sets: int):
+        """The moves (Hz) of the centres and the FWHMs, each shape (n_sets, n_peaks), at
+        parameter sets `values` (name -> array of n_sets, each in its unit): zero without
+        slopes."""
+        f = np.zeros((n_sets, self.n_peaks))
+        fwhm = np.zeros((n_sets, self.n_peaks))
+        for name, theta_0 in self.reference.items():
+            if name not in values:
+                continue
+            step = np.asarray(values[name], dtype=float)[:, None] - theta_0
+            f = f + step * self.f_Hz_per_unit[name][None, :]
+            fwhm = fwhm + step * self.fwhm_Hz_per_unit[name][None, :]
+        return f, fwhm
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, RecordModel):
+            return NotImplemented
+        same_r = (self.correlation is None) == (other.correlation is None) and (
+            self.correlation is None or np.array_equal(self.correlation, other.correlation))
+        return (np.array_equal(self.dof, other.dof) and same_r
+                and dict(self.reference) == dict(other.reference) and all(
+                    np.array_equal(getattr(self, f)[n], getattr(other, f)[n])
+                    for f in ("f_Hz_per_unit", "fwhm_Hz_per_unit") for n in self.reference))
+
+    __hash__ = None
+
+
+@dataclass(frozen=True, eq=False)
 class Peaks(PicklesReadOnlyFields):
     """Dispersion peaks: one frequency at one wavenumber each.
 
@@ -136,6 +254,9 @@ class Peaks(PicklesReadOnlyFields):
     origin : str or None
         Where the peaks come from, one of :data:`ORIGINS` (``"measured"`` or
         ``"simulated"``); None when not stated (a file without a ``# origin:`` line).
+    record_model : RecordModel or None
+        How a record correction's lines are compared with the likelihood's (in memory
+        only; not in a peaks file); None (default) for every other dataset.
 
     Arrays are copied and read-only. Two ``Peaks`` are equal when every field but
     `source` is equal, arrays element by element and exactly. The values obey the rules of
@@ -158,6 +279,7 @@ class Peaks(PicklesReadOnlyFields):
     fwhm_Hz: np.ndarray | None = None
     fwhm_sigma_Hz: np.ndarray | None = None
     origin: str | None = None
+    record_model: RecordModel | None = None
 
     def __post_init__(self) -> None:
         if self.origin is not None and self.origin not in ORIGINS:
@@ -225,6 +347,13 @@ class Peaks(PicklesReadOnlyFields):
         _set(self, "notes", tuple(note.strip() for note in notes))
         if self.source is not None:
             _set(self, "source", Path(self.source))
+        if self.record_model is not None:
+            if not isinstance(self.record_model, RecordModel):
+                raise ValueError(f"`record_model` must be RecordModel or None, got "
+                                 f"{type(self.record_model).__name__}")
+            if self.record_model.n_peaks != n:
+                raise ValueError(f"`record_model` holds {self.record_model.n_peaks} lines, "
+                                 f"the peaks {n}")
 
     def _check_values(self) -> None:
         """Every wavenumber, frequency and uncertainty finite and positive, every width
@@ -258,8 +387,9 @@ class Peaks(PicklesReadOnlyFields):
             a, b = getattr(self, name), getattr(other, name)
             if (a is None) != (b is None) or (a is not None and not np.array_equal(a, b)):
                 return False
-        return (self.truth, self.scene, self.model, self.seed, self.notes, self.origin) == (
-            other.truth, other.scene, other.model, other.seed, other.notes, other.origin)
+        return (self.truth, self.scene, self.model, self.seed, self.notes, self.origin,
+                self.record_model) == (other.truth, other.scene, other.model, other.seed,
+                                       other.notes, other.origin, other.record_model)
 
     __hash__ = None  # mutable-looking arrays inside: not hashable
 
@@ -642,8 +772,12 @@ def format_peaks(peaks: Peaks) -> str:
     ------
     ValueError
         The peaks would not make a valid file (for example a NaN frequency or a repeated
-        peak): the message is that of the reader.
+        peak): the message is that of the reader; or the peaks carry a record model
+        (:class:`RecordModel`, which no peaks file holds).
     """
+    if peaks.record_model is not None:
+        raise ValueError("these peaks carry a record model (a record correction's, in memory "
+                         "only): a peaks file cannot hold it")
     lines = [f"# {note}".rstrip() for note in peaks.notes]
     if peaks.scene is not None:
         lines.append(f"# scene: {peaks.scene}")

@@ -151,6 +151,23 @@ width (so a width residual of a bulk line is zero); a labelled peak is on its br
 on a bulk line. Without the parameter (peaks on the solver's branches, or
 ``bulk_line_fraction`` held at 0) the likelihood is the one above, bit for bit.
 
+Record-corrected lines
+----------------------
+Peaks that carry a :class:`monofit.formats.peaks.RecordModel` (a record correction's,
+:mod:`monofit.studies.record_correction`) replace, line by line, the normal law of the
+branch term by the law their sigmas are known with: with nu_i finite the centre's and the
+FWHM's standardised errors (z, z_w) are jointly Student-t with nu_i degrees of freedom and
+correlation r_i,
+
+    ln p = ln Gamma((nu + 2) / 2) - ln Gamma(nu / 2) - ln(nu pi s_i t_i) - ln(1 - r^2) / 2
+           - (nu + 2) / 2 ln(1 + Q / nu),   Q = (z^2 - 2 r z z_w + z_w^2) / (1 - r^2),
+
+(two independent Student-t's where the model gives no correlations, one on z alone without
+measured widths; the bivariate normal where nu_i is infinite), and with slopes the data are
+moved by sum_j D_ij (theta_j - theta_0j) before they are compared with the branches and the
+bulk lines (:meth:`PeakLikelihood.data_lines`).
+Without a record model the likelihood is the one above.
+
 The per-peak posterior probability of the outlier term, q_i = (eps / W) / p(f_i | theta),
 and of each branch, tell which peaks no branch explains (q_i > 0.5: flagged in the result)
 and fix the branch assignment for the least-squares refinement
@@ -165,6 +182,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import gammaln
 
 from ..formats.scene import DEFAULT_DETECTION_THRESHOLD, DEFAULT_VISIBILITY
 from ..models import DispersionError, follow_batch, solve_batch, solve_batch_substrates
@@ -175,7 +193,7 @@ from ..models.names import LEAKY_MODELS
 from .params import FitProblem, made_from_a_response, record_corrected
 from .spread_widths import spread_gaussian_fwhm, spread_shape_misfit
 from .visibility import line_detectability, visibility_weight
-from .walkoff import voigt_fwhm, walkoff_fwhm
+from .walkoff import record_walkoff_width_m, voigt_fwhm, walkoff_fwhm
 
 __all__ = ["BULK_LINE_OFFSET", "BULK_LINE_SCATTER", "LogPosterior", "PeakLikelihood",
            "PeakTerms", "WINDOW_MARGIN", "has_leaky_branches", "peaks_above_shear_line"]
@@ -350,6 +368,12 @@ class PeakLikelihood:
         self.from_records = ((made_from_a_response(peaks)
                               or getattr(peaks, "origin", None) == "measured")
                              and not record_corrected(peaks))
+        #: The record correction's model of its lines (None: the peaks as they are).
+        self.record_model = getattr(peaks, "record_model", None)
+        #: Each peak's Student-t degrees of freedom (inf: normal), or None (all normal).
+        self.t_dof = None
+        if self.record_model is not None and np.isfinite(self.record_model.dof).any():
+            self.t_dof = np.asarray(self.record_model.dof, dtype=float)
         self.fwhm_sigma = (None if peaks.fwhm_sigma_Hz is None
                            else np.asarray(peaks.fwhm_sigma_Hz, float))
         self.above_shear_line = peaks_above_shear_line(peaks.k_rad_per_m, peaks.f_Hz,
@@ -716,6 +740,66 @@ class PeakLikelihood:
 
     # ------------------------------------------------------------------ the likelihood
 
+    @classmethod
+    def of_scene(cls, problem: FitProblem, peaks, scene, *, verify: bool = True
+                 ) -> PeakLikelihood:
+        """The likelihood of `peaks` as a fit of `scene` builds it: the scene's visibility
+        rule and the walk-off width of its ``[measurement]``'s spots
+        (:func:`monofit.inference.walkoff.record_walkoff_width_m`; None without one)."""
+        return cls(problem, peaks, verify=verify, visibility=scene.visibility,
+                   walkoff_width_m=record_walkoff_width_m(scene.measurement))
+
+    def _log_law(self, z: np.ndarray) -> np.ndarray:
+        """ln of each peak's standard error density at `z` (n_sets, n_peaks, n_max): the
+        normal's, or a record model's Student-t with nu_i degrees of freedom (unit scale:
+        the sigmas are the t's scales)."""
+        normal = -0.5 * z * z - _LN_SQRT_2PI
+        if self.t_dof is None:
+            return normal
+        nu = self.t_dof[None, :, None]
+        finite = np.isfinite(nu)
+        nu = np.where(finite, nu, 3.0)
+        student = (gammaln(0.5 * (nu + 1.0)) - gammaln(0.5 * nu) - 0.5 * np.log(nu * math.pi)
+                   - 0.5 * (nu + 1.0) * np.log1p(z * z / nu))
+        return np.where(finite, student, normal)
+
+    def _log_pair(self, z: np.ndarray, zw: np.ndarray) -> np.ndarray:
+        """ln of each peak's standard joint density of its centre's and its FWHM's errors
+        `z`, `zw`: independent (:meth:`_log_law` of each), or with a record model's
+        correlations r_i the bivariate normal, or the bivariate Student-t with nu_i degrees
+        of freedom, whose marginals are those of :meth:`_log_law`."""
+        record = self.record_model
+        if record is None or record.correlation is None:
+            return self._log_law(z) + self._log_law(zw)
+        r = record.correlation[None, :, None]
+        one_minus = 1.0 - r * r
+        q = (z * z - 2.0 * r * z * zw + zw * zw) / one_minus
+        normal = -0.5 * q - 2.0 * _LN_SQRT_2PI - 0.5 * np.log(one_minus)
+        if self.t_dof is None:
+            return normal
+        nu = self.t_dof[None, :, None]
+        finite = np.isfinite(nu)
+        nu = np.where(finite, nu, 3.0)
+        student = (gammaln(0.5 * (nu + 2.0)) - gammaln(0.5 * nu) - np.log(nu * math.pi)
+                   - 0.5 * np.log(one_minus) - 0.5 * (nu + 2.0) * np.log1p(q / nu))
+        return np.where(finite, student, normal)
+
+    def data_lines(self, values, n_sets: int):
+        """The peaks' centres and FWHMs (Hz), each shape (n_sets, n_peaks) (None for the
+        FWHMs without measured widths), as each parameter set compares them with its lines:
+        the peaks' own, or with a record model's slopes
+        (:class:`monofit.formats.peaks.RecordModel`) moved by sum_j D_ij (theta_j -
+        theta_0j), the extraction's response beyond the likelihood's
+        (:mod:`monofit.studies.record_correction`)."""
+        f = np.broadcast_to(self.f[None, :], (n_sets, self.n_peaks))
+        fwhm = None if self.fwhm is None else np.broadcast_to(self.fwhm[None, :], f.shape)
+        if self.record_model is not None and self.record_model.has_slopes:
+            move_f, move_fwhm = self.record_model.offsets(values, n_sets)
+            f = f - move_f
+            if fwhm is not None:
+                fwhm = fwhm - move_fwhm
+        return f, fwhm
+
     def terms(self, u, width_floor: float = 0.0) -> PeakTerms:
         """Every per-peak term at sampling-space points `u`, shape (n_sets, ndim).
 
@@ -786,13 +870,15 @@ class PeakLikelihood:
             if fwhm_width is not None:
                 fwhm_width = np.sqrt(fwhm_width**2 + shape[1] ** 2)
 
+        f_data, fwhm_data = self.data_lines(values, n_sets)
         with np.errstate(invalid="ignore", divide="ignore"):
-            z = (self.f[None, :, None] - f_model) / width[:, :, None]
-            log_normal = -0.5 * z * z - np.log(width)[:, :, None] - _LN_SQRT_2PI
-            if fwhm_width is not None:
-                zw = (self.fwhm[None, :, None] - 2.0 * halfwidth) / fwhm_width[:, :, None]
-                log_normal = (log_normal - 0.5 * zw * zw - np.log(fwhm_width)[:, :, None]
-                              - _LN_SQRT_2PI)
+            z = (f_data[:, :, None] - f_model) / width[:, :, None]
+            if fwhm_width is None:
+                log_normal = self._log_law(z) - np.log(width)[:, :, None]
+            else:
+                zw = (fwhm_data[:, :, None] - 2.0 * halfwidth) / fwhm_width[:, :, None]
+                log_normal = (self._log_pair(z, zw) - np.log(width)[:, :, None]
+                              - np.log(fwhm_width)[:, :, None])
             log_normal = np.where(np.isnan(f_model), -np.inf, log_normal)
             # unlabelled: weights w_b / sum_b w_b over the branches at the peak's k
             w = detect[:, self.k_index, :] if detect is not None else \
@@ -810,7 +896,7 @@ class PeakLikelihood:
             if self.bulk_lines:
                 lam = values["bulk_line_fraction"][:, None]
                 ln_keep = np.log(np.clip(1.0 - eps - lam, 0.0, None))
-                bulk = self._bulk_line_terms(values, width, fwhm_width)
+                bulk = self._bulk_line_terms(values, width, fwhm_width, f_data)
             ln_inlier = ln_keep + _logsumexp(ln_branch, axis=-1)
             if bulk is not None:
                 ln_inlier = np.logaddexp(ln_inlier, _logsumexp(bulk[1], axis=-1))
@@ -855,8 +941,9 @@ class PeakLikelihood:
 
     # ------------------------------------------------------------------ bulk-wave lines
 
-    def _bulk_line_terms(self, values, width, fwhm_width):
-        """The bulk lines at each peak (module docstring, "Bulk-wave lines"): their
+    def _bulk_line_terms(self, values, width, fwhm_width, f_data):
+        """The bulk lines at each peak (module docstring, "Bulk-wave lines"), `f_data` the
+        peaks' centres as :meth:`data_lines` gives them: their
         frequencies f_j (1 + delta_j), shape (n_sets, n_peaks, 2) (Hz), and
         ln(lambda / 2 N(f_i; ...)) (times the outlier's width density with measured widths),
         same shape; -inf for a labelled peak; and the widths sqrt(s_i^2 + (r_j f_j)^2) (Hz),
@@ -873,7 +960,7 @@ class PeakLikelihood:
                   * (1.0 + np.asarray(BULK_LINE_OFFSET))[None, None, :])
         scale = np.sqrt(width[:, :, None] ** 2
                         + (np.asarray(BULK_LINE_SCATTER)[None, None, :] * f_line) ** 2)
-        z = (self.f[None, :, None] - f_line) / scale
+        z = (f_data[:, :, None] - f_line) / scale
         lam = values["bulk_line_fraction"][:, None, None]
         with np.errstate(divide="ignore"):
             ln = (-0.5 * z * z - np.log(scale) - _LN_SQRT_2PI

@@ -215,16 +215,16 @@ def peak_residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np
     """Each peak's residual from its most probable branch at the posterior median, in units
     of its width, and the 95 % predictive interval of that residual over the draws."""
     from .likelihood import PeakLikelihood
-    from .walkoff import record_walkoff_width_m
 
-    likelihood = PeakLikelihood(problem, peaks, visibility=scene.visibility,
-                                walkoff_width_m=record_walkoff_width_m(scene.measurement))
+    likelihood = PeakLikelihood.of_scene(problem, peaks, scene)
     centre = likelihood.terms(median_u[None, :])
     branch = np.argmax(centre.branch_probability[0], axis=1)
     rows = np.arange(len(peaks))
+    # the data as the likelihood compares them (moved by record slopes, if any)
+    f_data = likelihood.data_lines(problem.values(median_u[None, :]), 1)[0][0]
     f_centre = centre.f_model_Hz[0, rows, branch]
     width = centre.assigned_width_Hz(branch)
-    z = (peaks.f_Hz - f_centre) / width
+    z = (f_data - f_centre) / width
     spread = likelihood.terms(draws_u)
     bulk_line = None
     drawn = branch
@@ -233,10 +233,16 @@ def peak_residuals(problem: FitProblem, peaks: Peaks, scene: Scene, median_u: np
         # the bulk lines are the last columns, also where the draws have more branches
         drawn = np.where(bulk_line, branch + spread.f_model_Hz.shape[-1]
                          - centre.f_model_Hz.shape[-1], branch)
-    f_draws = spread.f_model_Hz[:, rows, drawn]
+    # each draw's line where the median's data sit: moved as the data are at the draw
+    f_draws = spread.f_model_Hz[:, rows, drawn] + (
+        f_data[None, :] - likelihood.data_lines(problem.values(draws_u), len(draws_u))[0])
     noise = np.stack([spread.assigned_width_Hz(drawn, i) for i in range(f_draws.shape[0])])
-    predicted = (f_draws - f_centre) / width + rng.standard_normal(f_draws.shape) \
-        * noise / width
+    draws = rng.standard_normal(f_draws.shape)
+    if likelihood.t_dof is not None:  # a record model's Student-t lines
+        nu = np.broadcast_to(likelihood.t_dof[None, :], f_draws.shape)
+        finite = np.isfinite(nu)
+        draws = np.where(finite, rng.standard_t(np.where(finite, nu, 3.0)), draws)
+    predicted = (f_draws - f_centre) / width + draws * noise / width
     with np.errstate(invalid="ignore"):
         low, high = np.nanquantile(predicted, [0.025, 0.975], axis=0)
     return Residuals(z=z, low=low, high=high, branch=branch,

@@ -20,7 +20,6 @@ from .least_squares import LeastSquaresResult, least_squares
 from .likelihood import PeakLikelihood
 from .model_choice import choose_model, model_label, most_complete_model, without_layers
 from .params import FitProblem, build_problem
-from .walkoff import record_walkoff_width_m
 
 __all__ = ["SHEAR_PRIOR_TAIL", "FitModel", "LeastSquaresFit", "fit_choice", "fit_least_squares",
            "fit_model", "fit_shear_speeds"]
@@ -286,8 +285,7 @@ def fit_least_squares(scene: Scene, peaks: Peaks, *, model: str | None = None,
         if drop:   # the same parameters and contact (the top layer's), the bare substrate
             problem = replace(problem, monolayer=without_layers(problem.monolayer),
                               contact_from_parameters=False)
-        likelihood = PeakLikelihood(problem, peaks, verify=verify, visibility=scene.visibility,
-                                    walkoff_width_m=record_walkoff_width_m(scene.measurement))
+        likelihood = PeakLikelihood.of_scene(problem, peaks, scene, verify=verify)
         lsq = None
         if global_search:
             known = None

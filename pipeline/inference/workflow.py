@@ -667,6 +667,13 @@ def _fingerprint(problem: FitProblem, peaks: Peaks, settings: SamplerSettings, s
     for array in (peaks.k_rad_per_m, peaks.f_Hz, peaks.branch,
                   peaks.sigma_Hz if peaks.sigma_Hz is not None else np.zeros(0)):
         digest.update(np.ascontiguousarray(array).tobytes())
+    record = peaks.record_model
+    if record is not None:  # (peaks without one keep their fingerprints)
+        digest.update(np.ascontiguousarray(record.dof).tobytes())
+        for name in record.reference:
+            digest.update(name.encode() + float(record.reference[name]).hex().encode())
+            for field in (record.f_Hz_per_unit, record.fwhm_Hz_per_unit):
+                digest.update(np.ascontiguousarray(field[name]).tobytes())
     description = {
         "parameterisation": problem.parameterisation,
         "model": problem.model,

@@ -44,10 +44,15 @@ def _correction_words(study: dict) -> tuple:
     iterations = study["settings"].get("record_iterations", 1)
     again = (f", corrected again at each new optimum with the same seeds, at most "
              f"{iterations} times in all" if iterations > 1 else "")
+    slopes = ("; the extraction's response to each parameter measured on as many datasets "
+              "more per parameter and the lines moved with it"
+              if study["settings"].get("record_slopes") else "")
     return (f"the peaks are fitted once and record-corrected with {draws} datasets simulated "
             "the same way at that fit's least-squares optimum (each line moved by the "
             "simulated lines' mean offset from the likelihood's line, its sigmas scaled to "
-            "their scatter: ", Code("monofit.studies.record_correction"), f"){again}, ")
+            "their scatter, its centre and width compared by a Student-t law with the "
+            f"copies' degrees of freedom{slopes}: ", Code("monofit.studies.record_correction"),
+            f"){again}, ")
 
 
 def _posterior_words(study: dict) -> str:
@@ -69,6 +74,8 @@ def _command_blocks(summary, study: dict) -> list:
                f"{settings['max_steps']}")
     if settings.get("record_draws"):
         command += f" --record-draws {settings['record_draws']}"
+    if settings.get("record_slopes"):
+        command += " --record-slopes"
     return [Paragraph(("Made by ", Code(command), " from the repository's root (rerun it to "
                        "resume; a larger --n extends the study)."))]
 

@@ -119,6 +119,12 @@ class CalibrationSettings:
         standard error; the row is the last fit's, its ``fit_s`` all fits and corrections.
     record_iterations : int
         At most this many corrections of one fit (with ``record_draws``).
+    record_slopes : bool
+        With ``record_draws``: each correction also measures the extraction's response to
+        each free parameter (M more datasets per parameter, a step of
+        :data:`RECORD_STEP_SD` standard errors; :mod:`monofit.studies.record_correction`,
+        "The extraction's response") and the likelihood moves the lines with it; a fit is
+        then corrected again only where its optimum left the steps' range.
     """
 
     n_walkers: int = 16
@@ -127,6 +133,7 @@ class CalibrationSettings:
     n_candidates: int = 256
     record_draws: int = 0
     record_iterations: int = 2
+    record_slopes: bool = False
 
     def __post_init__(self) -> None:
         if self.n_walkers < 4 or self.n_walkers % 2:
@@ -138,6 +145,9 @@ class CalibrationSettings:
         if self.record_draws == 1 or self.record_draws < 0:
             raise InputError(f"--record-draws must be 0 (off) or at least 2, got "
                              f"{self.record_draws!r}")
+        if self.record_slopes and not self.record_draws:
+            raise InputError("--record-slopes needs --record-draws (the slopes are the "
+                             "record correction's)")
         if self.record_iterations < 1:
             raise InputError(f"`record_iterations` must be positive, got "
                              f"{self.record_iterations!r}")
@@ -312,6 +322,10 @@ def study_fit(kind: StudyKind, scene_text: str, scene_file: str, index: int, see
 #: streams) until no free parameter moves by more than this fraction of its least-squares
 #: standard error, at most ``CalibrationSettings.record_iterations`` times.
 RECORD_TOLERANCE_SD = 0.2
+#: With ``record_slopes``: each free parameter's step delta_j for the extraction's
+#: response, in standard errors of the fit it corrects (within the posterior's reach, and
+#: large enough that the simulated lines move beyond their common-noise jitter).
+RECORD_STEP_SD = 2.0
 
 
 def _record_corrected_fit(kind, peaks, scene, outcome, settings, sampler, seed: int,
@@ -332,18 +346,39 @@ def _record_corrected_fit(kind, peaks, scene, outcome, settings, sampler, seed: 
     corrections = 0
     for corrections in range(1, settings.record_iterations + 1):
         before = _free_optimum(outcome)
+        steps = _record_steps(outcome) if settings.record_slopes else None
         corrected = record_corrected_peaks(
             peaks, scene, outcome.problem, before, outcome.least_squares.assignment,
-            kind.scene_at, draws=settings.record_draws, seed=seed)
+            kind.scene_at, draws=settings.record_draws, seed=seed, steps=steps)
         outcome = run_fit(corrected.peaks, scene, directory / f"fit-corrected-{corrections}",
                           seed=seed, settings=sampler, n_candidates=settings.n_candidates)
         after = _free_optimum(outcome)
+        if steps is not None:
+            # the slopes carry the lines to the new optimum: correct again only where it
+            # left the range the slopes were measured over
+            if all(abs(after[name] - before[name]) <= steps[name] for name in steps):
+                break
+            continue
         stderr = outcome.least_squares.stderr
         moved = [abs(after[name] - before[name]) / stderr[name] for name in before
                  if stderr.get(name) and math.isfinite(stderr[name])]
         if moved and max(moved) <= RECORD_TOLERANCE_SD:
             break
     return outcome, corrections
+
+
+def _record_steps(outcome) -> dict[str, float]:
+    """The steps of the extraction's response: :data:`RECORD_STEP_SD` least-squares
+    standard errors of each free parameter (FitError without one)."""
+    stderr = outcome.least_squares.stderr
+    steps = {}
+    for parameter in outcome.problem.free:
+        error = stderr.get(parameter.name)
+        if not (error and math.isfinite(error) and error > 0):
+            raise FitError(f"the record correction's response needs the standard error of "
+                           f"{parameter.name}, and the least squares gave {error!r}")
+        steps[parameter.name] = RECORD_STEP_SD * float(error)
+    return steps
 
 
 def _free_optimum(outcome) -> dict[str, float]:
@@ -646,7 +681,8 @@ def study_description(scene_path: Path, scene_text: str, scene: Scene, problem: 
                      # (only when on: a study.json of uncorrected fits stays as it was)
                      **({"record_draws": settings.record_draws,
                          "record_iterations": settings.record_iterations}
-                        if settings.record_draws else {})},
+                        if settings.record_draws else {}),
+                     **({"record_slopes": True} if settings.record_slopes else {})},
         "fit_seed": "numpy SeedSequence([study_seed, index]); it spawns the truth draw, the "
                     "noise and the fit's seed",
     }

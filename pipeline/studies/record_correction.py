@@ -42,25 +42,57 @@ least-squares optimum theta_0, :func:`record_corrected_peaks`:
    spread chain scene); and, since d_i is an average of n_i noisy copies,
    s_i' = sqrt(rho_i') s_i sqrt(1 + 1 / n_i) (likewise t_i' from the widths).
 
-The moved lines then stand for the likelihood's lines with Gaussian errors of the stated
-sigmas: the likelihood's shape-misfit term (which widens spread lines for the same offset
-it cannot predict) is off for them (:func:`record_corrected`).
+5. gives the moved lines the law their sigmas are estimated with (a
+   :class:`monofit.formats.peaks.RecordModel` the moved peaks carry): each line's centre
+   and FWHM are jointly Student-t about the likelihood's, with nu_i = n_i - 1 degrees of
+   freedom (the predictive of a value whose scatter n_i copies estimate), their scales the
+   moved sigmas, their correlation r the copies' centre-FWHM correlation pooled over the
+   lines (:func:`_pooled_correlation`).
+
+Step 5 is measured, not assumed. At 16 truths of the spread chain scene (87 lines, M = 6,
+the correction taken at the truth) the data's lines sit (y_i - mean_m y_im) / s_i' from
+their copies with E z^2 = 1.52 in the centres and 1.82 in the FWHMs (a normal law's 1;
+kurtosis 5.3 in the centres), which a normal law covers 68 % / 91 % (centres) and
+54 % / 82 % (FWHMs) of the time and t with n_i - 1 degrees of freedom 71 % / 97 % and
+61 % / 97 %: the moderated ratio is no better known than n_i - 1 copies know it (the lines'
+ratios differ: 0.16 to 0.86 at one truth), so the moderation's prior degrees of freedom
+are not counted (Smyth's t has d_0 + n_i - 1: 71 % / 94 %, 56 % / 92 %). The centre and
+FWHM errors of a line are correlated (0.34 over those lines), those of different lines not
+significantly (0.09 +- 0.07).
+
+The moved lines stand for the likelihood's lines: its shape-misfit term (which widens
+spread lines for the same offset it cannot predict) is off for them
+(:func:`record_corrected`).
 
 This is the bootstrap's bias correction (Efron and Tibshirani 1993, ch. 10) at the
-peaks. The offsets hardly depend on where they are taken (0.02 MHz in the centres between
-theta_0 and the truth on a realisation of the spread chain scene), but the extraction's
-lines respond less to the parameters than the likelihood's do, so one correction at
-theta_0 leaves a fraction of the first fit's error (16-32 % of it in w on two
-realisations): the whole-chain study corrects again at the new optimum with the same seeds
+peaks, with the error law of a parametric bootstrap's few copies. The offsets hardly
+depend on where they are taken (0.02 MHz in the centres between theta_0 and the truth on a
+realisation of the spread chain scene), but one correction at theta_0 leaves a fraction of
+the first fit's error (16-32 % of it in w on two realisations): the whole-chain study
+corrects again at the new optimum with the same seeds
 (:func:`monofit.studies.calibration.study_fit`). It holds as far as the trace simulator is
 the measurement: on measured traces the correction is only as good as the scene's
 ``[measurement]`` and lab settings describe the instrument. Measured on the spread chain
-(docs/reports.md, "With the record correction") it removes the bias of w but its intervals
-are too narrow: the extraction's errors of these lines are heteroscedastic and
-heavy-tailed, beyond what M copies a line resolve.
+(docs/reports.md, "With the record correction") it removes the bias of w and calibrates the
+spread, while w's intervals stay some 1.2 times too narrow (95 % coverage 0.899).
+
+The extraction's response
+-------------------------
+With `steps` (``monofit calibrate --record-slopes``) the correction also measures how the
+extraction's lines follow the parameters: M datasets more per free parameter j, simulated
+with the same seeds at theta_0 + delta_j e_j (common random numbers), each copy paired with
+its own seed's copy at theta_0 (:func:`_paired`); the slope of line i is
+D_ij = (mean_m (y_im(theta_0 + delta_j) - y_im(theta_0)) - (f_b(theta_0 + delta_j) -
+f_b(theta_0))) / delta_j, what the extraction's line moves beyond the likelihood's, and
+the likelihood compares the data moved by sum_j D_ij (theta_j - theta_0j) with its lines
+(:meth:`monofit.inference.likelihood.PeakLikelihood.data_lines`), so that its posterior
+width follows the extraction's response G_ij = 1 + D_ij / J_ij (J_ij the likelihood's
+slope). Measured on realisations 2 and 10 of the spread chain: G = 0.96-1.07 in w (one
+line 1.6), 0.4-0.9 in the spread on realisation 10 (0.4-2.3 on 2, whose lines hardly move
+with it): w's response is the likelihood's, so the slopes are no remedy for w's intervals.
 
 Cost: M times the simulation and extraction of the scene's traces (about 1.5 s a trace),
-plus a fit, per correction.
+plus a fit, per correction; M times more per free parameter with the slopes.
 """
 from __future__ import annotations
 
@@ -73,19 +105,21 @@ import numpy as np
 
 from ..errors import FitError, InputError
 from ..extraction import ExtractionWarning
-from ..formats.peaks import Peaks
+from ..formats.peaks import Peaks, RecordModel
 from ..formats.scene import Scene
 from ..inference.likelihood import PeakLikelihood
 from ..inference.params import RECORD_CORRECTED_NOTE, FitProblem, record_corrected
-from ..inference.walkoff import record_walkoff_width_m
 from .synth_traces import made_through_traces, peaks_through_traces
 
-__all__ = ["MODERATION_DOF", "RECORD_CORRECTED_NOTE", "RecordCorrection",
+__all__ = ["MAX_CORRELATION", "MODERATION_DOF", "RECORD_CORRECTED_NOTE", "RecordCorrection",
            "record_corrected", "record_corrected_peaks"]
 
 #: The prior degrees of freedom d_0 of each line's ratio of scatter to stated sigma: the
 #: weight of the dataset's pooled ratio against the line's own copies (module docstring).
 MODERATION_DOF = 4.0
+#: The largest size of r, the centre-FWHM correlation the moved lines get (a pooled estimate
+#: from a few copies; +-1 would make a line's two errors one).
+MAX_CORRELATION = 0.9
 
 
 @dataclass(frozen=True)
@@ -105,6 +139,15 @@ class RecordCorrection:
         sqrt(1 + 1 / n_i)); 1 where a line was not corrected.
     draws : int
         M.
+    model : RecordModel
+        How the likelihood compares the moved lines (the moved peaks carry it): each
+        corrected line's Student-t degrees of freedom n_i - 1 (``inf``: a line left alone),
+        the pooled centre-FWHM correlation (0 for a line left alone or whose width was not
+        moved) and, with `steps`, the extraction's response beyond the likelihood's, D.
+    response : dict of str to ndarray, shape (n_peaks,)
+        With `steps`: per parameter, each line's G = 1 + D_ij / J_ij (J_ij the likelihood's
+        slope of the line's branch), NaN where the line has no slope or its branch does not
+        move by a tenth of its sigma over the step.
     """
 
     peaks: Peaks
@@ -114,6 +157,8 @@ class RecordCorrection:
     sigma_ratio: np.ndarray
     fwhm_sigma_ratio: np.ndarray
     draws: int
+    model: RecordModel
+    response: dict | None = None
 
 
 def _moderated_ratio(squares: np.ndarray, variance: np.ndarray,
@@ -129,10 +174,30 @@ def _moderated_ratio(squares: np.ndarray, variance: np.ndarray,
 def _model_lines(problem: FitProblem, peaks: Peaks, scene: Scene, u: np.ndarray):
     """The likelihood's line centres and modelled FWHMs (Hz), shape (n_peaks, n_max), at
     sampling-space point `u` (the record's widths: walk-off, spread; no shape misfit)."""
-    likelihood = PeakLikelihood(problem, peaks, visibility=scene.visibility,
-                                walkoff_width_m=record_walkoff_width_m(scene.measurement))
+    likelihood = PeakLikelihood.of_scene(problem, peaks, scene)
     terms = likelihood.terms(np.asarray(u, dtype=float)[None, :])
     return terms.f_model_Hz[0], 2.0 * terms.halfwidth_model_Hz[0]
+
+
+def _pooled_correlation(copies: np.ndarray, mean: np.ndarray) -> float:
+    """The correlation of the copies' centre and FWHM deviations from their line's means,
+    each line's deviations in units of their own RMS, pooled over the lines (`copies`
+    (n_lines, M, 4) with NaN where a dataset has no copy, `mean` (n_lines, 4)); clipped to
+    +-:data:`MAX_CORRELATION`, 0 without two copies of any line."""
+    d_f = copies[:, :, 0] - mean[:, None, 0]
+    d_w = copies[:, :, 1] - mean[:, None, 1]
+    have = np.isfinite(d_f) & np.isfinite(d_w)
+    d_f, d_w = np.where(have, d_f, 0.0), np.where(have, d_w, 0.0)
+    scale_f = np.sqrt(np.sum(d_f**2, axis=1))
+    scale_w = np.sqrt(np.sum(d_w**2, axis=1))
+    lines = (np.sum(have, axis=1) >= 2) & (scale_f > 0) & (scale_w > 0)
+    if not lines.any():
+        return 0.0
+    dof = np.sum(have[lines], axis=1) - 1.0
+    per_line = (np.sum(d_f[lines] * d_w[lines], axis=1)
+                / (scale_f[lines] * scale_w[lines]))
+    r = float(np.sum(dof * per_line) / np.sum(dof))
+    return float(np.clip(r, -MAX_CORRELATION, MAX_CORRELATION))
 
 
 def _line_counts(k: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -183,9 +248,40 @@ def _nearest(peaks: Peaks, simulated: list[Peaks]) -> np.ndarray:
     return out
 
 
+def _paired(base: np.ndarray, base_sets: list[Peaks], shifted: list[Peaks], k: np.ndarray,
+            shift: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """Per data line and seed (n_peaks, M, 2): the line (f, FWHM) of the dataset simulated
+    at the stepped parameters with the same seed nearest to that seed's copy `base` moved
+    by the likelihood's `shift` of the line, within `reach`, where that dataset kept as
+    many lines at the wavenumber as the seed's dataset at theta_0 did; NaN elsewhere."""
+    out = np.full(base.shape[:2] + (2,), np.nan)
+    for m, (before, after) in enumerate(zip(base_sets, shifted)):
+        k_b = np.asarray(before.k_rad_per_m, float)
+        k_a = np.asarray(after.k_rad_per_m, float)
+        f_a = np.asarray(after.f_Hz, float)
+        same_count = _line_counts(k_a, k) == _line_counts(k_b, k)
+        for i in np.flatnonzero(np.isfinite(base[:, m, 0]) & same_count):
+            here = np.flatnonzero(np.isclose(k_a, k[i], rtol=1e-9, atol=0.0))
+            if here.size == 0:
+                continue
+            target = base[i, m, 0] + shift[i]
+            j = int(here[np.argmin(np.abs(f_a[here] - target))])
+            if abs(f_a[j] - target) <= reach[i]:
+                out[i, m] = (f_a[j], after.fwhm_Hz[j])
+    return out
+
+
+def _stepped(parameter, value: float, step: float) -> float:
+    """`value` + `step`, or `value` - `step` where that leaves the prior's bounds."""
+    low, high = parameter.u_bounds
+    up = value + step
+    return up if low <= parameter.to_u(up) <= high else value - step
+
+
 def record_corrected_peaks(peaks: Peaks, scene: Scene, problem: FitProblem,
                            optimum: Mapping[str, float], assignment: np.ndarray,
-                           truth_scene, draws: int = 4, seed: int = 0) -> RecordCorrection:
+                           truth_scene, draws: int = 4, seed: int = 0,
+                           steps: Mapping[str, float] | None = None) -> RecordCorrection:
     """`peaks` moved to the likelihood's lines by M = `draws` simulated datasets at the
     optimum (module docstring).
 
@@ -210,12 +306,19 @@ def record_corrected_peaks(peaks: Peaks, scene: Scene, problem: FitProblem,
         M >= 2 (the scatter needs two copies).
     seed : int
         Seeds the M noise streams (``SeedSequence(seed).spawn(M)``).
+    steps : mapping of str to float, or None
+        With a step delta_j > 0 (its unit) per free parameter: the extraction's response
+        is measured too (module docstring, "The extraction's response"), by M datasets
+        simulated with the same seeds at theta_0 + delta_j e_j for each j (at
+        theta_0 - delta_j e_j where that leaves the prior), and the moved peaks carry it as
+        the slopes of their :class:`monofit.formats.peaks.RecordModel`. None: offsets
+        only.
 
     Raises
     ------
     InputError
         `draws` < 2; the peaks are not trace-made or have no sigmas or widths; already
-        corrected.
+        corrected; a step is not positive and finite or names no free parameter.
     FitError
         No line of the data is found twice in the simulated datasets on a branch.
     """
@@ -230,11 +333,23 @@ def record_corrected_peaks(peaks: Peaks, scene: Scene, problem: FitProblem,
                          "fwhm_sigma_Hz columns (an extraction gives them)")
     if record_corrected(peaks):
         raise InputError("these peaks are already record-corrected")
-    made = truth_scene(scene, problem, dict(optimum))
+    free = {p.name: p for p in problem.free}
+    for name, step in (steps or {}).items():
+        if name not in free:
+            raise InputError(f"record-correction step for {name!r}: not a free parameter "
+                             f"(free: {', '.join(free)})")
+        if not (math.isfinite(step) and step > 0):
+            raise InputError(f"record-correction step for {name!r} must be positive and "
+                             f"finite, got {step!r}")
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(int(seed)).spawn(draws)]
-    with warnings.catch_warnings():  # (the simulated datasets' lines are only averaged)
-        warnings.simplefilter("ignore", ExtractionWarning)
-        simulated = [peaks_through_traces(made, seed=s)[0] for s in seeds]
+
+    def simulate(values):
+        made = truth_scene(scene, problem, dict(values))
+        with warnings.catch_warnings():  # (the simulated datasets' lines are only averaged)
+            warnings.simplefilter("ignore", ExtractionWarning)
+            return [peaks_through_traces(made, seed=s)[0] for s in seeds]
+
+    simulated = simulate(optimum)
     copies = _copies(peaks, simulated)
     u = np.array([p.to_u(optimum[p.name]) for p in problem.free])
     f_model, fwhm_model = _model_lines(problem, peaks, scene, u)
@@ -274,18 +389,61 @@ def record_corrected_peaks(peaks: Peaks, scene: Scene, problem: FitProblem,
     narrow = fwhm_new <= 0
     fwhm_new = np.where(narrow, peaks.fwhm_Hz, fwhm_new)
     fwhm_offset = np.where(narrow, 0.0, fwhm_offset)
+    sigma_new = np.asarray(peaks.sigma_Hz, float) * sigma_ratio * inflation
+    dof = np.where(usable, np.maximum(matched - 1, 1), np.inf).astype(float)
+    pooled_r = _pooled_correlation(copies[usable], mean[usable])
+    correlation = np.where(usable & ~narrow, pooled_r, 0.0)
+    slopes: tuple = ()
+    response = None
+    slope_note = ""
+    if steps:
+        k = np.asarray(peaks.k_rad_per_m, dtype=float)
+        reach = np.maximum(0.5 * np.asarray(peaks.fwhm_Hz, dtype=float),
+                           5.0 * np.asarray(peaks.sigma_Hz, dtype=float))
+        f_slope, fwhm_slope, response, reference = {}, {}, {}, {}
+        for name, parameter in free.items():
+            if name not in steps:
+                continue
+            at = dict(optimum)
+            at[name] = _stepped(parameter, float(optimum[name]), float(steps[name]))
+            delta = at[name] - float(optimum[name])
+            u_at = np.array([p.to_u(at[p.name]) for p in problem.free])
+            f_at, fwhm_at = _model_lines(problem, peaks, scene, u_at)
+            shift = np.where(usable, f_at[rows, branch] - f_b, 0.0)
+            shift_fwhm = np.where(usable, fwhm_at[rows, branch] - w_b, 0.0)
+            pairs = _paired(copies, simulated, simulate(at), k, shift, reach)
+            moved_f = pairs[:, :, 0] - copies[:, :, 0]
+            moved_fwhm = pairs[:, :, 1] - copies[:, :, 1]
+            counted = np.sum(np.isfinite(moved_f), axis=1)
+            sloped = usable & (counted >= 2) & np.isfinite(shift) & np.isfinite(shift_fwhm)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # (rows without pairs)
+                d_f = (np.nanmean(moved_f, axis=1) - shift) / delta
+                d_fwhm = (np.nanmean(moved_fwhm, axis=1) - shift_fwhm) / delta
+            f_slope[name] = np.where(sloped, d_f, 0.0)
+            fwhm_slope[name] = np.where(sloped & ~narrow, d_fwhm, 0.0)
+            reference[name] = float(optimum[name])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                felt = sloped & (np.abs(shift) >= 0.1 * sigma_new)
+                response[name] = np.where(felt, 1.0 + f_slope[name] * delta / shift, np.nan)
+        slopes = (reference, f_slope, fwhm_slope)
+        slope_note = "; " + "; ".join(
+            f"response to {name} (step {steps[name]:.3g}) "
+            f"{_ratios(response[name][np.isfinite(response[name])])} of the likelihood's"
+            for name in f_slope)
+    model = RecordModel(dof, correlation, *slopes)
     note = (f"{RECORD_CORRECTED_NOTE} {int(np.sum(usable))} of {n} lines moved to the "
             f"likelihood's lines by {draws} datasets simulated at the least-squares optimum "
             f"({', '.join(f'{k} = {v:.6g}' for k, v in optimum.items())}); sigmas scaled "
             f"to the simulated scatter (ratios {_ratios(sigma_ratio[usable])} in f, "
-            f"{_ratios(fwhm_sigma_ratio[usable])} in FWHM)")
-    moved = replace(peaks, f_Hz=f_new, fwhm_Hz=fwhm_new,
-                    sigma_Hz=np.asarray(peaks.sigma_Hz, float) * sigma_ratio * inflation,
+            f"{_ratios(fwhm_sigma_ratio[usable])} in FWHM), Student-t with n - 1 degrees "
+            f"of freedom, centre and FWHM correlated by {pooled_r:+.2f}{slope_note}")
+    moved = replace(peaks, f_Hz=f_new, fwhm_Hz=fwhm_new, sigma_Hz=sigma_new,
                     fwhm_sigma_Hz=(np.asarray(peaks.fwhm_sigma_Hz, float) * fwhm_sigma_ratio
                                    * inflation),
-                    notes=(*peaks.notes, note))
+                    notes=(*peaks.notes, note), record_model=model)
     return RecordCorrection(moved, offset, fwhm_offset, matched, sigma_ratio,
-                            fwhm_sigma_ratio, int(draws))
+                            fwhm_sigma_ratio, int(draws), model, response)
 
 
 def _ratios(values: np.ndarray) -> str:
