@@ -333,13 +333,13 @@ def _record_corrected_fit(kind, peaks, scene, outcome, settings, sampler, seed: 
     """The fit of `peaks` record-corrected at the optimum of `outcome`, iterated to its
     fixed point (returns the last outcome and the number of corrections).
 
-    One correction at the first fit's optimum theta_0 leaves (1 - G)(theta_0 - theta) of
-    the first fit's error, G the extraction's response to the parameters relative to the
-    likelihood's: measured on the spread chain scene 0.16-0.32 of it, as large as the
-    corrected sd. Each correction is made at the last fit's optimum with the same noise
-    seeds (common random numbers: the simulated lines a smooth function of theta), so the
-    iteration converges to the theta whose simulated extraction means match the data (the
-    error contracts by 1 - G each time)."""
+    One correction at the first fit's optimum theta_0 leaves a fraction of the first fit's
+    error (measured on the spread chain scene 0.16-0.32 of it in w, as large as the
+    corrected sd). Each correction is made at the last fit's optimum with the same noise
+    seeds (common random numbers: the simulated lines a smooth function of theta), towards
+    the theta whose simulated extraction means match the data. With ``record_slopes`` the
+    lines follow the parameters by the measured response, and a fit is corrected again only
+    where its optimum left the range of the steps."""
     from ..inference.workflow import run_fit
     from .record_correction import record_corrected_peaks
 

@@ -221,14 +221,20 @@ def _copies(peaks: Peaks, simulated: list[Peaks]) -> np.ndarray:
     return out
 
 
+def _reach(peaks: Peaks) -> np.ndarray:
+    """How far (Hz) from each data line a simulated line may lie and still be its copy:
+    max(FWHM / 2, 5 sigma)."""
+    return np.maximum(0.5 * np.asarray(peaks.fwhm_Hz, dtype=float),
+                      5.0 * np.asarray(peaks.sigma_Hz, dtype=float))
+
+
 def _nearest(peaks: Peaks, simulated: list[Peaks]) -> np.ndarray:
     """:func:`_copies` without the condition on the line count."""
     n = len(peaks.f_Hz)
     out = np.full((n, len(simulated), 4), np.nan)
     k = np.asarray(peaks.k_rad_per_m, dtype=float)
     f = np.asarray(peaks.f_Hz, dtype=float)
-    reach = np.maximum(0.5 * np.asarray(peaks.fwhm_Hz, dtype=float),
-                       5.0 * np.asarray(peaks.sigma_Hz, dtype=float))
+    reach = _reach(peaks)
     for m, other in enumerate(simulated):
         k_m = np.asarray(other.k_rad_per_m, dtype=float)
         f_m = np.asarray(other.f_Hz, dtype=float)
@@ -398,8 +404,7 @@ def record_corrected_peaks(peaks: Peaks, scene: Scene, problem: FitProblem,
     slope_note = ""
     if steps:
         k = np.asarray(peaks.k_rad_per_m, dtype=float)
-        reach = np.maximum(0.5 * np.asarray(peaks.fwhm_Hz, dtype=float),
-                           5.0 * np.asarray(peaks.sigma_Hz, dtype=float))
+        reach = _reach(peaks)
         f_slope, fwhm_slope, response, reference = {}, {}, {}, {}
         for name, parameter in free.items():
             if name not in steps:

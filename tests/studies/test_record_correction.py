@@ -260,36 +260,45 @@ def test_one_record_corrected_chain_fit():
     assert row["work_of_adhesion_J_m2.in95"]
 
 
-def test_the_correction_is_repeated_until_the_optimum_stays(monkeypatch, tmp_path):
-    """`_record_corrected_fit` corrects at each new optimum with the same seed: it stops
-    once no parameter moves by more than 0.2 of its standard error, and after
-    `record_iterations` corrections whatever happens (the fits and corrections faked)."""
+def _iterate(monkeypatch, tmp_path, optima, settings, stderr=1.0):
+    """`_record_corrected_fit` with its fits and corrections faked: the fits' optima are
+    `optima` in turn (one free parameter w; the first fit's standard error `stderr`, the
+    others' 1). Returns the last optimum, the number of corrections and each correction's
+    (optimum, draws, seed, steps)."""
     from types import SimpleNamespace
 
     from monofit.inference import workflow
     from monofit.studies import calibration
 
-    def outcome(value):
+    def outcome(value, error=1.0):
         return SimpleNamespace(
             problem=SimpleNamespace(free=(SimpleNamespace(name="w"),)),
-            least_squares=SimpleNamespace(values={"w": value}, stderr={"w": 1.0},
+            least_squares=SimpleNamespace(values={"w": value}, stderr={"w": error},
                                           assignment=np.zeros(3, dtype=int)))
 
+    calls = []
+
+    def correct(peaks, scene, problem, optimum, assignment, scene_at, draws, seed,
+                steps=None):
+        calls.append((dict(optimum), draws, seed, steps))
+        return SimpleNamespace(peaks=f"moved at {optimum['w']}")
+
+    fits = iter(optima[1:])
+    monkeypatch.setattr(rc, "record_corrected_peaks", correct)
+    monkeypatch.setattr(workflow, "run_fit", lambda *a, **k: outcome(next(fits)))
+    last, count = calibration._record_corrected_fit(
+        CHAIN_STUDY, "peaks", "scene", outcome(optima[0], stderr), settings, None, 7, tmp_path)
+    return last.least_squares.values["w"], count, calls
+
+
+def test_the_correction_is_repeated_until_the_optimum_stays(monkeypatch, tmp_path):
+    """`_record_corrected_fit` corrects at each new optimum with the same seed: it stops
+    once no parameter moves by more than 0.2 of its standard error, and after
+    `record_iterations` corrections whatever happens (the fits and corrections faked)."""
+
     def run(optima):
-        calls = []
-
-        def correct(peaks, scene, problem, optimum, assignment, scene_at, draws, seed,
-                    steps=None):
-            calls.append((dict(optimum), draws, seed, steps))
-            return SimpleNamespace(peaks=f"moved at {optimum['w']}")
-
-        fits = iter(optima[1:])
-        monkeypatch.setattr(rc, "record_corrected_peaks", correct)
-        monkeypatch.setattr(workflow, "run_fit", lambda *a, **k: outcome(next(fits)))
-        settings = CalibrationSettings(record_draws=3, record_iterations=3)
-        last, count = calibration._record_corrected_fit(
-            CHAIN_STUDY, "peaks", "scene", outcome(optima[0]), settings, None, 7, tmp_path)
-        return last.least_squares.values["w"], count, calls
+        return _iterate(monkeypatch, tmp_path, optima,
+                        CalibrationSettings(record_draws=3, record_iterations=3))
 
     # moves 5, then 0.5, then 0.1 of its sd: three corrections, the last one kept
     value, count, calls = run([0.0, 5.0, 5.5, 5.6])
@@ -514,35 +523,14 @@ def test_with_slopes_the_correction_repeats_only_where_the_optimum_left_the_step
         monkeypatch, tmp_path):
     """With ``record_slopes`` each correction steps 2 standard errors; the fit is corrected
     again only when its optimum moved by more than the step (the fits faked)."""
-    from types import SimpleNamespace
-
     from monofit.errors import FitError
-    from monofit.inference import workflow
     from monofit.studies import calibration
 
-    def outcome(value, stderr=1.0):
-        return SimpleNamespace(
-            problem=SimpleNamespace(free=(SimpleNamespace(name="w"),)),
-            least_squares=SimpleNamespace(values={"w": value}, stderr={"w": stderr},
-                                          assignment=np.zeros(3, dtype=int)))
-
     def run(optima, stderr=1.0):
-        calls = []
-
-        def correct(peaks, scene, problem, optimum, assignment, scene_at, draws, seed,
-                    steps=None):
-            calls.append(steps)
-            return SimpleNamespace(peaks="moved")
-
-        fits = iter(optima[1:])
-        monkeypatch.setattr(rc, "record_corrected_peaks", correct)
-        monkeypatch.setattr(workflow, "run_fit", lambda *a, **k: outcome(next(fits)))
         settings = CalibrationSettings(record_draws=3, record_iterations=3,
                                        record_slopes=True)
-        last, count = calibration._record_corrected_fit(
-            CHAIN_STUDY, "peaks", "scene", outcome(optima[0], stderr), settings, None, 7,
-            tmp_path)
-        return last.least_squares.values["w"], count, calls
+        value, count, calls = _iterate(monkeypatch, tmp_path, optima, settings, stderr)
+        return value, count, [c[3] for c in calls]
 
     assert calibration.RECORD_STEP_SD == 2.0
     assert run([0.0, 1.5, 99.0]) == (1.5, 1, [{"w": 2.0}])      # within the step: once
