@@ -691,3 +691,52 @@ def test_the_calibration_page_says_how_the_peaks_were_corrected():
     assert "--record-draws 6" in repr(plain) and "--record-slopes" not in repr(plain)
     assert "--record-draws 6 --record-slopes" in repr(with_slopes)
     assert page._correction_words({"settings": {}}) == ()
+
+
+def _common_shift_coverage(moderated, rng, n_sets=2000, draws=6):
+    """68 % and 95 % coverage of a common shift mu = 0 of five lines, each line's error
+    normal with a true ratio of scatter to stated variance about 0.07 (log-normal over
+    lines, sd 0.6 in ln rho), its sigma moderated by `moderated(squares, variance, dof)`
+    from `draws` copies; a sixth line, the Rayleigh-like one, has 40 times their stated
+    variance and a ratio of 0.012 and informs the sigmas only. The posterior of mu is the
+    product of the five lines' Student-t laws (draws - 1 degrees of freedom) on a grid, as
+    the likelihood compares moved lines."""
+    grid = np.linspace(-6.0, 6.0, 2401) * math.sqrt(0.07)
+    stated = np.array([1.0] * 5 + [math.sqrt(40.0)])
+    covered = np.zeros((n_sets, 2), dtype=bool)
+    nu = draws - 1.0
+    for i in range(n_sets):
+        ratio = np.append(0.07 * np.exp(0.6 * rng.standard_normal(5)), 0.012)
+        scatter = np.sqrt(ratio) * stated
+        copies = rng.standard_normal((6, draws)) * scatter[:, None]
+        squares = np.sum((copies - copies.mean(axis=1, keepdims=True)) ** 2, axis=1)
+        sigma = (moderated(squares, stated**2, np.full(6, nu)) * stated
+                 * math.sqrt(1 + 1 / draws))[:5]
+        error = rng.standard_normal(5) * scatter[:5] - copies[:5].mean(axis=1)
+        log_post = np.sum(stats.t.logpdf((error[None, :] - grid[:, None]) / sigma, nu), axis=1)
+        cdf = np.cumsum(np.exp(log_post - log_post.max()))
+        cdf /= cdf[-1]
+        q = grid[np.searchsorted(cdf, [0.025, 0.16, 0.84, 0.975])]
+        covered[i] = (q[1] < 0 < q[2], q[0] < 0 < q[3])
+    return covered.mean(axis=0)
+
+
+def test_moderated_sigmas_give_lines_a_calibrated_common_shift():
+    """Seeded Monte Carlo (a simulator of its own, not the trace simulator) of the
+    mechanism that made the spread chain's w intervals too narrow: with the typical ratio
+    pooled by degrees of freedom the common shift's intervals cover 68 % / 95 % (to 4
+    binomial sd of 2000 sets; measured 0.70 / 0.95); with the summed-squares pool, which
+    the sixth line's sigma decides, less than 65 % / 92 % (measured 0.63 / 0.90, as the
+    spread chain study's w with that pool: 0.58 / 0.90)."""
+    rng = np.random.default_rng(2026)
+    now = _common_shift_coverage(rc._moderated_ratio, rng)
+    assert abs(now[0] - 0.68) < 4 * math.sqrt(0.68 * 0.32 / 2000)
+    assert abs(now[1] - 0.95) < 4 * math.sqrt(0.95 * 0.05 / 2000)
+
+    def summed_squares(squares, variance, dof):
+        pooled = np.sum(squares) / np.sum(dof * variance)
+        own = squares / (dof * variance)
+        return np.sqrt((rc.MODERATION_DOF * pooled + dof * own) / (rc.MODERATION_DOF + dof))
+
+    before = _common_shift_coverage(summed_squares, np.random.default_rng(2026))
+    assert before[1] < 0.92 and before[0] < 0.65
