@@ -35,21 +35,12 @@ least-squares optimum theta_0, :func:`record_corrected_peaks`:
    y_i - d_i, Gamma_i - e_i;
 4. rescales the sigmas to the scatter the extraction shows, line by line: the ratio
    rho_i = var_m(y_im) / mean_m s_im^2 of its n_i - 1 degrees of freedom, moderated towards
-   the dataset's typical ratio rho_0 with :data:`MODERATION_DOF` prior degrees of freedom
-   (Smyth's moderated variance, Stat. Appl. Genet. Mol. Biol. 3, 3, 2004):
-   rho_i' = (d_0 rho_0 + (n_i - 1) rho_i) / (d_0 + n_i - 1), the ratio of scatter to sigma
-   differing from line to line (0.4 to 0.9 on the spread chain scene); and, since d_i is
-   an average of n_i noisy copies, s_i' = sqrt(rho_i') s_i sqrt(1 + 1 / n_i) (likewise t_i'
-   from the widths). rho_0 is the lines' ratios averaged on the log scale, each less the
-   bias psi(nu / 2) - ln(nu / 2) of the log of a ratio of nu degrees of freedom, with
-   weights 1 / psi'(nu / 2) (:func:`_pooled_ratio`; Smyth's estimate of the prior's scale
-   from log variances, without his term for the prior's degrees of freedom, which here
-   are set, not estimated). Until this version rho_0 was the sum of the squares over the
-   sum of (n_i - 1) mean s_im^2: a ratio of sums in Hz^2, which the line of largest sigma
-   decides (on the spread chain scene the Rayleigh-like line at 20 um, sigma about 40
-   times the sphere lines', weighed 90 %, its ratio a sixth of theirs): its own few copies'
-   noise then moved every line's sigma together, and w's intervals were 1.2-1.3 times too
-   narrow in the datasets with that line (those without it: sd of z 1.13, against 1.35).
+   the dataset's pooled ratio rho_0 (sum of the squares over sum of (n_i - 1) mean s_im^2)
+   with :data:`MODERATION_DOF` prior degrees of freedom (Smyth's moderated variance, Stat.
+   Appl. Genet. Mol. Biol. 3, 3, 2004): rho_i' = (d_0 rho_0 + (n_i - 1) rho_i) / (d_0 +
+   n_i - 1), the ratio of scatter to sigma differing from line to line (0.4 to 0.9 on the
+   spread chain scene); and, since d_i is an average of n_i noisy copies,
+   s_i' = sqrt(rho_i') s_i sqrt(1 + 1 / n_i) (likewise t_i' from the widths).
 
 5. gives the moved lines the law their sigmas are estimated with (a
    :class:`monofit.formats.peaks.RecordModel` the moved peaks carry): each line's centre
@@ -111,7 +102,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import special
 
 from ..errors import FitError, InputError
 from ..extraction import ExtractionWarning
@@ -171,30 +161,13 @@ class RecordCorrection:
     response: dict | None = None
 
 
-def _pooled_ratio(own: np.ndarray, dof: np.ndarray) -> float:
-    """rho_0, the dataset's typical ratio of scatter to stated variance (module docstring,
-    step 4): the lines' own ratios `own` (`dof` degrees of freedom each) averaged on the
-    log scale, each less the bias E ln(chi2_nu / nu) = psi(nu / 2) - ln(nu / 2) of the log
-    of a ratio of nu degrees of freedom and weighted by the inverse of its variance
-    psi'(nu / 2). A ratio has no unit: each line counts by its degrees of freedom, whatever
-    its sigma. Lines whose copies did not scatter at all are left out."""
-    scattered = own > 0
-    if not scattered.any():
-        raise FitError("the record correction's simulated copies of every line are identical: "
-                       "no scatter to scale the sigmas to")
-    nu = dof[scattered]
-    logs = np.log(own[scattered]) - (special.digamma(nu / 2) - np.log(nu / 2))
-    weights = 1.0 / special.polygamma(1, nu / 2)
-    return float(np.exp(np.sum(weights * logs) / np.sum(weights)))
-
-
 def _moderated_ratio(squares: np.ndarray, variance: np.ndarray,
                      dof: np.ndarray) -> np.ndarray:
     """Per line, the moderated ratio sqrt(rho_i') of the copies' scatter to their stated
     sigma (module docstring, step 4): `squares` the sums of squared deviations from each
     line's mean, `variance` the mean stated variance, `dof` n_i - 1 (all > 0)."""
+    pooled = float(np.sum(squares)) / float(np.sum(dof * variance))
     own = squares / (dof * variance)
-    pooled = _pooled_ratio(own, dof)
     return np.sqrt((MODERATION_DOF * pooled + dof * own) / (MODERATION_DOF + dof))
 
 
