@@ -62,9 +62,20 @@ def _posterior_words(study: dict) -> str:
             "parameters, else importance sampling or emcee with ")
 
 
-def _command_blocks(summary, study: dict) -> list:
+def _default_folder(study: dict) -> str:
+    """The folder ``monofit calibrate --chain`` gives a study without ``--out``
+    (``monofit.cli._calibration_folder``)."""
+    settings = study["settings"]
+    tail = ("-chain-sloped" if settings.get("record_slopes") else "-chain-corrected"
+            ) if settings.get("record_draws") else "-chain"
+    return f"{study.get('scene')}{tail}"
+
+
+def _command_blocks(summary, study: dict, out_dir: Path | None = None) -> list:
     """The command that makes (and resumes) a whole-chain study's page, for its README; the
-    peaks-level page is left as it was."""
+    peaks-level page is left as it was. A study in a folder other than the default one
+    (`out_dir`) is named with ``--out`` (as ``reports/calibration/NAME`` when it lies in a
+    folder ``calibration``), which resuming it needs."""
     if study.get("kind") != "chain":
         return []
     n = summary.n_fits + summary.n_failed
@@ -76,6 +87,10 @@ def _command_blocks(summary, study: dict) -> list:
         command += f" --record-draws {settings['record_draws']}"
     if settings.get("record_slopes"):
         command += " --record-slopes"
+    if out_dir is not None and Path(out_dir).name != _default_folder(study):
+        out = Path(out_dir)
+        command += (f" --out reports/calibration/{out.name}" if out.parent.name == "calibration"
+                    else f" --out {out}")
     return [Paragraph(("Made by ", Code(command), " from the repository's root (rerun it to "
                        "resume; a larger --n extends the study)."))]
 
@@ -184,7 +199,7 @@ def write_calibration_report(summary, study: dict, out_dir: str | Path, batch=No
             f"among {settings['n_draws']} posterior draws is uniform. Fit i's seed is "
             f"SeedSequence([{study['study_seed']}, i]); the table "), Code(TABLE_FILE),
             " has one row per fit, written as it finished (the study resumes from it).")),
-        *_command_blocks(summary, study),
+        *_command_blocks(summary, study, out_dir),
         Heading("Verdict"),
         Paragraph(summary.verdict() + (
             " Criterion: |coverage - nominal| <= 2 sqrt(nominal (1 - nominal) / n); the "

@@ -6,6 +6,7 @@ the study option and the CLI's refusals. A real correction runs in the slow tier
 (test_one_record_corrected_chain_fit)."""
 import math
 from dataclasses import replace
+from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
@@ -640,4 +641,14 @@ def test_the_calibration_page_says_how_the_peaks_were_corrected():
     with_slopes, = page._command_blocks(summary, sloped)
     assert "--record-draws 6" in repr(plain) and "--record-slopes" not in repr(plain)
     assert "--record-draws 6 --record-slopes" in repr(with_slopes)
+    # a study outside its default folder is named with --out (resuming it needs it)
+    named = {**study, "scene": "s"}
+    home = Path("/x/reports/calibration")
+    at_home, = page._command_blocks(summary, named, home / "s-chain-corrected")
+    elsewhere, = page._command_blocks(summary, named, home / "s-chain-corrected-12")
+    assert "--out" not in repr(at_home) and "--out" not in repr(plain)
+    assert repr(elsewhere).count("--out reports/calibration/s-chain-corrected-12") == 1
+    sloped_home, = page._command_blocks(summary, {**sloped, "scene": "s"},
+                                        home / "s-chain-sloped")
+    assert "--out" not in repr(sloped_home)
     assert page._correction_words({"settings": {}}) == ()
