@@ -243,8 +243,9 @@ def test_the_page_says_the_data_went_through_traces_and_extraction(tmp_path):
     page = (tmp_path / "README.md").read_text(encoding="utf-8")
     assert "lab traces" in page and "went through the extraction" in page
     assert "as `monofit synth` does" not in page
+    # (a page outside the study's default folder names the folder it resumes from)
     assert ("`monofit calibrate " + str(SCENE_FILE) + " --chain --n 40 --seed 1 --walkers 16 "
-            "--max-steps 4000`") in page
+            f"--max-steps 4000 --out {tmp_path}`") in page
     periods = study["grating_periods_m"]
     assert_allclose(periods, [2e-6, 4e-6, 8e-6, 14e-6, 20e-6], rtol=1e-12)
 
