@@ -1248,14 +1248,11 @@ def _study_done(batch, summary, page: Path, task: str) -> None:
 
 def _calibration_folder(scene, chain: bool, record_draws: int = 0,
                         record_slopes: bool = False) -> str:
-    """The default folder name of a calibration study of `scene`: its slug, with ``-chain``
-    for a study through the whole chain (``-chain-corrected`` with the record
-    correction, ``-chain-sloped`` with its slopes too)."""
-    if not chain:
-        return scene.slug
-    if record_draws:
-        return f"{scene.slug}-chain-sloped" if record_slopes else f"{scene.slug}-chain-corrected"
-    return f"{scene.slug}-chain"
+    """The default folder name of a calibration study of `scene`
+    (:func:`monofit.reporting.calibration_page.calibration_folder`)."""
+    from .reporting.calibration_page import calibration_folder
+
+    return calibration_folder(scene.name, chain, record_draws, record_slopes)
 
 
 def _run_examples(args: argparse.Namespace) -> None:

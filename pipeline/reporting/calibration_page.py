@@ -9,12 +9,13 @@ from pathlib import Path
 import numpy as np
 
 from ..formats.files import write_json, write_text
+from ..formats.paths import slug
 from .document import Code, Figure, Heading, Paragraph, Table, to_html, to_markdown
 from .figure_files import write_figure
 from .page_cells import PROBABILITY_DIGITS, TIME_DIGITS, number
 from .scene_page import PAGE_HTML, PAGE_MARKDOWN, PAGE_VECTOR_FORMAT, with_vector_links
 
-__all__ = ["write_calibration_report"]
+__all__ = ["calibration_folder", "write_calibration_report"]
 
 #: Rounding of the coverage table's columns: the fractions by their binomial standard error.
 _BY_STDERR = ("fraction", "ci95_low", "ci95_high")
@@ -62,13 +63,17 @@ def _posterior_words(study: dict) -> str:
             "parameters, else importance sampling or emcee with ")
 
 
-def _default_folder(study: dict) -> str:
-    """The folder ``monofit calibrate --chain`` gives a study without ``--out``
-    (``monofit.cli._calibration_folder``)."""
-    settings = study["settings"]
-    tail = ("-chain-sloped" if settings.get("record_slopes") else "-chain-corrected"
-            ) if settings.get("record_draws") else "-chain"
-    return f"{study.get('scene')}{tail}"
+def calibration_folder(name: str, chain: bool, record_draws: int = 0,
+                       record_slopes: bool = False) -> str:
+    """The default folder name of a calibration study of the scene named `name`
+    (``monofit calibrate`` without ``--out``): its slug, with ``-chain`` for a study
+    through the whole chain (``-chain-corrected`` with the record correction,
+    ``-chain-sloped`` with its slopes too)."""
+    if not chain:
+        return slug(name)
+    if record_draws:
+        return f"{slug(name)}-chain-sloped" if record_slopes else f"{slug(name)}-chain-corrected"
+    return f"{slug(name)}-chain"
 
 
 def _command_blocks(summary, study: dict, out_dir: Path | None = None) -> list:
@@ -87,8 +92,10 @@ def _command_blocks(summary, study: dict, out_dir: Path | None = None) -> list:
         command += f" --record-draws {settings['record_draws']}"
     if settings.get("record_slopes"):
         command += " --record-slopes"
-    if out_dir is not None and Path(out_dir).name != _default_folder(study):
-        out = Path(out_dir)
+    out = None if out_dir is None else Path(out_dir)
+    if out is not None and out.name != calibration_folder(
+            study["scene"], True, settings.get("record_draws", 0),
+            settings.get("record_slopes", False)):
         command += (f" --out reports/calibration/{out.name}" if out.parent.name == "calibration"
                     else f" --out {out}")
     return [Paragraph(("Made by ", Code(command), " from the repository's root (rerun it to "
